@@ -1,0 +1,47 @@
+#!/usr/bin/env bash
+# One-command setup on a fresh Debian 12 machine (as root): install the Debian packages,
+# build, then either run the demo or the whole test suite.
+#   bash .ci/quickstart.sh demo [DIR]   -> builds and runs `avm demo --out DIR` (default avm-demo)
+#   bash .ci/quickstart.sh test         -> builds and runs ctest
+set -euo pipefail
+mode=${1:-}
+here=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+cd "$here"
+
+case "$mode" in
+  demo|test) ;;
+  *) echo "usage: bash .ci/quickstart.sh demo [DIR] | test" >&2; exit 2 ;;
+esac
+
+install_packages() {
+  mapfile -t packages < <(grep -v '^#' .ci/debian-packages.txt | sed '/^$/d')
+  missing=()
+  for p in "${packages[@]}"; do
+    dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+  done
+  if [ ${#missing[@]} -gt 0 ]; then
+    echo "== installing ${#missing[@]} Debian packages: ${missing[*]}"
+    export DEBIAN_FRONTEND=noninteractive
+    apt-get update -qq
+    apt-get install -y -qq --no-install-recommends "${missing[@]}"
+  else
+    echo "== Debian packages already installed"
+  fi
+}
+
+build() {
+  echo "== configuring and building (build/)"
+  cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release
+  cmake --build build -j2
+}
+
+install_packages
+build
+if [ "$mode" = demo ]; then
+  out=${2:-avm-demo}
+  echo "== running: build/bin/avm demo --out $out"
+  build/bin/avm demo --out "$out"
+else
+  echo "== running the test suite"
+  ctest --test-dir build --output-on-failure -j2
+fi

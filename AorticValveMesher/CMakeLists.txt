@@ -1,0 +1,2 @@
+# The module: command-line tools (and, later, the viewer and its plugin loader).
+add_subdirectory(Cli)

@@ -1,0 +1,12 @@
+# The avm command-line tool (one file per sub-command).
+add_executable(avm
+  avm_main.c
+  avm_cli_util.c
+  cmd_template.c
+  cmd_synth.c
+  cmd_demo.c
+  cmd_info.c
+)
+target_compile_definitions(avm PRIVATE AVM_RESOURCES_DIR_DEFAULT="${AVM_RESOURCES_DIR}")
+target_compile_options(avm PRIVATE ${AVM_WARNINGS})
+target_link_libraries(avm PRIVATE avm_logic m)

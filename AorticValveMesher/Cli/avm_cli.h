@@ -1,0 +1,70 @@
+/* The avm command-line tool: one sub-command per file (cmd_<name>.c), shared helpers here. */
+#ifndef AVM_CLI_H
+#define AVM_CLI_H
+
+#include <stdio.h>
+
+#include "avm/avm_core.h"
+
+/* A sub-command: argv[0] is the sub-command's name. Returns the process exit code. */
+typedef int (*AvmCommandFn)(int argc, char** argv);
+
+int avm_cmd_template(int argc, char** argv);
+int avm_cmd_synth(int argc, char** argv);
+int avm_cmd_demo(int argc, char** argv);
+int avm_cmd_info(int argc, char** argv);
+
+/* Exit codes shared by all commands. */
+enum { AVM_EXIT_OK = 0, AVM_EXIT_FAILURE = 1, AVM_EXIT_USAGE = 2 };
+
+/* Print "avm <command>: error: <message from ctx>" to stderr and return AVM_EXIT_FAILURE. */
+int avm_cli_report(const char* command, const AvmContext* ctx);
+
+/* Print "avm <command>: error: <formatted>" to stderr and return AVM_EXIT_USAGE. */
+int avm_cli_usage_error(const char* command, const char* fmt, ...)
+    __attribute__((format(printf, 2, 3)));
+
+/* Option lookup for "--name value" and "--name=value" styles. Returns the value of the
+ * option or NULL when absent; sets *missing_value when the option has no value. */
+const char* avm_cli_option(int argc, char** argv, const char* name, int* missing_value);
+
+/* Non-zero when the flag "--name" is present. */
+int avm_cli_flag(int argc, char** argv, const char* name);
+
+/* Checks every argument starting with "--" is one of the known names (NULL-terminated
+ * list of names without the dashes; names ending in '=' take a value). Prints a usage
+ * error naming the first unknown option and returns 0 when one is found. */
+int avm_cli_check_options(const char* command, int argc, char** argv, const char* const* known);
+
+/* Parse an integer / double option value strictly (whole string, in range). */
+int avm_cli_parse_int(const char* command, const char* option, const char* text, long lo, long hi, long* out);
+int avm_cli_parse_double(const char* command, const char* option, const char* text, double lo, double hi, double* out);
+
+/* A terminal progress bar on stderr: redrawn in place on a TTY, one line per 10% otherwise. */
+typedef struct AvmProgressBar {
+  const char* label;
+  int is_tty;
+  int last_decile;
+  double started;
+} AvmProgressBar;
+
+void avm_progress_begin(AvmProgressBar* bar, const char* label);
+void avm_progress_update(AvmProgressBar* bar, double fraction, const char* detail);
+void avm_progress_end(AvmProgressBar* bar, const char* detail);
+
+/* Seconds from a monotonic clock. */
+double avm_cli_now(void);
+
+/* Create a directory and its parents (like mkdir -p); 0 on success. */
+int avm_cli_mkdirs(const char* path);
+
+/* Print the Verdict quality summary (min/median/mean/max per metric) of a quad mesh;
+ * returns 0, or -1 with the failure in ctx. */
+struct AvmQuadMesh;
+int avm_print_quality_summary(AvmContext* ctx, const struct AvmQuadMesh* mesh, FILE* out);
+
+/* Directory of the shipped resources (Resources/ in the source tree, set at build time,
+ * overridable with the AVM_RESOURCES environment variable). */
+const char* avm_cli_resources_dir(void);
+
+#endif

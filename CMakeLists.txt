@@ -1,0 +1,45 @@
+cmake_minimum_required(VERSION 3.20)
+# VTK's config needs language C enabled (VTK::mpi links MPI::MPI_C).
+project(AorticValveMesher VERSION 0.1.0 LANGUAGES C CXX)
+
+set(CMAKE_C_STANDARD 11)
+set(CMAKE_C_STANDARD_REQUIRED ON)
+set(CMAKE_C_EXTENSIONS OFF)
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(AVM_WERROR "Treat warnings as errors" ON)
+option(AVM_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+
+set(AVM_WARNINGS -Wall -Wextra -Wshadow -Wno-unused-parameter)
+if(AVM_WERROR)
+  list(APPEND AVM_WARNINGS -Werror)
+endif()
+if(AVM_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+find_package(VTK REQUIRED COMPONENTS
+  CommonCore CommonDataModel CommonExecutionModel CommonTransforms
+  IOCore IOGeometry IOPLY IOLegacy IOXML IOImage
+  FiltersCore FiltersGeneral FiltersGeometry FiltersVerdict FiltersModeling
+  ImagingCore ImagingGeneral)
+find_package(Ceres REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(CJSON REQUIRED IMPORTED_TARGET libcjson)
+
+set(AVM_SOURCE_DIR ${CMAKE_CURRENT_SOURCE_DIR})
+set(AVM_RESOURCES_DIR ${CMAKE_CURRENT_SOURCE_DIR}/Resources)
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+set(CMAKE_LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
+
+enable_testing()
+add_subdirectory(Logic)
+add_subdirectory(AorticValveMesher)
+add_subdirectory(Testing)

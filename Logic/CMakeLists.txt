@@ -1,0 +1,29 @@
+# The logic library: C11 core, thin C++17 bridges to VTK and Ceres. No Qt here.
+set(AVM_LOGIC_C_SOURCES
+  src/avm_core.c
+  src/avm_fileutil.c
+  src/avm_geometry.c
+  src/avm_volume.c
+  src/avm_markups.c
+  src/avm_valve_shape.c
+  src/avm_template.c
+  src/avm_synth.c
+  src/avm_synth_ct.c
+)
+set(AVM_LOGIC_CXX_SOURCES
+  src/vtk_surface_io.cxx
+  src/vtk_quadmesh_io.cxx
+  src/vtk_volume_io.cxx
+  src/vtk_mesh_quality.cxx
+)
+add_library(avm_logic SHARED ${AVM_LOGIC_C_SOURCES} ${AVM_LOGIC_CXX_SOURCES})
+target_include_directories(avm_logic PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+target_compile_options(avm_logic PRIVATE ${AVM_WARNINGS})
+set_target_properties(avm_logic PROPERTIES C_VISIBILITY_PRESET hidden CXX_VISIBILITY_PRESET hidden
+  VISIBILITY_INLINES_HIDDEN ON VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR})
+target_link_libraries(avm_logic PRIVATE
+  VTK::CommonCore VTK::CommonDataModel VTK::CommonExecutionModel VTK::CommonTransforms
+  VTK::IOCore VTK::IOGeometry VTK::IOPLY VTK::IOLegacy VTK::IOXML VTK::IOImage
+  VTK::FiltersCore VTK::FiltersGeneral VTK::FiltersGeometry VTK::FiltersVerdict VTK::FiltersModeling
+  VTK::ImagingCore VTK::ImagingGeneral
+  Ceres::ceres PkgConfig::CJSON m)

@@ -1,0 +1,2 @@
+# Unit and integration tests (ctest). Benchmarks live in Benchmarks/ and are not tests.
+add_subdirectory(Cxx)

@@ -1,0 +1,13 @@
+# One C program per tested unit; each is a ctest test. AVM_TEST_DATA points at Testing/Data.
+function(avm_add_c_test name)
+  add_executable(${name} ${name}.c)
+  target_compile_options(${name} PRIVATE ${AVM_WARNINGS})
+  target_compile_definitions(${name} PRIVATE AVM_TEST_DATA="${AVM_SOURCE_DIR}/Testing/Data"
+    AVM_RESOURCES_DIR="${AVM_RESOURCES_DIR}" AVM_BINARY="$<TARGET_FILE:avm>")
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${AVM_SOURCE_DIR}/Logic/src)
+  target_link_libraries(${name} PRIVATE avm_logic m)
+  add_test(NAME ${name} COMMAND ${name})
+endfunction()
+
+avm_add_c_test(test_core)
+avm_add_c_test(test_template)
