@@ -89,9 +89,6 @@ AvmStatus avm_make_temp_path(AvmContext* ctx, const char* destination, char* tem
 /* Rename temp onto destination (atomic on POSIX); on failure removes temp. */
 AvmStatus avm_commit_temp(AvmContext* ctx, const char* temp, const char* destination);
 
-/* Write a whole buffer atomically (temporary file, fsync, rename). */
-AvmStatus avm_write_file_atomic(AvmContext* ctx, const char* path, const void* data, size_t size);
-
 /* Read a whole file into a malloc'ed NUL-terminated buffer, refusing files over max_bytes. */
 AvmStatus avm_read_file(AvmContext* ctx, const char* path, size_t max_bytes, char** data, size_t* size);
 

@@ -83,6 +83,10 @@ AVM_API void avm_context_set_limits(AvmContext* ctx, const AvmLimits* limits);
 /* Fill limits with the library defaults. */
 AVM_API void avm_limits_default(AvmLimits* limits);
 
+/* Write size bytes to path atomically: a temporary file beside it, fsync, then rename, so
+ * path is either its old content or the complete new one. */
+AVM_API AvmStatus avm_write_file_atomic(AvmContext* ctx, const char* path, const void* data, size_t size);
+
 /* Short constant name of a status ("ok", "io", "format", ...). */
 AVM_API const char* avm_status_name(AvmStatus status);
 
