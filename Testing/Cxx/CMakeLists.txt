@@ -11,3 +11,4 @@ endfunction()
 
 avm_add_c_test(test_core)
 avm_add_c_test(test_template)
+avm_add_c_test(test_markups)
