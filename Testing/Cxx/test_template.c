@@ -1,5 +1,7 @@
+#define _POSIX_C_SOURCE 200809L
 /* The structured quad template: layout, node sets, landmarks, quality, determinism, and
  * that the shipped Resources/Templates file is exactly what the generator makes. */
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
