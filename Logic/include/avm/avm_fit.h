@@ -1,0 +1,196 @@
+/* Template fitting: the paper's Algorithm 1 (reference/paper.tex, "Template-Fitting
+ * Remeshing"). Deforms the structured quad template (avm_template.h) onto one patient's
+ * four target surfaces (wall, leaflet0..2), with every template boundary node set driven
+ * onto its target boundary polyline, and keeps the template's topology, component ids,
+ * node sets, landmarks and grids: node i of every fitted mesh is node i of the template.
+ *
+ * The five stages (X = node positions, S_c = target surface of component c):
+ *   1 affine     X <- A X0 + t, the 12 parameters of (A, t) minimise
+ *                sum_i |A x_i + t - y_i|^2 over boundary correspondences (template boundary
+ *                node i <-> its arc-length partner y_i on the target polyline) and landmark
+ *                pairs (weight landmark_weight); Ceres, dense QR.
+ *   2 smoothing  boundary nodes placed on their polyline partners; the interior displacement
+ *                field D = X - X_affine is Laplacian-smoothed with the boundary fixed
+ *                (Gauss-Seidel sweeps of D_i <- mean_{j in N(i)} D_j): the affine template
+ *                follows its new boundary without kinks.
+ *   3 boundary-constrained optimisation of X (Ceres, sparse, one problem per component):
+ *                L = L_chamfer + a_mc L_mc + a_flat L_flat + a_ar L_ar + a_ang L_ang
+ *                    + a_b sum_{boundary i} |x_i - y_i|^2
+ *                in rounds: closest points on S_c are recomputed each round (ICP style).
+ *   4 interior relaxation: the same objective, boundary nodes fixed on their polylines.
+ *   5 final projection: rounds of tangential relaxation (umbrella step in the tangent plane)
+ *                each followed by a projection of every non-polyline node onto its closest
+ *                point on S_c; the last operation is a projection.
+ *
+ * The loss terms (each is a sum of squared residuals r; Ceres minimises 1/2 sum r^2):
+ *   chamfer (paper eq. 3, first half, point-to-surface form)
+ *     r_i = sqrt(w_c) * [ n_i . (x_i - c_i) ;  tangential_fraction * (x_i - c_i) ]
+ *     c_i = closest point of S_c to x_i, n_i its triangle normal (frozen within a round).
+ *   smoothness, umbrella / mean-curvature (paper eq. 1, L_mc)
+ *     r_i = sqrt(a_mc) * (1/|N(i)|) sum_{j in N(i)} (v_j - v_i)        (3 residuals / node)
+ *   flatness, quad planarity: distance between the quad's two diagonals
+ *     r_q = sqrt(a_flat) * 1/2 (x0 - x1 + x2 - x3) . n^,  n^ = (x2-x0) x (x3-x1) / |...|
+ *     acceptable: 0 (planar); in mm.
+ *   aspect ratio, relative to the template quad (dimensionless)
+ *     r_q = sqrt(a_ar) * (s_u - s_v) / (s_u + s_v),  s_u = (|e01| + |e32|) / (|e01|0 + |e32|0),
+ *     s_v = (|e12| + |e03|) / (|e12|0 + |e03|0)  (0 = stretched like the template: 0 .. 0.2 good)
+ *   corner angle, relative to the template quad
+ *     r_qk = sqrt(a_ang) * (cos theta_k - cos theta_k0), theta_k the angle at corner k
+ *     (4 residuals / quad; 0 = template angles, which are near 90 degrees)
+ * Chamfer residuals are in mm, so weights of the dimensionless terms carry mm^2.
+ *
+ * Correspondence rules (stage 1 and 3): each boundary node set is mapped onto its target
+ * curve (avm_template_target_curve()) by normalised arc length, piecewise between anchors:
+ *   leaflet{k}_attachment and wall_attachment{k}: anchored at both commissures and hinge H_k
+ *     (so the leaflet's and the wall's attachment lines lie on the same target curve);
+ *   leaflet{k}_free_edge: anchored at the two commissures;
+ *   wall_inflow / wall_outflow (closed): anchored at the angular positions of C20, C01, C12;
+ *   leaflet{k}_side_start / _end: linear interpolation between their two end nodes.
+ * Curves may be drawn in either direction and with any number of points: orientation is
+ * decided from the landmarks (given or derived) and curves are resampled by arc length.
+ * Missing landmarks are derived: commissures = shared endpoints of adjacent attachment
+ * curves, hinge H_k = lowest point of attachment curve k along the valve axis (inflow rim
+ * centroid -> outflow rim centroid).
+ */
+#ifndef AVM_FIT_H
+#define AVM_FIT_H
+
+#include "avm_geometry.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* --------------------------------------------------------------- parameters */
+
+/* Iteration counts, weights and tolerances of the five stages. avm_fit_params_default()
+ * is the one place the defaults live; each field says its default and meaning. */
+typedef struct AvmFitParams {
+  /* stage 1 */
+  int32_t affine_iterations;      /* 20: Ceres iterations of the 12-parameter affine (n0) */
+  double landmark_weight;         /* 10: weight of a landmark pair vs. one boundary pair */
+  /* stage 2 */
+  int32_t smoothing_sweeps;       /* 150: Gauss-Seidel sweeps of the displacement Laplacian (n1) */
+  /* stage 3 */
+  int32_t boundary_rounds;        /* 4: closest-point rounds of stage 3 (n2 = rounds x iterations) */
+  int32_t boundary_iterations;    /* 4: Ceres LM iterations per round */
+  double boundary_weight;         /* 100: a_b, pull of boundary nodes to their polyline partners */
+  /* stage 4 */
+  int32_t relax_rounds;           /* 4: closest-point rounds of stage 4 (n3 = rounds x iterations) */
+  int32_t relax_iterations;       /* 4: Ceres LM iterations per round */
+  /* loss weights, stages 3 and 4 */
+  double chamfer_weight;          /* 1: w_c, point-to-surface term */
+  double chamfer_tangential;      /* 0.1: tangential fraction of the chamfer residual */
+  double smoothness_weight;       /* 0.05: a_mc, umbrella / mean curvature (eq. 1) */
+  double flatness_weight;         /* 0.1: a_flat, quad planarity */
+  double aspect_weight;           /* 0.5: a_ar, aspect ratio relative to the template (mm^2) */
+  double angle_weight;            /* 0.5: a_ang, corner angles relative to the template (mm^2) */
+  /* stage 5 */
+  int32_t projection_rounds;      /* 8: relaxation + projection rounds */
+  double projection_relaxation;   /* 0.5: step of the tangential umbrella move, 0..1 */
+  /* input checks */
+  double max_curve_distance;      /* 3 mm: a curve whose mean distance to its surface exceeds
+                                     this is contradictory input (AVM_ERR_FORMAT) */
+  int32_t num_threads;            /* 2: Ceres threads */
+} AvmFitParams;
+
+/* Fill params with the defaults documented above. */
+AVM_API void avm_fit_params_default(AvmFitParams* params);
+
+/* Check ranges (counts >= 0, weights >= 0 and finite, ...); fails naming the bad field. */
+AVM_API AvmStatus avm_fit_params_validate(AvmContext* ctx, const AvmFitParams* params);
+
+/* ------------------------------------------------------------------ targets */
+
+/* The target curves, in canonical order; names are case-folder file stems. */
+enum {
+  AVM_FIT_CURVE_WALL_INFLOW = 0,
+  AVM_FIT_CURVE_WALL_OUTFLOW = 1,
+  AVM_FIT_CURVE_ATTACHMENT0 = 2, /* leaflet{k}_attachment = 2 + k */
+  AVM_FIT_CURVE_FREE_EDGE0 = 5,  /* leaflet{k}_free_edge = 5 + k */
+  AVM_FIT_CURVE_COUNT = 8
+};
+
+/* Name of target curve index ("wall_inflow", "leaflet1_free_edge", ...), NULL out of range. */
+AVM_API const char* avm_fit_curve_name(int index);
+
+/* Index of a curve name, -1 when unknown. */
+AVM_API int avm_fit_curve_index(const char* name);
+
+/* A patient's fitting targets. The struct owns every non-NULL member; free with
+ * avm_fit_targets_destroy(). Members may be set by the caller (ownership passes). */
+typedef struct AvmFitTargets {
+  AvmSurface* surfaces[AVM_COMPONENT_COUNT]; /* by component id: wall, leaflet0..2 */
+  AvmPolyline* curves[AVM_FIT_CURVE_COUNT];  /* by AVM_FIT_CURVE_* index */
+  AvmLandmarks* landmarks;                   /* optional: H0 H1 H2 C01 C12 C20, any subset */
+  char source[512];                          /* where they came from (messages), may be "" */
+} AvmFitTargets;
+
+/* Allocate empty targets (all members NULL); NULL when out of memory. */
+AVM_API AvmFitTargets* avm_fit_targets_create(AvmContext* ctx);
+
+/* Destroy targets and every member; NULL is allowed. */
+AVM_API void avm_fit_targets_destroy(AvmFitTargets* targets);
+
+/* Read a case folder: wall.vtp leaflet0.vtp leaflet1.vtp leaflet2.vtp, the eight curves
+ * <name>.mrk.json (avm_fit_curve_name()), and landmarks.mrk.json when present. A missing
+ * or unreadable file fails with a message naming it and the component or curve. */
+AVM_API AvmStatus avm_fit_load_case(AvmContext* ctx, const char* case_dir, AvmFitTargets** out);
+
+/* Check targets are complete and consistent before fitting: all four surfaces and eight
+ * curves present, curves not degenerate (length > 1 mm, open curves open, rims closed),
+ * every curve within params->max_curve_distance (mean) of its surface(s), landmark labels
+ * valid. Fails with AVM_ERR_FORMAT (or INVALID_ARGUMENT for missing members) naming the
+ * fault. avm_fit_run() calls it. */
+AVM_API AvmStatus avm_fit_check_targets(AvmContext* ctx, const AvmFitTargets* targets, const AvmFitParams* params);
+
+/* ----------------------------------------------------------------- progress */
+
+/* Stages of avm_fit_run(). */
+enum { AVM_FIT_STAGE_AFFINE = 1, AVM_FIT_STAGE_SMOOTHING = 2, AVM_FIT_STAGE_BOUNDARY = 3,
+       AVM_FIT_STAGE_RELAXATION = 4, AVM_FIT_STAGE_PROJECTION = 5, AVM_FIT_STAGE_COUNT = 5 };
+
+/* Name of a stage ("affine", "smoothing", "boundary", "relaxation", "projection"). */
+AVM_API const char* avm_fit_stage_name(int stage);
+
+/* One progress report. Cost terms are the current values of the stage's objective terms
+ * (sum of squared residuals with weights; terms a stage does not use are 0). */
+typedef struct AvmFitProgress {
+  int32_t stage;               /* 1..5 */
+  const char* stage_name;      /* avm_fit_stage_name(stage) */
+  int32_t iteration;           /* strictly increasing over the whole run, from 0 */
+  int32_t stage_iteration;     /* iteration within the stage */
+  int32_t component;           /* component being solved, -1 when all */
+  double fraction;             /* overall progress estimate 0..1 */
+  double cost_total;
+  double cost_chamfer;
+  double cost_smoothness;
+  double cost_flatness;
+  double cost_aspect;
+  double cost_angle;
+  double cost_boundary;
+  double mean_distance;        /* mean node-to-target distance when known, else -1 (mm) */
+  size_t node_count;
+  const double* points;        /* 3*node_count current positions; valid only during the call */
+} AvmFitProgress;
+
+/* Progress callback: return 0 to continue, non-zero to cancel the fit. */
+typedef int (*AvmFitProgressFn)(void* user, const AvmFitProgress* progress);
+
+/* ---------------------------------------------------------------------- run */
+
+/* Fit templ onto targets (Algorithm 1). params NULL means defaults; progress may be NULL.
+ * On success *out is a new mesh (topology, component ids, node sets, landmarks and grids
+ * of templ; fitted positions). When the callback cancels, returns AVM_ERR_CANCELLED and
+ * *out holds the last consistent (finite, untangled by construction) state. Bad or
+ * contradictory targets fail before any work with a message (see avm_fit_check_targets).
+ * templ must carry the template's node sets and landmarks (avm_template_generate() or a
+ * .vtp written by avm_quadmesh_write()). */
+AVM_API AvmStatus avm_fit_run(AvmContext* ctx, const AvmQuadMesh* templ, const AvmFitTargets* targets,
+                              const AvmFitParams* params, AvmFitProgressFn progress, void* user,
+                              AvmQuadMesh** out);
+
+#ifdef __cplusplus
+}
+#endif
+#endif /* AVM_FIT_H */

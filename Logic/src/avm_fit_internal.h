@@ -1,0 +1,117 @@
+/* Private: the working state of one template fit, shared by the stage sources
+ * (avm_fit*.c) and the Ceres bridge (ceres_fit_bridge.cxx). Not installed. */
+#ifndef AVM_FIT_INTERNAL_H
+#define AVM_FIT_INTERNAL_H
+
+#include "avm/avm_fit.h"
+#include "avm_bvh.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* Role of a node in stages 3-5. */
+enum { AVM_NODE_INTERIOR = 0, AVM_NODE_POLYLINE = 1, AVM_NODE_SIDE = 2 };
+
+/* Indices of the cost terms in AvmFitTerms.v. */
+enum { AVM_TERM_CHAMFER = 0, AVM_TERM_SMOOTHNESS, AVM_TERM_FLATNESS, AVM_TERM_ASPECT, AVM_TERM_ANGLE,
+       AVM_TERM_BOUNDARY, AVM_TERM_COUNT };
+
+typedef struct AvmFitTerms {
+  double v[AVM_TERM_COUNT];
+} AvmFitTerms;
+
+typedef struct AvmFitState {
+  AvmContext* ctx;
+  const AvmFitParams* params;
+  size_t n_nodes, n_quads;
+  const double* x0;        /* template positions (3n) */
+  double* x;               /* working positions (3n) */
+  double* x_ref;           /* stage-4 result, reference layout for stage 5 (3n) */
+  double* y;               /* boundary partner of polyline/side nodes (3n) */
+  double* closest;         /* closest target point per node (3n), current round */
+  double* normal;          /* unit normal of that target triangle (3n) */
+  const int32_t* quads;    /* 4 per quad */
+  int32_t* node_component; /* component per node */
+  int32_t* quad_component; /* component per quad */
+  uint8_t* role;           /* AVM_NODE_* */
+  int32_t* nbr_offset;     /* CSR neighbours (edges of quads), n+1 */
+  int32_t* nbr;
+  const AvmSurface* surface[AVM_COMPONENT_COUNT];
+  AvmBvh* bvh[AVM_COMPONENT_COUNT];
+  /* per component node and quad lists */
+  int32_t* comp_nodes[AVM_COMPONENT_COUNT];
+  size_t comp_node_count[AVM_COMPONENT_COUNT];
+  int32_t* comp_quads[AVM_COMPONENT_COUNT];
+  size_t comp_quad_count[AVM_COMPONENT_COUNT];
+  /* progress */
+  AvmFitProgressFn progress;
+  void* user;
+  int32_t iteration;
+  int32_t stage_iteration;
+  int cancelled;
+  double fraction_base, fraction_span; /* overall progress of the current solve */
+} AvmFitState;
+
+/* Report progress (stage, term values, current x). Returns non-zero when the caller
+ * cancelled; the state remembers it (state->cancelled). */
+int avm_fit_report(AvmFitState* s, int stage, int component, const AvmFitTerms* terms, double mean_distance,
+                   double fraction);
+
+/* Recompute closest points and normals of the nodes of component c on its surface;
+ * returns the mean distance. */
+double avm_fit_update_closest(AvmFitState* s, int c);
+
+/* Stage 1 (Ceres): least-squares affine y ~ A x + t over n pairs with weights w (may be
+ * NULL = 1). affine receives A row-major (9) then t (3). */
+AvmStatus avm_fit_ceres_affine(AvmContext* ctx, size_t n, const double* x, const double* y, const double* w,
+                               int iterations, double affine[12]);
+
+/* Stages 3 and 4 (Ceres): optimise the nodes of component c in rounds (closest points
+ * updated before each round). fix_boundary: polyline and side nodes held constant
+ * (stage 4); otherwise they are pulled to s->y with params->boundary_weight. */
+AvmStatus avm_fit_ceres_component(AvmFitState* s, int stage, int c, int rounds, int iterations, int fix_boundary);
+
+/* Value of each loss term of component c at the current positions (same functors as the
+ * solver; boundary term only when include_boundary). */
+void avm_fit_ceres_terms(const AvmFitState* s, int c, int include_boundary, AvmFitTerms* terms);
+
+/* ---- target checks (avm_fit_targets.c) ---- */
+
+/* All surfaces and curves present (AVM_ERR_INVALID_ARGUMENT naming the missing one). */
+AvmStatus avm_fit_check_presence(AvmContext* ctx, const AvmFitTargets* t);
+
+/* avm_fit_check_targets() with the surfaces' trees already built (bvh by component). */
+AvmStatus avm_fit_check_targets_with(AvmContext* ctx, const AvmFitTargets* t, const AvmFitParams* p,
+                                     AvmBvh* const* bvh);
+
+/* ---- curves and correspondences (avm_fit_curves.c) ---- */
+
+/* Target landmark positions H0 H1 H2 C01 C12 C20 (canonical order), given or derived. */
+typedef struct AvmFitAnchors {
+  double point[AVM_VALVE_LANDMARK_COUNT][3];
+  int given[AVM_VALVE_LANDMARK_COUNT];
+  double axis[3];   /* unit valve axis, inflow -> outflow */
+  double centre[3]; /* inflow rim centroid */
+} AvmFitAnchors;
+
+/* Landmarks of the target: the given ones, the rest derived from the curves. */
+AvmStatus avm_fit_target_anchors(AvmContext* ctx, const AvmFitTargets* t, AvmFitAnchors* anchors);
+
+/* Boundary partners: fills s->y for every node of every polyline node set (role POLYLINE)
+ * by anchored arc-length correspondence, and sets roles. Side nodes are set by
+ * avm_fit_place_sides(). */
+AvmStatus avm_fit_boundary_partners(AvmFitState* s, const AvmQuadMesh* templ, const AvmFitTargets* t,
+                                    const AvmFitAnchors* anchors);
+
+/* Side columns: y of side nodes = template side displaced by the linear interpolation of its
+ * end nodes' displacements, projected onto the leaflet surface; also sets x there. */
+void avm_fit_place_sides(AvmFitState* s, const AvmQuadMesh* templ, const double* x_affine);
+
+/* Mean distance (mm) of a polyline's points (resampled to about 200) to a BVH. */
+double avm_fit_curve_surface_distance(const AvmPolyline* curve, const AvmBvh* bvh);
+
+#ifdef __cplusplus
+}
+#endif
+#endif

@@ -1,0 +1,369 @@
+// Thin C++ bridge from the fit (avm_fit*.c) to Ceres: the 12-parameter affine of stage 1
+// and the per-component sparse problems of stages 3 and 4 (loss terms in avm_fit.h).
+// Progress goes out through avm_fit_report() from a Ceres IterationCallback.
+#include <ceres/ceres.h>
+
+#include <cmath>
+#include <new>
+#include <vector>
+
+#include "avm_fit_internal.h"
+#include "avm_internal.h"
+
+namespace {
+
+// ---------------------------------------------------------------- residual functors
+
+// Chamfer, point-to-surface: r = sqrt(w) [n.(x-c); t (x-c)], c and n frozen in a round.
+class ChamferCost final : public ceres::SizedCostFunction<4, 3> {
+ public:
+  ChamferCost(const double* c, const double* n, double sw, double tangential) : c_(c), n_(n), sw_(sw), t_(tangential) {}
+  bool Evaluate(double const* const* p, double* r, double** J) const override {
+    const double* x = p[0];
+    double d[3] = {x[0] - c_[0], x[1] - c_[1], x[2] - c_[2]};
+    r[0] = sw_ * (n_[0] * d[0] + n_[1] * d[1] + n_[2] * d[2]);
+    for (int k = 0; k < 3; ++k) r[1 + k] = sw_ * t_ * d[k];
+    if (J && J[0]) {
+      double* j = J[0];
+      for (int k = 0; k < 12; ++k) j[k] = 0;
+      for (int k = 0; k < 3; ++k) j[k] = sw_ * n_[k];
+      for (int k = 0; k < 3; ++k) j[3 * (1 + k) + k] = sw_ * t_;
+    }
+    return true;
+  }
+
+ private:
+  const double *c_, *n_;
+  double sw_, t_;
+};
+
+// Boundary pull: r = sqrt(a_b) (x - y).
+class BoundaryCost final : public ceres::SizedCostFunction<3, 3> {
+ public:
+  BoundaryCost(const double* y, double sw) : y_(y), sw_(sw) {}
+  bool Evaluate(double const* const* p, double* r, double** J) const override {
+    for (int k = 0; k < 3; ++k) r[k] = sw_ * (p[0][k] - y_[k]);
+    if (J && J[0])
+      for (int k = 0; k < 9; ++k) J[0][k] = (k % 4 == 0) ? sw_ : 0.0;
+    return true;
+  }
+
+ private:
+  const double* y_;
+  double sw_;
+};
+
+// Umbrella / mean curvature (eq. 1): r = sqrt(a_mc) (1/deg) sum_j (v_j - v_i).
+// Parameter block 0 is v_i, blocks 1..deg the neighbours.
+class UmbrellaCost final : public ceres::CostFunction {
+ public:
+  UmbrellaCost(int degree, double sw) : deg_(degree), sw_(sw) {
+    set_num_residuals(3);
+    for (int i = 0; i <= degree; ++i) mutable_parameter_block_sizes()->push_back(3);
+  }
+  bool Evaluate(double const* const* p, double* r, double** J) const override {
+    const double inv = 1.0 / deg_;
+    for (int k = 0; k < 3; ++k) {
+      double acc = 0;
+      for (int j = 1; j <= deg_; ++j) acc += p[j][k] - p[0][k];
+      r[k] = sw_ * inv * acc;
+    }
+    if (J)
+      for (int b = 0; b <= deg_; ++b)
+        if (J[b]) {
+          double v = b == 0 ? -sw_ : sw_ * inv;
+          for (int k = 0; k < 9; ++k) J[b][k] = (k % 4 == 0) ? v : 0.0;
+        }
+    return true;
+  }
+
+ private:
+  int deg_;
+  double sw_;
+};
+
+template <typename T>
+inline T Norm3(const T* v) {
+  return ceres::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2] + T(1e-18));
+}
+template <typename T>
+inline void Sub3(const T* a, const T* b, T* out) {
+  for (int k = 0; k < 3; ++k) out[k] = a[k] - b[k];
+}
+
+// Flatness: h = 1/2 (x0 - x1 + x2 - x3) . n^, n^ = (x2-x0) x (x3-x1) / |.|  (mm).
+struct FlatnessFunctor {
+  double sw;
+  template <typename T>
+  bool operator()(const T* x0, const T* x1, const T* x2, const T* x3, T* r) const {
+    T d1[3], d2[3], n[3], w[3];
+    Sub3(x2, x0, d1);
+    Sub3(x3, x1, d2);
+    n[0] = d1[1] * d2[2] - d1[2] * d2[1];
+    n[1] = d1[2] * d2[0] - d1[0] * d2[2];
+    n[2] = d1[0] * d2[1] - d1[1] * d2[0];
+    T ln = Norm3(n);
+    for (int k = 0; k < 3; ++k) w[k] = x0[k] - x1[k] + x2[k] - x3[k];
+    r[0] = T(sw) * T(0.5) * (w[0] * n[0] + w[1] * n[1] + w[2] * n[2]) / ln;
+    return true;
+  }
+};
+
+// Aspect ratio relative to the template: (s_u - s_v) / (s_u + s_v).
+struct AspectFunctor {
+  double sw, ref_u, ref_v;  // template |e01|+|e32| and |e12|+|e03|
+  template <typename T>
+  bool operator()(const T* x0, const T* x1, const T* x2, const T* x3, T* r) const {
+    T e01[3], e32[3], e12[3], e03[3];
+    Sub3(x1, x0, e01);
+    Sub3(x2, x3, e32);
+    Sub3(x2, x1, e12);
+    Sub3(x3, x0, e03);
+    T su = (Norm3(e01) + Norm3(e32)) / T(ref_u), sv = (Norm3(e12) + Norm3(e03)) / T(ref_v);
+    r[0] = T(sw) * (su - sv) / (su + sv);
+    return true;
+  }
+};
+
+// Corner angles relative to the template: cos(theta_k) - cos(theta_k0), k = 0..3.
+struct AngleFunctor {
+  double sw, ref_cos[4];
+  template <typename T>
+  bool operator()(const T* x0, const T* x1, const T* x2, const T* x3, T* r) const {
+    const T* x[4] = {x0, x1, x2, x3};
+    for (int k = 0; k < 4; ++k) {
+      T a[3], b[3];
+      Sub3(x[(k + 1) % 4], x[k], a);
+      Sub3(x[(k + 3) % 4], x[k], b);
+      T c = (a[0] * b[0] + a[1] * b[1] + a[2] * b[2]) / (Norm3(a) * Norm3(b));
+      r[k] = T(sw) * (c - T(ref_cos[k]));
+    }
+    return true;
+  }
+};
+
+double Len(const double* a, const double* b) {
+  double d[3] = {a[0] - b[0], a[1] - b[1], a[2] - b[2]};
+  return std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+}
+
+AspectFunctor MakeAspect(const AvmFitState* s, const int32_t* q) {
+  const double* x0 = s->x0;
+  AspectFunctor f;
+  f.sw = std::sqrt(s->params->aspect_weight);
+  f.ref_u = Len(x0 + 3 * q[1], x0 + 3 * q[0]) + Len(x0 + 3 * q[2], x0 + 3 * q[3]) + 1e-12;
+  f.ref_v = Len(x0 + 3 * q[2], x0 + 3 * q[1]) + Len(x0 + 3 * q[3], x0 + 3 * q[0]) + 1e-12;
+  return f;
+}
+
+AngleFunctor MakeAngle(const AvmFitState* s, const int32_t* q) {
+  AngleFunctor f;
+  f.sw = std::sqrt(s->params->angle_weight);
+  double r[4];
+  AngleFunctor unit;
+  unit.sw = 1.0;
+  for (int k = 0; k < 4; ++k) unit.ref_cos[k] = 0.0;
+  const double* x0 = s->x0;
+  unit(x0 + 3 * q[0], x0 + 3 * q[1], x0 + 3 * q[2], x0 + 3 * q[3], r);
+  for (int k = 0; k < 4; ++k) f.ref_cos[k] = r[k];
+  return f;
+}
+
+int Degree(const AvmFitState* s, int32_t i) { return s->nbr_offset[i + 1] - s->nbr_offset[i]; }
+
+double Sq(const double* r, int n) {
+  double a = 0;
+  for (int k = 0; k < n; ++k) a += r[k] * r[k];
+  return 0.5 * a;
+}
+
+void ComponentTerms(const AvmFitState* s, int c, int include_boundary, AvmFitTerms* t) {
+  for (double& v : t->v) v = 0;
+  const AvmFitParams* p = s->params;
+  const double sc = std::sqrt(p->chamfer_weight), smc = std::sqrt(p->smoothness_weight);
+  const double sb = std::sqrt(p->boundary_weight);
+  const double* x = s->x;
+  for (size_t k = 0; k < s->comp_node_count[c]; ++k) {
+    int32_t i = s->comp_nodes[c][k];
+    double r[4];
+    const double* pi = x + 3 * i;
+    ChamferCost(s->closest + 3 * i, s->normal + 3 * i, sc, p->chamfer_tangential).Evaluate(&pi, r, nullptr);
+    t->v[AVM_TERM_CHAMFER] += Sq(r, 4);
+    if (s->role[i] == AVM_NODE_INTERIOR) {
+      double acc[3] = {0, 0, 0};
+      int deg = Degree(s, i);
+      for (int j = s->nbr_offset[i]; j < s->nbr_offset[i + 1]; ++j)
+        for (int d = 0; d < 3; ++d) acc[d] += (x[3 * s->nbr[j] + d] - pi[d]) * smc / deg;
+      t->v[AVM_TERM_SMOOTHNESS] += Sq(acc, 3);
+    } else if (include_boundary) {
+      double b[3];
+      BoundaryCost(s->y + 3 * i, sb).Evaluate(&pi, b, nullptr);
+      t->v[AVM_TERM_BOUNDARY] += Sq(b, 3);
+    }
+  }
+  FlatnessFunctor flat{std::sqrt(p->flatness_weight)};
+  for (size_t k = 0; k < s->comp_quad_count[c]; ++k) {
+    const int32_t* q = s->quads + 4 * s->comp_quads[c][k];
+    const double *a = x + 3 * q[0], *b = x + 3 * q[1], *cc = x + 3 * q[2], *d = x + 3 * q[3];
+    double r[4];
+    flat(a, b, cc, d, r);
+    t->v[AVM_TERM_FLATNESS] += Sq(r, 1);
+    MakeAspect(s, q)(a, b, cc, d, r);
+    t->v[AVM_TERM_ASPECT] += Sq(r, 1);
+    MakeAngle(s, q)(a, b, cc, d, r);
+    t->v[AVM_TERM_ANGLE] += Sq(r, 4);
+  }
+}
+
+class ProgressCallback final : public ceres::IterationCallback {
+ public:
+  ProgressCallback(AvmFitState* s, int stage, int c, int include_boundary, double f0, double f1)
+      : s_(s), stage_(stage), c_(c), boundary_(include_boundary), f0_(f0), f1_(f1) {}
+  ceres::CallbackReturnType operator()(const ceres::IterationSummary&) override {
+    if (!s_->progress) return ceres::SOLVER_CONTINUE;
+    AvmFitTerms t;
+    ComponentTerms(s_, c_, boundary_, &t);
+    return avm_fit_report(s_, stage_, c_, &t, -1.0, f0_ + (f1_ - f0_) * fraction_) ? ceres::SOLVER_ABORT
+                                                                                   : ceres::SOLVER_CONTINUE;
+  }
+  double fraction_ = 0;
+
+ private:
+  AvmFitState* s_;
+  int stage_, c_, boundary_;
+  double f0_, f1_;
+};
+
+// The affine residual: sqrt(w) (A x + t - y), parameters A (9, row-major) then t (3).
+struct AffineFunctor {
+  double x[3], y[3], sw;
+  template <typename T>
+  bool operator()(const T* a, T* r) const {
+    for (int i = 0; i < 3; ++i)
+      r[i] = T(sw) * (a[3 * i] * T(x[0]) + a[3 * i + 1] * T(x[1]) + a[3 * i + 2] * T(x[2]) + a[9 + i] - T(y[i]));
+    return true;
+  }
+};
+
+}  // namespace
+
+extern "C" {
+
+void avm_fit_ceres_terms(const AvmFitState* s, int c, int include_boundary, AvmFitTerms* terms) {
+  ComponentTerms(s, c, include_boundary, terms);
+}
+
+AvmStatus avm_fit_ceres_affine(AvmContext* ctx, size_t n, const double* x, const double* y, const double* w,
+                               int iterations, double affine[12]) {
+  try {
+    double cx[3] = {0, 0, 0}, cy[3] = {0, 0, 0};
+    for (size_t i = 0; i < n; ++i)
+      for (int d = 0; d < 3; ++d) cx[d] += x[3 * i + d] / n, cy[d] += y[3 * i + d] / n;
+    for (int k = 0; k < 12; ++k) affine[k] = 0;
+    affine[0] = affine[4] = affine[8] = 1;
+    for (int d = 0; d < 3; ++d) affine[9 + d] = cy[d] - cx[d];
+    ceres::Problem problem;
+    for (size_t i = 0; i < n; ++i) {
+      auto* f = new AffineFunctor;
+      for (int d = 0; d < 3; ++d) f->x[d] = x[3 * i + d], f->y[d] = y[3 * i + d];
+      f->sw = std::sqrt(w ? w[i] : 1.0);
+      problem.AddResidualBlock(new ceres::AutoDiffCostFunction<AffineFunctor, 3, 12>(f), nullptr, affine);
+    }
+    ceres::Solver::Options o;
+    o.linear_solver_type = ceres::DENSE_QR;
+    o.max_num_iterations = iterations;
+    o.logging_type = ceres::SILENT;
+    o.minimizer_progress_to_stdout = false;
+    ceres::Solver::Summary summary;
+    ceres::Solve(o, &problem, &summary);
+    for (int k = 0; k < 12; ++k)
+      if (!std::isfinite(affine[k])) return avm_fail(ctx, AVM_ERR_NUMERIC, "fit: affine stage diverged");
+    if (!summary.IsSolutionUsable())
+      return avm_fail(ctx, AVM_ERR_NUMERIC, "fit: affine stage failed: %s", summary.message.c_str());
+    return AVM_OK;
+  } catch (const std::bad_alloc&) {
+    return avm_fail(ctx, AVM_ERR_NO_MEMORY, "fit: out of memory in the affine stage");
+  } catch (const std::exception& e) {
+    return avm_fail(ctx, AVM_ERR_INTERNAL, "fit: affine stage: %s", e.what());
+  }
+}
+
+AvmStatus avm_fit_ceres_component(AvmFitState* s, int stage, int c, int rounds, int iterations, int fix_boundary) {
+  try {
+    const AvmFitParams* p = s->params;
+    ceres::Problem::Options po;
+    ceres::Problem problem(po);
+    const double sc = std::sqrt(p->chamfer_weight), smc = std::sqrt(p->smoothness_weight);
+    const double sb = std::sqrt(p->boundary_weight);
+    std::vector<double*> blocks;
+    for (size_t k = 0; k < s->comp_node_count[c]; ++k) {
+      int32_t i = s->comp_nodes[c][k];
+      double* xi = s->x + 3 * i;
+      problem.AddParameterBlock(xi, 3);
+    }
+    for (size_t k = 0; k < s->comp_node_count[c]; ++k) {
+      int32_t i = s->comp_nodes[c][k];
+      double* xi = s->x + 3 * i;
+      if (p->chamfer_weight > 0)
+        problem.AddResidualBlock(new ChamferCost(s->closest + 3 * i, s->normal + 3 * i, sc, p->chamfer_tangential),
+                                 nullptr, xi);
+      if (s->role[i] == AVM_NODE_INTERIOR) {
+        int deg = Degree(s, i);
+        if (p->smoothness_weight > 0 && deg > 0) {
+          blocks.assign(1, xi);
+          for (int j = s->nbr_offset[i]; j < s->nbr_offset[i + 1]; ++j) blocks.push_back(s->x + 3 * s->nbr[j]);
+          problem.AddResidualBlock(new UmbrellaCost(deg, smc), nullptr, blocks);
+        }
+      } else if (fix_boundary) {
+        problem.SetParameterBlockConstant(xi);
+      } else {
+        problem.AddResidualBlock(new BoundaryCost(s->y + 3 * i, sb), nullptr, xi);
+      }
+    }
+    for (size_t k = 0; k < s->comp_quad_count[c]; ++k) {
+      const int32_t* q = s->quads + 4 * s->comp_quads[c][k];
+      double *a = s->x + 3 * q[0], *b = s->x + 3 * q[1], *cc = s->x + 3 * q[2], *d = s->x + 3 * q[3];
+      if (p->flatness_weight > 0)
+        problem.AddResidualBlock(new ceres::AutoDiffCostFunction<FlatnessFunctor, 1, 3, 3, 3, 3>(
+                                     new FlatnessFunctor{std::sqrt(p->flatness_weight)}),
+                                 nullptr, a, b, cc, d);
+      if (p->aspect_weight > 0)
+        problem.AddResidualBlock(new ceres::AutoDiffCostFunction<AspectFunctor, 1, 3, 3, 3, 3>(
+                                     new AspectFunctor(MakeAspect(s, q))),
+                                 nullptr, a, b, cc, d);
+      if (p->angle_weight > 0)
+        problem.AddResidualBlock(new ceres::AutoDiffCostFunction<AngleFunctor, 4, 3, 3, 3, 3>(
+                                     new AngleFunctor(MakeAngle(s, q))),
+                                 nullptr, a, b, cc, d);
+    }
+    const double f0 = s->fraction_base, f1 = s->fraction_base + s->fraction_span;
+    ProgressCallback callback(s, stage, c, !fix_boundary, f0, f1);
+    ceres::Solver::Options o;
+    o.linear_solver_type = ceres::CGNR;
+    o.preconditioner_type = ceres::JACOBI;
+    o.max_linear_solver_iterations = 50;
+    o.max_num_iterations = iterations;
+    o.num_threads = p->num_threads;
+    o.logging_type = ceres::SILENT;
+    o.minimizer_progress_to_stdout = false;
+    o.update_state_every_iteration = true;
+    o.callbacks.push_back(&callback);
+    for (int r = 0; r < rounds; ++r) {
+      avm_fit_update_closest(s, c);
+      callback.fraction_ = (double)r / rounds;
+      ceres::Solver::Summary summary;
+      ceres::Solve(o, &problem, &summary);
+      if (s->cancelled) return avm_fail(s->ctx, AVM_ERR_CANCELLED, "fit: cancelled in stage %d", stage);
+      if (summary.termination_type == ceres::FAILURE)
+        return avm_fail(s->ctx, AVM_ERR_NUMERIC, "fit: stage %d, %s: solver failed: %s", stage, avm_component_name(c),
+                        summary.message.c_str());
+    }
+    return AVM_OK;
+  } catch (const std::bad_alloc&) {
+    return avm_fail(s->ctx, AVM_ERR_NO_MEMORY, "fit: out of memory in stage %d", stage);
+  } catch (const std::exception& e) {
+    return avm_fail(s->ctx, AVM_ERR_INTERNAL, "fit: stage %d: %s", stage, e.what());
+  }
+}
+
+}  // extern "C"
