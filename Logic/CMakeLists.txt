@@ -9,6 +9,7 @@ set(AVM_LOGIC_C_SOURCES
   src/avm_template.c
   src/avm_synth.c
   src/avm_synth_ct.c
+  src/avm_bvh.c src/avm_evaluate.c src/avm_evaluate_quality.c src/avm_evaluate_json.c
 )
 set(AVM_LOGIC_CXX_SOURCES
   src/vtk_surface_io.cxx

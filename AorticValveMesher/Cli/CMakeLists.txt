@@ -6,6 +6,7 @@ add_executable(avm
   cmd_synth.c
   cmd_demo.c
   cmd_info.c
+  cmd_evaluate.c
 )
 target_compile_definitions(avm PRIVATE AVM_RESOURCES_DIR_DEFAULT="${AVM_RESOURCES_DIR}")
 target_compile_options(avm PRIVATE ${AVM_WARNINGS})

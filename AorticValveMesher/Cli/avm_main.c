@@ -15,6 +15,7 @@ static const AvmCommand commands[] = {
     {"synth", avm_cmd_synth, "generate a synthetic cohort (surfaces, curves, landmarks, CT)"},
     {"demo", avm_cmd_demo, "run the main job end to end on a generated case"},
     {"info", avm_cmd_info, "describe a mesh, surface, volume or markups file"},
+    {"evaluate", avm_cmd_evaluate, "APPD, Chamfer, Hausdorff, landmark errors and quality of a quad mesh"},
 };
 
 static void print_usage(FILE* out) {

@@ -1,0 +1,266 @@
+/* Bounding-volume hierarchy for exact point-to-triangle and point-to-point nearest distances. */
+#include "avm_bvh.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+enum { AVM_BVH_LEAF_SIZE = 4, AVM_BVH_STACK = 128 };
+
+typedef struct BvhNode {
+  double lo[3], hi[3];
+  int32_t left, right;   /* children, -1 for a leaf */
+  uint32_t first, count; /* leaf: range in order[] */
+} BvhNode;
+
+struct AvmBvh {
+  const double* xyz;
+  const int32_t* tris; /* NULL: point primitives */
+  size_t n_prims;
+  uint32_t* order;     /* primitive ids, grouped by leaf */
+  double* centroid;    /* 3 per primitive */
+  BvhNode* nodes;
+  size_t n_nodes;
+};
+
+static double sq(double v) { return v * v; }
+
+static double dist2(const double a[3], const double b[3]) { return sq(a[0] - b[0]) + sq(a[1] - b[1]) + sq(a[2] - b[2]); }
+
+static double dot3(const double a[3], const double b[3]) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
+
+static void closest_on_segment(const double p[3], const double a[3], const double b[3], double out[3]) {
+  double ab[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]}, ap[3] = {p[0] - a[0], p[1] - a[1], p[2] - a[2]};
+  double len2 = dot3(ab, ab), t = len2 > 0.0 ? dot3(ap, ab) / len2 : 0.0;
+  t = t < 0.0 ? 0.0 : (t > 1.0 ? 1.0 : t);
+  for (int k = 0; k < 3; ++k) out[k] = a[k] + t * ab[k];
+}
+
+void avm_closest_point_on_triangle(const double p[3], const double a[3], const double b[3], const double c[3],
+                                   double out[3]) {
+  double ab[3], ac[3], ap[3], bp[3], cp[3], n[3];
+  for (int k = 0; k < 3; ++k) {
+    ab[k] = b[k] - a[k];
+    ac[k] = c[k] - a[k];
+    ap[k] = p[k] - a[k];
+    bp[k] = p[k] - b[k];
+    cp[k] = p[k] - c[k];
+  }
+  n[0] = ab[1] * ac[2] - ab[2] * ac[1];
+  n[1] = ab[2] * ac[0] - ab[0] * ac[2];
+  n[2] = ab[0] * ac[1] - ab[1] * ac[0];
+  double scale = dot3(ab, ab) + dot3(ac, ac);
+  if (!(dot3(n, n) > 1e-24 * scale * scale)) { /* degenerate: nearest of the three edges */
+    double best[3], cand[3], d = INFINITY;
+    const double* e[3][2] = {{a, b}, {b, c}, {c, a}};
+    for (int i = 0; i < 3; ++i) {
+      closest_on_segment(p, e[i][0], e[i][1], cand);
+      double di = dist2(p, cand);
+      if (di < d) {
+        d = di;
+        memcpy(best, cand, sizeof best);
+      }
+    }
+    memcpy(out, best, sizeof best);
+    return;
+  }
+  double d1 = dot3(ab, ap), d2 = dot3(ac, ap);
+  if (d1 <= 0.0 && d2 <= 0.0) { memcpy(out, a, 3 * sizeof(double)); return; }
+  double d3 = dot3(ab, bp), d4 = dot3(ac, bp);
+  if (d3 >= 0.0 && d4 <= d3) { memcpy(out, b, 3 * sizeof(double)); return; }
+  double vc = d1 * d4 - d3 * d2;
+  if (vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0) {
+    double v = d1 / (d1 - d3);
+    for (int k = 0; k < 3; ++k) out[k] = a[k] + v * ab[k];
+    return;
+  }
+  double d5 = dot3(ab, cp), d6 = dot3(ac, cp);
+  if (d6 >= 0.0 && d5 <= d6) { memcpy(out, c, 3 * sizeof(double)); return; }
+  double vb = d5 * d2 - d1 * d6;
+  if (vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0) {
+    double w = d2 / (d2 - d6);
+    for (int k = 0; k < 3; ++k) out[k] = a[k] + w * ac[k];
+    return;
+  }
+  double va = d3 * d6 - d5 * d4;
+  if (va <= 0.0 && (d4 - d3) >= 0.0 && (d5 - d6) >= 0.0) {
+    double w = (d4 - d3) / ((d4 - d3) + (d5 - d6));
+    for (int k = 0; k < 3; ++k) out[k] = b[k] + w * (c[k] - b[k]);
+    return;
+  }
+  double denom = 1.0 / (va + vb + vc), v = vb * denom, w = vc * denom;
+  for (int k = 0; k < 3; ++k) out[k] = a[k] + ab[k] * v + ac[k] * w;
+}
+
+static const double* vertex(const AvmBvh* t, size_t prim, int corner) {
+  return t->tris ? t->xyz + 3 * (size_t)t->tris[3 * prim + corner] : t->xyz + 3 * prim;
+}
+
+static void prim_box(const AvmBvh* t, size_t prim, double lo[3], double hi[3]) {
+  int corners = t->tris ? 3 : 1;
+  for (int k = 0; k < 3; ++k) lo[k] = hi[k] = vertex(t, prim, 0)[k];
+  for (int c = 1; c < corners; ++c)
+    for (int k = 0; k < 3; ++k) {
+      double v = vertex(t, prim, c)[k];
+      if (v < lo[k]) lo[k] = v;
+      if (v > hi[k]) hi[k] = v;
+    }
+}
+
+typedef struct SortKey {
+  double key;
+  uint32_t id;
+} SortKey;
+
+static int cmp_key(const void* a, const void* b) {
+  double x = ((const SortKey*)a)->key, y = ((const SortKey*)b)->key;
+  if (x < y) return -1;
+  if (x > y) return 1;
+  return (int)(((const SortKey*)a)->id > ((const SortKey*)b)->id) - (int)(((const SortKey*)a)->id < ((const SortKey*)b)->id);
+}
+
+/* Builds the subtree over order[first, first+count) into node index `at`; returns 0 or -1 (no memory). */
+static int build_node(AvmBvh* t, size_t at, uint32_t first, uint32_t count, SortKey* scratch) {
+  BvhNode* node = &t->nodes[at];
+  double clo[3] = {INFINITY, INFINITY, INFINITY}, chi[3] = {-INFINITY, -INFINITY, -INFINITY};
+  for (int k = 0; k < 3; ++k) node->lo[k] = INFINITY, node->hi[k] = -INFINITY;
+  for (uint32_t i = first; i < first + count; ++i) {
+    double lo[3], hi[3];
+    prim_box(t, t->order[i], lo, hi);
+    const double* c = t->centroid + 3 * (size_t)t->order[i];
+    for (int k = 0; k < 3; ++k) {
+      if (lo[k] < node->lo[k]) node->lo[k] = lo[k];
+      if (hi[k] > node->hi[k]) node->hi[k] = hi[k];
+      if (c[k] < clo[k]) clo[k] = c[k];
+      if (c[k] > chi[k]) chi[k] = c[k];
+    }
+  }
+  node->first = first;
+  node->count = count;
+  node->left = node->right = -1;
+  int axis = 0;
+  for (int k = 1; k < 3; ++k)
+    if (chi[k] - clo[k] > chi[axis] - clo[axis]) axis = k;
+  if (count <= AVM_BVH_LEAF_SIZE || !(chi[axis] > clo[axis])) return 0;
+  for (uint32_t i = 0; i < count; ++i) {
+    scratch[i].id = t->order[first + i];
+    scratch[i].key = t->centroid[3 * (size_t)scratch[i].id + axis];
+  }
+  qsort(scratch, count, sizeof *scratch, cmp_key);
+  for (uint32_t i = 0; i < count; ++i) t->order[first + i] = scratch[i].id;
+  uint32_t half = count / 2;
+  int32_t left = (int32_t)t->n_nodes, right = left + 1;
+  t->n_nodes += 2; /* capacity 2n-1 is enough for a binary tree with >= 1 primitive per leaf */
+  node->left = left;
+  node->right = right;
+  if (build_node(t, (size_t)left, first, half, scratch) != 0) return -1;
+  return build_node(t, (size_t)right, first + half, count - half, scratch);
+}
+
+AvmBvh* avm_bvh_build(AvmContext* ctx, const double* xyz, size_t n_points, const int32_t* triangles,
+                      size_t n_triangles) {
+  size_t n = triangles ? n_triangles : n_points;
+  if (!xyz || n_points == 0 || n > UINT32_MAX / 2) {
+    avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT, "spatial index: no points or too many primitives");
+    return NULL;
+  }
+  if (triangles)
+    for (size_t i = 0; i < 3 * n_triangles; ++i)
+      if (triangles[i] < 0 || (size_t)triangles[i] >= n_points) {
+        avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT, "spatial index: triangle %zu uses point %d of %zu", i / 3,
+                 (int)triangles[i], n_points);
+        return NULL;
+      }
+  AvmBvh* t = (AvmBvh*)calloc(1, sizeof *t);
+  SortKey* scratch = NULL;
+  if (!t) goto oom;
+  t->xyz = xyz;
+  t->tris = triangles;
+  t->n_prims = n;
+  if (n == 0) return t;
+  t->order = (uint32_t*)malloc(n * sizeof *t->order);
+  t->centroid = (double*)malloc(3 * n * sizeof *t->centroid);
+  t->nodes = (BvhNode*)malloc((2 * n) * sizeof *t->nodes);
+  scratch = (SortKey*)malloc(n * sizeof *scratch);
+  if (!t->order || !t->centroid || !t->nodes || !scratch) goto oom;
+  int corners = triangles ? 3 : 1;
+  for (size_t i = 0; i < n; ++i) {
+    t->order[i] = (uint32_t)i;
+    for (int k = 0; k < 3; ++k) {
+      double s = 0.0;
+      for (int c = 0; c < corners; ++c) s += vertex(t, i, c)[k];
+      t->centroid[3 * i + k] = s / corners;
+    }
+  }
+  t->n_nodes = 1;
+  if (build_node(t, 0, 0, (uint32_t)n, scratch) != 0) goto oom;
+  free(scratch);
+  return t;
+oom:
+  free(scratch);
+  avm_bvh_destroy(t);
+  avm_fail(ctx, AVM_ERR_NO_MEMORY, "spatial index: out of memory for %zu primitives", n);
+  return NULL;
+}
+
+void avm_bvh_destroy(AvmBvh* bvh) {
+  if (!bvh) return;
+  free(bvh->order);
+  free(bvh->centroid);
+  free(bvh->nodes);
+  free(bvh);
+}
+
+static double box_dist2(const BvhNode* node, const double q[3]) {
+  double d = 0.0;
+  for (int k = 0; k < 3; ++k) {
+    if (q[k] < node->lo[k]) d += sq(node->lo[k] - q[k]);
+    else if (q[k] > node->hi[k]) d += sq(q[k] - node->hi[k]);
+  }
+  return d;
+}
+
+double avm_bvh_closest(const AvmBvh* bvh, const double q[3], double closest[3], size_t* primitive) {
+  if (!bvh || bvh->n_prims == 0) return INFINITY;
+  double best = INFINITY, best_point[3] = {0, 0, 0};
+  size_t best_prim = 0;
+  /* The tree depth is at most ~log2(n)+1 for median splits; 128 covers any 32-bit count. */
+  int32_t stack[AVM_BVH_STACK];
+  int top = 0;
+  stack[top++] = 0;
+  while (top > 0) {
+    const BvhNode* node = &bvh->nodes[stack[--top]];
+    if (box_dist2(node, q) >= best) continue;
+    if (node->left < 0) {
+      for (uint32_t i = node->first; i < node->first + node->count; ++i) {
+        size_t prim = bvh->order[i];
+        double c[3];
+        if (bvh->tris)
+          avm_closest_point_on_triangle(q, vertex(bvh, prim, 0), vertex(bvh, prim, 1), vertex(bvh, prim, 2), c);
+        else
+          memcpy(c, vertex(bvh, prim, 0), sizeof c);
+        double d = dist2(q, c);
+        if (d < best) {
+          best = d;
+          best_prim = prim;
+          memcpy(best_point, c, sizeof c);
+        }
+      }
+      continue;
+    }
+    const BvhNode* l = &bvh->nodes[node->left];
+    const BvhNode* r = &bvh->nodes[node->right];
+    double dl = box_dist2(l, q), dr = box_dist2(r, q);
+    /* Push the farther child first so the nearer one is visited next. */
+    if (dl <= dr) {
+      if (dr < best) stack[top++] = node->right;
+      if (dl < best) stack[top++] = node->left;
+    } else {
+      if (dl < best) stack[top++] = node->left;
+      if (dr < best) stack[top++] = node->right;
+    }
+  }
+  if (closest) memcpy(closest, best_point, sizeof best_point);
+  if (primitive) *primitive = best_prim;
+  return sqrt(best);
+}

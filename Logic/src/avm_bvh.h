@@ -1,0 +1,46 @@
+/* Private: a bounding-volume hierarchy (axis-aligned boxes) for exact nearest-distance
+ * queries from a point to a set of triangles or to a set of points. Used by the
+ * evaluation metrics (avm_evaluate.c). Not installed.
+ *
+ * Build: primitives are split recursively at the median of their centroids along the
+ * longest axis of the centroid box (O(n log^2 n)); leaves hold at most 4 primitives.
+ * Query: depth-first, nearer child first, subtrees pruned when their box is farther
+ * than the best distance found so far; the answer is exact (not approximate).
+ */
+#ifndef AVM_BVH_H
+#define AVM_BVH_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include "avm/avm_core.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+typedef struct AvmBvh AvmBvh;
+
+/* Build over n_triangles triangles (3 indices each into xyz) or, when triangles is NULL,
+ * over the n_points points themselves. xyz must outlive the tree (it is not copied).
+ * Returns NULL (message in ctx) on bad input or out of memory. */
+AvmBvh* avm_bvh_build(AvmContext* ctx, const double* xyz, size_t n_points, const int32_t* triangles,
+                      size_t n_triangles);
+
+/* Destroy a tree; NULL is allowed. */
+void avm_bvh_destroy(AvmBvh* bvh);
+
+/* Euclidean distance from q to the nearest primitive; closest (may be NULL) receives the
+ * nearest point, *primitive (may be NULL) its index. Returns +inf for an empty tree. */
+double avm_bvh_closest(const AvmBvh* bvh, const double q[3], double closest[3], size_t* primitive);
+
+/* Closest point to p on triangle (a, b, c), exact (Ericson, Real-Time Collision
+ * Detection, 5.1.5, Voronoi regions of the vertices, edges and face). Degenerate
+ * triangles are handled (the answer lies on one of their edges or vertices). */
+void avm_closest_point_on_triangle(const double p[3], const double a[3], const double b[3], const double c[3],
+                                   double out[3]);
+
+#ifdef __cplusplus
+}
+#endif
+#endif
