@@ -15,8 +15,8 @@
 static const char* const kEvaluateOptions[] = {"mesh=", "reference=", "case=", "landmarks=", "json=",
                                                "distance=", "quiet", "help", NULL};
 
-static void print_help(void) {
-  printf(
+static void print_help(FILE* out) {
+  fprintf(out,
       "usage: avm evaluate --mesh PRED.vtp (--reference GT.vtp | --case DIR) [--landmarks L.mrk.json]\n"
       "                    [--json OUT.json] [--distance surface|points] [--quiet]\n\n"
       "Accuracy of a quad mesh per region (leaflet0, leaflet1, leaflet2, wall, whole), in mm:\n"
@@ -238,11 +238,11 @@ cleanup:
 
 int avm_cmd_evaluate(int argc, char** argv) {
   if (argc < 2) {
-    print_help();
+    print_help(stderr);
     return AVM_EXIT_USAGE;
   }
   if (avm_cli_flag(argc, argv, "help")) {
-    print_help();
+    print_help(stdout);
     return AVM_EXIT_OK;
   }
   EvalArgs args;
