@@ -107,20 +107,38 @@ static void prim_box(const AvmBvh* t, size_t prim, double lo[3], double hi[3]) {
     }
 }
 
-typedef struct SortKey {
-  double key;
-  uint32_t id;
-} SortKey;
+static double key_of(const AvmBvh* t, uint32_t prim, int axis) { return t->centroid[3 * (size_t)prim + axis]; }
 
-static int cmp_key(const void* a, const void* b) {
-  double x = ((const SortKey*)a)->key, y = ((const SortKey*)b)->key;
-  if (x < y) return -1;
-  if (x > y) return 1;
-  return (int)(((const SortKey*)a)->id > ((const SortKey*)b)->id) - (int)(((const SortKey*)a)->id < ((const SortKey*)b)->id);
+/* Partially order a[0..n) so that a[k] has the k-th smallest key, smaller-or-equal keys
+ * before it and greater-or-equal after (Hoare quickselect, median-of-three pivot; O(n)
+ * expected, deterministic). */
+static void select_kth(const AvmBvh* t, uint32_t* a, uint32_t n, uint32_t k, int axis) {
+  uint32_t lo = 0, hi = n - 1;
+  while (hi > lo) {
+    uint32_t mid = lo + (hi - lo) / 2;
+    double x = key_of(t, a[lo], axis), y = key_of(t, a[mid], axis), z = key_of(t, a[hi], axis);
+    double pivot = x < y ? (y < z ? y : (x < z ? z : x)) : (x < z ? x : (y < z ? z : y));
+    uint32_t i = lo, j = hi;
+    while (i <= j) {
+      while (key_of(t, a[i], axis) < pivot) ++i;
+      while (key_of(t, a[j], axis) > pivot) --j;
+      if (i <= j) {
+        uint32_t tmp = a[i];
+        a[i] = a[j];
+        a[j] = tmp;
+        ++i;
+        if (j == 0) break;
+        --j;
+      }
+    }
+    if (k <= j) hi = j;
+    else if (k >= i) lo = i;
+    else return;
+  }
 }
 
 /* Builds the subtree over order[first, first+count) into node index `at`; returns 0 or -1 (no memory). */
-static int build_node(AvmBvh* t, size_t at, uint32_t first, uint32_t count, SortKey* scratch) {
+static int build_node(AvmBvh* t, size_t at, uint32_t first, uint32_t count) {
   BvhNode* node = &t->nodes[at];
   double clo[3] = {INFINITY, INFINITY, INFINITY}, chi[3] = {-INFINITY, -INFINITY, -INFINITY};
   for (int k = 0; k < 3; ++k) node->lo[k] = INFINITY, node->hi[k] = -INFINITY;
@@ -142,19 +160,14 @@ static int build_node(AvmBvh* t, size_t at, uint32_t first, uint32_t count, Sort
   for (int k = 1; k < 3; ++k)
     if (chi[k] - clo[k] > chi[axis] - clo[axis]) axis = k;
   if (count <= AVM_BVH_LEAF_SIZE || !(chi[axis] > clo[axis])) return 0;
-  for (uint32_t i = 0; i < count; ++i) {
-    scratch[i].id = t->order[first + i];
-    scratch[i].key = t->centroid[3 * (size_t)scratch[i].id + axis];
-  }
-  qsort(scratch, count, sizeof *scratch, cmp_key);
-  for (uint32_t i = 0; i < count; ++i) t->order[first + i] = scratch[i].id;
   uint32_t half = count / 2;
+  select_kth(t, t->order + first, count, half, axis);
   int32_t left = (int32_t)t->n_nodes, right = left + 1;
   t->n_nodes += 2; /* capacity 2n-1 is enough for a binary tree with >= 1 primitive per leaf */
   node->left = left;
   node->right = right;
-  if (build_node(t, (size_t)left, first, half, scratch) != 0) return -1;
-  return build_node(t, (size_t)right, first + half, count - half, scratch);
+  if (build_node(t, (size_t)left, first, half) != 0) return -1;
+  return build_node(t, (size_t)right, first + half, count - half);
 }
 
 AvmBvh* avm_bvh_build(AvmContext* ctx, const double* xyz, size_t n_points, const int32_t* triangles,
@@ -172,7 +185,6 @@ AvmBvh* avm_bvh_build(AvmContext* ctx, const double* xyz, size_t n_points, const
         return NULL;
       }
   AvmBvh* t = (AvmBvh*)calloc(1, sizeof *t);
-  SortKey* scratch = NULL;
   if (!t) goto oom;
   t->xyz = xyz;
   t->tris = triangles;
@@ -181,8 +193,7 @@ AvmBvh* avm_bvh_build(AvmContext* ctx, const double* xyz, size_t n_points, const
   t->order = (uint32_t*)malloc(n * sizeof *t->order);
   t->centroid = (double*)malloc(3 * n * sizeof *t->centroid);
   t->nodes = (BvhNode*)malloc((2 * n) * sizeof *t->nodes);
-  scratch = (SortKey*)malloc(n * sizeof *scratch);
-  if (!t->order || !t->centroid || !t->nodes || !scratch) goto oom;
+  if (!t->order || !t->centroid || !t->nodes) goto oom;
   int corners = triangles ? 3 : 1;
   for (size_t i = 0; i < n; ++i) {
     t->order[i] = (uint32_t)i;
@@ -193,11 +204,9 @@ AvmBvh* avm_bvh_build(AvmContext* ctx, const double* xyz, size_t n_points, const
     }
   }
   t->n_nodes = 1;
-  if (build_node(t, 0, 0, (uint32_t)n, scratch) != 0) goto oom;
-  free(scratch);
+  if (build_node(t, 0, 0, (uint32_t)n) != 0) goto oom;
   return t;
 oom:
-  free(scratch);
   avm_bvh_destroy(t);
   avm_fail(ctx, AVM_ERR_NO_MEMORY, "spatial index: out of memory for %zu primitives", n);
   return NULL;

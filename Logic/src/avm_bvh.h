@@ -3,7 +3,7 @@
  * evaluation metrics (avm_evaluate.c). Not installed.
  *
  * Build: primitives are split recursively at the median of their centroids along the
- * longest axis of the centroid box (O(n log^2 n)); leaves hold at most 4 primitives.
+ * longest axis of the centroid box (quickselect, O(n log n)); leaves hold at most 4.
  * Query: depth-first, nearer child first, subtrees pruned when their box is farther
  * than the best distance found so far; the answer is exact (not approximate).
  */
