@@ -1,2 +1,4 @@
 # Unit and integration tests (ctest). Benchmarks live in Benchmarks/ and are not tests.
 add_subdirectory(Cxx)
+# FE export read back independently with meshio (python3-meshio): counts, connectivity, node sets.
+add_test(NAME check_fe_export COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/Python/check_fe_export.py $<TARGET_FILE:avm>)

@@ -14,6 +14,8 @@ int avm_cmd_synth(int argc, char** argv);
 int avm_cmd_demo(int argc, char** argv);
 int avm_cmd_info(int argc, char** argv);
 int avm_cmd_evaluate(int argc, char** argv);
+int avm_cmd_export(int argc, char** argv);
+int avm_cmd_measure(int argc, char** argv);
 
 /* Exit codes shared by all commands. */
 enum { AVM_EXIT_OK = 0, AVM_EXIT_FAILURE = 1, AVM_EXIT_USAGE = 2 };

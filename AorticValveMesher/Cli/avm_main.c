@@ -16,6 +16,8 @@ static const AvmCommand commands[] = {
     {"demo", avm_cmd_demo, "run the main job end to end on a generated case"},
     {"info", avm_cmd_info, "describe a mesh, surface, volume or markups file"},
     {"evaluate", avm_cmd_evaluate, "APPD, Chamfer, Hausdorff, landmark errors and quality of a quad mesh"},
+    {"export", avm_cmd_export, "shell or solid FE mesh as Abaqus .inp, FEBio .feb or .vtu"},
+    {"measure", avm_cmd_measure, "clinical valve measurements (annulus, sinus, STJ, heights) of a mesh"},
 };
 
 static void print_usage(FILE* out) {

@@ -1,0 +1,119 @@
+/* avm export: a template-layout quad mesh as a shell or solid FE mesh (.inp, .feb, .vtu). */
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "avm/avm_fe.h"
+#include "avm/avm_io.h"
+#include "avm/avm_quality.h"
+#include "avm_cli.h"
+
+static const char* const kExportOptions[] = {"mesh=", "format=", "out=",       "solid", "layers=",
+                                             "thickness=", "demo-step", "pressure=", "help", NULL};
+
+static void print_help(void) {
+  printf(
+      "usage: avm export --mesh M --format inp|feb|vtu --out F [--solid --layers N]\n"
+      "                  [--thickness leaflet=0.4,wall=1.8] [--demo-step [--pressure MPa]]\n\n"
+      "Writes the quad mesh M (template layout: a fitted, predicted or template .vtp/.vtk)\n"
+      "as a finite element mesh: 4-node shells (S4R / quad4) or, with --solid, N layers of\n"
+      "8-node hexahedra (C3D8R / hex8) offset along the node normals (leaflets centred on\n"
+      "their surface, the wall outwards from the lumen surface). Node sets for every\n"
+      "boundary set and landmark, element sets WALL LEAFLET0..2, placeholder linear elastic\n"
+      "materials, and a *TIE of each leaflet's attachment nodes to the wall (see avm_fe.h).\n\n"
+      "  --mesh M          input quad mesh\n"
+      "  --format F        inp (Abaqus/CalculiX), feb (FEBio 4.0) or vtu (VTK); default from --out\n"
+      "  --out F           output file\n"
+      "  --solid           hexahedra instead of shells\n"
+      "  --layers N        hexahedra through the thickness, 1..16 (default 2)\n"
+      "  --thickness LIST  mm per component: wall=, leaflet= (all three), leaflet0= .. leaflet2=\n"
+      "                    (default wall=1.8,leaflet=0.4)\n"
+      "  --demo-step       .inp only: append rims-clamped static step with leaflet pressure\n"
+      "  --pressure P      demo-step pressure in MPa (default 0.0107 = 80 mmHg)\n");
+}
+
+static const char* format_of(const char* format, const char* out) {
+  if (format) return format;
+  const char* dot = strrchr(out, '.');
+  return dot ? dot + 1 : "";
+}
+
+static void print_quality(AvmContext* ctx, const AvmFeMesh* fe) {
+  size_t n = avm_fe_element_count(fe);
+  double* sj = (double*)malloc(n * sizeof(double));
+  if (sj && avm_fe_scaled_jacobian(ctx, fe, sj) == AVM_OK) {
+    AvmStats s = avm_stats(sj, n);
+    printf("scaled Jacobian (%s): min %.3f  p01 %.3f  median %.3f  mean %.3f  max %.3f  (%.1f%% >= 0.5)\n",
+           avm_fe_is_solid(fe) ? "hex" : "quad", s.min, s.p01, s.median, s.mean, s.max,
+           100.0 * avm_fraction_at_least(sj, n, 0.5));
+  }
+  free(sj);
+}
+
+int avm_cmd_export(int argc, char** argv) {
+  if (avm_cli_flag(argc, argv, "help")) {
+    print_help();
+    return AVM_EXIT_OK;
+  }
+  if (!avm_cli_check_options("export", argc, argv, kExportOptions)) return AVM_EXIT_USAGE;
+  const char* mesh_path = avm_cli_option(argc, argv, "mesh", NULL);
+  const char* out = avm_cli_option(argc, argv, "out", NULL);
+  if (!mesh_path) return avm_cli_usage_error("export", "--mesh is required");
+  if (!out) return avm_cli_usage_error("export", "--out is required");
+  const char* format = format_of(avm_cli_option(argc, argv, "format", NULL), out);
+  if (strcmp(format, "inp") != 0 && strcmp(format, "feb") != 0 && strcmp(format, "vtu") != 0)
+    return avm_cli_usage_error("export", "unknown format '%s' (expected inp, feb or vtu)", format);
+  AvmFeOptions o;
+  avm_fe_options_default(&o);
+  o.solid = avm_cli_flag(argc, argv, "solid");
+  o.demo_step = avm_cli_flag(argc, argv, "demo-step");
+  const char* layers = avm_cli_option(argc, argv, "layers", NULL);
+  long nl = o.layers;
+  if (layers && !avm_cli_parse_int("export", "layers", layers, 1, 16, &nl)) return AVM_EXIT_USAGE;
+  o.layers = (int)nl;
+  const char* pressure = avm_cli_option(argc, argv, "pressure", NULL);
+  if (pressure && !avm_cli_parse_double("export", "pressure", pressure, -10.0, 10.0, &o.demo_pressure))
+    return AVM_EXIT_USAGE;
+  if (o.demo_step && strcmp(format, "inp") != 0)
+    return avm_cli_usage_error("export", "--demo-step applies to --format inp only");
+  AvmContext* ctx = avm_context_create();
+  const char* thickness = avm_cli_option(argc, argv, "thickness", NULL);
+  if (thickness && avm_fe_parse_thickness(ctx, thickness, &o) != AVM_OK) {
+    int rc = avm_cli_usage_error("export", "--thickness: %s", avm_context_message(ctx));
+    avm_context_destroy(ctx);
+    return rc;
+  }
+  AvmQuadMesh* mesh = NULL;
+  AvmFeMesh* fe = NULL;
+  int rc = AVM_EXIT_OK;
+  AvmStatus st = avm_quadmesh_read(ctx, mesh_path, &mesh);
+  if (st == AVM_OK && avm_fe_mesh_build(ctx, mesh, &o, &fe) != AVM_OK) {
+    /* Name the input file: the builder's message names the missing set or the fold. */
+    char message[1200];
+    snprintf(message, sizeof message, "%s: %s", mesh_path, avm_context_message(ctx));
+    avm_fail(ctx, avm_context_status(ctx), "%s", message);
+    st = avm_context_status(ctx);
+  }
+  if (st == AVM_OK) {
+    if (strcmp(format, "inp") == 0)
+      st = avm_fe_write_inp(ctx, fe, &o, out);
+    else if (strcmp(format, "feb") == 0)
+      st = avm_fe_write_feb(ctx, fe, &o, out);
+    else
+      st = avm_fe_write_vtu(ctx, fe, out);
+  }
+  if (st != AVM_OK) {
+    rc = avm_cli_report("export", ctx);
+  } else {
+    printf("wrote %s: %s mesh, %zu nodes, %zu %s elements, %zu node sets", out, o.solid ? "solid" : "shell",
+           avm_fe_node_count(fe), avm_fe_element_count(fe), o.solid ? "hex8" : "quad4", avm_fe_node_set_count(fe));
+    if (o.solid) printf(", %d layers, normal relaxation passes %d", o.layers, avm_fe_relaxation_passes(fe));
+    printf("\nthickness: wall %.3g mm, leaflets %.3g/%.3g/%.3g mm\n", o.thickness[0], o.thickness[1], o.thickness[2],
+           o.thickness[3]);
+    print_quality(ctx, fe);
+  }
+  avm_fe_mesh_destroy(fe);
+  avm_quadmesh_destroy(mesh);
+  avm_context_destroy(ctx);
+  return rc;
+}

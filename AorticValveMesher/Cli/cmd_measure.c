@@ -1,0 +1,58 @@
+/* avm measure: clinical measurements of a template-layout valve mesh (table + JSON). */
+#include <stdio.h>
+#include <stdlib.h>
+
+#include "avm/avm_io.h"
+#include "avm/avm_measure.h"
+#include "avm_cli.h"
+
+static const char* const kMeasureOptions[] = {"mesh=", "json=", "contact=", "help", NULL};
+
+static void print_help(void) {
+  printf(
+      "usage: avm measure --mesh M [--json out.json] [--contact MM]\n\n"
+      "Measures a fitted, predicted or template mesh (template layout: fixed node ids):\n"
+      "annulus diameters (min, max, area- and perimeter-derived, at the hinge plane through\n"
+      "H0 H1 H2), sinus and STJ diameters, commissure heights, intercommissural distances,\n"
+      "leaflet geometric heights, free-edge lengths, effective and coaptation heights.\n"
+      "Definitions: Logic/include/avm/avm_measure.h.\n\n"
+      "  --mesh M       input quad mesh (.vtp/.vtk)\n"
+      "  --json F       also write the measures as JSON\n"
+      "  --contact MM   leaflet contact distance for coaptation (default 1.0 mm)\n");
+}
+
+int avm_cmd_measure(int argc, char** argv) {
+  if (avm_cli_flag(argc, argv, "help")) {
+    print_help();
+    return AVM_EXIT_OK;
+  }
+  if (!avm_cli_check_options("measure", argc, argv, kMeasureOptions)) return AVM_EXIT_USAGE;
+  const char* mesh_path = avm_cli_option(argc, argv, "mesh", NULL);
+  if (!mesh_path) return avm_cli_usage_error("measure", "--mesh is required");
+  double contact = AVM_MEASURE_DEFAULT_CONTACT_MM;
+  const char* contact_text = avm_cli_option(argc, argv, "contact", NULL);
+  if (contact_text && !avm_cli_parse_double("measure", "contact", contact_text, 0.01, 20.0, &contact))
+    return AVM_EXIT_USAGE;
+  const char* json = avm_cli_option(argc, argv, "json", NULL);
+  AvmContext* ctx = avm_context_create();
+  AvmQuadMesh* mesh = NULL;
+  AvmValveMeasures m;
+  int rc = AVM_EXIT_OK;
+  if (avm_quadmesh_read(ctx, mesh_path, &mesh) != AVM_OK) {
+    rc = avm_cli_report("measure", ctx);
+  } else if (avm_measure_valve(ctx, mesh, contact, &m) != AVM_OK) {
+    fprintf(stderr, "avm measure: error: %s: %s\n", mesh_path, avm_context_message(ctx));
+    rc = AVM_EXIT_FAILURE;
+  } else {
+    char table[4096];
+    avm_measure_format_table(&m, table, sizeof table);
+    printf("%s: valve measurements\n%s", mesh_path, table);
+    if (json && avm_measure_write_json(ctx, &m, json) != AVM_OK)
+      rc = avm_cli_report("measure", ctx);
+    else if (json)
+      printf("wrote %s\n", json);
+  }
+  avm_quadmesh_destroy(mesh);
+  avm_context_destroy(ctx);
+  return rc;
+}

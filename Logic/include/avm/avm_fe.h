@@ -1,0 +1,138 @@
+/* Finite element meshes from the structured quad template: shells and solids, and
+ * their export to Abaqus .inp (read by CalculiX), FEBio .feb and VTK .vtu.
+ *
+ * Shell mesh: the template quads as 4-node shells (Abaqus S4R, FEBio quad4) with one
+ *   thickness per component. Defaults: leaflets 0.4 mm (uncalcified cusp, Hosny et al.
+ *   JCCT 2018; FACTS.md); wall 1.8 mm (aortic root / sinus wall of adults is about
+ *   1.5-2.2 mm in CT and histology; 1.8 mm is also the value of avm_valve_shape_default).
+ * Solid mesh: every node x of the surface, with unit node normal n, gives layers+1 nodes
+ *   x + (o + l * t / layers) * n, l = 0..layers, and every quad q0..q3 gives `layers`
+ *   hexahedra (bottom q0..q3 of layer l, top q0..q3 of layer l+1): the VTK_HEXAHEDRON /
+ *   Abaqus C3D8R node order, positive Jacobian because n follows the quad's right-hand
+ *   rule. Node normal n = unit(sum over adjacent quads of the quad's vector area
+ *   0.5 * (p2 - p0) x (p3 - p1)) (area weighted); components share no nodes, so every
+ *   normal is taken within one component and is consistent over it (the structured grid
+ *   orders every quad the same way). Where offsetting along these normals would fold a hex
+ *   (a crease sharper than the thickness allows, e.g. the template wall's kink at the hinge
+ *   plane where the sinus bulge starts: 1.8 mm offset over 0.25 mm rows), the normals around
+ *   the folding cells are relaxed (local Laplacian passes) until every hex corner Jacobian is
+ *   >= 0.05; the build fails if 400 passes do not get there.
+ *   Placement o: leaflets are mid-surfaces, offset centred (o = -t/2); the wall surface is
+ *   the lumen (blood-facing) surface that CT segmentation gives, so the wall grows outwards
+ *   from it (o = 0; the wall's quads face outward). Shells use the same geometry: the wall's
+ *   shell section has its reference surface on the negative (lumen) face (OFFSET=-0.5 in
+ *   the .inp), leaflets are mid-surface shells.
+ *   Numbering: solid node (l, v) = l * surface_nodes + v; element (l, c) = l * quads + c,
+ *   so a surface node or cell id stays meaningful in the solid mesh.
+ * Leaflet-wall attachment: the template's leaflets do not share nodes with the wall (their
+ *   attachment lines coincide as curves), so the export ties them: in Abaqus/CalculiX a
+ *   *TIE per leaflet whose slave is a node-based surface of the leaflet's attachment nodes
+ *   (every layer in a solid mesh) and whose master is an element-face surface of the wall
+ *   cells in the two cell rows touching the attachment crown (shells: face SPOS; solids:
+ *   face S1 of the innermost layer, the lumen face the leaflet sits on). ADJUST=NO keeps
+ *   the geometry; the position tolerance is max(1 mm, 2 x the largest thickness).
+ *   FEBio: the same surfaces as a SurfacePair per leaflet with a tied-elastic contact
+ *   (solids; for shells the attachment is an edge, not a face, and the pair is given as
+ *   NodeSet + Surface for the user to couple; see avm_fe_write_feb).
+ * Sets: every node set of the quad mesh (wall_inflow, leaflet0_attachment, ...) and every
+ *   landmark (H0, C01, ...) becomes a node set; in a solid mesh it holds the node and all
+ *   its copies through the thickness. Element sets WALL, LEAFLET0..2 (per component).
+ * Materials: placeholders only, linear elastic, in N/mm/MPa units: leaflet E = 2 MPa,
+ *   wall E = 2 MPa, nu = 0.45 (nearly incompressible soft tissue). Real analyses need a
+ *   hyperelastic, anisotropic law fitted to data; the placeholder makes the file runnable.
+ */
+#ifndef AVM_FE_H
+#define AVM_FE_H
+
+#include "avm_geometry.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+typedef struct AvmFeOptions {
+  int solid;                             /* 0: shells (quad4/S4R); 1: hexahedra (hex8/C3D8R) */
+  int layers;                            /* hexahedra through the thickness, 1..16 (solid only) */
+  double thickness[AVM_COMPONENT_COUNT]; /* mm per component: wall, leaflet0, leaflet1, leaflet2 */
+  double leaflet_modulus, wall_modulus;  /* MPa, placeholder linear elastic materials */
+  double poisson;                        /* placeholder Poisson ratio for both */
+  int demo_step;       /* .inp only: append a static step: both wall rims fixed (*BOUNDARY),
+                          pressure demo_pressure on the leaflets, NLGEOM off, U printed for
+                          the free edges and hinges (used by the CalculiX tests) */
+  double demo_pressure; /* MPa, default 0.0107 (80 mmHg diastolic transvalvular pressure) */
+} AvmFeOptions;
+
+/* Defaults: shells, 2 layers (when solid), thickness wall 1.8 mm / leaflets 0.4 mm,
+ * E 2 MPa both, nu 0.45, no demo step, 0.0107 MPa. */
+AVM_API void avm_fe_options_default(AvmFeOptions* options);
+
+/* Check options (thickness 0.01..20 mm, layers 1..16, moduli > 0, 0 <= nu < 0.5). */
+AVM_API AvmStatus avm_fe_options_validate(AvmContext* ctx, const AvmFeOptions* options);
+
+/* Parse a thickness list "leaflet=0.4,wall=1.8" (also "leaflet0=..", "leaflet1=..",
+ * "leaflet2=..", "leaflets=.."; unknown keys, missing '=' or bad numbers fail with a message
+ * naming the item) into options->thickness. */
+AVM_API AvmStatus avm_fe_parse_thickness(AvmContext* ctx, const char* text, AvmFeOptions* options);
+
+/* A shell or solid FE mesh with its sets and the data the ties need. */
+typedef struct AvmFeMesh AvmFeMesh;
+
+/* Build the shell or solid mesh of a template-layout quad mesh (wall grid + three leaflet
+ * grids, node sets wall_attachment0..2 and leaflet0..2_attachment, as avm_template_generate
+ * makes them; fitted meshes keep them). Fails with a message naming what is missing, or
+ * AVM_ERR_NUMERIC when a node normal vanishes (a degenerate surface). */
+AVM_API AvmStatus avm_fe_mesh_build(AvmContext* ctx, const AvmQuadMesh* mesh, const AvmFeOptions* options,
+                                    AvmFeMesh** out);
+/* Destroy an FE mesh; NULL is allowed. */
+AVM_API void avm_fe_mesh_destroy(AvmFeMesh* fe);
+
+/* Passes of local normal relaxation the solid offset needed (0: plain area-weighted normals). */
+AVM_API int avm_fe_relaxation_passes(const AvmFeMesh* fe);
+/* Non-zero for a solid (hex8) mesh. */
+AVM_API int avm_fe_is_solid(const AvmFeMesh* fe);
+/* Number of nodes. */
+AVM_API size_t avm_fe_node_count(const AvmFeMesh* fe);
+/* Node coordinates, 3*count doubles. */
+AVM_API const double* avm_fe_nodes(const AvmFeMesh* fe);
+/* Number of elements. */
+AVM_API size_t avm_fe_element_count(const AvmFeMesh* fe);
+/* Nodes per element: 4 (shell) or 8 (hex). */
+AVM_API int avm_fe_nodes_per_element(const AvmFeMesh* fe);
+/* Connectivity, nodes_per_element 0-based ids per element (VTK / Abaqus order). */
+AVM_API const int32_t* avm_fe_elements(const AvmFeMesh* fe);
+/* Component id per element. */
+AVM_API const int32_t* avm_fe_element_components(const AvmFeMesh* fe);
+/* Thickness (mm) of a component. */
+AVM_API double avm_fe_thickness(const AvmFeMesh* fe, int component);
+/* Number of node sets (quad-mesh node sets then landmarks). */
+AVM_API size_t avm_fe_node_set_count(const AvmFeMesh* fe);
+/* Node set by index: returns its name, sets *count and *ids (0-based); NULL when out of range. */
+AVM_API const char* avm_fe_node_set(const AvmFeMesh* fe, size_t index, size_t* count, const int32_t** ids);
+/* Wall elements of the tie master surface (the cells touching the attachment crown; solids:
+ * innermost layer only): sets *count, returns ids. */
+AVM_API const int32_t* avm_fe_tie_master_elements(const AvmFeMesh* fe, size_t* count);
+
+/* Verdict scaled Jacobian of every element into values (element_count doubles), through
+ * vtkMeshQuality: hexes min over the 8 corners of det[e1 e2 e3] / (|e1||e2||e3|) with the
+ * corner's three edges (1 = cube corner, <= 0 inverted; acceptable 0.5..1); shells the quad
+ * scaled Jacobian (acceptable 0.3..1). */
+AVM_API AvmStatus avm_fe_scaled_jacobian(AvmContext* ctx, const AvmFeMesh* fe, double* values);
+
+/* Write Abaqus .inp (CalculiX-compatible keywords, 1-based ids, 16 ids per set line; see the
+ * header comment for sets, sections, ties, materials; options->demo_step appends a step). */
+AVM_API AvmStatus avm_fe_write_inp(AvmContext* ctx, const AvmFeMesh* fe, const AvmFeOptions* options, const char* path);
+
+/* Write FEBio .feb, febio_spec 4.0: Material, Mesh (Nodes, Elements per component,
+ * NodeSets, Surfaces), MeshDomains (ShellDomain/SolidDomain), MeshData (shell thickness),
+ * Boundary (rims fixed), Contact (tied-elastic leaflet-wall pairs, solids only). */
+AVM_API AvmStatus avm_fe_write_feb(AvmContext* ctx, const AvmFeMesh* fe, const AvmFeOptions* options, const char* path);
+
+/* Write VTK .vtu (VTK_QUAD or VTK_HEXAHEDRON cells) through VTK's XML writer, with cell data
+ * ComponentId, Thickness, ScaledJacobian, point data NodeId (1-based, as in the .inp) and one
+ * unsigned char point array "set_<name>" (1 = member) per node set. */
+AVM_API AvmStatus avm_fe_write_vtu(AvmContext* ctx, const AvmFeMesh* fe, const char* path);
+
+#ifdef __cplusplus
+}
+#endif
+#endif /* AVM_FE_H */

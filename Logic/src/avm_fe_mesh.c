@@ -1,0 +1,312 @@
+/* Shell and solid FE meshes from a template-layout quad mesh (see avm_fe.h). */
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "avm_fe_internal.h"
+
+void avm_fe_options_default(AvmFeOptions* o) {
+  memset(o, 0, sizeof *o);
+  o->solid = 0;
+  o->layers = 2;
+  o->thickness[AVM_COMPONENT_WALL] = 1.8;
+  for (int k = 1; k < AVM_COMPONENT_COUNT; ++k) o->thickness[k] = 0.4;
+  o->leaflet_modulus = 2.0;
+  o->wall_modulus = 2.0;
+  o->poisson = 0.45;
+  o->demo_step = 0;
+  o->demo_pressure = 0.0107;
+}
+
+AvmStatus avm_fe_options_validate(AvmContext* ctx, const AvmFeOptions* o) {
+  if (!o) return avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT, "fe: NULL options");
+  if (o->solid && (o->layers < 1 || o->layers > 16))
+    return avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT, "fe: layers %d must be 1..16", o->layers);
+  for (int k = 0; k < AVM_COMPONENT_COUNT; ++k)
+    if (!(o->thickness[k] >= 0.01 && o->thickness[k] <= 20.0))
+      return avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT, "fe: %s thickness %g mm must be 0.01..20", avm_component_name(k),
+                      o->thickness[k]);
+  if (!(o->leaflet_modulus > 0 && o->wall_modulus > 0 && isfinite(o->leaflet_modulus) && isfinite(o->wall_modulus)))
+    return avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT, "fe: moduli must be positive");
+  if (!(o->poisson >= 0.0 && o->poisson < 0.5))
+    return avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT, "fe: Poisson ratio %g must be in [0, 0.5)", o->poisson);
+  if (!isfinite(o->demo_pressure)) return avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT, "fe: demo pressure not finite");
+  return AVM_OK;
+}
+
+AvmStatus avm_fe_parse_thickness(AvmContext* ctx, const char* text, AvmFeOptions* o) {
+  if (!text || !o) return avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT, "thickness: NULL argument");
+  if (!*text) return avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT, "thickness: empty list (expected e.g. leaflet=0.4,wall=1.8)");
+  double t[AVM_COMPONENT_COUNT];
+  memcpy(t, o->thickness, sizeof t);
+  const char* p = text;
+  while (*p) {
+    const char* end = strchr(p, ',');
+    size_t len = end ? (size_t)(end - p) : strlen(p);
+    char item[128];
+    if (len == 0 || len >= sizeof item)
+      return avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT, "thickness: empty or too long item in '%s'", text);
+    memcpy(item, p, len);
+    item[len] = '\0';
+    char* eq = strchr(item, '=');
+    if (!eq) return avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT, "thickness: item '%s' has no '=' (expected key=mm)", item);
+    *eq = '\0';
+    char* num_end = NULL;
+    double v = strtod(eq + 1, &num_end);
+    if (eq[1] == '\0' || !num_end || *num_end || !isfinite(v) || v < 0.01 || v > 20.0)
+      return avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT, "thickness: '%s' value '%s' is not a thickness in 0.01..20 mm", item,
+                      eq + 1);
+    if (strcmp(item, "wall") == 0) {
+      t[AVM_COMPONENT_WALL] = v;
+    } else if (strcmp(item, "leaflet") == 0 || strcmp(item, "leaflets") == 0) {
+      for (int k = 1; k < AVM_COMPONENT_COUNT; ++k) t[k] = v;
+    } else if (strncmp(item, "leaflet", 7) == 0 && item[7] >= '0' && item[7] <= '2' && item[8] == '\0') {
+      t[1 + (item[7] - '0')] = v;
+    } else {
+      return avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT,
+                      "thickness: unknown key '%s' (expected wall, leaflet, leaflets, leaflet0, leaflet1, leaflet2)", item);
+    }
+    p += len;
+    if (*p == ',') ++p;
+  }
+  memcpy(o->thickness, t, sizeof t);
+  return AVM_OK;
+}
+
+void avm_fe_mesh_destroy(AvmFeMesh* fe) {
+  if (!fe) return;
+  for (size_t i = 0; i < fe->n_sets; ++i) free(fe->sets[i].ids);
+  free(fe->sets);
+  free(fe->xyz);
+  free(fe->conn);
+  free(fe->component);
+  free(fe->tie_master);
+  free(fe->node_component);
+  free(fe);
+}
+
+/* Checks the quad mesh has the template layout the FE export relies on. */
+static AvmStatus check_layout(AvmContext* ctx, const AvmQuadMesh* mesh) {
+  for (int c = 0; c < AVM_COMPONENT_COUNT; ++c)
+    if (!avm_quadmesh_find_grid(mesh, c))
+      return avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT,
+                      "fe: the mesh has no %s grid; FE export needs the template layout (wall + 3 leaflet grids)",
+                      avm_component_name(c));
+  const AvmComponentGrid* wall = avm_quadmesh_find_grid(mesh, AVM_COMPONENT_WALL);
+  if (!wall->periodic_u) return avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT, "fe: the wall grid is not a periodic tube");
+  static const char* const needed[] = {"wall_inflow",         "wall_outflow",        "wall_attachment0",
+                                       "leaflet0_attachment", "leaflet1_attachment", "leaflet2_attachment"};
+  for (size_t i = 0; i < sizeof needed / sizeof needed[0]; ++i) {
+    size_t n = 0;
+    if (!avm_quadmesh_find_node_set(mesh, needed[i], &n) || n == 0)
+      return avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT, "fe: the mesh has no node set '%s' (not a template-layout mesh)",
+                      needed[i]);
+  }
+  return AVM_OK;
+}
+
+/* Per-node component (components share no nodes in the template layout). */
+static void node_components(const AvmQuadMesh* mesh, int32_t* node_comp) {
+  const size_t n_points = avm_quadmesh_point_count(mesh), n_quads = avm_quadmesh_quad_count(mesh);
+  const int32_t* q = avm_quadmesh_quads(mesh);
+  const int32_t* comp = avm_quadmesh_components(mesh);
+  for (size_t i = 0; i < n_points; ++i) node_comp[i] = 0;
+  for (size_t c = 0; c < n_quads; ++c)
+    for (int k = 0; k < 4; ++k) node_comp[q[4 * c + k]] = comp[c];
+}
+
+static AvmStatus add_set(AvmContext* ctx, AvmFeMesh* fe, const char* name, size_t count, const int32_t* ids) {
+  size_t layers = fe->solid ? (size_t)fe->layers + 1 : 1;
+  AvmFeNodeSet* s = &fe->sets[fe->n_sets];
+  snprintf(s->name, sizeof s->name, "%s", name);
+  s->count = count * layers;
+  s->ids = (int32_t*)malloc(s->count * sizeof(int32_t));
+  if (!s->ids) return avm_fail(ctx, AVM_ERR_NO_MEMORY, "fe: out of memory for node set %s", name);
+  for (size_t l = 0; l < layers; ++l)
+    for (size_t i = 0; i < count; ++i) s->ids[l * count + i] = (int32_t)(l * fe->surface_nodes + (size_t)ids[i]);
+  ++fe->n_sets;
+  return AVM_OK;
+}
+
+static AvmStatus build_sets(AvmContext* ctx, AvmFeMesh* fe, const AvmQuadMesh* mesh) {
+  size_t n_sets = avm_quadmesh_node_set_count(mesh), n_lm = avm_quadmesh_landmark_count(mesh);
+  fe->sets = (AvmFeNodeSet*)calloc(n_sets + n_lm + 1, sizeof(AvmFeNodeSet));
+  if (!fe->sets) return avm_fail(ctx, AVM_ERR_NO_MEMORY, "fe: out of memory for node sets");
+  AvmStatus st = AVM_OK;
+  for (size_t i = 0; i < n_sets && st == AVM_OK; ++i) {
+    size_t count = 0;
+    const int32_t* ids = NULL;
+    const char* name = avm_quadmesh_node_set(mesh, i, &count, &ids);
+    st = add_set(ctx, fe, name, count, ids);
+  }
+  for (size_t i = 0; i < n_lm && st == AVM_OK; ++i) {
+    int32_t node = -1;
+    const char* name = avm_quadmesh_landmark(mesh, i, &node);
+    st = add_set(ctx, fe, name, 1, &node);
+  }
+  return st;
+}
+
+/* Wall cells touching the crown node row (cell rows crown-1 and crown), innermost layer. */
+static AvmStatus build_tie_master(AvmContext* ctx, AvmFeMesh* fe, const AvmQuadMesh* mesh) {
+  const AvmComponentGrid* wall = avm_quadmesh_find_grid(mesh, AVM_COMPONENT_WALL);
+  size_t n = 0;
+  const int32_t* att = avm_quadmesh_find_node_set(mesh, "wall_attachment0", &n);
+  int32_t crown = (att[0] - wall->first_node) / wall->nu;
+  int32_t rows[2] = {crown - 1, crown};
+  fe->tie_master = (int32_t*)malloc(2 * (size_t)wall->nu * sizeof(int32_t));
+  if (!fe->tie_master) return avm_fail(ctx, AVM_ERR_NO_MEMORY, "fe: out of memory");
+  for (int r = 0; r < 2; ++r) {
+    if (rows[r] < 0 || rows[r] >= wall->nv - 1) continue;
+    for (int32_t i = 0; i < wall->nu; ++i) fe->tie_master[fe->n_tie_master++] = wall->first_cell + rows[r] * wall->nu + i;
+  }
+  if (fe->n_tie_master == 0) return avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT, "fe: the wall's crown row has no cells");
+  return AVM_OK;
+}
+
+static void build_geometry(AvmFeMesh* fe, const AvmQuadMesh* mesh, const double* normals) {
+  const int32_t* node_comp = fe->node_component;
+  const double* x = avm_quadmesh_points(mesh);
+  const int32_t* q = avm_quadmesh_quads(mesh);
+  const int32_t* comp = avm_quadmesh_components(mesh);
+  const size_t nv = fe->surface_nodes, nq = fe->surface_quads;
+  if (!fe->solid) {
+    memcpy(fe->xyz, x, 3 * nv * sizeof(double));
+    memcpy(fe->conn, q, 4 * nq * sizeof(int32_t));
+    memcpy(fe->component, comp, nq * sizeof(int32_t));
+    return;
+  }
+  for (int l = 0; l <= fe->layers; ++l)
+    for (size_t i = 0; i < nv; ++i) {
+      double t = fe->thickness[node_comp[i]];
+      double o = node_comp[i] == AVM_COMPONENT_WALL ? 0.0 : -0.5 * t; /* wall outward, leaflets centred */
+      double s = o + t * (double)l / (double)fe->layers;
+      for (int d = 0; d < 3; ++d) fe->xyz[3 * ((size_t)l * nv + i) + d] = x[3 * i + d] + s * normals[3 * i + d];
+    }
+  for (int l = 0; l < fe->layers; ++l)
+    for (size_t c = 0; c < nq; ++c) {
+      int32_t* h = fe->conn + 8 * ((size_t)l * nq + c);
+      for (int k = 0; k < 4; ++k) {
+        h[k] = (int32_t)((size_t)l * nv + (size_t)q[4 * c + k]);
+        h[4 + k] = (int32_t)((size_t)(l + 1) * nv + (size_t)q[4 * c + k]);
+      }
+      fe->component[(size_t)l * nq + c] = comp[c];
+    }
+}
+
+AvmStatus avm_fe_mesh_build(AvmContext* ctx, const AvmQuadMesh* mesh, const AvmFeOptions* options, AvmFeMesh** out) {
+  if (!out) return avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT, "fe: NULL output");
+  *out = NULL;
+  if (!mesh) return avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT, "fe: NULL mesh");
+  AvmFeOptions o;
+  if (options)
+    o = *options;
+  else
+    avm_fe_options_default(&o);
+  AvmStatus st = avm_fe_options_validate(ctx, &o);
+  if (st == AVM_OK) st = check_layout(ctx, mesh);
+  if (st != AVM_OK) return st;
+  AvmFeMesh* fe = (AvmFeMesh*)calloc(1, sizeof *fe);
+  if (!fe) return avm_fail(ctx, AVM_ERR_NO_MEMORY, "fe: out of memory");
+  fe->solid = o.solid ? 1 : 0;
+  fe->layers = fe->solid ? o.layers : 1;
+  fe->nodes_per_element = fe->solid ? 8 : 4;
+  memcpy(fe->thickness, o.thickness, sizeof fe->thickness);
+  fe->surface_nodes = avm_quadmesh_point_count(mesh);
+  fe->surface_quads = avm_quadmesh_quad_count(mesh);
+  fe->n_nodes = fe->surface_nodes * (fe->solid ? (size_t)fe->layers + 1 : 1);
+  fe->n_elements = fe->surface_quads * (size_t)fe->layers;
+  fe->xyz = (double*)malloc(3 * fe->n_nodes * sizeof(double));
+  fe->conn = (int32_t*)malloc((size_t)fe->nodes_per_element * fe->n_elements * sizeof(int32_t));
+  fe->component = (int32_t*)malloc(fe->n_elements * sizeof(int32_t));
+  double* normals = (double*)malloc(3 * fe->surface_nodes * sizeof(double));
+  fe->node_component = (int32_t*)malloc(fe->surface_nodes * sizeof(int32_t));
+  if (!fe->xyz || !fe->conn || !fe->component || !normals || !fe->node_component)
+    st = avm_fail(ctx, AVM_ERR_NO_MEMORY, "fe: out of memory for %zu nodes", fe->n_nodes);
+  if (st == AVM_OK) {
+    node_components(mesh, fe->node_component);
+    if (fe->solid)
+      st = avm_fe_offset_normals(ctx, fe, mesh, normals, build_geometry, &fe->relax_passes);
+    else
+      build_geometry(fe, mesh, normals);
+  }
+  if (st == AVM_OK) st = build_sets(ctx, fe, mesh);
+  if (st == AVM_OK) st = build_tie_master(ctx, fe, mesh);
+  free(normals);
+  if (st != AVM_OK) {
+    avm_fe_mesh_destroy(fe);
+    return st;
+  }
+  *out = fe;
+  return AVM_OK;
+}
+
+int avm_fe_is_solid(const AvmFeMesh* fe) { return fe ? fe->solid : 0; }
+int avm_fe_relaxation_passes(const AvmFeMesh* fe) { return fe ? fe->relax_passes : 0; }
+size_t avm_fe_node_count(const AvmFeMesh* fe) { return fe ? fe->n_nodes : 0; }
+const double* avm_fe_nodes(const AvmFeMesh* fe) { return fe ? fe->xyz : NULL; }
+size_t avm_fe_element_count(const AvmFeMesh* fe) { return fe ? fe->n_elements : 0; }
+int avm_fe_nodes_per_element(const AvmFeMesh* fe) { return fe ? fe->nodes_per_element : 0; }
+const int32_t* avm_fe_elements(const AvmFeMesh* fe) { return fe ? fe->conn : NULL; }
+const int32_t* avm_fe_element_components(const AvmFeMesh* fe) { return fe ? fe->component : NULL; }
+double avm_fe_thickness(const AvmFeMesh* fe, int c) {
+  return fe && c >= 0 && c < AVM_COMPONENT_COUNT ? fe->thickness[c] : 0.0;
+}
+size_t avm_fe_node_set_count(const AvmFeMesh* fe) { return fe ? fe->n_sets : 0; }
+const char* avm_fe_node_set(const AvmFeMesh* fe, size_t index, size_t* count, const int32_t** ids) {
+  if (!fe || index >= fe->n_sets) return NULL;
+  if (count) *count = fe->sets[index].count;
+  if (ids) *ids = fe->sets[index].ids;
+  return fe->sets[index].name;
+}
+const int32_t* avm_fe_tie_master_elements(const AvmFeMesh* fe, size_t* count) {
+  if (count) *count = fe ? fe->n_tie_master : 0;
+  return fe ? fe->tie_master : NULL;
+}
+
+const AvmFeNodeSet* avm_fe_find_set(const AvmFeMesh* fe, const char* name) {
+  for (size_t i = 0; i < fe->n_sets; ++i)
+    if (strcmp(fe->sets[i].name, name) == 0) return &fe->sets[i];
+  return NULL;
+}
+
+/* ------------------------------------------------------------ text buffer */
+
+void avm_fe_text_printf(AvmFeText* t, const char* fmt, ...) {
+  if (t->failed) return;
+  for (;;) {
+    size_t room = t->capacity - t->size;
+    va_list args;
+    va_start(args, fmt);
+    int n = vsnprintf(t->data ? t->data + t->size : NULL, t->data ? room : 0, fmt, args);
+    va_end(args);
+    if (n < 0) {
+      t->failed = 1;
+      return;
+    }
+    if (t->data && (size_t)n < room) {
+      t->size += (size_t)n;
+      return;
+    }
+    size_t cap = t->capacity ? t->capacity : 1 << 16;
+    while (cap < t->size + (size_t)n + 1) cap *= 2;
+    char* grown = (char*)realloc(t->data, cap);
+    if (!grown) {
+      t->failed = 1;
+      return;
+    }
+    t->data = grown;
+    t->capacity = cap;
+  }
+}
+
+AvmStatus avm_fe_text_commit(AvmContext* ctx, AvmFeText* t, const char* path) {
+  AvmStatus st = t->failed ? avm_fail(ctx, AVM_ERR_NO_MEMORY, "%s: out of memory while formatting", path)
+                           : avm_write_file_atomic(ctx, path, t->data ? t->data : "", t->size);
+  free(t->data);
+  t->data = NULL;
+  t->size = t->capacity = 0;
+  return st;
+}

@@ -1,0 +1,170 @@
+/* Valve measurements against meshes generated from avm_valve_shape with known parameters
+ * (the truth is computed from the shape model itself, densely sampled), invariance under a
+ * rigid motion, open versus closed coaptation, JSON output and errors. */
+#define _POSIX_C_SOURCE 200809L
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+#include "avm/avm_measure.h"
+#include "avm/avm_template.h"
+#include "avm/avm_valve_shape.h"
+#include "avm_test.h"
+
+#define PI 3.14159265358979323846
+
+/* Tolerances (mm): contour diameters carry the mesh's discretisation of the shape model's
+ * creases at the hinge plane and at the commissure level (the wall's radius profile has a
+ * kink there; a wall column's straight segment across it overestimates the radius by up to
+ * 0.06 mm: measured errors +0.05..+0.12 mm in diameter); lengths the chord error of 19 rows /
+ * 69 columns (measured < 0.005 mm). */
+#define TOL_DIAMETER 0.15
+#define TOL_EXACT 1e-6
+#define TOL_LENGTH 0.25
+
+static double dist(const double* a, const double* b) {
+  return sqrt((a[0] - b[0]) * (a[0] - b[0]) + (a[1] - b[1]) * (a[1] - b[1]) + (a[2] - b[2]) * (a[2] - b[2]));
+}
+
+static double leaflet_curve_length(const AvmValveShape* s, int k, int along_free_edge) {
+  double len = 0, prev[3], cur[3];
+  const int n = 4000;
+  for (int i = 0; i <= n; ++i) {
+    double u = (double)i / n;
+    if (along_free_edge)
+      avm_valve_leaflet_point(s, k, u, 1.0, cur);
+    else
+      avm_valve_leaflet_point(s, k, 0.5, u, cur);
+    if (i) len += dist(prev, cur);
+    memcpy(prev, cur, sizeof cur);
+  }
+  return len;
+}
+
+static double sinus_diameter_truth(const AvmValveShape* s) {
+  double a, b, best = 0;
+  avm_valve_sinus_span(s, 0, &a, &b);
+  for (int i = 0; i <= 4000; ++i) {
+    double r = avm_valve_wall_radius(s, 0.5 * (a + b), s->commissure_height * i / 4000.0);
+    best = r > best ? r : best;
+  }
+  return 2 * best;
+}
+
+static void check_against_shape(const char* label, const AvmValveShape* s, int rigid_motion) {
+  AvmContext* ctx = avm_context_create();
+  AvmQuadMesh* mesh = NULL;
+  AVM_CHECK_STATUS(avm_template_generate(ctx, NULL, s, &mesh), AVM_OK);
+  if (!mesh) return;
+  if (rigid_motion) { /* rotate 30 deg about (1, 1, 0)/sqrt2 and translate: measures must not change */
+    size_t n = avm_quadmesh_point_count(mesh);
+    double* x = (double*)malloc(3 * n * sizeof(double));
+    memcpy(x, avm_quadmesh_points(mesh), 3 * n * sizeof(double));
+    double ax[3] = {1 / sqrt(2.0), 1 / sqrt(2.0), 0}, c = cos(PI / 6), si = sin(PI / 6);
+    for (size_t i = 0; i < n; ++i) {
+      double* p = x + 3 * i;
+      double d = ax[0] * p[0] + ax[1] * p[1] + ax[2] * p[2];
+      double cr[3] = {ax[1] * p[2] - ax[2] * p[1], ax[2] * p[0] - ax[0] * p[2], ax[0] * p[1] - ax[1] * p[0]};
+      double t[3];
+      for (int k = 0; k < 3; ++k) t[k] = p[k] * c + cr[k] * si + ax[k] * d * (1 - c);
+      p[0] = t[0] + 40.0;
+      p[1] = t[1] - 120.0;
+      p[2] = t[2] + 300.0;
+    }
+    AVM_CHECK_STATUS(avm_quadmesh_set_points(ctx, mesh, x), AVM_OK);
+    free(x);
+  }
+  AvmValveMeasures m;
+  AVM_CHECK_STATUS(avm_measure_valve(ctx, mesh, 0, &m), AVM_OK);
+  char table[4096];
+  avm_measure_format_table(&m, table, sizeof table);
+  printf("%s:\n%s", label, table);
+  double ann = 2 * s->annulus_radius, sinus = sinus_diameter_truth(s), stj = 2 * s->stj_radius;
+  printf("  truth: annulus %.3f sinus %.3f STJ %.3f commissure height %.3f effective height %.3f\n", ann, sinus, stj,
+         s->commissure_height, s->commissure_height - s->coaptation_depth);
+  printf("  errors: annulus min %+.4f max %+.4f area %+.4f perimeter %+.4f sinus %+.4f STJ %+.4f\n",
+         m.annulus_min_diameter - ann, m.annulus_max_diameter - ann, m.annulus_area_diameter - ann,
+         m.annulus_perimeter_diameter - ann, m.sinus_diameter - sinus, m.stj_diameter - stj);
+  AVM_CHECK_NEAR(m.annulus_min_diameter, ann, TOL_DIAMETER);
+  AVM_CHECK_NEAR(m.annulus_max_diameter, ann, TOL_DIAMETER);
+  AVM_CHECK_NEAR(m.annulus_area_diameter, ann, TOL_DIAMETER);
+  AVM_CHECK_NEAR(m.annulus_perimeter_diameter, ann, TOL_DIAMETER);
+  AVM_CHECK_NEAR(m.sinus_diameter, sinus, TOL_DIAMETER);
+  AVM_CHECK_NEAR(m.stj_diameter, stj, TOL_DIAMETER);
+  for (int k = 0; k < 3; ++k) {
+    double ca[3], cb[3];
+    avm_valve_commissure_point(s, k, ca);
+    avm_valve_commissure_point(s, (k + 1) % 3, cb);
+    AVM_CHECK_NEAR(m.commissure_height[k], s->commissure_height, TOL_EXACT);
+    AVM_CHECK_NEAR(m.intercommissural_distance[k], dist(ca, cb), TOL_EXACT);
+    AVM_CHECK_NEAR(m.effective_height[k], s->commissure_height - s->coaptation_depth * (1 - s->opening) -
+                                              s->opening * 1.0, TOL_EXACT);
+    double gh = leaflet_curve_length(s, k, 0), fe = leaflet_curve_length(s, k, 1);
+    printf("  leaflet %d: geometric height %.3f (truth %.3f, %+.4f), free edge %.3f (truth %.3f, %+.4f)\n", k,
+           m.geometric_height[k], gh, m.geometric_height[k] - gh, m.free_edge_length[k], fe, m.free_edge_length[k] - fe);
+    AVM_CHECK_NEAR(m.geometric_height[k], gh, TOL_LENGTH);
+    AVM_CHECK_NEAR(m.free_edge_length[k], fe, TOL_LENGTH);
+  }
+  if (s->opening == 0.0) {
+    AVM_CHECK(m.closed);
+    for (int k = 0; k < 3; ++k) AVM_CHECK(m.coaptation_height[k] > 0.5);
+  } else if (s->opening == 1.0) {
+    AVM_CHECK(!m.closed);
+    for (int k = 0; k < 3; ++k) AVM_CHECK_NEAR(m.coaptation_height[k], 0, 0);
+  }
+  avm_quadmesh_destroy(mesh);
+  avm_context_destroy(ctx);
+}
+
+static void test_json_and_errors(void) {
+  AvmContext* ctx = avm_context_create();
+  AvmQuadMesh* mesh = NULL;
+  AVM_CHECK_STATUS(avm_template_generate(ctx, NULL, NULL, &mesh), AVM_OK);
+  AvmValveMeasures m;
+  AVM_CHECK_STATUS(avm_measure_valve(ctx, mesh, 0, &m), AVM_OK);
+  char path[] = "/tmp/avm_test_measure_XXXXXX";
+  int fd = mkstemp(path);
+  AVM_CHECK(fd >= 0);
+  if (fd >= 0) close(fd);
+  AVM_CHECK_STATUS(avm_measure_write_json(ctx, &m, path), AVM_OK);
+  FILE* f = fopen(path, "r");
+  char text[8192] = {0};
+  if (f) {
+    size_t n = fread(text, 1, sizeof text - 1, f);
+    text[n] = '\0';
+    fclose(f);
+  }
+  AVM_CHECK_CONTAINS(text, "\"annulus_min_diameter\"");
+  AVM_CHECK_CONTAINS(text, "\"coaptation_height\"");
+  remove(path);
+  double xyz[12] = {0, 0, 0, 1, 0, 0, 1, 1, 0, 0, 1, 0};
+  int32_t quad[4] = {0, 1, 2, 3};
+  AvmQuadMesh* bare = avm_quadmesh_create(ctx, 4, xyz, 1, quad, NULL);
+  AVM_CHECK_STATUS(avm_measure_valve(ctx, bare, 0, &m), AVM_ERR_INVALID_ARGUMENT);
+  AVM_CHECK_CONTAINS(avm_context_message(ctx), "landmark H0");
+  avm_quadmesh_destroy(bare);
+  avm_quadmesh_destroy(mesh);
+  avm_context_destroy(ctx);
+}
+
+int main(void) {
+  AvmValveShape s;
+  avm_valve_shape_default(&s);
+  check_against_shape("default shape (closed)", &s, 0);
+  AvmValveShape other = s;
+  other.annulus_radius = 11.0;
+  other.stj_radius = 12.0;
+  other.sinus_bulge = 4.5;
+  other.commissure_height = 17.0;
+  other.coaptation_depth = 4.0;
+  other.crown_exponent = 1.6;
+  other.commissure_angle[1] += 0.2;
+  check_against_shape("non-default shape, rotated and translated", &other, 1);
+  AvmValveShape open = s;
+  open.opening = 1.0;
+  check_against_shape("open valve", &open, 0);
+  test_json_and_errors();
+  return AVM_TEST_EXIT_CODE();
+}
