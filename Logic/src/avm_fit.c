@@ -7,6 +7,9 @@
 #include "avm_fit_internal.h"
 #include "avm_internal.h"
 
+/* Corner sine below which a quad counts as folded by the safeguard (sin 10 degrees). */
+static const double kFoldSine = 0.17;
+
 /* Share of the overall progress per stage. */
 static const double kStageShare[AVM_FIT_STAGE_COUNT] = {0.02, 0.03, 0.45, 0.40, 0.10};
 
@@ -66,6 +69,7 @@ static void state_free(AvmFitState* s) {
   free(s->x);
   free(s->x_ref);
   free(s->y);
+  free(s->umbrella_ref);
   free(s->closest);
   free(s->normal);
   free(s->node_component);
@@ -127,12 +131,13 @@ static AvmStatus state_init(AvmFitState* s, AvmContext* ctx, const AvmQuadMesh* 
   s->x = (double*)calloc(3 * n, sizeof(double));
   s->x_ref = (double*)calloc(3 * n, sizeof(double));
   s->y = (double*)calloc(3 * n, sizeof(double));
+  s->umbrella_ref = (double*)calloc(3 * n, sizeof(double));
   s->closest = (double*)calloc(3 * n, sizeof(double));
   s->normal = (double*)calloc(3 * n, sizeof(double));
   s->node_component = (int32_t*)malloc(n * sizeof(int32_t));
   s->quad_component = (int32_t*)malloc((s->n_quads + 1) * sizeof(int32_t));
   s->role = (uint8_t*)calloc(n, 1);
-  if (!s->x || !s->x_ref || !s->y || !s->closest || !s->normal || !s->node_component || !s->quad_component || !s->role)
+  if (!s->x || !s->x_ref || !s->y || !s->umbrella_ref || !s->closest || !s->normal || !s->node_component || !s->quad_component || !s->role)
     return avm_fail(ctx, AVM_ERR_NO_MEMORY, "fit: out of memory for %zu nodes", n);
   memcpy(s->x, s->x0, 3 * n * sizeof(double));
   for (size_t i = 0; i < n; ++i) s->node_component[i] = -1;
@@ -257,6 +262,14 @@ static AvmStatus stage_smoothing(AvmFitState* s, const AvmQuadMesh* templ, const
   }
   for (size_t i = 0; i < 3 * n; ++i) s->x[i] = xa[i] + D[i];
   free(D);
+  for (size_t i = 0; i < n; ++i) { /* reference umbrella vectors of stages 3 and 4 */
+    int32_t b = s->nbr_offset[i], e = s->nbr_offset[i + 1];
+    for (int d = 0; d < 3; ++d) {
+      double m = 0;
+      for (int32_t j = b; j < e; ++j) m += s->x[3 * s->nbr[j] + d] - s->x[3 * i + d];
+      s->umbrella_ref[3 * i + d] = e > b ? m / (double)(e - b) : 0.0;
+    }
+  }
   return AVM_OK;
 }
 
@@ -278,6 +291,53 @@ static AvmStatus stage_optimise(AvmFitState* s, int stage) {
     for (size_t i = 0; i < s->n_nodes; ++i)
       if (s->role[i] != AVM_NODE_INTERIOR) memcpy(s->x + 3 * i, s->y + 3 * i, 3 * sizeof(double));
   return AVM_OK;
+}
+
+/* Smallest signed corner sine of quad q at positions x, about the unit normal n. */
+static double quad_min_corner_sine(const double* x, const int32_t* q, const double n[3]) {
+  double worst = 1.0;
+  for (int k = 0; k < 4; ++k) {
+    const double *p = x + 3 * q[k], *a = x + 3 * q[(k + 1) % 4], *b = x + 3 * q[(k + 3) % 4];
+    double u[3] = {a[0] - p[0], a[1] - p[1], a[2] - p[2]}, v[3] = {b[0] - p[0], b[1] - p[1], b[2] - p[2]};
+    double c[3] = {u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]};
+    double lu = sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2]), lv = sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+    double sn = lu > 0 && lv > 0 ? (c[0] * n[0] + c[1] * n[1] + c[2] * n[2]) / (lu * lv) : -1.0;
+    if (sn < worst) worst = sn;
+  }
+  return worst;
+}
+
+static void quad_diagonal_normal(const double* x, const int32_t* q, double n[3]) {
+  const double *a = x + 3 * q[0], *b = x + 3 * q[1], *c = x + 3 * q[2], *d = x + 3 * q[3];
+  double d1[3] = {c[0] - a[0], c[1] - a[1], c[2] - a[2]}, d2[3] = {d[0] - b[0], d[1] - b[1], d[2] - b[2]};
+  n[0] = d1[1] * d2[2] - d1[2] * d2[1];
+  n[1] = d1[2] * d2[0] - d1[0] * d2[2];
+  n[2] = d1[0] * d2[1] - d1[1] * d2[0];
+  double l = sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
+  for (int k = 0; k < 3; ++k) n[k] = l > 0 ? n[k] / l : 0.0;
+}
+
+/* Safeguard of stages 4 and 5: a quad that a stage folded (a corner whose signed sine about
+ * the quad's normal before the stage dropped below min_sine while it was above before)
+ * gets its interior nodes back from before, repeated until no such quad is left (at most
+ * 8 passes). Returns the number of quads restored. */
+static size_t restore_folded(AvmFitState* s, const double* before, double min_sine) {
+  size_t restored = 0;
+  for (int pass = 0; pass < 8; ++pass) {
+    size_t now = 0;
+    for (size_t q = 0; q < s->n_quads; ++q) {
+      const int32_t* quad = s->quads + 4 * q;
+      double n[3];
+      quad_diagonal_normal(before, quad, n);
+      if (quad_min_corner_sine(s->x, quad, n) >= min_sine || quad_min_corner_sine(before, quad, n) < min_sine) continue;
+      for (int k = 0; k < 4; ++k)
+        if (s->role[quad[k]] == AVM_NODE_INTERIOR) memcpy(s->x + 3 * quad[k], before + 3 * quad[k], 3 * sizeof(double));
+      ++now;
+    }
+    restored += now;
+    if (!now) break;
+  }
+  return restored;
 }
 
 /* Stage 5: rounds of a tangential relaxation that restores the stage-4 layout
@@ -352,8 +412,24 @@ AvmStatus avm_fit_run(AvmContext* ctx, const AvmQuadMesh* templ, const AvmFitTar
   }
   if (st == AVM_OK) st = stage_smoothing(&s, templ, xa);
   if (st == AVM_OK) st = stage_optimise(&s, AVM_FIT_STAGE_BOUNDARY);
-  if (st == AVM_OK) st = stage_optimise(&s, AVM_FIT_STAGE_RELAXATION);
-  if (st == AVM_OK) st = stage_projection(&s);
+  double* before = st == AVM_OK ? (double*)malloc(3 * s.n_nodes * sizeof(double)) : NULL;
+  if (st == AVM_OK && !before) st = avm_fail(ctx, AVM_ERR_NO_MEMORY, "fit: out of memory");
+  if (st == AVM_OK) {
+    memcpy(before, s.x, 3 * s.n_nodes * sizeof(double));
+    st = stage_optimise(&s, AVM_FIT_STAGE_RELAXATION);
+    if (st == AVM_OK) restore_folded(&s, before, kFoldSine);
+  }
+  if (st == AVM_OK) {
+    memcpy(before, s.x, 3 * s.n_nodes * sizeof(double));
+    st = stage_projection(&s);
+    if (st == AVM_OK && restore_folded(&s, before, kFoldSine) > 0) {
+      /* restored nodes come from before the projection: put them back on the surface */
+      for (int c = 0; c < AVM_COMPONENT_COUNT; ++c) avm_fit_update_closest(&s, c);
+      for (size_t i = 0; i < s.n_nodes; ++i)
+        if (s.role[i] == AVM_NODE_INTERIOR) memcpy(s.x + 3 * i, s.closest + 3 * i, 3 * sizeof(double));
+    }
+  }
+  free(before);
   if (st == AVM_OK && !avm_all_finite(s.x, 3 * s.n_nodes))
     st = avm_fail(ctx, AVM_ERR_NUMERIC, "fit: node positions became non-finite");
   if ((st == AVM_OK || (st == AVM_ERR_CANCELLED && started)) && avm_all_finite(s.x, 3 * s.n_nodes)) {

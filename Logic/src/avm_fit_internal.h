@@ -28,6 +28,7 @@ typedef struct AvmFitState {
   const double* x0;        /* template positions (3n) */
   double* x;               /* working positions (3n) */
   double* x_ref;           /* stage-4 result, reference layout for stage 5 (3n) */
+  double* umbrella_ref;    /* umbrella vector (1/deg) sum_j (x_j - x_i) at the end of stage 2 (3n) */
   double* y;               /* boundary partner of polyline/side nodes (3n) */
   double* closest;         /* closest target point per node (3n), current round */
   double* normal;          /* unit normal of that target triangle (3n) */

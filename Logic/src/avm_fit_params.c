@@ -12,8 +12,8 @@ void avm_fit_params_default(AvmFitParams* p) {
   p->boundary_rounds = 4;
   p->boundary_iterations = 4;
   p->boundary_weight = 100.0;
-  p->relax_rounds = 4;
-  p->relax_iterations = 4;
+  p->relax_rounds = 1;
+  p->relax_iterations = 2;
   p->chamfer_weight = 1.0;
   p->chamfer_tangential = 0.1;
   p->smoothness_weight = 0.05;

@@ -53,11 +53,12 @@ class BoundaryCost final : public ceres::SizedCostFunction<3, 3> {
   double sw_;
 };
 
-// Umbrella / mean curvature (eq. 1): r = sqrt(a_mc) (1/deg) sum_j (v_j - v_i).
+// Umbrella / mean curvature (eq. 1) of the displacement from the stage-2 layout:
+// r = sqrt(a_mc) [(1/deg) sum_j (v_j - v_i) - U_i], U_i the same sum at stage 2.
 // Parameter block 0 is v_i, blocks 1..deg the neighbours.
 class UmbrellaCost final : public ceres::CostFunction {
  public:
-  UmbrellaCost(int degree, double sw) : deg_(degree), sw_(sw) {
+  UmbrellaCost(int degree, double sw, const double* ref) : deg_(degree), sw_(sw), ref_(ref) {
     set_num_residuals(3);
     for (int i = 0; i <= degree; ++i) mutable_parameter_block_sizes()->push_back(3);
   }
@@ -66,7 +67,7 @@ class UmbrellaCost final : public ceres::CostFunction {
     for (int k = 0; k < 3; ++k) {
       double acc = 0;
       for (int j = 1; j <= deg_; ++j) acc += p[j][k] - p[0][k];
-      r[k] = sw_ * inv * acc;
+      r[k] = sw_ * (inv * acc - ref_[k]);
     }
     if (J)
       for (int b = 0; b <= deg_; ++b)
@@ -80,6 +81,7 @@ class UmbrellaCost final : public ceres::CostFunction {
  private:
   int deg_;
   double sw_;
+  const double* ref_;
 };
 
 template <typename T>
@@ -125,9 +127,13 @@ struct AspectFunctor {
   }
 };
 
-// Corner angles relative to the template: cos(theta_k) - cos(theta_k0), k = 0..3.
+// Corner angles relative to the template, as points on the unit circle so that a folded
+// corner (same cosine, opposite sine) is penalised: for corner k,
+// r = [cos theta_k - cos theta_k0, sin theta_k - sin theta_k0], sin signed about the quad
+// normal n_q of the current round (the template's own normal for theta_k0).
 struct AngleFunctor {
-  double sw, ref_cos[4];
+  double sw, ref_cos[4], ref_sin[4];
+  const double* normal;  // 3 doubles, frozen within a round
   template <typename T>
   bool operator()(const T* x0, const T* x1, const T* x2, const T* x3, T* r) const {
     const T* x[4] = {x0, x1, x2, x3};
@@ -135,37 +141,65 @@ struct AngleFunctor {
       T a[3], b[3];
       Sub3(x[(k + 1) % 4], x[k], a);
       Sub3(x[(k + 3) % 4], x[k], b);
-      T c = (a[0] * b[0] + a[1] * b[1] + a[2] * b[2]) / (Norm3(a) * Norm3(b));
-      r[k] = T(sw) * (c - T(ref_cos[k]));
+      T inv = T(1.0) / (Norm3(a) * Norm3(b));
+      T c = (a[0] * b[0] + a[1] * b[1] + a[2] * b[2]) * inv;
+      T sn = ((a[1] * b[2] - a[2] * b[1]) * T(normal[0]) + (a[2] * b[0] - a[0] * b[2]) * T(normal[1]) +
+              (a[0] * b[1] - a[1] * b[0]) * T(normal[2])) * inv;
+      r[2 * k] = T(sw) * (c - T(ref_cos[k]));
+      r[2 * k + 1] = T(sw) * (sn - T(ref_sin[k]));
     }
     return true;
   }
 };
+
+// Unit normal of a quad from its diagonals: (x2 - x0) x (x3 - x1) / |.|.
+void QuadNormal(const double* x, const int32_t* q, double n[3]) {
+  const double *a = x + 3 * q[0], *b = x + 3 * q[1], *c = x + 3 * q[2], *d = x + 3 * q[3];
+  double d1[3] = {c[0] - a[0], c[1] - a[1], c[2] - a[2]}, d2[3] = {d[0] - b[0], d[1] - b[1], d[2] - b[2]};
+  n[0] = d1[1] * d2[2] - d1[2] * d2[1];
+  n[1] = d1[2] * d2[0] - d1[0] * d2[2];
+  n[2] = d1[0] * d2[1] - d1[1] * d2[0];
+  double l = std::sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
+  for (int k = 0; k < 3; ++k) n[k] = l > 0 ? n[k] / l : 0.0;
+}
 
 double Len(const double* a, const double* b) {
   double d[3] = {a[0] - b[0], a[1] - b[1], a[2] - b[2]};
   return std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
 }
 
+// Length scale of a template quad, sqrt of its area from the diagonals: dimensionless
+// residuals times this have the same stiffness (per mm of node motion) in small and
+// large cells.
+double QuadSize(const double* x, const int32_t* q) {
+  const double *a = x + 3 * q[0], *b = x + 3 * q[1], *c = x + 3 * q[2], *d = x + 3 * q[3];
+  double d1[3] = {c[0] - a[0], c[1] - a[1], c[2] - a[2]}, d2[3] = {d[0] - b[0], d[1] - b[1], d[2] - b[2]};
+  double n[3] = {d1[1] * d2[2] - d1[2] * d2[1], d1[2] * d2[0] - d1[0] * d2[2], d1[0] * d2[1] - d1[1] * d2[0]};
+  return std::sqrt(0.5 * std::sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]));
+}
+
 AspectFunctor MakeAspect(const AvmFitState* s, const int32_t* q) {
   const double* x0 = s->x0;
   AspectFunctor f;
-  f.sw = std::sqrt(s->params->aspect_weight);
+  f.sw = std::sqrt(s->params->aspect_weight) * QuadSize(s->x0, q);
   f.ref_u = Len(x0 + 3 * q[1], x0 + 3 * q[0]) + Len(x0 + 3 * q[2], x0 + 3 * q[3]) + 1e-12;
   f.ref_v = Len(x0 + 3 * q[2], x0 + 3 * q[1]) + Len(x0 + 3 * q[3], x0 + 3 * q[0]) + 1e-12;
   return f;
 }
 
-AngleFunctor MakeAngle(const AvmFitState* s, const int32_t* q) {
-  AngleFunctor f;
-  f.sw = std::sqrt(s->params->angle_weight);
-  double r[4];
+AngleFunctor MakeAngle(const AvmFitState* s, const int32_t* q, const double* quad_normal) {
   AngleFunctor unit;
   unit.sw = 1.0;
-  for (int k = 0; k < 4; ++k) unit.ref_cos[k] = 0.0;
+  double n0[3], r[8];
+  QuadNormal(s->x0, q, n0);
+  unit.normal = n0;
+  for (int k = 0; k < 4; ++k) unit.ref_cos[k] = unit.ref_sin[k] = 0.0;
   const double* x0 = s->x0;
   unit(x0 + 3 * q[0], x0 + 3 * q[1], x0 + 3 * q[2], x0 + 3 * q[3], r);
-  for (int k = 0; k < 4; ++k) f.ref_cos[k] = r[k];
+  AngleFunctor f;
+  f.sw = std::sqrt(s->params->angle_weight) * QuadSize(s->x0, q);
+  f.normal = quad_normal;
+  for (int k = 0; k < 4; ++k) f.ref_cos[k] = r[2 * k], f.ref_sin[k] = r[2 * k + 1];
   return f;
 }
 
@@ -194,6 +228,7 @@ void ComponentTerms(const AvmFitState* s, int c, int include_boundary, AvmFitTer
       int deg = Degree(s, i);
       for (int j = s->nbr_offset[i]; j < s->nbr_offset[i + 1]; ++j)
         for (int d = 0; d < 3; ++d) acc[d] += (x[3 * s->nbr[j] + d] - pi[d]) * smc / deg;
+      for (int d = 0; d < 3; ++d) acc[d] -= smc * s->umbrella_ref[3 * i + d];
       t->v[AVM_TERM_SMOOTHNESS] += Sq(acc, 3);
     } else if (include_boundary) {
       double b[3];
@@ -205,13 +240,15 @@ void ComponentTerms(const AvmFitState* s, int c, int include_boundary, AvmFitTer
   for (size_t k = 0; k < s->comp_quad_count[c]; ++k) {
     const int32_t* q = s->quads + 4 * s->comp_quads[c][k];
     const double *a = x + 3 * q[0], *b = x + 3 * q[1], *cc = x + 3 * q[2], *d = x + 3 * q[3];
-    double r[4];
+    double r[1];
     flat(a, b, cc, d, r);
     t->v[AVM_TERM_FLATNESS] += Sq(r, 1);
     MakeAspect(s, q)(a, b, cc, d, r);
     t->v[AVM_TERM_ASPECT] += Sq(r, 1);
-    MakeAngle(s, q)(a, b, cc, d, r);
-    t->v[AVM_TERM_ANGLE] += Sq(r, 4);
+    double n[3], ra[8];
+    QuadNormal(x, q, n);
+    MakeAngle(s, q, n)(a, b, cc, d, ra);
+    t->v[AVM_TERM_ANGLE] += Sq(ra, 8);
   }
 }
 
@@ -296,6 +333,12 @@ AvmStatus avm_fit_ceres_component(AvmFitState* s, int stage, int c, int rounds, 
     const double sc = std::sqrt(p->chamfer_weight), smc = std::sqrt(p->smoothness_weight);
     const double sb = std::sqrt(p->boundary_weight);
     std::vector<double*> blocks;
+    std::vector<double> quad_normal(3 * s->comp_quad_count[c]);
+    auto update_quad_normals = [&]() {
+      for (size_t k = 0; k < s->comp_quad_count[c]; ++k)
+        QuadNormal(s->x, s->quads + 4 * s->comp_quads[c][k], quad_normal.data() + 3 * k);
+    };
+    update_quad_normals();
     for (size_t k = 0; k < s->comp_node_count[c]; ++k) {
       int32_t i = s->comp_nodes[c][k];
       double* xi = s->x + 3 * i;
@@ -312,7 +355,7 @@ AvmStatus avm_fit_ceres_component(AvmFitState* s, int stage, int c, int rounds, 
         if (p->smoothness_weight > 0 && deg > 0) {
           blocks.assign(1, xi);
           for (int j = s->nbr_offset[i]; j < s->nbr_offset[i + 1]; ++j) blocks.push_back(s->x + 3 * s->nbr[j]);
-          problem.AddResidualBlock(new UmbrellaCost(deg, smc), nullptr, blocks);
+          problem.AddResidualBlock(new UmbrellaCost(deg, smc, s->umbrella_ref + 3 * i), nullptr, blocks);
         }
       } else if (fix_boundary) {
         problem.SetParameterBlockConstant(xi);
@@ -332,8 +375,8 @@ AvmStatus avm_fit_ceres_component(AvmFitState* s, int stage, int c, int rounds, 
                                      new AspectFunctor(MakeAspect(s, q))),
                                  nullptr, a, b, cc, d);
       if (p->angle_weight > 0)
-        problem.AddResidualBlock(new ceres::AutoDiffCostFunction<AngleFunctor, 4, 3, 3, 3, 3>(
-                                     new AngleFunctor(MakeAngle(s, q))),
+        problem.AddResidualBlock(new ceres::AutoDiffCostFunction<AngleFunctor, 8, 3, 3, 3, 3>(
+                                     new AngleFunctor(MakeAngle(s, q, quad_normal.data() + 3 * k))),
                                  nullptr, a, b, cc, d);
     }
     const double f0 = s->fraction_base, f1 = s->fraction_base + s->fraction_span;
@@ -350,6 +393,7 @@ AvmStatus avm_fit_ceres_component(AvmFitState* s, int stage, int c, int rounds, 
     o.callbacks.push_back(&callback);
     for (int r = 0; r < rounds; ++r) {
       avm_fit_update_closest(s, c);
+      update_quad_normals();
       callback.fraction_ = (double)r / rounds;
       ceres::Solver::Summary summary;
       ceres::Solve(o, &problem, &summary);

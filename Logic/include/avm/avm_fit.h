@@ -33,11 +33,18 @@
  *     acceptable: 0 (planar); in mm.
  *   aspect ratio, relative to the template quad (dimensionless)
  *     r_q = sqrt(a_ar) * (s_u - s_v) / (s_u + s_v),  s_u = (|e01| + |e32|) / (|e01|0 + |e32|0),
- *     s_v = (|e12| + |e03|) / (|e12|0 + |e03|0)  (0 = stretched like the template: 0 .. 0.2 good)
- *   corner angle, relative to the template quad
- *     r_qk = sqrt(a_ang) * (cos theta_k - cos theta_k0), theta_k the angle at corner k
- *     (4 residuals / quad; 0 = template angles, which are near 90 degrees)
- * Chamfer residuals are in mm, so weights of the dimensionless terms carry mm^2.
+ *     s_v = (|e12| + |e03|) / (|e12|0 + |e03|0)  (0 = stretched like the template: 0 .. 0.2 good),
+ *     times h_q (below)
+ *   corner angle, relative to the template quad, on the unit circle (a fold is penalised)
+ *     r_qk = sqrt(a_ang) h_q [cos theta_k - cos theta_k0 ; sin theta_k - sin theta_k0],
+ *     theta_k the angle at corner k, sine signed about the quad normal of the round
+ *     (8 residuals / quad; 0 = template angles, which are near 90 degrees)
+ *   h_q = sqrt(template quad area) scales the two dimensionless terms (aspect, angle) so
+ *   that their stiffness per mm of motion is the same in thin and wide cells.
+ *   The umbrella term acts on the displacement from the stage-2 layout:
+ *     r_i = sqrt(a_mc) [(1/|N(i)|) sum_j (v_j - v_i) - U_i], U_i its stage-2 value.
+ * Safeguard: a quad that stage 4 or 5 folds (corner sine < sin 10 deg) gets its interior
+ * nodes back from before that stage.
  *
  * Correspondence rules (stage 1 and 3): each boundary node set is mapped onto its target
  * curve (avm_template_target_curve()) by normalised arc length, piecewise between anchors:
@@ -76,8 +83,9 @@ typedef struct AvmFitParams {
   int32_t boundary_iterations;    /* 4: Ceres LM iterations per round */
   double boundary_weight;         /* 100: a_b, pull of boundary nodes to their polyline partners */
   /* stage 4 */
-  int32_t relax_rounds;           /* 4: closest-point rounds of stage 4 (n3 = rounds x iterations) */
-  int32_t relax_iterations;       /* 4: Ceres LM iterations per round */
+  int32_t relax_rounds;           /* 1: closest-point rounds of stage 4 (n3 = rounds x iterations);
+                                     more rounds folded thin wall rows near the hinges in our tests */
+  int32_t relax_iterations;       /* 2: Ceres LM iterations per round */
   /* loss weights, stages 3 and 4 */
   double chamfer_weight;          /* 1: w_c, point-to-surface term */
   double chamfer_tangential;      /* 0.1: tangential fraction of the chamfer residual */
