@@ -19,3 +19,8 @@ target_link_libraries(test_evaluate_cli PRIVATE PkgConfig::CJSON)
 add_dependencies(test_evaluate_cli avm)
 avm_add_c_test(test_fe)
 avm_add_c_test(test_measure)
+avm_add_c_test(test_io)
+# Writes and reads NIfTI files for Testing/Python/check_nifti_lps.py (nibabel cross-check).
+add_executable(io_nifti_fixture io_nifti_fixture.c)
+target_compile_options(io_nifti_fixture PRIVATE ${AVM_WARNINGS})
+target_link_libraries(io_nifti_fixture PRIVATE avm_logic m)

@@ -1,0 +1,224 @@
+// Triangle surfaces from and to STL, OBJ, PLY, legacy VTK and VTK XML polydata, through
+// VTK's readers and writers (see avm_io.h for the contract).
+#include <cstdio>
+#include <vector>
+
+#include <vtkAlgorithm.h>
+#include <vtkCellArray.h>
+#include <vtkGenericDataObjectReader.h>
+#include <vtkIdList.h>
+#include <vtkNew.h>
+#include <vtkOBJReader.h>
+#include <vtkPLYReader.h>
+#include <vtkPoints.h>
+#include <vtkPolyData.h>
+#include <vtkPolyDataWriter.h>
+#include <vtkSTLReader.h>
+#include <vtkSTLWriter.h>
+#include <vtkTriangleFilter.h>
+#include <vtkXMLPolyDataReader.h>
+#include <vtkXMLPolyDataWriter.h>
+
+#include "avm/avm_io.h"
+#include "vtk_io_util.h"
+
+namespace {
+
+using avm_vtk::VtkMessages;
+
+enum class SurfaceFormat { Stl, Obj, Ply, LegacyVtk, Vtp, Unknown };
+
+SurfaceFormat surface_format(const char* path) {
+  if (avm_path_has_suffix(path, ".stl")) return SurfaceFormat::Stl;
+  if (avm_path_has_suffix(path, ".obj")) return SurfaceFormat::Obj;
+  if (avm_path_has_suffix(path, ".ply")) return SurfaceFormat::Ply;
+  if (avm_path_has_suffix(path, ".vtk")) return SurfaceFormat::LegacyVtk;
+  if (avm_path_has_suffix(path, ".vtp")) return SurfaceFormat::Vtp;
+  return SurfaceFormat::Unknown;
+}
+
+// Runs a polydata reader; returns its output or nullptr when VTK reported an error.
+template <class Reader>
+vtkSmartPointer<vtkPolyData> run_reader(const char* path, VtkMessages& messages) {
+  vtkNew<Reader> reader;
+  messages.watch(reader);
+  reader->SetFileName(path);
+  reader->Update();
+  if (messages.has_error()) return nullptr;
+  return vtkSmartPointer<vtkPolyData>(reader->GetOutput());
+}
+
+// Legacy .vtk files may hold any dataset type; only polydata is a surface.
+AvmStatus read_legacy_polydata(AvmContext* ctx, const char* path, VtkMessages& messages,
+                               vtkSmartPointer<vtkPolyData>& poly) {
+  vtkNew<vtkGenericDataObjectReader> reader;
+  messages.watch(reader);
+  reader->SetFileName(path);
+  reader->Update();
+  if (messages.has_error())
+    return avm_fail(ctx, AVM_ERR_FORMAT, "%s: %s", path, messages.describe("unreadable legacy VTK file").c_str());
+  vtkDataObject* data = reader->GetOutput();
+  poly = vtkPolyData::SafeDownCast(data);
+  if (!poly)
+    return avm_fail(ctx, AVM_ERR_FORMAT, "%s: legacy VTK file holds %s, not polydata (a surface)", path,
+                    data ? data->GetClassName() : "no dataset");
+  return AVM_OK;
+}
+
+AvmStatus read_polydata(AvmContext* ctx, const char* path, SurfaceFormat format, VtkMessages& messages,
+                        vtkSmartPointer<vtkPolyData>& poly) {
+  switch (format) {
+    case SurfaceFormat::Stl: poly = run_reader<vtkSTLReader>(path, messages); break;
+    case SurfaceFormat::Obj: poly = run_reader<vtkOBJReader>(path, messages); break;
+    case SurfaceFormat::Ply: poly = run_reader<vtkPLYReader>(path, messages); break;
+    case SurfaceFormat::Vtp: poly = run_reader<vtkXMLPolyDataReader>(path, messages); break;
+    case SurfaceFormat::LegacyVtk: return read_legacy_polydata(ctx, path, messages, poly);
+    case SurfaceFormat::Unknown: break;
+  }
+  if (!poly)
+    return avm_fail(ctx, AVM_ERR_FORMAT, "%s: %s", path, messages.describe("the file could not be read").c_str());
+  return AVM_OK;
+}
+
+// Polygons and strips become triangles; lines and vertices are dropped (not a surface).
+vtkSmartPointer<vtkPolyData> triangulate(vtkPolyData* poly) {
+  vtkNew<vtkTriangleFilter> filter;
+  filter->SetInputData(poly);
+  filter->PassLinesOff();
+  filter->PassVertsOff();
+  filter->Update();
+  return vtkSmartPointer<vtkPolyData>(filter->GetOutput());
+}
+
+AvmStatus to_surface(AvmContext* ctx, const char* path, vtkPolyData* tri, AvmSurface** out) {
+  const vtkIdType n_points = tri->GetNumberOfPoints();
+  vtkCellArray* polys = tri->GetPolys();
+  const vtkIdType n_tris = polys ? polys->GetNumberOfCells() : 0;
+  if (n_points == 0 || n_tris == 0)
+    return avm_fail(ctx, AVM_ERR_FORMAT, "%s: contains no triangles (%lld points, %lld triangles)", path,
+                    (long long)n_points, (long long)n_tris);
+  AvmLimits lim = avm_context_limits(ctx);
+  if ((uint64_t)n_points > lim.max_mesh_points || (uint64_t)n_tris > lim.max_mesh_cells)
+    return avm_fail(ctx, AVM_ERR_LIMIT,
+                    "%s: %lld points and %lld triangles exceed the limits of %llu points and %llu cells "
+                    "(raise AvmLimits.max_mesh_points / max_mesh_cells)",
+                    path, (long long)n_points, (long long)n_tris, (unsigned long long)lim.max_mesh_points,
+                    (unsigned long long)lim.max_mesh_cells);
+  std::vector<double> xyz(3 * (size_t)n_points);
+  for (vtkIdType i = 0; i < n_points; ++i) tri->GetPoint(i, &xyz[3 * (size_t)i]);
+  std::vector<int32_t> ids;
+  ids.reserve(3 * (size_t)n_tris);
+  vtkNew<vtkIdList> cell;
+  polys->InitTraversal();
+  while (polys->GetNextCell(cell)) {
+    if (cell->GetNumberOfIds() != 3) continue;  // the triangle filter leaves none, but be safe
+    for (int k = 0; k < 3; ++k) ids.push_back((int32_t)cell->GetId(k));
+  }
+  *out = avm_surface_create(ctx, (size_t)n_points, xyz.data(), ids.size() / 3, ids.data());
+  return *out ? AVM_OK : avm_vtk::prefix_with_path(ctx, path);
+}
+
+// VTK 9.1's vtkSTLReader reads a truncated binary STL without complaint (it returns the
+// triangles it found), so its size is checked against its triangle count first. An ASCII
+// STL starts with "solid"; some binary ones do too, but then their size matches exactly.
+AvmStatus check_binary_stl_size(AvmContext* ctx, const char* path) {
+  FILE* f = fopen(path, "rb");
+  if (!f) return avm_fail(ctx, AVM_ERR_IO, "%s: cannot open: %s", path, strerror(errno));
+  unsigned char head[84];
+  size_t got = fread(head, 1, sizeof head, f);
+  fseek(f, 0, SEEK_END);
+  long long size = ftell(f);
+  fclose(f);
+  bool solid = got >= 5 && memcmp(head, "solid", 5) == 0;
+  if (got < sizeof head)
+    return solid ? AVM_OK : avm_fail(ctx, AVM_ERR_FORMAT, "%s: too short (%lld bytes) to be an STL file", path, size);
+  uint32_t count = (uint32_t)head[80] | (uint32_t)head[81] << 8 | (uint32_t)head[82] << 16 | (uint32_t)head[83] << 24;
+  long long expected = 84 + 50 * (long long)count;
+  if (solid && size != expected) return AVM_OK;  // ASCII
+  if (size < expected)
+    return avm_fail(ctx, AVM_ERR_FORMAT, "%s: binary STL of %u triangles needs %lld bytes but has %lld: it is truncated",
+                    path, count, expected, size);
+  return AVM_OK;
+}
+
+AvmStatus read_surface(AvmContext* ctx, const char* path, AvmSurface** out) {
+  SurfaceFormat format = surface_format(path);
+  if (format == SurfaceFormat::Unknown)
+    return avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT,
+                    "%s: unsupported surface format (expected .stl .obj .ply .vtk or .vtp)", path);
+  AvmStatus st = avm_vtk::check_readable_file(ctx, path);
+  if (st != AVM_OK) return st;
+  if (format == SurfaceFormat::Stl && (st = check_binary_stl_size(ctx, path)) != AVM_OK) return st;
+  VtkMessages messages;
+  vtkSmartPointer<vtkPolyData> poly;
+  st = read_polydata(ctx, path, format, messages, poly);
+  if (st != AVM_OK) return st;
+  vtkSmartPointer<vtkPolyData> tri = triangulate(poly);
+  if (messages.has_error())
+    return avm_fail(ctx, AVM_ERR_FORMAT, "%s: %s", path, messages.describe("cannot triangulate").c_str());
+  return to_surface(ctx, path, tri, out);
+}
+
+vtkSmartPointer<vtkPolyData> to_polydata(const AvmSurface* surface) {
+  const size_t n_points = avm_surface_point_count(surface), n_tris = avm_surface_triangle_count(surface);
+  const double* xyz = avm_surface_points(surface);
+  const int32_t* tris = avm_surface_triangles(surface);
+  vtkNew<vtkPoints> points;
+  points->SetDataTypeToDouble();
+  points->SetNumberOfPoints((vtkIdType)n_points);
+  for (size_t i = 0; i < n_points; ++i) points->SetPoint((vtkIdType)i, xyz + 3 * i);
+  vtkNew<vtkCellArray> cells;
+  cells->AllocateExact((vtkIdType)n_tris, (vtkIdType)(3 * n_tris));
+  for (size_t t = 0; t < n_tris; ++t) {
+    vtkIdType ids[3] = {tris[3 * t], tris[3 * t + 1], tris[3 * t + 2]};
+    cells->InsertNextCell(3, ids);
+  }
+  auto poly = vtkSmartPointer<vtkPolyData>::New();
+  poly->SetPoints(points);
+  poly->SetPolys(cells);
+  return poly;
+}
+
+AvmStatus write_surface(AvmContext* ctx, const AvmSurface* surface, const char* path) {
+  if (!surface) return avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT, "%s: NULL surface", path);
+  VtkMessages messages;
+  vtkSmartPointer<vtkPolyData> poly = to_polydata(surface);
+  if (avm_path_has_suffix(path, ".vtp")) {
+    vtkNew<vtkXMLPolyDataWriter> writer;
+    messages.watch(writer);
+    writer->SetInputData(poly);
+    writer->SetDataModeToAppended();
+    writer->EncodeAppendedDataOff();  // raw binary: smaller and faster than base64
+    writer->SetCompressorTypeToZLib();
+    return avm_vtk::write_atomically(ctx, path, writer.Get(), messages);
+  }
+  if (avm_path_has_suffix(path, ".vtk")) {
+    vtkNew<vtkPolyDataWriter> writer;
+    messages.watch(writer);
+    writer->SetInputData(poly);
+    writer->SetFileTypeToBinary();
+    return avm_vtk::write_atomically(ctx, path, writer.Get(), messages);
+  }
+  if (avm_path_has_suffix(path, ".stl")) {
+    vtkNew<vtkSTLWriter> writer;
+    messages.watch(writer);
+    writer->SetInputData(poly);
+    writer->SetFileTypeToBinary();
+    return avm_vtk::write_atomically(ctx, path, writer.Get(), messages);
+  }
+  return avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT, "%s: unsupported output format (expected .vtp .vtk or .stl)", path);
+}
+
+}  // namespace
+
+extern "C" AvmStatus avm_surface_read(AvmContext* ctx, const char* path, AvmSurface** out) {
+  if (!out) return avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT, "surface_read: NULL output pointer");
+  *out = nullptr;
+  if (!path || !*path) return avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT, "surface_read: no path given");
+  return avm_vtk::guarded(ctx, path, [&] { return read_surface(ctx, path, out); });
+}
+
+extern "C" AvmStatus avm_surface_write(AvmContext* ctx, const AvmSurface* surface, const char* path) {
+  if (!path || !*path) return avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT, "surface_write: no path given");
+  return avm_vtk::guarded(ctx, path, [&] { return write_surface(ctx, surface, path); });
+}
