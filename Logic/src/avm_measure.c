@@ -295,8 +295,13 @@ AvmStatus avm_measure_valve(AvmContext* ctx, const AvmQuadMesh* mesh, double con
   Contour ann = {0}, stj = {0};
   st = level_contour(ctx, mesh, wall, &f, 0.0, ring);
   if (st == AVM_OK) st = analyse_contour(ctx, &f, ring, wall->nu, &ann);
-  if (st == AVM_OK) st = level_contour(ctx, mesh, wall, &f, hc, ring);
-  if (st == AVM_OK) st = analyse_contour(ctx, &f, ring, wall->nu, &stj);
+  Frame fc = {{0}, {0}, {0}, {0}}; /* the commissure plane through C01 C12 C20 */
+  if (st == AVM_OK) st = make_frame(ctx, x, c, h, &fc);
+  if (st == AVM_OK) {
+    for (int d = 0; d < 3; ++d) fc.n[d] = -fc.n[d]; /* make_frame pointed it at the hinges */
+    st = level_contour(ctx, mesh, wall, &fc, 0.0, ring);
+  }
+  if (st == AVM_OK) st = analyse_contour(ctx, &fc, ring, wall->nu, &stj);
   free(ring);
   if (st != AVM_OK) return st;
   m->annulus_min_diameter = ann.dmin;
@@ -306,19 +311,26 @@ AvmStatus avm_measure_valve(AvmContext* ctx, const AvmQuadMesh* mesh, double con
   m->annulus_perimeter = ann.perimeter;
   m->annulus_perimeter_diameter = ann.perimeter / AVM_PI;
   m->stj_diameter = 2.0 * sqrt(stj.area / AVM_PI);
-  double rmax = 0;
-  for (int32_t v = 0; v < wall->nu * wall->nv; ++v) {
-    const double* p = x + 3 * (size_t)(wall->first_node + v);
-    double hh = height(&f, p);
-    if (hh < 0 || hh > hc) continue;
-    double d[3];
-    sub3(p, ann.centroid, d);
-    double along = dot3(d, f.n);
-    for (int e = 0; e < 3; ++e) d[e] -= along * f.n[e];
-    double r = sqrt(dot3(d, d));
-    rmax = r > rmax ? r : rmax;
+  /* Sinus k spans wall columns k*m .. (k+1)*m (commissure C20 at column 0, C01 at m, C12 at 2m). */
+  const int32_t msin = wall->nu / 3;
+  m->sinus_diameter = 0;
+  for (int k = 0; k < 3; ++k) {
+    double rmax = 0;
+    for (int32_t j = 0; j < wall->nv; ++j)
+      for (int32_t i = k * msin; i <= (k + 1) * msin; ++i) {
+        const double* p = x + 3 * (size_t)(wall->first_node + j * wall->nu + i % wall->nu);
+        double hh = height(&f, p);
+        if (hh < 0 || hh > hc) continue;
+        double d[3];
+        sub3(p, ann.centroid, d);
+        double along = dot3(d, f.n);
+        for (int e = 0; e < 3; ++e) d[e] -= along * f.n[e];
+        double r = sqrt(dot3(d, d));
+        rmax = r > rmax ? r : rmax;
+      }
+    m->sinus_diameters[k] = 2.0 * rmax;
+    m->sinus_diameter += 2.0 * rmax / 3.0;
   }
-  m->sinus_diameter = 2.0 * rmax;
   /* Leaflet k runs from commissure k-1,k (C20, C01, C12) to commissure k,k+1 (C01, C12, C20). */
   for (int k = 0; k < 3; ++k) {
     const AvmComponentGrid* g = lg[k];
@@ -340,7 +352,7 @@ size_t avm_measure_format_table(const AvmValveMeasures* m, char* buf, size_t cap
                    "measure                          value (mm)\n"
                    "annulus diameter min / max       %7.2f / %7.2f\n"
                    "annulus diameter area / perim.   %7.2f / %7.2f   (area %.1f mm^2, perimeter %.2f mm)\n"
-                   "sinus diameter                   %7.2f\n"
+                   "sinus diameter (mean)            %7.2f   (sinus 0/1/2: %.2f %.2f %.2f)\n"
                    "STJ diameter (commissure level)  %7.2f\n"
                    "                                 C01     C12     C20\n"
                    "commissure height             %7.2f %7.2f %7.2f\n"
@@ -351,7 +363,7 @@ size_t avm_measure_format_table(const AvmValveMeasures* m, char* buf, size_t cap
                    "effective height              %7.2f %7.2f %7.2f\n"
                    "coaptation height             %7.2f %7.2f %7.2f   (contact <= %.2f mm; valve %s)\n",
                    m->annulus_min_diameter, m->annulus_max_diameter, m->annulus_area_diameter,
-                   m->annulus_perimeter_diameter, m->annulus_area, m->annulus_perimeter, m->sinus_diameter,
+                   m->annulus_perimeter_diameter, m->annulus_area, m->annulus_perimeter, m->sinus_diameter, m->sinus_diameters[0], m->sinus_diameters[1], m->sinus_diameters[2],
                    m->stj_diameter, m->commissure_height[0], m->commissure_height[1], m->commissure_height[2],
                    m->intercommissural_distance[0], m->intercommissural_distance[1], m->intercommissural_distance[2],
                    m->geometric_height[0], m->geometric_height[1], m->geometric_height[2], m->free_edge_length[0],

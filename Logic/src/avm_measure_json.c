@@ -23,6 +23,7 @@ AvmStatus avm_measure_write_json(AvmContext* ctx, const AvmValveMeasures* m, con
   cJSON_AddNumberToObject(root, "annulus_perimeter", m->annulus_perimeter);
   cJSON_AddNumberToObject(root, "annulus_perimeter_diameter", m->annulus_perimeter_diameter);
   cJSON_AddNumberToObject(root, "sinus_diameter", m->sinus_diameter);
+  add_triple(root, "sinus_diameters", m->sinus_diameters);
   cJSON_AddNumberToObject(root, "stj_diameter", m->stj_diameter);
   add_triple(root, "commissure_height", m->commissure_height);
   cJSON_AddStringToObject(root, "commissure_order", "C01 C12 C20");

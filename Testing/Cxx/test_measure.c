@@ -9,6 +9,7 @@
 #include <unistd.h>
 
 #include "avm/avm_measure.h"
+#include "avm/avm_synth.h"
 #include "avm/avm_template.h"
 #include "avm/avm_valve_shape.h"
 #include "avm_test.h"
@@ -149,7 +150,93 @@ static void test_json_and_errors(void) {
   avm_context_destroy(ctx);
 }
 
+/* Area-derived diameter of the exact wall section by the plane through the hinges (the
+ * measure's annulus definition), from the shape model: 3600 angles, bisection in z. */
+static double hinge_plane_annulus_truth(const AvmValveShape* s) {
+  double h[3][3], u[3], v[3], n[3];
+  for (int k = 0; k < 3; ++k) avm_valve_hinge_point(s, k, h[k]);
+  for (int d = 0; d < 3; ++d) {
+    u[d] = h[1][d] - h[0][d];
+    v[d] = h[2][d] - h[0][d];
+  }
+  n[0] = u[1] * v[2] - u[2] * v[1];
+  n[1] = u[2] * v[0] - u[0] * v[2];
+  n[2] = u[0] * v[1] - u[1] * v[0];
+  const int N = 3600;
+  double area2 = 0, prev[3] = {0, 0, 0}, first[3] = {0, 0, 0};
+  for (int i = 0; i <= N; ++i) {
+    double phi = 2 * PI * (i % N) / N, lo = -s->lvot_length, hi = s->commissure_height, p[3];
+    for (int it = 0; it < 80; ++it) {
+      double mid = 0.5 * (lo + hi);
+      avm_valve_wall_point(s, phi, mid, p);
+      double g = (p[0] - h[0][0]) * n[0] + (p[1] - h[0][1]) * n[1] + (p[2] - h[0][2]) * n[2];
+      if ((g > 0) == (n[2] > 0)) hi = mid; else lo = mid;
+    }
+    avm_valve_wall_point(s, phi, 0.5 * (lo + hi), p);
+    if (i == 0) memcpy(first, p, sizeof p);
+    if (i > 0) { /* vector area of the fan from first: |sum (a x b)| / 2 projected on n */
+      double a[3] = {prev[0] - first[0], prev[1] - first[1], prev[2] - first[2]};
+      double b[3] = {p[0] - first[0], p[1] - first[1], p[2] - first[2]};
+      double c[3] = {a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]};
+      area2 += (c[0] * n[0] + c[1] * n[1] + c[2] * n[2]) / sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
+    }
+    memcpy(prev, p, sizeof p);
+  }
+  return 2 * sqrt(fabs(0.5 * area2) / PI);
+}
+
+/* Synthetic cohort cases (avm_synth: random shape, hinge asymmetry, pose in LPS): the template
+ * generated from each case's shape and posed like the case, measured, against the case's
+ * truth.json measures (avm_synth_measures). Tolerances: lengths and heights 0.25 mm; sinus and
+ * STJ diameters 0.3 mm. The cohort's annulus_diameter_mm is taken at z = 0 of the valve frame,
+ * ours at the plane through the hinges (tilted when the hinge offsets differ), so the annulus
+ * is checked (0.3 mm) against the exact hinge-plane section of the shape instead, and its
+ * difference from truth.json is only reported. */
+static void test_synthetic_truth(void) {
+  AvmContext* ctx = avm_context_create();
+  double worst[6] = {0};
+  const int n_cases = 6;
+  for (int i = 0; i < n_cases; ++i) {
+    AvmSynthCase c;
+    avm_synth_sample_case(2026, i, &c);
+    AvmSynthMeasures t;
+    avm_synth_measures(&c, &t);
+    AvmQuadMesh* mesh = NULL;
+    AVM_CHECK_STATUS(avm_template_generate(ctx, NULL, &c.shape, &mesh), AVM_OK);
+    if (!mesh) continue;
+    size_t n = avm_quadmesh_point_count(mesh);
+    double* x = (double*)malloc(3 * n * sizeof(double));
+    for (size_t p = 0; p < n; ++p) avm_synth_valve_to_lps(&c, avm_quadmesh_points(mesh) + 3 * p, x + 3 * p);
+    AVM_CHECK_STATUS(avm_quadmesh_set_points(ctx, mesh, x), AVM_OK);
+    free(x);
+    AvmValveMeasures m;
+    AVM_CHECK_STATUS(avm_measure_valve(ctx, mesh, 0, &m), AVM_OK);
+    double ann_truth = hinge_plane_annulus_truth(&c.shape);
+    printf("case %d: annulus (area) %.3f, hinge-plane truth %.3f, truth.json (z = 0) %.3f\n", i, m.annulus_area_diameter,
+           ann_truth, t.annulus_diameter_mm);
+    double e[6] = {fabs(m.annulus_area_diameter - ann_truth), fabs(m.sinus_diameter - t.sinus_diameter_mm),
+                   fabs(m.stj_diameter - t.stj_diameter_mm), 0, 0, 0};
+    for (int k = 0; k < 3; ++k) {
+      e[3] = fmax(e[3], fabs(m.commissure_height[k] - t.commissure_height_mm[k]));
+      e[4] = fmax(e[4], fmax(fabs(m.geometric_height[k] - t.geometric_height_mm[k]),
+                             fabs(m.free_edge_length[k] - t.free_edge_length_mm[k])));
+      e[5] = fmax(e[5], fabs(m.effective_height[k] - t.effective_height_mm[k]));
+    }
+    for (int q = 0; q < 6; ++q) worst[q] = fmax(worst[q], e[q]);
+    AVM_CHECK_MSG(e[0] <= 0.3 && e[1] <= 0.3 && e[2] <= 0.3, "case %d diameters: errors %.3f %.3f %.3f", i, e[0], e[1],
+                  e[2]);
+    AVM_CHECK_MSG(e[3] <= 1e-6 && e[4] <= 0.25 && e[5] <= 1e-6, "case %d heights/lengths: errors %.3g %.3g %.3g", i, e[3],
+                  e[4], e[5]);
+    avm_quadmesh_destroy(mesh);
+  }
+  printf("synthetic cases 0..%d vs truth, worst |error| mm: annulus (area-derived, vs hinge-plane section) %.3f, sinus %.3f, STJ %.3f, "
+         "commissure height %.2g, geometric height / free edge %.3f, effective height %.2g\n",
+         n_cases - 1, worst[0], worst[1], worst[2], worst[3], worst[4], worst[5]);
+  avm_context_destroy(ctx);
+}
+
 int main(void) {
+  test_synthetic_truth();
   AvmValveShape s;
   avm_valve_shape_default(&s);
   check_against_shape("default shape (closed)", &s, 0);

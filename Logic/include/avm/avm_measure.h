@@ -12,9 +12,10 @@
  *   perimeter L, area A (in-plane shoelace), D_perimeter = L / pi, D_area = 2 sqrt(A / pi);
  *   D_min / D_max: over every contour vertex p, the chord through the contour centroid c along
  *   (p - c), |p - c| + distance from c to the opposite crossing of the contour; min and max.
- * Sinus diameter: 2 x the largest distance of a wall node between the hinge plane and the
- *   mean commissure height from the axis (the shape model's sinus diameter; mid-sinus).
- * STJ diameter: D_area of the level contour at the mean commissure height.
+ * Sinus diameters: per sinus k (wall columns between its two commissures), 2 x the largest
+ *   distance from the axis of a wall node between the hinge plane and the mean commissure
+ *   height (the shape model's sinus diameter, at mid-sinus); sinus_diameter is their mean.
+ * STJ diameter: D_area of the wall's contour in the commissure plane (through C01 C12 C20).
  * Commissure heights: (C - P).n for C01, C12, C20.
  * Intercommissural distances: |C01 - C12|, |C12 - C20|, |C20 - C01|.
  * Geometric height of leaflet k: length of the polyline of its middle column, from the hinge
@@ -42,7 +43,8 @@ typedef struct AvmValveMeasures {
   double annulus_min_diameter, annulus_max_diameter;    /* mm */
   double annulus_area, annulus_area_diameter;           /* mm^2, mm */
   double annulus_perimeter, annulus_perimeter_diameter; /* mm */
-  double sinus_diameter;                                /* mm */
+  double sinus_diameter;                                /* mm, mean of the three sinuses */
+  double sinus_diameters[3];                            /* mm per sinus (leaflet) 0, 1, 2 */
   double stj_diameter;                                  /* mm, area-derived at commissure level */
   double commissure_height[3];                          /* mm: C01, C12, C20 */
   double intercommissural_distance[3];                  /* mm: C01-C12, C12-C20, C20-C01 */
