@@ -66,6 +66,11 @@ int avm_cli_mkdirs(const char* path);
 struct AvmQuadMesh;
 int avm_print_quality_summary(AvmContext* ctx, const struct AvmQuadMesh* mesh, FILE* out);
 
+/* The demo's FE and measurement steps for a (fitted) mesh: writes out_dir/valve_shell.inp,
+ * valve_shell.vtu, valve_solid.inp, valve_solid.vtu (2 hex layers) and measurements.json,
+ * and appends what it wrote plus the measurement table to summary; 0, or -1 (failure in ctx). */
+int avm_demo_fe_and_measure(AvmContext* ctx, const struct AvmQuadMesh* mesh, const char* out_dir, FILE* summary);
+
 /* Directory of the shipped resources (Resources/ in the source tree, set at build time,
  * overridable with the AVM_RESOURCES environment variable). */
 const char* avm_cli_resources_dir(void);
