@@ -9,6 +9,7 @@ set(AVM_LOGIC_C_SOURCES
   src/avm_template.c
   src/avm_synth.c
   src/avm_synth_ct.c
+  src/avm_synth_surface.c
   src/avm_bvh.c src/avm_evaluate.c src/avm_evaluate_quality.c src/avm_evaluate_json.c
   src/avm_fe_mesh.c src/avm_fe_normals.c src/avm_fe_inp.c src/avm_fe_feb.c src/avm_measure.c src/avm_measure_json.c
 )
@@ -17,6 +18,7 @@ set(AVM_LOGIC_CXX_SOURCES
   src/vtk_quadmesh_io.cxx
   src/vtk_volume_io.cxx
   src/vtk_mesh_quality.cxx
+  src/vtk_triangulate.cxx
   src/vtk_fe_io.cxx
 )
 add_library(avm_logic SHARED ${AVM_LOGIC_C_SOURCES} ${AVM_LOGIC_CXX_SOURCES})

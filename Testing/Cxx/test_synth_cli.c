@@ -1,0 +1,80 @@
+/* avm synth through the built binary: exit codes (0 done, 1 failure with a message, 2 usage),
+ * --help, and the folders it writes. */
+#define _POSIX_C_SOURCE 200809L
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+
+#include "avm_test.h"
+
+static char g_dir[] = "/tmp/avm_test_synth_cli_XXXXXX";
+
+/* Run "avm ARGS" in the temporary folder; stdout/stderr into out.txt/err.txt; the exit code. */
+static int avm(const char* args) {
+  char cmd[4096];
+  snprintf(cmd, sizeof cmd, "cd '%s' && '%s' %s >out.txt 2>err.txt", g_dir, AVM_BINARY, args);
+  int st = system(cmd);
+  return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+}
+
+static char* slurp(const char* name) {
+  static char buf[1 << 16];
+  char path[4096];
+  snprintf(path, sizeof path, "%s/%s", g_dir, name);
+  FILE* f = fopen(path, "rb");
+  if (!f) return NULL;
+  size_t n = fread(buf, 1, sizeof buf - 1, f);
+  fclose(f);
+  buf[n] = '\0';
+  return buf;
+}
+
+static int exists(const char* name) {
+  char path[4096];
+  struct stat sb;
+  snprintf(path, sizeof path, "%s/%s", g_dir, name);
+  return stat(path, &sb) == 0;
+}
+
+int main(void) {
+  if (!mkdtemp(g_dir)) return 1;
+  /* Usage errors: exit 2 with a message. */
+  AVM_CHECK(avm("synth") == 2);
+  AVM_CHECK_CONTAINS(slurp("err.txt"), "--out");
+  AVM_CHECK(avm("synth --out x --count 0") == 2);
+  AVM_CHECK_CONTAINS(slurp("err.txt"), "--count");
+  AVM_CHECK(avm("synth --out x --count many") == 2);
+  AVM_CHECK(avm("synth --out x --noise -1") == 2);
+  AVM_CHECK(avm("synth --out x --triangles 10") == 2);
+  AVM_CHECK(avm("synth --out x --seed") == 2);
+  AVM_CHECK(avm("synth --out x --frobnicate") == 2);
+  AVM_CHECK_CONTAINS(slurp("err.txt"), "frobnicate");
+  AVM_CHECK(avm("synth --out x stray") == 2);
+  AVM_CHECK(avm("synth --out x --count 3 --case 3") == 2);
+  AVM_CHECK(!exists("x"));
+  AVM_CHECK(avm("synth --help") == 0);
+  AVM_CHECK_CONTAINS(slurp("out.txt"), "--no-ct");
+
+  /* An output directory that cannot be created: exit 1, the message names it. */
+  char cmd[4200];
+  snprintf(cmd, sizeof cmd, "touch '%s/plain'", g_dir);
+  AVM_CHECK(system(cmd) == 0);
+  AVM_CHECK(avm("synth --out plain/cohort --count 1 --no-ct --triangles 4000") == 1);
+  AVM_CHECK_CONTAINS(slurp("err.txt"), "plain");
+  AVM_CHECK_CONTAINS(slurp("err.txt"), "avm synth: error:");
+
+  /* A small cohort and one case regenerated alone. */
+  AVM_CHECK(avm("synth --out c --count 2 --seed 3 --no-ct --triangles 4000") == 0);
+  AVM_CHECK(exists("c/case_0000/truth.json") && exists("c/case_0001/wall.vtp") && exists("c/cohort.json") &&
+            exists("c/manifest.csv") && !exists("c/case_0000/ct.nii.gz"));
+  AVM_CHECK(avm("synth --out d --count 2 --seed 3 --no-ct --triangles 4000 --case 1") == 0);
+  AVM_CHECK(exists("d/case_0001/truth.json") && !exists("d/case_0000") && !exists("d/cohort.json"));
+  snprintf(cmd, sizeof cmd, "cmp -s '%s/c/case_0001/truth.json' '%s/d/case_0001/truth.json'", g_dir, g_dir);
+  AVM_CHECK(system(cmd) == 0);
+
+  snprintf(cmd, sizeof cmd, "rm -rf '%s'", g_dir);
+  if (avm_test_failures == 0 && system(cmd) != 0) fprintf(stderr, "could not remove %s\n", g_dir);
+  return AVM_TEST_EXIT_CODE();
+}
