@@ -110,6 +110,35 @@ static void dilate(const AvmQuadMesh* mesh, unsigned char* mark, unsigned char* 
   memcpy(mark, scratch, n_points);
 }
 
+/* Surface quads folded in themselves: a corner whose cross product (next - corner) x
+ * (previous - corner) points against the quad's vector area. No offset can repair them. */
+static size_t folded_surface_quads(const AvmQuadMesh* mesh) {
+  const double* x = avm_quadmesh_points(mesh);
+  const int32_t* q = avm_quadmesh_quads(mesh);
+  size_t folded = 0, n_quads = avm_quadmesh_quad_count(mesh);
+  for (size_t c = 0; c < n_quads; ++c) {
+    const int32_t* v = q + 4 * c;
+    double d1[3], d2[3];
+    for (int d = 0; d < 3; ++d) {
+      d1[d] = x[3 * v[2] + d] - x[3 * v[0] + d];
+      d2[d] = x[3 * v[3] + d] - x[3 * v[1] + d];
+    }
+    double a[3] = {d1[1] * d2[2] - d1[2] * d2[1], d1[2] * d2[0] - d1[0] * d2[2], d1[0] * d2[1] - d1[1] * d2[0]};
+    for (int k = 0; k < 4; ++k) {
+      const double* o = x + 3 * v[k];
+      const double* nx = x + 3 * v[(k + 1) % 4];
+      const double* pv = x + 3 * v[(k + 3) % 4];
+      double e1[3] = {nx[0] - o[0], nx[1] - o[1], nx[2] - o[2]}, e2[3] = {pv[0] - o[0], pv[1] - o[1], pv[2] - o[2]};
+      double cr[3] = {e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2], e1[0] * e2[1] - e1[1] * e2[0]};
+      if (cr[0] * a[0] + cr[1] * a[1] + cr[2] * a[2] <= 0) {
+        ++folded;
+        break;
+      }
+    }
+  }
+  return folded;
+}
+
 AvmStatus avm_fe_offset_normals(AvmContext* ctx, AvmFeMesh* fe, const AvmQuadMesh* mesh, double* normals,
                                 void (*build)(AvmFeMesh*, const AvmQuadMesh*, const double*), int* relax_passes) {
   const size_t n = fe->surface_nodes;
@@ -137,6 +166,12 @@ AvmStatus avm_fe_offset_normals(AvmContext* ctx, AvmFeMesh* fe, const AvmQuadMes
   free(scratch);
   free(mark);
   if (relax_passes) *relax_passes = pass;
+  size_t self_folded = folds ? folded_surface_quads(mesh) : 0;
+  if (self_folded)
+    return avm_fail(ctx, AVM_ERR_NUMERIC,
+                    "fe: %zu surface quads are folded in themselves (quad scaled Jacobian <= 0), so %zu cells give "
+                    "inverted hexahedra; repair the surface mesh (e.g. refit) before a solid export",
+                    self_folded, folds);
   if (folds)
     return avm_fail(ctx, AVM_ERR_NUMERIC,
                     "fe: %zu surface cells still give folded hexahedra after %d normal relaxation passes "
