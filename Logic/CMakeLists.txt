@@ -10,6 +10,7 @@ set(AVM_LOGIC_C_SOURCES
   src/avm_synth.c
   src/avm_synth_ct.c
   src/avm_synth_surface.c
+  src/avm_fit.c src/avm_fit_params.c src/avm_fit_targets.c src/avm_fit_curves.c
   src/avm_bvh.c src/avm_evaluate.c src/avm_evaluate_quality.c src/avm_evaluate_json.c
   src/avm_fe_mesh.c src/avm_fe_normals.c src/avm_fe_inp.c src/avm_fe_feb.c src/avm_measure.c src/avm_measure_json.c
 )
@@ -20,6 +21,7 @@ set(AVM_LOGIC_CXX_SOURCES
   src/vtk_mesh_quality.cxx
   src/vtk_triangulate.cxx
   src/vtk_fe_io.cxx
+  src/ceres_fit_bridge.cxx
 )
 add_library(avm_logic SHARED ${AVM_LOGIC_C_SOURCES} ${AVM_LOGIC_CXX_SOURCES})
 target_include_directories(avm_logic PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)

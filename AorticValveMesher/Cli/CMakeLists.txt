@@ -3,6 +3,7 @@ add_executable(avm
   avm_main.c
   avm_cli_util.c
   cmd_template.c
+  cmd_fit.c
   cmd_synth.c
   cmd_demo.c
   cmd_info.c

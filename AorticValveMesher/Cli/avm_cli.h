@@ -10,6 +10,7 @@
 typedef int (*AvmCommandFn)(int argc, char** argv);
 
 int avm_cmd_template(int argc, char** argv);
+int avm_cmd_fit(int argc, char** argv);
 int avm_cmd_synth(int argc, char** argv);
 int avm_cmd_demo(int argc, char** argv);
 int avm_cmd_info(int argc, char** argv);

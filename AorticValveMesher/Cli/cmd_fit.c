@@ -1,0 +1,187 @@
+/* avm fit: fit the quad template onto one case (Algorithm 1), write the fitted mesh, a
+ * JSON-lines progress log and a progress bar. */
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+#include "avm/avm_fit.h"
+#include "avm/avm_io.h"
+#include "avm/avm_markups.h"
+#include "avm/avm_template.h"
+#include "avm_cli.h"
+
+static const char* const kFitOptions[] = {"case=", "template=", "out=", "log=", "wall=", "leaflet0=", "leaflet1=",
+                                          "leaflet2=", "curves-dir=", "landmarks=", "quiet", "help", NULL};
+
+static void print_help(void) {
+  printf(
+      "usage: avm fit --case DIR --out mesh.vtp [options]\n\n"
+      "Fits the structured quad template onto a patient's four surfaces, boundary curves and\n"
+      "(optional) landmarks with the five stages of Algorithm 1 (affine, smoothing,\n"
+      "boundary-constrained optimisation, interior relaxation, projection).\n\n"
+      "  --case DIR        case folder: wall.vtp leaflet{0,1,2}.vtp, <curve>.mrk.json for\n"
+      "                    wall_inflow wall_outflow leaflet{k}_attachment leaflet{k}_free_edge,\n"
+      "                    landmarks.mrk.json (optional)\n"
+      "  --template FILE   quad template (default Resources/Templates/avm_template_default.vtp)\n"
+      "  --out FILE        fitted mesh (.vtp/.vtk/.vtu), arrays kept\n"
+      "  --log FILE        JSON lines: stage, iteration, cost terms, elapsed seconds\n"
+      "  --wall F --leaflet0 F --leaflet1 F --leaflet2 F   surfaces instead of (or over) the case's\n"
+      "  --curves-dir D    folder of the eight curve files instead of the case's\n"
+      "  --landmarks F     landmarks file instead of the case's\n"
+      "  --quiet           no progress bar\n");
+}
+
+typedef struct FitRun {
+  FILE* log;
+  AvmProgressBar bar;
+  int show_bar;
+  double started, last_bar;
+} FitRun;
+
+static int on_progress(void* user, const AvmFitProgress* p) {
+  FitRun* r = (FitRun*)user;
+  double now = avm_cli_now();
+  if (r->log)
+    fprintf(r->log,
+            "{\"stage\":%d,\"stage_name\":\"%s\",\"iteration\":%d,\"stage_iteration\":%d,\"component\":%d,"
+            "\"fraction\":%.4f,\"cost_total\":%.9g,\"cost_chamfer\":%.9g,\"cost_smoothness\":%.9g,"
+            "\"cost_flatness\":%.9g,\"cost_aspect\":%.9g,\"cost_angle\":%.9g,\"cost_boundary\":%.9g,"
+            "\"mean_distance\":%.9g,\"elapsed\":%.4f}\n",
+            p->stage, p->stage_name, p->iteration, p->stage_iteration, p->component, p->fraction, p->cost_total,
+            p->cost_chamfer, p->cost_smoothness, p->cost_flatness, p->cost_aspect, p->cost_angle, p->cost_boundary,
+            p->mean_distance, now - r->started);
+  if (r->show_bar && now - r->last_bar > 0.1) {
+    char detail[96];
+    snprintf(detail, sizeof detail, "stage %d %s", p->stage, p->stage_name);
+    avm_progress_update(&r->bar, p->fraction, detail);
+    r->last_bar = now;
+  }
+  return 0;
+}
+
+static AvmStatus replace_surface(AvmContext* ctx, AvmFitTargets* t, int c, const char* path) {
+  if (!path) return AVM_OK;
+  AvmSurface* s = NULL;
+  AvmStatus st = avm_surface_read(ctx, path, &s);
+  if (st != AVM_OK) return st;
+  avm_surface_destroy(t->surfaces[c]);
+  t->surfaces[c] = s;
+  return AVM_OK;
+}
+
+static AvmStatus load_targets(AvmContext* ctx, int argc, char** argv, AvmFitTargets** out) {
+  const char* case_dir = avm_cli_option(argc, argv, "case", NULL);
+  AvmFitTargets* t = NULL;
+  AvmStatus st = AVM_OK;
+  if (case_dir) {
+    st = avm_fit_load_case(ctx, case_dir, &t);
+    if (st != AVM_OK) return st;
+  } else {
+    t = avm_fit_targets_create(ctx);
+    if (!t) return AVM_ERR_NO_MEMORY;
+    snprintf(t->source, sizeof t->source, "command line");
+  }
+  static const char* const surface_options[AVM_COMPONENT_COUNT] = {"wall", "leaflet0", "leaflet1", "leaflet2"};
+  for (int c = 0; c < AVM_COMPONENT_COUNT && st == AVM_OK; ++c)
+    st = replace_surface(ctx, t, c, avm_cli_option(argc, argv, surface_options[c], NULL));
+  const char* curves = avm_cli_option(argc, argv, "curves-dir", NULL);
+  for (int i = 0; curves && i < AVM_FIT_CURVE_COUNT && st == AVM_OK; ++i) {
+    char path[4096];
+    snprintf(path, sizeof path, "%s/%s.mrk.json", curves, avm_fit_curve_name(i));
+    AvmPolyline* p = NULL;
+    if (access(path, R_OK) != 0)
+      st = avm_fail(ctx, AVM_ERR_IO, "%s: missing target curve %s", path, avm_fit_curve_name(i));
+    else if ((st = avm_markups_read_curve(ctx, path, &p)) == AVM_OK) {
+      avm_polyline_destroy(t->curves[i]);
+      t->curves[i] = p;
+    }
+  }
+  const char* lm = avm_cli_option(argc, argv, "landmarks", NULL);
+  if (lm && st == AVM_OK) {
+    AvmLandmarks* l = NULL;
+    st = avm_markups_read_landmarks(ctx, lm, &l);
+    if (st == AVM_OK) st = avm_landmarks_require_valve_labels(ctx, lm, l, 1);
+    if (st == AVM_OK) {
+      avm_landmarks_destroy(t->landmarks);
+      t->landmarks = l;
+    } else {
+      avm_landmarks_destroy(l);
+    }
+  }
+  if (st != AVM_OK) {
+    avm_fit_targets_destroy(t);
+    return st;
+  }
+  *out = t;
+  return AVM_OK;
+}
+
+int avm_cmd_fit(int argc, char** argv) {
+  if (avm_cli_flag(argc, argv, "help")) {
+    print_help();
+    return AVM_EXIT_OK;
+  }
+  if (!avm_cli_check_options("fit", argc, argv, kFitOptions)) return AVM_EXIT_USAGE;
+  const char* out = avm_cli_option(argc, argv, "out", NULL);
+  if (!out) return avm_cli_usage_error("fit", "--out FILE is required (see avm fit --help)");
+  if (!avm_cli_option(argc, argv, "case", NULL) &&
+      !(avm_cli_option(argc, argv, "wall", NULL) && avm_cli_option(argc, argv, "curves-dir", NULL)))
+    return avm_cli_usage_error("fit", "give --case DIR, or --wall/--leaflet0..2 and --curves-dir");
+  char template_path[4096];
+  const char* templ_opt = avm_cli_option(argc, argv, "template", NULL);
+  if (templ_opt)
+    snprintf(template_path, sizeof template_path, "%s", templ_opt);
+  else
+    snprintf(template_path, sizeof template_path, "%s/Templates/avm_template_default.vtp", avm_cli_resources_dir());
+  const char* log_path = avm_cli_option(argc, argv, "log", NULL);
+
+  AvmContext* ctx = avm_context_create();
+  AvmQuadMesh* templ = NULL;
+  AvmFitTargets* targets = NULL;
+  AvmQuadMesh* fitted = NULL;
+  FitRun run;
+  memset(&run, 0, sizeof run);
+  char log_temp[4200] = "";
+  int code = AVM_EXIT_FAILURE;
+  AvmStatus st;
+  if (!templ_opt && access(template_path, R_OK) != 0) /* shipped file absent: the same template, generated */
+    st = avm_template_generate(ctx, NULL, NULL, &templ);
+  else
+    st = avm_quadmesh_read(ctx, template_path, &templ);
+  if (st == AVM_OK) st = load_targets(ctx, argc, argv, &targets);
+  if (st == AVM_OK && log_path) {
+    snprintf(log_temp, sizeof log_temp, "%s.partial-%ld", log_path, (long)getpid());
+    run.log = fopen(log_temp, "w");
+    if (!run.log) st = avm_fail(ctx, AVM_ERR_IO, "%s: cannot write the progress log", log_path);
+  }
+  if (st == AVM_OK) {
+    run.show_bar = !avm_cli_flag(argc, argv, "quiet");
+    run.started = avm_cli_now();
+    if (run.show_bar) avm_progress_begin(&run.bar, "fit");
+    st = avm_fit_run(ctx, templ, targets, NULL, on_progress, &run, &fitted);
+    if (run.show_bar) avm_progress_end(&run.bar, st == AVM_OK ? "done" : "failed");
+  }
+  if (st == AVM_OK) st = avm_quadmesh_write(ctx, fitted, out);
+  if (run.log) {
+    int bad = fclose(run.log) != 0;
+    if (st == AVM_OK && bad) st = avm_fail(ctx, AVM_ERR_IO, "%s: cannot write the progress log", log_path);
+    if (st == AVM_OK && rename(log_temp, log_path) != 0)
+      st = avm_fail(ctx, AVM_ERR_IO, "%s: cannot write the progress log", log_path);
+    if (st != AVM_OK) {
+      remove(log_temp);
+      if (fitted) remove(out); /* no partial result: mesh and log go together */
+    }
+  }
+  if (st == AVM_OK) {
+    printf("fitted %zu nodes in %.2f s -> %s\n", avm_quadmesh_point_count(fitted), avm_cli_now() - run.started, out);
+    code = AVM_EXIT_OK;
+  } else {
+    code = avm_cli_report("fit", ctx);
+  }
+  avm_quadmesh_destroy(fitted);
+  avm_fit_targets_destroy(targets);
+  avm_quadmesh_destroy(templ);
+  avm_context_destroy(ctx);
+  return code;
+}

@@ -1,0 +1,232 @@
+/* Template fitting (avm_fit.h): known analytic targets, robustness to curve direction,
+ * point count and missing landmarks, clear errors for contradictory input, cancellation
+ * and progress. Targets are small (about 12k triangles) to keep the test fast. */
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+
+#include "avm/avm_fit.h"
+#include "avm/avm_quality.h"
+#include "avm/avm_template.h"
+#include "avm_bvh.h"
+#include "avm_internal.h"
+#include "avm_test.h"
+#include "fit_test_targets.h"
+
+static AvmQuadMesh* g_template;
+
+static AvmFitTargets* make_targets(AvmContext* ctx, int reverse_mask, int curve_points, int landmarks) {
+  FitTargetSpec sp;
+  ftt_spec_default(&sp);
+  sp.triangles = 12000;
+  sp.reverse_mask = reverse_mask;
+  sp.curve_points = curve_points;
+  sp.with_landmarks = landmarks;
+  return ftt_make(ctx, &sp);
+}
+
+typedef struct ProgressLog {
+  int calls, last_iteration, increasing, stages_seen[6], cancel_at;
+} ProgressLog;
+
+static int on_progress(void* user, const AvmFitProgress* p) {
+  ProgressLog* log = (ProgressLog*)user;
+  if (log->calls > 0 && p->iteration <= log->last_iteration) log->increasing = 0;
+  log->last_iteration = p->iteration;
+  if (p->stage >= 1 && p->stage <= 5) log->stages_seen[p->stage] = 1;
+  ++log->calls;
+  return log->cancel_at > 0 && log->calls >= log->cancel_at;
+}
+
+static double point_segment_distance(const double* q, const double* a, const double* b) {
+  double ab[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]}, aq[3] = {q[0] - a[0], q[1] - a[1], q[2] - a[2]};
+  double l2 = ab[0] * ab[0] + ab[1] * ab[1] + ab[2] * ab[2];
+  double f = l2 > 0 ? (ab[0] * aq[0] + ab[1] * aq[1] + ab[2] * aq[2]) / l2 : 0;
+  f = f < 0 ? 0 : f > 1 ? 1 : f;
+  double d[3] = {a[0] + f * ab[0] - q[0], a[1] + f * ab[1] - q[1], a[2] + f * ab[2] - q[2]};
+  return sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+}
+
+static double polyline_distance(const AvmPolyline* c, const double* q) {
+  double best = INFINITY;
+  size_t n = c->n_points;
+  for (size_t i = 0; i + 1 < n + (c->closed ? 1 : 0); ++i) {
+    double d = point_segment_distance(q, c->points + 3 * i, c->points + 3 * ((i + 1) % n));
+    if (d < best) best = d;
+  }
+  return best;
+}
+
+/* Fitted mesh checks: interior nodes on their surfaces, boundary nodes on their polylines,
+ * landmarks near the given ones, no inverted element. */
+static void check_fitted(AvmContext* ctx, const AvmQuadMesh* mesh, const AvmFitTargets* t, const AvmLandmarks* truth) {
+  const double* x = avm_quadmesh_points(mesh);
+  const size_t n = avm_quadmesh_point_count(mesh);
+  int* on_curve = (int*)calloc(n, sizeof(int));
+  double worst_curve = 0;
+  for (size_t k = 0; k < avm_quadmesh_node_set_count(mesh); ++k) {
+    size_t count;
+    const int32_t* ids;
+    const char* name = avm_quadmesh_node_set(mesh, k, &count, &ids);
+    const char* curve = avm_template_target_curve(name);
+    if (!curve) continue;
+    const AvmPolyline* c = t->curves[avm_fit_curve_index(curve)];
+    for (size_t i = 0; i < count; ++i) {
+      on_curve[ids[i]] = 1;
+      double d = polyline_distance(c, x + 3 * ids[i]);
+      if (d > worst_curve) worst_curve = d;
+    }
+  }
+  AVM_CHECK_MSG(worst_curve < 1e-6, "boundary node %.3g mm from its polyline", worst_curve);
+  const int32_t* comp = avm_quadmesh_components(mesh);
+  const int32_t* quads = avm_quadmesh_quads(mesh);
+  int32_t* node_comp = (int32_t*)calloc(n, sizeof(int32_t));
+  for (size_t q = 0; q < avm_quadmesh_quad_count(mesh); ++q)
+    for (int k = 0; k < 4; ++k) node_comp[quads[4 * q + k]] = comp[q];
+  double worst_surface = 0;
+  for (int c = 0; c < AVM_COMPONENT_COUNT; ++c) {
+    const AvmSurface* s = t->surfaces[c];
+    AvmBvh* bvh = avm_bvh_build(ctx, s->points, s->n_points, s->triangles, s->n_triangles);
+    for (size_t i = 0; i < n; ++i)
+      if (node_comp[i] == c && !on_curve[i]) {
+        double d = avm_bvh_closest(bvh, x + 3 * i, NULL, NULL);
+        if (d > worst_surface) worst_surface = d;
+      }
+    avm_bvh_destroy(bvh);
+  }
+  AVM_CHECK_MSG(worst_surface < 0.01, "interior node %.3g mm from its surface", worst_surface);
+  if (truth)
+    for (int k = 0; k < AVM_VALVE_LANDMARK_COUNT; ++k) {
+      double want[3];
+      int32_t node = avm_quadmesh_find_landmark(mesh, avm_valve_landmark_label(k));
+      AVM_CHECK(node >= 0);
+      if (node < 0 || !avm_landmarks_find(truth, avm_valve_landmark_label(k), want)) continue;
+      const double* got = x + 3 * node;
+      double d = sqrt((got[0] - want[0]) * (got[0] - want[0]) + (got[1] - want[1]) * (got[1] - want[1]) +
+                      (got[2] - want[2]) * (got[2] - want[2]));
+      AVM_CHECK_MSG(d < 0.5, "landmark %s %.3g mm from the given one", avm_valve_landmark_label(k), d);
+    }
+  size_t nq = avm_quadmesh_quad_count(mesh);
+  double* sj = (double*)malloc(nq * sizeof(double));
+  AVM_CHECK_STATUS(avm_quad_quality(ctx, mesh, AVM_QUAD_SCALED_JACOBIAN, sj), AVM_OK);
+  AvmStats st = avm_stats(sj, nq);
+  AVM_CHECK_MSG(st.min > 0, "scaled Jacobian min %.3f", st.min);
+  AVM_CHECK_STATUS(avm_quad_quality(ctx, mesh, AVM_QUAD_MIN_ANGLE, sj), AVM_OK);
+  AVM_CHECK_MSG(avm_fraction_at_least(sj, nq, 30.0) >= 0.99, "%.4f of quads with min angle >= 30",
+                avm_fraction_at_least(sj, nq, 30.0));
+  AVM_CHECK(avm_quadmesh_node_set_count(mesh) == avm_quadmesh_node_set_count(g_template));
+  AVM_CHECK(avm_quadmesh_landmark_count(mesh) == avm_quadmesh_landmark_count(g_template));
+  AVM_CHECK(avm_quadmesh_grid_count(mesh) == avm_quadmesh_grid_count(g_template));
+  free(sj);
+  free(on_curve);
+  free(node_comp);
+}
+
+static double max_node_difference(const AvmQuadMesh* a, const AvmQuadMesh* b) {
+  double worst = 0;
+  const double *x = avm_quadmesh_points(a), *y = avm_quadmesh_points(b);
+  for (size_t i = 0; i < avm_quadmesh_point_count(a); ++i) {
+    double d = sqrt((x[3 * i] - y[3 * i]) * (x[3 * i] - y[3 * i]) + (x[3 * i + 1] - y[3 * i + 1]) * (x[3 * i + 1] - y[3 * i + 1]) +
+                    (x[3 * i + 2] - y[3 * i + 2]) * (x[3 * i + 2] - y[3 * i + 2]));
+    if (d > worst) worst = d;
+  }
+  return worst;
+}
+
+int main(void) {
+  AvmContext* ctx = avm_context_create();
+  AVM_CHECK_STATUS(avm_template_generate(ctx, NULL, NULL, &g_template), AVM_OK);
+
+  /* 1. Known analytic target, curves in their drawn direction, progress. */
+  AvmFitTargets* base = make_targets(ctx, 0, 0, 1);
+  AVM_CHECK(base != NULL);
+  ProgressLog log = {0, -1, 1, {0}, 0};
+  AvmQuadMesh* fit_base = NULL;
+  AVM_CHECK_STATUS(avm_fit_run(ctx, g_template, base, NULL, on_progress, &log, &fit_base), AVM_OK);
+  AVM_CHECK(fit_base != NULL);
+  if (fit_base) check_fitted(ctx, fit_base, base, base->landmarks);
+  AVM_CHECK(log.increasing);
+  AVM_CHECK(log.calls > 20);
+  for (int s = 1; s <= 5; ++s) AVM_CHECK_MSG(log.stages_seen[s], "no progress from stage %d", s);
+
+  /* 2. Every curve reversed, and curves resampled to other point counts: same result. */
+  AvmFitTargets* reversed = make_targets(ctx, 0xff, 0, 1);
+  AvmQuadMesh* fit_rev = NULL;
+  AVM_CHECK_STATUS(avm_fit_run(ctx, g_template, reversed, NULL, NULL, NULL, &fit_rev), AVM_OK);
+  if (fit_base && fit_rev) AVM_CHECK_MSG(max_node_difference(fit_base, fit_rev) < 0.05, "reversed curves move nodes %.3g mm",
+                                         max_node_difference(fit_base, fit_rev));
+  AvmFitTargets* dense = make_targets(ctx, 0, 400, 1);
+  AvmQuadMesh* fit_dense = NULL;
+  AVM_CHECK_STATUS(avm_fit_run(ctx, g_template, dense, NULL, NULL, NULL, &fit_dense), AVM_OK);
+  if (fit_dense) check_fitted(ctx, fit_dense, dense, dense->landmarks);
+  if (fit_base && fit_dense) AVM_CHECK_MSG(max_node_difference(fit_base, fit_dense) < 0.3, "resampled curves move nodes %.3g mm",
+                                           max_node_difference(fit_base, fit_dense));
+
+  /* 3. Missing landmarks: anchors derived from the curves. */
+  AvmFitTargets* bare = make_targets(ctx, -1, 0, 0);
+  AvmQuadMesh* fit_bare = NULL;
+  AVM_CHECK_STATUS(avm_fit_run(ctx, g_template, bare, NULL, NULL, NULL, &fit_bare), AVM_OK);
+  if (fit_bare) {
+    check_fitted(ctx, fit_bare, bare, base->landmarks); /* base's landmarks are the truth */
+    AVM_CHECK_MSG(max_node_difference(fit_base, fit_bare) < 1.0, "no landmarks moves nodes %.3g mm",
+                  max_node_difference(fit_base, fit_bare));
+  }
+
+  /* 4. Contradictory input: a curve far from its surface, a missing component. */
+  AvmFitTargets* far = make_targets(ctx, 0, 0, 1);
+  AvmPolyline* fe = far->curves[AVM_FIT_CURVE_FREE_EDGE0 + 1];
+  for (size_t i = 0; i < fe->n_points; ++i) fe->points[3 * i + 0] += 6.0;
+  AvmQuadMesh* none = NULL;
+  AVM_CHECK_STATUS(avm_fit_run(ctx, g_template, far, NULL, NULL, NULL, &none), AVM_ERR_FORMAT);
+  AVM_CHECK_CONTAINS(avm_context_message(ctx), "leaflet1_free_edge");
+  AVM_CHECK_CONTAINS(avm_context_message(ctx), "mm");
+  AVM_CHECK(none == NULL);
+  avm_surface_destroy(far->surfaces[AVM_COMPONENT_LEAFLET2]);
+  far->surfaces[AVM_COMPONENT_LEAFLET2] = NULL;
+  AVM_CHECK_STATUS(avm_fit_run(ctx, g_template, far, NULL, NULL, NULL, &none), AVM_ERR_INVALID_ARGUMENT);
+  AVM_CHECK_CONTAINS(avm_context_message(ctx), "leaflet2");
+  AVM_CHECK(none == NULL);
+  /* A degenerate curve. */
+  AvmFitTargets* degenerate = make_targets(ctx, 0, 0, 1);
+  AvmPolyline* att = degenerate->curves[AVM_FIT_CURVE_ATTACHMENT0];
+  for (size_t i = 1; i < att->n_points; ++i)
+    for (int d = 0; d < 3; ++d) att->points[3 * i + d] = att->points[d];
+  AVM_CHECK_STATUS(avm_fit_run(ctx, g_template, degenerate, NULL, NULL, NULL, &none), AVM_ERR_FORMAT);
+  AVM_CHECK_CONTAINS(avm_context_message(ctx), "leaflet0_attachment");
+  AVM_CHECK_CONTAINS(avm_context_message(ctx), "degenerate");
+
+  /* 5. Cancellation from the callback in stage 3: AVM_ERR_CANCELLED and a usable mesh. */
+  ProgressLog cancel = {0, -1, 1, {0}, 25};
+  AvmQuadMesh* fit_cancel = NULL;
+  AVM_CHECK_STATUS(avm_fit_run(ctx, g_template, base, NULL, on_progress, &cancel, &fit_cancel), AVM_ERR_CANCELLED);
+  AVM_CHECK(fit_cancel != NULL);
+  AVM_CHECK(cancel.calls == 25);
+  if (fit_cancel) {
+    int finite = 1;
+    for (size_t i = 0; i < 3 * avm_quadmesh_point_count(fit_cancel); ++i) finite &= isfinite(avm_quadmesh_points(fit_cancel)[i]) != 0;
+    AVM_CHECK(finite);
+    AVM_CHECK(avm_quadmesh_point_count(fit_cancel) == avm_quadmesh_point_count(g_template));
+  }
+
+  /* 6. Parameters are validated. */
+  AvmFitParams bad;
+  avm_fit_params_default(&bad);
+  bad.smoothness_weight = -1;
+  AVM_CHECK_STATUS(avm_fit_run(ctx, g_template, base, &bad, NULL, NULL, &none), AVM_ERR_INVALID_ARGUMENT);
+  AVM_CHECK_CONTAINS(avm_context_message(ctx), "smoothness_weight");
+
+  avm_quadmesh_destroy(fit_base);
+  avm_quadmesh_destroy(fit_rev);
+  avm_quadmesh_destroy(fit_dense);
+  avm_quadmesh_destroy(fit_bare);
+  avm_quadmesh_destroy(fit_cancel);
+  avm_fit_targets_destroy(base);
+  avm_fit_targets_destroy(reversed);
+  avm_fit_targets_destroy(dense);
+  avm_fit_targets_destroy(bare);
+  avm_fit_targets_destroy(far);
+  avm_fit_targets_destroy(degenerate);
+  avm_quadmesh_destroy(g_template);
+  avm_context_destroy(ctx);
+  return AVM_TEST_EXIT_CODE();
+}
