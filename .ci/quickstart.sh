@@ -2,7 +2,7 @@
 # One-command setup on a fresh Debian 12 machine (as root): install the Debian packages,
 # build, then either run the demo or the whole test suite.
 #   bash .ci/quickstart.sh demo [DIR]   -> builds and runs `avm demo --out DIR` (default avm-demo)
-#   bash .ci/quickstart.sh test         -> builds and runs ctest
+#   bash .ci/quickstart.sh test         -> builds and runs ctest, then again under ASan + UBSan
 set -euo pipefail
 mode=${1:-}
 here=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
@@ -29,19 +29,24 @@ install_packages() {
   fi
 }
 
-build() {
-  echo "== configuring and building (build/)"
-  cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release
-  cmake --build build -j2
+build() {  # build DIR [cmake options...]
+  local dir=$1; shift
+  echo "== configuring and building ($dir/)"
+  cmake -S . -B "$dir" -G Ninja "$@"
+  cmake --build "$dir" -j2
 }
 
 install_packages
-build
+build build -DCMAKE_BUILD_TYPE=Release
 if [ "$mode" = demo ]; then
   out=${2:-avm-demo}
   echo "== running: build/bin/avm demo --out $out"
   build/bin/avm demo --out "$out"
 else
-  echo "== running the test suite"
+  echo "== running the test suite (release build)"
   ctest --test-dir build --output-on-failure -j2
+  # The same suite again under AddressSanitizer + UndefinedBehaviorSanitizer.
+  build build-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DAVM_SANITIZE=ON
+  echo "== running the test suite (ASan + UBSan build)"
+  ctest --test-dir build-asan --output-on-failure -j2
 fi
