@@ -233,23 +233,40 @@ static void wall_tables(Component* c) {
   c->perimeter = 2 * AVM_SYNTH_PI * c->mean_radius;
 }
 
-static void jacobian_table(Component* c) {
+/* Area element |X_u x X_v| at the grid nodes, by differences of the grid points themselves (one
+ * shape evaluation per node; the table only steers the sampling density). Leaflet corners
+ * (s = 0, 1) have zero area element. */
+static int jacobian_table(Component* c) {
+  double* X = (double*)malloc(sizeof(double) * 3 * GRID_U * GRID_V);
+  if (!X) return 0;
+  for (int j = 0; j < GRID_V; ++j)
+    for (int i = 0; i < GRID_U; ++i) comp_point(c, grid_u(c, i), grid_v(c, j), X + 3 * (j * GRID_U + i));
+  double du = (c->u1 - c->u0) / (GRID_U - 1), dv = (c->v1 - c->v0) / (GRID_V - 1);
+  int periodic = c->leaflet < 0;
   c->jac_max = 0;
   c->area = 0;
-  double du = (c->u1 - c->u0) / (GRID_U - 1), dv = (c->v1 - c->v0) / (GRID_V - 1);
   for (int j = 0; j < GRID_V; ++j)
     for (int i = 0; i < GRID_U; ++i) {
-      double u = grid_u(c, i), v = grid_v(c, j), tu[3], tv[3], n[3];
-      if (c->leaflet >= 0) u = clampd(u, 1e-3, 1 - 1e-3); /* the corners are 0/0 */
-      comp_tangents(c, u, v, tu, tv);
+      /* the wall's u = 0 and u = 2 pi columns are the same points: wrap past them */
+      int i0 = i > 0 ? i - 1 : (periodic ? GRID_U - 2 : 0), i1 = i < GRID_U - 1 ? i + 1 : (periodic ? 1 : GRID_U - 1);
+      int j0 = j > 0 ? j - 1 : 0, j1 = j < GRID_V - 1 ? j + 1 : GRID_V - 1;
+      double su = periodic ? 2.0 * du : (i1 - i0) * du, sv = (j1 - j0) * dv;
+      const double *pu0 = X + 3 * (j * GRID_U + i0), *pu1 = X + 3 * (j * GRID_U + i1);
+      const double *pv0 = X + 3 * (j0 * GRID_U + i), *pv1 = X + 3 * (j1 * GRID_U + i);
+      double tu[3], tv[3], n[3];
+      for (int d = 0; d < 3; ++d) {
+        tu[d] = (pu1[d] - pu0[d]) / su;
+        tv[d] = (pv1[d] - pv0[d]) / sv;
+      }
       cross3(tu, tv, n);
-      double J = norm3(n);
-      if (c->leaflet >= 0 && (i == 0 || i == GRID_U - 1)) J = 0.0;
+      double J = (c->leaflet >= 0 && (i == 0 || i == GRID_U - 1)) ? 0.0 : norm3(n);
       c->jac[j * GRID_U + i] = J;
       c->jac_max = fmax(c->jac_max, J);
       double w = (i == 0 || i == GRID_U - 1 ? 0.5 : 1.0) * (j == 0 || j == GRID_V - 1 ? 0.5 : 1.0);
       c->area += w * J * du * dv;
     }
+  free(X);
+  return 1;
 }
 
 /* Rescale the density field to [-1, 1] and the noise field to mean 0, SD 1 (area-weighted). */
@@ -302,7 +319,10 @@ static Component* component_create(const AvmSynthCase* cs, int id, AvmRng* rng) 
     c->v1 = 1;
     leaflet_tables(c);
   }
-  jacobian_table(c);
+  if (!jacobian_table(c)) {
+    free(c);
+    return NULL;
+  }
   c->log_half_factor = 0.5 * log(cs->density_factor[id]);
   int wall = c->leaflet < 0;
   field_draw(&c->density, rng, wall, 2, wall ? 25.0 : 20.0, wall ? 60.0 : 50.0);
@@ -584,6 +604,124 @@ static AvmStatus triangulate_wall(AvmContext* ctx, const Component* c, const Sam
   return AVM_OK;
 }
 
+/* ================================================================== 3D edge flips */
+
+/* The flat map stretches lengths by up to ~1.5 (a leaflet's attachment line is about twice as
+ * long as its free edge), so its Delaunay triangles are skewed on the surface. Flipping every
+ * interior edge whose two opposite 3D angles sum to more than pi makes the mesh Delaunay in 3D
+ * (Lawson's algorithm on the surface); a flip is only done when the quad is strictly convex in
+ * the flat domain, so the flat triangulation and hence the surface never folds. */
+typedef struct HalfEdge {
+  int32_t lo, hi, tri;
+  int slot;
+} HalfEdge;
+
+static int half_edge_cmp(const void* x, const void* y) {
+  const HalfEdge *a = (const HalfEdge*)x, *b = (const HalfEdge*)y;
+  if (a->lo != b->lo) return a->lo < b->lo ? -1 : 1;
+  if (a->hi != b->hi) return a->hi < b->hi ? -1 : 1;
+  return a->tri < b->tri ? -1 : (a->tri > b->tri);
+}
+
+/* nbr[3t + k] = the triangle across edge k (T[k] -> T[k+1]) of triangle t, or -1. */
+static int build_adjacency(const int32_t* tris, size_t nt, int32_t* nbr) {
+  HalfEdge* he = (HalfEdge*)malloc(sizeof(HalfEdge) * 3 * nt);
+  if (!he) return 0;
+  for (size_t t = 0; t < nt; ++t)
+    for (int k = 0; k < 3; ++k) {
+      int32_t a = tris[3 * t + k], b = tris[3 * t + (k + 1) % 3];
+      he[3 * t + k] = (HalfEdge){a < b ? a : b, a < b ? b : a, (int32_t)t, k};
+      nbr[3 * t + k] = -1;
+    }
+  qsort(he, 3 * nt, sizeof *he, half_edge_cmp);
+  for (size_t i = 0; i + 1 < 3 * nt; ++i) {
+    if (he[i].lo != he[i + 1].lo || he[i].hi != he[i + 1].hi) continue;
+    if (i + 2 < 3 * nt && he[i + 2].lo == he[i].lo && he[i + 2].hi == he[i].hi) continue; /* non-manifold: leave it */
+    nbr[3 * he[i].tri + he[i].slot] = he[i + 1].tri;
+    nbr[3 * he[i + 1].tri + he[i + 1].slot] = he[i].tri;
+    ++i;
+  }
+  free(he);
+  return 1;
+}
+
+static double angle_at(const double* p, const double* a, const double* b) {
+  double u[3] = {a[0] - p[0], a[1] - p[1], a[2] - p[2]}, v[3] = {b[0] - p[0], b[1] - p[1], b[2] - p[2]}, c[3];
+  cross3(u, v, c);
+  return atan2(norm3(c), u[0] * v[0] + u[1] * v[1] + u[2] * v[2]);
+}
+
+/* Flat position of vertex i unwrapped next to the reference x (the wall is periodic). */
+static void flat_near(const SampleList* pts, int32_t i, double ref_x, double period, double out[2]) {
+  out[0] = pts->a[i].x;
+  out[1] = pts->a[i].y;
+  if (period > 0) out[0] -= period * floor((out[0] - ref_x) / period + 0.5);
+}
+
+/* In triangle t, the slot whose edge runs from vertex a to vertex b, or -1. */
+static int edge_slot(const int32_t* tris, int32_t t, int32_t a, int32_t b) {
+  for (int k = 0; k < 3; ++k)
+    if (tris[3 * t + k] == a && tris[3 * t + (k + 1) % 3] == b) return k;
+  return -1;
+}
+
+static void set_neighbour(const int32_t* tris, int32_t* nbr, int32_t t, int32_t a, int32_t b, int32_t value) {
+  if (t < 0) return;
+  int k = edge_slot(tris, t, a, b);
+  if (k >= 0) nbr[3 * t + k] = value;
+}
+
+/* Flip edge k1 of t1 (a -> b, opposite c) shared with t2 (b -> a, opposite d) when the 3D
+ * Delaunay test fails and the flat quad a d b c is strictly convex. Returns 1 when flipped. */
+static int try_flip(const double* P, const SampleList* pts, double period, int32_t* tris, int32_t* nbr, int32_t t1, int k1) {
+  int32_t t2 = nbr[3 * t1 + k1];
+  if (t2 < 0) return 0;
+  int32_t* T1 = tris + 3 * t1;
+  int32_t* T2 = tris + 3 * t2;
+  int32_t a = T1[k1], b = T1[(k1 + 1) % 3], c = T1[(k1 + 2) % 3];
+  int k2 = edge_slot(tris, t2, b, a);
+  if (k2 < 0) return 0; /* not consistently oriented: leave it */
+  int32_t d = T2[(k2 + 2) % 3];
+  if (c == d) return 0;
+  if (angle_at(P + 3 * c, P + 3 * a, P + 3 * b) + angle_at(P + 3 * d, P + 3 * a, P + 3 * b) <= AVM_SYNTH_PI + 1e-9) return 0;
+  double fa[2], fb[2], fc[2], fd[2];
+  flat_near(pts, a, pts->a[a].x, period, fa);
+  flat_near(pts, b, fa[0], period, fb);
+  flat_near(pts, c, fa[0], period, fc);
+  flat_near(pts, d, fa[0], period, fd);
+  double scale = (fb[0] - fa[0]) * (fb[0] - fa[0]) + (fb[1] - fa[1]) * (fb[1] - fa[1]);
+  if (signed_area2(fa, fd, fc) <= 1e-6 * scale || signed_area2(fd, fb, fc) <= 1e-6 * scale) return 0;
+  int32_t n_bc = nbr[3 * t1 + (k1 + 1) % 3], n_ca = nbr[3 * t1 + (k1 + 2) % 3];
+  int32_t n_ad = nbr[3 * t2 + (k2 + 1) % 3], n_db = nbr[3 * t2 + (k2 + 2) % 3];
+  /* new t1 = (a, d, c), new t2 = (d, b, c) */
+  T1[0] = a, T1[1] = d, T1[2] = c;
+  T2[0] = d, T2[1] = b, T2[2] = c;
+  nbr[3 * t1] = n_ad, nbr[3 * t1 + 1] = t2, nbr[3 * t1 + 2] = n_ca;
+  nbr[3 * t2] = n_db, nbr[3 * t2 + 1] = n_bc, nbr[3 * t2 + 2] = t1;
+  set_neighbour(tris, nbr, n_ad, d, a, t1); /* n_ad held edge d -> a, it pointed to t2 */
+  set_neighbour(tris, nbr, n_bc, c, b, t2); /* n_bc held edge c -> b, it pointed to t1 */
+  return 1;
+}
+
+/* Lawson flips over all interior edges until none applies (at most 30 sweeps); 0 when out of
+ * memory (the mesh is then left as it was). */
+static int flip_to_3d_delaunay(const double* P, const SampleList* pts, double period, int32_t* tris, size_t nt) {
+  int32_t* nbr = (int32_t*)malloc(sizeof(int32_t) * 3 * nt);
+  if (!nbr || !build_adjacency(tris, nt, nbr)) {
+    free(nbr);
+    return 0;
+  }
+  for (int sweep = 0; sweep < 30; ++sweep) {
+    int flips = 0;
+    for (size_t t = 0; t < nt; ++t)
+      for (int k = 0; k < 3; ++k)
+        if (nbr[3 * t + k] > (int32_t)t) flips += try_flip(P, pts, period, tris, nbr, (int32_t)t, k);
+    if (flips == 0) break;
+  }
+  free(nbr);
+  return 1;
+}
+
 /* ================================================================== one surface */
 
 /* Surface point of (u, v) with the smooth noise (no white jitter), in the valve frame. */
@@ -594,28 +732,46 @@ static void noisy_point(const Component* c, double sigma_smooth, double u, doubl
   for (int k = 0; k < 3; ++k) p[k] += d * n[k];
 }
 
-/* Compact the used points, add noise, map to LPS and make the surface. */
+/* Area-weighted vertex normals of the clean mesh (oriented like X_u x X_v, as the triangles
+ * are); cheaper than differentiating the shape at every vertex. */
+static void vertex_normals(const double* P, size_t np, const int32_t* tris, size_t nt, double* N) {
+  memset(N, 0, sizeof(double) * 3 * np);
+  for (size_t t = 0; t < nt; ++t) {
+    const double *a = P + 3 * tris[3 * t], *b = P + 3 * tris[3 * t + 1], *c = P + 3 * tris[3 * t + 2];
+    double u[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]}, v[3] = {c[0] - a[0], c[1] - a[1], c[2] - a[2]}, n[3];
+    cross3(u, v, n);
+    for (int k = 0; k < 3; ++k)
+      for (int d = 0; d < 3; ++d) N[3 * tris[3 * t + k] + d] += n[d];
+  }
+  for (size_t i = 0; i < np; ++i) {
+    double len = norm3(N + 3 * i);
+    for (int d = 0; d < 3; ++d) N[3 * i + d] = len > 0 ? N[3 * i + d] / len : (d == 2);
+  }
+}
+
+/* Compact the used points, add the noise (smooth field + white, along the normal), map to LPS
+ * and make the surface. clean holds the noise-free valve-frame points. */
 static AvmSurface* finish_surface(AvmContext* ctx, const Component* c, const AvmSynthCase* cs, double sigma, AvmRng* rng,
-                                  const SampleList* pts, int32_t* tris, size_t n_tris) {
-  int32_t* remap = (int32_t*)malloc(sizeof(int32_t) * (pts->n ? pts->n : 1));
-  double* xyz = (double*)malloc(sizeof(double) * 3 * (pts->n ? pts->n : 1));
+                                  const SampleList* pts, const double* clean, int32_t* tris, size_t n_tris) {
+  size_t np = pts->n ? pts->n : 1;
+  int32_t* remap = (int32_t*)malloc(sizeof(int32_t) * np);
+  double* xyz = (double*)malloc(sizeof(double) * 3 * np);
+  double* normals = (double*)malloc(sizeof(double) * 3 * np);
   AvmSurface* s = NULL;
-  if (!remap || !xyz) {
+  if (!remap || !xyz || !normals) {
     avm_fail(ctx, AVM_ERR_NO_MEMORY, "synth: out of memory");
     goto done;
   }
+  vertex_normals(clean, pts->n, tris, n_tris, normals);
   for (size_t i = 0; i < pts->n; ++i) remap[i] = -1;
   for (size_t t = 0; t < 3 * n_tris; ++t) remap[tris[t]] = 0;
   int32_t used = 0;
   for (size_t i = 0; i < pts->n; ++i) {
     if (remap[i] < 0) continue;
     remap[i] = used;
-    double p[3], n[3], lps[3];
-    noisy_point(c, 0.8 * sigma, pts->a[i].u, pts->a[i].v, p, n);
-    double white = 0.6 * sigma * avm_rng_normal(rng);
-    for (int k = 0; k < 3; ++k) p[k] += white * n[k];
-    avm_synth_valve_to_lps(cs, p, lps);
-    memcpy(xyz + 3 * used, lps, sizeof lps);
+    double d = 0.8 * sigma * comp_noise(c, pts->a[i].u, pts->a[i].v) + 0.6 * sigma * avm_rng_normal(rng), p[3];
+    for (int k = 0; k < 3; ++k) p[k] = clean[3 * i + k] + d * normals[3 * i + k];
+    avm_synth_valve_to_lps(cs, p, xyz + 3 * used);
     ++used;
   }
   for (size_t t = 0; t < 3 * n_tris; ++t) tris[t] = remap[tris[t]];
@@ -623,6 +779,7 @@ static AvmSurface* finish_surface(AvmContext* ctx, const Component* c, const Avm
 done:
   free(remap);
   free(xyz);
+  free(normals);
   return s;
 }
 
@@ -631,6 +788,7 @@ static AvmSurface* make_surface(AvmContext* ctx, const Component* c, const AvmSy
                                 AvmRng* rng) {
   SampleList pts = {0, 0, NULL};
   int32_t* tris = NULL;
+  double* clean = NULL;
   size_t n_tris = 0;
   AvmSurface* s = NULL;
   /* A disc has T = 2V - B - 2 triangles, a tube T = 2V - B; V ~ T/2 sets the density first. */
@@ -662,10 +820,21 @@ static AvmSurface* make_surface(AvmContext* ctx, const Component* c, const AvmSy
     avm_fail(ctx, AVM_ERR_INTERNAL, "synth: %s triangulation is empty", avm_component_name(c->id));
     goto done;
   }
-  s = finish_surface(ctx, c, cs, sigma, rng, &pts, tris, n_tris);
+  clean = (double*)malloc(sizeof(double) * 3 * pts.n);
+  if (!clean) {
+    avm_fail(ctx, AVM_ERR_NO_MEMORY, "synth: out of memory");
+    goto done;
+  }
+  for (size_t i = 0; i < pts.n; ++i) comp_point(c, pts.a[i].u, pts.a[i].v, clean + 3 * i);
+  if (!flip_to_3d_delaunay(clean, &pts, c->leaflet < 0 ? c->perimeter : 0.0, tris, n_tris)) {
+    avm_fail(ctx, AVM_ERR_NO_MEMORY, "synth: out of memory");
+    goto done;
+  }
+  s = finish_surface(ctx, c, cs, sigma, rng, &pts, clean, tris, n_tris);
 done:
   free(pts.a);
   free(tris);
+  free(clean);
   return s;
 }
 
@@ -746,14 +915,25 @@ const char* avm_synth_curve_name(int index) {
   return index >= 0 && index < AVM_SYNTH_CURVE_COUNT ? names[index] : NULL;
 }
 
-/* An annotator's click: on the smooth-noised surface, moved 0.1 mm (SD) within its tangent plane. */
+/* An annotator's click on the boundary line v = const of a component: on the smooth-noised
+ * surface, moved 0.1 mm (SD) along the line and by |0.1 mm (SD)| across it towards the inside
+ * (inward = +1 towards larger v, -1 towards smaller v), so it never leaves the open surface.
+ * At a line's end (a leaflet corner) forward = +1 / -1 keeps the move along the line towards
+ * larger / smaller u as well; 0 moves either way. */
 static void annotated_point(const AvmSynthCase* cs, const Component* c, double sigma, AvmRng* rng, double u, double v,
-                            double lps[3]) {
-  double p[3], n[3], j[3];
+                            int inward, int forward, double lps[3]) {
+  double p[3], n[3], tu[3], tv[3];
   noisy_point(c, 0.8 * sigma, u, v, p, n);
-  for (int k = 0; k < 3; ++k) j[k] = 0.1 * avm_rng_normal(rng);
-  double jn = j[0] * n[0] + j[1] * n[1] + j[2] * n[2];
-  for (int k = 0; k < 3; ++k) p[k] += j[k] - jn * n[k];
+  comp_tangents(c, u, v, tu, tv);
+  double lu = norm3(tu);
+  for (int k = 0; k < 3; ++k) tu[k] = lu > 0 ? tu[k] / lu : 0.0;
+  double along = tv[0] * tu[0] + tv[1] * tu[1] + tv[2] * tu[2];
+  for (int k = 0; k < 3; ++k) tv[k] -= along * tu[k];
+  double lv = norm3(tv);
+  for (int k = 0; k < 3; ++k) tv[k] = lv > 0 ? tv[k] / lv : 0.0;
+  double ju = 0.1 * avm_rng_normal(rng), jv = inward * fabs(0.1 * avm_rng_normal(rng));
+  if (forward) ju = forward * fabs(ju);
+  for (int k = 0; k < 3; ++k) p[k] += ju * tu[k] + jv * tv[k];
   avm_synth_valve_to_lps(cs, p, lps);
 }
 
@@ -787,7 +967,7 @@ static AvmPolyline* leaflet_curve(AvmContext* ctx, const AvmSynthCase* cs, const
     double span = len[seg + 1] - len[seg];
     double s = (seg + (span > 0 ? clampd((target - len[seg]) / span, 0, 1) : 0)) / M;
     int slot = *reversed ? n - 1 - i : i;
-    annotated_point(cs, c, sigma, rng, s, v_fixed, xyz + 3 * slot);
+    annotated_point(cs, c, sigma, rng, s, v_fixed, v_fixed > 0.5 ? -1 : 1, i == 0 ? 1 : (i == n - 1 ? -1 : 0), xyz + 3 * slot);
   }
   AvmPolyline* line = avm_polyline_create(ctx, name, (size_t)n, xyz, 0);
   free(xyz);
@@ -807,7 +987,7 @@ static AvmPolyline* rim_curve(AvmContext* ctx, const AvmSynthCase* cs, const Com
   }
   for (int i = 0; i < n; ++i) {
     double phi = start + dir * 2 * AVM_SYNTH_PI * (i + avm_rng_range(rng, -0.3, 0.3)) / n;
-    annotated_point(cs, c, sigma, rng, phi, v_fixed, xyz + 3 * i);
+    annotated_point(cs, c, sigma, rng, phi, v_fixed, v_fixed > c->v0 ? -1 : 1, 0, xyz + 3 * i);
   }
   AvmPolyline* line = avm_polyline_create(ctx, name, (size_t)n, xyz, 1);
   free(xyz);
@@ -893,7 +1073,8 @@ AvmStatus avm_synth_model_landmarks(AvmContext* ctx, const AvmSynthModel* m, con
     int leaflet;
     double s, lps[3];
     landmark_site(i, &leaflet, &s);
-    annotated_point(cs, m->comps[AVM_COMPONENT_LEAFLET0 + leaflet], options->surface_noise_mm, &rng, s, 0.0, lps);
+    annotated_point(cs, m->comps[AVM_COMPONENT_LEAFLET0 + leaflet], options->surface_noise_mm, &rng, s, 0.0, 1,
+                    s >= 1.0 ? -1 : 0, lps);
     st = avm_landmarks_set(ctx, lm, avm_valve_landmark_label(i), lps);
   }
   if (st != AVM_OK) {

@@ -108,26 +108,60 @@ static double tri_dist(const double p[3], const double a[3], const double b[3], 
   return fmin(seg_dist(p, a, b), fmin(seg_dist(p, b, c), seg_dist(p, a, c)));
 }
 
-static double surface_distance(const AvmSurface* s, const double p[3]) {
+/* Distance from p to the surface; *edge receives the longest edge of the nearest triangle (the
+ * facets cut corners by a fraction of it where the shape bends or has a ridge). */
+static double surface_distance(const AvmSurface* s, const double p[3], double* edge) {
   const double* x = avm_surface_points(s);
   const int32_t* t = avm_surface_triangles(s);
   double best = INFINITY;
+  *edge = 0;
   for (size_t i = 0; i < avm_surface_triangle_count(s); ++i) {
     const double *a = x + 3 * t[3 * i], *b = x + 3 * t[3 * i + 1], *c = x + 3 * t[3 * i + 2];
     /* cheap reject by the distance to a vertex minus the triangle's size */
     double r = fmax(dist3(a, b), dist3(a, c));
     if (dist3(p, a) - r > best) continue;
-    best = fmin(best, tri_dist(p, a, b, c));
+    double d = tri_dist(p, a, b, c);
+    if (d < best) {
+      best = d;
+      *edge = fmax(r, dist3(b, c));
+    }
   }
   return best;
 }
 
-static double polyline_distance(const AvmPolyline* l, const double p[3]) {
+/* Longest distance between neighbouring points of a polyline. */
+static double longest_segment(const AvmPolyline* l) {
   const double* x = avm_polyline_points(l);
   size_t n = avm_polyline_point_count(l);
-  double best = INFINITY;
-  for (size_t i = 0; i + 1 < n; ++i) best = fmin(best, seg_dist(p, x + 3 * i, x + 3 * i + 3));
-  if (avm_polyline_is_closed(l)) best = fmin(best, seg_dist(p, x + 3 * (n - 1), x));
+  double longest = 0;
+  for (size_t i = 0; i + 1 < n; ++i) longest = fmax(longest, dist3(x + 3 * i, x + 3 * i + 3));
+  return longest;
+}
+
+/* Distance to the uniform Catmull-Rom spline through the polyline's points (how Slicer draws a
+ * curve), sampled 32 times per segment; the chords alone cut corners at sparse clicks. */
+static double spline_distance(const AvmPolyline* l, const double p[3]) {
+  const double* x = avm_polyline_points(l);
+  long n = (long)avm_polyline_point_count(l);
+  int closed = avm_polyline_is_closed(l);
+  double best = INFINITY, prev[3] = {0, 0, 0};
+  long segments = closed ? n : n - 1;
+  for (long i = 0; i < segments; ++i) {
+    const double* q[4];
+    for (int k = -1; k <= 2; ++k) {
+      long j = i + k;
+      j = closed ? ((j % n) + n) % n : (j < 0 ? 0 : (j >= n ? n - 1 : j));
+      q[k + 1] = x + 3 * j;
+    }
+    for (int step = 0; step <= 32; ++step) {
+      double t = step / 32.0, t2 = t * t, t3 = t2 * t, cur[3];
+      for (int d = 0; d < 3; ++d)
+        cur[d] = 0.5 * (2 * q[1][d] + (-q[0][d] + q[2][d]) * t + (2 * q[0][d] - 5 * q[1][d] + 4 * q[2][d] - q[3][d]) * t2 +
+                        (-q[0][d] + 3 * q[1][d] - 3 * q[2][d] + q[3][d]) * t3);
+      if (step > 0 || i > 0) best = fmin(best, seg_dist(p, prev, cur));
+      memcpy(prev, cur, sizeof prev);
+    }
+  }
   return best;
 }
 
@@ -398,7 +432,13 @@ static int on_progress(void* user, int case_index, int case_count, const char* s
   return ++count_stages == cancel_at;
 }
 
-static void check_case_curves_and_landmarks(const char* case_dir, double tol) {
+/* Curve points must lie within tol + 0.3 x the local edge length of their surface (facets cut
+ * the annulus and STJ ridges and the closed free edge's centre); landmarks within landmark_tol
+ * + 0.15 x the curve's longest click spacing of the spline through the clicks. */
+static void check_case_curves_and_landmarks(const char* case_dir, double sigma) {
+  /* 3 SD of the noise plus the clicks' 0.1 mm jitter; a commissure landmark and the two
+   * attachment ends it joins carry three independent jitters and two leaflets' noise. */
+  double tol = 3 * sigma + 0.1, landmark_tol = 3 * sigma + 0.4, end_tol = 0.6 + 6 * sigma;
   char path[4096];
   AvmContext* ctx = avm_context_create();
   AvmSurface* surf[4] = {NULL};
@@ -411,6 +451,7 @@ static void check_case_curves_and_landmarks(const char* case_dir, double tol) {
   check_surface(surf[0], "wall", 0);
   for (int k = 1; k < 4; ++k) check_surface(surf[k], names[k], 1);
   AvmPolyline* curves[8] = {NULL};
+  double worst_all = 0, worst_landmark = 0;
   for (int i = 0; i < 8; ++i) {
     char name[64];
     snprintf(name, sizeof name, "%s.mrk.json", avm_synth_curve_name(i));
@@ -421,13 +462,16 @@ static void check_case_curves_and_landmarks(const char* case_dir, double tol) {
     AVM_CHECK(n >= 12 && n <= 60);
     AVM_CHECK(avm_polyline_is_closed(curves[i]) == (i >= 6));
     const AvmSurface* on = i < 6 ? surf[1 + i / 2] : surf[0];
-    double worst = 0;
-    for (size_t j = 0; j < n; ++j) worst = fmax(worst, surface_distance(on, avm_polyline_points(curves[i]) + 3 * j));
-    AVM_CHECK_MSG(worst <= tol, "%s: a point %.3f mm off its surface (tolerance %.3f)", avm_synth_curve_name(i), worst, tol);
-    if (i < 6 && i % 2 == 0) { /* attachment lines also lie on the wall */
-      double worst_wall = 0;
-      for (size_t j = 0; j < n; ++j) worst_wall = fmax(worst_wall, surface_distance(surf[0], avm_polyline_points(curves[i]) + 3 * j));
-      AVM_CHECK_MSG(worst_wall <= 2 * tol, "%s: %.3f mm off the wall", avm_synth_curve_name(i), worst_wall);
+    for (size_t j = 0; j < n; ++j) {
+      double edge, d = surface_distance(on, avm_polyline_points(curves[i]) + 3 * j, &edge);
+      AVM_CHECK_MSG(d <= tol + 0.3 * edge, "%s: point %zu %.3f mm off its surface (tolerance %.3f + 0.3 x %.2f)",
+                    avm_synth_curve_name(i), j, d, tol, edge);
+      worst_all = fmax(worst_all, d);
+      if (i < 6 && i % 2 == 0) { /* attachment lines also lie on the wall (its own noise too) */
+        double wall_edge, dw = surface_distance(surf[0], avm_polyline_points(curves[i]) + 3 * j, &wall_edge);
+        AVM_CHECK_MSG(dw <= 2 * tol + 0.3 * fmax(edge, wall_edge), "%s: point %zu %.3f mm off the wall",
+                      avm_synth_curve_name(i), j, dw);
+      }
     }
   }
   AvmLandmarks* lm = NULL;
@@ -439,8 +483,9 @@ static void check_case_curves_and_landmarks(const char* case_dir, double tol) {
       double p[3];
       AVM_CHECK(avm_landmarks_find(lm, avm_valve_landmark_label(i), p));
       if (i < 3 && curves[2 * i]) {
-        double d = polyline_distance(curves[2 * i], p);
-        AVM_CHECK_MSG(d <= tol, "%s: %.3f mm from leaflet%d's attachment line", avm_valve_landmark_label(i), d, i);
+        double d = spline_distance(curves[2 * i], p), lim = landmark_tol + 0.15 * longest_segment(curves[2 * i]);
+        AVM_CHECK_MSG(d <= lim, "%s: %.3f mm from leaflet%d's attachment line (tolerance %.2f)", avm_valve_landmark_label(i), d, i, lim);
+        worst_landmark = fmax(worst_landmark, d);
       } else if (i >= 3) { /* commissure k,k+1: an end of both attachment lines */
         int k = i - 3;
         const AvmPolyline* lines[2] = {curves[2 * k], curves[2 * ((k + 1) % 3)]};
@@ -449,12 +494,15 @@ static void check_case_curves_and_landmarks(const char* case_dir, double tol) {
           const double* x = avm_polyline_points(lines[l]);
           size_t n = avm_polyline_point_count(lines[l]);
           double d = fmin(dist3(p, x), dist3(p, x + 3 * (n - 1)));
-          AVM_CHECK_MSG(d <= 2 * tol, "%s: %.3f mm from an end of attachment line %d", avm_valve_landmark_label(i), d, l);
+          AVM_CHECK_MSG(d <= end_tol, "%s: %.3f mm from an end of attachment line %d", avm_valve_landmark_label(i), d, l);
+          worst_landmark = fmax(worst_landmark, d);
         }
       }
     }
     avm_landmarks_destroy(lm);
   }
+  printf("%s: curve points at most %.3f mm off their surfaces (tolerance %.2f + 0.3 x local edge), landmarks at most %.3f mm "
+         "off their curves (tolerance %.2f + 0.15 x click spacing)\n", case_dir, worst_all, tol, worst_landmark, landmark_tol);
   for (int i = 0; i < 8; ++i) avm_polyline_destroy(curves[i]);
 done:
   for (int k = 0; k < 4; ++k) avm_surface_destroy(surf[k]);
@@ -646,8 +694,14 @@ static void test_cohort_files(void) {
   }
   cJSON_Delete(truth);
 
-  /* Curves on their surfaces, landmarks on their curves (noise 0.2 mm: tolerance 3 SD + 0.3). */
-  check_case_curves_and_landmarks(case1, 3 * 0.2 + 0.3);
+  /* Curves on their surfaces, landmarks on their curves. */
+  check_case_curves_and_landmarks(case1, 0.2);
+  /* Without surface noise only the 0.1 mm tangential jitter and the facets remain. */
+  char clean_dir[4096];
+  path_join(clean_dir, sizeof clean_dir, g_dir, "noise_free");
+  o.surface_noise_mm = 0.0;
+  AVM_CHECK_STATUS(avm_synth_write_case(ctx, &o, 0, "train", clean_dir, NULL, NULL), AVM_OK);
+  check_case_curves_and_landmarks(clean_dir, 0.0);
   avm_context_destroy(ctx);
 }
 
