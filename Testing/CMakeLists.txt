@@ -10,3 +10,6 @@ add_executable(bench_fit Benchmarks/bench_fit.c ${AVM_SOURCE_DIR}/Logic/src/avm_
 target_include_directories(bench_fit PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/Cxx ${AVM_SOURCE_DIR}/Logic/src)
 target_compile_options(bench_fit PRIVATE ${AVM_WARNINGS})
 target_link_libraries(bench_fit PRIVATE avm_logic m)
+add_executable(bench_synth Benchmarks/bench_synth.c)
+target_compile_options(bench_synth PRIVATE ${AVM_WARNINGS})
+target_link_libraries(bench_synth PRIVATE avm_logic m)

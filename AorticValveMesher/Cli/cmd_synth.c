@@ -28,7 +28,7 @@ static void print_help(void) {
       "  --count N        number of cases, 1..100000                       default 172\n"
       "  --seed S         cohort seed, 0..9007199254740991                 default 1\n"
       "  --noise MM       surface noise SD in mm, 0..2                     default 0.2\n"
-      "  --triangles N    about N triangles over the 4 surfaces            default 100000\n"
+      "  --triangles N    about N triangles over the 4 surfaces, 2000..4000000  default 100000\n"
       "  --no-ct          skip ct.nii.gz and labels.nii.gz (much faster, smaller)\n"
       "  --case I         regenerate only case I (0..N-1) of the cohort; no cohort files\n"
       "\n"

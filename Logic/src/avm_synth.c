@@ -475,6 +475,7 @@ static cJSON* json_ct(const AvmSynthOptions* opt, const AvmSynthCase* c) {
   cJSON_AddItemToObject(o, "origin_lps_mm", json_vec(c->ct_origin, 3));
   cJSON_AddItemToObject(o, "direction", json_mat3(c->ct_direction));
   cJSON_AddStringToObject(o, "geometry", "voxel (i,j,k) centre = origin + direction * diag(spacing) * (i,j,k), LPS");
+  cJSON_AddStringToObject(o, "rendered_from", "the clean (noise-free) shape; the surfaces and curves carry the annotation noise");
   cJSON* hu = cJSON_AddObjectToObject(o, "hu");
   cJSON_AddNumberToObject(hu, "blood", c->hu_blood);
   cJSON_AddNumberToObject(hu, "wall", c->hu_wall);
