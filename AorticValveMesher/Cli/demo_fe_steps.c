@@ -30,7 +30,14 @@ static int export_one(AvmContext* ctx, const AvmQuadMesh* mesh, int solid, const
 }
 
 int avm_demo_fe_and_measure(AvmContext* ctx, const struct AvmQuadMesh* mesh, const char* out_dir, FILE* summary) {
-  if (export_one(ctx, mesh, 0, out_dir, summary) != 0 || export_one(ctx, mesh, 1, out_dir, summary) != 0) return -1;
+  if (export_one(ctx, mesh, 0, out_dir, summary) != 0) return -1;
+  /* A solid export refuses meshes whose quads fold (it would make inverted hexes); the
+   * demo says so and goes on, since the shell export and the measurements still hold. */
+  if (export_one(ctx, mesh, 1, out_dir, summary) != 0) {
+    fprintf(summary, "FE solid: not written: %s\n", avm_context_message(ctx));
+    fprintf(stderr, "avm demo: warning: solid FE export refused: %s\n", avm_context_message(ctx));
+    avm_context_clear(ctx);
+  }
   AvmValveMeasures m;
   char json[4096], table[4096];
   snprintf(json, sizeof json, "%s/measurements.json", out_dir);
