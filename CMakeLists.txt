@@ -29,7 +29,8 @@ find_package(VTK REQUIRED COMPONENTS
   CommonCore CommonDataModel CommonExecutionModel CommonTransforms
   IOCore IOGeometry IOPLY IOLegacy IOXML IOImage
   FiltersCore FiltersGeneral FiltersGeometry FiltersVerdict FiltersModeling
-  ImagingCore ImagingGeneral)
+  ImagingCore ImagingGeneral
+  OPTIONAL_COMPONENTS GUISupportQt RenderingOpenGL2 RenderingAnnotation RenderingFreeType InteractionStyle InteractionWidgets FiltersSources CommonColor)  # viewer (Widgets/)
 find_package(Ceres REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(CJSON REQUIRED IMPORTED_TARGET libcjson)
@@ -41,5 +42,6 @@ set(CMAKE_LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
 
 enable_testing()
 add_subdirectory(Logic)
+add_subdirectory(Widgets)
 add_subdirectory(AorticValveMesher)
 add_subdirectory(Testing)

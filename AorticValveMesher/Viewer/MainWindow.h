@@ -1,0 +1,159 @@
+// The avm-viewer main window, laid out like 3D Slicer: a module panel (Inputs, Annotation,
+// Fitting, Inference, Export) beside a 3D view and axial / coronal / sagittal slice views.
+// All logic goes through the plugin table of the run-time loaded module.
+#pragma once
+
+#include <avm/avm_plugin.h>
+
+#include "AnnotationModel.h"
+#include "FitWorker.h"
+
+#include <QElapsedTimer>
+#include <QMainWindow>
+#include <QThread>
+#include <QTimer>
+
+#include <vtkSmartPointer.h>
+#include <vtkActor.h>
+#include <vtkPolyData.h>
+#include <vtkRenderer.h>
+
+#include <array>
+#include <memory>
+
+class QComboBox;
+class QLabel;
+class QProgressBar;
+class QPushButton;
+class QRadioButton;
+class QSpinBox;
+class QTableWidget;
+class QVTKOpenGLNativeWidget;
+
+namespace avm {
+
+class CurveAnnotationWidget;
+class LandmarkPlacementWidget;
+class LiveFitView;
+class SliceView;
+
+// What the last fit did (the numbers the GUI tests and the report use).
+struct FitRunStats {
+  int callbacks = 0;       // progress callbacks the solver made
+  int framesDrawn = 0;     // frames the GUI applied and rendered
+  int renders3d = 0;       // 3D render passes completed during the fit
+  double maxStallMs = 0;   // longest gap between 10 ms heartbeat ticks during the fit
+  double seconds = 0;      // wall time from Run to the finished signal
+  double cancelLatencyMs = -1;  // Cancel click to finished signal (when cancelled)
+  int status = -1;         // AvmStatus of avm_fit_run (-1: never ran)
+  QString message;
+};
+
+class MainWindow : public QMainWindow {
+  Q_OBJECT
+ public:
+  MainWindow(const AvmPluginApi* api, const QString& modulePath, QWidget* parent = nullptr);
+  ~MainWindow() override;
+
+  // Inputs. Each returns false and shows the message in the status bar (and stderr) on failure.
+  bool openCase(const QString& dir);
+  bool openCt(const QString& path);
+  bool openSurface(int component, const QString& path);
+  bool openTemplate(const QString& path);
+  bool loadAnnotations(const QString& dir);
+  bool saveAnnotations(const QString& dir);
+  void setAutosaveDirectory(const QString& dir) { autosaveOverride_ = dir; }
+
+  enum AnnotationMode { CurvesMode, LandmarksMode, ViewMode };
+  void setAnnotationMode(AnnotationMode mode);
+
+  // Fitting.
+  bool startFit();
+  void cancelFit();
+  bool fitRunning() const { return thread_ != nullptr; }
+  const FitRunStats& lastFitStats() const { return stats_; }
+  void setColorMode(const QString& mode);  // "component", "distance", or a Verdict metric name
+  bool exportMesh(const QString& path);
+  bool exportFe(const QString& path, bool solid);
+  bool saveScreenshot(const QString& path);
+  QString lastError() const { return lastError_; }
+
+  // For tests and embedding.
+  AnnotationModel* model() const { return model_; }
+  CurveAnnotationWidget* curveWidget() const { return curves_; }
+  LandmarkPlacementWidget* landmarkWidget() const { return landmarks_; }
+  QVTKOpenGLNativeWidget* view3d() const { return view3d_; }
+  vtkRenderer* renderer3d() const { return renderer3d_; }
+  SliceView* sliceView(int axis) const { return slices_.at(static_cast<size_t>(axis)); }
+  QTableWidget* metricsTable() const { return table_; }
+  LiveFitView* fitView() const { return fit_.get(); }
+  vtkPolyData* surfacePolyData(int component) const { return surfacePd_.at(static_cast<size_t>(component)); }
+  const AvmQuadMesh* fittedMesh() const { return fitted_; }
+  const AvmPluginApi* api() const { return api_; }
+  void renderAll();
+
+ signals:
+  void fitFinished(int status);
+
+ private:
+  QWidget* buildInputsSection();
+  QWidget* buildAnnotationSection();
+  QWidget* buildFittingSection();
+  QWidget* buildInferenceSection();
+  QWidget* buildExportSection();
+  void fail(const QString& message);
+  void showSurface(int component);
+  void updateSliceFrames();
+  void onFrameReady();
+  void onFitFinished(int status, const QString& message);
+  void updateMetrics();
+  void applyColorMode();
+  AvmFitTargets* buildTargets();
+  void resetCamera3d();
+
+  const AvmPluginApi* api_;
+  AvmContext* ctx_;
+  AnnotationModel* model_;
+  CurveAnnotationWidget* curves_ = nullptr;
+  LandmarkPlacementWidget* landmarks_ = nullptr;
+  QVTKOpenGLNativeWidget* view3d_ = nullptr;
+  vtkSmartPointer<vtkRenderer> renderer3d_;
+  std::array<SliceView*, 3> slices_{};
+  std::array<std::array<int, 3>, AVM_COMPONENT_COUNT + 1> cutIds_{};  // per component (+ fit mesh), per slice
+  std::unique_ptr<LiveFitView> fit_;
+  std::array<AvmSurface*, AVM_COMPONENT_COUNT> surfaces_{};
+  std::array<QString, AVM_COMPONENT_COUNT> surfacePaths_;
+  std::array<vtkSmartPointer<vtkPolyData>, AVM_COMPONENT_COUNT> surfacePd_;
+  std::array<vtkSmartPointer<vtkActor>, AVM_COMPONENT_COUNT> surfaceActors_;
+  AvmQuadMesh* template_ = nullptr;
+  AvmQuadMesh* fitted_ = nullptr;
+  AvmVolume* volume_ = nullptr;
+  QString caseDir_, autosaveOverride_, lastError_;
+
+  // widgets
+  QLabel* inputsLabel_ = nullptr;
+  QSpinBox* window_ = nullptr;
+  QSpinBox* level_ = nullptr;
+  QRadioButton* curvesMode_ = nullptr;
+  QRadioButton* landmarksMode_ = nullptr;
+  QRadioButton* viewMode_ = nullptr;
+  QLabel* autosaveLabel_ = nullptr;
+  QPushButton* runFit_ = nullptr;
+  QPushButton* cancelFit_ = nullptr;
+  QProgressBar* progress_ = nullptr;
+  QLabel* fitStatus_ = nullptr;
+  QComboBox* colorMode_ = nullptr;
+  QTableWidget* table_ = nullptr;
+
+  // fit run
+  QThread* thread_ = nullptr;
+  FitWorker* worker_ = nullptr;
+  FitFrame frame_;
+  FitRunStats stats_;
+  QTimer heartbeat_;
+  QElapsedTimer beatClock_, fitClock_, cancelClock_;
+  qint64 lastBeat_ = 0;
+  bool rendering3dCounted_ = false;
+};
+
+}  // namespace avm

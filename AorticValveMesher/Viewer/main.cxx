@@ -1,0 +1,41 @@
+// avm-viewer: the AorticValveMesher desktop application.
+//   avm-viewer [--module libavm_logic.so] [--case DIR] [--annotations DIR] [--autosave DIR] [--batch]
+// --batch: no modal dialogs (messages go to stderr), for scripted runs.
+#include "MainWindow.h"
+#include "PluginLoader.h"
+
+#include <QApplication>
+#include <QCommandLineParser>
+#include <QMessageBox>
+#include <QSurfaceFormat>
+#include <QVTKOpenGLNativeWidget.h>
+
+int main(int argc, char** argv) {
+  QSurfaceFormat::setDefaultFormat(QVTKOpenGLNativeWidget::defaultFormat());
+  QApplication app(argc, argv);
+  QApplication::setApplicationName("avm-viewer");
+  QApplication::setOrganizationName("AorticValveMesher");
+  QCommandLineParser cli;
+  cli.setApplicationDescription("AorticValveMesher viewer: annotate, fit live, export");
+  cli.addHelpOption();
+  QCommandLineOption module("module", "logic module to load", "path", avm::PluginLoader::defaultModulePath());
+  QCommandLineOption caseDir("case", "case folder to open", "dir");
+  QCommandLineOption annotations("annotations", "annotation folder (.mrk.json) to load", "dir");
+  QCommandLineOption autosave("autosave", "autosave folder (default: per case under the app data folder)", "dir");
+  QCommandLineOption batch("batch", "no modal dialogs; errors to stderr");
+  cli.addOptions({module, caseDir, annotations, autosave, batch});
+  cli.process(app);
+
+  avm::PluginLoader loader;
+  if (!loader.load(cli.value(module))) {
+    QMessageBox* box = avm::reportModuleError(nullptr, loader.error());
+    if (!cli.isSet(batch)) box->exec();
+    return 2;
+  }
+  avm::MainWindow window(loader.api(), loader.path());
+  if (cli.isSet(autosave)) window.setAutosaveDirectory(cli.value(autosave));
+  window.show();
+  if (cli.isSet(caseDir) && !window.openCase(cli.value(caseDir)) && cli.isSet(batch)) return 1;
+  if (cli.isSet(annotations)) window.loadAnnotations(cli.value(annotations));
+  return app.exec();
+}

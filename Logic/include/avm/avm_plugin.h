@@ -1,0 +1,149 @@
+/* The loadable-module boundary: a versioned C plugin entry point.
+ *
+ * A host (the avm-viewer, or a 3D Slicer loadable module) does not link libavm_logic;
+ * it opens the shared library at run time (dlopen / QLibrary), looks up the symbol
+ * AVM_PLUGIN_ENTRY_SYMBOL and calls it with the interface version the host was compiled
+ * against. The module answers with a table of function pointers (AvmPluginApi) when it
+ * implements exactly that version, or NULL and a reason when it does not; the host then
+ * refuses the module with that message instead of calling into an incompatible table.
+ *
+ * Versioning rule: AVM_PLUGIN_INTERFACE_VERSION changes whenever AvmPluginApi, or any
+ * struct passed through it (AvmFitParams, AvmFitProgress, AvmEvaluation, ...), changes
+ * layout or meaning. There is no partial compatibility: versions match or the module is
+ * refused. The table's first two fields (interface_version, struct_size) never move, so a
+ * host can always read them.
+ *
+ * The table's entries are the public functions of the headers named beside them; their
+ * documentation is there.
+ */
+#ifndef AVM_PLUGIN_H
+#define AVM_PLUGIN_H
+
+#include "avm_core.h"
+#include "avm_evaluate.h"
+#include "avm_fe.h"
+#include "avm_fit.h"
+#include "avm_geometry.h"
+#include "avm_io.h"
+#include "avm_markups.h"
+#include "avm_quality.h"
+#include "avm_template.h"
+#include "avm_volume.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* The interface version this header describes. */
+#define AVM_PLUGIN_INTERFACE_VERSION 1u
+
+/* Name of the entry point a host looks up with dlsym(). */
+#define AVM_PLUGIN_ENTRY_SYMBOL "avm_plugin_entry"
+
+typedef struct AvmPluginApi {
+  uint32_t interface_version; /* AVM_PLUGIN_INTERFACE_VERSION of the module */
+  uint32_t struct_size;       /* sizeof(AvmPluginApi) in the module */
+  const char* module_version; /* avm_version_string() */
+
+  /* avm_core.h */
+  AvmContext* (*context_create)(void);
+  void (*context_destroy)(AvmContext* ctx);
+  const char* (*context_message)(const AvmContext* ctx);
+  AvmStatus (*write_file_atomic)(AvmContext* ctx, const char* path, const void* data, size_t size);
+
+  /* avm_geometry.h */
+  void (*surface_destroy)(AvmSurface* surface);
+  size_t (*surface_point_count)(const AvmSurface* surface);
+  const double* (*surface_points)(const AvmSurface* surface);
+  size_t (*surface_triangle_count)(const AvmSurface* surface);
+  const int32_t* (*surface_triangles)(const AvmSurface* surface);
+  AvmQuadMesh* (*quadmesh_clone)(AvmContext* ctx, const AvmQuadMesh* mesh);
+  void (*quadmesh_destroy)(AvmQuadMesh* mesh);
+  size_t (*quadmesh_point_count)(const AvmQuadMesh* mesh);
+  const double* (*quadmesh_points)(const AvmQuadMesh* mesh);
+  AvmStatus (*quadmesh_set_points)(AvmContext* ctx, AvmQuadMesh* mesh, const double* xyz);
+  size_t (*quadmesh_quad_count)(const AvmQuadMesh* mesh);
+  const int32_t* (*quadmesh_quads)(const AvmQuadMesh* mesh);
+  const int32_t* (*quadmesh_components)(const AvmQuadMesh* mesh);
+  AvmPolyline* (*polyline_create)(AvmContext* ctx, const char* name, size_t n_points, const double* xyz,
+                                  int closed);
+  void (*polyline_destroy)(AvmPolyline* polyline);
+  size_t (*polyline_point_count)(const AvmPolyline* polyline);
+  const double* (*polyline_points)(const AvmPolyline* polyline);
+  int (*polyline_is_closed)(const AvmPolyline* polyline);
+  AvmLandmarks* (*landmarks_create)(AvmContext* ctx);
+  void (*landmarks_destroy)(AvmLandmarks* landmarks);
+  AvmStatus (*landmarks_set)(AvmContext* ctx, AvmLandmarks* landmarks, const char* label, const double xyz[3]);
+  size_t (*landmarks_count)(const AvmLandmarks* landmarks);
+  const char* (*landmarks_get)(const AvmLandmarks* landmarks, size_t index, double xyz[3]);
+  const char* (*valve_landmark_label)(int index);
+
+  /* avm_io.h */
+  AvmStatus (*surface_read)(AvmContext* ctx, const char* path, AvmSurface** out);
+  AvmStatus (*quadmesh_read)(AvmContext* ctx, const char* path, AvmQuadMesh** out);
+  AvmStatus (*quadmesh_write)(AvmContext* ctx, const AvmQuadMesh* mesh, const char* path);
+  AvmStatus (*volume_read)(AvmContext* ctx, const char* path, AvmVolume** out);
+
+  /* avm_volume.h */
+  void (*volume_destroy)(AvmVolume* volume);
+  void (*volume_dims)(const AvmVolume* volume, int32_t dims[3]);
+  void (*volume_spacing)(const AvmVolume* volume, double spacing[3]);
+  void (*volume_origin)(const AvmVolume* volume, double origin[3]);
+  void (*volume_direction)(const AvmVolume* volume, double direction[9]);
+  const float* (*volume_voxels_const)(const AvmVolume* volume);
+
+  /* avm_markups.h */
+  AvmStatus (*markups_read_curve)(AvmContext* ctx, const char* path, AvmPolyline** out);
+  AvmStatus (*markups_write_curve)(AvmContext* ctx, const AvmPolyline* polyline, const char* path);
+  AvmStatus (*markups_read_landmarks)(AvmContext* ctx, const char* path, AvmLandmarks** out);
+  AvmStatus (*markups_write_landmarks)(AvmContext* ctx, const AvmLandmarks* landmarks, const char* name,
+                                       const char* path);
+
+  /* avm_fit.h */
+  void (*fit_params_default)(AvmFitParams* params);
+  const char* (*fit_curve_name)(int index);
+  AvmFitTargets* (*fit_targets_create)(AvmContext* ctx);
+  void (*fit_targets_destroy)(AvmFitTargets* targets);
+  AvmStatus (*fit_run)(AvmContext* ctx, const AvmQuadMesh* templ, const AvmFitTargets* targets,
+                       const AvmFitParams* params, AvmFitProgressFn progress, void* user, AvmQuadMesh** out);
+
+  /* avm_quality.h, avm_evaluate.h */
+  const char* (*quad_metric_name)(AvmQuadMetric metric);
+  AvmStatus (*quad_quality)(AvmContext* ctx, const AvmQuadMesh* mesh, AvmQuadMetric metric, double* values);
+  AvmStatus (*distances_to_surface)(AvmContext* ctx, const AvmSurface* surface, size_t n, const double* xyz,
+                                    double* out);
+  const char* (*eval_region_name)(int region);
+  int (*quad_metric_acceptable_range)(AvmQuadMetric metric, double* lo, double* hi);
+  AvmStatus (*evaluate_surfaces)(AvmContext* ctx, const AvmQuadMesh* pred,
+                                 const AvmSurface* const surfaces[AVM_COMPONENT_COUNT],
+                                 const AvmLandmarks* landmarks, const AvmEvalOptions* options,
+                                 AvmEvaluation* out);
+
+  /* avm_fe.h */
+  void (*fe_options_default)(AvmFeOptions* options);
+  AvmStatus (*fe_mesh_build)(AvmContext* ctx, const AvmQuadMesh* mesh, const AvmFeOptions* options,
+                             AvmFeMesh** out);
+  void (*fe_mesh_destroy)(AvmFeMesh* fe);
+  AvmStatus (*fe_write_inp)(AvmContext* ctx, const AvmFeMesh* fe, const AvmFeOptions* options, const char* path);
+  AvmStatus (*fe_write_feb)(AvmContext* ctx, const AvmFeMesh* fe, const AvmFeOptions* options, const char* path);
+  AvmStatus (*fe_write_vtu)(AvmContext* ctx, const AvmFeMesh* fe, const char* path);
+
+  /* Inference (UNet-Disp / UNet-GCN through OpenCV dnn): not in this version of the module.
+   * NULL means "no inference in this module"; a host shows that no model is installed. */
+  void* reserved_inference;
+} AvmPluginApi;
+
+/* Type of the entry point, for hosts that look it up with dlsym(). */
+typedef const AvmPluginApi* (*AvmPluginEntryFn)(uint32_t host_interface_version, char* reason,
+                                                size_t reason_size);
+
+/* The entry point. Returns the module's function table when host_interface_version equals
+ * AVM_PLUGIN_INTERFACE_VERSION; otherwise NULL, and (when reason is not NULL and
+ * reason_size > 0) writes a NUL-terminated message naming both versions into reason.
+ * The table is constant and lives as long as the module stays loaded. */
+AVM_API const AvmPluginApi* avm_plugin_entry(uint32_t host_interface_version, char* reason, size_t reason_size);
+
+#ifdef __cplusplus
+}
+#endif
+#endif /* AVM_PLUGIN_H */
