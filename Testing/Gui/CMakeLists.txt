@@ -1,0 +1,28 @@
+# GUI tests: the real avm-viewer window driven by QTest mouse/keyboard events under Xvfb.
+if(NOT AVM_HAVE_GUI)
+  return()
+endif()
+find_package(Qt5 COMPONENTS Test REQUIRED)
+find_program(AVM_XVFB_RUN xvfb-run)
+set(CMAKE_AUTOMOC ON)
+# A deliberately mismatched module: exports avm_plugin_entry but implements interface 999.
+add_library(avm_fake_module_v999 SHARED fake_module_v999.c)
+target_include_directories(avm_fake_module_v999 PRIVATE ${AVM_SOURCE_DIR}/Logic/include)
+target_compile_options(avm_fake_module_v999 PRIVATE ${AVM_WARNINGS})
+set(AVM_GUI_SHOTS ${CMAKE_BINARY_DIR}/Testing/screenshots)
+add_library(avm_gui_test_util STATIC GuiTestUtil.cxx)
+target_link_libraries(avm_gui_test_util PUBLIC avm_viewer_core Qt5::Test)
+target_compile_options(avm_gui_test_util PRIVATE ${AVM_WARNINGS})
+target_compile_definitions(avm_gui_test_util PUBLIC
+  AVM_CLI_PATH="$<TARGET_FILE:avm>"
+  AVM_VIEWER_PATH="$<TARGET_FILE:avm-viewer>"
+  AVM_FAKE_MODULE_PATH="$<TARGET_FILE:avm_fake_module_v999>"
+  AVM_GUI_SHOTS_DIR="${AVM_GUI_SHOTS}")
+foreach(t test_plugin_loader test_viewer_gui test_viewer_autosave)
+  add_executable(${t} ${t}.cxx)
+  target_link_libraries(${t} PRIVATE avm_gui_test_util)
+  target_compile_options(${t} PRIVATE ${AVM_WARNINGS})
+  add_dependencies(${t} avm avm-viewer avm_fake_module_v999)
+  add_test(NAME ${t} COMMAND ${AVM_XVFB_RUN} -a -s "-screen 0 1600x1000x24" $<TARGET_FILE:${t}>)
+  set_tests_properties(${t} PROPERTIES TIMEOUT 120 LABELS gui)
+endforeach()

@@ -1,0 +1,234 @@
+#include "GuiTestUtil.h"
+
+#include "CurveAnnotationWidget.h"
+#include "LandmarkPlacementWidget.h"
+
+#include <QVTKOpenGLNativeWidget.h>
+#include <vtkCamera.h>
+#include <vtkIdList.h>
+#include <vtkPolyData.h>
+#include <vtkRenderWindow.h>
+#include <vtkRenderer.h>
+#include <vtkTriangle.h>
+
+#include <QDir>
+#include <QListWidget>
+#include <QProcess>
+#include <QPushButton>
+#include <QRadioButton>
+#include <QtTest>
+
+#include <cmath>
+
+namespace avmtest {
+
+QString shotsDir() {
+  QDir().mkpath(AVM_GUI_SHOTS_DIR);
+  return AVM_GUI_SHOTS_DIR;
+}
+
+QString generateCase(const QString& dir) {
+  QProcess p;
+  p.start(AVM_CLI_PATH, {"synth", "--count", "1", "--out", dir});
+  if (!p.waitForFinished(120000) || p.exitCode() != 0) return QString();
+  return QDir(dir).filePath("case_0000");
+}
+
+const AvmPluginApi* loadModule(avm::PluginLoader* loader) {
+  if (!loader->load(avm::PluginLoader::defaultModulePath())) qFatal("%s", loader->error().toLocal8Bit().constData());
+  return loader->api();
+}
+
+std::vector<Point3> readCurve(const AvmPluginApi* api, const QString& path) {
+  std::vector<Point3> out;
+  AvmContext* ctx = api->context_create();
+  AvmPolyline* line = nullptr;
+  if (api->markups_read_curve(ctx, QFile::encodeName(path).constData(), &line) == AVM_OK) {
+    const double* x = api->polyline_points(line);
+    for (size_t i = 0; i < api->polyline_point_count(line); ++i) out.push_back({x[3 * i], x[3 * i + 1], x[3 * i + 2]});
+  }
+  api->polyline_destroy(line);
+  api->context_destroy(ctx);
+  return out;
+}
+
+std::vector<std::pair<std::string, Point3>> readLandmarks(const AvmPluginApi* api, const QString& path) {
+  std::vector<std::pair<std::string, Point3>> out;
+  AvmContext* ctx = api->context_create();
+  AvmLandmarks* lm = nullptr;
+  if (api->markups_read_landmarks(ctx, QFile::encodeName(path).constData(), &lm) == AVM_OK) {
+    for (size_t i = 0; i < api->landmarks_count(lm); ++i) {
+      Point3 p;
+      const char* label = api->landmarks_get(lm, i, p.data());
+      out.emplace_back(label, p);
+    }
+  }
+  api->landmarks_destroy(lm);
+  api->context_destroy(ctx);
+  return out;
+}
+
+Point3 onSurfaceNear(vtkPolyData* surface, const Point3& p, Point3* normal) {
+  double q[3] = {p[0], p[1], p[2]};
+  const vtkIdType v = surface->FindPoint(q);
+  surface->BuildLinks();
+  auto cells = vtkSmartPointer<vtkIdList>::New();
+  surface->GetPointCells(v, cells);
+  double best = 1e300;
+  Point3 out = p;
+  for (vtkIdType k = 0; k < cells->GetNumberOfIds(); ++k) {
+    vtkIdType npts;
+    const vtkIdType* ids;
+    surface->GetCellPoints(cells->GetId(k), npts, ids);
+    if (npts != 3) continue;
+    double a[3], b[3], c[3], cen[3], n[3];
+    surface->GetPoint(ids[0], a);
+    surface->GetPoint(ids[1], b);
+    surface->GetPoint(ids[2], c);
+    for (int r = 0; r < 3; ++r) cen[r] = (a[r] + b[r] + c[r]) / 3.0;
+    const double d = std::pow(cen[0] - p[0], 2) + std::pow(cen[1] - p[1], 2) + std::pow(cen[2] - p[2], 2);
+    if (d < best) {
+      best = d;
+      out = {cen[0], cen[1], cen[2]};
+      vtkTriangle::ComputeNormal(a, b, c, n);
+      if (normal) *normal = {n[0], n[1], n[2]};
+    }
+  }
+  return out;
+}
+
+QPoint worldToWidget(avm::MainWindow* w, const Point3& p) {
+  vtkRenderer* r = w->renderer3d();
+  r->SetWorldPoint(p[0], p[1], p[2], 1.0);
+  r->WorldToDisplay();
+  double d[3];
+  r->GetDisplayPoint(d);
+  const int h = w->view3d()->renderWindow()->GetSize()[1];
+  const double dpr = w->view3d()->devicePixelRatioF();
+  return QPoint(static_cast<int>(std::lround(d[0] / dpr)), static_cast<int>(std::lround((h - 1 - d[1]) / dpr)));
+}
+
+static void aim(avm::MainWindow* w, const Point3& p, const Point3& n, double distance) {
+  vtkCamera* cam = w->renderer3d()->GetActiveCamera();
+  cam->SetFocalPoint(p[0], p[1], p[2]);
+  cam->SetPosition(p[0] + distance * n[0], p[1] + distance * n[1], p[2] + distance * n[2]);
+  const double up[3] = {std::fabs(n[2]) > 0.9 ? 1.0 : 0.0, 0.0, std::fabs(n[2]) > 0.9 ? 0.0 : 1.0};
+  cam->SetViewUp(up);
+  cam->OrthogonalizeViewUp();
+  w->renderer3d()->ResetCameraClippingRange();
+}
+
+// First node of the curve being drawn (read from the widget's representation via the model is
+// not possible mid-definition, so use the nodes committed so far).
+static Point3 firstNodeOf(avm::MainWindow* w) {
+  const int i = w->curveWidget()->activeCurve();
+  const auto& nodes = w->model()->curve(i).nodes;
+  return nodes.empty() ? Point3{0, 0, 0} : nodes.front();
+}
+
+QPoint clickWorldPoint(avm::MainWindow* w, const Point3& p, const Point3& n, double distance, Qt::MouseButton button) {
+  vtkCamera* cam = w->renderer3d()->GetActiveCamera();
+  cam->SetFocalPoint(p[0], p[1], p[2]);
+  cam->SetPosition(p[0] + distance * n[0], p[1] + distance * n[1], p[2] + distance * n[2]);
+  const double up[3] = {std::fabs(n[2]) > 0.9 ? 1.0 : 0.0, 0.0, std::fabs(n[2]) > 0.9 ? 0.0 : 1.0};
+  cam->SetViewUp(up);
+  cam->OrthogonalizeViewUp();
+  w->renderer3d()->ResetCameraClippingRange();
+  w->view3d()->renderWindow()->Render();
+  const QPoint at = worldToWidget(w, p);
+  QTest::mouseMove(w->view3d(), at);
+  QTest::mouseClick(w->view3d(), button, Qt::NoModifier, at);
+  QCoreApplication::processEvents();
+  return at;
+}
+
+void clickRow(QListWidget* list, int row) {
+  list->scrollToItem(list->item(row));
+  const QRect r = list->visualItemRect(list->item(row));
+  QTest::mouseClick(list->viewport(), Qt::LeftButton, Qt::NoModifier, r.center());
+}
+
+Point3 wallOutward(avm::MainWindow* w, const Point3& p) {
+  // valve axis: through the wall's bounding-box centre along z (the synthetic frame's axis)
+  double b[6];
+  w->surfacePolyData(AVM_COMPONENT_WALL)->GetBounds(b);
+  Point3 r = {p[0] - 0.5 * (b[0] + b[1]), p[1] - 0.5 * (b[2] + b[3]), 0.0};
+  const double len = std::sqrt(r[0] * r[0] + r[1] * r[1]);
+  return {r[0] / len, r[1] / len, 0.0};
+}
+
+static Point3 orient(Point3 n, const Point3& toward) {
+  const double d = n[0] * toward[0] + n[1] * toward[1] + n[2] * toward[2];
+  if (d < 0) n = {-n[0], -n[1], -n[2]};
+  return n;
+}
+
+void annotateCase(avm::MainWindow* w, const QString& caseDir, int clicksPerCurve) {
+  const AvmPluginApi* api = w->api();
+  QTest::mouseClick(w->findChild<QRadioButton*>("modeCurves"), Qt::LeftButton);
+  avm::CurveAnnotationWidget* cw = w->curveWidget();
+  for (int i = 0; i < AVM_FIT_CURVE_COUNT; ++i) {
+    clickRow(cw->list(), i);
+    QCOMPARE(cw->activeCurve(), i);
+    const std::vector<Point3> truth = readCurve(api, QDir(caseDir).filePath(QString(api->fit_curve_name(i)) + ".mrk.json"));
+    QVERIFY(truth.size() >= 4);
+    const int comp = avm::AnnotationModel::curveComponent(i);
+    const bool closed = avm::AnnotationModel::curveClosed(i);
+    for (int k = 0; k < clicksPerCurve; ++k) {
+      const size_t idx = closed ? (truth.size() * static_cast<size_t>(k)) / static_cast<size_t>(clicksPerCurve)
+                                : ((truth.size() - 1) * static_cast<size_t>(k)) / static_cast<size_t>(clicksPerCurve - 1);
+      Point3 n;
+      const Point3 target = onSurfaceNear(w->surfacePolyData(comp), truth[idx], &n);
+      if (comp == AVM_COMPONENT_WALL) n = orient(n, wallOutward(w, target));
+      // A click within the contour widget's pixel tolerance of the first node closes the curve
+      // (as a user closing a loop would): tilt the view until the first node is elsewhere.
+      const std::vector<Point3>& placed = w->model()->curve(i).nodes;
+      (void)placed;
+      vtkPolyData* surf = w->surfacePolyData(comp);
+      (void)surf;
+      Point3 view = n;
+      if (k > 1) {
+        const Point3 first = firstNodeOf(w);
+        const Point3 t = {n[1], -n[0], 0.0};
+        for (double tilt : {0.0, 0.7, -0.7, 1.4, -1.4}) {
+          Point3 v = {n[0] + tilt * t[0], n[1] + tilt * t[1], n[2] + tilt * t[2] + 0.3 * std::fabs(tilt)};
+          const double len = std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+          v = {v[0] / len, v[1] / len, v[2] / len};
+          aim(w, target, v, 20.0);
+          const QPoint a = worldToWidget(w, target), b = worldToWidget(w, first);
+          view = v;
+          if ((a - b).manhattanLength() > 30) break;
+        }
+      }
+      clickWorldPoint(w, target, view, 20.0);
+    }
+    QTest::mouseClick(cw->finishButton(), Qt::LeftButton);
+    QVERIFY2(static_cast<int>(w->model()->curve(i).nodes.size()) == clicksPerCurve,
+             qPrintable(QString("curve %1: %2 nodes after %3 clicks").arg(i).arg(w->model()->curve(i).nodes.size()).arg(clicksPerCurve)));
+    QVERIFY(w->model()->curveDone(i));
+    QVERIFY(w->model()->curve(i).path.size() > static_cast<size_t>(clicksPerCurve));
+  }
+  QTest::mouseClick(w->findChild<QRadioButton*>("modeLandmarks"), Qt::LeftButton);
+  const auto lms = readLandmarks(api, QDir(caseDir).filePath("landmarks.mrk.json"));
+  QCOMPARE(static_cast<int>(lms.size()), 6);
+  for (const auto& lm : lms) {
+    int row = -1;
+    for (int k = 0; k < 6; ++k)
+      if (lm.first == avm::AnnotationModel::landmarkLabel(k)) row = k;
+    QVERIFY(row >= 0);
+    clickRow(w->landmarkWidget()->list(), row);
+    // from inside the root, looking out at the wall where the landmark sits
+    Point3 n;
+    const Point3 target = onSurfaceNear(w->surfacePolyData(AVM_COMPONENT_WALL), lm.second, &n);
+    const Point3 out = wallOutward(w, target);
+    clickWorldPoint(w, target, {-out[0], -out[1], -out[2]}, 4.0);
+    auto it = w->model()->state().landmarks.find(lm.first);
+    QVERIFY2(it != w->model()->state().landmarks.end(), lm.first.c_str());
+    const double err = std::sqrt(std::pow(it->second[0] - lm.second[0], 2) + std::pow(it->second[1] - lm.second[1], 2) +
+                                 std::pow(it->second[2] - lm.second[2], 2));
+    QVERIFY2(err < 2.0, qPrintable(QString("%1 placed %2 mm from its true position").arg(lm.first.c_str()).arg(err)));
+  }
+  QTest::mouseClick(w->findChild<QRadioButton*>("modeView"), Qt::LeftButton);
+}
+
+}  // namespace avmtest

@@ -1,0 +1,42 @@
+// Helpers shared by the GUI tests: a generated case, the loaded module, and clicks at the
+// screen position of known world points (the camera is first aimed at the point).
+#pragma once
+
+#include "MainWindow.h"
+#include "PluginLoader.h"
+
+#include <QListWidget>
+#include <QString>
+
+#include <array>
+#include <vector>
+
+namespace avmtest {
+
+using avm::Point3;
+
+// Generate one synthetic case with `avm synth` under dir; returns the case folder ("" on failure).
+QString generateCase(const QString& dir);
+// Load the real logic module (aborts the test on failure).
+const AvmPluginApi* loadModule(avm::PluginLoader* loader);
+// Points of a curve file / landmarks file (through the module).
+std::vector<Point3> readCurve(const AvmPluginApi* api, const QString& path);
+std::vector<std::pair<std::string, Point3>> readLandmarks(const AvmPluginApi* api, const QString& path);
+// A point strictly inside a surface triangle next to p (so a click cannot miss the mesh), and
+// that triangle's unit normal, oriented away from `inside` when given.
+Point3 onSurfaceNear(vtkPolyData* surface, const Point3& p, Point3* normal);
+// Aim the 3D camera at p from direction n (distance d mm) and click there with QTest.
+// Returns the Qt widget position clicked.
+QPoint clickWorldPoint(avm::MainWindow* w, const Point3& p, const Point3& n, double distance,
+                       Qt::MouseButton button = Qt::LeftButton);
+// Widget position of a world point in the 3D view with the current camera.
+QPoint worldToWidget(avm::MainWindow* w, const Point3& p);
+// Click a list row / a button the way a user does.
+void clickRow(QListWidget* list, int row);
+// Outward direction of the wall at p (away from the valve axis through the rim centroids).
+Point3 wallOutward(avm::MainWindow* w, const Point3& p);
+// Draw every boundary curve (n clicks each) and place every landmark by clicking known points.
+void annotateCase(avm::MainWindow* w, const QString& caseDir, int clicksPerCurve);
+QString shotsDir();
+
+}  // namespace avmtest

@@ -1,0 +1,177 @@
+// The real viewer window driven by QTest: load a generated case, draw all eight boundary
+// curves and the six landmarks by clicking known surface points, undo/redo/delete, save and
+// reload the annotations, run the live fit (redraws, event-loop stalls, mesh quality), colour
+// the result, cancel a fit, export. Screenshots go to <build>/Testing/screenshots.
+#include "GuiTestUtil.h"
+
+#include "CurveAnnotationWidget.h"
+#include "LiveFitView.h"
+#include "SliceView.h"
+
+#include <QVTKOpenGLNativeWidget.h>
+#include <vtkRenderWindow.h>
+
+#include <QApplication>
+#include <QPushButton>
+#include <QRadioButton>
+#include <vtkCamera.h>
+#include <vtkRenderer.h>
+#include <QSurfaceFormat>
+#include <QTableWidget>
+#include <QTemporaryDir>
+#include <QtTest>
+
+#include <cmath>
+#include <cstdio>
+
+using namespace avmtest;
+
+class TestViewerGui : public QObject {
+  Q_OBJECT
+  QTemporaryDir tmp_;
+  avm::PluginLoader loader_;
+  const AvmPluginApi* api_ = nullptr;
+  avm::MainWindow* w_ = nullptr;
+  QString case_;
+
+  bool waitFit(int ms) {
+    QElapsedTimer t;
+    t.start();
+    while (w_->fitRunning() && t.elapsed() < ms) QTest::qWait(20);
+    return !w_->fitRunning();
+  }
+
+ private slots:
+  void initTestCase() {
+    api_ = loadModule(&loader_);
+    case_ = generateCase(tmp_.filePath("cohort"));
+    QVERIFY(!case_.isEmpty());
+    w_ = new avm::MainWindow(api_, loader_.path());
+    w_->setAutosaveDirectory(tmp_.filePath("autosave"));
+    w_->resize(1500, 950);
+    w_->show();
+    QVERIFY(QTest::qWaitForWindowExposed(w_));
+    QVERIFY2(w_->openCase(case_), qPrintable(w_->lastError()));
+    QTest::qWait(100);
+  }
+
+  void annotateByClicking() {
+    annotateCase(w_, case_, 10);
+    QVERIFY(w_->model()->allDone());
+    w_->renderAll();
+    QVERIFY(w_->saveScreenshot(shotsDir() + "/viewer_annotated.png"));
+  }
+
+  void undoRedoDelete() {
+    avm::AnnotationModel* m = w_->model();
+    const avm::AnnotationState before = m->state();
+    QTest::mouseClick(w_->findChild<QRadioButton*>("modeCurves"), Qt::LeftButton);
+    clickRow(w_->curveWidget()->list(), AVM_FIT_CURVE_FREE_EDGE0);
+    // Delete: hover the 4th node and press Delete
+    const avm::Point3 node = m->curve(AVM_FIT_CURVE_FREE_EDGE0).nodes[3];
+    avm::Point3 n;
+    onSurfaceNear(w_->surfacePolyData(AVM_COMPONENT_LEAFLET0), node, &n);
+    vtkCamera* cam = w_->renderer3d()->GetActiveCamera();
+    cam->SetFocalPoint(node[0], node[1], node[2]);
+    cam->SetPosition(node[0] + 20 * n[0], node[1] + 20 * n[1], node[2] + 20 * n[2]);
+    w_->renderer3d()->ResetCameraClippingRange();
+    w_->view3d()->renderWindow()->Render();
+    const QPoint at = worldToWidget(w_, node);
+    QTest::mouseMove(w_->view3d(), at + QPoint(1, 0));
+    QTest::mouseMove(w_->view3d(), at);
+    QTest::keyClick(w_->view3d(), Qt::Key_Delete);
+    QCoreApplication::processEvents();
+    const size_t afterDelete = m->curve(AVM_FIT_CURVE_FREE_EDGE0).nodes.size();
+    QCOMPARE(afterDelete, before.curves[AVM_FIT_CURVE_FREE_EDGE0].nodes.size() - 1);
+    QTest::mouseClick(w_->findChild<QPushButton*>("undo"), Qt::LeftButton);
+    QVERIFY(m->state() == before);
+    QTest::mouseClick(w_->findChild<QPushButton*>("redo"), Qt::LeftButton);
+    QCOMPARE(m->curve(AVM_FIT_CURVE_FREE_EDGE0).nodes.size(), afterDelete);
+    QTest::keyClick(w_, Qt::Key_Z, Qt::ControlModifier);  // Ctrl+Z
+    QVERIFY(m->state() == before);
+    QTest::mouseClick(w_->findChild<QRadioButton*>("modeView"), Qt::LeftButton);
+  }
+
+  void saveAndReloadIdentically() {
+    const QString dir = tmp_.filePath("saved");
+    QVERIFY(w_->saveAnnotations(dir));
+    avm::AnnotationModel other(api_);
+    QString err;
+    QVERIFY2(other.load(dir, &err), qPrintable(err));
+    QVERIFY(other.state() == w_->model()->state());  // every node and landmark, bit for bit
+    // the autosave holds the same
+    avm::AnnotationModel autosaved(api_);
+    QVERIFY2(autosaved.load(tmp_.filePath("autosave"), &err), qPrintable(err));
+    QVERIFY(autosaved.state() == w_->model()->state());
+  }
+
+  void liveFit() {
+    QTest::mouseClick(w_->findChild<QPushButton*>("runFit"), Qt::LeftButton);
+    QVERIFY(w_->fitRunning());
+    QVERIFY(waitFit(60000));
+    const avm::FitRunStats s = w_->lastFitStats();
+    std::printf("FIT: status %d, %.2f s, %d callbacks, %d frames drawn, %d 3D renders, max event-loop gap %.1f ms\n",
+                s.status, s.seconds, s.callbacks, s.framesDrawn, s.renders3d, s.maxStallMs);
+    QVERIFY2(s.status == AVM_OK, qPrintable(s.message));
+    QVERIFY(s.framesDrawn >= 20);
+    QVERIFY(s.renders3d >= 20);
+    QVERIFY2(s.maxStallMs < 100.0, qPrintable(QString("event loop stalled %1 ms").arg(s.maxStallMs)));
+    const AvmQuadMesh* mesh = w_->fittedMesh();
+    QVERIFY(mesh);
+    std::vector<double> sj(api_->quadmesh_quad_count(mesh));
+    AvmContext* ctx = api_->context_create();
+    QCOMPARE(api_->quad_quality(ctx, mesh, AVM_QUAD_SCALED_JACOBIAN, sj.data()), AVM_OK);
+    api_->context_destroy(ctx);
+    double minSj = 1e300;
+    for (double v : sj) minSj = std::min(minSj, v);
+    std::printf("FIT: min scaled Jacobian %.3f over %zu quads\n", minSj, sj.size());
+    QVERIFY2(minSj > 0.0, "an inverted element");
+    QCOMPARE(w_->metricsTable()->item(AVM_REGION_WHOLE, 4)->text(), QString("0"));
+    QVERIFY(w_->metricsTable()->item(AVM_REGION_WHOLE, 1)->text().toDouble() < 1.0);  // chamfer mm
+  }
+
+  void colourAndScreenshots() {
+    w_->setColorMode("distance");
+    w_->renderer3d()->ResetCamera();
+    w_->renderAll();
+    QVERIFY(w_->saveScreenshot(shotsDir() + "/viewer_fit_distance.png"));
+    w_->setColorMode("scaled_jacobian");
+    w_->renderAll();
+    QVERIFY(w_->saveScreenshot(shotsDir() + "/viewer_fit_scaled_jacobian.png"));
+    QCOMPARE(QString::fromStdString(w_->fitView()->colorTitle()), QString("scaled_jacobian"));
+  }
+
+  void cancelStopsQuickly() {
+    QTest::mouseClick(w_->findChild<QPushButton*>("runFit"), Qt::LeftButton);
+    QTest::qWait(700);
+    QVERIFY(w_->fitRunning());
+    QTest::mouseClick(w_->findChild<QPushButton*>("cancelFit"), Qt::LeftButton);
+    QVERIFY(waitFit(5000));
+    const avm::FitRunStats s = w_->lastFitStats();
+    std::printf("CANCEL: status %d after %.2f s, cancel latency %.0f ms\n", s.status, s.seconds, s.cancelLatencyMs);
+    QCOMPARE(s.status, static_cast<int>(AVM_ERR_CANCELLED));
+    QVERIFY(s.cancelLatencyMs >= 0 && s.cancelLatencyMs < 500);
+    const AvmQuadMesh* mesh = w_->fittedMesh();
+    QVERIFY(mesh);
+    const double* x = api_->quadmesh_points(mesh);
+    for (size_t i = 0; i < 3 * api_->quadmesh_point_count(mesh); ++i) QVERIFY(std::isfinite(x[i]));
+  }
+
+  void exportMeshAndFe() {
+    QVERIFY(w_->exportMesh(tmp_.filePath("fitted.vtp")));
+    QVERIFY2(w_->exportFe(tmp_.filePath("valve.inp"), false), qPrintable(w_->lastError()));
+    QVERIFY(QFileInfo(tmp_.filePath("fitted.vtp")).size() > 1000);
+    QVERIFY(QFileInfo(tmp_.filePath("valve.inp")).size() > 1000);
+  }
+
+  void cleanupTestCase() { delete w_; }
+};
+
+int main(int argc, char** argv) {
+  QSurfaceFormat::setDefaultFormat(QVTKOpenGLNativeWidget::defaultFormat());
+  QApplication app(argc, argv);
+  TestViewerGui t;
+  return QTest::qExec(&t, argc, argv);
+}
+
+#include "test_viewer_gui.moc"
