@@ -21,7 +21,13 @@ int avm_cmd_measure(int argc, char** argv);
 /* Exit codes shared by all commands. */
 enum { AVM_EXIT_OK = 0, AVM_EXIT_FAILURE = 1, AVM_EXIT_USAGE = 2 };
 
-/* Print "avm <command>: error: <message from ctx>" to stderr and return AVM_EXIT_FAILURE. */
+/* A context whose AvmLimits are the defaults, raised (or lowered) by the environment variables
+ * AVM_MAX_IMAGE_VOXELS, AVM_MAX_IMAGE_DIMENSION, AVM_MAX_MESH_POINTS, AVM_MAX_MESH_CELLS and
+ * AVM_MAX_POLYLINE_POINTS; a malformed value ends the process with a usage error. */
+AvmContext* avm_cli_context_create(void);
+
+/* Print "avm <command>: error: <message from ctx>" to stderr and return AVM_EXIT_FAILURE
+ * (for AVM_ERR_LIMIT, naming the environment variables that raise the limits). */
 int avm_cli_report(const char* command, const AvmContext* ctx);
 
 /* Print "avm <command>: error: <formatted>" to stderr and return AVM_EXIT_USAGE. */

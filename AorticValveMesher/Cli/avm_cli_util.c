@@ -5,6 +5,7 @@
 #include <errno.h>
 #include <math.h>
 #include <stdarg.h>
+#include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
@@ -12,8 +13,47 @@
 #include <unistd.h>
 
 int avm_cli_report(const char* command, const AvmContext* ctx) {
-  fprintf(stderr, "avm %s: error: %s\n", command, avm_context_message(ctx));
+  if (avm_context_status(ctx) == AVM_ERR_LIMIT)
+    fprintf(stderr, "avm %s: error: %s; the avm tools raise these limits with the environment variables "
+            "AVM_MAX_IMAGE_VOXELS, AVM_MAX_IMAGE_DIMENSION, AVM_MAX_MESH_POINTS, AVM_MAX_MESH_CELLS, "
+            "AVM_MAX_POLYLINE_POINTS\n", command, avm_context_message(ctx));
+  else
+    fprintf(stderr, "avm %s: error: %s\n", command, avm_context_message(ctx));
   return AVM_EXIT_FAILURE;
+}
+
+/* One limit from the environment: unset or empty keeps *value; anything but a positive
+ * integer ends the process with a usage error (a typo must not silently keep the default). */
+static void limit_from_env(const char* name, uint64_t max, uint64_t* value) {
+  const char* text = getenv(name);
+  if (!text || !*text) return;
+  char* end = NULL;
+  errno = 0;
+  unsigned long long v = strtoull(text, &end, 10);
+  if (errno || !end || *end || text[0] == '-' || v == 0 || v > max) {
+    fprintf(stderr, "avm: error: environment variable %s must be an integer in 1..%llu, got '%s'\n", name,
+            (unsigned long long)max, text);
+    exit(AVM_EXIT_USAGE);
+  }
+  *value = (uint64_t)v;
+}
+
+AvmContext* avm_cli_context_create(void) {
+  AvmContext* ctx = avm_context_create();
+  if (!ctx) {
+    fprintf(stderr, "avm: error: out of memory\n");
+    exit(AVM_EXIT_FAILURE);
+  }
+  AvmLimits lim = avm_context_limits(ctx);
+  uint64_t dim = (uint64_t)lim.max_image_dimension;
+  limit_from_env("AVM_MAX_IMAGE_VOXELS", UINT64_MAX / 8, &lim.max_image_voxels);
+  limit_from_env("AVM_MAX_IMAGE_DIMENSION", INT32_MAX, &dim);
+  limit_from_env("AVM_MAX_MESH_POINTS", INT32_MAX, &lim.max_mesh_points);
+  limit_from_env("AVM_MAX_MESH_CELLS", INT32_MAX, &lim.max_mesh_cells);
+  limit_from_env("AVM_MAX_POLYLINE_POINTS", INT32_MAX, &lim.max_polyline_points);
+  lim.max_image_dimension = (int32_t)dim;
+  avm_context_set_limits(ctx, &lim);
+  return ctx;
 }
 
 int avm_cli_usage_error(const char* command, const char* fmt, ...) {

@@ -134,7 +134,7 @@ int avm_cmd_demo(int argc, char** argv) {
     fprintf(stderr, "avm demo: error: %s: cannot create the output directory\n", case_dir);
     return AVM_EXIT_FAILURE;
   }
-  AvmContext* ctx = avm_context_create();
+  AvmContext* ctx = avm_cli_context_create();
   double started = avm_cli_now();
   int rc = AVM_EXIT_OK;
   char* text = NULL;

@@ -247,7 +247,7 @@ int avm_cmd_evaluate(int argc, char** argv) {
   }
   EvalArgs args;
   if (!parse_args(argc, argv, &args)) return AVM_EXIT_USAGE;
-  AvmContext* ctx = avm_context_create();
+  AvmContext* ctx = avm_cli_context_create();
   if (!ctx) return AVM_EXIT_FAILURE;
   AvmEvaluation* ev = (AvmEvaluation*)calloc(1, sizeof *ev);
   int rc = ev ? run(ctx, &args, ev) : AVM_EXIT_FAILURE;

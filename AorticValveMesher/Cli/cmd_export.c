@@ -76,7 +76,7 @@ int avm_cmd_export(int argc, char** argv) {
     return AVM_EXIT_USAGE;
   if (o.demo_step && strcmp(format, "inp") != 0)
     return avm_cli_usage_error("export", "--demo-step applies to --format inp only");
-  AvmContext* ctx = avm_context_create();
+  AvmContext* ctx = avm_cli_context_create();
   const char* thickness = avm_cli_option(argc, argv, "thickness", NULL);
   if (thickness && avm_fe_parse_thickness(ctx, thickness, &o) != AVM_OK) {
     int rc = avm_cli_usage_error("export", "--thickness: %s", avm_context_message(ctx));

@@ -136,7 +136,7 @@ int avm_cmd_fit(int argc, char** argv) {
     snprintf(template_path, sizeof template_path, "%s/Templates/avm_template_default.vtp", avm_cli_resources_dir());
   const char* log_path = avm_cli_option(argc, argv, "log", NULL);
 
-  AvmContext* ctx = avm_context_create();
+  AvmContext* ctx = avm_cli_context_create();
   AvmQuadMesh* templ = NULL;
   AvmFitTargets* targets = NULL;
   AvmQuadMesh* fitted = NULL;
@@ -151,7 +151,12 @@ int avm_cmd_fit(int argc, char** argv) {
     st = avm_quadmesh_read(ctx, template_path, &templ);
   if (st == AVM_OK) st = load_targets(ctx, argc, argv, &targets);
   if (st == AVM_OK && log_path) {
-    snprintf(log_temp, sizeof log_temp, "%s.partial-%ld", log_path, (long)getpid());
+    /* Named like the library's temporary files (.avm-tmp-<pid>-...) so a killed run's leftover
+     * is recognisable and never mistaken for a log. */
+    const char* slash = strrchr(log_path, '/');
+    int dir_len = slash ? (int)(slash - log_path + 1) : 0;
+    snprintf(log_temp, sizeof log_temp, "%.*s.avm-tmp-%ld-log-%s", dir_len, log_path, (long)getpid(),
+             slash ? slash + 1 : log_path);
     run.log = fopen(log_temp, "w");
     if (!run.log) st = avm_fail(ctx, AVM_ERR_IO, "%s: cannot write the progress log", log_path);
   }
@@ -160,6 +165,12 @@ int avm_cmd_fit(int argc, char** argv) {
     run.started = avm_cli_now();
     if (run.show_bar) avm_progress_begin(&run.bar, "fit");
     st = avm_fit_run(ctx, templ, targets, NULL, on_progress, &run, &fitted);
+    /* The fit's template checks say "fit: template ..."; name the template file too. */
+    if (st != AVM_OK && strncmp(avm_context_message(ctx), "fit: template", 13) == 0) {
+      char message[1024];
+      snprintf(message, sizeof message, "%s", avm_context_message(ctx) + 5);
+      st = avm_fail(ctx, st, "%s: not a usable template: %s", templ_opt ? template_path : "the generated template", message);
+    }
     if (run.show_bar) avm_progress_end(&run.bar, st == AVM_OK ? "done" : "failed");
   }
   if (st == AVM_OK) st = avm_quadmesh_write(ctx, fitted, out);

@@ -20,6 +20,7 @@ static int describe_markups(AvmContext* ctx, const char* path) {
     avm_polyline_destroy(curve);
     return AVM_EXIT_OK;
   }
+  if (avm_context_status(ctx) == AVM_ERR_LIMIT) return avm_cli_report("info", ctx); /* a curve, too long */
   AvmLandmarks* marks = NULL;
   if (avm_markups_read_landmarks(ctx, path, &marks) != AVM_OK) return avm_cli_report("info", ctx);
   printf("%s: %zu landmarks\n", path, avm_landmarks_count(marks));
@@ -73,7 +74,7 @@ int avm_cmd_info(int argc, char** argv) {
            "unreadable file, naming it and the fault.\n");
     return argc < 2 ? AVM_EXIT_USAGE : AVM_EXIT_OK;
   }
-  AvmContext* ctx = avm_context_create();
+  AvmContext* ctx = avm_cli_context_create();
   int rc = AVM_EXIT_OK;
   for (int i = 1; i < argc && rc == AVM_EXIT_OK; ++i) {
     const char* path = argv[i];

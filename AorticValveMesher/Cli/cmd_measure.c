@@ -34,7 +34,7 @@ int avm_cmd_measure(int argc, char** argv) {
   if (contact_text && !avm_cli_parse_double("measure", "contact", contact_text, 0.01, 20.0, &contact))
     return AVM_EXIT_USAGE;
   const char* json = avm_cli_option(argc, argv, "json", NULL);
-  AvmContext* ctx = avm_context_create();
+  AvmContext* ctx = avm_cli_context_create();
   AvmQuadMesh* mesh = NULL;
   AvmValveMeasures m;
   int rc = AVM_EXIT_OK;

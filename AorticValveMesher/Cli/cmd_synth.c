@@ -154,7 +154,7 @@ int avm_cmd_synth(int argc, char** argv) {
   }
   SynthArgs args;
   if (!parse_args(argc, argv, &args)) return AVM_EXIT_USAGE;
-  AvmContext* ctx = avm_context_create();
+  AvmContext* ctx = avm_cli_context_create();
   if (!ctx) {
     fprintf(stderr, "avm synth: error: out of memory\n");
     return AVM_EXIT_FAILURE;

@@ -76,7 +76,7 @@ int avm_cmd_template(int argc, char** argv) {
   const char* out = avm_cli_option(argc, argv, "out", NULL);
   if (!out) out = "avm_template.vtp";
 
-  AvmContext* ctx = avm_context_create();
+  AvmContext* ctx = avm_cli_context_create();
   AvmQuadMesh* mesh = NULL;
   int rc = AVM_EXIT_OK;
   if (avm_template_generate(ctx, &params, NULL, &mesh) != AVM_OK || avm_quadmesh_write(ctx, mesh, out) != AVM_OK) {

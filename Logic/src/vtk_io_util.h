@@ -60,7 +60,9 @@ inline std::string one_line(const char* vtk_text) {
   std::string out;
   bool space = false;
   for (char c : s) {
-    bool blank = c == '\n' || c == '\r' || c == '\t' || c == ' ';
+    // Every control character is a blank: VTK quotes raw file bytes (a binary file read as
+    // text), and a vertical tab or form feed would break the message into several lines.
+    bool blank = (unsigned char)c < 0x20 || c == 0x7f || c == ' ';
     if (blank) {
       space = !out.empty();
       continue;
@@ -240,13 +242,16 @@ AvmStatus write_atomically(AvmContext* ctx, const char* path, Writer* writer, co
 
 // Runs body (returning AvmStatus) so that no C++ exception crosses the C boundary, and
 // clears the context when it succeeds.
+// A reader passes reading = true: an allocation that fails there is mostly a corrupt size
+// field, and the message says so.
 template <class Body>
-AvmStatus guarded(AvmContext* ctx, const char* path, Body&& body) {
+AvmStatus guarded(AvmContext* ctx, const char* path, Body&& body, bool reading = false) {
   AvmStatus st;
   try {
     st = body();
   } catch (const std::bad_alloc&) {
-    st = avm_fail(ctx, AVM_ERR_NO_MEMORY, "%s: out of memory", path);
+    st = avm_fail(ctx, AVM_ERR_NO_MEMORY, reading ? "%s: out of memory while reading it (a corrupt size field?)"
+                                                  : "%s: out of memory", path);
   } catch (const std::exception& e) {
     st = avm_fail(ctx, AVM_ERR_INTERNAL, "%s: unexpected failure: %s", path, e.what());
   } catch (...) {

@@ -454,7 +454,7 @@ extern "C" AvmStatus avm_quadmesh_read(AvmContext* ctx, const char* path, AvmQua
   if (!out) return avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT, "quadmesh_read: NULL output pointer");
   *out = nullptr;
   if (!path || !*path) return avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT, "quadmesh_read: no path given");
-  return avm_vtk::guarded(ctx, path, [&] { return read_quadmesh(ctx, path, out); });
+  return avm_vtk::guarded(ctx, path, [&] { return read_quadmesh(ctx, path, out); }, true);
 }
 
 extern "C" AvmStatus avm_quadmesh_write(AvmContext* ctx, const AvmQuadMesh* mesh, const char* path) {

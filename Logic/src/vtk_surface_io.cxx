@@ -1,6 +1,9 @@
 // Triangle surfaces from and to STL, OBJ, PLY, legacy VTK and VTK XML polydata, through
 // VTK's readers and writers (see avm_io.h for the contract).
+#include <cctype>
+#include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <vector>
 
 #include <vtkAlgorithm.h>
@@ -141,6 +144,96 @@ AvmStatus check_binary_stl_size(AvmContext* ctx, const char* path) {
   return AVM_OK;
 }
 
+// VTK 9.1's vtkPLYReader trusts the header: a binary file shorter than its element counts
+// promise corrupts the heap, a header without end_header crashes it, and an absurd vertex
+// count throws from an allocation. So the header is read here first: it must end, each
+// element count must be within the limits, and a binary body must hold at least the bytes
+// its fixed-size properties need (lists count as their length field only).
+AvmStatus check_ply_header(AvmContext* ctx, const char* path) {
+  FILE* f = fopen(path, "rb");
+  if (!f) return avm_fail(ctx, AVM_ERR_IO, "%s: cannot open: %s", path, strerror(errno));
+  std::string header;
+  int c;
+  bool ended = false;
+  while ((c = fgetc(f)) != EOF && header.size() < (1u << 16)) {
+    header += (char)c;
+    if (c == '\n' && header.size() >= 11 &&
+        (header.compare(header.size() - 11, 11, "end_header\n") == 0 ||
+         (header.size() >= 12 && header.compare(header.size() - 12, 12, "end_header\r\n") == 0))) {
+      ended = true;
+      break;
+    }
+  }
+  fseek(f, 0, SEEK_END);
+  long long size = ftell(f);
+  fclose(f);
+  if (header.compare(0, 3, "ply") != 0) return avm_fail(ctx, AVM_ERR_FORMAT, "%s: not a PLY file (it does not start with \"ply\")", path);
+  if (!ended) return avm_fail(ctx, AVM_ERR_FORMAT, "%s: the PLY header has no end_header line", path);
+  AvmLimits lim = avm_context_limits(ctx);
+  bool binary = header.find("format binary") != std::string::npos;
+  unsigned long long need = 0, count = 0, per_item = 0;
+  auto type_size = [](const std::string& t) -> unsigned {
+    if (t == "char" || t == "uchar" || t == "int8" || t == "uint8") return 1;
+    if (t == "short" || t == "ushort" || t == "int16" || t == "uint16") return 2;
+    if (t == "double" || t == "float64") return 8;
+    return 4;
+  };
+  size_t pos = 0;
+  while (pos < header.size()) {
+    size_t eol = header.find('\n', pos);
+    std::string line = header.substr(pos, eol - pos);
+    pos = eol == std::string::npos ? header.size() : eol + 1;
+    char word[32] = "", a[32] = "", b[32] = "";
+    if (sscanf(line.c_str(), "%31s %31s %31s", word, a, b) < 1) continue;
+    if (strcmp(word, "element") == 0) {
+      need += count * per_item;
+      char* end = nullptr;
+      errno = 0;
+      unsigned long long n = strtoull(b, &end, 10);
+      if (!*b || *end || errno || b[0] == '-')
+        return avm_fail(ctx, AVM_ERR_FORMAT, "%s: PLY element %s has count '%s', not a number", path, a, b);
+      uint64_t limit = strcmp(a, "vertex") == 0 ? lim.max_mesh_points : lim.max_mesh_cells;
+      if (n > limit)
+        return avm_fail(ctx, AVM_ERR_LIMIT,
+                        "%s: PLY element %s has %llu items, more than the limit of %llu (raise AvmLimits.%s)", path,
+                        a, n, (unsigned long long)limit, strcmp(a, "vertex") == 0 ? "max_mesh_points" : "max_mesh_cells");
+      count = n;
+      per_item = 0;
+    } else if (strcmp(word, "property") == 0) {
+      per_item += type_size(a);  // "property list uchar int name": the uchar length field
+    }
+  }
+  need += count * per_item;
+  unsigned long long have = (unsigned long long)size - header.size();
+  if (binary && have < need)
+    return avm_fail(ctx, AVM_ERR_FORMAT, "%s: binary PLY needs at least %llu bytes after its header but has %llu: it is truncated",
+                    path, need, have);
+  return AVM_OK;
+}
+
+// vtkOBJReader reads a coordinate it cannot parse ("nan", "1.0.0") as 0 without a word.
+AvmStatus check_obj_vertices(AvmContext* ctx, const char* path) {
+  FILE* f = fopen(path, "rb");
+  if (!f) return avm_fail(ctx, AVM_ERR_IO, "%s: cannot open: %s", path, strerror(errno));
+  char line[512];
+  long long number = 0;
+  AvmStatus st = AVM_OK;
+  while (st == AVM_OK && fgets(line, sizeof line, f)) {
+    ++number;
+    if (line[0] != 'v' || (line[1] != ' ' && line[1] != '\t')) continue;
+    char* p = line + 2;
+    for (int k = 0; k < 3 && st == AVM_OK; ++k) {
+      char* end = nullptr;
+      double x = strtod(p, &end);
+      if (end == p || !std::isfinite(x) || (*end && !isspace((unsigned char)*end)))
+        st = avm_fail(ctx, AVM_ERR_FORMAT, "%s: line %lld: vertex coordinate %d is not a finite number", path, number, k + 1);
+      p = end;
+    }
+  }
+  fclose(f);
+  return st;
+}
+
 AvmStatus read_surface(AvmContext* ctx, const char* path, AvmSurface** out) {
   SurfaceFormat format = surface_format(path);
   if (format == SurfaceFormat::Unknown)
@@ -149,6 +242,8 @@ AvmStatus read_surface(AvmContext* ctx, const char* path, AvmSurface** out) {
   AvmStatus st = avm_vtk::check_readable_file(ctx, path);
   if (st != AVM_OK) return st;
   if (format == SurfaceFormat::Stl && (st = check_binary_stl_size(ctx, path)) != AVM_OK) return st;
+  if (format == SurfaceFormat::Ply && (st = check_ply_header(ctx, path)) != AVM_OK) return st;
+  if (format == SurfaceFormat::Obj && (st = check_obj_vertices(ctx, path)) != AVM_OK) return st;
   VtkMessages messages;
   vtkSmartPointer<vtkPolyData> poly;
   st = read_polydata(ctx, path, format, messages, poly);
@@ -215,7 +310,7 @@ extern "C" AvmStatus avm_surface_read(AvmContext* ctx, const char* path, AvmSurf
   if (!out) return avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT, "surface_read: NULL output pointer");
   *out = nullptr;
   if (!path || !*path) return avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT, "surface_read: no path given");
-  return avm_vtk::guarded(ctx, path, [&] { return read_surface(ctx, path, out); });
+  return avm_vtk::guarded(ctx, path, [&] { return read_surface(ctx, path, out); }, true);
 }
 
 extern "C" AvmStatus avm_surface_write(AvmContext* ctx, const AvmSurface* surface, const char* path) {

@@ -19,6 +19,7 @@
 
 #include <sys/stat.h>
 
+#include <DICOMAppHelper.h>
 #include <vtkDICOMImageReader.h>
 #include <vtkDataArray.h>
 #include <vtkImageData.h>
@@ -230,6 +231,35 @@ AvmStatus check_nifti_scalar(AvmContext* ctx, const char* path, vtkNIFTIImageHea
   return AVM_OK;
 }
 
+// What vtkNIFTIImageReader lets through: a header without NIfTI magic is read as Analyze 7.5
+// (no orientation at all), an uncompressed header of the wrong size as whatever its bytes
+// say, and negative voxel sizes as their absolute values. A lying header is refused instead.
+AvmStatus check_nifti_header(AvmContext* ctx, const char* path, vtkNIFTIImageHeader* h) {
+  if (!avm_path_has_suffix(path, ".gz")) {
+    FILE* f = fopen(path, "rb");
+    unsigned char b[4] = {0, 0, 0, 0};
+    size_t got = f ? fread(b, 1, 4, f) : 0;
+    if (f) fclose(f);
+    uint32_t le = (uint32_t)b[0] | (uint32_t)b[1] << 8 | (uint32_t)b[2] << 16 | (uint32_t)b[3] << 24;
+    uint32_t be = (uint32_t)b[3] | (uint32_t)b[2] << 8 | (uint32_t)b[1] << 16 | (uint32_t)b[0] << 24;
+    if (got == 4 && le != 348 && be != 348 && le != 540 && be != 540)
+      return avm_fail(ctx, AVM_ERR_FORMAT, "%s: sizeof_hdr is %u, not 348 (NIfTI-1) or 540 (NIfTI-2): not a NIfTI header",
+                      path, le);
+  }
+  const char* magic = h->GetMagic();
+  if (!magic || (strcmp(magic, "n+1") != 0 && strcmp(magic, "ni1") != 0 && strcmp(magic, "n+2") != 0 &&
+                 strcmp(magic, "ni2") != 0))
+    return avm_fail(ctx, AVM_ERR_FORMAT,
+                    "%s: no NIfTI magic (\"n+1\" or \"ni1\"): an Analyze 7.5 header has no orientation, so it is "
+                    "refused", path);
+  if (h->GetSFormCode() <= 0)
+    for (int k = 1; k <= 3; ++k)
+      if (!(h->GetPixDim(k) > 0) || !std::isfinite(h->GetPixDim(k)))
+        return avm_fail(ctx, AVM_ERR_FORMAT, "%s: pixdim[%d] is %g: voxel sizes must be positive and finite", path, k,
+                        h->GetPixDim(k));
+  return AVM_OK;
+}
+
 AvmStatus read_nifti(AvmContext* ctx, const char* path, AvmVolume** out) {
   VtkMessages messages;
   vtkNew<vtkNIFTIImageReader> reader;
@@ -238,7 +268,8 @@ AvmStatus read_nifti(AvmContext* ctx, const char* path, AvmVolume** out) {
   reader->UpdateInformation();
   vtkNIFTIImageHeader* h = reader->GetNIFTIHeader();
   if (!messages.has_error() && h) {
-    AvmStatus st = check_nifti_scalar(ctx, path, h);
+    AvmStatus st = check_nifti_header(ctx, path, h);
+    if (st == AVM_OK) st = check_nifti_scalar(ctx, path, h);
     if (st != AVM_OK) return st;
   }
   AvmStatus st = run_image_reader(ctx, path, reader, messages);
@@ -313,6 +344,19 @@ std::vector<double> parse_numbers(const std::string& text) {
 
 // ------------------------------------------------------------------ NRRD
 
+// AVM_ERR_FORMAT unless data_path holds at least offset + needed bytes (raw voxel data).
+AvmStatus check_raw_data_size(AvmContext* ctx, const char* path, const char* data_path, unsigned long long offset,
+                              unsigned long long needed) {
+  struct stat sb;
+  if (stat(data_path, &sb) != 0)
+    return avm_fail(ctx, AVM_ERR_IO, "%s: cannot open its data file %s: %s", path, data_path, strerror(errno));
+  unsigned long long have = (unsigned long long)sb.st_size > offset ? (unsigned long long)sb.st_size - offset : 0;
+  if (have < needed)
+    return avm_fail(ctx, AVM_ERR_FORMAT, "%s: the header promises %llu bytes of voxel data but %s holds %llu: it is truncated",
+                    path, needed, strcmp(path, data_path) == 0 ? "the file" : data_path, have);
+  return AVM_OK;
+}
+
 struct NrrdHeader {
   std::vector<long long> sizes;
   std::string space;
@@ -322,6 +366,7 @@ struct NrrdHeader {
   std::vector<double> spacings;
   std::vector<std::string> kinds;
   std::string data_file;
+  std::string encoding;
 };
 
 // "space directions: none (1,0,0) (0,1,0) (0,0,2.5)": one vector or "none" per axis.
@@ -370,6 +415,8 @@ void apply_nrrd_field(const std::string& field, const std::string& value, NrrdHe
     h.spacings = parse_numbers(value);
   } else if (field == "kinds") {
     h.kinds = split_words(value);
+  } else if (field == "encoding") {
+    h.encoding = value;
   } else if (field == "data file" || field == "datafile") {
     h.data_file = value;
   }
@@ -516,6 +563,19 @@ AvmStatus read_nrrd(AvmContext* ctx, const char* path, AvmVolume** out) {
   vtkNew<FileOrderNrrdReader> reader;
   messages.watch(reader);
   reader->SetFileName(path);
+  reader->UpdateInformation();
+  if (!messages.has_error() && h.data_file.empty() && (h.encoding == "raw" || h.encoding.empty())) {
+    // VTK 9.1 reads attached raw data that is too short without complaint.
+    int extent[6];
+    reader->GetOutputInformation(0)->Get(vtkStreamingDemandDrivenPipeline::WHOLE_EXTENT(), extent);
+    if ((st = check_extent(ctx, path, extent)) != AVM_OK) return st;
+    unsigned long long voxels = 1;
+    for (int k = 0; k < 3; ++k) voxels *= (unsigned long long)(extent[2 * k + 1] - extent[2 * k] + 1);
+    st = check_raw_data_size(ctx, path, path, (unsigned long long)reader->GetHeaderSize(),
+                             voxels * (unsigned long long)reader->GetNumberOfScalarComponents() *
+                                 (unsigned long long)vtkAbstractArray::GetDataTypeSize(reader->GetDataScalarType()));
+    if (st != AVM_OK) return st;
+  }
   if ((st = run_image_reader(ctx, path, reader, messages)) != AVM_OK) return st;
   // vtkNrrdReader may take a short first axis for vector components; the values are in
   // file order either way, and the header's sizes say how they form the volume.
@@ -545,6 +605,49 @@ AvmStatus metaimage_direction(AvmContext* ctx, const char* path, double directio
   return AVM_OK;
 }
 
+// MetaIO reports a missing or short data file on std::cerr and goes on; check it first.
+AvmStatus check_metaimage_data(AvmContext* ctx, const char* path, vtkMetaImageReader* reader) {
+  std::vector<std::string> lines;
+  AvmStatus st = read_header_lines(ctx, path, "ElementDataFile", lines);
+  if (st != AVM_OK) return st;
+  std::string data_file;
+  bool compressed = false;
+  unsigned long long header_bytes = 0;
+  for (const std::string& line : lines) {
+    header_bytes += line.size() + 1;
+    size_t eq = line.find('=');
+    if (eq == std::string::npos) continue;
+    std::string key = trim(line.substr(0, eq)), value = trim(line.substr(eq + 1));
+    if (key == "CompressedData") compressed = value == "True" || value == "true";
+    if (key == "ElementDataFile") data_file = value;
+  }
+  if (data_file.empty() || data_file == "LIST" || data_file.find('%') != std::string::npos) return AVM_OK;
+  std::string file = path;
+  unsigned long long offset = header_bytes;
+  if (data_file != "LOCAL") {
+    offset = 0;
+    if (data_file[0] == '/') {
+      file = data_file;
+    } else {
+      size_t slash = file.rfind('/');
+      file = (slash == std::string::npos ? std::string() : file.substr(0, slash + 1)) + data_file;
+    }
+    struct stat sb;
+    if (stat(file.c_str(), &sb) != 0)
+      return avm_fail(ctx, AVM_ERR_IO, "%s: cannot open its data file %s: %s", path, file.c_str(), strerror(errno));
+  }
+  if (compressed) return AVM_OK;
+  reader->UpdateInformation();
+  int extent[6];
+  reader->GetOutputInformation(0)->Get(vtkStreamingDemandDrivenPipeline::WHOLE_EXTENT(), extent);
+  if ((st = check_extent(ctx, path, extent)) != AVM_OK) return st;
+  unsigned long long voxels = 1;
+  for (int k = 0; k < 3; ++k) voxels *= (unsigned long long)(extent[2 * k + 1] - extent[2 * k] + 1);
+  return check_raw_data_size(ctx, path, file.c_str(), offset,
+                             voxels * (unsigned long long)reader->GetNumberOfScalarComponents() *
+                                 (unsigned long long)vtkAbstractArray::GetDataTypeSize(reader->GetDataScalarType()));
+}
+
 AvmStatus read_metaimage(AvmContext* ctx, const char* path, AvmVolume** out) {
   Geometry g;
   AvmStatus st = metaimage_direction(ctx, path, g.direction);
@@ -553,6 +656,7 @@ AvmStatus read_metaimage(AvmContext* ctx, const char* path, AvmVolume** out) {
   vtkNew<vtkMetaImageReader> reader;
   messages.watch(reader);
   reader->SetFileName(path);
+  if ((st = check_metaimage_data(ctx, path, reader)) != AVM_OK) return st;
   if ((st = run_image_reader(ctx, path, reader, messages)) != AVM_OK) return st;
   vtkImageData* image = reader->GetOutput();
   if (image->GetNumberOfScalarComponents() != 1)
@@ -574,6 +678,12 @@ class SeriesDicomReader : public vtkDICOMImageReader {
   static SeriesDicomReader* New();
   using vtkDICOMImageReader::GetDICOMFileName;
   using vtkDICOMImageReader::GetNumberOfDICOMFileNames;
+  // Series instance UIDs the reader saw in the folder (it silently keeps only one).
+  std::vector<std::string> SeriesUIDs() {
+    std::vector<std::string> uids;
+    if (this->AppHelper) this->AppHelper->GetSeriesUIDs(uids);
+    return uids;
+  }
 
  protected:
   SeriesDicomReader() = default;
@@ -659,6 +769,11 @@ AvmStatus read_dicom_series(AvmContext* ctx, const char* dir, AvmVolume** out) {
   reader->UpdateInformation();
   if (reader->GetNumberOfDICOMFileNames() == 0)
     return avm_fail(ctx, AVM_ERR_FORMAT, "%s: the directory holds no DICOM files (a DICOM series was expected)", dir);
+  std::vector<std::string> uids = reader->SeriesUIDs();
+  if (uids.size() > 1)
+    return avm_fail(ctx, AVM_ERR_FORMAT,
+                    "%s: the directory mixes %zu DICOM series (SeriesInstanceUID %s and %s%s); put one series per "
+                    "folder", dir, uids.size(), uids[0].c_str(), uids[1].c_str(), uids.size() > 2 ? ", ..." : "");
   AvmStatus st = run_image_reader(ctx, dir, reader, messages);
   if (st != AVM_OK) return st;
   vtkImageData* image = reader->GetOutput();
@@ -811,7 +926,7 @@ extern "C" AvmStatus avm_volume_read(AvmContext* ctx, const char* path, AvmVolum
   if (!out) return avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT, "volume_read: NULL output pointer");
   *out = nullptr;
   if (!path || !*path) return avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT, "volume_read: no path given");
-  return avm_vtk::guarded(ctx, path, [&] { return read_volume(ctx, path, out); });
+  return avm_vtk::guarded(ctx, path, [&] { return read_volume(ctx, path, out); }, true);
 }
 
 extern "C" AvmStatus avm_volume_write(AvmContext* ctx, const AvmVolume* volume, const char* path,

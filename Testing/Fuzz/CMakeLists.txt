@@ -1,0 +1,12 @@
+# libFuzzer harnesses (AVM_FUZZ=ON, clang only). Built, never run by ctest: run them with
+# Testing/Fuzz/run_fuzzers.sh [seconds] (see README.md).
+function(avm_add_fuzzer name)
+  add_executable(${name} ${name}.c)
+  target_compile_options(${name} PRIVATE ${AVM_WARNINGS} -fsanitize=fuzzer)
+  target_link_options(${name} PRIVATE -fsanitize=fuzzer)
+  target_link_libraries(${name} PRIVATE avm_logic)
+endfunction()
+avm_add_fuzzer(fuzz_markups)
+avm_add_fuzzer(fuzz_surface)
+avm_add_fuzzer(fuzz_quadmesh)
+avm_add_fuzzer(fuzz_volume)
