@@ -9,6 +9,7 @@ given (the C benchmark passes its own boundary node positions), which favours th
 Usage: fit_peer_torch.py INPUT.bin OUTPUT.bin   (prints JSON timings on stdout)
 """
 import json
+import os
 import sys
 import time
 
@@ -106,7 +107,12 @@ def main():
         return (0.5 * ((a - b + c - d) * nrm).sum(1)) ** 2
 
     # Stages 3 and 4: Adam on chamfer + regularisers (+ boundary pull in stage 3).
-    for stage, iters in (("boundary", 300), ("relaxation", 200)):
+    # Adam iteration counts (a DL lab's 300 + 200); AVM_PEER_ITERS scales them down for a
+    # quick run, the per-iteration time is reported either way.
+    scale = float(os.environ.get("AVM_PEER_ITERS_SCALE", "1"))
+    counts = (("boundary", max(1, int(300 * scale))), ("relaxation", max(1, int(200 * scale))))
+    iters_done = {}
+    for stage, iters in counts:
         t = time.perf_counter()
         P = X.clone().requires_grad_(True)
         opt = torch.optim.Adam([P], lr=0.01)
@@ -129,6 +135,7 @@ def main():
         if stage == "boundary":
             X[B] = YB[B]
         times[stage] = time.perf_counter() - t
+        iters_done[stage] = iters
     # Stage 5: projection onto the nearest target vertex.
     t = time.perf_counter()
     for c in range(4):
@@ -138,7 +145,7 @@ def main():
     times["projection"] = time.perf_counter() - t
     total = time.perf_counter() - t_start
     X.double().numpy().astype(np.float64).tofile(sys.argv[2])
-    print(json.dumps({"peer_seconds": total, "stages": times, "torch": torch.__version__,
+    print(json.dumps({"peer_seconds": total, "stages": times, "adam_iterations": iters_done, "torch": torch.__version__,
                       "threads": torch.get_num_threads()}))
 
 
