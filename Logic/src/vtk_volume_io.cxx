@@ -310,8 +310,9 @@ AvmStatus read_header_lines(AvmContext* ctx, const char* path, const char* last_
       if (!line.empty() && line.back() == '\r') line.pop_back();
       if (line.empty()) break;  // the blank line that ends a NRRD header
       lines.push_back(line);
-      if (last_key && line.rfind(last_key, 0) == 0) break;
-      line.clear();
+      bool last = last_key && line.rfind(last_key, 0) == 0;
+      line.clear();  // so the tail below does not push the last line twice
+      if (last) break;
     } else {
       line += (char)c;
     }
