@@ -53,9 +53,12 @@ CurveAnnotationWidget::CurveAnnotationWidget(AnnotationModel* model, QWidget* pa
 
   rep_ = vtkSmartPointer<vtkOrientedGlyphContourRepresentation>::New();
   placer_ = vtkSmartPointer<vtkPolygonalSurfacePointPlacer>::New();
-  interp_ = vtkSmartPointer<vtkPolygonalSurfaceContourLineInterpolator>::New();
+  for (size_t c = 0; c < interps_.size(); ++c) {
+    interps_[c] = vtkSmartPointer<vtkPolygonalSurfaceContourLineInterpolator>::New();
+    pathInterps_[c] = vtkSmartPointer<vtkPolygonalSurfaceContourLineInterpolator>::New();
+  }
   rep_->SetPointPlacer(placer_);
-  rep_->SetLineInterpolator(interp_);
+  rep_->SetLineInterpolator(interps_[0]);
   rep_->GetLinesProperty()->SetLineWidth(3.0);
   rep_->GetProperty()->SetPointSize(8.0);
   contour_ = vtkSmartPointer<vtkContourWidget>::New();
@@ -64,9 +67,8 @@ CurveAnnotationWidget::CurveAnnotationWidget(AnnotationModel* model, QWidget* pa
   contour_->FollowCursorOff();
   pathRep_ = vtkSmartPointer<vtkOrientedGlyphContourRepresentation>::New();
   pathPlacer_ = vtkSmartPointer<vtkPolygonalSurfacePointPlacer>::New();
-  pathInterp_ = vtkSmartPointer<vtkPolygonalSurfaceContourLineInterpolator>::New();
   pathRep_->SetPointPlacer(pathPlacer_);
-  pathRep_->SetLineInterpolator(pathInterp_);
+  pathRep_->SetLineInterpolator(pathInterps_[0]);
   callback_ = vtkSmartPointer<vtkCallbackCommand>::New();
   callback_->SetClientData(this);
   callback_->SetCallback(&CurveAnnotationWidget::onVtkEvent);
@@ -116,8 +118,13 @@ void CurveAnnotationWidget::onVtkEvent(vtkObject*, unsigned long, void* self, vo
   if (w->editing_ && !w->syncing_) w->commitFromWidget();
 }
 
-void CurveAnnotationWidget::configurePlacer(vtkPolygonalSurfacePointPlacer* placer,
+void CurveAnnotationWidget::configurePlacer(vtkOrientedGlyphContourRepresentation* rep,
+                                            vtkPolygonalSurfacePointPlacer* placer,
                                             vtkPolygonalSurfaceContourLineInterpolator* interp, int component) {
+  if (rep->GetLineInterpolator() != interp) {
+    rep->ClearAllNodes();
+    rep->SetLineInterpolator(interp);
+  }
   placer->RemoveAllProps();
   placer->GetPolys()->RemoveAllItems();
   interp->GetPolys()->RemoveAllItems();
@@ -173,7 +180,7 @@ std::vector<Point3> CurveAnnotationWidget::readPath(vtkOrientedGlyphContourRepre
 std::vector<Point3> CurveAnnotationWidget::geodesicPath(int curve, const std::vector<Point3>& nodes) {
   const int component = AnnotationModel::curveComponent(curve);
   if (!surfaces_.at(static_cast<size_t>(component)) || nodes.size() < 2 || !renderer_) return nodes;
-  configurePlacer(pathPlacer_, pathInterp_, component);
+  configurePlacer(pathRep_, pathPlacer_, pathInterps_.at(static_cast<size_t>(component)), component);
   pathRep_->ClearAllNodes();
   pathRep_->SetClosedLoop(0);
   addNodes(pathRep_, pathPlacer_, component, nodes);
@@ -205,7 +212,7 @@ void CurveAnnotationWidget::rebuildWidgetFromModel() {
   if (active_ < 0 || !renderer_) return;
   syncing_ = true;
   const int component = AnnotationModel::curveComponent(active_);
-  configurePlacer(placer_, interp_, component);
+  configurePlacer(rep_, placer_, interps_.at(static_cast<size_t>(component)), component);
   rep_->ClearAllNodes();
   rep_->SetClosedLoop(0);
   const CurveAnnotation& c = model_->curve(active_);

@@ -48,6 +48,8 @@ class CurveAnnotationWidget : public QWidget {
   void clearActiveCurve();
   QListWidget* list() const { return list_; }
   QPushButton* finishButton() const { return finish_; }
+  vtkContourWidget* contourWidget() const { return contour_; }
+  vtkOrientedGlyphContourRepresentation* representation() const { return rep_; }
 
  signals:
   void renderRequested();
@@ -58,8 +60,8 @@ class CurveAnnotationWidget : public QWidget {
   void rebuildWidgetFromModel();
   void refreshList();
   void refreshStaticCurves();
-  void configurePlacer(vtkPolygonalSurfacePointPlacer* placer, vtkPolygonalSurfaceContourLineInterpolator* interp,
-                       int component);
+  void configurePlacer(vtkOrientedGlyphContourRepresentation* rep, vtkPolygonalSurfacePointPlacer* placer,
+                       vtkPolygonalSurfaceContourLineInterpolator* interp, int component);
   void addNodes(vtkOrientedGlyphContourRepresentation* rep, vtkPolygonalSurfacePointPlacer* placer, int component,
                 const std::vector<Point3>& nodes);
   static std::vector<Point3> readPath(vtkOrientedGlyphContourRepresentation* rep);
@@ -75,11 +77,15 @@ class CurveAnnotationWidget : public QWidget {
   vtkSmartPointer<vtkContourWidget> contour_;
   vtkSmartPointer<vtkOrientedGlyphContourRepresentation> rep_;
   vtkSmartPointer<vtkPolygonalSurfacePointPlacer> placer_;
-  vtkSmartPointer<vtkPolygonalSurfaceContourLineInterpolator> interp_;
+  // One geodesic interpolator per surface: vtkDijkstraGraphGeodesicPath rebuilds its adjacency
+  // only when its input is newer than the last build, so switching one interpolator back to an
+  // older surface walks the previous surface's graph with this surface's points (garbage and
+  // NaN paths, and NaN node display positions that make the contour widget close the loop).
+  std::array<vtkSmartPointer<vtkPolygonalSurfaceContourLineInterpolator>, AVM_COMPONENT_COUNT> interps_;
   // A second representation (never shown) that turns stored nodes into geodesic paths.
   vtkSmartPointer<vtkOrientedGlyphContourRepresentation> pathRep_;
   vtkSmartPointer<vtkPolygonalSurfacePointPlacer> pathPlacer_;
-  vtkSmartPointer<vtkPolygonalSurfaceContourLineInterpolator> pathInterp_;
+  std::array<vtkSmartPointer<vtkPolygonalSurfaceContourLineInterpolator>, AVM_COMPONENT_COUNT> pathInterps_;
   vtkSmartPointer<vtkCallbackCommand> callback_;
   std::array<vtkSmartPointer<vtkPolyData>, AVM_COMPONENT_COUNT> surfaces_;
   std::array<vtkSmartPointer<vtkActor>, AVM_COMPONENT_COUNT> surfaceActors_;

@@ -5,6 +5,12 @@
 
 #include <QVTKOpenGLNativeWidget.h>
 #include <vtkCamera.h>
+#include <vtkCellPicker.h>
+#include <vtkContourWidget.h>
+#include <vtkMapper.h>
+#include <vtkOrientedGlyphContourRepresentation.h>
+#include <vtkProp.h>
+#include <vtkPropCollection.h>
 #include <vtkIdList.h>
 #include <vtkPolyData.h>
 #include <vtkRenderWindow.h>
@@ -19,6 +25,8 @@
 #include <QtTest>
 
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 
 namespace avmtest {
 
@@ -126,6 +134,21 @@ static Point3 firstNodeOf(avm::MainWindow* w) {
   return nodes.empty() ? Point3{0, 0, 0} : nodes.front();
 }
 
+static void dumpNanBounds(vtkRenderer* r) {
+  double cr[2];
+  r->GetActiveCamera()->GetClippingRange(cr);
+  if (std::isfinite(cr[0]) && std::isfinite(cr[1])) return;
+  vtkPropCollection* props = r->GetViewProps();
+  props->InitTraversal();
+  while (vtkProp* p = props->GetNextProp()) {
+    const double* b = p->GetBounds();
+    if (!p->GetVisibility() || !b) continue;
+    bool bad = false;
+    for (int k = 0; k < 6; ++k) bad |= !std::isfinite(b[k]);
+    if (bad) std::fprintf(stderr, "NaN-bounds prop %s %p\n", p->GetClassName(), static_cast<void*>(p));
+  }
+}
+
 QPoint clickWorldPoint(avm::MainWindow* w, const Point3& p, const Point3& n, double distance, Qt::MouseButton button) {
   vtkCamera* cam = w->renderer3d()->GetActiveCamera();
   cam->SetFocalPoint(p[0], p[1], p[2]);
@@ -134,6 +157,7 @@ QPoint clickWorldPoint(avm::MainWindow* w, const Point3& p, const Point3& n, dou
   cam->SetViewUp(up);
   cam->OrthogonalizeViewUp();
   w->renderer3d()->ResetCameraClippingRange();
+  if (std::getenv("AVM_GUI_DEBUG")) dumpNanBounds(w->renderer3d());
   w->view3d()->renderWindow()->Render();
   const QPoint at = worldToWidget(w, p);
   QTest::mouseMove(w->view3d(), at);
@@ -200,7 +224,42 @@ void annotateCase(avm::MainWindow* w, const QString& caseDir, int clicksPerCurve
           if ((a - b).manhattanLength() > 30) break;
         }
       }
-      clickWorldPoint(w, target, view, 20.0);
+      const size_t before = w->model()->curve(i).nodes.size();
+      const QPoint at = clickWorldPoint(w, target, view, 20.0);
+      if (std::getenv("AVM_GUI_DEBUG")) {
+        vtkOrientedGlyphContourRepresentation* rep = cw->representation();
+        for (int q = 0; q < rep->GetNumberOfNodes(); ++q) {
+          double p[3];
+          rep->GetNthNodeWorldPosition(q, p);
+          if (!std::isfinite(p[0] + p[1] + p[2])) std::fprintf(stderr, "curve %d click %d: node %d NaN\n", i, k, q);
+          for (int m = 0; m < rep->GetNumberOfIntermediatePoints(q); ++m) {
+            rep->GetIntermediatePointWorldPosition(q, m, p);
+            if (!std::isfinite(p[0] + p[1] + p[2])) { std::fprintf(stderr, "curve %d click %d: node %d intermediate %d/%d NaN\n", i, k, q, m, rep->GetNumberOfIntermediatePoints(q)); break; }
+          }
+        }
+        const double* b = rep->GetBounds();
+        if (b && !std::isfinite(b[0] + b[1] + b[2] + b[3] + b[4] + b[5])) std::fprintf(stderr, "curve %d click %d: rep bounds NaN (%d nodes)\n", i, k, rep->GetNumberOfNodes());
+      }
+      if (w->model()->curve(i).nodes.size() == before && std::getenv("AVM_GUI_DEBUG")) {
+        const int h = w->view3d()->renderWindow()->GetSize()[1];
+        const double dpr = w->view3d()->devicePixelRatioF();
+        auto picker = vtkSmartPointer<vtkCellPicker>::New();
+        picker->SetTolerance(0.005);
+        const int hit = picker->Pick(at.x() * dpr, h - 1 - at.y() * dpr, 0, w->renderer3d());
+        int which = -1;
+        if (hit && picker->GetDataSet())
+          for (int c = 0; c < AVM_COMPONENT_COUNT; ++c)
+            if (picker->GetDataSet() == w->surfacePolyData(c)) which = c;
+        double pp[3];
+        picker->GetPickPosition(pp);
+        std::fprintf(stderr, "curve %d click %d: no node; widget state %d, rep nodes ?, first pick hit %d comp %d (target %d) at %.2f %.2f %.2f target %.2f %.2f %.2f\n",
+                     i, k, cw->contourWidget()->GetWidgetState(), hit, which, comp, pp[0], pp[1], pp[2], target[0], target[1], target[2]);
+        vtkCamera* cam = w->renderer3d()->GetActiveCamera();
+        double cp[3], fp[3], cr[2];
+        cam->GetPosition(cp); cam->GetFocalPoint(fp); cam->GetClippingRange(cr);
+        std::fprintf(stderr, "   at %d %d size %d %d dpr %.1f cam %.2f %.2f %.2f -> %.2f %.2f %.2f clip %.3f %.3f view %.2f %.2f %.2f n %.2f %.2f %.2f\n", at.x(), at.y(),
+                     w->view3d()->renderWindow()->GetSize()[0], h, dpr, cp[0], cp[1], cp[2], fp[0], fp[1], fp[2], cr[0], cr[1], view[0], view[1], view[2], n[0], n[1], n[2]);
+      }
     }
     QTest::mouseClick(cw->finishButton(), Qt::LeftButton);
     QVERIFY2(static_cast<int>(w->model()->curve(i).nodes.size()) == clicksPerCurve,
