@@ -15,6 +15,7 @@ endif()
 
 option(AVM_WERROR "Treat warnings as errors" ON)
 option(AVM_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(AVM_BUILD_VIEWER "Build the Qt/VTK viewer, its widgets and the GUI tests" ON)
 # libFuzzer harnesses of Testing/Fuzz (clang only): a separate build tree that holds the logic
 # library (instrumented with ASan + UBSan + coverage) and the harnesses, nothing else.
 option(AVM_FUZZ "Build the libFuzzer harnesses (clang only; builds only Logic and Testing/Fuzz)" OFF)
@@ -55,6 +56,8 @@ if(AVM_FUZZ)
   add_subdirectory(Testing/Fuzz)
   return()
 endif()
-add_subdirectory(Widgets)
+if(AVM_BUILD_VIEWER)
+  add_subdirectory(Widgets)
+endif()
 add_subdirectory(AorticValveMesher)
 add_subdirectory(Testing)

@@ -1,3 +1,5 @@
-# The module: command-line tools (and, later, the viewer and its plugin loader).
+# The module: command-line tools (Cli/) and the viewer that loads the logic module at run time (Viewer/).
 add_subdirectory(Cli)
-add_subdirectory(Viewer)
+if(AVM_BUILD_VIEWER)
+  add_subdirectory(Viewer)
+endif()

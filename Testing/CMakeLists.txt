@@ -13,7 +13,9 @@ target_link_libraries(bench_fit PRIVATE avm_logic m)
 add_executable(bench_synth Benchmarks/bench_synth.c)
 target_compile_options(bench_synth PRIVATE ${AVM_WARNINGS})
 target_link_libraries(bench_synth PRIVATE avm_logic m)
-add_subdirectory(Gui)
+if(AVM_BUILD_VIEWER)
+  add_subdirectory(Gui)
+endif()
 # Bad-input corpus (Testing/Data/bad): every avm command that reads each kind must refuse each
 # file with one message naming it, without a crash and without leaving an output behind.
 add_test(NAME check_bad_corpus
@@ -21,3 +23,5 @@ add_test(NAME check_bad_corpus
           ${CMAKE_CURRENT_SOURCE_DIR}/Data ${AVM_RESOURCES_DIR})
 # SIGKILL during `avm fit` and `avm export`: the output is the old file or the complete new one.
 add_test(NAME check_sigkill COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/Python/check_sigkill.py $<TARGET_FILE:avm> 4)
+# avm infer (C + OpenCV dnn) vs PyTorch on the same input (1e-3 mm), mismatched/non-model refusals (python3-torch, python3-onnx).
+add_test(NAME check_infer_vs_torch COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/Python/check_infer_vs_torch.py $<TARGET_FILE:avm>)
