@@ -8,7 +8,7 @@ add_executable(avm
   cmd_demo.c
   cmd_info.c
   cmd_evaluate.c
-  cmd_export.c cmd_measure.c demo_fe_steps.c
+  cmd_export.c cmd_measure.c demo_fe_steps.c cmd_infer.c demo_infer_step.c
 )
 target_compile_definitions(avm PRIVATE AVM_RESOURCES_DIR_DEFAULT="${AVM_RESOURCES_DIR}")
 target_compile_options(avm PRIVATE ${AVM_WARNINGS})

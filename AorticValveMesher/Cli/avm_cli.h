@@ -17,6 +17,7 @@ int avm_cmd_info(int argc, char** argv);
 int avm_cmd_evaluate(int argc, char** argv);
 int avm_cmd_export(int argc, char** argv);
 int avm_cmd_measure(int argc, char** argv);
+int avm_cmd_infer(int argc, char** argv);
 
 /* Exit codes shared by all commands. */
 enum { AVM_EXIT_OK = 0, AVM_EXIT_FAILURE = 1, AVM_EXIT_USAGE = 2 };
@@ -77,6 +78,11 @@ int avm_print_quality_summary(AvmContext* ctx, const struct AvmQuadMesh* mesh, F
  * valve_shell.vtu, valve_solid.inp, valve_solid.vtu (2 hex layers) and measurements.json,
  * and appends what it wrote plus the measurement table to summary; 0, or -1 (failure in ctx). */
 int avm_demo_fe_and_measure(AvmContext* ctx, const struct AvmQuadMesh* mesh, const char* out_dir, FILE* summary);
+/* The demo's network step (demo_infer_step.c): case_dir/ct.nii.gz through avm_infer_run with the
+ * shipped model, written to out_dir/predicted.vtp and evaluated against the fitted mesh
+ * (out_dir/network_evaluation.json, a table in summary); no model: one "skipped" line. 0 or -1. */
+int avm_demo_infer_step(AvmContext* ctx, const char* case_dir, const char* template_path,
+                        const struct AvmQuadMesh* fitted, const char* out_dir, FILE* summary);
 
 /* Directory of the shipped resources (Resources/ in the source tree, set at build time,
  * overridable with the AVM_RESOURCES environment variable). */

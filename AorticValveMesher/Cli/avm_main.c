@@ -19,6 +19,7 @@ static const AvmCommand commands[] = {
     {"evaluate", avm_cmd_evaluate, "APPD, Chamfer, Hausdorff, landmark errors and quality of a quad mesh"},
     {"export", avm_cmd_export, "shell or solid FE mesh as Abaqus .inp, FEBio .feb or .vtu"},
     {"measure", avm_cmd_measure, "clinical valve measurements (annulus, sinus, STJ, heights) of a mesh"},
+    {"infer", avm_cmd_infer, "predict the quad mesh from a CT with the networks (localiser + UNet-Disp)"},
 };
 
 static void print_usage(FILE* out) {

@@ -163,6 +163,10 @@ int avm_cmd_demo(int argc, char** argv) {
     fprintf(stderr, "[5/5] exporting FE meshes and measuring the valve\n");
     failed = avm_demo_fe_and_measure(ctx, fitted, out, summary) != 0;
   }
+  if (!failed) { /* the networks, when a model ships (demo_infer_step.c) */
+    fprintf(stderr, "[+] CT -> localiser -> crop -> UNet-Disp -> mesh, evaluated against the fit\n");
+    failed = avm_demo_infer_step(ctx, case_dir, template_path, fitted, out, summary) != 0;
+  }
   if (failed) rc = avm_cli_report("demo", ctx);
   avm_fit_targets_destroy(targets);
   avm_quadmesh_destroy(fitted);

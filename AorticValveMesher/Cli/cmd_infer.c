@@ -1,0 +1,129 @@
+/* avm infer: CT -> localisation -> crop -> UNet-Disp -> quad mesh in LPS (avm_infer.h). */
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+#include "avm/avm_geometry.h"
+#include "avm/avm_infer.h"
+#include "avm/avm_io.h"
+#include "avm/avm_template.h"
+#include "avm/avm_volume.h"
+#include "avm_cli.h"
+
+static const char* const kInferOptions[] = {"ct=", "model=", "template=", "out=", "centre=", "save-crop=", "timings",
+                                            "help", NULL};
+
+static void print_help(void) {
+  printf("usage: avm infer --ct CT --out mesh.vtp [--model M.onnx] [options]\n\n"
+         "Predicts the valve's quad mesh from a CT with the shipped networks (OpenCV dnn):\n"
+         "the localiser finds the valve centre, a crop around it goes through UNet-Disp, whose\n"
+         "displacement field moves the template nodes. The mesh is in patient LPS mm with the\n"
+         "template's arrays (components, node sets, landmarks), like a fitted mesh.\n\n"
+         "  --ct FILE         CT volume (.nii/.nii.gz/.nrrd/.mha)                      required\n"
+         "  --out FILE        predicted mesh (.vtp/.vtk/.vtu)                          required\n"
+         "  --model FILE      network .onnx with its .json sidecar (default\n"
+         "                    Resources/Models/avm_unetdisp.onnx)\n"
+         "  --template FILE   quad template (default Resources/Templates/avm_template_default.vtp)\n"
+         "  --centre X,Y,Z    crop centre in LPS mm instead of the localiser's\n"
+         "  --save-crop FILE  also write the network input (float32 raw, [k][j][i], with a\n"
+         "                    one-line FILE.json giving the centre and size)\n"
+         "  --timings         print the step times as one JSON line on stdout\n\n"
+         "Exit codes: 0 done, 1 inference or writing failed, 2 bad command line.\n");
+}
+
+static int parse_centre(const char* text, double c[3]) {
+  char* end = NULL;
+  for (int i = 0; i < 3; ++i) {
+    c[i] = strtod(text, &end);
+    if (end == text) return 0;
+    text = end;
+    if (i < 2) {
+      if (*text != ',') return 0;
+      ++text;
+    }
+  }
+  return *end == '\0';
+}
+
+int avm_cmd_infer(int argc, char** argv) {
+  if (avm_cli_flag(argc, argv, "help")) {
+    print_help();
+    return AVM_EXIT_OK;
+  }
+  if (!avm_cli_check_options("infer", argc, argv, kInferOptions)) return AVM_EXIT_USAGE;
+  const char* ct_path = avm_cli_option(argc, argv, "ct", NULL);
+  const char* out = avm_cli_option(argc, argv, "out", NULL);
+  if (!ct_path || !out) return avm_cli_usage_error("infer", "--ct FILE and --out FILE are required (see avm infer --help)");
+  double centre[3];
+  const char* centre_opt = avm_cli_option(argc, argv, "centre", NULL);
+  if (centre_opt && !parse_centre(centre_opt, centre))
+    return avm_cli_usage_error("infer", "--centre wants X,Y,Z in mm, got \"%s\"", centre_opt);
+  char model_path[4096], template_path[4096];
+  const char* model_opt = avm_cli_option(argc, argv, "model", NULL);
+  const char* templ_opt = avm_cli_option(argc, argv, "template", NULL);
+  snprintf(model_path, sizeof model_path, "%s", model_opt ? model_opt : "");
+  if (!model_opt) snprintf(model_path, sizeof model_path, "%s/Models/avm_unetdisp.onnx", avm_cli_resources_dir());
+  if (templ_opt) snprintf(template_path, sizeof template_path, "%s", templ_opt);
+  else snprintf(template_path, sizeof template_path, "%s/Templates/avm_template_default.vtp", avm_cli_resources_dir());
+  const char* save_crop = avm_cli_option(argc, argv, "save-crop", NULL);
+
+  double t0 = avm_cli_now();
+  AvmContext* ctx = avm_cli_context_create();
+  AvmQuadMesh* templ = NULL;
+  AvmQuadMesh* mesh = NULL;
+  AvmInferModel* model = NULL;
+  AvmVolume* ct = NULL;
+  AvmInferTimes times;
+  AvmStatus st;
+  if (!templ_opt && access(template_path, R_OK) != 0) st = avm_template_generate(ctx, NULL, NULL, &templ);
+  else st = avm_quadmesh_read(ctx, template_path, &templ);
+  double t_templ = avm_cli_now();
+  if (st == AVM_OK) st = avm_infer_model_load(ctx, model_path, templ, &model);
+  double t_model = avm_cli_now();
+  if (st == AVM_OK) st = avm_volume_read(ctx, ct_path, &ct);
+  double t_ct = avm_cli_now();
+  if (st == AVM_OK) st = avm_infer_run(ctx, model, ct, centre_opt ? centre : NULL, &mesh, &times);
+  double t_run = avm_cli_now();
+  if (st == AVM_OK) st = avm_quadmesh_write(ctx, mesh, out);
+  double t_write = avm_cli_now();
+  if (st == AVM_OK && save_crop) { /* the network input, for cross-checks against PyTorch */
+    double c[3];
+    if (centre_opt) memcpy(c, centre, sizeof c);
+    else st = avm_infer_localise(ctx, model, ct, c);
+    int32_t s = avm_infer_crop_size(model);
+    size_t n = (size_t)s * s * s;
+    float* buf = st == AVM_OK ? malloc(n * sizeof(float)) : NULL;
+    if (st == AVM_OK && !buf) st = avm_fail(ctx, AVM_ERR_NO_MEMORY, "infer: out of memory");
+    if (st == AVM_OK) st = avm_infer_crop(ctx, model, ct, c, buf);
+    if (st == AVM_OK) {
+      char meta[4200];
+      snprintf(meta, sizeof meta, "%s.json", save_crop);
+      FILE* f = fopen(save_crop, "wb");
+      FILE* g = fopen(meta, "w");
+      if (!f || !g || fwrite(buf, sizeof(float), n, f) != n ||
+          fprintf(g, "{\"centre_lps_mm\": [%.17g, %.17g, %.17g], \"crop_size\": %d}\n", c[0], c[1], c[2], (int)s) < 0)
+        st = avm_fail(ctx, AVM_ERR_IO, "%s: cannot write the crop", save_crop);
+      if (f && fclose(f) != 0) st = avm_fail(ctx, AVM_ERR_IO, "%s: cannot write the crop", save_crop);
+      if (g && fclose(g) != 0) st = avm_fail(ctx, AVM_ERR_IO, "%s: cannot write the crop", meta);
+    }
+    free(buf);
+  }
+  int code = AVM_EXIT_OK;
+  if (st != AVM_OK) {
+    code = avm_cli_report("infer", ctx);
+  } else if (avm_cli_flag(argc, argv, "timings")) {
+    printf("{\"template_read_s\": %.4f, \"model_load_s\": %.4f, \"ct_read_s\": %.4f, \"localise_s\": %.4f, "
+           "\"crop_s\": %.4f, \"unet_s\": %.4f, \"infer_s\": %.4f, \"write_s\": %.4f, \"total_s\": %.4f}\n",
+           t_templ - t0, t_model - t_templ, t_ct - t_model, times.localise, times.crop, times.unet, t_run - t_ct,
+           t_write - t_run, t_write - t0);
+  } else {
+    fprintf(stderr, "predicted %zu nodes in %.2f s -> %s\n", avm_quadmesh_point_count(mesh), t_write - t0, out);
+  }
+  avm_quadmesh_destroy(mesh);
+  avm_quadmesh_destroy(templ);
+  avm_infer_model_destroy(model);
+  avm_volume_destroy(ct);
+  avm_context_destroy(ctx);
+  return code;
+}

@@ -1,0 +1,73 @@
+/* AorticValveMesher network inference: CT -> localisation -> crop -> UNet-Disp -> quad mesh.
+ *
+ * The networks are ONNX files run by OpenCV dnn (a thin C++ bridge); everything around them
+ * is here in C and mirrors Resources/Training/avm_net_common.py exactly:
+ *
+ *   intensity   n = clamp((HU - hu_min) / (hu_max - hu_min), 0, 1) * 2 - 1; HU outside the CT is
+ *               hu_outside (trilinear, avm_volume_sample_lps).
+ *   localiser   the CT resampled to L^3 over its index box (sample t at index (t + 0.5) dims / L - 0.5),
+ *               a heat map H^3 whose soft-argmax u (voxel t at u = -1 + (2t + 1) / H) maps back to
+ *               index (u + 1) / 2 dims - 0.5, then to LPS.
+ *   crop        S^3 voxels at s mm, axis-aligned in LPS around the centre c: voxel (a, b, k) is at
+ *               c + s ((a, b, k) - (S - 1) / 2); tensor order [k][b][a].
+ *   nodes       initial template nodes T (crop-normalised, from the model's nodes file); the
+ *               displacement field D (3 x S^3) is sampled trilinearly at T (u = -1 / +1 are the
+ *               first / last voxel centres, clamped to the border), and node i in LPS is
+ *               c + h (T_i + D(T_i)) with h = s (S - 1) / 2.
+ *
+ * A model is NAME.onnx plus its sidecar NAME.json (format "avm-unetdisp", written by
+ * Resources/Training/train_unetdisp.py) naming the crop size, spacing, normalisation, node
+ * count, the nodes file and the localiser network. Loading refuses, with a message naming the
+ * file, a sidecar that is missing or malformed, a node count that differs from the template's,
+ * an ONNX file OpenCV cannot read, and networks whose input or output shapes do not match.
+ */
+#ifndef AVM_INFER_H
+#define AVM_INFER_H
+
+#include "avm_core.h"
+#include "avm_geometry.h"
+#include "avm_volume.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+typedef struct AvmInferModel AvmInferModel;
+
+/* Seconds spent in each step of avm_infer_run (wall clock): localise = resampling + localiser
+ * network + soft-argmax (0 when the centre is given), crop, unet = UNet-Disp network + node
+ * sampling and mapping. */
+typedef struct AvmInferTimes {
+  double localise, crop, unet;
+} AvmInferTimes;
+
+/* Load a model: onnx_path (its sidecar is the same path with .json instead of .onnx) and the
+ * template whose nodes and arrays the predicted mesh takes (node count must match the model).
+ * templ is copied; the caller keeps ownership. */
+AVM_API AvmStatus avm_infer_model_load(AvmContext* ctx, const char* onnx_path, const AvmQuadMesh* templ,
+                                       AvmInferModel** out);
+/* Destroy a model; NULL is allowed. */
+AVM_API void avm_infer_model_destroy(AvmInferModel* model);
+/* Crop edge length S in voxels and spacing s in mm. */
+AVM_API int32_t avm_infer_crop_size(const AvmInferModel* model);
+AVM_API double avm_infer_crop_spacing(const AvmInferModel* model);
+
+/* Valve centre (LPS mm) of a CT by the localiser network. */
+AVM_API AvmStatus avm_infer_localise(AvmContext* ctx, AvmInferModel* model, const AvmVolume* ct, double centre[3]);
+/* The normalised crop around centre: crop must hold S^3 floats ([k][b][a] order). */
+AVM_API AvmStatus avm_infer_crop(AvmContext* ctx, const AvmInferModel* model, const AvmVolume* ct,
+                                 const double centre[3], float* crop);
+/* UNet-Disp on a crop (S^3 floats) and the node mapping: writes N x 3 LPS mm into xyz
+ * (N = the template's node count). */
+AVM_API AvmStatus avm_infer_nodes_from_crop(AvmContext* ctx, AvmInferModel* model, const float* crop,
+                                            const double centre[3], double* xyz);
+/* The whole pipeline: centre (localiser unless centre_or_null is given), crop, UNet-Disp, nodes;
+ * *out is a new mesh with the template's quads, components, node sets and landmarks. times may
+ * be NULL. */
+AVM_API AvmStatus avm_infer_run(AvmContext* ctx, AvmInferModel* model, const AvmVolume* ct,
+                                const double* centre_or_null, AvmQuadMesh** out, AvmInferTimes* times);
+
+#ifdef __cplusplus
+}
+#endif
+#endif /* AVM_INFER_H */

@@ -1,0 +1,23 @@
+/* Thin extern "C" interface to OpenCV dnn (opencv_dnn_bridge.cxx): load an ONNX network,
+ * query its output shape for a given input shape, run it on one float tensor. */
+#ifndef AVM_DNN_BRIDGE_H
+#define AVM_DNN_BRIDGE_H
+#include <stddef.h>
+#include "avm/avm_core.h"
+#ifdef __cplusplus
+extern "C" {
+#endif
+typedef struct AvmDnnNet AvmDnnNet;
+/* NULL on failure, the reason in ctx (names path). */
+AvmDnnNet* avm_dnn_load(AvmContext* ctx, const char* path);
+void avm_dnn_destroy(AvmDnnNet* net);
+/* Output shape for an input shape (ndim <= 8); *out_ndim and out_shape filled. */
+AvmStatus avm_dnn_output_shape(AvmContext* ctx, AvmDnnNet* net, const int* in_shape, int in_ndim, int* out_shape,
+                               int* out_ndim);
+/* Forward: input of in_shape, output copied into out (out_count floats expected exactly). */
+AvmStatus avm_dnn_forward(AvmContext* ctx, AvmDnnNet* net, const float* in, const int* in_shape, int in_ndim,
+                          float* out, size_t out_count);
+#ifdef __cplusplus
+}
+#endif
+#endif

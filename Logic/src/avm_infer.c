@@ -1,0 +1,311 @@
+/* Network inference around OpenCV dnn: model loading and checks, localisation, crop, node
+ * sampling and the mapping back to LPS (conventions in avm_infer.h). */
+#define _POSIX_C_SOURCE 200809L /* clock_gettime */
+#include "avm/avm_infer.h"
+
+#include <cjson/cJSON.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#include "avm_dnn_bridge.h"
+#include "avm_internal.h"
+
+struct AvmInferModel {
+  AvmDnnNet* unet;
+  AvmDnnNet* loc; /* NULL when the sidecar names no localiser */
+  int32_t crop, loc_size, heat_size;
+  double spacing, hu_min, hu_max, hu_outside;
+  size_t n_nodes;
+  float* nodes;  /* N x 3 crop-normalised initial template */
+  float* field;  /* 3 x S^3 scratch */
+  float* heat;   /* H^3 scratch */
+  float* small;  /* L^3 scratch */
+  float* crop_buf;
+  AvmQuadMesh* templ;
+};
+
+static double now_s(void) {
+  struct timespec t;
+  clock_gettime(CLOCK_MONOTONIC, &t);
+  return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
+}
+
+void avm_infer_model_destroy(AvmInferModel* m) {
+  if (!m) return;
+  avm_dnn_destroy(m->unet);
+  avm_dnn_destroy(m->loc);
+  free(m->nodes);
+  free(m->field);
+  free(m->heat);
+  free(m->small);
+  free(m->crop_buf);
+  avm_quadmesh_destroy(m->templ);
+  free(m);
+}
+
+int32_t avm_infer_crop_size(const AvmInferModel* m) { return m ? m->crop : 0; }
+double avm_infer_crop_spacing(const AvmInferModel* m) { return m ? m->spacing : 0.0; }
+
+static AvmStatus json_number(AvmContext* ctx, const char* path, const cJSON* o, const char* key, double lo, double hi,
+                             double* out) {
+  const cJSON* v = cJSON_GetObjectItemCaseSensitive(o, key);
+  if (!cJSON_IsNumber(v) || !(v->valuedouble >= lo && v->valuedouble <= hi))
+    return avm_fail(ctx, AVM_ERR_FORMAT, "%s: \"%s\" missing or not a number in [%g, %g]", path, key, lo, hi);
+  *out = v->valuedouble;
+  return AVM_OK;
+}
+
+static AvmStatus json_file(AvmContext* ctx, const char* path, const char* dir, const cJSON* o, const char* key,
+                           char* out, size_t cap) {
+  const cJSON* v = cJSON_GetObjectItemCaseSensitive(o, key);
+  if (!cJSON_IsString(v) || !v->valuestring[0] || strchr(v->valuestring, '/'))
+    return avm_fail(ctx, AVM_ERR_FORMAT, "%s: \"%s\" missing or not a file name next to the sidecar", path, key);
+  if ((size_t)snprintf(out, cap, "%s%s", dir, v->valuestring) >= cap)
+    return avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT, "%s: path too long", path);
+  return AVM_OK;
+}
+
+/* The network must map [1,1,n,n,n] to [1,c,m,m,m]. */
+static AvmStatus check_net(AvmContext* ctx, AvmDnnNet* net, const char* path, int n, int c, int m) {
+  int in[5] = {1, 1, n, n, n}, out[8], nd = 0;
+  if (avm_dnn_output_shape(ctx, net, in, 5, out, &nd) != AVM_OK) return avm_context_status(ctx);
+  if (nd != 5 || out[0] != 1 || out[1] != c || out[2] != m || out[3] != m || out[4] != m) {
+    char got[128] = "";
+    for (int i = 0; i < nd && i < 8; ++i) snprintf(got + strlen(got), sizeof got - strlen(got), "%s%d", i ? "," : "", out[i]);
+    return avm_fail(ctx, AVM_ERR_FORMAT, "%s: the network maps [1,1,%d,%d,%d] to [%s], the model's sidecar needs "
+                    "[1,%d,%d,%d,%d]", path, n, n, n, got, c, m, m, m);
+  }
+  return AVM_OK;
+}
+
+AvmStatus avm_infer_model_load(AvmContext* ctx, const char* onnx_path, const AvmQuadMesh* templ, AvmInferModel** out) {
+  if (!onnx_path || !templ || !out) return avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT, "infer: NULL argument");
+  *out = NULL;
+  size_t len = strlen(onnx_path);
+  if (len < 6 || strcmp(onnx_path + len - 5, ".onnx") != 0)
+    return avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT, "%s: a model is an .onnx file with a .json sidecar", onnx_path);
+  char side[4096], dir[4096], path[4096];
+  if (len + 1 > sizeof side) return avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT, "%s: path too long", onnx_path);
+  snprintf(side, sizeof side, "%.*s.json", (int)(len - 5), onnx_path);
+  snprintf(dir, sizeof dir, "%s", onnx_path);
+  char* slash = strrchr(dir, '/');
+  if (slash) slash[1] = '\0'; else dir[0] = '\0';
+
+  char* text = NULL;
+  size_t size = 0;
+  AvmStatus st = avm_read_file(ctx, side, 1u << 20, &text, &size);
+  if (st != AVM_OK) {
+    char why[512];
+    snprintf(why, sizeof why, "%s", avm_context_message(ctx));
+    return avm_fail(ctx, st, "model sidecar missing or unreadable: %s", why);
+  }
+  cJSON* j = cJSON_ParseWithLength(text, size);
+  free(text);
+  if (!j) return avm_fail(ctx, AVM_ERR_FORMAT, "%s: not JSON", side);
+  AvmInferModel* m = calloc(1, sizeof *m);
+  double crop = 0, nodes = 0, ls = 0, hs = 0;
+  const cJSON* fmt = cJSON_GetObjectItemCaseSensitive(j, "format");
+  const cJSON* inten = cJSON_GetObjectItemCaseSensitive(j, "intensity");
+  const cJSON* loc = cJSON_GetObjectItemCaseSensitive(j, "localiser");
+  if (!m) st = avm_fail(ctx, AVM_ERR_NO_MEMORY, "infer: out of memory");
+  else if (!cJSON_IsString(fmt) || strcmp(fmt->valuestring, "avm-unetdisp") != 0)
+    st = avm_fail(ctx, AVM_ERR_FORMAT, "%s: \"format\" is not \"avm-unetdisp\"", side);
+  else if (!cJSON_IsObject(inten)) st = avm_fail(ctx, AVM_ERR_FORMAT, "%s: \"intensity\" missing", side);
+  if (st == AVM_OK) st = json_number(ctx, side, j, "crop_size", 8, 256, &crop);
+  if (st == AVM_OK) st = json_number(ctx, side, j, "spacing_mm", 1e-3, 100, &m->spacing);
+  if (st == AVM_OK) st = json_number(ctx, side, j, "node_count", 1, 1e8, &nodes);
+  if (st == AVM_OK) st = json_number(ctx, side, inten, "hu_min", -1e5, 1e5, &m->hu_min);
+  if (st == AVM_OK) st = json_number(ctx, side, inten, "hu_max", -1e5, 1e5, &m->hu_max);
+  if (st == AVM_OK) st = json_number(ctx, side, inten, "hu_outside", -1e5, 1e5, &m->hu_outside);
+  if (st == AVM_OK && !(m->hu_max > m->hu_min)) st = avm_fail(ctx, AVM_ERR_FORMAT, "%s: hu_max <= hu_min", side);
+  if (st == AVM_OK) {
+    m->crop = (int32_t)crop;
+    m->n_nodes = (size_t)nodes;
+    if (m->crop != crop || m->crop % 8 != 0)
+      st = avm_fail(ctx, AVM_ERR_FORMAT, "%s: crop_size %g is not a multiple of 8", side, crop);
+    else if (m->n_nodes != avm_quadmesh_point_count(templ))
+      st = avm_fail(ctx, AVM_ERR_FORMAT, "%s: the model predicts %zu nodes but the template has %zu: model and "
+                    "template do not match", side, m->n_nodes, avm_quadmesh_point_count(templ));
+  }
+  if (st == AVM_OK) st = json_file(ctx, side, dir, j, "nodes_file", path, sizeof path);
+  if (st == AVM_OK) { /* N x 3 float32 little-endian */
+    char* raw = NULL;
+    size_t n = 0;
+    st = avm_read_file(ctx, path, (size_t)1 << 30, &raw, &n);
+    if (st == AVM_OK && n != m->n_nodes * 3 * sizeof(float))
+      st = avm_fail(ctx, AVM_ERR_FORMAT, "%s: %zu bytes, expected %zu (node_count %zu x 3 float32)", path, n,
+                    m->n_nodes * 3 * sizeof(float), m->n_nodes);
+    if (st == AVM_OK && (m->nodes = malloc(n))) memcpy(m->nodes, raw, n);
+    else if (st == AVM_OK) st = avm_fail(ctx, AVM_ERR_NO_MEMORY, "infer: out of memory");
+    free(raw);
+    for (size_t i = 0; st == AVM_OK && i < m->n_nodes * 3; ++i)
+      if (!isfinite(m->nodes[i])) st = avm_fail(ctx, AVM_ERR_FORMAT, "%s: non-finite node coordinate", path);
+  }
+  if (st == AVM_OK && !(m->unet = avm_dnn_load(ctx, onnx_path))) st = avm_context_status(ctx);
+  if (st == AVM_OK) st = check_net(ctx, m->unet, onnx_path, m->crop, 3, m->crop);
+  if (st == AVM_OK && loc) {
+    if (!cJSON_IsObject(loc)) st = avm_fail(ctx, AVM_ERR_FORMAT, "%s: \"localiser\" is not an object", side);
+    if (st == AVM_OK) st = json_number(ctx, side, loc, "size", 8, 256, &ls);
+    if (st == AVM_OK) st = json_number(ctx, side, loc, "heat_size", 1, 256, &hs);
+    if (st == AVM_OK) st = json_file(ctx, side, dir, loc, "network", path, sizeof path);
+    if (st == AVM_OK && !(m->loc = avm_dnn_load(ctx, path))) st = avm_context_status(ctx);
+    m->loc_size = (int32_t)ls;
+    m->heat_size = (int32_t)hs;
+    if (st == AVM_OK) st = check_net(ctx, m->loc, path, m->loc_size, 1, m->heat_size);
+  }
+  cJSON_Delete(j);
+  if (st == AVM_OK) {
+    size_t s3 = (size_t)m->crop * m->crop * m->crop;
+    m->field = malloc(3 * s3 * sizeof(float));
+    m->crop_buf = malloc(s3 * sizeof(float));
+    if (m->loc) {
+      m->small = malloc((size_t)m->loc_size * m->loc_size * m->loc_size * sizeof(float));
+      m->heat = malloc((size_t)m->heat_size * m->heat_size * m->heat_size * sizeof(float));
+    }
+    m->templ = avm_quadmesh_clone(ctx, templ);
+    if (!m->field || !m->crop_buf || (m->loc && (!m->small || !m->heat)))
+      st = avm_fail(ctx, AVM_ERR_NO_MEMORY, "infer: out of memory");
+    else if (!m->templ) st = avm_context_status(ctx);
+  }
+  if (st != AVM_OK) {
+    avm_infer_model_destroy(m);
+    return st;
+  }
+  *out = m;
+  return AVM_OK;
+}
+
+static inline float norm_hu(const AvmInferModel* m, double hu) {
+  double t = (hu - m->hu_min) / (m->hu_max - m->hu_min);
+  t = t < 0 ? 0 : (t > 1 ? 1 : t);
+  return (float)(t * 2.0 - 1.0);
+}
+
+AvmStatus avm_infer_crop(AvmContext* ctx, const AvmInferModel* m, const AvmVolume* ct, const double c[3], float* crop) {
+  if (!m || !ct || !c || !crop) return avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT, "infer: NULL argument");
+  int32_t s = m->crop;
+  double h = 0.5 * (s - 1);
+  size_t idx = 0;
+  for (int32_t k = 0; k < s; ++k)
+    for (int32_t b = 0; b < s; ++b)
+      for (int32_t a = 0; a < s; ++a) {
+        double p[3] = {c[0] + m->spacing * (a - h), c[1] + m->spacing * (b - h), c[2] + m->spacing * (k - h)};
+        crop[idx++] = norm_hu(m, avm_volume_sample_lps(ct, p, (float)m->hu_outside));
+      }
+  return AVM_OK;
+}
+
+AvmStatus avm_infer_localise(AvmContext* ctx, AvmInferModel* m, const AvmVolume* ct, double centre[3]) {
+  if (!m || !ct || !centre) return avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT, "infer: NULL argument");
+  if (!m->loc) return avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT, "infer: the model has no localiser; give the centre");
+  int32_t dims[3], L = m->loc_size, H = m->heat_size;
+  avm_volume_dims(ct, dims);
+  size_t idx = 0;
+  for (int32_t k = 0; k < L; ++k)
+    for (int32_t j = 0; j < L; ++j)
+      for (int32_t i = 0; i < L; ++i) {
+        double ijk[3] = {(i + 0.5) * dims[0] / L - 0.5, (j + 0.5) * dims[1] / L - 0.5, (k + 0.5) * dims[2] / L - 0.5}, p[3];
+        avm_volume_index_to_lps(ct, ijk, p);
+        m->small[idx++] = norm_hu(m, avm_volume_sample_lps(ct, p, (float)m->hu_outside));
+      }
+  int shape[5] = {1, 1, L, L, L};
+  size_t nh = (size_t)H * H * H;
+  AvmStatus st = avm_dnn_forward(ctx, m->loc, m->small, shape, 5, m->heat, nh);
+  if (st != AVM_OK) return st;
+  double mx = -INFINITY, sum = 0, u[3] = {0, 0, 0};
+  for (size_t q = 0; q < nh; ++q) mx = fmax(mx, m->heat[q]);
+  if (!isfinite(mx)) return avm_fail(ctx, AVM_ERR_NUMERIC, "infer: the localiser's heat map is not finite");
+  for (int32_t k = 0; k < H; ++k)
+    for (int32_t j = 0; j < H; ++j)
+      for (int32_t i = 0; i < H; ++i) { /* soft-argmax over voxel centres u = -1 + (2t + 1) / H */
+        double w = exp(m->heat[((size_t)k * H + j) * H + i] - mx);
+        sum += w;
+        u[0] += w * (-1.0 + (2.0 * i + 1.0) / H);
+        u[1] += w * (-1.0 + (2.0 * j + 1.0) / H);
+        u[2] += w * (-1.0 + (2.0 * k + 1.0) / H);
+      }
+  double ijk[3];
+  for (int a = 0; a < 3; ++a) ijk[a] = (u[a] / sum + 1.0) / 2.0 * dims[a] - 0.5;
+  avm_volume_index_to_lps(ct, ijk, centre);
+  return AVM_OK;
+}
+
+/* Trilinear sample of the 3-channel field at crop-normalised u (x -> a, y -> b, z -> k),
+ * align_corners=True with border clamping, as torch grid_sample(padding_mode="border"). */
+static void sample_field(const float* f, int32_t s, const float u[3], double out[3]) {
+  double g[3];
+  int i0[3], i1[3];
+  double w[3];
+  for (int a = 0; a < 3; ++a) {
+    g[a] = ((double)u[a] + 1.0) * 0.5 * (s - 1);
+    if (!(g[a] >= 0)) g[a] = 0;
+    if (g[a] > s - 1) g[a] = s - 1;
+    i0[a] = (int)floor(g[a]);
+    if (i0[a] > s - 1) i0[a] = s - 1;
+    i1[a] = i0[a] + 1 < s ? i0[a] + 1 : s - 1;
+    w[a] = g[a] - i0[a];
+  }
+  size_t s3 = (size_t)s * s * s;
+  for (int c = 0; c < 3; ++c) {
+    const float* p = f + c * s3;
+    double v = 0;
+    for (int dz = 0; dz < 2; ++dz)
+      for (int dy = 0; dy < 2; ++dy)
+        for (int dx = 0; dx < 2; ++dx) {
+          double ww = (dx ? w[0] : 1 - w[0]) * (dy ? w[1] : 1 - w[1]) * (dz ? w[2] : 1 - w[2]);
+          size_t q = ((size_t)(dz ? i1[2] : i0[2]) * s + (dy ? i1[1] : i0[1])) * s + (dx ? i1[0] : i0[0]);
+          v += ww * p[q];
+        }
+    out[c] = v;
+  }
+}
+
+AvmStatus avm_infer_nodes_from_crop(AvmContext* ctx, AvmInferModel* m, const float* crop, const double c[3], double* xyz) {
+  if (!m || !crop || !c || !xyz) return avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT, "infer: NULL argument");
+  int32_t s = m->crop;
+  int shape[5] = {1, 1, s, s, s};
+  AvmStatus st = avm_dnn_forward(ctx, m->unet, crop, shape, 5, m->field, 3 * (size_t)s * s * s);
+  if (st != AVM_OK) return st;
+  double h = m->spacing * 0.5 * (s - 1);
+  for (size_t i = 0; i < m->n_nodes; ++i) {
+    double d[3];
+    sample_field(m->field, s, m->nodes + 3 * i, d);
+    for (int a = 0; a < 3; ++a) xyz[3 * i + a] = c[a] + h * ((double)m->nodes[3 * i + a] + d[a]);
+  }
+  if (!avm_all_finite(xyz, 3 * m->n_nodes)) return avm_fail(ctx, AVM_ERR_NUMERIC, "infer: non-finite node positions");
+  return AVM_OK;
+}
+
+AvmStatus avm_infer_run(AvmContext* ctx, AvmInferModel* m, const AvmVolume* ct, const double* centre_or_null,
+                        AvmQuadMesh** out, AvmInferTimes* times) {
+  if (!m || !ct || !out) return avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT, "infer: NULL argument");
+  *out = NULL;
+  AvmInferTimes t = {0, 0, 0};
+  double c[3], t0 = now_s();
+  AvmStatus st = AVM_OK;
+  if (centre_or_null) memcpy(c, centre_or_null, sizeof c);
+  else st = avm_infer_localise(ctx, m, ct, c);
+  t.localise = centre_or_null ? 0.0 : now_s() - t0;
+  double t1 = now_s();
+  if (st == AVM_OK) st = avm_infer_crop(ctx, m, ct, c, m->crop_buf);
+  t.crop = now_s() - t1;
+  double* xyz = st == AVM_OK ? malloc(3 * m->n_nodes * sizeof(double)) : NULL;
+  if (st == AVM_OK && !xyz) st = avm_fail(ctx, AVM_ERR_NO_MEMORY, "infer: out of memory");
+  double t2 = now_s();
+  if (st == AVM_OK) st = avm_infer_nodes_from_crop(ctx, m, m->crop_buf, c, xyz);
+  t.unet = now_s() - t2;
+  AvmQuadMesh* mesh = NULL;
+  if (st == AVM_OK && !(mesh = avm_quadmesh_clone(ctx, m->templ))) st = avm_context_status(ctx);
+  if (st == AVM_OK) st = avm_quadmesh_set_points(ctx, mesh, xyz);
+  free(xyz);
+  if (st != AVM_OK) {
+    avm_quadmesh_destroy(mesh);
+    return st;
+  }
+  if (times) *times = t;
+  *out = mesh;
+  return AVM_OK;
+}

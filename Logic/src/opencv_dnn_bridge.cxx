@@ -1,0 +1,75 @@
+// OpenCV dnn bridge: the only C++ around the networks (see avm_dnn_bridge.h).
+#include "avm_dnn_bridge.h"
+
+#include <opencv2/core.hpp>
+#include <opencv2/dnn.hpp>
+
+#include <string>
+#include <vector>
+
+struct AvmDnnNet {
+  cv::dnn::Net net;
+  std::string path;
+};
+
+extern "C" AvmDnnNet* avm_dnn_load(AvmContext* ctx, const char* path) {
+  try {
+    cv::setNumThreads(2);
+    auto* n = new AvmDnnNet;
+    n->path = path;
+    n->net = cv::dnn::readNetFromONNX(path);
+    if (n->net.empty()) {
+      delete n;
+      avm_fail(ctx, AVM_ERR_FORMAT, "%s: OpenCV dnn read no network from this ONNX file", path);
+      return nullptr;
+    }
+    n->net.setPreferableBackend(cv::dnn::DNN_BACKEND_OPENCV);
+    n->net.setPreferableTarget(cv::dnn::DNN_TARGET_CPU);
+    return n;
+  } catch (const cv::Exception& e) {
+    avm_fail(ctx, AVM_ERR_FORMAT, "%s: not an ONNX network OpenCV dnn can run: %s", path, e.what());
+  } catch (const std::exception& e) {
+    avm_fail(ctx, AVM_ERR_FORMAT, "%s: cannot load the network: %s", path, e.what());
+  }
+  return nullptr;
+}
+
+extern "C" void avm_dnn_destroy(AvmDnnNet* net) { delete net; }
+
+extern "C" AvmStatus avm_dnn_output_shape(AvmContext* ctx, AvmDnnNet* n, const int* in_shape, int in_ndim,
+                                          int* out_shape, int* out_ndim) {
+  try {
+    cv::dnn::MatShape in(in_shape, in_shape + in_ndim);
+    std::vector<int> ids = n->net.getUnconnectedOutLayers();
+    if (ids.size() != 1) return avm_fail(ctx, AVM_ERR_FORMAT, "%s: the network has %zu outputs, expected 1",
+                                         n->path.c_str(), ids.size());
+    std::vector<cv::dnn::MatShape> ins, outs;
+    n->net.getLayerShapes(in, ids[0], ins, outs);
+    if (outs.size() != 1 || outs[0].size() > 8)
+      return avm_fail(ctx, AVM_ERR_FORMAT, "%s: unexpected output layout", n->path.c_str());
+    *out_ndim = (int)outs[0].size();
+    for (size_t i = 0; i < outs[0].size(); ++i) out_shape[i] = outs[0][i];
+    return AVM_OK;
+  } catch (const cv::Exception& e) {
+    return avm_fail(ctx, AVM_ERR_FORMAT, "%s: the network does not accept the expected input: %s", n->path.c_str(),
+                    e.what());
+  }
+}
+
+extern "C" AvmStatus avm_dnn_forward(AvmContext* ctx, AvmDnnNet* n, const float* in, const int* in_shape, int in_ndim,
+                                     float* out, size_t out_count) {
+  try {
+    cv::Mat blob(in_ndim, in_shape, CV_32F, const_cast<float*>(in));
+    n->net.setInput(blob);
+    cv::Mat y = n->net.forward();
+    if (y.type() != CV_32F || y.total() != out_count)
+      return avm_fail(ctx, AVM_ERR_FORMAT, "%s: the network gave %zu values, expected %zu", n->path.c_str(),
+                      (size_t)y.total(), out_count);
+    cv::Mat c = y.isContinuous() ? y : y.clone();
+    const float* p = c.ptr<float>();
+    std::copy(p, p + out_count, out);
+    return AVM_OK;
+  } catch (const cv::Exception& e) {
+    return avm_fail(ctx, AVM_ERR_INTERNAL, "%s: OpenCV dnn forward failed: %s", n->path.c_str(), e.what());
+  }
+}

@@ -1,0 +1,135 @@
+"""Conventions shared by the UNet-Disp data preparation, training, export and tests.
+
+They are mirrored exactly in C (Logic/src/avm_infer.c); change both or neither.
+
+Volumes are numpy arrays in NIfTI voxel order vol[i, j, k]; network tensors are [k][j][i]
+(D, H, W).  Geometry: LPS mm = M[:3,:3] @ (i, j, k) + M[:3, 3] with M = diag(-1,-1,1,1) @ sform.
+
+Intensity:   n = clamp((hu - HU_MIN) / (HU_MAX - HU_MIN), 0, 1) * 2 - 1; outside the CT hu = HU_OUTSIDE.
+Localiser:   the CT resampled trilinearly to LOC^3 over its index box: sample t along axis a sits at
+             index (t + 0.5) * dims[a] / LOC - 0.5. Its heat map (HEAT^3, same box) is soft-argmaxed:
+             heat voxel t has the normalised coordinate u = -1 + (2 t + 1) / HEAT, and u maps back to
+             index (u + 1) / 2 * dims - 0.5.
+Crop:        CROP^3 voxels at SPACING mm, axis-aligned in LPS: voxel (a, b, c) (a along L, b along P,
+             c along S; tensor [c][b][a]) is at centre + SPACING * ((a, b, c) - (CROP - 1) / 2).
+             Node coordinates in the crop: u = (x - centre) / HALF with HALF = SPACING * (CROP - 1) / 2,
+             so u = -1 / +1 are the first / last voxel centres (grid_sample align_corners=True).
+"""
+import re
+import numpy as np
+
+HU_MIN, HU_MAX, HU_OUTSIDE = -500.0, 1200.0, -1000.0
+LOC, HEAT = 32, 8
+CROP, SPACING = 32, 1.875
+HALF = SPACING * (CROP - 1) / 2.0
+
+
+def cohort_split(info):
+    out = {}
+    for name, cases in info["splits"].items():
+        for c in cases:
+            out[c if isinstance(c, str) else "case_%04d" % int(c)] = name
+    return out
+
+
+def read_ct_lps(path):
+    import nibabel as nib
+    im = nib.load(path)
+    vol = np.asanyarray(im.dataobj).astype(np.float32)
+    s = im.header.get_sform() if int(im.header["sform_code"]) > 0 else im.header.get_qform()
+    m = np.diag([-1.0, -1.0, 1.0, 1.0]) @ s
+    return vol, m
+
+
+def read_vtk_points(path):
+    """POINTS of a legacy binary VTK file written by avm_quadmesh_write (big-endian)."""
+    b = open(path, "rb").read()
+    m = re.search(rb"\nPOINTS (\d+) (\w+)\n", b)
+    n = int(m.group(1))
+    dt = ">f8" if m.group(2) == b"double" else ">f4"
+    return np.frombuffer(b, dtype=dt, count=3 * n, offset=m.end()).reshape(n, 3).astype(np.float64)
+
+
+def read_vtk_quads(path):
+    b = open(path, "rb").read()
+    m = re.search(rb"\nPOLYGONS (\d+) (\d+)\nOFFSETS vtktypeint64\n", b)
+    no, nc = int(m.group(1)), int(m.group(2))
+    off = np.frombuffer(b, dtype=">i8", count=no, offset=m.end())
+    m2 = re.search(rb"\nCONNECTIVITY vtktypeint64\n", b[m.end():])
+    conn = np.frombuffer(b, dtype=">i8", count=nc, offset=m.end() + m2.end())
+    assert np.all(np.diff(off) == 4), "not a pure quad mesh"
+    return conn.reshape(-1, 4).astype(np.int64)
+
+
+def neighbour_edges(quads):
+    """Unique undirected edges of the quads (the template neighbours N(i) of eq. 1)."""
+    e = np.concatenate([quads[:, [0, 1]], quads[:, [1, 2]], quads[:, [2, 3]], quads[:, [3, 0]]])
+    e = np.sort(e, axis=1)
+    return np.unique(e, axis=0)
+
+
+def normalise(hu):
+    return np.clip((hu - HU_MIN) / (HU_MAX - HU_MIN), 0.0, 1.0) * 2.0 - 1.0
+
+
+def trilinear(vol, ijk, outside):
+    """vol[i,j,k] at continuous indices ijk (..., 3), as avm_volume_sample_lps: outside
+    [0, dims-1] on any axis gives `outside`."""
+    dims = np.array(vol.shape)
+    ijk = np.asarray(ijk, dtype=np.float64)
+    inside = np.all((ijk >= 0) & (ijk <= dims - 1), axis=-1)
+    base = np.clip(np.floor(ijk).astype(np.int64), 0, dims - 2)
+    f = ijk - base
+    out = np.zeros(ijk.shape[:-1])
+    for dx in (0, 1):
+        for dy in (0, 1):
+            for dz in (0, 1):
+                w = (f[..., 0] if dx else 1 - f[..., 0]) * (f[..., 1] if dy else 1 - f[..., 1]) * \
+                    (f[..., 2] if dz else 1 - f[..., 2])
+                out += w * vol[np.clip(base[..., 0] + dx, 0, dims[0] - 1), np.clip(base[..., 1] + dy, 0, dims[1] - 1),
+                               np.clip(base[..., 2] + dz, 0, dims[2] - 1)]
+    return np.where(inside, out, outside)
+
+
+def localiser_input(vol):
+    """[LOC][LOC][LOC] ([k][j][i]) normalised intensities."""
+    dims = np.array(vol.shape, dtype=np.float64)
+    t = np.arange(LOC) + 0.5
+    ii, jj, kk = [t * dims[a] / LOC - 0.5 for a in range(3)]
+    K, J, I = np.meshgrid(kk, jj, ii, indexing="ij")
+    hu = trilinear(vol, np.stack([I, J, K], -1), HU_OUTSIDE)
+    return normalise(hu).astype(np.float32)
+
+
+def lps_to_loc_norm(p, m, shape):
+    ijk = np.linalg.solve(m[:3, :3], np.asarray(p) - m[:3, 3])
+    return 2.0 * (ijk + 0.5) / np.array(shape, dtype=np.float64) - 1.0
+
+
+def loc_norm_to_lps(u, m, shape):
+    ijk = (np.asarray(u) + 1.0) / 2.0 * np.array(shape, dtype=np.float64) - 0.5
+    return m[:3, :3] @ ijk + m[:3, 3]
+
+
+def heat_coords():
+    """(HEAT^3, 3) normalised (u_i, u_j, u_k) of the heat-map voxels in tensor order [k][j][i]."""
+    t = -1.0 + (2.0 * np.arange(HEAT) + 1.0) / HEAT
+    K, J, I = np.meshgrid(t, t, t, indexing="ij")
+    return np.stack([I, J, K], -1).reshape(-1, 3)
+
+
+def crop(vol, m, centre):
+    """[CROP][CROP][CROP] ([c][b][a]) normalised crop around centre (LPS)."""
+    t = (np.arange(CROP) - (CROP - 1) / 2.0) * SPACING
+    C_, B, A = np.meshgrid(t, t, t, indexing="ij")
+    lps = np.stack([A, B, C_], -1) + np.asarray(centre)
+    ijk = np.einsum("ab,...b->...a", np.linalg.inv(m[:3, :3]), lps - m[:3, 3])
+    return normalise(trilinear(vol, ijk, HU_OUTSIDE)).astype(np.float32)
+
+
+def lps_to_crop_norm(x, centre):
+    return (np.asarray(x) - np.asarray(centre)) / HALF
+
+
+def crop_norm_to_lps(u, centre):
+    return np.asarray(u) * HALF + np.asarray(centre)

@@ -1,0 +1,256 @@
+#!/usr/bin/python3
+"""Train the localiser and UNet-Disp from scratch (seeded), export ONNX, write the model card.
+
+  /usr/bin/python3 Resources/Training/train_unetdisp.py --work WORK --out Resources/Models \
+      [--loc-epochs 40] [--epochs 12] [--seed 1]
+
+Reads WORK/npy/*.npz (prepare_data.py) and the template (WORK/gt/<first case>.vtk gives the quads:
+every fitted mesh shares the template's nodes and quads). Writes to --out:
+  avm_unetdisp_weights.pt                 the PyTorch weights (benchmarks compare against them)
+  avm_localiser.onnx, avm_unetdisp.onnx   networks (opset 11, Identity folded, OpenCV-4.6-safe ops)
+  avm_unetdisp.json                       sidecar metadata read by avm_infer (crop, normalisation,
+                                          node count, the localiser)
+  avm_unetdisp_nodes.bin                  the initial template nodes (training mean shape, crop-
+                                          normalised, float32 little-endian, N x 3)
+  avm_unetdisp_card.md, avm_unetdisp_history.json  model card and loss curves
+Checkpoints go to WORK/ckpt (resumable with --resume). Single-threaded on purpose: on this shared
+2-core machine one torch thread ran a step 2-4x faster than two (OpenMP spin contention).
+"""
+import argparse, glob, json, os, sys, time
+import numpy as np
+import torch
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import avm_net_common as C
+import avm_nets as N
+import onnx_export
+
+
+def load(work):
+    data = {"train": [], "val": [], "test": []}
+    for f in sorted(glob.glob(os.path.join(work, "npy", "case_*.npz"))):
+        z = np.load(f)
+        data[str(z["split"])].append(dict(case=os.path.basename(f)[:-4], loc=z["loc"], loc_c=z["loc_c"],
+                                          centre=z["centre"], crops=z["crops"], nodes=z["nodes"],
+                                          m=z["m"], shape=z["shape"]))
+    return data
+
+
+def train_localiser(data, a, coords, log):
+    torch.manual_seed(a.seed)
+    net = N.Localiser(base=a.loc_base)
+    opt = torch.optim.Adam(net.parameters(), lr=2e-3)
+    x = torch.from_numpy(np.stack([d["loc"] for d in data["train"]]))[:, None]
+    y = torch.from_numpy(np.stack([d["loc_c"] for d in data["train"]]))
+    g = torch.Generator().manual_seed(a.seed)
+    hist = []
+    for ep in range(a.loc_epochs):
+        perm = torch.randperm(len(x), generator=g)
+        net.train(); tot = 0.0
+        for i in range(0, len(x), a.loc_batch):
+            idx = perm[i:i + a.loc_batch]
+            p = N.soft_argmax(net(x[idx]), coords)
+            loss = ((p - y[idx]) ** 2).sum(1).mean()
+            opt.zero_grad(); loss.backward(); opt.step(); tot += loss.item() * len(idx)
+        err = centre_errors(net, data["val"], coords)
+        hist.append(dict(epoch=ep + 1, train_loss=tot / len(x), val_centre_err_mm=float(np.mean(err))))
+        log("loc epoch %d loss %.5f val centre error %.2f mm" % (ep + 1, tot / len(x), np.mean(err)))
+    return net, hist
+
+
+def centre_errors(net, cases, coords):
+    """Centre error in mm (LPS distance between the soft-argmax centre and the true centre)."""
+    net.eval(); out = []
+    with torch.no_grad():
+        for d in cases:
+            p = N.soft_argmax(net(torch.from_numpy(d["loc"])[None, None]), coords)[0].numpy()
+            out.append(float(np.linalg.norm(C.loc_norm_to_lps(p, d["m"], d["shape"]) - d["centre"])))
+    return out
+
+
+def node_metrics(net, cases, tmpl, edges, a):
+    """Mean (over cases) of the mean node distance (mm) and the eq. 1 loss, crops at the true centre."""
+    net.eval(); dist, losses = [], []
+    with torch.no_grad():
+        for d in cases:
+            x = torch.from_numpy(d["crops"][:1])[:, None]
+            u = tmpl[None] + N.sample_nodes(net(x), tmpl[None])
+            t = torch.from_numpy(d["nodes"][:1])
+            dist.append(float((u - t).norm(dim=-1).mean() * C.HALF))
+            losses.append(float(N.loss_eq1(u * C.HALF, t * C.HALF, edges)[0]))
+    return float(np.mean(dist)), float(np.mean(losses))
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--work", required=True)
+    ap.add_argument("--out", required=True)
+    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--epochs", type=int, default=12)
+    ap.add_argument("--batch", type=int, default=2)
+    ap.add_argument("--lr", type=float, default=2e-3)
+    ap.add_argument("--base", type=int, default=8)
+    ap.add_argument("--levels", type=int, default=3)
+    ap.add_argument("--loc-epochs", type=int, default=40)
+    ap.add_argument("--loc-batch", type=int, default=8)
+    ap.add_argument("--loc-base", type=int, default=8)
+    ap.add_argument("--max-minutes", type=float, default=0, help="stop UNet training after this (0: off); "
+                    "a stopped run is recorded as such in the card")
+    ap.add_argument("--resume", action="store_true")
+    ap.add_argument("--limit", type=int, default=0, help="development: use at most this many cases per split")
+    a = ap.parse_args()
+    torch.set_num_threads(1)
+    torch.manual_seed(a.seed); np.random.seed(a.seed)
+    os.makedirs(a.out, exist_ok=True)
+    ck = os.path.join(a.work, "ckpt"); os.makedirs(ck, exist_ok=True)
+    logf = open(os.path.join(a.work, "train.log"), "a")
+
+    def log(msg):
+        line = time.strftime("%H:%M:%S ") + msg
+        print(line, flush=True); logf.write(line + "\n"); logf.flush()
+
+    t0 = time.time()
+    data = load(a.work)
+    if a.limit:
+        data = {k: v[:a.limit] for k, v in data.items()}
+    log("cases train %d val %d test %d" % tuple(len(data[k]) for k in ("train", "val", "test")))
+    gt0 = sorted(glob.glob(os.path.join(a.work, "gt", "case_*.vtk")))[0]
+    quads = C.read_vtk_quads(gt0)
+    edges = torch.from_numpy(C.neighbour_edges(quads))
+    coords = torch.from_numpy(C.heat_coords()).float()
+
+    loc, loc_hist = train_localiser(data, a, coords, log)
+    loc_val = centre_errors(loc, data["val"], coords)
+    loc_test = centre_errors(loc, data["test"], coords)
+    log("localiser: val centre error %.2f +- %.2f mm, test %.2f +- %.2f mm (%.0f s)"
+        % (np.mean(loc_val), np.std(loc_val), np.mean(loc_test), np.std(loc_test), time.time() - t0))
+
+    # initial template: the mean of the training ground truth in crop coordinates (true centre)
+    tmpl_np = np.mean([d["nodes"][0] for d in data["train"]], axis=0).astype(np.float32)
+    tmpl = torch.from_numpy(tmpl_np)
+    xs = np.concatenate([d["crops"] for d in data["train"]])
+    ys = np.concatenate([d["nodes"] for d in data["train"]])
+    log("UNet training samples %d (crops per case %d)" % (len(xs), len(xs) // max(1, len(data["train"]))))
+    torch.manual_seed(a.seed)
+    net = N.UNetDisp(size=C.CROP, base=a.base, levels=a.levels)
+    opt = torch.optim.Adam(net.parameters(), lr=a.lr)
+    steps_per_epoch = (len(xs) + a.batch - 1) // a.batch
+    sched = torch.optim.lr_scheduler.OneCycleLR(opt, max_lr=a.lr, total_steps=a.epochs * steps_per_epoch,
+                                                pct_start=0.1)
+    g = torch.Generator().manual_seed(a.seed + 1)
+    hist, start_ep, stopped = [], 0, False
+    cpath = os.path.join(ck, "unetdisp.pt")
+    if a.resume and os.path.exists(cpath):
+        s = torch.load(cpath)
+        net.load_state_dict(s["net"]); opt.load_state_dict(s["opt"]); sched.load_state_dict(s["sched"])
+        g.set_state(s["gen"]); hist, start_ep = s["hist"], s["epoch"]
+        log("resumed at epoch %d" % start_ep)
+    t_unet = time.time()
+    for ep in range(start_ep, a.epochs):
+        net.train(); perm = torch.randperm(len(xs), generator=g); te = time.time()
+        tot = geo = mcs = 0.0
+        for i in range(0, len(xs), a.batch):
+            idx = perm[i:i + a.batch].numpy()
+            x = torch.from_numpy(xs[idx])[:, None]
+            t = torch.from_numpy(ys[idx])
+            u = tmpl[None] + N.sample_nodes(net(x), tmpl[None].expand(len(idx), -1, -1))
+            loss, lg, lm = N.loss_eq1(u * C.HALF, t * C.HALF, edges)
+            opt.zero_grad(); loss.backward(); opt.step(); sched.step()
+            tot += loss.item() * len(idx); geo += lg.item() * len(idx); mcs += lm.item() * len(idx)
+        vd, vl = node_metrics(net, data["val"], tmpl, edges, a)
+        hist.append(dict(epoch=ep + 1, train_loss=tot / len(xs), train_geom=geo / len(xs), train_mc=mcs / len(xs),
+                         val_loss=vl, val_mean_node_dist_mm=vd, seconds=time.time() - te))
+        log("epoch %d/%d loss %.3f (geom %.3f mc %.3f) val loss %.3f val node dist %.3f mm  %.0f s/epoch"
+            % (ep + 1, a.epochs, tot / len(xs), geo / len(xs), mcs / len(xs), vl, vd, time.time() - te))
+        torch.save(dict(net=net.state_dict(), opt=opt.state_dict(), sched=sched.state_dict(), gen=g.get_state(),
+                        hist=hist, epoch=ep + 1), cpath + ".tmp")
+        os.replace(cpath + ".tmp", cpath)
+        if a.max_minutes and (time.time() - t_unet) / 60 > a.max_minutes and ep + 1 < a.epochs:
+            stopped = True
+            log("stopped by --max-minutes after epoch %d" % (ep + 1))
+            break
+    train_minutes = (time.time() - t0) / 60
+    vd, vl = node_metrics(net, data["val"], tmpl, edges, a)
+    td, tl = node_metrics(net, data["test"], tmpl, edges, a)
+    d0 = float(np.mean([np.linalg.norm(tmpl_np - d["nodes"][0], axis=1).mean() * C.HALF for d in data["val"]]))
+
+    # export
+    onnx_export.export(loc, (1, 1, C.LOC, C.LOC, C.LOC), os.path.join(a.out, "avm_localiser.onnx"), "ct_small", "heat")
+    onnx_export.export(net, (1, 1, C.CROP, C.CROP, C.CROP), os.path.join(a.out, "avm_unetdisp.onnx"), "ct_crop",
+                       "displacement")
+    tmpl_np.astype("<f4").tofile(os.path.join(a.out, "avm_unetdisp_nodes.bin"))
+    torch.save(dict(unet=net.state_dict(), localiser=loc.state_dict(),
+                    config=dict(base=a.base, levels=a.levels, loc_base=a.loc_base, crop=C.CROP)),
+               os.path.join(a.out, "avm_unetdisp_weights.pt"))
+    meta = dict(format="avm-unetdisp", format_version=1, network="avm_unetdisp.onnx", input="ct_crop",
+                output="displacement", crop_size=C.CROP, spacing_mm=C.SPACING,
+                intensity=dict(hu_min=C.HU_MIN, hu_max=C.HU_MAX, hu_outside=C.HU_OUTSIDE,
+                               formula="clamp((hu-hu_min)/(hu_max-hu_min),0,1)*2-1"),
+                node_count=int(tmpl_np.shape[0]), quad_count=int(quads.shape[0]), nodes_file="avm_unetdisp_nodes.bin",
+                displacement_units="crop-normalised: mm = value * spacing_mm * (crop_size-1)/2",
+                localiser=dict(network="avm_localiser.onnx", input="ct_small", output="heat", size=C.LOC,
+                               heat_size=C.HEAT))
+    with open(os.path.join(a.out, "avm_unetdisp.json"), "w") as f:
+        json.dump(meta, f, indent=2)
+    history = dict(localiser=loc_hist, unetdisp=hist)
+    with open(os.path.join(a.out, "avm_unetdisp_history.json"), "w") as f:
+        json.dump(history, f, indent=1)
+    card = write_card(a, data, hist, loc_hist, loc_val, loc_test, vd, vl, td, tl, d0, train_minutes, stopped,
+                      steps_per_epoch)
+    with open(os.path.join(a.out, "avm_unetdisp_card.md"), "w") as f:
+        f.write(card)
+    log("done in %.1f min" % train_minutes)
+
+
+def write_card(a, data, hist, loc_hist, loc_val, loc_test, vd, vl, td, tl, d0, minutes, stopped, spe):
+    L = []
+    L.append("# Model card: avm_unetdisp (UNet-Disp) + avm_localiser\n")
+    L.append("Written by Resources/Training/train_unetdisp.py; do not edit by hand.\n")
+    L.append("## Data\n")
+    L.append("Synthetic cohort `avm synth --count 172 --seed 1` (paper's split): train %d, val %d, test %d cases. "
+             "Ground truth: `avm fit` quad meshes (template nodes, %s). Rebuild: "
+             "`/usr/bin/python3 Resources/Training/prepare_data.py --avm build/bin/avm --work WORK`.\n"
+             % (len(data["train"]), len(data["val"]), len(data["test"]), "9837 nodes"))
+    L.append("## Inputs and why\n")
+    L.append("- Crop %d^3 at %.3f mm (%.1f mm field of view), axis-aligned in LPS around the localised centre. "
+             "The fitted roots span at most about 38 mm (|u| <= 0.66 of the half-extent at the true centre), so the "
+             "root fits with room for the localiser's error. 48^3 at 1.25 mm was the first choice; on this shared "
+             "machine (load 9-10 on 2 cores during the session) a base-8 UNet step at 48^3 took 18-41 s and at 32^3 "
+             "2.2 s with one torch thread, so 32^3 was the only size that trained within the session.\n"
+             % (C.CROP, C.SPACING, C.SPACING * C.CROP))
+    L.append("- Intensity: clamp((HU - %g) / %g, 0, 1) * 2 - 1; outside the CT HU = %g.\n"
+             % (C.HU_MIN, C.HU_MAX - C.HU_MIN, C.HU_OUTSIDE))
+    L.append("- Localiser: whole CT resampled to %d^3 over its index box, heat map %d^3, soft-argmax.\n" % (C.LOC, C.HEAT))
+    L.append("- Initial template: mean of the training ground truths in crop coordinates (avm_unetdisp_nodes.bin).\n")
+    L.append("- Training crops: %d per training case (prepare_data.py), centre jittered uniformly by +-4 mm "
+             "(the first unjittered).\n" % (sum(len(d["crops"]) for d in data["train"]) // max(1, len(data["train"]))))
+    L.append("## Training\n")
+    L.append("Seed %d, Adam, one-cycle lr max %g, batch %d, UNet base %d, %d levels, loss = paper eq. 1 "
+             "(node MSE in mm^2 + mean-curvature term over quad-edge neighbours, weight 1:1). "
+             "UNet epochs %d of %d requested (%d steps/epoch)%s; localiser %d epochs. Total %.1f min, "
+             "1 torch thread.\n"
+             % (a.seed, a.lr, a.batch, a.base, a.levels, len(hist), a.epochs, spe,
+                " — STOPPED EARLY by --max-minutes" if stopped else "", a.loc_epochs, minutes))
+    L.append("### Loss curve (UNet-Disp)\n")
+    L.append("| epoch | train loss | train geom (mm^2) | train mc | val loss | val mean node dist (mm) | s |")
+    L.append("|---|---|---|---|---|---|---|")
+    for h in hist:
+        L.append("| %d | %.3f | %.3f | %.3f | %.3f | %.3f | %.0f |" % (h["epoch"], h["train_loss"], h["train_geom"],
+                 h["train_mc"], h["val_loss"], h["val_mean_node_dist_mm"], h["seconds"]))
+    L.append("\n### Localiser\n")
+    L.append("| epoch | train loss | val centre error (mm) |\n|---|---|---|")
+    for h in loc_hist[:: max(1, len(loc_hist) // 10)] + ([loc_hist[-1]] if loc_hist else []):
+        L.append("| %d | %.5f | %.2f |" % (h["epoch"], h["train_loss"], h["val_centre_err_mm"]))
+    L.append("\n## Metrics (PyTorch, crops at the true centre)\n")
+    L.append("- Mean node distance to ground truth (APPD over corresponding nodes): val %.3f mm, test %.3f mm; "
+             "the initial template alone: val %.3f mm.\n" % (vd, td, d0))
+    L.append("- Eq. 1 loss: val %.3f, test %.3f.\n" % (vl, tl))
+    L.append("- Localiser centre error: val %.2f +- %.2f mm, test %.2f +- %.2f mm.\n"
+             % (np.mean(loc_val), np.std(loc_val), np.mean(loc_test), np.std(loc_test)))
+    L.append("The full pipeline (C, OpenCV dnn, localised crops) on the test split is in "
+             "Testing/Benchmarks/results/unetdisp.md.\n")
+    return "\n".join(L) + "\n"
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,141 @@
+#!/usr/bin/python3
+"""avm infer (C + OpenCV dnn) against PyTorch on the same input, and model refusals.
+
+  /usr/bin/python3 check_infer_vs_torch.py AVM_BINARY
+
+Builds a tiny fixture model (seeded random weights, displacements of a few mm) for the shipped
+template, a small generated CT, runs `avm infer`, and checks:
+  - the localiser centre equals PyTorch's soft-argmax on the same resampled CT (1e-3 mm);
+  - the C crop equals avm_net_common.crop (1e-4, normalised units);
+  - every predicted node equals PyTorch (UNet + grid_sample + mapping) on C's crop (1e-3 mm);
+  - a sidecar whose node count differs from the template, a nodes file of the wrong size, a
+    network with the wrong output shape and an .onnx file that is not a model are refused
+    (exit 1, a clear message), and no output file is left behind.
+"""
+import json, os, shutil, subprocess, sys, tempfile
+import numpy as np
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, os.path.join(HERE, "..", "..", "Resources", "Training"))
+import torch  # noqa: E402
+import nibabel as nib  # noqa: E402
+import avm_net_common as C  # noqa: E402
+import avm_nets as N  # noqa: E402
+import onnx_export  # noqa: E402
+
+AVM = sys.argv[1]
+FAIL = []
+
+
+def check(cond, what):
+    print(("ok   " if cond else "FAIL ") + what, flush=True)
+    if not cond:
+        FAIL.append(what)
+
+
+def run(*args):
+    return subprocess.run([AVM, *args], capture_output=True, text=True)
+
+
+def write_model(d, name, unet, loc, nodes, **over):
+    onnx_export.export(unet, (1, 1, C.CROP, C.CROP, C.CROP), os.path.join(d, name + ".onnx"), "ct_crop", "displacement")
+    onnx_export.export(loc, (1, 1, C.LOC, C.LOC, C.LOC), os.path.join(d, name + "_loc.onnx"), "ct_small", "heat")
+    nodes.astype("<f4").tofile(os.path.join(d, name + "_nodes.bin"))
+    meta = dict(format="avm-unetdisp", format_version=1, network=name + ".onnx", crop_size=C.CROP,
+                spacing_mm=C.SPACING, intensity=dict(hu_min=C.HU_MIN, hu_max=C.HU_MAX, hu_outside=C.HU_OUTSIDE),
+                node_count=int(nodes.shape[0]), nodes_file=name + "_nodes.bin",
+                localiser=dict(network=name + "_loc.onnx", size=C.LOC, heat_size=C.HEAT))
+    meta.update(over)
+    json.dump(meta, open(os.path.join(d, name + ".json"), "w"))
+    return os.path.join(d, name + ".onnx")
+
+
+def main():
+    torch.set_num_threads(1)
+    torch.manual_seed(7)
+    d = tempfile.mkdtemp(prefix="avm_infer_check_")
+    try:
+        templ = os.path.join(d, "template.vtk")
+        r = run("template", "--out", templ)
+        check(r.returncode == 0, "avm template writes the template")
+        n = C.read_vtk_points(templ).shape[0]
+        rng = np.random.default_rng(7)
+        nodes = rng.uniform(-0.8, 0.8, size=(n, 3)).astype(np.float32)
+        nodes[:6] = [[-1, -1, -1], [1, 1, 1], [1.2, -1.3, 0.1], [0.99999, 0, -0.99999], [0, 0, 0], [-0.5, 0.25, 1]]
+        unet = N.UNetDisp(size=C.CROP, base=4, levels=2).eval()
+        with torch.no_grad():
+            unet.head.weight.normal_(0, 0.05)
+            unet.head.bias.uniform_(-0.02, 0.02)
+        loc = N.Localiser(base=2).eval()
+        model = write_model(d, "fixture", unet, loc, nodes)
+
+        # a small CT: smooth blob + noise, non-trivial geometry (RAS sform with flips and spacing)
+        shape = (44, 40, 36)
+        g = np.stack(np.meshgrid(*[np.arange(s) for s in shape], indexing="ij"), -1).astype(np.float64)
+        blob = 900 * np.exp(-((g - np.array([25, 18, 17])) ** 2 / np.array([60, 40, 30])).sum(-1))
+        hu = (blob - 200 + rng.normal(0, 80, size=shape)).astype(np.int16)
+        aff = np.array([[-1.3, 0, 0, 40.0], [0, 1.1, 0, -20.0], [0, 0, 1.6, -35.5], [0, 0, 0, 1]])
+        im = nib.Nifti1Image(hu, aff); im.set_sform(aff, 1); im.set_qform(aff, 1)
+        ct = os.path.join(d, "ct.nii.gz"); nib.save(im, ct)
+
+        out = os.path.join(d, "pred.vtk"); crop_raw = os.path.join(d, "crop.raw")
+        r = run("infer", "--ct", ct, "--model", model, "--template", templ, "--out", out, "--save-crop", crop_raw)
+        check(r.returncode == 0, "avm infer runs the fixture model: " + r.stderr.strip()[-300:])
+        if r.returncode != 0:
+            return
+        centre = np.array(json.load(open(crop_raw + ".json"))["centre_lps_mm"])
+        vol, m = C.read_ct_lps(ct)
+        with torch.no_grad():
+            u = N.soft_argmax(loc(torch.from_numpy(C.localiser_input(vol))[None, None]),
+                              torch.from_numpy(C.heat_coords()).float())[0].double().numpy()
+        c_torch = C.loc_norm_to_lps(u, m, vol.shape)
+        check(np.abs(c_torch - centre).max() < 1e-3, "localiser centre C vs PyTorch: max diff %.2e mm"
+              % np.abs(c_torch - centre).max())
+        crop_c = np.fromfile(crop_raw, dtype="<f4").reshape(C.CROP, C.CROP, C.CROP)
+        crop_py = C.crop(vol, m, centre)
+        check(np.abs(crop_c - crop_py).max() < 1e-4, "crop + normalisation C vs numpy: max diff %.2e"
+              % np.abs(crop_c - crop_py).max())
+        with torch.no_grad():
+            t = torch.from_numpy(nodes)[None]
+            uu = t + N.sample_nodes(unet(torch.from_numpy(crop_c)[None, None]), t)
+        ref = C.crop_norm_to_lps(uu[0].double().numpy(), centre)
+        pred = C.read_vtk_points(out)
+        diff = np.linalg.norm(pred - ref, axis=1).max()
+        disp = np.linalg.norm(ref - C.crop_norm_to_lps(nodes, centre), axis=1)
+        check(diff < 1e-3, "nodes C (OpenCV dnn) vs PyTorch: max diff %.2e mm over %d nodes (displacements %.2f..%.2f mm)"
+              % (diff, n, disp.min(), disp.max()))
+        check(disp.mean() > 0.3, "the fixture displaces nodes (mean %.2f mm)" % disp.mean())
+
+        # refusals
+        def refused(model_path, needle, what):
+            o = os.path.join(d, "refused.vtk")
+            r2 = run("infer", "--ct", ct, "--model", model_path, "--template", templ, "--out", o)
+            check(r2.returncode == 1 and needle in r2.stderr and not os.path.exists(o),
+                  "%s refused (exit %d): %s" % (what, r2.returncode, r2.stderr.strip()[:200]))
+
+        write_model(d, "more", unet, loc, np.concatenate([nodes, nodes[:5]]))
+        refused(os.path.join(d, "more.onnx"), "do not match", "a model for another template (node count)")
+        write_model(d, "badbin", unet, loc, nodes, node_count=n)
+        with open(os.path.join(d, "badbin_nodes.bin"), "ab") as f:
+            f.write(b"\0" * 12)
+        refused(os.path.join(d, "badbin.onnx"), "expected", "a nodes file of the wrong size")
+        two = N.UNetDisp(size=C.CROP, base=4, levels=2).eval()
+        two.head = torch.nn.Conv3d(4, 2, 1)
+        write_model(d, "twoch", two, loc, nodes)
+        refused(os.path.join(d, "twoch.onnx"), "maps [1,1,", "a network with 2 output channels")
+        write_model(d, "junk", unet, loc, nodes)
+        with open(os.path.join(d, "junk.onnx"), "wb") as f:
+            f.write(b"this is not an ONNX model\n" * 10)
+        refused(os.path.join(d, "junk.onnx"), "not an ONNX network", "an .onnx file that is not a model")
+        os.remove(os.path.join(d, "junk.json"))
+        refused(os.path.join(d, "junk.onnx"), "sidecar", "a model without its sidecar")
+    finally:
+        shutil.rmtree(d, ignore_errors=True)
+    if FAIL:
+        print("%d check(s) failed" % len(FAIL))
+        sys.exit(1)
+    print("all checks passed")
+
+
+if __name__ == "__main__":
+    main()
