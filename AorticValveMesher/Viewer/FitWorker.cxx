@@ -26,7 +26,9 @@ int FitWorker::onProgress(void* self, const AvmFitProgress* p) {
     w->fresh_ = true;
   }
   if (!w->pending_.exchange(true)) emit w->frameReady();
-  return w->cancel_.load() ? 1 : 0;
+  if (!w->cancel_.load()) return 0;
+  if (w->cancelAckNs_.load() < 0) w->cancelAckNs_.store(w->cancelClock_.nsecsElapsed());
+  return 1;
 }
 
 bool FitWorker::takeFrame(FitFrame* frame) {

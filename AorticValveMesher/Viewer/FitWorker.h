@@ -6,6 +6,7 @@
 
 #include <avm/avm_plugin.h>
 
+#include <QElapsedTimer>
 #include <QObject>
 #include <QString>
 
@@ -31,7 +32,12 @@ class FitWorker : public QObject {
   // Takes ownership of templ and targets.
   FitWorker(const AvmPluginApi* api, AvmQuadMesh* templ, AvmFitTargets* targets);
   ~FitWorker() override;
-  void requestCancel() { cancel_.store(true); }
+  void requestCancel() {
+    cancelClock_.start();
+    cancel_.store(true);
+  }
+  // Milliseconds from requestCancel() to the progress callback that returned "stop" (-1: none yet).
+  double cancelAckMs() const { return cancelAckNs_.load() / 1e6; }
   // Copy out the newest frame if one arrived since the last call.
   bool takeFrame(FitFrame* frame);
   // After finished(): the fitted (or, after Cancel, the last consistent) mesh; caller owns it.
@@ -58,6 +64,8 @@ class FitWorker : public QObject {
   std::atomic<bool> pending_{false};
   std::atomic<bool> cancel_{false};
   std::atomic<int> callbacks_{0};
+  QElapsedTimer cancelClock_;
+  std::atomic<long long> cancelAckNs_{-1000000};
 };
 
 }  // namespace avm

@@ -45,6 +45,9 @@ struct FitRunStats {
   double maxStallMs = 0;   // longest gap between 10 ms heartbeat ticks during the fit
   double seconds = 0;      // wall time from Run to the finished signal
   double cancelLatencyMs = -1;  // Cancel click to finished signal (when cancelled)
+  double cancelAckMs = -1;      // Cancel click to the solver's next progress callback (it returns "stop")
+  double maxFrameMs = 0;        // longest GUI frame (copy the nodes in, render the 3D and slice views)
+  double meanFrameMs = 0;
   int status = -1;         // AvmStatus of avm_fit_run (-1: never ran)
   QString message;
 };
@@ -87,6 +90,7 @@ class MainWindow : public QMainWindow {
   SliceView* sliceView(int axis) const { return slices_.at(static_cast<size_t>(axis)); }
   QTableWidget* metricsTable() const { return table_; }
   LiveFitView* fitView() const { return fit_.get(); }
+  vtkActor* surfaceActor(int component) const { return surfaceActors_.at(static_cast<size_t>(component)); }
   vtkPolyData* surfacePolyData(int component) const { return surfacePd_.at(static_cast<size_t>(component)); }
   const AvmQuadMesh* fittedMesh() const { return fitted_; }
   const AvmPluginApi* api() const { return api_; }

@@ -14,6 +14,7 @@
 #include <vtkWindowToImageFilter.h>
 
 #include <QComboBox>
+#include <QElapsedTimer>
 #include <QFile>
 #include <QFileInfo>
 #include <QHeaderView>
@@ -24,6 +25,7 @@
 #include <QTableWidget>
 #include <QVBoxLayout>
 
+#include <algorithm>
 #include <cmath>
 
 namespace avm {
@@ -160,6 +162,8 @@ void MainWindow::cancelFit() {
 
 void MainWindow::onFrameReady() {
   if (!worker_ || !worker_->takeFrame(&frame_)) return;
+  QElapsedTimer frameClock;
+  frameClock.start();
   if (!frame_.points.empty()) fit_->updatePoints(frame_.points.data(), frame_.points.size() / 3);
   progress_->setValue(static_cast<int>(std::lround(1000.0 * frame_.fraction)));
   progress_->setFormat(QString("stage %1 %2, iteration %3, cost %4")
@@ -167,8 +171,11 @@ void MainWindow::onFrameReady() {
                            .arg(frame_.stageName)
                            .arg(frame_.iteration)
                            .arg(frame_.cost, 0, 'g', 4));
-  ++stats_.framesDrawn;
   renderAll();
+  const double ms = frameClock.nsecsElapsed() / 1e6;
+  stats_.maxFrameMs = std::max(stats_.maxFrameMs, ms);
+  stats_.meanFrameMs = (stats_.meanFrameMs * stats_.framesDrawn + ms) / (stats_.framesDrawn + 1);
+  ++stats_.framesDrawn;
 }
 
 void MainWindow::onFitFinished(int status, const QString& message) {
@@ -180,6 +187,7 @@ void MainWindow::onFitFinished(int status, const QString& message) {
   stats_.status = status;
   stats_.message = message;
   stats_.callbacks = worker_->callbackCount();
+  if (status == AVM_ERR_CANCELLED) stats_.cancelAckMs = worker_->cancelAckMs();
   AvmQuadMesh* result = worker_->takeResult();
   thread_->quit();
   thread_->wait();
@@ -198,17 +206,21 @@ void MainWindow::onFitFinished(int status, const QString& message) {
   const QString what = status == AVM_OK ? "fit done" : (status == AVM_ERR_CANCELLED ? "fit cancelled" : "fit failed");
   progress_->setFormat(what);
   if (status == AVM_OK) progress_->setValue(1000);
-  fitStatus_->setText(QString("%1 in %2 s: %3 progress callbacks, %4 frames drawn, %5 3D renders, longest event-loop "
-                              "gap %6 ms%7%8")
+  fitStatus_->setText(QString("%1 in %2 s: %3 progress callbacks, %4 frames drawn (longest %9 ms, mean %10 ms), "
+                              "%5 3D renders, longest event-loop gap %6 ms%7%8")
                           .arg(what)
                           .arg(stats_.seconds, 0, 'f', 2)
                           .arg(stats_.callbacks)
                           .arg(stats_.framesDrawn)
                           .arg(stats_.renders3d)
                           .arg(stats_.maxStallMs, 0, 'f', 1)
-                          .arg(stats_.cancelLatencyMs >= 0 ? QString(", cancel took %1 ms").arg(stats_.cancelLatencyMs, 0, 'f', 0)
+                          .arg(stats_.cancelLatencyMs >= 0 ? QString(", cancel took %1 ms (solver stopped after %2 ms)")
+                                                                 .arg(stats_.cancelLatencyMs, 0, 'f', 0)
+                                                                 .arg(stats_.cancelAckMs, 0, 'f', 0)
                                                            : QString())
-                          .arg(message.isEmpty() || status == AVM_ERR_CANCELLED ? QString() : "\n" + message));
+                          .arg(message.isEmpty() || status == AVM_ERR_CANCELLED ? QString() : "\n" + message)
+                          .arg(stats_.maxFrameMs, 0, 'f', 1)
+                          .arg(stats_.meanFrameMs, 0, 'f', 1));
   std::fprintf(stderr, "avm-viewer: %s\n", fitStatus_->text().toLocal8Bit().constData());
   if (status != AVM_OK && status != AVM_ERR_CANCELLED) fail(message);
   renderAll();

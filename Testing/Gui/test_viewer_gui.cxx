@@ -12,6 +12,7 @@
 #include <vtkRenderWindow.h>
 
 #include <QApplication>
+#include <QWindow>
 #include <QPushButton>
 #include <QRadioButton>
 #include <vtkCamera.h>
@@ -23,6 +24,9 @@
 
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
+#include <vtkActor.h>
+#include <vtkProperty.h>
 
 using namespace avmtest;
 
@@ -84,9 +88,21 @@ class TestViewerGui : public QObject {
     const size_t afterDelete = m->curve(AVM_FIT_CURVE_FREE_EDGE0).nodes.size();
     QCOMPARE(afterDelete, before.curves[AVM_FIT_CURVE_FREE_EDGE0].nodes.size() - 1);
     QTest::mouseClick(w_->findChild<QPushButton*>("undo"), Qt::LeftButton);
+    if (std::getenv("AVM_GUI_DEBUG")) {
+      for (int c = 0; c < AVM_FIT_CURVE_COUNT; ++c)
+        if (!(m->curve(c) == before.curves[static_cast<size_t>(c)]))
+          std::printf("UNDO: curve %d differs: %zu nodes now, %zu before\n", c, m->curve(c).nodes.size(), before.curves[static_cast<size_t>(c)].nodes.size());
+      if (m->state().landmarks != before.landmarks) std::printf("UNDO: landmarks differ\n");
+      std::fflush(stdout);
+    }
     QVERIFY(m->state() == before);
     QTest::mouseClick(w_->findChild<QPushButton*>("redo"), Qt::LeftButton);
     QCOMPARE(m->curve(AVM_FIT_CURVE_FREE_EDGE0).nodes.size(), afterDelete);
+    // Ctrl+Z is a window shortcut: it fires only in the active window (Xvfb has no window
+    // manager to activate it).
+    w_->activateWindow();
+    w_->windowHandle()->requestActivate();
+    QVERIFY(QTest::qWaitForWindowActive(w_));
     QTest::keyClick(w_, Qt::Key_Z, Qt::ControlModifier);  // Ctrl+Z
     QVERIFY(m->state() == before);
     QTest::mouseClick(w_->findChild<QRadioButton*>("modeView"), Qt::LeftButton);
@@ -106,6 +122,43 @@ class TestViewerGui : public QObject {
   }
 
   void liveFit() {
+    if (std::getenv("AVM_GUI_DEBUG")) {
+      QElapsedTimer t;
+      for (int rep = 0; rep < 2; ++rep) {
+        t.start();
+        w_->view3d()->renderWindow()->Render();
+        const double a = t.nsecsElapsed() / 1e6;
+        std::vector<double> sl;
+        for (int k = 0; k < 3; ++k) {
+          t.start();
+          w_->findChildren<avm::SliceView*>()[k]->render();
+          sl.push_back(t.nsecsElapsed() / 1e6);
+        }
+        w_->surfaceActor(AVM_COMPONENT_WALL)->GetProperty()->SetOpacity(rep == 0 ? 1.0 : 0.45);
+        std::printf("RENDER: 3D %.1f ms, slices %.1f %.1f %.1f ms\n", a, sl[0], sl[1], sl[2]);
+      }
+      t.start();
+      w_->view3d()->renderWindow()->Render();
+      std::printf("RENDER: 3D opaque wall %.1f ms\n", t.nsecsElapsed() / 1e6);
+      w_->surfaceActor(AVM_COMPONENT_WALL)->GetProperty()->SetOpacity(0.45);
+      for (int c = 0; c < AVM_COMPONENT_COUNT; ++c) {
+        std::printf("RENDER: surface %d: %lld cells\n", c, static_cast<long long>(w_->surfacePolyData(c)->GetNumberOfCells()));
+        w_->surfaceActor(c)->VisibilityOff();
+      }
+      t.start();
+      w_->view3d()->renderWindow()->Render();
+      std::printf("RENDER: 3D no surfaces %.1f ms\n", t.nsecsElapsed() / 1e6);
+      w_->view3d()->renderWindow()->Render();
+      t.start();
+      w_->view3d()->renderWindow()->Render();
+      std::printf("RENDER: 3D no surfaces again %.1f ms\n", t.nsecsElapsed() / 1e6);
+      for (int c = 0; c < AVM_COMPONENT_COUNT; ++c) w_->surfaceActor(c)->VisibilityOn();
+      w_->view3d()->renderWindow()->Render();
+      t.start();
+      w_->view3d()->renderWindow()->Render();
+      std::printf("RENDER: 3D all again %.1f ms\n", t.nsecsElapsed() / 1e6);
+      std::fflush(stdout);
+    }
     QTest::mouseClick(w_->findChild<QPushButton*>("runFit"), Qt::LeftButton);
     QVERIFY(w_->fitRunning());
     QVERIFY(waitFit(60000));
