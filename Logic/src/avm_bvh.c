@@ -273,3 +273,70 @@ double avm_bvh_closest(const AvmBvh* bvh, const double q[3], double closest[3], 
   if (primitive) *primitive = best_prim;
   return sqrt(best);
 }
+
+/* Parameter interval [t0, t1] of the line o + t d inside a node's box; 0 when it misses. */
+static int line_box(const BvhNode* node, const double o[3], const double d[3], double* t0, double* t1) {
+  double lo = *t0, hi = *t1;
+  for (int k = 0; k < 3; ++k) {
+    if (fabs(d[k]) < 1e-300) {
+      if (o[k] < node->lo[k] || o[k] > node->hi[k]) return 0;
+      continue;
+    }
+    double a = (node->lo[k] - o[k]) / d[k], b = (node->hi[k] - o[k]) / d[k];
+    if (a > b) {
+      double tmp = a;
+      a = b;
+      b = tmp;
+    }
+    if (a > lo) lo = a;
+    if (b < hi) hi = b;
+    if (lo > hi) return 0;
+  }
+  *t0 = lo, *t1 = hi;
+  return 1;
+}
+
+/* Smallest |t| in [t0, t1]. */
+static double interval_abs_min(double t0, double t1) { return t0 <= 0.0 && t1 >= 0.0 ? 0.0 : fmin(fabs(t0), fabs(t1)); }
+
+double avm_bvh_line_hit(const AvmBvh* bvh, const double o[3], const double d[3], double t_max, double hit[3],
+                        size_t* primitive) {
+  if (!bvh || bvh->n_prims == 0 || !bvh->tris || !(t_max > 0)) return INFINITY;
+  double best = INFINITY, best_t = INFINITY; /* best = |best_t| */
+  size_t best_prim = 0;
+  const double tol = 1e-9;
+  int32_t stack[AVM_BVH_STACK];
+  int top = 0;
+  stack[top++] = 0;
+  while (top > 0) {
+    const BvhNode* node = &bvh->nodes[stack[--top]];
+    double t0 = -t_max, t1 = t_max;
+    if (!line_box(node, o, d, &t0, &t1) || interval_abs_min(t0, t1) >= best) continue;
+    if (node->left >= 0) {
+      stack[top++] = node->right;
+      stack[top++] = node->left;
+      continue;
+    }
+    for (uint32_t i = node->first; i < node->first + node->count; ++i) {
+      size_t prim = bvh->order[i];
+      const double *a = vertex(bvh, prim, 0), *b = vertex(bvh, prim, 1), *c = vertex(bvh, prim, 2);
+      double e1[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]}, e2[3] = {c[0] - a[0], c[1] - a[1], c[2] - a[2]};
+      double pv[3] = {d[1] * e2[2] - d[2] * e2[1], d[2] * e2[0] - d[0] * e2[2], d[0] * e2[1] - d[1] * e2[0]};
+      double det = dot3(e1, pv);
+      if (fabs(det) < 1e-300) continue;
+      double inv = 1.0 / det, sv[3] = {o[0] - a[0], o[1] - a[1], o[2] - a[2]};
+      double u = dot3(sv, pv) * inv;
+      if (u < -tol || u > 1.0 + tol) continue;
+      double qv[3] = {sv[1] * e1[2] - sv[2] * e1[1], sv[2] * e1[0] - sv[0] * e1[2], sv[0] * e1[1] - sv[1] * e1[0]};
+      double v = dot3(d, qv) * inv;
+      if (v < -tol || u + v > 1.0 + tol) continue;
+      double t = dot3(e2, qv) * inv;
+      if (fabs(t) <= t_max && fabs(t) < best) best = fabs(t), best_t = t, best_prim = prim;
+    }
+  }
+  if (!(best < INFINITY)) return INFINITY;
+  if (hit)
+    for (int k = 0; k < 3; ++k) hit[k] = o[k] + best_t * d[k];
+  if (primitive) *primitive = best_prim;
+  return best_t;
+}

@@ -34,6 +34,14 @@ void avm_bvh_destroy(AvmBvh* bvh);
  * nearest point, *primitive (may be NULL) its index. Returns +inf for an empty tree. */
 double avm_bvh_closest(const AvmBvh* bvh, const double q[3], double closest[3], size_t* primitive);
 
+/* Intersection of the line o + t d (d need not be unit) with the triangles of a triangle
+ * tree, the hit with the smallest |t| within |t| <= t_max: returns that t (signed) and
+ * the hit point (may be NULL) and triangle index (may be NULL); +inf when the line meets
+ * no triangle within t_max or the tree holds points. Exact up to rounding at shared edges
+ * (barycentric tolerance 1e-9, so a line through an edge still hits). */
+double avm_bvh_line_hit(const AvmBvh* bvh, const double o[3], const double d[3], double t_max, double hit[3],
+                        size_t* primitive);
+
 /* Closest point to p on triangle (a, b, c), exact (Ericson, Real-Time Collision
  * Detection, 5.1.5, Voronoi regions of the vertices, edges and face). Degenerate
  * triangles are handled (the answer lies on one of their edges or vertices). */

@@ -317,7 +317,7 @@ static void quad_diagonal_normal(const double* x, const int32_t* q, double n[3])
   for (int k = 0; k < 3; ++k) n[k] = l > 0 ? n[k] / l : 0.0;
 }
 
-/* Safeguard of stages 4 and 5: a quad that a stage folded (a corner whose signed sine about
+/* Safeguard of stage 4: a quad that a stage folded (a corner whose signed sine about
  * the quad's normal before the stage dropped below min_sine while it was above before)
  * gets its interior nodes back from before, repeated until no such quad is left (at most
  * 8 passes). Returns the number of quads restored. */
@@ -340,19 +340,239 @@ static size_t restore_folded(AvmFitState* s, const double* before, double min_si
   return restored;
 }
 
+/* Area-weighted mesh normal per node (sum of the diagonal cross products of its quads),
+ * unit length; nodes of the template's consistently oriented grids get consistent normals. */
+static void mesh_normals(const AvmFitState* s, const double* x, double* mn) {
+  memset(mn, 0, 3 * s->n_nodes * sizeof(double));
+  for (size_t q = 0; q < s->n_quads; ++q) {
+    const int32_t* quad = s->quads + 4 * q;
+    const double *a = x + 3 * quad[0], *b = x + 3 * quad[1], *c = x + 3 * quad[2], *d = x + 3 * quad[3];
+    double d1[3] = {c[0] - a[0], c[1] - a[1], c[2] - a[2]}, d2[3] = {d[0] - b[0], d[1] - b[1], d[2] - b[2]};
+    double n[3] = {d1[1] * d2[2] - d1[2] * d2[1], d1[2] * d2[0] - d1[0] * d2[2], d1[0] * d2[1] - d1[1] * d2[0]};
+    for (int k = 0; k < 4; ++k)
+      for (int e = 0; e < 3; ++e) mn[3 * quad[k] + e] += n[e];
+  }
+  for (size_t i = 0; i < s->n_nodes; ++i) {
+    double* n = mn + 3 * i;
+    double l = sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
+    for (int e = 0; e < 3; ++e) n[e] = l > 0 ? n[e] / l : 0.0;
+  }
+}
+
+/* Projection of p (a node of component c) onto S_c along the line p + t n: the hit with
+ * the smallest |t|, when it is not much farther than the closest point (|t| <= 2 d + 0.5
+ * mm, d the closest-point distance); otherwise, and when the line misses (near the
+ * surface's border), the closest point. The result lies on S_c either way. Returns 1 for
+ * a line hit, 0 for the closest-point fallback. */
+static int project_point(const AvmFitState* s, int c, const double p[3], const double n[3], double out[3]) {
+  double cp[3];
+  if (n[0] != 0 || n[1] != 0 || n[2] != 0) {
+    /* a hit within 0.5 mm is always accepted (0.5 <= 2 d + 0.5); only a farther one needs d */
+    double t = avm_bvh_line_hit(s->bvh[c], p, n, 0.5, out, NULL);
+    if (isfinite(t)) return 1;
+    double dist = avm_bvh_closest(s->bvh[c], p, cp, NULL);
+    t = avm_bvh_line_hit(s->bvh[c], p, n, 2.0 * dist + 0.5, out, NULL);
+    if (isfinite(t)) return 1;
+  } else {
+    avm_bvh_closest(s->bvh[c], p, cp, NULL);
+  }
+  memcpy(out, cp, sizeof cp);
+  return 0;
+}
+
+/* Node -> quads adjacency (CSR). */
+static AvmStatus node_quads(const AvmFitState* s, int32_t** offset, int32_t** list) {
+  const size_t n = s->n_nodes;
+  *offset = (int32_t*)calloc(n + 1, sizeof(int32_t));
+  *list = (int32_t*)malloc(4 * s->n_quads * sizeof(int32_t) + 1);
+  int32_t* fill = (int32_t*)calloc(n, sizeof(int32_t));
+  if (!*offset || !*list || !fill) {
+    free(fill);
+    return avm_fail(s->ctx, AVM_ERR_NO_MEMORY, "fit: out of memory");
+  }
+  for (size_t q = 0; q < 4 * s->n_quads; ++q) ++(*offset)[s->quads[q] + 1];
+  for (size_t i = 0; i < n; ++i) (*offset)[i + 1] += (*offset)[i];
+  for (size_t q = 0; q < s->n_quads; ++q)
+    for (int k = 0; k < 4; ++k) {
+      int32_t i = s->quads[4 * q + k];
+      (*list)[(*offset)[i] + fill[i]++] = (int32_t)q;
+    }
+  free(fill);
+  return AVM_OK;
+}
+
+/* Quality of quad q at x for the repair: the smaller of Verdict's scaled Jacobian (corner
+ * sines about the quad's own diagonal normal) and the corner sines about the quad's
+ * reference normal ref_n (negative for a quad flipped over as a whole; continuous, so that
+ * the repair sees progress while unfolding it). */
+static double quad_repair_quality(const double* x, const int32_t* quad, const double* ref_n) {
+  double n[3];
+  quad_diagonal_normal(x, quad, n);
+  double own = quad_min_corner_sine(x, quad, n), ref = quad_min_corner_sine(x, quad, ref_n);
+  return own < ref ? own : ref;
+}
+
+/* A quad counts as inverted when Verdict's scaled Jacobian (about its own normal) is <= 0
+ * or that normal has turned against its reference normal (flipped over as a whole). */
+static int quad_valid(const double* x, const int32_t* quad, const double* ref_n) {
+  double n[3];
+  quad_diagonal_normal(x, quad, n);
+  return n[0] * ref_n[0] + n[1] * ref_n[1] + n[2] * ref_n[2] > 0 && quad_min_corner_sine(x, quad, n) > 0;
+}
+
+/* Scaled Jacobian below which the repair of stage 5 works on a quad. */
+static const double kRepairQuality = 0.1;
+
+/* Local repair after the projection: every quad whose quality (quad_repair_quality about
+ * its stage-4 normal) is below kRepairQuality has its movable (non-polyline) nodes tried
+ * at candidate positions on their surface: the projections (line along the node's mesh
+ * normal, and closest point) of x + a (m - x), m the mean of the node's neighbours,
+ * a in {0.25, 0.5, 0.75, 1}; a node moves to the candidate that most raises the smallest
+ * quality of its quads. Gauss-Seidel passes until no quad is below the threshold or no move
+ * helps. Candidates lie on the target surface, so the projection's exactness is kept.
+ * Returns the number of quads still inverted (quality <= 0). */
+static size_t repair_inverted(AvmFitState* s, const double* ref_normal, const int32_t* nq_off, const int32_t* nq,
+                              double* mn, uint8_t* mark) {
+  const size_t n = s->n_nodes;
+  static const double kAlpha[4] = {0.25, 0.5, 0.75, 1.0};
+  for (int pass = 0; pass < 30; ++pass) {
+    memset(mark, 0, n);
+    size_t bad = 0;
+    for (size_t q = 0; q < s->n_quads; ++q)
+      if (quad_repair_quality(s->x, s->quads + 4 * q, ref_normal + 3 * q) < kRepairQuality) {
+        ++bad;
+        for (int k = 0; k < 4; ++k) mark[s->quads[4 * q + k]] = 1;
+      }
+    if (!bad) break;
+    mesh_normals(s, s->x, mn);
+    size_t moved = 0;
+    for (size_t i = 0; i < n; ++i) {
+      if (!mark[i] || s->role[i] == AVM_NODE_POLYLINE) continue;
+      double* xi = s->x + 3 * i;
+      double keep[3], best[3], best_score = INFINITY;
+      memcpy(keep, xi, sizeof keep);
+      for (int32_t k = nq_off[i]; k < nq_off[i + 1]; ++k) {
+        double v = quad_repair_quality(s->x, s->quads + 4 * nq[k], ref_normal + 3 * nq[k]);
+        if (v < best_score) best_score = v;
+      }
+      memcpy(best, keep, sizeof best);
+      /* targets: m0 the mean of the neighbours, m1 the position whose offsets to the
+         neighbours are the stage-4 ones on average */
+      double m[2][3] = {{0, 0, 0}, {0, 0, 0}};
+      int32_t b = s->nbr_offset[i], e = s->nbr_offset[i + 1];
+      for (int32_t j = b; j < e; ++j)
+        for (int d = 0; d < 3; ++d) {
+          const int32_t nj = s->nbr[j];
+          m[0][d] += s->x[3 * nj + d] / (double)(e - b);
+          m[1][d] += (s->x[3 * nj + d] + s->x_ref[3 * i + d] - s->x_ref[3 * nj + d]) / (double)(e - b);
+        }
+      for (int a = 0; a < 8 && e > b; ++a)
+        for (int mode = 0; mode < 2; ++mode) {
+          double p[3], cand[3];
+          const double* target = m[a / 4];
+          for (int d = 0; d < 3; ++d) p[d] = keep[d] + kAlpha[a % 4] * (target[d] - keep[d]);
+          if (mode == 0)
+            project_point(s, s->node_component[i], p, mn + 3 * i, cand);
+          else
+            avm_bvh_closest(s->bvh[s->node_component[i]], p, cand, NULL);
+          memcpy(xi, cand, sizeof cand);
+          double score = INFINITY;
+          for (int32_t k = nq_off[i]; k < nq_off[i + 1]; ++k) {
+            double v = quad_repair_quality(s->x, s->quads + 4 * nq[k], ref_normal + 3 * nq[k]);
+            if (v < score) score = v;
+          }
+          if (score > best_score + 1e-9) best_score = score, memcpy(best, cand, sizeof best);
+        }
+      /* and a tangential search: 8 directions x 3 radii (fractions of the mean edge) */
+      double h = 0, t1[3], t2[3];
+      const double* nn = mn + 3 * i;
+      for (int32_t j = b; j < e; ++j) {
+        const double* xj = s->x + 3 * s->nbr[j];
+        h += sqrt((xj[0] - keep[0]) * (xj[0] - keep[0]) + (xj[1] - keep[1]) * (xj[1] - keep[1]) +
+                  (xj[2] - keep[2]) * (xj[2] - keep[2])) / (double)(e - b);
+      }
+      int ax = fabs(nn[0]) < fabs(nn[1]) ? (fabs(nn[0]) < fabs(nn[2]) ? 0 : 2) : (fabs(nn[1]) < fabs(nn[2]) ? 1 : 2);
+      double ea[3] = {0, 0, 0};
+      ea[ax] = 1;
+      t1[0] = nn[1] * ea[2] - nn[2] * ea[1], t1[1] = nn[2] * ea[0] - nn[0] * ea[2], t1[2] = nn[0] * ea[1] - nn[1] * ea[0];
+      double l1 = sqrt(t1[0] * t1[0] + t1[1] * t1[1] + t1[2] * t1[2]);
+      for (int d = 0; d < 3; ++d) t1[d] = l1 > 0 ? t1[d] / l1 : 0;
+      t2[0] = nn[1] * t1[2] - nn[2] * t1[1], t2[1] = nn[2] * t1[0] - nn[0] * t1[2], t2[2] = nn[0] * t1[1] - nn[1] * t1[0];
+      for (int rr = 0; rr < 3 && h > 0 && l1 > 0; ++rr)
+        for (int dir = 0; dir < 8; ++dir) {
+          static const double kRadius[3] = {0.1, 0.25, 0.5};
+          double ang = dir * 0.7853981633974483, p[3], cand[3];
+          for (int d = 0; d < 3; ++d) p[d] = keep[d] + kRadius[rr] * h * (cos(ang) * t1[d] + sin(ang) * t2[d]);
+          project_point(s, s->node_component[i], p, nn, cand);
+          memcpy(xi, cand, sizeof cand);
+          double score = INFINITY;
+          for (int32_t k = nq_off[i]; k < nq_off[i + 1]; ++k) {
+            double v = quad_repair_quality(s->x, s->quads + 4 * nq[k], ref_normal + 3 * nq[k]);
+            if (v < score) score = v;
+          }
+          if (score > best_score + 1e-9) best_score = score, memcpy(best, cand, sizeof best);
+        }
+      memcpy(xi, best, sizeof best);
+      moved += best[0] != keep[0] || best[1] != keep[1] || best[2] != keep[2];
+    }
+    if (!moved) break;
+  }
+  /* Last resort, for quads still inverted: their movable nodes go back towards their
+   * stage-4 positions (where every quad was valid) by the smallest fraction f in 1/32 ..
+   * 1 that leaves all their quads valid; this trades exactness of the projection (the
+   * node is then up to f times its stage-4 distance off the surface) for validity. */
+  for (int pass = 0; pass < 4; ++pass) {
+    memset(mark, 0, n);
+    size_t bad = 0;
+    for (size_t q = 0; q < s->n_quads; ++q)
+      if (!quad_valid(s->x, s->quads + 4 * q, ref_normal + 3 * q)) {
+        ++bad;
+        for (int k = 0; k < 4; ++k) mark[s->quads[4 * q + k]] = 1;
+      }
+    if (!bad) break;
+    for (size_t i = 0; i < n; ++i) {
+      if (!mark[i] || s->role[i] == AVM_NODE_POLYLINE) continue;
+      double* xi = s->x + 3 * i;
+      double keep[3];
+      memcpy(keep, xi, sizeof keep);
+      for (double f = 1.0 / 32; f <= 1.0; f *= 2) {
+        for (int d = 0; d < 3; ++d) xi[d] = keep[d] + f * (s->x_ref[3 * i + d] - keep[d]);
+        int ok = 1;
+        for (int32_t k = nq_off[i]; k < nq_off[i + 1] && ok; ++k) ok = quad_valid(s->x, s->quads + 4 * nq[k], ref_normal + 3 * nq[k]);
+        if (ok) break;
+      }
+    }
+  }
+  size_t inverted = 0;
+  for (size_t q = 0; q < s->n_quads; ++q)
+    inverted += !quad_valid(s->x, s->quads + 4 * q, ref_normal + 3 * q);
+  return inverted;
+}
+
 /* Stage 5: rounds of a tangential relaxation that restores the stage-4 layout
  * (x_i += lambda * P_t [L(x)_i - L(x_ref)_i], L the umbrella operator, P_t the projection
- * onto the target's tangent plane) followed by the projection of every non-polyline node
- * onto its closest target point. The last operation is a projection. */
+ * onto the tangent plane of the mesh normal) followed by the projection of every
+ * non-polyline node onto S_c along its mesh normal (project_point: nodes move only across
+ * the surface, so their tangential order, which the closest point on a rough surface does
+ * not keep, is kept), then the local repair of inverted quads (repair_inverted). Every
+ * operation that ends the stage leaves the nodes on their surfaces. */
 static AvmStatus stage_projection(AvmFitState* s) {
   const size_t n = s->n_nodes;
   const double lambda = s->params->projection_relaxation;
   memcpy(s->x_ref, s->x, 3 * n * sizeof(double));
   double* step = (double*)calloc(3 * n, sizeof(double));
-  if (!step) return avm_fail(s->ctx, AVM_ERR_NO_MEMORY, "fit: out of memory");
+  double* mn = (double*)malloc(3 * n * sizeof(double));
+  double* ref_normal = (double*)malloc(3 * s->n_quads * sizeof(double) + 1);
+  uint8_t* mark = (uint8_t*)malloc(n + 1);
+  int32_t *nq_off = NULL, *nq = NULL;
+  AvmStatus st = !step || !mn || !ref_normal || !mark ? avm_fail(s->ctx, AVM_ERR_NO_MEMORY, "fit: out of memory")
+                                                     : node_quads(s, &nq_off, &nq);
+  if (st != AVM_OK) goto done;
+  for (size_t q = 0; q < s->n_quads; ++q) quad_diagonal_normal(s->x_ref, s->quads + 4 * q, ref_normal + 3 * q);
   s->stage_iteration = 0;
   const int rounds = s->params->projection_rounds;
   for (int r = 0; r <= rounds; ++r) {
+    mesh_normals(s, s->x, mn);
     if (r > 0) {
       for (size_t i = 0; i < n; ++i) {
         if (s->role[i] != AVM_NODE_INTERIOR) continue;
@@ -361,7 +581,7 @@ static AvmStatus stage_projection(AvmFitState* s) {
         for (int32_t j = b; j < e; ++j)
           for (int d = 0; d < 3; ++d)
             delta[d] += (s->x[3 * s->nbr[j] + d] - s->x[3 * i + d]) - (s->x_ref[3 * s->nbr[j] + d] - s->x_ref[3 * i + d]);
-        const double* nn = s->normal + 3 * i;
+        const double* nn = mn + 3 * i;
         double dn = (delta[0] * nn[0] + delta[1] * nn[1] + delta[2] * nn[2]);
         for (int d = 0; d < 3; ++d) step[3 * i + d] = lambda * (delta[d] - dn * nn[d]) / (double)(e > b ? e - b : 1);
       }
@@ -370,18 +590,29 @@ static AvmStatus stage_projection(AvmFitState* s) {
           for (int d = 0; d < 3; ++d) s->x[3 * i + d] += step[3 * i + d];
     }
     double mean = 0;
-    for (int c = 0; c < AVM_COMPONENT_COUNT; ++c)
-      mean += avm_fit_update_closest(s, c) * (double)s->comp_node_count[c] / (double)n;
-    for (size_t i = 0; i < n; ++i)
-      if (s->role[i] != AVM_NODE_POLYLINE) memcpy(s->x + 3 * i, s->closest + 3 * i, 3 * sizeof(double));
+    for (size_t i = 0; i < n; ++i) {
+      if (s->role[i] == AVM_NODE_POLYLINE) continue;
+      double p[3];
+      memcpy(p, s->x + 3 * i, sizeof p);
+      project_point(s, s->node_component[i], p, mn + 3 * i, s->x + 3 * i);
+      mean += sqrt((p[0] - s->x[3 * i]) * (p[0] - s->x[3 * i]) + (p[1] - s->x[3 * i + 1]) * (p[1] - s->x[3 * i + 1]) +
+                   (p[2] - s->x[3 * i + 2]) * (p[2] - s->x[3 * i + 2])) / (double)n;
+    }
+    if (r == rounds) repair_inverted(s, ref_normal, nq_off, nq, mn, mark);
     if (avm_fit_report(s, AVM_FIT_STAGE_PROJECTION, -1, NULL, mean,
                        stage_start(5) + kStageShare[4] * (r + 1) / (double)(rounds + 1))) {
-      free(step);
-      return avm_fail(s->ctx, AVM_ERR_CANCELLED, "fit: cancelled in stage 5");
+      st = avm_fail(s->ctx, AVM_ERR_CANCELLED, "fit: cancelled in stage 5");
+      goto done;
     }
   }
+done:
   free(step);
-  return AVM_OK;
+  free(mn);
+  free(ref_normal);
+  free(mark);
+  free(nq_off);
+  free(nq);
+  return st;
 }
 
 AvmStatus avm_fit_run(AvmContext* ctx, const AvmQuadMesh* templ, const AvmFitTargets* targets,
@@ -422,12 +653,6 @@ AvmStatus avm_fit_run(AvmContext* ctx, const AvmQuadMesh* templ, const AvmFitTar
   if (st == AVM_OK) {
     memcpy(before, s.x, 3 * s.n_nodes * sizeof(double));
     st = stage_projection(&s);
-    if (st == AVM_OK && restore_folded(&s, before, kFoldSine) > 0) {
-      /* restored nodes come from before the projection: put them back on the surface */
-      for (int c = 0; c < AVM_COMPONENT_COUNT; ++c) avm_fit_update_closest(&s, c);
-      for (size_t i = 0; i < s.n_nodes; ++i)
-        if (s.role[i] == AVM_NODE_INTERIOR) memcpy(s.x + 3 * i, s.closest + 3 * i, 3 * sizeof(double));
-    }
   }
   free(before);
   if (st == AVM_OK && !avm_all_finite(s.x, 3 * s.n_nodes))

@@ -122,6 +122,25 @@ static void check_fitted(AvmContext* ctx, const AvmQuadMesh* mesh, const AvmFitT
   free(node_comp);
 }
 
+/* A generated case the way the benchmark makes them (bench_fit.c case_spec): random valve
+ * shape and pose, about 100k irregular target triangles, Gaussian vertex noise. */
+static AvmFitTargets* make_noisy_case(AvmContext* ctx, int i, double noise) {
+  FitTargetSpec sp;
+  ftt_spec_default(&sp);
+  uint64_t r = 977 + 31 * (uint64_t)i;
+  sp.seed = r;
+  sp.triangles = 100000;
+  sp.noise_mm = noise;
+  sp.shape.annulus_radius = 10.5 + 2.5 * ftt_uniform(&r);
+  sp.shape.stj_radius = sp.shape.annulus_radius + 0.5 + 1.5 * ftt_uniform(&r);
+  sp.shape.sinus_bulge = 2.5 + 1.5 * ftt_uniform(&r);
+  sp.shape.commissure_height = 14 + 4 * ftt_uniform(&r);
+  for (int k = 0; k < 3; ++k) sp.shape.hinge_offset[k] = (ftt_uniform(&r) - 0.5) * 1.5;
+  sp.shape.belly_sag = 2 + 1.5 * ftt_uniform(&r);
+  for (int k = 0; k < 3; ++k) sp.rotation[k] = (ftt_uniform(&r) - 0.5) * 1.2;
+  return ftt_make(ctx, &sp);
+}
+
 static double max_node_difference(const AvmQuadMesh* a, const AvmQuadMesh* b) {
   double worst = 0;
   const double *x = avm_quadmesh_points(a), *y = avm_quadmesh_points(b);
@@ -208,7 +227,30 @@ int main(void) {
     AVM_CHECK(avm_quadmesh_point_count(fit_cancel) == avm_quadmesh_point_count(g_template));
   }
 
-  /* 6. Parameters are validated. */
+  /* 6. A noisy 100k-triangle case (benchmark case 15 at 0.4 mm noise;
+   * the previous stage 5 left 3 inverted quads here, scaled Jacobian min -0.429): no inverted quad (Verdict scaled
+   * Jacobian > 0). The closest-point projection of stage 5 folded thin rows on rough
+   * surfaces (it moves nodes tangentially); stage 5 now projects along the mesh normal and
+   * repairs what is left. */
+  {
+    AvmFitTargets* noisy = make_noisy_case(ctx, 15, 0.4);
+    AVM_CHECK(noisy != NULL);
+    AvmQuadMesh* fit_noisy = NULL;
+    AVM_CHECK_STATUS(avm_fit_run(ctx, g_template, noisy, NULL, NULL, NULL, &fit_noisy), AVM_OK);
+    if (fit_noisy) {
+      size_t nq = avm_quadmesh_quad_count(fit_noisy), inverted = 0;
+      double* sj = (double*)malloc(nq * sizeof(double));
+      AVM_CHECK_STATUS(avm_quad_quality(ctx, fit_noisy, AVM_QUAD_SCALED_JACOBIAN, sj), AVM_OK);
+      for (size_t q = 0; q < nq; ++q) inverted += !(sj[q] > 0);
+      AVM_CHECK_MSG(inverted == 0, "noisy case: %zu inverted quads, scaled Jacobian min %.3f", inverted,
+                    avm_stats(sj, nq).min);
+      free(sj);
+    }
+    avm_quadmesh_destroy(fit_noisy);
+    avm_fit_targets_destroy(noisy);
+  }
+
+  /* 7. Parameters are validated. */
   AvmFitParams bad;
   avm_fit_params_default(&bad);
   bad.smoothness_weight = -1;

@@ -18,9 +18,18 @@
  *                    + a_b sum_{boundary i} |x_i - y_i|^2
  *                in rounds: closest points on S_c are recomputed each round (ICP style).
  *   4 interior relaxation: the same objective, boundary nodes fixed on their polylines.
- *   5 final projection: rounds of tangential relaxation (umbrella step in the tangent plane)
- *                each followed by a projection of every non-polyline node onto its closest
- *                point on S_c; the last operation is a projection.
+ *   5 final projection: rounds of tangential relaxation (umbrella step in the tangent plane
+ *                of the mesh normal) each followed by a projection of every non-polyline
+ *                node onto S_c along its mesh normal (nearest line hit; closest point when
+ *                the line misses or the hit is farther than 2 d + 0.5 mm, d the closest-point
+ *                distance), so nodes move across the surface and keep their tangential order
+ *                on rough surfaces; then a local repair of every quad whose scaled Jacobian
+ *                (about its own normal, and about its stage-4 normal) is below 0.1: its
+ *                nodes are moved to better candidate points on S_c (projections of points
+ *                towards the neighbour mean and of a tangential search); a quad still
+ *                inverted after that gets its nodes moved back towards their stage-4
+ *                positions by the smallest fraction (1/32 .. 1) that makes it valid, which
+ *                leaves those nodes off the surface by that fraction of their stage-4 distance.
  *
  * The loss terms (each is a sum of squared residuals r; Ceres minimises 1/2 sum r^2):
  *   chamfer (paper eq. 3, first half, point-to-surface form)
@@ -43,8 +52,8 @@
  *   that their stiffness per mm of motion is the same in thin and wide cells.
  *   The umbrella term acts on the displacement from the stage-2 layout:
  *     r_i = sqrt(a_mc) [(1/|N(i)|) sum_j (v_j - v_i) - U_i], U_i its stage-2 value.
- * Safeguard: a quad that stage 4 or 5 folds (corner sine < sin 10 deg) gets its interior
- * nodes back from before that stage.
+ * Safeguard: a quad that stage 4 folds (corner sine < sin 10 deg) gets its interior
+ * nodes back from before that stage; stage 5 has its own repair (above).
  *
  * Correspondence rules (stage 1 and 3): each boundary node set is mapped onto its target
  * curve (avm_template_target_curve()) by normalised arc length, piecewise between anchors:
