@@ -9,8 +9,8 @@ void avm_fit_params_default(AvmFitParams* p) {
   p->affine_iterations = 20;
   p->landmark_weight = 10.0;
   p->smoothing_sweeps = 150;
-  p->boundary_rounds = 3;
-  p->boundary_iterations = 3;
+  p->boundary_rounds = 4;
+  p->boundary_iterations = 4;
   p->boundary_weight = 100.0;
   p->relax_rounds = 1;
   p->relax_iterations = 2;

@@ -88,9 +88,8 @@ typedef struct AvmFitParams {
   /* stage 2 */
   int32_t smoothing_sweeps;       /* 150: Gauss-Seidel sweeps of the displacement Laplacian (n1) */
   /* stage 3 */
-  int32_t boundary_rounds;        /* 3: closest-point rounds of stage 3 (n2 = rounds x iterations) */
-  int32_t boundary_iterations;    /* 3: Ceres LM iterations per round (4 x 4 before: 9 instead of 16
-                                     iterations cut stage 3 CPU time by about a third, same quality) */
+  int32_t boundary_rounds;        /* 4: closest-point rounds of stage 3 (n2 = rounds x iterations) */
+  int32_t boundary_iterations;    /* 4: Ceres LM iterations per round */
   double boundary_weight;         /* 100: a_b, pull of boundary nodes to their polyline partners */
   /* stage 4 */
   int32_t relax_rounds;           /* 1: closest-point rounds of stage 4 (n3 = rounds x iterations);
