@@ -4,7 +4,8 @@ import json, os, statistics, subprocess, sys, datetime
 
 raw, out = sys.argv[1], sys.argv[2]
 fit = json.load(open(os.path.join(raw, "fit.json")))
-peer = json.load(open(os.path.join(raw, "peer.json"))) if os.path.getsize(os.path.join(raw, "peer.json")) else None
+pj = os.path.join(raw, "peer.json")
+peer = json.load(open(pj)) if os.path.exists(pj) and os.path.getsize(pj) else None
 pm = json.load(open(os.path.join(raw, "peer_metrics.json"))) if os.path.exists(os.path.join(raw, "peer_metrics.json")) else None
 cpu = next((l.split(":", 1)[1].strip() for l in open("/proc/cpuinfo") if l.startswith("model name")), "?")
 commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
@@ -13,6 +14,10 @@ L = []
 L.append("# Template fitting benchmark (avm_fit_run, default template, 9837 nodes)\n")
 L.append(f"Machine: nproc {os.cpu_count()}, CPU {cpu}; date {datetime.date.today()}; commit {commit}. "
          "Other engineers were building and testing on the same 2 cores during the run, so times are pessimistic.\n")
+def load(name):
+    f = os.path.join(raw, name)
+    return open(f).read().strip() if os.path.exists(f) else "not recorded"
+L.append(f"Load average (/proc/loadavg) before the run: {load('load_before.txt')}; after: {load('load_after.txt')}.\n")
 L.append("Cases: generated from avm_valve_shape with random shape parameters and a random rigid pose, "
          "~100k irregular target triangles, curves with random point counts, even cases noise-free, odd cases "
          "Gaussian vertex noise 0.25 or 0.5 mm (Testing/Cxx/fit_test_targets.h).\n")
@@ -27,9 +32,11 @@ noisy = [c for c in cases if c["noise_mm"] > 0]
 def mx(k, s): return max(c[k] for c in s)
 L.append("")
 L.append(f"Median fit time (100k triangles): {fit['median_fit_seconds_100k']:.3f} s (target <= 2 s).")
+L.append(f"Cases with min angle >= 30 on at least 99% of quads: {sum(c['fraction_min_angle_ge_30'] >= 0.99 for c in cases)} of {len(cases)}.")
 L.append(f"Worst over noise-free cases: Hausdorff {mx('hausdorff_mm', clean):.3f} mm; over noisy cases {mx('hausdorff_mm', noisy):.3f} mm.")
 L.append(f"Worst interior node->surface {mx('interior_node_surface_max_mm', cases):.2e} mm; worst polyline node->polyline {mx('polyline_node_max_mm', cases):.2e} mm; "
-         f"worst landmark {mx('landmark_max_mm', cases):.3f} mm; min scaled Jacobian {min(c['scaled_jacobian_min'] for c in cases):.3f}; "
+         f"worst landmark {mx('landmark_max_mm', cases):.3f} mm; cases with an inverted quad (SJ min <= 0): {sum(c['scaled_jacobian_min'] <= 0 for c in cases)} of {len(cases)}; "
+         f"cases with an interior node > 0.01 mm off its surface: {sum(c['interior_node_surface_max_mm'] > 0.01 for c in cases)} of {len(cases)}; min scaled Jacobian {min(c['scaled_jacobian_min'] for c in cases):.3f}; "
          f"min fraction of quads with min angle >= 30: {min(c['fraction_min_angle_ge_30'] for c in cases):.4f}; "
          f"max median aspect ratio {mx('aspect_ratio_median', cases):.3f}.\n")
 if peer and pm:
