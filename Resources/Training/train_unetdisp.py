@@ -214,9 +214,11 @@ def write_card(a, data, hist, loc_hist, loc_val, loc_test, vd, vl, td, tl, d0, m
     L.append("## Inputs and why\n")
     L.append("- Crop %d^3 at %.3f mm (%.1f mm field of view), axis-aligned in LPS around the localised centre. "
              "The fitted roots span at most about 38 mm (|u| <= 0.66 of the half-extent at the true centre), so the "
-             "root fits with room for the localiser's error. 48^3 at 1.25 mm was the first choice; on this shared "
-             "machine (load 9-10 on 2 cores during the session) a base-8 UNet step at 48^3 took 18-41 s and at 32^3 "
-             "2.2 s with one torch thread, so 32^3 was the only size that trained within the session.\n"
+             "root fits with room for the localiser's error (measured test centre error about 2-3 mm). 48^3 at 1.25 mm "
+             "was the first choice; with the machine at load 9-10 (data generation and other engineers' builds) a "
+             "base-8 batch-2 step took 18-41 s at 48^3 and 5.6-12 s at 32^3 with two torch threads, 2.2 s at 32^3 with "
+             "one thread; the session had about 40 minutes for training, so 32^3 at one thread (in the run itself "
+             "0.25-0.35 s per step once the data generation had finished). 48^3 was not re-measured at one thread.\n"
              % (C.CROP, C.SPACING, C.SPACING * C.CROP))
     L.append("- Intensity: clamp((HU - %g) / %g, 0, 1) * 2 - 1; outside the CT HU = %g.\n"
              % (C.HU_MIN, C.HU_MAX - C.HU_MIN, C.HU_OUTSIDE))

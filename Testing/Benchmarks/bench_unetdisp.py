@@ -28,7 +28,7 @@ def run_rss(cmd):
     p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     _, status, ru = os.wait4(p.pid, 0)
     out, err = p.stdout.read(), p.stderr.read()
-    return (status >> 8), out, err, ru.ru_maxrss / 1024.0, time.time() - t
+    return (status >> 8), out, err, ru.ru_maxrss / 1024.0, ru.ru_utime + ru.ru_stime
 
 
 def ms(v):
@@ -43,6 +43,7 @@ def main():
     ap.add_argument("--out", default=os.path.join(HERE, "results", "unetdisp.md"))
     ap.add_argument("--split", default="test")
     ap.add_argument("--torch-repeats", type=int, default=3)
+    ap.add_argument("--limit", type=int, default=0, help="development: first N cases only")
     a = ap.parse_args()
     import torch
     import avm_nets as N
@@ -54,17 +55,19 @@ def main():
     cohort = os.path.join(a.work, "cohort")
     cases = sorted(c for c in os.listdir(cohort) if c.startswith("case_") and
                    json.load(open(os.path.join(cohort, c, "truth.json")))["split"] == a.split)
+    if a.limit:
+        cases = cases[:a.limit]
     tmp = tempfile.mkdtemp(prefix="avm_bench_unetdisp_")
-    rows, totals, rss, c_unet, t_unet, node_diff, centre_err = [], [], [], [], [], [], []
+    cpus, rows, totals, rss, c_unet, t_unet, node_diff, centre_err = [], [], [], [], [], [], [], []
     for case in cases:
         pred = os.path.join(tmp, case + ".vtk")
         crop = os.path.join(tmp, case + ".crop")
-        code, out, err, peak, wall = run_rss([a.avm, "infer", "--ct", os.path.join(cohort, case, "ct.nii.gz"),
+        code, out, err, peak, cpu = run_rss([a.avm, "infer", "--ct", os.path.join(cohort, case, "ct.nii.gz"),
                                               "--model", a.model, "--out", pred, "--timings"])
         if code != 0:
             print(case, "infer failed:", err.strip()); continue
         tm = json.loads(out.strip().splitlines()[-1])
-        totals.append(tm["total_s"]); rss.append(peak); c_unet.append(tm["unet_s"])
+        totals.append(tm["total_s"]); rss.append(peak); cpus.append(cpu); c_unet.append(tm["unet_s"])
         # the crop C used, for PyTorch on the same input (a second process: --save-crop re-localises)
         subprocess.run([a.avm, "infer", "--ct", os.path.join(cohort, case, "ct.nii.gz"), "--model", a.model,
                         "--out", os.path.join(tmp, "x.vtk"), "--save-crop", crop], check=True, capture_output=True)
@@ -112,7 +115,8 @@ def main():
           % (statistics.mean(centre_err), statistics.stdev(centre_err), max(centre_err)),
           "## Speed and memory\n",
           "- CT to mesh (`avm infer`, whole process work incl. reading template, model and CT, writing the mesh): "
-          "median %.3f s, min %.3f, max %.3f (target <= 1 s).\n" % (statistics.median(totals), min(totals), max(totals)),
+          "median %.3f s, min %.3f, max %.3f (target <= 1 s); CPU time (user + sys) of the process: median %.3f s.\n"
+          % (statistics.median(totals), min(totals), max(totals), statistics.median(cpus)),
           "- Network part, UNet-Disp forward + node sampling: C/OpenCV dnn median %.4f s, PyTorch (same weights, same "
           "crop, 2 threads, best of %d) median %.4f s: speed-up %.2fx (target >= 1.5x).\n"
           % (statistics.median(c_unet), a.torch_repeats, statistics.median(t_unet),
