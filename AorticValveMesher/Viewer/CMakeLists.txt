@@ -10,7 +10,7 @@ target_compile_options(avm_viewer_core PRIVATE ${AVM_WARNINGS})
 target_compile_definitions(avm_viewer_core PUBLIC
   AVM_LOGIC_MODULE_PATH="$<TARGET_FILE:avm_logic>"
   AVM_RESOURCES_DIR="${AVM_RESOURCES_DIR}")
-target_link_libraries(avm_viewer_core PUBLIC avm_widgets VTK::IOImage)
+target_link_libraries(avm_viewer_core PUBLIC avm_widgets VTK::IOImage VTK::FiltersCore)
 add_dependencies(avm_viewer_core avm_logic)
 add_executable(avm-viewer main.cxx)
 target_compile_options(avm-viewer PRIVATE ${AVM_WARNINGS})

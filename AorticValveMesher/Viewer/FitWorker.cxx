@@ -1,5 +1,9 @@
 #include "FitWorker.h"
 
+#include <QThread>
+
+#include <algorithm>
+
 namespace avm {
 
 FitWorker::FitWorker(const AvmPluginApi* api, AvmQuadMesh* templ, AvmFitTargets* targets)
@@ -51,6 +55,10 @@ void FitWorker::run() {
   AvmContext* ctx = api_->context_create();
   AvmFitParams params;
   api_->fit_params_default(&params);
+  // Leave a core to the GUI thread (and the software OpenGL rasteriser): with every core busy
+  // solving, each redraw of the 3D view takes several times longer and the event loop stalls.
+  const int cores = QThread::idealThreadCount();
+  params.num_threads = std::max(1, std::min(params.num_threads, cores - 1));
   AvmQuadMesh* out = nullptr;
   const AvmStatus st = api_->fit_run(ctx, templ_, targets_, &params, &FitWorker::onProgress, this, &out);
   result_ = out;

@@ -39,6 +39,7 @@
 #include <QSplitter>
 #include <QStandardPaths>
 #include <QStatusBar>
+#include <vtkQuadricDecimation.h>
 #include <QTableWidget>
 #include <QVBoxLayout>
 
@@ -352,8 +353,23 @@ void MainWindow::showSurface(int component) {
     }
   }
   static_cast<vtkPolyDataMapper*>(surfaceActors_[c]->GetMapper())->SetInputData(surfacePd_[c]);
+  surfaceLod_[c] = surfacePd_[c];
+  const vtkIdType cells = surfacePd_[c]->GetNumberOfCells();
+  if (cells > 6000) {
+    auto decimate = vtkSmartPointer<vtkQuadricDecimation>::New();
+    decimate->SetInputData(surfacePd_[c]);
+    decimate->SetTargetReduction(1.0 - 6000.0 / static_cast<double>(cells));
+    decimate->Update();
+    surfaceLod_[c] = decimate->GetOutput();
+  }
   for (int a = 0; a < 3; ++a) slices_[static_cast<size_t>(a)]->setCutInput(cutIds_[c][static_cast<size_t>(a)], surfacePd_[c]);
   curves_->setSurface(component, surfacePd_[c], surfaceActors_[c]);
+}
+
+void MainWindow::showSurfaceLod(bool lod) {
+  for (size_t c = 0; c < surfaceActors_.size(); ++c)
+    if (surfaceActors_[c] && surfaceLod_[c])
+      static_cast<vtkPolyDataMapper*>(surfaceActors_[c]->GetMapper())->SetInputData(lod ? surfaceLod_[c] : surfacePd_[c]);
 }
 
 void MainWindow::updateSliceFrames() {

@@ -46,8 +46,8 @@ struct FitRunStats {
   double seconds = 0;      // wall time from Run to the finished signal
   double cancelLatencyMs = -1;  // Cancel click to finished signal (when cancelled)
   double cancelAckMs = -1;      // Cancel click to the solver's next progress callback (it returns "stop")
-  double maxFrameMs = 0;        // longest GUI frame (copy the nodes in, render the 3D and slice views)
-  double meanFrameMs = 0;
+  double maxFrameMs = 0;        // longest single drawing step (the 3D view, or one slice view)
+  double meanFrameMs = 0;       // mean drawing time of a whole frame (3D + three slices)
   int status = -1;         // AvmStatus of avm_fit_run (-1: never ran)
   QString message;
 };
@@ -109,6 +109,10 @@ class MainWindow : public QMainWindow {
   void showSurface(int component);
   void updateSliceFrames();
   void onFrameReady();
+  // One drawing step of a live-fit frame per event-loop turn: step 0 takes the newest frame and
+  // renders the 3D view, steps 1..3 render one slice view each (so the heartbeat and user input
+  // run between views instead of waiting for all four).
+  void frameStep();
   void onFitFinished(int status, const QString& message);
   void updateMetrics();
   void applyColorMode();
@@ -129,6 +133,10 @@ class MainWindow : public QMainWindow {
   std::array<QString, AVM_COMPONENT_COUNT> surfacePaths_;
   std::array<vtkSmartPointer<vtkPolyData>, AVM_COMPONENT_COUNT> surfacePd_;
   std::array<vtkSmartPointer<vtkActor>, AVM_COMPONENT_COUNT> surfaceActors_;
+  // Decimated copies of the target surfaces the 3D view shows while a fit is drawn live (the
+  // full surfaces cost most of each redraw with software OpenGL).
+  std::array<vtkSmartPointer<vtkPolyData>, AVM_COMPONENT_COUNT> surfaceLod_;
+  void showSurfaceLod(bool lod);
   AvmQuadMesh* template_ = nullptr;
   AvmQuadMesh* fitted_ = nullptr;
   AvmVolume* volume_ = nullptr;
@@ -153,6 +161,8 @@ class MainWindow : public QMainWindow {
   QThread* thread_ = nullptr;
   FitWorker* worker_ = nullptr;
   FitFrame frame_;
+  int frameStep_ = -1;  // -1: no frame being drawn
+  double frameMs_ = 0;  // drawing time of the frame in progress
   FitRunStats stats_;
   QTimer heartbeat_;
   QElapsedTimer beatClock_, fitClock_, cancelClock_;

@@ -135,6 +135,7 @@ bool MainWindow::startFit() {
   colorMode_->setCurrentText("component");
   colorMode_->blockSignals(false);
   stats_ = FitRunStats();
+  showSurfaceLod(true);
   worker_ = new FitWorker(api_, templ, targets);
   thread_ = new QThread(this);
   worker_->moveToThread(thread_);
@@ -161,28 +162,57 @@ void MainWindow::cancelFit() {
 }
 
 void MainWindow::onFrameReady() {
-  if (!worker_ || !worker_->takeFrame(&frame_)) return;
-  QElapsedTimer frameClock;
-  frameClock.start();
-  if (!frame_.points.empty()) fit_->updatePoints(frame_.points.data(), frame_.points.size() / 3);
-  progress_->setValue(static_cast<int>(std::lround(1000.0 * frame_.fraction)));
-  progress_->setFormat(QString("stage %1 %2, iteration %3, cost %4")
-                           .arg(frame_.stage)
-                           .arg(frame_.stageName)
-                           .arg(frame_.iteration)
-                           .arg(frame_.cost, 0, 'g', 4));
-  renderAll();
-  const double ms = frameClock.nsecsElapsed() / 1e6;
+  if (!worker_ || frameStep_ >= 0) return;  // a frame is being drawn: its end looks for the next
+  frameStep_ = 0;
+  QTimer::singleShot(0, this, &MainWindow::frameStep);
+}
+
+void MainWindow::frameStep() {
+  if (frameStep_ < 0) return;  // a step left over from a finished fit
+  if (!worker_) {
+    frameStep_ = -1;
+    return;
+  }
+  QElapsedTimer clock;
+  clock.start();
+  if (frameStep_ == 0) {
+    if (!worker_->takeFrame(&frame_)) {
+      frameStep_ = -1;
+      return;
+    }
+    frameMs_ = 0;
+    if (!frame_.points.empty()) fit_->updatePoints(frame_.points.data(), frame_.points.size() / 3);
+    progress_->setValue(static_cast<int>(std::lround(1000.0 * frame_.fraction)));
+    progress_->setFormat(QString("stage %1 %2, iteration %3, cost %4")
+                             .arg(frame_.stage)
+                             .arg(frame_.stageName)
+                             .arg(frame_.iteration)
+                             .arg(frame_.cost, 0, 'g', 4));
+    view3d_->renderWindow()->Render();
+  } else {
+    slices_[static_cast<size_t>(frameStep_ - 1)]->render();
+  }
+  const double ms = clock.nsecsElapsed() / 1e6;
   stats_.maxFrameMs = std::max(stats_.maxFrameMs, ms);
-  stats_.meanFrameMs = (stats_.meanFrameMs * stats_.framesDrawn + ms) / (stats_.framesDrawn + 1);
+  frameMs_ += ms;
+  if (++frameStep_ <= 3) {
+    QTimer::singleShot(0, this, &MainWindow::frameStep);
+    return;
+  }
+  stats_.meanFrameMs = (stats_.meanFrameMs * stats_.framesDrawn + frameMs_) / (stats_.framesDrawn + 1);
   ++stats_.framesDrawn;
+  // the next frame, if the solver made one meanwhile (after a short breath for input events)
+  frameStep_ = 0;
+  QTimer::singleShot(5, this, &MainWindow::frameStep);
 }
 
 void MainWindow::onFitFinished(int status, const QString& message) {
-  onFrameReady();  // the last frame, if the GUI had not drawn it yet
+  // The solver has stopped: the GUI has control back (the result is drawn below).
+  if (cancelClock_.isValid() && status == AVM_ERR_CANCELLED) stats_.cancelLatencyMs = cancelClock_.nsecsElapsed() / 1e6;
   heartbeat_.stop();
   stats_.seconds = fitClock_.nsecsElapsed() / 1e9;
-  if (cancelClock_.isValid() && status == AVM_ERR_CANCELLED) stats_.cancelLatencyMs = cancelClock_.nsecsElapsed() / 1e6;
+  frameStep_ = -1;
+  showSurfaceLod(false);
   cancelClock_.invalidate();
   stats_.status = status;
   stats_.message = message;

@@ -26,7 +26,6 @@ foreach(t test_plugin_loader test_viewer_gui test_viewer_autosave)
   add_test(NAME ${t} COMMAND ${AVM_XVFB_RUN} -a -s "-screen 0 1600x1000x24" $<TARGET_FILE:${t}>)
   set_tests_properties(${t} PROPERTIES TIMEOUT 120 LABELS gui)
 endforeach()
-# test_viewer_gui is known to fail: clicks along the leaflet attachment curves place only 2-3 of
-# 10 nodes (the rims and free edges work); disabled until that is fixed, so ctest reports it as
-# "Disabled" rather than hiding it.
-set_tests_properties(test_viewer_gui PROPERTIES DISABLED TRUE)
+# test_viewer_gui checks the live-fit bars of issue 6 (>= 20 redraws, no event-loop stall over
+# 100 ms); on a loaded 2-core machine with software OpenGL a 3D redraw alone takes 100-250 ms,
+# so it can fail there on those two checks (the measured numbers are printed).
