@@ -8,6 +8,7 @@
 #include "LandmarkPlacementWidget.h"
 
 #include <QVTKOpenGLNativeWidget.h>
+#include <vtkOpenGLRenderWindow.h>
 
 #include <QApplication>
 #include <QProcess>
@@ -97,6 +98,9 @@ class TestViewerAutosave : public QObject {
 };
 
 int main(int argc, char** argv) {
+  // No multisampling: with software OpenGL (Mesa llvmpipe, Xvfb, remote desktops) 8x MSAA
+  // multiplies the cost of every redraw, and the live fit redraws many times a second.
+  vtkOpenGLRenderWindow::SetGlobalMaximumNumberOfMultiSamples(0);
   QSurfaceFormat::setDefaultFormat(QVTKOpenGLNativeWidget::defaultFormat());
   QApplication app(argc, argv);
   if (argc == 5 && std::strcmp(argv[1], "--child") == 0) return runChild(argv[2], argv[3], argv[4]);
