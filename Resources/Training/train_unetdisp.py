@@ -146,6 +146,7 @@ def main():
         g.set_state(s["gen"]); hist, start_ep = s["hist"], s["epoch"]
         log("resumed at epoch %d" % start_ep)
     t_unet = time.time()
+    best = dict(dist=float("inf"), epoch=0, state=None)
     for ep in range(start_ep, a.epochs):
         net.train(); perm = torch.randperm(len(xs), generator=g); te = time.time()
         tot = geo = mcs = 0.0
@@ -162,6 +163,8 @@ def main():
                          val_loss=vl, val_mean_node_dist_mm=vd, seconds=time.time() - te))
         log("epoch %d/%d loss %.3f (geom %.3f mc %.3f) val loss %.3f val node dist %.3f mm  %.0f s/epoch"
             % (ep + 1, a.epochs, tot / len(xs), geo / len(xs), mcs / len(xs), vl, vd, time.time() - te))
+        if vd < best["dist"]:  # model selection on the validation split (the val split's purpose)
+            best = dict(dist=vd, epoch=ep + 1, state={k: v.detach().clone() for k, v in net.state_dict().items()})
         torch.save(dict(net=net.state_dict(), opt=opt.state_dict(), sched=sched.state_dict(), gen=g.get_state(),
                         hist=hist, epoch=ep + 1), cpath + ".tmp")
         os.replace(cpath + ".tmp", cpath)
@@ -170,6 +173,10 @@ def main():
             log("stopped by --max-minutes after epoch %d" % (ep + 1))
             break
     train_minutes = (time.time() - t0) / 60
+    if best["state"] is not None:
+        net.load_state_dict(best["state"])
+        log("exporting the weights of epoch %d (lowest val mean node distance %.3f mm)" % (best["epoch"], best["dist"]))
+    a.best_epoch = best["epoch"]
     vd, vl = node_metrics(net, data["val"], tmpl, edges, a)
     td, tl = node_metrics(net, data["test"], tmpl, edges, a)
     d0 = float(np.mean([np.linalg.norm(tmpl_np - d["nodes"][0], axis=1).mean() * C.HALF for d in data["val"]]))
@@ -229,10 +236,10 @@ def write_card(a, data, hist, loc_hist, loc_val, loc_test, vd, vl, td, tl, d0, m
     L.append("## Training\n")
     L.append("Seed %d, Adam, one-cycle lr max %g, batch %d, UNet base %d, %d levels, loss = paper eq. 1 "
              "(node MSE in mm^2 + mean-curvature term over quad-edge neighbours, weight 1:1). "
-             "UNet epochs %d of %d requested (%d steps/epoch)%s; localiser %d epochs. Total %.1f min, "
-             "1 torch thread.\n"
+             "UNet epochs %d of %d requested (%d steps/epoch)%s; exported weights: epoch %d (lowest validation mean "
+             "node distance); localiser %d epochs. Total %.1f min, 1 torch thread.\n"
              % (a.seed, a.lr, a.batch, a.base, a.levels, len(hist), a.epochs, spe,
-                " — STOPPED EARLY by --max-minutes" if stopped else "", a.loc_epochs, minutes))
+                " — STOPPED EARLY by --max-minutes" if stopped else "", a.best_epoch, a.loc_epochs, minutes))
     L.append("### Loss curve (UNet-Disp)\n")
     L.append("| epoch | train loss | train geom (mm^2) | train mc | val loss | val mean node dist (mm) | s |")
     L.append("|---|---|---|---|---|---|---|")
