@@ -18,7 +18,7 @@
 
 /* Writes data to "<TMPDIR or /tmp>/avm-fuzz-<pid>-<tag><suffix>" and returns the path
  * (static storage), or NULL when the file cannot be written. */
-static const char* fuzz_write_temp(const char* tag, const char* suffix, const uint8_t* data, size_t size) {
+static inline const char* fuzz_write_temp(const char* tag, const char* suffix, const uint8_t* data, size_t size) {
   static char path[512];
   const char* dir = getenv("TMPDIR");
   snprintf(path, sizeof path, "%s/avm-fuzz-%ld-%s%s", dir && *dir ? dir : "/tmp", (long)getpid(), tag, suffix);
