@@ -5,6 +5,9 @@ function(avm_add_fuzzer name)
   target_compile_options(${name} PRIVATE ${AVM_WARNINGS} -fsanitize=fuzzer)
   target_link_options(${name} PRIVATE -fsanitize=fuzzer)
   target_link_libraries(${name} PRIVATE avm_logic)
+  # Link with clang++: the logic library holds C++ (VTK bridges) instrumented by UBSan, whose
+  # C++ runtime (vptr checks) the C driver does not pull in.
+  set_target_properties(${name} PROPERTIES LINKER_LANGUAGE CXX)
 endfunction()
 avm_add_fuzzer(fuzz_markups)
 avm_add_fuzzer(fuzz_surface)

@@ -32,7 +32,7 @@ seeds "$out/seeds/volume" 2 "$bad"/volume/*.mha
 for name in markups surface quadmesh volume; do
   mkdir -p "$out/$name"
   echo "== fuzz_$name for ${seconds}s"
-  ASAN_OPTIONS=allocator_may_return_null=1 "$build/Testing/Fuzz/fuzz_$name" -max_total_time="$seconds" \
+  ASAN_OPTIONS=allocator_may_return_null=1 "$build/bin/fuzz_$name" -max_total_time="$seconds" \
     -rss_limit_mb=2048 -timeout=30 -artifact_prefix="$out/$name/" "$out/seeds/$name" 2>&1 | tail -n 3 || true
 done
 echo "== crashes (if any):"; find "$out" -name 'crash-*' -o -name 'oom-*' -o -name 'timeout-*' | sed 's/^/  /'
