@@ -42,6 +42,7 @@ find_package(VTK REQUIRED COMPONENTS
   ImagingCore ImagingGeneral
   OPTIONAL_COMPONENTS GUISupportQt RenderingOpenGL2 RenderingAnnotation RenderingFreeType InteractionStyle InteractionWidgets FiltersSources CommonColor)  # viewer (Widgets/)
 find_package(Ceres REQUIRED)
+find_package(ZLIB REQUIRED)  # gzip checks ahead of VTK's NRRD reader
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(CJSON REQUIRED IMPORTED_TARGET libcjson)
 

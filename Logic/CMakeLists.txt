@@ -37,7 +37,7 @@ target_include_directories(avm_logic SYSTEM PRIVATE ${AVM_OPENCV_INCLUDE_DIR})
 target_compile_options(avm_logic PRIVATE ${AVM_WARNINGS})
 set_target_properties(avm_logic PROPERTIES C_VISIBILITY_PRESET hidden CXX_VISIBILITY_PRESET hidden
   VISIBILITY_INLINES_HIDDEN ON VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR})
-target_link_libraries(avm_logic PRIVATE
+target_link_libraries(avm_logic PRIVATE ZLIB::ZLIB
   VTK::CommonCore VTK::CommonDataModel VTK::CommonExecutionModel VTK::CommonTransforms
   VTK::IOCore VTK::IOGeometry VTK::IOPLY VTK::IOLegacy VTK::IOXML VTK::IOImage
   VTK::FiltersCore VTK::FiltersGeneral VTK::FiltersGeometry VTK::FiltersVerdict VTK::FiltersModeling

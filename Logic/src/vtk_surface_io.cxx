@@ -179,13 +179,24 @@ AvmStatus check_ply_header(AvmContext* ctx, const char* path) {
     return 4;
   };
   size_t pos = 0;
+  bool seen_element = false, seen_vertex = false;
   while (pos < header.size()) {
     size_t eol = header.find('\n', pos);
     std::string line = header.substr(pos, eol - pos);
     pos = eol == std::string::npos ? header.size() : eol + 1;
     char word[32] = "", a[32] = "", b[32] = "";
     if (sscanf(line.c_str(), "%31s %31s %31s", word, a, b) < 1) continue;
+    // vtkPLYReader crashes on a header it cannot follow (e.g. properties of no element,
+    // found by fuzz_surface), so only the keywords of the PLY format are accepted.
+    static const char* const keywords[] = {"ply", "format", "comment", "obj_info", "element", "property", "end_header"};
+    bool known = false;
+    for (const char* k : keywords) known = known || strcmp(word, k) == 0;
+    if (!known) return avm_fail(ctx, AVM_ERR_FORMAT, "%s: PLY header line '%.40s' is not a PLY keyword", path, line.c_str());
+    if (strcmp(word, "property") == 0 && !seen_element)
+      return avm_fail(ctx, AVM_ERR_FORMAT, "%s: PLY header has a property before any element", path);
     if (strcmp(word, "element") == 0) {
+      seen_element = true;
+      seen_vertex = seen_vertex || strcmp(a, "vertex") == 0;
       need += count * per_item;
       char* end = nullptr;
       errno = 0;
@@ -203,6 +214,7 @@ AvmStatus check_ply_header(AvmContext* ctx, const char* path) {
       per_item += type_size(a);  // "property list uchar int name": the uchar length field
     }
   }
+  if (!seen_vertex) return avm_fail(ctx, AVM_ERR_FORMAT, "%s: the PLY header declares no vertex element", path);
   need += count * per_item;
   unsigned long long have = (unsigned long long)size - header.size();
   if (binary && have < need)

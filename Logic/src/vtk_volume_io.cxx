@@ -17,6 +17,8 @@
 #include <string>
 #include <vector>
 
+#include <zlib.h>
+
 #include <sys/stat.h>
 
 #include <DICOMAppHelper.h>
@@ -423,6 +425,31 @@ void apply_nrrd_field(const std::string& field, const std::string& value, NrrdHe
   }
 }
 
+// VTK 9.1's NRRD reader loops forever on a header holding a NUL or other binary bytes, or on
+// attached data with no blank line before it (both found by fuzz_volume): the header must be
+// text and, when the data is attached, end with a blank line.
+AvmStatus check_nrrd_header_text(AvmContext* ctx, const char* path, bool attached) {
+  FILE* f = fopen(path, "rb");
+  if (!f) return avm_fail(ctx, AVM_ERR_IO, "%s: cannot open: %s", path, strerror(errno));
+  std::string head(1 << 20, '\0');
+  head.resize(fread(&head[0], 1, head.size(), f));
+  fclose(f);
+  size_t end = head.find("\n\n");
+  size_t end_crlf = head.find("\n\r\n");
+  if (end_crlf < end) end = end_crlf;
+  if (end == std::string::npos) {
+    if (attached)
+      return avm_fail(ctx, AVM_ERR_FORMAT, "%s: the NRRD header has no blank line before its data (and no data file)", path);
+    end = head.size();
+  }
+  for (size_t i = 0; i < end; ++i) {
+    unsigned char c = (unsigned char)head[i];
+    if (c < 0x20 && c != '\n' && c != '\r' && c != '\t')
+      return avm_fail(ctx, AVM_ERR_FORMAT, "%s: the NRRD header holds a binary byte (0x%02x) at offset %zu", path, c, i);
+  }
+  return AVM_OK;
+}
+
 AvmStatus parse_nrrd_header(AvmContext* ctx, const char* path, NrrdHeader& h) {
   std::vector<std::string> lines;
   AvmStatus st = read_header_lines(ctx, path, nullptr, lines);
@@ -436,7 +463,7 @@ AvmStatus parse_nrrd_header(AvmContext* ctx, const char* path, NrrdHeader& h) {
     apply_nrrd_field(lines[i].substr(0, colon), trim(lines[i].substr(colon + 2)), h);
     if (h.data_file.rfind("LIST", 0) == 0) break;  // the file names that follow are not fields
   }
-  return AVM_OK;
+  return check_nrrd_header_text(ctx, path, h.data_file.empty());
 }
 
 // Sign of LPS x and y per NRRD "space"; the scanner and 3D spaces have no anatomical
@@ -553,6 +580,40 @@ class FileOrderNrrdReader : public vtkNrrdReader {
 };
 vtkStandardNewMacro(FileOrderNrrdReader);
 
+// VTK 9.1's NRRD reader loops forever on attached gzip data that is not a gzip stream (found
+// by fuzz_volume), so the stream is inflated here first and must end cleanly.
+AvmStatus check_gzip_data(AvmContext* ctx, const char* path, unsigned long long offset) {
+  FILE* f = fopen(path, "rb");
+  if (!f) return avm_fail(ctx, AVM_ERR_IO, "%s: cannot open: %s", path, strerror(errno));
+  if (fseek(f, (long)offset, SEEK_SET) != 0) {
+    fclose(f);
+    return avm_fail(ctx, AVM_ERR_FORMAT, "%s: the gzip data starts past the end of the file", path);
+  }
+  z_stream z{};
+  if (inflateInit2(&z, 16 + MAX_WBITS) != Z_OK) {
+    fclose(f);
+    return avm_fail(ctx, AVM_ERR_NO_MEMORY, "%s: cannot start gzip decompression", path);
+  }
+  std::vector<unsigned char> in(1 << 16), out(1 << 16);
+  int rc = Z_OK;
+  while (rc == Z_OK) {
+    if (z.avail_in == 0) {
+      z.avail_in = (uInt)fread(in.data(), 1, in.size(), f);
+      z.next_in = in.data();
+      if (z.avail_in == 0) break;  // file ended before the stream did
+    }
+    z.next_out = out.data();
+    z.avail_out = (uInt)out.size();
+    rc = inflate(&z, Z_NO_FLUSH);
+  }
+  inflateEnd(&z);
+  fclose(f);
+  if (rc != Z_STREAM_END)
+    return avm_fail(ctx, AVM_ERR_FORMAT, "%s: the gzip-encoded voxel data is %s", path,
+                    rc == Z_OK || rc == Z_BUF_ERROR ? "truncated" : "corrupt (not a valid gzip stream)");
+  return AVM_OK;
+}
+
 AvmStatus read_nrrd(AvmContext* ctx, const char* path, AvmVolume** out) {
   NrrdHeader h;
   AvmStatus st = parse_nrrd_header(ctx, path, h);
@@ -577,6 +638,9 @@ AvmStatus read_nrrd(AvmContext* ctx, const char* path, AvmVolume** out) {
                                  (unsigned long long)vtkAbstractArray::GetDataTypeSize(reader->GetDataScalarType()));
     if (st != AVM_OK) return st;
   }
+  if (!messages.has_error() && h.data_file.empty() && (h.encoding == "gzip" || h.encoding == "gz") &&
+      (st = check_gzip_data(ctx, path, (unsigned long long)reader->GetHeaderSize())) != AVM_OK)
+    return st;
   if ((st = run_image_reader(ctx, path, reader, messages)) != AVM_OK) return st;
   // vtkNrrdReader may take a short first axis for vector components; the values are in
   // file order either way, and the header's sizes say how they form the volume.
