@@ -149,6 +149,17 @@ AvmStatus check_binary_stl_size(AvmContext* ctx, const char* path) {
 // count throws from an allocation. So the header is read here first: it must end, each
 // element count must be within the limits, and a binary body must hold at least the bytes
 // its fixed-size properties need (lists count as their length field only).
+// Size in bytes of a PLY scalar type name, 0 when the name is not a PLY type.
+unsigned type_size_known(const char* t) {
+  static const struct { const char* name; unsigned size; } types[] = {
+      {"char", 1},  {"uchar", 1},  {"int8", 1},  {"uint8", 1},  {"short", 2},   {"ushort", 2},  {"int16", 2},
+      {"uint16", 2}, {"int", 4},   {"uint", 4},  {"int32", 4}, {"uint32", 4},  {"float", 4},   {"float32", 4},
+      {"double", 8}, {"float64", 8}};
+  for (const auto& ty : types)
+    if (strcmp(t, ty.name) == 0) return ty.size;
+  return 0;
+}
+
 AvmStatus check_ply_header(AvmContext* ctx, const char* path) {
   FILE* f = fopen(path, "rb");
   if (!f) return avm_fail(ctx, AVM_ERR_IO, "%s: cannot open: %s", path, strerror(errno));
@@ -169,6 +180,11 @@ AvmStatus check_ply_header(AvmContext* ctx, const char* path) {
   fclose(f);
   if (header.compare(0, 3, "ply") != 0) return avm_fail(ctx, AVM_ERR_FORMAT, "%s: not a PLY file (it does not start with \"ply\")", path);
   if (!ended) return avm_fail(ctx, AVM_ERR_FORMAT, "%s: the PLY header has no end_header line", path);
+  for (size_t i = 0; i < header.size(); ++i) {
+    unsigned char ch = (unsigned char)header[i];
+    if (ch < 0x20 && ch != '\n' && ch != '\r' && ch != '\t')  // vtkPLYReader crashes on these (fuzz_surface)
+      return avm_fail(ctx, AVM_ERR_FORMAT, "%s: the PLY header holds a binary byte (0x%02x) at offset %zu", path, ch, i);
+  }
   AvmLimits lim = avm_context_limits(ctx);
   bool binary = header.find("format binary") != std::string::npos;
   unsigned long long need = 0, count = 0, per_item = 0;
@@ -194,6 +210,15 @@ AvmStatus check_ply_header(AvmContext* ctx, const char* path) {
     if (!known) return avm_fail(ctx, AVM_ERR_FORMAT, "%s: PLY header line '%.40s' is not a PLY keyword", path, line.c_str());
     if (strcmp(word, "property") == 0 && !seen_element)
       return avm_fail(ctx, AVM_ERR_FORMAT, "%s: PLY header has a property before any element", path);
+    if (strcmp(word, "property") == 0) {
+      // "property <type> <name>" or "property list <count type> <item type> <name>"
+      char c4[32] = "", c5[32] = "";
+      int words = sscanf(line.c_str(), "%*31s %*31s %*31s %31s %31s", c4, c5) + 3 - (b[0] ? 0 : 1);
+      bool list = strcmp(a, "list") == 0;
+      if ((list && (words < 5 || !c4[0] || !c5[0] || type_size_known(b) == 0 || type_size_known(c4) == 0)) ||
+          (!list && (!b[0] || type_size_known(a) == 0)))
+        return avm_fail(ctx, AVM_ERR_FORMAT, "%s: PLY property line '%.60s' is malformed", path, line.c_str());
+    }
     if (strcmp(word, "element") == 0) {
       seen_element = true;
       seen_vertex = seen_vertex || strcmp(a, "vertex") == 0;

@@ -361,6 +361,7 @@ AvmStatus check_raw_data_size(AvmContext* ctx, const char* path, const char* dat
 }
 
 struct NrrdHeader {
+  long long dimension = -1;  // -1: the header has no "dimension" field
   std::vector<long long> sizes;
   std::string space;
   bool has_directions = false;
@@ -418,6 +419,10 @@ void apply_nrrd_field(const std::string& field, const std::string& value, NrrdHe
     h.spacings = parse_numbers(value);
   } else if (field == "kinds") {
     h.kinds = split_words(value);
+  } else if (field == "dimension") {
+    char* end = nullptr;
+    h.dimension = strtoll(value.c_str(), &end, 10);
+    if (!end || *end) h.dimension = -2;
   } else if (field == "encoding") {
     h.encoding = value;
   } else if (field == "data file" || field == "datafile") {
@@ -463,6 +468,10 @@ AvmStatus parse_nrrd_header(AvmContext* ctx, const char* path, NrrdHeader& h) {
     apply_nrrd_field(lines[i].substr(0, colon), trim(lines[i].substr(colon + 2)), h);
     if (h.data_file.rfind("LIST", 0) == 0) break;  // the file names that follow are not fields
   }
+  // vtkNrrdReader crashes when the dimension is missing or disagrees with the sizes (fuzz_volume).
+  if (h.dimension < 1 || h.dimension > 4 || (long long)h.sizes.size() != h.dimension)
+    return avm_fail(ctx, AVM_ERR_FORMAT, "%s: the NRRD header's dimension (%s) and sizes (%zu values) disagree or are missing",
+                    path, h.dimension >= 0 ? std::to_string(h.dimension).c_str() : "none", h.sizes.size());
   return check_nrrd_header_text(ctx, path, h.data_file.empty());
 }
 
