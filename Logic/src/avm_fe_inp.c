@@ -100,11 +100,7 @@ static void write_demo_step(AvmFeText* t, const AvmFeMesh* fe, const AvmFeOption
 AvmStatus avm_fe_write_inp(AvmContext* ctx, const AvmFeMesh* fe, const AvmFeOptions* options, const char* path) {
   if (!fe || !path) return avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT, "inp: NULL mesh or path");
   AvmFeOptions o;
-  if (options)
-    o = *options;
-  else
-    avm_fe_options_default(&o);
-  AvmStatus st = avm_fe_options_validate(ctx, &o);
+  AvmStatus st = avm_fe_resolve_options(ctx, options, &o);
   if (st != AVM_OK) return st;
   AvmFeText t = {0};
   avm_fe_text_printf(&t,

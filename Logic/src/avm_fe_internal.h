@@ -59,6 +59,9 @@ void avm_fe_text_printf(AvmFeText* text, const char* fmt, ...)
 AvmStatus avm_fe_text_commit(AvmContext* ctx, AvmFeText* text, const char* path);
 
 /* Find a node set by name; NULL when absent. */
+/* The caller's options, or the defaults when options is NULL, validated into *out. */
+AvmStatus avm_fe_resolve_options(AvmContext* ctx, const AvmFeOptions* options, AvmFeOptions* out);
+
 const AvmFeNodeSet* avm_fe_find_set(const AvmFeMesh* fe, const char* name);
 
 #ifdef __cplusplus

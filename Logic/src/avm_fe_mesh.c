@@ -196,16 +196,20 @@ static void build_geometry(AvmFeMesh* fe, const AvmQuadMesh* mesh, const double*
     }
 }
 
+AvmStatus avm_fe_resolve_options(AvmContext* ctx, const AvmFeOptions* options, AvmFeOptions* out) {
+  if (options)
+    *out = *options;
+  else
+    avm_fe_options_default(out);
+  return avm_fe_options_validate(ctx, out);
+}
+
 AvmStatus avm_fe_mesh_build(AvmContext* ctx, const AvmQuadMesh* mesh, const AvmFeOptions* options, AvmFeMesh** out) {
   if (!out) return avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT, "fe: NULL output");
   *out = NULL;
   if (!mesh) return avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT, "fe: NULL mesh");
   AvmFeOptions o;
-  if (options)
-    o = *options;
-  else
-    avm_fe_options_default(&o);
-  AvmStatus st = avm_fe_options_validate(ctx, &o);
+  AvmStatus st = avm_fe_resolve_options(ctx, options, &o);
   if (st == AVM_OK) st = check_layout(ctx, mesh);
   if (st != AVM_OK) return st;
   AvmFeMesh* fe = (AvmFeMesh*)calloc(1, sizeof *fe);
