@@ -185,13 +185,18 @@ static void sample_ct_geometry(AvmRng* rng, AvmSynthCase* c) {
   for (int i = 0; i < 9; ++i) c->ct_direction[i] = (i % 4 == 0) ? 1.0 : 0.0;
 }
 
-/* Pose: axis tilted 20..50 degrees from +z, random azimuth and twist; the valve centre (mid
- * wall height on the axis) at a random place at least 25 mm (and at least the valve's bounding
- * radius + 2 mm) inside every face of the CT field of view. */
+/* Pose, anatomically oriented as in a cardiac CT: the root's axis (ventricle -> aorta) tilted
+ * 20..50 degrees from +z towards patient right-anterior (azimuth 225 +- 30 degrees in LPS), and the
+ * cusps in their usual places (sinus 0 left coronary: left-posterior; sinus 1 non-coronary:
+ * right-posterior; sinus 2 right coronary: anterior) within +-20 degrees: twist = -azimuth + delta
+ * makes Rz(az) Ry(tilt) Rz(twist) a pure tilt plus a small in-plane turn. A uniformly random
+ * twist would make the cusps' identity invisible in the image (a network could only learn their
+ * rotational average). The valve centre (mid wall height on the axis) sits at a random place at
+ * least 25 mm (and at least the valve's bounding radius + 2 mm) inside every face of the CT. */
 static void sample_pose(AvmRng* rng, AvmSynthCase* c) {
   c->tilt_deg = avm_rng_range(rng, 20.0, 50.0);
-  c->azimuth_deg = avm_rng_range(rng, 0.0, 360.0);
-  c->twist_deg = avm_rng_range(rng, 0.0, 360.0);
+  c->azimuth_deg = avm_rng_range(rng, 195.0, 255.0);
+  c->twist_deg = fmod(360.0 - c->azimuth_deg + avm_rng_range(rng, -20.0, 20.0), 360.0);
   pose_rotation(c->tilt_deg * AVM_SYNTH_PI / 180.0, c->azimuth_deg * AVM_SYNTH_PI / 180.0,
                 c->twist_deg * AVM_SYNTH_PI / 180.0, c->rotation);
   const AvmValveShape* s = &c->shape;
@@ -209,6 +214,25 @@ static void sample_pose(AvmRng* rng, AvmSynthCase* c) {
     double rc = 0;
     for (int j = 0; j < 3; ++j) rc += c->rotation[3 * i + j] * centre_valve[j];
     c->translation[i] = centre_lps[i] - rc;
+  }
+}
+
+/* Coronary arteries: the left main leaves sinus 0 and the right coronary artery sinus 2, near
+ * mid-sinus and a little below the sinotubular junction, as contrast-filled tubes (left main
+ * 3.5..5 mm, right 3..4.5 mm across). They are what tells the cusps apart in a real CT. */
+static void sample_coronaries(AvmRng* rng, AvmSynthCase* c) {
+  static const int sinus_of[AVM_SYNTH_CORONARY_COUNT] = {0, 2};
+  static const double diameter_lo[AVM_SYNTH_CORONARY_COUNT] = {3.5, 3.0}, diameter_hi[AVM_SYNTH_CORONARY_COUNT] = {5.0, 4.5};
+  for (int i = 0; i < AVM_SYNTH_CORONARY_COUNT; ++i) {
+    AvmSynthCoronary* a = &c->coronary[i];
+    double lo, hi;
+    avm_valve_sinus_span(&c->shape, sinus_of[i], &lo, &hi);
+    a->sinus = sinus_of[i];
+    a->phi_deg = fmod((0.5 * (lo + hi) + avm_rng_range(rng, -0.15, 0.15) * (hi - lo)) * 180.0 / AVM_SYNTH_PI + 720.0, 360.0);
+    a->height_fraction = avm_rng_range(rng, 0.55, 0.8);
+    a->diameter_mm = avm_rng_range(rng, diameter_lo[i], diameter_hi[i]);
+    a->rise_deg = avm_rng_range(rng, 0.0, 30.0);
+    a->length_mm = avm_rng_range(rng, 12.0, 20.0);
   }
 }
 
@@ -237,6 +261,7 @@ static void sample_ct_contents(AvmRng* rng, AvmSynthCase* c) {
     avm_valve_leaflet_point(&c->shape, n->leaflet, n->s, n->t, p);
     avm_synth_valve_to_lps(c, p, n->centre_lps);
   }
+  sample_coronaries(rng, c);
 }
 
 void avm_synth_sample_case(uint64_t seed, int case_index, AvmSynthCase* c) {
@@ -440,6 +465,23 @@ static cJSON* json_pose(const AvmSynthCase* c) {
   return o;
 }
 
+static cJSON* json_coronaries(const AvmSynthCase* c) {
+  static const char* names[AVM_SYNTH_CORONARY_COUNT] = {"left_main", "right"};
+  cJSON* o = cJSON_CreateObject();
+  for (int i = 0; i < AVM_SYNTH_CORONARY_COUNT; ++i) {
+    const AvmSynthCoronary* a = &c->coronary[i];
+    cJSON* e = cJSON_CreateObject();
+    cJSON_AddNumberToObject(e, "sinus", a->sinus);
+    cJSON_AddNumberToObject(e, "phi_deg", a->phi_deg);
+    cJSON_AddNumberToObject(e, "height_fraction_of_commissure_height", a->height_fraction);
+    cJSON_AddNumberToObject(e, "diameter_mm", a->diameter_mm);
+    cJSON_AddNumberToObject(e, "rise_deg", a->rise_deg);
+    cJSON_AddNumberToObject(e, "length_mm", a->length_mm);
+    cJSON_AddItemToObject(o, names[i], e);
+  }
+  return o;
+}
+
 static cJSON* json_surfaces(const AvmSynthOptions* opt, const AvmSynthCase* c, AvmSurface* const surfaces[4],
                             const AvmPolyline* const curves[8], const int reversed[8]) {
   cJSON* o = cJSON_CreateObject();
@@ -578,6 +620,7 @@ static AvmStatus write_truth(AvmContext* ctx, const AvmSynthOptions* opt, const 
   cJSON_AddNumberToObject(sd, "stj", c->stj_diameter_mm);
   cJSON_AddItemToObject(root, "valve_shape", json_shape(&c->shape));
   cJSON_AddItemToObject(root, "pose", json_pose(c));
+  cJSON_AddItemToObject(root, "coronary_arteries", json_coronaries(c));
   cJSON_AddItemToObject(root, "landmarks_lps_mm", json_landmarks(c));
   cJSON_AddItemToObject(root, "surfaces", json_surfaces(opt, c, surfaces, curves, reversed));
   cJSON_AddItemToObject(root, "ct", json_ct(opt, c));

@@ -85,7 +85,40 @@ typedef struct Scene {
   double M[9], A[9], b[3];
   int32_t dims[3];
   double spacing[3], voxel_size, max_spacing;
+  /* coronary arteries in the valve frame: segment start, unit direction, length, radius */
+  double cor_start[AVM_SYNTH_CORONARY_COUNT][3], cor_dir[AVM_SYNTH_CORONARY_COUNT][3];
+  double cor_length[AVM_SYNTH_CORONARY_COUNT], cor_radius[AVM_SYNTH_CORONARY_COUNT];
 } Scene;
+
+/* Each coronary runs from the axis (inside the lumen, so the ostium opens into the sinus)
+ * through the wall and length_mm beyond it. */
+static void scene_coronaries(Scene* sc) {
+  const AvmSynthCase* cs = sc->cs;
+  for (int i = 0; i < AVM_SYNTH_CORONARY_COUNT; ++i) {
+    const AvmSynthCoronary* a = &cs->coronary[i];
+    double phi = a->phi_deg * AVM_SYNTH_PI / 180.0, rise = a->rise_deg * AVM_SYNTH_PI / 180.0;
+    double z = a->height_fraction * cs->shape.commissure_height;
+    sc->cor_start[i][0] = sc->cor_start[i][1] = 0.0;
+    sc->cor_start[i][2] = z;
+    sc->cor_dir[i][0] = cos(phi) * cos(rise);
+    sc->cor_dir[i][1] = sin(phi) * cos(rise);
+    sc->cor_dir[i][2] = sin(rise);
+    sc->cor_length[i] = avm_valve_wall_radius(&cs->shape, phi, z) + sc->wall + a->length_mm;
+    sc->cor_radius[i] = 0.5 * a->diameter_mm;
+  }
+}
+
+/* Whether a valve-frame point lies inside a coronary artery's lumen. */
+static int in_coronary(const Scene* sc, const double v[3]) {
+  for (int i = 0; i < AVM_SYNTH_CORONARY_COUNT; ++i) {
+    double d[3] = {v[0] - sc->cor_start[i][0], v[1] - sc->cor_start[i][1], v[2] - sc->cor_start[i][2]};
+    double t = dot3(d, sc->cor_dir[i]);
+    if (t < 0 || t > sc->cor_length[i]) continue;
+    double r2 = dot3(d, d) - t * t;
+    if (r2 < sc->cor_radius[i] * sc->cor_radius[i]) return 1;
+  }
+  return 0;
+}
 
 static void scene_tables(Scene* sc) {
   const AvmValveShape* s = &sc->cs->shape;
@@ -134,6 +167,7 @@ static Scene* scene_create(const AvmSynthCase* cs) {
   sc->max_spacing = fmax(cs->ct_spacing[0], fmax(cs->ct_spacing[1], cs->ct_spacing[2]));
   scene_tables(sc);
   scene_transforms(sc);
+  scene_coronaries(sc);
   return sc;
 }
 
@@ -156,6 +190,10 @@ static double lumen_radius(const Scene* sc, double phi, double z) {
 /* Tissue class and HU of a valve-frame point. */
 static int classify(const Scene* sc, const double v[3], float* hu) {
   const AvmSynthCase* cs = sc->cs;
+  if (in_coronary(sc, v)) {
+    *hu = (float)cs->hu_blood;
+    return AVM_SYNTH_LABEL_BLOOD;
+  }
   double r2 = v[0] * v[0] + v[1] * v[1];
   if (r2 < sc->r_max * sc->r_max) {
     double r = sqrt(r2), rl = lumen_radius(sc, atan2(v[1], v[0]), v[2]);

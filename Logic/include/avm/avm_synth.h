@@ -82,6 +82,14 @@ typedef struct AvmSynthCalcium {
   double hu;
 } AvmSynthCalcium;
 
+/* A coronary artery leaving a sinus, in the valve frame: from the axis at angle phi and height
+ * height_fraction * commissure height, outwards and rising by rise_deg, length_mm beyond the wall. */
+#define AVM_SYNTH_CORONARY_COUNT 2 /* left main (sinus 0), right coronary (sinus 2) */
+typedef struct AvmSynthCoronary {
+  int sinus;
+  double phi_deg, height_fraction, diameter_mm, rise_deg, length_mm;
+} AvmSynthCoronary;
+
 /* Everything sampled for one case (a pure function of seed and case index). */
 typedef struct AvmSynthCase {
   uint64_t seed;
@@ -91,7 +99,7 @@ typedef struct AvmSynthCase {
   double sinus_diameter_mm;
   double stj_diameter_mm;
   AvmValveShape shape;             /* the valve in its own frame */
-  double tilt_deg, azimuth_deg, twist_deg; /* valve axis tilt from LPS +z (20..50), its azimuth, twist about it */
+  double tilt_deg, azimuth_deg, twist_deg; /* axis tilt from LPS +z (20..50), its azimuth (195..255), twist (-azimuth +- 20) */
   double rotation[9];              /* row-major; columns are the valve frame axes in LPS */
   double translation[3];           /* lps = rotation * valve + translation */
   double density_factor[AVM_COMPONENT_COUNT]; /* max/min triangle density per surface (3..5) */
@@ -104,6 +112,7 @@ typedef struct AvmSynthCase {
   double myocardium_thickness_mm;
   int calcium_count;
   AvmSynthCalcium calcium[AVM_SYNTH_MAX_CALCIUM];
+  AvmSynthCoronary coronary[AVM_SYNTH_CORONARY_COUNT];
 } AvmSynthCase;
 
 /* Sample the parameters of case case_index of the cohort with this seed (no files, no memory). */
