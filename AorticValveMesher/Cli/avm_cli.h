@@ -84,6 +84,23 @@ int avm_demo_fe_and_measure(AvmContext* ctx, const struct AvmQuadMesh* mesh, con
 int avm_demo_infer_step(AvmContext* ctx, const char* case_dir, const char* template_path,
                         const struct AvmQuadMesh* fitted, const char* out_dir, FILE* summary);
 
+/* 3D Slicer CLI modules (avm_cli_slicer.c; descriptions in slicer/<command>.xml, embedded at
+ * build time). Called first by fit, infer, export and measure: "--xml" prints the description
+ * xml and returns 0 with *exit_code 0; otherwise the positional arguments (the parameters the
+ * description declares with <index>) become "--positional[i] value", so the command parses one
+ * style; known is the command's option table (to skip option values). Returns 1 to go on with
+ * the rewritten argc and argv (kept until exit), or 0 with *exit_code set (message printed). */
+int avm_cli_slicer_args(const char* command, const char* xml, const char* const* known,
+                        const char* const* positional, int* argc, char*** argv, int* exit_code);
+
+/* Non-zero when AVM_SLICER_CLI=1 (set by the bin/slicer-modules wrappers): report progress as
+ * Slicer's <filter-progress> lines on stdout and keep stderr for errors only (Slicer shows a
+ * run that wrote to stderr as "completed with errors"). */
+int avm_cli_slicer_mode(void);
+
+/* Print "<filter-progress>fraction</filter-progress>" on stdout and flush. */
+void avm_cli_slicer_progress(double fraction);
+
 /* Directory of the shipped resources (Resources/ in the source tree, set at build time,
  * overridable with the AVM_RESOURCES environment variable). */
 const char* avm_cli_resources_dir(void);

@@ -7,6 +7,7 @@
 #include "avm/avm_io.h"
 #include "avm/avm_quality.h"
 #include "avm_cli.h"
+#include "slicer_export_xml.h"
 
 static const char* const kExportOptions[] = {"mesh=", "format=", "out=",       "solid", "layers=",
                                              "thickness=", "demo-step", "pressure=", "help", NULL};
@@ -14,7 +15,8 @@ static const char* const kExportOptions[] = {"mesh=", "format=", "out=",       "
 static void print_help(void) {
   printf(
       "usage: avm export --mesh M --format inp|feb|vtu --out F [--solid --layers N]\n"
-      "                  [--thickness leaflet=0.4,wall=1.8] [--demo-step [--pressure MPa]]\n\n"
+      "                  [--thickness leaflet=0.4,wall=1.8] [--demo-step [--pressure MPa]]\n"
+      "       avm export M F [options]      (the 3D Slicer module's order; --xml: its description)\n\n"
       "Writes the quad mesh M (template layout: a fitted, predicted or template .vtp/.vtk)\n"
       "as a finite element mesh: 4-node shells (S4R / quad4) or, with --solid, N layers of\n"
       "8-node hexahedra (C3D8R / hex8) offset along the node normals (leaflets centred on\n"
@@ -51,6 +53,10 @@ static void print_quality(AvmContext* ctx, const AvmFeMesh* fe) {
 }
 
 int avm_cmd_export(int argc, char** argv) {
+  static const char* const positional[] = {"mesh", "out", NULL}; /* <index> 0 and 1 of slicer/export.xml */
+  int slicer_exit;
+  if (!avm_cli_slicer_args("export", avm_slicer_xml_export, kExportOptions, positional, &argc, &argv, &slicer_exit))
+    return slicer_exit;
   if (avm_cli_flag(argc, argv, "help")) {
     print_help();
     return AVM_EXIT_OK;

@@ -10,6 +10,7 @@
 #include "avm/avm_markups.h"
 #include "avm/avm_template.h"
 #include "avm_cli.h"
+#include "slicer_fit_xml.h"
 
 static const char* const kFitOptions[] = {"case=", "template=", "out=", "log=", "wall=", "leaflet0=", "leaflet1=",
                                           "leaflet2=", "curves-dir=", "landmarks=", "quiet", "help", NULL};
@@ -29,13 +30,14 @@ static void print_help(void) {
       "  --wall F --leaflet0 F --leaflet1 F --leaflet2 F   surfaces instead of (or over) the case's\n"
       "  --curves-dir D    folder of the eight curve files instead of the case's\n"
       "  --landmarks F     landmarks file instead of the case's\n"
-      "  --quiet           no progress bar\n");
+      "  --quiet           no progress bar\n"
+      "  --xml             print the 3D Slicer CLI module description (slicer/fit.xml)\n");
 }
 
 typedef struct FitRun {
   FILE* log;
   AvmProgressBar bar;
-  int show_bar;
+  int show_bar; /* 1 progress bar, -1 Slicer <filter-progress>, 0 none */
   double started, last_bar;
 } FitRun;
 
@@ -51,7 +53,10 @@ static int on_progress(void* user, const AvmFitProgress* p) {
             p->stage, p->stage_name, p->iteration, p->stage_iteration, p->component, p->fraction, p->cost_total,
             p->cost_chamfer, p->cost_smoothness, p->cost_flatness, p->cost_aspect, p->cost_angle, p->cost_boundary,
             p->mean_distance, now - r->started);
-  if (r->show_bar && now - r->last_bar > 0.1) {
+  if (r->show_bar < 0 && now - r->last_bar > 0.5) { /* inside 3D Slicer: its progress protocol */
+    avm_cli_slicer_progress(p->fraction);
+    r->last_bar = now;
+  } else if (r->show_bar > 0 && now - r->last_bar > 0.1) {
     char detail[96];
     snprintf(detail, sizeof detail, "stage %d %s", p->stage, p->stage_name);
     avm_progress_update(&r->bar, p->fraction, detail);
@@ -118,6 +123,8 @@ static AvmStatus load_targets(AvmContext* ctx, int argc, char** argv, AvmFitTarg
 }
 
 int avm_cmd_fit(int argc, char** argv) {
+  int slicer_exit;
+  if (!avm_cli_slicer_args("fit", avm_slicer_xml_fit, kFitOptions, NULL, &argc, &argv, &slicer_exit)) return slicer_exit;
   if (avm_cli_flag(argc, argv, "help")) {
     print_help();
     return AVM_EXIT_OK;
@@ -161,9 +168,9 @@ int avm_cmd_fit(int argc, char** argv) {
     if (!run.log) st = avm_fail(ctx, AVM_ERR_IO, "%s: cannot write the progress log", log_path);
   }
   if (st == AVM_OK) {
-    run.show_bar = !avm_cli_flag(argc, argv, "quiet");
+    run.show_bar = avm_cli_flag(argc, argv, "quiet") ? 0 : avm_cli_slicer_mode() ? -1 : 1;
     run.started = avm_cli_now();
-    if (run.show_bar) avm_progress_begin(&run.bar, "fit");
+    if (run.show_bar > 0) avm_progress_begin(&run.bar, "fit");
     st = avm_fit_run(ctx, templ, targets, NULL, on_progress, &run, &fitted);
     /* The fit's template checks say "fit: template ..."; name the template file too. */
     if (st != AVM_OK && strncmp(avm_context_message(ctx), "fit: template", 13) == 0) {
@@ -171,7 +178,7 @@ int avm_cmd_fit(int argc, char** argv) {
       snprintf(message, sizeof message, "%s", avm_context_message(ctx) + 5);
       st = avm_fail(ctx, st, "%s: not a usable template: %s", templ_opt ? template_path : "the generated template", message);
     }
-    if (run.show_bar) avm_progress_end(&run.bar, st == AVM_OK ? "done" : "failed");
+    if (run.show_bar > 0) avm_progress_end(&run.bar, st == AVM_OK ? "done" : "failed");
   }
   if (st == AVM_OK) st = avm_quadmesh_write(ctx, fitted, out);
   if (run.log) {

@@ -10,12 +10,14 @@
 #include "avm/avm_template.h"
 #include "avm/avm_volume.h"
 #include "avm_cli.h"
+#include "slicer_infer_xml.h"
 
 static const char* const kInferOptions[] = {"ct=", "model=", "template=", "out=", "centre=", "save-crop=", "timings",
                                             "help", NULL};
 
 static void print_help(void) {
-  printf("usage: avm infer --ct CT --out mesh.vtp [--model M.onnx] [options]\n\n"
+  printf("usage: avm infer --ct CT --out mesh.vtp [--model M.onnx] [options]\n"
+         "       avm infer CT mesh.vtp [options]      (the 3D Slicer module's order; --xml: its description)\n\n"
          "Predicts the valve's quad mesh from a CT with the shipped networks (OpenCV dnn):\n"
          "the localiser finds the valve centre, a crop around it goes through UNet-Disp, whose\n"
          "displacement field moves the template nodes. The mesh is in patient LPS mm with the\n"
@@ -47,6 +49,10 @@ static int parse_centre(const char* text, double c[3]) {
 }
 
 int avm_cmd_infer(int argc, char** argv) {
+  static const char* const positional[] = {"ct", "out", NULL}; /* <index> 0 and 1 of slicer/infer.xml */
+  int slicer_exit;
+  if (!avm_cli_slicer_args("infer", avm_slicer_xml_infer, kInferOptions, positional, &argc, &argv, &slicer_exit))
+    return slicer_exit;
   if (avm_cli_flag(argc, argv, "help")) {
     print_help();
     return AVM_EXIT_OK;
@@ -118,7 +124,7 @@ int avm_cmd_infer(int argc, char** argv) {
            t_templ - t0, t_model - t_templ, t_ct - t_model, times.localise, times.crop, times.unet, t_run - t_ct,
            t_write - t_run, t_write - t0);
   } else {
-    fprintf(stderr, "predicted %zu nodes in %.2f s -> %s\n", avm_quadmesh_point_count(mesh), t_write - t0, out);
+    fprintf(avm_cli_slicer_mode() ? stdout : stderr, "predicted %zu nodes in %.2f s -> %s\n", avm_quadmesh_point_count(mesh), t_write - t0, out);
   }
   avm_quadmesh_destroy(mesh);
   avm_quadmesh_destroy(templ);

@@ -5,12 +5,14 @@
 #include "avm/avm_io.h"
 #include "avm/avm_measure.h"
 #include "avm_cli.h"
+#include "slicer_measure_xml.h"
 
 static const char* const kMeasureOptions[] = {"mesh=", "json=", "contact=", "help", NULL};
 
 static void print_help(void) {
   printf(
-      "usage: avm measure --mesh M [--json out.json] [--contact MM]\n\n"
+      "usage: avm measure --mesh M [--json out.json] [--contact MM]\n"
+      "       avm measure M [options]      (the 3D Slicer module's order; --xml: its description)\n\n"
       "Measures a fitted, predicted or template mesh (template layout: fixed node ids):\n"
       "annulus diameters (min, max, area- and perimeter-derived, at the hinge plane through\n"
       "H0 H1 H2), sinus and STJ diameters, commissure heights, intercommissural distances,\n"
@@ -22,6 +24,10 @@ static void print_help(void) {
 }
 
 int avm_cmd_measure(int argc, char** argv) {
+  static const char* const positional[] = {"mesh", NULL}; /* <index> 0 of slicer/measure.xml */
+  int slicer_exit;
+  if (!avm_cli_slicer_args("measure", avm_slicer_xml_measure, kMeasureOptions, positional, &argc, &argv, &slicer_exit))
+    return slicer_exit;
   if (avm_cli_flag(argc, argv, "help")) {
     print_help();
     return AVM_EXIT_OK;
