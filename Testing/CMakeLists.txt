@@ -27,3 +27,7 @@ add_test(NAME check_sigkill COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}
 add_test(NAME check_infer_vs_torch COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/Python/check_infer_vs_torch.py $<TARGET_FILE:avm>)
 # The training loss is paper eq. 1 (explicit loops) and the ONNX-safe upsampling equals trilinear (python3-torch).
 add_test(NAME check_loss_eq1 COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/Python/check_loss_eq1.py)
+# 3D Slicer CLI modules: --xml well-formed and structurally valid SlicerExecutionModel, every declared
+# parameter accepted in a Slicer-style run (wrappers in bin/slicer-modules), declared outputs written.
+add_test(NAME check_slicer_modules
+  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/Python/check_slicer_modules.py $<TARGET_FILE:avm> ${AVM_SOURCE_DIR})

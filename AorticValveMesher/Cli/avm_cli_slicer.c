@@ -25,6 +25,10 @@ int avm_cli_slicer_args(const char* command, const char* xml, const char* const*
       return 0;
     }
   }
+  if (!avm_cli_check_options(command, *argc, *argv, known)) { /* unknown options first: clearer */
+    *exit_code = AVM_EXIT_USAGE;
+    return 0;
+  }
   size_t npos = 0;
   while (positional && positional[npos]) ++npos;
   /* Every positional argument becomes two: "--name" "value". */

@@ -1,0 +1,305 @@
+#!/usr/bin/python3
+"""The avm 3D Slicer CLI modules (bin/slicer-modules/avm-{fit,infer,export,measure}).
+
+1. Every `--xml` is well-formed XML (xml.etree) and equals AorticValveMesher/Cli/slicer/<cmd>.xml
+   with the version filled in. Debian ships no SlicerExecutionModel schema (apt-cache search
+   finds none), so the description is checked structurally: the executable's required elements,
+   every parameter group's label/description, parameter types known to SlicerExecutionModel, every
+   parameter's name/label/description, a longflag or flag or an index (contiguous from 0), channels,
+   fileExtensions, defaults inside their constraints, enumeration defaults among the elements.
+2. Every declared parameter is accepted: each module runs (through its wrapper, as Slicer runs it)
+   with a command line built from the XML the way Slicer builds it (flags first, `--longflag value`,
+   booleans as a bare flag when true, then the <index> parameters in order), with a value for
+   EVERY declared parameter, on a small generated case; every declared output must then exist and
+   be readable, and stderr must stay empty (Slicer shows stderr output as "completed with errors").
+usage: check_slicer_modules.py AVM SOURCE_DIR
+"""
+import json
+import os
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+import xml.etree.ElementTree as ET
+
+AVM = os.path.abspath(sys.argv[1])
+SOURCE = sys.argv[2]
+MODULES_DIR = os.path.join(os.path.dirname(AVM), "slicer-modules")
+MODULES = ["fit", "infer", "export", "measure"]
+failures = []
+
+SCALARS = {"integer", "float", "double"}
+VECTORS = {"integer-vector", "float-vector", "double-vector", "string-vector", "boolean-vector"}
+ENUMS = {"integer-enumeration", "float-enumeration", "double-enumeration", "string-enumeration"}
+FILES = {"file", "directory", "image", "geometry", "pointfile", "transform", "table", "measurement"}
+POINTS = {"point", "point-vector", "region", "region-vector"}
+KNOWN = SCALARS | VECTORS | ENUMS | FILES | POINTS | {"boolean", "string"}
+NEEDS_EXTENSIONS = {"file", "image", "geometry", "pointfile"}
+IMAGE_TYPES = {"scalar", "label", "tensor", "diffusion-weighted", "vector", "any"}
+GEOMETRY_TYPES = {"model", "fiberbundle"}
+
+
+def fail(msg):
+    failures.append(msg)
+    print("FAIL:", msg)
+
+
+def text(elem, tag):
+    child = elem.find(tag)
+    return child.text.strip() if child is not None and child.text else ""
+
+
+def check_structure(cmd, root):
+    """Returns the parameters as dicts (tag, name, flag, index, channel, default, ...)."""
+    if root.tag != "executable":
+        fail("%s: root element is <%s>, not <executable>" % (cmd, root.tag))
+    for tag in ("category", "title", "description", "version", "contributor", "license", "acknowledgements"):
+        if not text(root, tag):
+            fail("%s: <%s> missing or empty" % (cmd, tag))
+    groups = root.findall("parameters")
+    if not groups:
+        fail("%s: no <parameters> group" % cmd)
+    params, names, flags, indices = [], set(), set(), []
+    for g in groups:
+        if not text(g, "label") or not text(g, "description"):
+            fail("%s: a <parameters> group lacks its label or description" % cmd)
+        for p in g:
+            if p.tag in ("label", "description"):
+                continue
+            where = "%s: <%s> %s" % (cmd, p.tag, text(p, "name") or "(no name)")
+            if p.tag not in KNOWN:
+                fail("%s: not a SlicerExecutionModel parameter type" % where)
+                continue
+            name, label, desc = text(p, "name"), text(p, "label"), text(p, "description")
+            if not re.match(r"^[A-Za-z_][A-Za-z0-9_]*$", name):
+                fail("%s: name must be an identifier" % where)
+            if name in names:
+                fail("%s: duplicate name" % where)
+            names.add(name)
+            if not label or not desc:
+                fail("%s: label or description missing" % where)
+            longflag, flag, index = text(p, "longflag"), text(p, "flag"), text(p, "index")
+            if index and (longflag or flag):
+                fail("%s: has both an index and a flag" % where)
+            if not index and not longflag and not flag:
+                fail("%s: neither flag, longflag nor index" % where)
+            if longflag and not re.match(r"^[A-Za-z][A-Za-z0-9_-]*$", longflag):
+                fail("%s: longflag '%s' must be a bare name (Slicer adds the dashes)" % (where, longflag))
+            if flag and not re.match(r"^-?[A-Za-z]$", flag):
+                fail("%s: flag '%s' must be one letter" % (where, flag))
+            for f in (longflag and "--" + longflag, flag and "-" + flag.lstrip("-")):
+                if f and f in flags:
+                    fail("%s: flag %s used twice" % (where, f))
+                if f:
+                    flags.add(f)
+            if index:
+                if not index.isdigit():
+                    fail("%s: index '%s' not a non-negative integer" % (where, index))
+                else:
+                    indices.append(int(index))
+            channel = text(p, "channel")
+            if p.tag in FILES | POINTS and channel not in ("input", "output"):
+                fail("%s: channel must be input or output, got '%s'" % (where, channel))
+            if p.tag in NEEDS_EXTENSIONS:
+                exts = p.get("fileExtensions", "")
+                if not exts or not all(e.startswith(".") for e in exts.split(",")):
+                    fail("%s: fileExtensions missing or malformed ('%s')" % (where, exts))
+            if p.tag == "image" and p.get("type", "scalar") not in IMAGE_TYPES:
+                fail("%s: unknown image type %s" % (where, p.get("type")))
+            if p.tag == "geometry" and p.get("type", "model") not in GEOMETRY_TYPES:
+                fail("%s: unknown geometry type %s" % (where, p.get("type")))
+            if p.tag in POINTS | {"pointfile"} and p.get("coordinateSystem", "ras").lower() not in ("ras", "lps", "ijk"):
+                fail("%s: unknown coordinateSystem" % where)
+            default = text(p, "default")
+            if p.tag in SCALARS:
+                try:
+                    value = float(default)
+                except ValueError:
+                    fail("%s: numeric default '%s' missing or not a number" % (where, default))
+                    value = None
+                if p.tag == "integer" and default and not re.match(r"^-?\d+$", default):
+                    fail("%s: integer default '%s'" % (where, default))
+                c = p.find("constraints")
+                if c is not None:
+                    try:
+                        lo, hi, step = (float(text(c, t)) for t in ("minimum", "maximum", "step"))
+                        if not (lo <= hi and step > 0 and (value is None or lo <= value <= hi)):
+                            fail("%s: constraints %g..%g step %g vs default %s" % (where, lo, hi, step, default))
+                    except ValueError:
+                        fail("%s: constraints need numeric minimum, maximum and step" % where)
+            if p.tag == "boolean" and default not in ("true", "false"):
+                fail("%s: boolean default must be true or false, got '%s'" % (where, default))
+            elements = [e.text.strip() for e in p.findall("element") if e.text]
+            if p.tag in ENUMS and (not elements or default not in elements):
+                fail("%s: enumeration default '%s' not among %s" % (where, default, elements))
+            params.append({"tag": p.tag, "name": name, "longflag": longflag, "flag": flag,
+                           "index": int(index) if index.isdigit() else None, "channel": channel,
+                           "default": default, "elements": elements,
+                           "extensions": p.get("fileExtensions", "")})
+    if sorted(indices) != list(range(len(indices))):
+        fail("%s: indices %s are not 0..n-1" % (cmd, sorted(indices)))
+    return params
+
+
+def slicer_command(module, params, values):
+    """The command line Slicer builds: flagged parameters, then the <index> ones in order."""
+    args, positional = [os.path.join(MODULES_DIR, "avm-" + module)], {}
+    for p in params:
+        v = values[p["name"]]
+        if p["index"] is not None:
+            positional[p["index"]] = v
+            continue
+        flag = "--" + p["longflag"] if p["longflag"] else "-" + p["flag"].lstrip("-")
+        if p["tag"] == "boolean":
+            if v == "true":
+                args.append(flag)
+        elif v != "":
+            args += [flag, v]
+    return args + [positional[i] for i in sorted(positional)]
+
+
+def run(label, args, expect_ok=True):
+    r = subprocess.run(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, timeout=300)
+    if expect_ok and r.returncode != 0:
+        fail("%s: exit %d\n  %s\n  stderr: %s" % (label, r.returncode, " ".join(args), r.stderr.strip()))
+    elif expect_ok and r.stderr.strip():
+        fail("%s: wrote to stderr on success (Slicer: completed with errors): %s" % (label, r.stderr.strip()[:300]))
+    else:
+        print("ok %s: %s" % (label, " ".join(os.path.basename(a) if os.path.isabs(a) else a for a in args)))
+    return r
+
+
+def check_output(label, p, path):
+    if not os.path.isfile(path) or os.path.getsize(path) == 0:
+        fail("%s: declared output %s (%s) not written" % (label, p["name"], path))
+        return
+    ext = os.path.splitext(path)[1]
+    try:
+        if ext == ".feb":
+            ET.parse(path)
+        elif ext == ".vtp":  # read back by avm itself: a quad mesh with nodes
+            r = subprocess.run([AVM, "info", path], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+            if r.returncode != 0 or "quad mesh" not in r.stdout:
+                raise ValueError(r.stderr.strip() or r.stdout.strip())
+        elif ext == ".vtu":  # XML header up to the appended binary data
+            head = open(path, "rb").read().split(b"<AppendedData")[0].decode("ascii", "replace")
+            m = re.search(r'NumberOfPoints="(\d+)"', head)
+            if not head.startswith("<?xml") and not head.startswith("<VTKFile") or not m or int(m.group(1)) <= 0:
+                raise ValueError("no VTK unstructured grid with points")
+        elif ext == ".json":
+            json.load(open(path))
+        elif ext == ".jsonl":
+            lines = open(path).read().splitlines()
+            [json.loads(x) for x in lines]
+            if not lines:
+                raise ValueError("empty log")
+        elif ext == ".inp":
+            if "*NODE" not in open(path).read().upper():
+                raise ValueError("no *NODE")
+    except Exception as e:  # any parse failure is a test failure
+        fail("%s: output %s unreadable: %s" % (label, path, e))
+        return
+    print("   output %s: %s (%d bytes)" % (p["name"], os.path.basename(path), os.path.getsize(path)))
+
+
+tmp = tempfile.mkdtemp(prefix="avm-slicer-")
+try:
+    version = subprocess.run([AVM, "--version"], stdout=subprocess.PIPE, text=True).stdout.split()[-1]
+    wrappers = sorted(os.listdir(MODULES_DIR)) if os.path.isdir(MODULES_DIR) else []
+    if wrappers != sorted("avm-" + m for m in MODULES):
+        fail("%s holds %s, expected the four module wrappers" % (MODULES_DIR, wrappers))
+    described = {}
+    for m in MODULES:
+        exe = os.path.join(MODULES_DIR, "avm-" + m)
+        if not os.access(exe, os.X_OK):
+            fail("%s is not executable" % exe)
+            continue
+        out = subprocess.run([exe, "--xml"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        if out.returncode != 0 or out.stderr:
+            fail("avm-%s --xml: exit %d, stderr %r" % (m, out.returncode, out.stderr))
+        try:
+            root = ET.fromstring(out.stdout)
+        except ET.ParseError as e:
+            fail("avm-%s --xml: not well-formed XML: %s" % (m, e))
+            continue
+        with open(os.path.join(SOURCE, "AorticValveMesher", "Cli", "slicer", m + ".xml")) as f:
+            if out.stdout != f.read().replace("@AVM_VERSION@", version):
+                fail("avm-%s --xml differs from slicer/%s.xml" % (m, m))
+        if text(root, "version") != version:
+            fail("avm-%s: <version> %s is not avm's %s" % (m, text(root, "version"), version))
+        described[m] = check_structure(m, root)
+        print("ok avm-%s --xml: well-formed, %d parameters, category '%s', title '%s'" %
+              (m, len(described[m]), text(root, "category"), text(root, "title")))
+
+    # A small generated case (with CT for infer).
+    subprocess.run([AVM, "synth", "--count", "1", "--seed", "11", "--triangles", "4000", "--out",
+                    os.path.join(tmp, "cohort")], check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    case = os.path.join(tmp, "cohort", "case_0000")
+    templ = os.path.join(os.environ.get("AVM_RESOURCES", os.path.join(SOURCE, "Resources")), "Templates",
+                         "avm_template_default.vtp")
+    out = lambda name: os.path.join(tmp, name)
+    fitted = out("fitted.vtp")
+    runs = {  # module -> list of (label, values for every declared parameter)
+        "fit": [("fit all parameters", {
+            "caseDir": case, "wall": case + "/wall.vtp", "leaflet0": case + "/leaflet0.vtp",
+            "leaflet1": case + "/leaflet1.vtp", "leaflet2": case + "/leaflet2.vtp", "curvesDir": case,
+            "landmarks": case + "/landmarks.mrk.json", "templateMesh": templ if os.path.exists(templ) else "",
+            "outputMesh": fitted, "progressLog": out("fit.jsonl")})],
+        "infer": [("infer all parameters", {
+            "inputVolume": case + "/ct.nii.gz", "outputMesh": out("predicted.vtp"), "model": "",
+            "templateMesh": templ if os.path.exists(templ) else "", "centre": ""})],
+        # Solid hexahedra on the template: the fitted mesh of this coarse case folds at 1.8 mm.
+        "export": [("export %s%s" % (fmt, {"inp": " demo-step", "vtu": " solid (template)"}.get(fmt, "")), {
+            "inputMesh": templ if fmt == "vtu" else fitted, "outputFile": out("fe." + fmt), "format": fmt,
+            "solid": "true" if fmt == "vtu" else "false", "layers": "2", "thickness": "wall=1.8,leaflet=0.4",
+            "demoStep": "true" if fmt == "inp" else "false", "pressure": "0.0107"}) for fmt in ("inp", "feb", "vtu")],
+        "measure": [("measure all parameters", {
+            "inputMesh": fitted, "measurementsJson": out("measures.json"), "contact": "1.0"})],
+    }
+    # infer's optional inputs get real values in a second run (shipped model, a crop centre).
+    model = os.path.join(os.environ.get("AVM_RESOURCES", os.path.join(SOURCE, "Resources")), "Models",
+                         "avm_unetdisp.onnx")
+    if os.path.exists(model):
+        truth = json.load(open(case + "/truth.json"))
+        marks = list(truth["landmarks_lps_mm"].values())  # the crop centre: the landmarks' mean
+        centre = [sum(p[i] for p in marks) / len(marks) for i in range(3)]
+        runs["infer"].append(("infer with model and centre", dict(runs["infer"][0][1], model=model,
+                              outputMesh=out("predicted2.vtp"),
+                              centre=",".join("%.3f" % c for c in centre))))
+    for m in MODULES:
+        if m not in described:
+            continue
+        declared = {p["name"] for p in described[m]}
+        for label, values in runs[m]:
+            if set(values) != declared:
+                fail("%s: the test's values %s do not match the declared parameters %s" %
+                     (label, sorted(values), sorted(declared)))
+                continue
+            for p in described[m]:
+                if p["tag"] in ENUMS and values[p["name"]] not in p["elements"]:
+                    fail("%s: value %s of %s not declared" % (label, values[p["name"]], p["name"]))
+            r = run(label, slicer_command(m, described[m], values))
+            if r.returncode != 0:
+                continue
+            if m == "fit" and "<filter-progress>" not in r.stdout:
+                fail("fit under Slicer: no <filter-progress> on stdout")
+            for p in described[m]:
+                if p["channel"] == "output" and values[p["name"]]:
+                    check_output(label, p, values[p["name"]])
+    # Old style still works, and the helper refuses what it must.
+    run("export --name style", [AVM, "export", "--mesh", fitted, "--out", out("old.vtu")])
+    for label, args in (("extra positional", [AVM, "measure", fitted, fitted]),
+                        ("unknown option", [AVM, "measure", fitted, "--bogus", "1"])):
+        r = subprocess.run(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        if r.returncode != 2 or "error" not in r.stderr:
+            fail("%s: expected a usage error (exit 2), got %d %r" % (label, r.returncode, r.stderr))
+        else:
+            print("ok %s refused: %s" % (label, r.stderr.strip()))
+finally:
+    shutil.rmtree(tmp, ignore_errors=True)
+
+if failures:
+    print("%d failure(s)" % len(failures))
+    sys.exit(1)
+print("all Slicer module checks passed")
