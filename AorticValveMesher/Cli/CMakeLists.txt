@@ -10,10 +10,11 @@ add_executable(avm
   cmd_info.c
   cmd_evaluate.c
   cmd_export.c cmd_measure.c demo_fe_steps.c cmd_infer.c demo_infer_step.c
+  cmd_batch.c batch_manifest.c batch_case.c batch_local.c batch_slurm.c batch_report.c
 )
 target_compile_definitions(avm PRIVATE AVM_RESOURCES_DIR_DEFAULT="${AVM_RESOURCES_DIR}")
 target_compile_options(avm PRIVATE ${AVM_WARNINGS})
-target_link_libraries(avm PRIVATE avm_logic m)
+target_link_libraries(avm PRIVATE avm_logic PkgConfig::CJSON m)
 
 # 3D Slicer CLI modules: slicer/<command>.xml (SlicerExecutionModel descriptions) are embedded
 # into avm as C strings (printed by `avm <command> --xml`), and one wrapper per module,

@@ -20,6 +20,8 @@ static const AvmCommand commands[] = {
     {"export", avm_cmd_export, "shell or solid FE mesh as Abaqus .inp, FEBio .feb or .vtu"},
     {"measure", avm_cmd_measure, "clinical valve measurements (annulus, sinus, STJ, heights) of a mesh"},
     {"infer", avm_cmd_infer, "predict the quad mesh from a CT with the networks (localiser + UNet-Disp)"},
+    {"batch", avm_cmd_batch, "a cohort through fit/infer/evaluate/export (local workers or Slurm), report"},
+    {"batch-case", avm_cmd_batch_case, "one case of avm batch (what its workers and Slurm tasks run)"},
 };
 
 static void print_usage(FILE* out) {
