@@ -25,6 +25,9 @@ add_test(NAME check_bad_corpus
 add_test(NAME check_sigkill COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/Python/check_sigkill.py $<TARGET_FILE:avm> 4)
 # avm infer (C + OpenCV dnn) vs PyTorch on the same input (1e-3 mm), mismatched/non-model refusals (python3-torch, python3-onnx).
 add_test(NAME check_infer_vs_torch COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/Python/check_infer_vs_torch.py $<TARGET_FILE:avm>)
+# avm infer with UNet-GCN (OpenCV dnn CNN + C graph convolutions, safetensors weights) vs PyTorch (1e-3 mm),
+# and models whose sidecar, CNN outputs or weights do not match refused (python3-torch, python3-onnx).
+add_test(NAME check_unetgcn_vs_torch COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/Python/check_unetgcn_vs_torch.py $<TARGET_FILE:avm>)
 # The training loss is paper eq. 1 (explicit loops) and the ONNX-safe upsampling equals trilinear (python3-torch).
 add_test(NAME check_loss_eq1 COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/Python/check_loss_eq1.py)
 # 3D Slicer CLI modules: --xml well-formed and structurally valid SlicerExecutionModel, every declared

@@ -1,5 +1,6 @@
 /* Thin extern "C" interface to OpenCV dnn (opencv_dnn_bridge.cxx): load an ONNX network,
- * query its output shape for a given input shape, run it on one float tensor. */
+ * query its output shape for a given input shape, run it on one float tensor (one output, or
+ * several named outputs, e.g. the UNet-GCN feature maps). */
 #ifndef AVM_DNN_BRIDGE_H
 #define AVM_DNN_BRIDGE_H
 #include <stddef.h>
@@ -17,6 +18,14 @@ AvmStatus avm_dnn_output_shape(AvmContext* ctx, AvmDnnNet* net, const int* in_sh
 /* Forward: input of in_shape, output copied into out (out_count floats expected exactly). */
 AvmStatus avm_dnn_forward(AvmContext* ctx, AvmDnnNet* net, const float* in, const int* in_shape, int in_ndim,
                           float* out, size_t out_count);
+/* Shapes of the outputs called names[0..n) (ONNX tensor names) for an input shape: output i in
+ * out_shapes[8 i .. 8 i + out_ndims[i]). Fails naming the network and the missing output. */
+AvmStatus avm_dnn_named_output_shapes(AvmContext* ctx, AvmDnnNet* net, const int* in_shape, int in_ndim,
+                                      const char* const* names, int n, int* out_shapes, int* out_ndims);
+/* Forward computing the named outputs in one pass: output i copied into outs[i] (counts[i] floats
+ * expected exactly). */
+AvmStatus avm_dnn_forward_named(AvmContext* ctx, AvmDnnNet* net, const float* in, const int* in_shape, int in_ndim,
+                                const char* const* names, int n, float* const* outs, const size_t* counts);
 #ifdef __cplusplus
 }
 #endif

@@ -1,5 +1,6 @@
 /* Network inference around OpenCV dnn: model loading and checks, localisation, crop, node
- * sampling and the mapping back to LPS (conventions in avm_infer.h). */
+ * sampling and the mapping back to LPS (conventions in avm_infer.h). UNet-GCN's graph part is
+ * avm_gcn.c. */
 #define _POSIX_C_SOURCE 200809L /* clock_gettime */
 #include "avm/avm_infer.h"
 
@@ -11,10 +12,14 @@
 #include <time.h>
 
 #include "avm_dnn_bridge.h"
+#include "avm_gcn.h"
 #include "avm_internal.h"
 
+enum { ARCH_UNETDISP, ARCH_UNETGCN };
+
 struct AvmInferModel {
-  AvmDnnNet* unet;
+  int arch;
+  AvmDnnNet* unet; /* UNet-Disp, or UNet-GCN's CNN */
   AvmDnnNet* loc; /* NULL when the sidecar names no localiser */
   int32_t crop, loc_size, heat_size;
   double spacing, hu_min, hu_max, hu_outside;
@@ -25,6 +30,13 @@ struct AvmInferModel {
   float* small;  /* L^3 scratch */
   float* crop_buf;
   AvmQuadMesh* templ;
+  /* UNet-GCN only */
+  AvmGcnSpec spec;
+  AvmGcn* gcn;
+  const char* feat_names[AVM_GCN_MAX_FEATURES];
+  float* feat[AVM_GCN_MAX_FEATURES]; /* the CNN's feature maps */
+  size_t feat_count[AVM_GCN_MAX_FEATURES];
+  float* u; /* N x 3 nodes after the last block */
 };
 
 static double now_s(void) {
@@ -43,10 +55,16 @@ void avm_infer_model_destroy(AvmInferModel* m) {
   free(m->small);
   free(m->crop_buf);
   avm_quadmesh_destroy(m->templ);
+  avm_gcn_destroy(m->gcn);
+  for (int f = 0; f < AVM_GCN_MAX_FEATURES; ++f) free(m->feat[f]);
+  free(m->u);
   free(m);
 }
 
 int32_t avm_infer_crop_size(const AvmInferModel* m) { return m ? m->crop : 0; }
+const char* avm_infer_architecture(const AvmInferModel* m) {
+  return !m ? "" : (m->arch == ARCH_UNETGCN ? "unet-gcn" : "unet-disp");
+}
 double avm_infer_crop_spacing(const AvmInferModel* m) { return m ? m->spacing : 0.0; }
 
 static AvmStatus json_number(AvmContext* ctx, const char* path, const cJSON* o, const char* key, double lo, double hi,
@@ -81,6 +99,45 @@ static AvmStatus check_net(AvmContext* ctx, AvmDnnNet* net, const char* path, in
   return AVM_OK;
 }
 
+/* UNet-GCN's CNN must map [1,1,S,S,S] to the sidecar's feature maps [1,C,s,s,s] (named outputs). */
+static AvmStatus check_feature_net(AvmContext* ctx, AvmInferModel* m, const char* path) {
+  int in[5] = {1, 1, m->crop, m->crop, m->crop}, shapes[8 * AVM_GCN_MAX_FEATURES], nd[AVM_GCN_MAX_FEATURES];
+  for (int f = 0; f < m->spec.n_features; ++f) m->feat_names[f] = m->spec.features[f].name;
+  AvmStatus st = avm_dnn_named_output_shapes(ctx, m->unet, in, 5, m->feat_names, m->spec.n_features, shapes, nd);
+  for (int f = 0; st == AVM_OK && f < m->spec.n_features; ++f) {
+    const AvmGcnFeature* ft = &m->spec.features[f];
+    const int* o = shapes + 8 * f;
+    if (nd[f] != 5 || o[0] != 1 || o[1] != ft->channels || o[2] != ft->size || o[3] != ft->size || o[4] != ft->size) {
+      char got[128] = "";
+      for (int i = 0; i < nd[f] && i < 8; ++i) snprintf(got + strlen(got), sizeof got - strlen(got), "%s%d", i ? "," : "", o[i]);
+      return avm_fail(ctx, AVM_ERR_FORMAT, "%s: output \"%s\" is [%s] for the input [1,1,%d,%d,%d], the model's sidecar "
+                      "needs [1,%d,%d,%d,%d]", path, ft->name, got, m->crop, m->crop, m->crop, ft->channels, ft->size,
+                      ft->size, ft->size);
+    }
+    m->feat_count[f] = (size_t)ft->channels * ft->size * ft->size * ft->size;
+    if (!(m->feat[f] = malloc(m->feat_count[f] * sizeof(float))))
+      return avm_fail(ctx, AVM_ERR_NO_MEMORY, "infer: out of memory");
+  }
+  return st;
+}
+
+/* The UNet-GCN parts of the sidecar j: spec, quad count, weights (after the common checks). */
+static AvmStatus load_gcn_parts(AvmContext* ctx, AvmInferModel* m, const char* side, const char* dir, const cJSON* j,
+                                const AvmQuadMesh* templ) {
+  char path[4096];
+  double quads = 0;
+  AvmStatus st = avm_gcn_parse_spec(ctx, side, j, m->crop, &m->spec);
+  if (st == AVM_OK) st = json_number(ctx, side, j, "quad_count", 1, 1e8, &quads);
+  if (st == AVM_OK && (size_t)quads != avm_quadmesh_quad_count(templ))
+    st = avm_fail(ctx, AVM_ERR_FORMAT, "%s: the model's graph has %zu quads but the template has %zu: model and "
+                  "template do not match", side, (size_t)quads, avm_quadmesh_quad_count(templ));
+  if (st == AVM_OK) st = json_file(ctx, side, dir, j, "gcn_weights", path, sizeof path);
+  if (st == AVM_OK) st = avm_gcn_create(ctx, &m->spec, path, templ, &m->gcn);
+  if (st == AVM_OK && !(m->u = malloc(3 * m->n_nodes * sizeof(float))))
+    st = avm_fail(ctx, AVM_ERR_NO_MEMORY, "infer: out of memory");
+  return st;
+}
+
 AvmStatus avm_infer_model_load(AvmContext* ctx, const char* onnx_path, const AvmQuadMesh* templ, AvmInferModel** out) {
   if (!onnx_path || !templ || !out) return avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT, "infer: NULL argument");
   *out = NULL;
@@ -111,9 +168,11 @@ AvmStatus avm_infer_model_load(AvmContext* ctx, const char* onnx_path, const Avm
   const cJSON* inten = cJSON_GetObjectItemCaseSensitive(j, "intensity");
   const cJSON* loc = cJSON_GetObjectItemCaseSensitive(j, "localiser");
   if (!m) st = avm_fail(ctx, AVM_ERR_NO_MEMORY, "infer: out of memory");
-  else if (!cJSON_IsString(fmt) || strcmp(fmt->valuestring, "avm-unetdisp") != 0)
-    st = avm_fail(ctx, AVM_ERR_FORMAT, "%s: \"format\" is not \"avm-unetdisp\"", side);
+  else if (!cJSON_IsString(fmt) ||
+           (strcmp(fmt->valuestring, "avm-unetdisp") != 0 && strcmp(fmt->valuestring, "avm-unetgcn") != 0))
+    st = avm_fail(ctx, AVM_ERR_FORMAT, "%s: \"format\" is neither \"avm-unetdisp\" nor \"avm-unetgcn\"", side);
   else if (!cJSON_IsObject(inten)) st = avm_fail(ctx, AVM_ERR_FORMAT, "%s: \"intensity\" missing", side);
+  if (st == AVM_OK) m->arch = strcmp(fmt->valuestring, "avm-unetgcn") == 0 ? ARCH_UNETGCN : ARCH_UNETDISP;
   if (st == AVM_OK) st = json_number(ctx, side, j, "crop_size", 8, 256, &crop);
   if (st == AVM_OK) st = json_number(ctx, side, j, "spacing_mm", 1e-3, 100, &m->spacing);
   if (st == AVM_OK) st = json_number(ctx, side, j, "node_count", 1, 1e8, &nodes);
@@ -144,8 +203,10 @@ AvmStatus avm_infer_model_load(AvmContext* ctx, const char* onnx_path, const Avm
     for (size_t i = 0; st == AVM_OK && i < m->n_nodes * 3; ++i)
       if (!isfinite(m->nodes[i])) st = avm_fail(ctx, AVM_ERR_FORMAT, "%s: non-finite node coordinate", path);
   }
+  if (st == AVM_OK && m->arch == ARCH_UNETGCN) st = load_gcn_parts(ctx, m, side, dir, j, templ);
   if (st == AVM_OK && !(m->unet = avm_dnn_load(ctx, onnx_path))) st = avm_context_status(ctx);
-  if (st == AVM_OK) st = check_net(ctx, m->unet, onnx_path, m->crop, 3, m->crop);
+  if (st == AVM_OK && m->arch == ARCH_UNETDISP) st = check_net(ctx, m->unet, onnx_path, m->crop, 3, m->crop);
+  if (st == AVM_OK && m->arch == ARCH_UNETGCN) st = check_feature_net(ctx, m, onnx_path);
   if (st == AVM_OK && loc) {
     if (!cJSON_IsObject(loc)) st = avm_fail(ctx, AVM_ERR_FORMAT, "%s: \"localiser\" is not an object", side);
     if (st == AVM_OK) st = json_number(ctx, side, loc, "size", 8, 256, &ls);
@@ -159,7 +220,7 @@ AvmStatus avm_infer_model_load(AvmContext* ctx, const char* onnx_path, const Avm
   cJSON_Delete(j);
   if (st == AVM_OK) {
     size_t s3 = (size_t)m->crop * m->crop * m->crop;
-    m->field = malloc(3 * s3 * sizeof(float));
+    m->field = malloc((m->arch == ARCH_UNETDISP ? 3 * s3 : 1) * sizeof(float));
     m->crop_buf = malloc(s3 * sizeof(float));
     if (m->loc) {
       m->small = malloc((size_t)m->loc_size * m->loc_size * m->loc_size * sizeof(float));
@@ -263,13 +324,28 @@ static void sample_field(const float* f, int32_t s, const float u[3], double out
   }
 }
 
+/* UNet-GCN: the CNN's feature maps, then the graph blocks from the initial nodes; u in m->u. */
+static AvmStatus gcn_nodes(AvmContext* ctx, AvmInferModel* m, const float* crop) {
+  int shape[5] = {1, 1, m->crop, m->crop, m->crop};
+  AvmStatus st = avm_dnn_forward_named(ctx, m->unet, crop, shape, 5, m->feat_names, m->spec.n_features, m->feat,
+                                       m->feat_count);
+  if (st != AVM_OK) return st;
+  return avm_gcn_run(ctx, m->gcn, (const float* const*)m->feat, m->nodes, m->u, NULL);
+}
+
 AvmStatus avm_infer_nodes_from_crop(AvmContext* ctx, AvmInferModel* m, const float* crop, const double c[3], double* xyz) {
   if (!m || !crop || !c || !xyz) return avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT, "infer: NULL argument");
   int32_t s = m->crop;
+  double h = m->spacing * 0.5 * (s - 1);
+  if (m->arch == ARCH_UNETGCN) {
+    AvmStatus st = gcn_nodes(ctx, m, crop);
+    if (st != AVM_OK) return st;
+    for (size_t i = 0; i < 3 * m->n_nodes; ++i) xyz[i] = c[i % 3] + h * (double)m->u[i];
+    return AVM_OK;
+  }
   int shape[5] = {1, 1, s, s, s};
   AvmStatus st = avm_dnn_forward(ctx, m->unet, crop, shape, 5, m->field, 3 * (size_t)s * s * s);
   if (st != AVM_OK) return st;
-  double h = m->spacing * 0.5 * (s - 1);
   for (size_t i = 0; i < m->n_nodes; ++i) {
     double d[3];
     sample_field(m->field, s, m->nodes + 3 * i, d);

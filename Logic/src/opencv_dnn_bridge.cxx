@@ -73,3 +73,52 @@ extern "C" AvmStatus avm_dnn_forward(AvmContext* ctx, AvmDnnNet* n, const float*
     return avm_fail(ctx, AVM_ERR_INTERNAL, "%s: OpenCV dnn forward failed: %s", n->path.c_str(), e.what());
   }
 }
+
+extern "C" AvmStatus avm_dnn_named_output_shapes(AvmContext* ctx, AvmDnnNet* n, const int* in_shape, int in_ndim,
+                                                 const char* const* names, int count, int* out_shapes,
+                                                 int* out_ndims) {
+  try {
+    cv::dnn::MatShape in(in_shape, in_shape + in_ndim);
+    for (int i = 0; i < count; ++i) {
+      int id = n->net.getLayerId(names[i]);
+      if (id < 0)
+        return avm_fail(ctx, AVM_ERR_FORMAT, "%s: the network has no output \"%s\"", n->path.c_str(), names[i]);
+      std::vector<cv::dnn::MatShape> ins, outs;
+      n->net.getLayerShapes(in, id, ins, outs);
+      if (outs.size() != 1 || outs[0].size() > 8)
+        return avm_fail(ctx, AVM_ERR_FORMAT, "%s: unexpected layout of output \"%s\"", n->path.c_str(), names[i]);
+      out_ndims[i] = (int)outs[0].size();
+      for (size_t k = 0; k < outs[0].size(); ++k) out_shapes[8 * i + (int)k] = outs[0][k];
+    }
+    return AVM_OK;
+  } catch (const cv::Exception& e) {
+    return avm_fail(ctx, AVM_ERR_FORMAT, "%s: the network does not accept the expected input: %s", n->path.c_str(),
+                    e.what());
+  }
+}
+
+extern "C" AvmStatus avm_dnn_forward_named(AvmContext* ctx, AvmDnnNet* n, const float* in, const int* in_shape,
+                                           int in_ndim, const char* const* names, int count, float* const* outs,
+                                           const size_t* counts) {
+  try {
+    cv::Mat blob(in_ndim, in_shape, CV_32F, const_cast<float*>(in));
+    n->net.setInput(blob);
+    std::vector<cv::String> want(names, names + count);
+    std::vector<cv::Mat> ys;
+    n->net.forward(ys, want);
+    if ((int)ys.size() != count)
+      return avm_fail(ctx, AVM_ERR_FORMAT, "%s: the network gave %zu outputs, expected %d", n->path.c_str(), ys.size(),
+                      count);
+    for (int i = 0; i < count; ++i) {
+      if (ys[i].type() != CV_32F || ys[i].total() != counts[i])
+        return avm_fail(ctx, AVM_ERR_FORMAT, "%s: output \"%s\" has %zu values, expected %zu", n->path.c_str(),
+                        names[i], (size_t)ys[i].total(), counts[i]);
+      cv::Mat c = ys[i].isContinuous() ? ys[i] : ys[i].clone();
+      const float* p = c.ptr<float>();
+      std::copy(p, p + counts[i], outs[i]);
+    }
+    return AVM_OK;
+  } catch (const cv::Exception& e) {
+    return avm_fail(ctx, AVM_ERR_INTERNAL, "%s: OpenCV dnn forward failed: %s", n->path.c_str(), e.what());
+  }
+}

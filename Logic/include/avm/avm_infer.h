@@ -1,4 +1,4 @@
-/* AorticValveMesher network inference: CT -> localisation -> crop -> UNet-Disp -> quad mesh.
+/* AorticValveMesher network inference: CT -> localisation -> crop -> UNet-Disp or UNet-GCN -> quad mesh.
  *
  * The networks are ONNX files run by OpenCV dnn (a thin C++ bridge); everything around them
  * is here in C and mirrors Resources/Training/avm_net_common.py exactly:
@@ -15,11 +15,20 @@
  *               first / last voxel centres, clamped to the border), and node i in LPS is
  *               c + h (T_i + D(T_i)) with h = s (S - 1) / 2.
  *
- * A model is NAME.onnx plus its sidecar NAME.json (format "avm-unetdisp", written by
- * Resources/Training/train_unetdisp.py) naming the crop size, spacing, normalisation, node
- * count, the nodes file and the localiser network. Loading refuses, with a message naming the
- * file, a sidecar that is missing or malformed, a node count that differs from the template's,
- * an ONNX file OpenCV cannot read, and networks whose input or output shapes do not match.
+ *   UNet-GCN    (sidecar format "avm-unetgcn", Resources/Training/avm_gcn.py and GCN_SPEC.md
+ *               there) NAME.onnx is the CNN, whose named outputs are the feature maps of the
+ *               sidecar's "feature_outputs"; graph-convolution blocks over the template's quad
+ *               edges (weights: the safetensors file "gcn_weights", float32) sample them at the
+ *               current nodes (the trilinear convention above) and each add a displacement to
+ *               the crop-normalised nodes u, starting from T; node i in LPS is c + h u_i.
+ *
+ * A model is NAME.onnx plus its sidecar NAME.json naming the architecture ("format":
+ * "avm-unetdisp" as written by Resources/Training/train_unetdisp.py, or "avm-unetgcn"), the crop
+ * size, spacing, normalisation, node count, the nodes file and the localiser network. Loading
+ * refuses, with a message naming the file, a sidecar that is missing or malformed, a node (or,
+ * for UNet-GCN, quad) count that differs from the template's, an ONNX file OpenCV cannot read,
+ * networks whose input or output shapes do not match, and a weights file that is not valid
+ * safetensors or whose tensor names, dtypes or shapes differ from what the sidecar describes.
  */
 #ifndef AVM_INFER_H
 #define AVM_INFER_H
@@ -35,8 +44,8 @@ extern "C" {
 typedef struct AvmInferModel AvmInferModel;
 
 /* Seconds spent in each step of avm_infer_run (wall clock): localise = resampling + localiser
- * network + soft-argmax (0 when the centre is given), crop, unet = UNet-Disp network + node
- * sampling and mapping. */
+ * network + soft-argmax (0 when the centre is given), crop, unet = the UNet-Disp network + node
+ * sampling and mapping (UNet-GCN: its CNN + the graph blocks + mapping). */
 typedef struct AvmInferTimes {
   double localise, crop, unet;
 } AvmInferTimes;
@@ -48,6 +57,8 @@ AVM_API AvmStatus avm_infer_model_load(AvmContext* ctx, const char* onnx_path, c
                                        AvmInferModel** out);
 /* Destroy a model; NULL is allowed. */
 AVM_API void avm_infer_model_destroy(AvmInferModel* model);
+/* The model's architecture: "unet-disp" or "unet-gcn" (a static string). */
+AVM_API const char* avm_infer_architecture(const AvmInferModel* model);
 /* Crop edge length S in voxels and spacing s in mm. */
 AVM_API int32_t avm_infer_crop_size(const AvmInferModel* model);
 AVM_API double avm_infer_crop_spacing(const AvmInferModel* model);
@@ -57,11 +68,11 @@ AVM_API AvmStatus avm_infer_localise(AvmContext* ctx, AvmInferModel* model, cons
 /* The normalised crop around centre: crop must hold S^3 floats ([k][b][a] order). */
 AVM_API AvmStatus avm_infer_crop(AvmContext* ctx, const AvmInferModel* model, const AvmVolume* ct,
                                  const double centre[3], float* crop);
-/* UNet-Disp on a crop (S^3 floats) and the node mapping: writes N x 3 LPS mm into xyz
- * (N = the template's node count). */
+/* The model's network(s) on a crop (S^3 floats) and the node mapping: writes N x 3 LPS mm into
+ * xyz (N = the template's node count). */
 AVM_API AvmStatus avm_infer_nodes_from_crop(AvmContext* ctx, AvmInferModel* model, const float* crop,
                                             const double centre[3], double* xyz);
-/* The whole pipeline: centre (localiser unless centre_or_null is given), crop, UNet-Disp, nodes;
+/* The whole pipeline: centre (localiser unless centre_or_null is given), crop, network, nodes;
  * *out is a new mesh with the template's quads, components, node sets and landmarks. times may
  * be NULL. */
 AVM_API AvmStatus avm_infer_run(AvmContext* ctx, AvmInferModel* model, const AvmVolume* ct,
