@@ -4,6 +4,9 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
+#include <memory>
+#include <string>
 #include <vector>
 
 #include <vtkAlgorithm.h>
@@ -122,25 +125,38 @@ AvmStatus to_surface(AvmContext* ctx, const char* path, vtkPolyData* tri, AvmSur
 }
 
 // VTK 9.1's vtkSTLReader reads a truncated binary STL without complaint (it returns the
-// triangles it found), so its size is checked against its triangle count first. An ASCII
-// STL starts with "solid"; some binary ones do too, but then their size matches exactly.
+// triangles it found) and allocates what its triangle count says, so the size is checked
+// against the count first. vtkSTLReader picks binary or ASCII by the bytes, not by
+// "solid": binary when at least 5% of the first 256 bytes are not text (vtksys
+// DetectFileType), so the same rule is used here (a "solid" file with binary bytes in it
+// was read as binary and asked for 6 GB: found by fuzz_surface).
 AvmStatus check_binary_stl_size(AvmContext* ctx, const char* path) {
   FILE* f = fopen(path, "rb");
   if (!f) return avm_fail(ctx, AVM_ERR_IO, "%s: cannot open: %s", path, strerror(errno));
-  unsigned char head[84];
+  unsigned char head[256];
   size_t got = fread(head, 1, sizeof head, f);
   fseek(f, 0, SEEK_END);
   long long size = ftell(f);
   fclose(f);
-  bool solid = got >= 5 && memcmp(head, "solid", 5) == 0;
-  if (got < sizeof head)
-    return solid ? AVM_OK : avm_fail(ctx, AVM_ERR_FORMAT, "%s: too short (%lld bytes) to be an STL file", path, size);
+  size_t text = 0;
+  for (size_t i = 0; i < got; ++i)
+    text += (head[i] >= 0x20 && head[i] <= 0x7f) || head[i] == '\n' || head[i] == '\r' || head[i] == '\t';
+  bool binary = got > 0 && (double)(got - text) / (double)got >= 0.05;
+  if (!binary) return AVM_OK;  // read as ASCII
+  if (got < 84)
+    return avm_fail(ctx, AVM_ERR_FORMAT, "%s: too short (%lld bytes) to be a binary STL file", path, size);
   uint32_t count = (uint32_t)head[80] | (uint32_t)head[81] << 8 | (uint32_t)head[82] << 16 | (uint32_t)head[83] << 24;
   long long expected = 84 + 50 * (long long)count;
-  if (solid && size != expected) return AVM_OK;  // ASCII
   if (size < expected)
     return avm_fail(ctx, AVM_ERR_FORMAT, "%s: binary STL of %u triangles needs %lld bytes but has %lld: it is truncated",
                     path, count, expected, size);
+  AvmLimits lim = avm_context_limits(ctx);
+  if ((uint64_t)count > lim.max_mesh_cells || 3 * (uint64_t)count > lim.max_mesh_points)
+    return avm_fail(ctx, AVM_ERR_LIMIT,
+                    "%s: binary STL of %u triangles (%llu points) exceeds the limits of %llu cells / %llu points "
+                    "(raise AvmLimits.max_mesh_cells / max_mesh_points)",
+                    path, count, 3 * (unsigned long long)count, (unsigned long long)lim.max_mesh_cells,
+                    (unsigned long long)lim.max_mesh_points);
   return AVM_OK;
 }
 
@@ -160,9 +176,117 @@ unsigned type_size_known(const char* t) {
   return 0;
 }
 
+// One PLY property as the body walk needs it: a list's length field type and item size.
+struct PlyProperty {
+  bool list = false;
+  std::string count_type;  // lists only
+  unsigned size = 0;       // scalar size, or a list item's size
+};
+struct PlyElement {
+  std::string name;
+  unsigned long long count = 0;
+  std::vector<PlyProperty> props;
+};
+
+// Value of a binary PLY scalar of the given type (a list's length field).
+double ply_binary_value(const unsigned char* b, const std::string& type, bool big_endian) {
+  unsigned size = type_size_known(type.c_str());
+  unsigned char v[8] = {0};
+  for (unsigned i = 0; i < size; ++i) v[i] = big_endian ? b[size - 1 - i] : b[i];
+  bool is_unsigned = type[0] == 'u';
+  if (type == "float" || type == "float32") { float f; memcpy(&f, v, 4); return f; }
+  if (type == "double" || type == "float64") { double d; memcpy(&d, v, 8); return d; }
+  if (size == 1) return is_unsigned ? (double)v[0] : (double)(int8_t)v[0];
+  if (size == 2) { uint16_t u; memcpy(&u, v, 2); return is_unsigned ? (double)u : (double)(int16_t)u; }
+  uint32_t u; memcpy(&u, v, 4);
+  return is_unsigned ? (double)u : (double)(int32_t)u;
+}
+
+// vtkPLYReader reads every list's items without looking at how many words or bytes are
+// left: an ASCII line with fewer numbers than its properties need dereferences a NULL
+// word (segfault, found by fuzz_surface), a negative or huge list length asks for a
+// huge allocation, and an ASCII line longer than its 4096-byte buffer is cut silently.
+// So the body is walked here first: every element item must be complete.
+AvmStatus check_ply_body(AvmContext* ctx, const char* path, FILE* f, const std::vector<PlyElement>& elements,
+                         bool binary, bool big_endian, long long size) {
+  const uint64_t max_list = avm_context_limits(ctx).max_mesh_points;
+  long long line_number = 0;
+  char line[4096];
+  char* buffer = nullptr;
+  size_t capacity = 0;
+  std::unique_ptr<char, void (*)(void*)> owner(nullptr, free);
+  for (const PlyElement& e : elements) {
+    bool has_list = false;
+    unsigned long long fixed = 0;
+    for (const PlyProperty& p : e.props) {
+      has_list = has_list || p.list;
+      fixed += p.list ? 0 : p.size;
+    }
+    for (unsigned long long item = 0; item < e.count; ++item) {
+      if (binary) {
+        if (!has_list) {  // fixed size: the byte count was checked against the file size
+          if (fseek(f, (long)(fixed * (e.count - item)), SEEK_CUR) != 0) return AVM_OK;
+          break;
+        }
+        for (const PlyProperty& p : e.props) {
+          unsigned char b[8];
+          unsigned n = p.list ? type_size_known(p.count_type.c_str()) : p.size;
+          if (fread(b, 1, n, f) != n)
+            return avm_fail(ctx, AVM_ERR_FORMAT, "%s: binary PLY ends inside %s %llu of %llu: it is truncated", path,
+                            e.name.c_str(), item, e.count);
+          if (!p.list) continue;
+          double len = ply_binary_value(b, p.count_type, big_endian);
+          long long left = size - ftell(f);
+          if (!(len >= 0) || len > (double)max_list || len * p.size > (double)left)
+            return avm_fail(ctx, AVM_ERR_FORMAT,
+                            "%s: binary PLY %s %llu has a list of %g items, more than the %lld bytes left (or negative)",
+                            path, e.name.c_str(), item, len, left);
+          if (fseek(f, (long)(len * p.size), SEEK_CUR) != 0)
+            return avm_fail(ctx, AVM_ERR_FORMAT, "%s: binary PLY is truncated", path);
+        }
+        continue;
+      }
+      ++line_number;
+      ssize_t got = getline(&buffer, &capacity, f);
+      owner.release();
+      owner.reset(buffer);
+      if (got < 0)
+        return avm_fail(ctx, AVM_ERR_FORMAT, "%s: ASCII PLY ends after %llu of %llu %s items: it is truncated", path,
+                        item, e.count, e.name.c_str());
+      if (got > 4000)
+        return avm_fail(ctx, AVM_ERR_FORMAT, "%s: ASCII PLY body line %lld is longer than 4000 characters", path,
+                        line_number);
+      if (memchr(buffer, 0, (size_t)got))
+        return avm_fail(ctx, AVM_ERR_FORMAT, "%s: ASCII PLY body line %lld holds a NUL byte", path, line_number);
+      memcpy(line, buffer, (size_t)got + 1);
+      std::vector<const char*> words;
+      for (char* t = strtok(line, " \t\r\n\v\f"); t; t = strtok(nullptr, " \t\r\n\v\f")) words.push_back(t);
+      size_t need = 0;
+      for (const PlyProperty& p : e.props) {
+        if (!p.list) {
+          ++need;
+          continue;
+        }
+        if (need >= words.size()) break;
+        char* end = nullptr;
+        double len = strtod(words[need], &end);
+        if (end == words[need] || !(len >= 0) || len > (double)max_list)
+          return avm_fail(ctx, AVM_ERR_FORMAT, "%s: ASCII PLY body line %lld: list length '%.20s' is not a count", path,
+                          line_number, words[need]);
+        need += 1 + (size_t)len;
+      }
+      if (words.size() < need)
+        return avm_fail(ctx, AVM_ERR_FORMAT, "%s: ASCII PLY body line %lld (%s %llu) has %zu numbers but needs %zu",
+                        path, line_number, e.name.c_str(), item, words.size(), need);
+    }
+  }
+  return AVM_OK;
+}
+
 AvmStatus check_ply_header(AvmContext* ctx, const char* path) {
   FILE* f = fopen(path, "rb");
   if (!f) return avm_fail(ctx, AVM_ERR_IO, "%s: cannot open: %s", path, strerror(errno));
+  std::unique_ptr<FILE, int (*)(FILE*)> closer(f, fclose);
   std::string header;
   int c;
   bool ended = false;
@@ -175,9 +299,9 @@ AvmStatus check_ply_header(AvmContext* ctx, const char* path) {
       break;
     }
   }
+  const long body_start = ftell(f);
   fseek(f, 0, SEEK_END);
   long long size = ftell(f);
-  fclose(f);
   if (header.compare(0, 3, "ply") != 0) return avm_fail(ctx, AVM_ERR_FORMAT, "%s: not a PLY file (it does not start with \"ply\")", path);
   if (!ended) return avm_fail(ctx, AVM_ERR_FORMAT, "%s: the PLY header has no end_header line", path);
   for (size_t i = 0; i < header.size(); ++i) {
@@ -187,6 +311,7 @@ AvmStatus check_ply_header(AvmContext* ctx, const char* path) {
   }
   AvmLimits lim = avm_context_limits(ctx);
   bool binary = header.find("format binary") != std::string::npos;
+  bool big_endian = header.find("format binary_big_endian") != std::string::npos;
   unsigned long long need = 0, count = 0, per_item = 0;
   auto type_size = [](const std::string& t) -> unsigned {
     if (t == "char" || t == "uchar" || t == "int8" || t == "uint8") return 1;
@@ -194,12 +319,15 @@ AvmStatus check_ply_header(AvmContext* ctx, const char* path) {
     if (t == "double" || t == "float64") return 8;
     return 4;
   };
+  std::vector<PlyElement> elements;
   size_t pos = 0;
   bool seen_element = false, seen_vertex = false;
   while (pos < header.size()) {
     size_t eol = header.find('\n', pos);
     std::string line = header.substr(pos, eol - pos);
     pos = eol == std::string::npos ? header.size() : eol + 1;
+    if (line.size() > 1000)  // vtkPLY's line buffer is 4096 bytes and its word fix-up writes past a full one
+      return avm_fail(ctx, AVM_ERR_FORMAT, "%s: PLY header line of %zu characters (at most 1000)", path, line.size());
     char word[32] = "", a[32] = "", b[32] = "";
     if (sscanf(line.c_str(), "%31s %31s %31s", word, a, b) < 1) continue;
     // vtkPLYReader crashes on a header it cannot follow (e.g. properties of no element,
@@ -218,6 +346,15 @@ AvmStatus check_ply_header(AvmContext* ctx, const char* path) {
       if ((list && (words < 5 || !c4[0] || !c5[0] || type_size_known(b) == 0 || type_size_known(c4) == 0)) ||
           (!list && (!b[0] || type_size_known(a) == 0)))
         return avm_fail(ctx, AVM_ERR_FORMAT, "%s: PLY property line '%.60s' is malformed", path, line.c_str());
+      PlyProperty p;
+      p.list = list;
+      if (list) {
+        p.count_type = b;
+        p.size = type_size_known(c4);
+      } else {
+        p.size = type_size_known(a);
+      }
+      elements.back().props.push_back(p);
     }
     if (strcmp(word, "element") == 0) {
       seen_element = true;
@@ -235,6 +372,10 @@ AvmStatus check_ply_header(AvmContext* ctx, const char* path) {
                         a, n, (unsigned long long)limit, strcmp(a, "vertex") == 0 ? "max_mesh_points" : "max_mesh_cells");
       count = n;
       per_item = 0;
+      PlyElement e;
+      e.name = a;
+      e.count = n;
+      elements.push_back(e);
     } else if (strcmp(word, "property") == 0) {
       per_item += type_size(a);  // "property list uchar int name": the uchar length field
     }
@@ -245,7 +386,8 @@ AvmStatus check_ply_header(AvmContext* ctx, const char* path) {
   if (binary && have < need)
     return avm_fail(ctx, AVM_ERR_FORMAT, "%s: binary PLY needs at least %llu bytes after its header but has %llu: it is truncated",
                     path, need, have);
-  return AVM_OK;
+  if (fseek(f, body_start, SEEK_SET) != 0) return avm_fail(ctx, AVM_ERR_IO, "%s: cannot seek", path);
+  return check_ply_body(ctx, path, f, elements, binary, big_endian, size);
 }
 
 // vtkOBJReader reads a coordinate it cannot parse ("nan", "1.0.0") as 0 without a word.

@@ -1,12 +1,19 @@
 #!/usr/bin/env bash
-# Runs each libFuzzer harness for the given number of seconds (default 60), one at a time,
-# seeded with the bad-input corpus (and the shipped template), in build-fuzz/ (configured
-# here with clang and AVM_FUZZ=ON when absent). Crashes land in build-fuzz/fuzz-out/<name>/.
-#   bash Testing/Fuzz/run_fuzzers.sh [seconds] [build dir]
+# Runs each libFuzzer harness for the given number of seconds (default 60), one at a time
+# (one process each, no -jobs/-fork: the machine's cores are shared), seeded with the bad-input corpus (and the shipped template / model metadata /
+# a synthetic case), in build-fuzz/ (configured here with clang and AVM_FUZZ=ON when absent).
+#   bash Testing/Fuzz/run_fuzzers.sh [seconds] [build dir] [harness names...]
+# e.g. run_fuzzers.sh 600 "" surface volume. Per harness, in <build>/fuzz-out/<name>/:
+# corpus/ (kept between runs: libFuzzer adds every input with new coverage), crash-* /
+# oom-* / timeout-* artifacts, and log-<date>.txt (the last line: execs, time, cov, ft).
 set -euo pipefail
 seconds=${1:-60}
 here=$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)
-build=${2:-$here/build-fuzz}
+build=${2:-}
+[ -n "$build" ] || build=$here/build-fuzz
+shift $(( $# > 2 ? 2 : $# ))
+names=("$@")
+[ ${#names[@]} -gt 0 ] || names=(markups surface quadmesh volume case model_meta template_meta)
 if [ ! -f "$build/build.ninja" ]; then
   cmake -S "$here" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DAVM_FUZZ=ON \
     -DCMAKE_C_COMPILER=clang -DCMAKE_CXX_COMPILER=clang++
@@ -14,25 +21,45 @@ fi
 cmake --build "$build" -j2
 bad=$here/Testing/Data/bad
 out=$build/fuzz-out
-# seeds DIR PREFIX_BYTE FILES...: the file harnesses take the format from the first byte.
-seeds() {
+seeds=$out/seeds
+# put DIR PREFIX_BYTE FILES...: the file harnesses take the format from the first byte.
+put() {
   local dir=$1 byte=$2; shift 2
   mkdir -p "$dir"
   for f in "$@"; do [ -f "$f" ] && { printf "\\x$(printf %02x "$byte")"; cat "$f"; } > "$dir/$(basename "$f")"; done
+  return 0
 }
-rm -rf "$out"; mkdir -p "$out"
-mkdir -p "$out/seeds/markups"; cp "$bad"/markups/*.json "$bad"/fit_markups/*.json "$out/seeds/markups/"
-i=0; for e in stl obj ply vtk vtp; do seeds "$out/seeds/surface" $i "$bad"/surface/*."$e"; i=$((i+1)); done
-seeds "$out/seeds/quadmesh" 0 "$bad"/mesh/*.vtp "$here/Resources/Templates/avm_template_default.vtp"
-seeds "$out/seeds/quadmesh" 1 "$bad"/mesh/*.vtk
-seeds "$out/seeds/quadmesh" 2 "$bad"/mesh/*.vtu
-seeds "$out/seeds/volume" 0 "$bad"/volume/*.nii
-seeds "$out/seeds/volume" 1 "$bad"/volume/*.nrrd
-seeds "$out/seeds/volume" 2 "$bad"/volume/*.mha
-for name in markups surface quadmesh volume; do
-  mkdir -p "$out/$name"
-  echo "== fuzz_$name for ${seconds}s"
-  ASAN_OPTIONS=allocator_may_return_null=1 "$build/bin/fuzz_$name" -max_total_time="$seconds" \
-    -rss_limit_mb=2048 -timeout=30 -artifact_prefix="$out/$name/" "$out/seeds/$name" 2>&1 | tail -n 3 || true
+rm -rf "$seeds"; mkdir -p "$seeds/markups"
+cp "$bad"/markups/*.json "$bad"/fit_markups/*.json "$seeds/markups/"
+i=0; for e in stl obj ply vtk vtp; do put "$seeds/surface" $i "$bad"/surface/*."$e"; i=$((i+1)); done
+put "$seeds/quadmesh" 0 "$bad"/mesh/*.vtp "$here/Resources/Templates/avm_template_default.vtp"
+put "$seeds/quadmesh" 1 "$bad"/mesh/*.vtk
+put "$seeds/quadmesh" 2 "$bad"/mesh/*.vtu
+put "$seeds/volume" 0 "$bad"/volume/*.nii
+put "$seeds/volume" 1 "$bad"/volume/*.nrrd
+put "$seeds/volume" 2 "$bad"/volume/*.mha
+mkdir -p "$seeds/model_meta" "$seeds/template_meta" "$seeds/case"
+cp "$here"/Resources/Models/*.json "$seeds/model_meta/" 2>/dev/null || true
+[ -d "$bad/model" ] && cp "$bad"/model/*.json "$seeds/model_meta/" 2>/dev/null || true
+cp "$here"/Resources/Templates/*.json "$seeds/template_meta/" 2>/dev/null || true
+[ -d "$bad/template_meta" ] && cp "$bad"/template_meta/* "$seeds/template_meta/" 2>/dev/null || true
+# The case harness: seeds are made by the harness itself from a tiny synthetic case
+# (fuzz_case -avm_make_seed=DIR writes one), plus the markups corpus as a case's curve.
+if [ -x "$build/bin/fuzz_case" ]; then "$build/bin/fuzz_case" -avm_make_seed="$seeds/case" >/dev/null 2>&1 || true; fi
+stamp=$(date -u +%Y%m%dT%H%M%SZ)
+for name in "${names[@]}"; do
+  bin=$build/bin/fuzz_$name
+  [ -x "$bin" ] || { echo "== fuzz_$name: not built, skipped"; continue; }
+  mkdir -p "$out/$name/corpus"
+  log=$out/$name/log-$stamp.txt
+  echo "== fuzz_$name for ${seconds}s (log: $log)"
+  # -malloc_limit_mb: a single allocation above it is a finding (the library must refuse
+  # such sizes from its AvmLimits before allocating).
+  ASAN_OPTIONS=allocator_may_return_null=1 "$bin" -max_total_time="$seconds" \
+    -rss_limit_mb=2048 -malloc_limit_mb=1024 -timeout=30 -print_final_stats=1 \
+    -artifact_prefix="$out/$name/" "$out/$name/corpus" "$seeds/$name" > "$log" 2>&1 || true
+  grep -E '^#[0-9]+' "$log" | tail -n 1 || true
+  grep -E 'stat::number_of_executed_units|stat::new_units_added|Done [0-9]+ runs' "$log" || true
+  grep -E '^==[0-9]+==ERROR|SUMMARY|Test unit written|ALARM|out-of-memory|malloc\(' "$log" | head -n 5 || true
 done
-echo "== crashes (if any):"; find "$out" -name 'crash-*' -o -name 'oom-*' -o -name 'timeout-*' | sed 's/^/  /'
+echo "== findings (if any):"; find "$out" -maxdepth 2 \( -name 'crash-*' -o -name 'oom-*' -o -name 'timeout-*' -o -name 'leak-*' \) | sed 's/^/  /'
