@@ -34,3 +34,10 @@ add_test(NAME check_loss_eq1 COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR
 # parameter accepted in a Slicer-style run (wrappers in bin/slicer-modules), declared outputs written.
 add_test(NAME check_slicer_modules
   COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/Python/check_slicer_modules.py $<TARGET_FILE:avm> ${AVM_SOURCE_DIR})
+# avm batch, local executor: failures isolated and listed, report = evaluate JSON, resume, stale-input rerun.
+add_test(NAME check_batch_local COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/Python/check_batch_local.py $<TARGET_FILE:avm>)
+# avm batch --executor slurm on a single-node Slurm (slurm-wlm + munge) started by the test; skipped
+# (exit 77) only when the cluster cannot start (not installed, not root, daemons fail).
+add_test(NAME check_batch_slurm
+  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/Python/check_batch_slurm.py $<TARGET_FILE:avm> ${AVM_RESOURCES_DIR})
+set_tests_properties(check_batch_slurm PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 180 RUN_SERIAL TRUE)

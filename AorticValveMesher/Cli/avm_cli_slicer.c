@@ -6,6 +6,10 @@
 
 #include "avm_cli.h"
 
+/* The rewritten argument vector: a global, so it stays reachable (and leak checkers quiet) until
+ * the process ends, like argv itself. */
+static char** g_rewritten;
+
 /* Does "--name" (without "=value") name a known option that takes a value? */
 static int takes_value(const char* arg, const char* const* known) {
   if (strncmp(arg, "--", 2) != 0 || strchr(arg, '=')) return 0;
@@ -71,8 +75,14 @@ int avm_cli_slicer_args(const char* command, const char* xml, const char* const*
     out[n++] = arg;
   }
   out[n] = NULL;
+  if (next_pos == 0 && n == *argc) { /* nothing positional: keep the original */
+    free(out);
+    return 1;
+  }
+  free(g_rewritten);
+  g_rewritten = out;
   *argc = n;
-  *argv = out; /* intentionally kept until exit (argv's lifetime) */
+  *argv = out;
   return 1;
 }
 

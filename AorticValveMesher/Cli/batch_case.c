@@ -355,7 +355,7 @@ int batch_case_run(const BatchOptions* o, const BatchCase* c) {
     return -1;
   }
   batch_case_file(o, c, "log.txt", log, sizeof log);
-  int fd = open(log, O_WRONLY | O_CREAT | O_APPEND, 0644);
+  int fd = open(log, O_RDWR | O_CREAT | O_APPEND, 0644); /* read back for the error line */
   if (fd < 0 || dup2(fd, STDOUT_FILENO) < 0 || dup2(fd, STDERR_FILENO) < 0) {
     fprintf(stderr, "avm batch-case: error: %s: cannot write the case log\n", log);
     return -1;
@@ -403,6 +403,10 @@ int batch_case_run(const BatchOptions* o, const BatchCase* c) {
   cJSON_AddNumberToObject(j, "seconds", avm_cli_now() - t0);
   cJSON_AddNumberToObject(j, "finished_unix", (double)time(NULL));
   cJSON_AddStringToObject(j, "log", log);
+  const char* array_job = getenv("SLURM_ARRAY_JOB_ID"); /* where it ran, under Slurm */
+  const char* array_task = getenv("SLURM_ARRAY_TASK_ID");
+  if (array_job) cJSON_AddStringToObject(j, "slurm_array_job_id", array_job);
+  if (array_task) cJSON_AddStringToObject(j, "slurm_array_task_id", array_task);
   char* text = cJSON_Print(j);
   batch_case_file(o, c, "case.json", json, sizeof json);
   if (!text || write_atomic(json, text) != 0) {
