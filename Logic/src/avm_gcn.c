@@ -3,9 +3,11 @@
  * [node][channel] float32; a graph convolution's input rows have room for the neighbour mean
  * next to the features ([x_i | mean_j x_j], 2 Cin wide), so it is one product with the stacked
  * weights [W0; W1] (2 Cin x Cout). */
+#define _DEFAULT_SOURCE /* posix_memalign, madvise */
 #include "avm_gcn.h"
 
 #include <cjson/cJSON.h>
+#include <sys/mman.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -39,8 +41,10 @@ struct AvmGcn {
   int32_t *nbr_start, *nbr; /* CSR adjacency: neighbours of i are nbr[nbr_start[i] .. nbr_start[i + 1]) */
   float* inv_deg;
   GcnBlock blocks[AVM_GCN_MAX_BLOCKS];
+  /* All scratch in one arena (few page faults: transparent huge pages where the kernel has them). */
+  float* arena;
   float* maps[AVM_GCN_MAX_FEATURES]; /* channel-last copies [S][S][S][C] */
-  float *x, *h, *r, *o;               /* scratch: N x 2 cin_max, N x 2 hidden_max (twice), N x 3 */
+  float *x, *h, *r, *o; /* N x 2 cin_max, N x 2 hidden_max, r = x (x is dead once h is made), N x 3 */
 };
 
 /* ------------------------------------------------------------------------------ spec (sidecar) */
@@ -148,9 +152,8 @@ void avm_gcn_destroy(AvmGcn* g) {
     free(k->in.w), free(k->in.b), free(k->out.w), free(k->out.b);
     for (int r = 0; r < 2 * 16; ++r) free(k->res[r].w), free(k->res[r].b);
   }
-  for (int f = 0; f < AVM_GCN_MAX_FEATURES; ++f) free(g->maps[f]);
   free(g->nbr_start), free(g->nbr), free(g->inv_deg);
-  free(g->x), free(g->h), free(g->r), free(g->o);
+  free(g->arena);
   free(g);
 }
 
@@ -261,6 +264,32 @@ static AvmStatus load_weights(AvmContext* ctx, AvmGcn* g, const char* path) {
   return s;
 }
 
+static size_t up16(size_t n) { return (n + 15) / 16 * 16; } /* floats, to 64 bytes */
+
+static AvmStatus alloc_arena(AvmContext* ctx, AvmGcn* g, int cin_max, int hid_max) {
+  size_t xr = g->n * 2 * (size_t)(cin_max > hid_max ? cin_max : hid_max), off[AVM_GCN_MAX_FEATURES], total = 0;
+  for (int f = 0; f < g->spec.n_features; ++f) {
+    size_t sz = (size_t)g->spec.features[f].size;
+    off[f] = total;
+    total += up16(sz * sz * sz * (size_t)g->spec.features[f].channels);
+  }
+  size_t ox = total, oh = ox + up16(xr), oo = oh + up16(g->n * 2 * (size_t)hid_max);
+  total = oo + up16(g->n * 3);
+  const size_t huge = (size_t)2 << 20;
+  size_t bytes = (total * sizeof(float) + huge - 1) / huge * huge;
+  void* p = NULL;
+  if (posix_memalign(&p, huge, bytes) != 0) return avm_fail(ctx, AVM_ERR_NO_MEMORY, "infer: out of memory");
+#ifdef MADV_HUGEPAGE
+  (void)madvise(p, bytes, MADV_HUGEPAGE); /* a hint; without it the arena is ordinary pages */
+#endif
+  g->arena = p;
+  for (int f = 0; f < g->spec.n_features; ++f) g->maps[f] = g->arena + off[f];
+  g->x = g->r = g->arena + ox;
+  g->h = g->arena + oh;
+  g->o = g->arena + oo;
+  return AVM_OK;
+}
+
 AvmStatus avm_gcn_create(AvmContext* ctx, const AvmGcnSpec* spec, const char* weights_path, const AvmQuadMesh* templ,
                          AvmGcn** out) {
   *out = NULL;
@@ -275,18 +304,7 @@ AvmStatus avm_gcn_create(AvmContext* ctx, const AvmGcnSpec* spec, const char* we
     cin_max = g->blocks[b].cin > cin_max ? g->blocks[b].cin : cin_max;
     hid_max = spec->blocks[b].hidden > hid_max ? spec->blocks[b].hidden : hid_max;
   }
-  for (int f = 0; s == AVM_OK && f < spec->n_features; ++f) {
-    size_t sz = (size_t)spec->features[f].size;
-    if (!(g->maps[f] = malloc(sz * sz * sz * (size_t)spec->features[f].channels * sizeof(float))))
-      s = avm_fail(ctx, AVM_ERR_NO_MEMORY, "infer: out of memory");
-  }
-  if (s == AVM_OK) {
-    g->x = malloc(g->n * 2 * (size_t)cin_max * sizeof(float));
-    g->h = malloc(g->n * 2 * (size_t)hid_max * sizeof(float));
-    g->r = malloc(g->n * 2 * (size_t)hid_max * sizeof(float));
-    g->o = malloc(g->n * 3 * sizeof(float));
-    if (!g->x || !g->h || !g->r || !g->o) s = avm_fail(ctx, AVM_ERR_NO_MEMORY, "infer: out of memory");
-  }
+  if (s == AVM_OK) s = alloc_arena(ctx, g, cin_max, hid_max);
   if (s != AVM_OK) {
     avm_gcn_destroy(g);
     return s;
