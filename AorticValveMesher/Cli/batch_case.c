@@ -52,6 +52,14 @@ void batch_case_file(const BatchOptions* o, const BatchCase* c, const char* name
   snprintf(buf, n, "%.2000s/cases/%.200s/%.200s", o->out, c->id, name);
 }
 
+/* Copy a string, cut to n - 1 bytes (paths here are far shorter than BATCH_PATH). */
+static void copy(char* dst, size_t n, const char* src) {
+  size_t len = strlen(src);
+  if (len >= n) len = n - 1;
+  memcpy(dst, src, len);
+  dst[len] = '\0';
+}
+
 static void arg(Step* s, const char* text) {
   size_t len = strlen(text) + 1;
   if (s->argc >= MAX_ARGS - 1 || s->used + len > sizeof s->storage) return;
@@ -63,7 +71,7 @@ static void arg(Step* s, const char* text) {
 }
 
 static void input(Step* s, const char* path) {
-  if (path && *path && s->ninputs < MAX_FILES) snprintf(s->inputs[s->ninputs++], BATCH_PATH, "%s", path);
+  if (path && *path && s->ninputs < MAX_FILES) copy(s->inputs[s->ninputs++], BATCH_PATH, path);
 }
 
 /* Every regular, non-hidden file of a folder (the case's surfaces, curves, landmarks, CT). */
@@ -87,7 +95,7 @@ static void input_dir(Step* s, const char* dir) {
 static Step* add_step(Plan* p, const BatchOptions* o, const char* name, const char* command) {
   Step* s = &p->steps[p->count++];
   memset(s, 0, sizeof *s);
-  snprintf(s->name, sizeof s->name, "%s", name);
+  copy(s->name, sizeof s->name, name);
   arg(s, o->self);
   arg(s, command);
   return s;
@@ -116,7 +124,7 @@ static int make_plan(const BatchOptions* o, const BatchCase* c, Plan* p) {
     if (o->template_path) arg(s, "--template"), arg(s, o->template_path), input(s, o->template_path);
     input_dir(s, c->dir);
     sources[nsrc] = "fit";
-    snprintf(source_paths[nsrc++], BATCH_PATH, "%s", s->outputs[0]);
+    copy(source_paths[nsrc++], BATCH_PATH, s->outputs[0]);
   }
   if (o->steps & BATCH_INFER) {
     if (!c->ct[0]) return snprintf(p->error, sizeof p->error, "infer needs the case's ct (or case_dir)"), -1;
@@ -128,7 +136,7 @@ static int make_plan(const BatchOptions* o, const BatchCase* c, Plan* p) {
     if (o->model) arg(s, "--model"), arg(s, o->model), input(s, o->model);
     if (o->template_path) arg(s, "--template"), arg(s, o->template_path), input(s, o->template_path);
     sources[nsrc] = "infer";
-    snprintf(source_paths[nsrc++], BATCH_PATH, "%s", s->outputs[0]);
+    copy(source_paths[nsrc++], BATCH_PATH, s->outputs[0]);
   }
   if (!(o->steps & (BATCH_EVALUATE | BATCH_EXPORT | BATCH_MEASURE))) return 0;
   if (nsrc == 0) { /* no fit/infer this run: an earlier run's meshes, or the manifest's mesh */
@@ -140,7 +148,7 @@ static int make_plan(const BatchOptions* o, const BatchCase* c, Plan* p) {
     }
     if (nsrc == 0 && c->mesh[0]) {
       sources[nsrc] = "mesh";
-      snprintf(source_paths[nsrc++], BATCH_PATH, "%s", c->mesh);
+      copy(source_paths[nsrc++], BATCH_PATH, c->mesh);
     }
     if (nsrc == 0)
       return snprintf(p->error, sizeof p->error,
@@ -314,7 +322,7 @@ static void error_from_log(off_t from, char* err, size_t n) {
     last = line;
     if (strstr(line, "error:")) last_error = line;
   }
-  snprintf(err, n, "%s", last_error ? last_error : last ? last : "");
+  copy(err, n, last_error ? last_error : last ? last : "");
   free(buf);
 }
 
@@ -343,7 +351,7 @@ static int run_step(const Step* s, char* err, size_t n) {
   else {
     char both[2048];
     snprintf(both, sizeof both, "%s (%s)", err, detail);
-    snprintf(err, n, "%s", both);
+    copy(err, n, both);
   }
   return -1;
 }
@@ -373,7 +381,7 @@ int batch_case_run(const BatchOptions* o, const BatchCase* c) {
   char err[2048] = "";
   double t0 = avm_cli_now();
   int failed = !p || make_plan(o, c, p) != 0;
-  if (failed) snprintf(err, sizeof err, "%s", p ? p->error : "out of memory");
+  if (failed) copy(err, sizeof err, p ? p->error : "out of memory");
   for (int i = 0; !failed && i < p->count; ++i) {
     const Step* s = &p->steps[i];
     cJSON* js = cJSON_CreateObject();
@@ -431,7 +439,7 @@ int batch_case_status(const BatchOptions* o, const BatchCase* c, char* error, si
   const cJSON* fi = cJSON_GetObjectItemCaseSensitive(j, "finished_unix");
   int rc = -1;
   if (cJSON_IsString(st)) rc = strcmp(st->valuestring, "ok") == 0;
-  if (error) snprintf(error, n, "%s", cJSON_IsString(er) ? er->valuestring : "");
+  if (error) copy(error, n, cJSON_IsString(er) ? er->valuestring : "");
   if (finished) *finished = cJSON_IsNumber(fi) ? fi->valuedouble : 0;
   cJSON_Delete(j);
   return rc;
