@@ -1,4 +1,4 @@
-/* avm infer: CT -> localisation -> crop -> UNet-Disp -> quad mesh in LPS (avm_infer.h). */
+/* avm infer: CT -> localisation -> crop -> UNet-Disp or UNet-GCN -> quad mesh in LPS (avm_infer.h). */
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -19,12 +19,15 @@ static void print_help(void) {
   printf("usage: avm infer --ct CT --out mesh.vtp [--model M.onnx] [options]\n"
          "       avm infer CT mesh.vtp [options]      (the 3D Slicer module's order; --xml: its description)\n\n"
          "Predicts the valve's quad mesh from a CT with the shipped networks (OpenCV dnn):\n"
-         "the localiser finds the valve centre, a crop around it goes through UNet-Disp, whose\n"
-         "displacement field moves the template nodes. The mesh is in patient LPS mm with the\n"
-         "template's arrays (components, node sets, landmarks), like a fitted mesh.\n\n"
+         "the localiser finds the valve centre, a crop around it goes through the model's network,\n"
+         "which moves the template nodes: UNet-Disp (a displacement field) or UNet-GCN (a CNN whose\n"
+         "features drive graph-convolution blocks over the template's edges); the model's sidecar\n"
+         "names the architecture. The mesh is in patient LPS mm with the template's arrays\n"
+         "(components, node sets, landmarks), like a fitted mesh.\n\n"
          "  --ct FILE         CT volume (.nii/.nii.gz/.nrrd/.mha)                      required\n"
          "  --out FILE        predicted mesh (.vtp/.vtk/.vtu)                          required\n"
-         "  --model FILE      network .onnx with its .json sidecar (default\n"
+         "  --model FILE      network .onnx with its .json sidecar (UNet-GCN: and its\n"
+         "                    .safetensors graph weights) (default\n"
          "                    Resources/Models/avm_unetdisp.onnx)\n"
          "  --template FILE   quad template (default Resources/Templates/avm_template_default.vtp)\n"
          "  --centre X,Y,Z    crop centre in LPS mm instead of the localiser's\n"
@@ -119,9 +122,10 @@ int avm_cmd_infer(int argc, char** argv) {
   if (st != AVM_OK) {
     code = avm_cli_report("infer", ctx);
   } else if (avm_cli_flag(argc, argv, "timings")) {
-    printf("{\"template_read_s\": %.4f, \"model_load_s\": %.4f, \"ct_read_s\": %.4f, \"localise_s\": %.4f, "
-           "\"crop_s\": %.4f, \"unet_s\": %.4f, \"infer_s\": %.4f, \"write_s\": %.4f, \"total_s\": %.4f}\n",
-           t_templ - t0, t_model - t_templ, t_ct - t_model, times.localise, times.crop, times.unet, t_run - t_ct,
+    printf("{\"architecture\": \"%s\", \"template_read_s\": %.4f, \"model_load_s\": %.4f, \"ct_read_s\": %.4f, "
+           "\"localise_s\": %.4f, \"crop_s\": %.4f, \"unet_s\": %.4f, \"infer_s\": %.4f, \"write_s\": %.4f, "
+           "\"total_s\": %.4f}\n",
+           avm_infer_architecture(model), t_templ - t0, t_model - t_templ, t_ct - t_model, times.localise, times.crop, times.unet, t_run - t_ct,
            t_write - t_run, t_write - t0);
   } else {
     fprintf(avm_cli_slicer_mode() ? stdout : stderr, "predicted %zu nodes in %.2f s -> %s\n", avm_quadmesh_point_count(mesh), t_write - t0, out);

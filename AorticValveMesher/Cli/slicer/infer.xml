@@ -2,7 +2,7 @@
 <executable>
   <category>Aortic Valve</category>
   <title>AVM Predict Mesh from CT</title>
-  <description><![CDATA[Predicts the valve's quad mesh (aortic root wall and three leaflets in the structured template layout) directly from a CT volume with the shipped networks: a localiser finds the valve centre, a crop around it goes through UNet-Disp, whose displacement field moves the template's nodes. The mesh is in LPS millimetres with the template's arrays, like a fitted mesh.]]></description>
+  <description><![CDATA[Predicts the valve's quad mesh (aortic root wall and three leaflets in the structured template layout) directly from a CT volume with the shipped networks: a localiser finds the valve centre, a crop around it goes through the model's network (UNet-Disp's displacement field, or UNet-GCN's graph-convolution blocks on CNN features, as the model's sidecar says), which moves the template's nodes. The mesh is in LPS millimetres with the template's arrays, like a fitted mesh.]]></description>
   <version>@AVM_VERSION@</version>
   <documentation-url></documentation-url>
   <license>BSD 3-Clause</license>
@@ -34,7 +34,7 @@
       <longflag>model</longflag>
       <label>Network model</label>
       <channel>input</channel>
-      <description><![CDATA[UNet-Disp network (.onnx with its .json sidecar); empty: the shipped Resources/Models/avm_unetdisp.onnx.]]></description>
+      <description><![CDATA[Network model (.onnx with its .json sidecar naming the architecture, UNet-Disp or UNet-GCN); empty: the shipped Resources/Models/avm_unetdisp.onnx.]]></description>
     </file>
     <geometry type="model" fileExtensions=".vtp,.vtk">
       <name>templateMesh</name>
