@@ -7,6 +7,7 @@
   - an empty output directory afterwards (no output, no temporary file).
 usage: check_bad_corpus.py AVM DATA_DIR RESOURCES_DIR
 """
+import json
 import os
 import re
 import shutil
@@ -38,6 +39,10 @@ EXPECT = {
     "volume/mha_dims_bigger_than_data.mha": "truncated",
     "mesh/template_no_node_sets.vtk": "node set",
     "mesh/template_no_landmarks.vtk": "landmark",
+    "model/weights_dtype_f64.safetensors": "f32",
+    "model/weights_offsets_past_end.safetensors": "outside",
+    "model/weights_header_length_huge.safetensors": "header length",
+    "model/weights_tensors_overlap.safetensors": "overlaps",
 }
 
 failures = []
@@ -208,6 +213,30 @@ p = subprocess.run([AVM, "info", good_nii], stdout=subprocess.PIPE, stderr=subpr
                    env=dict(os.environ, AVM_MAX_IMAGE_VOXELS="512"))
 if p.returncode != 0:
     failures.append("AVM_MAX_IMAGE_VOXELS=512 should accept an 8^3 image: %s" % p.stderr.decode())
+# UNet-GCN weights (model/): a model folder around each file, the sidecar for the shipped template
+# (the weights are read before the network, so the .onnx is an empty placeholder).
+info = subprocess.run([AVM, "info", TEMPLATE], stdout=subprocess.PIPE, stderr=subprocess.PIPE).stdout.decode()
+n_nodes, n_quads = [int(v) for v in re.search(r"(\d+) nodes, (\d+) quads", info).groups()]
+for f in files("model"):
+    d = os.path.join(tmp, "models", os.path.basename(f))
+    os.makedirs(d)
+    weights = os.path.join(d, os.path.basename(f))
+    shutil.copyfile(f, weights)
+    open(os.path.join(d, "m.onnx"), "wb").close()
+    with open(os.path.join(d, "m_nodes.bin"), "wb") as fo:
+        fo.write(b"\0" * (12 * n_nodes))
+    sidecar = {"format": "avm-unetgcn", "format_version": 1, "architecture": "unet-gcn", "network": "m.onnx",
+               "feature_outputs": [{"name": "e3", "channels": 64, "size": 4}, {"name": "d2", "channels": 32, "size": 8}],
+               "gcn_weights": os.path.basename(f),
+               "gcn": {"blocks": [{"features": ["e3", "d2"], "hidden": 64, "residual_units": 1}],
+                       "activation": "leaky_relu", "negative_slope": 0.01, "disp_scale": 0.1},
+               "adjacency": "template_quad_edges", "crop_size": 32, "spacing_mm": 1.875,
+               "intensity": {"hu_min": -500.0, "hu_max": 1200.0, "hu_outside": -1000.0},
+               "node_count": n_nodes, "quad_count": n_quads, "nodes_file": "m_nodes.bin"}
+    with open(os.path.join(d, "m.json"), "w") as fo:
+        json.dump(sidecar, fo)
+    run(rel(f), ["infer", "--ct", good_nii, "--model", os.path.join(d, "m.onnx"), "--template", TEMPLATE,
+                 "--out", "OUT/pred.vtk"], [weights], EXPECT.get(rel(f)))
 run("bad AVM_MAX_MESH_POINTS value", ["info", wall], ["AVM_MAX_MESH_POINTS"], None, {"AVM_MAX_MESH_POINTS": "lots"})
 
 # synth's option parsing: usage errors, nothing created.

@@ -8,6 +8,7 @@ Files cut from real outputs (a truncated template, a corrupted zlib block) are m
 Resources/Templates/avm_template_default.vtp.
 """
 import gzip
+import json
 import os
 import struct
 import sys
@@ -388,12 +389,32 @@ def markups():
             point('"p%d"' % i, "[%g, 0, 0]" % (0.03 * i)) for i in range(4))))
 
 
+# ------------------------------------------------------------------ UNet-GCN weights (safetensors)
+def safetensors(header, data, length=None):
+    h = json.dumps(header).encode()
+    return struct.pack("<Q", len(h) if length is None else length) + h + data
+
+
+def models():
+    f32 = lambda n: struct.pack("<%df" % n, *[0.5] * n)  # noqa: E731
+    put("model", "weights_dtype_f64.safetensors",
+        safetensors({"block0.in.b": {"dtype": "F64", "shape": [2], "data_offsets": [0, 16]}}, struct.pack("<2d", 1, 2)))
+    put("model", "weights_offsets_past_end.safetensors",
+        safetensors({"block0.in.b": {"dtype": "F32", "shape": [64], "data_offsets": [0, 256]}}, f32(25)))
+    put("model", "weights_header_length_huge.safetensors",
+        safetensors({"block0.in.b": {"dtype": "F32", "shape": [2], "data_offsets": [0, 8]}}, f32(2), length=1 << 62))
+    put("model", "weights_tensors_overlap.safetensors",
+        safetensors({"block0.in.b": {"dtype": "F32", "shape": [4], "data_offsets": [0, 16]},
+                     "block0.out.b": {"dtype": "F32", "shape": [4], "data_offsets": [8, 24]}}, f32(6)))
+
+
 def main():
     surfaces()
     meshes()
     volumes()
     dicom()
     markups()
+    models()
     print("corpus written under", HERE)
 
 
