@@ -214,14 +214,13 @@ def quad_corner_normals(p, quads):
     return n / (n.norm(dim=-1, keepdim=True) + 1e-12)
 
 
-def nn_sq(a, b, chunk=2048):
-    """Squared distance and index of the nearest b for every a: a (N,3), b (M,3)."""
-    d, idx = [], []
-    for s in range(0, a.shape[0], chunk):
-        dd = torch.cdist(a[s:s + chunk], b) ** 2
-        m, j = dd.min(1)
-        d.append(m); idx.append(j)
-    return torch.cat(d), torch.cat(idx)
+def nn_sq(a, b):
+    """Squared distance and index of the nearest b for every a: a (N,3), b (M,3). The search is a
+    KD-tree (no gradient); the distance is recomputed from the gathered pair, so its gradient equals
+    that of min_g |a - g|^2 (the nearest point is locally constant)."""
+    from scipy.spatial import cKDTree
+    j = torch.from_numpy(cKDTree(b.detach().cpu().numpy()).query(a.detach().cpu().numpy())[1]).long()
+    return ((a - b[j]) ** 2).sum(-1), j
 
 
 class TriLoss:
