@@ -423,18 +423,143 @@ static int quad_valid(const double* x, const int32_t* quad, const double* ref_n)
 /* Scaled Jacobian below which the repair of stage 5 works on a quad. */
 static const double kRepairQuality = 0.1;
 
+/* Smallest corner angle of quad q at x, degrees: Verdict's quad minimum angle (unsigned
+ * angles between the two edges at each corner, in 3D). */
+/* Smallest and largest corner angle of quad q at x, degrees (unsigned angles between the
+ * two edges at each corner, in 3D). */
+static void quad_angle_range(const double* x, const int32_t* q, double* lo, double* hi) {
+  double cmax = -1.0, cmin = 1.0; /* corner cosines */
+  for (int k = 0; k < 4; ++k) {
+    const double *p = x + 3 * q[k], *a = x + 3 * q[(k + 1) % 4], *b = x + 3 * q[(k + 3) % 4];
+    double u[3] = {a[0] - p[0], a[1] - p[1], a[2] - p[2]}, v[3] = {b[0] - p[0], b[1] - p[1], b[2] - p[2]};
+    double lu = sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2]), lv = sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+    double c = lu > 0 && lv > 0 ? (u[0] * v[0] + u[1] * v[1] + u[2] * v[2]) / (lu * lv) : 1.0;
+    c = c > 1 ? 1 : c < -1 ? -1 : c;
+    if (c > cmax) cmax = c;
+    if (c < cmin) cmin = c;
+  }
+  *lo = acos(cmax) * 57.29577951308232;
+  *hi = acos(cmin) * 57.29577951308232;
+}
+
+static double quad_min_angle_deg(const double* x, const int32_t* q) {
+  double lo, hi;
+  quad_angle_range(x, q, &lo, &hi);
+  return lo;
+}
+
+/* What a local search of stage 5 raises: REPAIR_FOLDS the repair quality of a node's quads
+ * (quad_repair_quality), REPAIR_ANGLES their smallest corner angle (with kAngleSlack,
+ * capped at kAngleCap) while every one of them stays valid (quad_valid). */
+typedef enum { REPAIR_FOLDS = 0, REPAIR_ANGLES = 1 } RepairGoal;
+
+/* Corner angle (degrees) below which the angle repair of stage 5 works on a quad (Verdict's
+ * minimum angle >= 30 is the quality goal; one degree of margin), and the angle above which
+ * it stops counting as a gain. */
+static const double kAngleTarget = 31.0, kAngleCap = 45.0;
+
+/* The angle repair scores a valid quad by min(smallest angle, asin(repair quality) +
+ * kAngleSlack) in degrees, so that it cannot buy small-angle gains with nearly straight or
+ * warped corners (for a planar quad: a largest angle of 165 degrees counts as a smallest
+ * of 30; a scaled Jacobian below sin 15 degrees as below 30). */
+static const double kAngleSlack = 15.0;
+
+static double quad_score(RepairGoal goal, const double* x, const int32_t* quad, const double* ref_n) {
+  if (goal == REPAIR_FOLDS) return quad_repair_quality(x, quad, ref_n);
+  if (!quad_valid(x, quad, ref_n)) return -1000.0;
+  double lo, hi, sj = quad_repair_quality(x, quad, ref_n);
+  quad_angle_range(x, quad, &lo, &hi);
+  double a = asin(sj > 1 ? 1 : sj) * 57.29577951308232 + kAngleSlack;
+  if (lo < a) a = lo;
+  return a < kAngleCap ? a : kAngleCap;
+}
+
+/* The smallest quad_score of the quads of node i. */
+static double node_score(const AvmFitState* s, RepairGoal goal, int32_t i, const double* ref_normal,
+                         const int32_t* nq_off, const int32_t* nq) {
+  double best = INFINITY;
+  for (int32_t k = nq_off[i]; k < nq_off[i + 1]; ++k) {
+    double v = quad_score(goal, s->x, s->quads + 4 * nq[k], ref_normal + 3 * nq[k]);
+    if (v < best) best = v;
+  }
+  return best;
+}
+
+/* One local search of stage 5 on movable node i: candidate positions on its surface are
+ * the projections (line along the node's mesh normal mn_i, and closest point) of
+ * x + a (m - x), m the mean of the node's neighbours or the position whose offsets to the
+ * neighbours are the stage-4 ones on average, a in {0.25, 0.5, 0.75, 1}, and the line
+ * projections of 8 tangential directions x 3 radii (fractions of the mean edge); the node
+ * moves to the candidate with the highest node_score when that beats its current one
+ * (leave: when it is above -999, i.e. with REPAIR_ANGLES any candidate that keeps the
+ * node's quads valid, so that a node off its surface gets onto it). Every candidate lies on
+ * the target surface. Returns 1 when the node moved. */
+static int search_node(AvmFitState* s, RepairGoal goal, int32_t i, const double* mn, const double* ref_normal,
+                       const int32_t* nq_off, const int32_t* nq, int leave) {
+  static const double kAlpha[4] = {0.25, 0.5, 0.75, 1.0};
+  static const double kRadius[3] = {0.1, 0.25, 0.5};
+  double* xi = s->x + 3 * i;
+  const int c = s->node_component[i];
+  double keep[3], best[3], best_score = leave ? -999.0 : node_score(s, goal, i, ref_normal, nq_off, nq);
+  memcpy(keep, xi, sizeof keep);
+  memcpy(best, keep, sizeof best);
+  double m[2][3] = {{0, 0, 0}, {0, 0, 0}};
+  int32_t b = s->nbr_offset[i], e = s->nbr_offset[i + 1];
+  if (e == b) return 0;
+  for (int32_t j = b; j < e; ++j)
+    for (int d = 0; d < 3; ++d) {
+      const int32_t nj = s->nbr[j];
+      m[0][d] += s->x[3 * nj + d] / (double)(e - b);
+      m[1][d] += (s->x[3 * nj + d] + s->x_ref[3 * i + d] - s->x_ref[3 * nj + d]) / (double)(e - b);
+    }
+  for (int a = 0; a < 8; ++a)
+    for (int mode = 0; mode < 2; ++mode) {
+      double p[3], cand[3];
+      const double* target = m[a / 4];
+      for (int d = 0; d < 3; ++d) p[d] = keep[d] + kAlpha[a % 4] * (target[d] - keep[d]);
+      if (mode == 0)
+        project_point(s, c, p, mn + 3 * i, cand);
+      else
+        avm_bvh_closest(s->bvh[c], p, cand, NULL);
+      memcpy(xi, cand, sizeof cand);
+      double score = node_score(s, goal, i, ref_normal, nq_off, nq);
+      if (score > best_score + 1e-9) best_score = score, memcpy(best, cand, sizeof best);
+    }
+  double h = 0, t1[3], t2[3];
+  const double* nn = mn + 3 * i;
+  for (int32_t j = b; j < e; ++j) {
+    const double* xj = s->x + 3 * s->nbr[j];
+    h += sqrt((xj[0] - keep[0]) * (xj[0] - keep[0]) + (xj[1] - keep[1]) * (xj[1] - keep[1]) +
+              (xj[2] - keep[2]) * (xj[2] - keep[2])) / (double)(e - b);
+  }
+  int ax = fabs(nn[0]) < fabs(nn[1]) ? (fabs(nn[0]) < fabs(nn[2]) ? 0 : 2) : (fabs(nn[1]) < fabs(nn[2]) ? 1 : 2);
+  double ea[3] = {0, 0, 0};
+  ea[ax] = 1;
+  t1[0] = nn[1] * ea[2] - nn[2] * ea[1], t1[1] = nn[2] * ea[0] - nn[0] * ea[2], t1[2] = nn[0] * ea[1] - nn[1] * ea[0];
+  double l1 = sqrt(t1[0] * t1[0] + t1[1] * t1[1] + t1[2] * t1[2]);
+  for (int d = 0; d < 3; ++d) t1[d] = l1 > 0 ? t1[d] / l1 : 0;
+  t2[0] = nn[1] * t1[2] - nn[2] * t1[1], t2[1] = nn[2] * t1[0] - nn[0] * t1[2], t2[2] = nn[0] * t1[1] - nn[1] * t1[0];
+  for (int rr = 0; rr < 3 && h > 0 && l1 > 0; ++rr)
+    for (int dir = 0; dir < 8; ++dir) {
+      double ang = dir * 0.7853981633974483, p[3], cand[3];
+      for (int d = 0; d < 3; ++d) p[d] = keep[d] + kRadius[rr] * h * (cos(ang) * t1[d] + sin(ang) * t2[d]);
+      project_point(s, c, p, nn, cand);
+      memcpy(xi, cand, sizeof cand);
+      double score = node_score(s, goal, i, ref_normal, nq_off, nq);
+      if (score > best_score + 1e-9) best_score = score, memcpy(best, cand, sizeof best);
+    }
+  memcpy(xi, best, sizeof best);
+  return best[0] != keep[0] || best[1] != keep[1] || best[2] != keep[2];
+}
+
 /* Local repair after the projection: every quad whose quality (quad_repair_quality about
- * its stage-4 normal) is below kRepairQuality has its movable (non-polyline) nodes tried
- * at candidate positions on their surface: the projections (line along the node's mesh
- * normal, and closest point) of x + a (m - x), m the mean of the node's neighbours,
- * a in {0.25, 0.5, 0.75, 1}; a node moves to the candidate that most raises the smallest
- * quality of its quads. Gauss-Seidel passes until no quad is below the threshold or no move
- * helps. Candidates lie on the target surface, so the projection's exactness is kept.
- * Returns the number of quads still inverted (quality <= 0). */
+ * its stage-4 normal) is below kRepairQuality has its movable (non-polyline) nodes searched
+ * (search_node, REPAIR_FOLDS); Gauss-Seidel passes until no quad is below the threshold or
+ * no move helps. Candidates lie on the target surface, so the projection's exactness is
+ * kept. Returns the number of quads still inverted (quality <= 0). */
 static size_t repair_inverted(AvmFitState* s, const double* ref_normal, const int32_t* nq_off, const int32_t* nq,
                               double* mn, uint8_t* mark) {
   const size_t n = s->n_nodes;
-  static const double kAlpha[4] = {0.25, 0.5, 0.75, 1.0};
   for (int pass = 0; pass < 30; ++pass) {
     memset(mark, 0, n);
     size_t bad = 0;
@@ -446,75 +571,9 @@ static size_t repair_inverted(AvmFitState* s, const double* ref_normal, const in
     if (!bad) break;
     mesh_normals(s, s->x, mn);
     size_t moved = 0;
-    for (size_t i = 0; i < n; ++i) {
-      if (!mark[i] || s->role[i] == AVM_NODE_POLYLINE) continue;
-      double* xi = s->x + 3 * i;
-      double keep[3], best[3], best_score = INFINITY;
-      memcpy(keep, xi, sizeof keep);
-      for (int32_t k = nq_off[i]; k < nq_off[i + 1]; ++k) {
-        double v = quad_repair_quality(s->x, s->quads + 4 * nq[k], ref_normal + 3 * nq[k]);
-        if (v < best_score) best_score = v;
-      }
-      memcpy(best, keep, sizeof best);
-      /* targets: m0 the mean of the neighbours, m1 the position whose offsets to the
-         neighbours are the stage-4 ones on average */
-      double m[2][3] = {{0, 0, 0}, {0, 0, 0}};
-      int32_t b = s->nbr_offset[i], e = s->nbr_offset[i + 1];
-      for (int32_t j = b; j < e; ++j)
-        for (int d = 0; d < 3; ++d) {
-          const int32_t nj = s->nbr[j];
-          m[0][d] += s->x[3 * nj + d] / (double)(e - b);
-          m[1][d] += (s->x[3 * nj + d] + s->x_ref[3 * i + d] - s->x_ref[3 * nj + d]) / (double)(e - b);
-        }
-      for (int a = 0; a < 8 && e > b; ++a)
-        for (int mode = 0; mode < 2; ++mode) {
-          double p[3], cand[3];
-          const double* target = m[a / 4];
-          for (int d = 0; d < 3; ++d) p[d] = keep[d] + kAlpha[a % 4] * (target[d] - keep[d]);
-          if (mode == 0)
-            project_point(s, s->node_component[i], p, mn + 3 * i, cand);
-          else
-            avm_bvh_closest(s->bvh[s->node_component[i]], p, cand, NULL);
-          memcpy(xi, cand, sizeof cand);
-          double score = INFINITY;
-          for (int32_t k = nq_off[i]; k < nq_off[i + 1]; ++k) {
-            double v = quad_repair_quality(s->x, s->quads + 4 * nq[k], ref_normal + 3 * nq[k]);
-            if (v < score) score = v;
-          }
-          if (score > best_score + 1e-9) best_score = score, memcpy(best, cand, sizeof best);
-        }
-      /* and a tangential search: 8 directions x 3 radii (fractions of the mean edge) */
-      double h = 0, t1[3], t2[3];
-      const double* nn = mn + 3 * i;
-      for (int32_t j = b; j < e; ++j) {
-        const double* xj = s->x + 3 * s->nbr[j];
-        h += sqrt((xj[0] - keep[0]) * (xj[0] - keep[0]) + (xj[1] - keep[1]) * (xj[1] - keep[1]) +
-                  (xj[2] - keep[2]) * (xj[2] - keep[2])) / (double)(e - b);
-      }
-      int ax = fabs(nn[0]) < fabs(nn[1]) ? (fabs(nn[0]) < fabs(nn[2]) ? 0 : 2) : (fabs(nn[1]) < fabs(nn[2]) ? 1 : 2);
-      double ea[3] = {0, 0, 0};
-      ea[ax] = 1;
-      t1[0] = nn[1] * ea[2] - nn[2] * ea[1], t1[1] = nn[2] * ea[0] - nn[0] * ea[2], t1[2] = nn[0] * ea[1] - nn[1] * ea[0];
-      double l1 = sqrt(t1[0] * t1[0] + t1[1] * t1[1] + t1[2] * t1[2]);
-      for (int d = 0; d < 3; ++d) t1[d] = l1 > 0 ? t1[d] / l1 : 0;
-      t2[0] = nn[1] * t1[2] - nn[2] * t1[1], t2[1] = nn[2] * t1[0] - nn[0] * t1[2], t2[2] = nn[0] * t1[1] - nn[1] * t1[0];
-      for (int rr = 0; rr < 3 && h > 0 && l1 > 0; ++rr)
-        for (int dir = 0; dir < 8; ++dir) {
-          static const double kRadius[3] = {0.1, 0.25, 0.5};
-          double ang = dir * 0.7853981633974483, p[3], cand[3];
-          for (int d = 0; d < 3; ++d) p[d] = keep[d] + kRadius[rr] * h * (cos(ang) * t1[d] + sin(ang) * t2[d]);
-          project_point(s, s->node_component[i], p, nn, cand);
-          memcpy(xi, cand, sizeof cand);
-          double score = INFINITY;
-          for (int32_t k = nq_off[i]; k < nq_off[i + 1]; ++k) {
-            double v = quad_repair_quality(s->x, s->quads + 4 * nq[k], ref_normal + 3 * nq[k]);
-            if (v < score) score = v;
-          }
-          if (score > best_score + 1e-9) best_score = score, memcpy(best, cand, sizeof best);
-        }
-      memcpy(xi, best, sizeof best);
-      moved += best[0] != keep[0] || best[1] != keep[1] || best[2] != keep[2];
-    }
+    for (size_t i = 0; i < n; ++i)
+      if (mark[i] && s->role[i] != AVM_NODE_POLYLINE)
+        moved += (size_t)search_node(s, REPAIR_FOLDS, (int32_t)i, mn, ref_normal, nq_off, nq, 0);
     if (!moved) break;
   }
   /* Last resort, for quads still inverted: their movable nodes go back towards their
@@ -547,6 +606,54 @@ static size_t repair_inverted(AvmFitState* s, const double* ref_normal, const in
   for (size_t q = 0; q < s->n_quads; ++q)
     inverted += !quad_valid(s->x, s->quads + 4 * q, ref_normal + 3 * q);
   return inverted;
+}
+
+
+/* Angle repair after the fold repair: the movable nodes of every quad whose smallest corner
+ * angle is below kAngleTarget are searched (search_node, REPAIR_ANGLES: raise the smallest
+ * angle of their quads, never invalidating one); Gauss-Seidel passes until no such quad is
+ * left or no move helps. Nodes stay on the target surface. Returns the quads still below. */
+/* Nodes that the last resort of repair_inverted left off their surface (more than 1e-9 mm
+ * from it) are put back on it at the best of search_node's candidates that keeps their quads
+ * valid (search_node with leave), in up to 4 passes. Returns the nodes still off. */
+static size_t settle_off_surface(AvmFitState* s, const double* ref_normal, const int32_t* nq_off, const int32_t* nq,
+                                 double* mn) {
+  size_t off = 0;
+  for (int pass = 0; pass < 4; ++pass) {
+    off = 0;
+    int normals = 0;
+    for (size_t i = 0; i < s->n_nodes; ++i) {
+      if (s->role[i] == AVM_NODE_POLYLINE) continue;
+      if (avm_bvh_closest(s->bvh[s->node_component[i]], s->x + 3 * i, NULL, NULL) <= 1e-9) continue;
+      if (!normals) mesh_normals(s, s->x, mn), normals = 1;
+      if (!search_node(s, REPAIR_ANGLES, (int32_t)i, mn, ref_normal, nq_off, nq, 1)) ++off;
+    }
+    if (!off) break;
+  }
+  return off;
+}
+
+static size_t repair_angles(AvmFitState* s, const double* ref_normal, const int32_t* nq_off, const int32_t* nq,
+                            double* mn, uint8_t* mark) {
+  const size_t n = s->n_nodes;
+  size_t bad = 0;
+  for (int pass = 0; pass < 30; ++pass) {
+    memset(mark, 0, n);
+    bad = 0;
+    for (size_t q = 0; q < s->n_quads; ++q)
+      if (quad_min_angle_deg(s->x, s->quads + 4 * q) < kAngleTarget) {
+        ++bad;
+        for (int k = 0; k < 4; ++k) mark[s->quads[4 * q + k]] = 1;
+      }
+    if (!bad) break;
+    mesh_normals(s, s->x, mn);
+    size_t moved = 0;
+    for (size_t i = 0; i < n; ++i)
+      if (mark[i] && s->role[i] != AVM_NODE_POLYLINE)
+        moved += (size_t)search_node(s, REPAIR_ANGLES, (int32_t)i, mn, ref_normal, nq_off, nq, 0);
+    if (!moved) break;
+  }
+  return bad;
 }
 
 /* Stage 5: rounds of a tangential relaxation that restores the stage-4 layout
@@ -598,7 +705,11 @@ static AvmStatus stage_projection(AvmFitState* s) {
       mean += sqrt((p[0] - s->x[3 * i]) * (p[0] - s->x[3 * i]) + (p[1] - s->x[3 * i + 1]) * (p[1] - s->x[3 * i + 1]) +
                    (p[2] - s->x[3 * i + 2]) * (p[2] - s->x[3 * i + 2])) / (double)n;
     }
-    if (r == rounds) repair_inverted(s, ref_normal, nq_off, nq, mn, mark);
+    if (r == rounds) {
+      repair_inverted(s, ref_normal, nq_off, nq, mn, mark);
+      repair_angles(s, ref_normal, nq_off, nq, mn, mark);
+      settle_off_surface(s, ref_normal, nq_off, nq, mn);
+    }
     if (avm_fit_report(s, AVM_FIT_STAGE_PROJECTION, -1, NULL, mean,
                        stage_start(5) + kStageShare[4] * (r + 1) / (double)(rounds + 1))) {
       st = avm_fail(s->ctx, AVM_ERR_CANCELLED, "fit: cancelled in stage 5");

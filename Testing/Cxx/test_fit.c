@@ -244,6 +244,11 @@ int main(void) {
       for (size_t q = 0; q < nq; ++q) inverted += !(sj[q] > 0);
       AVM_CHECK_MSG(inverted == 0, "noisy case: %zu inverted quads, scaled Jacobian min %.3f", inverted,
                     avm_stats(sj, nq).min);
+      /* The angle repair of stage 5 (without it: 0.9860 here, the projection onto the rough
+       * wall bends thin cells' corners below 30 degrees). */
+      AVM_CHECK_STATUS(avm_quad_quality(ctx, fit_noisy, AVM_QUAD_MIN_ANGLE, sj), AVM_OK);
+      AVM_CHECK_MSG(avm_fraction_at_least(sj, nq, 30.0) >= 0.99, "noisy case: %.4f of quads with min angle >= 30",
+                    avm_fraction_at_least(sj, nq, 30.0));
       free(sj);
     }
     avm_quadmesh_destroy(fit_noisy);

@@ -29,7 +29,13 @@
  *                towards the neighbour mean and of a tangential search); a quad still
  *                inverted after that gets its nodes moved back towards their stage-4
  *                positions by the smallest fraction (1/32 .. 1) that makes it valid, which
- *                leaves those nodes off the surface by that fraction of their stage-4 distance.
+ *                leaves those nodes off the surface by that fraction of their stage-4 distance;
+ *                then an angle repair: the nodes of every quad whose smallest corner angle
+ *                (Verdict's minimum angle) is below 31 degrees are moved, by the same
+ *                candidate search on S_c, to the candidate that most raises the smallest
+ *                score min(min angle, asin(scaled Jacobian) + 15 deg) of their quads while
+ *                every quad stays valid; last, a node still off S_c (from the step back)
+ *                is put on S_c at the best candidate that keeps its quads valid, if any.
  *
  * The loss terms (each is a sum of squared residuals r; Ceres minimises 1/2 sum r^2):
  *   chamfer (paper eq. 3, first half, point-to-surface form)
