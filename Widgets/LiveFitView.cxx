@@ -56,7 +56,20 @@ void LiveFitView::setVisible(bool visible) {
   if (!visible) bar_->VisibilityOff();
 }
 
-void LiveFitView::updatePoints(const double* xyz, size_t n) { setPolyDataPoints(mesh_, xyz, n); }
+void LiveFitView::updatePoints(const double* xyz, size_t n) {
+  setPolyDataPoints(mesh_, xyz, n);
+  showOwnMesh();
+}
+
+void LiveFitView::showFrame(vtkPolyData* frame) {
+  if (frame) mapper_->SetInputData(frame);
+}
+
+void LiveFitView::showOwnMesh() {
+  if (mapper_->GetInput() != mesh_.GetPointer()) mapper_->SetInputData(mesh_);
+}
+
+void LiveFitView::setEdgesVisible(bool visible) { actor_->GetProperty()->SetEdgeVisibility(visible); }
 
 void LiveFitView::colorByComponent() {
   auto lut = vtkSmartPointer<vtkLookupTable>::New();

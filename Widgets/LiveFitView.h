@@ -24,8 +24,15 @@ class LiveFitView {
   vtkPolyData* mesh() const;
   vtkActor* actor() const;
   void setVisible(bool visible);
-  // Replace the node positions (3*n doubles); n must equal the mesh's node count.
+  // Replace the node positions (3*n doubles); n must equal the mesh's node count. Also goes
+  // back to drawing mesh() after showFrame().
   void updatePoints(const double* xyz, size_t n);
+  // Draw frame (a ready-made mesh of the same topology with a ComponentId cell array, built on
+  // another thread) instead of mesh(), until updatePoints() or showOwnMesh(); swaps a pointer.
+  void showFrame(vtkPolyData* frame);
+  void showOwnMesh();
+  // Quad edges drawn or not (the live fit may turn them off: they cost a second pass).
+  void setEdgesVisible(bool visible);
   void colorByComponent();
   // values per node (point == true) or per cell; [lo, hi] maps to blue..red.
   void colorByScalars(const std::string& title, const std::vector<double>& values, bool point, double lo, double hi);

@@ -61,6 +61,7 @@ SliceView::SliceView(Axis axis, QWidget* parent)
   layout->addWidget(slider_);
   connect(slider_, &QSlider::valueChanged, this, [this](int) {
     updatePlane(false);
+    emit planeChanged();
     render();
   });
 }
@@ -125,12 +126,29 @@ int SliceView::addCut(vtkPolyData* pd, const double rgb[3], double lineWidth) {
   renderer_->AddActor(actor);
   cutters_.push_back(cutter);
   cutActors_.push_back(actor);
+  cutOverridden_.push_back(false);
   updatePlane(false);
   return static_cast<int>(cutters_.size()) - 1;
 }
 
 void SliceView::setCutInput(int id, vtkPolyData* pd) {
   if (id >= 0 && id < static_cast<int>(cutters_.size())) cutters_[static_cast<size_t>(id)]->SetInputData(pd);
+}
+
+void SliceView::setCutLines(int id, vtkPolyData* lines) {
+  if (id < 0 || id >= static_cast<int>(cutters_.size())) return;
+  const size_t k = static_cast<size_t>(id);
+  auto* mapper = vtkPolyDataMapper::SafeDownCast(cutActors_[k]->GetMapper());
+  if (lines)
+    mapper->SetInputData(lines);
+  else if (cutOverridden_[k])
+    mapper->SetInputConnection(cutters_[k]->GetOutputPort());
+  cutOverridden_[k] = lines != nullptr;
+}
+
+void SliceView::plane(double origin[3], double normal[3]) const {
+  plane_->GetOrigin(origin);
+  plane_->GetNormal(normal);
 }
 
 void SliceView::setCutVisible(int id, bool visible) {
@@ -156,6 +174,8 @@ void SliceView::updatePlane(bool resetCamera) {
   }
   plane_->SetOrigin(origin);
   plane_->SetNormal(normal);
+  for (size_t k = 0; k < cutters_.size(); ++k)
+    if (cutOverridden_[k]) setCutLines(static_cast<int>(k), nullptr);
   int extent[6] = {0, dims_[0] - 1, 0, dims_[1] - 1, 0, dims_[2] - 1};
   extent[2 * axis_] = extent[2 * axis_ + 1] = s;
   imageActor_->SetDisplayExtent(extent);

@@ -43,6 +43,12 @@ class SliceView : public QWidget {
   int addCut(vtkPolyData* pd, const double rgb[3], double lineWidth = 2.0);
   void setCutInput(int id, vtkPolyData* pd);
   void setCutVisible(int id, bool visible);
+  // Show ready-made intersection lines for cut id instead of cutting on this (GUI) thread:
+  // lines must lie in this view's current plane (see plane()); NULL goes back to the cutter.
+  // Moving the slice drops every override (the lines belong to the old plane).
+  void setCutLines(int id, vtkPolyData* lines);
+  // The current slice plane (LPS origin and unit normal).
+  void plane(double origin[3], double normal[3]) const;
   void setSlice(int index);
   int slice() const { return slider_->value(); }
   void setPlacementEnabled(bool enabled) { placement_ = enabled; }
@@ -58,6 +64,8 @@ class SliceView : public QWidget {
 
  signals:
   void pointClicked(double x, double y, double z);
+  // The slice moved (slider or setSlice).
+  void planeChanged();
 
  private:
   static void onClick(vtkObject* caller, unsigned long event, void* self, void* data);
@@ -74,6 +82,7 @@ class SliceView : public QWidget {
   vtkSmartPointer<vtkCallbackCommand> callback_;
   std::vector<vtkSmartPointer<vtkCutter>> cutters_;
   std::vector<vtkSmartPointer<vtkActor>> cutActors_;
+  std::vector<bool> cutOverridden_;
   double spacing_[3] = {1, 1, 1};
   int dims_[3] = {1, 1, 1};
   bool hasImage_ = false;

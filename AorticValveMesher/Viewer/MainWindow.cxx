@@ -142,6 +142,7 @@ MainWindow::MainWindow(const AvmPluginApi* api, const QString& modulePath, QWidg
     const qint64 now = beatClock_.nsecsElapsed();
     const double gapMs = (now - lastBeat_) / 1e6;
     if (gapMs > stats_.maxStallMs) stats_.maxStallMs = gapMs;
+    stats_.gapsMs.push_back(gapMs);
     lastBeat_ = now;
   });
   setAnnotationMode(ViewMode);
@@ -347,6 +348,14 @@ void MainWindow::showSurface(int component) {
     if (component == AVM_COMPONENT_WALL) surfaceActors_[c]->GetProperty()->SetOpacity(0.45);
     renderer3d_->AddActor(surfaceActors_[c]);
     landmarks_->addPickableSurface(surfaceActors_[c]);
+    // The decimated copy drawn while a fit runs: its own actor and mapper, so switching between
+    // the two is a visibility flip and neither rebuilds its OpenGL buffers.
+    surfaceLodActors_[c] = vtkSmartPointer<vtkActor>::New();
+    surfaceLodActors_[c]->SetMapper(vtkSmartPointer<vtkPolyDataMapper>::New());
+    surfaceLodActors_[c]->GetProperty()->DeepCopy(surfaceActors_[c]->GetProperty());
+    surfaceLodActors_[c]->PickableOff();
+    surfaceLodActors_[c]->VisibilityOff();
+    renderer3d_->AddActor(surfaceLodActors_[c]);
     for (int a = 0; a < 3; ++a) {
       const double rgb[3] = {q.redF(), q.greenF(), q.blueF()};
       cutIds_[c][static_cast<size_t>(a)] = slices_[static_cast<size_t>(a)]->addCut(surfacePd_[c], rgb, 2.0);
@@ -355,21 +364,25 @@ void MainWindow::showSurface(int component) {
   static_cast<vtkPolyDataMapper*>(surfaceActors_[c]->GetMapper())->SetInputData(surfacePd_[c]);
   surfaceLod_[c] = surfacePd_[c];
   const vtkIdType cells = surfacePd_[c]->GetNumberOfCells();
-  if (cells > 6000) {
+  const double lodCells = 3000.0;
+  if (cells > lodCells) {
     auto decimate = vtkSmartPointer<vtkQuadricDecimation>::New();
     decimate->SetInputData(surfacePd_[c]);
-    decimate->SetTargetReduction(1.0 - 6000.0 / static_cast<double>(cells));
+    decimate->SetTargetReduction(1.0 - lodCells / static_cast<double>(cells));
     decimate->Update();
     surfaceLod_[c] = decimate->GetOutput();
   }
+  static_cast<vtkPolyDataMapper*>(surfaceLodActors_[c]->GetMapper())->SetInputData(surfaceLod_[c]);
   for (int a = 0; a < 3; ++a) slices_[static_cast<size_t>(a)]->setCutInput(cutIds_[c][static_cast<size_t>(a)], surfacePd_[c]);
   curves_->setSurface(component, surfacePd_[c], surfaceActors_[c]);
 }
 
 void MainWindow::showSurfaceLod(bool lod) {
   for (size_t c = 0; c < surfaceActors_.size(); ++c)
-    if (surfaceActors_[c] && surfaceLod_[c])
-      static_cast<vtkPolyDataMapper*>(surfaceActors_[c]->GetMapper())->SetInputData(lod ? surfaceLod_[c] : surfacePd_[c]);
+    if (surfaceActors_[c] && surfaceLodActors_[c]) {
+      surfaceActors_[c]->SetVisibility(!lod);
+      surfaceLodActors_[c]->SetVisibility(lod);
+    }
 }
 
 void MainWindow::updateSliceFrames() {

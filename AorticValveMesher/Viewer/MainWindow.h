@@ -20,6 +20,7 @@
 
 #include <array>
 #include <memory>
+#include <vector>
 
 class QComboBox;
 class QLabel;
@@ -46,8 +47,13 @@ struct FitRunStats {
   double seconds = 0;      // wall time from Run to the finished signal
   double cancelLatencyMs = -1;  // Cancel click to finished signal (when cancelled)
   double cancelAckMs = -1;      // Cancel click to the solver's next progress callback (it returns "stop")
-  double maxFrameMs = 0;        // longest single drawing step (the 3D view, or one slice view)
+  double maxFrameMs = 0;        // longest single drawing step (the 3D view, or the three slice views)
   double meanFrameMs = 0;       // mean drawing time of a whole frame (3D + three slices)
+  int framesPrepared = 0;       // frames the worker built (mesh + slice cuts) off the GUI thread
+  double maxPrepareMs = 0;      // longest worker time building one frame
+  std::vector<double> gapsMs;   // every heartbeat gap from Run to the last frame drawn
+  double startMs = 0;           // GUI time spent in startFit (after the click)
+  double finishMs = 0;          // GUI time spent taking the result (before its final redraw)
   int status = -1;         // AvmStatus of avm_fit_run (-1: never ran)
   QString message;
 };
@@ -73,7 +79,9 @@ class MainWindow : public QMainWindow {
   // Fitting.
   bool startFit();
   void cancelFit();
-  bool fitRunning() const { return thread_ != nullptr; }
+  // True from Run until the result has been drawn (the worker has finished and the final frame
+  // is on screen).
+  bool fitRunning() const { return thread_ != nullptr || finishing_; }
   const FitRunStats& lastFitStats() const { return stats_; }
   void setColorMode(const QString& mode);  // "component", "distance", or a Verdict metric name
   bool exportMesh(const QString& path);
@@ -114,9 +122,12 @@ class MainWindow : public QMainWindow {
   // run between views instead of waiting for all four).
   void frameStep();
   void onFitFinished(int status, const QString& message);
-  void updateMetrics();
+  void finishFitDrawing();
+  void fillMetrics(const AvmEvaluation& ev);
+  std::array<CutPlane, 3> slicePlanes() const;
+  void applyFrameCuts(const FitFrame& f);
   void applyColorMode();
-  AvmFitTargets* buildTargets();
+
   void resetCamera3d();
 
   const AvmPluginApi* api_;
@@ -136,6 +147,7 @@ class MainWindow : public QMainWindow {
   // Decimated copies of the target surfaces the 3D view shows while a fit is drawn live (the
   // full surfaces cost most of each redraw with software OpenGL).
   std::array<vtkSmartPointer<vtkPolyData>, AVM_COMPONENT_COUNT> surfaceLod_;
+  std::array<vtkSmartPointer<vtkActor>, AVM_COMPONENT_COUNT> surfaceLodActors_;  // keep their own VBOs
   void showSurfaceLod(bool lod);
   AvmQuadMesh* template_ = nullptr;
   AvmQuadMesh* fitted_ = nullptr;
@@ -162,6 +174,7 @@ class MainWindow : public QMainWindow {
   FitWorker* worker_ = nullptr;
   FitFrame frame_;
   int frameStep_ = -1;  // -1: no frame being drawn
+  bool finishing_ = false;
   double frameMs_ = 0;  // drawing time of the frame in progress
   FitRunStats stats_;
   QTimer heartbeat_;

@@ -77,39 +77,19 @@ QWidget* MainWindow::buildFittingSection() {
   return w;
 }
 
-AvmFitTargets* MainWindow::buildTargets() {
-  AvmFitTargets* t = api_->fit_targets_create(ctx_);
-  if (!t) return nullptr;
-  for (int c = 0; c < AVM_COMPONENT_COUNT; ++c) {
-    if (api_->surface_read(ctx_, QFile::encodeName(surfacePaths_[static_cast<size_t>(c)]).constData(), &t->surfaces[c]) !=
-        AVM_OK) {
-      fail(QString::fromUtf8(api_->context_message(ctx_)));
-      api_->fit_targets_destroy(t);
-      return nullptr;
-    }
-  }
-  for (int i = 0; i < AVM_FIT_CURVE_COUNT; ++i) {
-    const CurveAnnotation& c = model_->curve(i);
-    std::vector<double> xyz;
-    for (const Point3& p : c.path) xyz.insert(xyz.end(), p.begin(), p.end());
-    const bool closed = AnnotationModel::curveClosed(i);
-    t->curves[i] = api_->polyline_create(ctx_, api_->fit_curve_name(i), c.path.size(), xyz.data(), closed);
-    if (!t->curves[i]) {
-      fail(QString("curve %1: %2").arg(api_->fit_curve_name(i), api_->context_message(ctx_)));
-      api_->fit_targets_destroy(t);
-      return nullptr;
-    }
-  }
-  if (!model_->state().landmarks.empty()) {
-    t->landmarks = api_->landmarks_create(ctx_);
-    for (const auto& kv : model_->state().landmarks) api_->landmarks_set(ctx_, t->landmarks, kv.first.c_str(), kv.second.data());
-  }
-  std::snprintf(t->source, sizeof t->source, "%s (annotations in the viewer)", caseDir_.toUtf8().constData());
-  return t;
+std::array<CutPlane, 3> MainWindow::slicePlanes() const {
+  std::array<CutPlane, 3> planes;
+  for (size_t a = 0; a < 3; ++a) slices_[a]->plane(planes[a].origin.data(), planes[a].normal.data());
+  return planes;
 }
 
 bool MainWindow::startFit() {
-  if (thread_) return false;
+  if (thread_ || finishing_) return false;
+  // The event-loop probe starts with the click: everything below counts as GUI time.
+  stats_ = FitRunStats();
+  beatClock_.start();
+  lastBeat_ = 0;
+  fitClock_.start();
   if (!template_ || !surfaces_[0]) {
     fail("open a case (surfaces and template) before fitting");
     return false;
@@ -118,39 +98,48 @@ bool MainWindow::startFit() {
     fail("every boundary curve must be drawn before fitting (see the Annotation list)");
     return false;
   }
-  AvmFitTargets* targets = buildTargets();
-  if (!targets) return false;
+  // A snapshot of what the worker needs; it reads the surfaces and builds the targets itself.
+  FitInput input;
+  for (size_t c = 0; c < AVM_COMPONENT_COUNT; ++c) input.surfacePaths[c] = QFile::encodeName(surfacePaths_[c]).toStdString();
+  for (int i = 0; i < AVM_FIT_CURVE_COUNT; ++i) {
+    const CurveAnnotation& c = model_->curve(i);
+    for (const Point3& p : c.path) input.curves[static_cast<size_t>(i)].insert(input.curves[static_cast<size_t>(i)].end(), p.begin(), p.end());
+    input.closed[static_cast<size_t>(i)] = AnnotationModel::curveClosed(i);
+  }
+  for (const auto& kv : model_->state().landmarks) input.landmarks[kv.first] = kv.second;
+  input.source = caseDir_.toStdString() + " (annotations in the viewer)";
   AvmQuadMesh* templ = api_->quadmesh_clone(ctx_, template_);
   if (!templ) {
-    api_->fit_targets_destroy(targets);
     fail(QString::fromUtf8(api_->context_message(ctx_)));
     return false;
   }
   fit_->setMesh(quadMeshToPolyData(*api_, template_));
-  for (int a = 0; a < 3; ++a) {
-    slices_[static_cast<size_t>(a)]->setCutInput(cutIds_[AVM_COMPONENT_COUNT][static_cast<size_t>(a)], fit_->mesh());
-    slices_[static_cast<size_t>(a)]->setCutVisible(cutIds_[AVM_COMPONENT_COUNT][static_cast<size_t>(a)], true);
+  fit_->setEdgesVisible(false);  // the live mesh: faces only (edges are a second pass per redraw)
+  for (size_t a = 0; a < 3; ++a) {
+    slices_[a]->setCutInput(cutIds_[AVM_COMPONENT_COUNT][a], fit_->mesh());
+    slices_[a]->setCutVisible(cutIds_[AVM_COMPONENT_COUNT][a], true);
   }
   colorMode_->blockSignals(true);
   colorMode_->setCurrentText("component");
   colorMode_->blockSignals(false);
-  stats_ = FitRunStats();
   showSurfaceLod(true);
-  worker_ = new FitWorker(api_, templ, targets);
+  worker_ = new FitWorker(api_, templ, fit_->mesh(), std::move(input), slicePlanes());
   thread_ = new QThread(this);
   worker_->moveToThread(thread_);
   connect(thread_, &QThread::started, worker_, &FitWorker::run);
   connect(worker_, &FitWorker::frameReady, this, &MainWindow::onFrameReady, Qt::QueuedConnection);
   connect(worker_, &FitWorker::finished, this, &MainWindow::onFitFinished, Qt::QueuedConnection);
+  for (SliceView* s : slices_)
+    connect(s, &SliceView::planeChanged, worker_, [this] {
+      if (worker_) worker_->setPlanes(slicePlanes());
+    }, Qt::DirectConnection);
   runFit_->setEnabled(false);
   cancelFit_->setEnabled(true);
   progress_->setValue(0);
   progress_->setFormat("starting");
-  beatClock_.start();
-  lastBeat_ = 0;
   heartbeat_.start();
-  fitClock_.start();
   thread_->start();
+  stats_.startMs = fitClock_.nsecsElapsed() / 1e6;
   return true;
 }
 
@@ -167,6 +156,20 @@ void MainWindow::onFrameReady() {
   QTimer::singleShot(0, this, &MainWindow::frameStep);
 }
 
+void MainWindow::applyFrameCuts(const FitFrame& f) {
+  const std::array<CutPlane, 3> now = slicePlanes();
+  for (size_t a = 0; a < 3; ++a) {
+    const int id = cutIds_[AVM_COMPONENT_COUNT][a];
+    slices_[a]->setCutInput(id, f.mesh ? f.mesh.GetPointer() : fit_->mesh());
+    // the worker's lines when they were cut on the plane shown now, else the view cuts itself
+    slices_[a]->setCutLines(id, f.cuts[a] && f.planes[a] == now[a] ? f.cuts[a].GetPointer() : nullptr);
+  }
+}
+
+// One live-fit frame in two event-loop turns: step 0 takes the newest prepared frame (mesh and
+// slice lines built by the worker) and redraws the 3D view, step 1 the three slice views. No
+// pipeline work is left for the GUI thread but the OpenGL upload and drawing, and Qt composes
+// the window between the two steps, so no single event holds the loop for a whole frame.
 void MainWindow::frameStep() {
   if (frameStep_ < 0) return;  // a step left over from a finished fit
   if (!worker_) {
@@ -181,7 +184,7 @@ void MainWindow::frameStep() {
       return;
     }
     frameMs_ = 0;
-    if (!frame_.points.empty()) fit_->updatePoints(frame_.points.data(), frame_.points.size() / 3);
+    fit_->showFrame(frame_.mesh);
     progress_->setValue(static_cast<int>(std::lround(1000.0 * frame_.fraction)));
     progress_->setFormat(QString("stage %1 %2, iteration %3, cost %4")
                              .arg(frame_.stage)
@@ -190,91 +193,116 @@ void MainWindow::frameStep() {
                              .arg(frame_.cost, 0, 'g', 4));
     view3d_->renderWindow()->Render();
   } else {
-    slices_[static_cast<size_t>(frameStep_ - 1)]->render();
+    applyFrameCuts(frame_);
+    for (SliceView* s : slices_) s->render();
   }
   const double ms = clock.nsecsElapsed() / 1e6;
   stats_.maxFrameMs = std::max(stats_.maxFrameMs, ms);
   frameMs_ += ms;
-  if (++frameStep_ <= 3) {
-    QTimer::singleShot(0, this, &MainWindow::frameStep);
+  if (++frameStep_ <= 1) {
+    // after a short breath, so that Qt composes the 3D view and input is handled in between
+    QTimer::singleShot(1, this, &MainWindow::frameStep);
     return;
   }
   stats_.meanFrameMs = (stats_.meanFrameMs * stats_.framesDrawn + frameMs_) / (stats_.framesDrawn + 1);
   ++stats_.framesDrawn;
-  // the next frame, if the solver made one meanwhile (after a short breath for input events)
+  // The next frame, if the worker made one meanwhile: no sooner than 30 ms, which leaves the
+  // loop free for input and the solver the CPU between frames.
   frameStep_ = 0;
-  QTimer::singleShot(5, this, &MainWindow::frameStep);
+  QTimer::singleShot(30, this, &MainWindow::frameStep);
 }
 
 void MainWindow::onFitFinished(int status, const QString& message) {
-  // The solver has stopped: the GUI has control back (the result is drawn below).
+  // The solver has stopped: the GUI has control back. The result and its metrics are ready
+  // (computed in the worker); drawing them is spread over the next event-loop turns.
+  QElapsedTimer clock;
+  clock.start();
   if (cancelClock_.isValid() && status == AVM_ERR_CANCELLED) stats_.cancelLatencyMs = cancelClock_.nsecsElapsed() / 1e6;
-  heartbeat_.stop();
   stats_.seconds = fitClock_.nsecsElapsed() / 1e9;
   frameStep_ = -1;
-  showSurfaceLod(false);
   cancelClock_.invalidate();
   stats_.status = status;
   stats_.message = message;
   stats_.callbacks = worker_->callbackCount();
+  stats_.framesPrepared = worker_->framesPrepared();
+  stats_.maxPrepareMs = worker_->maxPrepareMs();
   if (status == AVM_ERR_CANCELLED) stats_.cancelAckMs = worker_->cancelAckMs();
   AvmQuadMesh* result = worker_->takeResult();
+  FitFrame last;
+  const bool haveLast = status == AVM_OK && worker_->takeFrame(&last);
+  AvmEvaluation ev;
+  const bool haveEval = worker_->evaluation(&ev);
   thread_->quit();
   thread_->wait();
   delete worker_;
   worker_ = nullptr;
   thread_->deleteLater();
   thread_ = nullptr;
+  finishing_ = true;
   runFit_->setEnabled(true);
   cancelFit_->setEnabled(false);
   if (result) {
     api_->quadmesh_destroy(fitted_);
     fitted_ = result;
     fit_->updatePoints(api_->quadmesh_points(fitted_), api_->quadmesh_point_count(fitted_));
-    updateMetrics();
+    if (haveEval) fillMetrics(ev);
+    else
+      for (int r = 0; r < AVM_REGION_COUNT; ++r)
+        for (int c = 1; c < table_->columnCount(); ++c) table_->setItem(r, c, new QTableWidgetItem("-"));
+  }
+  fit_->setEdgesVisible(true);
+  for (size_t a = 0; a < 3; ++a) slices_[a]->setCutInput(cutIds_[AVM_COMPONENT_COUNT][a], fit_->mesh());
+  if (haveLast) {
+    last.mesh = nullptr;  // the slices cut fit_->mesh() from now on; the worker's lines show it now
+    applyFrameCuts(last);
   }
   const QString what = status == AVM_OK ? "fit done" : (status == AVM_ERR_CANCELLED ? "fit cancelled" : "fit failed");
   progress_->setFormat(what);
   if (status == AVM_OK) progress_->setValue(1000);
-  fitStatus_->setText(QString("%1 in %2 s: %3 progress callbacks, %4 frames drawn (longest %9 ms, mean %10 ms), "
-                              "%5 3D renders, longest event-loop gap %6 ms%7%8")
+  if (status != AVM_OK && status != AVM_ERR_CANCELLED) fail(message);
+  stats_.finishMs = clock.nsecsElapsed() / 1e6;
+  // Final drawing, one view per turn: the 3D view first (full-resolution surfaces again), then
+  // the slices; the probe keeps running until it is on screen.
+  showSurfaceLod(false);
+  QTimer::singleShot(1, this, [this] {
+    view3d_->renderWindow()->Render();
+    QTimer::singleShot(1, this, [this] {
+      for (SliceView* s : slices_) s->render();
+      QTimer::singleShot(40, this, &MainWindow::finishFitDrawing);
+    });
+  });
+}
+
+void MainWindow::finishFitDrawing() {
+  heartbeat_.stop();
+  finishing_ = false;
+  const QString what = stats_.status == AVM_OK ? "fit done"
+                                               : (stats_.status == AVM_ERR_CANCELLED ? "fit cancelled" : "fit failed");
+  std::vector<double> gaps = stats_.gapsMs;
+  std::sort(gaps.begin(), gaps.end());
+  const double p99 = gaps.empty() ? 0.0 : gaps[std::min(gaps.size() - 1, static_cast<size_t>(0.99 * gaps.size()))];
+  fitStatus_->setText(QString("%1 in %2 s: %3 progress callbacks, %4 frames drawn (longest step %5 ms, mean frame "
+                              "%6 ms), %7 3D renders; event loop: longest gap %8 ms, 99th percentile %9 ms%10%11")
                           .arg(what)
                           .arg(stats_.seconds, 0, 'f', 2)
                           .arg(stats_.callbacks)
                           .arg(stats_.framesDrawn)
+                          .arg(stats_.maxFrameMs, 0, 'f', 1)
+                          .arg(stats_.meanFrameMs, 0, 'f', 1)
                           .arg(stats_.renders3d)
                           .arg(stats_.maxStallMs, 0, 'f', 1)
+                          .arg(p99, 0, 'f', 1)
                           .arg(stats_.cancelLatencyMs >= 0 ? QString(", cancel took %1 ms (solver stopped after %2 ms)")
                                                                  .arg(stats_.cancelLatencyMs, 0, 'f', 0)
                                                                  .arg(stats_.cancelAckMs, 0, 'f', 0)
                                                            : QString())
-                          .arg(message.isEmpty() || status == AVM_ERR_CANCELLED ? QString() : "\n" + message)
-                          .arg(stats_.maxFrameMs, 0, 'f', 1)
-                          .arg(stats_.meanFrameMs, 0, 'f', 1));
+                          .arg(stats_.message.isEmpty() || stats_.status == AVM_ERR_CANCELLED ? QString()
+                                                                                              : "\n" + stats_.message));
   std::fprintf(stderr, "avm-viewer: %s\n", fitStatus_->text().toLocal8Bit().constData());
-  if (status != AVM_OK && status != AVM_ERR_CANCELLED) fail(message);
-  renderAll();
-  emit fitFinished(status);
+  emit fitFinished(stats_.status);
 }
 
-void MainWindow::updateMetrics() {
-  if (!fitted_) return;
-  AvmEvaluation ev;
-  AvmEvalOptions opt;
-  opt.distance_mode = AVM_DISTANCE_POINT_TO_SURFACE;
-  opt.compute_quality = 1;
-  const AvmSurface* surfs[AVM_COMPONENT_COUNT] = {surfaces_[0], surfaces_[1], surfaces_[2], surfaces_[3]};
-  AvmLandmarks* lm = nullptr;
-  if (!model_->state().landmarks.empty()) {
-    lm = api_->landmarks_create(ctx_);
-    for (const auto& kv : model_->state().landmarks) api_->landmarks_set(ctx_, lm, kv.first.c_str(), kv.second.data());
-  }
-  const AvmStatus st = api_->evaluate_surfaces(ctx_, fitted_, surfs, lm, &opt, &ev);
-  api_->landmarks_destroy(lm);
-  if (st != AVM_OK) {
-    fail(QString::fromUtf8(api_->context_message(ctx_)));
-    return;
-  }
+void MainWindow::fillMetrics(const AvmEvaluation& ev) {
   for (int r = 0; r < AVM_REGION_COUNT; ++r) {
     const AvmRegionEval& e = ev.region[r];
     const QStringList cells = {QString::fromUtf8(api_->eval_region_name(r)),

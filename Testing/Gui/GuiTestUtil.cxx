@@ -27,6 +27,8 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <map>
+#include <string>
 
 namespace avmtest {
 
@@ -35,12 +37,47 @@ QString shotsDir() {
   return AVM_GUI_SHOTS_DIR;
 }
 
-QString generateCase(const QString& dir) {
-  QProcess p;
-  p.start(AVM_CLI_PATH, {"synth", "--count", "1", "--out", dir});
-  if (!p.waitForFinished(120000) || p.exitCode() != 0) return QString();
-  return QDir(dir).filePath("case_0000");
+// The valve axis of the generated case (the synthetic generator tilts it, so z is not the axis):
+// through the hinge centroid along the hinge-plane normal, oriented towards the commissures.
+static Point3 gAxisCentre = {0, 0, 0}, gAxis = {0, 0, 1};
+static bool gAxisKnown = false;
+
+static void learnValveAxis(const QString& caseDir) {
+  gAxisKnown = false;
+  const AvmPluginApi* api = nullptr;
+  avm::PluginLoader loader;
+  if (!loader.load(avm::PluginLoader::defaultModulePath())) return;
+  api = loader.api();
+  std::map<std::string, Point3> lm;
+  for (const auto& kv : readLandmarks(api, QDir(caseDir).filePath("landmarks.mrk.json"))) lm[kv.first] = kv.second;
+  for (const char* k : {"H0", "H1", "H2", "C01", "C12", "C20"})
+    if (!lm.count(k)) return;
+  const Point3 &h0 = lm["H0"], &h1 = lm["H1"], &h2 = lm["H2"];
+  Point3 c{}, cc{};
+  for (int r = 0; r < 3; ++r) {
+    c[r] = (h0[r] + h1[r] + h2[r]) / 3.0;
+    cc[r] = (lm["C01"][r] + lm["C12"][r] + lm["C20"][r]) / 3.0;
+  }
+  const Point3 a = {h1[0] - h0[0], h1[1] - h0[1], h1[2] - h0[2]}, b = {h2[0] - h0[0], h2[1] - h0[1], h2[2] - h0[2]};
+  Point3 n = {a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]};
+  const double len = std::sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
+  if (!(len > 0)) return;
+  const double sign = ((cc[0] - c[0]) * n[0] + (cc[1] - c[1]) * n[1] + (cc[2] - c[2]) * n[2]) < 0 ? -1.0 : 1.0;
+  gAxis = {sign * n[0] / len, sign * n[1] / len, sign * n[2] / len};
+  gAxisCentre = c;
+  gAxisKnown = true;
 }
+
+QString generateCase(const QString& dir, int seed) {
+  QProcess p;
+  p.start(AVM_CLI_PATH, {"synth", "--count", "1", "--seed", QString::number(seed), "--out", dir});
+  if (!p.waitForFinished(120000) || p.exitCode() != 0) return QString();
+  const QString caseDir = QDir(dir).filePath("case_0000");
+  learnValveAxis(caseDir);
+  return caseDir;
+}
+
+Point3 valveAxis() { return gAxis; }
 
 const AvmPluginApi* loadModule(avm::PluginLoader* loader) {
   if (!loader->load(avm::PluginLoader::defaultModulePath())) qFatal("%s", loader->error().toLocal8Bit().constData());
@@ -173,12 +210,19 @@ void clickRow(QListWidget* list, int row) {
 }
 
 Point3 wallOutward(avm::MainWindow* w, const Point3& p) {
-  // valve axis: through the wall's bounding-box centre along z (the synthetic frame's axis)
-  double b[6];
-  w->surfacePolyData(AVM_COMPONENT_WALL)->GetBounds(b);
-  Point3 r = {p[0] - 0.5 * (b[0] + b[1]), p[1] - 0.5 * (b[2] + b[3]), 0.0};
-  const double len = std::sqrt(r[0] * r[0] + r[1] * r[1]);
-  return {r[0] / len, r[1] / len, 0.0};
+  // away from the valve axis (learnt from the generated case; else the wall's box centre along z)
+  Point3 c = gAxisCentre, ax = gAxis;
+  if (!gAxisKnown) {
+    double b[6];
+    w->surfacePolyData(AVM_COMPONENT_WALL)->GetBounds(b);
+    c = {0.5 * (b[0] + b[1]), 0.5 * (b[2] + b[3]), 0.5 * (b[4] + b[5])};
+    ax = {0, 0, 1};
+  }
+  Point3 r = {p[0] - c[0], p[1] - c[1], p[2] - c[2]};
+  const double along = r[0] * ax[0] + r[1] * ax[1] + r[2] * ax[2];
+  for (int k = 0; k < 3; ++k) r[k] -= along * ax[k];
+  const double len = std::sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2]);
+  return {r[0] / len, r[1] / len, r[2] / len};
 }
 
 static Point3 orient(Point3 n, const Point3& toward) {
@@ -213,9 +257,14 @@ void annotateCase(avm::MainWindow* w, const QString& caseDir, int clicksPerCurve
       Point3 view = n;
       if (k > 1) {
         const Point3 first = firstNodeOf(w);
-        const Point3 t = {n[1], -n[0], 0.0};
+        // tilt around the valve axis (t = axis x n), lifting a little along the axis
+        const Point3 ax = gAxis;
+        Point3 t = {ax[1] * n[2] - ax[2] * n[1], ax[2] * n[0] - ax[0] * n[2], ax[0] * n[1] - ax[1] * n[0]};
+        const double tl = std::sqrt(t[0] * t[0] + t[1] * t[1] + t[2] * t[2]);
+        if (tl > 1e-9) t = {t[0] / tl, t[1] / tl, t[2] / tl};
         for (double tilt : {0.0, 0.7, -0.7, 1.4, -1.4}) {
-          Point3 v = {n[0] + tilt * t[0], n[1] + tilt * t[1], n[2] + tilt * t[2] + 0.3 * std::fabs(tilt)};
+          const double lift = 0.3 * std::fabs(tilt);
+          Point3 v = {n[0] + tilt * t[0] + lift * ax[0], n[1] + tilt * t[1] + lift * ax[1], n[2] + tilt * t[2] + lift * ax[2]};
           const double len = std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
           v = {v[0] / len, v[1] / len, v[2] / len};
           aim(w, target, v, 20.0);

@@ -15,8 +15,11 @@ namespace avmtest {
 
 using avm::Point3;
 
-// Generate one synthetic case with `avm synth` under dir; returns the case folder ("" on failure).
-QString generateCase(const QString& dir);
+// Generate one synthetic case with `avm synth --seed seed` under dir; returns the case folder
+// ("" on failure). Also learns the case's valve axis (hinge-plane normal) for wallOutward().
+QString generateCase(const QString& dir, int seed = 1);
+// Unit valve axis (inflow to outflow) of the last generated case.
+Point3 valveAxis();
 // Load the real logic module (aborts the test on failure).
 const AvmPluginApi* loadModule(avm::PluginLoader* loader);
 // Points of a curve file / landmarks file (through the module).

@@ -25,6 +25,7 @@
 #include <QTemporaryDir>
 #include <QtTest>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -174,22 +175,22 @@ class TestViewerGui : public QObject {
     w_->renderer3d()->GetActiveCamera()->Zoom(1.3);
     QTest::mouseClick(w_->findChild<QPushButton*>("runFit"), Qt::LeftButton);
     QVERIFY(w_->fitRunning());
-    // a screenshot of the live fit half-way
-    QElapsedTimer mid;
-    mid.start();
-    bool midShot = false;
-    while (w_->fitRunning() && mid.elapsed() < 60000) {
-      QTest::qWait(20);
-      if (!midShot && w_->findChild<QProgressBar*>("fitProgress")->value() >= 400) {
-        midShot = w_->saveScreenshot(shotsDir() + "/viewer_fit_live.png");
-        smallCopy("viewer_fit_live");
-      }
-    }
-    QVERIFY(!w_->fitRunning());
+    // Nothing else happens in the GUI during this fit (the mid-fit screenshot is taken in the
+    // cancel run: grabbing the window is itself a long GUI-thread job).
+    QVERIFY(waitFit(90000));
     const avm::FitRunStats s = w_->lastFitStats();
-    std::printf("FIT: status %d, %.2f s, %d callbacks, %d frames drawn, %d 3D renders, max event-loop gap %.1f ms, "
-                "longest drawing step %.1f ms, mean frame %.1f ms\n",
-                s.status, s.seconds, s.callbacks, s.framesDrawn, s.renders3d, s.maxStallMs, s.maxFrameMs, s.meanFrameMs);
+    std::vector<double> gaps = s.gapsMs;
+    std::sort(gaps.begin(), gaps.end());
+    auto pct = [&gaps](double q) { return gaps.empty() ? 0.0 : gaps[std::min(gaps.size() - 1, static_cast<size_t>(q * gaps.size()))]; };
+    size_t over100 = 0;
+    for (double g : gaps) over100 += g > 100.0 ? 1 : 0;
+    std::printf("FIT: status %d, %.2f s, %d callbacks, %d frames prepared (longest %.1f ms in the worker), %d frames drawn, "
+                "%d 3D renders, longest drawing step %.1f ms, mean frame %.1f ms, start %.1f ms, finish %.1f ms\n",
+                s.status, s.seconds, s.callbacks, s.framesPrepared, s.maxPrepareMs, s.framesDrawn, s.renders3d, s.maxFrameMs,
+                s.meanFrameMs, s.startMs, s.finishMs);
+    std::printf("STALL: %zu heartbeat gaps (10 ms timer): median %.1f, p90 %.1f, p99 %.1f, max %.1f ms; %zu gaps over 100 ms\n",
+                gaps.size(), pct(0.5), pct(0.9), pct(0.99), s.maxStallMs, over100);
+    std::fflush(stdout);
     QVERIFY2(s.status == AVM_OK, qPrintable(s.message));
     const AvmQuadMesh* mesh = w_->fittedMesh();
     QVERIFY(mesh);
@@ -207,7 +208,6 @@ class TestViewerGui : public QObject {
                 minSj, sj.size(), inverted, qPrintable(w_->metricsTable()->item(AVM_REGION_WHOLE, 1)->text()),
                 qPrintable(w_->metricsTable()->item(AVM_REGION_WHOLE, 4)->text()));
     std::fflush(stdout);
-    QVERIFY(midShot);
     // Behaviour: the view follows the solver (redrawn repeatedly while it runs). The speed
     // figures (frames per second, the longest event-loop stall; the bar is 100 ms)
     // depend on the machine's OpenGL and load: they are printed above and recorded in
@@ -221,6 +221,60 @@ class TestViewerGui : public QObject {
     for (size_t i = 0; i < 3 * api_->quadmesh_point_count(mesh); ++i) QVERIFY(std::isfinite(x[i]));
     QCOMPARE(w_->metricsTable()->item(AVM_REGION_WHOLE, 4)->text(), QString::number(inverted));
     QVERIFY(w_->metricsTable()->item(AVM_REGION_WHOLE, 1)->text().toDouble() < 1.0);  // chamfer mm
+  }
+
+  // AVM_GUI_DEBUG: what one live-fit frame costs on the GUI thread, per view and configuration
+  // (Render() of the 3D view, then the paint/composition Qt does for it in processEvents()).
+  void renderCosts() {
+    if (!std::getenv("AVM_GUI_DEBUG")) QSKIP("AVM_GUI_DEBUG not set");
+    auto time3d = [this](const char* what) {
+      double best = 1e300, sumR = 0, sumP = 0;
+      for (int rep = 0; rep < 5; ++rep) {
+        QElapsedTimer t;
+        t.start();
+        w_->fitView()->updatePoints(api_->quadmesh_points(w_->fittedMesh()), api_->quadmesh_point_count(w_->fittedMesh()));
+        w_->view3d()->renderWindow()->Render();
+        const double r = t.nsecsElapsed() / 1e6;
+        QCoreApplication::processEvents();
+        const double all = t.nsecsElapsed() / 1e6;
+        best = std::min(best, all);
+        sumR += r;
+        sumP += all - r;
+      }
+      std::printf("COST 3D %-34s render %.1f ms + paint %.1f ms (best total %.1f)\n", what, sumR / 5, sumP / 5, best);
+    };
+    time3d("as shown");
+    for (int c = 0; c < AVM_COMPONENT_COUNT; ++c) w_->surfaceActor(c)->VisibilityOff();
+    time3d("fit mesh only");
+    w_->fitView()->actor()->GetProperty()->EdgeVisibilityOff();
+    time3d("fit mesh only, no edges");
+    w_->fitView()->actor()->GetProperty()->EdgeVisibilityOn();
+    for (int c = 0; c < AVM_COMPONENT_COUNT; ++c) w_->surfaceActor(c)->VisibilityOn();
+    w_->fitView()->actor()->VisibilityOff();
+    time3d("surfaces only");
+    w_->fitView()->actor()->VisibilityOn();
+    for (int k = 0; k < 3; ++k) {
+      double sumR = 0, sumP = 0;
+      for (int rep = 0; rep < 5; ++rep) {
+        QElapsedTimer t;
+        t.start();
+        w_->fitView()->updatePoints(api_->quadmesh_points(w_->fittedMesh()), api_->quadmesh_point_count(w_->fittedMesh()));
+        w_->sliceView(k)->render();
+        const double r = t.nsecsElapsed() / 1e6;
+        QCoreApplication::processEvents();
+        sumR += r;
+        sumP += t.nsecsElapsed() / 1e6 - r;
+      }
+      std::printf("COST slice %d: render %.1f ms + paint %.1f ms\n", k, sumR / 5, sumP / 5);
+    }
+    QElapsedTimer t;
+    t.start();
+    for (int rep = 0; rep < 5; ++rep) {
+      w_->findChild<QProgressBar*>("fitProgress")->setValue(100 * rep);
+      QCoreApplication::processEvents();
+    }
+    std::printf("COST progress bar update + paint %.1f ms\n", t.nsecsElapsed() / 5e6);
+    std::fflush(stdout);
   }
 
   void colourAndScreenshots() {
@@ -237,7 +291,14 @@ class TestViewerGui : public QObject {
 
   void cancelStopsQuickly() {
     QTest::mouseClick(w_->findChild<QPushButton*>("runFit"), Qt::LeftButton);
-    QTest::qWait(700);
+    // a screenshot of the live fit in progress (stage 3 or later), then Cancel
+    QElapsedTimer mid;
+    mid.start();
+    while (w_->fitRunning() && mid.elapsed() < 30000 && w_->findChild<QProgressBar*>("fitProgress")->value() < 300) QTest::qWait(10);
+    QVERIFY(w_->fitRunning());
+    QVERIFY(w_->saveScreenshot(shotsDir() + "/viewer_fit_live.png"));
+    smallCopy("viewer_fit_live");
+    QTest::qWait(100);
     QVERIFY(w_->fitRunning());
     QTest::mouseClick(w_->findChild<QPushButton*>("cancelFit"), Qt::LeftButton);
     QVERIFY(waitFit(5000));
@@ -261,12 +322,36 @@ class TestViewerGui : public QObject {
   void cleanupTestCase() { delete w_; }
 };
 
+// AVM_GUI_PROFILE=1: time every top-level event dispatch and print the slow ones (> 30 ms)
+// with their receiver and event type, to see where the event loop stalls.
+class ProfiledApp : public QApplication {
+ public:
+  using QApplication::QApplication;
+  bool notify(QObject* o, QEvent* e) override {
+    if (!profile_ || depth_ > 0) return QApplication::notify(o, e);
+    ++depth_;
+    const char* cls = o->metaObject()->className();  // before: the receiver may delete itself
+    const QString name = o->objectName();
+    const int type = static_cast<int>(e->type());
+    QElapsedTimer t;
+    t.start();
+    const bool r = QApplication::notify(o, e);
+    const double ms = t.nsecsElapsed() / 1e6;
+    --depth_;
+    if (ms > 30)
+      std::printf("SLOW EVENT %.1f ms: type %d to %s '%s'\n", ms, type, cls, qPrintable(name));
+    return r;
+  }
+  bool profile_ = std::getenv("AVM_GUI_PROFILE") != nullptr;
+  int depth_ = 0;
+};
+
 int main(int argc, char** argv) {
   // No multisampling: with software OpenGL (Mesa llvmpipe, Xvfb, remote desktops) 8x MSAA
   // multiplies the cost of every redraw, and the live fit redraws many times a second.
   vtkOpenGLRenderWindow::SetGlobalMaximumNumberOfMultiSamples(0);
   QSurfaceFormat::setDefaultFormat(QVTKOpenGLNativeWidget::defaultFormat());
-  QApplication app(argc, argv);
+  ProfiledApp app(argc, argv);
   TestViewerGui t;
   return QTest::qExec(&t, argc, argv);
 }
