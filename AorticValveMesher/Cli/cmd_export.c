@@ -52,6 +52,29 @@ static void print_quality(AvmContext* ctx, const AvmFeMesh* fe) {
   free(sj);
 }
 
+/* What the solid offset had to do to avoid inverted hexahedra (avm_fe.h, steps 1-3). */
+static void print_offset_report(const AvmFeMesh* fe) {
+  const AvmFeSolidReport* r = avm_fe_solid_report(fe);
+  printf("offset: directions smoothed %d passes (largest tilt from the node normal %.1f deg), %d relaxation passes\n",
+         r->smoothing_passes, r->max_tilt_deg, r->relax_passes);
+  if (r->tangled_corners || r->nodes_moved)
+    printf("warning: %zu surface quad corners folded against the node normals; %zu directions turned, %zu surface nodes "
+           "moved in their tangent plane (max %.3f mm; %zu of them node set members) -- point array SurfaceShift\n",
+           r->tangled_corners, r->directions_turned, r->nodes_moved, r->max_move, r->set_nodes_moved);
+  size_t thinned = 0;
+  for (int c = 0; c < AVM_COMPONENT_COUNT; ++c) thinned += r->nodes_thinned[c];
+  if (thinned) {
+    printf("warning: thickness reduced below nominal at %zu nodes (%zu elements, element set THINNED, point array "
+           "OffsetThickness):",
+           thinned, r->elements_thinned);
+    for (int c = 0; c < AVM_COMPONENT_COUNT; ++c)
+      if (r->nodes_thinned[c])
+        printf(" %s %zu nodes down to %.0f%%", avm_component_name(c), r->nodes_thinned[c],
+               100.0 * r->min_thickness_fraction[c]);
+    printf("\n");
+  }
+}
+
 int avm_cmd_export(int argc, char** argv) {
   static const char* const positional[] = {"mesh", "out", NULL}; /* <index> 0 and 1 of slicer/export.xml */
   int slicer_exit;
@@ -113,9 +136,10 @@ int avm_cmd_export(int argc, char** argv) {
   } else {
     printf("wrote %s: %s mesh, %zu nodes, %zu %s elements, %zu node sets", out, o.solid ? "solid" : "shell",
            avm_fe_node_count(fe), avm_fe_element_count(fe), o.solid ? "hex8" : "quad4", avm_fe_node_set_count(fe));
-    if (o.solid) printf(", %d layers, normal relaxation passes %d", o.layers, avm_fe_relaxation_passes(fe));
+    if (o.solid) printf(", %d layers", o.layers);
     printf("\nthickness: wall %.3g mm, leaflets %.3g/%.3g/%.3g mm\n", o.thickness[0], o.thickness[1], o.thickness[2],
            o.thickness[3]);
+    if (o.solid) print_offset_report(fe);
     print_quality(ctx, fe);
   }
   avm_fe_mesh_destroy(fe);

@@ -49,6 +49,21 @@ static void write_sets(AvmFeText* t, const AvmFeMesh* fe) {
   avm_fe_text_printf(t, "*ELSET, ELSET=WALL_TIE\n");
   write_id_lines(t, fe->tie_master, fe->n_tie_master);
   write_leaflet_load_elset(t, fe);
+  if (fe->solid && fe->report.elements_thinned) {
+    /* Hexes whose column thickness was reduced below nominal (see avm_fe.h, step 3). */
+    avm_fe_text_printf(t, "** %zu elements have a node whose thickness was reduced below nominal\n*ELSET, ELSET=THINNED\n",
+                       fe->report.elements_thinned);
+    size_t count = 0;
+    for (size_t e = 0; e < fe->n_elements; ++e) {
+      const int32_t* h = fe->conn + 8 * e;
+      int thin = 0;
+      for (int k = 0; k < 4 && !thin; ++k) {
+        size_t v = (size_t)h[k] % fe->surface_nodes;
+        thin = fe->node_thickness[v] < fe->thickness[fe->node_component[v]] * (1.0 - 1e-9);
+      }
+      if (thin) avm_fe_text_printf(t, "%zu%s", e + 1, ++count % 16 == 0 || count == fe->report.elements_thinned ? "\n" : ", ");
+    }
+  }
 }
 
 static void write_materials_sections(AvmFeText* t, const AvmFeMesh* fe, const AvmFeOptions* o) {

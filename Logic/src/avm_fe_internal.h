@@ -27,20 +27,28 @@ struct AvmFeMesh {
   size_t n_tie_master;
   int32_t* tie_master;
   int32_t* node_component; /* per surface node */
-  int relax_passes;        /* normal relaxation passes the solid offset needed */
+  /* Solid meshes only (NULL for shells), per surface node: */
+  double* surface_xyz;     /* the surface the solid grows from (the input, untangled where needed) */
+  double* node_thickness;  /* applied thickness (mm) of the column through the node */
+  double* node_shift;      /* distance (mm) the untangling moved the node */
+  AvmFeSolidReport report;
 };
 
-/* Verdict-style minimum over the 8 corners of det[e1 e2 e3] / (|e1||e2||e3|) of one hex
- * (VTK order) with nodes in x: 1 for a cube, <= 0 when folded at a corner. */
+/* Global smoothing passes of the offset directions (each: n_i <- unit(sum of the corner
+ * normals of the quads around i)), before any local repair. */
+#define AVM_FE_SMOOTHING_PASSES 4
+
+/* Verdict's hex scaled Jacobian: minimum over the 8 corners of det[e1 e2 e3] / (|e1||e2||e3|)
+ * and the same at the centre from the three principal axes, of one hex (VTK order) with
+ * nodes in x: 1 for a cube, <= 0 when folded. */
 double avm_fe_hex_min_corner_jacobian(const double* x, const int32_t* hex);
 
-/* Offset directions of the solid mesh (unit, 3 per surface node): area-weighted normals,
- * then, while some hex's min corner Jacobian is below 0.05, local Laplacian relaxation of the
- * normals around the folding cells (three rings, Jacobi passes, at most 400); build(fe, mesh,
- * normals) regenerates the solid's nodes and hexes from the current directions. Fails with
- * AVM_ERR_NUMERIC when a normal vanishes or folds remain. */
-AvmStatus avm_fe_offset_normals(AvmContext* ctx, AvmFeMesh* fe, const AvmQuadMesh* mesh, double* normals,
-                                void (*build)(AvmFeMesh*, const AvmQuadMesh*, const double*), int* relax_passes);
+/* The solid's node positions fe->xyz (fe->conn already holds the hexes): conditions the
+ * surface (fe->surface_xyz; nodes with fixed[i] never move), chooses the offset directions and
+ * the per-node thickness (fe->node_thickness, fe->node_shift) and fills fe->report; the
+ * algorithm is described in avm_fe.h. Fails with AVM_ERR_NUMERIC when a normal vanishes or
+ * folds remain; never returns a mesh with a hex corner Jacobian below 0.05. */
+AvmStatus avm_fe_solid_offset(AvmContext* ctx, AvmFeMesh* fe, const AvmQuadMesh* mesh, const unsigned char* fixed);
 
 /* A growable text buffer for the hand-written formats; on allocation failure it sets
  * failed and drops further text. */

@@ -84,6 +84,9 @@ void avm_fe_mesh_destroy(AvmFeMesh* fe) {
   free(fe->component);
   free(fe->tie_master);
   free(fe->node_component);
+  free(fe->surface_xyz);
+  free(fe->node_thickness);
+  free(fe->node_shift);
   free(fe);
 }
 
@@ -166,8 +169,9 @@ static AvmStatus build_tie_master(AvmContext* ctx, AvmFeMesh* fe, const AvmQuadM
   return AVM_OK;
 }
 
-static void build_geometry(AvmFeMesh* fe, const AvmQuadMesh* mesh, const double* normals) {
-  const int32_t* node_comp = fe->node_component;
+/* Shells: the surface itself. Solids: the hexes' connectivity (node positions come from
+ * avm_fe_solid_offset). */
+static void build_topology(AvmFeMesh* fe, const AvmQuadMesh* mesh) {
   const double* x = avm_quadmesh_points(mesh);
   const int32_t* q = avm_quadmesh_quads(mesh);
   const int32_t* comp = avm_quadmesh_components(mesh);
@@ -178,13 +182,6 @@ static void build_geometry(AvmFeMesh* fe, const AvmQuadMesh* mesh, const double*
     memcpy(fe->component, comp, nq * sizeof(int32_t));
     return;
   }
-  for (int l = 0; l <= fe->layers; ++l)
-    for (size_t i = 0; i < nv; ++i) {
-      double t = fe->thickness[node_comp[i]];
-      double o = node_comp[i] == AVM_COMPONENT_WALL ? 0.0 : -0.5 * t; /* wall outward, leaflets centred */
-      double s = o + t * (double)l / (double)fe->layers;
-      for (int d = 0; d < 3; ++d) fe->xyz[3 * ((size_t)l * nv + i) + d] = x[3 * i + d] + s * normals[3 * i + d];
-    }
   for (int l = 0; l < fe->layers; ++l)
     for (size_t c = 0; c < nq; ++c) {
       int32_t* h = fe->conn + 8 * ((size_t)l * nq + c);
@@ -194,6 +191,58 @@ static void build_geometry(AvmFeMesh* fe, const AvmQuadMesh* mesh, const double*
       }
       fe->component[(size_t)l * nq + c] = comp[c];
     }
+}
+
+/* Nodes the solid offset may move only as a last resort (1: node set members) or never
+ * (2: landmarks). */
+static unsigned char* fixed_nodes(const AvmQuadMesh* mesh, size_t nv) {
+  unsigned char* fixed = (unsigned char*)calloc(nv ? nv : 1, 1);
+  if (!fixed) return NULL;
+  for (size_t s = 0; s < avm_quadmesh_node_set_count(mesh); ++s) {
+    size_t count = 0;
+    const int32_t* ids = NULL;
+    avm_quadmesh_node_set(mesh, s, &count, &ids);
+    for (size_t i = 0; i < count; ++i)
+      if (ids[i] >= 0 && (size_t)ids[i] < nv) fixed[ids[i]] = 1;
+  }
+  for (size_t l = 0; l < avm_quadmesh_landmark_count(mesh); ++l) {
+    int32_t node = -1;
+    avm_quadmesh_landmark(mesh, l, &node);
+    if (node >= 0 && (size_t)node < nv) fixed[node] = 2;
+  }
+  return fixed;
+}
+
+/* The solid's final checks: Verdict scaled Jacobian > 0 for every hex (the report keeps the
+ * smallest), and the thinned-element count. */
+static AvmStatus check_solid(AvmContext* ctx, AvmFeMesh* fe) {
+  double* sj = (double*)malloc(fe->n_elements * sizeof(double));
+  if (!sj) return avm_fail(ctx, AVM_ERR_NO_MEMORY, "fe: out of memory for the quality check");
+  AvmStatus st = avm_fe_scaled_jacobian(ctx, fe, sj);
+  size_t inverted = 0;
+  double worst = 1.0;
+  for (size_t e = 0; st == AVM_OK && e < fe->n_elements; ++e) {
+    if (!(sj[e] > 0.0)) ++inverted;
+    if (sj[e] < worst || !(sj[e] == sj[e])) worst = sj[e];
+  }
+  free(sj);
+  if (st != AVM_OK) return st;
+  fe->report.min_scaled_jacobian = worst;
+  if (inverted)
+    return avm_fail(ctx, AVM_ERR_NUMERIC, "fe: %zu hexahedra have a Verdict scaled Jacobian <= 0 (min %g) after the offset",
+                    inverted, worst);
+  const double* t = fe->node_thickness;
+  for (size_t e = 0; e < fe->n_elements; ++e) {
+    const int32_t* h = fe->conn + 8 * e;
+    for (int k = 0; k < 4; ++k) {
+      size_t v = (size_t)h[k] % fe->surface_nodes;
+      if (t[v] < fe->thickness[fe->node_component[v]] * (1.0 - 1e-9)) {
+        ++fe->report.elements_thinned;
+        break;
+      }
+    }
+  }
+  return AVM_OK;
 }
 
 AvmStatus avm_fe_resolve_options(AvmContext* ctx, const AvmFeOptions* options, AvmFeOptions* out) {
@@ -225,20 +274,26 @@ AvmStatus avm_fe_mesh_build(AvmContext* ctx, const AvmQuadMesh* mesh, const AvmF
   fe->xyz = (double*)malloc(3 * fe->n_nodes * sizeof(double));
   fe->conn = (int32_t*)malloc((size_t)fe->nodes_per_element * fe->n_elements * sizeof(int32_t));
   fe->component = (int32_t*)malloc(fe->n_elements * sizeof(int32_t));
-  double* normals = (double*)malloc(3 * fe->surface_nodes * sizeof(double));
   fe->node_component = (int32_t*)malloc(fe->surface_nodes * sizeof(int32_t));
-  if (!fe->xyz || !fe->conn || !fe->component || !normals || !fe->node_component)
+  unsigned char* fixed = NULL;
+  if (fe->solid) {
+    fe->surface_xyz = (double*)malloc(3 * fe->surface_nodes * sizeof(double));
+    fe->node_thickness = (double*)malloc(fe->surface_nodes * sizeof(double));
+    fe->node_shift = (double*)calloc(fe->surface_nodes ? fe->surface_nodes : 1, sizeof(double));
+    fixed = fixed_nodes(mesh, fe->surface_nodes);
+  }
+  if (!fe->xyz || !fe->conn || !fe->component || !fe->node_component ||
+      (fe->solid && (!fe->surface_xyz || !fe->node_thickness || !fe->node_shift || !fixed)))
     st = avm_fail(ctx, AVM_ERR_NO_MEMORY, "fe: out of memory for %zu nodes", fe->n_nodes);
   if (st == AVM_OK) {
     node_components(mesh, fe->node_component);
-    if (fe->solid)
-      st = avm_fe_offset_normals(ctx, fe, mesh, normals, build_geometry, &fe->relax_passes);
-    else
-      build_geometry(fe, mesh, normals);
+    build_topology(fe, mesh);
+    if (fe->solid) st = avm_fe_solid_offset(ctx, fe, mesh, fixed);
+    if (fe->solid && st == AVM_OK) st = check_solid(ctx, fe);
   }
+  free(fixed);
   if (st == AVM_OK) st = build_sets(ctx, fe, mesh);
   if (st == AVM_OK) st = build_tie_master(ctx, fe, mesh);
-  free(normals);
   if (st != AVM_OK) {
     avm_fe_mesh_destroy(fe);
     return st;
@@ -248,7 +303,11 @@ AvmStatus avm_fe_mesh_build(AvmContext* ctx, const AvmQuadMesh* mesh, const AvmF
 }
 
 int avm_fe_is_solid(const AvmFeMesh* fe) { return fe ? fe->solid : 0; }
-int avm_fe_relaxation_passes(const AvmFeMesh* fe) { return fe ? fe->relax_passes : 0; }
+int avm_fe_relaxation_passes(const AvmFeMesh* fe) { return fe ? fe->report.relax_passes : 0; }
+const AvmFeSolidReport* avm_fe_solid_report(const AvmFeMesh* fe) { return fe ? &fe->report : NULL; }
+const double* avm_fe_node_thickness(const AvmFeMesh* fe) { return fe ? fe->node_thickness : NULL; }
+const double* avm_fe_node_shift(const AvmFeMesh* fe) { return fe ? fe->node_shift : NULL; }
+size_t avm_fe_surface_node_count(const AvmFeMesh* fe) { return fe ? fe->surface_nodes : 0; }
 size_t avm_fe_node_count(const AvmFeMesh* fe) { return fe ? fe->n_nodes : 0; }
 const double* avm_fe_nodes(const AvmFeMesh* fe) { return fe ? fe->xyz : NULL; }
 size_t avm_fe_element_count(const AvmFeMesh* fe) { return fe ? fe->n_elements : 0; }

@@ -1,5 +1,5 @@
-/* Offset directions for the solid mesh: area-weighted node normals, relaxed locally where
- * the offset would fold (see avm_fe_offset_normals in avm_fe_internal.h). */
+/* Offset of the solid FE mesh: the surface conditioned for an offset, the offset directions
+ * and the per-node thickness (see avm_fe_solid_offset in avm_fe_internal.h and avm_fe.h). */
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -26,156 +26,559 @@ double avm_fe_hex_min_corner_jacobian(const double* x, const int32_t* hex) {
     double sj = denom > 0 ? det / denom : -1.0;
     if (sj < worst) worst = sj;
   }
+  /* Verdict also takes the Jacobian at the centre, from the principal axes. */
+  static const int kAxis[3][8] = {{1, 2, 5, 6, 0, 3, 4, 7}, {2, 3, 6, 7, 0, 1, 4, 5}, {4, 5, 6, 7, 0, 1, 2, 3}};
+  double ax[3][3], len[3];
+  for (int a = 0; a < 3; ++a) {
+    for (int d = 0; d < 3; ++d) {
+      double v = 0;
+      for (int k = 0; k < 4; ++k) v += x[3 * hex[kAxis[a][k]] + d] - x[3 * hex[kAxis[a][k + 4]] + d];
+      ax[a][d] = v;
+    }
+    len[a] = sqrt(ax[a][0] * ax[a][0] + ax[a][1] * ax[a][1] + ax[a][2] * ax[a][2]);
+  }
+  double det = ax[0][0] * (ax[1][1] * ax[2][2] - ax[1][2] * ax[2][1]) - ax[0][1] * (ax[1][0] * ax[2][2] - ax[1][2] * ax[2][0]) +
+               ax[0][2] * (ax[1][0] * ax[2][1] - ax[1][1] * ax[2][0]);
+  double denom = len[0] * len[1] * len[2];
+  double sj = denom > 0 ? det / denom : -1.0;
+  return sj < worst ? sj : worst;
+}
+
+/* ------------------------------------------------------------------ small vector helpers */
+
+static void sub3(double* r, const double* a, const double* b) {
+  for (int d = 0; d < 3; ++d) r[d] = a[d] - b[d];
+}
+static void cross3(double* r, const double* a, const double* b) {
+  r[0] = a[1] * b[2] - a[2] * b[1];
+  r[1] = a[2] * b[0] - a[0] * b[2];
+  r[2] = a[0] * b[1] - a[1] * b[0];
+}
+static double dot3(const double* a, const double* b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
+static double norm3(const double* a) { return sqrt(dot3(a, a)); }
+static int normalize3(double* a) {
+  double l = norm3(a);
+  if (!(l > 1e-12) || !isfinite(l)) return 0;
+  for (int d = 0; d < 3; ++d) a[d] /= l;
+  return 1;
+}
+
+/* Working state of one solid offset. */
+typedef struct Offset {
+  size_t nv, nq;
+  const int32_t* q;
+  const int32_t* node_comp;
+  double* x;             /* conditioned surface, 3 per node */
+  double* dir;           /* unit offset directions */
+  double* t;             /* applied thickness per node */
+  double nominal[AVM_COMPONENT_COUNT];
+  unsigned char* fixed;  /* node of a node set or a landmark: never moved */
+  int32_t* inc_start;    /* node -> incidences inc[inc_start[i] .. inc_start[i+1]) = 4 * quad + corner */
+  int32_t* inc;
+} Offset;
+
+/* Normalized corner cross product ((next - o) x (prev - o)) . dir / (|next - o| |prev - o|) of
+ * corner k of quad v: the t -> 0 limit of the hex corner Jacobian there when dir is the
+ * offset direction of the corner's node (<= 0: the hex folds however thin it is). */
+static double corner_margin(const double* x, const int32_t* v, int k, const double* dir) {
+  const double* o = x + 3 * v[k];
+  double e1[3], e2[3], cr[3];
+  sub3(e1, x + 3 * v[(k + 1) & 3], o);
+  sub3(e2, x + 3 * v[(k + 3) & 3], o);
+  cross3(cr, e1, e2);
+  double l = norm3(e1) * norm3(e2);
+  return l > 0 ? dot3(cr, dir) / l : -1.0;
+}
+
+/* Centre margin of quad v: (a1 x a2) . unit(sum of its nodes' directions) / (|a1||a2|) with
+ * the bilinear axes a1 = (x1 + x2) - (x0 + x3), a2 = (x2 + x3) - (x0 + x1): the thin limit of
+ * Verdict's centre Jacobian of the hex column (<= 0: the quad is twisted against its directions). */
+static double center_margin(const double* x, const int32_t* v, const double* dirs) {
+  double a1[3], a2[3], cr[3], n[3];
+  for (int d = 0; d < 3; ++d) {
+    a1[d] = x[3 * v[1] + d] + x[3 * v[2] + d] - x[3 * v[0] + d] - x[3 * v[3] + d];
+    a2[d] = x[3 * v[2] + d] + x[3 * v[3] + d] - x[3 * v[0] + d] - x[3 * v[1] + d];
+    n[d] = dirs[3 * v[0] + d] + dirs[3 * v[1] + d] + dirs[3 * v[2] + d] + dirs[3 * v[3] + d];
+  }
+  cross3(cr, a1, a2);
+  double l = norm3(a1) * norm3(a2) * norm3(n);
+  return l > 0 ? dot3(cr, n) / l : -1.0;
+}
+
+/* Smallest corner margin of node i with direction dir over its incident quad corners. */
+static double node_margin(const Offset* s, size_t i, const double* dir) {
+  double worst = 1.0;
+  for (int32_t a = s->inc_start[i]; a < s->inc_start[i + 1]; ++a) {
+    double m = corner_margin(s->x, s->q + 4 * (s->inc[a] >> 2), s->inc[a] & 3, dir);
+    if (m < worst) worst = m;
+  }
   return worst;
 }
 
-static void area_normals(const AvmQuadMesh* mesh, double* normals) {
-  const size_t n_points = avm_quadmesh_point_count(mesh), n_quads = avm_quadmesh_quad_count(mesh);
-  const double* x = avm_quadmesh_points(mesh);
-  const int32_t* q = avm_quadmesh_quads(mesh);
-  memset(normals, 0, 3 * n_points * sizeof(double));
-  for (size_t c = 0; c < n_quads; ++c) {
-    const int32_t* v = q + 4 * c;
-    double d1[3], d2[3];
-    for (int d = 0; d < 3; ++d) {
-      d1[d] = x[3 * v[2] + d] - x[3 * v[0] + d];
-      d2[d] = x[3 * v[3] + d] - x[3 * v[1] + d];
-    }
-    double a[3] = {0.5 * (d1[1] * d2[2] - d1[2] * d2[1]), 0.5 * (d1[2] * d2[0] - d1[0] * d2[2]),
-                   0.5 * (d1[0] * d2[1] - d1[1] * d2[0])};
+static void area_normals(const Offset* s, double* n) {
+  memset(n, 0, 3 * s->nv * sizeof(double));
+  for (size_t c = 0; c < s->nq; ++c) {
+    const int32_t* v = s->q + 4 * c;
+    double d1[3], d2[3], a[3];
+    sub3(d1, s->x + 3 * v[2], s->x + 3 * v[0]);
+    sub3(d2, s->x + 3 * v[3], s->x + 3 * v[1]);
+    cross3(a, d1, d2);
     for (int k = 0; k < 4; ++k)
-      for (int d = 0; d < 3; ++d) normals[3 * v[k] + d] += a[d];
+      for (int d = 0; d < 3; ++d) n[3 * v[k] + d] += 0.5 * a[d];
   }
 }
 
-static int normalize_all(double* n, size_t count) {
-  for (size_t i = 0; i < count; ++i) {
-    double* v = n + 3 * i;
-    double len = sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
-    if (!(len > 1e-12) || !isfinite(len)) return (int)i;
-    for (int d = 0; d < 3; ++d) v[d] /= len;
+/* One Jacobi pass n_i <- unit(sum over the quads around i of the quad's corner directions)
+ * over the nodes with mark[i] (all nodes when mark is NULL): a Laplacian of the direction
+ * field. With keep_margin > -1, a node whose corner margin would drop below keep_margin
+ * keeps its old direction. */
+static void smooth_directions(const Offset* s, const unsigned char* mark, double* scratch, double keep_margin) {
+  memcpy(scratch, s->dir, 3 * s->nv * sizeof(double));
+  for (size_t c = 0; c < s->nq; ++c) {
+    const int32_t* v = s->q + 4 * c;
+    for (int k = 0; k < 4; ++k) {
+      if (mark && !mark[v[k]]) continue;
+      for (int j = 0; j < 4; ++j)
+        for (int d = 0; d < 3; ++d) scratch[3 * v[k] + d] += s->dir[3 * v[j] + d];
+    }
   }
-  return -1;
+  for (size_t i = 0; i < s->nv; ++i) {
+    if (mark && !mark[i]) continue;
+    double* n = scratch + 3 * i;
+    if (!normalize3(n)) continue;
+    if (keep_margin > -1.0 && node_margin(s, i, n) < keep_margin && node_margin(s, i, n) < node_margin(s, i, s->dir + 3 * i))
+      continue;
+    memcpy(s->dir + 3 * i, n, 3 * sizeof(double));
+  }
 }
 
-/* Marks the nodes of quads whose hex column folds (min corner Jacobian below the floor in
- * any layer); returns how many quads fold. */
-static size_t mark_folds(const AvmFeMesh* fe, const AvmQuadMesh* mesh, double floor_value, unsigned char* mark) {
-  const size_t nq = fe->surface_quads;
-  const int32_t* q = avm_quadmesh_quads(mesh);
+/* Turns dir_i towards the worst corner's cross product until every corner margin of node i
+ * reaches target (or 60 steps); keeps the best direction seen. Returns the final margin. */
+static double repair_direction(const Offset* s, size_t i, double target) {
+  double* d = s->dir + 3 * i;
+  double best[3], cur[3];
+  memcpy(best, d, sizeof best);
+  memcpy(cur, d, sizeof cur);
+  double best_m = node_margin(s, i, d);
+  for (int it = 0; it < 60 && best_m < target; ++it) {
+    double worst = 2.0, u[3] = {0, 0, 0};
+    for (int32_t a = s->inc_start[i]; a < s->inc_start[i + 1]; ++a) {
+      const int32_t* v = s->q + 4 * (s->inc[a] >> 2);
+      int k = s->inc[a] & 3;
+      double m = corner_margin(s->x, v, k, cur);
+      if (m < worst) {
+        double e1[3], e2[3];
+        const double* o = s->x + 3 * v[k];
+        sub3(e1, s->x + 3 * v[(k + 1) & 3], o);
+        sub3(e2, s->x + 3 * v[(k + 3) & 3], o);
+        cross3(u, e1, e2);
+        worst = m;
+      }
+    }
+    if (!normalize3(u)) break;
+    for (int k = 0; k < 3; ++k) cur[k] += 0.15 * u[k];
+    if (!normalize3(cur)) break;
+    double m = node_margin(s, i, cur);
+    if (m > best_m) {
+      best_m = m;
+      memcpy(best, cur, sizeof best);
+    }
+  }
+  memcpy(d, best, sizeof best);
+  return best_m;
+}
+
+/* Smallest corner margin (corners only) over the quads around node i. */
+static double corner_local_margin(const Offset* s, size_t i) {
+  double worst = 1.0;
+  for (int32_t a = s->inc_start[i]; a < s->inc_start[i + 1]; ++a) {
+    const int32_t* v = s->q + 4 * (s->inc[a] >> 2);
+    for (int k = 0; k < 4; ++k) worst = fmin(worst, corner_margin(s->x, v, k, s->dir + 3 * v[k]));
+  }
+  return worst;
+}
+
+/* Untangling move of free node i in the plane through x_i normal to dir_i: the Chebyshev
+ * centre (the point farthest from every degeneration line) of the 2-D region where every
+ * corner touching x_i keeps a positive margin, within a box of half-width box. Each corner
+ * margin numerator f = ((p1 - o) x (p2 - o)) . dir_corner is linear in x_i, so the problem is
+ * a 3-variable LP (y1, y2, r) solved by enumerating its vertices. Returns 1 when it moved. */
+static int untangle_node(Offset* s, size_t i, double box) {
+  double t1[3], t2[3];
+  const double* n = s->dir + 3 * i;
+  double a[3] = {1, 0, 0};
+  if (fabs(n[0]) > 0.8) a[0] = 0, a[1] = 1;
+  cross3(t1, n, a);
+  normalize3(t1);
+  cross3(t2, n, t1);
+  enum { kMax = 48 };
+  double g[kMax][3], h[kMax]; /* constraint rows: g0*y1 + g1*y2 - g2*r >= h */
+  int m = 0;
+  double* xi = s->x + 3 * i;
+  const double x0[3] = {xi[0], xi[1], xi[2]};
+  double current = 1e300;
+  for (int32_t b = s->inc_start[i]; b < s->inc_start[i + 1] && m + 4 <= kMax - 4; ++b) {
+    const int32_t* v = s->q + 4 * (s->inc[b] >> 2);
+    int k = s->inc[b] & 3;
+    for (int dk = 0; dk < 5; ++dk) {
+      if (dk == 2) continue; /* the opposite corner does not involve x_i */
+      int c = (k + dk) & 3;
+      const double* dc = s->dir + 3 * v[c];
+      double f[3];
+      for (int e = 0; e < 3; ++e) {
+        const double* step = e == 1 ? t1 : t2;
+        for (int d = 0; d < 3; ++d) xi[d] = x0[d] + (e == 0 ? 0.0 : step[d]);
+        double e1[3], e2[3], cr[3];
+        if (dk == 4) { /* the centre: (a1 x a2) . sum of directions, also linear in x_i */
+          double sum[3];
+          for (int d = 0; d < 3; ++d) {
+            e1[d] = s->x[3 * v[1] + d] + s->x[3 * v[2] + d] - s->x[3 * v[0] + d] - s->x[3 * v[3] + d];
+            e2[d] = s->x[3 * v[2] + d] + s->x[3 * v[3] + d] - s->x[3 * v[0] + d] - s->x[3 * v[1] + d];
+            sum[d] = s->dir[3 * v[0] + d] + s->dir[3 * v[1] + d] + s->dir[3 * v[2] + d] + s->dir[3 * v[3] + d];
+          }
+          cross3(cr, e1, e2);
+          f[e] = 0.25 * dot3(cr, sum);
+          continue;
+        }
+        sub3(e1, s->x + 3 * v[(c + 1) & 3], s->x + 3 * v[c]);
+        sub3(e2, s->x + 3 * v[(c + 3) & 3], s->x + 3 * v[c]);
+        cross3(cr, e1, e2);
+        f[e] = dot3(cr, dc);
+      }
+      memcpy(xi, x0, sizeof x0);
+      double gy1 = f[1] - f[0], gy2 = f[2] - f[0], gl = sqrt(gy1 * gy1 + gy2 * gy2);
+      if (!(gl > 1e-14)) continue;
+      g[m][0] = gy1 / gl;
+      g[m][1] = gy2 / gl;
+      g[m][2] = 1.0;
+      h[m] = -f[0] / gl;
+      if (f[0] / gl < current) current = f[0] / gl;
+      ++m;
+    }
+  }
+  /* The box: -box <= y1, y2 <= box (no r term). */
+  const double box_rows[4][3] = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}};
+  for (int r = 0; r < 4; ++r) {
+    memcpy(g[m], box_rows[r], sizeof box_rows[r]);
+    h[m] = -box;
+    ++m;
+  }
+  double best_r = current, best_y[2] = {0, 0};
+  int moved = 0;
+  for (int p = 0; p < m; ++p)
+    for (int qq = p + 1; qq < m; ++qq)
+      for (int w = qq + 1; w < m; ++w) {
+        /* Solve rows p, qq, w as equalities: [g0 g1 -g2] [y1 y2 r]^T = h. */
+        const double A[3][3] = {{g[p][0], g[p][1], -g[p][2]}, {g[qq][0], g[qq][1], -g[qq][2]},
+                                {g[w][0], g[w][1], -g[w][2]}};
+        const double rhs[3] = {h[p], h[qq], h[w]};
+        double det = A[0][0] * (A[1][1] * A[2][2] - A[1][2] * A[2][1]) - A[0][1] * (A[1][0] * A[2][2] - A[1][2] * A[2][0]) +
+                     A[0][2] * (A[1][0] * A[2][1] - A[1][1] * A[2][0]);
+        if (fabs(det) < 1e-12) continue;
+        double sol[3];
+        for (int col = 0; col < 3; ++col) {
+          double M[3][3];
+          memcpy(M, A, sizeof M);
+          for (int row = 0; row < 3; ++row) M[row][col] = rhs[row];
+          sol[col] = (M[0][0] * (M[1][1] * M[2][2] - M[1][2] * M[2][1]) - M[0][1] * (M[1][0] * M[2][2] - M[1][2] * M[2][0]) +
+                      M[0][2] * (M[1][0] * M[2][1] - M[1][1] * M[2][0])) /
+                     det;
+        }
+        if (!(sol[2] > best_r + 1e-9)) continue;
+        int ok = 1;
+        for (int row = 0; row < m && ok; ++row)
+          ok = g[row][0] * sol[0] + g[row][1] * sol[1] - g[row][2] * sol[2] >= h[row] - 1e-9;
+        if (!ok) continue;
+        best_r = sol[2];
+        best_y[0] = sol[0];
+        best_y[1] = sol[1];
+        moved = 1;
+      }
+  if (!moved) return 0;
+  /* The centre rows may be infeasible together with the corners: never trade a corner for them. */
+  double before = corner_local_margin(s, i);
+  for (int d = 0; d < 3; ++d) xi[d] = x0[d] + best_y[0] * t1[d] + best_y[1] * t2[d];
+  if (corner_local_margin(s, i) >= fmin(before, 0.1)) return 1;
+  memcpy(xi, x0, sizeof x0);
+  return 0;
+}
+
+/* Solid nodes from the current surface, directions and thickness (wall: lumen face at the
+ * surface, growing along dir; leaflets: centred on their mid-surface). */
+static void place_nodes(const Offset* s, AvmFeMesh* fe) {
+  for (int l = 0; l <= fe->layers; ++l)
+    for (size_t i = 0; i < s->nv; ++i) {
+      double t = s->t[i];
+      double o = s->node_comp[i] == AVM_COMPONENT_WALL ? 0.0 : -0.5 * t;
+      double w = o + t * (double)l / (double)fe->layers;
+      for (int d = 0; d < 3; ++d) fe->xyz[3 * ((size_t)l * s->nv + i) + d] = s->x[3 * i + d] + w * s->dir[3 * i + d];
+    }
+}
+
+/* Smallest corner margin over every corner of the quads around node i. */
+static double local_margin(const Offset* s, size_t i) {
+  double worst = 1.0;
+  for (int32_t a = s->inc_start[i]; a < s->inc_start[i + 1]; ++a) {
+    const int32_t* v = s->q + 4 * (s->inc[a] >> 2);
+    for (int k = 0; k < 4; ++k) worst = fmin(worst, corner_margin(s->x, v, k, s->dir + 3 * v[k]));
+    worst = fmin(worst, center_margin(s->x, v, s->dir));
+  }
+  return worst;
+}
+
+/* A tangential umbrella step of free node i (half way to the mean of its edge neighbours,
+ * in the plane normal to dir_i), kept only when no corner around it drops below
+ * min(before, 0.05). Spreads rows the fit crowded together. Returns 1 when it moved. */
+static int spread_node(Offset* s, size_t i) {
+  if (s->fixed[i]) return 0;
+  double mean[3] = {0, 0, 0};
+  int n = 0;
+  for (int32_t a = s->inc_start[i]; a < s->inc_start[i + 1]; ++a) {
+    const int32_t* v = s->q + 4 * (s->inc[a] >> 2);
+    int k = s->inc[a] & 3;
+    for (int d = 0; d < 3; ++d) mean[d] += s->x[3 * v[(k + 1) & 3] + d] + s->x[3 * v[(k + 3) & 3] + d];
+    n += 2;
+  }
+  if (n == 0) return 0;
+  double* xi = s->x + 3 * i;
+  const double* d = s->dir + 3 * i;
+  double step[3], old[3] = {xi[0], xi[1], xi[2]};
+  for (int k = 0; k < 3; ++k) step[k] = mean[k] / n - xi[k];
+  double along = dot3(step, d);
+  double before = local_margin(s, i);
+  for (int k = 0; k < 3; ++k) xi[k] += 0.5 * (step[k] - along * d[k]);
+  if (local_margin(s, i) >= fmin(before, 0.05)) return 1;
+  memcpy(xi, old, sizeof old);
+  return 0;
+}
+
+/* quad_floor[c]: what column c must reach: 0.05, or half what its hexes reach in the thin
+ * limit (thickness x 1e-3) where that is lower (1e-4 at least). Uses fe->xyz as scratch. */
+static void column_floors(Offset* s, AvmFeMesh* fe, double* t_save, double* quad_floor) {
+  memcpy(t_save, s->t, s->nv * sizeof(double));
+  for (size_t i = 0; i < s->nv; ++i) s->t[i] *= 1e-3;
+  place_nodes(s, fe);
+  memcpy(s->t, t_save, s->nv * sizeof(double));
+  for (size_t c = 0; c < s->nq; ++c)
+    quad_floor[c] = fmax(1e-4, fmin(0.05, 0.5 * avm_fe_hex_min_corner_jacobian(fe->xyz, fe->conn + 8 * c)));
+}
+
+/* Marks the nodes of surface quads c whose hex column has a corner Jacobian below floor_value[c];
+ * returns how many columns. */
+static size_t mark_folds(const Offset* s, const AvmFeMesh* fe, const double* floor_value, unsigned char* mark) {
   size_t folds = 0;
-  memset(mark, 0, fe->surface_nodes);
-  for (size_t c = 0; c < nq; ++c)
+  memset(mark, 0, s->nv);
+  for (size_t c = 0; c < s->nq; ++c)
     for (int l = 0; l < fe->layers; ++l)
-      if (avm_fe_hex_min_corner_jacobian(fe->xyz, fe->conn + 8 * ((size_t)l * nq + c)) < floor_value) {
-        for (int k = 0; k < 4; ++k) mark[q[4 * c + k]] = 1;
+      if (avm_fe_hex_min_corner_jacobian(fe->xyz, fe->conn + 8 * ((size_t)l * s->nq + c)) < floor_value[c]) {
+        for (int k = 0; k < 4; ++k) mark[s->q[4 * c + k]] = 1;
         ++folds;
         break;
       }
   return folds;
 }
 
-/* One Jacobi pass over the marked nodes and their neighbours: n_i <- unit(sum over the
- * quads around i of the quad's corner normals n_j) (a local Laplacian of the direction field). */
-static void relax_marked(const AvmQuadMesh* mesh, const unsigned char* mark, double* normals, double* scratch,
-                         size_t n_points) {
-  const size_t n_quads = avm_quadmesh_quad_count(mesh);
-  const int32_t* q = avm_quadmesh_quads(mesh);
-  memcpy(scratch, normals, 3 * n_points * sizeof(double));
-  for (size_t c = 0; c < n_quads; ++c) {
-    const int32_t* v = q + 4 * c;
-    int any = mark[v[0]] | mark[v[1]] | mark[v[2]] | mark[v[3]];
-    if (!any) continue;
-    for (int k = 0; k < 4; ++k) {
-      if (!mark[v[k]]) continue;
-      for (int j = 0; j < 4; ++j)
-        for (int d = 0; d < 3; ++d) scratch[3 * v[k] + d] += normals[3 * v[j] + d];
-    }
-  }
-  for (size_t i = 0; i < n_points; ++i)
-    if (mark[i]) memcpy(normals + 3 * i, scratch + 3 * i, 3 * sizeof(double));
-  normalize_all(normals, n_points);
-}
-
-/* Grow the marks by one ring of grid neighbours. */
-static void dilate(const AvmQuadMesh* mesh, unsigned char* mark, unsigned char* scratch, size_t n_points) {
-  const size_t n_quads = avm_quadmesh_quad_count(mesh);
-  const int32_t* q = avm_quadmesh_quads(mesh);
-  memcpy(scratch, mark, n_points);
-  for (size_t c = 0; c < n_quads; ++c) {
-    const int32_t* v = q + 4 * c;
+static void dilate(const Offset* s, unsigned char* mark, unsigned char* scratch) {
+  memcpy(scratch, mark, s->nv);
+  for (size_t c = 0; c < s->nq; ++c) {
+    const int32_t* v = s->q + 4 * c;
     if (mark[v[0]] | mark[v[1]] | mark[v[2]] | mark[v[3]])
       for (int k = 0; k < 4; ++k) scratch[v[k]] = 1;
   }
-  memcpy(mark, scratch, n_points);
+  memcpy(mark, scratch, s->nv);
 }
 
-/* Surface quads folded in themselves: a corner whose cross product (next - corner) x
- * (previous - corner) points against the quad's vector area. No offset can repair them. */
-static size_t folded_surface_quads(const AvmQuadMesh* mesh) {
-  const double* x = avm_quadmesh_points(mesh);
-  const int32_t* q = avm_quadmesh_quads(mesh);
-  size_t folded = 0, n_quads = avm_quadmesh_quad_count(mesh);
-  for (size_t c = 0; c < n_quads; ++c) {
-    const int32_t* v = q + 4 * c;
-    double d1[3], d2[3];
-    for (int d = 0; d < 3; ++d) {
-      d1[d] = x[3 * v[2] + d] - x[3 * v[0] + d];
-      d2[d] = x[3 * v[3] + d] - x[3 * v[1] + d];
-    }
-    double a[3] = {d1[1] * d2[2] - d1[2] * d2[1], d1[2] * d2[0] - d1[0] * d2[2], d1[0] * d2[1] - d1[1] * d2[0]};
-    for (int k = 0; k < 4; ++k) {
-      const double* o = x + 3 * v[k];
-      const double* nx = x + 3 * v[(k + 1) % 4];
-      const double* pv = x + 3 * v[(k + 3) % 4];
-      double e1[3] = {nx[0] - o[0], nx[1] - o[1], nx[2] - o[2]}, e2[3] = {pv[0] - o[0], pv[1] - o[1], pv[2] - o[2]};
-      double cr[3] = {e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2], e1[0] * e2[1] - e1[1] * e2[0]};
-      if (cr[0] * a[0] + cr[1] * a[1] + cr[2] * a[2] <= 0) {
-        ++folded;
-        break;
+static AvmStatus build_incidence(AvmContext* ctx, Offset* s) {
+  s->inc_start = (int32_t*)calloc(s->nv + 1, sizeof(int32_t));
+  s->inc = (int32_t*)malloc(4 * s->nq * sizeof(int32_t));
+  if (!s->inc_start || !s->inc) return avm_fail(ctx, AVM_ERR_NO_MEMORY, "fe: out of memory for the offset");
+  for (size_t c = 0; c < 4 * s->nq; ++c) ++s->inc_start[s->q[c] + 1];
+  for (size_t i = 0; i < s->nv; ++i) s->inc_start[i + 1] += s->inc_start[i];
+  int32_t* fill = (int32_t*)malloc(s->nv * sizeof(int32_t));
+  if (!fill) return avm_fail(ctx, AVM_ERR_NO_MEMORY, "fe: out of memory for the offset");
+  memcpy(fill, s->inc_start, s->nv * sizeof(int32_t));
+  for (size_t c = 0; c < 4 * s->nq; ++c) s->inc[fill[s->q[c]]++] = (int32_t)c;
+  free(fill);
+  return AVM_OK;
+}
+
+/* Corners whose margin (with their node's direction) is below floor_value, and with centres
+ * also quads whose centre margin is; marks their quads' nodes. */
+static size_t mark_bad_corners(const Offset* s, double floor_value, unsigned char* mark, int centres) {
+  size_t bad = 0;
+  memset(mark, 0, s->nv);
+  for (size_t c = 0; c < s->nq; ++c) {
+    const int32_t* v = s->q + 4 * c;
+    for (int k = 0; k < 4 + centres; ++k)
+      if ((k < 4 ? corner_margin(s->x, v, k, s->dir + 3 * v[k]) : center_margin(s->x, v, s->dir)) < floor_value) {
+        ++bad;
+        for (int j = 0; j < 4; ++j) mark[v[j]] = 1;
+      }
+  }
+  return bad;
+}
+
+AvmStatus avm_fe_solid_offset(AvmContext* ctx, AvmFeMesh* fe, const AvmQuadMesh* mesh, const unsigned char* fixed) {
+  AvmFeSolidReport* rep = &fe->report;
+  memset(rep, 0, sizeof *rep);
+  Offset s;
+  memset(&s, 0, sizeof s);
+  s.nv = fe->surface_nodes;
+  s.nq = fe->surface_quads;
+  s.q = avm_quadmesh_quads(mesh);
+  s.node_comp = fe->node_component;
+  s.x = fe->surface_xyz;
+  s.t = fe->node_thickness;
+  s.fixed = (unsigned char*)fixed;
+  memcpy(s.nominal, fe->thickness, sizeof s.nominal);
+  memcpy(s.x, avm_quadmesh_points(mesh), 3 * s.nv * sizeof(double));
+  for (size_t i = 0; i < s.nv; ++i) s.t[i] = s.nominal[s.node_comp[i]];
+  s.dir = (double*)malloc(3 * s.nv * sizeof(double));
+  double* scratch = (double*)malloc(3 * s.nv * sizeof(double));
+  double* normals = (double*)malloc(3 * s.nv * sizeof(double));
+  unsigned char* mark = (unsigned char*)malloc(2 * s.nv);
+  AvmStatus st = (!s.dir || !scratch || !normals || !mark)
+                     ? avm_fail(ctx, AVM_ERR_NO_MEMORY, "fe: out of memory for the offset")
+                     : build_incidence(ctx, &s);
+  /* 1. Area-weighted node normals, then smoothed: the directions of a smoothed surface. */
+  if (st == AVM_OK) {
+    area_normals(&s, s.dir);
+    for (size_t i = 0; i < s.nv && st == AVM_OK; ++i)
+      if (!normalize3(s.dir + 3 * i))
+        st = avm_fail(ctx, AVM_ERR_NUMERIC, "fe: node %zu has no normal (degenerate or unused surface node)", i);
+  }
+  const double corner_floor = 0.1;   /* corner margin step 2 aims for */
+  const double corner_accept = 1e-4; /* ... and must exceed */
+  if (st == AVM_OK) {
+    rep->smoothing_passes = AVM_FE_SMOOTHING_PASSES;
+    for (int p = 0; p < AVM_FE_SMOOTHING_PASSES; ++p) smooth_directions(&s, NULL, scratch, -2.0);
+    /* 2. Corners that fold whatever the thickness: first turn the node's direction, then,
+     *    where no direction clears every corner (the surface is tangled: neighbouring quads
+     *    overlap), move free nodes in their tangent plane (Chebyshev centre of the region
+     *    where their corners are valid), then turn the directions again. */
+    const int rounds = 300;
+    for (int round = 0; round < rounds; ++round) {
+      size_t bad = mark_bad_corners(&s, corner_floor, mark, 1);
+      if (round == 0) rep->tangled_corners = mark_bad_corners(&s, 0.0, mark + s.nv, 0);
+      if (bad == 0) break;
+      const int turn_from = 60; /* moves first; turning directions only after 60 rounds */
+      for (size_t i = 0; i < s.nv && round >= turn_from; ++i)
+        if (mark[i] && node_margin(&s, i, s.dir + 3 * i) < corner_floor) {
+          double before[3];
+          memcpy(before, s.dir + 3 * i, sizeof before);
+          repair_direction(&s, i, corner_floor + 0.05);
+          if (dot3(before, s.dir + 3 * i) < 1.0 - 1e-12 && round == turn_from) ++rep->directions_turned;
+        }
+      if (mark_bad_corners(&s, corner_floor, mark, 1) == 0) break;
+      const int last_resort = round >= rounds / 2; /* node set members may move too */
+      if (last_resort && !rep->boundary_phase) rep->boundary_phase = 1;
+      for (size_t i = 0; i < s.nv; ++i) {
+        if (!mark[i] || s.fixed[i] > (last_resort ? 1 : 0)) continue;
+        /* Box: half the shortest incident edge, so a move stays local. */
+        double shortest = 1e300;
+        for (int32_t a = s.inc_start[i]; a < s.inc_start[i + 1]; ++a) {
+          const int32_t* v = s.q + 4 * (s.inc[a] >> 2);
+          int k = s.inc[a] & 3;
+          double e[3];
+          sub3(e, s.x + 3 * v[(k + 1) & 3], s.x + 3 * i);
+          if (norm3(e) < shortest) shortest = norm3(e);
+          sub3(e, s.x + 3 * v[(k + 3) & 3], s.x + 3 * i);
+          if (norm3(e) < shortest) shortest = norm3(e);
+        }
+        untangle_node(&s, i, fmax(0.5 * shortest, 0.02));
       }
     }
+    rep->tangled_corners_left = mark_bad_corners(&s, corner_accept, mark, 0);
+    if (rep->tangled_corners_left)
+      st = avm_fail(ctx, AVM_ERR_NUMERIC,
+                    "fe: %zu surface quad corners stay folded (margin < %g) against every offset direction after "
+                    "untangling (the surface is tangled where node sets pin it); no solid mesh without inverted hexahedra",
+                    rep->tangled_corners_left, corner_accept);
   }
-  return folded;
-}
-
-AvmStatus avm_fe_offset_normals(AvmContext* ctx, AvmFeMesh* fe, const AvmQuadMesh* mesh, double* normals,
-                                void (*build)(AvmFeMesh*, const AvmQuadMesh*, const double*), int* relax_passes) {
-  const size_t n = fe->surface_nodes;
-  area_normals(mesh, normals);
-  int bad = normalize_all(normals, n);
-  if (bad >= 0) return avm_fail(ctx, AVM_ERR_NUMERIC, "fe: node %d has no normal (degenerate or unused surface node)", bad);
-  double* scratch = (double*)malloc(3 * n * sizeof(double));
-  unsigned char* mark = (unsigned char*)malloc(2 * n);
-  if (!scratch || !mark) {
-    free(scratch);
-    free(mark);
-    return avm_fail(ctx, AVM_ERR_NO_MEMORY, "fe: out of memory for normals");
-  }
-  const double floor_value = 0.05;
-  const int max_passes = 400;
+  /* 3. Offset; where a hex column still folds (the thickness exceeds what the local
+   *    curvature allows), relax the directions locally, never below the corner floor; after
+   *    kRelaxOnly passes also reduce the thickness of the folding columns' nodes (x 0.85 a
+   *    pass, smoothed over one ring), never below kMinFraction of nominal. */
+  const double kMinFraction = 0.01;
+  const int kRelaxOnly = 60, kMaxPasses = 400;
   size_t folds = 0;
   int pass = 0;
-  for (; pass <= max_passes; ++pass) {
-    build(fe, mesh, normals);
-    folds = mark_folds(fe, mesh, floor_value, mark);
-    if (folds == 0 || pass == max_passes) break;
-    for (int r = 0; r < 3; ++r) dilate(mesh, mark, mark + n, n);
-    relax_marked(mesh, mark, normals, scratch, n);
+  double* quad_floor = st == AVM_OK ? (double*)malloc(s.nq * sizeof(double)) : NULL;
+  if (st == AVM_OK && !quad_floor) st = avm_fail(ctx, AVM_ERR_NO_MEMORY, "fe: out of memory for the offset");
+  if (st == AVM_OK) {
+    /* A column's hexes cannot beat its surface corners: the target is 0.05, or half the
+     * quad's smallest corner margin where that is lower. */
+    for (; pass <= kMaxPasses; ++pass) {
+      column_floors(&s, fe, normals, quad_floor);
+      place_nodes(&s, fe);
+      folds = mark_folds(&s, fe, quad_floor, mark);
+      if (folds == 0) break;
+      if (pass == kMaxPasses) {
+        /* The floors are targets; what must hold is a positive Jacobian everywhere. */
+        memset(quad_floor, 0, s.nq * sizeof(double));
+        folds = mark_folds(&s, fe, quad_floor, mark);
+        break;
+      }
+      if (pass >= kRelaxOnly / 2)
+        for (size_t i = 0; i < s.nv; ++i)
+          if (mark[i]) spread_node(&s, i);
+      if (pass >= kRelaxOnly) {
+        for (size_t i = 0; i < s.nv; ++i)
+          if (mark[i]) s.t[i] = fmax(0.85 * s.t[i], kMinFraction * s.nominal[s.node_comp[i]]);
+        /* one ring of milder reduction so the thickness varies gradually */
+        memcpy(mark + s.nv, mark, s.nv);
+        dilate(&s, mark + s.nv, (unsigned char*)scratch);
+        for (size_t i = 0; i < s.nv; ++i)
+          if (mark[s.nv + i] && !mark[i]) s.t[i] = fmax(0.95 * s.t[i], kMinFraction * s.nominal[s.node_comp[i]]);
+      }
+      for (int r = 0; r < 3; ++r) dilate(&s, mark, mark + s.nv);
+      smooth_directions(&s, mark, scratch, corner_floor);
+    }
+    rep->relax_passes = pass;
   }
+  if (st == AVM_OK && folds)
+    st = avm_fail(ctx, AVM_ERR_NUMERIC,
+                  "fe: %zu surface cells still give folded hexahedra after %d passes of direction relaxation and "
+                  "thickness reduction (down to %.0f%% of nominal)",
+                  folds, kMaxPasses, 100.0 * kMinFraction);
+  if (st == AVM_OK) {
+    const double* x0 = avm_quadmesh_points(mesh);
+    for (size_t i = 0; i < s.nv; ++i) {
+      double e[3];
+      sub3(e, s.x + 3 * i, x0 + 3 * i);
+      double dist = norm3(e);
+      fe->node_shift[i] = dist;
+      if (dist > 0) {
+        ++rep->nodes_moved;
+        if (s.fixed[i]) ++rep->set_nodes_moved;
+        if (dist > rep->max_move) rep->max_move = dist;
+      }
+    }
+    area_normals(&s, normals);
+    double worst_cos = 1.0;
+    for (size_t i = 0; i < s.nv; ++i) {
+      double* n = normals + 3 * i;
+      if (normalize3(n)) {
+        double c = dot3(n, s.dir + 3 * i);
+        if (c < worst_cos) worst_cos = c;
+      }
+      int c = s.node_comp[i];
+      if (s.t[i] < s.nominal[c] * (1.0 - 1e-9)) {
+        ++rep->nodes_thinned[c];
+        double frac = s.t[i] / s.nominal[c];
+        if (rep->nodes_thinned[c] == 1 || frac < rep->min_thickness_fraction[c]) rep->min_thickness_fraction[c] = frac;
+      }
+    }
+    for (int c = 0; c < AVM_COMPONENT_COUNT; ++c)
+      if (rep->nodes_thinned[c] == 0) rep->min_thickness_fraction[c] = 1.0;
+    rep->max_tilt_deg = acos(fmax(-1.0, fmin(1.0, worst_cos))) * 180.0 / 3.14159265358979323846;
+  }
+  free(quad_floor);
+  free(s.inc_start);
+  free(s.inc);
+  free(s.dir);
   free(scratch);
+  free(normals);
   free(mark);
-  if (relax_passes) *relax_passes = pass;
-  size_t self_folded = folds ? folded_surface_quads(mesh) : 0;
-  if (self_folded)
-    return avm_fail(ctx, AVM_ERR_NUMERIC,
-                    "fe: %zu surface quads are folded in themselves (quad scaled Jacobian <= 0), so %zu cells give "
-                    "inverted hexahedra; repair the surface mesh (e.g. refit) before a solid export",
-                    self_folded, folds);
-  if (folds)
-    return avm_fail(ctx, AVM_ERR_NUMERIC,
-                    "fe: %zu surface cells still give folded hexahedra after %d normal relaxation passes "
-                    "(thickness too large for the local curvature; try a thinner wall or leaflet)",
-                    folds, max_passes);
-  return AVM_OK;
+  return st;
 }

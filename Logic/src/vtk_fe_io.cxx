@@ -99,6 +99,18 @@ extern "C" AvmStatus avm_fe_write_vtu(AvmContext* ctx, const AvmFeMesh* fe, cons
     grid->GetCellData()->AddArray(thickness);
     grid->GetCellData()->AddArray(sj);
     grid->GetPointData()->AddArray(node_id);
+    if (fe->solid && fe->node_thickness && fe->node_shift) {
+      vtkNew<vtkDoubleArray> applied, shift;
+      applied->SetName("OffsetThickness");
+      shift->SetName("SurfaceShift");
+      for (size_t i = 0; i < fe->n_nodes; ++i) {
+        size_t v = i % fe->surface_nodes;
+        applied->InsertNextValue(fe->node_thickness[v]);
+        shift->InsertNextValue(fe->node_shift[v]);
+      }
+      grid->GetPointData()->AddArray(applied);
+      grid->GetPointData()->AddArray(shift);
+    }
     for (size_t s = 0; s < fe->n_sets; ++s) {
       vtkNew<vtkUnsignedCharArray> member;
       member->SetName(("set_" + std::string(fe->sets[s].name)).c_str());

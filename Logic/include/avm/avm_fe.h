@@ -5,18 +5,44 @@
  *   thickness per component. Defaults: leaflets 0.4 mm (uncalcified cusp, Hosny et al.
  *   JCCT 2018; FACTS.md); wall 1.8 mm (aortic root / sinus wall of adults is about
  *   1.5-2.2 mm in CT and histology; 1.8 mm is also the value of avm_valve_shape_default).
- * Solid mesh: every node x of the surface, with unit node normal n, gives layers+1 nodes
- *   x + (o + l * t / layers) * n, l = 0..layers, and every quad q0..q3 gives `layers`
- *   hexahedra (bottom q0..q3 of layer l, top q0..q3 of layer l+1): the VTK_HEXAHEDRON /
- *   Abaqus C3D8R node order, positive Jacobian because n follows the quad's right-hand
- *   rule. Node normal n = unit(sum over adjacent quads of the quad's vector area
- *   0.5 * (p2 - p0) x (p3 - p1)) (area weighted); components share no nodes, so every
- *   normal is taken within one component and is consistent over it (the structured grid
- *   orders every quad the same way). Where offsetting along these normals would fold a hex
- *   (a crease sharper than the thickness allows, e.g. the template wall's kink at the hinge
- *   plane where the sinus bulge starts: 1.8 mm offset over 0.25 mm rows), the normals around
- *   the folding cells are relaxed (local Laplacian passes) until every hex corner Jacobian is
- *   >= 0.05; the build fails if 400 passes do not get there.
+ * Solid mesh: every node x of the surface, with unit offset direction n and thickness t,
+ *   gives layers+1 nodes x + (o + l * t / layers) * n, l = 0..layers, and every quad q0..q3
+ *   gives `layers` hexahedra (bottom q0..q3 of layer l, top q0..q3 of layer l+1): the
+ *   VTK_HEXAHEDRON / Abaqus C3D8R node order, positive Jacobian because n follows the quad's
+ *   right-hand rule. Components share no nodes, so every direction is taken within one
+ *   component and is consistent over it (the structured grid orders every quad the same way).
+ *   The offset of a fitted surface (noisy, with regions where the fit crowded rows together
+ *   or made neighbouring quads overlap) is built in three steps, each reported (AvmFeSolidReport):
+ *   1. Directions: area-weighted node normals (unit(sum of the adjacent quads' vector areas
+ *      0.5 (p2 - p0) x (p3 - p1))), smoothed by AVM_FE_SMOOTHING_PASSES (4) Jacobi passes of
+ *      n_i <- unit(sum of the corner normals of the quads around i): the normals of a smoothed
+ *      surface, so node-scale noise does not fold the offset.
+ *   2. Corners that fold however thin the hex: a corner's margin is its normalised cross
+ *      product (next - o) x (prev - o) against its node's direction, a quad's centre margin
+ *      the same for its bilinear axes against the sum of its directions (the thin limits of
+ *      Verdict's corner and centre Jacobians). Fitted meshes have tangles (neighbouring quads
+ *      overlapping where the fit crowded rows, e.g. just below the attachment crown at the
+ *      hinges) where no direction can clear every corner. So, for at most 300 rounds, free
+ *      nodes of quads with a margin below 0.1 move in their tangent plane to the Chebyshev
+ *      centre of the region where their corners and centres are valid (a 3-variable LP),
+ *      within half their shortest edge (at least 0.02 mm) and never lowering a corner margin
+ *      below min(before, 0.1); from round 60 the directions of nodes still below 0.1 are
+ *      also turned towards their worst corner; from round 150, as a last resort, node set
+ *      members (not landmarks) may move too. Every corner must end with a margin > 1e-4.
+ *      The distance each node moved is kept (vtu point array SurfaceShift; counts in the
+ *      report); the shell mesh is not changed.
+ *   3. Where a hex column still folds (the thickness exceeds what the local curvature
+ *      allows, e.g. the wall's kink at the hinge plane: 1.8 mm over 0.25 mm rows), the target
+ *      is a Jacobian of 0.05 (or half what the column reaches at 1/1000 of the thickness, if
+ *      lower): the directions around it are relaxed locally (three rings, never lowering a
+ *      corner margin below 0.1), from pass 30 its free nodes spread tangentially (umbrella
+ *      step, kept only if no corner gets worse than min(before, 0.05)), from pass 60 its
+ *      nodes' thickness is reduced (x 0.85 a pass, x 0.95 on the next ring), never below
+ *      1% of nominal; at most 400 passes, then every hex must have a Jacobian > 0. Reduced
+ *      nodes are reported per component (count, smallest fraction), carried as the vtu point
+ *      array OffsetThickness and the element set THINNED in the .inp (elements with a
+ *      thinned node). Fails if folds remain; finally avm_fe_mesh_build checks the Verdict
+ *      scaled Jacobian of every hex is > 0.
  *   Placement o: leaflets are mid-surfaces, offset centred (o = -t/2); the wall surface is
  *   the lumen (blood-facing) surface that CT segmentation gives, so the wall grows outwards
  *   from it (o = 0; the wall's quads face outward). Shells use the same geometry: the wall's
@@ -86,8 +112,35 @@ AVM_API AvmStatus avm_fe_mesh_build(AvmContext* ctx, const AvmQuadMesh* mesh, co
 /* Destroy an FE mesh; NULL is allowed. */
 AVM_API void avm_fe_mesh_destroy(AvmFeMesh* fe);
 
-/* Passes of local normal relaxation the solid offset needed (0: plain area-weighted normals). */
+/* What the solid offset had to do (see the header comment); all zero for shells. */
+typedef struct AvmFeSolidReport {
+  int smoothing_passes;        /* global smoothing passes of the directions */
+  size_t tangled_corners;      /* surface corners below the corner margin before step 2 */
+  size_t tangled_corners_left; /* ... after step 2 (0 on success) */
+  size_t directions_turned;    /* nodes whose direction step 2 turned (first round) */
+  size_t nodes_moved;          /* surface nodes step 2 moved in their tangent plane */
+  size_t set_nodes_moved;      /* ... of which node set members (moved only as a last resort) */
+  int boundary_phase;          /* 1 when step 2 had to let node set members move */
+  double max_move;             /* mm, the largest such move */
+  int relax_passes;            /* passes of step 3 (0: no hex column folded) */
+  size_t nodes_thinned[AVM_COMPONENT_COUNT];         /* nodes with thickness below nominal */
+  double min_thickness_fraction[AVM_COMPONENT_COUNT]; /* smallest applied / nominal (1: none) */
+  size_t elements_thinned;     /* hexes with a thinned node (element set THINNED) */
+  double max_tilt_deg;         /* largest angle between a direction and the node's area normal */
+  double min_scaled_jacobian;  /* Verdict hex scaled Jacobian, smallest over the mesh */
+} AvmFeSolidReport;
+
+/* The solid offset's report (NULL for NULL; zeros for shells). */
+AVM_API const AvmFeSolidReport* avm_fe_solid_report(const AvmFeMesh* fe);
+/* Passes of local direction relaxation the solid offset needed (report->relax_passes). */
 AVM_API int avm_fe_relaxation_passes(const AvmFeMesh* fe);
+/* Solid meshes: applied thickness (mm) per surface node (surface_node_count values), and the
+ * distance each surface node was moved to untangle the surface; NULL for shells. */
+AVM_API const double* avm_fe_node_thickness(const AvmFeMesh* fe);
+/* See avm_fe_node_thickness. */
+AVM_API const double* avm_fe_node_shift(const AvmFeMesh* fe);
+/* Nodes of the surface the mesh was made from (solid node (l, v) = l * this + v). */
+AVM_API size_t avm_fe_surface_node_count(const AvmFeMesh* fe);
 /* Non-zero for a solid (hex8) mesh. */
 AVM_API int avm_fe_is_solid(const AvmFeMesh* fe);
 /* Number of nodes. */
@@ -129,7 +182,8 @@ AVM_API AvmStatus avm_fe_write_feb(AvmContext* ctx, const AvmFeMesh* fe, const A
 
 /* Write VTK .vtu (VTK_QUAD or VTK_HEXAHEDRON cells) through VTK's XML writer, with cell data
  * ComponentId, Thickness, ScaledJacobian, point data NodeId (1-based, as in the .inp) and one
- * unsigned char point array "set_<name>" (1 = member) per node set. */
+ * unsigned char point array "set_<name>" (1 = member) per node set; solids also point data
+ * OffsetThickness (mm, of the node's column) and SurfaceShift (mm, untangling move). */
 AVM_API AvmStatus avm_fe_write_vtu(AvmContext* ctx, const AvmFeMesh* fe, const char* path);
 
 #ifdef __cplusplus
