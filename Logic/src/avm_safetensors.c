@@ -59,15 +59,28 @@ static void shape_text(char* buf, size_t cap, int ndim, const int64_t* dims) {
   if (n < cap) snprintf(buf + n, cap - n, "]");
 }
 
+/* 1..max characters of printable ASCII (so messages may quote it). */
+static int printable(const char* s, size_t max) {
+  size_t n = 0;
+  for (; s[n]; ++n)
+    if (n >= max || (unsigned char)s[n] < 0x20 || (unsigned char)s[n] > 0x7e) return 0;
+  return n > 0;
+}
+
 /* One header entry -> t (name, shape, offsets; data not yet read). */
 static AvmStatus parse_entry(AvmContext* ctx, const char* path, const cJSON* e, uint64_t data_len, AvmStTensor* t) {
   const char* name = e->string;
+  if (!printable(name, 255))
+    return avm_fail(ctx, AVM_ERR_FORMAT, "%s: a tensor name is empty, not printable ASCII or over 255 characters", path);
   if (!cJSON_IsObject(e)) return avm_fail(ctx, AVM_ERR_FORMAT, "%s: tensor \"%s\" is not a JSON object", path, name);
   const cJSON* dtype = cJSON_GetObjectItemCaseSensitive(e, "dtype");
   const cJSON* shape = cJSON_GetObjectItemCaseSensitive(e, "shape");
   const cJSON* offs = cJSON_GetObjectItemCaseSensitive(e, "data_offsets");
   if (!cJSON_IsString(dtype))
     return avm_fail(ctx, AVM_ERR_FORMAT, "%s: tensor \"%s\" has no \"dtype\" string", path, name);
+  if (strcmp(dtype->valuestring, "F32") != 0 && !printable(dtype->valuestring, 16))
+    return avm_fail(ctx, AVM_ERR_FORMAT, "%s: tensor \"%s\" has an unreadable dtype, only F32 (float32) is supported",
+                    path, name);
   if (strcmp(dtype->valuestring, "F32") != 0)
     return avm_fail(ctx, AVM_ERR_FORMAT, "%s: tensor \"%s\" has dtype %s, only F32 (float32) is supported", path,
                     name, dtype->valuestring);
@@ -150,9 +163,10 @@ static AvmStatus parse(AvmContext* ctx, const char* path, const char* raw, size_
   if (!(st->t = calloc(cap ? cap : 1, sizeof *st->t))) s = avm_fail(ctx, AVM_ERR_NO_MEMORY, "%s: out of memory", path);
   for (cJSON* e = j->child; s == AVM_OK && e; e = e->next) {
     if (strcmp(e->string, "__metadata__") == 0) {
-      for (const cJSON* m = e->child; m && cJSON_IsObject(e); m = m->next)
+      for (const cJSON* m = e->child; s == AVM_OK && m && cJSON_IsObject(e); m = m->next)
         if (!cJSON_IsString(m))
-          s = avm_fail(ctx, AVM_ERR_FORMAT, "%s: \"__metadata__\" entry \"%s\" is not a string", path, m->string);
+          s = avm_fail(ctx, AVM_ERR_FORMAT, "%s: a \"__metadata__\" entry (%s) is not a string", path,
+                       printable(m->string, 64) ? m->string : "unprintable key");
       if (s == AVM_OK && !cJSON_IsObject(e))
         s = avm_fail(ctx, AVM_ERR_FORMAT, "%s: \"__metadata__\" is not a JSON object", path);
       continue;
