@@ -69,6 +69,8 @@ typedef struct Offset {
   const int32_t* q;
   const int32_t* node_comp;
   double* x;             /* conditioned surface, 3 per node */
+  const double* x0;      /* the input surface */
+  double* cap;           /* per node: the largest distance untangling may move it from x0 */
   double* dir;           /* unit offset directions */
   double* t;             /* applied thickness per node */
   double nominal[AVM_COMPONENT_COUNT];
@@ -298,6 +300,11 @@ static int untangle_node(Offset* s, size_t i, double box) {
   /* The centre rows may be infeasible together with the corners: never trade a corner for them. */
   double before = corner_local_margin(s, i);
   for (int d = 0; d < 3; ++d) xi[d] = x0[d] + best_y[0] * t1[d] + best_y[1] * t2[d];
+  double away[3];
+  sub3(away, xi, s->x0 + 3 * i);
+  double dist = norm3(away);
+  if (dist > s->cap[i]) /* back onto the sphere of radius cap around the input position */
+    for (int d = 0; d < 3; ++d) xi[d] = s->x0[3 * i + d] + away[d] * (s->cap[i] / dist);
   if (corner_local_margin(s, i) >= fmin(before, 0.1)) return 1;
   memcpy(xi, x0, sizeof x0);
   return 0;
@@ -431,13 +438,15 @@ AvmStatus avm_fe_solid_offset(AvmContext* ctx, AvmFeMesh* fe, const AvmQuadMesh*
   s.t = fe->node_thickness;
   s.fixed = (unsigned char*)fixed;
   memcpy(s.nominal, fe->thickness, sizeof s.nominal);
-  memcpy(s.x, avm_quadmesh_points(mesh), 3 * s.nv * sizeof(double));
+  s.x0 = avm_quadmesh_points(mesh);
+  memcpy(s.x, s.x0, 3 * s.nv * sizeof(double));
   for (size_t i = 0; i < s.nv; ++i) s.t[i] = s.nominal[s.node_comp[i]];
   s.dir = (double*)malloc(3 * s.nv * sizeof(double));
   double* scratch = (double*)malloc(3 * s.nv * sizeof(double));
   double* normals = (double*)malloc(3 * s.nv * sizeof(double));
   unsigned char* mark = (unsigned char*)malloc(2 * s.nv);
-  AvmStatus st = (!s.dir || !scratch || !normals || !mark)
+  s.cap = (double*)calloc(s.nv ? s.nv : 1, sizeof(double));
+  AvmStatus st = (!s.dir || !scratch || !normals || !mark || !s.cap)
                      ? avm_fail(ctx, AVM_ERR_NO_MEMORY, "fe: out of memory for the offset")
                      : build_incidence(ctx, &s);
   /* 1. Area-weighted node normals, then smoothed: the directions of a smoothed surface. */
@@ -447,6 +456,20 @@ AvmStatus avm_fe_solid_offset(AvmContext* ctx, AvmFeMesh* fe, const AvmQuadMesh*
       if (!normalize3(s.dir + 3 * i))
         st = avm_fail(ctx, AVM_ERR_NUMERIC, "fe: node %zu has no normal (degenerate or unused surface node)", i);
   }
+  /* A node never moves farther than max(its mean incident edge length in the input, 1 mm). */
+  if (st == AVM_OK)
+    for (size_t i = 0; i < s.nv; ++i) {
+      double sum = 0;
+      int n = 0;
+      for (int32_t a = s.inc_start[i]; a < s.inc_start[i + 1]; ++a) {
+        const int32_t* v = s.q + 4 * (s.inc[a] >> 2);
+        double e[3];
+        sub3(e, s.x0 + 3 * v[((s.inc[a] & 3) + 1) & 3], s.x0 + 3 * i);
+        sum += norm3(e);
+        ++n;
+      }
+      s.cap[i] = fmax(n ? sum / n : 0.0, 1.0);
+    }
   const double corner_floor = 0.1;   /* corner margin step 2 aims for */
   const double corner_accept = 1e-4; /* ... and must exceed */
   if (st == AVM_OK) {
@@ -574,6 +597,7 @@ AvmStatus avm_fe_solid_offset(AvmContext* ctx, AvmFeMesh* fe, const AvmQuadMesh*
     rep->max_tilt_deg = acos(fmax(-1.0, fmin(1.0, worst_cos))) * 180.0 / 3.14159265358979323846;
   }
   free(quad_floor);
+  free(s.cap);
   free(s.inc_start);
   free(s.inc);
   free(s.dir);

@@ -5,9 +5,15 @@ Abaqus .inp, the .vtu and the FEBio .feb, and match the template's structure; ba
 lines fail with a message. meshio names quads CAX4P and hexes C3D8RH in Abaqus files (a known
 quirk), so connectivity is compared, never type names.
 
+Also a FITTED mesh (Testing/Data/fe/fitted_coarse_seed3_case0.vtp, whose surface is tangled in
+places): its solid export has no inverted hex (Verdict's value in the .vtu and an independent numpy
+recomputation of the corner and centre Jacobians), every hex grows along its component's side of the
+surface, thinned nodes are reported and marked, and CalculiX solves the static demo case on it.
+
 usage: check_fe_export.py AVM_BINARY
 """
 import os
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -34,6 +40,116 @@ def run(avm, *args, expect=0):
 def cells_of(mesh):
     blocks = [c.data for c in mesh.cells]
     return np.concatenate(blocks) if blocks else np.zeros((0, 0), int)
+
+
+FIXTURE = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "Data", "fe", "fitted_coarse_seed3_case0.vtp")
+CORNERS = [(0, 1, 3, 4), (1, 2, 0, 5), (2, 3, 1, 6), (3, 0, 2, 7), (4, 7, 5, 0), (5, 4, 6, 1), (6, 5, 7, 2), (7, 6, 4, 3)]
+
+
+def hex_scaled_jacobian(x, h):
+    """Verdict's hex scaled Jacobian, recomputed: min over the 8 corners and the centre."""
+    worst = np.full(len(h), np.inf)
+    for c in CORNERS:
+        o = x[h[:, c[0]]]
+        e = [x[h[:, c[k]]] - o for k in (1, 2, 3)]
+        det = np.einsum("ij,ij->i", np.cross(e[0], e[1]), e[2])
+        worst = np.minimum(worst, det / np.prod([np.linalg.norm(v, axis=1) for v in e], axis=0))
+    p = [x[h[:, k]] for k in range(8)]
+    ax = [p[1] + p[2] + p[5] + p[6] - p[0] - p[3] - p[4] - p[7], p[2] + p[3] + p[6] + p[7] - p[0] - p[1] - p[4] - p[5],
+          p[4] + p[5] + p[6] + p[7] - p[0] - p[1] - p[2] - p[3]]
+    det = np.einsum("ij,ij->i", np.cross(ax[0], ax[1]), ax[2])
+    return np.minimum(worst, det / np.prod([np.linalg.norm(v, axis=1) for v in ax], axis=0))
+
+
+def check_fitted(avm, tmp):
+    """Solid export of a fitted mesh: valid hexes, consistent directions, reported thinning, CalculiX."""
+    inp, vtu = os.path.join(tmp, "fitted.inp"), os.path.join(tmp, "fitted.vtu")
+    p = run(avm, "export", "--mesh", FIXTURE, "--solid", "--layers", "2", "--demo-step", "--out", inp)
+    run(avm, "export", "--mesh", FIXTURE, "--solid", "--layers", "2", "--out", vtu)
+    print(p.stdout.strip())
+    check("scaled Jacobian (hex): min" in p.stdout, f"fitted export printed no quality line:\n{p.stdout}")
+    check("moved in their tangent plane" in p.stdout, "fitted export did not report the untangling")
+    if not (os.path.exists(inp) and os.path.exists(vtu)):
+        check(False, "fitted solid export wrote nothing")
+        return
+    m_inp, m_vtu = meshio.read(inp, file_format="abaqus"), meshio.read(vtu)
+    hexes = cells_of(m_vtu)
+    surf_nodes = len(m_vtu.points) // 3
+    check(len(m_inp.points) == len(m_vtu.points) == 3 * surf_nodes, f"fitted: node counts inp {len(m_inp.points)} vtu {len(m_vtu.points)}")
+    ci = cells_of(m_inp)
+    check(ci.shape == hexes.shape and {tuple(r) for r in ci.tolist()} == {tuple(r) for r in hexes.tolist()},
+          "fitted: inp and vtu hexes differ")
+    lower = {k.lower(): v for k, v in m_inp.point_sets.items()}
+    for name in [k[4:] for k in m_vtu.point_data if k.startswith("set_")]:
+        a = np.flatnonzero(m_vtu.point_data["set_" + name])
+        b = np.sort(np.asarray(lower.get(name.lower(), []), dtype=int))
+        check(np.array_equal(a, b), f"fitted: node set {name} differs between inp ({len(b)}) and vtu ({len(a)})")
+    sj_vtk = np.concatenate(m_vtu.cell_data["ScaledJacobian"])
+    sj_np = hex_scaled_jacobian(m_vtu.points, hexes)
+    check(sj_vtk.min() > 0 and sj_np.min() > 0, f"fitted: inverted hex (Verdict min {sj_vtk.min()}, numpy {sj_np.min()})")
+    check(np.allclose(sj_np, sj_vtk, atol=1e-6), f"fitted: numpy and Verdict scaled Jacobians differ by {np.abs(sj_np - sj_vtk).max()}")
+    print(f"fitted solid: {len(hexes)} hexes, scaled Jacobian min {sj_np.min():.3f} p01 {np.percentile(sj_np, 1):.3f} "
+          f"median {np.median(sj_np):.3f}")
+    # Directions consistent per component: every hex's through-thickness vector (top face centre
+    # minus bottom face centre) points to the same side of its bottom face as the component's
+    # quads face (wall: outward, away from the axis; leaflets: their own orientation), for all.
+    comp = np.concatenate(m_vtu.cell_data["ComponentId"])
+    x = m_vtu.points
+    up = x[hexes[:, 4:]].mean(1) - x[hexes[:, :4]].mean(1)
+    area = np.cross(x[hexes[:, 2]] - x[hexes[:, 0]], x[hexes[:, 3]] - x[hexes[:, 1]])
+    side = np.einsum("ij,ij->i", up, area)
+    for c in range(4):
+        check(np.all(side[comp == c] > 0), f"fitted: component {c} has {np.count_nonzero(side[comp == c] <= 0)} hexes "
+              "growing against their face")
+    wall = comp == 0
+    inflow = x[:surf_nodes][m_vtu.point_data["set_wall_inflow"][:surf_nodes] == 1].mean(0)
+    outflow = x[:surf_nodes][m_vtu.point_data["set_wall_outflow"][:surf_nodes] == 1].mean(0)
+    axis = (outflow - inflow) / np.linalg.norm(outflow - inflow)
+    radial = x[hexes[wall, :4]].mean(1) - inflow
+    radial -= np.outer(radial @ axis, axis)
+    outward = np.einsum("ij,ij->i", up[wall], radial) > 0
+    check(outward.mean() > 0.99, f"fitted: only {100 * outward.mean():.1f}% of wall hexes grow away from the axis")
+    # Thinning is reported, never silent: OffsetThickness below nominal exactly where THINNED says.
+    th = m_vtu.point_data["OffsetThickness"]
+    node_comp = np.zeros(len(x), int)
+    node_comp[hexes.ravel()] = np.repeat(comp, 8)
+    nominal = np.where(node_comp == 0, 1.8, 0.4)
+    thin_nodes = th < nominal * (1 - 1e-9)
+    thin_elems = np.flatnonzero(thin_nodes[hexes[:, :4]].any(1))
+    elset = {k.lower(): v for k, v in m_inp.cell_sets.items()}.get("thinned")
+    if thin_elems.size:
+        check("thickness reduced below nominal" in p.stdout, "fitted: thinning not reported on stdout")
+        check(elset is not None, "fitted: THINNED element set missing although nodes were thinned")
+    check((elset is None) == (thin_elems.size == 0), "fitted: THINNED set present without thinned nodes")
+    if elset is not None:
+        ids = np.sort(np.concatenate([np.asarray(v).ravel() for v in elset]))
+        check(len(ids) == len(thin_elems), f"fitted: THINNED has {len(ids)} elements, thinned nodes touch {len(thin_elems)}")
+    # CalculiX solves the static demo case (rims clamped, leaflet pressure) on the fitted solid.
+    if shutil.which("ccx") is None:
+        check(False, "ccx (Debian calculix-ccx) is not installed")
+        return
+    job = subprocess.run(["ccx", "-i", "fitted"], cwd=tmp, capture_output=True, text=True,
+                         env=dict(os.environ, OMP_NUM_THREADS="1"))
+    log = job.stdout + job.stderr
+    check(job.returncode == 0 and "Job finished" in log and "*ERROR" not in log,
+          f"ccx on the fitted solid: exit {job.returncode}\n{log[-3000:]}")
+    check("no tied MPC" not in log, "ccx: some leaflet attachment nodes found no wall face to tie to")
+    u = {}
+    block = None
+    dat = os.path.join(tmp, "fitted.dat")
+    for line in open(dat) if os.path.exists(dat) else []:
+        if "displacements" in line:
+            block = line.split(" set ")[1].split()[0]
+            u[block] = []
+            continue
+        f = line.split()
+        if block and len(f) == 4:
+            u[block].append([float(v) for v in f[1:]])
+    free = np.linalg.norm(np.array(u.get("LEAFLET0_FREE_EDGE", [[np.nan] * 3])), axis=1).max()
+    hinge = np.linalg.norm(np.array(u.get("H0", [[np.nan] * 3])), axis=1).max()
+    print(f"ccx fitted solid: max |U| leaflet 0 free edge {free:.4g} mm, hinge H0 {hinge:.4g} mm")
+    check(np.isfinite(free) and free > 1e-4, f"ccx fitted: free edge displacement {free}")
+    check(hinge < 0.5 * free, f"ccx fitted: hinge {hinge} vs free edge {free}: leaflet not tied?")
 
 
 def main():
@@ -109,6 +225,7 @@ def main():
                 check(len(th) == 4, f"{tag} feb: {len(th)} shell thickness blocks")
             print(f"{tag}: {n_nodes} nodes, {n_elems} elements, {len(names)} node sets agree in inp/vtu/feb;"
                   f" scaled Jacobian min {sj.min():.3f}")
+        check_fitted(avm, tmp)
         # Bad command lines fail with a message and write nothing.
         bad = os.path.join(tmp, "bad.inp")
         p = run(avm, "export", "--mesh", tpl, "--format", "stl", "--out", bad, expect=2)
