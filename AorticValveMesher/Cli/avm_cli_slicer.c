@@ -9,6 +9,7 @@
 /* The rewritten argument vector: a global, so it stays reachable (and leak checkers quiet) until
  * the process ends, like argv itself. */
 static char** g_rewritten;
+static char g_flags[8][64]; /* "--<name>" of each positional parameter */
 
 /* Does "--name" (without "=value") name a known option that takes a value? */
 static int takes_value(const char* arg, const char* const* known) {
@@ -35,6 +36,7 @@ int avm_cli_slicer_args(const char* command, const char* xml, const char* const*
   }
   size_t npos = 0;
   while (positional && positional[npos]) ++npos;
+  if (npos > sizeof g_flags / sizeof g_flags[0]) npos = sizeof g_flags / sizeof g_flags[0];
   /* Every positional argument becomes two: "--name" "value". */
   char** out = (char**)calloc((size_t)(2 * *argc + 1), sizeof(char*));
   if (!out) {
@@ -60,17 +62,9 @@ int avm_cli_slicer_args(const char* command, const char* xml, const char* const*
       *exit_code = avm_cli_usage_error(command, "unexpected argument '%s'", arg);
       return 0;
     }
-    /* "--" + name; lives until the process ends, like argv. */
-    size_t len = strlen(positional[next_pos]);
-    char* flag = (char*)malloc(len + 3);
-    if (!flag) {
-      free(out);
-      fprintf(stderr, "avm %s: error: out of memory\n", command);
-      *exit_code = AVM_EXIT_FAILURE;
-      return 0;
-    }
-    memcpy(flag, "--", 2);
-    memcpy(flag + 2, positional[next_pos++], len + 1);
+    /* "--" + name, in static storage (lives until the process ends, like argv). */
+    char* flag = g_flags[next_pos];
+    snprintf(flag, sizeof g_flags[0], "--%s", positional[next_pos++]);
     out[n++] = flag;
     out[n++] = arg;
   }

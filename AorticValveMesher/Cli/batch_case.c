@@ -349,9 +349,13 @@ static int run_step(const Step* s, char* err, size_t n) {
   else snprintf(detail, sizeof detail, "exit %d", WIFEXITED(status) ? WEXITSTATUS(status) : -1);
   if (!err[0]) snprintf(err, n, "avm %s: %s", s->argv[1], detail);
   else {
-    char both[2048];
-    snprintf(both, sizeof both, "%s (%s)", err, detail);
-    copy(err, n, both);
+    size_t len = strlen(err); /* append " (detail)" */
+    if (len + strlen(detail) + 4 < n) {
+      err[len] = ' ', err[len + 1] = '(';
+      copy(err + len + 2, n - len - 2, detail);
+      len = strlen(err);
+      err[len] = ')', err[len + 1] = '\0';
+    }
   }
   return -1;
 }
