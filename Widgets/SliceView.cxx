@@ -21,6 +21,7 @@
 
 #include <QVBoxLayout>
 
+#include <algorithm>
 #include <cmath>
 
 namespace avm {
@@ -156,6 +157,16 @@ void SliceView::setCutVisible(int id, bool visible) {
 }
 
 void SliceView::setSlice(int index) { slider_->setValue(index); }
+
+void SliceView::setSliceThrough(const double p[3]) {
+  auto inv = vtkSmartPointer<vtkMatrix4x4>::New();
+  vtkMatrix4x4::Invert(frame_, inv);
+  const double in[4] = {p[0], p[1], p[2], 1.0};
+  double out[4];
+  inv->MultiplyPoint(in, out);
+  const int s = static_cast<int>(std::lround(out[axis_] / spacing_[axis_]));
+  setSlice(std::max(0, std::min(dims_[axis_] - 1, s)));
+}
 
 void SliceView::updatePlane(bool resetCamera) {
   const int s = slider_->value();

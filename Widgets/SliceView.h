@@ -50,6 +50,8 @@ class SliceView : public QWidget {
   // The current slice plane (LPS origin and unit normal).
   void plane(double origin[3], double normal[3]) const;
   void setSlice(int index);
+  // Move to the slice nearest the LPS point p.
+  void setSliceThrough(const double p[3]);
   int slice() const { return slider_->value(); }
   void setPlacementEnabled(bool enabled) { placement_ = enabled; }
   void render();

@@ -9,6 +9,7 @@
 
 #include <QVTKOpenGLNativeWidget.h>
 #include <vtkActor.h>
+#include <vtkBoxWidget2.h>
 #include <vtkCallbackCommand.h>
 #include <vtkCamera.h>
 #include <vtkCommand.h>
@@ -107,11 +108,17 @@ MainWindow::MainWindow(const AvmPluginApi* api, const QString& modulePath, QWidg
                            panel);
   title->setWordWrap(true);
   panelLayout->addWidget(title);
-  panelLayout->addWidget(new CollapsibleSection("Inputs", buildInputsSection(), true, panel));
-  panelLayout->addWidget(new CollapsibleSection("Annotation", buildAnnotationSection(), true, panel));
-  panelLayout->addWidget(new CollapsibleSection("Fitting", buildFittingSection(), true, panel));
-  panelLayout->addWidget(new CollapsibleSection("Inference", buildInferenceSection(), false, panel));
-  panelLayout->addWidget(new CollapsibleSection("Export", buildExportSection(), false, panel));
+  const std::pair<const char*, QWidget*> sections[] = {{"Inputs", buildInputsSection()},
+                                                       {"Annotation", buildAnnotationSection()},
+                                                       {"Fitting", buildFittingSection()},
+                                                       {"Inference", buildInferenceSection()},
+                                                       {"Export", buildExportSection()}};
+  for (const auto& sec : sections) {
+    const QString name = QString::fromUtf8(sec.first);
+    auto* section = new CollapsibleSection(name, sec.second, name != "Inference" && name != "Export", panel);
+    section->setObjectName("section" + name);
+    panelLayout->addWidget(section);
+  }
   panelLayout->addStretch(1);
   auto* scroll = new QScrollArea(this);
   scroll->setWidget(panel);
@@ -156,6 +163,8 @@ MainWindow::~MainWindow() {
     thread_->quit();
     thread_->wait();
   }
+  if (inferThread_) inferThread_->wait();  // its queued result is dropped with this object
+  api_->infer_model_destroy(inferModel_);
   for (AvmSurface* s : surfaces_) api_->surface_destroy(s);
   api_->quadmesh_destroy(template_);
   api_->quadmesh_destroy(fitted_);
@@ -266,64 +275,6 @@ QWidget* MainWindow::buildAnnotationSection() {
   return w;
 }
 
-QWidget* MainWindow::buildInferenceSection() {
-  auto* w = new QWidget;
-  auto* layout = new QVBoxLayout(w);
-  QStringList models = QDir(QString::fromUtf8(AVM_RESOURCES_DIR) + "/Models").entryList({"*.onnx"}, QDir::Files);
-  const bool moduleHasInference = api_->reserved_inference != nullptr;
-  QString text = "<b>No network model is installed.</b> ";
-  if (!moduleHasInference)
-    text += "This logic module has no CT inference (UNet-Disp / UNet-GCN through OpenCV dnn is not built yet), ";
-  if (models.isEmpty())
-    text += "and Resources/Models holds no .onnx model. ";
-  else
-    text += QString("Resources/Models holds %1, but the module cannot run it. ").arg(models.join(", "));
-  text += "The ROI box and Run stay disabled until both exist; annotate and fit instead.";
-  auto* label = new QLabel(text);
-  label->setObjectName("inferenceStatus");
-  label->setWordWrap(true);
-  layout->addWidget(label);
-  auto* roi = new QPushButton("Place ROI box (localisation)");
-  auto* run = new QPushButton("Run inference");
-  roi->setEnabled(false);
-  run->setEnabled(false);
-  run->setObjectName("runInference");
-  layout->addWidget(roi);
-  layout->addWidget(run);
-  return w;
-}
-
-QWidget* MainWindow::buildExportSection() {
-  auto* w = new QWidget;
-  auto* layout = new QVBoxLayout(w);
-  auto* mesh = new QPushButton("Save fitted mesh (.vtp)...");
-  auto* fe = new QPushButton("FE export (.inp / .feb / .vtu)...");
-  auto* solid = new QRadioButton("solid (hex C3D8R)");
-  auto* shell = new QRadioButton("shell (S4R)");
-  shell->setChecked(true);
-  auto* shot = new QPushButton("Screenshot (.png)...");
-  auto* kinds = new QHBoxLayout;
-  kinds->addWidget(shell);
-  kinds->addWidget(solid);
-  layout->addWidget(mesh);
-  layout->addLayout(kinds);
-  layout->addWidget(fe);
-  layout->addWidget(shot);
-  connect(mesh, &QPushButton::clicked, this, [this] {
-    const QString f = QFileDialog::getSaveFileName(this, "Fitted mesh", "fitted.vtp", "VTK (*.vtp *.vtk *.vtu)");
-    if (!f.isEmpty()) exportMesh(f);
-  });
-  connect(fe, &QPushButton::clicked, this, [this, solid] {
-    const QString f = QFileDialog::getSaveFileName(this, "FE mesh", "valve.inp", "FE (*.inp *.feb *.vtu)");
-    if (!f.isEmpty()) exportFe(f, solid->isChecked());
-  });
-  connect(shot, &QPushButton::clicked, this, [this] {
-    const QString f = QFileDialog::getSaveFileName(this, "Screenshot", "avm.png", "PNG (*.png)");
-    if (!f.isEmpty()) saveScreenshot(f);
-  });
-  return w;
-}
-
 void MainWindow::setAnnotationMode(AnnotationMode mode) {
   QRadioButton* r = mode == CurvesMode ? curvesMode_ : (mode == LandmarksMode ? landmarksMode_ : viewMode_);
   if (r && !r->isChecked()) {
@@ -333,6 +284,8 @@ void MainWindow::setAnnotationMode(AnnotationMode mode) {
   curves_->setEditingEnabled(mode == CurvesMode);
   landmarks_->setPlacementEnabled(mode == LandmarksMode);
   for (SliceView* s : slices_) s->setPlacementEnabled(mode == LandmarksMode);
+  // the ROI box takes clicks only in View mode (annotation clicks must reach the surfaces)
+  if (roiWidget_ && roiPlaced_) roiWidget_->SetProcessEvents(mode == ViewMode ? 1 : 0);
   renderAll();
 }
 
@@ -431,6 +384,10 @@ bool MainWindow::openSurface(int component, const QString& path) {
 }
 
 bool MainWindow::openCt(const QString& path) {
+  if (inferThread_) {
+    fail("inference is running on the open CT: wait for it before opening another");
+    return false;
+  }
   AvmVolume* v = nullptr;
   if (api_->volume_read(ctx_, QFile::encodeName(path).constData(), &v) != AVM_OK) {
     fail(QString::fromUtf8(api_->context_message(ctx_)));
@@ -444,6 +401,12 @@ bool MainWindow::openCt(const QString& path) {
     s->setImage(image, m);
     s->setWindowLevel(window_->value(), level_->value());
   }
+  // With a model installed the localiser places the ROI box straight away (in the background).
+  roiPlaced_ = false;
+  if (roiWidget_) roiWidget_->Off();
+  placeRoi_->setEnabled(inferenceAvailable());
+  runInfer_->setEnabled(false);
+  if (inferenceAvailable()) localiseRoi();
   return true;
 }
 

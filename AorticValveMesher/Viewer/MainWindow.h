@@ -30,6 +30,8 @@ class QRadioButton;
 class QSpinBox;
 class QTableWidget;
 class QVTKOpenGLNativeWidget;
+class vtkBoxRepresentation;
+class vtkBoxWidget2;
 
 namespace avm {
 
@@ -87,6 +89,30 @@ class MainWindow : public QMainWindow {
   bool exportMesh(const QString& path);
   bool exportFe(const QString& path, bool solid);
   bool saveScreenshot(const QString& path);
+  // Measure the current mesh (fitted or predicted; avm_measure.h) into the measurements table.
+  bool measureMesh();
+  bool saveMeasurements(const QString& path);
+  // With a directory set, the Export buttons write there under fixed names (mesh.vtp,
+  // valve.inp / valve.feb / valve.vtu, measurements.json, screenshot.png) instead of asking
+  // with a file dialog (scripted runs and the GUI tests).
+  void setExportDirectory(const QString& dir) { exportDir_ = dir; }
+  QTableWidget* measureTable() const { return measureTable_; }
+  // Where the current mesh came from: "" (none), "fit" or "inference".
+  QString meshSource() const { return meshSource_; }
+
+  // Inference (the shipped UNet-Disp model, avm_infer.h through the plugin table). The ROI is
+  // the network's crop: a cube of fixed size (crop voxels x spacing) that the user moves.
+  bool inferenceAvailable() const;           // a CT is open and a model is installed
+  bool inferenceBusy() const { return inferThread_ != nullptr; }
+  bool localiseRoi();                        // start the localiser (worker thread); places the ROI
+  bool startInference();                     // start UNet-Disp on the ROI crop (worker thread)
+  bool roiPlaced() const { return roiPlaced_; }
+  void roiCentre(double c[3]) const;
+  double roiHalfExtent() const { return roiHalf_; }
+  void setRoiCentre(const double c[3]);      // move the ROI (as a drag of the box does)
+  vtkBoxWidget2* roiWidget() const;
+  double lastInferenceMs() const { return inferMs_; }
+  double lastLocaliseMs() const { return localiseMs_; }
   QString lastError() const { return lastError_; }
 
   // For tests and embedding.
@@ -106,6 +132,8 @@ class MainWindow : public QMainWindow {
 
  signals:
   void fitFinished(int status);
+  void roiPlacedSignal();
+  void inferenceFinished(int status);
 
  private:
   QWidget* buildInputsSection();
@@ -168,6 +196,29 @@ class MainWindow : public QMainWindow {
   QLabel* fitStatus_ = nullptr;
   QComboBox* colorMode_ = nullptr;
   QTableWidget* table_ = nullptr;
+  QTableWidget* measureTable_ = nullptr;
+  QString exportDir_, meshSource_;
+
+  // inference
+  void setupRoiWidget();
+  void onRoiMoved();
+  void updateRoiOutline();
+  void runInferenceJob(bool localiseOnly);
+  void setCurrentMesh(AvmQuadMesh* mesh, const QString& source);
+  QString modelPath() const;
+  AvmInferModel* inferModel_ = nullptr;  // used only by the inference thread while it runs
+  QThread* inferThread_ = nullptr;
+  QLabel* inferStatus_ = nullptr;
+  QPushButton* placeRoi_ = nullptr;
+  QPushButton* runInfer_ = nullptr;
+  vtkSmartPointer<vtkBoxWidget2> roiWidget_;
+  vtkSmartPointer<vtkBoxRepresentation> roiRep_;
+  vtkSmartPointer<vtkPolyData> roiPd_;
+  std::array<int, 3> roiCutIds_{{-1, -1, -1}};
+  double roiC_[3] = {0, 0, 0};
+  double roiHalf_ = 0;
+  bool roiPlaced_ = false;
+  double inferMs_ = -1, localiseMs_ = -1;
 
   // fit run
   QThread* thread_ = nullptr;

@@ -245,6 +245,7 @@ void MainWindow::onFitFinished(int status, const QString& message) {
     api_->quadmesh_destroy(fitted_);
     fitted_ = result;
     fit_->updatePoints(api_->quadmesh_points(fitted_), api_->quadmesh_point_count(fitted_));
+    meshSource_ = "fit";
     if (haveEval) fillMetrics(ev);
     else
       for (int r = 0; r < AVM_REGION_COUNT; ++r)
@@ -268,7 +269,10 @@ void MainWindow::onFitFinished(int status, const QString& message) {
     view3d_->renderWindow()->Render();
     QTimer::singleShot(1, this, [this] {
       for (SliceView* s : slices_) s->render();
-      QTimer::singleShot(40, this, &MainWindow::finishFitDrawing);
+      QTimer::singleShot(1, this, [this] {
+        if (fitted_) measureMesh();
+        QTimer::singleShot(40, this, &MainWindow::finishFitDrawing);
+      });
     });
   });
 }
@@ -374,7 +378,7 @@ void MainWindow::applyColorMode() {
 
 bool MainWindow::exportMesh(const QString& path) {
   if (!fitted_) {
-    fail("no fitted mesh to save yet");
+    fail("no mesh to save yet (fit or run inference first)");
     return false;
   }
   if (api_->quadmesh_write(ctx_, fitted_, QFile::encodeName(path).constData()) != AVM_OK) {
@@ -387,7 +391,7 @@ bool MainWindow::exportMesh(const QString& path) {
 
 bool MainWindow::exportFe(const QString& path, bool solid) {
   if (!fitted_) {
-    fail("no fitted mesh to export yet");
+    fail("no mesh to export yet (fit or run inference first)");
     return false;
   }
   AvmFeOptions opt;

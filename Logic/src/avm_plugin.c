@@ -28,7 +28,9 @@ static const AvmPluginApi avm_plugin_table = {
   avm_evaluate_surfaces,
   avm_fe_options_default, avm_fe_mesh_build, avm_fe_mesh_destroy, avm_fe_write_inp, avm_fe_write_feb,
   avm_fe_write_vtu,
-  NULL,
+  avm_infer_model_load, avm_infer_model_destroy, avm_infer_crop_size, avm_infer_crop_spacing,
+  avm_infer_localise, avm_infer_run,
+  avm_measure_valve, avm_measure_write_json, avm_measure_format_table,
 };
 
 const AvmPluginApi* avm_plugin_entry(uint32_t host_interface_version, char* reason, size_t reason_size) {

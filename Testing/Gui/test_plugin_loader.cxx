@@ -3,6 +3,7 @@
 #include "GuiTestUtil.h"
 
 #include <QApplication>
+#include <QLibrary>
 #include <QMessageBox>
 #include <QProcess>
 #include <QTemporaryDir>
@@ -16,7 +17,23 @@ class TestPluginLoader : public QObject {
     QVERIFY2(l.load(avm::PluginLoader::defaultModulePath()), qPrintable(l.error()));
     QCOMPARE(l.api()->interface_version, AVM_PLUGIN_INTERFACE_VERSION);
     QVERIFY(l.api()->fit_run != nullptr);
-    QVERIFY(l.api()->reserved_inference == nullptr);  // no inference in this module
+    QCOMPARE(l.api()->struct_size, static_cast<uint32_t>(sizeof(AvmPluginApi)));
+    // interface 2: inference and measurements are in the table
+    QVERIFY(l.api()->infer_model_load && l.api()->infer_localise && l.api()->infer_run);
+    QVERIFY(l.api()->measure_valve && l.api()->measure_format_table && l.api()->measure_write_json);
+  }
+  void realModuleRefusesOlderHost() {
+    // a host built against interface 1 (before inference joined the table) gets NULL and a reason
+    QLibrary lib(avm::PluginLoader::defaultModulePath());
+    QVERIFY2(lib.load(), qPrintable(lib.errorString()));
+    auto entry = reinterpret_cast<AvmPluginEntryFn>(lib.resolve(AVM_PLUGIN_ENTRY_SYMBOL));
+    QVERIFY(entry);
+    char reason[256] = "";
+    QVERIFY(entry(1u, reason, sizeof reason) == nullptr);
+    const QString r = QString::fromUtf8(reason);
+    QVERIFY2(r.contains("version 2") && r.contains("version 1"), qPrintable(r));
+    QVERIFY(entry(AVM_PLUGIN_INTERFACE_VERSION, reason, sizeof reason) != nullptr);
+    QCOMPARE(reason[0], '\0');
   }
   void mismatchedModuleRefused() {
     avm::PluginLoader l;

@@ -24,8 +24,10 @@
 #include "avm_fe.h"
 #include "avm_fit.h"
 #include "avm_geometry.h"
+#include "avm_infer.h"
 #include "avm_io.h"
 #include "avm_markups.h"
+#include "avm_measure.h"
 #include "avm_quality.h"
 #include "avm_template.h"
 #include "avm_volume.h"
@@ -34,8 +36,11 @@
 extern "C" {
 #endif
 
-/* The interface version this header describes. */
-#define AVM_PLUGIN_INTERFACE_VERSION 1u
+/* The interface version this header describes.
+ *   1  the first table (fit, evaluate, FE export; a NULL placeholder for inference)
+ *   2  the placeholder replaced by CT inference (avm_infer.h) and valve measurements
+ *      (avm_measure.h) entries at the end of the table */
+#define AVM_PLUGIN_INTERFACE_VERSION 2u
 
 /* Name of the entry point a host looks up with dlsym(). */
 #define AVM_PLUGIN_ENTRY_SYMBOL "avm_plugin_entry"
@@ -128,9 +133,21 @@ typedef struct AvmPluginApi {
   AvmStatus (*fe_write_feb)(AvmContext* ctx, const AvmFeMesh* fe, const AvmFeOptions* options, const char* path);
   AvmStatus (*fe_write_vtu)(AvmContext* ctx, const AvmFeMesh* fe, const char* path);
 
-  /* Inference (UNet-Disp / UNet-GCN through OpenCV dnn): not in this version of the module.
-   * NULL means "no inference in this module"; a host shows that no model is installed. */
-  void* reserved_inference;
+  /* avm_infer.h (since version 2): CT -> localisation -> crop -> network -> quad mesh */
+  AvmStatus (*infer_model_load)(AvmContext* ctx, const char* onnx_path, const AvmQuadMesh* templ,
+                                AvmInferModel** out);
+  void (*infer_model_destroy)(AvmInferModel* model);
+  int32_t (*infer_crop_size)(const AvmInferModel* model);
+  double (*infer_crop_spacing)(const AvmInferModel* model);
+  AvmStatus (*infer_localise)(AvmContext* ctx, AvmInferModel* model, const AvmVolume* ct, double centre[3]);
+  AvmStatus (*infer_run)(AvmContext* ctx, AvmInferModel* model, const AvmVolume* ct, const double* centre_or_null,
+                         AvmQuadMesh** out, AvmInferTimes* times);
+
+  /* avm_measure.h (since version 2) */
+  AvmStatus (*measure_valve)(AvmContext* ctx, const AvmQuadMesh* mesh, double contact_distance,
+                             AvmValveMeasures* out);
+  AvmStatus (*measure_write_json)(AvmContext* ctx, const AvmValveMeasures* m, const char* path);
+  size_t (*measure_format_table)(const AvmValveMeasures* m, char* buf, size_t capacity);
 } AvmPluginApi;
 
 /* Type of the entry point, for hosts that look it up with dlsym(). */

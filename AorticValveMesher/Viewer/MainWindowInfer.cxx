@@ -1,0 +1,272 @@
+// MainWindow: the Inference section. The ROI is the network's crop, a cube of fixed size
+// (crop voxels x spacing, from the model): a vtkBoxWidget2 in the 3D view that can be moved
+// (not scaled or rotated: the network only takes that crop), and its outline on the slices.
+// Localisation places it automatically when a CT is opened and a model is installed; Run
+// predicts the mesh from the crop. Both run in a worker thread (model load, localiser, crop,
+// UNet-Disp, node mapping); the GUI thread only places the box and shows the mesh.
+#include "MainWindow.h"
+
+#include "AvmVtkConvert.h"
+#include "CurveAnnotationWidget.h"
+#include "LiveFitView.h"
+#include "SliceView.h"
+
+#include <QVTKOpenGLNativeWidget.h>
+#include <vtkBoxRepresentation.h>
+#include <vtkBoxWidget2.h>
+#include <vtkCallbackCommand.h>
+#include <vtkCommand.h>
+#include <vtkCubeSource.h>
+#include <vtkProperty.h>
+#include <vtkRenderWindow.h>
+#include <vtkRenderWindowInteractor.h>
+
+#include <QComboBox>
+#include <QDir>
+#include <QFileInfo>
+#include <QRadioButton>
+#include <QElapsedTimer>
+#include <QFile>
+#include <QLabel>
+#include <QPushButton>
+#include <QStatusBar>
+#include <QThread>
+#include <QVBoxLayout>
+
+#include <cmath>
+
+namespace avm {
+
+QString MainWindow::modelPath() const {
+  return QString::fromUtf8(AVM_RESOURCES_DIR) + "/Models/avm_unetdisp.onnx";
+}
+
+bool MainWindow::inferenceAvailable() const {
+  return volume_ != nullptr && QFile::exists(modelPath()) && api_->infer_run != nullptr;
+}
+
+vtkBoxWidget2* MainWindow::roiWidget() const { return roiWidget_; }
+
+void MainWindow::roiCentre(double c[3]) const {
+  for (int k = 0; k < 3; ++k) c[k] = roiC_[k];
+}
+
+QWidget* MainWindow::buildInferenceSection() {
+  auto* w = new QWidget;
+  auto* layout = new QVBoxLayout(w);
+  inferStatus_ = new QLabel;
+  inferStatus_->setObjectName("inferenceStatus");
+  inferStatus_->setWordWrap(true);
+  layout->addWidget(inferStatus_);
+  placeRoi_ = new QPushButton("Place ROI box (localisation)");
+  placeRoi_->setObjectName("placeRoi");
+  runInfer_ = new QPushButton("Run inference (UNet-Disp on the ROI)");
+  runInfer_->setObjectName("runInference");
+  layout->addWidget(placeRoi_);
+  layout->addWidget(runInfer_);
+  connect(placeRoi_, &QPushButton::clicked, this, [this] { localiseRoi(); });
+  connect(runInfer_, &QPushButton::clicked, this, [this] { startInference(); });
+  placeRoi_->setEnabled(false);
+  runInfer_->setEnabled(false);
+  const bool haveModel = QFile::exists(modelPath());
+  inferStatus_->setText(haveModel ? QString("Model: %1. Open a CT: the localiser places the ROI box (drag it in the 3D "
+                                            "view to adjust), then Run.")
+                                        .arg(QFileInfo(modelPath()).fileName())
+                                  : QString("<b>No network model is installed</b> (%1 is missing): annotate and fit instead.")
+                                        .arg(modelPath()));
+  return w;
+}
+
+void MainWindow::setupRoiWidget() {
+  if (roiWidget_) return;
+  roiRep_ = vtkSmartPointer<vtkBoxRepresentation>::New();
+  roiRep_->SetPlaceFactor(1.0);
+  roiRep_->SetHandleSize(4.0);
+  roiRep_->GetOutlineProperty()->SetColor(1.0, 0.55, 0.1);
+  roiRep_->GetOutlineProperty()->SetLineWidth(2.0);
+  roiRep_->GetSelectedOutlineProperty()->SetColor(1.0, 0.85, 0.2);
+  roiRep_->GetSelectedOutlineProperty()->SetLineWidth(2.0);
+  roiRep_->OutlineCursorWiresOff();
+  roiWidget_ = vtkSmartPointer<vtkBoxWidget2>::New();
+  roiWidget_->SetInteractor(view3d_->interactor());
+  roiWidget_->SetRepresentation(roiRep_);
+  // The crop has the network's size and axes: move only.
+  roiWidget_->RotationEnabledOff();
+  roiWidget_->ScalingEnabledOff();
+  roiWidget_->MoveFacesEnabledOff();
+  roiWidget_->SetPriority(0.6f);
+  auto moved = vtkSmartPointer<vtkCallbackCommand>::New();
+  moved->SetClientData(this);
+  moved->SetCallback([](vtkObject*, unsigned long, void* self, void*) { static_cast<MainWindow*>(self)->onRoiMoved(); });
+  roiWidget_->AddObserver(vtkCommand::InteractionEvent, moved);
+  roiWidget_->AddObserver(vtkCommand::EndInteractionEvent, moved);
+  roiPd_ = vtkSmartPointer<vtkPolyData>::New();
+  for (size_t a = 0; a < 3; ++a) {
+    const double rgb[3] = {1.0, 0.55, 0.1};
+    roiCutIds_[a] = slices_[a]->addCut(roiPd_, rgb, 1.5);
+  }
+}
+
+void MainWindow::updateRoiOutline() {
+  auto cube = vtkSmartPointer<vtkCubeSource>::New();
+  cube->SetCenter(roiC_);
+  cube->SetXLength(2 * roiHalf_);
+  cube->SetYLength(2 * roiHalf_);
+  cube->SetZLength(2 * roiHalf_);
+  cube->Update();
+  roiPd_->DeepCopy(cube->GetOutput());
+}
+
+void MainWindow::setRoiCentre(const double c[3]) {
+  setupRoiWidget();
+  for (int k = 0; k < 3; ++k) roiC_[k] = c[k];
+  const double b[6] = {c[0] - roiHalf_, c[0] + roiHalf_, c[1] - roiHalf_, c[1] + roiHalf_, c[2] - roiHalf_, c[2] + roiHalf_};
+  roiRep_->PlaceWidget(const_cast<double*>(b));
+  roiWidget_->On();
+  roiWidget_->SetProcessEvents(curvesMode_->isChecked() || landmarksMode_->isChecked() ? 0 : 1);
+  roiPlaced_ = true;
+  updateRoiOutline();
+  for (SliceView* s : slices_) s->setSliceThrough(roiC_);
+  runInfer_->setEnabled(!inferThread_);
+  inferStatus_->setText(QString("ROI: centre (%1, %2, %3) mm LPS, %4 mm cube. Drag the box's centre handle in the 3D "
+                                "view to move it, then Run.")
+                            .arg(roiC_[0], 0, 'f', 1)
+                            .arg(roiC_[1], 0, 'f', 1)
+                            .arg(roiC_[2], 0, 'f', 1)
+                            .arg(2 * roiHalf_, 0, 'f', 1));
+  renderAll();
+}
+
+void MainWindow::onRoiMoved() {
+  // The box was dragged: its centre is the new crop centre; the size stays the network's.
+  double* b = roiRep_->GetBounds();
+  const double c[3] = {0.5 * (b[0] + b[1]), 0.5 * (b[2] + b[3]), 0.5 * (b[4] + b[5])};
+  for (int k = 0; k < 3; ++k) roiC_[k] = c[k];
+  updateRoiOutline();
+  for (SliceView* s : slices_) s->render();
+  inferStatus_->setText(QString("ROI: centre (%1, %2, %3) mm LPS (moved by hand), %4 mm cube.")
+                            .arg(roiC_[0], 0, 'f', 1)
+                            .arg(roiC_[1], 0, 'f', 1)
+                            .arg(roiC_[2], 0, 'f', 1)
+                            .arg(2 * roiHalf_, 0, 'f', 1));
+}
+
+bool MainWindow::localiseRoi() {
+  if (!inferenceAvailable()) {
+    fail(volume_ ? "no network model is installed (Resources/Models/avm_unetdisp.onnx)" : "open a CT before placing the ROI");
+    return false;
+  }
+  if (inferThread_) return false;
+  runInferenceJob(true);
+  return true;
+}
+
+bool MainWindow::startInference() {
+  if (!inferenceAvailable()) {
+    fail(volume_ ? "no network model is installed (Resources/Models/avm_unetdisp.onnx)" : "open a CT before inference");
+    return false;
+  }
+  if (!roiPlaced_) {
+    fail("place the ROI box first (Place ROI box)");
+    return false;
+  }
+  if (inferThread_ || thread_) return false;
+  runInferenceJob(false);
+  return true;
+}
+
+// One job on a worker thread: load the model on first use, then either the localiser (the ROI
+// centre) or the whole prediction from the ROI centre. The result comes back as a queued call.
+void MainWindow::runInferenceJob(bool localiseOnly) {
+  placeRoi_->setEnabled(false);
+  runInfer_->setEnabled(false);
+  runFit_->setEnabled(false);
+  inferStatus_->setText(localiseOnly ? "Localising the valve..." : "Predicting the mesh from the ROI crop...");
+  const double centre[3] = {roiC_[0], roiC_[1], roiC_[2]};
+  const std::string model = QFile::encodeName(modelPath()).toStdString();
+  const std::string templ =
+      QFile::encodeName(QString::fromUtf8(AVM_RESOURCES_DIR) + "/Templates/avm_template_default.vtp").toStdString();
+  const AvmVolume* ct = volume_;
+  inferThread_ = QThread::create([this, localiseOnly, centre, model, templ, ct] {
+    QElapsedTimer clock;
+    clock.start();
+    AvmContext* ctx = api_->context_create();
+    AvmStatus st = AVM_OK;
+    if (!inferModel_) {
+      AvmQuadMesh* t = nullptr;
+      st = api_->quadmesh_read(ctx, templ.c_str(), &t);
+      if (st == AVM_OK) st = api_->infer_model_load(ctx, model.c_str(), t, &inferModel_);
+      api_->quadmesh_destroy(t);
+    }
+    double c[3] = {centre[0], centre[1], centre[2]};
+    double half = 0;
+    AvmQuadMesh* mesh = nullptr;
+    if (st == AVM_OK) {
+      half = 0.5 * api_->infer_crop_spacing(inferModel_) * (api_->infer_crop_size(inferModel_) - 1);
+      if (localiseOnly)
+        st = api_->infer_localise(ctx, inferModel_, ct, c);
+      else
+        st = api_->infer_run(ctx, inferModel_, ct, c, &mesh, nullptr);
+    }
+    const QString message = st == AVM_OK ? QString() : QString::fromUtf8(api_->context_message(ctx));
+    api_->context_destroy(ctx);
+    const double ms = clock.nsecsElapsed() / 1e6;
+    const std::array<double, 3> cc{{c[0], c[1], c[2]}};
+    QMetaObject::invokeMethod(this, [this, st, message, localiseOnly, cc, half, mesh, ms] {
+      inferThread_->wait();
+      inferThread_->deleteLater();
+      inferThread_ = nullptr;
+      placeRoi_->setEnabled(inferenceAvailable());
+      runFit_->setEnabled(!thread_);
+      if (st != AVM_OK) {
+        api_->quadmesh_destroy(mesh);
+        inferStatus_->setText("Inference failed: " + message);
+        runInfer_->setEnabled(roiPlaced_);
+        fail(message);
+        emit inferenceFinished(static_cast<int>(st));
+        return;
+      }
+      if (localiseOnly) {
+        localiseMs_ = ms;
+        roiHalf_ = half;
+        setRoiCentre(cc.data());
+        statusBar()->showMessage(QString("ROI placed by the localiser in %1 ms").arg(ms, 0, 'f', 0));
+        emit roiPlacedSignal();
+        emit inferenceFinished(AVM_OK);
+        return;
+      }
+      inferMs_ = ms;
+      runInfer_->setEnabled(true);
+      setCurrentMesh(mesh, "inference");
+      inferStatus_->setText(QString("Predicted mesh (UNet-Disp) from the ROI at (%1, %2, %3) in %4 ms.")
+                                .arg(cc[0], 0, 'f', 1)
+                                .arg(cc[1], 0, 'f', 1)
+                                .arg(cc[2], 0, 'f', 1)
+                                .arg(ms, 0, 'f', 0));
+      emit inferenceFinished(AVM_OK);
+    }, Qt::QueuedConnection);
+  });
+  inferThread_->start();
+}
+
+// Show mesh (taken over) as the current result: the 3D view, its lines on the slices, the
+// measurements; exports use it.
+void MainWindow::setCurrentMesh(AvmQuadMesh* mesh, const QString& source) {
+  api_->quadmesh_destroy(fitted_);
+  fitted_ = mesh;
+  meshSource_ = source;
+  fit_->setMesh(quadMeshToPolyData(*api_, fitted_));
+  fit_->setEdgesVisible(true);
+  for (size_t a = 0; a < 3; ++a) {
+    slices_[a]->setCutInput(cutIds_[AVM_COMPONENT_COUNT][a], fit_->mesh());
+    slices_[a]->setCutLines(cutIds_[AVM_COMPONENT_COUNT][a], nullptr);
+    slices_[a]->setCutVisible(cutIds_[AVM_COMPONENT_COUNT][a], true);
+  }
+  colorMode_->blockSignals(true);
+  colorMode_->setCurrentText("component");
+  colorMode_->blockSignals(false);
+  measureMesh();
+  renderAll();
+}
+
+}  // namespace avm
