@@ -4,6 +4,7 @@
 #include <opencv2/core.hpp>
 #include <opencv2/dnn.hpp>
 
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -15,17 +16,18 @@ struct AvmDnnNet {
 extern "C" AvmDnnNet* avm_dnn_load(AvmContext* ctx, const char* path) {
   try {
     cv::setNumThreads(2);
-    auto* n = new AvmDnnNet;
+    // Owned until returned: readNetFromONNX throws on a file that is not a model (the
+    // net leaked on that path: found by fuzz_model_meta).
+    std::unique_ptr<AvmDnnNet> n(new AvmDnnNet);
     n->path = path;
     n->net = cv::dnn::readNetFromONNX(path);
     if (n->net.empty()) {
-      delete n;
       avm_fail(ctx, AVM_ERR_FORMAT, "%s: OpenCV dnn read no network from this ONNX file", path);
       return nullptr;
     }
     n->net.setPreferableBackend(cv::dnn::DNN_BACKEND_OPENCV);
     n->net.setPreferableTarget(cv::dnn::DNN_TARGET_CPU);
-    return n;
+    return n.release();
   } catch (const cv::Exception& e) {
     avm_fail(ctx, AVM_ERR_FORMAT, "%s: not an ONNX network OpenCV dnn can run: %s", path, e.what());
   } catch (const std::exception& e) {

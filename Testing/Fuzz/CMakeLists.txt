@@ -8,8 +8,12 @@ function(avm_add_fuzzer name)
   # Link with clang++: the logic library holds C++ (VTK bridges) instrumented by UBSan, whose
   # C++ runtime (vptr checks) the C driver does not pull in.
   set_target_properties(${name} PROPERTIES LINKER_LANGUAGE CXX)
+  # Harnesses that need the shipped resources (template, model files) find them here.
+  target_compile_definitions(${name} PRIVATE AVM_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 endfunction()
 avm_add_fuzzer(fuzz_markups)
 avm_add_fuzzer(fuzz_surface)
 avm_add_fuzzer(fuzz_quadmesh)
 avm_add_fuzzer(fuzz_volume)
+avm_add_fuzzer(fuzz_case)
+avm_add_fuzzer(fuzz_model_meta)

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Runs each libFuzzer harness for the given number of seconds (default 60), one at a time
-# (one process each, no -jobs/-fork: the machine's cores are shared), seeded with the bad-input corpus (and the shipped template / model metadata /
-# a synthetic case), in build-fuzz/ (configured here with clang and AVM_FUZZ=ON when absent).
+# (one process each, no -jobs/-fork: the machine's cores are shared), seeded with the
+# bad-input corpus (and the shipped template, the model sidecar, a synthetic case), in
+# build-fuzz/ (configured here with clang and AVM_FUZZ=ON when absent).
 #   bash Testing/Fuzz/run_fuzzers.sh [seconds] [build dir] [harness names...]
 # e.g. run_fuzzers.sh 600 "" surface volume. Per harness, in <build>/fuzz-out/<name>/:
 # corpus/ (kept between runs: libFuzzer adds every input with new coverage), crash-* /
@@ -13,7 +14,7 @@ build=${2:-}
 [ -n "$build" ] || build=$here/build-fuzz
 shift $(( $# > 2 ? 2 : $# ))
 names=("$@")
-[ ${#names[@]} -gt 0 ] || names=(markups surface quadmesh volume case model_meta template_meta)
+[ ${#names[@]} -gt 0 ] || names=(markups surface quadmesh volume case model_meta)
 if [ ! -f "$build/build.ninja" ]; then
   cmake -S "$here" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DAVM_FUZZ=ON \
     -DCMAKE_C_COMPILER=clang -DCMAKE_CXX_COMPILER=clang++
@@ -38,14 +39,13 @@ put "$seeds/quadmesh" 2 "$bad"/mesh/*.vtu
 put "$seeds/volume" 0 "$bad"/volume/*.nii
 put "$seeds/volume" 1 "$bad"/volume/*.nrrd
 put "$seeds/volume" 2 "$bad"/volume/*.mha
-mkdir -p "$seeds/model_meta" "$seeds/template_meta" "$seeds/case"
-cp "$here"/Resources/Models/*.json "$seeds/model_meta/" 2>/dev/null || true
-[ -d "$bad/model" ] && cp "$bad"/model/*.json "$seeds/model_meta/" 2>/dev/null || true
-cp "$here"/Resources/Templates/*.json "$seeds/template_meta/" 2>/dev/null || true
-[ -d "$bad/template_meta" ] && cp "$bad"/template_meta/* "$seeds/template_meta/" 2>/dev/null || true
-# The case harness: seeds are made by the harness itself from a tiny synthetic case
-# (fuzz_case -avm_make_seed=DIR writes one), plus the markups corpus as a case's curve.
-if [ -x "$build/bin/fuzz_case" ]; then "$build/bin/fuzz_case" -avm_make_seed="$seeds/case" >/dev/null 2>&1 || true; fi
+mkdir -p "$seeds/model_meta" "$seeds/case"
+cp "$here"/Resources/Models/avm_unetdisp.json "$seeds/model_meta/"
+# The case and model harnesses write their own seeds (a small synthetic case split into
+# its files; a UNet-GCN sidecar).
+for h in case model_meta; do
+  [ -x "$build/bin/fuzz_$h" ] && "$build/bin/fuzz_$h" -avm_make_seed="$seeds/$h" >/dev/null 2>&1 || true
+done
 stamp=$(date -u +%Y%m%dT%H%M%SZ)
 for name in "${names[@]}"; do
   bin=$build/bin/fuzz_$name
