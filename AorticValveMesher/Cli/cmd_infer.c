@@ -33,8 +33,20 @@ static void print_help(void) {
          "  --centre X,Y,Z    crop centre in LPS mm instead of the localiser's\n"
          "  --save-crop FILE  also write the network input (float32 raw, [k][j][i], with a\n"
          "                    one-line FILE.json giving the centre and size)\n"
-         "  --timings         print the step times as one JSON line on stdout\n\n"
+         "  --timings         print the step times (and the peak memory) as one JSON line on stdout\n\n"
          "Exit codes: 0 done, 1 inference or writing failed, 2 bad command line.\n");
+}
+
+/* Peak resident memory of this process image in MB (Linux /proc/self/status VmHWM; -1 elsewhere).
+ * Unlike getrusage, it starts afresh at exec, so a parent's size never shows up here. */
+static double peak_rss_mb(void) {
+  FILE* f = fopen("/proc/self/status", "r");
+  char line[256];
+  double kb = -1;
+  while (f && fgets(line, sizeof line, f))
+    if (strncmp(line, "VmHWM:", 6) == 0) kb = strtod(line + 6, NULL);
+  if (f) fclose(f);
+  return kb < 0 ? -1 : kb / 1024.0;
 }
 
 static int parse_centre(const char* text, double c[3]) {
@@ -124,9 +136,9 @@ int avm_cmd_infer(int argc, char** argv) {
   } else if (avm_cli_flag(argc, argv, "timings")) {
     printf("{\"architecture\": \"%s\", \"template_read_s\": %.4f, \"model_load_s\": %.4f, \"ct_read_s\": %.4f, "
            "\"localise_s\": %.4f, \"crop_s\": %.4f, \"unet_s\": %.4f, \"infer_s\": %.4f, \"write_s\": %.4f, "
-           "\"total_s\": %.4f}\n",
+           "\"total_s\": %.4f, \"peak_rss_mb\": %.1f}\n",
            avm_infer_architecture(model), t_templ - t0, t_model - t_templ, t_ct - t_model, times.localise, times.crop, times.unet, t_run - t_ct,
-           t_write - t_run, t_write - t0);
+           t_write - t_run, t_write - t0, peak_rss_mb());
   } else {
     fprintf(avm_cli_slicer_mode() ? stdout : stderr, "predicted %zu nodes in %.2f s -> %s\n", avm_quadmesh_point_count(mesh), t_write - t0, out);
   }

@@ -13,7 +13,8 @@ speed does not depend on the weight values; no accuracy tables then).
 
 Every case: `avm infer --ct ct.nii.gz --timings` in a fresh process (localiser -> crop -> CNN ->
 graph blocks; total_s includes reading the template, model and CT and writing the mesh), its peak
-RSS and CPU time (wait4); then PyTorch runs the same weights on the crop C used (--save-crop, a
+memory (VmHWM, which avm reports in --timings: wait4's ru_maxrss would include this Python
+process's own size, inherited through fork/exec) and CPU time (wait4); then PyTorch runs the same weights on the crop C used (--save-crop, a
 second process), best of --torch-repeats with 1 and with 2 threads (OpenCV uses 2; on a loaded
 machine 1 can be faster, so PyTorch gets the better of the two), CNN and graph blocks timed apart.
 C's network time is measured twice: cold, once in that fresh process (unet_s: what a user waits
@@ -34,11 +35,11 @@ REGIONS = ["leaflet0", "leaflet1", "leaflet2", "wall", "whole"]
 LANDMARKS = ["H0", "H1", "H2", "C01", "C12", "C20"]
 
 
-def run_rss(cmd):
+def run_cpu(cmd):
     p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     _, status, ru = os.wait4(p.pid, 0)
     out, err = p.stdout.read(), p.stderr.read()
-    return (status >> 8), out, err, ru.ru_maxrss / 1024.0, ru.ru_utime + ru.ru_stime
+    return (status >> 8), out, err, ru.ru_utime + ru.ru_stime
 
 
 def ms(v):
@@ -136,10 +137,11 @@ def main():
         ct = os.path.join(cohort, case, "ct.nii.gz")
         pred = os.path.join(tmp, case + ".vtk")
         crop = os.path.join(tmp, case + ".crop")
-        code, out, err, peak, cpu = run_rss([a.avm, "infer", "--ct", ct, "--model", a.model, "--out", pred, "--timings"])
+        code, out, err, cpu = run_cpu([a.avm, "infer", "--ct", ct, "--model", a.model, "--out", pred, "--timings"])
         if code != 0:
             print(case, "infer failed:", err.strip()); continue
         tm = json.loads(out.strip().splitlines()[-1])
+        peak = tm["peak_rss_mb"]
         totals.append(tm["total_s"]); rss.append(peak); cpus.append(cpu); c_net.append(tm["unet_s"])
         subprocess.run([a.avm, "infer", "--ct", ct, "--model", a.model, "--out", os.path.join(tmp, "x.vtk"),
                         "--save-crop", crop], check=True, capture_output=True)
@@ -217,7 +219,7 @@ def main():
              statistics.median([t[1] for t in t_thr]), statistics.median([t[2] for t in t_thr]),
              statistics.median(t_net) / statistics.median(c_warm), statistics.median(t_net) / statistics.median(c_net)),
           "- Nodes C vs PyTorch on the same crop: max difference %.2e mm over all cases.\n" % max(node_diff),
-          "- Peak RSS of `avm infer`: median %.0f MB, max %.0f MB.\n" % (statistics.median(rss), max(rss))]
+          "- Peak resident memory of `avm infer` (VmHWM): median %.0f MB, max %.0f MB.\n" % (statistics.median(rss), max(rss))]
     os.makedirs(os.path.dirname(os.path.abspath(a.out)), exist_ok=True)
     with open(a.out, "w") as f:
         f.write("\n".join(L) + "\n")
