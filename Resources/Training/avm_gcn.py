@@ -84,6 +84,8 @@ class GraphConv(nn.Module):
         nn.init.uniform_(self.w1, -bound, bound)
 
     def forward(self, x, nbr_mean):
+        if self.w1.shape[1] < self.w1.shape[0]:       # M(x) W1 = M(x W1): aggregate the narrower side
+            return x @ self.w0 + nbr_mean(x @ self.w1) + self.b
         return x @ self.w0 + nbr_mean(x) @ self.w1 + self.b
 
 
@@ -214,12 +216,18 @@ def quad_corner_normals(p, quads):
     return n / (n.norm(dim=-1, keepdim=True) + 1e-12)
 
 
-def nn_sq(a, b):
+def nn_sq(a, b, tree=None, shift=None):
     """Squared distance and index of the nearest b for every a: a (N,3), b (M,3). The search is a
-    KD-tree (no gradient); the distance is recomputed from the gathered pair, so its gradient equals
-    that of min_g |a - g|^2 (the nearest point is locally constant)."""
+    KD-tree (no gradient; `tree` may be a prebuilt cKDTree of b + shift); the distance is recomputed
+    from the gathered pair, so its gradient equals that of min_g |a - g|^2 (the nearest point is
+    locally constant)."""
     from scipy.spatial import cKDTree
-    j = torch.from_numpy(cKDTree(b.detach().cpu().numpy()).query(a.detach().cpu().numpy())[1]).long()
+    q = a.detach().cpu().numpy().astype(np.float64)
+    if tree is None:
+        tree = cKDTree(b.detach().cpu().numpy().astype(np.float64), balanced_tree=False, compact_nodes=False)
+    elif shift is not None:
+        q = q + shift
+    j = torch.from_numpy(tree.query(q)[1]).long()
     return ((a - b[j]) ** 2).sum(-1), j
 
 
@@ -249,7 +257,8 @@ class TriLoss:
         self.nm = nm
 
     def terms(self, p_mm, targets):
-        """p_mm (B,N,3); targets: list over the batch of 4 (points (M,3), normals (M,3)) in mm."""
+        """p_mm (B,N,3); targets: list over the batch of 4 (points (M,3), normals (M,3)[, tree, shift]) in mm
+        (tree: a cKDTree of points + shift, prebuilt once per case)."""
         nrm = quad_corner_normals(p_mm, self.quads)
         lap = p_mm - self.nm(p_mm)
         ch = no = ed = la = 0.0
@@ -258,8 +267,9 @@ class TriLoss:
             for k in range(4):
                 idx = self.comp_nodes[k]
                 p = p_mm[b, idx]
-                g, gn = targets[b][k]
-                d1, j1 = nn_sq(p, g)
+                g, gn = targets[b][k][:2]
+                tree, shift = targets[b][k][2:] if len(targets[b][k]) > 2 else (None, None)
+                d1, j1 = nn_sq(p, g, tree, shift)
                 d2, _ = nn_sq(g, p)
                 ch = ch + d1.mean() + d2.mean()
                 no = no + ((nrm[b, idx] - gn[j1]) ** 2).sum(-1).mean()

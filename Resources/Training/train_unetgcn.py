@@ -138,6 +138,10 @@ def main():
     torch.manual_seed(a.seed)
     net = G.UNetGCN(edges_np, len(tmpl_np), size=C.CROP, base=a.base)
     tl = G.TriLoss(quads, edges_np, comp.numpy(), tmpl_np * C.HALF, net.nm) if tri else None
+    trees = None
+    if tri:  # KD-trees of the target samples, once per case (case frame; crop k's queries are shifted by off_k)
+        from scipy.spatial import cKDTree
+        trees = [[cKDTree(d["tri_pts"][k].astype(np.float64)) for k in range(4)] for d in data["train"]]
 
     def batch_loss(idx):
         x = torch.from_numpy(xs[idx])[:, None]
@@ -151,7 +155,8 @@ def main():
             parts[:2] = [lg.item(), lm.item()]  # last block's terms
         else:
             targets = [[(torch.from_numpy(data["train"][owner[i]]["tri_pts"][k] - offs[i]),
-                         torch.from_numpy(data["train"][owner[i]]["tri_nrm"][k])) for k in range(4)] for i in idx]
+                         torch.from_numpy(data["train"][owner[i]]["tri_nrm"][k]), trees[owner[i]][k], offs[i])
+                        for k in range(4)] for i in idx]
             for u in outs:
                 terms = tl.terms(u * C.HALF, targets)
                 total = total + (G.loss_add(*terms) if a.setting == "tri-add" else G.loss_mul(*terms))
