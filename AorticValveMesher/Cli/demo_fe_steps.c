@@ -7,6 +7,24 @@
 #include "avm/avm_quality.h"
 #include "avm_cli.h"
 
+/* What the solid offset did to avoid inverted hexes (never silent; see avm_fe.h). */
+static void report_offset(const AvmFeMesh* fe, FILE* summary) {
+  const AvmFeSolidReport* r = avm_fe_solid_report(fe);
+  fprintf(summary, "  offset: %zu surface corners folded against the node normals, %zu nodes moved in their tangent plane "
+          "(max %.3f mm, %zu node set members), %zu directions turned (max tilt %.1f deg)\n",
+          r->tangled_corners, r->nodes_moved, r->max_move, r->set_nodes_moved, r->directions_turned, r->max_tilt_deg);
+  size_t thinned = 0;
+  for (int c = 0; c < AVM_COMPONENT_COUNT; ++c) thinned += r->nodes_thinned[c];
+  if (thinned) {
+    fprintf(summary, "  warning: thickness reduced at %zu nodes (%zu hexes, element set THINNED):", thinned, r->elements_thinned);
+    for (int c = 0; c < AVM_COMPONENT_COUNT; ++c)
+      if (r->nodes_thinned[c])
+        fprintf(summary, " %s %zu down to %.0f%%", avm_component_name(c), r->nodes_thinned[c],
+                100.0 * r->min_thickness_fraction[c]);
+    fprintf(summary, "\n");
+  }
+}
+
 static int export_one(AvmContext* ctx, const AvmQuadMesh* mesh, int solid, const char* out_dir, FILE* summary) {
   AvmFeOptions o;
   avm_fe_options_default(&o);
@@ -21,8 +39,9 @@ static int export_one(AvmContext* ctx, const AvmQuadMesh* mesh, int solid, const
   double* sj = (double*)malloc(n * sizeof(double));
   if (rc == 0 && sj && avm_fe_scaled_jacobian(ctx, fe, sj) == AVM_OK) {
     AvmStats s = avm_stats(sj, n);
-    fprintf(summary, "FE %s: %s, %s (%zu nodes, %zu %s; scaled Jacobian min %.3f median %.3f)\n",
-            solid ? "solid" : "shell", inp, vtu, avm_fe_node_count(fe), n, solid ? "C3D8R" : "S4R", s.min, s.median);
+    fprintf(summary, "FE %s: %s, %s (%zu nodes, %zu %s; scaled Jacobian min %.3f p01 %.3f median %.3f)\n",
+            solid ? "solid" : "shell", inp, vtu, avm_fe_node_count(fe), n, solid ? "C3D8R" : "S4R", s.min, s.p01, s.median);
+    if (solid) report_offset(fe, summary);
   }
   free(sj);
   avm_fe_mesh_destroy(fe);
@@ -31,8 +50,9 @@ static int export_one(AvmContext* ctx, const AvmQuadMesh* mesh, int solid, const
 
 int avm_demo_fe_and_measure(AvmContext* ctx, const struct AvmQuadMesh* mesh, const char* out_dir, FILE* summary) {
   if (export_one(ctx, mesh, 0, out_dir, summary) != 0) return -1;
-  /* A solid export refuses meshes whose quads fold (it would make inverted hexes); the
-   * demo says so and goes on, since the shell export and the measurements still hold. */
+  /* The solid export untangles and thins locally (reported above); should it still refuse
+   * (it never writes inverted hexes), the demo says so and goes on, since the shell export
+   * and the measurements still hold. */
   if (export_one(ctx, mesh, 1, out_dir, summary) != 0) {
     fprintf(summary, "FE solid: not written: %s\n", avm_context_message(ctx));
     fprintf(stderr, "avm demo: warning: solid FE export refused: %s\n", avm_context_message(ctx));

@@ -359,6 +359,24 @@ static int spread_node(Offset* s, size_t i) {
   return 0;
 }
 
+/* Turns the directions of quad v's nodes a step towards the quad's normal (a1 x a2), each
+ * kept only if that node's corner margins stay above min(before, 0.05). */
+static void untwist_column(Offset* s, const int32_t* v) {
+  double a1[3], a2[3], n[3];
+  for (int d = 0; d < 3; ++d) {
+    a1[d] = s->x[3 * v[1] + d] + s->x[3 * v[2] + d] - s->x[3 * v[0] + d] - s->x[3 * v[3] + d];
+    a2[d] = s->x[3 * v[2] + d] + s->x[3 * v[3] + d] - s->x[3 * v[0] + d] - s->x[3 * v[1] + d];
+  }
+  cross3(n, a1, a2);
+  if (!normalize3(n)) return;
+  for (int k = 0; k < 4; ++k) {
+    double* d = s->dir + 3 * v[k];
+    double cand[3] = {d[0] + 0.2 * n[0], d[1] + 0.2 * n[1], d[2] + 0.2 * n[2]};
+    if (!normalize3(cand)) continue;
+    if (node_margin(s, (size_t)v[k], cand) >= fmin(node_margin(s, (size_t)v[k], d), 0.05)) memcpy(d, cand, sizeof cand);
+  }
+}
+
 /* quad_floor[c]: what column c must reach: 0.05, or half what its hexes reach in the thin
  * limit (thickness x 1e-3) where that is lower (1e-4 at least). Uses fe->xyz as scratch. */
 static void column_floors(Offset* s, AvmFeMesh* fe, double* t_save, double* quad_floor) {
@@ -545,6 +563,10 @@ AvmStatus avm_fe_solid_offset(AvmContext* ctx, AvmFeMesh* fe, const AvmQuadMesh*
       if (pass >= kRelaxOnly / 2)
         for (size_t i = 0; i < s.nv; ++i)
           if (mark[i]) spread_node(&s, i);
+      /* Columns that fold even when thin (twisted against their directions: the centre
+       * Jacobian) turn their nodes' directions towards the quad's own normal. */
+      for (size_t c = 0; c < s.nq; ++c)
+        if (quad_floor[c] <= 1e-4) untwist_column(&s, s.q + 4 * c);
       if (pass >= kRelaxOnly) {
         for (size_t i = 0; i < s.nv; ++i)
           if (mark[i]) s.t[i] = fmax(0.85 * s.t[i], kMinFraction * s.nominal[s.node_comp[i]]);

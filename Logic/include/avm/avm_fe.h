@@ -25,8 +25,8 @@
  *      hinges) where no direction can clear every corner. So, for at most 300 rounds, free
  *      nodes of quads with a margin below 0.1 move in their tangent plane to the Chebyshev
  *      centre of the region where their corners and centres are valid (a 3-variable LP),
- *      within half their shortest edge (at least 0.02 mm) and never lowering a corner margin
- *      below min(before, 0.1); from round 60 the directions of nodes still below 0.1 are
+ *      within half their shortest edge (at least 0.02 mm) per round and max(mean input edge,
+ *      1 mm) in all, never lowering a corner margin below min(before, 0.1); from round 60 the directions of nodes still below 0.1 are
  *      also turned towards their worst corner; from round 150, as a last resort, node set
  *      members (not landmarks) may move too. Every corner must end with a margin > 1e-4.
  *      The distance each node moved is kept (vtu point array SurfaceShift; counts in the
@@ -36,7 +36,9 @@
  *      is a Jacobian of 0.05 (or half what the column reaches at 1/1000 of the thickness, if
  *      lower): the directions around it are relaxed locally (three rings, never lowering a
  *      corner margin below 0.1), from pass 30 its free nodes spread tangentially (umbrella
- *      step, kept only if no corner gets worse than min(before, 0.05)), from pass 60 its
+ *      step, kept only if no corner gets worse than min(before, 0.05)), a column that folds
+ *      even when thin (centre Jacobian) turns its nodes' directions towards its own normal
+ *      (same acceptance), from pass 60 its
  *      nodes' thickness is reduced (x 0.85 a pass, x 0.95 on the next ring), never below
  *      1% of nominal; at most 400 passes, then every hex must have a Jacobian > 0. Reduced
  *      nodes are reported per component (count, smallest fraction), carried as the vtu point
