@@ -4,7 +4,8 @@ munge, Debian's slurm-wlm) started on localhost with a generated configuration (
 a cohort of 3 generated cases plus one broken case submitted as one job array, waited for, and the
 report checked: the cases ran as tasks of the submitted array (case.json records
 SLURM_ARRAY_JOB_ID/TASK_ID), the broken case is listed with its error, the others are complete,
-the sbatch script carries --partition/--time/--mem, and a second run submits nothing.
+the sbatch script carries --partition/--time/--mem, a second run resubmits only the failed case,
+and --no-wait followed by --report-only gives the same report.
 Exit 77 (ctest SKIP) only when the cluster cannot start (not installed, not root, daemons fail).
 usage: check_batch_slurm.py AVM RESOURCES_DIR
 """
@@ -15,6 +16,7 @@ import shutil
 import subprocess
 import sys
 import tempfile
+import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from slurm_cluster import SlurmCluster, SlurmUnavailable  # noqa: E402
@@ -94,6 +96,26 @@ try:
         check("3 up to date, 1 to run" in r2.stderr, "second run: 3 up to date, 1 to run")
         check("#SBATCH --array=3\n" in open(os.path.join(out, "slurm", "array.sh")).read(),
               "second run's array holds only task 3")
+        # --no-wait submits and returns; --report-only later gathers the same report.
+        out2 = os.path.join(tmp, "out2")
+        nowait = [a if a != out else out2 for a in cmd] + ["--no-wait"]
+        r3 = subprocess.run(nowait, env=cluster.env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            timeout=60)
+        job2 = open(os.path.join(out2, "slurm", "job_id")).read().strip()
+        check(r3.returncode == 0 and not os.path.exists(os.path.join(out2, "report.csv")),
+              "--no-wait: submitted job %s and returned without a report" % job2)
+        for _ in range(240):
+            q = subprocess.run(["squeue", "-h", "-r", "-j", job2, "-o", "%i"], env=cluster.env,
+                               stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+            if q.returncode != 0 or not q.stdout.strip():
+                break
+            time.sleep(0.5)
+        r4 = subprocess.run([a for a in nowait if a != "--no-wait"] + ["--report-only"], env=cluster.env,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, timeout=60)
+        rows2 = {row["case_id"]: row["status"] for row in csv.DictReader(open(os.path.join(out2, "report.csv")))}
+        check(r4.returncode == 1 and rows2 == {"case_0000": "ok", "case_0001": "ok", "case_0002": "ok",
+                                               "broken": "failed"},
+              "--report-only after the array: %s" % rows2)
     finally:
         cluster.__exit__(None, None, None)
 finally:
