@@ -273,19 +273,16 @@ static AvmStatus stage_smoothing(AvmFitState* s, const AvmQuadMesh* templ, const
   return AVM_OK;
 }
 
-/* Stages 3 and 4: one Ceres problem per component, wall first. */
+/* Stages 3 and 4: one Ceres problem per component (avm_fit_ceres_stage). */
 static AvmStatus stage_optimise(AvmFitState* s, int stage) {
   const AvmFitParams* p = s->params;
   const int rounds = stage == AVM_FIT_STAGE_BOUNDARY ? p->boundary_rounds : p->relax_rounds;
   const int iterations = stage == AVM_FIT_STAGE_BOUNDARY ? p->boundary_iterations : p->relax_iterations;
-  double f = stage_start(stage);
   s->stage_iteration = 0;
-  for (int c = 0; c < AVM_COMPONENT_COUNT && rounds > 0; ++c) {
-    s->fraction_base = f;
-    s->fraction_span = kStageShare[stage - 1] * (double)s->comp_node_count[c] / (double)s->n_nodes;
-    AvmStatus st = avm_fit_ceres_component(s, stage, c, rounds, iterations, stage == AVM_FIT_STAGE_RELAXATION);
+  if (rounds > 0) {
+    AvmStatus st = avm_fit_ceres_stage(s, stage, rounds, iterations, stage == AVM_FIT_STAGE_RELAXATION,
+                                       stage_start(stage), kStageShare[stage - 1]);
     if (st != AVM_OK) return st;
-    f += s->fraction_span;
   }
   if (stage == AVM_FIT_STAGE_BOUNDARY) /* the boundary is final from here on */
     for (size_t i = 0; i < s->n_nodes; ++i)
@@ -656,6 +653,30 @@ static size_t repair_angles(AvmFitState* s, const double* ref_normal, const int3
   return bad;
 }
 
+/* The projection of stage 5 over a range of nodes (avm_fit_parallel_halves): every
+ * non-polyline node onto its surface along its mesh normal; moved[part] sums the distances
+ * moved / n. Nodes are independent here, so the split does not change the result. */
+typedef struct ProjectJob {
+  AvmFitState* s;
+  const double* mn;
+  double moved[2];
+} ProjectJob;
+
+static void project_range(void* user, int part, size_t begin, size_t end) {
+  ProjectJob* job = (ProjectJob*)user;
+  AvmFitState* s = job->s;
+  double sum = 0;
+  for (size_t i = begin; i < end; ++i) {
+    if (s->role[i] == AVM_NODE_POLYLINE) continue;
+    double p[3];
+    memcpy(p, s->x + 3 * i, sizeof p);
+    project_point(s, s->node_component[i], p, job->mn + 3 * i, s->x + 3 * i);
+    sum += sqrt((p[0] - s->x[3 * i]) * (p[0] - s->x[3 * i]) + (p[1] - s->x[3 * i + 1]) * (p[1] - s->x[3 * i + 1]) +
+                (p[2] - s->x[3 * i + 2]) * (p[2] - s->x[3 * i + 2])) / (double)s->n_nodes;
+  }
+  job->moved[part] = sum;
+}
+
 /* Stage 5: rounds of a tangential relaxation that restores the stage-4 layout
  * (x_i += lambda * P_t [L(x)_i - L(x_ref)_i], L the umbrella operator, P_t the projection
  * onto the tangent plane of the mesh normal) followed by the projection of every
@@ -696,15 +717,9 @@ static AvmStatus stage_projection(AvmFitState* s) {
         if (s->role[i] == AVM_NODE_INTERIOR)
           for (int d = 0; d < 3; ++d) s->x[3 * i + d] += step[3 * i + d];
     }
-    double mean = 0;
-    for (size_t i = 0; i < n; ++i) {
-      if (s->role[i] == AVM_NODE_POLYLINE) continue;
-      double p[3];
-      memcpy(p, s->x + 3 * i, sizeof p);
-      project_point(s, s->node_component[i], p, mn + 3 * i, s->x + 3 * i);
-      mean += sqrt((p[0] - s->x[3 * i]) * (p[0] - s->x[3 * i]) + (p[1] - s->x[3 * i + 1]) * (p[1] - s->x[3 * i + 1]) +
-                   (p[2] - s->x[3 * i + 2]) * (p[2] - s->x[3 * i + 2])) / (double)n;
-    }
+    ProjectJob job = {s, mn, {0, 0}};
+    avm_fit_parallel_halves(s->params->num_threads, n, project_range, &job);
+    const double mean = job.moved[0] + job.moved[1];
     if (r == rounds) {
       repair_inverted(s, ref_normal, nq_off, nq, mn, mark);
       repair_angles(s, ref_normal, nq_off, nq, mn, mark);

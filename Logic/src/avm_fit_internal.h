@@ -51,7 +51,6 @@ typedef struct AvmFitState {
   int32_t iteration;
   int32_t stage_iteration;
   int cancelled;
-  double fraction_base, fraction_span; /* overall progress of the current solve */
 } AvmFitState;
 
 /* Report progress (stage, term values, current x). Returns non-zero when the caller
@@ -68,10 +67,22 @@ double avm_fit_update_closest(AvmFitState* s, int c);
 AvmStatus avm_fit_ceres_affine(AvmContext* ctx, size_t n, const double* x, const double* y, const double* w,
                                int iterations, double affine[12]);
 
-/* Stages 3 and 4 (Ceres): optimise the nodes of component c in rounds (closest points
- * updated before each round). fix_boundary: polyline and side nodes held constant
- * (stage 4); otherwise they are pulled to s->y with params->boundary_weight. */
-AvmStatus avm_fit_ceres_component(AvmFitState* s, int stage, int c, int rounds, int iterations, int fix_boundary);
+/* Stages 3 and 4 (Ceres): optimise the nodes of each component, one single-threaded
+ * problem per component, in rounds (closest points updated before each round).
+ * fix_boundary: polyline and side nodes held constant (stage 4); otherwise they are pulled
+ * to s->y with params->boundary_weight. With params->num_threads >= 2 a helper thread
+ * solves components beside the calling thread (components share no nodes, so the result
+ * is the same); only the calling thread calls the progress callback, and the points it
+ * passes are consistent (the helper copies its positions in under a lock). Progress
+ * fractions run from fraction_begin over fraction_share, split by node count. */
+AvmStatus avm_fit_ceres_stage(AvmFitState* s, int stage, int rounds, int iterations, int fix_boundary,
+                              double fraction_begin, double fraction_share);
+
+/* fn(user, 0, 0, n / 2) and fn(user, 1, n / 2, n): the second in a helper thread when
+ * threads >= 2 (and a thread can be started), both in the calling thread otherwise;
+ * returns when both are done. fn must not touch the context. */
+void avm_fit_parallel_halves(int threads, size_t n, void (*fn)(void* user, int part, size_t begin, size_t end),
+                             void* user);
 
 /* Value of each loss term of component c at the current positions (same functors as the
  * solver; boundary term only when include_boundary). */

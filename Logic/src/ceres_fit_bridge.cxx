@@ -3,7 +3,12 @@
 // Progress goes out through avm_fit_report() from a Ceres IterationCallback.
 #include <ceres/ceres.h>
 
+#include <atomic>
+#include <chrono>
 #include <cmath>
+#include <mutex>
+#include <string>
+#include <thread>
 #include <new>
 #include <vector>
 
@@ -252,25 +257,6 @@ void ComponentTerms(const AvmFitState* s, int c, int include_boundary, AvmFitTer
   }
 }
 
-class ProgressCallback final : public ceres::IterationCallback {
- public:
-  ProgressCallback(AvmFitState* s, int stage, int c, int include_boundary, double f0, double f1)
-      : s_(s), stage_(stage), c_(c), boundary_(include_boundary), f0_(f0), f1_(f1) {}
-  ceres::CallbackReturnType operator()(const ceres::IterationSummary&) override {
-    if (!s_->progress) return ceres::SOLVER_CONTINUE;
-    AvmFitTerms t;
-    ComponentTerms(s_, c_, boundary_, &t);
-    return avm_fit_report(s_, stage_, c_, &t, -1.0, f0_ + (f1_ - f0_) * fraction_) ? ceres::SOLVER_ABORT
-                                                                                   : ceres::SOLVER_CONTINUE;
-  }
-  double fraction_ = 0;
-
- private:
-  AvmFitState* s_;
-  int stage_, c_, boundary_;
-  double f0_, f1_;
-};
-
 // The affine residual: sqrt(w) (A x + t - y), parameters A (9, row-major) then t (3).
 struct AffineFunctor {
   double x[3], y[3], sw;
@@ -325,7 +311,69 @@ AvmStatus avm_fit_ceres_affine(AvmContext* ctx, size_t n, const double* x, const
   }
 }
 
-AvmStatus avm_fit_ceres_component(AvmFitState* s, int stage, int c, int rounds, int iterations, int fix_boundary) {
+}  // extern "C"
+
+namespace {
+
+// What the two workers of one stage share: the lock that serialises the progress callback
+// against the helper's copies into the caller's positions, and the cancel flag.
+struct StageShared {
+  std::mutex mu;
+  std::atomic<int> cancel{0};
+  double last_fraction = 0; /* last fraction reported (under mu) */
+};
+
+// Ceres callback of one component solve. The reporting worker (the calling thread) reports
+// progress through avm_fit_report() under the lock; the helper copies its component's
+// positions from its private state into the caller's positions under the lock (so that the
+// callback's points are consistent) and only watches the cancel flag.
+class ComponentCallback final : public ceres::IterationCallback {
+ public:
+  ComponentCallback(AvmFitState* s, AvmFitState* main, StageShared* shared, int stage, int c, int include_boundary,
+                    double f0, double f1)
+      : s_(s), main_(main), shared_(shared), stage_(stage), c_(c), boundary_(include_boundary), f0_(f0), f1_(f1) {}
+  ceres::CallbackReturnType operator()(const ceres::IterationSummary&) override { return Step(); }
+  ceres::CallbackReturnType Step() {
+    if (s_ != main_) {
+      std::lock_guard<std::mutex> lock(shared_->mu);
+      for (size_t k = 0; k < s_->comp_node_count[c_]; ++k) {
+        int32_t i = s_->comp_nodes[c_][k];
+        for (int d = 0; d < 3; ++d) main_->x[3 * i + d] = s_->x[3 * i + d];
+      }
+      return shared_->cancel.load() ? ceres::SOLVER_ABORT : ceres::SOLVER_CONTINUE;
+    }
+    if (shared_->cancel.load()) return ceres::SOLVER_ABORT;
+    if (!s_->progress) return ceres::SOLVER_CONTINUE;
+    AvmFitTerms t;
+    ComponentTerms(s_, c_, boundary_, &t);
+    std::lock_guard<std::mutex> lock(shared_->mu);
+    shared_->last_fraction = f0_ + (f1_ - f0_) * fraction_;
+    if (avm_fit_report(s_, stage_, c_, &t, -1.0, shared_->last_fraction)) {
+      shared_->cancel.store(1);
+      return ceres::SOLVER_ABORT;
+    }
+    return ceres::SOLVER_CONTINUE;
+  }
+  double fraction_ = 0;
+
+ private:
+  AvmFitState *s_, *main_;
+  StageShared* shared_;
+  int stage_, c_, boundary_;
+  double f0_, f1_;
+};
+
+// Outcome of one component solve, kept apart from the context (which only the calling
+// thread may touch).
+struct SolveResult {
+  AvmStatus status = AVM_OK;
+  std::string message;
+};
+
+// Stages 3 and 4 for component c on state s (the caller's, or the helper's private copy).
+SolveResult SolveComponent(AvmFitState* s, AvmFitState* main, StageShared* shared, int stage, int c, int rounds,
+                           int iterations, int fix_boundary, double f0, double f1) {
+  SolveResult res;
   try {
     const AvmFitParams* p = s->params;
     ceres::Problem::Options po;
@@ -379,14 +427,13 @@ AvmStatus avm_fit_ceres_component(AvmFitState* s, int stage, int c, int rounds, 
                                      new AngleFunctor(MakeAngle(s, q, quad_normal.data() + 3 * k))),
                                  nullptr, a, b, cc, d);
     }
-    const double f0 = s->fraction_base, f1 = s->fraction_base + s->fraction_span;
-    ProgressCallback callback(s, stage, c, !fix_boundary, f0, f1);
+    ComponentCallback callback(s, main, shared, stage, c, !fix_boundary, f0, f1);
     ceres::Solver::Options o;
     o.linear_solver_type = ceres::CGNR;
     o.preconditioner_type = ceres::JACOBI;
     o.max_linear_solver_iterations = 50;
     o.max_num_iterations = iterations;
-    o.num_threads = p->num_threads;
+    o.num_threads = 1; /* parallelism is across components (avm_fit_ceres_stage) */
     o.logging_type = ceres::SILENT;
     o.minimizer_progress_to_stdout = false;
     o.update_state_every_iteration = true;
@@ -397,17 +444,105 @@ AvmStatus avm_fit_ceres_component(AvmFitState* s, int stage, int c, int rounds, 
       callback.fraction_ = (double)r / rounds;
       ceres::Solver::Summary summary;
       ceres::Solve(o, &problem, &summary);
-      if (s->cancelled) return avm_fail(s->ctx, AVM_ERR_CANCELLED, "fit: cancelled in stage %d", stage);
-      if (summary.termination_type == ceres::FAILURE)
-        return avm_fail(s->ctx, AVM_ERR_NUMERIC, "fit: stage %d, %s: solver failed: %s", stage, avm_component_name(c),
-                        summary.message.c_str());
+      if (shared->cancel.load()) {
+        res.status = AVM_ERR_CANCELLED;
+        res.message = "fit: cancelled in stage " + std::to_string(stage);
+        break;
+      }
+      if (summary.termination_type == ceres::FAILURE) {
+        res.status = AVM_ERR_NUMERIC;
+        res.message = "fit: stage " + std::to_string(stage) + ", " + avm_component_name(c) +
+                      ": solver failed: " + summary.message;
+        break;
+      }
     }
-    return AVM_OK;
+    callback.Step(); /* the helper's last positions into the caller's */
   } catch (const std::bad_alloc&) {
-    return avm_fail(s->ctx, AVM_ERR_NO_MEMORY, "fit: out of memory in stage %d", stage);
+    res.status = AVM_ERR_NO_MEMORY;
+    res.message = "fit: out of memory in stage " + std::to_string(stage);
   } catch (const std::exception& e) {
-    return avm_fail(s->ctx, AVM_ERR_INTERNAL, "fit: stage %d: %s", stage, e.what());
+    res.status = AVM_ERR_INTERNAL;
+    res.message = "fit: stage " + std::to_string(stage) + ": " + e.what();
   }
+  return res;
+}
+
+}  // namespace
+
+extern "C" {
+
+void avm_fit_parallel_halves(int threads, size_t n, void (*fn)(void* user, int part, size_t begin, size_t end),
+                             void* user) {
+  const size_t half = n / 2;
+  if (threads >= 2 && n >= 2) {
+    try {
+      std::thread helper(fn, user, 1, half, n);
+      fn(user, 0, 0, half);
+      helper.join();
+      return;
+    } catch (const std::exception&) {
+      /* no thread: both halves here */
+    }
+  }
+  fn(user, 0, 0, half);
+  fn(user, 1, half, n);
+}
+
+AvmStatus avm_fit_ceres_stage(AvmFitState* s, int stage, int rounds, int iterations, int fix_boundary,
+                              double fraction_begin, double fraction_share) {
+  const int ncomp = AVM_COMPONENT_COUNT;
+  double f[AVM_COMPONENT_COUNT + 1];
+  f[0] = fraction_begin;
+  for (int c = 0; c < ncomp; ++c)
+    f[c + 1] = f[c] + fraction_share * (double)s->comp_node_count[c] / (double)s->n_nodes;
+  StageShared shared;
+  SolveResult results[AVM_COMPONENT_COUNT];
+  /* Components claim work in order 0 (wall, the largest), 1, 2, 3: the caller takes the
+     next free one, a helper thread (num_threads >= 2) the one after. Components share no
+     nodes and each solve is single-threaded, so the result does not depend on the split. */
+  std::atomic<int> next{0};
+  std::vector<double> helper_x;
+  AvmFitState helper_state;
+  auto run = [&](AvmFitState* state) {
+    for (int c; (c = next.fetch_add(1)) < ncomp;) {
+      results[c] = SolveComponent(state, s, &shared, stage, c, rounds, iterations, fix_boundary, f[c], f[c + 1]);
+      if (results[c].status != AVM_OK) shared.cancel.store(1);
+    }
+  };
+  std::thread helper;
+  std::atomic<int> helper_done{0};
+  bool threaded = false;
+  if (s->params->num_threads >= 2) {
+    try {
+      helper_x.assign(s->x, s->x + 3 * s->n_nodes);
+      helper_state = *s;
+      helper_state.x = helper_x.data();
+      helper_state.progress = nullptr;
+      helper = std::thread([&]() {
+        run(&helper_state);
+        helper_done.store(1);
+      });
+      threaded = true;
+    } catch (const std::exception&) {
+      threaded = false; /* no thread: the caller does every component */
+    }
+  }
+  run(s);
+  if (threaded) {
+    /* keep the progress callback going (and cancellable) while the helper finishes */
+    while (!helper_done.load()) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+      if (!s->progress || shared.cancel.load()) continue;
+      std::lock_guard<std::mutex> lock(shared.mu);
+      if (avm_fit_report(s, stage, -1, nullptr, -1.0, shared.last_fraction)) shared.cancel.store(1);
+    }
+    helper.join();
+  }
+  for (int c = 0; c < ncomp; ++c)
+    if (results[c].status != AVM_OK && results[c].status != AVM_ERR_CANCELLED)
+      return avm_fail(s->ctx, results[c].status, "%s", results[c].message.c_str());
+  if (shared.cancel.load()) return avm_fail(s->ctx, AVM_ERR_CANCELLED, "fit: cancelled in stage %d", stage);
+  return AVM_OK;
 }
 
 }  // extern "C"

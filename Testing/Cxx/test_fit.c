@@ -168,6 +168,20 @@ int main(void) {
   AVM_CHECK(log.calls > 20);
   for (int s = 1; s <= 5; ++s) AVM_CHECK_MSG(log.stages_seen[s], "no progress from stage %d", s);
 
+  /* 1b. One thread gives the same nodes bit for bit (components are solved side by side
+   * with 2 threads, each single-threaded; the stage-5 projection is split by node). */
+  {
+    AvmFitParams one;
+    avm_fit_params_default(&one);
+    one.num_threads = 1;
+    AvmQuadMesh* fit_one = NULL;
+    AVM_CHECK_STATUS(avm_fit_run(ctx, g_template, base, &one, NULL, NULL, &fit_one), AVM_OK);
+    if (fit_base && fit_one)
+      AVM_CHECK_MSG(max_node_difference(fit_base, fit_one) == 0.0, "1 thread moves nodes %.3g mm",
+                    max_node_difference(fit_base, fit_one));
+    avm_quadmesh_destroy(fit_one);
+  }
+
   /* 2. Every curve reversed, and curves resampled to other point counts: same result. */
   AvmFitTargets* reversed = make_targets(ctx, 0xff, 0, 1);
   AvmQuadMesh* fit_rev = NULL;
