@@ -7,7 +7,24 @@
 #include "avm_cli.h"
 #include "slicer_measure_xml.h"
 
-static const char* const kMeasureOptions[] = {"mesh=", "json=", "contact=", "help", NULL};
+static const char* const kMeasureOptions[] = {"mesh=", "json=", "contact=", "returnparameterfile=", "help", NULL};
+
+/* Slicer's return parameters (the "Results" group of slicer/measure.xml): "name = value" lines. */
+static AvmStatus write_return_parameters(AvmContext* ctx, const AvmValveMeasures* m, const char* path) {
+  char text[2048];
+  int n = snprintf(text, sizeof text,
+                   "annulusMinDiameter = %.6g\nannulusMaxDiameter = %.6g\nannulusAreaDiameter = %.6g\n"
+                   "annulusPerimeterDiameter = %.6g\nsinusDiameter = %.6g\nstjDiameter = %.6g\n"
+                   "commissureHeights = %.6g,%.6g,%.6g\ngeometricHeights = %.6g,%.6g,%.6g\n"
+                   "effectiveHeights = %.6g,%.6g,%.6g\ncoaptationHeights = %.6g,%.6g,%.6g\nclosed = %s\n",
+                   m->annulus_min_diameter, m->annulus_max_diameter, m->annulus_area_diameter,
+                   m->annulus_perimeter_diameter, m->sinus_diameter, m->stj_diameter, m->commissure_height[0],
+                   m->commissure_height[1], m->commissure_height[2], m->geometric_height[0], m->geometric_height[1],
+                   m->geometric_height[2], m->effective_height[0], m->effective_height[1], m->effective_height[2],
+                   m->coaptation_height[0], m->coaptation_height[1], m->coaptation_height[2],
+                   m->closed ? "true" : "false");
+  return avm_write_file_atomic(ctx, path, text, (size_t)n);
+}
 
 static void print_help(void) {
   printf(
@@ -20,7 +37,9 @@ static void print_help(void) {
       "Definitions: Logic/include/avm/avm_measure.h.\n\n"
       "  --mesh M       input quad mesh (.vtp/.vtk)\n"
       "  --json F       also write the measures as JSON\n"
-      "  --contact MM   leaflet contact distance for coaptation (default 1.0 mm)\n");
+      "  --contact MM   leaflet contact distance for coaptation (default 1.0 mm)\n"
+      "  --returnparameterfile F   write the main measures as 'name = value' lines (3D Slicer's\n"
+      "                 return parameters, passed by Slicer itself)\n");
 }
 
 int avm_cmd_measure(int argc, char** argv) {
@@ -57,6 +76,9 @@ int avm_cmd_measure(int argc, char** argv) {
       rc = avm_cli_report("measure", ctx);
     else if (json)
       printf("wrote %s\n", json);
+    const char* returns = avm_cli_option(argc, argv, "returnparameterfile", NULL);
+    if (rc == AVM_EXIT_OK && returns && write_return_parameters(ctx, &m, returns) != AVM_OK)
+      rc = avm_cli_report("measure", ctx);
   }
   avm_quadmesh_destroy(mesh);
   avm_context_destroy(ctx);

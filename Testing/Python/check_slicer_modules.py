@@ -12,6 +12,8 @@
    booleans as a bare flag when true, then the <index> parameters in order), with a value for
    EVERY declared parameter, on a small generated case; every declared output must then exist and
    be readable, and stderr must stay empty (Slicer shows stderr output as "completed with errors").
+   Return parameters (simple outputs, no flag) come back through --returnparameterfile as Slicer
+   reads them ("name = value", typed) and agree with the module's JSON.
 usage: check_slicer_modules.py AVM SOURCE_DIR
 """
 import json
@@ -82,7 +84,11 @@ def check_structure(cmd, root):
             longflag, flag, index = text(p, "longflag"), text(p, "flag"), text(p, "index")
             if index and (longflag or flag):
                 fail("%s: has both an index and a flag" % where)
-            if not index and not longflag and not flag:
+            # A return parameter (a simple output: Slicer reads it from --returnparameterfile) has no flag.
+            is_return = text(p, "channel") == "output" and p.tag in SCALARS | VECTORS | ENUMS | {"boolean", "string"}
+            if is_return and (index or longflag or flag):
+                fail("%s: a return parameter takes no flag or index" % where)
+            if not is_return and not index and not longflag and not flag:
                 fail("%s: neither flag, longflag nor index" % where)
             if longflag and not re.match(r"^[A-Za-z][A-Za-z0-9_-]*$", longflag):
                 fail("%s: longflag '%s' must be a bare name (Slicer adds the dashes)" % (where, longflag))
@@ -136,7 +142,7 @@ def check_structure(cmd, root):
             params.append({"tag": p.tag, "name": name, "longflag": longflag, "flag": flag,
                            "index": int(index) if index.isdigit() else None, "channel": channel,
                            "default": default, "elements": elements,
-                           "extensions": p.get("fileExtensions", "")})
+                           "extensions": p.get("fileExtensions", ""), "is_return": is_return})
     if sorted(indices) != list(range(len(indices))):
         fail("%s: indices %s are not 0..n-1" % (cmd, sorted(indices)))
     return params
@@ -145,7 +151,11 @@ def check_structure(cmd, root):
 def slicer_command(module, params, values):
     """The command line Slicer builds: flagged parameters, then the <index> ones in order."""
     args, positional = [os.path.join(MODULES_DIR, "avm-" + module)], {}
+    if any(p["is_return"] for p in params):
+        args += ["--returnparameterfile", values["--returnparameterfile"]]
     for p in params:
+        if p["is_return"]:
+            continue
         v = values[p["name"]]
         if p["index"] is not None:
             positional[p["index"]] = v
@@ -201,6 +211,42 @@ def check_output(label, p, path):
         fail("%s: output %s unreadable: %s" % (label, path, e))
         return
     print("   output %s: %s (%d bytes)" % (p["name"], os.path.basename(path), os.path.getsize(path)))
+
+
+def check_returns(label, returns, path, values):
+    """Every return parameter in Slicer's 'name = value' file, typed; measure's agree with its JSON."""
+    try:
+        got = dict(line.split(" = ", 1) for line in open(path).read().splitlines() if line.strip())
+    except (OSError, ValueError) as e:
+        fail("%s: return parameter file %s unreadable: %s" % (label, path, e))
+        return
+    for p in returns:
+        v = got.get(p["name"])
+        try:
+            if v is None:
+                raise ValueError("missing")
+            if p["tag"] == "boolean" and v not in ("true", "false"):
+                raise ValueError(v)
+            if p["tag"] in SCALARS:
+                float(v)
+            if p["tag"] in VECTORS:
+                [float(x) for x in v.split(",")]
+        except ValueError as e:
+            fail("%s: return parameter %s: %s" % (label, p["name"], e))
+    extra = set(got) - {p["name"] for p in returns}
+    if extra:
+        fail("%s: undeclared return parameters %s" % (label, sorted(extra)))
+    if "measurementsJson" in values and "annulusAreaDiameter" in got:
+        j = json.load(open(values["measurementsJson"]))
+        for key, name in (("annulus_area_diameter", "annulusAreaDiameter"), ("stj_diameter", "stjDiameter")):
+            if abs(float(got[name]) - j[key]) > 1e-4 * max(1.0, abs(j[key])):
+                fail("%s: %s = %s but the JSON says %s" % (label, name, got[name], j[key]))
+        heights = [float(x) for x in got["commissureHeights"].split(",")]
+        if any(abs(a - b) > 1e-4 * max(1.0, abs(b)) for a, b in zip(heights, j["commissure_height"])):
+            fail("%s: commissureHeights %s vs JSON %s" % (label, heights, j["commissure_height"]))
+        if (got["closed"] == "true") != bool(j["closed"]):
+            fail("%s: closed %s vs JSON %s" % (label, got["closed"], j["closed"]))
+    print("   return parameters: %d, consistent with the JSON" % len(returns))
 
 
 tmp = tempfile.mkdtemp(prefix="avm-slicer-")
@@ -270,9 +316,13 @@ try:
     for m in MODULES:
         if m not in described:
             continue
-        declared = {p["name"] for p in described[m]}
+        declared = {p["name"] for p in described[m] if not p["is_return"]}
+        returns = [p for p in described[m] if p["is_return"]]
         for label, values in runs[m]:
-            if set(values) != declared:
+            if returns:
+                values = dict(values)
+                values["--returnparameterfile"] = out(m + ".params")
+            if set(values) - {"--returnparameterfile"} != declared:
                 fail("%s: the test's values %s do not match the declared parameters %s" %
                      (label, sorted(values), sorted(declared)))
                 continue
@@ -285,8 +335,10 @@ try:
             if m == "fit" and "<filter-progress>" not in r.stdout:
                 fail("fit under Slicer: no <filter-progress> on stdout")
             for p in described[m]:
-                if p["channel"] == "output" and values[p["name"]]:
+                if p["channel"] == "output" and not p["is_return"] and values[p["name"]]:
                     check_output(label, p, values[p["name"]])
+            if returns:
+                check_returns(label, returns, values["--returnparameterfile"], values)
     # Old style still works, and the helper refuses what it must.
     run("export --name style", [AVM, "export", "--mesh", fitted, "--out", out("old.vtu")])
     for label, args in (("extra positional", [AVM, "measure", fitted, fitted]),

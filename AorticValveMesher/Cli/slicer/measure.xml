@@ -38,4 +38,85 @@
       </constraints>
     </double>
   </parameters>
+  <parameters>
+    <label>Results</label>
+    <description><![CDATA[The main measures, shown in the module panel after a run (Slicer's return parameters).]]></description>
+    <double>
+      <name>annulusMinDiameter</name>
+      <label>Annulus min diameter (mm)</label>
+      <channel>output</channel>
+      <description><![CDATA[Smallest diameter of the annulus at the hinge plane.]]></description>
+      <default>0</default>
+    </double>
+    <double>
+      <name>annulusMaxDiameter</name>
+      <label>Annulus max diameter (mm)</label>
+      <channel>output</channel>
+      <description><![CDATA[Largest diameter of the annulus at the hinge plane.]]></description>
+      <default>0</default>
+    </double>
+    <double>
+      <name>annulusAreaDiameter</name>
+      <label>Annulus area-derived diameter (mm)</label>
+      <channel>output</channel>
+      <description><![CDATA[Diameter of the circle with the annulus area.]]></description>
+      <default>0</default>
+    </double>
+    <double>
+      <name>annulusPerimeterDiameter</name>
+      <label>Annulus perimeter-derived diameter (mm)</label>
+      <channel>output</channel>
+      <description><![CDATA[Diameter of the circle with the annulus perimeter.]]></description>
+      <default>0</default>
+    </double>
+    <double>
+      <name>sinusDiameter</name>
+      <label>Sinus diameter (mm)</label>
+      <channel>output</channel>
+      <description><![CDATA[Mean of the three sinus diameters.]]></description>
+      <default>0</default>
+    </double>
+    <double>
+      <name>stjDiameter</name>
+      <label>STJ diameter (mm)</label>
+      <channel>output</channel>
+      <description><![CDATA[Area-derived diameter of the sinotubular junction at commissure level.]]></description>
+      <default>0</default>
+    </double>
+    <double-vector>
+      <name>commissureHeights</name>
+      <label>Commissure heights (mm)</label>
+      <channel>output</channel>
+      <description><![CDATA[C01, C12, C20 above the hinge plane.]]></description>
+      <default>0,0,0</default>
+    </double-vector>
+    <double-vector>
+      <name>geometricHeights</name>
+      <label>Geometric heights (mm)</label>
+      <channel>output</channel>
+      <description><![CDATA[Leaflets 0, 1, 2.]]></description>
+      <default>0,0,0</default>
+    </double-vector>
+    <double-vector>
+      <name>effectiveHeights</name>
+      <label>Effective heights (mm)</label>
+      <channel>output</channel>
+      <description><![CDATA[Leaflets 0, 1, 2.]]></description>
+      <default>0,0,0</default>
+    </double-vector>
+    <double-vector>
+      <name>coaptationHeights</name>
+      <label>Coaptation heights (mm)</label>
+      <channel>output</channel>
+      <description><![CDATA[Leaflets 0, 1, 2; 0 where a leaflet does not coapt.]]></description>
+      <default>0,0,0</default>
+    </double-vector>
+    <boolean>
+      <name>closed</name>
+      <label>Valve closed</label>
+      <channel>output</channel>
+      <description><![CDATA[Every leaflet coapts with its neighbours (within the contact distance).]]></description>
+      <default>false</default>
+    </boolean>
+  </parameters>
 </executable>
