@@ -166,6 +166,7 @@ def main():
     steps_per_epoch = (len(xs) + a.batch - 1) // a.batch
     # timing probe on a throw-away copy: plan the one-cycle schedule for the epochs that fit
     planned = a.epochs
+    planned_steps = 0   # 0: whole epochs
     if a.max_minutes and not a.resume and a.probe_steps:
         import copy
         keep = copy.deepcopy(net.state_dict())
@@ -179,16 +180,21 @@ def main():
         sps = (time.time() - tp) / (a.probe_steps - 2)
         net.load_state_dict(keep)
         vt = time.time(); metrics(net, data["val"], tmpl, comp); vt = time.time() - vt
-        fit = int((a.max_minutes * 60 - (time.time() - t0)) / (sps * steps_per_epoch + vt))
+        avail = a.max_minutes * 60 - (time.time() - t0)
+        fit = int(avail / (sps * steps_per_epoch + vt))
         planned = max(1, min(a.epochs, fit))
-        log("probe: %.2f s/step, %.0f s validation -> %.1f min/epoch; planned epochs %d (cap %d, budget %.0f min)"
-            % (sps, vt, (sps * steps_per_epoch + vt) / 60, planned, a.epochs, a.max_minutes))
+        if fit < 1:   # not even one epoch fits: a one-cycle schedule over the steps that fit (partial epoch)
+            planned_steps = max(10, int(0.97 * (avail - vt) / sps))
+        log("probe: %.2f s/step, %.0f s validation -> %.1f min/epoch; planned epochs %d (cap %d, budget %.0f min)%s"
+            % (sps, vt, (sps * steps_per_epoch + vt) / 60, planned, a.epochs, a.max_minutes,
+               "" if fit >= 1 else "; less than one epoch fits: %d of %d steps" % (planned_steps, steps_per_epoch)))
     torch.manual_seed(a.seed)
     net = G.UNetGCN(edges_np, len(tmpl_np), size=C.CROP, base=a.base)
     if tri:
         tl.nm = net.nm
     opt = torch.optim.Adam(net.parameters(), lr=a.lr)
-    sched = torch.optim.lr_scheduler.OneCycleLR(opt, max_lr=a.lr, total_steps=planned * steps_per_epoch, pct_start=0.1)
+    sched = torch.optim.lr_scheduler.OneCycleLR(opt, max_lr=a.lr, total_steps=planned_steps or planned * steps_per_epoch,
+                                                pct_start=0.1)
     g = torch.Generator().manual_seed(a.seed + 1)
     hist, start_ep, stopped = [], 0, False
     cpath = os.path.join(a.log_dir, "ckpt.pt")
@@ -196,6 +202,7 @@ def main():
         s = torch.load(cpath)
         net.load_state_dict(s["net"]); opt.load_state_dict(s["opt"]); sched.load_state_dict(s["sched"])
         g.set_state(s["gen"]); hist, start_ep, planned = s["hist"], s["epoch"], s["planned"]
+        planned_steps = s.get("planned_steps", 0)
         log("resumed at epoch %d" % start_ep)
     t_train = time.time() - sum(h["seconds"] for h in hist)
     best = dict(dist=float("inf"), epoch=0, state=None)
@@ -207,23 +214,26 @@ def main():
     for ep in range(start_ep, planned):
         net.train(); perm = torch.randperm(len(xs), generator=g); te = time.time()
         tot, parts = 0.0, np.zeros(4)
-        for i in range(0, len(xs), a.batch):
-            idx = perm[i:i + a.batch].numpy()
+        nseen = 0
+        for si, i in enumerate(range(0, len(xs), a.batch)):
+            if planned_steps and si >= planned_steps:
+                break
+            idx = perm[i:i + a.batch].numpy(); nseen += len(idx)
             loss, p = batch_loss(idx)
             opt.zero_grad(); loss.backward(); opt.step(); sched.step()
             tot += loss.item() * len(idx); parts += p * len(idx)
         vd, vc = metrics(net, data["val"], tmpl, comp)
         sec = time.time() - te
-        parts /= len(xs)
-        hist.append(dict(epoch=ep + 1, train_loss=tot / len(xs), train_terms=parts.tolist(), val_mean_node_dist_mm=vd,
+        parts /= nseen
+        hist.append(dict(epoch=ep + 1, steps=(nseen + a.batch - 1) // a.batch, train_loss=tot / nseen, train_terms=parts.tolist(), val_mean_node_dist_mm=vd,
                          val_chamfer_mm=vc, seconds=sec))
         log("epoch %d/%d loss %.4f terms %s val node dist %.3f mm val chamfer %.3f mm  %.0f s"
-            % (ep + 1, planned, tot / len(xs), np.array2string(parts, precision=3), vd, vc, sec))
+            % (ep + 1, planned, tot / nseen, np.array2string(parts, precision=3), vd, vc, sec))
         if vd < best["dist"]:
             best = dict(dist=vd, epoch=ep + 1, state={k: v.detach().clone() for k, v in net.state_dict().items()})
             torch.save(best["state"], cpath + ".best")
         torch.save(dict(net=net.state_dict(), opt=opt.state_dict(), sched=sched.state_dict(), gen=g.get_state(),
-                        hist=hist, epoch=ep + 1, planned=planned), cpath + ".tmp")
+                        hist=hist, epoch=ep + 1, planned=planned, planned_steps=planned_steps), cpath + ".tmp")
         os.replace(cpath + ".tmp", cpath)
         elapsed = time.time() - t_train
         if a.max_minutes and ep + 1 < planned and elapsed + sec > a.max_minutes * 60:
@@ -247,6 +257,7 @@ def main():
                os.path.join(a.out, stem + "_weights.pt"))
     with open(os.path.join(a.out, stem + "_history.json"), "w") as f:
         json.dump(dict(setting=a.setting, planned_epochs=planned, history=hist), f, indent=1)
+    a.planned_steps = planned_steps
     card = write_card(a, data, hist, planned, stopped, best["epoch"], vd, vc, td, tc, d0, train_minutes,
                       steps_per_epoch, meta)
     with open(os.path.join(a.out, stem + "_card.md"), "w") as f:
@@ -302,11 +313,14 @@ def write_card(a, data, hist, planned, stopped, best_ep, vd, vc, td, tc, d0, min
                  "Loss-curve terms: Chamfer, normal, edge, Laplacian of the last block.\n" % form)
     L.append("## Training budget\n")
     L.append("Seed %d, Adam, one-cycle lr max %g (pct_start 0.1), batch %d, 1 torch thread. Epochs: %d run of %d "
-             "planned (cap %d = UNet-Disp's; planned = what fits in %.0f min after a timing probe)%s; %d steps/epoch. "
+             "planned (cap %d, --epochs: UNet-Disp's count; planned = what fits in %.0f min after a timing probe)%s; %d steps/epoch. "
              "Training wall time %.1f min (without data loading and export). Exported weights: epoch %d (lowest "
-             "validation mean node distance).\n"
+             "validation mean node distance).%s\n"
              % (a.seed, a.lr, a.batch, len(hist), planned, a.epochs, a.max_minutes,
-                " — STOPPED EARLY by the time budget" if stopped else "", spe, minutes, best_ep))
+                " — STOPPED EARLY by the time budget" if stopped else "", spe, minutes, best_ep,
+                (" Less than one epoch fitted in the budget: the one-cycle schedule ran over %d of the %d steps of "
+                 "one epoch (%d of %d training crops seen once)." % (a.planned_steps, spe, a.planned_steps * a.batch,
+                                                                    spe * a.batch)) if a.planned_steps else ""))
     L.append("### Loss curve\n")
     if s == "quad":
         L.append("| epoch | train loss (sum of 3 blocks) | geom (mm^2) | mc | val APPD (mm) | s |\n|---|---|---|---|---|---|")
