@@ -1,6 +1,7 @@
 /* avm batch: cohort orchestration shared by cmd_batch.c (options, the per-case command),
- * batch_manifest.c (the CSV), batch_case.c (one case's steps, resumable), batch_local.c and
- * batch_slurm.c (executors) and batch_report.c (the aggregated report). */
+ * batch_manifest.c (the CSV), batch_plan.c (a case's steps and their files), batch_case.c
+ * (running them, resumable), batch_local.c and batch_slurm.c (executors) and batch_report.c
+ * (the aggregated report). */
 #ifndef AVM_BATCH_H
 #define AVM_BATCH_H
 
@@ -37,6 +38,34 @@ typedef struct BatchOptions {
   double poll_seconds;
   int no_wait;
 } BatchOptions;
+
+/* One step of a case: its avm command line, the files it reads and the files it writes. */
+#define BATCH_MAX_ARGS 32
+#define BATCH_MAX_FILES 64
+
+typedef struct Step {
+  char name[64];
+  char* argv[BATCH_MAX_ARGS];
+  int argc;
+  char storage[8 * BATCH_PATH];
+  size_t used;
+  char inputs[BATCH_MAX_FILES][BATCH_PATH];
+  int ninputs;
+  char outputs[4][BATCH_PATH];
+  int noutputs;
+} Step;
+
+typedef struct Plan {
+  Step steps[12];
+  int count;
+  char error[1024];
+} Plan;
+
+/* A case's steps in order (batch_plan.c); 0, or -1 with the reason in plan->error. */
+int batch_plan_case(const BatchOptions* o, const BatchCase* c, Plan* plan);
+
+/* Copy src into dst (capacity n), cut to n - 1 bytes. */
+void batch_copy(char* dst, size_t n, const char* src);
 
 /* Parse the manifest CSV (see cmd_batch.c's help); 0, or -1 with a message naming the file,
  * line and fault in err. */
