@@ -21,7 +21,6 @@
 
 extern char** environ;
 
-
 /* The command as one string, without argv[0] (the executable may move between runs). */
 static void command_text(const Step* s, char* buf, size_t n) {
   size_t used = 0;

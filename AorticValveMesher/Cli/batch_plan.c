@@ -57,6 +57,15 @@ static void input_dir(Step* s, const char* dir) {
   closedir(d);
 }
 
+static int file_exists(const char* path);
+
+/* A shipped resource the step uses by default (a newer one reruns the step); skipped when absent. */
+static void input_resource(Step* s, const char* relative) {
+  char path[BATCH_PATH];
+  snprintf(path, sizeof path, "%.3000s/%.1000s", avm_cli_resources_dir(), relative);
+  if (file_exists(path)) input(s, path);
+}
+
 static Step* add_step(Plan* p, const BatchOptions* o, const char* name, const char* command) {
   Step* s = &p->steps[p->count++];
   memset(s, 0, sizeof *s);
@@ -87,6 +96,7 @@ int batch_plan_case(const BatchOptions* o, const BatchCase* c, Plan* p) {
     s->noutputs = 2;
     arg(s, "--out"), arg(s, s->outputs[0]), arg(s, "--log"), arg(s, s->outputs[1]), arg(s, "--quiet");
     if (o->template_path) arg(s, "--template"), arg(s, o->template_path), input(s, o->template_path);
+    else input_resource(s, "Templates/avm_template_default.vtp");
     input_dir(s, c->dir);
     sources[nsrc] = "fit";
     batch_copy(source_paths[nsrc++], BATCH_PATH, s->outputs[0]);
@@ -99,7 +109,10 @@ int batch_plan_case(const BatchOptions* o, const BatchCase* c, Plan* p) {
     arg(s, "--ct"), arg(s, c->ct), arg(s, "--out"), arg(s, s->outputs[0]);
     input(s, c->ct);
     if (o->model) arg(s, "--model"), arg(s, o->model), input(s, o->model);
+    else input_resource(s, "Models/avm_unetdisp.onnx"), input_resource(s, "Models/avm_unetdisp.json");
+    input_resource(s, "Models/avm_localiser.onnx");
     if (o->template_path) arg(s, "--template"), arg(s, o->template_path), input(s, o->template_path);
+    else input_resource(s, "Templates/avm_template_default.vtp");
     sources[nsrc] = "infer";
     batch_copy(source_paths[nsrc++], BATCH_PATH, s->outputs[0]);
   }
