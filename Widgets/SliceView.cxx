@@ -147,6 +147,13 @@ void SliceView::setCutLines(int id, vtkPolyData* lines) {
   cutOverridden_[k] = lines != nullptr;
 }
 
+vtkPolyData* SliceView::cutOutput(int id) const {
+  if (id < 0 || id >= static_cast<int>(cutters_.size())) return nullptr;
+  vtkMapper* mapper = cutActors_[static_cast<size_t>(id)]->GetMapper();
+  mapper->Update();
+  return vtkPolyData::SafeDownCast(mapper->GetInputDataObject(0, 0));
+}
+
 void SliceView::plane(double origin[3], double normal[3]) const {
   plane_->GetOrigin(origin);
   plane_->GetNormal(normal);

@@ -47,6 +47,8 @@ class SliceView : public QWidget {
   // lines must lie in this view's current plane (see plane()); NULL goes back to the cutter.
   // Moving the slice drops every override (the lines belong to the old plane).
   void setCutLines(int id, vtkPolyData* lines);
+  // The lines drawn for cut id now (brought up to date); NULL for a bad id.
+  vtkPolyData* cutOutput(int id) const;
   // The current slice plane (LPS origin and unit normal).
   void plane(double origin[3], double normal[3]) const;
   void setSlice(int index);

@@ -185,6 +185,7 @@ QWidget* MainWindow::buildInputsSection() {
   auto* openCtBtn = new QPushButton("Open CT...");
   auto* openSurfBtn = new QPushButton("Open surface (wall, leaflet0..2)...");
   auto* openTplBtn = new QPushButton("Open template...");
+  auto* openMeshBtn = new QPushButton("Open mesh (fitted / predicted)...");
   connect(openCaseBtn, &QPushButton::clicked, this, [this] {
     const QString d = QFileDialog::getExistingDirectory(this, "Case folder");
     if (!d.isEmpty()) openCase(d);
@@ -204,7 +205,11 @@ QWidget* MainWindow::buildInputsSection() {
     const QString f = QFileDialog::getOpenFileName(this, "Quad template", QString(), "Meshes (*.vtp *.vtk *.vtu)");
     if (!f.isEmpty()) openTemplate(f);
   });
-  for (QPushButton* b : {openCaseBtn, openCtBtn, openSurfBtn, openTplBtn}) layout->addWidget(b);
+  connect(openMeshBtn, &QPushButton::clicked, this, [this] {
+    const QString f = QFileDialog::getOpenFileName(this, "Quad mesh (template layout)", QString(), "Meshes (*.vtp *.vtk *.vtu)");
+    if (!f.isEmpty()) openMesh(f);
+  });
+  for (QPushButton* b : {openCaseBtn, openCtBtn, openSurfBtn, openTplBtn, openMeshBtn}) layout->addWidget(b);
   inputsLabel_ = new QLabel("Nothing loaded.");
   inputsLabel_->setWordWrap(true);
   layout->addWidget(inputsLabel_);
@@ -418,6 +423,21 @@ bool MainWindow::openTemplate(const QString& path) {
   }
   api_->quadmesh_destroy(template_);
   template_ = m;
+  return true;
+}
+
+bool MainWindow::openMesh(const QString& path) {
+  if (thread_ || inferThread_) {
+    fail("a fit or an inference is running: wait for it before opening a mesh");
+    return false;
+  }
+  AvmQuadMesh* m = nullptr;
+  if (api_->quadmesh_read(ctx_, QFile::encodeName(path).constData(), &m) != AVM_OK) {
+    fail(QString::fromUtf8(api_->context_message(ctx_)));
+    return false;
+  }
+  setCurrentMesh(m, "file");
+  statusBar()->showMessage("Opened mesh " + path);
   return true;
 }
 

@@ -71,6 +71,9 @@ class MainWindow : public QMainWindow {
   bool openCt(const QString& path);
   bool openSurface(int component, const QString& path);
   bool openTemplate(const QString& path);
+  // Open a mesh in the template layout (a fitted or predicted mesh saved earlier) as the current
+  // mesh: shown, measured, exported.
+  bool openMesh(const QString& path);
   bool loadAnnotations(const QString& dir);
   bool saveAnnotations(const QString& dir);
   void setAutosaveDirectory(const QString& dir) { autosaveOverride_ = dir; }
@@ -112,6 +115,8 @@ class MainWindow : public QMainWindow {
   void setRoiCentre(const double c[3]);      // move the ROI (as a drag of the box does)
   vtkBoxWidget2* roiWidget() const;
   double lastInferenceMs() const { return inferMs_; }
+  // Number of line cells of the ROI outline on slice view axis (tests).
+  int roiOutlineLines(int axis) const;
   double lastLocaliseMs() const { return localiseMs_; }
   QString lastError() const { return lastError_; }
 

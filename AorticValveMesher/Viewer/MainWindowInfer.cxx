@@ -47,6 +47,12 @@ bool MainWindow::inferenceAvailable() const {
 
 vtkBoxWidget2* MainWindow::roiWidget() const { return roiWidget_; }
 
+int MainWindow::roiOutlineLines(int axis) const {
+  if (!roiPlaced_ || axis < 0 || axis > 2) return 0;
+  vtkPolyData* lines = slices_[static_cast<size_t>(axis)]->cutOutput(roiCutIds_[static_cast<size_t>(axis)]);
+  return lines ? static_cast<int>(lines->GetNumberOfLines()) : 0;
+}
+
 void MainWindow::roiCentre(double c[3]) const {
   for (int k = 0; k < 3; ++k) c[k] = roiC_[k];
 }

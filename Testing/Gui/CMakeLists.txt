@@ -18,7 +18,7 @@ target_compile_definitions(avm_gui_test_util PUBLIC
   AVM_VIEWER_PATH="$<TARGET_FILE:avm-viewer>"
   AVM_FAKE_MODULE_PATH="$<TARGET_FILE:avm_fake_module_v999>"
   AVM_GUI_SHOTS_DIR="${AVM_GUI_SHOTS}")
-foreach(t test_plugin_loader test_viewer_gui test_viewer_autosave)
+foreach(t test_plugin_loader test_viewer_gui test_viewer_autosave test_viewer_infer)
   add_executable(${t} ${t}.cxx)
   target_link_libraries(${t} PRIVATE avm_gui_test_util)
   target_compile_options(${t} PRIVATE ${AVM_WARNINGS})

@@ -1,0 +1,274 @@
+// Inference and export in the real viewer window, driven by QTest: open a generated case with
+// its CT (the localiser places the ROI box by itself), drag the box's centre handle in the 3D
+// view, Run inference (UNet-Disp, the shipped model) and check the predicted mesh, then press
+// every Export button and check the files. Screenshots go to <build>/Testing/screenshots.
+#include "GuiTestUtil.h"
+
+#include "LiveFitView.h"
+#include "SliceView.h"
+
+#include <QVTKOpenGLNativeWidget.h>
+#include <vtkBoxRepresentation.h>
+#include <vtkBoxWidget2.h>
+#include <vtkCamera.h>
+#include <vtkOpenGLRenderWindow.h>
+#include <vtkRenderWindow.h>
+#include <vtkRenderer.h>
+
+#include <QApplication>
+#include <QImage>
+#include <QPushButton>
+#include <QRadioButton>
+#include <QSurfaceFormat>
+#include <QTableWidget>
+#include <QTemporaryDir>
+#include <QToolButton>
+#include <QtTest>
+
+#include <cmath>
+#include <cstdio>
+
+#include "CollapsibleSection.h"
+
+using namespace avmtest;
+
+class TestViewerInfer : public QObject {
+  Q_OBJECT
+  QTemporaryDir tmp_;
+  avm::PluginLoader loader_;
+  const AvmPluginApi* api_ = nullptr;
+  avm::MainWindow* w_ = nullptr;
+  QString case_;
+  double truthCentre_[3] = {0, 0, 0};
+
+  static double dist(const double a[3], const double b[3]) {
+    return std::sqrt((a[0] - b[0]) * (a[0] - b[0]) + (a[1] - b[1]) * (a[1] - b[1]) + (a[2] - b[2]) * (a[2] - b[2]));
+  }
+  void expand(const char* section) {
+    auto* s = w_->findChild<avm::CollapsibleSection*>(section);
+    QVERIFY(s);
+    if (!s->isExpanded()) QTest::mouseClick(s->header(), Qt::LeftButton);
+    QVERIFY(s->isExpanded());
+  }
+  // Run the event loop until pred() holds (false after ms); measures the longest gap between
+  // 10 ms heartbeat ticks meanwhile.
+  template <class Pred>
+  bool waitFor(Pred pred, int ms, double* maxGapMs = nullptr) {
+    QElapsedTimer t, beat;
+    t.start();
+    beat.start();
+    qint64 last = 0;
+    double gap = 0;
+    QTimer probe;
+    probe.setTimerType(Qt::PreciseTimer);
+    probe.setInterval(10);
+    connect(&probe, &QTimer::timeout, [&] {
+      const qint64 now = beat.nsecsElapsed();
+      gap = std::max(gap, (now - last) / 1e6);
+      last = now;
+    });
+    probe.start();
+    while (!pred() && t.elapsed() < ms) QTest::qWait(5);
+    if (maxGapMs) *maxGapMs = gap;
+    return pred();
+  }
+
+ private slots:
+  void initTestCase() {
+    api_ = loadModule(&loader_);
+    case_ = generateCase(tmp_.filePath("cohort"), 3);
+    QVERIFY(!case_.isEmpty());
+    // the valve centre the network was trained to find: the bounding-box centre of the valve
+    double lo[3] = {1e300, 1e300, 1e300}, hi[3] = {-1e300, -1e300, -1e300};
+    AvmContext* ctx = api_->context_create();
+    for (const char* name : {"wall.vtp", "leaflet0.vtp", "leaflet1.vtp", "leaflet2.vtp"}) {
+      AvmSurface* s = nullptr;
+      QCOMPARE(api_->surface_read(ctx, QFile::encodeName(QDir(case_).filePath(name)).constData(), &s), AVM_OK);
+      const double* x = api_->surface_points(s);
+      for (size_t i = 0; i < api_->surface_point_count(s); ++i)
+        for (int k = 0; k < 3; ++k) {
+          lo[k] = std::min(lo[k], x[3 * i + k]);
+          hi[k] = std::max(hi[k], x[3 * i + k]);
+        }
+      api_->surface_destroy(s);
+    }
+    api_->context_destroy(ctx);
+    for (int k = 0; k < 3; ++k) truthCentre_[k] = 0.5 * (lo[k] + hi[k]);
+    w_ = new avm::MainWindow(api_, loader_.path());
+    w_->setAutosaveDirectory(tmp_.filePath("autosave"));
+    w_->setExportDirectory(tmp_.filePath("export"));
+    QDir().mkpath(tmp_.filePath("export"));
+    w_->resize(1500, 950);
+    w_->show();
+    QVERIFY(QTest::qWaitForWindowExposed(w_));
+  }
+
+  void roiPlacedByLocaliser() {
+    QVERIFY(!w_->roiPlaced());
+    QVERIFY2(w_->openCase(case_), qPrintable(w_->lastError()));
+    QVERIFY(w_->inferenceAvailable());
+    double gap = 0;
+    QVERIFY2(waitFor([this] { return w_->roiPlaced() && !w_->inferenceBusy(); }, 60000, &gap), qPrintable(w_->lastError()));
+    double c[3];
+    w_->roiCentre(c);
+    const double err = dist(c, truthCentre_);
+    std::printf("ROI: localiser %.0f ms (model load included), centre (%.1f %.1f %.1f), %.1f mm from the valve's box "
+                "centre; cube %.1f mm; longest event-loop gap meanwhile %.1f ms\n",
+                w_->lastLocaliseMs(), c[0], c[1], c[2], err, 2 * w_->roiHalfExtent(), gap);
+    std::fflush(stdout);
+    QVERIFY2(err < 15.0, qPrintable(QString("ROI centre %1 mm from the valve").arg(err)));
+    QVERIFY(std::fabs(2 * w_->roiHalfExtent() - 1.875 * 31) < 1e-6);  // 32 voxels at 1.875 mm
+    QVERIFY(w_->roiWidget() && w_->roiWidget()->GetEnabled());
+    // the box outline crosses every slice view (they moved to the ROI centre)
+    for (int a = 0; a < 3; ++a) QVERIFY2(w_->roiOutlineLines(a) >= 4, qPrintable(QString("axis %1").arg(a)));
+  }
+
+  void dragRoiByHand() {
+    QTest::mouseClick(w_->findChild<QRadioButton*>("modeView"), Qt::LeftButton);
+    double before[3];
+    w_->roiCentre(before);
+    // look at the box obliquely (so that no face handle hides the centre handle), then drag the
+    // centre handle 40 pixels to the right
+    vtkCamera* cam = w_->renderer3d()->GetActiveCamera();
+    cam->SetFocalPoint(before);
+    cam->SetPosition(before[0] + 120.0, before[1] - 180.0, before[2] + 90.0);
+    cam->SetViewUp(0, 0, 1);
+    cam->OrthogonalizeViewUp();
+    w_->renderer3d()->ResetCameraClippingRange();
+    w_->renderAll();
+    const QPoint at = worldToWidget(w_, {before[0], before[1], before[2]});
+    QTest::mouseMove(w_->view3d(), at);
+    QTest::mousePress(w_->view3d(), Qt::LeftButton, Qt::NoModifier, at);
+    for (int k = 1; k <= 8; ++k) QTest::mouseMove(w_->view3d(), at + QPoint(5 * k, 0));
+    QTest::mouseRelease(w_->view3d(), Qt::LeftButton, Qt::NoModifier, at + QPoint(40, 0));
+    QCoreApplication::processEvents();
+    double after[3];
+    w_->roiCentre(after);
+    const double d[3] = {after[0] - before[0], after[1] - before[1], after[2] - before[2]};
+    const double moved = dist(before, after);
+    // screen-right in world coordinates: direction of projection x view-up
+    double dop[3], up[3], right[3];
+    cam->GetDirectionOfProjection(dop);
+    cam->GetViewUp(up);
+    right[0] = dop[1] * up[2] - dop[2] * up[1];
+    right[1] = dop[2] * up[0] - dop[0] * up[2];
+    right[2] = dop[0] * up[1] - dop[1] * up[0];
+    const double along = d[0] * right[0] + d[1] * right[1] + d[2] * right[2];
+    std::printf("ROI: dragged by hand %.1f mm (%.1f mm along screen-right)\n", moved, along);
+    std::fflush(stdout);
+    QVERIFY2(moved > 3.0 && moved < 60.0, qPrintable(QString("moved %1 mm").arg(moved)));
+    QVERIFY(along > 0.9 * moved);
+    // the cube keeps the network's size, and the slice outlines follow
+    double* b = w_->roiWidget()->GetRepresentation()->GetBounds();
+    QVERIFY(std::fabs((b[1] - b[0]) - 2 * w_->roiHalfExtent()) < 1e-3);
+    // back to the localiser's centre for the prediction
+    w_->setRoiCentre(before);
+  }
+
+  void runInference() {
+    expand("sectionInference");
+    auto* run = w_->findChild<QPushButton*>("runInference");
+    QVERIFY(run && run->isEnabled());
+    QTest::mouseClick(run, Qt::LeftButton);
+    QVERIFY(w_->inferenceBusy());
+    double gap = 0;
+    QVERIFY2(waitFor([this] { return !w_->inferenceBusy(); }, 60000, &gap), "inference did not finish");
+    QCOMPARE(w_->meshSource(), QString("inference"));
+    const AvmQuadMesh* mesh = w_->fittedMesh();
+    QVERIFY(mesh);
+    QCOMPARE(api_->quadmesh_point_count(mesh), static_cast<size_t>(9837));
+    const double* x = api_->quadmesh_points(mesh);
+    double c[3], lo[3] = {1e300, 1e300, 1e300}, hi[3] = {-1e300, -1e300, -1e300};
+    w_->roiCentre(c);
+    size_t inside = 0;
+    const size_t n = api_->quadmesh_point_count(mesh);
+    for (size_t i = 0; i < n; ++i) {
+      bool in = true;
+      for (int k = 0; k < 3; ++k) {
+        QVERIFY(std::isfinite(x[3 * i + k]));
+        lo[k] = std::min(lo[k], x[3 * i + k]);
+        hi[k] = std::max(hi[k], x[3 * i + k]);
+        in = in && std::fabs(x[3 * i + k] - c[k]) <= w_->roiHalfExtent();
+      }
+      inside += in ? 1 : 0;
+    }
+    const double mc[3] = {0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1]), 0.5 * (lo[2] + hi[2])};
+    std::printf("INFER: %.0f ms in the worker, %zu nodes, %.1f%% inside the ROI crop, mesh box centre %.1f mm from the "
+                "valve's; longest event-loop gap meanwhile %.1f ms\n",
+                w_->lastInferenceMs(), n, 100.0 * inside / n, dist(mc, truthCentre_), gap);
+    std::fflush(stdout);
+    QVERIFY(inside > n * 9 / 10);              // the mesh comes from the crop
+    QVERIFY(dist(mc, truthCentre_) < 15.0);    // and sits on the valve
+    QVERIFY(w_->fitView()->actor()->GetVisibility());
+    for (int a = 0; a < 3; ++a) w_->sliceView(a)->setSliceThrough(c);
+    w_->renderer3d()->ResetCamera();
+    w_->renderAll();
+    QVERIFY(w_->saveScreenshot(shotsDir() + "/viewer_inference.png"));
+    QImage(shotsDir() + "/viewer_inference.png").scaledToWidth(750, Qt::SmoothTransformation).save(shotsDir() + "/viewer_inference_small.png");
+  }
+
+  void exportButtons() {
+    expand("sectionExport");
+    const QDir out(tmp_.filePath("export"));
+    auto click = [this](const char* name) {
+      auto* b = w_->findChild<QPushButton*>(name);
+      QVERIFY2(b, name);
+      QTest::mouseClick(b, Qt::LeftButton);
+    };
+    // the predicted mesh: .vtp and the shell FE mesh
+    click("exportMesh");
+    AvmContext* ctx = api_->context_create();
+    AvmQuadMesh* back = nullptr;
+    QCOMPARE(api_->quadmesh_read(ctx, QFile::encodeName(out.filePath("mesh.vtp")).constData(), &back), AVM_OK);
+    QCOMPARE(api_->quadmesh_point_count(back), api_->quadmesh_point_count(w_->fittedMesh()));
+    const double* a = api_->quadmesh_points(back);
+    const double* b = api_->quadmesh_points(w_->fittedMesh());
+    for (size_t i = 0; i < 3 * api_->quadmesh_point_count(back); ++i) QVERIFY(std::fabs(a[i] - b[i]) < 1e-4);
+    api_->quadmesh_destroy(back);
+    api_->context_destroy(ctx);
+    QTest::mouseClick(w_->findChild<QRadioButton*>("feShell"), Qt::LeftButton);
+    click("exportInp");
+    QFile inp(out.filePath("valve.inp"));
+    QVERIFY2(inp.open(QIODevice::ReadOnly), qPrintable(w_->lastError()));
+    const QByteArray inpText = inp.readAll();
+    QVERIFY(inpText.contains("S4R") && !inpText.contains("C3D8R"));
+    // The shipped model's prediction is too rough for a solid mesh (folded quads; the FE
+    // module refuses it) and for the measurements: the rest uses a well-formed mesh opened
+    // from a file (the template), as a user opens a mesh fitted earlier.
+    QVERIFY2(w_->openMesh(QString::fromUtf8(AVM_RESOURCES_DIR) + "/Templates/avm_template_default.vtp"),
+             qPrintable(w_->lastError()));
+    QCOMPARE(w_->meshSource(), QString("file"));
+    QTest::mouseClick(w_->findChild<QRadioButton*>("feSolid"), Qt::LeftButton);
+    click("exportFeb");
+    QFile feb(out.filePath("valve.feb"));
+    QVERIFY2(feb.open(QIODevice::ReadOnly), qPrintable(w_->lastError()));
+    const QByteArray febText = feb.readAll();
+    QVERIFY(febText.contains("<febio_spec") && febText.contains("hex8"));
+    click("exportVtu");
+    QVERIFY2(QFileInfo(out.filePath("valve.vtu")).size() > 10000, qPrintable(w_->lastError()));
+    click("measure");
+    QVERIFY2(w_->measureTable()->rowCount() > 10, qPrintable(w_->lastError()));
+    const double annulusMin = w_->measureTable()->item(0, 1)->text().toDouble();
+    QVERIFY2(annulusMin > 20.0 && annulusMin < 30.0, qPrintable(w_->measureTable()->item(0, 1)->text()));  // template: 24.4 mm
+    click("exportMeasurements");
+    QFile json(out.filePath("measurements.json"));
+    QVERIFY2(json.open(QIODevice::ReadOnly), qPrintable(w_->lastError()));
+    QVERIFY(json.readAll().contains("annulus_min_diameter"));
+    click("screenshot");
+    QImage shot(out.filePath("screenshot.png"));
+    QVERIFY(!shot.isNull() && shot.width() >= 1000);
+    QVERIFY(w_->saveScreenshot(shotsDir() + "/viewer_export.png"));
+  }
+
+  void cleanupTestCase() { delete w_; }
+};
+
+int main(int argc, char** argv) {
+  vtkOpenGLRenderWindow::SetGlobalMaximumNumberOfMultiSamples(0);
+  QSurfaceFormat::setDefaultFormat(QVTKOpenGLNativeWidget::defaultFormat());
+  QApplication app(argc, argv);
+  TestViewerInfer t;
+  return QTest::qExec(&t, argc, argv);
+}
+
+#include "test_viewer_infer.moc"
