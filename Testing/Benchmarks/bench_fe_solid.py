@@ -6,10 +6,11 @@ what the offset had to do (untangling moves, thinned nodes), and CalculiX on one
 For each case of `avm synth --count N --seed S --no-ct` (the surfaces do not depend on --no-ct):
   avm fit --case case_XXXX --out fit.vtp                      (default template, 9837 nodes)
   avm export --mesh fit.vtp --solid --layers 2 --out solid.vtu (and .inp with --demo-step)
+(--also NAME=MESH adds other fitted meshes, e.g. the one `avm demo` writes, with CalculiX on each)
 and the same with the coarse template of the tests (48 x 10 wall, 15 x 7 leaflets), then ccx on
 the first default-template case whose export succeeded.
 
-usage: bench_fe_solid.py AVM_BINARY WORK_DIR [--count 10] [--seed 7] [--results results/fe.md]
+usage: bench_fe_solid.py AVM_BINARY WORK_DIR [--count 10] [--seed 7] [--also NAME=MESH] [--results results/fe.md]
 """
 import argparse
 import datetime
@@ -49,6 +50,22 @@ def export_case(avm, mesh, out_dir, tag):
     row.update(hexes=len(hexes), sj_min=float(sj.min()), sj_p01=float(np.percentile(sj, 1)),
                sj_median=float(np.median(sj)), sj_below_0_2=int(np.count_nonzero(sj < 0.2)),
                sj_numpy_max_diff=float(np.abs(sj - sj_np).max()), inverted=int(np.count_nonzero(sj <= 0)))
+    # Directions consistent per component: the through-thickness vector of every hex against its
+    # bottom face's vector area, and the wall growing away from the axis (inflow -> outflow).
+    x = m.points
+    comp = np.concatenate(m.cell_data["ComponentId"])
+    up = x[hexes[:, 4:]].mean(1) - x[hexes[:, :4]].mean(1)
+    area = np.cross(x[hexes[:, 2]] - x[hexes[:, 0]], x[hexes[:, 3]] - x[hexes[:, 1]])
+    cos = np.einsum("ij,ij->i", up, area) / (np.linalg.norm(up, axis=1) * np.linalg.norm(area, axis=1))
+    n = len(x) // 3
+    inflow = x[:n][m.point_data["set_wall_inflow"][:n] == 1].mean(0)
+    outflow = x[:n][m.point_data["set_wall_outflow"][:n] == 1].mean(0)
+    axis = (outflow - inflow) / np.linalg.norm(outflow - inflow)
+    wall = comp == 0
+    radial = x[hexes[wall, :4]].mean(1) - inflow
+    radial -= np.outer(radial @ axis, axis)
+    row.update(against_face=[int(np.count_nonzero(cos[comp == c] <= 0)) for c in range(4)], min_cos_face=float(cos.min()),
+               wall_outward_pct=float(100 * np.mean(np.einsum("ij,ij->i", up[wall], radial) > 0)))
     out = p.stdout
     g = re.search(r"(\d+) surface quad corners folded.*?(\d+) directions turned, (\d+) surface nodes moved .*?max ([\d.]+) mm; "
                   r"(\d+) of them node set members", out)
@@ -90,6 +107,7 @@ def main():
     ap.add_argument("work")
     ap.add_argument("--count", type=int, default=10)
     ap.add_argument("--seed", type=int, default=7)
+    ap.add_argument("--also", action="append", default=[], help="NAME=MESH: also export (and ccx) this fitted mesh")
     ap.add_argument("--results", default=os.path.join(os.path.dirname(os.path.abspath(__file__)), "results", "fe.md"))
     a = ap.parse_args()
     os.makedirs(a.work, exist_ok=True)
@@ -117,6 +135,16 @@ def main():
                 ccx_inp = inp
     ccx = run_ccx(ccx_inp) if ccx_inp else None
     print(json.dumps(ccx))
+    for item in a.also:
+        name, mesh = item.split("=", 1)
+        d = os.path.join(a.work, name)
+        os.makedirs(d, exist_ok=True)
+        row, inp = export_case(a.avm, mesh, d, name)
+        row.update(case=name, template="also", mesh=mesh)
+        if inp:
+            row["ccx"] = run_ccx(inp)
+        rows.append(row)
+        print(json.dumps(row), flush=True)
     raw = os.path.join(os.path.dirname(a.results), "fe_solid_raw.json")
     load = open("/proc/loadavg").read().split()[:3]
     meta = {"date": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"), "nproc": os.cpu_count(),
@@ -139,21 +167,30 @@ def write_md(path, meta, rows, ccx):
              "template, 843 nodes), then `avm export --solid --layers 2` (wall 1.8 mm outward from the lumen surface, "
              "leaflets 0.4 mm centred). Scaled Jacobian: Verdict's (vtkMeshQuality) per hex, from the .vtu; a numpy "
              "recomputation (8 corners + centre) agrees to the max difference given.\n")
-    for tag in ("default", "coarse"):
+    for tag in ("default", "coarse", "also"):
         rs = [r for r in rows if r.get("template") == tag]
+        if not rs:
+            continue
         ok = [r for r in rs if r["ok"]]
-        L.append(f"\n## {tag} template: {len(ok)} of {len(rs)} fitted cases exported as solids\n")
+        title = f"{tag} template" if tag != "also" else "other fitted meshes (--also)"
+        L.append(f"\n## {title}: {len(ok)} of {len(rs)} fitted meshes exported as solids\n")
+        if tag == "also":
+            for r in rs:
+                L.append(f"- {r['case']}: `{r['mesh']}`" + (f"; CalculiX: {json.dumps(r['ccx'])}" if r.get("ccx") else ""))
+            L.append("")
         L.append("| case | hexes | SJ min | SJ p01 | SJ median | SJ<0.2 | inverted | tangled corners | nodes moved (set members) "
-                 "| max move mm | thinned nodes (elements) | thinnest per component | max tilt deg | export s |")
-        L.append("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+                 "| max move mm | thinned nodes (elements) | thinnest per component | max tilt deg | hexes against own face "
+                 "(wall/L0/L1/L2); min cos | wall outward % | export s |")
+        L.append("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
         for r in rs:
             if not r["ok"]:
-                L.append(f"| {r['case']} | refused: {r.get('error', '')[:160]} |||||||||||||")
+                L.append(f"| {r['case']} | refused: {r.get('error', '').split(': fe: ')[-1][:170]} |||||||||||||||")
                 continue
             L.append(f"| {r['case']} | {r['hexes']} | {r['sj_min']:.3f} | {r['sj_p01']:.3f} | {r['sj_median']:.3f} | "
                      f"{r['sj_below_0_2']} | {r['inverted']} | {r['tangled_corners']} | {r['nodes_moved']} "
                      f"({r['set_nodes_moved']}) | {r['max_move_mm']:.3f} | {r['thinned_nodes']} ({r['thinned_elements']}) | "
-                     f"{r['thinned_detail'] or '-'} | {r['max_tilt_deg']} | {r['export_s']} |")
+                     f"{r['thinned_detail'] or '-'} | {r['max_tilt_deg']} | {'/'.join(map(str, r['against_face']))}; "
+                     f"{r['min_cos_face']:.3f} | {r['wall_outward_pct']:.2f} | {r['export_s']} |")
         if ok:
             mins = np.array([r["sj_min"] for r in ok])
             L.append(f"\nOver the {len(ok)} exported: SJ min {mins.min():.3f} (worst case), median of the per-case "
