@@ -14,7 +14,8 @@ add_executable(avm
 )
 target_compile_definitions(avm PRIVATE AVM_RESOURCES_DIR_DEFAULT="${AVM_RESOURCES_DIR}")
 target_compile_options(avm PRIVATE ${AVM_WARNINGS})
-target_link_libraries(avm PRIVATE avm_logic PkgConfig::CJSON m)
+find_package(Threads REQUIRED)  # avm infer loads the model while it reads the CT
+target_link_libraries(avm PRIVATE avm_logic PkgConfig::CJSON Threads::Threads m)
 
 # 3D Slicer CLI modules: slicer/<command>.xml (SlicerExecutionModel descriptions) are embedded
 # into avm as C strings (printed by `avm <command> --xml`), and one wrapper per module,

@@ -1,4 +1,5 @@
 /* avm infer: CT -> localisation -> crop -> UNet-Disp or UNet-GCN -> quad mesh in LPS (avm_infer.h). */
+#include <pthread.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -33,7 +34,8 @@ static void print_help(void) {
          "  --centre X,Y,Z    crop centre in LPS mm instead of the localiser's\n"
          "  --save-crop FILE  also write the network input (float32 raw, [k][j][i], with a\n"
          "                    one-line FILE.json giving the centre and size)\n"
-         "  --timings         print the step times (and the peak memory) as one JSON line on stdout\n\n"
+         "  --timings         print the step times (and the peak memory) as one JSON line on stdout;\n"
+         "                    the model is loaded while the CT is read (model_load_s, ct_read_s overlap)\n\n"
          "Exit codes: 0 done, 1 inference or writing failed, 2 bad command line.\n");
 }
 
@@ -47,6 +49,25 @@ static double peak_rss_mb(void) {
     if (strncmp(line, "VmHWM:", 6) == 0) kb = strtod(line + 6, NULL);
   if (f) fclose(f);
   return kb < 0 ? -1 : kb / 1024.0;
+}
+
+/* The model is loaded in a second thread while the main thread reads the CT (no VTK in the
+ * model loading: OpenCV, cJSON and the library's own code, with its own context). */
+typedef struct ModelJob {
+  const char* path;
+  const AvmQuadMesh* templ;
+  AvmContext* ctx;
+  AvmInferModel* model;
+  AvmStatus status;
+  double seconds;
+} ModelJob;
+
+static void* model_job(void* arg) {
+  ModelJob* job = (ModelJob*)arg;
+  double t = avm_cli_now();
+  job->status = avm_infer_model_load(job->ctx, job->path, job->templ, &job->model);
+  job->seconds = avm_cli_now() - t;
+  return NULL;
 }
 
 static int parse_centre(const char* text, double c[3]) {
@@ -100,10 +121,19 @@ int avm_cmd_infer(int argc, char** argv) {
   if (!templ_opt && access(template_path, R_OK) != 0) st = avm_template_generate(ctx, NULL, NULL, &templ);
   else st = avm_quadmesh_read(ctx, template_path, &templ);
   double t_templ = avm_cli_now();
-  if (st == AVM_OK) st = avm_infer_model_load(ctx, model_path, templ, &model);
-  double t_model = avm_cli_now();
-  if (st == AVM_OK) st = avm_volume_read(ctx, ct_path, &ct);
+  ModelJob job = {model_path, templ, avm_cli_context_create(), NULL, AVM_OK, 0.0};
+  pthread_t loader;
+  int threaded = st == AVM_OK && pthread_create(&loader, NULL, model_job, &job) == 0;
+  if (st == AVM_OK && !threaded) model_job(&job);
+  AvmStatus st_ct = st == AVM_OK ? avm_volume_read(ctx, ct_path, &ct) : st;
   double t_ct = avm_cli_now();
+  if (threaded) pthread_join(loader, NULL);
+  model = job.model;
+  if (st == AVM_OK && job.status != AVM_OK) /* the model's fault first, as when loading came first */
+    st = avm_fail(ctx, job.status, "%s", avm_context_message(job.ctx));
+  else if (st == AVM_OK) st = st_ct;
+  avm_context_destroy(job.ctx);
+  double t_ready = avm_cli_now();
   if (st == AVM_OK) st = avm_infer_run(ctx, model, ct, centre_opt ? centre : NULL, &mesh, &times);
   double t_run = avm_cli_now();
   if (st == AVM_OK) st = avm_quadmesh_write(ctx, mesh, out);
@@ -137,8 +167,8 @@ int avm_cmd_infer(int argc, char** argv) {
     printf("{\"architecture\": \"%s\", \"template_read_s\": %.4f, \"model_load_s\": %.4f, \"ct_read_s\": %.4f, "
            "\"localise_s\": %.4f, \"crop_s\": %.4f, \"unet_s\": %.4f, \"infer_s\": %.4f, \"write_s\": %.4f, "
            "\"total_s\": %.4f, \"peak_rss_mb\": %.1f}\n",
-           avm_infer_architecture(model), t_templ - t0, t_model - t_templ, t_ct - t_model, times.localise, times.crop, times.unet, t_run - t_ct,
-           t_write - t_run, t_write - t0, peak_rss_mb());
+           avm_infer_architecture(model), t_templ - t0, job.seconds, t_ct - t_templ, times.localise, times.crop,
+           times.unet, t_run - t_ready, t_write - t_run, t_write - t0, peak_rss_mb());
   } else {
     fprintf(avm_cli_slicer_mode() ? stdout : stderr, "predicted %zu nodes in %.2f s -> %s\n", avm_quadmesh_point_count(mesh), t_write - t0, out);
   }
