@@ -71,9 +71,9 @@ AvmStatus avm_fit_ceres_affine(AvmContext* ctx, size_t n, const double* x, const
  * problem per component, in rounds (closest points updated before each round).
  * fix_boundary: polyline and side nodes held constant (stage 4); otherwise they are pulled
  * to s->y with params->boundary_weight. With params->num_threads >= 2 a helper thread
- * solves components beside the calling thread (components share no nodes, so the result
- * is the same); only the calling thread calls the progress callback, and the points it
- * passes are consistent (the helper copies its positions in under a lock). Progress
+ * solves the wall while the calling thread solves the leaflets (components share no nodes,
+ * so the result is the same); only the calling thread calls the progress callback, and the
+ * points it passes are consistent (the helper copies its positions in under a lock). Progress
  * fractions run from fraction_begin over fraction_share, split by node count. */
 AvmStatus avm_fit_ceres_stage(AvmFitState* s, int stage, int rounds, int iterations, int fix_boundary,
                               double fraction_begin, double fraction_share);

@@ -497,14 +497,14 @@ AvmStatus avm_fit_ceres_stage(AvmFitState* s, int stage, int rounds, int iterati
     f[c + 1] = f[c] + fraction_share * (double)s->comp_node_count[c] / (double)s->n_nodes;
   StageShared shared;
   SolveResult results[AVM_COMPONENT_COUNT];
-  /* Components claim work in order 0 (wall, the largest), 1, 2, 3: the caller takes the
-     next free one, a helper thread (num_threads >= 2) the one after. Components share no
-     nodes and each solve is single-threaded, so the result does not depend on the split. */
-  std::atomic<int> next{0};
+  /* With num_threads >= 2 a helper thread solves the wall (component 0, the largest: about
+     60% of the work) while the calling thread solves the three leaflets and reports; one
+     thread solves all four otherwise. Components share no nodes and each solve is
+     single-threaded, so the result does not depend on the split. */
   std::vector<double> helper_x;
   AvmFitState helper_state;
-  auto run = [&](AvmFitState* state) {
-    for (int c; (c = next.fetch_add(1)) < ncomp;) {
+  auto run = [&](AvmFitState* state, int first, int last) {
+    for (int c = first; c < last; ++c) {
       results[c] = SolveComponent(state, s, &shared, stage, c, rounds, iterations, fix_boundary, f[c], f[c + 1]);
       if (results[c].status != AVM_OK) shared.cancel.store(1);
     }
@@ -519,7 +519,7 @@ AvmStatus avm_fit_ceres_stage(AvmFitState* s, int stage, int rounds, int iterati
       helper_state.x = helper_x.data();
       helper_state.progress = nullptr;
       helper = std::thread([&]() {
-        run(&helper_state);
+        run(&helper_state, 0, 1);
         helper_done.store(1);
       });
       threaded = true;
@@ -527,7 +527,7 @@ AvmStatus avm_fit_ceres_stage(AvmFitState* s, int stage, int rounds, int iterati
       threaded = false; /* no thread: the caller does every component */
     }
   }
-  run(s);
+  run(s, threaded ? 1 : 0, ncomp);
   if (threaded) {
     /* keep the progress callback going (and cancellable) while the helper finishes */
     while (!helper_done.load()) {
