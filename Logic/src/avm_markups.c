@@ -448,13 +448,30 @@ AvmStatus avm_markups_parse_curve(AvmContext* ctx, const char* source, const cha
   return st;
 }
 
+/* Reads a markups file whose size fits the limits: AVM_MARKUPS_MAX_FILE_BYTES, or 64
+ * bytes per point of AvmLimits.max_polyline_points when that is more (the same 64 MB at the
+ * default of 1 million points), so raising the point limit raises the file limit too. */
+static AvmStatus read_markups_file(AvmContext* ctx, const char* path, char** data, size_t* size) {
+  uint64_t by_points = avm_context_limits(ctx).max_polyline_points * 64u;
+  size_t cap = by_points > AVM_MARKUPS_MAX_FILE_BYTES && by_points < SIZE_MAX / 2 ? (size_t)by_points
+                                                                                   : AVM_MARKUPS_MAX_FILE_BYTES;
+  AvmStatus st = avm_read_file(ctx, path, cap, data, size);
+  if (st == AVM_ERR_LIMIT)
+    return avm_fail(ctx, AVM_ERR_LIMIT,
+                    "%s: markups file larger than %zu bytes (64 bytes per point of AvmLimits.max_polyline_points "
+                    "%llu, at least %zu; raise max_polyline_points to read it)",
+                    path, cap, (unsigned long long)avm_context_limits(ctx).max_polyline_points,
+                    (size_t)AVM_MARKUPS_MAX_FILE_BYTES);
+  return st;
+}
+
 AvmStatus avm_markups_read_curve(AvmContext* ctx, const char* path, AvmPolyline** out) {
   if (!out) return avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT, "markups_read_curve: NULL output");
   *out = NULL;
   if (!path || !*path) return avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT, "markups_read_curve: no path given");
   char* data = NULL;
   size_t size = 0;
-  AvmStatus st = avm_read_file(ctx, path, AVM_MARKUPS_MAX_FILE_BYTES, &data, &size);
+  AvmStatus st = read_markups_file(ctx, path, &data, &size);
   if (st != AVM_OK) return st;
   st = avm_markups_parse_curve(ctx, path, data, size, out);
   free(data);
@@ -558,7 +575,7 @@ AvmStatus avm_markups_read_landmarks(AvmContext* ctx, const char* path, AvmLandm
   if (!path || !*path) return avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT, "markups_read_landmarks: no path given");
   char* data = NULL;
   size_t size = 0;
-  AvmStatus st = avm_read_file(ctx, path, AVM_MARKUPS_MAX_FILE_BYTES, &data, &size);
+  AvmStatus st = read_markups_file(ctx, path, &data, &size);
   if (st != AVM_OK) return st;
   st = avm_markups_parse_landmarks(ctx, path, data, size, out);
   free(data);

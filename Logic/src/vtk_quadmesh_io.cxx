@@ -39,6 +39,7 @@
 
 #include "avm/avm_io.h"
 #include "vtk_io_util.h"
+#include "vtk_xml_check.h"
 
 namespace {
 
@@ -431,6 +432,9 @@ AvmStatus read_quadmesh(AvmContext* ctx, const char* path, AvmQuadMesh** out) {
   if (!avm_path_has_suffix(path, ".vtp") && !avm_path_has_suffix(path, ".vtk") && !avm_path_has_suffix(path, ".vtu"))
     return avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT, "%s: unsupported quad mesh format (expected .vtp .vtk or .vtu)", path);
   AvmStatus st = avm_vtk::check_readable_file(ctx, path);
+  if (st != AVM_OK) return st;
+  // Sizes the file declares are checked against the limits before VTK allocates them.
+  st = avm_path_has_suffix(path, ".vtk") ? avm_vtk::check_vtk_legacy(ctx, path) : avm_vtk::check_vtk_xml(ctx, path);
   if (st != AVM_OK) return st;
   VtkMessages messages;
   vtkSmartPointer<vtkDataSet> ds;

@@ -27,6 +27,7 @@
 
 #include "avm/avm_io.h"
 #include "vtk_io_util.h"
+#include "vtk_xml_check.h"
 
 namespace {
 
@@ -237,10 +238,19 @@ AvmStatus check_ply_body(AvmContext* ctx, const char* path, FILE* f, const std::
           if (!p.list) continue;
           double len = ply_binary_value(b, p.count_type, big_endian);
           long long left = size - ftell(f);
-          if (!(len >= 0) || len > (double)max_list || len * p.size > (double)left)
+          if (!(len >= 0))
+            return avm_fail(ctx, AVM_ERR_FORMAT, "%s: binary PLY %s %llu has a list length of %g", path,
+                            e.name.c_str(), item, len);
+          if (len > (double)max_list)
+            return avm_fail(ctx, AVM_ERR_LIMIT,
+                            "%s: binary PLY %s %llu has a list of %.0f items, more than the limit of %llu "
+                            "(raise AvmLimits.max_mesh_points)",
+                            path, e.name.c_str(), item, len, (unsigned long long)max_list);
+          if (len * p.size > (double)left)
             return avm_fail(ctx, AVM_ERR_FORMAT,
-                            "%s: binary PLY %s %llu has a list of %g items, more than the %lld bytes left (or negative)",
-                            path, e.name.c_str(), item, len, left);
+                            "%s: binary PLY %s %llu has a list of %.0f items (%.0f bytes) but %lld bytes are left: "
+                            "it is truncated",
+                            path, e.name.c_str(), item, len, len * p.size, left);
           if (fseek(f, (long)(len * p.size), SEEK_CUR) != 0)
             return avm_fail(ctx, AVM_ERR_FORMAT, "%s: binary PLY is truncated", path);
         }
@@ -423,6 +433,8 @@ AvmStatus read_surface(AvmContext* ctx, const char* path, AvmSurface** out) {
   if (format == SurfaceFormat::Stl && (st = check_binary_stl_size(ctx, path)) != AVM_OK) return st;
   if (format == SurfaceFormat::Ply && (st = check_ply_header(ctx, path)) != AVM_OK) return st;
   if (format == SurfaceFormat::Obj && (st = check_obj_vertices(ctx, path)) != AVM_OK) return st;
+  if (format == SurfaceFormat::Vtp && (st = avm_vtk::check_vtk_xml(ctx, path)) != AVM_OK) return st;
+  if (format == SurfaceFormat::LegacyVtk && (st = avm_vtk::check_vtk_legacy(ctx, path)) != AVM_OK) return st;
   VtkMessages messages;
   vtkSmartPointer<vtkPolyData> poly;
   st = read_polydata(ctx, path, format, messages, poly);

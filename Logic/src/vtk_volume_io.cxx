@@ -14,6 +14,7 @@
 #include <array>
 #include <cmath>
 #include <cstdio>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -262,8 +263,97 @@ AvmStatus check_nifti_header(AvmContext* ctx, const char* path, vtkNIFTIImageHea
   return AVM_OK;
 }
 
+// The raw NIfTI-1 / NIfTI-2 header, read before vtkNIFTIImageReader sees it: its
+// RequestInformation crashes (SIGBUS) on some datatype codes it does not know (found by
+// fuzz_volume), so the datatype and bitpix must be a scalar type this library reads, the
+// dimensions within the limits (refused here before anything is allocated) and the data
+// offset inside the file.
+AvmStatus check_nifti_raw(AvmContext* ctx, const char* path) {
+  unsigned char b[540];
+  int got = 0;
+  long long file_size = -1;
+  if (avm_path_has_suffix(path, ".gz")) {
+    gzFile gz = gzopen(path, "rb");
+    if (!gz) return avm_fail(ctx, AVM_ERR_IO, "%s: cannot open: %s", path, strerror(errno));
+    got = gzread(gz, b, sizeof b);
+    gzclose(gz);
+    if (got < 0) got = 0;
+  } else {
+    FILE* f = fopen(path, "rb");
+    if (!f) return avm_fail(ctx, AVM_ERR_IO, "%s: cannot open: %s", path, strerror(errno));
+    got = (int)fread(b, 1, sizeof b, f);
+    fseek(f, 0, SEEK_END);
+    file_size = ftell(f);
+    fclose(f);
+  }
+  if (got < 4) return AVM_OK;  // vtkNIFTIImageReader says it is too short
+  auto u32 = [&](int at, bool swap) {
+    uint32_t v = 0;
+    for (int i = 0; i < 4; ++i) v |= (uint32_t)b[at + (swap ? 3 - i : i)] << (8 * i);
+    return v;
+  };
+  bool swap = false, v2 = false;
+  if (u32(0, false) == 348) swap = false;
+  else if (u32(0, true) == 348) swap = true;
+  else if (u32(0, false) == 540) v2 = true;
+  else if (u32(0, true) == 540) v2 = true, swap = true;
+  else return AVM_OK;  // check_nifti_header names the wrong sizeof_hdr
+  const int header_size = v2 ? 540 : 348;
+  if (got < header_size)
+    return avm_fail(ctx, AVM_ERR_FORMAT, "%s: the NIfTI header is truncated (%d of %d bytes)", path, got, header_size);
+  auto i16 = [&](int at) { return (int16_t)(swap ? (b[at] << 8 | b[at + 1]) : (b[at] | b[at + 1] << 8)); };
+  auto i64 = [&](int at) {
+    uint64_t v = 0;
+    for (int i = 0; i < 8; ++i) v |= (uint64_t)b[at + (swap ? 7 - i : i)] << (8 * i);
+    return (long long)v;
+  };
+  long long dim[8];
+  for (int k = 0; k < 8; ++k) dim[k] = v2 ? i64(16 + 8 * k) : i16(40 + 2 * k);
+  const int datatype = v2 ? i16(12) : i16(70), bitpix = v2 ? i16(14) : i16(72);
+  double vox_offset;
+  if (v2) {
+    vox_offset = (double)i64(168);
+  } else {
+    uint32_t raw = u32(108, swap);
+    float f;
+    memcpy(&f, &raw, 4);
+    vox_offset = f;
+  }
+  static const struct { int code, bits; const char* name; } types[] = {
+      {2, 8, "uint8"},    {4, 16, "int16"},   {8, 32, "int32"},   {16, 32, "float32"}, {64, 64, "float64"},
+      {256, 8, "int8"},   {512, 16, "uint16"}, {768, 32, "uint32"}, {1024, 64, "int64"}, {1280, 64, "uint64"}};
+  int bits = 0;
+  for (const auto& t : types)
+    if (t.code == datatype) bits = t.bits;
+  if (!bits)
+    return avm_fail(ctx, AVM_ERR_FORMAT,
+                    "%s: NIfTI datatype %d is not a scalar type this reader supports (uint8, int8, int16, uint16, "
+                    "int32, uint32, int64, uint64, float32, float64)", path, datatype);
+  if (bitpix != bits)
+    return avm_fail(ctx, AVM_ERR_FORMAT, "%s: NIfTI bitpix is %d but datatype %d has %d bits per voxel", path, bitpix,
+                    datatype, bits);
+  if (dim[0] < 1 || dim[0] > 7)
+    return avm_fail(ctx, AVM_ERR_FORMAT, "%s: NIfTI dim[0] is %lld (the number of dimensions must be 1..7)", path,
+                    dim[0]);
+  long long dims[3] = {dim[1], dim[0] >= 2 ? dim[2] : 1, dim[0] >= 3 ? dim[3] : 1};
+  AvmStatus st = check_dims(ctx, path, dims);
+  if (st != AVM_OK) return st;
+  for (int k = 4; k <= dim[0]; ++k)
+    if (dim[k] < 1 || dim[k] > 1) {
+      if (dim[k] < 1)
+        return avm_fail(ctx, AVM_ERR_FORMAT, "%s: NIfTI dim[%d] is %lld: the image has no voxels", path, k, dim[k]);
+      break;  // more than one frame or component: check_nifti_scalar names it
+    }
+  if (!(vox_offset >= header_size) || (file_size >= 0 && vox_offset > (double)file_size))
+    return avm_fail(ctx, AVM_ERR_FORMAT, "%s: NIfTI vox_offset %g is not inside the file (header %d bytes, file %lld)",
+                    path, vox_offset, header_size, file_size);
+  return AVM_OK;
+}
+
 AvmStatus read_nifti(AvmContext* ctx, const char* path, AvmVolume** out) {
   VtkMessages messages;
+  AvmStatus raw = check_nifti_raw(ctx, path);
+  if (raw != AVM_OK) return raw;
   vtkNew<vtkNIFTIImageReader> reader;
   messages.watch(reader);
   reader->SetFileName(path);
@@ -461,12 +551,31 @@ AvmStatus parse_nrrd_header(AvmContext* ctx, const char* path, NrrdHeader& h) {
   if (st != AVM_OK) return st;
   if (lines.empty() || lines[0].compare(0, 4, "NRRD") != 0)
     return avm_fail(ctx, AVM_ERR_FORMAT, "%s: not a NRRD file (it does not start with \"NRRD\")", path);
+  // vtkNrrdReader parses a field it cannot read its own way: "sizes: ;4 64 64" with binary
+  // bytes around it made it copy past its buffer (heap overflow, found by fuzz_volume). So
+  // each line must be a comment, a "key:=value" pair or one "field: value" of ASCII text,
+  // each field once, and the sizes whole numbers only.
+  std::set<std::string> fields;
   for (size_t i = 1; i < lines.size(); ++i) {
     if (lines[i].empty() || lines[i][0] == '#') continue;
-    size_t colon = lines[i].find(": ");
-    if (colon == std::string::npos || lines[i].find(":=") < colon) continue;  // key:=value pairs
-    apply_nrrd_field(lines[i].substr(0, colon), trim(lines[i].substr(colon + 2)), h);
     if (h.data_file.rfind("LIST", 0) == 0) break;  // the file names that follow are not fields
+    for (unsigned char c : lines[i])
+      if (c >= 0x80 || (c < 0x20 && c != '\t'))
+        return avm_fail(ctx, AVM_ERR_FORMAT, "%s: NRRD header line %zu holds a non-ASCII byte (0x%02x)", path, i + 1, c);
+    size_t colon = lines[i].find(": ");
+    size_t pair = lines[i].find(":=");
+    if (pair != std::string::npos && (colon == std::string::npos || pair < colon)) continue;  // key:=value pairs
+    if (colon == std::string::npos)
+      return avm_fail(ctx, AVM_ERR_FORMAT, "%s: NRRD header line %zu '%.40s' is not 'field: value'", path, i + 1,
+                      lines[i].c_str());
+    std::string field = lines[i].substr(0, colon), value = trim(lines[i].substr(colon + 2));
+    if (!fields.insert(field).second)
+      return avm_fail(ctx, AVM_ERR_FORMAT, "%s: NRRD field '%.40s' appears twice", path, field.c_str());
+    if (field == "sizes")
+      for (char c : value)
+        if (!isdigit((unsigned char)c) && c != ' ' && c != '\t' && c != '-')
+          return avm_fail(ctx, AVM_ERR_FORMAT, "%s: NRRD sizes '%.40s' are not whole numbers", path, value.c_str());
+    apply_nrrd_field(field, value, h);
   }
   // vtkNrrdReader crashes when the dimension is missing or disagrees with the sizes (fuzz_volume).
   if (h.dimension < 1 || h.dimension > 4 || (long long)h.sizes.size() != h.dimension)
@@ -687,6 +796,28 @@ AvmStatus check_metaimage_data(AvmContext* ctx, const char* path, vtkMetaImageRe
   std::string data_file;
   bool compressed = false;
   unsigned long long header_bytes = 0;
+  // MetaIO reads a header it cannot follow and leaks what it allocated for it (found by
+  // fuzz_volume: binary bytes and a repeated ObjectType), so the header must be text,
+  // one "Key = Value" per line, each key once, ending with ElementDataFile.
+  std::set<std::string> keys;
+  for (size_t n = 0; n < lines.size(); ++n) {
+    const std::string& line = lines[n];
+    for (unsigned char ch : line)
+      if ((ch < 0x20 && ch != '\t') || ch == 0x7f)
+        return avm_fail(ctx, AVM_ERR_FORMAT, "%s: MetaImage header line %zu holds a binary byte (0x%02x)", path, n + 1,
+                        ch);
+    size_t eq = line.find('=');
+    std::string key = trim(line.substr(0, eq == std::string::npos ? line.size() : eq));
+    bool word = !key.empty();
+    for (unsigned char ch : key) word = word && (isalnum(ch) || ch == '_');
+    if (eq == std::string::npos || !word)
+      return avm_fail(ctx, AVM_ERR_FORMAT, "%s: MetaImage header line %zu '%.40s' is not 'Key = Value'", path, n + 1,
+                      line.c_str());
+    if (!keys.insert(key).second)
+      return avm_fail(ctx, AVM_ERR_FORMAT, "%s: MetaImage header key %.40s appears twice", path, key.c_str());
+  }
+  if (lines.empty() || trim(lines.back().substr(0, lines.back().find('='))) != "ElementDataFile")
+    return avm_fail(ctx, AVM_ERR_FORMAT, "%s: the MetaImage header has no ElementDataFile line", path);
   for (const std::string& line : lines) {
     header_bytes += line.size() + 1;
     size_t eq = line.find('=');

@@ -46,8 +46,8 @@ cp "$here"/Resources/Models/avm_unetdisp.json "$seeds/model_meta/"
 for h in case model_meta; do
   [ -x "$build/bin/fuzz_$h" ] && "$build/bin/fuzz_$h" -avm_make_seed="$seeds/$h" >/dev/null 2>&1 || true
 done
-stamp=$(date -u +%Y%m%dT%H%M%SZ)
 for name in "${names[@]}"; do
+  stamp=$(date -u +%Y%m%dT%H%M%SZ)
   bin=$build/bin/fuzz_$name
   [ -x "$bin" ] || { echo "== fuzz_$name: not built, skipped"; continue; }
   mkdir -p "$out/$name/corpus"

@@ -17,7 +17,8 @@
  *   value is refused. A defined point needs "position": an array of 3 finite numbers.
  * - Every failure is AVM_ERR_FORMAT (AVM_ERR_LIMIT for limits, AVM_ERR_IO for unreadable
  *   files) with a message that starts with the path (or source) and says what is wrong.
- * - Files are limited to AVM_MARKUPS_MAX_FILE_BYTES; control points per markup to
+ * - Files are limited to AVM_MARKUPS_MAX_FILE_BYTES or 64 bytes per point of
+ *   AvmLimits.max_polyline_points, whichever is more; control points per markup to
  *   AvmLimits.max_polyline_points.
  */
 #ifndef AVM_MARKUPS_H

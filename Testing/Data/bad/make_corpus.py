@@ -408,6 +408,35 @@ def models():
                      "block0.out.b": {"dtype": "F32", "shape": [4], "data_offsets": [8, 24]}}, f32(6)))
 
 
+# ------------------------------------------------------------------ sizes a header declares (issue 8 limits)
+def vtp_ascii(n_points, n_polys, points, connectivity, offsets):
+    return ('<?xml version="1.0"?>\n<VTKFile type="PolyData" version="1.0" byte_order="LittleEndian">\n'
+            '<PolyData>\n<Piece NumberOfPoints="%s" NumberOfPolys="%s">\n'
+            '<Points><DataArray type="Float32" NumberOfComponents="3" format="ascii">%s</DataArray></Points>\n'
+            '<Polys><DataArray type="Int32" Name="connectivity" format="ascii">%s</DataArray>\n'
+            '<DataArray type="Int32" Name="offsets" format="ascii">%s</DataArray></Polys>\n'
+            '</Piece>\n</PolyData>\n</VTKFile>\n' % (n_points, n_polys, points, connectivity, offsets))
+
+
+def header_sizes():
+    """Files whose headers declare sizes that would exhaust memory; each is refused before VTK
+    allocates (Logic/src/vtk_xml_check.h, the PLY body walk, the NIfTI raw header check)."""
+    tri = "0 0 0 1 0 0 0 1 0"
+    put("surface", "limit_vtp_piece_points_2e11.vtp", vtp_ascii("200000000000", 1, tri, "0 1 2", "3"))
+    put("surface", "limit_vtp_offsets_last_1e12.vtp", vtp_ascii(3, 1, tri, "0 1 2", "1000000000000"))
+    put("surface", "limit_vtk_points_2e11.vtk",
+        "# vtk DataFile Version 3.0\navm bad corpus\nASCII\nDATASET POLYDATA\nPOINTS 200000000000 float\n"
+        "0 0 0 1 0 0 0 1 0\nPOLYGONS 1 4\n3 0 1 2\n")
+    body = struct.pack("<9f", 0, 0, 0, 1, 0, 0, 0, 1, 0) + struct.pack("<I", 0xFFFFFFF0) + struct.pack("<3i", 0, 1, 2)
+    put("surface", "limit_ply_face_list_4e9.ply",
+        b"ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+        b"property float z\nelement face 1\nproperty list uint int vertex_indices\nend_header\n" + body)
+    quads = legacy_quads([(0, 0, 0), (1, 0, 0), (1, 1, 0), (0, 1, 0)], [(0, 1, 2, 3)])
+    put("mesh", "limit_vtk_field_array_1e11.vtk",
+        quads.replace("POINTS 4 double", "FIELD FieldData 1\nNodeSetIds 1 100000000000 int\n0 1 2\nPOINTS 4 double"))
+    put("volume", "limit_nifti_dims_over_voxels.nii", nifti((4000, 4000, 4000), data=b""))
+
+
 def main():
     surfaces()
     meshes()

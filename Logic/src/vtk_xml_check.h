@@ -1,0 +1,590 @@
+/* Private pre-checks of VTK XML (.vtp .vtu) and legacy (.vtk) files, run before VTK's
+ * readers see them. C++17, not installed; used by vtk_surface_io.cxx and vtk_quadmesh_io.cxx.
+ *
+ * VTK's readers allocate what a file's header says before reading the data: the Piece's
+ * NumberOfPoints / NumberOfCells, an array's NumberOfTuples x NumberOfComponents, the
+ * block count and block sizes of a compressed data block, the size word of a binary
+ * block, the last value of a cell offsets array (the connectivity length), and in legacy
+ * files the counts on the POINTS / POLYGONS / CELLS / POINT_DATA / FIELD ... lines. A corrupt
+ * number there asks for terabytes (found by fuzz_quadmesh: a block count of 6e12). So each
+ * of these is read here first and refused when it exceeds the context's AvmLimits (with
+ * AVM_ERR_LIMIT, naming the limit to raise) or the bytes the file holds (AVM_ERR_FORMAT).
+ * The scan is deliberately simple (tags and attributes, no full XML parser): it refuses
+ * nothing a VTK writer produces, and anything it cannot follow is left to VTK, whose
+ * allocations are then bounded by the sizes checked here. */
+#ifndef AVM_VTK_XML_CHECK_H
+#define AVM_VTK_XML_CHECK_H
+
+#include "avm_internal.h"
+
+#include <cerrno>
+#include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <string>
+#include <vector>
+
+#include <zlib.h>
+
+namespace avm_vtk {
+
+// The largest number of values one array may hold under the limits: three coordinates per
+// point, or a connectivity of up to eight ids (plus offsets) per cell.
+inline uint64_t max_array_values(const AvmLimits& lim) {
+  uint64_t a = lim.max_mesh_points * 3, b = lim.max_mesh_cells * 9;
+  return a > b ? a : b;
+}
+
+inline AvmStatus fail_array_limit(AvmContext* ctx, const char* path, const char* what, unsigned long long values,
+                                  const AvmLimits& lim) {
+  return avm_fail(ctx, AVM_ERR_LIMIT,
+                  "%s: %s declares %llu values, more than the %llu that the limits allow (3 per point of "
+                  "max_mesh_points %llu, 9 per cell of max_mesh_cells %llu; raise AvmLimits.max_mesh_points / "
+                  "max_mesh_cells)",
+                  path, what, values, (unsigned long long)max_array_values(lim),
+                  (unsigned long long)lim.max_mesh_points, (unsigned long long)lim.max_mesh_cells);
+}
+
+inline bool read_whole_file(const char* path, std::string& out) {
+  FILE* f = fopen(path, "rb");
+  if (!f) return false;
+  char buf[65536];
+  size_t n;
+  while ((n = fread(buf, 1, sizeof buf, f)) > 0) out.append(buf, n);
+  bool ok = !ferror(f);
+  fclose(f);
+  return ok;
+}
+
+// Parses a decimal count; false unless the whole text is a non-negative integer.
+inline bool parse_count(const std::string& text, unsigned long long& value) {
+  if (text.empty() || text[0] == '-' || text[0] == '+') return false;
+  char* end = nullptr;
+  errno = 0;
+  value = strtoull(text.c_str(), &end, 10);
+  return !errno && end && *end == '\0';
+}
+
+// ------------------------------------------------------------------ XML
+
+struct XmlTag {
+  std::string name;  // "DataArray", "/Points", ...
+  std::vector<std::pair<std::string, std::string>> attrs;
+  size_t end = 0;  // offset just past '>'
+  bool found(const char* key, std::string& value) const {
+    for (const auto& a : attrs)
+      if (a.first == key) {
+        value = a.second;
+        return true;
+      }
+    return false;
+  }
+};
+
+// The tag starting at text[at] == '<' (attributes in single or double quotes).
+inline bool parse_tag(const std::string& text, size_t at, XmlTag& tag) {
+  size_t p = at + 1, n = text.size();
+  tag = XmlTag();
+  while (p < n && !isspace((unsigned char)text[p]) && text[p] != '>' && text[p] != '/') tag.name += text[p++];
+  if (p < n && text[p] == '/' && tag.name.empty()) {  // closing tag
+    tag.name = "/";
+    ++p;
+    while (p < n && text[p] != '>' && !isspace((unsigned char)text[p])) tag.name += text[p++];
+  }
+  while (p < n) {
+    while (p < n && isspace((unsigned char)text[p])) ++p;
+    if (p >= n) return false;
+    if (text[p] == '>') {
+      tag.end = p + 1;
+      return true;
+    }
+    if (text[p] == '/' || text[p] == '?') {
+      ++p;
+      continue;
+    }
+    std::string key;
+    while (p < n && text[p] != '=' && !isspace((unsigned char)text[p]) && text[p] != '>') key += text[p++];
+    while (p < n && isspace((unsigned char)text[p])) ++p;
+    if (p >= n || text[p] != '=') {
+      if (key.empty()) return false;
+      continue;
+    }
+    ++p;
+    while (p < n && isspace((unsigned char)text[p])) ++p;
+    if (p >= n || (text[p] != '"' && text[p] != '\'')) return false;
+    char q = text[p++];
+    size_t close = text.find(q, p);
+    if (close == std::string::npos) return false;
+    tag.attrs.emplace_back(key, text.substr(p, close - p));
+    p = close + 1;
+  }
+  return false;
+}
+
+inline int base64_value(char c) {
+  if (c >= 'A' && c <= 'Z') return c - 'A';
+  if (c >= 'a' && c <= 'z') return c - 'a' + 26;
+  if (c >= '0' && c <= '9') return c - '0' + 52;
+  if (c == '+') return 62;
+  if (c == '/') return 63;
+  return -1;
+}
+
+// Decodes base64 from text[at] (skipping whitespace) until `bytes` bytes are out or the
+// text stops being base64. Returns the bytes decoded; *used is how many characters.
+inline std::string base64_decode(const std::string& text, size_t at, size_t bytes, size_t* used = nullptr) {
+  std::string out;
+  unsigned acc = 0;
+  int bits = 0;
+  size_t p = at;
+  for (; p < text.size() && out.size() < bytes; ++p) {
+    char c = text[p];
+    if (isspace((unsigned char)c)) continue;
+    if (c == '=') {  // end of one encoded unit: VTK encodes header and data separately
+      acc = 0;
+      bits = 0;
+      continue;
+    }
+    int v = base64_value(c);
+    if (v < 0) break;
+    acc = (acc << 6) | (unsigned)v;
+    bits += 6;
+    if (bits >= 8) {
+      bits -= 8;
+      out += (char)((acc >> bits) & 0xff);
+    }
+  }
+  if (used) *used = p - at;
+  return out;
+}
+
+inline uint64_t get_word(const std::string& bytes, size_t index, unsigned size, bool big_endian) {
+  uint64_t v = 0;
+  for (unsigned i = 0; i < size; ++i) {
+    unsigned char b = (unsigned char)bytes[index * size + (big_endian ? i : size - 1 - i)];
+    v = (v << 8) | b;
+  }
+  return v;
+}
+
+inline unsigned xml_type_size(const std::string& t) {
+  static const struct { const char* name; unsigned size; } types[] = {
+      {"Int8", 1},   {"UInt8", 1},   {"Int16", 2},   {"UInt16", 2},  {"Int32", 4},  {"UInt32", 4},
+      {"Int64", 8},  {"UInt64", 8},  {"Float32", 4}, {"Float64", 8}, {"String", 1}, {"Char", 1},
+      {"Bit", 1},    {"IdType", 8}};
+  for (const auto& ty : types)
+    if (t == ty.name) return ty.size;
+  return 0;
+}
+
+struct XmlArray {
+  std::string where;  // "Points", "PointData", "Polys", ... for messages
+  std::string name;
+  std::string format;  // ascii, binary, appended
+  unsigned word = 0;   // bytes per value
+  uint64_t values = 0;  // declared (tuples x components), 0 when not declared
+  uint64_t offset = 0;  // appended only
+  size_t content = 0;   // inline: text offset of the content
+  bool is_offsets = false;
+};
+
+// What one binary block holds, from its header; checks the header against the bytes
+// available and the limits. `take(n)` returns the next n header bytes ("" when short).
+struct BlockInfo {
+  uint64_t total = 0;  // uncompressed bytes
+  uint64_t nblocks = 0, block = 0, last = 0;
+  std::vector<uint64_t> sizes;
+};
+
+template <class Take>
+AvmStatus check_block_header(AvmContext* ctx, const char* path, const XmlArray& a, bool compressed, unsigned hs,
+                             bool big_endian, uint64_t available, const AvmLimits& lim, Take take, BlockInfo& info) {
+  const uint64_t cap = max_array_values(lim) * 8;
+  std::string what = a.where + " array " + (a.name.empty() ? std::string("(unnamed)") : a.name);
+  if (!compressed) {
+    std::string h = take(hs);
+    if (h.size() < hs)
+      return avm_fail(ctx, AVM_ERR_FORMAT, "%s: %s: the binary data ends inside its size header", path, what.c_str());
+    info.total = get_word(h, 0, hs, big_endian);
+    if (info.total > available)
+      return avm_fail(ctx, AVM_ERR_FORMAT, "%s: %s: the size header says %llu bytes but the file holds %llu: truncated",
+                      path, what.c_str(), (unsigned long long)info.total, (unsigned long long)available);
+    if (info.total > cap) return fail_array_limit(ctx, path, what.c_str(), info.total / (a.word ? a.word : 1), lim);
+    return AVM_OK;
+  }
+  std::string h = take(3 * hs);
+  if (h.size() < 3 * (size_t)hs)
+    return avm_fail(ctx, AVM_ERR_FORMAT, "%s: %s: the data ends inside its compression header", path, what.c_str());
+  info.nblocks = get_word(h, 0, hs, big_endian);
+  info.block = get_word(h, 1, hs, big_endian);
+  info.last = get_word(h, 2, hs, big_endian);
+  if (info.nblocks > available / hs)
+    return avm_fail(ctx, AVM_ERR_FORMAT, "%s: %s: a compression header of %llu blocks, more than the file holds", path,
+                    what.c_str(), (unsigned long long)info.nblocks);
+  if (info.block > cap || info.last > info.block || (info.nblocks > 0 && info.block == 0))
+    return avm_fail(ctx, AVM_ERR_FORMAT, "%s: %s: compression block sizes %llu / %llu are not valid (at most %llu)",
+                    path, what.c_str(), (unsigned long long)info.block, (unsigned long long)info.last,
+                    (unsigned long long)cap);
+  if (info.nblocks > 0) {
+    info.total = (info.nblocks - 1) * info.block + (info.last ? info.last : info.block);
+    if (info.nblocks > cap / info.block + 1 || info.total > cap)
+      return fail_array_limit(ctx, path, what.c_str(),
+                              info.nblocks > cap / info.block + 1 ? UINT64_MAX : info.total / (a.word ? a.word : 1), lim);
+  }
+  std::string s = take((size_t)info.nblocks * hs);
+  if (s.size() < (size_t)info.nblocks * hs)
+    return avm_fail(ctx, AVM_ERR_FORMAT, "%s: %s: the data ends inside its compression header", path, what.c_str());
+  uint64_t sum = 0;
+  for (uint64_t b = 0; b < info.nblocks; ++b) {
+    uint64_t c = get_word(s, (size_t)b, hs, big_endian);
+    info.sizes.push_back(c);
+    sum += c < available ? c : available;
+    if (c > available || sum > available)
+      return avm_fail(ctx, AVM_ERR_FORMAT, "%s: %s: compressed blocks of %llu bytes, more than the file holds: truncated",
+                      path, what.c_str(), (unsigned long long)(c > available ? c : sum));
+  }
+  return AVM_OK;
+}
+
+// The last value of an offsets array (the connectivity length VTK allocates), read from
+// binary data at `data` (uncompressed: the raw words; compressed: inflated last block).
+inline bool last_offset_value(const char* data, size_t data_size, const BlockInfo& info, bool compressed, bool zlib,
+                              unsigned word, bool big_endian, uint64_t& value) {
+  if (word != 4 && word != 8) return false;
+  std::string last;
+  if (!compressed) {
+    if (info.total < word || data_size < info.total) return false;
+    last.assign(data + (size_t)(info.total / word * word - word), word);
+  } else {
+    if (!zlib || info.nblocks == 0) return false;
+    uint64_t start = 0;
+    for (uint64_t b = 0; b + 1 < info.nblocks; ++b) start += info.sizes[(size_t)b];
+    uint64_t csize = info.sizes.back();
+    if (start + csize > data_size) return false;
+    uLongf out_size = (uLongf)(info.last ? info.last : info.block);
+    std::string out(out_size, '\0');
+    if (uncompress((Bytef*)&out[0], &out_size, (const Bytef*)data + start, (uLong)csize) != Z_OK) return false;
+    if (out_size < word) return false;
+    last = out.substr(out_size / word * word - word, word);
+  }
+  value = get_word(last, 0, word, big_endian);
+  if (word == 8 && (value >> 63)) value = UINT64_MAX;  // negative
+  if (word == 4 && (value >> 31)) value = UINT64_MAX;
+  return true;
+}
+
+inline AvmStatus check_vtk_xml(AvmContext* ctx, const char* path) {
+  std::string text;
+  if (!read_whole_file(path, text)) return avm_fail(ctx, AVM_ERR_IO, "%s: cannot read: %s", path, strerror(errno));
+  const AvmLimits lim = avm_context_limits(ctx);
+  size_t root = text.find("<VTKFile");
+  if (root == std::string::npos) return AVM_OK;  // VTK says what is wrong
+  XmlTag tag;
+  if (!parse_tag(text, root, tag)) return AVM_OK;
+  std::string header_type = "UInt32", compressor, byte_order = "LittleEndian";
+  tag.found("header_type", header_type);
+  tag.found("compressor", compressor);
+  tag.found("byte_order", byte_order);
+  if (header_type != "UInt32" && header_type != "UInt64")
+    return avm_fail(ctx, AVM_ERR_FORMAT, "%s: VTKFile header_type '%.20s' is not UInt32 or UInt64", path,
+                    header_type.c_str());
+  const unsigned hs = header_type == "UInt64" ? 8 : 4;
+  const bool compressed = !compressor.empty(), zlib = compressor == "vtkZLibDataCompressor";
+  const bool big_endian = byte_order == "BigEndian";
+  size_t appended_tag = text.find("<AppendedData", root);
+  const size_t scan_end = appended_tag == std::string::npos ? text.size() : appended_tag;
+
+  std::vector<XmlArray> arrays;
+  std::string section;
+  uint64_t points = 0, cells = 0, total_points = 0, total_cells = 0;
+  for (size_t at = text.find('<', tag.end); at < scan_end; at = text.find('<', at + 1)) {
+    if (text.compare(at, 4, "<!--") == 0) {
+      size_t close = text.find("-->", at);
+      if (close == std::string::npos) break;
+      at = close;
+      continue;
+    }
+    if (!parse_tag(text, at, tag)) break;
+    const std::string& n = tag.name;
+    if (n == "Piece") {
+      points = cells = 0;
+      std::string v;
+      for (const char* key : {"NumberOfPoints", "NumberOfVerts", "NumberOfLines", "NumberOfStrips", "NumberOfPolys",
+                              "NumberOfCells"}) {
+        unsigned long long count = 0;
+        if (!tag.found(key, v)) continue;
+        if (!parse_count(v, count))
+          return avm_fail(ctx, AVM_ERR_FORMAT, "%s: Piece %s=\"%.20s\" is not a count", path, key, v.c_str());
+        bool is_points = strcmp(key, "NumberOfPoints") == 0;
+        uint64_t limit = is_points ? lim.max_mesh_points : lim.max_mesh_cells;
+        if (count > limit)
+          return avm_fail(ctx, AVM_ERR_LIMIT, "%s: Piece %s=%llu exceeds the limit of %llu (raise AvmLimits.%s)", path,
+                          key, count, (unsigned long long)limit, is_points ? "max_mesh_points" : "max_mesh_cells");
+        if (is_points) points = count;
+        else if (count > cells) cells = count;
+      }
+      total_points += points;
+      total_cells += cells;
+      if (total_points > lim.max_mesh_points || total_cells > lim.max_mesh_cells)
+        return avm_fail(ctx, AVM_ERR_LIMIT,
+                        "%s: the pieces hold %llu points and %llu cells, more than the limits of %llu / %llu "
+                        "(raise AvmLimits.max_mesh_points / max_mesh_cells)",
+                        path, (unsigned long long)total_points, (unsigned long long)total_cells,
+                        (unsigned long long)lim.max_mesh_points, (unsigned long long)lim.max_mesh_cells);
+      continue;
+    }
+    if (n == "Points" || n == "PointData" || n == "CellData" || n == "FieldData" || n == "Polys" || n == "Verts" ||
+        n == "Lines" || n == "Strips" || n == "Cells") {
+      section = n;
+      continue;
+    }
+    if (n != "DataArray" && n != "Array") continue;
+    XmlArray a;
+    a.where = section.empty() ? std::string("top-level") : section;
+    tag.found("Name", a.name);
+    std::string type, v;
+    tag.found("type", type);
+    a.word = xml_type_size(type);
+    if (!a.word)
+      return avm_fail(ctx, AVM_ERR_FORMAT, "%s: %s array %.40s has type '%.20s', not a VTK XML type", path,
+                      a.where.c_str(), a.name.c_str(), type.c_str());
+    unsigned long long comps = 1, tuples = 0;
+    if (tag.found("NumberOfComponents", v) && (!parse_count(v, comps) || comps == 0 || comps > 1024))
+      return avm_fail(ctx, AVM_ERR_FORMAT, "%s: %s array %.40s has NumberOfComponents=\"%.20s\" (1..1024 expected)",
+                      path, a.where.c_str(), a.name.c_str(), v.c_str());
+    if (section == "Points" && comps != 3)
+      return avm_fail(ctx, AVM_ERR_FORMAT, "%s: the Points array has %llu components, not 3", path, comps);
+    bool has_tuples = tag.found("NumberOfTuples", v);
+    if (has_tuples && !parse_count(v, tuples))
+      return avm_fail(ctx, AVM_ERR_FORMAT, "%s: %s array %.40s has NumberOfTuples=\"%.20s\", not a count", path,
+                      a.where.c_str(), a.name.c_str(), v.c_str());
+    if (!has_tuples) tuples = section == "Points" || section == "PointData" ? points : cells;
+    std::string what = a.where + " array " + a.name;
+    if (tuples > max_array_values(lim) / comps)
+      return fail_array_limit(ctx, path, what.c_str(), tuples > UINT64_MAX / comps ? UINT64_MAX : tuples * comps, lim);
+    a.values = tuples * comps;
+    a.is_offsets = a.name == "offsets" && (section == "Polys" || section == "Verts" || section == "Lines" ||
+                                           section == "Strips" || section == "Cells");
+    a.format = "ascii";
+    tag.found("format", a.format);
+    a.content = tag.end;
+    if (a.format == "appended") {
+      unsigned long long off = 0;
+      if (!tag.found("offset", v) || !parse_count(v, off))
+        return avm_fail(ctx, AVM_ERR_FORMAT, "%s: appended %s has no valid offset", path, what.c_str());
+      a.offset = off;
+    }
+    arrays.push_back(a);
+  }
+
+  // Appended data: raw bytes after '_' (or base64 text).
+  size_t data_start = std::string::npos;
+  bool appended_base64 = false;
+  if (appended_tag != std::string::npos && parse_tag(text, appended_tag, tag)) {
+    std::string encoding = "raw";
+    tag.found("encoding", encoding);
+    appended_base64 = encoding == "base64";
+    size_t u = text.find('_', tag.end);
+    if (u != std::string::npos) data_start = u + 1;
+  }
+  for (const XmlArray& a : arrays) {
+    if (a.format != "binary" && a.format != "appended") continue;
+    std::string what = a.where + " array " + a.name;
+    size_t pos;
+    bool base64;
+    if (a.format == "binary") {
+      pos = a.content;
+      base64 = true;
+    } else {
+      if (data_start == std::string::npos)
+        return avm_fail(ctx, AVM_ERR_FORMAT, "%s: %s is appended but the file has no AppendedData", path, what.c_str());
+      if (a.offset > text.size() - data_start)
+        return avm_fail(ctx, AVM_ERR_FORMAT, "%s: %s: appended offset %llu is past the end of the file", path,
+                        what.c_str(), (unsigned long long)a.offset);
+      pos = data_start + (size_t)a.offset;
+      base64 = appended_base64;
+    }
+    // The header is read from raw bytes, or decoded from base64 (VTK encodes it as its own unit).
+    std::string decoded;
+    size_t cursor = 0;
+    if (base64) {
+      size_t limit_chars = text.size() - pos;
+      size_t end = text.find('<', pos);
+      if (a.format == "binary" && end != std::string::npos) limit_chars = end - pos;
+      decoded = base64_decode(text.substr(pos, limit_chars), 0, (size_t)-1);
+    }
+    const uint64_t available = base64 ? decoded.size() : text.size() - pos;
+    auto take = [&](size_t n) -> std::string {
+      std::string out;
+      if (base64) {
+        if (cursor + n <= decoded.size()) out = decoded.substr(cursor, n);
+      } else if (pos + cursor + n <= text.size()) {
+        out = text.substr(pos + cursor, n);
+      }
+      cursor += n;
+      return out;
+    };
+    BlockInfo info;
+    AvmStatus st = check_block_header(ctx, path, a, compressed, hs, big_endian, available, lim, take, info);
+    if (st != AVM_OK) return st;
+    if (a.is_offsets && a.word >= 4) {
+      const std::string& source = base64 ? decoded : text;
+      size_t from = (base64 ? 0 : pos) + cursor;
+      if (from > source.size()) from = source.size();
+      uint64_t last = 0;
+      if (last_offset_value(source.data() + from, source.size() - from, info, compressed, zlib, a.word, big_endian,
+                            last) &&
+          last > max_array_values(lim))
+        return fail_array_limit(ctx, path, (a.where + " connectivity (the last offset)").c_str(), last, lim);
+    }
+  }
+  // ASCII offsets: the last number is the connectivity length.
+  for (const XmlArray& a : arrays) {
+    if (!a.is_offsets || a.format != "ascii") continue;
+    size_t end = text.find('<', a.content);
+    if (end == std::string::npos) continue;
+    size_t e = end;
+    while (e > a.content && isspace((unsigned char)text[e - 1])) --e;
+    size_t b = e;
+    while (b > a.content && !isspace((unsigned char)text[b - 1])) --b;
+    unsigned long long last = 0;
+    if (b < e && parse_count(text.substr(b, e - b), last) && last > max_array_values(lim))
+      return fail_array_limit(ctx, path, (a.where + " connectivity (the last offset)").c_str(), last, lim);
+  }
+  return AVM_OK;
+}
+
+// ------------------------------------------------------------------ legacy VTK
+
+// Counts on the keyword lines of a legacy .vtk file, checked against the limits. Binary
+// files hold data between the keyword lines; only lines that look like keyword lines are read.
+inline AvmStatus check_vtk_legacy(AvmContext* ctx, const char* path) {
+  std::string text;
+  if (!read_whole_file(path, text)) return avm_fail(ctx, AVM_ERR_IO, "%s: cannot read: %s", path, strerror(errno));
+  const AvmLimits lim = avm_context_limits(ctx);
+  const uint64_t cap = max_array_values(lim);
+  // An ASCII file must be text after its title line: vtkDataReader dereferences NULL on a
+  // control byte inside the numbers (found by fuzz_surface and fuzz_quadmesh).
+  size_t l1 = text.find('\n'), l2 = l1 == std::string::npos ? l1 : text.find('\n', l1 + 1);
+  size_t l3 = l2 == std::string::npos ? l2 : text.find('\n', l2 + 1);
+  if (l2 != std::string::npos) {
+    std::string format = text.substr(l2 + 1, (l3 == std::string::npos ? text.size() : l3) - l2 - 1);
+    while (!format.empty() && isspace((unsigned char)format.back())) format.pop_back();
+    for (char& ch : format) ch = (char)toupper((unsigned char)ch);
+    if (format == "ASCII")
+      for (size_t i = l2 + 1; i < text.size(); ++i) {
+        unsigned char ch = (unsigned char)text[i];
+        if ((ch < 0x20 && ch != '\n' && ch != '\r' && ch != '\t') || ch == 0x7f)
+          return avm_fail(ctx, AVM_ERR_FORMAT, "%s: ASCII legacy VTK file holds a binary byte (0x%02x) at offset %zu",
+                          path, ch, i);
+      }
+  }
+  int major = 0;
+  if (text.compare(0, 23, "# vtk DataFile Version ") == 0) major = atoi(text.c_str() + 23);
+  bool ascii = false;
+  if (l2 != std::string::npos) {
+    std::string f = text.substr(l2 + 1, 5);
+    for (char& ch : f) ch = (char)toupper((unsigned char)ch);
+    ascii = f == "ASCII";
+  }
+  static const char* const types[] = {"bit", "char", "unsigned_char", "short", "unsigned_short", "int",
+                                      "unsigned_int", "long", "unsigned_long", "float", "double", "vtkIdType",
+                                      "vtktypeint64", "vtktypeuint64", "vtktypeint8", "vtktypeuint8", "vtktypeint16",
+                                      "vtktypeuint16", "vtktypeint32", "vtktypeuint32", "vtktypefloat32",
+                                      "vtktypefloat64", "string", "utf8_string", "variant"};
+  auto is_type = [&](const std::string& w) {
+    for (const char* t : types)
+      if (w == t) return true;
+    return false;
+  };
+  size_t pos = 0;
+  long long line_no = 0;
+  bool in_field = false;
+  while (pos < text.size()) {
+    size_t eol = text.find('\n', pos);
+    if (eol == std::string::npos) eol = text.size();
+    std::string line = text.substr(pos, eol - pos > 512 ? 512 : eol - pos);
+    pos = eol + 1;
+    ++line_no;
+    std::vector<std::string> w;
+    size_t i = 0;
+    while (i < line.size() && w.size() < 6) {
+      while (i < line.size() && isspace((unsigned char)line[i])) ++i;
+      size_t s = i;
+      while (i < line.size() && !isspace((unsigned char)line[i])) ++i;
+      if (i > s) w.push_back(line.substr(s, i - s));
+    }
+    if (w.empty()) continue;
+    std::string key = w[0];
+    for (char& c : key) c = (char)toupper((unsigned char)c);
+    unsigned long long a = 0, b = 0, c3 = 0;
+    auto over = [&](unsigned long long v, uint64_t limit, const char* limit_name, const char* what) {
+      return avm_fail(ctx, AVM_ERR_LIMIT, "%s: line %lld: %s %llu exceeds the limit of %llu (raise AvmLimits.%s)", path,
+                      line_no, what, v, (unsigned long long)limit, limit_name);
+    };
+    if ((key == "POINTS" || key == "POINT_DATA") && w.size() >= 2 && parse_count(w[1], a)) {
+      if (a > lim.max_mesh_points) return over(a, lim.max_mesh_points, "max_mesh_points", key.c_str());
+      in_field = false;
+    } else if ((key == "CELL_DATA" || key == "CELL_TYPES") && w.size() >= 2 && parse_count(w[1], a)) {
+      if (a > lim.max_mesh_cells) return over(a, lim.max_mesh_cells, "max_mesh_cells", key.c_str());
+      in_field = false;
+    } else if ((key == "POLYGONS" || key == "CELLS" || key == "VERTICES" || key == "LINES" || key == "TRIANGLE_STRIPS") &&
+               w.size() >= 3 && parse_count(w[1], a) && parse_count(w[2], b)) {
+      if (a > lim.max_mesh_cells + 1) return over(a, lim.max_mesh_cells, "max_mesh_cells", key.c_str());
+      if (b > cap) return fail_array_limit(ctx, path, (key + " size").c_str(), b, lim);
+      in_field = false;
+      // Before version 5 the cells follow as `size` integers. VTK 9.1's legacy readers close
+      // the file when these are short or not integers but read on (NULL stream: segfault,
+      // found by fuzz_surface and fuzz_quadmesh), so they are checked here.
+      if (major > 0 && major < 5) {
+        if (!ascii) {
+          if (pos > text.size() || (text.size() - pos) / 4 < b)
+            return avm_fail(ctx, AVM_ERR_FORMAT, "%s: line %lld: %s needs %llu bytes of cell ids but the file ends first",
+                            path, line_no, key.c_str(), 4 * b);
+        } else {
+          size_t q = pos;
+          for (unsigned long long k = 0; k < b; ++k) {
+            while (q < text.size() && isspace((unsigned char)text[q])) ++q;
+            size_t t = q;
+            if (q < text.size() && (text[q] == '-' || text[q] == '+')) ++q;
+            size_t digits = q;
+            while (q < text.size() && isdigit((unsigned char)text[q])) ++q;
+            if (q == digits || (q < text.size() && !isspace((unsigned char)text[q])))
+              return avm_fail(ctx, AVM_ERR_FORMAT, "%s: line %lld: %s value %llu of %llu ('%.20s') is not an integer",
+                              path, line_no, key.c_str(), k + 1, b, t < text.size() ? text.substr(t, 20).c_str() : "end of file");
+          }
+        }
+      }
+    } else if (key == "DIMENSIONS" && w.size() >= 4 && parse_count(w[1], a) && parse_count(w[2], b) &&
+               parse_count(w[3], c3)) {
+      if (a > lim.max_mesh_points || b > lim.max_mesh_points || c3 > lim.max_mesh_points ||
+          (b && c3 && a > lim.max_mesh_points / b / c3))
+        return over(a * (b ? b : 1), lim.max_mesh_points, "max_mesh_points", "DIMENSIONS");
+    } else if ((key == "LOOKUP_TABLE" || key == "COLOR_SCALARS") && w.size() >= 3 && parse_count(w[2], a)) {
+      if (a > cap) return fail_array_limit(ctx, path, key.c_str(), a, lim);
+    } else if (key == "SCALARS" && w.size() >= 4 && parse_count(w[3], a)) {
+      if (a == 0 || a > 4)
+        return avm_fail(ctx, AVM_ERR_FORMAT, "%s: line %lld: SCALARS with %llu components (1..4)", path, line_no, a);
+    } else if (key == "FIELD" && w.size() >= 3 && parse_count(w[2], a)) {
+      if (a > 1024) return avm_fail(ctx, AVM_ERR_FORMAT, "%s: line %lld: FIELD of %llu arrays (at most 1024)", path, line_no, a);
+      in_field = true;
+    } else if ((key == "METADATA" || key == "INFORMATION") && w.size() >= 2 && parse_count(w[1], a)) {
+      if (a > 1024) return avm_fail(ctx, AVM_ERR_FORMAT, "%s: line %lld: INFORMATION of %llu keys (at most 1024)", path, line_no, a);
+    } else if (key == "DATA" && w.size() >= 2 && parse_count(w[1], a)) {
+      if (a > 1024) return avm_fail(ctx, AVM_ERR_FORMAT, "%s: line %lld: DATA of %llu values (at most 1024)", path, line_no, a);
+    } else if (w.size() == 4 && is_type(w[3]) && parse_count(w[1], a) && parse_count(w[2], b)) {
+      // A field array: "name components tuples type".
+      (void)in_field;
+      if (a == 0 || a > 1024)
+        return avm_fail(ctx, AVM_ERR_FORMAT, "%s: line %lld: field array %.40s has %llu components (1..1024)", path,
+                        line_no, w[0].c_str(), a);
+      if (b > cap / a) return fail_array_limit(ctx, path, ("field array " + w[0]).c_str(), b > UINT64_MAX / a ? UINT64_MAX : a * b, lim);
+    }
+  }
+  return AVM_OK;
+}
+
+}  // namespace avm_vtk
+
+#endif
