@@ -101,7 +101,13 @@ bool MainWindow::measureMesh() {
   }
   AvmValveMeasures m;
   if (api_->measure_valve(ctx_, fitted_, 0.0, &m) != AVM_OK) {
-    fail(QString::fromUtf8(api_->context_message(ctx_)));
+    // a rough mesh (e.g. a poor prediction) can be unmeasurable: say why in the table
+    const QString why = QString::fromUtf8(api_->context_message(ctx_));
+    measureTable_->setRowCount(1);
+    measureTable_->setItem(0, 0, new QTableWidgetItem("not measurable"));
+    measureTable_->setItem(0, 1, new QTableWidgetItem(why));
+    lastError_ = why;
+    statusBar()->showMessage("Measurements: " + why);
     return false;
   }
   struct Row {

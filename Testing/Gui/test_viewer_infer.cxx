@@ -201,6 +201,11 @@ class TestViewerInfer : public QObject {
     QVERIFY(dist(mc, truthCentre_) < 15.0);    // and sits on the valve
     QVERIFY(w_->fitView()->actor()->GetVisibility());
     for (int a = 0; a < 3; ++a) w_->sliceView(a)->setSliceThrough(c);
+    // the screenshot shows the Inference section: fold Annotation and Fitting
+    for (const char* sec : {"sectionAnnotation", "sectionFitting"}) {
+      auto* s = w_->findChild<avm::CollapsibleSection*>(sec);
+      if (s && s->isExpanded()) QTest::mouseClick(s->header(), Qt::LeftButton);
+    }
     w_->renderer3d()->ResetCamera();
     w_->renderAll();
     QVERIFY(w_->saveScreenshot(shotsDir() + "/viewer_inference.png"));
