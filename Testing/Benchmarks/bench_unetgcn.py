@@ -15,12 +15,15 @@ Every case: `avm infer --ct ct.nii.gz --timings` in a fresh process (localiser -
 graph blocks; total_s includes reading the template, model and CT and writing the mesh), its peak
 memory (VmHWM, which avm reports in --timings: wait4's ru_maxrss would include this Python
 process's own size, inherited through fork/exec) and CPU time (wait4); then PyTorch runs the same weights on the crop C used (--save-crop, a
-second process), best of --torch-repeats with 1 and with 2 threads (OpenCV uses 2; on a loaded
-machine 1 can be faster, so PyTorch gets the better of the two), CNN and graph blocks timed apart.
+second process), best of --torch-repeats with 1 thread, and also with 2 threads (as OpenCV) on
+the first --two-thread-cases cases (on a loaded machine 2 threads are much slower and cost the
+other users CPU); PyTorch's time is its better thread count; CNN and graph blocks timed apart.
 C's network time is measured twice: cold, once in that fresh process (unet_s: what a user waits
 for), and warm, best of --torch-repeats calls of avm_infer_nodes_from_crop on the same crop through
 ctypes on libavm_logic (model loaded once), interleaved with the PyTorch runs so both see the same
-machine load. The warm-vs-warm ratio is the like-for-like comparison.
+machine load. The warm-vs-warm ratio is the like-for-like comparison; on the first
+--cold-cases cases PyTorch's cold first call is also timed (a fresh Python process per case: the
+first forward after building the model, imports and weight loading not counted) for cold vs cold.
 """
 import ctypes
 import argparse, json, os, platform, statistics, subprocess, sys, tempfile, time
@@ -96,7 +99,32 @@ def make_fixture(G, N, onnx_export, d, edges, pts, n_quads):
     return os.path.join(d, "bench_unetgcn.onnx"), net
 
 
+def torch_cold_worker(argv):
+    """--cold-worker MODEL CROP THREADS [--fixture-seed]: one fresh-process first call, as JSON."""
+    import torch
+    import avm_gcn as G
+    model, crop, threads = argv[0], argv[1], int(argv[2])
+    torch.set_num_threads(threads)
+    tmp = tempfile.mkdtemp(prefix="avm_bench_cold_")
+    pts, quads = template_graph(argv[3], tmp)
+    edges = C.neighbour_edges(quads)
+    w = torch.load(model[:-5] + "_weights.pt")
+    cfg = w["config"]
+    net = G.UNetGCN(edges, pts.shape[0], size=cfg["crop"], base=cfg["base"], hidden=cfg["hidden"],
+                    residual=cfg["residual"], disp_scale=cfg["disp_scale"]).eval()
+    net.load_state_dict(w["net"])
+    meta = json.load(open(model[:-5] + ".json"))
+    u0 = torch.from_numpy(np.fromfile(os.path.join(os.path.dirname(model), meta["nodes_file"]), dtype="<f4").reshape(-1, 3))
+    x = torch.from_numpy(np.fromfile(crop, dtype="<f4").reshape(1, 1, C.CROP, C.CROP, C.CROP))
+    with torch.no_grad():
+        t0 = time.perf_counter()
+        net.deform(net.unet(x), u0)
+        print(json.dumps({"first_s": time.perf_counter() - t0}))
+
+
 def main():
+    if len(sys.argv) > 1 and sys.argv[1] == "--cold-worker":
+        return torch_cold_worker(sys.argv[2:])
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--avm", required=True)
     ap.add_argument("--work", required=True)
@@ -105,6 +133,9 @@ def main():
     ap.add_argument("--out", default=os.path.join(HERE, "results", "unetgcn.md"))
     ap.add_argument("--split", default="test")
     ap.add_argument("--torch-repeats", type=int, default=3)
+    ap.add_argument("--two-thread-cases", type=int, default=3)
+    ap.add_argument("--cold-cases", type=int, default=4, help="PyTorch cold first call on this many cases "
+                    "(trained models only: it needs NAME_weights.pt)")
     ap.add_argument("--limit", type=int, default=0, help="development: first N cases only")
     a = ap.parse_args()
     import torch
@@ -133,6 +164,7 @@ def main():
     if a.limit:
         cases = cases[:a.limit]
     rows, totals, rss, cpus, c_net, t_net, t_cnn, t_gcn, node_diff, t_thr, c_warm = [], [], [], [], [], [], [], [], [], [], []
+    t_cold, c_cold_same = [], []
     for case in cases:
         ct = os.path.join(cohort, case, "ct.nii.gz")
         pred = os.path.join(tmp, case + ".vtk")
@@ -155,7 +187,7 @@ def main():
                 t0 = time.perf_counter()
                 cinf.nodes(x.numpy(), centre)
                 c_best = min(c_best, time.perf_counter() - t0)
-            for threads in (1, 2):
+            for threads in ((1, 2) if len(t_thr) < a.two_thread_cases else (1,)):
                 torch.set_num_threads(threads)
                 bt = 1e9
                 for _ in range(a.torch_repeats):
@@ -171,6 +203,11 @@ def main():
         t_net.append(best); t_cnn.append(best_cnn); t_gcn.append(best_gcn)
         t_thr.append(by_threads)
         c_warm.append(c_best)
+        if not a.fixture and len(t_cold) < a.cold_cases:
+            r = subprocess.run([sys.executable, os.path.abspath(__file__), "--cold-worker", a.model, crop, "1", a.avm],
+                               check=True, capture_output=True, text=True)
+            t_cold.append(json.loads(r.stdout.strip().splitlines()[-1])["first_s"])
+            c_cold_same.append(tm["unet_s"])
         node_diff.append(float(np.linalg.norm(C.crop_norm_to_lps(u[0].double().numpy(), centre) -
                                               C.read_vtk_points(pred), axis=1).max()))
         line = ("%s total %.3f s  network C cold %.3f s, warm %.3f s / torch %.3f s (cnn %.3f + gcn %.3f)  "
@@ -211,13 +248,19 @@ def main():
           "median %.3f s.\n" % (statistics.median(totals), min(totals), max(totals), statistics.median(cpus)),
           "- Network part (CNN + 3 graph blocks + mapping to LPS), same weights and crop: C (OpenCV dnn + C) warm "
           "median %.4f s (best of %d in-process calls), cold median %.4f s (the one call of a fresh `avm infer`); "
-          "PyTorch warm median %.4f s (best of %d runs at 1 and at 2 threads; CNN %.4f + graph blocks %.4f; best "
-          "at 1 thread %.4f s, at 2 threads %.4f s). PyTorch / C: %.2fx warm vs warm, %.2fx PyTorch warm vs C "
-          "cold.\n"
+          "PyTorch warm median %.4f s (best of %d runs at its better thread count; CNN %.4f + graph blocks %.4f; "
+          "1 thread: median %.4f s over all cases; 2 threads: median %.4f s over the first %d cases). "
+          "PyTorch / C: %.2fx warm vs warm, %.2fx PyTorch warm vs C cold.\n"
           % (statistics.median(c_warm), a.torch_repeats, statistics.median(c_net), statistics.median(t_net),
              a.torch_repeats, statistics.median(t_cnn), statistics.median(t_gcn),
-             statistics.median([t[1] for t in t_thr]), statistics.median([t[2] for t in t_thr]),
+             statistics.median([t[1] for t in t_thr]), statistics.median([t[2] for t in t_thr if 2 in t] or [0]),
+             len([t for t in t_thr if 2 in t]),
              statistics.median(t_net) / statistics.median(c_warm), statistics.median(t_net) / statistics.median(c_net)),
+          ("- Cold vs cold on the first %d cases: C (fresh `avm infer`) median %.4f s, PyTorch (fresh process, "
+           "1 thread, first forward after loading) median %.4f s: PyTorch / C = %.2fx.\n"
+           % (len(t_cold), statistics.median(c_cold_same), statistics.median(t_cold),
+              statistics.median(t_cold) / statistics.median(c_cold_same)) if t_cold else
+           "- Cold vs cold: not measured (a fixture has no PyTorch weights file).\n"),
           "- Nodes C vs PyTorch on the same crop: max difference %.2e mm over all cases.\n" % max(node_diff),
           "- Peak resident memory of `avm infer` (VmHWM): median %.0f MB, max %.0f MB.\n" % (statistics.median(rss), max(rss))]
     os.makedirs(os.path.dirname(os.path.abspath(a.out)), exist_ok=True)
