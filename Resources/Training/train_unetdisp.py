@@ -119,7 +119,14 @@ def main():
     edges = torch.from_numpy(C.neighbour_edges(quads))
     coords = torch.from_numpy(C.heat_coords()).float()
 
-    loc, loc_hist = train_localiser(data, a, coords, log)
+    lpath = os.path.join(ck, "localiser.pt")
+    if a.resume and os.path.exists(lpath):  # seeded and deterministic: reuse rather than retrain
+        s = torch.load(lpath)
+        loc = N.Localiser(base=a.loc_base); loc.load_state_dict(s["net"]); loc_hist = s["hist"]
+        log("localiser reused from %s" % lpath)
+    else:
+        loc, loc_hist = train_localiser(data, a, coords, log)
+        torch.save(dict(net=loc.state_dict(), hist=loc_hist), lpath + ".tmp"); os.replace(lpath + ".tmp", lpath)
     loc_val = centre_errors(loc, data["val"], coords)
     loc_test = centre_errors(loc, data["test"], coords)
     log("localiser: val centre error %.2f +- %.2f mm, test %.2f +- %.2f mm (%.0f s)"
@@ -221,12 +228,15 @@ def write_card(a, data, hist, loc_hist, loc_val, loc_test, vd, vl, td, tl, d0, m
     L.append("## Inputs and why\n")
     L.append("- Crop %d^3 at %.3f mm (%.1f mm field of view), axis-aligned in LPS around the localised centre. "
              "The fitted roots span at most about 38 mm (|u| <= 0.66 of the half-extent at the true centre), so the "
-             "root fits with room for the localiser's error (measured test centre error about 2-3 mm). 48^3 at 1.25 mm "
-             "was the first choice; with the machine at load 9-10 (data generation and other engineers' builds) a "
-             "base-8 batch-2 step took 18-41 s at 48^3 and 5.6-12 s at 32^3 with two torch threads, 2.2 s at 32^3 with "
-             "one thread; the session had about 40 minutes for training, so 32^3 at one thread (in the run itself "
-             "0.25-0.35 s per step once the data generation had finished). 48^3 was not re-measured at one thread.\n"
+             "root fits with room for the localiser's error (test centre error about 2 mm). 48^3 at 1.25 mm was the "
+             "first choice, but on this shared 2-core machine a base-8 batch-2 step took 18-41 s at 48^3 against "
+             "2.2 s at 32^3 (session 1, load 9-10, one thread); at 32^3 an epoch of 242 steps took 131-185 s at load "
+             "13-15 in this run, so a 25-minute budget gives about 10 epochs.\n"
              % (C.CROP, C.SPACING, C.SPACING * C.CROP))
+    L.append("- The cohort's pose is anatomical (axis tilted 20-50 degrees towards patient right-anterior, cusps "
+             "within +-20 degrees of their usual places) and its CT shows the left and right coronary arteries: "
+             "with session 1's uniformly random twist the cusps could not be told apart and the same network "
+             "stayed at 11.5 mm.\n")
     L.append("- Intensity: clamp((HU - %g) / %g, 0, 1) * 2 - 1; outside the CT HU = %g.\n"
              % (C.HU_MIN, C.HU_MAX - C.HU_MIN, C.HU_OUTSIDE))
     L.append("- Localiser: whole CT resampled to %d^3 over its index box, heat map %d^3, soft-argmax.\n" % (C.LOC, C.HEAT))
@@ -237,9 +247,10 @@ def write_card(a, data, hist, loc_hist, loc_val, loc_test, vd, vl, td, tl, d0, m
     L.append("Seed %d, Adam, one-cycle lr max %g, batch %d, UNet base %d, %d levels, loss = paper eq. 1 "
              "(node MSE in mm^2 + mean-curvature term over quad-edge neighbours, weight 1:1). "
              "UNet epochs %d of %d requested (%d steps/epoch)%s; exported weights: epoch %d (lowest validation mean "
-             "node distance); localiser %d epochs. Total %.1f min, 1 torch thread.\n"
+             "node distance); localiser %d epochs. UNet training %.1f min (sum of epoch times, across resumes), 1 torch thread.\n"
              % (a.seed, a.lr, a.batch, a.base, a.levels, len(hist), a.epochs, spe,
-                " — STOPPED EARLY by --max-minutes" if stopped else "", a.best_epoch, a.loc_epochs, minutes))
+                " — STOPPED EARLY by --max-minutes" if stopped else "", a.best_epoch, a.loc_epochs,
+                sum(h["seconds"] for h in hist) / 60))
     L.append("### Loss curve (UNet-Disp)\n")
     L.append("| epoch | train loss | train geom (mm^2) | train mc | val loss | val mean node dist (mm) | s |")
     L.append("|---|---|---|---|---|---|---|")
