@@ -200,6 +200,18 @@ static double corner_local_margin(const Offset* s, size_t i) {
   return worst;
 }
 
+/* dir_i <- unit(sum of the directions of the other nodes of the quads around i). */
+static void reseed_direction(Offset* s, size_t i) {
+  double m[3] = {0, 0, 0};
+  for (int32_t a = s->inc_start[i]; a < s->inc_start[i + 1]; ++a) {
+    const int32_t* v = s->q + 4 * (s->inc[a] >> 2);
+    for (int k = 0; k < 4; ++k)
+      if ((size_t)v[k] != i)
+        for (int d = 0; d < 3; ++d) m[d] += s->dir[3 * v[k] + d];
+  }
+  if (normalize3(m)) memcpy(s->dir + 3 * i, m, sizeof m);
+}
+
 /* Untangling move of free node i in the plane through x_i normal to dir_i: the Chebyshev
  * centre (the point farthest from every degeneration line) of the 2-D region where every
  * corner touching x_i keeps a positive margin, within a box of half-width box. Each corner
@@ -388,14 +400,15 @@ static void column_floors(Offset* s, AvmFeMesh* fe, double* t_save, double* quad
     quad_floor[c] = fmax(1e-4, fmin(0.05, 0.5 * avm_fe_hex_min_corner_jacobian(fe->xyz, fe->conn + 8 * c)));
 }
 
-/* Marks the nodes of surface quads c whose hex column has a corner Jacobian below floor_value[c];
+/* Marks the nodes of surface quads c whose hex column has a Jacobian below min(floor_value[c], cap);
  * returns how many columns. */
-static size_t mark_folds(const Offset* s, const AvmFeMesh* fe, const double* floor_value, unsigned char* mark) {
+static size_t mark_folds(const Offset* s, const AvmFeMesh* fe, const double* floor_value, double cap,
+                         unsigned char* mark) {
   size_t folds = 0;
   memset(mark, 0, s->nv);
   for (size_t c = 0; c < s->nq; ++c)
     for (int l = 0; l < fe->layers; ++l)
-      if (avm_fe_hex_min_corner_jacobian(fe->xyz, fe->conn + 8 * ((size_t)l * s->nq + c)) < floor_value[c]) {
+      if (avm_fe_hex_min_corner_jacobian(fe->xyz, fe->conn + 8 * ((size_t)l * s->nq + c)) < fmin(floor_value[c], cap)) {
         for (int k = 0; k < 4; ++k) mark[s->q[4 * c + k]] = 1;
         ++folds;
         break;
@@ -512,6 +525,11 @@ AvmStatus avm_fe_solid_offset(AvmContext* ctx, AvmFeMesh* fe, const AvmQuadMesh*
         }
       if (mark_bad_corners(&s, corner_floor, mark, 1) == 0) break;
       const int last_resort = round >= rounds / 2; /* node set members may move too */
+      /* A node whose own corners all sit near zero margin (its direction turned into the
+       * tangent plane of a tangle) restarts from its neighbours' mean direction. */
+      if (round >= 100 && round % 20 == 0)
+        for (size_t i = 0; i < s.nv; ++i)
+          if (mark[i] && node_margin(&s, i, s.dir + 3 * i) < corner_accept) reseed_direction(&s, i);
       if (last_resort && !rep->boundary_phase) rep->boundary_phase = 1;
       for (size_t i = 0; i < s.nv; ++i) {
         if (!mark[i] || s.fixed[i] > (last_resort ? 1 : 0)) continue;
@@ -538,9 +556,11 @@ AvmStatus avm_fe_solid_offset(AvmContext* ctx, AvmFeMesh* fe, const AvmQuadMesh*
   }
   /* 3. Offset; where a hex column still folds (the thickness exceeds what the local
    *    curvature allows), relax the directions locally, never below the corner floor; after
-   *    kRelaxOnly passes also reduce the thickness of the folding columns' nodes (x 0.85 a
-   *    pass, smoothed over one ring), never below kMinFraction of nominal. */
-  const double kMinFraction = 0.01;
+   *    kRelaxOnly passes also reduce the thickness of the nearly inverted columns' nodes
+   *    (Jacobian < 0.01; x 0.85 a pass, x 0.95 on the next ring), never below kMinFraction of
+   *    nominal, from pass kDeepFrom kDeepFraction (see avm_fe.h). */
+  const double kMinFraction = 0.01, kDeepFraction = 0.001; /* floors before / after pass kDeepFrom */
+  const int kDeepFrom = 250;
   const int kRelaxOnly = 60, kMaxPasses = 400;
   size_t folds = 0;
   int pass = 0;
@@ -552,12 +572,12 @@ AvmStatus avm_fe_solid_offset(AvmContext* ctx, AvmFeMesh* fe, const AvmQuadMesh*
     for (; pass <= kMaxPasses; ++pass) {
       column_floors(&s, fe, normals, quad_floor);
       place_nodes(&s, fe);
-      folds = mark_folds(&s, fe, quad_floor, mark);
+      folds = mark_folds(&s, fe, quad_floor, 1.0, mark);
       if (folds == 0) break;
       if (pass == kMaxPasses) {
         /* The floors are targets; what must hold is a positive Jacobian everywhere. */
         memset(quad_floor, 0, s.nq * sizeof(double));
-        folds = mark_folds(&s, fe, quad_floor, mark);
+        folds = mark_folds(&s, fe, quad_floor, 1.0, mark);
         break;
       }
       if (pass >= kRelaxOnly / 2)
@@ -568,13 +588,17 @@ AvmStatus avm_fe_solid_offset(AvmContext* ctx, AvmFeMesh* fe, const AvmQuadMesh*
       for (size_t c = 0; c < s.nq; ++c)
         if (quad_floor[c] <= 1e-4) untwist_column(&s, s.q + 4 * c);
       if (pass >= kRelaxOnly) {
+        /* Thin only columns that are nearly inverted (Jacobian < 0.01), not those merely
+         * below their quality target. */
+        mark_folds(&s, fe, quad_floor, 0.01, mark);
         for (size_t i = 0; i < s.nv; ++i)
-          if (mark[i]) s.t[i] = fmax(0.85 * s.t[i], kMinFraction * s.nominal[s.node_comp[i]]);
+          if (mark[i]) s.t[i] = fmax(0.85 * s.t[i], (pass >= kDeepFrom ? kDeepFraction : kMinFraction) * s.nominal[s.node_comp[i]]);
         /* one ring of milder reduction so the thickness varies gradually */
         memcpy(mark + s.nv, mark, s.nv);
         dilate(&s, mark + s.nv, (unsigned char*)scratch);
         for (size_t i = 0; i < s.nv; ++i)
           if (mark[s.nv + i] && !mark[i]) s.t[i] = fmax(0.95 * s.t[i], kMinFraction * s.nominal[s.node_comp[i]]);
+        mark_folds(&s, fe, quad_floor, 1.0, mark); /* back to every column below its target */
       }
       for (int r = 0; r < 3; ++r) dilate(&s, mark, mark + s.nv);
       smooth_directions(&s, mark, scratch, corner_floor);
@@ -584,8 +608,8 @@ AvmStatus avm_fe_solid_offset(AvmContext* ctx, AvmFeMesh* fe, const AvmQuadMesh*
   if (st == AVM_OK && folds)
     st = avm_fail(ctx, AVM_ERR_NUMERIC,
                   "fe: %zu surface cells still give folded hexahedra after %d passes of direction relaxation and "
-                  "thickness reduction (down to %.0f%% of nominal)",
-                  folds, kMaxPasses, 100.0 * kMinFraction);
+                  "thickness reduction (down to %.1f%% of nominal)",
+                  folds, kMaxPasses, 100.0 * kDeepFraction);
   if (st == AVM_OK) {
     const double* x0 = avm_quadmesh_points(mesh);
     for (size_t i = 0; i < s.nv; ++i) {

@@ -26,9 +26,12 @@
  *      nodes of quads with a margin below 0.1 move in their tangent plane to the Chebyshev
  *      centre of the region where their corners and centres are valid (a 3-variable LP),
  *      within half their shortest edge (at least 0.02 mm) per round and max(mean input edge,
- *      1 mm) in all, never lowering a corner margin below min(before, 0.1); from round 60 the directions of nodes still below 0.1 are
- *      also turned towards their worst corner; from round 150, as a last resort, node set
- *      members (not landmarks) may move too. Every corner must end with a margin > 1e-4.
+ *      1 mm) in all, never lowering a corner margin below min(before, 0.1); from round 60
+ *      the directions of nodes still below 0.1 are also turned towards their worst corner;
+ *      from round 150, as a last resort, node set
+ *      members (not landmarks) may move too; from round 100, every 20 rounds, a node whose
+ *      own corners all stay below 1e-4 restarts from its neighbours' mean direction (it was
+ *      turned into the tangent plane of a tangle). Every corner must end with a margin > 1e-4.
  *      The distance each node moved is kept (vtu point array SurfaceShift; counts in the
  *      report); the shell mesh is not changed.
  *   3. Where a hex column still folds (the thickness exceeds what the local curvature
@@ -38,10 +41,12 @@
  *      corner margin below 0.1), from pass 30 its free nodes spread tangentially (umbrella
  *      step, kept only if no corner gets worse than min(before, 0.05)), a column that folds
  *      even when thin (centre Jacobian) turns its nodes' directions towards its own normal
- *      (same acceptance), from pass 60 its
- *      nodes' thickness is reduced (x 0.85 a pass, x 0.95 on the next ring), never below
- *      1% of nominal; at most 400 passes, then every hex must have a Jacobian > 0. Reduced
- *      nodes are reported per component (count, smallest fraction), carried as the vtu point
+ *      (same acceptance), from pass 60 the nodes of nearly inverted columns (Jacobian < 0.01)
+ *      are thinned (x 0.85 a pass, x 0.95 on the next ring), never below 1% of nominal, from
+ *      pass 250 0.1% (fitted leaflets have edges of a few micrometres where the fit crowded
+ *      rows, and directions that differ a lot over them); at most 400 passes, then every
+ *      hex must have a Jacobian > 0. Reduced nodes are reported per component (count,
+ *      smallest fraction), carried as the vtu point
  *      array OffsetThickness and the element set THINNED in the .inp (elements with a
  *      thinned node). Fails if folds remain; finally avm_fe_mesh_build checks the Verdict
  *      scaled Jacobian of every hex is > 0.
