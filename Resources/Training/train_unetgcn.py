@@ -102,6 +102,8 @@ def main():
     ap.add_argument("--lr", type=float, default=2e-3)
     ap.add_argument("--base", type=int, default=8)
     ap.add_argument("--probe-steps", type=int, default=12)
+    ap.add_argument("--steps", type=int, default=0, help="control runs: a one-cycle schedule over exactly this many "
+                    "steps (less than one epoch), no timing probe")
     ap.add_argument("--resume", action="store_true")
     ap.add_argument("--limit", type=int, default=0, help="development: at most this many cases per split")
     a = ap.parse_args()
@@ -167,7 +169,10 @@ def main():
     # timing probe on a throw-away copy: plan the one-cycle schedule for the epochs that fit
     planned = a.epochs
     planned_steps = 0   # 0: whole epochs
-    if a.max_minutes and not a.resume and a.probe_steps:
+    if a.steps:
+        planned, planned_steps = 1, a.steps
+        log("--steps %d: one-cycle over %d steps of one epoch (%d steps)" % (a.steps, a.steps, steps_per_epoch))
+    elif a.max_minutes and not a.resume and a.probe_steps:
         import copy
         keep = copy.deepcopy(net.state_dict())
         popt = torch.optim.Adam(net.parameters(), lr=1e-5)
