@@ -17,3 +17,7 @@ avm_add_fuzzer(fuzz_quadmesh)
 avm_add_fuzzer(fuzz_volume)
 avm_add_fuzzer(fuzz_case)
 avm_add_fuzzer(fuzz_model_meta)
+# The avm batch manifest parser lives in the CLI; its source is compiled into the harness.
+avm_add_fuzzer(fuzz_batch_manifest)
+target_sources(fuzz_batch_manifest PRIVATE ${CMAKE_SOURCE_DIR}/AorticValveMesher/Cli/batch_manifest.c)
+target_include_directories(fuzz_batch_manifest PRIVATE ${CMAKE_SOURCE_DIR}/AorticValveMesher/Cli)

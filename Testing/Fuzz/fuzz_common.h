@@ -30,7 +30,7 @@ static inline const char* fuzz_write_temp(const char* tag, const char* suffix, c
 }
 
 /* A context whose limits keep one accepted input far below libFuzzer's default 2 GB. */
-static AvmContext* fuzz_context(void) {
+static inline AvmContext* fuzz_context(void) {
   AvmContext* ctx = avm_context_create();
   if (!ctx) abort();
   AvmLimits lim;
@@ -45,7 +45,7 @@ static AvmContext* fuzz_context(void) {
 }
 
 /* Every failure must come with a message (the contract of every fallible call). */
-static void fuzz_check_message(const AvmContext* ctx, AvmStatus st) {
+static inline void fuzz_check_message(const AvmContext* ctx, AvmStatus st) {
   if (st != AVM_OK && avm_context_message(ctx)[0] == '\0') {
     fprintf(stderr, "failure %d without a message\n", (int)st);
     abort();

@@ -14,7 +14,7 @@ build=${2:-}
 [ -n "$build" ] || build=$here/build-fuzz
 shift $(( $# > 2 ? 2 : $# ))
 names=("$@")
-[ ${#names[@]} -gt 0 ] || names=(markups surface quadmesh volume case model_meta)
+[ ${#names[@]} -gt 0 ] || names=(markups surface quadmesh volume case model_meta batch_manifest)
 if [ ! -f "$build/build.ninja" ]; then
   cmake -S "$here" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DAVM_FUZZ=ON \
     -DCMAKE_C_COMPILER=clang -DCMAKE_CXX_COMPILER=clang++
@@ -39,7 +39,9 @@ put "$seeds/quadmesh" 2 "$bad"/mesh/*.vtu
 put "$seeds/volume" 0 "$bad"/volume/*.nii
 put "$seeds/volume" 1 "$bad"/volume/*.nrrd
 put "$seeds/volume" 2 "$bad"/volume/*.mha
-mkdir -p "$seeds/model_meta" "$seeds/case"
+mkdir -p "$seeds/model_meta" "$seeds/case" "$seeds/batch_manifest"
+printf 'case,split,dir\ncase_0000,train,case_0000\ncase_0001,test,/abs/case_0001\n' > "$seeds/batch_manifest/synth.csv"
+printf 'case_id,case_dir,ct,reference,mesh\n"a ""q""",d,d/ct.nii.gz,,m.vtp\n' > "$seeds/batch_manifest/all_columns.csv"
 cp "$here"/Resources/Models/avm_unetdisp.json "$seeds/model_meta/"
 # The case and model harnesses write their own seeds (a small synthetic case split into
 # its files; a UNet-GCN sidecar).

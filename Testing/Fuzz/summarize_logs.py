@@ -3,7 +3,8 @@
 one row per run (start, seconds, executions, coverage at the start and end, what stopped it)
 and a total per harness.
 usage: summarize_logs.py [build dir]   (default: build-fuzz next to the source tree)
-Seconds are the log file's modification time minus the start stamp in its name.
+Seconds are libFuzzer's "Done ... in N second(s)" for a run that reached its time limit, else
+the log file's modification time minus the start stamp in its name.
 """
 import calendar
 import glob
@@ -28,6 +29,9 @@ for name in sorted(os.listdir(out)):
         stamp = re.search(r"log-(\d{8}T\d{6}Z)", log).group(1)
         start = calendar.timegm(time.strptime(stamp, "%Y%m%dT%H%M%SZ"))
         secs = int(os.path.getmtime(log) - start)
+        done = re.search(r"^Done \d+ runs in (\d+) second", text, re.M)
+        if done:  # libFuzzer's own count, without the seed set-up before it
+            secs = int(done.group(1))
         m = re.search(r"stat::number_of_executed_units:\s*(\d+)", text)
         execs = int(m.group(1)) if m else 0
         covs = re.findall(r"^#\d+\s+\w+\s+cov: (\d+) ft: (\d+) corp: (\d+)", text, re.M)
