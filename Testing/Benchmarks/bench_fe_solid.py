@@ -11,6 +11,7 @@ and the same with the coarse template of the tests (48 x 10 wall, 15 x 7 leaflet
 the first default-template case whose export succeeded.
 
 usage: bench_fe_solid.py AVM_BINARY WORK_DIR [--count 10] [--seed 7] [--also NAME=MESH] [--results results/fe.md]
+       bench_fe_solid.py --markdown-from results/fe_solid_raw.json   (re-render fe.md)
 """
 import argparse
 import datetime
@@ -102,6 +103,10 @@ def run_ccx(inp):
 
 
 def main():
+    if len(sys.argv) == 3 and sys.argv[1] == "--markdown-from":  # re-render a raw JSON file
+        raw = json.load(open(sys.argv[2]))
+        write_md(os.path.join(os.path.dirname(sys.argv[2]), "fe.md"), raw["meta"], raw["rows"], raw["ccx"])
+        return
     ap = argparse.ArgumentParser()
     ap.add_argument("avm")
     ap.add_argument("work")
@@ -186,14 +191,14 @@ def write_md(path, meta, rows, ccx):
             if not r["ok"]:
                 L.append(f"| {r['case']} | refused: {r.get('error', '').split(': fe: ')[-1][:170]} |||||||||||||||")
                 continue
-            L.append(f"| {r['case']} | {r['hexes']} | {r['sj_min']:.3f} | {r['sj_p01']:.3f} | {r['sj_median']:.3f} | "
+            L.append(f"| {r['case']} | {r['hexes']} | {r['sj_min']:.3g} | {r['sj_p01']:.3f} | {r['sj_median']:.3f} | "
                      f"{r['sj_below_0_2']} | {r['inverted']} | {r['tangled_corners']} | {r['nodes_moved']} "
                      f"({r['set_nodes_moved']}) | {r['max_move_mm']:.3f} | {r['thinned_nodes']} ({r['thinned_elements']}) | "
                      f"{r['thinned_detail'] or '-'} | {r['max_tilt_deg']} | {'/'.join(map(str, r['against_face']))}; "
                      f"{r['min_cos_face']:.3f} | {r['wall_outward_pct']:.2f} | {r['export_s']} |")
         if ok:
             mins = np.array([r["sj_min"] for r in ok])
-            L.append(f"\nOver the {len(ok)} exported: SJ min {mins.min():.3f} (worst case), median of the per-case "
+            L.append(f"\nOver the {len(ok)} exported: SJ min {mins.min():.3g} (worst case), median of the per-case "
                      f"p01 {np.median([r['sj_p01'] for r in ok]):.3f}, median of the per-case medians "
                      f"{np.median([r['sj_median'] for r in ok]):.3f}; inverted hexes: "
                      f"{sum(r['inverted'] for r in ok)}; numpy vs Verdict max difference "
