@@ -57,16 +57,20 @@ void LiveFitView::setVisible(bool visible) {
 }
 
 void LiveFitView::updatePoints(const double* xyz, size_t n) {
+  if (mesh_->GetPoints() && mesh_->GetPoints()->GetDataType() != VTK_DOUBLE) {
+    // after swapPoints(): own double points again (the swapped ones may be shared)
+    auto p = vtkSmartPointer<vtkPoints>::New();
+    p->SetDataTypeToDouble();
+    p->SetNumberOfPoints(mesh_->GetNumberOfPoints());
+    mesh_->SetPoints(p);
+  }
   setPolyDataPoints(mesh_, xyz, n);
-  showOwnMesh();
 }
 
-void LiveFitView::showFrame(vtkPolyData* frame) {
-  if (frame) mapper_->SetInputData(frame);
-}
-
-void LiveFitView::showOwnMesh() {
-  if (mapper_->GetInput() != mesh_.GetPointer()) mapper_->SetInputData(mesh_);
+void LiveFitView::swapPoints(vtkPoints* points) {
+  if (!points || points->GetNumberOfPoints() != mesh_->GetNumberOfPoints()) return;
+  mesh_->SetPoints(points);
+  mesh_->Modified();
 }
 
 void LiveFitView::setEdgesVisible(bool visible) { actor_->GetProperty()->SetEdgeVisibility(visible); }

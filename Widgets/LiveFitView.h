@@ -5,6 +5,7 @@
 
 #include <vtkSmartPointer.h>
 #include <vtkActor.h>
+#include <vtkPoints.h>
 #include <vtkPolyData.h>
 #include <vtkPolyDataMapper.h>
 #include <vtkRenderer.h>
@@ -24,13 +25,12 @@ class LiveFitView {
   vtkPolyData* mesh() const;
   vtkActor* actor() const;
   void setVisible(bool visible);
-  // Replace the node positions (3*n doubles); n must equal the mesh's node count. Also goes
-  // back to drawing mesh() after showFrame().
+  // Replace the node positions (3*n doubles); n must equal the mesh's node count.
   void updatePoints(const double* xyz, size_t n);
-  // Draw frame (a ready-made mesh of the same topology with a ComponentId cell array, built on
-  // another thread) instead of mesh(), until updatePoints() or showOwnMesh(); swaps a pointer.
-  void showFrame(vtkPolyData* frame);
-  void showOwnMesh();
+  // Use points (n = the mesh's node count, built on another thread and not modified after)
+  // as the mesh's node positions: a pointer swap; the quads and colours stay, so the next
+  // render uploads only the vertex buffer.
+  void swapPoints(vtkPoints* points);
   // Quad edges drawn or not (the live fit may turn them off: they cost a second pass).
   void setEdgesVisible(bool visible);
   void colorByComponent();

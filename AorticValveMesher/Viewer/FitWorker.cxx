@@ -7,6 +7,7 @@
 #include <vtkCutter.h>
 #include <vtkFloatArray.h>
 #include <vtkPlane.h>
+#include <vtkPointData.h>
 #include <vtkPoints.h>
 
 #include <algorithm>
@@ -20,6 +21,7 @@ FitWorker::FitWorker(const AvmPluginApi* api, AvmQuadMesh* templ, vtkPolyData* t
     : api_(api), templ_(templ), input_(std::move(input)), planes_(planes) {
   topology_ = vtkSmartPointer<vtkPolyData>::New();
   topology_->DeepCopy(topology);
+  topology_->GetPointData()->Initialize();
 }
 
 FitWorker::~FitWorker() {
@@ -46,26 +48,21 @@ void FitWorker::prepare(const AvmFitProgress* p, const double* xyz, size_t n) {
     std::lock_guard<std::mutex> lock(mutex_);
     f.planes = planes_;
   }
-  // The mesh: float points (what the OpenGL mapper uploads) and a private copy of the topology,
-  // so nothing here is shared with objects the GUI thread is rendering.
-  auto pts = vtkSmartPointer<vtkPoints>::New();
-  pts->SetDataTypeToFloat();
-  pts->SetNumberOfPoints(static_cast<vtkIdType>(n));
-  float* dst = vtkFloatArray::SafeDownCast(pts->GetData())->GetPointer(0);
+  // Float points (what the OpenGL mapper uploads); never modified once handed over.
+  f.points = vtkSmartPointer<vtkPoints>::New();
+  f.points->SetDataTypeToFloat();
+  f.points->SetNumberOfPoints(static_cast<vtkIdType>(n));
+  float* dst = vtkFloatArray::SafeDownCast(f.points->GetData())->GetPointer(0);
   for (size_t i = 0; i < 3 * n; ++i) dst[i] = static_cast<float>(xyz[i]);
-  f.mesh = vtkSmartPointer<vtkPolyData>::New();
-  f.mesh->SetPoints(pts);
-  auto polys = vtkSmartPointer<vtkCellArray>::New();
-  polys->DeepCopy(topology_->GetPolys());
-  f.mesh->SetPolys(polys);
-  f.mesh->GetCellData()->DeepCopy(topology_->GetCellData());
+  // The cuts, on the worker's own polydata (nothing shared with the GUI but the points).
+  topology_->SetPoints(f.points);
   for (size_t k = 0; k < 3; ++k) {
     auto plane = vtkSmartPointer<vtkPlane>::New();
     plane->SetOrigin(f.planes[k].origin.data());
     plane->SetNormal(f.planes[k].normal.data());
     auto cutter = vtkSmartPointer<vtkCutter>::New();
     cutter->SetCutFunction(plane);
-    cutter->SetInputData(f.mesh);
+    cutter->SetInputData(topology_);
     cutter->Update();
     f.cuts[k] = cutter->GetOutput();
   }

@@ -1,9 +1,10 @@
 // Runs avm_fit_run in a worker thread and prepares, off the GUI thread, everything the live view
 // draws. The worker reads the target surfaces itself (no file I/O on the GUI thread), and when
-// the GUI has taken the previous frame, a progress callback builds the next one: a vtkPolyData
-// of the mesh at the current node positions (float points, its own copy of the quads and
-// component ids) and its intersection lines with the three slice planes (vtkCutter). The GUI
-// swaps these in by pointer and only renders. After a successful fit the worker also evaluates
+// the GUI has taken the previous frame, a progress callback builds the next one: new vtkPoints
+// with the current node positions (float) and the mesh's intersection lines with the three
+// slice planes (vtkCutter on the worker's own copy of the quads). The GUI swaps these in by
+// pointer (the points into its mesh, whose quads and colours stay, so only the vertex buffer is
+// uploaded again) and only renders. After a successful fit the worker also evaluates
 // the result against the targets (the metrics table), so the end of a fit costs the GUI thread
 // no solver-side work either. Cancel is an atomic flag the next callback returns.
 #pragma once
@@ -16,6 +17,7 @@
 #include <QObject>
 #include <QString>
 
+#include <vtkPoints.h>
 #include <vtkPolyData.h>
 #include <vtkSmartPointer.h>
 
@@ -42,7 +44,7 @@ struct FitFrame {
   double fraction = 0.0;
   double cost = 0.0;
   double meanDistance = -1.0;
-  vtkSmartPointer<vtkPolyData> mesh;                     // the mesh at this frame's nodes
+  vtkSmartPointer<vtkPoints> points;                     // this frame's node positions (float)
   std::array<vtkSmartPointer<vtkPolyData>, 3> cuts;      // its lines on the slice planes
   std::array<CutPlane, 3> planes;                        // the planes those lines lie in
   double prepareMs = 0.0;                                // worker time spent building it
@@ -97,7 +99,7 @@ class FitWorker : public QObject {
 
   const AvmPluginApi* api_;
   AvmQuadMesh* templ_;
-  vtkSmartPointer<vtkPolyData> topology_;
+  vtkSmartPointer<vtkPolyData> topology_;  // the worker's own copy: quads, cut here each frame
   FitInput input_;
   AvmQuadMesh* result_ = nullptr;
   AvmEvaluation eval_{};

@@ -160,13 +160,13 @@ void MainWindow::applyFrameCuts(const FitFrame& f) {
   const std::array<CutPlane, 3> now = slicePlanes();
   for (size_t a = 0; a < 3; ++a) {
     const int id = cutIds_[AVM_COMPONENT_COUNT][a];
-    slices_[a]->setCutInput(id, f.mesh ? f.mesh.GetPointer() : fit_->mesh());
+    slices_[a]->setCutInput(id, fit_->mesh());
     // the worker's lines when they were cut on the plane shown now, else the view cuts itself
     slices_[a]->setCutLines(id, f.cuts[a] && f.planes[a] == now[a] ? f.cuts[a].GetPointer() : nullptr);
   }
 }
 
-// One live-fit frame in two event-loop turns: step 0 takes the newest prepared frame (mesh and
+// One live-fit frame in two event-loop turns: step 0 takes the newest prepared frame (points and
 // slice lines built by the worker) and redraws the 3D view, step 1 the three slice views. No
 // pipeline work is left for the GUI thread but the OpenGL upload and drawing, and Qt composes
 // the window between the two steps, so no single event holds the loop for a whole frame.
@@ -184,7 +184,7 @@ void MainWindow::frameStep() {
       return;
     }
     frameMs_ = 0;
-    fit_->showFrame(frame_.mesh);
+    fit_->swapPoints(frame_.points);
     progress_->setValue(static_cast<int>(std::lround(1000.0 * frame_.fraction)));
     progress_->setFormat(QString("stage %1 %2, iteration %3, cost %4")
                              .arg(frame_.stage)
@@ -254,8 +254,7 @@ void MainWindow::onFitFinished(int status, const QString& message) {
   fit_->setEdgesVisible(true);
   for (size_t a = 0; a < 3; ++a) slices_[a]->setCutInput(cutIds_[AVM_COMPONENT_COUNT][a], fit_->mesh());
   if (haveLast) {
-    last.mesh = nullptr;  // the slices cut fit_->mesh() from now on; the worker's lines show it now
-    applyFrameCuts(last);
+    applyFrameCuts(last);  // the final mesh's lines, cut by the worker
   }
   const QString what = status == AVM_OK ? "fit done" : (status == AVM_ERR_CANCELLED ? "fit cancelled" : "fit failed");
   progress_->setFormat(what);
