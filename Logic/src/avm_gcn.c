@@ -32,7 +32,7 @@ typedef struct GcnConv {
 typedef struct GcnBlock {
   int cin; /* 3 + the block's feature channels */
   GcnConv in, out;
-  GcnConv res[2 * 16]; /* a, b per residual unit */
+  GcnConv res[2 * AVM_GCN_MAX_RESIDUAL]; /* a, b per residual unit */
 } GcnBlock;
 
 struct AvmGcn {
@@ -109,7 +109,7 @@ static AvmStatus parse_block(AvmContext* ctx, const char* side, const cJSON* b, 
   if (cin > AVM_GCN_MAX_CHANNELS)
     return avm_fail(ctx, AVM_ERR_FORMAT, "%s: %s%d input channels, more than %d", side, where, cin, AVM_GCN_MAX_CHANNELS);
   AvmStatus st = json_int(ctx, side, b, where, "hidden", 1, AVM_GCN_MAX_CHANNELS, &k->hidden);
-  if (st == AVM_OK) st = json_int(ctx, side, b, where, "residual_units", 0, 16, &k->residual);
+  if (st == AVM_OK) st = json_int(ctx, side, b, where, "residual_units", 0, AVM_GCN_MAX_RESIDUAL, &k->residual);
   return st;
 }
 
@@ -150,7 +150,7 @@ void avm_gcn_destroy(AvmGcn* g) {
   for (int b = 0; b < AVM_GCN_MAX_BLOCKS; ++b) {
     GcnBlock* k = &g->blocks[b];
     free(k->in.w), free(k->in.b), free(k->out.w), free(k->out.b);
-    for (int r = 0; r < 2 * 16; ++r) free(k->res[r].w), free(k->res[r].b);
+    for (int r = 0; r < 2 * AVM_GCN_MAX_RESIDUAL; ++r) free(k->res[r].w), free(k->res[r].b);
   }
   free(g->nbr_start), free(g->nbr), free(g->inv_deg);
   free(g->arena);

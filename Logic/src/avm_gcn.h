@@ -23,6 +23,7 @@ extern "C" {
 #define AVM_GCN_MAX_FEATURES 8
 #define AVM_GCN_MAX_BLOCKS 8
 #define AVM_GCN_MAX_CHANNELS 512
+#define AVM_GCN_MAX_RESIDUAL 16
 
 typedef struct AvmGcnFeature {
   char name[64]; /* the ONNX output's name */
