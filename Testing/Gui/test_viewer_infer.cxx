@@ -206,6 +206,7 @@ class TestViewerInfer : public QObject {
       auto* s = w_->findChild<avm::CollapsibleSection*>(sec);
       if (s && s->isExpanded()) QTest::mouseClick(s->header(), Qt::LeftButton);
     }
+    QTest::qWait(100);  // let the panel lay itself out again
     w_->renderer3d()->ResetCamera();
     w_->renderAll();
     QVERIFY(w_->saveScreenshot(shotsDir() + "/viewer_inference.png"));
@@ -262,6 +263,9 @@ class TestViewerInfer : public QObject {
     click("screenshot");
     QImage shot(out.filePath("screenshot.png"));
     QVERIFY(!shot.isNull() && shot.width() >= 1000);
+    w_->renderer3d()->ResetCamera();
+    w_->renderAll();
+    QTest::qWait(100);
     QVERIFY(w_->saveScreenshot(shotsDir() + "/viewer_export.png"));
   }
 
