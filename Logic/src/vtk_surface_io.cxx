@@ -316,7 +316,7 @@ AvmStatus check_ply_header(AvmContext* ctx, const char* path) {
   if (!ended) return avm_fail(ctx, AVM_ERR_FORMAT, "%s: the PLY header has no end_header line", path);
   for (size_t i = 0; i < header.size(); ++i) {
     unsigned char ch = (unsigned char)header[i];
-    if (ch < 0x20 && ch != '\n' && ch != '\r' && ch != '\t')  // vtkPLYReader crashes on these (fuzz_surface)
+    if ((ch < 0x20 && ch != '\n' && ch != '\r' && ch != '\t') || ch >= 0x7f)  // vtkPLYReader crashes on these (fuzz_surface)
       return avm_fail(ctx, AVM_ERR_FORMAT, "%s: the PLY header holds a binary byte (0x%02x) at offset %zu", path, ch, i);
   }
   AvmLimits lim = avm_context_limits(ctx);
@@ -391,6 +391,35 @@ AvmStatus check_ply_header(AvmContext* ctx, const char* path) {
     }
   }
   if (!seen_vertex) return avm_fail(ctx, AVM_ERR_FORMAT, "%s: the PLY header declares no vertex element", path);
+  // vtkPLYReader reads a face element without a vertex_indices list through an unset
+  // pointer (segfault, found by fuzz_surface), so faces must have one; vertices need x y z.
+  {
+    bool in_face = false, face_ok = true, face_seen = false, in_vertex = false;
+    int xyz = 0;
+    size_t at = 0;
+    while (at < header.size()) {
+      size_t eol = header.find('\n', at);
+      std::string line = header.substr(at, eol - at);
+      at = eol == std::string::npos ? header.size() : eol + 1;
+      char w0[32] = "", w1[32] = "", w2[32] = "", w3[32] = "", w4[48] = "";
+      int n = sscanf(line.c_str(), "%31s %31s %31s %31s %47s", w0, w1, w2, w3, w4);
+      if (n >= 2 && strcmp(w0, "element") == 0) {
+        if (in_face && !face_ok) break;
+        in_face = strcmp(w1, "face") == 0;
+        in_vertex = strcmp(w1, "vertex") == 0;
+        if (in_face) face_seen = true, face_ok = false;
+      } else if (n >= 3 && strcmp(w0, "property") == 0) {
+        if (in_face && n >= 5 && strcmp(w1, "list") == 0 &&
+            (strcmp(w4, "vertex_indices") == 0 || strcmp(w4, "vertex_index") == 0))
+          face_ok = true;
+        if (in_vertex && strcmp(w1, "list") != 0 && (!strcmp(w2, "x") || !strcmp(w2, "y") || !strcmp(w2, "z"))) ++xyz;
+      }
+    }
+    if (face_seen && !face_ok)
+      return avm_fail(ctx, AVM_ERR_FORMAT, "%s: the PLY face element has no 'property list ... vertex_indices'", path);
+    if (xyz < 3)
+      return avm_fail(ctx, AVM_ERR_FORMAT, "%s: the PLY vertex element lacks x, y and z properties", path);
+  }
   need += count * per_item;
   unsigned long long have = (unsigned long long)size - header.size();
   if (binary && have < need)

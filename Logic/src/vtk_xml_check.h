@@ -457,6 +457,73 @@ inline AvmStatus check_vtk_xml(AvmContext* ctx, const char* path) {
 
 // ------------------------------------------------------------------ legacy VTK
 
+// One whitespace-separated token of text from *q (advanced past it); "" at the end.
+inline std::string next_token(const std::string& text, size_t* q) {
+  while (*q < text.size() && isspace((unsigned char)text[*q])) ++*q;
+  size_t s = *q;
+  while (*q < text.size() && !isspace((unsigned char)text[*q])) ++*q;
+  return text.substr(s, *q - s);
+}
+
+// The arrays of an ASCII legacy FIELD block starting at text[pos] (after the FIELD line).
+inline AvmStatus check_legacy_field(AvmContext* ctx, const char* path, const std::string& text, size_t pos,
+                                    unsigned long long n_arrays, long long line_no, const AvmLimits& lim) {
+  static const char* const ints[] = {"bit", "char", "unsigned_char", "short", "unsigned_short", "int", "unsigned_int",
+                                     "long", "unsigned_long", "vtkIdType", "vtktypeint64", "vtktypeuint64",
+                                     "vtktypeint8", "vtktypeuint8", "vtktypeint16", "vtktypeuint16", "vtktypeint32",
+                                     "vtktypeuint32"};
+  static const char* const reals[] = {"float", "double", "vtktypefloat32", "vtktypefloat64"};
+  size_t q = pos;
+  for (unsigned long long k = 0; k < n_arrays; ++k) {
+    std::string name = next_token(text, &q);
+    if (name == "NULL_ARRAY") continue;
+    std::string comps_s = next_token(text, &q), tuples_s = next_token(text, &q), type = next_token(text, &q);
+    unsigned long long comps = 0, tuples = 0;
+    bool is_int = false, is_real = false, is_string = type == "string" || type == "utf8_string";
+    for (const char* t : ints) is_int = is_int || type == t;
+    for (const char* t : reals) is_real = is_real || type == t;
+    if (name.empty() || !parse_count(comps_s, comps) || comps == 0 || !parse_count(tuples_s, tuples) ||
+        !(is_int || is_real || is_string))
+      return avm_fail(ctx, AVM_ERR_FORMAT,
+                      "%s: FIELD after line %lld: array %llu header '%.30s %.10s %.10s %.20s' is not "
+                      "'name components tuples type'",
+                      path, line_no, k + 1, name.c_str(), comps_s.c_str(), tuples_s.c_str(), type.c_str());
+    if (tuples > max_array_values(lim) / comps)
+      return fail_array_limit(ctx, path, ("field array " + name).c_str(), UINT64_MAX, lim);
+    const unsigned long long values = comps * tuples;
+    if (is_string) {  // one value per line: skip the lines
+      size_t nl = text.find('\n', q);
+      for (unsigned long long v = 0; v < values && nl != std::string::npos; ++v) nl = text.find('\n', nl + 1);
+      if (nl == std::string::npos) return AVM_OK;  // runs to the end: VTK reports it
+      q = nl;
+    } else {
+      for (unsigned long long v = 0; v < values; ++v) {
+        std::string t = next_token(text, &q);
+        char* end = nullptr;
+        bool ok = !t.empty();
+        if (ok && is_int) {
+          errno = 0;
+          (void)strtoll(t.c_str(), &end, 10);
+          ok = end && *end == '\0' && !errno;
+        } else if (ok) {
+          (void)strtod(t.c_str(), &end);
+          ok = end && *end == '\0';
+        }
+        if (!ok)
+          return avm_fail(ctx, AVM_ERR_FORMAT, "%s: FIELD array %.40s value %llu of %llu ('%.20s') is not a %s number",
+                          path, name.c_str(), v + 1, values, t.empty() ? "end of file" : t.c_str(), type.c_str());
+      }
+    }
+    // VTK 8+ may follow an array with a METADATA block that ends at a blank line.
+    size_t peek = q;
+    if (next_token(text, &peek) == "METADATA") {
+      size_t blank = text.find("\n\n", peek);
+      q = blank == std::string::npos ? text.size() : blank + 1;
+    }
+  }
+  return AVM_OK;
+}
+
 // Counts on the keyword lines of a legacy .vtk file, checked against the limits. Binary
 // files hold data between the keyword lines; only lines that look like keyword lines are read.
 inline AvmStatus check_vtk_legacy(AvmContext* ctx, const char* path) {
@@ -569,6 +636,13 @@ inline AvmStatus check_vtk_legacy(AvmContext* ctx, const char* path) {
     } else if (key == "FIELD" && w.size() >= 3 && parse_count(w[2], a)) {
       if (a > 1024) return avm_fail(ctx, AVM_ERR_FORMAT, "%s: line %lld: FIELD of %llu arrays (at most 1024)", path, line_no, a);
       in_field = true;
+      // VTK 9.1's legacy readers dereference NULL when a FIELD block cannot be read (found
+      // by fuzz_quadmesh: "FIELD FielNodeIds 1 1 int"), so in ASCII files each array's
+      // "name components tuples type" header and its values are checked here.
+      if (ascii) {
+        AvmStatus fst = check_legacy_field(ctx, path, text, pos, a, line_no, lim);
+        if (fst != AVM_OK) return fst;
+      }
     } else if ((key == "METADATA" || key == "INFORMATION") && w.size() >= 2 && parse_count(w[1], a)) {
       if (a > 1024) return avm_fail(ctx, AVM_ERR_FORMAT, "%s: line %lld: INFORMATION of %llu keys (at most 1024)", path, line_no, a);
     } else if (key == "DATA" && w.size() >= 2 && parse_count(w[1], a)) {
