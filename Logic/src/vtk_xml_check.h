@@ -590,6 +590,22 @@ inline AvmStatus check_vtk_legacy(AvmContext* ctx, const char* path) {
       return avm_fail(ctx, AVM_ERR_LIMIT, "%s: line %lld: %s %llu exceeds the limit of %llu (raise AvmLimits.%s)", path,
                       line_no, what, v, (unsigned long long)limit, limit_name);
     };
+    if (key == "POINTS") {
+      // Points are numbers: VTK reads a "variant..." type into an array it then leaks
+      // (found by fuzz_surface).
+      static const char* const numeric[] = {"float", "double", "int", "unsigned_int", "long", "unsigned_long",
+                                            "short", "unsigned_short", "char", "unsigned_char", "vtkidtype",
+                                            "vtktypeint64", "vtktypeuint64", "vtktypeint32", "vtktypeuint32",
+                                            "vtktypefloat32", "vtktypefloat64", "vtktypeint16", "vtktypeuint16",
+                                            "vtktypeint8", "vtktypeuint8"};
+      std::string t = w.size() >= 3 ? w[2] : "";
+      for (char& ch : t) ch = (char)tolower((unsigned char)ch);
+      bool known = false;
+      for (const char* n : numeric) known = known || t == n;
+      if (!known || !parse_count(w[1], a))
+        return avm_fail(ctx, AVM_ERR_FORMAT, "%s: line %lld: '%.60s' is not 'POINTS count type' with a numeric type",
+                        path, line_no, line.c_str());
+    }
     if ((key == "POINTS" || key == "POINT_DATA") && w.size() >= 2 && parse_count(w[1], a)) {
       if (a > lim.max_mesh_points) return over(a, lim.max_mesh_points, "max_mesh_points", key.c_str());
       in_field = false;
@@ -633,7 +649,10 @@ inline AvmStatus check_vtk_legacy(AvmContext* ctx, const char* path) {
     } else if (key == "SCALARS" && w.size() >= 4 && parse_count(w[3], a)) {
       if (a == 0 || a > 4)
         return avm_fail(ctx, AVM_ERR_FORMAT, "%s: line %lld: SCALARS with %llu components (1..4)", path, line_no, a);
-    } else if (key == "FIELD" && w.size() >= 3 && parse_count(w[2], a)) {
+    } else if (key == "FIELD" && (w.size() < 3 || !parse_count(w[2], a))) {
+      return avm_fail(ctx, AVM_ERR_FORMAT, "%s: line %lld: a FIELD line is 'FIELD name count' with a whole count",
+                      path, line_no);
+    } else if (key == "FIELD") {
       if (a > 1024) return avm_fail(ctx, AVM_ERR_FORMAT, "%s: line %lld: FIELD of %llu arrays (at most 1024)", path, line_no, a);
       in_field = true;
       // VTK 9.1's legacy readers dereference NULL when a FIELD block cannot be read (found
