@@ -547,8 +547,12 @@ inline AvmStatus check_vtk_legacy(AvmContext* ctx, const char* path) {
                           path, ch, i);
       }
   }
-  int major = 0;
-  if (text.compare(0, 23, "# vtk DataFile Version ") == 0) major = atoi(text.c_str() + 23);
+  // The version as vtkDataReader reads it: 0 when it cannot (then the pre-5 cell layout).
+  int major = 0, minor = 0;
+  {
+    std::string first = text.substr(0, l1 == std::string::npos ? text.size() : l1);
+    if (sscanf(first.c_str(), "%*s %*s %*s %*s %d.%d", &major, &minor) != 2) major = 0;
+  }
   bool ascii = false;
   if (l2 != std::string::npos) {
     std::string f = text.substr(l2 + 1, 5);
@@ -590,6 +594,22 @@ inline AvmStatus check_vtk_legacy(AvmContext* ctx, const char* path) {
       return avm_fail(ctx, AVM_ERR_LIMIT, "%s: line %lld: %s %llu exceeds the limit of %llu (raise AvmLimits.%s)", path,
                       line_no, what, v, (unsigned long long)limit, limit_name);
     };
+    // vtkDataReader matches keywords by prefix ("FIELD0FieldData" is read as FIELD, found by
+    // fuzz_quadmesh), so a word that starts with a keyword must be that keyword.
+    {
+      static const char* const keywords[] = {"FIELD", "POINTS", "VERTICES", "LINES", "POLYGONS", "TRIANGLE_STRIPS",
+                                             "CELL_DATA", "POINT_DATA", "CELLS", "CELL_TYPES", "SCALARS", "VECTORS",
+                                             "NORMALS", "TENSORS", "TEXTURE_COORDINATES", "LOOKUP_TABLE",
+                                             "COLOR_SCALARS", "DATASET", "METADATA"};
+      bool exact = false, prefixed = false;
+      for (const char* k : keywords) {
+        exact = exact || key == k;
+        prefixed = prefixed || (key.size() > strlen(k) && key.compare(0, strlen(k), k) == 0);
+      }
+      if (prefixed && !exact)
+        return avm_fail(ctx, AVM_ERR_FORMAT, "%s: line %lld: '%.40s' is not a legacy VTK keyword", path, line_no,
+                        w[0].c_str());
+    }
     if (key == "POINTS") {
       // Points are numbers: VTK reads a "variant..." type into an array it then leaks
       // (found by fuzz_surface).
@@ -620,7 +640,7 @@ inline AvmStatus check_vtk_legacy(AvmContext* ctx, const char* path) {
       // Before version 5 the cells follow as `size` integers. VTK 9.1's legacy readers close
       // the file when these are short or not integers but read on (NULL stream: segfault,
       // found by fuzz_surface and fuzz_quadmesh), so they are checked here.
-      if (major > 0 && major < 5) {
+      if (major < 5) {
         if (!ascii) {
           if (pos > text.size() || (text.size() - pos) / 4 < b)
             return avm_fail(ctx, AVM_ERR_FORMAT, "%s: line %lld: %s needs %llu bytes of cell ids but the file ends first",
