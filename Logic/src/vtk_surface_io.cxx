@@ -288,6 +288,15 @@ AvmStatus check_ply_body(AvmContext* ctx, const char* path, FILE* f, const std::
       if (words.size() < need)
         return avm_fail(ctx, AVM_ERR_FORMAT, "%s: ASCII PLY body line %lld (%s %llu) has %zu numbers but needs %zu",
                         path, line_number, e.name.c_str(), item, words.size(), need);
+      // Every value is a number (vtkPLY rewrites "vertex_index" to "vertex_indices" in every
+      // line it reads, cutting a line that holds it short: segfault, found by fuzz_surface).
+      for (size_t k = 0; k < need; ++k) {
+        char* end = nullptr;
+        (void)strtod(words[k], &end);
+        if (end == words[k] || *end)
+          return avm_fail(ctx, AVM_ERR_FORMAT, "%s: ASCII PLY body line %lld: '%.20s' is not a number", path,
+                          line_number, words[k]);
+      }
     }
   }
   return AVM_OK;

@@ -610,6 +610,17 @@ inline AvmStatus check_vtk_legacy(AvmContext* ctx, const char* path) {
         return avm_fail(ctx, AVM_ERR_FORMAT, "%s: line %lld: '%.40s' is not a legacy VTK keyword", path, line_no,
                         w[0].c_str());
     }
+    if (key == "DATASET") {  // VTK reads tokens: "POLYDATA~FIELD" would run into the next keyword
+      static const char* const sets[] = {"POLYDATA", "UNSTRUCTURED_GRID", "STRUCTURED_POINTS", "STRUCTURED_GRID",
+                                         "RECTILINEAR_GRID"};
+      std::string t = w.size() >= 2 ? w[1] : "";
+      for (char& ch : t) ch = (char)toupper((unsigned char)ch);
+      bool match = false;
+      for (const char* d : sets) match = match || t == d;
+      if (!match || w.size() != 2)
+        return avm_fail(ctx, AVM_ERR_FORMAT, "%s: line %lld: '%.60s' is not 'DATASET <type>'", path, line_no,
+                        line.c_str());
+    }
     if (key == "POINTS") {
       // Points are numbers: VTK reads a "variant..." type into an array it then leaks
       // (found by fuzz_surface).
