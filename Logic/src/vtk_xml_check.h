@@ -576,6 +576,9 @@ inline AvmStatus check_vtk_legacy(AvmContext* ctx, const char* path) {
     size_t eol = text.find('\n', pos);
     if (eol == std::string::npos) eol = text.size();
     std::string line = text.substr(pos, eol - pos > 512 ? 512 : eol - pos);
+    std::string shown = line;  // for messages: one line of printable text
+    for (char& ch : shown)
+      if ((unsigned char)ch < 0x20 || (unsigned char)ch >= 0x7f) ch = '?';
     pos = eol + 1;
     ++line_no;
     std::vector<std::string> w;
@@ -610,6 +613,17 @@ inline AvmStatus check_vtk_legacy(AvmContext* ctx, const char* path) {
         return avm_fail(ctx, AVM_ERR_FORMAT, "%s: line %lld: '%.40s' is not a legacy VTK keyword", path, line_no,
                         w[0].c_str());
     }
+    // The counts of these keywords must be whole numbers: "POLYGONS 1 4k" is read by VTK as
+    // 4 and then the rest as cell ids (found by fuzz_surface and fuzz_quadmesh).
+    {
+      int counts = (key == "POLYGONS" || key == "CELLS" || key == "VERTICES" || key == "LINES" ||
+                    key == "TRIANGLE_STRIPS") ? 2
+                   : (key == "POINT_DATA" || key == "CELL_DATA" || key == "CELL_TYPES") ? 1 : 0;
+      for (int k = 1; k <= counts; ++k)
+        if ((int)w.size() <= k || !parse_count(w[(size_t)k], a))
+          return avm_fail(ctx, AVM_ERR_FORMAT, "%s: line %lld: '%.60s' does not give %s whole count%s", path, line_no,
+                          shown.c_str(), counts == 2 ? "two" : "a", counts == 2 ? "s" : "");
+    }
     if (key == "DATASET") {  // VTK reads tokens: "POLYDATA~FIELD" would run into the next keyword
       static const char* const sets[] = {"POLYDATA", "UNSTRUCTURED_GRID", "STRUCTURED_POINTS", "STRUCTURED_GRID",
                                          "RECTILINEAR_GRID"};
@@ -619,7 +633,7 @@ inline AvmStatus check_vtk_legacy(AvmContext* ctx, const char* path) {
       for (const char* d : sets) match = match || t == d;
       if (!match || w.size() != 2)
         return avm_fail(ctx, AVM_ERR_FORMAT, "%s: line %lld: '%.60s' is not 'DATASET <type>'", path, line_no,
-                        line.c_str());
+                        shown.c_str());
     }
     if (key == "POINTS") {
       // Points are numbers: VTK reads a "variant..." type into an array it then leaks
@@ -635,7 +649,7 @@ inline AvmStatus check_vtk_legacy(AvmContext* ctx, const char* path) {
       for (const char* n : numeric) known = known || t == n;
       if (!known || !parse_count(w[1], a))
         return avm_fail(ctx, AVM_ERR_FORMAT, "%s: line %lld: '%.60s' is not 'POINTS count type' with a numeric type",
-                        path, line_no, line.c_str());
+                        path, line_no, shown.c_str());
     }
     if ((key == "POINTS" || key == "POINT_DATA") && w.size() >= 2 && parse_count(w[1], a)) {
       if (a > lim.max_mesh_points) return over(a, lim.max_mesh_points, "max_mesh_points", key.c_str());
