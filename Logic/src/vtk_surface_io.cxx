@@ -445,9 +445,47 @@ AvmStatus check_obj_vertices(AvmContext* ctx, const char* path) {
   char line[512];
   long long number = 0;
   AvmStatus st = AVM_OK;
+  long long nv = 0, nt = 0, nn = 0;
   while (st == AVM_OK && fgets(line, sizeof line, f)) {
     ++number;
+    if (line[0] == 'v' && line[1] == 't') ++nt;
+    if (line[0] == 'v' && line[1] == 'n') ++nn;
+    if (line[0] == 'f' && (line[1] == ' ' || line[1] == '\t')) {
+      // Each corner is v, v/t, v//n or v/t/n, the same form throughout the face, with ids
+      // of what came before: vtkOBJReader crashed on "f 1/ 2 99" (found by fuzz_surface).
+      int form = -1;
+      for (char* t = strtok(line + 2, " \t\r\n"); t && st == AVM_OK; t = strtok(nullptr, " \t\r\n")) {
+        const long long limit[3] = {nv, nt, nn};
+        int parts = 0, this_form = 0;
+        char* q = t;
+        bool ok = true;
+        for (; parts < 3; ++parts) {
+          char* end = nullptr;
+          long long v = strtoll(q, &end, 10);
+          bool empty = end == q;
+          if (!empty) {
+            this_form |= 1 << parts;
+            ok = ok && v != 0 && (v > 0 ? v <= limit[parts] : -v <= limit[parts]);
+          } else if (parts != 1) {
+            ok = false;  // only the texture index may be left out ("v//n")
+          }
+          q = end;
+          if (*q != '/') break;
+          ++q;
+        }
+        ok = ok && *q == '\0' && (this_form & 1) && (parts != 1 || (this_form & 2));
+        if (ok && form >= 0 && this_form != form) ok = false;
+        form = this_form;
+        if (!ok)
+          st = avm_fail(ctx, AVM_ERR_FORMAT,
+                        "%s: line %lld: face corner '%.20s' is not v, v/t, v//n or v/t/n with ids in range "
+                        "(%lld vertices, %lld texture and %lld normal coordinates so far), the same form each corner",
+                        path, number, t, nv, nt, nn);
+      }
+      continue;
+    }
     if (line[0] != 'v' || (line[1] != ' ' && line[1] != '\t')) continue;
+    ++nv;
     char* p = line + 2;
     for (int k = 0; k < 3 && st == AVM_OK; ++k) {
       char* end = nullptr;
