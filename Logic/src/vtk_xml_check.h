@@ -678,7 +678,10 @@ inline AvmStatus check_vtk_legacy(AvmContext* ctx, const char* path) {
             if (q < text.size() && (text[q] == '-' || text[q] == '+')) ++q;
             size_t digits = q;
             while (q < text.size() && isdigit((unsigned char)text[q])) ++q;
-            if (q == digits || (q < text.size() && !isspace((unsigned char)text[q])))
+            // Read into an int by VTK: a value past 32 bits fails the read just the same.
+            bool fits = q - digits <= 10 && strtoll(text.c_str() + t, nullptr, 10) >= INT32_MIN &&
+                        strtoll(text.c_str() + t, nullptr, 10) <= INT32_MAX;
+            if (q == digits || !fits || (q < text.size() && !isspace((unsigned char)text[q])))
               return avm_fail(ctx, AVM_ERR_FORMAT, "%s: line %lld: %s value %llu of %llu ('%.20s') is not an integer",
                               path, line_no, key.c_str(), k + 1, b, t < text.size() ? text.substr(t, 20).c_str() : "end of file");
           }
