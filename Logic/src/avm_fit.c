@@ -549,6 +549,38 @@ static int search_node(AvmFitState* s, RepairGoal goal, int32_t i, const double*
   return best[0] != keep[0] || best[1] != keep[1] || best[2] != keep[2];
 }
 
+/* Gauss-Seidel repair passes shared by both repairs: mark the nodes of every quad that fails
+ * the goal's test (REPAIR_FOLDS: quality about its stage-4 normal under kRepairQuality;
+ * REPAIR_ANGLES: a corner under kAngleTarget), search the marked movable nodes, and repeat
+ * (at most 30 passes) until no quad fails or no move helps. Returns the failing quads counted
+ * at the start of the last pass. */
+static size_t repair_passes(AvmFitState* s, RepairGoal goal, const double* ref_normal, const int32_t* nq_off,
+                            const int32_t* nq, double* mn, uint8_t* mark) {
+  const size_t n = s->n_nodes;
+  size_t bad = 0;
+  for (int pass = 0; pass < 30; ++pass) {
+    memset(mark, 0, n);
+    bad = 0;
+    for (size_t q = 0; q < s->n_quads; ++q) {
+      const int32_t* quad = s->quads + 4 * q;
+      int fails = goal == REPAIR_FOLDS ? quad_repair_quality(s->x, quad, ref_normal + 3 * q) < kRepairQuality
+                                       : quad_min_angle_deg(s->x, quad) < kAngleTarget;
+      if (fails) {
+        ++bad;
+        for (int k = 0; k < 4; ++k) mark[quad[k]] = 1;
+      }
+    }
+    if (!bad) break;
+    mesh_normals(s, s->x, mn);
+    size_t moved = 0;
+    for (size_t i = 0; i < n; ++i)
+      if (mark[i] && s->role[i] != AVM_NODE_POLYLINE)
+        moved += (size_t)search_node(s, goal, (int32_t)i, mn, ref_normal, nq_off, nq, 0);
+    if (!moved) break;
+  }
+  return bad;
+}
+
 /* Local repair after the projection: every quad whose quality (quad_repair_quality about
  * its stage-4 normal) is below kRepairQuality has its movable (non-polyline) nodes searched
  * (search_node, REPAIR_FOLDS); Gauss-Seidel passes until no quad is below the threshold or
@@ -557,22 +589,7 @@ static int search_node(AvmFitState* s, RepairGoal goal, int32_t i, const double*
 static size_t repair_inverted(AvmFitState* s, const double* ref_normal, const int32_t* nq_off, const int32_t* nq,
                               double* mn, uint8_t* mark) {
   const size_t n = s->n_nodes;
-  for (int pass = 0; pass < 30; ++pass) {
-    memset(mark, 0, n);
-    size_t bad = 0;
-    for (size_t q = 0; q < s->n_quads; ++q)
-      if (quad_repair_quality(s->x, s->quads + 4 * q, ref_normal + 3 * q) < kRepairQuality) {
-        ++bad;
-        for (int k = 0; k < 4; ++k) mark[s->quads[4 * q + k]] = 1;
-      }
-    if (!bad) break;
-    mesh_normals(s, s->x, mn);
-    size_t moved = 0;
-    for (size_t i = 0; i < n; ++i)
-      if (mark[i] && s->role[i] != AVM_NODE_POLYLINE)
-        moved += (size_t)search_node(s, REPAIR_FOLDS, (int32_t)i, mn, ref_normal, nq_off, nq, 0);
-    if (!moved) break;
-  }
+  repair_passes(s, REPAIR_FOLDS, ref_normal, nq_off, nq, mn, mark);
   /* Last resort, for quads still inverted: their movable nodes go back towards their
    * stage-4 positions (where every quad was valid) by the smallest fraction f in 1/32 ..
    * 1 that leaves all their quads valid; this trades exactness of the projection (the
@@ -632,25 +649,7 @@ static size_t settle_off_surface(AvmFitState* s, const double* ref_normal, const
 
 static size_t repair_angles(AvmFitState* s, const double* ref_normal, const int32_t* nq_off, const int32_t* nq,
                             double* mn, uint8_t* mark) {
-  const size_t n = s->n_nodes;
-  size_t bad = 0;
-  for (int pass = 0; pass < 30; ++pass) {
-    memset(mark, 0, n);
-    bad = 0;
-    for (size_t q = 0; q < s->n_quads; ++q)
-      if (quad_min_angle_deg(s->x, s->quads + 4 * q) < kAngleTarget) {
-        ++bad;
-        for (int k = 0; k < 4; ++k) mark[s->quads[4 * q + k]] = 1;
-      }
-    if (!bad) break;
-    mesh_normals(s, s->x, mn);
-    size_t moved = 0;
-    for (size_t i = 0; i < n; ++i)
-      if (mark[i] && s->role[i] != AVM_NODE_POLYLINE)
-        moved += (size_t)search_node(s, REPAIR_ANGLES, (int32_t)i, mn, ref_normal, nq_off, nq, 0);
-    if (!moved) break;
-  }
-  return bad;
+  return repair_passes(s, REPAIR_ANGLES, ref_normal, nq_off, nq, mn, mark);
 }
 
 /* The projection of stage 5 over a range of nodes (avm_fit_parallel_halves): every
