@@ -107,4 +107,8 @@ void avm_cli_slicer_progress(double fraction);
  * overridable with the AVM_RESOURCES environment variable). */
 const char* avm_cli_resources_dir(void);
 
+/* The network `avm infer`, the demo and `avm batch` use when no --model is given (relative to
+ * avm_cli_resources_dir(); its sidecar is the same name with .json). One place to change it. */
+#define AVM_CLI_DEFAULT_MODEL "Models/avm_unetdisp"
+
 #endif

@@ -109,7 +109,7 @@ int batch_plan_case(const BatchOptions* o, const BatchCase* c, Plan* p) {
     arg(s, "--ct"), arg(s, c->ct), arg(s, "--out"), arg(s, s->outputs[0]);
     input(s, c->ct);
     if (o->model) arg(s, "--model"), arg(s, o->model), input(s, o->model);
-    else input_resource(s, "Models/avm_unetdisp.onnx"), input_resource(s, "Models/avm_unetdisp.json");
+    else input_resource(s, AVM_CLI_DEFAULT_MODEL ".onnx"), input_resource(s, AVM_CLI_DEFAULT_MODEL ".json");
     input_resource(s, "Models/avm_localiser.onnx");
     if (o->template_path) arg(s, "--template"), arg(s, o->template_path), input(s, o->template_path);
     else input_resource(s, "Templates/avm_template_default.vtp");

@@ -105,7 +105,7 @@ int avm_cmd_infer(int argc, char** argv) {
   const char* model_opt = avm_cli_option(argc, argv, "model", NULL);
   const char* templ_opt = avm_cli_option(argc, argv, "template", NULL);
   snprintf(model_path, sizeof model_path, "%s", model_opt ? model_opt : "");
-  if (!model_opt) snprintf(model_path, sizeof model_path, "%s/Models/avm_unetdisp.onnx", avm_cli_resources_dir());
+  if (!model_opt) snprintf(model_path, sizeof model_path, "%s/" AVM_CLI_DEFAULT_MODEL ".onnx", avm_cli_resources_dir());
   if (templ_opt) snprintf(template_path, sizeof template_path, "%s", templ_opt);
   else snprintf(template_path, sizeof template_path, "%s/Templates/avm_template_default.vtp", avm_cli_resources_dir());
   const char* save_crop = avm_cli_option(argc, argv, "save-crop", NULL);

@@ -13,7 +13,7 @@
 int avm_demo_infer_step(AvmContext* ctx, const char* case_dir, const char* template_path, const AvmQuadMesh* fitted,
                         const char* out_dir, FILE* summary) {
   char model[4096], ct_path[4096], pred_path[4096], eval_path[4096];
-  snprintf(model, sizeof model, "%s/Models/avm_unetdisp.onnx", avm_cli_resources_dir());
+  snprintf(model, sizeof model, "%s/" AVM_CLI_DEFAULT_MODEL ".onnx", avm_cli_resources_dir());
   if (access(model, R_OK) != 0) {
     fprintf(summary, "network: skipped (no model at %s)\n", model);
     return 0;
