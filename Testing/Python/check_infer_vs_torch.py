@@ -12,29 +12,17 @@ template, a small generated CT, runs `avm infer`, and checks:
     network with the wrong output shape and an .onnx file that is not a model are refused
     (exit 1, a clear message), and no output file is left behind.
 """
-import json, os, shutil, subprocess, sys, tempfile
+import json, os, shutil, sys, tempfile
 import numpy as np
 
-HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, os.path.join(HERE, "..", "..", "Resources", "Training"))
+import infer_check_common as common  # noqa: E402  (puts Resources/Training on sys.path)
 import torch  # noqa: E402
-import nibabel as nib  # noqa: E402
 import avm_net_common as C  # noqa: E402
 import avm_nets as N  # noqa: E402
 import onnx_export  # noqa: E402
 
-AVM = sys.argv[1]
-FAIL = []
-
-
-def check(cond, what):
-    print(("ok   " if cond else "FAIL ") + what, flush=True)
-    if not cond:
-        FAIL.append(what)
-
-
-def run(*args):
-    return subprocess.run([AVM, *args], capture_output=True, text=True)
+CHECKS = common.Checks(sys.argv[1])
+check, run = CHECKS.check, CHECKS.run
 
 
 def write_model(d, name, unet, loc, nodes, **over):
@@ -69,14 +57,7 @@ def main():
         loc = N.Localiser(base=2).eval()
         model = write_model(d, "fixture", unet, loc, nodes)
 
-        # a small CT: smooth blob + noise, non-trivial geometry (RAS sform with flips and spacing)
-        shape = (44, 40, 36)
-        g = np.stack(np.meshgrid(*[np.arange(s) for s in shape], indexing="ij"), -1).astype(np.float64)
-        blob = 900 * np.exp(-((g - np.array([25, 18, 17])) ** 2 / np.array([60, 40, 30])).sum(-1))
-        hu = (blob - 200 + rng.normal(0, 80, size=shape)).astype(np.int16)
-        aff = np.array([[-1.3, 0, 0, 40.0], [0, 1.1, 0, -20.0], [0, 0, 1.6, -35.5], [0, 0, 0, 1]])
-        im = nib.Nifti1Image(hu, aff); im.set_sform(aff, 1); im.set_qform(aff, 1)
-        ct = os.path.join(d, "ct.nii.gz"); nib.save(im, ct)
+        ct = common.write_oblique_ct(d, rng)
 
         out = os.path.join(d, "pred.vtk"); crop_raw = os.path.join(d, "crop.raw")
         r = run("infer", "--ct", ct, "--model", model, "--template", templ, "--out", out, "--save-crop", crop_raw)
@@ -108,10 +89,7 @@ def main():
 
         # refusals
         def refused(model_path, needle, what):
-            o = os.path.join(d, "refused.vtk")
-            r2 = run("infer", "--ct", ct, "--model", model_path, "--template", templ, "--out", o)
-            check(r2.returncode == 1 and needle in r2.stderr and not os.path.exists(o),
-                  "%s refused (exit %d): %s" % (what, r2.returncode, r2.stderr.strip()[:200]))
+            CHECKS.refused(ct, templ, model_path, [needle], what, d)
 
         write_model(d, "more", unet, loc, np.concatenate([nodes, nodes[:5]]))
         refused(os.path.join(d, "more.onnx"), "do not match", "a model for another template (node count)")
@@ -131,11 +109,7 @@ def main():
         refused(os.path.join(d, "junk.onnx"), "sidecar", "a model without its sidecar")
     finally:
         shutil.rmtree(d, ignore_errors=True)
-    if FAIL:
-        print("%d check(s) failed" % len(FAIL))
-        sys.exit(1)
-    print("all checks passed")
-
+    CHECKS.finish()
 
 if __name__ == "__main__":
     main()

@@ -16,30 +16,18 @@ exports it with avm_gcn.export_model (ONNX CNN + safetensors + sidecar), makes a
     output the sidecar names, a CNN whose feature maps have other channel counts, a model for a
     template with other quads or nodes, an unknown format_version, a missing weights file.
 """
-import json, os, shutil, struct, subprocess, sys, tempfile
+import json, os, shutil, struct, sys, tempfile
 import numpy as np
 
-HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, os.path.join(HERE, "..", "..", "Resources", "Training"))
+import infer_check_common as common  # noqa: E402  (puts Resources/Training on sys.path)
 import torch  # noqa: E402
-import nibabel as nib  # noqa: E402
 import avm_net_common as C  # noqa: E402
 import avm_nets as N  # noqa: E402
 import avm_gcn as G  # noqa: E402
 import onnx_export  # noqa: E402
 
-AVM = sys.argv[1]
-FAIL = []
-
-
-def check(cond, what):
-    print(("ok   " if cond else "FAIL ") + what, flush=True)
-    if not cond:
-        FAIL.append(what)
-
-
-def run(*args):
-    return subprocess.run([AVM, *args], capture_output=True, text=True)
+CHECKS = common.Checks(sys.argv[1])
+check, run = CHECKS.check, CHECKS.run
 
 
 def randomise(model):
@@ -92,14 +80,7 @@ def main():
         model_path = os.path.join(d, "fixture.onnx")
         meta = json.load(open(os.path.join(d, "fixture.json")))
 
-        shape = (44, 40, 36)  # a small CT with non-trivial geometry (RAS sform with flips)
-        rng = np.random.default_rng(5)
-        g = np.stack(np.meshgrid(*[np.arange(s) for s in shape], indexing="ij"), -1).astype(np.float64)
-        blob = 900 * np.exp(-((g - np.array([25, 18, 17])) ** 2 / np.array([60, 40, 30])).sum(-1))
-        hu = (blob - 200 + rng.normal(0, 80, size=shape)).astype(np.int16)
-        aff = np.array([[-1.3, 0, 0, 40.0], [0, 1.1, 0, -20.0], [0, 0, 1.6, -35.5], [0, 0, 0, 1]])
-        im = nib.Nifti1Image(hu, aff); im.set_sform(aff, 1); im.set_qform(aff, 1)
-        ct = os.path.join(d, "ct.nii.gz"); nib.save(im, ct)
+        ct = common.write_oblique_ct(d, np.random.default_rng(5))  # oblique RAS sform with flips
 
         out = os.path.join(d, "pred.vtk"); crop_raw = os.path.join(d, "crop.raw")
         r = run("infer", "--ct", ct, "--model", model_path, "--template", templ, "--out", out, "--save-crop", crop_raw)
@@ -141,12 +122,7 @@ def main():
             return os.path.join(d, name + ".onnx")
 
         def refused(path, needles, what):
-            o = os.path.join(d, "refused.vtk")
-            r2 = run("infer", "--ct", ct, "--model", path, "--template", templ, "--out", o)
-            msg = r2.stderr.strip()
-            ok = r2.returncode == 1 and all(s in msg for s in needles) and not os.path.exists(o) and \
-                len(msg.splitlines()) == 1
-            check(ok, "%s refused (exit %d): %s" % (what, r2.returncode, msg[:260]))
+            CHECKS.refused(ct, templ, path, needles, what, d)
 
         st = lambda name: os.path.join(d, name + ".safetensors")  # noqa: E731
         w = dict(tensors); w["block0.in.w0"] = tensors["block0.in.w0"][:, :48]
@@ -184,11 +160,7 @@ def main():
         refused(variant("noweights", weights=False), [st("noweights"), "cannot open"], "a missing weights file")
     finally:
         shutil.rmtree(d, ignore_errors=True)
-    if FAIL:
-        print("%d check(s) failed" % len(FAIL))
-        sys.exit(1)
-    print("all checks passed")
-
+    CHECKS.finish()
 
 if __name__ == "__main__":
     main()
