@@ -21,7 +21,6 @@
 #include <vtkDataArray.h>
 #include <vtkDataSet.h>
 #include <vtkFieldData.h>
-#include <vtkGenericDataObjectReader.h>
 #include <vtkIdList.h>
 #include <vtkIntArray.h>
 #include <vtkNew.h>
@@ -38,7 +37,9 @@
 #include <vtkXMLUnstructuredGridWriter.h>
 
 #include "avm/avm_io.h"
+#include "avm_vtk_legacy.h"
 #include "vtk_io_util.h"
+#include "vtk_legacy_io.h"
 #include "vtk_xml_check.h"
 
 namespace {
@@ -219,12 +220,10 @@ AvmStatus read_dataset(AvmContext* ctx, const char* path, VtkMessages& messages,
     reader->SetFileName(path);
     reader->Update();
     data = reader->GetOutputDataObject(0);
-  } else {
-    vtkNew<vtkGenericDataObjectReader> reader;
-    messages.watch(reader);
-    reader->SetFileName(path);
-    reader->Update();
-    data = reader->GetOutput();
+  } else {  // legacy .vtk: parsed by the library itself, never by VTK's legacy readers
+    AvmStatus st = avm_vtk::read_legacy_dataset(ctx, path, AVM_LEGACY_POLYDATA | AVM_LEGACY_UNSTRUCTURED_GRID, ds);
+    if (st != AVM_OK) return st;
+    data = ds;
   }
   if (messages.has_error())
     return avm_fail(ctx, AVM_ERR_FORMAT, "%s: %s", path, messages.describe("the file could not be read").c_str());
@@ -434,8 +433,7 @@ AvmStatus read_quadmesh(AvmContext* ctx, const char* path, AvmQuadMesh** out) {
   AvmStatus st = avm_vtk::check_readable_file(ctx, path);
   if (st != AVM_OK) return st;
   // Sizes the file declares are checked against the limits before VTK allocates them.
-  st = avm_path_has_suffix(path, ".vtk") ? avm_vtk::check_vtk_legacy(ctx, path) : avm_vtk::check_vtk_xml(ctx, path);
-  if (st != AVM_OK) return st;
+  if (!avm_path_has_suffix(path, ".vtk") && (st = avm_vtk::check_vtk_xml(ctx, path)) != AVM_OK) return st;
   VtkMessages messages;
   vtkSmartPointer<vtkDataSet> ds;
   if ((st = read_dataset(ctx, path, messages, ds)) != AVM_OK) return st;

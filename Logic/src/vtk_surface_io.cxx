@@ -11,7 +11,6 @@
 
 #include <vtkAlgorithm.h>
 #include <vtkCellArray.h>
-#include <vtkGenericDataObjectReader.h>
 #include <vtkIdList.h>
 #include <vtkNew.h>
 #include <vtkOBJReader.h>
@@ -26,7 +25,9 @@
 #include <vtkXMLPolyDataWriter.h>
 
 #include "avm/avm_io.h"
+#include "avm_vtk_legacy.h"
 #include "vtk_io_util.h"
+#include "vtk_legacy_io.h"
 #include "vtk_xml_check.h"
 
 namespace {
@@ -55,20 +56,14 @@ vtkSmartPointer<vtkPolyData> run_reader(const char* path, VtkMessages& messages)
   return vtkSmartPointer<vtkPolyData>(reader->GetOutput());
 }
 
-// Legacy .vtk files may hold any dataset type; only polydata is a surface.
-AvmStatus read_legacy_polydata(AvmContext* ctx, const char* path, VtkMessages& messages,
-                               vtkSmartPointer<vtkPolyData>& poly) {
-  vtkNew<vtkGenericDataObjectReader> reader;
-  messages.watch(reader);
-  reader->SetFileName(path);
-  reader->Update();
-  if (messages.has_error())
-    return avm_fail(ctx, AVM_ERR_FORMAT, "%s: %s", path, messages.describe("unreadable legacy VTK file").c_str());
-  vtkDataObject* data = reader->GetOutput();
-  poly = vtkPolyData::SafeDownCast(data);
-  if (!poly)
-    return avm_fail(ctx, AVM_ERR_FORMAT, "%s: legacy VTK file holds %s, not polydata (a surface)", path,
-                    data ? data->GetClassName() : "no dataset");
+// Legacy .vtk files are parsed by the library itself (vtk_legacy_io.h), never by VTK's
+// legacy readers; only POLYDATA is a surface (other dataset types are refused by name).
+AvmStatus read_legacy_polydata(AvmContext* ctx, const char* path, vtkSmartPointer<vtkPolyData>& poly) {
+  vtkSmartPointer<vtkDataSet> ds;
+  AvmStatus st = avm_vtk::read_legacy_dataset(ctx, path, AVM_LEGACY_POLYDATA, ds);
+  if (st != AVM_OK) return st;
+  poly = vtkPolyData::SafeDownCast(ds);
+  if (!poly) return avm_fail(ctx, AVM_ERR_INTERNAL, "%s: legacy VTK file did not give polydata", path);
   return AVM_OK;
 }
 
@@ -79,7 +74,7 @@ AvmStatus read_polydata(AvmContext* ctx, const char* path, SurfaceFormat format,
     case SurfaceFormat::Obj: poly = run_reader<vtkOBJReader>(path, messages); break;
     case SurfaceFormat::Ply: poly = run_reader<vtkPLYReader>(path, messages); break;
     case SurfaceFormat::Vtp: poly = run_reader<vtkXMLPolyDataReader>(path, messages); break;
-    case SurfaceFormat::LegacyVtk: return read_legacy_polydata(ctx, path, messages, poly);
+    case SurfaceFormat::LegacyVtk: return read_legacy_polydata(ctx, path, poly);
     case SurfaceFormat::Unknown: break;
   }
   if (!poly)
@@ -510,7 +505,6 @@ AvmStatus read_surface(AvmContext* ctx, const char* path, AvmSurface** out) {
   if (format == SurfaceFormat::Ply && (st = check_ply_header(ctx, path)) != AVM_OK) return st;
   if (format == SurfaceFormat::Obj && (st = check_obj_vertices(ctx, path)) != AVM_OK) return st;
   if (format == SurfaceFormat::Vtp && (st = avm_vtk::check_vtk_xml(ctx, path)) != AVM_OK) return st;
-  if (format == SurfaceFormat::LegacyVtk && (st = avm_vtk::check_vtk_legacy(ctx, path)) != AVM_OK) return st;
   VtkMessages messages;
   vtkSmartPointer<vtkPolyData> poly;
   st = read_polydata(ctx, path, format, messages, poly);
