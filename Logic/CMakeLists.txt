@@ -44,4 +44,4 @@ target_link_libraries(avm_logic PRIVATE ZLIB::ZLIB
   VTK::IOCore VTK::IOGeometry VTK::IOPLY VTK::IOLegacy VTK::IOXML VTK::IOImage
   VTK::FiltersCore VTK::FiltersGeneral VTK::FiltersGeometry VTK::FiltersVerdict VTK::FiltersModeling
   VTK::ImagingCore VTK::ImagingGeneral
-  Ceres::ceres PkgConfig::CJSON ${AVM_OPENCV_DNN_LIBRARY} ${AVM_OPENCV_CORE_LIBRARY} m)
+  Ceres::ceres PkgConfig::CJSON PkgConfig::LZ4 PkgConfig::LZMA ${AVM_OPENCV_DNN_LIBRARY} ${AVM_OPENCV_CORE_LIBRARY} m)

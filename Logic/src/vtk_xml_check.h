@@ -25,6 +25,8 @@
 #include <string>
 #include <vector>
 
+#include <lz4.h>
+#include <lzma.h>
 #include <zlib.h>
 
 namespace avm_vtk {
@@ -247,26 +249,107 @@ AvmStatus check_block_header(AvmContext* ctx, const char* path, const XmlArray& 
   return AVM_OK;
 }
 
+enum class Compressor { None, Zlib, Lz4, Lzma, Unknown };
+
+inline Compressor compressor_kind(const std::string& name) {
+  if (name.empty()) return Compressor::None;
+  if (name == "vtkZLibDataCompressor") return Compressor::Zlib;
+  if (name == "vtkLZ4DataCompressor") return Compressor::Lz4;
+  if (name == "vtkLZMADataCompressor") return Compressor::Lzma;
+  return Compressor::Unknown;
+}
+
+// Decompresses one block (as VTK's compressor of that kind wrote it) and keeps only its last
+// `keep` bytes in tail, so a block header that declares gigabytes costs no memory: zlib and
+// LZMA (an .xz stream, vtkLZMADataCompressor) are inflated in 64 KB pieces; an LZ4 block
+// (vtkLZ4DataCompressor, LZ4_compress_default) cannot be, but LZ4 expands at most 255-fold,
+// so its declared size is bounded by its compressed size first. False when the block does
+// not decompress to `expect` bytes.
+inline bool block_tail(Compressor kind, const char* in, size_t in_size, uint64_t expect, size_t keep,
+                       std::string& tail) {
+  tail.clear();
+  uint64_t produced = 0;
+  std::string chunk(65536, '\0');
+  auto add = [&](size_t n) {
+    produced += n;
+    tail.append(chunk.data(), n);
+    if (tail.size() > keep) tail.erase(0, tail.size() - keep);
+  };
+  if (kind == Compressor::Zlib) {
+    z_stream z;
+    memset(&z, 0, sizeof z);
+    if (inflateInit(&z) != Z_OK) return false;
+    z.next_in = (Bytef*)in;
+    z.avail_in = (uInt)in_size;
+    int r = Z_OK;
+    while (r == Z_OK && produced <= expect) {
+      z.next_out = (Bytef*)&chunk[0];
+      z.avail_out = (uInt)chunk.size();
+      r = inflate(&z, Z_NO_FLUSH);
+      add(chunk.size() - z.avail_out);
+      if (r == Z_BUF_ERROR && z.avail_out != 0) break;
+      if (r == Z_BUF_ERROR) r = Z_OK;
+    }
+    inflateEnd(&z);
+    return r == Z_STREAM_END && produced == expect;
+  }
+  if (kind == Compressor::Lzma) {
+    lzma_stream z = LZMA_STREAM_INIT;
+    if (lzma_stream_decoder(&z, 256u << 20, 0) != LZMA_OK) return false;
+    z.next_in = (const uint8_t*)in;
+    z.avail_in = in_size;
+    lzma_ret r = LZMA_OK;
+    while (r == LZMA_OK && produced <= expect) {
+      z.next_out = (uint8_t*)&chunk[0];
+      z.avail_out = chunk.size();
+      r = lzma_code(&z, LZMA_FINISH);
+      add(chunk.size() - z.avail_out);
+      if (r == LZMA_BUF_ERROR) break;
+    }
+    lzma_end(&z);
+    return r == LZMA_STREAM_END && produced == expect;
+  }
+  if (kind == Compressor::Lz4) {
+    if (expect > (uint64_t)in_size * 255 + 64 || expect > (uint64_t)INT32_MAX || in_size > (size_t)INT32_MAX) return false;
+    std::string out((size_t)expect, '\0');
+    int n = LZ4_decompress_safe(in, &out[0], (int)in_size, (int)expect);
+    if (n < 0 || (uint64_t)n != expect) return false;
+    tail = out.substr(out.size() > keep ? out.size() - keep : 0);
+    return true;
+  }
+  return false;
+}
+
 // The last value of an offsets array (the connectivity length VTK allocates), read from
-// binary data at `data` (uncompressed: the raw words; compressed: inflated last block).
-inline bool last_offset_value(const char* data, size_t data_size, const BlockInfo& info, bool compressed, bool zlib,
-                              unsigned word, bool big_endian, uint64_t& value) {
+// binary data at `data` (uncompressed: the raw words; compressed: the tail of the last block,
+// decompressed with the file's compressor). False when it cannot be read; *corrupt is then
+// set when the last block does not decompress to its declared size.
+inline bool last_offset_value(const char* data, size_t data_size, const BlockInfo& info, Compressor kind,
+                              unsigned word, bool big_endian, uint64_t& value, bool* corrupt) {
+  *corrupt = false;
   if (word != 4 && word != 8) return false;
   std::string last;
-  if (!compressed) {
+  if (kind == Compressor::None) {
     if (info.total < word || data_size < info.total) return false;
     last.assign(data + (size_t)(info.total / word * word - word), word);
   } else {
-    if (!zlib || info.nblocks == 0) return false;
+    if (kind == Compressor::Unknown || info.nblocks == 0) return false;
     uint64_t start = 0;
     for (uint64_t b = 0; b + 1 < info.nblocks; ++b) start += info.sizes[(size_t)b];
     uint64_t csize = info.sizes.back();
     if (start + csize > data_size) return false;
-    uLongf out_size = (uLongf)(info.last ? info.last : info.block);
-    std::string out(out_size, '\0');
-    if (uncompress((Bytef*)&out[0], &out_size, (const Bytef*)data + start, (uLong)csize) != Z_OK) return false;
-    if (out_size < word) return false;
-    last = out.substr(out_size / word * word - word, word);
+    const uint64_t out_size = info.last ? info.last : info.block;
+    std::string tail;
+    if (!block_tail(kind, data + start, (size_t)csize, out_size, word, tail)) {
+      *corrupt = true;
+      return false;
+    }
+    if (out_size < word || tail.size() < word) return false;
+    // the block's size need not be a whole number of words: the last whole word ends at
+    // out_size / word * word, which may be before the block's end
+    const uint64_t cut = out_size - out_size / word * word;
+    if (cut) return false;  // a value split across blocks: left to VTK (bounded by the block sizes)
+    last = tail.substr(tail.size() - word);
   }
   value = get_word(last, 0, word, big_endian);
   if (word == 8 && (value >> 63)) value = UINT64_MAX;  // negative
@@ -290,7 +373,13 @@ inline AvmStatus check_vtk_xml(AvmContext* ctx, const char* path) {
     return avm_fail(ctx, AVM_ERR_FORMAT, "%s: VTKFile header_type '%.20s' is not UInt32 or UInt64", path,
                     header_type.c_str());
   const unsigned hs = header_type == "UInt64" ? 8 : 4;
-  const bool compressed = !compressor.empty(), zlib = compressor == "vtkZLibDataCompressor";
+  const bool compressed = !compressor.empty();
+  const Compressor kind = compressor_kind(compressor);
+  if (kind == Compressor::Unknown)
+    return avm_fail(ctx, AVM_ERR_FORMAT,
+                    "%s: VTKFile compressor '%.40s' is not vtkZLibDataCompressor, vtkLZ4DataCompressor or "
+                    "vtkLZMADataCompressor",
+                    path, compressor.c_str());
   const bool big_endian = byte_order == "BigEndian";
   size_t appended_tag = text.find("<AppendedData", root);
   const size_t scan_end = appended_tag == std::string::npos ? text.size() : appended_tag;
@@ -433,9 +522,15 @@ inline AvmStatus check_vtk_xml(AvmContext* ctx, const char* path) {
       size_t from = (base64 ? 0 : pos) + cursor;
       if (from > source.size()) from = source.size();
       uint64_t last = 0;
-      if (last_offset_value(source.data() + from, source.size() - from, info, compressed, zlib, a.word, big_endian,
-                            last) &&
-          last > max_array_values(lim))
+      bool corrupt = false;
+      bool read = last_offset_value(source.data() + from, source.size() - from, info, kind, a.word, big_endian, last,
+                                    &corrupt);
+      if (corrupt)
+        return avm_fail(ctx, AVM_ERR_FORMAT,
+                        "%s: %s connectivity offsets: the last compressed block does not decompress to the %llu bytes "
+                        "its header declares",
+                        path, a.where.c_str(), (unsigned long long)(info.last ? info.last : info.block));
+      if (read && last > max_array_values(lim))
         return fail_array_limit(ctx, path, (a.where + " connectivity (the last offset)").c_str(), last, lim);
     }
   }

@@ -798,10 +798,105 @@ static long run_silently(void (*fn)(AvmContext*), AvmContext* ctx, const char* l
   return stat(log, &sb) == 0 ? (long)sb.st_size : -1;
 }
 
+/* ------------------------------------------------------------------ legacy .vtk (own parser), LZ4 / LZMA VTP */
+
+/* Legacy files the library parses itself (avm_vtk_legacy.c): the 5.x OFFSETS / CONNECTIVITY
+ * layout, an unstructured grid of quads, METADATA after an array, attributes; and faults it
+ * must refuse with the line and the fault. */
+static void test_legacy_parser(AvmContext* ctx) {
+  const char* v5 =
+      "# vtk DataFile Version 5.1\nv5\nASCII\nDATASET POLYDATA\nPOINTS 4 float\n0 0 0 1 0 0 1 1 0 0 1 0\n"
+      "METADATA\nINFORMATION 0\n\nPOLYGONS 3 6\nOFFSETS vtktypeint64\n0 3 6\nCONNECTIVITY vtktypeint64\n0 1 2 0 2 3\n"
+      "POINT_DATA 4\nSCALARS h double 1\nLOOKUP_TABLE default\n0 1 2 3\nNORMALS n float\n0 0 1 0 0 1 0 0 1 0 0 1\n"
+      "CELL_DATA 2\nFIELD f 1\nq 2 2 unsigned_char\n1 2 3 4\n";
+  write_text(tmp_path("v5.vtk"), v5);
+  AvmSurface* s = NULL;
+  AVM_CHECK_STATUS(avm_surface_read(ctx, tmp_path("v5.vtk"), &s), AVM_OK);
+  AVM_CHECK(s && avm_surface_triangle_count(s) == 2 && avm_surface_point_count(s) == 4);
+  avm_surface_destroy(s);
+  s = NULL;
+  const char* grid =
+      "# vtk DataFile Version 4.2\ng\nASCII\nDATASET UNSTRUCTURED_GRID\nPOINTS 6 double\n"
+      "0 0 0 1 0 0 2 0 0 0 1 0 1 1 0 2 1 0\nCELLS 2 10\n4 0 1 4 3\n4 1 2 5 4\nCELL_TYPES 2\n9\n9\n";
+  write_text(tmp_path("grid_quads.vtk"), grid);
+  AvmQuadMesh* m = NULL;
+  AVM_CHECK_STATUS(avm_quadmesh_read(ctx, tmp_path("grid_quads.vtk"), &m), AVM_OK);
+  AVM_CHECK(m && avm_quadmesh_quad_count(m) == 2);
+  avm_quadmesh_destroy(m);
+  m = NULL;
+  static const char head[] = "# vtk DataFile Version 4.2\nb\nASCII\nDATASET POLYDATA\nPOINTS 3 float\n0 0 0 1 0 0 0 1 0\n";
+  struct {
+    const char* name;
+    const char* body;
+    AvmStatus status;
+    const char* says;
+  } cases[] = {
+      {"sg.vtk", "# vtk DataFile Version 4.2\nb\nASCII\nDATASET STRUCTURED_GRID\nDIMENSIONS 1 1 1\n", AVM_ERR_FORMAT,
+       "only POLYDATA"},
+      {"short.vtk", "POLYGONS 1 4\n3 0 1\n", AVM_ERR_FORMAT, "truncated"},
+      {"id.vtk", "POLYGONS 1 4\n3 0 1 7\n", AVM_ERR_FORMAT, "uses point 7"},
+      {"pd.vtk", "POLYGONS 1 4\n3 0 1 2\nPOINT_DATA 5\n", AVM_ERR_FORMAT, "POINT_DATA 5"},
+      {"kw.vtk", "POLYGONS 1 4\n3 0 1 2\nFIELD0FieldData 1\n", AVM_ERR_FORMAT, "not a section"},
+      {"big.vtk", "POLYGONS 1 4000000000000\n3 0 1 2\n", AVM_ERR_LIMIT, "max_mesh_cells"},
+      {"type.vtk", "POLYGONS 1 4\n3 0 1 2\nCELL_DATA 1\nSCALARS c variant 1\nLOOKUP_TABLE default\n1\n",
+       AVM_ERR_FORMAT, "variant"},
+      {"offsets.vtk", "POLYGONS 2 3\nOFFSETS int\n0 3\nCONNECTIVITY int\n0 1 2\n", AVM_ERR_FORMAT, "OFFSETS"},
+  };
+  for (size_t i = 0; i < sizeof cases / sizeof cases[0]; ++i) {
+    char text[1024];
+    snprintf(text, sizeof text, "%s%s", strncmp(cases[i].body, "# vtk", 5) == 0 ? "" : head, cases[i].body);
+    const char* path = tmp_path(cases[i].name);
+    write_text(path, text);
+    check_failure(ctx, avm_surface_read(ctx, path, &s), cases[i].status, path);
+    AVM_CHECK_CONTAINS(avm_context_message(ctx), cases[i].says);
+    AVM_CHECK(s == NULL);
+  }
+  /* binary: a points block one byte short */
+  static const char bin_head[] = "# vtk DataFile Version 4.2\nb\nBINARY\nDATASET POLYDATA\nPOINTS 3 float\n";
+  unsigned char bin[sizeof bin_head - 1 + 35];
+  memcpy(bin, bin_head, sizeof bin_head - 1);
+  memset(bin + sizeof bin_head - 1, 0, 35);
+  write_bytes(tmp_path("bin_short.vtk"), bin, sizeof bin);
+  check_failure(ctx, avm_surface_read(ctx, tmp_path("bin_short.vtk"), &s), AVM_ERR_FORMAT, tmp_path("bin_short.vtk"));
+  AVM_CHECK_CONTAINS(avm_context_message(ctx), "truncated");
+}
+
+/* VTP files compressed with LZ4 and LZMA (one block per array, as make_corpus.py writes them):
+ * read through VTK after the last offset was decompressed ahead of it. */
+static void test_vtp_lz4_lzma(AvmContext* ctx) {
+  const char* head =
+      "<?xml version=\"1.0\"?>\n<VTKFile type=\"PolyData\" version=\"1.0\" byte_order=\"LittleEndian\" "
+      "compressor=\"%s\">\n<PolyData>\n<Piece NumberOfPoints=\"3\" NumberOfPolys=\"1\">\n<Points>\n%s</Points>\n"
+      "<Polys>\n%s%s</Polys>\n</Piece>\n</PolyData>\n</VTKFile>\n";
+  const char* arrays[2][3] = {
+      {
+          "<DataArray type=\"Float32\" Name=\"Points\" NumberOfComponents=\"3\" format=\"binary\">AQAAACQAAAAkAAAAJgAAAA==8BUAAAAAAAAAAAAAAAAAAIA/AAAAAAAAAAAAAAAAAACAPwAAAAA=</DataArray>\n",
+          "<DataArray type=\"Int64\" Name=\"connectivity\" NumberOfComponents=\"1\" format=\"binary\">AQAAABgAAAAYAAAAGgAAAA==8AkAAAAAAAAAAAEAAAAAAAAAAgAAAAAAAAA=</DataArray>\n",
+          "<DataArray type=\"Int64\" Name=\"offsets\" NumberOfComponents=\"1\" format=\"binary\">AQAAAAgAAAAIAAAACQAAAA==gAMAAAAAAAAA</DataArray>\n"
+      },
+      {
+          "<DataArray type=\"Float32\" Name=\"Points\" NumberOfComponents=\"3\" format=\"binary\">AQAAACQAAAAkAAAASAAAAA==/Td6WFoAAATm1rRGAgAhARYAAAB0L+Wj4AAjAAtdAABszlC68jL3hAAAAACmaXGOtaCv2gABJySf40DGH7bzfQEAAAAABFla</DataArray>\n",
+          "<DataArray type=\"Int64\" Name=\"connectivity\" NumberOfComponents=\"1\" format=\"binary\">AQAAABgAAAAYAAAASAAAAA==/Td6WFoAAATm1rRGAgAhARYAAAB0L+Wj4AAXAApdAABqfrsUbxs9d+AAAACN6XGpD9JucQABJhhZrjTwH7bzfQEAAAAABFla</DataArray>\n",
+          "<DataArray type=\"Int64\" Name=\"offsets\" NumberOfComponents=\"1\" format=\"binary\">AQAAAAgAAAAIAAAAQAAAAA==/Td6WFoAAATm1rRGAgAhARYAAAB0L+WjAQAHAwAAAAAAAAAAhTUFpb5icUsAASAIuxnZux+2830BAAAAAARZWg==</DataArray>\n"
+      }};
+  const char* names[2] = {"vtkLZ4DataCompressor", "vtkLZMADataCompressor"};
+  for (int k = 0; k < 2; ++k) {
+    char text[4096];
+    snprintf(text, sizeof text, head, names[k], arrays[k][0], arrays[k][1], arrays[k][2]);
+    const char* path = tmp_path(k ? "lzma.vtp" : "lz4.vtp");
+    write_text(path, text);
+    AvmSurface* s = NULL;
+    AVM_CHECK_STATUS(avm_surface_read(ctx, path, &s), AVM_OK);
+    AVM_CHECK(s && avm_surface_triangle_count(s) == 1);
+    avm_surface_destroy(s);
+  }
+}
+
 static void bad_inputs(AvmContext* ctx) {
   test_missing_and_empty(ctx);
   test_bad_surfaces(ctx);
   test_quadmesh_bad(ctx);
+  test_legacy_parser(ctx);
   test_bad_volumes(ctx);
 }
 
@@ -816,6 +911,7 @@ int main(void) {
   test_surface_obj_ply(ctx);
   test_quadmesh_round_trip(ctx);
   test_quadmesh_plain(ctx);
+  test_vtp_lz4_lzma(ctx);
   test_nifti_round_trip(ctx);
   test_nifti_voxel_types(ctx);
   test_nrrd_spaces(ctx);

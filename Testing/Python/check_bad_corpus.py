@@ -43,6 +43,8 @@ EXPECT = {
     "model/weights_offsets_past_end.safetensors": "outside",
     "model/weights_header_length_huge.safetensors": "header length",
     "model/weights_tensors_overlap.safetensors": "overlaps",
+    "surface/limit_vtp_lz4_offsets_last_1e12.vtp": "the last offset",
+    "surface/limit_vtp_lzma_offsets_last_1e12.vtp": "the last offset",
 }
 
 failures = []

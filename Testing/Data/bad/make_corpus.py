@@ -435,6 +435,44 @@ def header_sizes():
     put("mesh", "limit_vtk_field_array_1e11.vtk",
         quads.replace("POINTS 4 double", "FIELD FieldData 1\nNodeSetIds 1 100000000000 int\n0 1 2\nPOINTS 4 double"))
     put("volume", "limit_nifti_dims_over_voxels.nii", nifti((4000, 4000, 4000), data=b""))
+    # LZ4 / LZMA-compressed VTP: the last offset is decompressed ahead of VTK as with zlib
+    import lzma
+    put("surface", "limit_vtp_lz4_offsets_last_1e12.vtp",
+        vtp_compressed("vtkLZ4DataCompressor", lz4_literals, 1000000000000))
+    put("surface", "limit_vtp_lzma_offsets_last_1e12.vtp",
+        vtp_compressed("vtkLZMADataCompressor", lambda raw: lzma.compress(raw, format=lzma.FORMAT_XZ,
+                                                                         check=lzma.CHECK_CRC64),
+                       1000000000000))
+
+
+def lz4_literals(data):
+    """An LZ4 block of literals only (valid LZ4: LZ4_decompress_safe reads it back)."""
+    n = len(data)
+    out = bytearray([min(n, 15) << 4])
+    if n >= 15:
+        r = n - 15
+        while r >= 255:
+            out.append(255)
+            r -= 255
+        out.append(r)
+    return bytes(out + data)
+
+
+def vtp_compressed(compressor, compress, offsets_last):
+    """A one-triangle binary VTP, each array one compressed block (UInt32 headers)."""
+    import base64
+
+    def arr(typ, name, comps, raw):
+        c = compress(raw)
+        head = struct.pack("<4I", 1, len(raw), len(raw), len(c))
+        return ('<DataArray type="%s" Name="%s" NumberOfComponents="%d" format="binary">%s%s</DataArray>\n'
+                % (typ, name, comps, base64.b64encode(head).decode(), base64.b64encode(c).decode()))
+    return ('<?xml version="1.0"?>\n<VTKFile type="PolyData" version="1.0" byte_order="LittleEndian" '
+            'compressor="%s">\n<PolyData>\n<Piece NumberOfPoints="3" NumberOfPolys="1">\n<Points>\n%s</Points>\n'
+            '<Polys>\n%s%s</Polys>\n</Piece>\n</PolyData>\n</VTKFile>\n'
+            % (compressor, arr("Float32", "Points", 3, struct.pack("<9f", 0, 0, 0, 1, 0, 0, 0, 1, 0)),
+               arr("Int64", "connectivity", 1, struct.pack("<3q", 0, 1, 2)),
+               arr("Int64", "offsets", 1, struct.pack("<q", offsets_last))))
 
 
 def main():
