@@ -497,10 +497,14 @@ static AvmStatus read_cells(Parser* p, const char* key, AvmLegacyCells* c) {
         st = fail_at(p, key_at, AVM_ERR_FORMAT, "%s: the %llu values end after %llu of the %llu cells", key, b, cell, a);
         break;
       }
+      /* the cells after this one need at least their point counts (found by fuzz_surface:
+       * 'LINES 2 4' with one cell of 3 points overran the connectivity) */
       double npts = tmp.values[i];
-      if (npts < 0 || npts > (double)(b - i - 1)) {
-        st = fail_at(p, key_at, AVM_ERR_FORMAT, "%s: cell %llu says %.0f points but %llu values are left", key, cell + 1,
-                     npts, b - i - 1);
+      const unsigned long long room = (b - i - 1) - (a - cell - 1);
+      if (npts < 0 || npts > (double)room) {
+        st = fail_at(p, key_at, AVM_ERR_FORMAT,
+                     "%s: cell %llu of %llu says %.0f points but its size leaves room for at most %llu", key, cell + 1,
+                     a, npts, room);
         break;
       }
       c->offsets[cell] = (int64_t)k;
