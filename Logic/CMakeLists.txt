@@ -14,7 +14,7 @@ set(AVM_LOGIC_C_SOURCES
   src/avm_bvh.c src/avm_evaluate.c src/avm_evaluate_quality.c src/avm_evaluate_json.c
   src/avm_plugin.c
   src/avm_infer.c src/avm_gcn.c src/avm_safetensors.c
-  src/avm_vtk_legacy.c
+  src/avm_vtk_legacy.c src/avm_ply.c
   src/avm_fe_mesh.c src/avm_fe_normals.c src/avm_fe_inp.c src/avm_fe_feb.c src/avm_measure.c src/avm_measure_json.c
 )
 set(AVM_LOGIC_CXX_SOURCES

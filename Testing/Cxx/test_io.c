@@ -861,6 +861,61 @@ static void test_legacy_parser(AvmContext* ctx) {
   AVM_CHECK_CONTAINS(avm_context_message(ctx), "truncated");
 }
 
+/* Binary PLY, both byte orders, with properties and elements the reader must step over
+ * (the library's own PLY reader, avm_ply.c). */
+static void put_be(unsigned char* at, const void* v, size_t n, int big) {
+  const unsigned char* b = (const unsigned char*)v;
+  for (size_t i = 0; i < n; ++i) at[i] = big ? b[n - 1 - i] : b[i];
+}
+
+static void test_ply_binary(AvmContext* ctx) {
+  for (int big = 0; big < 2; ++big) {
+    char head[512];
+    int h = snprintf(head, sizeof head,
+                     "ply\nformat binary_%s_endian 1.0\ncomment avm test\nelement vertex 4\nproperty double x\n"
+                     "property uchar red\nproperty float y\nproperty float z\nelement edge 1\nproperty int a\n"
+                     "element face 2\nproperty list uchar int vertex_indices\nproperty list ushort float w\nend_header\n",
+                     big ? "big" : "little");
+    unsigned char buf[1024];
+    memcpy(buf, head, (size_t)h);
+    size_t n = (size_t)h;
+    const double xy[4][2] = {{0, 0}, {1, 0}, {1, 1}, {0, 1}};
+    for (int v = 0; v < 4; ++v) {
+      float y = (float)xy[v][1], z = 2.5f;
+      put_be(buf + n, &xy[v][0], 8, big), n += 8;
+      buf[n++] = 200;
+      put_be(buf + n, &y, 4, big), n += 4;
+      put_be(buf + n, &z, 4, big), n += 4;
+    }
+    int32_t edge = 7;
+    put_be(buf + n, &edge, 4, big), n += 4;
+    const int32_t faces[2][3] = {{0, 1, 2}, {0, 2, 3}};
+    for (int f = 0; f < 2; ++f) {
+      buf[n++] = 3;
+      for (int k = 0; k < 3; ++k) put_be(buf + n, &faces[f][k], 4, big), n += 4;
+      uint16_t count = 1;
+      float w = 0.5f;
+      put_be(buf + n, &count, 2, big), n += 2;
+      put_be(buf + n, &w, 4, big), n += 4;
+    }
+    const char* path = tmp_path(big ? "be.ply" : "le.ply");
+    write_bytes(path, buf, n);
+    AvmSurface* s = NULL;
+    AVM_CHECK_STATUS(avm_surface_read(ctx, path, &s), AVM_OK);
+    AVM_CHECK(s && avm_surface_point_count(s) == 4 && avm_surface_triangle_count(s) == 2);
+    if (s) {
+      const double* xyz = avm_surface_points(s);
+      AVM_CHECK(xyz[3] == 1.0 && xyz[7] == 1.0 && xyz[11] == 2.5);
+    }
+    avm_surface_destroy(s);
+    /* one byte short: refused as truncated */
+    write_bytes(path, buf, n - 1);
+    s = NULL;
+    check_failure(ctx, avm_surface_read(ctx, path, &s), AVM_ERR_FORMAT, path);
+    AVM_CHECK_CONTAINS(avm_context_message(ctx), "truncated");
+  }
+}
+
 /* VTP files compressed with LZ4 and LZMA (one block per array, as make_corpus.py writes them):
  * read through VTK after the last offset was decompressed ahead of it. */
 static void test_vtp_lz4_lzma(AvmContext* ctx) {
@@ -912,6 +967,7 @@ int main(void) {
   test_quadmesh_round_trip(ctx);
   test_quadmesh_plain(ctx);
   test_vtp_lz4_lzma(ctx);
+  test_ply_binary(ctx);
   test_nifti_round_trip(ctx);
   test_nifti_voxel_types(ctx);
   test_nrrd_spaces(ctx);
