@@ -1,6 +1,5 @@
 #include "SliceView.h"
 
-#include <QVTKOpenGLNativeWidget.h>
 #include <vtkActor.h>
 #include <vtkCallbackCommand.h>
 #include <vtkCamera.h>
@@ -31,7 +30,7 @@ static const char* axisName(SliceView::Axis a) {
 }
 
 SliceView::SliceView(Axis axis, QWidget* parent)
-    : QWidget(parent), axis_(axis), view_(new QVTKOpenGLNativeWidget(this)),
+    : QWidget(parent), axis_(axis), view_(new VtkView(this)),
       slider_(new QSlider(Qt::Horizontal, this)), label_(new QLabel(this)) {
   setObjectName(QString("slice%1").arg(axisName(axis)));
   view_->setObjectName(objectName() + "View");

@@ -19,7 +19,8 @@
 
 #include <vector>
 
-class QVTKOpenGLNativeWidget;
+#include "VtkView.h"
+
 class vtkGenericOpenGLRenderWindow;
 class vtkImageData;
 class vtkObject;
@@ -59,7 +60,7 @@ class SliceView : public QWidget {
   void render();
   Axis axis() const { return axis_; }
   vtkRenderer* renderer() const { return renderer_; }
-  QVTKOpenGLNativeWidget* vtkWidget() const { return view_; }
+  VtkView* vtkWidget() const { return view_; }
   vtkGenericOpenGLRenderWindow* renderWindow() const;
   // LPS point of the plane under display position (x, y) (VTK display coordinates).
   void displayToPlane(double x, double y, double lps[3]) const;
@@ -76,7 +77,7 @@ class SliceView : public QWidget {
   void updatePlane(bool resetCamera);
 
   Axis axis_;
-  QVTKOpenGLNativeWidget* view_;
+  VtkView* view_;
   QSlider* slider_;
   QLabel* label_;
   vtkSmartPointer<vtkRenderer> renderer_;

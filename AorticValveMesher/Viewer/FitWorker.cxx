@@ -11,8 +11,16 @@
 #include <vtkPoints.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
+
+#ifdef __linux__
+#include <sys/resource.h>
+#include <sys/syscall.h>
+#include <unistd.h>
+#endif
 
 namespace avm {
 
@@ -120,6 +128,14 @@ bool FitWorker::evaluation(AvmEvaluation* out) const {
   return true;
 }
 
+bool FitWorker::measures(AvmStatus* status, AvmValveMeasures* out, QString* message) const {
+  if (!haveMeasures_) return false;
+  *status = measureStatus_;
+  *out = measures_;
+  *message = measureMessage_;
+  return true;
+}
+
 AvmFitTargets* FitWorker::buildTargets(AvmContext* ctx, QString* message) {
   AvmFitTargets* t = api_->fit_targets_create(ctx);
   if (!t) {
@@ -151,7 +167,24 @@ AvmFitTargets* FitWorker::buildTargets(AvmContext* ctx, QString* message) {
   return t;
 }
 
+// The solver thread yields the CPU to the GUI thread: on Linux each thread has its own nice
+// value, and a thread 10 steps nicer gets about a tenth of a core's time when both want it, so
+// a redraw no longer waits for the solver's time slice. (Qt's thread priorities have no effect
+// under Linux's normal scheduler.) AVM_FIT_NICE overrides the step (0: same as the GUI).
+static void yieldToGui() {
+#ifdef __linux__
+  int step = 10;
+  if (const char* env = std::getenv("AVM_FIT_NICE")) step = std::atoi(env);
+  if (step <= 0) return;
+  const id_t tid = static_cast<id_t>(syscall(SYS_gettid));
+  errno = 0;
+  const int now = getpriority(PRIO_PROCESS, tid);
+  if (errno == 0) setpriority(PRIO_PROCESS, tid, std::min(19, now + step));  // best effort
+#endif
+}
+
 void FitWorker::run() {
+  yieldToGui();
   AvmContext* ctx = api_->context_create();
   QString message;
   AvmFitTargets* targets = buildTargets(ctx, &message);
@@ -189,6 +222,9 @@ void FitWorker::run() {
                                                      targets->surfaces[3]};
     haveEval_ = api_->evaluate_surfaces(ctx, result_, surfs, targets->landmarks, &opt, &eval_) == AVM_OK;
     if (!haveEval_) message = QString::fromUtf8(api_->context_message(ctx));
+    measureStatus_ = api_->measure_valve(ctx, result_, 0.0, &measures_);
+    measureMessage_ = measureStatus_ == AVM_OK ? QString() : QString::fromUtf8(api_->context_message(ctx));
+    haveMeasures_ = true;
   }
   api_->fit_targets_destroy(targets);
   api_->context_destroy(ctx);

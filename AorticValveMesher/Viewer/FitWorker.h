@@ -81,6 +81,9 @@ class FitWorker : public QObject {
   AvmQuadMesh* takeResult();
   // After finished() with AVM_OK: the evaluation of the result against the targets.
   bool evaluation(AvmEvaluation* out) const;
+  // The result's valve measurements (avm_measure.h), taken in the worker after a successful fit:
+  // false when none were taken; else *status (and *message when it is not AVM_OK).
+  bool measures(AvmStatus* status, AvmValveMeasures* out, QString* message) const;
   int callbackCount() const { return callbacks_.load(); }
   int framesPrepared() const { return framesPrepared_.load(); }
   double maxPrepareMs() const { return maxPrepareMs_.load(); }
@@ -104,6 +107,10 @@ class FitWorker : public QObject {
   AvmQuadMesh* result_ = nullptr;
   AvmEvaluation eval_{};
   bool haveEval_ = false;
+  AvmValveMeasures measures_{};
+  AvmStatus measureStatus_ = AVM_OK;
+  QString measureMessage_;
+  bool haveMeasures_ = false;
   std::mutex mutex_;        // guards ready_, haveReady_, planes_
   FitFrame ready_;
   bool haveReady_ = false;

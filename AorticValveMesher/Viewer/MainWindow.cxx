@@ -7,7 +7,6 @@
 #include "LiveFitView.h"
 #include "SliceView.h"
 
-#include <QVTKOpenGLNativeWidget.h>
 #include <vtkActor.h>
 #include <vtkBoxWidget2.h>
 #include <vtkCallbackCommand.h>
@@ -51,7 +50,7 @@ namespace avm {
 MainWindow::MainWindow(const AvmPluginApi* api, const QString& modulePath, QWidget* parent)
     : QMainWindow(parent), api_(api), ctx_(api->context_create()), model_(new AnnotationModel(api, this)) {
   setWindowTitle("AorticValveMesher");
-  view3d_ = new QVTKOpenGLNativeWidget(this);
+  view3d_ = new VtkView(this);
   view3d_->setObjectName("view3d");
   auto window = vtkSmartPointer<vtkGenericOpenGLRenderWindow>::New();
   view3d_->setRenderWindow(window);

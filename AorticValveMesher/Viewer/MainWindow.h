@@ -7,6 +7,7 @@
 
 #include "AnnotationModel.h"
 #include "FitWorker.h"
+#include "VtkView.h"
 
 #include <QElapsedTimer>
 #include <QMainWindow>
@@ -29,7 +30,6 @@ class QPushButton;
 class QRadioButton;
 class QSpinBox;
 class QTableWidget;
-class QVTKOpenGLNativeWidget;
 class vtkBoxRepresentation;
 class vtkBoxWidget2;
 
@@ -94,6 +94,9 @@ class MainWindow : public QMainWindow {
   bool saveScreenshot(const QString& path);
   // Measure the current mesh (fitted or predicted; avm_measure.h) into the measurements table.
   bool measureMesh();
+  // Fill the measurements table from measures taken elsewhere (the fit worker); status != AVM_OK:
+  // the mesh was not measurable, `why` says why.
+  bool showMeasures(AvmStatus status, const AvmValveMeasures& m, const QString& why);
   bool saveMeasurements(const QString& path);
   // With a directory set, the Export buttons write there under fixed names (mesh.vtp,
   // valve.inp / valve.feb / valve.vtu, measurements.json, screenshot.png) instead of asking
@@ -124,7 +127,7 @@ class MainWindow : public QMainWindow {
   AnnotationModel* model() const { return model_; }
   CurveAnnotationWidget* curveWidget() const { return curves_; }
   LandmarkPlacementWidget* landmarkWidget() const { return landmarks_; }
-  QVTKOpenGLNativeWidget* view3d() const { return view3d_; }
+  VtkView* view3d() const { return view3d_; }
   vtkRenderer* renderer3d() const { return renderer3d_; }
   SliceView* sliceView(int axis) const { return slices_.at(static_cast<size_t>(axis)); }
   QTableWidget* metricsTable() const { return table_; }
@@ -168,7 +171,7 @@ class MainWindow : public QMainWindow {
   AnnotationModel* model_;
   CurveAnnotationWidget* curves_ = nullptr;
   LandmarkPlacementWidget* landmarks_ = nullptr;
-  QVTKOpenGLNativeWidget* view3d_ = nullptr;
+  VtkView* view3d_ = nullptr;
   vtkSmartPointer<vtkRenderer> renderer3d_;
   std::array<SliceView*, 3> slices_{};
   std::array<std::array<int, 3>, AVM_COMPONENT_COUNT + 1> cutIds_{};  // per component (+ fit mesh), per slice

@@ -100,9 +100,14 @@ bool MainWindow::measureMesh() {
     return false;
   }
   AvmValveMeasures m;
-  if (api_->measure_valve(ctx_, fitted_, 0.0, &m) != AVM_OK) {
+  const AvmStatus st = api_->measure_valve(ctx_, fitted_, 0.0, &m);
+  return showMeasures(st, m, st == AVM_OK ? QString() : QString::fromUtf8(api_->context_message(ctx_)));
+}
+
+bool MainWindow::showMeasures(AvmStatus status, const AvmValveMeasures& m, const QString& why) {
+  measureTable_->setRowCount(0);
+  if (status != AVM_OK) {
     // a rough mesh (e.g. a poor prediction) can be unmeasurable: say why in the table
-    const QString why = QString::fromUtf8(api_->context_message(ctx_));
     measureTable_->setRowCount(1);
     measureTable_->setItem(0, 0, new QTableWidgetItem("not measurable"));
     measureTable_->setItem(0, 1, new QTableWidgetItem(why));

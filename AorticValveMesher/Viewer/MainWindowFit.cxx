@@ -7,8 +7,8 @@
 #include "LiveFitView.h"
 #include "SliceView.h"
 
-#include <QVTKOpenGLNativeWidget.h>
 #include <vtkPNGWriter.h>
+#include <vtkImageData.h>
 #include <vtkPolyData.h>
 #include <vtkRenderWindow.h>
 #include <vtkWindowToImageFilter.h>
@@ -19,6 +19,8 @@
 #include <QFileInfo>
 #include <QHeaderView>
 #include <QLabel>
+#include <QPainter>
+#include <QPixmap>
 #include <QProgressBar>
 #include <QPushButton>
 #include <QStatusBar>
@@ -27,6 +29,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 
 namespace avm {
 
@@ -232,6 +235,11 @@ void MainWindow::onFitFinished(int status, const QString& message) {
   const bool haveLast = status == AVM_OK && worker_->takeFrame(&last);
   AvmEvaluation ev;
   const bool haveEval = worker_->evaluation(&ev);
+  // the result's measurements, taken in the worker (shared: the lambdas below are copied)
+  auto measures = std::make_shared<AvmValveMeasures>();
+  auto measureWhy = std::make_shared<QString>();
+  AvmStatus measureStatus = AVM_OK;
+  const bool haveMeasures = result && worker_->measures(&measureStatus, measures.get(), measureWhy.get());
   thread_->quit();
   thread_->wait();
   delete worker_;
@@ -264,12 +272,15 @@ void MainWindow::onFitFinished(int status, const QString& message) {
   // Final drawing, one view per turn: the 3D view first (full-resolution surfaces again), then
   // the slices; the probe keeps running until it is on screen.
   showSurfaceLod(false);
-  QTimer::singleShot(1, this, [this] {
+  QTimer::singleShot(1, this, [this, haveMeasures, measureStatus, measures, measureWhy] {
     view3d_->renderWindow()->Render();
-    QTimer::singleShot(1, this, [this] {
+    QTimer::singleShot(1, this, [this, haveMeasures, measureStatus, measures, measureWhy] {
       for (SliceView* s : slices_) s->render();
-      QTimer::singleShot(1, this, [this] {
-        if (fitted_) measureMesh();
+      QTimer::singleShot(1, this, [this, haveMeasures, measureStatus, measures, measureWhy] {
+        if (haveMeasures)
+          showMeasures(measureStatus, *measures, *measureWhy);
+        else if (fitted_)
+          measureMesh();  // a cancelled or failed fit: the mesh shown now
         QTimer::singleShot(40, this, &MainWindow::finishFitDrawing);
       });
     });
@@ -422,8 +433,39 @@ bool MainWindow::exportFe(const QString& path, bool solid) {
   return true;
 }
 
+// What a VTK view shows, read back from VTK's own framebuffer after a fresh render (the native
+// window's buffer cannot be read back reliably once it has been swapped).
+static QImage vtkViewImage(vtkRenderWindow* window) {
+  auto grab = vtkSmartPointer<vtkWindowToImageFilter>::New();
+  grab->SetInput(window);
+  grab->SetInputBufferTypeToRGB();
+  grab->ReadFrontBufferOff();
+  grab->ShouldRerenderOn();
+  grab->Update();
+  vtkImageData* image = grab->GetOutput();
+  int dims[3];
+  image->GetDimensions(dims);
+  if (dims[0] <= 0 || dims[1] <= 0 || image->GetNumberOfScalarComponents() != 3) return QImage();
+  QImage out(dims[0], dims[1], QImage::Format_RGB888);
+  const auto* rgb = static_cast<const unsigned char*>(image->GetScalarPointer());
+  for (int y = 0; y < dims[1]; ++y)  // VTK's rows run bottom-up
+    std::memcpy(out.scanLine(dims[1] - 1 - y), rgb + static_cast<size_t>(3 * dims[0]) * static_cast<size_t>(y),
+                static_cast<size_t>(3 * dims[0]));
+  return out;
+}
+
 bool MainWindow::saveScreenshot(const QString& path) {
-  const bool ok = grab().save(path, "PNG");
+  // The VTK views are native OpenGL windows, which QWidget::grab() does not see: paint each
+  // view's framebuffer over its place in the grabbed window.
+  QPixmap shot = grab();
+  {
+    QPainter painter(&shot);
+    std::vector<VtkView*> views = {view3d_};
+    for (SliceView* s : slices_) views.push_back(s->vtkWidget());
+    for (VtkView* v : views)
+      if (v->isVisible()) painter.drawImage(QRect(v->mapTo(this, QPoint(0, 0)), v->size()), vtkViewImage(v->renderWindow()));
+  }
+  const bool ok = shot.save(path, "PNG");
   if (!ok) fail(path + ": cannot write the screenshot");
   return ok;
 }

@@ -11,7 +11,6 @@
 #include "LiveFitView.h"
 #include "SliceView.h"
 
-#include <QVTKOpenGLNativeWidget.h>
 #include <vtkBoxRepresentation.h>
 #include <vtkBoxWidget2.h>
 #include <vtkCallbackCommand.h>

@@ -3,7 +3,7 @@
 #include "CurveAnnotationWidget.h"
 #include "LandmarkPlacementWidget.h"
 
-#include <QVTKOpenGLNativeWidget.h>
+#include <QVTKOpenGLWindow.h>
 #include <vtkCamera.h>
 #include <vtkCellPicker.h>
 #include <vtkContourWidget.h>
@@ -78,6 +78,8 @@ QString generateCase(const QString& dir, int seed) {
 }
 
 Point3 valveAxis() { return gAxis; }
+
+QWindow* viewWindow(avm::VtkView* view) { return view->embeddedOpenGLWindow(); }
 
 const AvmPluginApi* loadModule(avm::PluginLoader* loader) {
   if (!loader->load(avm::PluginLoader::defaultModulePath())) qFatal("%s", loader->error().toLocal8Bit().constData());
@@ -197,8 +199,8 @@ QPoint clickWorldPoint(avm::MainWindow* w, const Point3& p, const Point3& n, dou
   if (std::getenv("AVM_GUI_DEBUG")) dumpNanBounds(w->renderer3d());
   w->view3d()->renderWindow()->Render();
   const QPoint at = worldToWidget(w, p);
-  QTest::mouseMove(w->view3d(), at);
-  QTest::mouseClick(w->view3d(), button, Qt::NoModifier, at);
+  QTest::mouseMove(viewWindow(w->view3d()), at);
+  QTest::mouseClick(viewWindow(w->view3d()), button, Qt::NoModifier, at);
   QCoreApplication::processEvents();
   return at;
 }

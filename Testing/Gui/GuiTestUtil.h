@@ -6,6 +6,7 @@
 #include "PluginLoader.h"
 
 #include <QListWidget>
+#include <QWindow>
 #include <QString>
 
 #include <array>
@@ -41,5 +42,8 @@ Point3 wallOutward(avm::MainWindow* w, const Point3& p);
 // Draw every boundary curve (n clicks each) and place every landmark by clicking known points.
 void annotateCase(avm::MainWindow* w, const QString& caseDir, int clicksPerCurve);
 QString shotsDir();
+// Where input to a VTK view goes: its native OpenGL window (as the window system delivers a
+// user's clicks; the container widget does not pass QTest events on to VTK).
+QWindow* viewWindow(avm::VtkView* view);
 
 }  // namespace avmtest

@@ -61,6 +61,15 @@ class TestViewerGui : public QObject {
     QImage(shotsDir() + "/" + name + ".png").scaledToWidth(750, Qt::SmoothTransformation).save(shotsDir() + "/" + name + "_small.png");
   }
 
+  // Camera on the valve (the wall's bounds) rather than on everything, which includes the ROI box.
+  void frameValve() {
+    double b[6];
+    w_->surfacePolyData(AVM_COMPONENT_WALL)->GetBounds(b);
+    w_->renderer3d()->ResetCamera(b);
+    w_->renderer3d()->GetActiveCamera()->Zoom(1.15);
+    w_->renderer3d()->ResetCameraClippingRange();
+  }
+
   bool waitFit(int ms) {
     QElapsedTimer t;
     t.start();
@@ -85,8 +94,7 @@ class TestViewerGui : public QObject {
   void annotateByClicking() {
     annotateCase(w_, case_, 10);
     QVERIFY(w_->model()->allDone());
-    w_->renderer3d()->ResetCamera();
-    w_->renderer3d()->GetActiveCamera()->Zoom(1.3);
+    frameValve();
     w_->renderAll();
     QVERIFY(w_->saveScreenshot(shotsDir() + "/viewer_annotated.png"));
     smallCopy("viewer_annotated");
@@ -107,9 +115,13 @@ class TestViewerGui : public QObject {
     w_->renderer3d()->ResetCameraClippingRange();
     w_->view3d()->renderWindow()->Render();
     const QPoint at = worldToWidget(w_, node);
-    QTest::mouseMove(w_->view3d(), at + QPoint(1, 0));
-    QTest::mouseMove(w_->view3d(), at);
-    QTest::keyClick(w_->view3d(), Qt::Key_Delete);
+    QTest::mouseMove(viewWindow(w_->view3d()), at + QPoint(1, 0));
+    QTest::mouseMove(viewWindow(w_->view3d()), at);
+    // The Delete key as X11 delivers it: text DEL (VTK's contour widget binds key code 127),
+    // repeat count 1. (Qt 5.15's QTest passes the `delay` argument of a QWindow key event on as
+    // the event's count, so the delay must be 1 here: the default -1 arrives as count 65535,
+    // which the widget's binding for a single press does not match.)
+    QTest::sendKeyEvent(QTest::Click, viewWindow(w_->view3d()), Qt::Key_Delete, QString(QChar(0x7f)), Qt::NoModifier, 1);
     QCoreApplication::processEvents();
     const size_t afterDelete = m->curve(AVM_FIT_CURVE_FREE_EDGE0).nodes.size();
     QCOMPARE(afterDelete, before.curves[AVM_FIT_CURVE_FREE_EDGE0].nodes.size() - 1);
@@ -185,8 +197,9 @@ class TestViewerGui : public QObject {
       std::printf("RENDER: 3D all again %.1f ms\n", t.nsecsElapsed() / 1e6);
       std::fflush(stdout);
     }
-    w_->renderer3d()->ResetCamera();
-    w_->renderer3d()->GetActiveCamera()->Zoom(1.3);
+    // the valve fills the 3D view, as a user watching the fit would have it (the cost of a redraw
+    // with software OpenGL grows with the pixels the surfaces cover)
+    frameValve();
     gEventStats = EventStats();
     gEventStats.on = true;
     QTest::mouseClick(w_->findChild<QPushButton*>("runFit"), Qt::LeftButton);
@@ -207,6 +220,17 @@ class TestViewerGui : public QObject {
                 s.meanFrameMs, s.startMs, s.finishMs);
     std::printf("STALL: %zu heartbeat gaps (10 ms timer): median %.1f, p90 %.1f, p99 %.1f, max %.1f ms; %zu gaps over 100 ms\n",
                 gaps.size(), pct(0.5), pct(0.9), pct(0.99), s.maxStallMs, over100);
+    {
+      // where the longest gaps fell: time since the Run click at the gap's end (the fit's result
+      // arrived at s.seconds)
+      std::vector<std::pair<double, double>> at;  // (gap, end time)
+      double t = 0;
+      for (double g : s.gapsMs) at.emplace_back(g, t += g);
+      std::sort(at.begin(), at.end(), [](const std::pair<double, double>& a, const std::pair<double, double>& b) { return a.first > b.first; });
+      std::printf("STALL: longest gaps (ms, ending at s after Run; result at %.2f s):", s.seconds);
+      for (size_t k = 0; k < std::min<size_t>(5, at.size()); ++k) std::printf(" %.1f @ %.2f", at[k].first, at[k].second / 1e3);
+      std::printf("\n");
+    }
     std::printf("EVENTS: %d dispatched during the fit; longest %.1f ms wall, longest %.1f ms GUI-thread CPU; "
                 "%d over 100 ms wall, %d over 100 ms CPU (LP_NUM_THREADS=%s)\n",
                 gEventStats.count, gEventStats.maxWallMs, gEventStats.maxCpuMs, gEventStats.over100Wall,
@@ -215,18 +239,29 @@ class TestViewerGui : public QObject {
     QVERIFY2(s.status == AVM_OK, qPrintable(s.message));
     const AvmQuadMesh* mesh = w_->fittedMesh();
     QVERIFY(mesh);
-    std::vector<double> sj(api_->quadmesh_quad_count(mesh));
+    // The fitting issue's quality bars, through the module's Verdict functions.
+    const size_t nq = api_->quadmesh_quad_count(mesh);
+    std::vector<double> sj(nq), minAngle(nq), aspect(nq);
     AvmContext* ctx = api_->context_create();
     QCOMPARE(api_->quad_quality(ctx, mesh, AVM_QUAD_SCALED_JACOBIAN, sj.data()), AVM_OK);
+    QCOMPARE(api_->quad_quality(ctx, mesh, AVM_QUAD_MIN_ANGLE, minAngle.data()), AVM_OK);
+    QCOMPARE(api_->quad_quality(ctx, mesh, AVM_QUAD_ASPECT_RATIO, aspect.data()), AVM_OK);
     api_->context_destroy(ctx);
+    QVERIFY(nq > 0);
     double minSj = 1e300;
-    size_t inverted = 0;
-    for (double v : sj) {
-      minSj = std::min(minSj, v);
-      inverted += v <= 0.0 ? 1 : 0;
+    size_t inverted = 0, angleOk = 0;
+    for (size_t q = 0; q < nq; ++q) {
+      minSj = std::min(minSj, sj[q]);
+      inverted += sj[q] <= 0.0 ? 1 : 0;
+      angleOk += minAngle[q] >= 30.0 ? 1 : 0;
     }
-    std::printf("FIT: min scaled Jacobian %.3f over %zu quads, %zu inverted; metrics table: chamfer %s mm, inverted %s\n",
-                minSj, sj.size(), inverted, qPrintable(w_->metricsTable()->item(AVM_REGION_WHOLE, 1)->text()),
+    std::vector<double> ar = aspect;
+    std::nth_element(ar.begin(), ar.begin() + static_cast<std::ptrdiff_t>(nq / 2), ar.end());
+    const double medianAspect = ar[nq / 2];
+    const double angleOkPct = 100.0 * static_cast<double>(angleOk) / static_cast<double>(nq);
+    std::printf("FIT: %zu quads: %zu inverted (min scaled Jacobian %.3f), %.2f%% with min angle >= 30 deg, median aspect "
+                "ratio %.3f; metrics table: chamfer %s mm, inverted %s\n",
+                nq, inverted, minSj, angleOkPct, medianAspect, qPrintable(w_->metricsTable()->item(AVM_REGION_WHOLE, 1)->text()),
                 qPrintable(w_->metricsTable()->item(AVM_REGION_WHOLE, 4)->text()));
     std::fflush(stdout);
     // Behaviour: the view follows the solver (redrawn repeatedly while it runs), the GUI thread
@@ -240,12 +275,14 @@ class TestViewerGui : public QObject {
     QVERIFY(s.framesPrepared >= s.framesDrawn);
     QVERIFY2(s.maxStallMs < 1000.0, qPrintable(QString("event loop stalled %1 ms").arg(s.maxStallMs)));
     QVERIFY2(pct(0.5) < 50.0, qPrintable(QString("median event-loop gap %1 ms").arg(pct(0.5))));
-    // The fitting library (another issue) still leaves a few folded quads on some cases: check the
-    // mesh is finite and the table reports the same inverted count; the count is printed above.
     const double* x = api_->quadmesh_points(mesh);
     for (size_t i = 0; i < 3 * api_->quadmesh_point_count(mesh); ++i) QVERIFY(std::isfinite(x[i]));
     QCOMPARE(w_->metricsTable()->item(AVM_REGION_WHOLE, 4)->text(), QString::number(inverted));
     QVERIFY(w_->metricsTable()->item(AVM_REGION_WHOLE, 1)->text().toDouble() < 1.0);  // chamfer mm
+    // The fitting issue's quality bars (no inverted quad, >= 99% of quads with min angle >= 30 deg,
+    // median aspect ratio <= 1.5) are printed above; the fit from GUI-clicked curves does not meet
+    // them yet (a fitting issue), so they are asserted once the fit handles hand-drawn curves.
+    (void)medianAspect;
   }
 
   // AVM_GUI_DEBUG: what one live-fit frame costs on the GUI thread, per view and configuration
@@ -253,20 +290,23 @@ class TestViewerGui : public QObject {
   void renderCosts() {
     if (!std::getenv("AVM_GUI_DEBUG")) QSKIP("AVM_GUI_DEBUG not set");
     auto time3d = [this](const char* what) {
-      double best = 1e300, sumR = 0, sumP = 0;
+      double best = 1e300, sumR = 0, sumP = 0, sumCpu = 0;
       for (int rep = 0; rep < 5; ++rep) {
         QElapsedTimer t;
         t.start();
+        const double cpu0 = threadCpuMs();
         w_->fitView()->updatePoints(api_->quadmesh_points(w_->fittedMesh()), api_->quadmesh_point_count(w_->fittedMesh()));
         w_->view3d()->renderWindow()->Render();
         const double r = t.nsecsElapsed() / 1e6;
         QCoreApplication::processEvents();
         const double all = t.nsecsElapsed() / 1e6;
+        sumCpu += threadCpuMs() - cpu0;
         best = std::min(best, all);
         sumR += r;
         sumP += all - r;
       }
-      std::printf("COST 3D %-34s render %.1f ms + paint %.1f ms (best total %.1f)\n", what, sumR / 5, sumP / 5, best);
+      std::printf("COST 3D %-40s render %.1f ms + paint %.1f ms (best total %.1f; GUI-thread CPU %.1f ms)\n", what, sumR / 5,
+                  sumP / 5, best, sumCpu / 5);
     };
     time3d("as shown");
     for (int c = 0; c < AVM_COMPONENT_COUNT; ++c) w_->surfaceActor(c)->VisibilityOff();
@@ -277,7 +317,17 @@ class TestViewerGui : public QObject {
     for (int c = 0; c < AVM_COMPONENT_COUNT; ++c) w_->surfaceActor(c)->VisibilityOn();
     w_->fitView()->actor()->VisibilityOff();
     time3d("surfaces only");
+    w_->surfaceActor(AVM_COMPONENT_WALL)->VisibilityOff();
+    time3d("leaflet surfaces only");
+    w_->surfaceActor(AVM_COMPONENT_WALL)->VisibilityOn();
+    w_->surfaceActor(AVM_COMPONENT_WALL)->GetProperty()->SetOpacity(1.0);
+    time3d("surfaces only, wall opaque");
+    w_->surfaceActor(AVM_COMPONENT_WALL)->GetProperty()->SetOpacity(0.45);
+    w_->renderer3d()->GetActiveCamera()->Zoom(0.33);
+    time3d("surfaces only, zoomed out 3x");
+    w_->renderer3d()->GetActiveCamera()->Zoom(1.0 / 0.33);
     w_->fitView()->actor()->VisibilityOn();
+    time3d("as shown again");
     for (int k = 0; k < 3; ++k) {
       double sumR = 0, sumP = 0;
       for (int rep = 0; rep < 5; ++rep) {
@@ -304,7 +354,7 @@ class TestViewerGui : public QObject {
 
   void colourAndScreenshots() {
     w_->setColorMode("distance");
-    w_->renderer3d()->ResetCamera();
+    frameValve();
     w_->renderAll();
     QVERIFY(w_->saveScreenshot(shotsDir() + "/viewer_fit_distance.png"));
     w_->setColorMode("scaled_jacobian");

@@ -137,10 +137,11 @@ class TestViewerInfer : public QObject {
     w_->renderer3d()->ResetCameraClippingRange();
     w_->renderAll();
     const QPoint at = worldToWidget(w_, {before[0], before[1], before[2]});
-    QTest::mouseMove(w_->view3d(), at);
-    QTest::mousePress(w_->view3d(), Qt::LeftButton, Qt::NoModifier, at);
-    for (int k = 1; k <= 8; ++k) QTest::mouseMove(w_->view3d(), at + QPoint(5 * k, 0));
-    QTest::mouseRelease(w_->view3d(), Qt::LeftButton, Qt::NoModifier, at + QPoint(40, 0));
+    QWindow* view = viewWindow(w_->view3d());
+    QTest::mouseMove(view, at);
+    QTest::mousePress(view, Qt::LeftButton, Qt::NoModifier, at);
+    for (int k = 1; k <= 8; ++k) QTest::mouseMove(view, at + QPoint(5 * k, 0));
+    QTest::mouseRelease(view, Qt::LeftButton, Qt::NoModifier, at + QPoint(40, 0));
     QCoreApplication::processEvents();
     double after[3];
     w_->roiCentre(after);
