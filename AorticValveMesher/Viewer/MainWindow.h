@@ -56,6 +56,8 @@ struct FitRunStats {
   std::vector<double> gapsMs;   // every heartbeat gap from Run to the last frame drawn
   double startMs = 0;           // GUI time spent in startFit (after the click)
   double finishMs = 0;          // GUI time spent taking the result (before its final redraw)
+  std::array<double, 3> finalDrawMs{{0, 0, 0}};  // the final redraw's steps: 3D (mesh), 3D (full surfaces), slices
+  std::array<double, 3> finalDrawCpuMs{{0, 0, 0}};  // the same steps' GUI-thread CPU time
   int status = -1;         // AvmStatus of avm_fit_run (-1: never ran)
   QString message;
 };
@@ -133,6 +135,9 @@ class MainWindow : public QMainWindow {
   QTableWidget* metricsTable() const { return table_; }
   LiveFitView* fitView() const { return fit_.get(); }
   vtkActor* surfaceActor(int component) const { return surfaceActors_.at(static_cast<size_t>(component)); }
+  // The decimated copy of a surface drawn during a live fit (level of detail), and the switch.
+  vtkActor* surfaceLodActor(int component) const { return surfaceLodActors_.at(static_cast<size_t>(component)); }
+  void showSurfaceLod(bool lod);
   vtkPolyData* surfacePolyData(int component) const { return surfacePd_.at(static_cast<size_t>(component)); }
   const AvmQuadMesh* fittedMesh() const { return fitted_; }
   const AvmPluginApi* api() const { return api_; }
@@ -184,7 +189,6 @@ class MainWindow : public QMainWindow {
   // full surfaces cost most of each redraw with software OpenGL).
   std::array<vtkSmartPointer<vtkPolyData>, AVM_COMPONENT_COUNT> surfaceLod_;
   std::array<vtkSmartPointer<vtkActor>, AVM_COMPONENT_COUNT> surfaceLodActors_;  // keep their own VBOs
-  void showSurfaceLod(bool lod);
   AvmQuadMesh* template_ = nullptr;
   AvmQuadMesh* fitted_ = nullptr;
   AvmVolume* volume_ = nullptr;

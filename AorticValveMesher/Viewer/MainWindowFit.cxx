@@ -30,8 +30,18 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <ctime>
+#include <functional>
 
 namespace avm {
+
+// CPU time of the calling thread (ms): with LP_NUM_THREADS=0 Mesa's llvmpipe rasterises in the
+// GUI thread, so this is what a redraw costs when the thread has a core to itself.
+static double threadCpuMs() {
+  timespec ts;
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return ts.tv_sec * 1e3 + ts.tv_nsec / 1e6;
+}
 
 QWidget* MainWindow::buildFittingSection() {
   auto* w = new QWidget;
@@ -269,19 +279,35 @@ void MainWindow::onFitFinished(int status, const QString& message) {
   if (status == AVM_OK) progress_->setValue(1000);
   if (status != AVM_OK && status != AVM_ERR_CANCELLED) fail(message);
   stats_.finishMs = clock.nsecsElapsed() / 1e6;
-  // Final drawing, one view per turn: the 3D view first (full-resolution surfaces again), then
-  // the slices; the probe keeps running until it is on screen.
-  showSurfaceLod(false);
-  QTimer::singleShot(1, this, [this, haveMeasures, measureStatus, measures, measureWhy] {
-    view3d_->renderWindow()->Render();
-    QTimer::singleShot(1, this, [this, haveMeasures, measureStatus, measures, measureWhy] {
-      for (SliceView* s : slices_) s->render();
-      QTimer::singleShot(1, this, [this, haveMeasures, measureStatus, measures, measureWhy] {
-        if (haveMeasures)
-          showMeasures(measureStatus, *measures, *measureWhy);
-        else if (fitted_)
-          measureMesh();  // a cancelled or failed fit: the mesh shown now
-        QTimer::singleShot(40, this, &MainWindow::finishFitDrawing);
+  // Final drawing, one step per event-loop turn (the probe keeps running until it is on screen):
+  // the 3D view with the result (new buffers, edges) over the decimated surfaces, then the 3D view
+  // with the full-resolution surfaces again, then the slices.
+  auto timed = [this](int step, const std::function<void()>& draw) {
+    QElapsedTimer t;
+    t.start();
+    const double cpu0 = threadCpuMs();
+    draw();
+    stats_.finalDrawMs[static_cast<size_t>(step)] = t.nsecsElapsed() / 1e6;
+    stats_.finalDrawCpuMs[static_cast<size_t>(step)] = threadCpuMs() - cpu0;
+  };
+  QTimer::singleShot(1, this, [this, timed, haveMeasures, measureStatus, measures, measureWhy] {
+    timed(0, [this] { view3d_->renderWindow()->Render(); });
+    QTimer::singleShot(1, this, [this, timed, haveMeasures, measureStatus, measures, measureWhy] {
+      timed(1, [this] {
+        showSurfaceLod(false);
+        view3d_->renderWindow()->Render();
+      });
+      QTimer::singleShot(1, this, [this, timed, haveMeasures, measureStatus, measures, measureWhy] {
+        timed(2, [this] {
+          for (SliceView* s : slices_) s->render();
+        });
+        QTimer::singleShot(1, this, [this, haveMeasures, measureStatus, measures, measureWhy] {
+          if (haveMeasures)
+            showMeasures(measureStatus, *measures, *measureWhy);
+          else if (fitted_)
+            measureMesh();  // a cancelled or failed fit: the mesh shown now
+          QTimer::singleShot(40, this, &MainWindow::finishFitDrawing);
+        });
       });
     });
   });

@@ -218,6 +218,9 @@ class TestViewerGui : public QObject {
                 "%d 3D renders, longest drawing step %.1f ms, mean frame %.1f ms, start %.1f ms, finish %.1f ms\n",
                 s.status, s.seconds, s.callbacks, s.framesPrepared, s.maxPrepareMs, s.framesDrawn, s.renders3d, s.maxFrameMs,
                 s.meanFrameMs, s.startMs, s.finishMs);
+    std::printf("FINAL: redraw steps %.1f ms (3D, result over decimated surfaces), %.1f ms (3D, full surfaces), %.1f ms "
+                "(slices); GUI-thread CPU %.1f, %.1f, %.1f ms\n",
+                s.finalDrawMs[0], s.finalDrawMs[1], s.finalDrawMs[2], s.finalDrawCpuMs[0], s.finalDrawCpuMs[1], s.finalDrawCpuMs[2]);
     std::printf("STALL: %zu heartbeat gaps (10 ms timer): median %.1f, p90 %.1f, p99 %.1f, max %.1f ms; %zu gaps over 100 ms\n",
                 gaps.size(), pct(0.5), pct(0.9), pct(0.99), s.maxStallMs, over100);
     {
@@ -328,6 +331,21 @@ class TestViewerGui : public QObject {
     w_->renderer3d()->GetActiveCamera()->Zoom(1.0 / 0.33);
     w_->fitView()->actor()->VisibilityOn();
     time3d("as shown again");
+    // as during a live fit: decimated surfaces, the mesh without edges
+    w_->showSurfaceLod(true);
+    w_->fitView()->setEdgesVisible(false);
+    time3d("live: LOD surfaces, mesh without edges");
+    w_->surfaceLodActor(AVM_COMPONENT_WALL)->VisibilityOff();
+    time3d("live, LOD wall hidden");
+    w_->surfaceLodActor(AVM_COMPONENT_WALL)->VisibilityOn();
+    w_->surfaceLodActor(AVM_COMPONENT_WALL)->GetProperty()->SetOpacity(1.0);
+    time3d("live, LOD wall opaque");
+    w_->surfaceLodActor(AVM_COMPONENT_WALL)->GetProperty()->SetOpacity(0.45);
+    w_->renderer3d()->GradientBackgroundOff();
+    time3d("live, no gradient background");
+    w_->renderer3d()->GradientBackgroundOn();
+    w_->showSurfaceLod(false);
+    w_->fitView()->setEdgesVisible(true);
     for (int k = 0; k < 3; ++k) {
       double sumR = 0, sumP = 0;
       for (int rep = 0; rep < 5; ++rep) {
