@@ -401,11 +401,14 @@ static AvmStatus node_quads(const AvmFitState* s, int32_t** offset, int32_t** li
 /* Quality of quad q at x for the repair: the smaller of Verdict's scaled Jacobian (corner
  * sines about the quad's own diagonal normal) and the corner sines about the quad's
  * reference normal ref_n (negative for a quad flipped over as a whole; continuous, so that
- * the repair sees progress while unfolding it). */
+ * the repair sees progress while unfolding it). A quad inverted by Verdict's measure scores
+ * its scaled Jacobian - 2, below every valid one, so that no repair move trades a valid
+ * quad for a better corner elsewhere. */
 static double quad_repair_quality(const double* x, const int32_t* quad, const double* ref_n) {
   double n[3];
   quad_diagonal_normal(x, quad, n);
   double own = quad_min_corner_sine(x, quad, n), ref = quad_min_corner_sine(x, quad, ref_n);
+  if (own <= 0) return own - 2.0; /* Verdict-inverted: below every quad that is only tilted */
   return own < ref ? own : ref;
 }
 
@@ -608,12 +611,19 @@ static size_t repair_inverted(AvmFitState* s, const double* ref_normal, const in
       double* xi = s->x + 3 * i;
       double keep[3];
       memcpy(keep, xi, sizeof keep);
-      for (double f = 1.0 / 32; f <= 1.0; f *= 2) {
+      /* the first fraction that makes every quad of the node valid; when none does (the
+       * quad was folded in stage 4 already), the one with the best worst quality */
+      double best_f = 0, best_q = node_score(s, REPAIR_FOLDS, (int32_t)i, ref_normal, nq_off, nq);
+      int found = 0;
+      for (double f = 1.0 / 32; f <= 1.0 && !found; f *= 2) {
         for (int d = 0; d < 3; ++d) xi[d] = keep[d] + f * (s->x_ref[3 * i + d] - keep[d]);
         int ok = 1;
         for (int32_t k = nq_off[i]; k < nq_off[i + 1] && ok; ++k) ok = quad_valid(s->x, s->quads + 4 * nq[k], ref_normal + 3 * nq[k]);
-        if (ok) break;
+        double qv = node_score(s, REPAIR_FOLDS, (int32_t)i, ref_normal, nq_off, nq);
+        if (ok) found = 1, best_f = f;
+        else if (qv > best_q) best_q = qv, best_f = f;
       }
+      for (int d = 0; d < 3; ++d) xi[d] = keep[d] + best_f * (s->x_ref[3 * i + d] - keep[d]);
     }
   }
   size_t inverted = 0;
@@ -650,6 +660,30 @@ static size_t settle_off_surface(AvmFitState* s, const double* ref_normal, const
 static size_t repair_angles(AvmFitState* s, const double* ref_normal, const int32_t* nq_off, const int32_t* nq,
                             double* mn, uint8_t* mark) {
   return repair_passes(s, REPAIR_ANGLES, ref_normal, nq_off, nq, mn, mark);
+}
+
+/* Reference normal per quad for stage 5: its stage-4 (x_ref) diagonal normal averaged with
+ * those of the quads around it (kRefSmoothing passes quad -> nodes -> quad, unit normals),
+ * so that a quad already folded in stage 4 is judged against its neighbourhood's
+ * orientation rather than its own (folded) one. scratch: 3 doubles per node. */
+enum { kRefSmoothing = 2 };
+
+static void reference_normals(const AvmFitState* s, double* ref_normal, double* scratch) {
+  for (size_t q = 0; q < s->n_quads; ++q) quad_diagonal_normal(s->x_ref, s->quads + 4 * q, ref_normal + 3 * q);
+  for (int pass = 0; pass < kRefSmoothing; ++pass) {
+    memset(scratch, 0, 3 * s->n_nodes * sizeof(double));
+    for (size_t q = 0; q < s->n_quads; ++q)
+      for (int k = 0; k < 4; ++k)
+        for (int d = 0; d < 3; ++d) scratch[3 * s->quads[4 * q + k] + d] += ref_normal[3 * q + d];
+    for (size_t q = 0; q < s->n_quads; ++q) {
+      double* n = ref_normal + 3 * q;
+      n[0] = n[1] = n[2] = 0;
+      for (int k = 0; k < 4; ++k)
+        for (int d = 0; d < 3; ++d) n[d] += scratch[3 * s->quads[4 * q + k] + d];
+      double l = sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
+      for (int d = 0; d < 3; ++d) n[d] = l > 0 ? n[d] / l : 0.0;
+    }
+  }
 }
 
 /* The projection of stage 5 over a range of nodes (avm_fit_parallel_halves): every
@@ -695,7 +729,7 @@ static AvmStatus stage_projection(AvmFitState* s) {
   AvmStatus st = !step || !mn || !ref_normal || !mark ? avm_fail(s->ctx, AVM_ERR_NO_MEMORY, "fit: out of memory")
                                                      : node_quads(s, &nq_off, &nq);
   if (st != AVM_OK) goto done;
-  for (size_t q = 0; q < s->n_quads; ++q) quad_diagonal_normal(s->x_ref, s->quads + 4 * q, ref_normal + 3 * q);
+  reference_normals(s, ref_normal, step);
   s->stage_iteration = 0;
   const int rounds = s->params->projection_rounds;
   for (int r = 0; r <= rounds; ++r) {

@@ -32,3 +32,7 @@ avm_add_c_test(test_fit)
 avm_add_c_test(test_fit_cli)
 add_dependencies(test_fit_cli avm)
 target_sources(test_fit PRIVATE ${AVM_SOURCE_DIR}/Logic/src/avm_bvh.c)
+# The fit from polylines drawn the way the viewer's curve widget draws them (fit_handdrawn.h).
+avm_add_c_test(test_fit_handdrawn)
+add_dependencies(test_fit_handdrawn avm)
+target_sources(test_fit_handdrawn PRIVATE ${AVM_SOURCE_DIR}/Logic/src/avm_bvh.c)
