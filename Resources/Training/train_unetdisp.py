@@ -13,7 +13,17 @@ every fitted mesh shares the template's nodes and quads). Writes to --out:
   avm_unetdisp_nodes.bin                  the initial template nodes (training mean shape, crop-
                                           normalised, float32 little-endian, N x 3)
   avm_unetdisp_card.md, avm_unetdisp_history.json  model card and loss curves
-Checkpoints go to WORK/ckpt (resumable with --resume). Single-threaded on purpose: on this shared
+Checkpoints go to WORK/ckpt or --ckpt (resumable with --resume).
+
+Augmentation (default; --no-aug trains on the K precomputed crops of prepare_data.py instead): every
+step draws, per training sample, a fresh crop from the whole CT (held in memory, HU) with
+torch affine_grid/grid_sample (trilinear at the crop's voxel centres, as the C crop): centre jitter
+uniform in +-AUG_JITTER_MM per LPS axis, a rotation about the jittered centre by an angle uniform in
+[0, AUG_ROT_DEG] about a uniformly random axis (the crop grid is rotated and the ground-truth nodes
+get the inverse rotation, so they stay consistent), and an intensity jitter hu' = s * hu + o
+(s uniform 1 +- AUG_INT_SCALE, o uniform +-AUG_INT_OFFSET HU) before the normalisation. The draws
+come from a numpy Generator seeded with --seed (its state is checkpointed), so a run is reproducible.
+Validation and test metrics stay on the unaugmented true-centre crops. Single-threaded on purpose: on this shared
 2-core machine one torch thread ran a step 2-4x faster than two (OpenMP spin contention).
 """
 import argparse, glob, json, os, sys, time
@@ -58,6 +68,54 @@ def train_localiser(data, a, coords, log):
     return net, hist
 
 
+def load_ct_tensors(work, cases, log):
+    """Whole CT of each case as a torch [1,1,K,J,I] tensor of HU - HU_OUTSIDE (so grid_sample's zero
+    padding is HU_OUTSIDE) and the LPS -> normalised-grid affine (align_corners=True)."""
+    t0 = time.time()
+    for d in cases:
+        vol, m = C.read_ct_lps(os.path.join(work, "cohort", d["case"], "ct.nii.gz"))
+        assert np.allclose(m, d["m"]) and tuple(vol.shape) == tuple(d["shape"]), d["case"]
+        d["ct"] = torch.from_numpy(np.ascontiguousarray((vol - C.HU_OUTSIDE).transpose(2, 1, 0)))[None, None]
+        dims = np.array(vol.shape, dtype=np.float64)
+        # grid coordinate g = 2 ijk / (dims - 1) - 1, ijk = Minv (x - t)
+        d2 = np.diag(2.0 / (dims - 1.0))
+        minv = np.linalg.inv(m[:3, :3])
+        d["g_lin"] = d2 @ minv
+        d["g_off"] = -d2 @ minv @ m[:3, 3] - 1.0
+    log("whole CTs of %d training cases in memory (%.0f s, %.0f MB)"
+        % (len(cases), time.time() - t0, sum(d["ct"].numel() * 4 for d in cases) / 1e6))
+
+
+def random_rotation(rng, max_deg):
+    axis = rng.normal(size=3); axis /= np.linalg.norm(axis)
+    ang = np.deg2rad(rng.uniform(0.0, max_deg))
+    k = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
+    return np.eye(3) + np.sin(ang) * k + (1 - np.cos(ang)) * (k @ k)
+
+
+def augmented_sample(d, rng, a, identity=False):
+    """One augmented (crop [CROP^3], nodes [N,3]) pair of case d (see the module docstring).
+    Crop voxel u (crop-normalised, (L, P, S) order) sits at LPS x = c + HALF * R u, c = centre + t;
+    a node at x has u = R^T (x - c) / HALF."""
+    if identity:
+        t, R, s, o = np.zeros(3), np.eye(3), 1.0, 0.0
+    else:
+        t = rng.uniform(-a.aug_jitter_mm, a.aug_jitter_mm, size=3)
+        R = random_rotation(rng, a.aug_rot_deg)
+        s = 1.0 + rng.uniform(-a.aug_int_scale, a.aug_int_scale)
+        o = rng.uniform(-a.aug_int_offset, a.aug_int_offset)
+    c = d["centre"] + t
+    theta = np.concatenate([d["g_lin"] @ R * C.HALF, (d["g_lin"] @ c + d["g_off"])[:, None]], 1)
+    grid = torch.nn.functional.affine_grid(torch.from_numpy(theta).float()[None], (1, 1, C.CROP, C.CROP, C.CROP),
+                                           align_corners=True)
+    hu = torch.nn.functional.grid_sample(d["ct"], grid, mode="bilinear", padding_mode="zeros",
+                                         align_corners=True)[0, 0] + C.HU_OUTSIDE
+    x = torch.clamp((s * hu + o - C.HU_MIN) / (C.HU_MAX - C.HU_MIN), 0.0, 1.0) * 2.0 - 1.0
+    n0 = d["nodes"][0].astype(np.float64) * C.HALF  # nodes - centre, mm
+    u = ((n0 - t) @ R) / C.HALF                     # rows: R^T (x - c) / HALF
+    return x, torch.from_numpy(u.astype(np.float32))
+
+
 def centre_errors(net, cases, coords):
     """Centre error in mm (LPS distance between the soft-argmax centre and the true centre)."""
     net.eval(); out = []
@@ -97,13 +155,21 @@ def main():
     ap.add_argument("--max-minutes", type=float, default=0, help="stop UNet training after this (0: off); "
                     "a stopped run is recorded as such in the card")
     ap.add_argument("--resume", action="store_true")
+    ap.add_argument("--ckpt", default="", help="checkpoint directory (default WORK/ckpt)")
+    ap.add_argument("--no-aug", action="store_true", help="train on the precomputed crops (session-2 recipe)")
+    ap.add_argument("--samples-per-case", type=int, default=4, help="augmented samples per training case and epoch")
+    ap.add_argument("--aug-jitter-mm", type=float, default=4.0)
+    ap.add_argument("--aug-rot-deg", type=float, default=12.0)
+    ap.add_argument("--aug-int-scale", type=float, default=0.1)
+    ap.add_argument("--aug-int-offset", type=float, default=50.0)
+    ap.add_argument("--time-steps", type=int, default=0, help="development: time this many training steps and exit")
     ap.add_argument("--limit", type=int, default=0, help="development: use at most this many cases per split")
     a = ap.parse_args()
     torch.set_num_threads(1)
     torch.manual_seed(a.seed); np.random.seed(a.seed)
     os.makedirs(a.out, exist_ok=True)
-    ck = os.path.join(a.work, "ckpt"); os.makedirs(ck, exist_ok=True)
-    logf = open(os.path.join(a.work, "train.log"), "a")
+    ck = a.ckpt or os.path.join(a.work, "ckpt"); os.makedirs(ck, exist_ok=True)
+    logf = open(os.path.join(ck, "train.log"), "a")
 
     def log(msg):
         line = time.strftime("%H:%M:%S ") + msg
@@ -135,13 +201,29 @@ def main():
     # initial template: the mean of the training ground truth in crop coordinates (true centre)
     tmpl_np = np.mean([d["nodes"][0] for d in data["train"]], axis=0).astype(np.float32)
     tmpl = torch.from_numpy(tmpl_np)
-    xs = np.concatenate([d["crops"] for d in data["train"]])
-    ys = np.concatenate([d["nodes"] for d in data["train"]])
-    log("UNet training samples %d (crops per case %d)" % (len(xs), len(xs) // max(1, len(data["train"]))))
+    if a.no_aug:
+        xs = np.concatenate([d["crops"] for d in data["train"]])
+        ys = np.concatenate([d["nodes"] for d in data["train"]])
+        n_samples = len(xs)
+        log("UNet training samples %d (precomputed crops per case %d)" % (n_samples, n_samples // max(1, len(data["train"]))))
+    else:
+        load_ct_tensors(a.work, data["train"], log)
+        n_samples = a.samples_per_case * len(data["train"])
+        # the augmented path at zero augmentation reproduces the precomputed true-centre crop
+        d = data["train"][0]
+        x0, u0 = augmented_sample(d, None, a, identity=True)
+        err_x = float((x0 - torch.from_numpy(d["crops"][0])).abs().max())
+        err_u = float((u0 - torch.from_numpy(d["nodes"][0])).abs().max()) * C.HALF
+        log("augmented-path check on %s: crop max |diff| %.2e, nodes max |diff| %.2e mm" % (d["case"], err_x, err_u))
+        assert err_x < 1e-3 and err_u < 1e-4, "augmented crop does not match the precomputed crop"
+        log("UNet training samples per epoch %d (%d augmented draws per case: jitter +-%g mm, rotation <= %g deg, "
+            "intensity scale 1+-%g offset +-%g HU)" % (n_samples, a.samples_per_case, a.aug_jitter_mm, a.aug_rot_deg,
+                                                        a.aug_int_scale, a.aug_int_offset))
+    aug_rng = np.random.default_rng([a.seed, 7])
     torch.manual_seed(a.seed)
     net = N.UNetDisp(size=C.CROP, base=a.base, levels=a.levels)
     opt = torch.optim.Adam(net.parameters(), lr=a.lr)
-    steps_per_epoch = (len(xs) + a.batch - 1) // a.batch
+    steps_per_epoch = (n_samples + a.batch - 1) // a.batch
     sched = torch.optim.lr_scheduler.OneCycleLR(opt, max_lr=a.lr, total_steps=a.epochs * steps_per_epoch,
                                                 pct_start=0.1)
     g = torch.Generator().manual_seed(a.seed + 1)
@@ -151,29 +233,47 @@ def main():
         s = torch.load(cpath)
         net.load_state_dict(s["net"]); opt.load_state_dict(s["opt"]); sched.load_state_dict(s["sched"])
         g.set_state(s["gen"]); hist, start_ep = s["hist"], s["epoch"]
+        if "aug_rng" in s:
+            aug_rng.bit_generator.state = s["aug_rng"]
         log("resumed at epoch %d" % start_ep)
     t_unet = time.time()
     best = dict(dist=float("inf"), epoch=0, state=None)
+    bpath = os.path.join(ck, "unetdisp_best.pt")
+    if start_ep and os.path.exists(bpath):  # a resumed run keeps its best-validation epoch so far
+        s = torch.load(bpath)
+        best = dict(dist=s["dist"], epoch=s["epoch"], state=s["net"])
+        log("best so far: epoch %d (%.3f mm)" % (best["epoch"], best["dist"]))
     for ep in range(start_ep, a.epochs):
-        net.train(); perm = torch.randperm(len(xs), generator=g); te = time.time()
+        net.train(); perm = torch.randperm(n_samples, generator=g); te = time.time()
         tot = geo = mcs = 0.0
-        for i in range(0, len(xs), a.batch):
+        for i in range(0, n_samples, a.batch):
             idx = perm[i:i + a.batch].numpy()
-            x = torch.from_numpy(xs[idx])[:, None]
-            t = torch.from_numpy(ys[idx])
+            if a.no_aug:
+                x = torch.from_numpy(xs[idx])[:, None]
+                t = torch.from_numpy(ys[idx])
+            else:
+                pairs = [augmented_sample(data["train"][j % len(data["train"])], aug_rng, a) for j in idx]
+                x = torch.stack([p[0] for p in pairs])[:, None]
+                t = torch.stack([p[1] for p in pairs])
             u = tmpl[None] + N.sample_nodes(net(x), tmpl[None].expand(len(idx), -1, -1))
             loss, lg, lm = N.loss_eq1(u * C.HALF, t * C.HALF, edges)
             opt.zero_grad(); loss.backward(); opt.step(); sched.step()
             tot += loss.item() * len(idx); geo += lg.item() * len(idx); mcs += lm.item() * len(idx)
+            if a.time_steps and i // a.batch + 1 == a.time_steps:
+                log("timed %d steps: %.3f s/step (base %d)" % (a.time_steps, (time.time() - te) / a.time_steps, a.base))
+                return
         vd, vl = node_metrics(net, data["val"], tmpl, edges, a)
-        hist.append(dict(epoch=ep + 1, train_loss=tot / len(xs), train_geom=geo / len(xs), train_mc=mcs / len(xs),
+        hist.append(dict(epoch=ep + 1, train_loss=tot / n_samples, train_geom=geo / n_samples, train_mc=mcs / n_samples,
                          val_loss=vl, val_mean_node_dist_mm=vd, seconds=time.time() - te))
         log("epoch %d/%d loss %.3f (geom %.3f mc %.3f) val loss %.3f val node dist %.3f mm  %.0f s/epoch"
-            % (ep + 1, a.epochs, tot / len(xs), geo / len(xs), mcs / len(xs), vl, vd, time.time() - te))
+            % (ep + 1, a.epochs, tot / n_samples, geo / n_samples, mcs / n_samples, vl, vd, time.time() - te))
         if vd < best["dist"]:  # model selection on the validation split (the val split's purpose)
             best = dict(dist=vd, epoch=ep + 1, state={k: v.detach().clone() for k, v in net.state_dict().items()})
         torch.save(dict(net=net.state_dict(), opt=opt.state_dict(), sched=sched.state_dict(), gen=g.get_state(),
-                        hist=hist, epoch=ep + 1), cpath + ".tmp")
+                        aug_rng=aug_rng.bit_generator.state, hist=hist, epoch=ep + 1,
+                        best_epoch=best["epoch"], best_dist=best["dist"]), cpath + ".tmp")
+        if best["epoch"] == ep + 1:
+            torch.save(dict(net=best["state"], epoch=ep + 1, dist=best["dist"]), bpath)
         os.replace(cpath + ".tmp", cpath)
         if a.max_minutes and (time.time() - t_unet) / 60 > a.max_minutes and ep + 1 < a.epochs:
             stopped = True
@@ -230,8 +330,10 @@ def write_card(a, data, hist, loc_hist, loc_val, loc_test, vd, vl, td, tl, d0, m
              "The fitted roots span at most about 38 mm (|u| <= 0.66 of the half-extent at the true centre), so the "
              "root fits with room for the localiser's error (test centre error about 2 mm). 48^3 at 1.25 mm was the "
              "first choice, but on this shared 2-core machine a base-8 batch-2 step took 18-41 s at 48^3 against "
-             "2.2 s at 32^3 (session 1, load 9-10, one thread); at 32^3 an epoch of 242 steps took 131-185 s at load "
-             "13-15 in this run, so a 25-minute budget gives about 10 epochs.\n"
+             "2.2 s at 32^3 (session 1, load 9-10, one thread). Session 3: a batch-2 step with on-the-fly "
+             "augmentation took 0.29 s at base 8, 0.46 s at base 12, 0.57 s at base 16 (load 3-5, one thread); "
+             "the C network part of `avm infer` took 0.18-0.23 s at base 8 and 0.31-0.42 s at base 12 (load 4), "
+             "so base 12 keeps CT to mesh under 1 s.\n"
              % (C.CROP, C.SPACING, C.SPACING * C.CROP))
     L.append("- The cohort's pose is anatomical (axis tilted 20-50 degrees towards patient right-anterior, cusps "
              "within +-20 degrees of their usual places) and its CT shows the left and right coronary arteries: "
@@ -241,13 +343,29 @@ def write_card(a, data, hist, loc_hist, loc_val, loc_test, vd, vl, td, tl, d0, m
              % (C.HU_MIN, C.HU_MAX - C.HU_MIN, C.HU_OUTSIDE))
     L.append("- Localiser: whole CT resampled to %d^3 over its index box, heat map %d^3, soft-argmax.\n" % (C.LOC, C.HEAT))
     L.append("- Initial template: mean of the training ground truths in crop coordinates (avm_unetdisp_nodes.bin).\n")
-    L.append("- Training crops: %d per training case (prepare_data.py), centre jittered uniformly by +-4 mm "
-             "(the first unjittered).\n" % (sum(len(d["crops"]) for d in data["train"]) // max(1, len(data["train"]))))
+    if a.no_aug:
+        L.append("- Training crops: %d per training case (prepare_data.py), centre jittered uniformly by +-4 mm "
+                 "(the first unjittered); no on-the-fly augmentation (--no-aug).\n"
+                 % (sum(len(d["crops"]) for d in data["train"]) // max(1, len(data["train"]))))
+    else:
+        L.append("- Training crops: drawn on the fly every step from the whole CT (torch affine_grid/grid_sample, "
+                 "trilinear at the crop's voxel centres like the C crop), %d draws per training case and epoch, "
+                 "seeded (numpy Generator from --seed, checkpointed): centre jitter uniform +-%g mm per LPS axis "
+                 "(the localiser's test error is about 1.3-2 mm), rotation of the crop grid about the jittered "
+                 "centre by an angle uniform in [0, %g] degrees about a uniformly random axis (the ground-truth "
+                 "nodes get the inverse rotation; the cohort's own pose spread is 20-50 degrees of tilt and +-20 "
+                 "degrees of twist), intensity hu' = s hu + o with s uniform 1 +- %g and o uniform +- %g HU before "
+                 "the normalisation. At zero augmentation the path reproduces prepare_data.py's true-centre crop "
+                 "(checked at start-up, max difference < 1e-3). Validation and test metrics use the unaugmented "
+                 "true-centre crops. Session 2's model (4 precomputed jittered crops per case, no rotation or "
+                 "intensity jitter, base 8, 14 epochs) plateaued at val 1.31 mm while its training loss kept "
+                 "falling (overfitting).\n"
+                 % (a.samples_per_case, a.aug_jitter_mm, a.aug_rot_deg, a.aug_int_scale, a.aug_int_offset))
     L.append("## Training\n")
     L.append("Seed %d, Adam, one-cycle lr max %g, batch %d, UNet base %d, %d levels, loss = paper eq. 1 "
              "(node MSE in mm^2 + mean-curvature term over quad-edge neighbours, weight 1:1). "
              "UNet epochs %d of %d requested (%d steps/epoch)%s; exported weights: epoch %d (lowest validation mean "
-             "node distance); localiser %d epochs. UNet training %.1f min (sum of epoch times, across resumes), 1 torch thread.\n"
+             "node distance); localiser %d epochs (trained by the same command; a --resume run reuses the seeded localiser checkpoint). UNet training %.1f min (sum of epoch times, across resumes), 1 torch thread.\n"
              % (a.seed, a.lr, a.batch, a.base, a.levels, len(hist), a.epochs, spe,
                 " — STOPPED EARLY by --max-minutes" if stopped else "", a.best_epoch, a.loc_epochs,
                 sum(h["seconds"] for h in hist) / 60))

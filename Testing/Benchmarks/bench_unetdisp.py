@@ -58,6 +58,15 @@ def main():
     if a.limit:
         cases = cases[:a.limit]
     tmp = tempfile.mkdtemp(prefix="avm_bench_unetdisp_")
+    load_start = os.getloadavg()
+    try:
+        commit = subprocess.run(["git", "-C", os.path.join(HERE, "..", ".."), "rev-parse", "--short", "HEAD"],
+                                capture_output=True, text=True, check=True).stdout.strip()
+        if subprocess.run(["git", "-C", os.path.join(HERE, "..", ".."), "status", "--porcelain", "--",
+                           "Resources/Models", "Logic"], capture_output=True, text=True).stdout.strip():
+            commit += " (Resources/Models or Logic modified in the working tree)"
+    except (OSError, subprocess.CalledProcessError):
+        commit = "unknown"
     cpus, rows, totals, rss, c_unet, t_unet, node_diff, centre_err = [], [], [], [], [], [], [], []
     for case in cases:
         pred = os.path.join(tmp, case + ".vtk")
@@ -98,8 +107,9 @@ def main():
                                                       platform.machine(), os.cpu_count(), a.avm,
                                                       os.path.relpath(a.model, os.path.join(HERE, "..", "..")),
                                                       len(rows), len(cases)),
-         "Load average at the end: %s (the machine was shared with other engineers' builds and tests).\n"
-         % (", ".join("%.1f" % v for v in os.getloadavg())),
+         "Commit %s. Load average (1, 5, 15 min) at the start: %s; at the end: %s (the machine was shared with "
+         "other engineers' builds and tests).\n"
+         % (commit, ", ".join("%.1f" % v for v in load_start), ", ".join("%.1f" % v for v in os.getloadavg())),
          "## Table 1 layout: surface accuracy (mm), mean and std over the test cases\n",
          "| Region | metric | mean | std |", "|---|---|---|---|"]
     for r in REGIONS:
