@@ -451,7 +451,7 @@ static double quad_min_angle_deg(const double* x, const int32_t* q) {
 /* What a local search of stage 5 raises: REPAIR_FOLDS the repair quality of a node's quads
  * (quad_repair_quality), REPAIR_ANGLES their smallest corner angle (with kAngleSlack,
  * capped at kAngleCap) while every one of them stays valid (quad_valid). */
-typedef enum { REPAIR_FOLDS = 0, REPAIR_ANGLES = 1 } RepairGoal;
+typedef enum { REPAIR_FOLDS = 0, REPAIR_ANGLES = 1, REPAIR_TANGLES = 2 } RepairGoal;
 
 /* Corner angle (degrees) below which the angle repair of stage 5 works on a quad (Verdict's
  * minimum angle >= 30 is the quality goal; one degree of margin), and the angle above which
@@ -464,9 +464,33 @@ static const double kAngleTarget = 31.0, kAngleCap = 45.0;
  * of 30; a scaled Jacobian below sin 15 degrees as below 30). */
 static const double kAngleSlack = 15.0;
 
-static double quad_score(RepairGoal goal, const double* x, const int32_t* quad, const double* ref_n) {
+/* Smallest sine of the corners of quad q at x about their nodes' directions dirs: <= 0 where
+ * the quad is tangled against the node normal (avm_fe_normals.c's corner margin). */
+static double quad_tangle_margin(const double* x, const int32_t* quad, const double* dirs) {
+  double worst = 1.0;
+  for (int k = 0; k < 4; ++k) {
+    const double *p = x + 3 * quad[k], *a = x + 3 * quad[(k + 1) % 4], *b = x + 3 * quad[(k + 3) % 4];
+    const double* d = dirs + 3 * quad[k];
+    double u[3] = {a[0] - p[0], a[1] - p[1], a[2] - p[2]}, v[3] = {b[0] - p[0], b[1] - p[1], b[2] - p[2]};
+    double c[3] = {u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]};
+    double l = sqrt((u[0] * u[0] + u[1] * u[1] + u[2] * u[2]) * (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]));
+    double sn = l > 0 ? (c[0] * d[0] + c[1] * d[1] + c[2] * d[2]) / l : -1.0;
+    if (sn < worst) worst = sn;
+  }
+  return worst;
+}
+
+/* Corner margin (about the node directions) below which the tangle repair works on a quad. */
+static const double kTangleTarget = 0.05;
+
+static double quad_score(RepairGoal goal, const double* x, const int32_t* quad, const double* ref_n,
+                         const double* dirs) {
   if (goal == REPAIR_FOLDS) return quad_repair_quality(x, quad, ref_n);
   if (!quad_valid(x, quad, ref_n)) return -1000.0;
+  if (goal == REPAIR_TANGLES) { /* a quad falling under 30 degrees costs more than any margin gain */
+    double m = quad_tangle_margin(x, quad, dirs);
+    return (m < kTangleTarget ? m : kTangleTarget) - (quad_min_angle_deg(x, quad) < 30.0 ? 3.0 : 0.0);
+  }
   double lo, hi, sj = quad_repair_quality(x, quad, ref_n);
   quad_angle_range(x, quad, &lo, &hi);
   double a = asin(sj > 1 ? 1 : sj) * 57.29577951308232 + kAngleSlack;
@@ -479,7 +503,7 @@ static double node_score(const AvmFitState* s, RepairGoal goal, int32_t i, const
                          const int32_t* nq_off, const int32_t* nq) {
   double best = INFINITY;
   for (int32_t k = nq_off[i]; k < nq_off[i + 1]; ++k) {
-    double v = quad_score(goal, s->x, s->quads + 4 * nq[k], ref_normal + 3 * nq[k]);
+    double v = quad_score(goal, s->x, s->quads + 4 * nq[k], ref_normal + 3 * nq[k], s->dirs);
     if (v < best) best = v;
   }
   return best;
@@ -552,6 +576,32 @@ static int search_node(AvmFitState* s, RepairGoal goal, int32_t i, const double*
   return best[0] != keep[0] || best[1] != keep[1] || best[2] != keep[2];
 }
 
+/* Node directions as the solid offset takes them (avm_fe_normals.c): area-weighted node
+ * normals (mesh_normals), then kDirSmoothing Jacobi passes n_i <- unit(sum over the quads
+ * around i of their four nodes' directions). scratch: 3 doubles per node. */
+enum { kDirSmoothing = 4 };
+
+static void node_directions(const AvmFitState* s, const double* x, double* dirs, double* scratch) {
+  mesh_normals(s, x, dirs);
+  for (int pass = 0; pass < kDirSmoothing; ++pass) {
+    memcpy(scratch, dirs, 3 * s->n_nodes * sizeof(double));
+    for (size_t q = 0; q < s->n_quads; ++q) {
+      const int32_t* quad = s->quads + 4 * q;
+      double sum[3] = {0, 0, 0};
+      for (int j = 0; j < 4; ++j)
+        for (int d = 0; d < 3; ++d) sum[d] += dirs[3 * quad[j] + d];
+      for (int k = 0; k < 4; ++k)
+        for (int d = 0; d < 3; ++d) scratch[3 * quad[k] + d] += sum[d];
+    }
+    for (size_t i = 0; i < s->n_nodes; ++i) {
+      double* nn = scratch + 3 * i;
+      double l = sqrt(nn[0] * nn[0] + nn[1] * nn[1] + nn[2] * nn[2]);
+      if (l > 0)
+        for (int d = 0; d < 3; ++d) dirs[3 * i + d] = nn[d] / l;
+    }
+  }
+}
+
 /* Gauss-Seidel repair passes shared by both repairs: mark the nodes of every quad that fails
  * the goal's test (REPAIR_FOLDS: quality about its stage-4 normal under kRepairQuality;
  * REPAIR_ANGLES: a corner under kAngleTarget), search the marked movable nodes, and repeat
@@ -564,10 +614,12 @@ static size_t repair_passes(AvmFitState* s, RepairGoal goal, const double* ref_n
   for (int pass = 0; pass < 30; ++pass) {
     memset(mark, 0, n);
     bad = 0;
+    if (goal == REPAIR_TANGLES) node_directions(s, s->x, s->dirs, mn);
     for (size_t q = 0; q < s->n_quads; ++q) {
       const int32_t* quad = s->quads + 4 * q;
-      int fails = goal == REPAIR_FOLDS ? quad_repair_quality(s->x, quad, ref_normal + 3 * q) < kRepairQuality
-                                       : quad_min_angle_deg(s->x, quad) < kAngleTarget;
+      int fails = goal == REPAIR_FOLDS    ? quad_repair_quality(s->x, quad, ref_normal + 3 * q) < kRepairQuality
+                  : goal == REPAIR_ANGLES ? quad_min_angle_deg(s->x, quad) < kAngleTarget
+                                          : quad_tangle_margin(s->x, quad, s->dirs) < kTangleTarget;
       if (fails) {
         ++bad;
         for (int k = 0; k < 4; ++k) mark[quad[k]] = 1;
@@ -757,6 +809,11 @@ static AvmStatus stage_projection(AvmFitState* s) {
       repair_inverted(s, ref_normal, nq_off, nq, mn, mark);
       repair_angles(s, ref_normal, nq_off, nq, mn, mark);
       settle_off_surface(s, ref_normal, nq_off, nq, mn);
+      /* corners tangled against the node normal (what a solid offset cannot survive) */
+      s->dirs = (double*)malloc(3 * n * sizeof(double) + 1);
+      if (s->dirs) repair_passes(s, REPAIR_TANGLES, ref_normal, nq_off, nq, mn, mark);
+      free(s->dirs);
+      s->dirs = NULL;
     }
     if (avm_fit_report(s, AVM_FIT_STAGE_PROJECTION, -1, NULL, mean,
                        stage_start(5) + kStageShare[4] * (r + 1) / (double)(rounds + 1))) {

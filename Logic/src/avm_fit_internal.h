@@ -32,6 +32,7 @@ typedef struct AvmFitState {
   double* y;               /* boundary partner of polyline/side nodes (3n) */
   double* closest;         /* closest target point per node (3n), current round */
   double* normal;          /* unit normal of that target triangle (3n) */
+  double* dirs;            /* stage 5: node directions of the tangle repair (3n), or NULL */
   const int32_t* quads;    /* 4 per quad */
   int32_t* node_component; /* component per node */
   int32_t* quad_component; /* component per quad */
