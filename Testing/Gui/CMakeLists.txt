@@ -27,6 +27,8 @@ foreach(t test_plugin_loader test_viewer_gui test_viewer_autosave test_viewer_in
   set_tests_properties(${t} PROPERTIES TIMEOUT 120 LABELS gui)
 endforeach()
 # test_viewer_gui asserts the live fit's behaviour (redrawn during the fit from frames the worker
-# prepared, longest event-loop gap < 1 s, median < 50 ms, Cancel < 1 s); the measured figures
-# against the issue's 100 ms bar are in Testing/Benchmarks/results/viewer.md. test_viewer_infer
+# prepared, longest event-loop gap < 1 s, median < 50 ms, Cancel < 1 s) and prints the fitted
+# mesh's quality against the fitting issue's bars; the measured figures against the issue's
+# 100 ms bar are in Testing/Benchmarks/results/viewer.md. It keeps the clicked annotations (and
+# the dense paths the fit receives) in <build>/Testing/viewer_gui_annotations. test_viewer_infer
 # needs the shipped model (Resources/Models/avm_unetdisp.onnx).

@@ -157,6 +157,25 @@ class TestViewerGui : public QObject {
     avm::AnnotationModel autosaved(api_);
     QVERIFY2(autosaved.load(tmp_.filePath("autosave"), &err), qPrintable(err));
     QVERIFY(autosaved.state() == w_->model()->state());
+    // A copy beside the screenshots: the curves and landmarks as clicked in the GUI (the case is
+    // `avm synth --count 1 --seed 1`), to reproduce the GUI's fit outside it.
+    const QString keep = QDir(shotsDir()).filePath("../viewer_gui_annotations");
+    QVERIFY(w_->saveAnnotations(keep));
+    // and the dense surface paths the fit receives (what the widget drew between the clicks)
+    QDir().mkpath(keep + "/paths");
+    AvmContext* ctx = api_->context_create();
+    for (int i = 0; i < AVM_FIT_CURVE_COUNT; ++i) {
+      const avm::CurveAnnotation& c = w_->model()->curve(i);
+      std::vector<double> xyz;
+      for (const avm::Point3& p : c.path) xyz.insert(xyz.end(), p.begin(), p.end());
+      AvmPolyline* line = api_->polyline_create(ctx, api_->fit_curve_name(i), c.path.size(), xyz.data(),
+                                                avm::AnnotationModel::curveClosed(i) ? 1 : 0);
+      QVERIFY(line);
+      const QByteArray file = QFile::encodeName(keep + "/paths/" + api_->fit_curve_name(i) + ".mrk.json");
+      QCOMPARE(api_->markups_write_curve(ctx, line, file.constData()), AVM_OK);
+      api_->polyline_destroy(line);
+    }
+    api_->context_destroy(ctx);
   }
 
   void liveFit() {
@@ -270,9 +289,10 @@ class TestViewerGui : public QObject {
     // Behaviour: the view follows the solver (redrawn repeatedly while it runs), the GUI thread
     // does no pipeline work (the worker builds every frame), and the event loop stays free most
     // of the time. Bars (Testing/Benchmarks/results/viewer.md has the measured distributions):
-    // measured longest gaps 649-661 ms with the machine at load 11-16 on 2 cores (software GL),
-    // median gap 10-16 ms; asserted with margin for a loaded CI machine. The issue's 100 ms bar
-    // is checked on the same numbers in the results file, not here.
+    // with native VTK windows the longest gap was 152-331 ms at load 7-9 on 2 cores (software
+    // GL; the most expensive event 37-68 ms of GUI-thread CPU), median gap 10-12 ms; asserted
+    // with margin for a loaded CI machine. The issue's 100 ms bar is checked on a quiet machine
+    // in the results file, not here (a shared CI machine's load decides the wall time).
     QVERIFY2(s.framesDrawn >= 5, qPrintable(QString("only %1 frames drawn during the fit").arg(s.framesDrawn)));
     QVERIFY(s.renders3d >= 5);
     QVERIFY(s.framesPrepared >= s.framesDrawn);
@@ -282,10 +302,15 @@ class TestViewerGui : public QObject {
     for (size_t i = 0; i < 3 * api_->quadmesh_point_count(mesh); ++i) QVERIFY(std::isfinite(x[i]));
     QCOMPARE(w_->metricsTable()->item(AVM_REGION_WHOLE, 4)->text(), QString::number(inverted));
     QVERIFY(w_->metricsTable()->item(AVM_REGION_WHOLE, 1)->text().toDouble() < 1.0);  // chamfer mm
-    // The fitting issue's quality bars (no inverted quad, >= 99% of quads with min angle >= 30 deg,
-    // median aspect ratio <= 1.5) are printed above; the fit from GUI-clicked curves does not meet
-    // them yet (a fitting issue), so they are asserted once the fit handles hand-drawn curves.
-    (void)medianAspect;
+    // The final mesh against the fitting issue's quality bars (fit from the curves clicked above):
+    // no inverted quad and median aspect ratio <= 1.5 are asserted. The third bar (>= 99% of quads
+    // with min angle >= 30 deg) is printed, not asserted: at dadf798 the fit from these GUI-drawn
+    // paths gives 97.75% (96.91% at 78b85d6), which a fitting fix has to raise first; the paths are
+    // kept in <build>/Testing/viewer_gui_annotations/paths to reproduce it with `avm fit`.
+    QVERIFY2(inverted == 0, qPrintable(QString("%1 inverted quads (min scaled Jacobian %2)").arg(inverted).arg(minSj)));
+    QVERIFY2(medianAspect <= 1.5, qPrintable(QString("median aspect ratio %1").arg(medianAspect)));
+    if (angleOkPct < 99.0)
+      qWarning("fitting quality bar not met: %.2f%% of quads with min angle >= 30 deg (bar 99%%)", angleOkPct);
   }
 
   // AVM_GUI_DEBUG: what one live-fit frame costs on the GUI thread, per view and configuration
