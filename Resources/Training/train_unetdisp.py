@@ -328,13 +328,13 @@ def write_card(a, data, hist, loc_hist, loc_val, loc_test, vd, vl, td, tl, d0, m
     L.append("## Inputs and why\n")
     L.append("- Crop %d^3 at %.3f mm (%.1f mm field of view), axis-aligned in LPS around the localised centre. "
              "The fitted roots span at most about 38 mm (|u| <= 0.66 of the half-extent at the true centre), so the "
-             "root fits with room for the localiser's error (test centre error about 2 mm). 48^3 at 1.25 mm was the "
+             "root fits with room for the localiser's error (test centre error %.2f mm, below). 48^3 at 1.25 mm was the "
              "first choice, but on this shared 2-core machine a base-8 batch-2 step took 18-41 s at 48^3 against "
              "2.2 s at 32^3 (session 1, load 9-10, one thread). Session 3: a batch-2 step with on-the-fly "
              "augmentation took 0.29 s at base 8, 0.46 s at base 12, 0.57 s at base 16 (load 3-5, one thread); "
              "the C network part of `avm infer` took 0.18-0.23 s at base 8 and 0.31-0.42 s at base 12 (load 4), "
              "so base 12 keeps CT to mesh under 1 s.\n"
-             % (C.CROP, C.SPACING, C.SPACING * C.CROP))
+             % (C.CROP, C.SPACING, C.SPACING * C.CROP, np.mean(loc_test)))
     L.append("- The cohort's pose is anatomical (axis tilted 20-50 degrees towards patient right-anterior, cusps "
              "within +-20 degrees of their usual places) and its CT shows the left and right coronary arteries: "
              "with session 1's uniformly random twist the cusps could not be told apart and the same network "
