@@ -11,6 +11,7 @@
 
 #include <vtkAlgorithm.h>
 #include <vtkCellArray.h>
+#include <vtkCellArrayIterator.h>
 #include <vtkIdList.h>
 #include <vtkIdTypeArray.h>
 #include <vtkNew.h>
@@ -196,11 +197,11 @@ AvmStatus check_obj_vertices(AvmContext* ctx, const char* path) {
     ++number;
     if (line[0] == 'v' && line[1] == 't') ++nt;
     if (line[0] == 'v' && line[1] == 'n') ++nn;
-    if (line[0] == 'f' && (line[1] == ' ' || line[1] == '\t')) {
+    if (line[0] == 'f' && isspace((unsigned char)line[1])) {  // vtkOBJReader splits words at any isspace()
       // Each corner is v, v/t, v//n or v/t/n, the same form throughout the face, with ids
       // of what came before: vtkOBJReader crashed on "f 1/ 2 99" (found by fuzz_surface).
       int form = -1;
-      for (char* t = strtok(line + 2, " \t\r\n"); t && st == AVM_OK; t = strtok(nullptr, " \t\r\n")) {
+      for (char* t = strtok(line + 2, " \t\r\n\v\f"); t && st == AVM_OK; t = strtok(nullptr, " \t\r\n\v\f")) {
         const long long limit[3] = {nv, nt, nn};
         int parts = 0, this_form = 0;
         char* q = t;
@@ -230,7 +231,7 @@ AvmStatus check_obj_vertices(AvmContext* ctx, const char* path) {
       }
       continue;
     }
-    if (line[0] != 'v' || (line[1] != ' ' && line[1] != '\t')) continue;
+    if (line[0] != 'v' || !isspace((unsigned char)line[1])) continue;
     ++nv;
     char* p = line + 2;
     for (int k = 0; k < 3 && st == AVM_OK; ++k) {
@@ -243,6 +244,29 @@ AvmStatus check_obj_vertices(AvmContext* ctx, const char* path) {
   }
   fclose(f);
   return st;
+}
+
+// Whatever reader produced the polydata, no cell may use a point it does not have before a
+// filter runs on it: vtkTriangleFilter reads the points of every cell unchecked (an OBJ face
+// split at vertical tabs gave ids of no point: SEGV, found by fuzz_surface in session 3).
+AvmStatus check_cell_ids(AvmContext* ctx, const char* path, vtkPolyData* poly) {
+  const vtkIdType n = poly->GetNumberOfPoints();
+  vtkCellArray* lists[4] = {poly->GetVerts(), poly->GetLines(), poly->GetPolys(), poly->GetStrips()};
+  for (vtkCellArray* cells : lists) {
+    if (!cells) continue;
+    auto it = vtk::TakeSmartPointer(cells->NewIterator());
+    vtkIdType c = 0;
+    for (it->GoToFirstCell(); !it->IsDoneWithTraversal(); it->GoToNextCell(), ++c) {
+      vtkIdType npts = 0;
+      const vtkIdType* pts = nullptr;
+      it->GetCurrentCell(npts, pts);
+      for (vtkIdType k = 0; k < npts; ++k)
+        if (pts[k] < 0 || pts[k] >= n)
+          return avm_fail(ctx, AVM_ERR_FORMAT, "%s: cell %lld uses point %lld but the file has %lld points", path,
+                          (long long)c, (long long)pts[k], (long long)n);
+    }
+  }
+  return AVM_OK;
 }
 
 AvmStatus read_surface(AvmContext* ctx, const char* path, AvmSurface** out) {
@@ -258,6 +282,7 @@ AvmStatus read_surface(AvmContext* ctx, const char* path, AvmSurface** out) {
   VtkMessages messages;
   vtkSmartPointer<vtkPolyData> poly;
   st = read_polydata(ctx, path, format, messages, poly);
+  if (st == AVM_OK) st = check_cell_ids(ctx, path, poly);
   if (st != AVM_OK) return st;
   vtkSmartPointer<vtkPolyData> tri = triangulate(poly);
   if (messages.has_error())
