@@ -289,10 +289,10 @@ class TestViewerGui : public QObject {
     // Behaviour: the view follows the solver (redrawn repeatedly while it runs), the GUI thread
     // does no pipeline work (the worker builds every frame), and the event loop stays free most
     // of the time. Bars (Testing/Benchmarks/results/viewer.md has the measured distributions):
-    // with native VTK windows the longest gap was 152-331 ms at load 7-9 on 2 cores (software
-    // GL; the most expensive event 37-68 ms of GUI-thread CPU), median gap 10-12 ms; asserted
-    // with margin for a loaded CI machine. The 100 ms bar is checked on a quiet machine
-    // in the results file, not here (a shared CI machine's load decides the wall time).
+    // with native VTK windows the longest gap was 71.6-85.0 ms with the other work at nice 10-15
+    // and 146-331 ms at load 4-9 with jobs at nice 0 (2 cores, software GL), median gap 10-12 ms;
+    // asserted with margin for a loaded CI machine. The 100 ms bar is checked in the
+    // results file, not here (a shared CI machine's load decides the wall time).
     QVERIFY2(s.framesDrawn >= 5, qPrintable(QString("only %1 frames drawn during the fit").arg(s.framesDrawn)));
     QVERIFY(s.renders3d >= 5);
     QVERIFY(s.framesPrepared >= s.framesDrawn);
