@@ -165,6 +165,41 @@ static void aim(avm::MainWindow* w, const Point3& p, const Point3& n, double dis
   w->renderer3d()->ResetCameraClippingRange();
 }
 
+// Where the node of the last click went, against the point aimed at: a click lands on the
+// aimed triangle within about 0.1 mm, unless another part of the valve hides the point from this
+// side (a leaflet tip against the wall or another leaflet), when it lands on that part instead.
+// A user would look again from elsewhere, and so does the test: delete that node and aim from
+// the other side or a tilted direction. Returns the number of clicks that missed.
+static int reclickUntilPlaced(avm::MainWindow* w, int curve, size_t before, const Point3& target, const Point3& view) {
+  const double toleranceMm = 0.5;
+  const Point3 ref = std::fabs(view[2]) < 0.9 ? Point3{0, 0, 1} : Point3{1, 0, 0};
+  Point3 u = {view[1] * ref[2] - view[2] * ref[1], view[2] * ref[0] - view[0] * ref[2], view[0] * ref[1] - view[1] * ref[0]};
+  const double ul = std::sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2]);
+  u = {u[0] / ul, u[1] / ul, u[2] / ul};
+  const Point3 v = {view[1] * u[2] - view[2] * u[1], view[2] * u[0] - view[0] * u[2], view[0] * u[1] - view[1] * u[0]};
+  const double tilts[][3] = {{-1, 0, 0}, {1, 0.8, 0}, {1, -0.8, 0}, {1, 0, 0.8}, {1, 0, -0.8}, {-1, 0.8, 0}, {-1, -0.8, 0}};
+  int missed = 0;
+  for (const auto& t : tilts) {
+    const std::vector<Point3>& nodes = w->model()->curve(curve).nodes;
+    if (nodes.size() != before + 1) break;  // no node added (reported by the caller's checks)
+    const Point3& got = nodes.back();
+    const double dx = got[0] - target[0], dy = got[1] - target[1], dz = got[2] - target[2];
+    if (std::sqrt(dx * dx + dy * dy + dz * dz) <= toleranceMm) break;
+    ++missed;
+    // Delete while drawing removes the curve's last node (the contour widget's binding; the Undo
+    // button would leave the widget's definition mode). Key as X11 delivers it: text DEL, count 1.
+    QTest::sendKeyEvent(QTest::Click, viewWindow(w->view3d()), Qt::Key_Delete, QString(QChar(0x7f)), Qt::NoModifier, 1);
+    QCoreApplication::processEvents();
+    if (w->model()->curve(curve).nodes.size() != before) break;
+    Point3 d = {t[0] * view[0] + t[1] * u[0] + t[2] * v[0], t[0] * view[1] + t[1] * u[1] + t[2] * v[1],
+                t[0] * view[2] + t[1] * u[2] + t[2] * v[2]};
+    const double dl = std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+    d = {d[0] / dl, d[1] / dl, d[2] / dl};
+    clickWorldPoint(w, target, d, 20.0);
+  }
+  return missed;
+}
+
 // First node of the curve being drawn (read from the widget's representation via the model is
 // not possible mid-definition, so use the nodes committed so far).
 static Point3 firstNodeOf(avm::MainWindow* w) {
@@ -277,6 +312,17 @@ void annotateCase(avm::MainWindow* w, const QString& caseDir, int clicksPerCurve
       }
       const size_t before = w->model()->curve(i).nodes.size();
       const QPoint at = clickWorldPoint(w, target, view, 20.0);
+      const int missed = reclickUntilPlaced(w, i, before, target, view);
+      if (missed) std::printf("ANNOTATE: curve %d click %d: %d click(s) landed off the aimed point, deleted and re-aimed\n", i, k, missed);
+      {
+        const std::vector<Point3>& nodes = w->model()->curve(i).nodes;
+        const double off = nodes.size() == before + 1 ? std::sqrt(std::pow(nodes.back()[0] - target[0], 2) +
+                                                                 std::pow(nodes.back()[1] - target[1], 2) +
+                                                                 std::pow(nodes.back()[2] - target[2], 2))
+                                                       : -1.0;
+        QVERIFY2(off >= 0.0 && off <= 0.5, qPrintable(QString("curve %1 click %2: node %3 mm from the aimed point")
+                                                          .arg(i).arg(k).arg(off)));
+      }
       if (std::getenv("AVM_GUI_DEBUG")) {
         vtkOrientedGlyphContourRepresentation* rep = cw->representation();
         for (int q = 0; q < rep->GetNumberOfNodes(); ++q) {

@@ -303,14 +303,12 @@ class TestViewerGui : public QObject {
     QCOMPARE(w_->metricsTable()->item(AVM_REGION_WHOLE, 4)->text(), QString::number(inverted));
     QVERIFY(w_->metricsTable()->item(AVM_REGION_WHOLE, 1)->text().toDouble() < 1.0);  // chamfer mm
     // The final mesh against the fitting issue's quality bars (fit from the curves clicked above):
-    // no inverted quad and median aspect ratio <= 1.5 are asserted. The third bar (>= 99% of quads
-    // with min angle >= 30 deg) is printed, not asserted: at dadf798 the fit from these GUI-drawn
-    // paths gives 97.75% (96.91% at 78b85d6), which a fitting fix has to raise first; the paths are
-    // kept in <build>/Testing/viewer_gui_annotations/paths to reproduce it with `avm fit`.
+    // no inverted quad, >= 99% of quads with min angle >= 30 deg, median aspect ratio <= 1.5.
+    // (Session 3: 97.75% before annotateCase re-aimed the clicks that landed on a part of the valve
+    // hiding the aimed point; the paths are kept in <build>/Testing/viewer_gui_annotations/paths.)
     QVERIFY2(inverted == 0, qPrintable(QString("%1 inverted quads (min scaled Jacobian %2)").arg(inverted).arg(minSj)));
+    QVERIFY2(angleOkPct >= 99.0, qPrintable(QString("%1% of quads with min angle >= 30 deg (bar 99%)").arg(angleOkPct)));
     QVERIFY2(medianAspect <= 1.5, qPrintable(QString("median aspect ratio %1").arg(medianAspect)));
-    if (angleOkPct < 99.0)
-      qWarning("fitting quality bar not met: %.2f%% of quads with min angle >= 30 deg (bar 99%%)", angleOkPct);
   }
 
   // AVM_GUI_DEBUG: what one live-fit frame costs on the GUI thread, per view and configuration
