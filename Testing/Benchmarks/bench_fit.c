@@ -13,6 +13,7 @@
 #include "avm/avm_template.h"
 #include "avm_bvh.h"
 #include "avm_internal.h"
+#include "polyline_distance.h"
 #include "fit_test_targets.h"
 
 static double now(void) {
@@ -35,15 +36,6 @@ typedef struct Metrics {
   double sj_min, angle30, aspect_median;
 } Metrics;
 
-static double seg_dist(const double* q, const double* a, const double* b) {
-  double ab[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]}, aq[3] = {q[0] - a[0], q[1] - a[1], q[2] - a[2]};
-  double l2 = ab[0] * ab[0] + ab[1] * ab[1] + ab[2] * ab[2];
-  double f = l2 > 0 ? (ab[0] * aq[0] + ab[1] * aq[1] + ab[2] * aq[2]) / l2 : 0;
-  f = f < 0 ? 0 : f > 1 ? 1 : f;
-  double d[3] = {a[0] + f * ab[0] - q[0], a[1] + f * ab[1] - q[1], a[2] + f * ab[2] - q[2]};
-  return sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
-}
-
 /* Metrics of positions x (template topology) against targets t. */
 static Metrics measure(AvmContext* ctx, const AvmQuadMesh* templ, const double* x, const AvmFitTargets* t,
                        const AvmLandmarks* truth) {
@@ -60,11 +52,7 @@ static Metrics measure(AvmContext* ctx, const AvmQuadMesh* templ, const double* 
     for (size_t i = 0; i < mesh->sets[k].count; ++i) {
       int32_t id = mesh->sets[k].ids[i];
       on_curve[id] = 1;
-      double best = INFINITY;
-      for (size_t s = 0; s + 1 < c->n_points + (c->closed ? 1 : 0); ++s) {
-        double d = seg_dist(x + 3 * id, c->points + 3 * s, c->points + 3 * ((s + 1) % c->n_points));
-        if (d < best) best = d;
-      }
+      const double best = polyline_distance(c, x + 3 * id);
       if (best > m.polyline_max) m.polyline_max = best;
     }
   }

@@ -11,6 +11,7 @@
 #include "avm_bvh.h"
 #include "avm_internal.h"
 #include "avm_test.h"
+#include "polyline_distance.h"
 #include "fit_test_targets.h"
 
 static AvmQuadMesh* g_template;
@@ -36,25 +37,6 @@ static int on_progress(void* user, const AvmFitProgress* p) {
   if (p->stage >= 1 && p->stage <= 5) log->stages_seen[p->stage] = 1;
   ++log->calls;
   return log->cancel_at > 0 && log->calls >= log->cancel_at;
-}
-
-static double point_segment_distance(const double* q, const double* a, const double* b) {
-  double ab[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]}, aq[3] = {q[0] - a[0], q[1] - a[1], q[2] - a[2]};
-  double l2 = ab[0] * ab[0] + ab[1] * ab[1] + ab[2] * ab[2];
-  double f = l2 > 0 ? (ab[0] * aq[0] + ab[1] * aq[1] + ab[2] * aq[2]) / l2 : 0;
-  f = f < 0 ? 0 : f > 1 ? 1 : f;
-  double d[3] = {a[0] + f * ab[0] - q[0], a[1] + f * ab[1] - q[1], a[2] + f * ab[2] - q[2]};
-  return sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
-}
-
-static double polyline_distance(const AvmPolyline* c, const double* q) {
-  double best = INFINITY;
-  size_t n = c->n_points;
-  for (size_t i = 0; i + 1 < n + (c->closed ? 1 : 0); ++i) {
-    double d = point_segment_distance(q, c->points + 3 * i, c->points + 3 * ((i + 1) % n));
-    if (d < best) best = d;
-  }
-  return best;
 }
 
 /* Fitted mesh checks: interior nodes on their surfaces, boundary nodes on their polylines,
