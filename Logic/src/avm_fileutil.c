@@ -100,3 +100,10 @@ AvmStatus avm_read_file(AvmContext* ctx, const char* path, size_t max_bytes, cha
   *size = got;
   return AVM_OK;
 }
+
+size_t avm_mesh_file_byte_cap(AvmContext* ctx) {
+  AvmLimits lim = avm_context_limits(ctx);
+  uint64_t a = lim.max_mesh_points * 3, b = lim.max_mesh_cells * 9, cap = (a > b ? a : b);
+  uint64_t max_bytes = cap > (UINT64_MAX >> 6) ? UINT64_MAX : cap * 32 + (64u << 20);
+  return max_bytes > SIZE_MAX ? SIZE_MAX : (size_t)max_bytes;
+}

@@ -92,6 +92,11 @@ AvmStatus avm_commit_temp(AvmContext* ctx, const char* temp, const char* destina
 /* Read a whole file into a malloc'ed NUL-terminated buffer, refusing files over max_bytes. */
 AvmStatus avm_read_file(AvmContext* ctx, const char* path, size_t max_bytes, char** data, size_t* size);
 
+/* The largest mesh file (legacy .vtk, PLY) the context's mesh limits allow: a value takes at
+ * most ~32 bytes of text, so a file beyond that for max points x 3 or max cells x 9 values
+ * (plus 64 MB of header and attributes) is refused before it is read. */
+size_t avm_mesh_file_byte_cap(AvmContext* ctx);
+
 #ifdef __cplusplus
 }
 #endif

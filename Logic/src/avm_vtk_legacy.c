@@ -922,13 +922,9 @@ AvmStatus avm_vtk_legacy_parse(AvmContext* ctx, const char* path, const char* da
 
 AvmStatus avm_vtk_legacy_read(AvmContext* ctx, const char* path, int accept, AvmLegacyData* out) {
   memset(out, 0, sizeof *out);
-  AvmLimits lim = avm_context_limits(ctx);
-  /* a value takes at most ~32 bytes of text: a file beyond that for the limits is refused */
-  uint64_t a = lim.max_mesh_points * 3, b = lim.max_mesh_cells * 9, cap = (a > b ? a : b);
-  uint64_t max_bytes = cap > (UINT64_MAX >> 6) ? UINT64_MAX : cap * 32 + (64u << 20);
   char* data = NULL;
   size_t size = 0;
-  AvmStatus st = avm_read_file(ctx, path, max_bytes > SIZE_MAX ? SIZE_MAX : (size_t)max_bytes, &data, &size);
+  AvmStatus st = avm_read_file(ctx, path, avm_mesh_file_byte_cap(ctx), &data, &size);
   if (st != AVM_OK) return st;
   st = avm_vtk_legacy_parse(ctx, path, data, size, accept, out);
   free(data);
