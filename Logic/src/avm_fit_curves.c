@@ -32,6 +32,16 @@ static double dist3(const double* a, const double* b) {
   return sqrt(dx * dx + dy * dy + dz * dz);
 }
 
+/* Closest point pt to q on segment ab; returns its parameter in [0, 1]. */
+static double closest_on_segment(const double* a, const double* b, const double* q, double pt[3]) {
+  double ab[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]}, aq[3] = {q[0] - a[0], q[1] - a[1], q[2] - a[2]};
+  double l2 = ab[0] * ab[0] + ab[1] * ab[1] + ab[2] * ab[2];
+  double f = l2 > 0 ? (ab[0] * aq[0] + ab[1] * aq[1] + ab[2] * aq[2]) / l2 : 0;
+  f = f < 0 ? 0 : f > 1 ? 1 : f;
+  for (int d = 0; d < 3; ++d) pt[d] = a[d] + f * ab[d];
+  return f;
+}
+
 static void curve_measure(FitCurve* c) {
   c->cum[0] = 0;
   for (size_t i = 1; i < c->n; ++i) c->cum[i] = c->cum[i - 1] + dist3(c->p + 3 * (i - 1), c->p + 3 * i);
@@ -105,11 +115,8 @@ static double curve_param_of_point(const FitCurve* c, const double q[3]) {
   double best = INFINITY, best_s = 0;
   for (size_t i = 0; i + 1 < c->n; ++i) {
     const double *a = c->p + 3 * i, *b = c->p + 3 * (i + 1);
-    double ab[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]}, aq[3] = {q[0] - a[0], q[1] - a[1], q[2] - a[2]};
-    double l2 = ab[0] * ab[0] + ab[1] * ab[1] + ab[2] * ab[2];
-    double f = l2 > 0 ? (ab[0] * aq[0] + ab[1] * aq[1] + ab[2] * aq[2]) / l2 : 0;
-    f = f < 0 ? 0 : f > 1 ? 1 : f;
-    double pt[3] = {a[0] + f * ab[0], a[1] + f * ab[1], a[2] + f * ab[2]};
+    double pt[3];
+    const double f = closest_on_segment(a, b, q, pt);
     double d = dist3(pt, q);
     if (d < best) {
       best = d;
@@ -307,17 +314,14 @@ static void raw_crossing_in(const FitCurve* c, const double q[3], const double t
     if (c->closed) in = in || (s1 >= lo - c->length && s0 <= hi - c->length) || (s1 >= lo + c->length && s0 <= hi + c->length);
     if (!in) continue;
     const double *a = c->p + 3 * i, *b = c->p + 3 * (i + 1);
-    double ab[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]}, aq[3] = {q[0] - a[0], q[1] - a[1], q[2] - a[2]};
-    double l2 = ab[0] * ab[0] + ab[1] * ab[1] + ab[2] * ab[2];
-    double f = l2 > 0 ? (ab[0] * aq[0] + ab[1] * aq[1] + ab[2] * aq[2]) / l2 : 0;
-    f = f < 0 ? 0 : f > 1 ? 1 : f;
-    double pt[3] = {a[0] + f * ab[0], a[1] + f * ab[1], a[2] + f * ab[2]};
+    double pt[3];
+    closest_on_segment(a, b, q, pt);
     double dd = dist3(pt, q);
     if (dd < best_near) best_near = dd, memcpy(near, pt, sizeof pt);
     double da = (a[0] - q[0]) * t[0] + (a[1] - q[1]) * t[1] + (a[2] - q[2]) * t[2];
     double db = (b[0] - q[0]) * t[0] + (b[1] - q[1]) * t[1] + (b[2] - q[2]) * t[2];
     if (da * db > 0 || da == db) continue;
-    double g = da / (da - db), x[3] = {a[0] + g * ab[0], a[1] + g * ab[1], a[2] + g * ab[2]};
+    double g = da / (da - db), x[3] = {a[0] + g * (b[0] - a[0]), a[1] + g * (b[1] - a[1]), a[2] + g * (b[2] - a[2])};
     double dx = dist3(x, q);
     if (dx < best) best = dx, memcpy(out, x, sizeof x);
   }
