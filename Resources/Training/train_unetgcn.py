@@ -105,6 +105,8 @@ def main():
     ap.add_argument("--steps", type=int, default=0, help="control runs: a one-cycle schedule over exactly this many "
                     "steps (less than one epoch), no timing probe")
     ap.add_argument("--resume", action="store_true")
+    ap.add_argument("--card-only", action="store_true", help="rewrite the model card in --out from the exported "
+                    "weights and history of a finished run (metrics recomputed; no training)")
     ap.add_argument("--limit", type=int, default=0, help="development: at most this many cases per split")
     a = ap.parse_args()
     torch.set_num_threads(1)
@@ -140,6 +142,9 @@ def main():
     torch.manual_seed(a.seed)
     net = G.UNetGCN(edges_np, len(tmpl_np), size=C.CROP, base=a.base)
     tl = G.TriLoss(quads, edges_np, comp.numpy(), tmpl_np * C.HALF, net.nm) if tri else None
+    if a.card_only:
+        write_card_only(a, data, net, tmpl, tmpl_np, comp, steps_per_epoch=(len(xs) + a.batch - 1) // a.batch, log=log)
+        return
     trees = None
     if tri:  # KD-trees of the target samples, once per case (case frame; crop k's queries are shifted by off_k)
         from scipy.spatial import cKDTree
@@ -270,6 +275,30 @@ def main():
     log("done: %.1f min training, %.1f min total" % (train_minutes, (time.time() - t0) / 60))
 
 
+def write_card_only(a, data, net, tmpl, tmpl_np, comp, steps_per_epoch, log):
+    """--card-only: the card of a finished run, from its exported files (the card text changed after the run)."""
+    stem = STEM[a.setting]
+    w = torch.load(os.path.join(a.out, stem + "_weights.pt"))
+    net.load_state_dict(w["net"])
+    with open(os.path.join(a.out, stem + "_history.json")) as f:
+        h = json.load(f)
+    with open(os.path.join(a.out, stem + ".json")) as f:
+        meta = json.load(f)
+    hist = h["history"]
+    best_ep = min(hist, key=lambda e: e["val_mean_node_dist_mm"])["epoch"]
+    vd, vc = metrics(net, data["val"], tmpl, comp)
+    td, tc = metrics(net, data["test"], tmpl, comp)
+    d0 = float(np.mean([np.linalg.norm(tmpl_np - d["nodes"][0], axis=1).mean() * C.HALF for d in data["val"]]))
+    a.planned_steps = 0
+    card = write_card(a, data, hist, h["planned_epochs"], False, best_ep, vd, vc, td, tc, d0,
+                      sum(e["seconds"] for e in hist) / 60, steps_per_epoch, meta)
+    tmp = os.path.join(a.out, stem + "_card.md.tmp")
+    with open(tmp, "w") as f:
+        f.write(card)
+    os.replace(tmp, os.path.join(a.out, stem + "_card.md"))
+    log("card rewritten from the exported weights (val %.3f mm, test %.3f mm)" % (vd, td))
+
+
 def write_card(a, data, hist, planned, stopped, best_ep, vd, vc, td, tc, d0, minutes, spe, meta):
     s = a.setting
     L = ["# Model card: %s (%s)\n" % (STEM[s], NAME[s]),
@@ -317,12 +346,17 @@ def write_card(a, data, hist, planned, stopped, best_ep, vd, vc, td, tc, d0, min
                  "component's mean edge length of the initial template; Laplacian = mean_p |p - mean_N(p)|^2. "
                  "Loss-curve terms: Chamfer, normal, edge, Laplacian of the last block.\n" % form)
     L.append("## Training budget\n")
-    L.append("Seed %d, Adam, one-cycle lr max %g (pct_start 0.1), batch %d, 1 torch thread. Epochs: %d run of %d "
-             "planned (cap %d, --epochs: UNet-Disp's count; planned = what fits in %.0f min after a timing probe)%s; %d steps/epoch. "
+    if a.max_minutes:
+        plan = ("Epochs: %d run of %d planned (cap %d, --epochs; planned = what fits in %.0f min after a timing probe)%s"
+                % (len(hist), planned, a.epochs, a.max_minutes, " — STOPPED EARLY by the time budget" if stopped else ""))
+    else:   # --max-minutes 0: a fixed step count, the way the settings are compared at equal steps
+        plan = ("Epochs: %d run of %d requested (--epochs %d --max-minutes 0: no time budget, a fixed number of "
+                "steps, %d, so that every setting trained with this command takes the same number of optimiser steps)"
+                % (len(hist), planned, a.epochs, sum(h["steps"] for h in hist)))
+    L.append("Seed %d, Adam, one-cycle lr max %g (pct_start 0.1), batch %d, 1 torch thread. %s; %d steps/epoch. "
              "Training wall time %.1f min (without data loading and export). Exported weights: epoch %d (lowest "
              "validation mean node distance).%s\n"
-             % (a.seed, a.lr, a.batch, len(hist), planned, a.epochs, a.max_minutes,
-                " — STOPPED EARLY by the time budget" if stopped else "", spe, minutes, best_ep,
+             % (a.seed, a.lr, a.batch, plan, spe, minutes, best_ep,
                 (" Less than one epoch fitted in the budget: the one-cycle schedule ran over %d of the %d steps of "
                  "one epoch (%d of %d training crops seen once)." % (a.planned_steps, spe, a.planned_steps * a.batch,
                                                                     spe * a.batch)) if a.planned_steps else ""))
