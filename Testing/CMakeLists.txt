@@ -2,6 +2,8 @@
 add_subdirectory(Cxx)
 # FE export read back independently with meshio (python3-meshio): counts, connectivity, node sets.
 add_test(NAME check_fe_export COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/Python/check_fe_export.py $<TARGET_FILE:avm>)
+# FEBio .feb against the FEBio 4 reader's rules and the .inp of the same mesh (no FEBio solver is available).
+add_test(NAME check_feb_spec COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/Python/check_feb_spec.py $<TARGET_FILE:avm>)
 # Python checks run with Debian's interpreter (python3-nibabel, python3-numpy).
 add_test(NAME check_nifti_lps
   COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/Python/check_nifti_lps.py $<TARGET_FILE:io_nifti_fixture>)

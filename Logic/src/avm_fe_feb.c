@@ -70,23 +70,20 @@ static void write_leaflet_surfaces(AvmFeText* t, const AvmFeMesh* fe) {
   }
 }
 
-static void write_domains_data(AvmFeText* t, const AvmFeMesh* fe) {
+/* Domains; shells carry their component's thickness as the ShellDomain parameter
+ * shell_thickness (FEBio 4's FEShellDomainNew parameter; every FEBio 4 reader takes it, while
+ * MeshData ElementData type="shell thickness" is not read by every 4.x version). */
+static void write_domains(AvmFeText* t, const AvmFeMesh* fe) {
   avm_fe_text_printf(t, "  <MeshDomains>\n");
-  for (int c = 0; c < AVM_COMPONENT_COUNT; ++c)
-    avm_fe_text_printf(t, "    <%s name=\"%s\" mat=\"%s\"/>\n", fe->solid ? "SolidDomain" : "ShellDomain", kDomainNames[c],
-                       c == AVM_COMPONENT_WALL ? "wall_placeholder" : "leaflet_placeholder");
-  avm_fe_text_printf(t, "  </MeshDomains>\n");
-  if (fe->solid) return;
-  avm_fe_text_printf(t, "  <MeshData>\n");
   for (int c = 0; c < AVM_COMPONENT_COUNT; ++c) {
-    avm_fe_text_printf(t, "    <ElementData type=\"shell thickness\" elem_set=\"%s\">\n", kDomainNames[c]);
-    size_t lid = 0;
-    double h = fe->thickness[c];
-    for (size_t e = 0; e < fe->n_elements; ++e)
-      if (fe->component[e] == c) avm_fe_text_printf(t, "      <e lid=\"%zu\">%.6g,%.6g,%.6g,%.6g</e>\n", ++lid, h, h, h, h);
-    avm_fe_text_printf(t, "    </ElementData>\n");
+    const char* mat = c == AVM_COMPONENT_WALL ? "wall_placeholder" : "leaflet_placeholder";
+    if (fe->solid)
+      avm_fe_text_printf(t, "    <SolidDomain name=\"%s\" mat=\"%s\"/>\n", kDomainNames[c], mat);
+    else
+      avm_fe_text_printf(t, "    <ShellDomain name=\"%s\" mat=\"%s\">\n      <shell_thickness>%.6g</shell_thickness>\n"
+                            "    </ShellDomain>\n", kDomainNames[c], mat, fe->thickness[c]);
   }
-  avm_fe_text_printf(t, "  </MeshData>\n");
+  avm_fe_text_printf(t, "  </MeshDomains>\n");
 }
 
 AvmStatus avm_fe_write_feb(AvmContext* ctx, const AvmFeMesh* fe, const AvmFeOptions* options, const char* path) {
@@ -111,7 +108,7 @@ AvmStatus avm_fe_write_feb(AvmContext* ctx, const AvmFeMesh* fe, const AvmFeOpti
   write_wall_surface(&t, fe);
   if (fe->solid) write_leaflet_surfaces(&t, fe);
   avm_fe_text_printf(&t, "  </Mesh>\n");
-  write_domains_data(&t, fe);
+  write_domains(&t, fe);
   avm_fe_text_printf(&t, "  <Boundary>\n");
   static const char* const rims[2] = {"wall_inflow", "wall_outflow"};
   for (int r = 0; r < 2; ++r)

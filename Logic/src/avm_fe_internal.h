@@ -38,6 +38,10 @@ struct AvmFeMesh {
  * normals of the quads around i)), before any local repair. */
 #define AVM_FE_SMOOTHING_PASSES 4
 
+/* Rounds of surface conditioning (Laplacian smoothing of the failing region, see avm_fe.h)
+ * before the solid offset gives up. */
+#define AVM_FE_CONDITIONING_ROUNDS 6
+
 /* Verdict's hex scaled Jacobian: minimum over the 8 corners of det[e1 e2 e3] / (|e1||e2||e3|)
  * and the same at the centre from the three principal axes, of one hex (VTK order) with
  * nodes in x: 1 for a cube, <= 0 when folded. */

@@ -2,6 +2,7 @@
  * and the per-node thickness (see avm_fe_solid_offset in avm_fe_internal.h and avm_fe.h). */
 #include <math.h>
 #include <stdlib.h>
+#include <stdio.h>
 #include <string.h>
 
 #include "avm_fe_internal.h"
@@ -334,14 +335,11 @@ static void place_nodes(const Offset* s, AvmFeMesh* fe) {
     }
 }
 
-/* Smallest corner margin over every corner of the quads around node i. */
-static double local_margin(const Offset* s, size_t i) {
+/* Smallest centre margin over the quads around node i. */
+static double centre_local_margin(const Offset* s, size_t i) {
   double worst = 1.0;
-  for (int32_t a = s->inc_start[i]; a < s->inc_start[i + 1]; ++a) {
-    const int32_t* v = s->q + 4 * (s->inc[a] >> 2);
-    for (int k = 0; k < 4; ++k) worst = fmin(worst, corner_margin(s->x, v, k, s->dir + 3 * v[k]));
-    worst = fmin(worst, center_margin(s->x, v, s->dir));
-  }
+  for (int32_t a = s->inc_start[i]; a < s->inc_start[i + 1]; ++a)
+    worst = fmin(worst, center_margin(s->x, s->q + 4 * (s->inc[a] >> 2), s->dir));
   return worst;
 }
 
@@ -364,9 +362,11 @@ static int spread_node(Offset* s, size_t i) {
   double step[3], old[3] = {xi[0], xi[1], xi[2]};
   for (int k = 0; k < 3; ++k) step[k] = mean[k] / n - xi[k];
   double along = dot3(step, d);
-  double before = local_margin(s, i);
+  /* Corners and centres are judged apart: a twisted centre nearby must not license a
+   * corner to fold. */
+  double corners = corner_local_margin(s, i), centres = centre_local_margin(s, i);
   for (int k = 0; k < 3; ++k) xi[k] += 0.5 * (step[k] - along * d[k]);
-  if (local_margin(s, i) >= fmin(before, 0.05)) return 1;
+  if (corner_local_margin(s, i) >= fmin(corners, 0.05) && centre_local_margin(s, i) >= fmin(centres, 0.05)) return 1;
   memcpy(xi, old, sizeof old);
   return 0;
 }
@@ -416,14 +416,18 @@ static size_t mark_folds(const Offset* s, const AvmFeMesh* fe, const double* flo
   return folds;
 }
 
-static void dilate(const Offset* s, unsigned char* mark, unsigned char* scratch) {
-  memcpy(scratch, mark, s->nv);
-  for (size_t c = 0; c < s->nq; ++c) {
-    const int32_t* v = s->q + 4 * c;
+static void dilate_marks(size_t nv, size_t nq, const int32_t* q, unsigned char* mark, unsigned char* scratch) {
+  memcpy(scratch, mark, nv);
+  for (size_t c = 0; c < nq; ++c) {
+    const int32_t* v = q + 4 * c;
     if (mark[v[0]] | mark[v[1]] | mark[v[2]] | mark[v[3]])
       for (int k = 0; k < 4; ++k) scratch[v[k]] = 1;
   }
-  memcpy(mark, scratch, s->nv);
+  memcpy(mark, scratch, nv);
+}
+
+static void dilate(const Offset* s, unsigned char* mark, unsigned char* scratch) {
+  dilate_marks(s->nv, s->nq, s->q, mark, scratch);
 }
 
 static AvmStatus build_incidence(AvmContext* ctx, Offset* s) {
@@ -456,7 +460,12 @@ static size_t mark_bad_corners(const Offset* s, double floor_value, unsigned cha
   return bad;
 }
 
-AvmStatus avm_fe_solid_offset(AvmContext* ctx, AvmFeMesh* fe, const AvmQuadMesh* mesh, const unsigned char* fixed) {
+/* One run of steps 1-3 from the surface base (the input, or the input conditioned by
+ * condition_surface). On a fold failure, bad (surface_nodes bytes) marks the nodes of the
+ * quads that stay folded and *n_bad counts them; otherwise *n_bad is 0. */
+static AvmStatus offset_attempt(AvmContext* ctx, AvmFeMesh* fe, const AvmQuadMesh* mesh, const unsigned char* fixed,
+                                const double* base, unsigned char* bad_out, size_t* n_bad) {
+  *n_bad = 0;
   AvmFeSolidReport* rep = &fe->report;
   memset(rep, 0, sizeof *rep);
   Offset s;
@@ -469,7 +478,7 @@ AvmStatus avm_fe_solid_offset(AvmContext* ctx, AvmFeMesh* fe, const AvmQuadMesh*
   s.t = fe->node_thickness;
   s.fixed = (unsigned char*)fixed;
   memcpy(s.nominal, fe->thickness, sizeof s.nominal);
-  s.x0 = avm_quadmesh_points(mesh);
+  s.x0 = base;
   memcpy(s.x, s.x0, 3 * s.nv * sizeof(double));
   for (size_t i = 0; i < s.nv; ++i) s.t[i] = s.nominal[s.node_comp[i]];
   s.dir = (double*)malloc(3 * s.nv * sizeof(double));
@@ -548,6 +557,10 @@ AvmStatus avm_fe_solid_offset(AvmContext* ctx, AvmFeMesh* fe, const AvmQuadMesh*
       }
     }
     rep->tangled_corners_left = mark_bad_corners(&s, corner_accept, mark, 0);
+    if (rep->tangled_corners_left) {
+      memcpy(bad_out, mark, s.nv);
+      *n_bad = rep->tangled_corners_left;
+    }
     if (rep->tangled_corners_left)
       st = avm_fail(ctx, AVM_ERR_NUMERIC,
                     "fe: %zu surface quad corners stay folded (margin < %g) against every offset direction after "
@@ -605,6 +618,10 @@ AvmStatus avm_fe_solid_offset(AvmContext* ctx, AvmFeMesh* fe, const AvmQuadMesh*
     }
     rep->relax_passes = pass;
   }
+  if (st == AVM_OK && folds) {
+    memcpy(bad_out, mark, s.nv);
+    *n_bad = folds;
+  }
   if (st == AVM_OK && folds)
     st = avm_fail(ctx, AVM_ERR_NUMERIC,
                   "fe: %zu surface cells still give folded hexahedra after %d passes of direction relaxation and "
@@ -650,5 +667,184 @@ AvmStatus avm_fe_solid_offset(AvmContext* ctx, AvmFeMesh* fe, const AvmQuadMesh*
   free(scratch);
   free(normals);
   free(mark);
+  return st;
+}
+
+/* Nodes the conditioning never moves: landmarks (fixed == 2), the attachment rows (the tie's
+ * geometry: leaflet%d_attachment, wall_attachment%d) and grid corners (boundary nodes
+ * without exactly two boundary neighbours). */
+static void conditioning_pins(const AvmQuadMesh* mesh, const unsigned char* fixed, size_t nv, unsigned char* pinned) {
+  for (size_t i = 0; i < nv; ++i) pinned[i] = fixed[i] >= 2;
+  for (int k = 0; k < 3; ++k) {
+    char name[32];
+    for (int w = 0; w < 2; ++w) {
+      snprintf(name, sizeof name, w ? "wall_attachment%d" : "leaflet%d_attachment", k);
+      size_t n = 0;
+      const int32_t* ids = avm_quadmesh_find_node_set(mesh, name, &n);
+      for (size_t j = 0; ids && j < n; ++j)
+        if (ids[j] >= 0 && (size_t)ids[j] < nv) pinned[ids[j]] = 1;
+    }
+  }
+}
+
+/* Edge neighbours of every node (CSR, unique) with a flag for boundary edges (edges of one quad). */
+typedef struct EdgeGraph {
+  int32_t* start; /* nv + 1 */
+  int32_t* nb;
+  unsigned char* boundary;
+} EdgeGraph;
+
+static int build_edge_graph(size_t nv, size_t nq, const int32_t* q, EdgeGraph* g) {
+  g->start = (int32_t*)calloc(nv + 1, sizeof(int32_t));
+  int32_t* raw = (int32_t*)malloc(8 * nq * sizeof(int32_t)); /* two directed half-edges per quad edge */
+  int32_t* fill = (int32_t*)malloc((nv + 1) * sizeof(int32_t));
+  g->nb = (int32_t*)malloc(8 * nq * sizeof(int32_t));
+  g->boundary = (unsigned char*)malloc(nq ? 8 * nq : 1);
+  if (!g->start || !raw || !fill || !g->nb || !g->boundary) {
+    free(raw);
+    free(fill);
+    return 0;
+  }
+  for (size_t c = 0; c < nq; ++c)
+    for (int k = 0; k < 4; ++k) {
+      ++g->start[q[4 * c + k] + 1];
+      ++g->start[q[4 * c + ((k + 1) & 3)] + 1];
+    }
+  for (size_t i = 0; i < nv; ++i) g->start[i + 1] += g->start[i];
+  memcpy(fill, g->start, (nv + 1) * sizeof(int32_t));
+  for (size_t c = 0; c < nq; ++c)
+    for (int k = 0; k < 4; ++k) {
+      int32_t a = q[4 * c + k], b = q[4 * c + ((k + 1) & 3)];
+      raw[fill[a]++] = b;
+      raw[fill[b]++] = a;
+    }
+  /* Unique neighbours per node; an edge seen once is a boundary edge. */
+  int32_t out = 0;
+  for (size_t i = 0; i < nv; ++i) {
+    int32_t begin = out;
+    for (int32_t a = g->start[i]; a < g->start[i + 1]; ++a) {
+      int32_t j = raw[a], seen = 0;
+      for (int32_t b = begin; b < out && !seen; ++b)
+        if (g->nb[b] == j) {
+          seen = 1;
+          g->boundary[b] = 0;
+        }
+      if (!seen) {
+        g->nb[out] = j;
+        g->boundary[out++] = 1;
+      }
+    }
+    g->start[i] = begin;
+  }
+  g->start[nv] = out;
+  free(raw);
+  free(fill);
+  return 1;
+}
+
+static void free_edge_graph(EdgeGraph* g) {
+  free(g->start);
+  free(g->nb);
+  free(g->boundary);
+}
+
+/* Conditions the base surface where the offset failed: the nodes marked in region (the
+ * failing quads' nodes, already dilated by the caller) take `passes` Jacobi steps half way
+ * to the mean of their edge neighbours (interior nodes) or of their two boundary neighbours
+ * (boundary nodes: they slide along the boundary curve), pinned nodes never move, and no
+ * node ends farther than limit[i] from the input x0. This is Laplacian smoothing of the
+ * structured grid: it spreads rows the fit crowded together and irons out node-scale
+ * wrinkles, the surfaces where no offset direction gives valid hexahedra. Returns how many
+ * nodes moved. */
+static size_t condition_surface(size_t nv, const EdgeGraph* g, const unsigned char* pinned, const unsigned char* region,
+                                int passes, const double* x0, const double* limit, double* base, double* scratch) {
+  for (int p = 0; p < passes; ++p) {
+    memcpy(scratch, base, 3 * nv * sizeof(double));
+    for (size_t i = 0; i < nv; ++i) {
+      if (!region[i] || pinned[i]) continue;
+      int n_boundary = 0;
+      for (int32_t a = g->start[i]; a < g->start[i + 1]; ++a) n_boundary += g->boundary[a];
+      if (n_boundary != 0 && n_boundary != 2) continue; /* a grid corner or a non-manifold spot */
+      double mean[3] = {0, 0, 0};
+      int n = 0;
+      for (int32_t a = g->start[i]; a < g->start[i + 1]; ++a) {
+        if (n_boundary && !g->boundary[a]) continue;
+        for (int d = 0; d < 3; ++d) mean[d] += base[3 * g->nb[a] + d];
+        ++n;
+      }
+      if (n == 0) continue;
+      double* y = scratch + 3 * i;
+      for (int d = 0; d < 3; ++d) y[d] = 0.5 * (base[3 * i + d] + mean[d] / n);
+      double away[3];
+      sub3(away, y, x0 + 3 * i);
+      double dist = norm3(away);
+      if (dist > limit[i])
+        for (int d = 0; d < 3; ++d) y[d] = x0[3 * i + d] + away[d] * (limit[i] / dist);
+    }
+    memcpy(base, scratch, 3 * nv * sizeof(double));
+  }
+  size_t moved = 0;
+  for (size_t i = 0; i < nv; ++i)
+    moved += base[3 * i] != x0[3 * i] || base[3 * i + 1] != x0[3 * i + 1] || base[3 * i + 2] != x0[3 * i + 2];
+  return moved;
+}
+
+AvmStatus avm_fe_solid_offset(AvmContext* ctx, AvmFeMesh* fe, const AvmQuadMesh* mesh, const unsigned char* fixed) {
+  const size_t nv = fe->surface_nodes, nq = fe->surface_quads;
+  const double* x0 = avm_quadmesh_points(mesh);
+  const int32_t* q = avm_quadmesh_quads(mesh);
+  double* base = (double*)malloc(3 * nv * sizeof(double) + 1);
+  double* scratch = (double*)malloc(3 * nv * sizeof(double) + 1);
+  double* limit = (double*)malloc(nv * sizeof(double) + 1);
+  unsigned char* bad = (unsigned char*)calloc(nv + 1, 1);
+  unsigned char* region = (unsigned char*)calloc(nv + 1, 1);
+  unsigned char* pinned = (unsigned char*)calloc(nv + 1, 1);
+  EdgeGraph g;
+  memset(&g, 0, sizeof g);
+  AvmStatus st = AVM_OK;
+  if (!base || !scratch || !limit || !bad || !region || !pinned || !build_edge_graph(nv, nq, q, &g))
+    st = avm_fail(ctx, AVM_ERR_NO_MEMORY, "fe: out of memory for the offset");
+  if (st == AVM_OK) {
+    memcpy(base, x0, 3 * nv * sizeof(double));
+    conditioning_pins(mesh, fixed, nv, pinned);
+    /* Conditioning moves a node at most half its mean input edge (so it stays inside its own
+     * cells' neighbourhood). */
+    for (size_t i = 0; i < nv; ++i) {
+      double sum = 0;
+      int n = 0;
+      for (int32_t a = g.start[i]; a < g.start[i + 1]; ++a) {
+        double e[3];
+        sub3(e, x0 + 3 * g.nb[a], x0 + 3 * i);
+        sum += norm3(e);
+        ++n;
+      }
+      limit[i] = n ? 0.5 * sum / n : 0.0;
+    }
+    size_t conditioned = 0;
+    for (int round = 0;; ++round) {
+      const int last = round == AVM_FE_CONDITIONING_ROUNDS;
+      size_t n_bad = 0;
+      st = offset_attempt(last ? ctx : NULL, fe, mesh, fixed, base, bad, &n_bad);
+      if (st == AVM_OK || last || n_bad == 0) {
+        /* A failure that conditioning cannot help (a vanishing normal, no memory): run again
+         * with the context for its message. */
+        if (st != AVM_OK && !last) st = offset_attempt(ctx, fe, mesh, fixed, base, bad, &n_bad);
+        fe->report.conditioning_rounds = round;
+        fe->report.nodes_conditioned = conditioned;
+        break;
+      }
+      /* Round r: the failing quads' nodes and 2 + r rings around them, 4 (r + 1) passes. */
+      memcpy(region, bad, nv);
+      for (int r = 0; r < 2 + round; ++r) dilate_marks(nv, nq, q, region, (unsigned char*)scratch);
+      conditioned = condition_surface(nv, &g, pinned, region, 4 * (round + 1), x0, limit, base, scratch);
+    }
+  }
+  free_edge_graph(&g);
+  free(base);
+  free(scratch);
+  free(limit);
+  free(bad);
+  free(region);
+  free(pinned);
   return st;
 }

@@ -29,6 +29,10 @@ sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."
 from check_fe_export import hex_scaled_jacobian  # noqa: E402
 
 
+SJ_BINS = [(-np.inf, 0.0), (0.0, 0.01), (0.01, 0.1), (0.1, 0.2), (0.2, 0.5), (0.5, 0.8), (0.8, 1.0)]
+SJ_BIN_NAMES = ["<=0", "0-0.01", "0.01-0.1", "0.1-0.2", "0.2-0.5", "0.5-0.8", "0.8-1"]
+
+
 def sh(*args, cwd=None, env=None):
     t0 = time.monotonic()
     p = subprocess.run([str(a) for a in args], capture_output=True, text=True, cwd=cwd, env=env)
@@ -48,6 +52,8 @@ def export_case(avm, mesh, out_dir, tag):
     hexes = np.concatenate([c.data for c in m.cells])
     sj_np = hex_scaled_jacobian(m.points, hexes)
     sj = np.concatenate(m.cell_data["ScaledJacobian"])
+    row.update(sj_p05=float(np.percentile(sj, 5)), sj_p25=float(np.percentile(sj, 25)),
+               sj_hist=[int(np.count_nonzero((sj > lo) & (sj <= hi))) for lo, hi in SJ_BINS])
     row.update(hexes=len(hexes), sj_min=float(sj.min()), sj_p01=float(np.percentile(sj, 1)),
                sj_median=float(np.median(sj)), sj_below_0_2=int(np.count_nonzero(sj < 0.2)),
                sj_numpy_max_diff=float(np.abs(sj - sj_np).max()), inverted=int(np.count_nonzero(sj <= 0)))
@@ -137,8 +143,12 @@ def main():
             rows.append(row)
             print(json.dumps(row), flush=True)
             if tag == "default" and row["ok"] and ccx_inp is None:
-                ccx_inp = inp
+                ccx_inp, ccx_fit = inp, fit
     ccx = run_ccx(ccx_inp) if ccx_inp else None
+    if ccx:  # the shell export of the same fitted mesh, same load case
+        shell_inp = os.path.join(os.path.dirname(ccx_inp), "default_shell.inp")
+        p, _ = sh(a.avm, "export", "--mesh", ccx_fit, "--demo-step", "--out", shell_inp)
+        ccx["shell"] = run_ccx(shell_inp) if p.returncode == 0 else {"export_error": p.stderr.strip()}
     print(json.dumps(ccx))
     for item in a.also:
         name, mesh = item.split("=", 1)
@@ -196,6 +206,13 @@ def write_md(path, meta, rows, ccx):
                      f"({r['set_nodes_moved']}) | {r['max_move_mm']:.3f} | {r['thinned_nodes']} ({r['thinned_elements']}) | "
                      f"{r['thinned_detail'] or '-'} | {r['max_tilt_deg']} | {'/'.join(map(str, r['against_face']))}; "
                      f"{r['min_cos_face']:.3f} | {r['wall_outward_pct']:.2f} | {r['export_s']} |")
+        if ok and "sj_hist" in ok[0]:
+            L.append("\nScaled Jacobian distribution per case (hex counts per bin; percentiles):\n")
+            L.append("| case | " + " | ".join(SJ_BIN_NAMES) + " | p01 | p05 | p25 | median |")
+            L.append("|---" * (len(SJ_BIN_NAMES) + 5) + "|")
+            for r in ok:
+                L.append(f"| {r['case']} | " + " | ".join(str(v) for v in r["sj_hist"]) +
+                         f" | {r['sj_p01']:.3f} | {r['sj_p05']:.3f} | {r['sj_p25']:.3f} | {r['sj_median']:.3f} |")
         if ok:
             mins = np.array([r["sj_min"] for r in ok])
             L.append(f"\nOver the {len(ok)} exported: SJ min {mins.min():.3g} (worst case), median of the per-case "
@@ -211,6 +228,13 @@ def write_md(path, meta, rows, ccx):
                  f"'Job finished' {ccx['finished']}, *ERROR lines {ccx['errors']}, {ccx['seconds']} s; tie slave nodes "
                  f"without a master face: {ccx['tie_nodes_missed']}; max |U| "
                  + ", ".join(f"{k[6:]} {v} mm" for k, v in ccx.items() if k.startswith("max_U_")) + ".\n")
+        sh_ = ccx.get("shell")
+        if sh_ and "exit" in sh_:
+            L.append(f"Shell (S4R) export of the same fitted mesh, same load case: exit {sh_['exit']}, 'Job finished' "
+                     f"{sh_['finished']}, *ERROR lines {sh_['errors']}, {sh_['seconds']} s; max |U| "
+                     + ", ".join(f"{k[6:]} {v} mm" for k, v in sh_.items() if k.startswith("max_U_")) + ".\n")
+        elif sh_:
+            L.append(f"Shell export of the same fitted mesh failed: {sh_}\n")
     else:
         L.append("No default-template case exported, so CalculiX did not run.\n")
     open(path, "w").write("\n".join(L) + "\n")

@@ -90,6 +90,86 @@ static void test_quality(void) {
   avm_context_destroy(ctx);
 }
 
+/* Crumpled leaflet corners, like the fit makes near a commissure (rows crowded into tens of
+ * micrometres with node-scale zigzags; case 2 of the FE benchmark's cohort): rows 1-5 of
+ * columns 0-4 of leaflet 0 of the coarse template squeezed to 5% of their distance from the
+ * attachment row, plus uniform noise of +-0.3 mm per coordinate (own LCG, 8 seeds). Every
+ * one must export as a solid with every Verdict scaled Jacobian > 0 (checked again here),
+ * and some need the surface conditioning (before it, those were refused: "surface cells still
+ * give folded hexahedra"); the attachment row stays within the tie's tolerance. */
+static void test_crumpled_leaflets(void) {
+  AvmContext* ctx = avm_context_create();
+  AvmTemplateParams p;
+  avm_template_params_default(&p);
+  p.wall_columns = 48;
+  p.wall_rows_below = 4;
+  p.wall_rows_above = 6;
+  p.leaflet_u = 15;
+  p.leaflet_v = 7;
+  AvmQuadMesh* mesh = NULL;
+  AVM_CHECK_STATUS(avm_template_generate(ctx, &p, NULL, &mesh), AVM_OK);
+  if (!mesh) {
+    avm_context_destroy(ctx);
+    return;
+  }
+  const AvmComponentGrid* g = avm_quadmesh_find_grid(mesh, AVM_COMPONENT_LEAFLET0);
+  const size_t n = avm_quadmesh_point_count(mesh);
+  double* x0 = (double*)malloc(3 * n * sizeof(double));
+  double* x = (double*)malloc(3 * n * sizeof(double));
+  memcpy(x0, avm_quadmesh_points(mesh), 3 * n * sizeof(double));
+  int exported = 0, conditioned = 0, seeds = 8;
+  double worst = 1.0, max_attach_shift = 0.0;
+  double t0 = now_s();
+  for (int seed = 1; seed <= seeds; ++seed) {
+    unsigned long long lcg = (unsigned long long)seed * 2654435761ull + 1;
+    memcpy(x, x0, 3 * n * sizeof(double));
+    for (int j = 1; j <= 5; ++j)
+      for (int i = 0; i <= 4; ++i) {
+        double* a = x + 3 * (g->first_node + j * g->nu + i);
+        const double* b = x + 3 * (g->first_node + i);
+        for (int d = 0; d < 3; ++d) {
+          lcg = lcg * 6364136223846793005ull + 1442695040888963407ull;
+          double u = 2.0 * (double)(lcg >> 11) / 9007199254740992.0 - 1.0;
+          a[d] = b[d] + (a[d] - b[d]) * 0.05 + 0.3 * u;
+        }
+      }
+    AVM_CHECK_STATUS(avm_quadmesh_set_points(ctx, mesh, x), AVM_OK);
+    AvmFeOptions o;
+    avm_fe_options_default(&o);
+    o.solid = 1;
+    AvmFeMesh* fe = NULL;
+    AvmStatus st = avm_fe_mesh_build(ctx, mesh, &o, &fe);
+    AVM_CHECK_MSG(st == AVM_OK, "crumpled seed %d: %s", seed, avm_context_message(ctx));
+    if (!fe) continue;
+    ++exported;
+    const AvmFeSolidReport* r = avm_fe_solid_report(fe);
+    conditioned += r->conditioning_rounds > 0;
+    size_t ne = avm_fe_element_count(fe);
+    double* sj = (double*)malloc(ne * sizeof(double));
+    AVM_CHECK_STATUS(avm_fe_scaled_jacobian(ctx, fe, sj), AVM_OK);
+    for (size_t e = 0; e < ne; ++e) worst = fmin(worst, sj[e]);
+    free(sj);
+    /* The attachment row (the tie's slave nodes) stays within the tie's position tolerance
+     * (max(1 mm, 2 x the largest thickness), avm_fe.h) of where the input put it. */
+    const double* shift = avm_fe_node_shift(fe);
+    for (int i = 0; i < g->nu; ++i) max_attach_shift = fmax(max_attach_shift, shift[g->first_node + i]);
+    if (r->conditioning_rounds > 0)
+      printf("  seed %d: %d conditioning round(s), %zu nodes conditioned\n", seed, r->conditioning_rounds,
+             r->nodes_conditioned);
+    avm_fe_mesh_destroy(fe);
+  }
+  printf("crumpled leaflet corners: %d of %d seeds exported (%d needed surface conditioning), scaled Jacobian min %.4f, "
+         "attachment nodes moved up to %.3f mm, %.1f s\n", exported, seeds, conditioned, worst, max_attach_shift, now_s() - t0);
+  AVM_CHECK_MSG(max_attach_shift <= 3.6, "attachment node moved %.3f mm, beyond the tie tolerance", max_attach_shift);
+  AVM_CHECK(exported == seeds);
+  AVM_CHECK_MSG(worst > 0.0, "inverted hex (min scaled Jacobian %g)", worst);
+  AVM_CHECK_MSG(conditioned >= 1, "no seed needed conditioning: the test no longer exercises it");
+  free(x);
+  free(x0);
+  avm_quadmesh_destroy(mesh);
+  avm_context_destroy(ctx);
+}
+
 static void test_options_and_errors(void) {
   AvmContext* ctx = avm_context_create();
   AvmFeOptions o;
@@ -231,6 +311,7 @@ static void test_calculix(void) {
 int main(void) {
   test_options_and_errors();
   test_quality();
+  test_crumpled_leaflets();
   test_calculix();
   return AVM_TEST_EXIT_CODE();
 }

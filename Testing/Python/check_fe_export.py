@@ -221,8 +221,9 @@ def main():
             check(len(domains) == 4 and all(d.tag == ("SolidDomain" if solid else "ShellDomain") for d in domains),
                   f"{tag} feb: domains {[d.tag for d in domains]}")
             if not solid:
-                th = root.findall("./MeshData/ElementData[@type='shell thickness']")
-                check(len(th) == 4, f"{tag} feb: {len(th)} shell thickness blocks")
+                th = {d.get("name"): float(d.findtext("shell_thickness", "nan")) for d in domains}
+                check(th == {"Wall": 1.8, "Leaflet0": 0.4, "Leaflet1": 0.4, "Leaflet2": 0.4},
+                      f"{tag} feb: shell_thickness per ShellDomain {th}")
             print(f"{tag}: {n_nodes} nodes, {n_elems} elements, {len(names)} node sets agree in inp/vtu/feb;"
                   f" scaled Jacobian min {sj.min():.3f}")
         check_fitted(avm, tmp)

@@ -48,8 +48,19 @@
  *      hex must have a Jacobian > 0. Reduced nodes are reported per component (count,
  *      smallest fraction), carried as the vtu point
  *      array OffsetThickness and the element set THINNED in the .inp (elements with a
- *      thinned node). Fails if folds remain; finally avm_fe_mesh_build checks the Verdict
- *      scaled Jacobian of every hex is > 0.
+ *      thinned node).
+ *   4. Surface conditioning, only where steps 1-3 fail (fitted leaflets next to a commissure
+ *      can have rows crowded into tens of micrometres with node-scale zigzags, so neighbouring
+ *      quads overlap and no direction field or thickness gives valid hexes there): the nodes
+ *      of the quads that stay folded and 2 + r rings around them take 4 (r + 1) Laplacian
+ *      passes on the structured grid (half way to the mean of the edge neighbours; boundary
+ *      nodes, e.g. the commissural side columns, slide along their boundary: the mean of
+ *      their two boundary neighbours), each node at most half its mean input edge from the
+ *      input, never the attachment rows (the tie's geometry), landmarks or grid corners; then
+ *      steps 1-3 run again from the conditioned surface, for rounds r = 0 ..
+ *      AVM_FE_CONDITIONING_ROUNDS - 1 (6). The moves are part of SurfaceShift (report:
+ *      conditioning_rounds, nodes_conditioned). Fails if folds remain after the last round;
+ *      finally avm_fe_mesh_build checks the Verdict scaled Jacobian of every hex is > 0.
  *   Placement o: leaflets are mid-surfaces, offset centred (o = -t/2); the wall surface is
  *   the lumen (blood-facing) surface that CT segmentation gives, so the wall grows outwards
  *   from it (o = 0; the wall's quads face outward). Shells use the same geometry: the wall's
@@ -125,16 +136,18 @@ typedef struct AvmFeSolidReport {
   size_t tangled_corners;      /* surface corners below the corner margin before step 2 */
   size_t tangled_corners_left; /* ... after step 2 (0 on success) */
   size_t directions_turned;    /* nodes whose direction step 2 turned (first round) */
-  size_t nodes_moved;          /* surface nodes step 2 moved in their tangent plane */
+  size_t nodes_moved;          /* surface nodes moved (step 2's tangent-plane moves and step 4) */
   size_t set_nodes_moved;      /* ... of which node set members (moved only as a last resort) */
   int boundary_phase;          /* 1 when step 2 had to let node set members move */
-  double max_move;             /* mm, the largest such move */
+  double max_move;             /* mm, the largest such move (from the input surface) */
   int relax_passes;            /* passes of step 3 (0: no hex column folded) */
   size_t nodes_thinned[AVM_COMPONENT_COUNT];         /* nodes with thickness below nominal */
   double min_thickness_fraction[AVM_COMPONENT_COUNT]; /* smallest applied / nominal (1: none) */
   size_t elements_thinned;     /* hexes with a thinned node (element set THINNED) */
   double max_tilt_deg;         /* largest angle between a direction and the node's area normal */
   double min_scaled_jacobian;  /* Verdict hex scaled Jacobian, smallest over the mesh */
+  int conditioning_rounds;     /* rounds of surface conditioning before steps 1-3 succeeded (0: none) */
+  size_t nodes_conditioned;    /* surface nodes the conditioning moved */
 } AvmFeSolidReport;
 
 /* The solid offset's report (NULL for NULL; zeros for shells). */
@@ -182,9 +195,11 @@ AVM_API AvmStatus avm_fe_scaled_jacobian(AvmContext* ctx, const AvmFeMesh* fe, d
  * header comment for sets, sections, ties, materials; options->demo_step appends a step). */
 AVM_API AvmStatus avm_fe_write_inp(AvmContext* ctx, const AvmFeMesh* fe, const AvmFeOptions* options, const char* path);
 
-/* Write FEBio .feb, febio_spec 4.0: Material, Mesh (Nodes, Elements per component,
- * NodeSets, Surfaces), MeshDomains (ShellDomain/SolidDomain), MeshData (shell thickness),
- * Boundary (rims fixed), Contact (tied-elastic leaflet-wall pairs, solids only). */
+/* Write FEBio .feb, febio_spec 4.0: Module, Control, Material, Mesh (Nodes, Elements per
+ * component, NodeSets, Surfaces, SurfacePairs), MeshDomains (ShellDomain with the component's
+ * shell_thickness, or SolidDomain), Boundary (rims fixed), Contact (tied-elastic leaflet-wall
+ * pairs, solids only). Not run in FEBio here (no FEBio build is available to the project);
+ * Testing/Python/check_feb_spec.py checks it against the FEBio 4 reader's rules. */
 AVM_API AvmStatus avm_fe_write_feb(AvmContext* ctx, const AvmFeMesh* fe, const AvmFeOptions* options, const char* path);
 
 /* Write VTK .vtu (VTK_QUAD or VTK_HEXAHEDRON cells) through VTK's XML writer, with cell data
