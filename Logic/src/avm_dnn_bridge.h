@@ -9,6 +9,15 @@
 extern "C" {
 #endif
 typedef struct AvmDnnNet AvmDnnNet;
+/* Threads of OpenCV's parallel loops (process-wide, as cv::setNumThreads): n > 0 exactly n,
+ * 0 the default (2, unless the environment sets OPENCV_FOR_THREADS_NUM). Also applied by every
+ * avm_dnn_load. */
+void avm_dnn_set_threads(int n);
+/* The thread count OpenCV's parallel loops use now (cv::getNumThreads). */
+int avm_dnn_threads(void);
+/* Calls fn(arg, begin, end) over disjoint ranges covering [0, n) on OpenCV's thread pool (one
+ * range, in this thread, with one thread); returns when all are done. fn must not throw. */
+void avm_dnn_parallel_for(int n, void (*fn)(void* arg, int begin, int end), void* arg);
 /* NULL on failure, the reason in ctx (names path). */
 AvmDnnNet* avm_dnn_load(AvmContext* ctx, const char* path);
 void avm_dnn_destroy(AvmDnnNet* net);

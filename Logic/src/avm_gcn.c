@@ -1,8 +1,13 @@
 /* UNet-GCN's graph part in C: sidecar spec, safetensors weights, quad-edge adjacency, feature
  * sampling and graph convolutions (definitions in avm_gcn.h). Activations are row-major
- * [node][channel] float32; a graph convolution's input rows have room for the neighbour mean
- * next to the features ([x_i | mean_j x_j], 2 Cin wide), so it is one product with the stacked
- * weights [W0; W1] (2 Cin x Cout). */
+ * [node][channel] float32. A graph convolution x W0 + mean_j(x_j) W1 + b is computed as one
+ * product Y = x [W0 | W1] (N x 2 Cout, register-blocked kernels) and an epilogue per node
+ * y_i = Y0_i + b + mean_j Y1_j (+ residual, activation): M(x) W1 = M(x W1), so the neighbour mean
+ * runs over Cout columns, never Cin (as Resources/Training/avm_gcn.py does when Cout < Cin).
+ * The template's neighbours are within a band (|i - j| <= 144 for the shipped one), so Y is made
+ * in tiles of rows just ahead of the epilogue, into a small ring buffer that stays in cache.
+ * Node ranges run in parallel on OpenCV's thread pool (avm_dnn_parallel_for), each task with its
+ * own ring (recomputing the band's rows at its edges). */
 #define _DEFAULT_SOURCE /* posix_memalign, madvise */
 #include "avm_gcn.h"
 
@@ -13,19 +18,26 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "avm_dnn_bridge.h"
 #include "avm_safetensors.h"
 
-/* The dense kernels get an AVX2+FMA clone picked at load time where GCC can make one. */
+/* x86-64 with GCC: the product kernels come in AVX-512 and AVX2+FMA variants picked at run time
+ * (register blocking sized for each), the other loops as target clones. */
 #if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && !defined(__SANITIZE_ADDRESS__)
+#define AVM_GCN_X86 1
 #define AVM_GCN_CLONES __attribute__((target_clones("arch=x86-64-v3", "default")))
 #else
+#define AVM_GCN_X86 0
 #define AVM_GCN_CLONES
 #endif
 #define AVM_GCN_INLINE static inline __attribute__((always_inline))
+#define AVM_GCN_ROW_ALIGN 8 /* rows are padded to a multiple of every kernel's row block (8, 4) */
+#define AVM_GCN_TILE 64     /* rows of Y made at a time (a multiple of AVM_GCN_ROW_ALIGN) */
+#define AVM_GCN_MAX_TASKS 4 /* parallel tasks (each with a ring) */
 
 typedef struct GcnConv {
-  int cin, cout;
-  float* w; /* [2 cin][cout]: W0 rows then W1 rows */
+  int cin, cout, ldw; /* ldw: 2 cout rounded up to 8 */
+  float* w;           /* [cin][ldw]: row q is W0[q][:], W1[q][:], zeros */
   float* b; /* [cout] */
 } GcnConv;
 
@@ -37,14 +49,17 @@ typedef struct GcnBlock {
 
 struct AvmGcn {
   AvmGcnSpec spec;
-  size_t n;
+  size_t n, np; /* nodes, rows padded to AVM_GCN_ROW_ALIGN (pad rows: finite values, results unused) */
   int32_t *nbr_start, *nbr; /* CSR adjacency: neighbours of i are nbr[nbr_start[i] .. nbr_start[i + 1]) */
   float* inv_deg;
+  size_t band;              /* max |i - j| over the edges */
+  size_t ring_rows, ring_ld; /* rows of a ring (a power of two >= 2 band + 2 tile), floats per row */
   GcnBlock blocks[AVM_GCN_MAX_BLOCKS];
-  /* All scratch in one arena (few page faults: transparent huge pages where the kernel has them). */
+  /* All scratch in one arena, zeroed (and so faulted in) when the model is made. */
   float* arena;
   float* maps[AVM_GCN_MAX_FEATURES]; /* channel-last copies [S][S][S][C] */
-  float *x, *h, *r, *o; /* N x 2 cin_max, N x 2 hidden_max, r = x (x is dead once h is made), N x 3 */
+  float *x, *h, *r; /* np x cin_max, np x hidden_max twice */
+  float* ring[AVM_GCN_MAX_TASKS]; /* ring_rows x ring_ld each: the rows of Y = x [W0 | W1] in use */
 };
 
 /* ------------------------------------------------------------------------------ spec (sidecar) */
@@ -190,7 +205,11 @@ static AvmStatus build_adjacency(AvmContext* ctx, AvmGcn* g, const AvmQuadMesh* 
     size_t len = (size_t)(cnt[i + 1] - cnt[i]), start = w;
     qsort(row, len, sizeof *row, cmp_i32);
     for (size_t k = 0; k < len; ++k)
-      if (row[k] != (int32_t)i && (k == 0 || row[k] != row[k - 1])) g->nbr[w++] = row[k];
+      if (row[k] != (int32_t)i && (k == 0 || row[k] != row[k - 1])) {
+        size_t d = (size_t)(row[k] > (int32_t)i ? row[k] - (int32_t)i : (int32_t)i - row[k]);
+        if (d > g->band) g->band = d;
+        g->nbr[w++] = row[k];
+      }
     g->nbr_start[i] = (int32_t)start;
     if (w == start) {
       free(cnt);
@@ -218,11 +237,14 @@ static AvmStatus load_conv(AvmContext* ctx, const AvmSafetensors* st, const char
   if ((s = avm_st_get(ctx, st, name, 1, bd, &b)) != AVM_OK) return s;
   c->cin = cin;
   c->cout = cout;
-  c->w = malloc(2 * (size_t)cin * cout * sizeof(float));
+  c->ldw = (2 * cout + 7) / 8 * 8;
+  c->w = calloc((size_t)cin * c->ldw, sizeof(float));
   c->b = malloc((size_t)cout * sizeof(float));
   if (!c->w || !c->b) return avm_fail(ctx, AVM_ERR_NO_MEMORY, "infer: out of memory");
-  memcpy(c->w, w0, (size_t)cin * cout * sizeof(float));
-  memcpy(c->w + (size_t)cin * cout, w1, (size_t)cin * cout * sizeof(float));
+  for (int q = 0; q < cin; ++q) {
+    memcpy(c->w + (size_t)q * c->ldw, w0 + (size_t)q * cout, (size_t)cout * sizeof(float));
+    memcpy(c->w + (size_t)q * c->ldw + cout, w1 + (size_t)q * cout, (size_t)cout * sizeof(float));
+  }
   memcpy(c->b, b, (size_t)cout * sizeof(float));
   *used += 3;
   return AVM_OK;
@@ -267,14 +289,18 @@ static AvmStatus load_weights(AvmContext* ctx, AvmGcn* g, const char* path) {
 static size_t up16(size_t n) { return (n + 15) / 16 * 16; } /* floats, to 64 bytes */
 
 static AvmStatus alloc_arena(AvmContext* ctx, AvmGcn* g, int cin_max, int hid_max) {
-  size_t xr = g->n * 2 * (size_t)(cin_max > hid_max ? cin_max : hid_max), off[AVM_GCN_MAX_FEATURES], total = 0;
+  size_t off[AVM_GCN_MAX_FEATURES], total = 0;
   for (int f = 0; f < g->spec.n_features; ++f) {
     size_t sz = (size_t)g->spec.features[f].size;
     off[f] = total;
     total += up16(sz * sz * sz * (size_t)g->spec.features[f].channels);
   }
-  size_t ox = total, oh = ox + up16(xr), oo = oh + up16(g->n * 2 * (size_t)hid_max);
-  total = oo + up16(g->n * 3);
+  size_t ox = total, oh = ox + up16(g->np * (size_t)cin_max), orr = oh + up16(g->np * (size_t)hid_max);
+  size_t oring = orr + up16(g->np * (size_t)hid_max);
+  g->ring_rows = AVM_GCN_TILE;
+  while (g->ring_rows < 2 * g->band + 2 * AVM_GCN_TILE) g->ring_rows *= 2;
+  g->ring_ld = up16(2 * (size_t)hid_max); /* >= every conv's ldw */
+  total = oring + AVM_GCN_MAX_TASKS * g->ring_rows * g->ring_ld;
   const size_t huge = (size_t)2 << 20;
   size_t bytes = (total * sizeof(float) + huge - 1) / huge * huge;
   void* p = NULL;
@@ -282,11 +308,13 @@ static AvmStatus alloc_arena(AvmContext* ctx, AvmGcn* g, int cin_max, int hid_ma
 #ifdef MADV_HUGEPAGE
   (void)madvise(p, bytes, MADV_HUGEPAGE); /* a hint; without it the arena is ordinary pages */
 #endif
+  memset(p, 0, bytes); /* the pad rows must be finite; faults the pages in now, not in the first run */
   g->arena = p;
   for (int f = 0; f < g->spec.n_features; ++f) g->maps[f] = g->arena + off[f];
-  g->x = g->r = g->arena + ox;
+  g->x = g->arena + ox;
+  for (int t = 0; t < AVM_GCN_MAX_TASKS; ++t) g->ring[t] = g->arena + oring + (size_t)t * g->ring_rows * g->ring_ld;
   g->h = g->arena + oh;
-  g->o = g->arena + oo;
+  g->r = g->arena + orr;
   return AVM_OK;
 }
 
@@ -297,6 +325,7 @@ AvmStatus avm_gcn_create(AvmContext* ctx, const AvmGcnSpec* spec, const char* we
   if (!g) return avm_fail(ctx, AVM_ERR_NO_MEMORY, "infer: out of memory");
   g->spec = *spec;
   g->n = avm_quadmesh_point_count(templ);
+  g->np = (g->n + AVM_GCN_ROW_ALIGN - 1) / AVM_GCN_ROW_ALIGN * AVM_GCN_ROW_ALIGN;
   AvmStatus s = load_weights(ctx, g, weights_path);
   if (s == AVM_OK) s = build_adjacency(ctx, g, templ);
   int cin_max = 3, hid_max = 3;
@@ -304,6 +333,9 @@ AvmStatus avm_gcn_create(AvmContext* ctx, const AvmGcnSpec* spec, const char* we
     cin_max = g->blocks[b].cin > cin_max ? g->blocks[b].cin : cin_max;
     hid_max = spec->blocks[b].hidden > hid_max ? spec->blocks[b].hidden : hid_max;
   }
+  if (s == AVM_OK && g->band > ((size_t)1 << 24))
+    s = avm_fail(ctx, AVM_ERR_FORMAT, "template: neighbours %zu nodes apart, more than UNet-GCN's graph part allows",
+                 g->band);
   if (s == AVM_OK) s = alloc_arena(ctx, g, cin_max, hid_max);
   if (s != AVM_OK) {
     avm_gcn_destroy(g);
@@ -331,10 +363,11 @@ static inline float grid_index(float x, int s) {
   return fminf((float)(s - 1), fmaxf(i, 0.0f));
 }
 
-/* Trilinear sample of the channel-last map (c channels, s^3) at the n nodes u into the first c
- * columns of dst rows (stride ld); weights and summation order as torch's 3D grid sampler. */
-AVM_GCN_CLONES static void sample_rows(const float* map, int c, int s, const float* u, size_t n, float* dst, size_t ld) {
-  for (size_t i = 0; i < n; ++i) {
+/* Trilinear sample of the channel-last map (c channels, s^3) at nodes [i0, i1) of u into the
+ * first c columns of dst rows (stride ld); weights and summation order as torch's 3D grid sampler. */
+AVM_GCN_CLONES static void sample_rows(const float* map, int c, int s, const float* u, size_t i0, size_t i1, float* dst,
+                                       size_t ld) {
+  for (size_t i = i0; i < i1; ++i) {
     float gx = grid_index(u[3 * i], s), gy = grid_index(u[3 * i + 1], s), gz = grid_index(u[3 * i + 2], s);
     float fx = floorf(gx), fy = floorf(gy), fz = floorf(gz);
     int x0 = (int)fx, y0 = (int)fy, z0 = (int)fz;
@@ -353,96 +386,281 @@ AVM_GCN_CLONES static void sample_rows(const float* map, int c, int s, const flo
   }
 }
 
-/* Columns [c, 2c) of each row of x (stride ld) = the mean of columns [0, c) over its neighbours. */
-AVM_GCN_CLONES static void neighbour_mean(const AvmGcn* g, float* x, size_t ld, int c) {
-  for (size_t i = 0; i < g->n; ++i) {
-    float* m = x + i * ld + c;
-    for (int ch = 0; ch < c; ++ch) m[ch] = 0.0f;
-    for (int32_t e = g->nbr_start[i]; e < g->nbr_start[i + 1]; ++e) {
-      const float* xj = x + (size_t)g->nbr[e] * ld;
-      for (int ch = 0; ch < c; ++ch) m[ch] += xj[ch];
-    }
-    for (int ch = 0; ch < c; ++ch) m[ch] *= g->inv_deg[i];
+/* ------------------------------------------------------------------- product Y = X W (rows padded)
+ * Rows [i0, i1) (multiples of MR) of Y (stride ldy) = X (stride ldx, k columns) times W (k x m,
+ * row-major, m a multiple of 8: the weights are stored zero-padded). Register blocks of MR rows x
+ * NV vectors of VW floats (GCC/Clang vector types: the auto-vectoriser did this badly for AVX2),
+ * the columns left over in blocks of 8. */
+typedef float GcnV8 __attribute__((vector_size(32)));
+typedef int32_t GcnI8 __attribute__((vector_size(32)));
+typedef float GcnV16 __attribute__((vector_size(64)));
+/* Unaligned loads and stores (macros: functions passing vectors by value draw GCC's ABI note). */
+#define GCN_LD(v, p) memcpy(&(v), (p), sizeof(v))
+#define GCN_ST(p, v) memcpy((p), &(v), sizeof(v))
+#define GCN_LD8(v, p) GCN_LD(v, p)
+#define GCN_ST8(p, v) GCN_ST(p, v)
+
+#define GCN_GEMM_BLOCK(VT, VW, MR, NV)                                         \
+  do {                                                                         \
+    VT acc[MR][NV], wv[NV], xv;                                                \
+    const VT zero = {0};                                                       \
+    for (int r = 0; r < (MR); ++r)                                             \
+      for (int v = 0; v < (NV); ++v) acc[r][v] = zero;                         \
+    for (int q = 0; q < k; ++q) {                                              \
+      const float* wq = w + (size_t)q * m + j0;                                \
+      for (int v = 0; v < (NV); ++v) GCN_LD(wv[v], wq + (VW) * v);             \
+      for (int r = 0; r < (MR); ++r) {                                         \
+        xv = zero + xi[r * ldx + q];                                           \
+        for (int v = 0; v < (NV); ++v) acc[r][v] += xv * wv[v];                \
+      }                                                                        \
+    }                                                                          \
+    for (int r = 0; r < (MR); ++r)                                             \
+      for (int v = 0; v < (NV); ++v) GCN_ST(y + (i + r) * ldy + j0 + (VW) * v, acc[r][v]); \
+  } while (0)
+
+#define GCN_GEMM_KERNEL(NAME, VT, VW, MR, NV, ATTR)                                                          \
+  ATTR static void NAME(size_t i0, size_t i1, const float* x, size_t ldx, int k, const float* w, int m, float* y, \
+                        size_t ldy) {                                                                         \
+    const int nc = (VW) * (NV), mb = m / nc * nc;                                                            \
+    for (size_t i = i0; i < i1; i += (MR)) {                                                                 \
+      const float* xi = x + i * ldx;                                                                         \
+      for (int j0 = 0; j0 < mb; j0 += nc) GCN_GEMM_BLOCK(VT, VW, MR, NV);                                    \
+      for (int j0 = mb; j0 < m; j0 += 8) GCN_GEMM_BLOCK(GcnV8, 8, MR, 1);                                    \
+    }                                                                                                        \
   }
+
+#if AVM_GCN_X86
+GCN_GEMM_KERNEL(gemm_avx512, GcnV16, 16, 8, 2, __attribute__((target("arch=x86-64-v4")))) /* 16 of 32 zmm */
+GCN_GEMM_KERNEL(gemm_avx2, GcnV8, 8, 4, 2, __attribute__((target("arch=x86-64-v3"))))     /* 8 of 16 ymm */
+#endif
+GCN_GEMM_KERNEL(gemm_base, GcnV8, 8, 4, 1, ) /* SSE2: 8 of 16 xmm */
+
+typedef void (*GemmFn)(size_t, size_t, const float*, size_t, int, const float*, int, float*, size_t);
+
+static GemmFn pick_gemm(void) {
+#if AVM_GCN_X86
+  __builtin_cpu_init();
+  if (__builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512vl") && __builtin_cpu_supports("avx512bw") &&
+      __builtin_cpu_supports("avx512dq") && __builtin_cpu_supports("fma") && __builtin_cpu_supports("avx2"))
+    return gemm_avx512;
+  if (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma")) return gemm_avx2;
+#endif
+  return gemm_base;
 }
 
-enum { GEMM_PLAIN, GEMM_LRELU, GEMM_ADD_LRELU };
+/* --------------------------------------------------------------------------- graph-conv epilogue */
 
-/* Rows [i0, i1): y_i = act(b + x_i W) (GEMM_ADD_LRELU: act(y_i + b + x_i W)), W k x m row-major.
- * m is a compile-time constant in the specialised callers, so the accumulators stay in registers. */
-AVM_GCN_INLINE void gemm_rows(size_t i0, size_t i1, const float* x, size_t ldx, int k, const float* w, const int m,
-                              const float* b, float* y, size_t ldy, int mode, float slope) {
-  float acc[2][AVM_GCN_MAX_CHANNELS];
-  size_t i = i0;
-  for (; i + 2 <= i1; i += 2) { /* two rows share every weight load */
-    const float *xa = x + i * ldx, *xb = xa + ldx;
-    for (int j = 0; j < m; ++j) acc[0][j] = acc[1][j] = b[j];
-    for (int q = 0; q < k; ++q) {
-      const float va = xa[q], vb = xb[q], *wq = w + (size_t)q * m;
-      for (int j = 0; j < m; ++j) {
-        acc[0][j] += va * wq[j];
-        acc[1][j] += vb * wq[j];
-      }
-    }
-    for (int r = 0; r < 2; ++r) {
-      float* yr = y + (i + r) * ldy;
-      for (int j = 0; j < m; ++j) {
-        float v = mode == GEMM_ADD_LRELU ? yr[j] + acc[r][j] : acc[r][j];
-        yr[j] = mode == GEMM_PLAIN ? v : (v < 0.0f ? v * slope : v);
-      }
-    }
+enum { EPI_LRELU, EPI_ADD_LRELU, EPI_DISP };
+
+/* Nodes [i0, i1): v = Y0_i + b + (1/deg_i) sum_{j in N(i)} Y1_j (row j of Y [Y0 | Y1], 2 M wide, at
+ * y + (j & mask) ldy: a ring); then
+ * EPI_LRELU out_i = lrelu(v), EPI_ADD_LRELU out_i = lrelu(out_i + v), EPI_DISP out_i += scale v.
+ * M and MODE are compile-time constants in the instances below, so the accumulators stay in
+ * registers and the channel loops vectorise. */
+#define GCN_EPI_BODY(M, MODE)                                                                 \
+  do {                                                                                        \
+    for (size_t i = i0; i < i1; ++i) {                                                        \
+      float acc[M];                                                                           \
+      for (int ch = 0; ch < (M); ++ch) acc[ch] = 0.0f;                                        \
+      for (int32_t e = g->nbr_start[i]; e < g->nbr_start[i + 1]; ++e) {                       \
+        const float* yj = y + ((size_t)g->nbr[e] & mask) * ldy + (M);                         \
+        for (int ch = 0; ch < (M); ++ch) acc[ch] += yj[ch];                                   \
+      }                                                                                       \
+      const float* yi = y + (i & mask) * ldy;                                                 \
+      const float inv = g->inv_deg[i];                                                        \
+      float* o = out + i * ldo;                                                               \
+      for (int ch = 0; ch < (M); ++ch) acc[ch] = yi[ch] + b[ch] + acc[ch] * inv;              \
+      if ((MODE) == EPI_DISP) {                                                               \
+        for (int ch = 0; ch < (M); ++ch) o[ch] += scale * acc[ch];                            \
+      } else { /* in the local array first: no aliasing, so the select vectorises */          \
+        if ((MODE) == EPI_ADD_LRELU)                                                          \
+          for (int ch = 0; ch < (M); ++ch) acc[ch] = o[ch] + acc[ch];                         \
+        for (int ch = 0; ch < (M); ++ch) acc[ch] = acc[ch] < 0.0f ? acc[ch] * slope : acc[ch]; \
+        for (int ch = 0; ch < (M); ++ch) o[ch] = acc[ch];                                     \
+      }                                                                                       \
+    }                                                                                         \
+  } while (0)
+
+/* The same with GCC/Clang vector types for M a multiple of 8 (the accumulators in registers; a
+ * plain array of them was kept on the stack by GCC 12). The select is done with bit masks (C
+ * has no ?: on vectors): the same values as the scalar v < 0 ? v slope : v. */
+
+#define GCN_EPI_BODY8(M, MODE)                                                                  \
+  do {                                                                                          \
+    enum { V = (M) / 8 };                                                                       \
+    const GcnV8 zero = {0, 0, 0, 0, 0, 0, 0, 0}, vslope = zero + slope;                         \
+    for (size_t i = i0; i < i1; ++i) {                                                          \
+      GcnV8 acc[V], t, q;                                                                       \
+      for (int v = 0; v < V; ++v) acc[v] = zero;                                                \
+      for (int32_t e = g->nbr_start[i]; e < g->nbr_start[i + 1]; ++e) {                         \
+        const float* yj = y + ((size_t)g->nbr[e] & mask) * ldy + (M);                           \
+        for (int v = 0; v < V; ++v) {                                                           \
+          GCN_LD8(q, yj + 8 * v);                                                               \
+          acc[v] += q;                                                                          \
+        }                                                                                       \
+      }                                                                                         \
+      const float* yi = y + (i & mask) * ldy;                                                   \
+      const GcnV8 inv = zero + g->inv_deg[i];                                                   \
+      float* o = out + i * ldo;                                                                 \
+      for (int v = 0; v < V; ++v) {                                                             \
+        GCN_LD8(t, yi + 8 * v);                                                                 \
+        GCN_LD8(q, b + 8 * v);                                                                  \
+        t = t + q + acc[v] * inv;                                                               \
+        GCN_LD8(q, o + 8 * v);                                                                  \
+        if ((MODE) == EPI_DISP) {                                                               \
+          t = q + scale * t;                                                                    \
+        } else {                                                                                \
+          if ((MODE) == EPI_ADD_LRELU) t = q + t;                                               \
+          GcnI8 neg = t < zero;                                                                 \
+          t = (GcnV8)(((GcnI8)(t * vslope) & neg) | ((GcnI8)t & ~neg));                         \
+        }                                                                                       \
+        GCN_ST8(o + 8 * v, t);                                                                  \
+      }                                                                                         \
+    }                                                                                           \
+  } while (0)
+
+#define GCN_EPI_FN(M, BODY)                                                                                   \
+  AVM_GCN_CLONES static void epilogue_##M(const AvmGcn* g, size_t i0, size_t i1, const float* y, size_t mask, \
+                                          size_t ldy, const float* b, float* out, size_t ldo, int mode,       \
+                                          float slope, float scale) {                                         \
+    if (mode == EPI_LRELU) BODY(M, EPI_LRELU);                                                                \
+    else if (mode == EPI_ADD_LRELU) BODY(M, EPI_ADD_LRELU);                                                   \
+    else BODY(M, EPI_DISP);                                                                                   \
   }
-  for (; i < i1; ++i) {
-    const float* xa = x + i * ldx;
-    for (int j = 0; j < m; ++j) acc[0][j] = b[j];
-    for (int q = 0; q < k; ++q)
-      for (int j = 0; j < m; ++j) acc[0][j] += xa[q] * w[(size_t)q * m + j];
-    float* yr = y + i * ldy;
-    for (int j = 0; j < m; ++j) {
-      float v = mode == GEMM_ADD_LRELU ? yr[j] + acc[0][j] : acc[0][j];
-      yr[j] = mode == GEMM_PLAIN ? v : (v < 0.0f ? v * slope : v);
-    }
-  }
+GCN_EPI_FN(3, GCN_EPI_BODY)
+GCN_EPI_FN(8, GCN_EPI_BODY8)
+GCN_EPI_FN(16, GCN_EPI_BODY8)
+GCN_EPI_FN(32, GCN_EPI_BODY8)
+GCN_EPI_FN(64, GCN_EPI_BODY8)
+GCN_EPI_FN(128, GCN_EPI_BODY8)
+
+static void epilogue_any(const AvmGcn* g, size_t i0, size_t i1, const float* y, size_t mask, size_t ldy, int m,
+                         const float* b, float* out, size_t ldo, int mode, float slope, float scale) {
+  if (mode == EPI_LRELU) GCN_EPI_BODY(m, EPI_LRELU);
+  else if (mode == EPI_ADD_LRELU) GCN_EPI_BODY(m, EPI_ADD_LRELU);
+  else GCN_EPI_BODY(m, EPI_DISP);
 }
 
-AVM_GCN_CLONES static void gemm(size_t n, const float* x, size_t ldx, int k, const float* w, int m, const float* b,
-                                float* y, size_t ldy, int mode, float slope) {
+static void epilogue(const AvmGcn* g, size_t i0, size_t i1, const float* y, size_t mask, size_t ldy, int m,
+                     const float* b, float* out, size_t ldo, int mode, float slope, float scale) {
   switch (m) {
-    case 3: gemm_rows(0, n, x, ldx, k, w, 3, b, y, ldy, mode, slope); break;
-    case 8: gemm_rows(0, n, x, ldx, k, w, 8, b, y, ldy, mode, slope); break;
-    case 16: gemm_rows(0, n, x, ldx, k, w, 16, b, y, ldy, mode, slope); break;
-    case 32: gemm_rows(0, n, x, ldx, k, w, 32, b, y, ldy, mode, slope); break;
-    case 64: gemm_rows(0, n, x, ldx, k, w, 64, b, y, ldy, mode, slope); break;
-    case 128: gemm_rows(0, n, x, ldx, k, w, 128, b, y, ldy, mode, slope); break;
-    default: gemm_rows(0, n, x, ldx, k, w, m, b, y, ldy, mode, slope); break;
+    case 3: epilogue_3(g, i0, i1, y, mask, ldy, b, out, ldo, mode, slope, scale); break;
+    case 8: epilogue_8(g, i0, i1, y, mask, ldy, b, out, ldo, mode, slope, scale); break;
+    case 16: epilogue_16(g, i0, i1, y, mask, ldy, b, out, ldo, mode, slope, scale); break;
+    case 32: epilogue_32(g, i0, i1, y, mask, ldy, b, out, ldo, mode, slope, scale); break;
+    case 64: epilogue_64(g, i0, i1, y, mask, ldy, b, out, ldo, mode, slope, scale); break;
+    case 128: epilogue_128(g, i0, i1, y, mask, ldy, b, out, ldo, mode, slope, scale); break;
+    default: epilogue_any(g, i0, i1, y, mask, ldy, m, b, out, ldo, mode, slope, scale); break;
   }
 }
 
-/* y = act(G(x)) for x rows of stride 2 cin (the right half is overwritten by the neighbour mean). */
-static void graph_conv(const AvmGcn* g, float* x, const GcnConv* c, float* y, size_t ldy, int mode) {
-  size_t ld = 2 * (size_t)c->cin;
-  neighbour_mean(g, x, ld, c->cin);
-  gemm(g->n, x, ld, 2 * c->cin, c->w, c->cout, c->b, y, ldy, mode, g->spec.slope);
-}
+/* ------------------------------------------------------------------------- parallel node ranges */
 
-static void run_block(AvmGcn* g, int b, float* u) {
-  const AvmGcnBlockSpec* k = &g->spec.blocks[b];
-  const GcnBlock* blk = &g->blocks[b];
-  size_t ldx = 2 * (size_t)blk->cin, ldh = 2 * (size_t)k->hidden;
-  for (size_t i = 0; i < g->n; ++i) memcpy(g->x + i * ldx, u + 3 * i, 3 * sizeof(float));
+enum { STEP_SAMPLE, STEP_CONV };
+
+typedef struct GcnStep {
+  AvmGcn* g;
+  int kind;
+  size_t chunk; /* nodes per task (STEP_CONV: a multiple of AVM_GCN_TILE) */
+  /* STEP_SAMPLE */
+  const float* u;
+  int block;
+  /* STEP_CONV: out = act(x [W0 | W1] -> epilogue) */
+  GemmFn gemm;
+  const float* x;
+  const GcnConv* c;
+  float* out;
+  size_t ldo;
+  int mode;
+  float scale;
+} GcnStep;
+
+static void sample_nodes(const GcnStep* s, size_t i0, size_t i1) {
+  AvmGcn* g = s->g;
+  const AvmGcnBlockSpec* k = &g->spec.blocks[s->block];
+  size_t ldx = (size_t)g->blocks[s->block].cin;
+  for (size_t i = i0; i < i1; ++i) memcpy(g->x + i * ldx, s->u + 3 * i, 3 * sizeof(float));
   int col = 3;
   for (int f = 0; f < k->n_feat; ++f) {
     const AvmGcnFeature* ft = &g->spec.features[k->feat[f]];
-    sample_rows(g->maps[k->feat[f]], ft->channels, ft->size, u, g->n, g->x + col, ldx);
+    sample_rows(g->maps[k->feat[f]], ft->channels, ft->size, s->u, i0, i1, g->x + col, ldx);
     col += ft->channels;
   }
-  graph_conv(g, g->x, &blk->in, g->h, ldh, GEMM_LRELU);
-  for (int r = 0; r < k->residual; ++r) {
-    graph_conv(g, g->h, &blk->res[2 * r], g->r, ldh, GEMM_LRELU);
-    graph_conv(g, g->r, &blk->res[2 * r + 1], g->h, ldh, GEMM_ADD_LRELU);
+}
+
+/* Epilogue of nodes [e0, e1) (e0 a multiple of the tile), Y's rows made tile by tile just ahead
+ * (band rows beyond the tile) into ring. The ring holds rows [next - ring_rows, next); the oldest
+ * row an epilogue tile needs is its first row - band, the newest its last + band. */
+static void conv_nodes(const GcnStep* s, size_t e0, size_t e1, float* ring) {
+  const AvmGcn* g = s->g;
+  const GcnConv* c = s->c;
+  const size_t tile = AVM_GCN_TILE, ldx = (size_t)c->cin, mask = g->ring_rows - 1;
+  size_t next = e0 > g->band ? (e0 - g->band) / tile * tile : 0;
+  for (size_t i = e0; i < e1; i += tile) {
+    size_t ie = i + tile < e1 ? i + tile : e1, need = ie + g->band < g->np ? ie + g->band : g->np;
+    for (; next < need; next += tile) {
+      size_t te = next + tile < g->np ? next + tile : g->np; /* np and tile: multiples of every row block */
+      s->gemm(0, te - next, s->x + next * ldx, ldx, c->cin, c->w, c->ldw, ring + (next & mask) * g->ring_ld,
+              g->ring_ld);
+    }
+    epilogue(g, i, ie, ring, mask, g->ring_ld, c->cout, c->b, s->out, s->ldo, s->mode, g->spec.slope, s->scale);
   }
-  graph_conv(g, g->h, &blk->out, g->o, 3, GEMM_PLAIN);
-  for (size_t i = 0; i < 3 * g->n; ++i) u[i] += g->spec.disp_scale * g->o[i];
+}
+
+static void step_tasks(void* arg, int t0, int t1) {
+  const GcnStep* s = (const GcnStep*)arg;
+  for (int t = t0; t < t1; ++t) {
+    size_t i0 = (size_t)t * s->chunk, i1 = i0 + s->chunk < s->g->n ? i0 + s->chunk : s->g->n;
+    if (i0 >= i1) continue;
+    if (s->kind == STEP_SAMPLE) sample_nodes(s, i0, i1);
+    else conv_nodes(s, i0, i1, s->g->ring[t]);
+  }
+}
+
+/* Runs step over the nodes in up to AVM_GCN_MAX_TASKS tasks (one per thread of OpenCV's pool). */
+static void run_step(GcnStep* s, size_t align) {
+  int threads = avm_dnn_threads();
+  size_t tasks = threads > 1 ? (size_t)threads : 1, n = s->g->n;
+  if (tasks > AVM_GCN_MAX_TASKS) tasks = AVM_GCN_MAX_TASKS;
+  size_t chunk = (n + tasks - 1) / tasks;
+  s->chunk = (chunk + align - 1) / align * align;
+  int nt = (int)((n + s->chunk - 1) / s->chunk);
+  if (nt <= 1) step_tasks(s, 0, 1);
+  else avm_dnn_parallel_for(nt, step_tasks, s);
+}
+
+/* out = act(G(x)) for x rows of stride cin (np rows). */
+static void graph_conv(AvmGcn* g, GemmFn gemm, const float* x, const GcnConv* c, float* out, size_t ldo, int mode,
+                       float scale) {
+  GcnStep s = {0};
+  s.g = g;
+  s.kind = STEP_CONV;
+  s.gemm = gemm;
+  s.x = x;
+  s.c = c;
+  s.out = out;
+  s.ldo = ldo;
+  s.mode = mode;
+  s.scale = scale;
+  run_step(&s, AVM_GCN_TILE);
+}
+
+static void run_block(AvmGcn* g, GemmFn gemm, int b, float* u) {
+  const AvmGcnBlockSpec* k = &g->spec.blocks[b];
+  const GcnBlock* blk = &g->blocks[b];
+  size_t ldh = (size_t)k->hidden;
+  GcnStep s = {0};
+  s.g = g;
+  s.kind = STEP_SAMPLE;
+  s.u = u;
+  s.block = b;
+  run_step(&s, 1);
+  graph_conv(g, gemm, g->x, &blk->in, g->h, ldh, EPI_LRELU, 0.0f);
+  for (int r = 0; r < k->residual; ++r) {
+    graph_conv(g, gemm, g->h, &blk->res[2 * r], g->r, ldh, EPI_LRELU, 0.0f);
+    graph_conv(g, gemm, g->r, &blk->res[2 * r + 1], g->h, ldh, EPI_ADD_LRELU, 0.0f);
+  }
+  graph_conv(g, gemm, g->h, &blk->out, u, 3, EPI_DISP, g->spec.disp_scale);
 }
 
 AvmStatus avm_gcn_run(AvmContext* ctx, AvmGcn* g, const float* const* fmaps, const float* u0, float* u,
@@ -451,8 +669,9 @@ AvmStatus avm_gcn_run(AvmContext* ctx, AvmGcn* g, const float* const* fmaps, con
   for (int f = 0; f < g->spec.n_features; ++f)
     to_channels_last(fmaps[f], g->spec.features[f].channels, g->spec.features[f].size, g->maps[f]);
   memcpy(u, u0, 3 * g->n * sizeof(float));
+  GemmFn gemm = pick_gemm();
   for (int b = 0; b < g->spec.n_blocks; ++b) {
-    run_block(g, b, u);
+    run_block(g, gemm, b, u);
     if (u_blocks && u_blocks[b]) memcpy(u_blocks[b], u, 3 * g->n * sizeof(float));
   }
   for (size_t i = 0; i < 3 * g->n; ++i)

@@ -37,6 +37,7 @@ struct AvmInferModel {
   float* feat[AVM_GCN_MAX_FEATURES]; /* the CNN's feature maps */
   size_t feat_count[AVM_GCN_MAX_FEATURES];
   float* u; /* N x 3 nodes after the last block */
+  double last_cnn_s, last_rest_s; /* avm_infer_last_step_times */
 };
 
 static double now_s(void) {
@@ -324,11 +325,20 @@ static void sample_field(const float* f, int32_t s, const float u[3], double out
   }
 }
 
+void avm_infer_set_threads(int n) { avm_dnn_set_threads(n); }
+
+void avm_infer_last_step_times(const AvmInferModel* m, double* cnn_s, double* rest_s) {
+  if (cnn_s) *cnn_s = m ? m->last_cnn_s : 0.0;
+  if (rest_s) *rest_s = m ? m->last_rest_s : 0.0;
+}
+
 /* UNet-GCN: the CNN's feature maps, then the graph blocks from the initial nodes; u in m->u. */
 static AvmStatus gcn_nodes(AvmContext* ctx, AvmInferModel* m, const float* crop) {
   int shape[5] = {1, 1, m->crop, m->crop, m->crop};
+  double t0 = now_s();
   AvmStatus st = avm_dnn_forward_named(ctx, m->unet, crop, shape, 5, m->feat_names, m->spec.n_features, m->feat,
                                        m->feat_count);
+  m->last_cnn_s = now_s() - t0;
   if (st != AVM_OK) return st;
   return avm_gcn_run(ctx, m->gcn, (const float* const*)m->feat, m->nodes, m->u, NULL);
 }
@@ -336,21 +346,25 @@ static AvmStatus gcn_nodes(AvmContext* ctx, AvmInferModel* m, const float* crop)
 AvmStatus avm_infer_nodes_from_crop(AvmContext* ctx, AvmInferModel* m, const float* crop, const double c[3], double* xyz) {
   if (!m || !crop || !c || !xyz) return avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT, "infer: NULL argument");
   int32_t s = m->crop;
-  double h = m->spacing * 0.5 * (s - 1);
+  double h = m->spacing * 0.5 * (s - 1), t0 = now_s();
+  m->last_cnn_s = m->last_rest_s = 0.0;
   if (m->arch == ARCH_UNETGCN) {
     AvmStatus st = gcn_nodes(ctx, m, crop);
     if (st != AVM_OK) return st;
     for (size_t i = 0; i < 3 * m->n_nodes; ++i) xyz[i] = c[i % 3] + h * (double)m->u[i];
+    m->last_rest_s = now_s() - t0 - m->last_cnn_s;
     return AVM_OK;
   }
   int shape[5] = {1, 1, s, s, s};
   AvmStatus st = avm_dnn_forward(ctx, m->unet, crop, shape, 5, m->field, 3 * (size_t)s * s * s);
+  m->last_cnn_s = now_s() - t0;
   if (st != AVM_OK) return st;
   for (size_t i = 0; i < m->n_nodes; ++i) {
     double d[3];
     sample_field(m->field, s, m->nodes + 3 * i, d);
     for (int a = 0; a < 3; ++a) xyz[3 * i + a] = c[a] + h * ((double)m->nodes[3 * i + a] + d[a]);
   }
+  m->last_rest_s = now_s() - t0 - m->last_cnn_s;
   if (!avm_all_finite(xyz, 3 * m->n_nodes)) return avm_fail(ctx, AVM_ERR_NUMERIC, "infer: non-finite node positions");
   return AVM_OK;
 }

@@ -4,6 +4,8 @@
 #include <opencv2/core.hpp>
 #include <opencv2/dnn.hpp>
 
+#include <atomic>
+#include <cstdlib>
 #include <memory>
 #include <string>
 #include <vector>
@@ -13,9 +15,46 @@ struct AvmDnnNet {
   std::string path;
 };
 
+/* 0: the default (2, one per core of the target machine, unless OpenCV's own OPENCV_FOR_THREADS_NUM
+ * is set: then OpenCV's choice stands). */
+static std::atomic<int> g_threads{0};
+
+static void apply_threads() {
+  int n = g_threads.load();
+  if (n > 0) cv::setNumThreads(n);
+  else if (!std::getenv("OPENCV_FOR_THREADS_NUM")) cv::setNumThreads(2);
+}
+
+extern "C" void avm_dnn_set_threads(int n) {
+  g_threads.store(n > 0 ? n : 0);
+  try {
+    apply_threads();
+  } catch (...) {
+  }
+}
+
+extern "C" int avm_dnn_threads(void) {
+  try {
+    return cv::getNumThreads();
+  } catch (...) {
+    return 1;
+  }
+}
+
+extern "C" void avm_dnn_parallel_for(int n, void (*fn)(void* arg, int begin, int end), void* arg) {
+  if (n <= 0) return;
+  bool done = false;
+  try {
+    cv::parallel_for_(cv::Range(0, n), [&](const cv::Range& r) { fn(arg, r.start, r.end); }, n);
+    done = true;
+  } catch (...) {
+  }
+  if (!done) fn(arg, 0, n); /* only if the pool could not start: fn has not run */
+}
+
 extern "C" AvmDnnNet* avm_dnn_load(AvmContext* ctx, const char* path) {
   try {
-    cv::setNumThreads(2);
+    apply_threads();
     // Owned until returned: readNetFromONNX throws on a file that is not a model (the
     // net leaked on that path: found by fuzz_model_meta).
     std::unique_ptr<AvmDnnNet> n(new AvmDnnNet);

@@ -72,6 +72,17 @@ AVM_API AvmStatus avm_infer_crop(AvmContext* ctx, const AvmInferModel* model, co
  * xyz (N = the template's node count). */
 AVM_API AvmStatus avm_infer_nodes_from_crop(AvmContext* ctx, AvmInferModel* model, const float* crop,
                                             const double centre[3], double* xyz);
+/* Threads of the network steps (OpenCV dnn's parallel loops and the UNet-GCN graph blocks),
+ * process-wide (OpenCV's setting is global): n > 0 exactly n, 0 the default (2, one per core of
+ * the target machine; when the environment sets OpenCV's OPENCV_FOR_THREADS_NUM, that). Applies
+ * to the calls after it. */
+AVM_API void avm_infer_set_threads(int n);
+/* The split of the model's last avm_infer_nodes_from_crop (also inside avm_infer_run), wall
+ * clock: *cnn_s the network forward through OpenCV dnn (UNet-Disp: the whole network; UNet-GCN:
+ * the CNN giving the feature maps), *rest_s everything after it (UNet-Disp: node sampling and
+ * mapping; UNet-GCN: the graph blocks and the mapping to LPS). 0 and 0 before the first call;
+ * either pointer may be NULL. */
+AVM_API void avm_infer_last_step_times(const AvmInferModel* model, double* cnn_s, double* rest_s);
 /* The whole pipeline: centre (localiser unless centre_or_null is given), crop, network, nodes;
  * *out is a new mesh with the template's quads, components, node sets and landmarks. times may
  * be NULL. */
