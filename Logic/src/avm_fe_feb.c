@@ -84,6 +84,10 @@ static void write_domains(AvmFeText* t, const AvmFeMesh* fe) {
                             "    </ShellDomain>\n", kDomainNames[c], mat, fe->thickness[c]);
   }
   avm_fe_text_printf(t, "  </MeshDomains>\n");
+  if (!fe->solid && fe->report.elements_thinned)
+    avm_fe_text_printf(t, "  <!-- %zu shells have a node whose offset thickness is below nominal (the .inp's *NODAL\n"
+                          "       THICKNESS and .vtu's OffsetThickness carry it); FEBio gets the nominal thickness. -->\n",
+                       fe->report.elements_thinned);
 }
 
 AvmStatus avm_fe_write_feb(AvmContext* ctx, const AvmFeMesh* fe, const AvmFeOptions* options, const char* path) {

@@ -49,13 +49,13 @@ static void write_sets(AvmFeText* t, const AvmFeMesh* fe) {
   avm_fe_text_printf(t, "*ELSET, ELSET=WALL_TIE\n");
   write_id_lines(t, fe->tie_master, fe->n_tie_master);
   write_leaflet_load_elset(t, fe);
-  if (fe->solid && fe->report.elements_thinned) {
-    /* Hexes whose column thickness was reduced below nominal (see avm_fe.h, step 3). */
+  if (fe->node_thickness && fe->report.elements_thinned) {
+    /* Elements whose column thickness was reduced below nominal (see avm_fe.h, step 3). */
     avm_fe_text_printf(t, "** %zu elements have a node whose thickness was reduced below nominal\n*ELSET, ELSET=THINNED\n",
                        fe->report.elements_thinned);
     size_t count = 0;
     for (size_t e = 0; e < fe->n_elements; ++e) {
-      const int32_t* h = fe->conn + 8 * e;
+      const int32_t* h = fe->conn + (size_t)fe->nodes_per_element * e;
       int thin = 0;
       for (int k = 0; k < 4 && !thin; ++k) {
         size_t v = (size_t)h[k] % fe->surface_nodes;
@@ -76,14 +76,27 @@ static void write_materials_sections(AvmFeText* t, const AvmFeMesh* fe, const Av
     const char* mat = c == AVM_COMPONENT_WALL ? "WALL_PLACEHOLDER" : "LEAFLET_PLACEHOLDER";
     if (fe->solid) {
       avm_fe_text_printf(t, "*SOLID SECTION, ELSET=%s, MATERIAL=%s\n", kElsetNames[c], mat);
-    } else if (c == AVM_COMPONENT_WALL) {
-      /* The wall surface is the lumen face: the shell grows outwards from it. */
-      avm_fe_text_printf(t, "*SHELL SECTION, ELSET=%s, MATERIAL=%s, OFFSET=-0.5\n%.6g\n", kElsetNames[c], mat,
-                         fe->thickness[c]);
     } else {
-      avm_fe_text_printf(t, "*SHELL SECTION, ELSET=%s, MATERIAL=%s\n%.6g\n", kElsetNames[c], mat, fe->thickness[c]);
+      /* The wall surface is the lumen face: the shell grows outwards from it. */
+      avm_fe_text_printf(t, "*SHELL SECTION, ELSET=%s, MATERIAL=%s%s%s\n%.6g\n", kElsetNames[c], mat,
+                         c == AVM_COMPONENT_WALL ? ", OFFSET=-0.5" : "", fe->shell_expansion ? ", NODAL THICKNESS" : "",
+                         fe->thickness[c]);
     }
   }
+  if (fe->solid || !fe->shell_expansion) return;
+  /* CalculiX expands each S4R into a C3D8R along the node normals: these are the one-layer
+   * solid offset's directions and thicknesses (avm_fe.h), so the expansion has no inverted
+   * element even where the fitted surface folds. */
+  avm_fe_text_printf(t, "** Shell expansion: node normals and thickness of the one-layer solid offset (avm_fe.h).\n"
+                        "*NODAL THICKNESS\n");
+  for (size_t i = 0; i < fe->surface_nodes; ++i) avm_fe_text_printf(t, "%zu, %.9g\n", i + 1, fe->node_thickness[i]);
+  avm_fe_text_printf(t, "*NORMAL\n");
+  for (size_t e = 0; e < fe->n_elements; ++e)
+    for (int k = 0; k < 4; ++k) {
+      int32_t v = fe->conn[4 * e + (size_t)k];
+      const double* d = fe->node_dir + 3 * (size_t)v;
+      avm_fe_text_printf(t, "%zu, %d, %.9g, %.9g, %.9g\n", e + 1, v + 1, d[0], d[1], d[2]);
+    }
 }
 
 static void write_ties(AvmFeText* t, const AvmFeMesh* fe) {

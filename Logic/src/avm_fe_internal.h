@@ -27,10 +27,16 @@ struct AvmFeMesh {
   size_t n_tie_master;
   int32_t* tie_master;
   int32_t* node_component; /* per surface node */
-  /* Solid meshes only (NULL for shells), per surface node: */
+  /* Solid meshes (and shells with shell_expansion), per surface node: */
   double* surface_xyz;     /* the surface the solid grows from (the input, untangled where needed) */
   double* node_thickness;  /* applied thickness (mm) of the column through the node */
   double* node_shift;      /* distance (mm) the untangling moved the node */
+  double* node_dir;        /* unit offset direction per surface node (3 each) */
+  /* Shells: 1 when the nodes, normals and nodal thickness come from a one-layer solid offset
+   * (the .inp then gives CalculiX *NORMAL and *NODAL THICKNESS, so its shell expansion is the
+   * valid hex column); 0 when that offset failed and the shell is the plain input surface.
+   * For shells node_thickness, node_shift, node_dir are NULL unless this is 1. */
+  int shell_expansion;
   AvmFeSolidReport report;
 };
 

@@ -87,6 +87,7 @@ void avm_fe_mesh_destroy(AvmFeMesh* fe) {
   free(fe->surface_xyz);
   free(fe->node_thickness);
   free(fe->node_shift);
+  free(fe->node_dir);
   free(fe);
 }
 
@@ -245,6 +246,44 @@ static AvmStatus check_solid(AvmContext* ctx, AvmFeMesh* fe) {
   return AVM_OK;
 }
 
+/* Shells: the geometry CalculiX expands them into (S4R -> one C3D8R through the thickness,
+ * along the node normals) is a one-layer solid; so the shell takes its nodes, normals and
+ * nodal thickness from the one-layer solid offset of the same surface (avm_fe.h), whose hexes
+ * all have a positive scaled Jacobian. On a clean surface that offset moves no node and thins
+ * nothing. When it fails the shell stays the plain input surface (shell_expansion 0, report
+ * zero). Only running out of memory is an error. */
+static AvmStatus shell_expansion(AvmFeMesh* fe, const AvmQuadMesh* mesh, const AvmFeOptions* o) {
+  AvmFeOptions so = *o;
+  so.solid = 1;
+  so.layers = 1;
+  AvmContext* quiet = avm_context_create();
+  if (!quiet) return AVM_ERR_NO_MEMORY;
+  AvmFeMesh* solid = NULL;
+  AvmStatus st = avm_fe_mesh_build(quiet, mesh, &so, &solid);
+  avm_context_destroy(quiet);
+  if (st == AVM_ERR_NO_MEMORY) return st;
+  if (st != AVM_OK || !solid) {
+    avm_fe_mesh_destroy(solid);
+    return AVM_OK;
+  }
+  const size_t nv = fe->surface_nodes;
+  fe->node_thickness = (double*)malloc(nv * sizeof(double) + 1);
+  fe->node_shift = (double*)malloc(nv * sizeof(double) + 1);
+  fe->node_dir = (double*)malloc(3 * nv * sizeof(double) + 1);
+  if (!fe->node_thickness || !fe->node_shift || !fe->node_dir) {
+    avm_fe_mesh_destroy(solid);
+    return AVM_ERR_NO_MEMORY;
+  }
+  memcpy(fe->xyz, solid->surface_xyz, 3 * nv * sizeof(double));
+  memcpy(fe->node_thickness, solid->node_thickness, nv * sizeof(double));
+  memcpy(fe->node_shift, solid->node_shift, nv * sizeof(double));
+  memcpy(fe->node_dir, solid->node_dir, 3 * nv * sizeof(double));
+  fe->report = solid->report;
+  fe->shell_expansion = 1;
+  avm_fe_mesh_destroy(solid);
+  return AVM_OK;
+}
+
 AvmStatus avm_fe_resolve_options(AvmContext* ctx, const AvmFeOptions* options, AvmFeOptions* out) {
   if (options)
     *out = *options;
@@ -280,10 +319,11 @@ AvmStatus avm_fe_mesh_build(AvmContext* ctx, const AvmQuadMesh* mesh, const AvmF
     fe->surface_xyz = (double*)malloc(3 * fe->surface_nodes * sizeof(double));
     fe->node_thickness = (double*)malloc(fe->surface_nodes * sizeof(double));
     fe->node_shift = (double*)calloc(fe->surface_nodes ? fe->surface_nodes : 1, sizeof(double));
+    fe->node_dir = (double*)malloc(3 * fe->surface_nodes * sizeof(double) + 1);
     fixed = fixed_nodes(mesh, fe->surface_nodes);
   }
   if (!fe->xyz || !fe->conn || !fe->component || !fe->node_component ||
-      (fe->solid && (!fe->surface_xyz || !fe->node_thickness || !fe->node_shift || !fixed)))
+      (fe->solid && (!fe->surface_xyz || !fe->node_thickness || !fe->node_shift || !fe->node_dir || !fixed)))
     st = avm_fail(ctx, AVM_ERR_NO_MEMORY, "fe: out of memory for %zu nodes", fe->n_nodes);
   if (st == AVM_OK) {
     node_components(mesh, fe->node_component);
@@ -292,6 +332,8 @@ AvmStatus avm_fe_mesh_build(AvmContext* ctx, const AvmQuadMesh* mesh, const AvmF
     if (fe->solid && st == AVM_OK) st = check_solid(ctx, fe);
   }
   free(fixed);
+  if (st == AVM_OK && !fe->solid && shell_expansion(fe, mesh, &o) != AVM_OK)
+    st = avm_fail(ctx, AVM_ERR_NO_MEMORY, "fe: out of memory for the shell expansion");
   if (st == AVM_OK) st = build_sets(ctx, fe, mesh);
   if (st == AVM_OK) st = build_tie_master(ctx, fe, mesh);
   if (st != AVM_OK) {
@@ -303,6 +345,8 @@ AvmStatus avm_fe_mesh_build(AvmContext* ctx, const AvmQuadMesh* mesh, const AvmF
 }
 
 int avm_fe_is_solid(const AvmFeMesh* fe) { return fe ? fe->solid : 0; }
+int avm_fe_shell_expansion(const AvmFeMesh* fe) { return fe ? fe->shell_expansion : 0; }
+const double* avm_fe_node_directions(const AvmFeMesh* fe) { return fe ? fe->node_dir : NULL; }
 int avm_fe_relaxation_passes(const AvmFeMesh* fe) { return fe ? fe->report.relax_passes : 0; }
 const AvmFeSolidReport* avm_fe_solid_report(const AvmFeMesh* fe) { return fe ? &fe->report : NULL; }
 const double* avm_fe_node_thickness(const AvmFeMesh* fe) { return fe ? fe->node_thickness : NULL; }

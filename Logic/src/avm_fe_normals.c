@@ -640,6 +640,7 @@ static AvmStatus offset_attempt(AvmContext* ctx, AvmFeMesh* fe, const AvmQuadMes
         if (dist > rep->max_move) rep->max_move = dist;
       }
     }
+    if (fe->node_dir) memcpy(fe->node_dir, s.dir, 3 * s.nv * sizeof(double));
     area_normals(&s, normals);
     double worst_cos = 1.0;
     for (size_t i = 0; i < s.nv; ++i) {

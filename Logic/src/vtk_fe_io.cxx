@@ -99,7 +99,7 @@ extern "C" AvmStatus avm_fe_write_vtu(AvmContext* ctx, const AvmFeMesh* fe, cons
     grid->GetCellData()->AddArray(thickness);
     grid->GetCellData()->AddArray(sj);
     grid->GetPointData()->AddArray(node_id);
-    if (fe->solid && fe->node_thickness && fe->node_shift) {
+    if (fe->node_thickness && fe->node_shift) {
       vtkNew<vtkDoubleArray> applied, shift;
       applied->SetName("OffsetThickness");
       shift->SetName("SurfaceShift");

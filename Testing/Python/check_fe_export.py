@@ -150,6 +150,23 @@ def check_fitted(avm, tmp):
     print(f"ccx fitted solid: max |U| leaflet 0 free edge {free:.4g} mm, hinge H0 {hinge:.4g} mm")
     check(np.isfinite(free) and free > 1e-4, f"ccx fitted: free edge displacement {free}")
     check(hinge < 0.5 * free, f"ccx fitted: hinge {hinge} vs free edge {free}: leaflet not tied?")
+    # The fitted SHELL: CalculiX expands each S4R into a C3D8R along the node normals, which
+    # folds on a tangled surface unless the .inp gives the offset's *NORMAL and *NODAL THICKNESS.
+    shell_inp = os.path.join(tmp, "fitted_shell.inp")
+    p = run(avm, "export", "--mesh", FIXTURE, "--demo-step", "--out", shell_inp)
+    text = open(shell_inp).read() if os.path.exists(shell_inp) else ""
+    check("*NORMAL" in text and "*NODAL THICKNESS" in text and ", NODAL THICKNESS" in text,
+          "fitted shell .inp has no offset normals / nodal thickness")
+    m_sh = meshio.read(shell_inp, file_format="abaqus") if text else None
+    if m_sh is not None:
+        check(len(m_sh.points) == surf_nodes, f"fitted shell: {len(m_sh.points)} nodes, expected {surf_nodes}")
+    job = subprocess.run(["ccx", "-i", "fitted_shell"], cwd=tmp, capture_output=True, text=True,
+                         env=dict(os.environ, OMP_NUM_THREADS="1"))
+    log = job.stdout + job.stderr
+    check(job.returncode == 0 and "Job finished" in log and "*ERROR" not in log,
+          f"ccx on the fitted shell: exit {job.returncode}\n{log[-3000:]}")
+    check("no tied MPC" not in log, "ccx shell: some leaflet attachment nodes found no wall face to tie to")
+    print(f"ccx fitted shell: exit {job.returncode}, finished {'Job finished' in log}, *ERROR lines {log.count('*ERROR')}")
 
 
 def main():

@@ -61,6 +61,14 @@
  *      AVM_FE_CONDITIONING_ROUNDS - 1 (6). The moves are part of SurfaceShift (report:
  *      conditioning_rounds, nodes_conditioned). Fails if folds remain after the last round;
  *      finally avm_fe_mesh_build checks the Verdict scaled Jacobian of every hex is > 0.
+ * Shell expansion: CalculiX turns every S4R into one C3D8R through the thickness along the
+ *   node normals, which folds where a fitted surface is tangled (591 "nonpositive jacobian"
+ *   errors on a fitted default-template case). So a shell mesh takes its nodes, normals and
+ *   per-node thickness from the one-layer solid offset below (on a clean surface: the input
+ *   nodes, nominal thickness), and the .inp gives them as *NORMAL and *NODAL THICKNESS
+ *   (with NODAL THICKNESS on *SHELL SECTION); SurfaceShift/OffsetThickness and THINNED as for
+ *   solids. The .feb keeps the nominal thickness per ShellDomain. If that offset fails, the
+ *   shell is the plain input surface without normals (avm_fe_shell_expansion 0).
  *   Placement o: leaflets are mid-surfaces, offset centred (o = -t/2); the wall surface is
  *   the lumen (blood-facing) surface that CT segmentation gives, so the wall grows outwards
  *   from it (o = 0; the wall's quads face outward). Shells use the same geometry: the wall's
@@ -150,12 +158,14 @@ typedef struct AvmFeSolidReport {
   size_t nodes_conditioned;    /* surface nodes the conditioning moved */
 } AvmFeSolidReport;
 
-/* The solid offset's report (NULL for NULL; zeros for shells). */
+/* The solid offset's report (NULL for NULL; for shells the one-layer offset's, zeros when
+ * avm_fe_shell_expansion is 0). */
 AVM_API const AvmFeSolidReport* avm_fe_solid_report(const AvmFeMesh* fe);
 /* Passes of local direction relaxation the solid offset needed (report->relax_passes). */
 AVM_API int avm_fe_relaxation_passes(const AvmFeMesh* fe);
-/* Solid meshes: applied thickness (mm) per surface node (surface_node_count values), and the
- * distance each surface node was moved to untangle the surface; NULL for shells. */
+/* Applied thickness (mm) per surface node (surface_node_count values), and the distance each
+ * surface node was moved to untangle the surface: solids, and shells with
+ * avm_fe_shell_expansion; NULL otherwise. */
 AVM_API const double* avm_fe_node_thickness(const AvmFeMesh* fe);
 /* See avm_fe_node_thickness. */
 AVM_API const double* avm_fe_node_shift(const AvmFeMesh* fe);
@@ -163,6 +173,12 @@ AVM_API const double* avm_fe_node_shift(const AvmFeMesh* fe);
 AVM_API size_t avm_fe_surface_node_count(const AvmFeMesh* fe);
 /* Non-zero for a solid (hex8) mesh. */
 AVM_API int avm_fe_is_solid(const AvmFeMesh* fe);
+/* Shells: 1 when nodes, normals and nodal thickness come from the one-layer solid offset (see
+ * "Shell expansion" above), 0 when that offset failed (plain input surface, no *NORMAL). */
+AVM_API int avm_fe_shell_expansion(const AvmFeMesh* fe);
+/* Unit offset direction per surface node (3 doubles each): solids, and shells with
+ * avm_fe_shell_expansion; NULL otherwise. */
+AVM_API const double* avm_fe_node_directions(const AvmFeMesh* fe);
 /* Number of nodes. */
 AVM_API size_t avm_fe_node_count(const AvmFeMesh* fe);
 /* Node coordinates, 3*count doubles. */
