@@ -15,7 +15,11 @@ For every test case (WORK/npy/*.npz with split "test"; CT from WORK/cohort/<case
 then `avm evaluate --mesh P.vtp --reference WORK/gt/<case>.vtk --json` (APPD, Chamfer, HD per region,
 landmark errors, Verdict quality). Writes the tables (mean and std over the test cases, best mean per
 row in bold), the Verdict summary per setting, the budgets from the model cards, and the inference
-speeds (C from --timings; PyTorch timed here, 1 thread) to --out.
+speeds to --out: CT to mesh from avm infer --timings (a fresh process per case), and for UNet-GCN the
+network step (crop in memory -> nodes) C vs PyTorch on the same crop and weights, measured as
+bench_unetgcn.py defines it (time_network_step there): warm, model loaded once, C 1 thread, PyTorch
+1 thread, C 2 threads (and PyTorch 2 threads on the first --speed-two-thread-cases cases) back to
+back per case in a rotated order, --speed-repeats timed calls each after an untimed one.
 """
 import argparse, glob, json, os, re, subprocess, sys, time
 import numpy as np
@@ -104,7 +108,10 @@ def main():
     ap.add_argument("--gcn-path", default="auto", choices=["auto", "c", "torch"])
     ap.add_argument("--limit", type=int, default=0)
     ap.add_argument("--jobs", type=int, default=1, help="parallel avm evaluate runs")
+    ap.add_argument("--speed-repeats", type=int, default=3, help="timed warm network-step calls per configuration")
+    ap.add_argument("--speed-two-thread-cases", type=int, default=3, help="PyTorch at 2 threads on this many cases")
     a = ap.parse_args()
+    load_start = os.getloadavg()
     import torch
     torch.set_num_threads(1)
     import avm_net_common as C
@@ -117,13 +124,15 @@ def main():
     present = [s for s in SETTINGS if os.path.exists(os.path.join(a.models, s[1] + ".onnx"))]
     torch_models = {s[1]: TorchGCN(a.models, s[1]) for s in present
                     if s[2] and os.path.exists(os.path.join(a.models, s[1] + "_weights.pt"))}
+    import bench_unetgcn as B   # the network-step timing shared with the UNet-GCN benchmark
+    c_models = {}
     path_used = {}
     res = {s[0]: {} for s in present}
-    times = {s[0]: dict(c=[], torch=[]) for s in present}
+    times = {s[0]: dict(c=[], torch=[], warm=[]) for s in present}
     c_vs_torch = {s[0]: [] for s in present}
     jobs = []
     t_start = time.time()
-    for case in cases:
+    for ci, case in enumerate(cases):
         ct = os.path.join(a.work, "cohort", case, "ct.nii.gz")
         cd = os.path.join(tmp, case); os.makedirs(cd, exist_ok=True)
         ud = os.path.join(cd, "avm_unetdisp.vtp")
@@ -150,6 +159,14 @@ def main():
                         u, sec = torch_models[stem].predict(ccrop)
                         times[name]["torch"].append(sec)
                         c_vs_torch[name].append(float(np.abs(read_points(out) - C.crop_norm_to_lps(u, cc)).max()))
+                        if stem not in c_models:
+                            c_models[stem] = B.CInfer(a.avm, os.path.join(a.models, stem + ".onnx"))
+                        configs = [("c", 1), ("torch", 1), ("c", 2)] + \
+                            ([("torch", 2)] if ci < a.speed_two_thread_cases else [])
+                        tm = torch_models[stem]
+                        w, _, _ = B.time_network_step(c_models[stem], tm.net, tm.tmpl, ccrop.reshape(-1), cc,
+                                                      B.rotated(configs, ci), a.speed_repeats)
+                        times[name]["warm"].append({"%s%d" % k: v for k, v in w.items()})  # JSON keys
                 else:
                     print("%s %s: C path failed (%s); PyTorch instead" % (case, stem, r.stderr.strip()[-200:]), flush=True)
             if used is None:
@@ -179,6 +196,7 @@ def main():
             run([a.avm, "evaluate", "--mesh", os.path.join(a.work, "gt", case + ".vtk"), "--reference",
                  os.path.join(a.work, "gt", case + ".vtk"), "--json", js, "--quiet"])
         gtq.append(json.load(open(js)))
+    a.load_start = load_start
     md = report(a, cases, present, res, times, c_vs_torch, path_used, gtq, time.time() - t_start)
     os.makedirs(os.path.dirname(os.path.abspath(a.out)), exist_ok=True)
     with open(a.out + ".tmp", "w") as f:
@@ -283,17 +301,37 @@ def report(a, cases, present, res, times, cvt, path_used, gtq, seconds):
     for n, stem, _ in present:
         L.append("- %s (`%s`): %s\n" % (n, stem, card_budget(a.models, stem)))
     L.append("## Inference speed (this run, machine shared; per case)\n")
+    import bench_unetgcn as B
+    L.append("Load average at the start of the run %s, at the end %s. Thread settings: %s; %s. `avm infer` runs with "
+             "its default (2 OpenCV threads). Network step = the crop in memory -> the nodes (C: "
+             "avm_infer_nodes_from_crop, OpenCV dnn CNN + C graph blocks + mapping; PyTorch: CNN + graph blocks, "
+             "same weights, same crop); warm = model loaded once, per case the median of %d calls after an untimed "
+             "one, then the median over the cases, C and PyTorch back to back per case (bench_unetgcn.py's "
+             "definition); cold = `avm infer`'s one call in its fresh process.\n"
+             % (", ".join("%.2f" % v for v in a.load_start), ", ".join("%.2f" % v for v in os.getloadavg()),
+                B.opencv_settings(a.avm), B.thread_settings(), a.speed_repeats))
+    med = B.med
     for n in names:
         tc = times[n]["c"]
         if tc:
             tot = [t.get("total_s", float("nan")) for t in tc]
             net = [t.get("unet_s", t.get("network_s", float("nan"))) for t in tc]
-            L.append("- %s, C `avm infer` total from CT: median %.3f s (min %.3f, max %.3f); network step median %.3f s; "
-                     "keys: %s." % (n, np.median(tot), np.min(tot), np.max(tot), np.nanmedian(net), ", ".join(sorted(tc[0]))))
-        if times[n]["torch"]:
-            tt = times[n]["torch"]
-            L.append("- %s, PyTorch (1 thread) crop -> nodes (CNN + GCN), same weights: median %.3f s (min %.3f, max %.3f)."
-                     % (n, np.median(tt), np.min(tt), np.max(tt)))
+            L.append("- %s, C `avm infer` total from CT: median %.3f s (min %.3f, max %.3f); network step, cold (the "
+                     "one call of that fresh process, 2 threads) median %.3f s; keys: %s."
+                     % (n, np.median(tot), np.min(tot), np.max(tot), np.nanmedian(net), ", ".join(sorted(tc[0]))))
+        warm = times[n].get("warm", [])
+        if warm:
+            c1, t1, c2, t2 = ([med(w[key]["t"]) for w in warm if key in w] for key in ("c1", "torch1", "c2", "torch2"))
+            line = ("- %s, network step warm, same crop and weights (%d cases): C 1 thread median %.3f s, PyTorch "
+                    "1 thread %.3f s (PyTorch / C = %.2fx); C 2 threads %.3f s" % (n, len(c1), med(c1), med(t1),
+                                                                                  med(t1) / med(c1), med(c2)))
+            if t2:
+                k = len(t2)
+                bc = min(med(c1[:k]), med(c2[:k]))
+                bt = min(med(t1[:k]), med(t2))
+                line += ("; PyTorch 2 threads %.3f s (first %d cases); each at its best thread count on those cases: "
+                         "C %.3f s, PyTorch %.3f s (PyTorch / C = %.2fx)" % (med(t2), k, bc, bt, bt / bc))
+            L.append(line + ".")
         if cvt[n]:
             L.append("- %s: C vs PyTorch on the same crop, max node difference over the test cases %.2e mm." % (n, max(cvt[n])))
     L.append("")
