@@ -87,6 +87,33 @@ def export_case(avm, mesh, out_dir, tag):
     return row, inp
 
 
+# avm measure on the fitted mesh against the case's truth.json (the generating shape's measures):
+# (our key, truth key, per-leaflet/commissure index or None). The truth's annulus is taken at z = 0
+# of the valve frame, ours in the plane through the hinges (tilted when the hinge offsets differ),
+# so that row compares two definitions and is reported, not judged.
+MEASURE_PAIRS = [("annulus_area_diameter", "annulus_diameter_mm", None), ("sinus_diameter", "sinus_diameter_mm", None),
+                 ("stj_diameter", "stj_diameter_mm", None), ("commissure_height", "commissure_heights_mm", 3),
+                 ("geometric_height", "geometric_height_mm", 3), ("free_edge_length", "free_edge_length_mm", 3),
+                 ("effective_height", "effective_height_mm", 3)]
+FITTED_MEASURE_TOL_MM = 1.0  # stated tolerance for FITTED meshes (fit Hausdorff 0.4-0.8 mm, results/fit.md)
+
+
+def measure_errors(avm, mesh, case):
+    out = os.path.join(case, "measures_default.json")
+    p, _ = sh(avm, "measure", "--mesh", mesh, "--json", out)
+    if p.returncode != 0:
+        return {"error": p.stderr.strip()[-200:]}
+    got, truth = json.load(open(out)), json.load(open(os.path.join(case, "truth.json")))["measures"]
+    err = {}
+    for ours, theirs, n in MEASURE_PAIRS:
+        if n is None:
+            err[ours] = abs(got[ours] - truth[theirs])
+        else:
+            err[ours] = max(abs(got[ours][k] - truth[theirs][k]) for k in range(n))
+    err["closed"] = bool(got["closed"])
+    return err
+
+
 def run_ccx(inp):
     d, job = os.path.dirname(inp), os.path.basename(inp)[:-4]
     p, secs = sh("ccx", "-i", job, cwd=d, env=dict(os.environ, OMP_NUM_THREADS="1"))
@@ -140,6 +167,8 @@ def main():
                 continue
             row, inp = export_case(a.avm, fit, case, tag)
             row.update(case=i, template=tag, fit_s=round(fit_s, 2))
+            if tag == "default":
+                row["measure_errors"] = measure_errors(a.avm, fit, case)
             rows.append(row)
             print(json.dumps(row), flush=True)
             if tag == "default" and row["ok"] and ccx_inp is None:
@@ -220,6 +249,26 @@ def write_md(path, meta, rows, ccx):
                      f"{np.median([r['sj_median'] for r in ok]):.3f}; inverted hexes: "
                      f"{sum(r['inverted'] for r in ok)}; numpy vs Verdict max difference "
                      f"{max(r['sj_numpy_max_diff'] for r in ok):.1e}.\n")
+    ms = [r for r in rows if r.get("template") == "default" and isinstance(r.get("measure_errors"), dict)
+          and "error" not in r["measure_errors"]]
+    if ms:
+        L.append("\n## Measurements of the fitted default-template meshes against truth.json\n")
+        L.append(f"`avm measure --mesh fit_default.vtp` against the case's `truth.json` measures (the generating shape); "
+                 f"largest |error| in mm over the leaflets/commissures of a case. Stated tolerance for fitted meshes: "
+                 f"{FITTED_MEASURE_TOL_MM} mm (the fit's own error is 0.4-0.8 mm Hausdorff). The annulus row compares "
+                 "two definitions (truth: z = 0 of the valve frame; ours: the plane through the hinges) and is not "
+                 "judged.\n")
+        keys = [k for k, _, _ in MEASURE_PAIRS]
+        L.append("| case | " + " | ".join(keys) + " | closed |")
+        L.append("|---" * (len(keys) + 2) + "|")
+        for r in ms:
+            e = r["measure_errors"]
+            L.append(f"| {r['case']} | " + " | ".join(f"{e[k]:.3f}" for k in keys) + f" | {e['closed']} |")
+        judged = keys[1:]
+        within = sum(all(r["measure_errors"][k] <= FITTED_MEASURE_TOL_MM for k in judged) for r in ms)
+        worst = {k: max(r["measure_errors"][k] for r in ms) for k in keys}
+        L.append(f"\n{within} of {len(ms)} cases have every judged measure within {FITTED_MEASURE_TOL_MM} mm; worst per "
+                 "measure: " + ", ".join(f"{k} {v:.3f}" for k, v in worst.items()) + ".\n")
     L.append("\n## CalculiX\n")
     if ccx:
         L.append(f"`ccx -i` (OMP_NUM_THREADS=1) on `{os.path.basename(os.path.dirname(ccx['case']))}/"
