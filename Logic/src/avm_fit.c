@@ -563,10 +563,13 @@ static int search_node(AvmFitState* s, RepairGoal goal, int32_t i, const double*
   double l1 = sqrt(t1[0] * t1[0] + t1[1] * t1[1] + t1[2] * t1[2]);
   for (int d = 0; d < 3; ++d) t1[d] = l1 > 0 ? t1[d] / l1 : 0;
   t2[0] = nn[1] * t1[2] - nn[2] * t1[1], t2[1] = nn[2] * t1[0] - nn[0] * t1[2], t2[2] = nn[0] * t1[1] - nn[1] * t1[0];
-  for (int rr = 0; rr < 3 && h > 0 && l1 > 0; ++rr)
-    for (int dir = 0; dir < 8; ++dir) {
-      double ang = dir * 0.7853981633974483, p[3], cand[3];
-      for (int d = 0; d < 3; ++d) p[d] = keep[d] + kRadius[rr] * h * (cos(ang) * t1[d] + sin(ang) * t2[d]);
+  static const double kWideRadius[8] = {0.03, 0.06, 0.1, 0.17, 0.25, 0.35, 0.5, 0.7};
+  const int n_radii = leave ? 8 : 3, n_dirs = leave ? 16 : 8;
+  for (int rr = 0; rr < n_radii && h > 0 && l1 > 0; ++rr)
+    for (int dir = 0; dir < n_dirs; ++dir) {
+      double ang = dir * (6.283185307179586 / n_dirs), p[3], cand[3];
+      const double rad = leave ? kWideRadius[rr] : kRadius[rr];
+      for (int d = 0; d < 3; ++d) p[d] = keep[d] + rad * h * (cos(ang) * t1[d] + sin(ang) * t2[d]);
       project_point(s, c, p, nn, cand);
       memcpy(xi, cand, sizeof cand);
       double score = node_score(s, goal, i, ref_normal, nq_off, nq);
@@ -685,10 +688,38 @@ static size_t repair_inverted(AvmFitState* s, const double* ref_normal, const in
 }
 
 
-/* Angle repair after the fold repair: the movable nodes of every quad whose smallest corner
- * angle is below kAngleTarget are searched (search_node, REPAIR_ANGLES: raise the smallest
- * angle of their quads, never invalidating one); Gauss-Seidel passes until no such quad is
- * left or no move helps. Nodes stay on the target surface. Returns the quads still below. */
+/* Fallback of settle_off_surface for node i, which no candidate of its own puts on its
+ * surface with its quads valid: i goes to its closest point on the surface, then its movable
+ * neighbours (on the surface already) are searched (search_node, REPAIR_FOLDS) in up to 3
+ * passes; kept when every quad of i and of its neighbours is then valid, otherwise all of
+ * them are put back. Returns 1 when kept. */
+static int settle_with_neighbours(AvmFitState* s, int32_t i, const double* mn, const double* ref_normal,
+                                  const int32_t* nq_off, const int32_t* nq) {
+  const int32_t b = s->nbr_offset[i], e = s->nbr_offset[i + 1];
+  double saved[3 * 9];
+  if (e - b > 8) return 0;
+  memcpy(saved, s->x + 3 * i, 3 * sizeof(double));
+  for (int32_t j = b; j < e; ++j) memcpy(saved + 3 * (1 + j - b), s->x + 3 * s->nbr[j], 3 * sizeof(double));
+  double cp[3];
+  avm_bvh_closest(s->bvh[s->node_component[i]], s->x + 3 * i, cp, NULL);
+  memcpy(s->x + 3 * i, cp, sizeof cp);
+  int ok = 0;
+  for (int pass = 0; pass < 3 && !ok; ++pass) {
+    for (int32_t j = b; j < e; ++j)
+      if (s->role[s->nbr[j]] != AVM_NODE_POLYLINE) search_node(s, REPAIR_FOLDS, s->nbr[j], mn, ref_normal, nq_off, nq, 0);
+    ok = 1;
+    for (int32_t j = b - 1; j < e && ok; ++j) {
+      const int32_t v = j < b ? i : s->nbr[j];
+      for (int32_t k = nq_off[v]; k < nq_off[v + 1] && ok; ++k) ok = quad_valid(s->x, s->quads + 4 * nq[k], ref_normal + 3 * nq[k]);
+    }
+  }
+  if (!ok) {
+    memcpy(s->x + 3 * i, saved, 3 * sizeof(double));
+    for (int32_t j = b; j < e; ++j) memcpy(s->x + 3 * s->nbr[j], saved + 3 * (1 + j - b), 3 * sizeof(double));
+  }
+  return ok;
+}
+
 /* Nodes that the last resort of repair_inverted left off their surface (more than 1e-9 mm
  * from it) are put back on it at the best of search_node's candidates that keeps their quads
  * valid (search_node with leave), in up to 4 passes. Returns the nodes still off. */
@@ -702,13 +733,18 @@ static size_t settle_off_surface(AvmFitState* s, const double* ref_normal, const
       if (s->role[i] == AVM_NODE_POLYLINE) continue;
       if (avm_bvh_closest(s->bvh[s->node_component[i]], s->x + 3 * i, NULL, NULL) <= 1e-9) continue;
       if (!normals) mesh_normals(s, s->x, mn), normals = 1;
-      if (!search_node(s, REPAIR_ANGLES, (int32_t)i, mn, ref_normal, nq_off, nq, 1)) ++off;
+      if (search_node(s, REPAIR_ANGLES, (int32_t)i, mn, ref_normal, nq_off, nq, 1)) continue;
+      if (!settle_with_neighbours(s, (int32_t)i, mn, ref_normal, nq_off, nq)) ++off;
     }
     if (!off) break;
   }
   return off;
 }
 
+/* Angle repair after the fold repair: the movable nodes of every quad whose smallest corner
+ * angle is below kAngleTarget are searched (search_node, REPAIR_ANGLES: raise the smallest
+ * angle of their quads, never invalidating one); Gauss-Seidel passes until no such quad is
+ * left or no move helps. Nodes stay on the target surface. Returns the quads still below. */
 static size_t repair_angles(AvmFitState* s, const double* ref_normal, const int32_t* nq_off, const int32_t* nq,
                             double* mn, uint8_t* mark) {
   return repair_passes(s, REPAIR_ANGLES, ref_normal, nq_off, nq, mn, mark);

@@ -16,7 +16,7 @@ void avm_template_params_default(AvmTemplateParams* p) {
   p->wall_rows_above = 20;
   p->leaflet_u = 69;
   p->leaflet_v = 19;
-  p->commissure_gap = 0.03;
+  p->commissure_gap = 0.018;
 }
 
 AvmStatus avm_template_params_validate(AvmContext* ctx, const AvmTemplateParams* p) {
@@ -37,12 +37,74 @@ AvmStatus avm_template_params_validate(AvmContext* ctx, const AvmTemplateParams*
   return AVM_OK;
 }
 
-/* Leaflet column parameter: u uniform in [0, 1] -> s in [gap, 1 - gap], graded so that
- * ds is proportional to sin(pi s), the leaflet's width between attachment and free edge,
- * which keeps cells near square right up to the narrow commissural ends. */
-static double graded_leaflet_s(double u, double gap) {
+/* Leaflet grading. Columns: leaflet parameter s in [gap, 1 - gap], mirror-symmetric about
+ * s = 1/2 (the middle column is the hinge); rows: t in [0, 1], attachment to free edge.
+ * The start is the closed form s(u) with ds proportional to sin(pi s) (the leaflet's width
+ * between attachment and free edge shrinks like that towards the commissures) and uniform t.
+ * Then kGradingPasses passes equalise the cells' width/height ratio over the grid: with
+ * r_ij = (mean length of cell ij's two edges along s) / (mean of its two edges along t),
+ * every column interval is scaled by exp(-kGradingStep (log-mean over its cells of r - mean
+ * over the grid)) and every row interval by exp(+kGradingStep (...)), then renormalised.
+ * So rows are thinner towards the free edge (it is shorter than the attachment line) and
+ * the commissural columns grade geometrically into the narrow leaflet tip, cells near the
+ * same shape everywhere. Deterministic (fixed pass count). */
+enum { kGradingPasses = 60 };
+static const double kGradingStep = 0.5;
+
+static double closed_form_s(double u, double gap) {
   double t_end = log(tan(0.5 * AVM_PI * gap));
   return (2.0 / AVM_PI) * atan(exp(t_end * (1.0 - 2.0 * u)));
+}
+
+static double dist3(const double* a, const double* b) {
+  double dx = a[0] - b[0], dy = a[1] - b[1], dz = a[2] - b[2];
+  return sqrt(dx * dx + dy * dy + dz * dz);
+}
+
+/* s (nu values) and t (nv values) of leaflet k; scratch: 3 nu nv + nu + nv doubles. */
+static void leaflet_grading(const AvmValveShape* shape, int k, int nu, int nv, double gap, double* s, double* t,
+                            double* scratch) {
+  const int half = (nu - 1) / 2; /* column intervals on [gap, 1/2] */
+  double* P = scratch;
+  double* lc = P + 3 * (size_t)nu * (size_t)nv;
+  double* lr = lc + nu;
+  for (int i = 0; i <= half; ++i) s[i] = i == half ? 0.5 : closed_form_s((double)i / (nu - 1), gap);
+  for (int j = 0; j < nv; ++j) t[j] = (double)j / (nv - 1);
+  for (int pass = 0; pass < kGradingPasses; ++pass) {
+    for (int i = 0; i < nu; ++i) {
+      double si = i <= half ? s[i] : 1.0 - s[nu - 1 - i];
+      for (int j = 0; j < nv; ++j) avm_valve_leaflet_point(shape, k, si, t[j], P + 3 * ((size_t)j * nu + i));
+    }
+    double total = 0;
+    for (int i = 0; i + 1 < nu; ++i) lc[i] = 0;
+    for (int j = 0; j + 1 < nv; ++j) lr[j] = 0;
+    for (int j = 0; j + 1 < nv; ++j)
+      for (int i = 0; i + 1 < nu; ++i) {
+        const double *a = P + 3 * ((size_t)j * nu + i), *b = a + 3, *d = a + 3 * nu, *c = d + 3;
+        double w = 0.5 * (dist3(a, b) + dist3(d, c)), h = 0.5 * (dist3(a, d) + dist3(b, c));
+        double l = log(w / h);
+        lc[i] += l / (nv - 1);
+        lr[j] += l / (nu - 1);
+        total += l;
+      }
+    total /= (double)(nu - 1) * (nv - 1);
+    double sum = 0;
+    for (int i = 0; i < half; ++i) {
+      double ds = (s[i + 1] - s[i]) * exp(-kGradingStep * (0.5 * (lc[i] + lc[nu - 2 - i]) - total));
+      lc[i] = ds; /* reused: new interval */
+      sum += ds;
+    }
+    for (int i = 0; i < half; ++i) s[i + 1] = s[i] + lc[i] * (0.5 - gap) / sum;
+    s[half] = 0.5;
+    sum = 0;
+    for (int j = 0; j + 1 < nv; ++j) {
+      lr[j] = (t[j + 1] - t[j]) * exp(kGradingStep * (lr[j] - total));
+      sum += lr[j];
+    }
+    for (int j = 0; j + 1 < nv; ++j) t[j + 1] = t[j] + lr[j] / sum;
+    t[nv - 1] = 1.0;
+  }
+  for (int i = half + 1; i < nu; ++i) s[i] = 1.0 - s[nu - 1 - i];
 }
 
 typedef struct TemplateBuilder {
@@ -88,19 +150,21 @@ static void build_wall(TemplateBuilder* b, const AvmTemplateParams* p, const Avm
     }
 }
 
-static void build_leaflet(TemplateBuilder* b, const AvmTemplateParams* p, const AvmValveShape* shape, int k) {
+static int build_leaflet(TemplateBuilder* b, const AvmTemplateParams* p, const AvmValveShape* shape, int k) {
   const int nu = p->leaflet_u, nv = p->leaflet_v;
   const int32_t first = (int32_t)b->n_points;
+  double* s = (double*)malloc(((size_t)nu + nv + 3 * (size_t)nu * nv + nu + nv) * sizeof(double));
+  if (!s) return 0;
+  double* t = s + nu;
+  leaflet_grading(shape, k, nu, nv, p->commissure_gap, s, t, t + nv);
   for (int j = 0; j < nv; ++j)
-    for (int i = 0; i < nu; ++i) {
-      double s = graded_leaflet_s((double)i / (nu - 1), p->commissure_gap);
-      double t = (double)j / (nv - 1);
-      avm_valve_leaflet_point(shape, k, s, t, b->xyz + 3 * b->n_points++);
-    }
+    for (int i = 0; i < nu; ++i) avm_valve_leaflet_point(shape, k, s[i], t[j], b->xyz + 3 * b->n_points++);
+  free(s);
   for (int j = 0; j + 1 < nv; ++j)
     for (int i = 0; i + 1 < nu; ++i)
       add_quad(b, first + j * nu + i, first + j * nu + i + 1, first + (j + 1) * nu + i + 1, first + (j + 1) * nu + i,
                AVM_COMPONENT_LEAFLET0 + k);
+  return 1;
 }
 
 static AvmStatus add_row_set(AvmContext* ctx, AvmQuadMesh* mesh, const char* name, int32_t first, int32_t stride,
@@ -198,9 +262,12 @@ AvmStatus avm_template_generate(AvmContext* ctx, const AvmTemplateParams* params
     st = avm_fail(ctx, AVM_ERR_NO_MEMORY, "template: out of memory for %zu nodes", n_points);
   } else {
     build_wall(&b, &p, &shape);
-    for (int k = 0; k < 3; ++k) build_leaflet(&b, &p, &shape, k);
-    AvmQuadMesh* mesh = avm_quadmesh_create(ctx, b.n_points, b.xyz, b.n_quads, b.quads, b.component);
-    if (!mesh) {
+    int ok = 1;
+    for (int k = 0; k < 3 && ok; ++k) ok = build_leaflet(&b, &p, &shape, k);
+    AvmQuadMesh* mesh = ok ? avm_quadmesh_create(ctx, b.n_points, b.xyz, b.n_quads, b.quads, b.component) : NULL;
+    if (!ok) {
+      st = avm_fail(ctx, AVM_ERR_NO_MEMORY, "template: out of memory for the leaflet grading");
+    } else if (!mesh) {
       st = avm_context_status(ctx);
     } else if ((st = add_grids(ctx, mesh, &p)) != AVM_OK || (st = add_sets_and_landmarks(ctx, mesh, &p)) != AVM_OK) {
       avm_quadmesh_destroy(mesh);

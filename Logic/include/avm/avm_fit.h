@@ -35,7 +35,10 @@
  *                candidate search on S_c, to the candidate that most raises the smallest
  *                score min(min angle, asin(scaled Jacobian) + 15 deg) of their quads while
  *                every quad stays valid; last, a node still off S_c (from the step back)
- *                is put on S_c at the best candidate that keeps its quads valid, if any.
+ *                is put on S_c at the best candidate that keeps its quads valid (the
+ *                tangential search then over 8 radii and 16 directions), and when no
+ *                candidate does, at its closest point on S_c with its neighbours searched
+ *                again for validity (kept only when all their quads end valid).
  *
  * The loss terms (each is a sum of squared residuals r; Ceres minimises 1/2 sum r^2):
  *   chamfer (paper eq. 3, first half, point-to-surface form)

@@ -10,7 +10,9 @@
  *   attachment curve k), row leaflet_v-1 its free edge, columns 0 and leaflet_u-1 the
  *   short commissural sides. The leaflet stops commissure_gap of its parameter short of
  *   each commissure (a leaflet meeting the commissure in a point would need degenerate
- *   quads); columns are graded towards the commissures so cells stay near square.
+ *   quads). Grading: columns shrink geometrically into the narrowing leaflet tip and rows
+ *   shrink towards the free edge (shorter than the attachment line), both chosen so that
+ *   every cell has about the same width/height ratio (avm_template.c, leaflet_grading).
  *   Leaflets and wall do not share nodes: their attachment lines coincide as curves and
  *   FE export ties them.
  * Node sets: wall_inflow, wall_outflow, wall_attachment{k}, leaflet{k}_attachment,
@@ -37,7 +39,8 @@ typedef struct AvmTemplateParams {
   double commissure_gap;   /* leaflet parameter left free at each commissure, 0.005..0.1 */
 } AvmTemplateParams;
 
-/* The shipped default: 9837 nodes (wall 144 x 41, leaflets 3 x 69 x 19, gap 0.03). */
+/* The shipped default: 9837 nodes (wall 144 x 41, leaflets 3 x 69 x 19, gap 0.018; the
+ * template of sessions 1-3 had gap 0.03, uniform rows and closed-form columns). */
 AVM_API void avm_template_params_default(AvmTemplateParams* params);
 
 /* Check template parameters; fails with a message naming the bad one. */
