@@ -68,7 +68,11 @@
  *   nodes, nominal thickness), and the .inp gives them as *NORMAL and *NODAL THICKNESS
  *   (with NODAL THICKNESS on *SHELL SECTION); SurfaceShift/OffsetThickness and THINNED as for
  *   solids. The .feb keeps the nominal thickness per ShellDomain. If that offset fails, the
- *   shell is the plain input surface without normals (avm_fe_shell_expansion 0).
+ *   shell is the plain input surface without normals (avm_fe_shell_expansion 0). Trade-off:
+ *   where the offset moved nodes of a folded surface, a shell quad can have a Verdict quad
+ *   scaled Jacobian <= 0 about its own normal (22 of 9432 quads on the demo's fitted mesh, none
+ *   on its input) while its expansion along the given normals is a valid hex; keeping the input
+ *   nodes with the offset's normals still failed in CalculiX (16 errors on a fitted case).
  *   Placement o: leaflets are mid-surfaces, offset centred (o = -t/2); the wall surface is
  *   the lumen (blood-facing) surface that CT segmentation gives, so the wall grows outwards
  *   from it (o = 0; the wall's quads face outward). Shells use the same geometry: the wall's
