@@ -89,6 +89,49 @@ static void test_landmark_geometry(const AvmQuadMesh* m) {
   }
 }
 
+/* Leaflet grading: every leaflet cell has about the same width/height ratio (mean lengths of
+ * its two edges along the leaflet and across it), within -15% .. +18% of the leaflet's geometric
+ * mean (the uniform-row grading of sessions 1-3 spread 0.62 .. 1.98 row by row), and the leaflet's
+ * commissural sides (columns 0 and nu-1) pass within 0.5 mm of their commissure: the noise-free
+ * Hausdorff of a fit is set by that uncovered tip, and its goal is 0.5 mm (0.471 mm here; 0.785 mm
+ * with the old gap of 0.03). */
+static void test_leaflet_grading(const AvmQuadMesh* m) {
+  AvmTemplateParams p;
+  avm_template_params_default(&p);
+  const double* x = avm_quadmesh_points(m);
+  const int nu = p.leaflet_u, nv = p.leaflet_v;
+  const size_t wall_nodes = (size_t)p.wall_columns * (size_t)(p.wall_rows_below + p.wall_rows_above + 1);
+  static const char* const cnames[3] = {"C01", "C12", "C20"};
+  for (int k = 0; k < 3; ++k) {
+    const double* g = x + 3 * (wall_nodes + (size_t)k * nu * nv);
+    double sum = 0, lo = INFINITY, hi = 0;
+    for (int j = 0; j + 1 < nv; ++j)
+      for (int i = 0; i + 1 < nu; ++i) {
+        const double *a = g + 3 * (j * nu + i), *b = a + 3, *d = a + 3 * nu, *c = d + 3;
+        double r = (distance(a, b) + distance(d, c)) / (distance(a, d) + distance(b, c));
+        sum += log(r);
+        lo = r < lo ? r : lo;
+        hi = r > hi ? r : hi;
+      }
+    double mean = exp(sum / ((nu - 1) * (nv - 1)));
+    printf("leaflet %d cell width/height: %.3f .. %.3f (geometric mean %.3f)\n", k, lo, hi, mean);
+    AVM_CHECK_MSG(lo >= 0.85 * mean && hi <= 1.18 * mean, "leaflet %d width/height %.3f .. %.3f, mean %.3f", k, lo, hi,
+                  mean);
+    /* leaflet k ends at C(k-1,k) (column 0) and C(k,k+1) (column nu-1) */
+    const double* ce = x + 3 * avm_quadmesh_find_landmark(m, cnames[k]);
+    const double* cs = x + 3 * avm_quadmesh_find_landmark(m, cnames[(k + 2) % 3]);
+    double near_s = INFINITY, near_e = INFINITY;
+    for (int j = 0; j < nv; ++j) {
+      double ds = distance(g + 3 * (j * nu), cs), de = distance(g + 3 * (j * nu + nu - 1), ce);
+      near_s = ds < near_s ? ds : near_s;
+      near_e = de < near_e ? de : near_e;
+    }
+    double worst = near_s > near_e ? near_s : near_e;
+    printf("leaflet %d commissural sides to their commissure: %.3f, %.3f mm\n", k, near_s, near_e);
+    AVM_CHECK_MSG(worst < 0.5, "leaflet %d side %.3f mm from its commissure", k, worst);
+  }
+}
+
 static void test_quality(AvmContext* ctx, const AvmQuadMesh* m) {
   size_t n = avm_quadmesh_quad_count(m);
   double* v = (double*)malloc(n * sizeof(double));
@@ -176,6 +219,7 @@ int main(void) {
   test_layout(m);
   test_landmark_geometry(m);
   test_quality(ctx, m);
+  test_leaflet_grading(m);
   test_params_rejected(ctx);
   test_shipped_file(ctx, m);
   avm_quadmesh_destroy(m);
