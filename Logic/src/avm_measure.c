@@ -206,10 +206,13 @@ static double point_triangle_d2(const double* p, const double* a, const double* 
 
 /* Coaptation heights per leaflet (see the header). */
 static void coaptation(const AvmQuadMesh* mesh, const AvmComponentGrid* const* lg, const Frame* f, double contact,
-                       AvmValveMeasures* m) {
+                       const int32_t* commissures, AvmValveMeasures* m) {
   const double* x = avm_quadmesh_points(mesh);
   const int32_t* quads = avm_quadmesh_quads(mesh);
   const double c2 = contact * contact;
+  /* Next to a commissure the leaflets meet at the wall whether the valve is open or closed:
+   * nodes within AVM_MEASURE_COMMISSURE_ZONE x contact of a commissure are not coaptation. */
+  const double zone = AVM_MEASURE_COMMISSURE_ZONE * contact;
   m->closed = 1;
   for (int k = 0; k < 3; ++k) {
     double hmin = DBL_MAX, hmax = -DBL_MAX;
@@ -217,7 +220,9 @@ static void coaptation(const AvmQuadMesh* mesh, const AvmComponentGrid* const* l
     const AvmComponentGrid* g = lg[k];
     for (int32_t v = 0; v < g->nu * g->nv; ++v) {
       const double* p = x + 3 * (size_t)(g->first_node + v);
-      int hit = 0;
+      int hit = 0, at_commissure = 0;
+      for (int c = 0; c < 3; ++c) at_commissure |= dist3(p, x + 3 * (size_t)commissures[c]) < zone;
+      if (at_commissure) continue;
       for (int o = 0; o < 3 && !hit; ++o) {
         if (o == k) continue;
         const AvmComponentGrid* h = lg[o];
@@ -342,7 +347,7 @@ AvmStatus avm_measure_valve(AvmContext* ctx, const AvmQuadMesh* mesh, double con
     m->free_edge_length[k] = len;
     m->effective_height[k] = height(&f, x + 3 * (fe0 + mid));
   }
-  coaptation(mesh, lg, &f, contact, m);
+  coaptation(mesh, lg, &f, contact, c, m);
   return AVM_OK;
 }
 

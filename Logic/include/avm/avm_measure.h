@@ -26,7 +26,10 @@
  * Effective height of leaflet k: height (along n) of its free-edge centre node above the
  *   hinge plane (Bierbach 2010 measure it to the central coaptation point).
  * Coaptation: a leaflet node coapts when it lies within contact_distance of another leaflet's
- *   surface (closest point on the quads, each split into two triangles). Coaptation height of
+ *   surface (closest point on the quads, each split into two triangles) and farther than
+ *   AVM_MEASURE_COMMISSURE_ZONE x contact_distance from every commissure landmark (there the
+ *   leaflets meet at the wall, open or closed: with the template's commissure gap of 0.018 the
+ *   neighbouring leaflets' side columns are within 1 mm of each other). Coaptation height of
  *   leaflet k = (max - min) height of its coapting nodes (the axial extent of its coaptation
  *   zone), 0 when it has none. The valve is reported closed when every leaflet coapts.
  */
@@ -59,6 +62,8 @@ typedef struct AvmValveMeasures {
 
 /* Default contact distance for coaptation: 1.0 mm (about twice the leaflet thickness). */
 #define AVM_MEASURE_DEFAULT_CONTACT_MM 1.0
+/* Radius, in contact distances, of the zone around each commissure left out of coaptation. */
+#define AVM_MEASURE_COMMISSURE_ZONE 2.0
 
 /* Measure a template-layout mesh (wall + 3 leaflet grids, landmarks H0..H2, C01 C12 C20,
  * node sets leaflet{k}_free_edge). contact_distance <= 0 selects the default. Fails with a
