@@ -59,8 +59,12 @@ static void print_offset_report(const AvmFeMesh* fe) {
          r->smoothing_passes, r->max_tilt_deg, r->relax_passes);
   if (r->tangled_corners || r->nodes_moved)
     printf("warning: %zu surface quad corners folded against the node normals; %zu directions turned, %zu surface nodes "
-           "moved in their tangent plane (max %.3f mm; %zu of them node set members) -- point array SurfaceShift\n",
+           "moved (tangent-plane moves and conditioning; max %.3f mm; %zu of them node set members) -- point array SurfaceShift\n",
            r->tangled_corners, r->directions_turned, r->nodes_moved, r->max_move, r->set_nodes_moved);
+  if (r->conditioning_rounds)
+    printf("warning: the surface was conditioned first (%d round(s) of local smoothing where the offset folded; %zu of the "
+           "moved nodes; attachment rows, landmarks and corners pinned) -- point array SurfaceShift\n",
+           r->conditioning_rounds, r->nodes_conditioned);
   size_t thinned = 0;
   for (int c = 0; c < AVM_COMPONENT_COUNT; ++c) thinned += r->nodes_thinned[c];
   if (thinned) {
