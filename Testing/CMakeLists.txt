@@ -43,3 +43,7 @@ add_test(NAME check_batch_local COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_
 add_test(NAME check_batch_slurm
   COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/Python/check_batch_slurm.py $<TARGET_FILE:avm> ${AVM_RESOURCES_DIR})
 set_tests_properties(check_batch_slurm PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 180 RUN_SERIAL TRUE)
+# avm demo end to end (the README's demo command without the setup): every step, then the FE files
+# read back by meshio / ElementTree with the summary's counts, and the measurements (python3-meshio).
+add_test(NAME check_demo COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/Python/check_demo.py $<TARGET_FILE:avm>)
+set_tests_properties(check_demo PROPERTIES TIMEOUT 600)

@@ -109,7 +109,7 @@ static void print_help(void) {
       "usage: avm demo [--out DIR] [--seed S]\n\n"
       "Runs the main job end to end with no other input: generates a synthetic case\n"
       "(surfaces, boundary curves, landmarks, CT), writes the quad template, fits it to the\n"
-      "case (Algorithm 1), evaluates the fit, exports shell and solid FE meshes (.inp, .vtu),\n"
+      "case (Algorithm 1), evaluates the fit, exports shell and solid FE meshes (.inp, .feb, .vtu),\n"
       "measures the valve and writes DIR/summary.txt. Default DIR: avm-demo.\n");
 }
 
@@ -159,13 +159,13 @@ int avm_cmd_demo(int argc, char** argv) {
     fprintf(stderr, "[4/5] evaluating the fit\n");
     failed = step_evaluate(ctx, fitted, targets, eval_path, summary) != 0;
   }
-  if (!failed) {
-    fprintf(stderr, "[5/5] exporting FE meshes and measuring the valve\n");
-    failed = avm_demo_fe_and_measure(ctx, fitted, out, summary) != 0;
-  }
   if (!failed) { /* the networks, when a model ships (demo_infer_step.c) */
     fprintf(stderr, "[+] CT -> localiser -> crop -> UNet-Disp -> mesh, evaluated against the fit\n");
     failed = avm_demo_infer_step(ctx, case_dir, template_path, fitted, out, summary) != 0;
+  }
+  if (!failed) { /* last, as the issue asks: what an FE engineer takes away */
+    fprintf(stderr, "[5/5] exporting FE meshes (.inp, .feb, .vtu) and measuring the valve\n");
+    failed = avm_demo_fe_and_measure(ctx, fitted, out, summary) != 0;
   }
   if (failed) rc = avm_cli_report("demo", ctx);
   avm_fit_targets_destroy(targets);

@@ -24,7 +24,7 @@ static void print_help(void) {
       "  --wall-rows-above N     cell rows from the crown to the outflow rim (default 20)\n"
       "  --leaflet-u N           nodes along each leaflet, odd (default 69)\n"
       "  --leaflet-v N           nodes from attachment to free edge (default 19)\n"
-      "  --commissure-gap F      leaflet parameter left at each commissure (default 0.03)\n");
+      "  --commissure-gap F      leaflet parameter left at each commissure (default 0.018)\n");
 }
 
 static int parse_int_option(int argc, char** argv, const char* name, int32_t* value) {

@@ -34,16 +34,20 @@ static int export_one(AvmContext* ctx, const AvmQuadMesh* mesh, int solid, const
   o.solid = solid;
   AvmFeMesh* fe = NULL;
   if (avm_fe_mesh_build(ctx, mesh, &o, &fe) != AVM_OK) return -1;
-  char inp[4096], vtu[4096];
+  char inp[4096], feb[4096], vtu[4096];
   snprintf(inp, sizeof inp, "%s/valve_%s.inp", out_dir, solid ? "solid" : "shell");
+  snprintf(feb, sizeof feb, "%s/valve_%s.feb", out_dir, solid ? "solid" : "shell");
   snprintf(vtu, sizeof vtu, "%s/valve_%s.vtu", out_dir, solid ? "solid" : "shell");
-  int rc = avm_fe_write_inp(ctx, fe, &o, inp) == AVM_OK && avm_fe_write_vtu(ctx, fe, vtu) == AVM_OK ? 0 : -1;
+  int rc = avm_fe_write_inp(ctx, fe, &o, inp) == AVM_OK && avm_fe_write_feb(ctx, fe, &o, feb) == AVM_OK &&
+                   avm_fe_write_vtu(ctx, fe, vtu) == AVM_OK
+               ? 0
+               : -1;
   size_t n = avm_fe_element_count(fe);
   double* sj = (double*)malloc(n * sizeof(double));
   if (rc == 0 && sj && avm_fe_scaled_jacobian(ctx, fe, sj) == AVM_OK) {
     AvmStats s = avm_stats(sj, n);
-    fprintf(summary, "FE %s: %s, %s (%zu nodes, %zu %s; scaled Jacobian min %.3f p01 %.3f median %.3f)\n",
-            solid ? "solid" : "shell", inp, vtu, avm_fe_node_count(fe), n, solid ? "C3D8R" : "S4R", s.min, s.p01, s.median);
+    fprintf(summary, "FE %s: %s, %s, %s (%zu nodes, %zu %s; scaled Jacobian min %.3f p01 %.3f median %.3f)\n",
+            solid ? "solid" : "shell", inp, feb, vtu, avm_fe_node_count(fe), n, solid ? "C3D8R" : "S4R", s.min, s.p01, s.median);
     if (solid) report_offset(fe, summary);
   }
   free(sj);

@@ -26,6 +26,9 @@ foreach(t test_plugin_loader test_viewer_gui test_viewer_autosave test_viewer_in
   add_test(NAME ${t} COMMAND ${AVM_XVFB_RUN} -a -s "-screen 0 1600x1000x24" $<TARGET_FILE:${t}>)
   set_tests_properties(${t} PROPERTIES TIMEOUT 120 LABELS gui)
 endforeach()
+# Its fit takes 33 s alone and 37 s beside the heavy tests of a parallel ctest (2 cores): 120 s was
+# too close once, so it gets more room; its own timing assertions are unchanged.
+set_tests_properties(test_viewer_gui PROPERTIES TIMEOUT 300)
 # test_viewer_gui asserts the live fit's behaviour (redrawn during the fit from frames the worker
 # prepared, longest event-loop gap < 1 s, median < 50 ms, Cancel < 1 s) and prints the fitted
 # mesh's quality against the fitting issue's bars; the measured figures against the issue's
