@@ -164,6 +164,8 @@ def main():
     ap.add_argument("--aug-int-offset", type=float, default=50.0)
     ap.add_argument("--time-steps", type=int, default=0, help="development: time this many training steps and exit")
     ap.add_argument("--limit", type=int, default=0, help="development: use at most this many cases per split")
+    ap.add_argument("--init-from", default="", help="fine-tune: start the UNet from this avm_unetdisp_weights.pt and take "
+                    "its localiser unchanged (its avm_unetdisp_history.json beside it is quoted in the card)")
     a = ap.parse_args()
     torch.set_num_threads(1)
     torch.manual_seed(a.seed); np.random.seed(a.seed)
@@ -186,7 +188,16 @@ def main():
     coords = torch.from_numpy(C.heat_coords()).float()
 
     lpath = os.path.join(ck, "localiser.pt")
-    if a.resume and os.path.exists(lpath):  # seeded and deterministic: reuse rather than retrain
+    init = None
+    if a.init_from:   # fine-tuning: the localiser does not depend on the node layout, so it is kept
+        init = torch.load(a.init_from)
+        loc = N.Localiser(base=init["config"]["loc_base"]); loc.load_state_dict(init["localiser"])
+        hp = os.path.join(os.path.dirname(os.path.abspath(a.init_from)), "avm_unetdisp_history.json")
+        prev = json.load(open(hp)) if os.path.exists(hp) else dict(localiser=[], unetdisp=[])
+        loc_hist = prev["localiser"]
+        a.init_history = prev["unetdisp"]
+        log("UNet and localiser initialised from %s (%d earlier UNet epochs)" % (a.init_from, len(a.init_history)))
+    elif a.resume and os.path.exists(lpath):  # seeded and deterministic: reuse rather than retrain
         s = torch.load(lpath)
         loc = N.Localiser(base=a.loc_base); loc.load_state_dict(s["net"]); loc_hist = s["hist"]
         log("localiser reused from %s" % lpath)
@@ -222,6 +233,8 @@ def main():
     aug_rng = np.random.default_rng([a.seed, 7])
     torch.manual_seed(a.seed)
     net = N.UNetDisp(size=C.CROP, base=a.base, levels=a.levels)
+    if init is not None:
+        net.load_state_dict(init["unet"])
     opt = torch.optim.Adam(net.parameters(), lr=a.lr)
     steps_per_epoch = (n_samples + a.batch - 1) // a.batch
     sched = torch.optim.lr_scheduler.OneCycleLR(opt, max_lr=a.lr, total_steps=a.epochs * steps_per_epoch,
@@ -369,6 +382,13 @@ def write_card(a, data, hist, loc_hist, loc_val, loc_test, vd, vl, td, tl, d0, m
              % (a.seed, a.lr, a.batch, a.base, a.levels, len(hist), a.epochs, spe,
                 " — STOPPED EARLY by --max-minutes" if stopped else "", a.best_epoch, a.loc_epochs,
                 sum(h["seconds"] for h in hist) / 60))
+    if a.init_from:
+        ih = a.init_history
+        L.append("Fine-tuned: the UNet started from `%s` (%d earlier epochs, %.1f min, best validation %.3f mm on "
+                 "its own ground truth) and the localiser is that file's, unchanged (its curve below is the earlier "
+                 "run's); the epochs above are the fine-tuning on the ground truth in `%s/gt` only.\n"
+                 % (a.init_from, len(ih), sum(h["seconds"] for h in ih) / 60,
+                    min(h["val_mean_node_dist_mm"] for h in ih) if ih else float("nan"), a.work))
     L.append("### Loss curve (UNet-Disp)\n")
     L.append("| epoch | train loss | train geom (mm^2) | train mc | val loss | val mean node dist (mm) | s |")
     L.append("|---|---|---|---|---|---|---|")
