@@ -306,6 +306,11 @@ def main():
                             text=True).stdout.strip() or "?"
     dirty = subprocess.run(["git", "-C", ROOT, "status", "--porcelain", "--untracked-files=no", "Logic"],
                            capture_output=True, text=True).stdout.strip()
+    net_commit = subprocess.run(["git", "-C", ROOT, "log", "-1", "--format=%h", "--", "Logic/src/avm_gcn.c",
+                                 "Logic/src/avm_infer.c", "Logic/src/opencv_dnn_bridge.cxx"],
+                                capture_output=True, text=True).stdout.strip() or "?"
+    lib_path = os.path.join(os.path.dirname(os.path.abspath(a.avm)), "..", "lib", "libavm_logic.so")
+    lib_built = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime(os.path.getmtime(os.path.realpath(lib_path))))
     tmp = tempfile.mkdtemp(prefix="avm_bench_unetgcn_")
     pts, quads = template_graph(a.avm, tmp)
     edges = C.neighbour_edges(quads)
@@ -367,11 +372,12 @@ def main():
     what = ("seeded random fixture of the shipped configuration (--fixture; speed only)" if a.fixture
             else os.path.relpath(a.model, ROOT))
     L = ["# UNet-GCN benchmark (%s split)\n" % a.split,
-         "Run %s UTC (%.0f min) on %s (%s, %d cores, %s), avm = %s (library built from commit %s%s), model = %s. "
+         "Run %s UTC (%.0f min) on %s (%s, %d cores, %s), avm = %s (libavm_logic.so built %s; repository at "
+         "commit %s%s when the run started; the network code last changed in commit %s), model = %s. "
          "Cases: %d of %d. Written by `Testing/Benchmarks/bench_unetgcn.py`.\n"
          % (time.strftime("%Y-%m-%d %H:%M", time.gmtime(t_start)), (time.time() - t_start) / 60, platform.node(),
-            platform.machine(), os.cpu_count(), cpu_model(), a.avm, commit,
-            ", with uncommitted changes under Logic/" if dirty else "", what, len(totals), len(cases)),
+            platform.machine(), os.cpu_count(), cpu_model(), a.avm, lib_built, commit,
+            " with uncommitted changes under Logic/" if dirty else "", net_commit, what, len(totals), len(cases)),
          "Load average at the start: %s; at the end: %s; 1-minute load after each case: median %.1f, min %.1f, "
          "max %.1f (the machine was shared with other engineers' work and network trainings; every "
          "comparison below ran interleaved in the same run, so the load hits C and PyTorch alike).\n"
