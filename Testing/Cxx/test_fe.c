@@ -22,6 +22,21 @@ static double now_s(void) {
 }
 
 /* Hex scaled Jacobian of mesh as a solid of `layers` layers: every value > 0; prints stats. */
+/* The coarse template (48 wall columns, 15 x 7 leaflet cells) the FE tests use; NULL on failure
+ * (checked). */
+static AvmQuadMesh* coarse_template(AvmContext* ctx) {
+  AvmTemplateParams p;
+  avm_template_params_default(&p);
+  p.wall_columns = 48;
+  p.wall_rows_below = 4;
+  p.wall_rows_above = 6;
+  p.leaflet_u = 15;
+  p.leaflet_v = 7;
+  AvmQuadMesh* mesh = NULL;
+  AVM_CHECK_STATUS(avm_template_generate(ctx, &p, NULL, &mesh), AVM_OK);
+  return mesh;
+}
+
 static void check_solid_quality(const char* label, const AvmQuadMesh* mesh, int layers) {
   AvmContext* ctx = avm_context_create();
   AvmFeOptions o;
@@ -99,15 +114,7 @@ static void test_quality(void) {
  * give folded hexahedra"); the attachment row stays within the tie's tolerance. */
 static void test_crumpled_leaflets(void) {
   AvmContext* ctx = avm_context_create();
-  AvmTemplateParams p;
-  avm_template_params_default(&p);
-  p.wall_columns = 48;
-  p.wall_rows_below = 4;
-  p.wall_rows_above = 6;
-  p.leaflet_u = 15;
-  p.leaflet_v = 7;
-  AvmQuadMesh* mesh = NULL;
-  AVM_CHECK_STATUS(avm_template_generate(ctx, &p, NULL, &mesh), AVM_OK);
+  AvmQuadMesh* mesh = coarse_template(ctx);
   if (!mesh) {
     avm_context_destroy(ctx);
     return;
@@ -290,15 +297,7 @@ static void test_calculix(void) {
   char dir[] = "/tmp/avm_test_fe_XXXXXX";
   AVM_CHECK(mkdtemp(dir) != NULL);
   AvmContext* ctx = avm_context_create();
-  AvmTemplateParams p;
-  avm_template_params_default(&p);
-  p.wall_columns = 48;
-  p.wall_rows_below = 4;
-  p.wall_rows_above = 6;
-  p.leaflet_u = 15;
-  p.leaflet_v = 7;
-  AvmQuadMesh* coarse = NULL;
-  AVM_CHECK_STATUS(avm_template_generate(ctx, &p, NULL, &coarse), AVM_OK);
+  AvmQuadMesh* coarse = coarse_template(ctx);
   solve_with_ccx(dir, coarse, 0);
   solve_with_ccx(dir, coarse, 1);
   avm_quadmesh_destroy(coarse);
