@@ -68,7 +68,7 @@ def check_fitted(avm, tmp):
     run(avm, "export", "--mesh", FIXTURE, "--solid", "--layers", "2", "--out", vtu)
     print(p.stdout.strip())
     check("scaled Jacobian (hex): min" in p.stdout, f"fitted export printed no quality line:\n{p.stdout}")
-    check("moved in their tangent plane" in p.stdout, "fitted export did not report the untangling")
+    check("surface nodes moved (tangent-plane moves" in p.stdout, "fitted export did not report the untangling")
     if not (os.path.exists(inp) and os.path.exists(vtu)):
         check(False, "fitted solid export wrote nothing")
         return
