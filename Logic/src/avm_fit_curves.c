@@ -83,6 +83,19 @@ static void curve_reverse(FitCurve* c) {
   curve_measure(c);
 }
 
+/* Index lo of the polyline segment [lo, lo + 1] holding arc length s (0 <= s <= length). */
+static size_t segment_at(const FitCurve* c, double s) {
+  size_t lo = 0, hi = c->n - 1;
+  while (hi - lo > 1) {
+    size_t mid = (lo + hi) / 2;
+    if (c->cum[mid] <= s)
+      lo = mid;
+    else
+      hi = mid;
+  }
+  return lo;
+}
+
 /* Point at arc length s (clamped for open curves, wrapped for loops). */
 static void curve_eval(const FitCurve* c, double s, double out[3]) {
   if (c->closed) {
@@ -97,14 +110,7 @@ static void curve_eval(const FitCurve* c, double s, double out[3]) {
     memcpy(out, c->p + 3 * (c->n - 1), 3 * sizeof(double));
     return;
   }
-  size_t lo = 0, hi = c->n - 1;
-  while (hi - lo > 1) {
-    size_t mid = (lo + hi) / 2;
-    if (c->cum[mid] <= s)
-      lo = mid;
-    else
-      hi = mid;
-  }
+  size_t lo = segment_at(c, s), hi = lo + 1 < c->n ? lo + 1 : lo;
   double seg = c->cum[hi] - c->cum[lo];
   double f = seg > 0 ? (s - c->cum[lo]) / seg : 0;
   for (int d = 0; d < 3; ++d) out[d] = c->p[3 * lo + d] + f * (c->p[3 * hi + d] - c->p[3 * lo + d]);
@@ -349,14 +355,7 @@ static void drawn_eval(const DrawnCurve* d, double s, double out[3]) {
   for (int e = 0; e < 3; ++e) t[e] = qb[e] - qa[e];
   double tl = sqrt(t[0] * t[0] + t[1] * t[1] + t[2] * t[2]);
   for (int e = 0; e < 3; ++e) t[e] = tl > 0 ? t[e] / tl : 0;
-  size_t lo = 0, hi = c->n - 1;
-  while (hi - lo > 1) {
-    size_t mid = (lo + hi) / 2;
-    if (c->cum[mid] <= s)
-      lo = mid;
-    else
-      hi = mid;
-  }
+  size_t lo = segment_at(c, s), hi = lo + 1 < c->n ? lo + 1 : lo;
   double seg = c->cum[hi] - c->cum[lo], f = seg > 0 ? (s - c->cum[lo]) / seg : 0;
   double r = d->sm_raw[lo] + f * (d->sm_raw[hi] - d->sm_raw[lo]);
   double near[3];
