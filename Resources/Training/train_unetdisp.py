@@ -167,6 +167,8 @@ def main():
     ap.add_argument("--init-from", default="", help="fine-tune: start the UNet from this avm_unetdisp_weights.pt and take "
                     "its localiser unchanged (its avm_unetdisp_history.json beside it is quoted in the card)")
     a = ap.parse_args()
+    if a.init_from and not os.path.isfile(a.init_from):
+        ap.error("--init-from %s: no such file (an avm_unetdisp_weights.pt is expected)" % a.init_from)
     torch.set_num_threads(1)
     torch.manual_seed(a.seed); np.random.seed(a.seed)
     os.makedirs(a.out, exist_ok=True)

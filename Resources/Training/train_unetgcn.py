@@ -109,6 +109,11 @@ def main():
                     "weights and history of a finished run (metrics recomputed; no training)")
     ap.add_argument("--limit", type=int, default=0, help="development: at most this many cases per split")
     a = ap.parse_args()
+    if a.card_only:
+        need = [os.path.join(a.out, STEM[a.setting] + x) for x in ("_weights.pt", "_history.json", ".json")]
+        missing = [f for f in need if not os.path.isfile(f)]
+        if missing:
+            ap.error("--card-only: %s missing (the exported files of a finished run are needed)" % ", ".join(missing))
     torch.set_num_threads(1)
     torch.manual_seed(a.seed); np.random.seed(a.seed)
     tri = a.setting != "quad"
