@@ -4,8 +4,8 @@ if(NOT AVM_HAVE_GUI)
   return()
 endif()
 set(CMAKE_AUTOMOC ON)
-add_library(avm_viewer_core STATIC PluginLoader.cxx FitWorker.cxx MainWindow.cxx MainWindowFit.cxx
-  MainWindowInfer.cxx MainWindowExport.cxx)
+add_library(avm_viewer_core STATIC PluginLoader.cxx FitWorker.cxx FeExportWorker.cxx
+  MainWindow.cxx MainWindowFit.cxx MainWindowInfer.cxx MainWindowExport.cxx)
 target_include_directories(avm_viewer_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_options(avm_viewer_core PRIVATE ${AVM_WARNINGS})
 target_compile_definitions(avm_viewer_core PUBLIC

@@ -163,6 +163,11 @@ MainWindow::~MainWindow() {
     thread_->wait();
   }
   if (inferThread_) inferThread_->wait();  // its queued result is dropped with this object
+  if (exportThread_) {  // the FE API has no cancel: let the export end (its result is dropped)
+    exportThread_->quit();
+    exportThread_->wait();
+    delete exportWorker_;
+  }
   api_->infer_model_destroy(inferModel_);
   for (AvmSurface* s : surfaces_) api_->surface_destroy(s);
   api_->quadmesh_destroy(template_);

@@ -6,11 +6,13 @@
 #include <avm/avm_plugin.h>
 
 #include "AnnotationModel.h"
+#include "FeExportWorker.h"
 #include "FitWorker.h"
 #include "VtkView.h"
 
 #include <QElapsedTimer>
 #include <QMainWindow>
+#include <QPointer>
 #include <QThread>
 #include <QTimer>
 
@@ -24,7 +26,9 @@
 #include <vector>
 
 class QComboBox;
+class QDoubleSpinBox;
 class QLabel;
+class QMessageBox;
 class QProgressBar;
 class QPushButton;
 class QRadioButton;
@@ -62,6 +66,17 @@ struct FitRunStats {
   QString message;
 };
 
+// What the last FE export did (the GUI tests and the report use it).
+struct FeExportStats {
+  int status = -1;       // AvmStatus (-1: none finished yet)
+  QString path;          // the file asked for
+  QString message;       // the error shown (names the file and the fault) when status != AVM_OK
+  AvmFeOptions options{};  // what was exported (solid, layers, thickness)
+  double seconds = 0;    // wall time from the start to the GUI taking the result
+  double buildMs = 0;    // in the worker: avm_fe_mesh_build
+  double writeMs = 0;    // in the worker: the writer (temporary file + rename)
+};
+
 class MainWindow : public QMainWindow {
   Q_OBJECT
  public:
@@ -92,7 +107,19 @@ class MainWindow : public QMainWindow {
   const FitRunStats& lastFitStats() const { return stats_; }
   void setColorMode(const QString& mode);  // "component", "distance", or a Verdict metric name
   bool exportMesh(const QString& path);
+  // Start the FE export of the current mesh to path (.inp, .feb or .vtu by its suffix) in a
+  // worker thread (FeExportWorker.h): shells or solids as `solid` says, with the layer count and
+  // wall / leaflet thickness of the Export section's controls. Returns false, with the reason in
+  // lastError() and the status bar, when it cannot start (no mesh, another suffix, an export
+  // running); else true, and feExportFinished() tells the end. Meanwhile the FE export buttons
+  // and options are disabled and a busy bar runs; a failure shows a (non-modal) dialog and a
+  // status message naming the file and the fault.
   bool exportFe(const QString& path, bool solid);
+  bool feExportBusy() const { return exportThread_ != nullptr; }
+  const FeExportStats& lastFeExportStats() const { return feStats_; }
+  // The FE options the Export section's controls give (avm_fe_options_default for the rest;
+  // solid from the shell / solid radio buttons).
+  AvmFeOptions feOptions() const;
   bool saveScreenshot(const QString& path);
   // Measure the current mesh (fitted or predicted; avm_measure.h) into the measurements table.
   bool measureMesh();
@@ -147,6 +174,7 @@ class MainWindow : public QMainWindow {
   void fitFinished(int status);
   void roiPlacedSignal();
   void inferenceFinished(int status);
+  void feExportFinished(int status, const QString& path);
 
  private:
   QWidget* buildInputsSection();
@@ -165,6 +193,8 @@ class MainWindow : public QMainWindow {
   void onFitFinished(int status, const QString& message);
   void finishFitDrawing();
   void fillMetrics(const AvmEvaluation& ev);
+  void onFeExportFinished();
+  void setFeControlsEnabled(bool enabled);
   std::array<CutPlane, 3> slicePlanes() const;
   void applyFrameCuts(const FitFrame& f);
   void applyColorMode();
@@ -231,6 +261,21 @@ class MainWindow : public QMainWindow {
   double roiHalf_ = 0;
   bool roiPlaced_ = false;
   double inferMs_ = -1, localiseMs_ = -1;
+
+  // FE export (worker thread) and its controls
+  QThread* exportThread_ = nullptr;
+  FeExportWorker* exportWorker_ = nullptr;
+  QElapsedTimer exportClock_;
+  FeExportStats feStats_;
+  QRadioButton* feShell_ = nullptr;
+  QRadioButton* feSolid_ = nullptr;
+  QSpinBox* feLayers_ = nullptr;
+  QDoubleSpinBox* feWall_ = nullptr;
+  QDoubleSpinBox* feLeaflet_ = nullptr;
+  std::array<QPushButton*, 3> feButtons_{};  // .inp, .feb, .vtu
+  QProgressBar* feProgress_ = nullptr;
+  QLabel* feStatus_ = nullptr;
+  QPointer<QMessageBox> feErrorBox_;  // the last failure's dialog while it is open
 
   // fit run
   QThread* thread_ = nullptr;

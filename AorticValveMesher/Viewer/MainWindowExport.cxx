@@ -1,29 +1,49 @@
 // MainWindow: the Export section. The current mesh (fitted or predicted) as .vtp, as an FE
-// mesh (Abaqus .inp, FEBio .feb, VTK .vtu; shell S4R or solid C3D8R, avm_fe.h), its clinical
-// measurements (avm_measure.h) in a table and as JSON, and a screenshot of the window.
+// mesh (Abaqus .inp, FEBio .feb, VTK .vtu; shell S4R or solid C3D8R with a layer count and wall /
+// leaflet thickness, avm_fe.h; built and written in a worker thread, FeExportWorker.h), its
+// clinical measurements (avm_measure.h) in a table and as JSON, and a screenshot of the window.
 #include "MainWindow.h"
 
 #include <QButtonGroup>
 #include <QDir>
+#include <QDoubleSpinBox>
 #include <QFileDialog>
 #include <QFileInfo>
+#include <QFormLayout>
 #include <QHeaderView>
 #include <QLabel>
+#include <QMessageBox>
+#include <QProgressBar>
 #include <QPushButton>
 #include <QRadioButton>
+#include <QSpinBox>
 #include <QStatusBar>
 #include <QTableWidget>
 #include <QVBoxLayout>
 
 namespace avm {
 
+// The ranges avm_fe_options_validate accepts (avm_fe.h: layers 1..16, thickness 0.01..20 mm).
+// The plugin table has no query for them, so they are repeated here; the library validates
+// the options again when it builds the mesh.
+constexpr int kFeMinLayers = 1, kFeMaxLayers = 16;
+constexpr double kFeMinThickness = 0.01, kFeMaxThickness = 20.0;
+
+// "solid, 3 layers, wall 1.8 mm, leaflets 0.4 mm" (status texts).
+static QString describeFe(const AvmFeOptions& o) {
+  QString s = o.solid ? QString("solid, %1 layer%2").arg(o.layers).arg(o.layers == 1 ? "" : "s") : QString("shell");
+  return s + QString(", wall %1 mm, leaflets %2 mm")
+                 .arg(o.thickness[AVM_COMPONENT_WALL], 0, 'g', 4)
+                 .arg(o.thickness[AVM_COMPONENT_LEAFLET0], 0, 'g', 4);
+}
+
 QWidget* MainWindow::buildExportSection() {
   auto* w = new QWidget;
   auto* layout = new QVBoxLayout(w);
   auto* mesh = new QPushButton("Save mesh (.vtp)...");
   mesh->setObjectName("exportMesh");
-  auto* shell = new QRadioButton("shell (S4R)");
-  auto* solid = new QRadioButton("solid (hex C3D8R)");
+  auto* shell = feShell_ = new QRadioButton("shell (S4R)");
+  auto* solid = feSolid_ = new QRadioButton("solid (hex C3D8R)");
   shell->setObjectName("feShell");
   solid->setObjectName("feSolid");
   shell->setChecked(true);
@@ -34,6 +54,47 @@ QWidget* MainWindow::buildExportSection() {
   kinds->addWidget(new QLabel("FE elements:"));
   kinds->addWidget(shell);
   kinds->addWidget(solid);
+  // Thickness and layers: the API's defaults and ranges (the CLI's --thickness / --layers).
+  AvmFeOptions def;
+  api_->fe_options_default(&def);
+  auto thicknessBox = [](const char* name, double value, const QString& tip) {
+    auto* b = new QDoubleSpinBox;
+    b->setObjectName(name);
+    b->setRange(kFeMinThickness, kFeMaxThickness);
+    b->setDecimals(2);
+    b->setSingleStep(0.1);
+    b->setSuffix(" mm");
+    b->setValue(value);
+    b->setToolTip(tip);
+    return b;
+  };
+  feWall_ = thicknessBox("feWallThickness", def.thickness[AVM_COMPONENT_WALL],
+                         QString("Aortic wall thickness in mm (%1-%2 mm, default %3 mm). The wall grows outwards "
+                                 "from the lumen surface: shell section thickness, or the height of the solid's layers.")
+                             .arg(kFeMinThickness)
+                             .arg(kFeMaxThickness)
+                             .arg(def.thickness[AVM_COMPONENT_WALL]));
+  feLeaflet_ = thicknessBox("feLeafletThickness", def.thickness[AVM_COMPONENT_LEAFLET0],
+                            QString("Thickness of the three leaflets in mm (%1-%2 mm, default %3 mm). Leaflets are "
+                                    "mid-surfaces: shells and solids are centred on them.")
+                                .arg(kFeMinThickness)
+                                .arg(kFeMaxThickness)
+                                .arg(def.thickness[AVM_COMPONENT_LEAFLET0]));
+  feLayers_ = new QSpinBox;
+  feLayers_->setObjectName("feLayers");
+  feLayers_->setRange(kFeMinLayers, kFeMaxLayers);
+  feLayers_->setValue(def.layers);
+  feLayers_->setToolTip(QString("Hexahedra through the thickness of a solid mesh (%1-%2, default %3); each layer is "
+                                "1/layers of the thickness (mm) above. Shells have one element through the thickness.")
+                            .arg(kFeMinLayers)
+                            .arg(kFeMaxLayers)
+                            .arg(def.layers));
+  feLayers_->setEnabled(false);  // shells are the default
+  connect(solid, &QRadioButton::toggled, this, [this](bool on) { feLayers_->setEnabled(on && !exportThread_); });
+  auto* feForm = new QFormLayout;
+  feForm->addRow("Wall thickness:", feWall_);
+  feForm->addRow("Leaflet thickness:", feLeaflet_);
+  feForm->addRow("Solid layers:", feLayers_);
   auto* feRow = new QHBoxLayout;
   auto* inp = new QPushButton("Abaqus .inp");
   auto* feb = new QPushButton("FEBio .feb");
@@ -41,7 +102,17 @@ QWidget* MainWindow::buildExportSection() {
   inp->setObjectName("exportInp");
   feb->setObjectName("exportFeb");
   vtu->setObjectName("exportVtu");
+  feButtons_ = {{inp, feb, vtu}};
   for (QPushButton* b : {inp, feb, vtu}) feRow->addWidget(b);
+  feProgress_ = new QProgressBar;
+  feProgress_->setObjectName("feExportProgress");
+  feProgress_->setRange(0, 1);
+  feProgress_->setValue(0);
+  feProgress_->setTextVisible(false);
+  feProgress_->setMaximumHeight(12);
+  feStatus_ = new QLabel("");
+  feStatus_->setObjectName("feExportStatus");
+  feStatus_->setWordWrap(true);
   auto* measure = new QPushButton("Measure");
   measure->setObjectName("measure");
   auto* saveMeasures = new QPushButton("Save measurements (.json)...");
@@ -50,7 +121,10 @@ QWidget* MainWindow::buildExportSection() {
   shot->setObjectName("screenshot");
   layout->addWidget(mesh);
   layout->addLayout(kinds);
+  layout->addLayout(feForm);
   layout->addLayout(feRow);
+  layout->addWidget(feProgress_);
+  layout->addWidget(feStatus_);
   auto* mRow = new QHBoxLayout;
   mRow->addWidget(measure);
   mRow->addWidget(saveMeasures, 1);
@@ -91,6 +165,103 @@ QWidget* MainWindow::buildExportSection() {
     if (!f.isEmpty()) saveScreenshot(f);
   });
   return w;
+}
+
+AvmFeOptions MainWindow::feOptions() const {
+  AvmFeOptions o;
+  api_->fe_options_default(&o);
+  o.solid = feSolid_->isChecked() ? 1 : 0;
+  o.layers = feLayers_->value();
+  o.thickness[AVM_COMPONENT_WALL] = feWall_->value();
+  for (int k = AVM_COMPONENT_LEAFLET0; k < AVM_COMPONENT_COUNT; ++k) o.thickness[k] = feLeaflet_->value();
+  return o;
+}
+
+void MainWindow::setFeControlsEnabled(bool enabled) {
+  for (QPushButton* b : feButtons_) b->setEnabled(enabled);
+  for (QWidget* c : std::initializer_list<QWidget*>{feShell_, feSolid_, feWall_, feLeaflet_}) c->setEnabled(enabled);
+  feLayers_->setEnabled(enabled && feSolid_->isChecked());
+}
+
+bool MainWindow::exportFe(const QString& path, bool solid) {
+  if (exportThread_) {
+    fail("an FE export is already running (" + feStats_.path + ")");
+    return false;
+  }
+  if (!fitted_) {
+    fail("no mesh to export yet (fit or run inference first)");
+    return false;
+  }
+  FeExportRequest request;
+  request.path = path;
+  if (!FeExportRequest::formatFor(path, &request.format)) {
+    fail(path + ": FE export writes .inp, .feb or .vtu");
+    return false;
+  }
+  request.options = feOptions();
+  request.options.solid = solid ? 1 : 0;
+  // The worker's own copy: a fit or an inference may replace the current mesh meanwhile.
+  AvmQuadMesh* copy = api_->quadmesh_clone(ctx_, fitted_);
+  if (!copy) {
+    fail(QString::fromUtf8(api_->context_message(ctx_)));
+    return false;
+  }
+  feStats_ = FeExportStats();
+  feStats_.path = path;
+  feStats_.options = request.options;
+  exportClock_.start();
+  exportWorker_ = new FeExportWorker(api_, copy, std::move(request));
+  exportThread_ = new QThread(this);
+  exportWorker_->moveToThread(exportThread_);
+  connect(exportThread_, &QThread::started, exportWorker_, &FeExportWorker::run);
+  connect(exportWorker_, &FeExportWorker::finished, this, &MainWindow::onFeExportFinished, Qt::QueuedConnection);
+  setFeControlsEnabled(false);
+  feProgress_->setRange(0, 0);  // busy: the FE API reports no progress
+  feStatus_->setText(QString("Exporting %1 (%2)...").arg(QFileInfo(path).fileName(), describeFe(feStats_.options)));
+  statusBar()->showMessage("Exporting " + path + "...");
+  exportThread_->start();
+  return true;
+}
+
+void MainWindow::onFeExportFinished() {
+  if (!exportWorker_) return;
+  const FeExportResult r = exportWorker_->result();
+  exportThread_->quit();
+  exportThread_->wait();
+  delete exportWorker_;
+  exportWorker_ = nullptr;
+  exportThread_->deleteLater();
+  exportThread_ = nullptr;
+  feStats_.status = r.status;
+  feStats_.buildMs = r.buildMs;
+  feStats_.writeMs = r.writeMs;
+  feStats_.seconds = exportClock_.nsecsElapsed() / 1e9;
+  setFeControlsEnabled(true);
+  feProgress_->setRange(0, 1);
+  const QString path = feStats_.path;
+  if (r.status == AVM_OK) {
+    feProgress_->setValue(1);
+    feStatus_->setText(QString("Exported %1 (%2) in %3 s.")
+                           .arg(QFileInfo(path).fileName(), describeFe(feStats_.options))
+                           .arg(feStats_.seconds, 0, 'f', 1));
+    statusBar()->showMessage("Exported " + path);
+  } else {
+    feProgress_->setValue(0);
+    feStats_.message = QString("FE export to %1 failed: %2").arg(path, r.message);
+    feStatus_->setText(feStats_.message);
+    fail(feStats_.message);
+    // Non-modal: scripted runs (--batch) and tests are not blocked; one box, the newest fault.
+    if (!feErrorBox_) {
+      feErrorBox_ = new QMessageBox(QMessageBox::Warning, "FE export failed", "", QMessageBox::Ok, this);
+      feErrorBox_->setObjectName("feExportError");
+      feErrorBox_->setAttribute(Qt::WA_DeleteOnClose);
+      feErrorBox_->setWindowModality(Qt::NonModal);
+    }
+    feErrorBox_->setText(feStats_.message);
+    feErrorBox_->show();
+    feErrorBox_->raise();
+  }
+  emit feExportFinished(r.status, path);
 }
 
 bool MainWindow::measureMesh() {

@@ -1,5 +1,5 @@
-// MainWindow: the Fitting and Export sections (live fit in a worker thread, colouring,
-// per-region metrics, mesh / FE / screenshot export).
+// MainWindow: the Fitting section (live fit in a worker thread, colouring, per-region
+// metrics) and the mesh / screenshot export (the FE export is in MainWindowExport.cxx).
 #include "MainWindow.h"
 
 #include "AvmVtkConvert.h"
@@ -16,7 +16,6 @@
 #include <QComboBox>
 #include <QElapsedTimer>
 #include <QFile>
-#include <QFileInfo>
 #include <QHeaderView>
 #include <QLabel>
 #include <QPainter>
@@ -422,40 +421,6 @@ bool MainWindow::exportMesh(const QString& path) {
     return false;
   }
   statusBar()->showMessage("Saved " + path);
-  return true;
-}
-
-bool MainWindow::exportFe(const QString& path, bool solid) {
-  if (!fitted_) {
-    fail("no mesh to export yet (fit or run inference first)");
-    return false;
-  }
-  AvmFeOptions opt;
-  api_->fe_options_default(&opt);
-  opt.solid = solid ? 1 : 0;
-  AvmFeMesh* fe = nullptr;
-  AvmStatus st = api_->fe_mesh_build(ctx_, fitted_, &opt, &fe);
-  const QString ext = QFileInfo(path).suffix().toLower();
-  const QByteArray p = QFile::encodeName(path);
-  if (st == AVM_OK) {
-    if (ext == "inp")
-      st = api_->fe_write_inp(ctx_, fe, &opt, p.constData());
-    else if (ext == "feb")
-      st = api_->fe_write_feb(ctx_, fe, &opt, p.constData());
-    else if (ext == "vtu")
-      st = api_->fe_write_vtu(ctx_, fe, p.constData());
-    else {
-      api_->fe_mesh_destroy(fe);
-      fail(path + ": FE export writes .inp, .feb or .vtu");
-      return false;
-    }
-  }
-  api_->fe_mesh_destroy(fe);
-  if (st != AVM_OK) {
-    fail(QString::fromUtf8(api_->context_message(ctx_)));
-    return false;
-  }
-  statusBar()->showMessage("Exported " + path);
   return true;
 }
 

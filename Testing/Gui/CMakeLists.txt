@@ -18,7 +18,7 @@ target_compile_definitions(avm_gui_test_util PUBLIC
   AVM_VIEWER_PATH="$<TARGET_FILE:avm-viewer>"
   AVM_FAKE_MODULE_PATH="$<TARGET_FILE:avm_fake_module_v999>"
   AVM_GUI_SHOTS_DIR="${AVM_GUI_SHOTS}")
-foreach(t test_plugin_loader test_viewer_gui test_viewer_autosave test_viewer_infer)
+foreach(t test_plugin_loader test_viewer_gui test_viewer_autosave test_viewer_infer test_viewer_export)
   add_executable(${t} ${t}.cxx)
   target_link_libraries(${t} PRIVATE avm_gui_test_util)
   target_compile_options(${t} PRIVATE ${AVM_WARNINGS})
@@ -34,4 +34,5 @@ set_tests_properties(test_viewer_gui PROPERTIES TIMEOUT 300)
 # mesh's quality against the fitting issue's bars; the measured figures against the issue's
 # 100 ms bar are in Testing/Benchmarks/results/viewer.md. It keeps the clicked annotations (and
 # the dense paths the fit receives) in <build>/Testing/viewer_gui_annotations. test_viewer_infer
-# needs the shipped model (Resources/Models/avm_unetdisp.onnx).
+# needs the shipped model (Resources/Models/avm_unetdisp.onnx). test_viewer_export checks the
+# Export section's FE export (layers and thickness controls, worker thread, failures).

@@ -77,6 +77,31 @@ class TestViewerGui : public QObject {
     return !w_->fitRunning();
   }
 
+  // Start an FE export and run the event loop until it has finished (false on a timeout or
+  // when it did not start); *maxGapMs: the longest gap between the ticks of a 10 ms timer
+  // meanwhile (the export runs in a worker thread: the GUI must not stall for it).
+  bool exportAndWait(const QString& path, bool solid, double* maxGapMs) {
+    QElapsedTimer beat;
+    qint64 last = 0;
+    double gap = 0;
+    QTimer probe;
+    probe.setTimerType(Qt::PreciseTimer);
+    probe.setInterval(10);
+    connect(&probe, &QTimer::timeout, [&] {
+      const qint64 now = beat.nsecsElapsed();
+      gap = std::max(gap, (now - last) / 1e6);
+      last = now;
+    });
+    beat.start();
+    probe.start();
+    if (!w_->exportFe(path, solid)) return false;
+    QElapsedTimer t;
+    t.start();
+    while (w_->feExportBusy() && t.elapsed() < 120000) QTest::qWait(5);
+    *maxGapMs = gap;
+    return !w_->feExportBusy();
+  }
+
  private slots:
   void initTestCase() {
     api_ = loadModule(&loader_);
@@ -405,6 +430,24 @@ class TestViewerGui : public QObject {
     QCOMPARE(QString::fromStdString(w_->fitView()->colorTitle()), QString("scaled_jacobian"));
   }
 
+  // The FE export of the fitted mesh (shells, then solids with the default 2 layers) runs in a
+  // worker thread: seconds of offset building that must not freeze the window.
+  void exportFittedFe() {
+    for (const bool solid : {false, true}) {
+      const QString path = tmp_.filePath(solid ? "fitted_solid.inp" : "fitted_shell.inp");
+      double gap = 0;
+      QVERIFY2(exportAndWait(path, solid, &gap), qPrintable(w_->lastError()));
+      const avm::FeExportStats& s = w_->lastFeExportStats();
+      std::printf("EXPORT %s of the fitted mesh: status %d, %.2f s (build %.0f ms, write %.0f ms), longest event-loop "
+                  "gap %.1f ms\n", solid ? "solid" : "shell", s.status, s.seconds, s.buildMs, s.writeMs, gap);
+      std::fflush(stdout);
+      QVERIFY2(s.status == AVM_OK, qPrintable(s.message));
+      QVERIFY(QFileInfo(path).size() > 1000);
+      // the fit's own bar for the event loop (1 s), and far below the export's duration
+      QVERIFY2(gap < std::min(1000.0, 0.5 * (s.buildMs + s.writeMs)), qPrintable(QString("stalled %1 ms").arg(gap)));
+    }
+  }
+
   void cancelStopsQuickly() {
     QTest::mouseClick(w_->findChild<QPushButton*>("runFit"), Qt::LeftButton);
     // a screenshot of the live fit in progress (stage 3 or later), then Cancel
@@ -433,7 +476,9 @@ class TestViewerGui : public QObject {
 
   void exportMeshAndFe() {
     QVERIFY(w_->exportMesh(tmp_.filePath("fitted.vtp")));
-    QVERIFY2(w_->exportFe(tmp_.filePath("valve.inp"), false), qPrintable(w_->lastError()));
+    double gap = 0;
+    QVERIFY2(exportAndWait(tmp_.filePath("valve.inp"), false, &gap), qPrintable(w_->lastError()));
+    QVERIFY2(w_->lastFeExportStats().status == AVM_OK, qPrintable(w_->lastFeExportStats().message));
     QVERIFY(QFileInfo(tmp_.filePath("fitted.vtp")).size() > 1000);
     QVERIFY(QFileInfo(tmp_.filePath("valve.inp")).size() > 1000);
   }

@@ -221,6 +221,8 @@ class TestViewerInfer : public QObject {
       auto* b = w_->findChild<QPushButton*>(name);
       QVERIFY2(b, name);
       QTest::mouseClick(b, Qt::LeftButton);
+      // the FE exports run in a worker thread: wait for the file
+      QTRY_VERIFY_WITH_TIMEOUT(!w_->feExportBusy(), 120000);
     };
     // the predicted mesh: .vtp and the shell FE mesh
     click("exportMesh");
