@@ -10,7 +10,7 @@ set(AVM_LOGIC_C_SOURCES
   src/avm_synth.c
   src/avm_synth_ct.c
   src/avm_synth_surface.c
-  src/avm_fit.c src/avm_fit_params.c src/avm_fit_targets.c src/avm_fit_curves.c
+  src/avm_fit.c src/avm_fit_params.c src/avm_fit_targets.c src/avm_fit_curves.c src/avm_fit_lines.c
   src/avm_bvh.c src/avm_evaluate.c src/avm_evaluate_quality.c src/avm_evaluate_json.c
   src/avm_plugin.c
   src/avm_infer.c src/avm_gcn.c src/avm_safetensors.c

@@ -48,10 +48,12 @@ static int on_progress(void* user, const AvmFitProgress* p) {
     fprintf(r->log,
             "{\"stage\":%d,\"stage_name\":\"%s\",\"iteration\":%d,\"stage_iteration\":%d,\"component\":%d,"
             "\"fraction\":%.4f,\"cost_total\":%.9g,\"cost_chamfer\":%.9g,\"cost_smoothness\":%.9g,"
-            "\"cost_flatness\":%.9g,\"cost_aspect\":%.9g,\"cost_angle\":%.9g,\"cost_boundary\":%.9g,"
+            "\"cost_flatness\":%.9g,\"cost_aspect\":%.9g,\"cost_angle\":%.9g,\"cost_grading\":%.9g,"
+            "\"cost_boundary\":%.9g,"
             "\"mean_distance\":%.9g,\"elapsed\":%.4f}\n",
             p->stage, p->stage_name, p->iteration, p->stage_iteration, p->component, p->fraction, p->cost_total,
-            p->cost_chamfer, p->cost_smoothness, p->cost_flatness, p->cost_aspect, p->cost_angle, p->cost_boundary,
+            p->cost_chamfer, p->cost_smoothness, p->cost_flatness, p->cost_aspect, p->cost_angle, p->cost_grading,
+            p->cost_boundary,
             p->mean_distance, now - r->started);
   if (r->show_bar < 0 && now - r->last_bar > 0.5) { /* inside 3D Slicer: its progress protocol */
     avm_cli_slicer_progress(p->fraction);

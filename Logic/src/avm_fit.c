@@ -36,6 +36,7 @@ int avm_fit_report(AvmFitState* s, int stage, int component, const AvmFitTerms* 
     p.cost_flatness = terms->v[AVM_TERM_FLATNESS];
     p.cost_aspect = terms->v[AVM_TERM_ASPECT];
     p.cost_angle = terms->v[AVM_TERM_ANGLE];
+    p.cost_grading = terms->v[AVM_TERM_GRADING];
     p.cost_boundary = terms->v[AVM_TERM_BOUNDARY];
     for (int i = 0; i < AVM_TERM_COUNT; ++i) p.cost_total += terms->v[i];
   }
@@ -81,6 +82,7 @@ static void state_free(AvmFitState* s) {
     avm_bvh_destroy(s->bvh[c]);
     free(s->comp_nodes[c]);
     free(s->comp_quads[c]);
+    free(s->comp_lines[c]);
   }
 }
 
@@ -883,6 +885,7 @@ AvmStatus avm_fit_run(AvmContext* ctx, const AvmQuadMesh* templ, const AvmFitTar
   AvmFitAnchors anchors;
   if (st == AVM_OK) st = avm_fit_target_anchors(ctx, targets, &anchors);
   if (st == AVM_OK) st = avm_fit_boundary_partners(&s, templ, targets, &anchors);
+  if (st == AVM_OK) st = avm_fit_build_lines(&s, templ);
   s.progress = progress;
   s.user = user;
   double* xa = st == AVM_OK ? (double*)malloc(3 * s.n_nodes * sizeof(double)) : NULL;

@@ -15,7 +15,7 @@ enum { AVM_NODE_INTERIOR = 0, AVM_NODE_POLYLINE = 1, AVM_NODE_SIDE = 2 };
 
 /* Indices of the cost terms in AvmFitTerms.v. */
 enum { AVM_TERM_CHAMFER = 0, AVM_TERM_SMOOTHNESS, AVM_TERM_FLATNESS, AVM_TERM_ASPECT, AVM_TERM_ANGLE,
-       AVM_TERM_BOUNDARY, AVM_TERM_COUNT };
+       AVM_TERM_GRADING, AVM_TERM_BOUNDARY, AVM_TERM_COUNT };
 
 typedef struct AvmFitTerms {
   double v[AVM_TERM_COUNT];
@@ -46,6 +46,9 @@ typedef struct AvmFitState {
   size_t comp_node_count[AVM_COMPONENT_COUNT];
   int32_t* comp_quads[AVM_COMPONENT_COUNT];
   size_t comp_quad_count[AVM_COMPONENT_COUNT];
+  /* node triples (3 ids each) along the leaflet grid columns, grading term (none for the wall) */
+  int32_t* comp_lines[AVM_COMPONENT_COUNT];
+  size_t comp_line_count[AVM_COMPONENT_COUNT];
   /* progress */
   AvmFitProgressFn progress;
   void* user;
@@ -121,6 +124,10 @@ AvmStatus avm_fit_boundary_partners(AvmFitState* s, const AvmQuadMesh* templ, co
  * end nodes' displacements, projected onto the leaflet surface; also sets x there. */
 void avm_fit_place_sides(AvmFitState* s, const AvmQuadMesh* templ, const double* x_affine);
 
+/* Grading-term triples (s->comp_lines): consecutive nodes along each leaflet grid column,
+ * built after the roles are set; triples of three fixed nodes are left out, and a leaflet
+ * without a grid in the template gets none. Fails on a grid inconsistent with the mesh. */
+AvmStatus avm_fit_build_lines(AvmFitState* s, const AvmQuadMesh* templ);
 /* Mean distance (mm) of a polyline's points (resampled to about 200) to a BVH. */
 double avm_fit_curve_surface_distance(const AvmPolyline* curve, const AvmBvh* bvh);
 

@@ -20,6 +20,7 @@ void avm_fit_params_default(AvmFitParams* p) {
   p->flatness_weight = 0.1;
   p->aspect_weight = 0.5;
   p->angle_weight = 0.5;
+  p->grading_weight = 1.0;
   p->projection_rounds = 8;
   p->projection_relaxation = 0.5;
   p->max_curve_distance = 3.0;
@@ -61,6 +62,7 @@ AvmStatus avm_fit_params_validate(AvmContext* ctx, const AvmFitParams* p) {
   WEIGHT(flatness_weight, 1e6);
   WEIGHT(aspect_weight, 1e6);
   WEIGHT(angle_weight, 1e6);
+  WEIGHT(grading_weight, 1e6);
   WEIGHT(projection_relaxation, 1.0);
 #undef COUNT
 #undef WEIGHT

@@ -157,6 +157,24 @@ struct AngleFunctor {
   }
 };
 
+// Grading along a grid line a-b-c relative to the template: 1/2 log(|c-b|^2 / |b-a|^2) minus the
+// template's value. Unbounded and convex in the log ratio, so that a stretch between the
+// boundaries is spread over the rows (or columns) rather than taken by one of them, as the
+// bounded aspect and angle residuals alone let happen near the commissures.
+struct GradingFunctor {
+  double sw, ref, eps2;  // eps2 keeps a collapsed edge finite: (1e-3 template edge)^2
+  template <typename T>
+  bool operator()(const T* a, const T* b, const T* c, T* r) const {
+    T e1[3], e2[3];
+    Sub3(b, a, e1);
+    Sub3(c, b, e2);
+    T l1 = e1[0] * e1[0] + e1[1] * e1[1] + e1[2] * e1[2] + T(eps2);
+    T l2 = e2[0] * e2[0] + e2[1] * e2[1] + e2[2] * e2[2] + T(eps2);
+    r[0] = T(sw) * (T(0.5) * ceres::log(l2 / l1) - T(ref));
+    return true;
+  }
+};
+
 // Unit normal of a quad from its diagonals: (x2 - x0) x (x3 - x1) / |.|.
 void QuadNormal(const double* x, const int32_t* q, double n[3]) {
   const double *a = x + 3 * q[0], *b = x + 3 * q[1], *c = x + 3 * q[2], *d = x + 3 * q[3];
@@ -189,6 +207,16 @@ AspectFunctor MakeAspect(const AvmFitState* s, const int32_t* q) {
   f.sw = std::sqrt(s->params->aspect_weight) * QuadSize(s->x0, q);
   f.ref_u = Len(x0 + 3 * q[1], x0 + 3 * q[0]) + Len(x0 + 3 * q[2], x0 + 3 * q[3]) + 1e-12;
   f.ref_v = Len(x0 + 3 * q[2], x0 + 3 * q[1]) + Len(x0 + 3 * q[3], x0 + 3 * q[0]) + 1e-12;
+  return f;
+}
+
+GradingFunctor MakeGrading(const AvmFitState* s, const int32_t* t) {
+  const double* x0 = s->x0;
+  const double l1 = Len(x0 + 3 * t[1], x0 + 3 * t[0]) + 1e-12, l2 = Len(x0 + 3 * t[2], x0 + 3 * t[1]) + 1e-12;
+  GradingFunctor f;
+  f.sw = std::sqrt(s->params->grading_weight) * std::sqrt(l1 * l2);
+  f.eps2 = 1e-6 * l1 * l2;
+  f.ref = 0.5 * std::log((l2 * l2 + f.eps2) / (l1 * l1 + f.eps2));
   return f;
 }
 
@@ -254,6 +282,12 @@ void ComponentTerms(const AvmFitState* s, int c, int include_boundary, AvmFitTer
     QuadNormal(x, q, n);
     MakeAngle(s, q, n)(a, b, cc, d, ra);
     t->v[AVM_TERM_ANGLE] += Sq(ra, 8);
+  }
+  for (size_t k = 0; include_boundary && k < s->comp_line_count[c]; ++k) { /* stage 3's term only */
+    const int32_t* l = s->comp_lines[c] + 3 * k;
+    double r[1];
+    MakeGrading(s, l)(x + 3 * l[0], x + 3 * l[1], x + 3 * l[2], r);
+    t->v[AVM_TERM_GRADING] += Sq(r, 1);
   }
 }
 
@@ -427,6 +461,13 @@ SolveResult SolveComponent(AvmFitState* s, AvmFitState* main, StageShared* share
                                      new AngleFunctor(MakeAngle(s, q, quad_normal.data() + 3 * k))),
                                  nullptr, a, b, cc, d);
     }
+    if (p->grading_weight > 0 && !fix_boundary) /* stage 3 only: see avm_fit.h */
+      for (size_t k = 0; k < s->comp_line_count[c]; ++k) {
+        const int32_t* l = s->comp_lines[c] + 3 * k;
+        problem.AddResidualBlock(
+            new ceres::AutoDiffCostFunction<GradingFunctor, 1, 3, 3, 3>(new GradingFunctor(MakeGrading(s, l))), nullptr,
+            s->x + 3 * l[0], s->x + 3 * l[1], s->x + 3 * l[2]);
+      }
     ComponentCallback callback(s, main, shared, stage, c, !fix_boundary, f0, f1);
     ceres::Solver::Options o;
     o.linear_solver_type = ceres::CGNR;

@@ -1,6 +1,7 @@
 /* Fitting benchmark (not a test): fidelity, quality and speed of avm_fit_run() on generated
  * noisy cases with the default template, a side-by-side PyTorch/Adam peer, and scaling with
- * target size. Usage: bench_fit OUT_DIR [cases] [peer_script]. Writes OUT_DIR/fit.json. */
+ * target size. Usage: bench_fit OUT_DIR [cases] [peer_script]. Writes OUT_DIR/fit.json.
+ * With AVM_BENCH_ONLY=14,16 (a development aid) only those cases run: no peer, no scaling. */
 #define _POSIX_C_SOURCE 200809L
 #include <math.h>
 #include <stdio.h>
@@ -34,6 +35,7 @@ static double median(double* v, int n) {
 typedef struct Metrics {
   double interior_max, polyline_surface_max, polyline_max, landmark_max, hausdorff, mean_surface;
   double sj_min, angle30, aspect_median;
+  double aspect_component_median[4]; /* wall, leaflet0..2 */
 } Metrics;
 
 /* Metrics of positions x (template topology) against targets t. */
@@ -111,6 +113,14 @@ static Metrics measure(AvmContext* ctx, const AvmQuadMesh* templ, const double* 
   m.angle30 = avm_fraction_at_least(v, nq, 30.0);
   avm_quad_quality(ctx, mesh, AVM_QUAD_ASPECT_RATIO, v);
   m.aspect_median = avm_stats(v, nq).median;
+  double* vc = malloc(nq * sizeof(double));
+  for (int c = 0; c < 4; ++c) {
+    size_t k = 0;
+    for (size_t q = 0; q < nq; ++q)
+      if (mesh->component[q] == c) vc[k++] = v[q];
+    m.aspect_component_median[c] = k ? avm_stats(vc, k).median : 0.0;
+  }
+  free(vc);
   free(v);
   free(nc);
   free(on_curve);
@@ -122,9 +132,11 @@ static void print_metrics(FILE* f, const Metrics* m) {
   fprintf(f,
           "\"interior_node_surface_max_mm\":%.6g,\"polyline_node_surface_max_mm\":%.6g,\"polyline_node_max_mm\":%.6g,"
           "\"landmark_max_mm\":%.6g,\"hausdorff_mm\":%.6g,\"mean_node_surface_mm\":%.6g,\"scaled_jacobian_min\":%.6g,"
-          "\"fraction_min_angle_ge_30\":%.6g,\"aspect_ratio_median\":%.6g",
+          "\"fraction_min_angle_ge_30\":%.6g,\"aspect_ratio_median\":%.6g,\"aspect_ratio_median_by_component\":"
+          "[%.6g,%.6g,%.6g,%.6g]",
           m->interior_max, m->polyline_surface_max, m->polyline_max, m->landmark_max, m->hausdorff, m->mean_surface,
-          m->sj_min, m->angle30, m->aspect_median);
+          m->sj_min, m->angle30, m->aspect_median, m->aspect_component_median[0], m->aspect_component_median[1],
+          m->aspect_component_median[2], m->aspect_component_median[3]);
 }
 
 static FitTargetSpec case_spec(int i, size_t triangles, double noise) {
@@ -144,6 +156,18 @@ static FitTargetSpec case_spec(int i, size_t triangles, double noise) {
   return sp;
 }
 
+/* Whether case i is in the comma-separated list. */
+static int case_listed(const char* list, int i) {
+  for (const char* p = list; *p;) {
+    char* end;
+    long v = strtol(p, &end, 10);
+    if (end == p) return 0;
+    if (v == i) return 1;
+    p = *end == ',' ? end + 1 : end;
+  }
+  return 0;
+}
+
 int main(int argc, char** argv) {
   const char* out_dir = argc > 1 ? argv[1] : ".";
   int cases = argc > 2 ? atoi(argv[2]) : 20;
@@ -156,7 +180,10 @@ int main(int argc, char** argv) {
   FILE* js = fopen(path, "w");
   fprintf(js, "{\"cases\":[\n");
   double* times = malloc(sizeof(double) * (size_t)cases);
+  const char* only = getenv("AVM_BENCH_ONLY");
+  int timed = 0;
   for (int i = 0; i < cases; ++i) {
+    if (only && !case_listed(only, i)) continue;
     double noise = i % 2 ? 0.5 * (0.5 + 0.5 * (i % 4 == 1)) : 0.0; /* even: noise-free; odd: 0.25 or 0.5 mm */
     FitTargetSpec sp = case_spec(i, 100000, noise);
     AvmFitTargets* t = ftt_make(ctx, &sp);
@@ -165,14 +192,21 @@ int main(int argc, char** argv) {
     AvmQuadMesh* fit = NULL;
     double t0 = now();
     AvmStatus st = avm_fit_run(ctx, templ, t, NULL, NULL, NULL, &fit);
-    times[i] = now() - t0;
+    const double seconds = now() - t0;
+    times[timed] = seconds;
     Metrics m = measure(ctx, templ, fit ? fit->points : templ->points, t, t->landmarks);
-    fprintf(js, "%s{\"case\":%d,\"noise_mm\":%.3g,\"triangles\":%zu,\"status\":\"%s\",\"fit_seconds\":%.4f,", i ? "," : "", i,
-            noise, tris, avm_status_name(st), times[i]);
+    fprintf(js, "%s{\"case\":%d,\"noise_mm\":%.3g,\"triangles\":%zu,\"status\":\"%s\",\"fit_seconds\":%.4f,",
+            timed ? "," : "", i, noise, tris, avm_status_name(st), seconds);
+    ++timed;
     print_metrics(js, &m);
     fprintf(js, "}\n");
-    fprintf(stderr, "case %d noise %.2f: %.3f s, Hausdorff %.3f mm, SJmin %.3f\n", i, noise, times[i], m.hausdorff, m.sj_min);
-    if (i == 0 && peer) {
+    fprintf(stderr,
+            "case %d noise %.2f: %.3f s, Hausdorff %.3f mm, interior max %.2g mm, SJmin %.4f, angle>=30 %.4f, aspect %.3f "
+            "(wall %.3f, leaflets %.3f %.3f %.3f)\n",
+            i, noise, seconds, m.hausdorff, m.interior_max, m.sj_min, m.angle30, m.aspect_median,
+            m.aspect_component_median[0], m.aspect_component_median[1], m.aspect_component_median[2],
+            m.aspect_component_median[3]);
+    if (i == 0 && peer && !only) {
       /* Peer input: template, quads, node components, our boundary positions, target points. */
       snprintf(path, sizeof path, "%s/peer_input.bin", out_dir);
       FILE* f = fopen(path, "wb");
@@ -224,9 +258,9 @@ int main(int argc, char** argv) {
     avm_quadmesh_destroy(fit);
     avm_fit_targets_destroy(t);
   }
-  fprintf(js, "],\n\"median_fit_seconds_100k\":%.4f,\n\"scaling\":[\n", median(times, cases));
+  fprintf(js, "],\n\"median_fit_seconds_100k\":%.4f,\n\"scaling\":[\n", timed ? median(times, timed) : 0.0);
   const size_t sizes[] = {10000, 30000, 100000, 300000, 1000000};
-  for (int k = 0; k < 5; ++k) {
+  for (int k = 0; k < (only ? 0 : 5); ++k) {
     FitTargetSpec sp = case_spec(100 + k, sizes[k], 0.25);
     AvmFitTargets* t = ftt_make(ctx, &sp);
     size_t tris = 0;

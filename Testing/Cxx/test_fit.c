@@ -104,6 +104,33 @@ static void check_fitted(AvmContext* ctx, const AvmQuadMesh* mesh, const AvmFitT
   free(node_comp);
 }
 
+/* Median over the leaflet grid columns of the free-edge row's share of the column's height,
+ * fitted over template (1: the template's grading kept). */
+static double free_edge_row_share(const AvmQuadMesh* fit) {
+  double ratios[3 * 512];
+  size_t n = 0;
+  const double *x = avm_quadmesh_points(fit), *x0 = avm_quadmesh_points(g_template);
+  for (int c = AVM_COMPONENT_LEAFLET0; c < AVM_COMPONENT_COUNT; ++c) {
+    const AvmComponentGrid* g = avm_quadmesh_find_grid(g_template, c);
+    if (!g || g->nu > 512) return -1;
+    for (int32_t i = 0; i < g->nu; ++i) {
+      double share[2];
+      for (int m = 0; m < 2; ++m) {
+        const double* p = m ? x : x0;
+        double total = 0, last = 0;
+        for (int32_t j = 0; j + 1 < g->nv; ++j) {
+          const double *a = p + 3 * (g->first_node + j * g->nu + i), *b = a + 3 * g->nu;
+          last = sqrt((b[0] - a[0]) * (b[0] - a[0]) + (b[1] - a[1]) * (b[1] - a[1]) + (b[2] - a[2]) * (b[2] - a[2]));
+          total += last;
+        }
+        share[m] = last / total;
+      }
+      ratios[n++] = share[1] / share[0];
+    }
+  }
+  return avm_stats(ratios, n).median;
+}
+
 /* A generated case the way the benchmark makes them (bench_fit.c case_spec): random valve
  * shape and pose, about 100k irregular target triangles, Gaussian vertex noise. */
 static AvmFitTargets* make_noisy_case(AvmContext* ctx, int i, double noise) {
@@ -251,12 +278,46 @@ int main(void) {
     avm_fit_targets_destroy(noisy);
   }
 
+  /* 6b. The grading term spreads a commissure's shear over the leaflet rows: on benchmark
+   * case 14 (noise-free) without it (grading_weight 0) the row at the free edge took 3.3-3.6x
+   * its template share of each column's height and the median aspect ratio was 1.502; with it
+   * 2.0-2.1x and 1.494 (session 5). */
+  {
+    AvmFitTargets* c14 = make_noisy_case(ctx, 14, 0.0);
+    AVM_CHECK(c14 != NULL);
+    AvmFitParams off;
+    avm_fit_params_default(&off);
+    AVM_CHECK(off.grading_weight > 0);
+    off.grading_weight = 0;
+    AvmQuadMesh *graded = NULL, *ungraded = NULL;
+    AVM_CHECK_STATUS(avm_fit_run(ctx, g_template, c14, NULL, NULL, NULL, &graded), AVM_OK);
+    AVM_CHECK_STATUS(avm_fit_run(ctx, g_template, c14, &off, NULL, NULL, &ungraded), AVM_OK);
+    if (graded && ungraded) {
+      const double with = free_edge_row_share(graded), without = free_edge_row_share(ungraded);
+      printf("case 14: free-edge row share over template %.2f with the grading term, %.2f without\n", with, without);
+      AVM_CHECK_MSG(with > 0 && with <= 2.5, "grading term: free-edge row share %.2f x template", with);
+      AVM_CHECK_MSG(with < 0.75 * without, "grading term: share %.2f not below 0.75 x %.2f without it", with, without);
+      size_t nq = avm_quadmesh_quad_count(graded);
+      double* v = (double*)malloc(nq * sizeof(double));
+      AVM_CHECK_STATUS(avm_quad_quality(ctx, graded, AVM_QUAD_ASPECT_RATIO, v), AVM_OK);
+      AVM_CHECK_MSG(avm_stats(v, nq).median <= 1.5, "case 14: median aspect %.4f", avm_stats(v, nq).median);
+      free(v);
+    }
+    avm_quadmesh_destroy(graded);
+    avm_quadmesh_destroy(ungraded);
+    avm_fit_targets_destroy(c14);
+  }
+
   /* 7. Parameters are validated. */
   AvmFitParams bad;
   avm_fit_params_default(&bad);
   bad.smoothness_weight = -1;
   AVM_CHECK_STATUS(avm_fit_run(ctx, g_template, base, &bad, NULL, NULL, &none), AVM_ERR_INVALID_ARGUMENT);
   AVM_CHECK_CONTAINS(avm_context_message(ctx), "smoothness_weight");
+  avm_fit_params_default(&bad);
+  bad.grading_weight = NAN;
+  AVM_CHECK_STATUS(avm_fit_run(ctx, g_template, base, &bad, NULL, NULL, &none), AVM_ERR_INVALID_ARGUMENT);
+  AVM_CHECK_CONTAINS(avm_context_message(ctx), "grading_weight");
 
   avm_quadmesh_destroy(fit_base);
   avm_quadmesh_destroy(fit_rev);

@@ -111,6 +111,11 @@ typedef struct AvmFitParams {
   double flatness_weight;         /* 0.1: a_flat, quad planarity */
   double aspect_weight;           /* 0.5: a_ar, aspect ratio relative to the template (mm^2) */
   double angle_weight;            /* 0.5: a_ang, corner angles relative to the template (mm^2) */
+  double grading_weight;          /* 1: a_grad, log ratio of consecutive edge lengths along each leaflet
+                                     column (attachment to free edge) relative to the template (mm^2),
+                                     stage 3 only. Not in the paper: without it the bounded aspect and
+                                     angle terms let the row at the free edge take a commissure's whole
+                                     shear; in stage 4 it folded quads beside hand-drawn curves */
   /* stage 5 */
   int32_t projection_rounds;      /* 8: relaxation + projection rounds */
   double projection_relaxation;   /* 0.5: step of the tangential umbrella move, 0..1 */
@@ -195,6 +200,7 @@ typedef struct AvmFitProgress {
   double cost_flatness;
   double cost_aspect;
   double cost_angle;
+  double cost_grading;
   double cost_boundary;
   double mean_distance;        /* mean node-to-target distance when known, else -1 (mm) */
   size_t node_count;
