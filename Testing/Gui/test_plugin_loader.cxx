@@ -23,15 +23,20 @@ class TestPluginLoader : public QObject {
     QVERIFY(l.api()->measure_valve && l.api()->measure_format_table && l.api()->measure_write_json);
   }
   void realModuleRefusesOlderHost() {
-    // a host built against interface 1 (before inference joined the table) gets NULL and a reason
+    // a host built against an older interface (1: before inference joined the table; 2: before
+    // the fit's grading term changed AvmFitParams) gets NULL and a reason naming both versions
     QLibrary lib(avm::PluginLoader::defaultModulePath());
     QVERIFY2(lib.load(), qPrintable(lib.errorString()));
     auto entry = reinterpret_cast<AvmPluginEntryFn>(lib.resolve(AVM_PLUGIN_ENTRY_SYMBOL));
     QVERIFY(entry);
     char reason[256] = "";
-    QVERIFY(entry(1u, reason, sizeof reason) == nullptr);
-    const QString r = QString::fromUtf8(reason);
-    QVERIFY2(r.contains("version 2") && r.contains("version 1"), qPrintable(r));
+    for (unsigned older = 1; older < AVM_PLUGIN_INTERFACE_VERSION; ++older) {
+      QVERIFY(entry(older, reason, sizeof reason) == nullptr);
+      const QString r = QString::fromUtf8(reason);
+      QVERIFY2(r.contains(QString("version %1").arg(AVM_PLUGIN_INTERFACE_VERSION)) &&
+                   r.contains(QString("version %1").arg(older)),
+               qPrintable(r));
+    }
     QVERIFY(entry(AVM_PLUGIN_INTERFACE_VERSION, reason, sizeof reason) != nullptr);
     QCOMPARE(reason[0], '\0');
   }
