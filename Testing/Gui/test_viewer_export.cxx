@@ -247,10 +247,11 @@ class TestViewerExport : public QObject {
     QVERIFY(find<QSpinBox>("feLayers")->isEnabled());
     QVERIFY(find<QLabel>("feExportStatus")->text().contains("Exported valve.inp"));
     // the event loop ran during the export: a GUI-thread export stalls the 10 ms timer for the
-    // whole build (the solid's offset is most of it)
+    // whole export (tried: 0 ticks, one 406 ms gap for a 367 ms export); 0.8 x leaves room for
+    // a loaded machine's scheduling gaps (33-67 ms measured at load 3.5-4.7)
     const double exportMs = s.buildMs + s.writeMs;
     QVERIFY2(r.ticksWhileBusy >= 5, qPrintable(QString("%1 ticks in %2 ms").arg(r.ticksWhileBusy).arg(exportMs)));
-    QVERIFY2(r.maxGapMs < std::min(1000.0, 0.5 * exportMs),
+    QVERIFY2(r.maxGapMs < std::min(1000.0, 0.8 * exportMs),
              qPrintable(QString("event loop stalled %1 ms during a %2 ms export").arg(r.maxGapMs).arg(exportMs)));
 
     InpFile inp;

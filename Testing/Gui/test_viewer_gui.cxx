@@ -444,7 +444,7 @@ class TestViewerGui : public QObject {
       QVERIFY2(s.status == AVM_OK, qPrintable(s.message));
       QVERIFY(QFileInfo(path).size() > 1000);
       // the fit's own bar for the event loop (1 s), and far below the export's duration
-      QVERIFY2(gap < std::min(1000.0, 0.5 * (s.buildMs + s.writeMs)), qPrintable(QString("stalled %1 ms").arg(gap)));
+      QVERIFY2(gap < std::min(1000.0, 0.8 * (s.buildMs + s.writeMs)), qPrintable(QString("stalled %1 ms").arg(gap)));
     }
   }
 
