@@ -20,7 +20,7 @@ void avm_fit_params_default(AvmFitParams* p) {
   p->flatness_weight = 0.1;
   p->aspect_weight = 0.5;
   p->angle_weight = 0.5;
-  p->grading_weight = 1.0;
+  p->grading_weight = 0.5;
   p->projection_rounds = 8;
   p->projection_relaxation = 0.5;
   p->max_curve_distance = 3.0;

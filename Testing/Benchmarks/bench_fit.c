@@ -156,6 +156,27 @@ static FitTargetSpec case_spec(int i, size_t triangles, double noise) {
   return sp;
 }
 
+/* The grading term's triples for the peer: consecutive nodes along every leaflet grid column
+ * (avm_fit_lines.c), as a count then 3 ids each. */
+static void write_leaflet_columns(FILE* f, const AvmQuadMesh* templ) {
+  int32_t count = 0;
+  for (int pass = 0; pass < 2; ++pass) {
+    if (pass) fwrite(&count, sizeof count, 1, f);
+    for (int c = AVM_COMPONENT_LEAFLET0; c < AVM_COMPONENT_COUNT; ++c) {
+      const AvmComponentGrid* g = avm_quadmesh_find_grid(templ, c);
+      for (int32_t i = 0; g && i < g->nu; ++i)
+        for (int32_t j = 1; j + 1 < g->nv; ++j) {
+          int32_t ids[3] = {g->first_node + (j - 1) * g->nu + i, g->first_node + j * g->nu + i,
+                            g->first_node + (j + 1) * g->nu + i};
+          if (pass)
+            fwrite(ids, sizeof ids, 1, f);
+          else
+            ++count;
+        }
+    }
+  }
+}
+
 /* Whether case i is in the comma-separated list. */
 static int case_listed(const char* list, int i) {
   for (const char* p = list; *p;) {
@@ -226,6 +247,7 @@ int main(int argc, char** argv) {
         fwrite(&np, sizeof np, 1, f);
         fwrite(t->surfaces[c]->points, sizeof(double), 3 * (size_t)np, f);
       }
+      write_leaflet_columns(f, templ);
       fclose(f);
       free(is_b);
       char cmd[4096];

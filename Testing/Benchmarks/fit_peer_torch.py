@@ -2,7 +2,9 @@
 """Benchmark peer: Algorithm 1 the way a deep-learning lab writes it, in PyTorch with Adam.
 
 Same objective as avm_fit (chamfer to each component's own target + umbrella smoothness,
-flatness, boundary pull), nearest-neighbour chamfer against the target vertices
+flatness, aspect ratio and corner angles relative to the template, the grading term along the
+leaflet columns in stage 3, boundary pull), with avm_fit's weights and per-quad scaling
+(ceres_fit_bridge.cxx), nearest-neighbour chamfer against the target vertices
 (torch.cdist, as PyTorch3D-style code does), Adam for every optimisation stage, final
 projection onto the nearest target vertex (the paper's wording). Boundary targets are
 given (the C benchmark passes its own boundary node positions), which favours the peer.
@@ -39,7 +41,9 @@ def read(path):
     for _ in range(4):
         (m,) = take(np.int32, 1)
         targets.append(take(np.float64, 3 * m).reshape(m, 3))
-    return x0, quads, comp, is_b, yb, targets
+    (k,) = take(np.int32, 1)
+    lines = take(np.int32, 3 * k).reshape(k, 3)
+    return x0, quads, comp, is_b, yb, targets, lines
 
 
 def nearest(x, pts, chunk=2048):
@@ -51,7 +55,7 @@ def nearest(x, pts, chunk=2048):
 
 
 def main():
-    x0, quads, comp, is_b, yb, targets = read(sys.argv[1])
+    x0, quads, comp, is_b, yb, targets, lines = read(sys.argv[1])
     t_start = time.perf_counter()
     dev = torch.float32
     X0 = torch.tensor(x0, dtype=dev)
@@ -106,7 +110,52 @@ def main():
         nrm = nrm / (nrm.norm(dim=1, keepdim=True) + 1e-12)
         return (0.5 * ((a - b + c - d) * nrm).sum(1)) ** 2
 
-    # Stages 3 and 4: Adam on chamfer + regularisers (+ boundary pull in stage 3).
+    # Template references of the aspect, angle and grading terms (ceres_fit_bridge.cxx).
+    def corners(X, nrm):
+        out_c, out_s = [], []
+        for k in range(4):
+            p, a, b = X[Q[:, k]], X[Q[:, (k + 1) % 4]] - X[Q[:, k]], X[Q[:, (k + 3) % 4]] - X[Q[:, k]]
+            inv = 1.0 / (a.norm(dim=1) * b.norm(dim=1) + 1e-18)
+            out_c.append((a * b).sum(1) * inv)
+            out_s.append((torch.cross(a, b, dim=1) * nrm).sum(1) * inv)
+        return torch.stack(out_c, 1), torch.stack(out_s, 1)
+
+    def quad_normal(X):
+        a, b, c, d = X[Q[:, 0]], X[Q[:, 1]], X[Q[:, 2]], X[Q[:, 3]]
+        nrm = torch.cross(c - a, d - b, dim=1)
+        return nrm / (nrm.norm(dim=1, keepdim=True) + 1e-12)
+
+    def sides(X):
+        a, b, c, d = X[Q[:, 0]], X[Q[:, 1]], X[Q[:, 2]], X[Q[:, 3]]
+        return (b - a).norm(dim=1) + (c - d).norm(dim=1), (c - b).norm(dim=1) + (d - a).norm(dim=1)
+
+    a0, b0, c0, d0 = X0[Q[:, 0]], X0[Q[:, 1]], X0[Q[:, 2]], X0[Q[:, 3]]
+    size2 = 0.5 * torch.cross(c0 - a0, d0 - b0, dim=1).norm(dim=1)  # QuadSize^2
+    ref_u, ref_v = sides(X0)
+    ref_cos, ref_sin = corners(X0, quad_normal(X0))
+    keep = ~(is_b[lines[:, 0]] & is_b[lines[:, 1]] & is_b[lines[:, 2]])
+    L = torch.tensor(lines[keep], dtype=torch.long)
+    l1 = (X0[L[:, 1]] - X0[L[:, 0]]).norm(dim=1) + 1e-12
+    l2 = (X0[L[:, 2]] - X0[L[:, 1]]).norm(dim=1) + 1e-12
+    g_size2, g_eps2 = l1 * l2, 1e-6 * l1 * l2
+    g_ref = 0.5 * torch.log((l2 * l2 + g_eps2) / (l1 * l1 + g_eps2))
+
+    def aspect(X):
+        su, sv = sides(X)
+        su, sv = su / ref_u, sv / ref_v
+        return 0.5 * size2 * ((su - sv) / (su + sv)) ** 2
+
+    def angle(X, nrm):
+        cs, sn = corners(X, nrm)
+        return 0.5 * size2 * (((cs - ref_cos) ** 2).sum(1) + ((sn - ref_sin) ** 2).sum(1))
+
+    def grading(X):
+        e1 = ((X[L[:, 1]] - X[L[:, 0]]) ** 2).sum(1) + g_eps2
+        e2 = ((X[L[:, 2]] - X[L[:, 1]]) ** 2).sum(1) + g_eps2
+        return 1.0 * g_size2 * (0.5 * torch.log(e2 / e1) - g_ref) ** 2
+
+    # Stages 3 and 4: Adam on chamfer + regularisers (+ boundary pull and grading in stage 3);
+    # the angle term's quad normals are frozen for 50 iterations at a time (avm_fit: per round).
     # Adam iteration counts (a DL lab's 300 + 200); AVM_PEER_ITERS scales them down for a
     # quick run, the per-iteration time is reported either way.
     scale = float(os.environ.get("AVM_PEER_ITERS_SCALE", "1"))
@@ -124,9 +173,13 @@ def main():
                 with torch.no_grad():
                     g = nearest(pc, T[c])
                 chamfer = chamfer + ((pc - g) ** 2).sum()
-            loss = chamfer + 0.05 * ((umbrella(P) - U0) ** 2).sum() + 0.1 * flatness(P).sum()
+            if it % 50 == 0:
+                with torch.no_grad():
+                    frozen_normal = quad_normal(P)
+            loss = (chamfer + 0.05 * ((umbrella(P) - U0) ** 2).sum() + 0.1 * flatness(P).sum() + aspect(P).sum() +
+                    angle(P, frozen_normal).sum())
             if stage == "boundary":
-                loss = loss + 100.0 * ((P[B] - YB[B]) ** 2).sum()
+                loss = loss + 100.0 * ((P[B] - YB[B]) ** 2).sum() + grading(P).sum()
             loss.backward()
             if stage == "relaxation":
                 P.grad[B] = 0

@@ -279,9 +279,9 @@ int main(void) {
   }
 
   /* 6b. The grading term spreads a commissure's shear over the leaflet rows: on benchmark
-   * case 14 (noise-free) without it (grading_weight 0) the row at the free edge took 3.3-3.6x
-   * its template share of each column's height and the median aspect ratio was 1.502; with it
-   * 2.0-2.1x and 1.494 (session 5). */
+   * case 14 (noise-free) without it (grading_weight 0) the row at the free edge took 3.4x
+   * its template share of each column's height (median over the leaflet columns) and the
+   * median aspect ratio was 1.502; with it 2.34x and 1.496 (session 5). */
   {
     AvmFitTargets* c14 = make_noisy_case(ctx, 14, 0.0);
     AVM_CHECK(c14 != NULL);

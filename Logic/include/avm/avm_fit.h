@@ -15,9 +15,10 @@
  *                follows its new boundary without kinks.
  *   3 boundary-constrained optimisation of X (Ceres, sparse, one problem per component):
  *                L = L_chamfer + a_mc L_mc + a_flat L_flat + a_ar L_ar + a_ang L_ang
- *                    + a_b sum_{boundary i} |x_i - y_i|^2
+ *                    + a_grad L_grad + a_b sum_{boundary i} |x_i - y_i|^2
  *                in rounds: closest points on S_c are recomputed each round (ICP style).
- *   4 interior relaxation: the same objective, boundary nodes fixed on their polylines.
+ *   4 interior relaxation: the same objective without L_grad, boundary nodes fixed on their
+ *                polylines.
  *   5 final projection: rounds of tangential relaxation (umbrella step in the tangent plane
  *                of the mesh normal) each followed by a projection of every non-polyline
  *                node onto S_c along its mesh normal (nearest line hit; closest point when
@@ -57,6 +58,12 @@
  *     r_qk = sqrt(a_ang) h_q [cos theta_k - cos theta_k0 ; sin theta_k - sin theta_k0],
  *     theta_k the angle at corner k, sine signed about the quad normal of the round
  *     (8 residuals / quad; 0 = template angles, which are near 90 degrees)
+ *   grading along the leaflet columns, relative to the template (not in the paper; stage 3)
+ *     r_abc = sqrt(a_grad) sqrt(l_ab0 l_bc0) [1/2 log((|c-b|^2 + e) / (|b-a|^2 + e)) - its template
+ *     value], a-b-c consecutive nodes of a leaflet grid column (attachment to free edge),
+ *     l0 template edge lengths, e = 1e-6 l_ab0 l_bc0. The aspect and angle residuals are
+ *     bounded, so one row could take a commissure's whole shear at bounded cost (the row at the
+ *     free edge grew to 10x its share); this log term is not, so the shear is spread.
  *   h_q = sqrt(template quad area) scales the two dimensionless terms (aspect, angle) so
  *   that their stiffness per mm of motion is the same in thin and wide cells.
  *   The umbrella term acts on the displacement from the stage-2 layout:
@@ -111,7 +118,7 @@ typedef struct AvmFitParams {
   double flatness_weight;         /* 0.1: a_flat, quad planarity */
   double aspect_weight;           /* 0.5: a_ar, aspect ratio relative to the template (mm^2) */
   double angle_weight;            /* 0.5: a_ang, corner angles relative to the template (mm^2) */
-  double grading_weight;          /* 1: a_grad, log ratio of consecutive edge lengths along each leaflet
+  double grading_weight;          /* 0.5: a_grad, log ratio of consecutive edge lengths along each leaflet
                                      column (attachment to free edge) relative to the template (mm^2),
                                      stage 3 only. Not in the paper: without it the bounded aspect and
                                      angle terms let the row at the free edge take a commissure's whole
