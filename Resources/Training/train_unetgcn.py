@@ -1,8 +1,10 @@
 #!/usr/bin/python3
-"""Train one UNet-GCN setting of the paper's comparison from scratch (seeded), export, write its card.
+"""Train one UNet-GCN setting of the paper's comparison from scratch (seeded), or fine-tune it from
+earlier weights (--init-from), export, write its card.
 
   /usr/bin/python3 Resources/Training/train_unetgcn.py --setting quad|tri-add|tri-mul --work WORK \
-      --out Resources/Models [--tri WORK/gcn_tri] [--epochs E] [--max-minutes 25] [--seed 1]
+      --out Resources/Models [--tri WORK/gcn_tri] [--epochs E] [--max-minutes 25] [--seed 1] \
+      [--init-from OLD/avm_unetgcn_<s>_weights.pt --lr 5e-4]
 
 Settings (the template quad mesh and its initial nodes are the same in all three, as in the paper):
   quad     UNetGCN-QuadMesh: paper eq. 1 (node MSE + mean-curvature term, mm^2) on the fitted quad
@@ -108,7 +110,12 @@ def main():
     ap.add_argument("--card-only", action="store_true", help="rewrite the model card in --out from the exported "
                     "weights and history of a finished run (metrics recomputed; no training)")
     ap.add_argument("--limit", type=int, default=0, help="development: at most this many cases per split")
+    ap.add_argument("--init-from", default="", help="fine-tune: start the network from this avm_unetgcn_<s>_weights.pt "
+                    "(same architecture) instead of the seeded initialisation; its _history.json beside it is quoted "
+                    "in the card. Give it a copy: --out's files of the same setting are overwritten")
     a = ap.parse_args()
+    if a.init_from and not os.path.isfile(a.init_from):
+        ap.error("--init-from %s: no such file (an avm_unetgcn_<setting>_weights.pt is expected)" % a.init_from)
     if a.card_only:
         need = [os.path.join(a.out, STEM[a.setting] + x) for x in ("_weights.pt", "_history.json", ".json")]
         missing = [f for f in need if not os.path.isfile(f)]
@@ -207,6 +214,8 @@ def main():
     net = G.UNetGCN(edges_np, len(tmpl_np), size=C.CROP, base=a.base)
     if tri:
         tl.nm = net.nm
+    if a.init_from:   # fine-tuning: same architecture, the earlier weights replace the seeded initialisation
+        a.init_info = init_weights(a, net, data, tmpl, comp, log)
     opt = torch.optim.Adam(net.parameters(), lr=a.lr)
     sched = torch.optim.lr_scheduler.OneCycleLR(opt, max_lr=a.lr, total_steps=planned_steps or planned * steps_per_epoch,
                                                 pct_start=0.1)
@@ -271,13 +280,39 @@ def main():
                                                       residual=net.residual, disp_scale=net.disp_scale)),
                os.path.join(a.out, stem + "_weights.pt"))
     with open(os.path.join(a.out, stem + "_history.json"), "w") as f:
-        json.dump(dict(setting=a.setting, planned_epochs=planned, history=hist), f, indent=1)
+        json.dump(dict(setting=a.setting, planned_epochs=planned, history=hist,
+                       **({"init_from": a.init_info} if a.init_from else {})), f, indent=1)
     a.planned_steps = planned_steps
     card = write_card(a, data, hist, planned, stopped, best["epoch"], vd, vc, td, tc, d0, train_minutes,
                       steps_per_epoch, meta)
     with open(os.path.join(a.out, stem + "_card.md"), "w") as f:
         f.write(card)
     log("done: %.1f min training, %.1f min total" % (train_minutes, (time.time() - t0) / 60))
+
+
+def init_weights(a, net, data, tmpl, comp, log):
+    """--init-from: load the earlier weights into net (the architecture must match) and return what the card
+    and the history record about them: path, sha256, the earlier run's epochs/steps (its _history.json, if
+    beside it) and its validation APPD on this work dir's ground truth before any fine-tuning step."""
+    import hashlib
+    w = torch.load(a.init_from)
+    cfg = w.get("config", {})
+    mine = dict(base=a.base, crop=C.CROP, hidden=list(net.hidden), residual=net.residual, disp_scale=net.disp_scale)
+    if any(cfg.get(k, v) != v for k, v in mine.items()):
+        raise SystemExit("--init-from %s: architecture %s differs from this run's %s" % (a.init_from, cfg, mine))
+    net.load_state_dict(w["net"])
+    with open(a.init_from, "rb") as f:
+        sha = hashlib.sha256(f.read()).hexdigest()
+    hp = a.init_from[:-len("_weights.pt")] + "_history.json" if a.init_from.endswith("_weights.pt") else ""
+    prev = json.load(open(hp)).get("history", []) if hp and os.path.isfile(hp) else []
+    vd, _ = metrics(net, data["val"], tmpl, comp)
+    info = dict(path=os.path.abspath(a.init_from), sha256=sha, epochs=len(prev), steps=sum(h.get("steps", 0) for h in prev),
+                minutes=sum(h["seconds"] for h in prev) / 60,
+                best_val_own_gt_mm=min((h["val_mean_node_dist_mm"] for h in prev), default=float("nan")),
+                val_before_mm=vd)
+    log("network initialised from %s (sha256 %s..., %d earlier epochs, %d steps); val node dist on this ground truth "
+        "before fine-tuning %.3f mm" % (info["path"], sha[:12], info["epochs"], info["steps"], vd))
+    return info
 
 
 def write_card_only(a, data, net, tmpl, tmpl_np, comp, steps_per_epoch, log):
@@ -290,6 +325,8 @@ def write_card_only(a, data, net, tmpl, tmpl_np, comp, steps_per_epoch, log):
     with open(os.path.join(a.out, stem + ".json")) as f:
         meta = json.load(f)
     hist = h["history"]
+    if "init_from" in h:
+        a.init_from, a.init_info = h["init_from"]["path"], h["init_from"]
     best_ep = min(hist, key=lambda e: e["val_mean_node_dist_mm"])["epoch"]
     vd, vc = metrics(net, data["val"], tmpl, comp)
     td, tc = metrics(net, data["test"], tmpl, comp)
@@ -365,6 +402,15 @@ def write_card(a, data, hist, planned, stopped, best_ep, vd, vc, td, tc, d0, min
                 (" Less than one epoch fitted in the budget: the one-cycle schedule ran over %d of the %d steps of "
                  "one epoch (%d of %d training crops seen once)." % (a.planned_steps, spe, a.planned_steps * a.batch,
                                                                     spe * a.batch)) if a.planned_steps else ""))
+    if a.init_from:
+        i = a.init_info
+        L.append("Fine-tuned: the network started from `%s` (sha256 %s...; %d earlier epochs, %d steps, %.1f min, best "
+                 "validation APPD %.3f mm on its own ground truth) instead of the seeded initialisation; the %d epochs "
+                 "and %d steps above are the fine-tuning on the ground truth in `%s/gt` only (validation APPD there "
+                 "before the first fine-tuning step: %.3f mm). The initial nodes are this run's mean training ground "
+                 "truth.\n"
+                 % (i["path"], i["sha256"][:12], i["epochs"], i["steps"], i["minutes"], i["best_val_own_gt_mm"],
+                    len(hist), sum(h["steps"] for h in hist), a.work, i["val_before_mm"]))
     L.append("### Loss curve\n")
     if s == "quad":
         L.append("| epoch | train loss (sum of 3 blocks) | geom (mm^2) | mc | val APPD (mm) | s |\n|---|---|---|---|---|---|")
