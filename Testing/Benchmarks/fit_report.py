@@ -21,12 +21,13 @@ L.append(f"Load average (/proc/loadavg) before the run: {load('load_before.txt')
 L.append("Cases: generated from avm_valve_shape with random shape parameters and a random rigid pose, "
          "~100k irregular target triangles, curves with random point counts, even cases noise-free, odd cases "
          "Gaussian vertex noise 0.25 or 0.5 mm (Testing/Cxx/fit_test_targets.h).\n")
-L.append("| case | noise mm | triangles | status | fit s | interior node->surface max mm | polyline node->polyline max mm | polyline node->surface max mm | landmark max mm | Hausdorff mm | SJ min | frac min angle>=30 | aspect median |")
-L.append("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+L.append("| case | noise mm | triangles | status | fit s | interior node->surface max mm | polyline node->polyline max mm | polyline node->surface max mm | landmark max mm | Hausdorff mm | SJ min | frac min angle>=30 | aspect median | aspect wall / leaflets |")
+L.append("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
 for c in cases:
     L.append(f"| {c['case']} | {c['noise_mm']} | {c['triangles']} | {c['status']} | {c['fit_seconds']:.3f} | {c['interior_node_surface_max_mm']:.2e} | "
              f"{c['polyline_node_max_mm']:.2e} | {c['polyline_node_surface_max_mm']:.3f} | {c['landmark_max_mm']:.3f} | {c['hausdorff_mm']:.3f} | "
-             f"{c['scaled_jacobian_min']:.3f} | {c['fraction_min_angle_ge_30']:.4f} | {c['aspect_ratio_median']:.3f} |")
+             f"{c['scaled_jacobian_min']:.3f} | {c['fraction_min_angle_ge_30']:.4f} | {c['aspect_ratio_median']:.3f} | "
+             + " / ".join(f"{a:.3f}" for a in c.get("aspect_ratio_median_by_component", [])) + " |")
 clean = [c for c in cases if c["noise_mm"] == 0]
 noisy = [c for c in cases if c["noise_mm"] > 0]
 def mx(k, s): return max(c[k] for c in s)
@@ -43,10 +44,10 @@ if peer and pm:
     L.append("## PyTorch/Adam peer, case 0, same run\n")
     L.append(f"torch {peer['torch']}, {peer['threads']} threads. Peer stages (s): " + ", ".join(f"{k} {v:.2f}" for k, v in peer["stages"].items()))
     L.append("")
-    L.append("| | seconds | mean node->surface mm | interior max mm | Hausdorff mm | SJ min | frac angle>=30 |")
-    L.append("|---|---|---|---|---|---|---|")
+    L.append("| | seconds | mean node->surface mm | interior max mm | Hausdorff mm | SJ min | frac angle>=30 | aspect median |")
+    L.append("|---|---|---|---|---|---|---|---|")
     for name, sec, m in (("avm_fit (Ceres)", pm["ours_seconds"], pm["ours"]), ("PyTorch Adam peer", peer["peer_seconds"], pm["peer"])):
-        L.append(f"| {name} | {sec:.3f} | {m['mean_node_surface_mm']:.2e} | {m['interior_node_surface_max_mm']:.2e} | {m['hausdorff_mm']:.3f} | {m['scaled_jacobian_min']:.3f} | {m['fraction_min_angle_ge_30']:.4f} |")
+        L.append(f"| {name} | {sec:.3f} | {m['mean_node_surface_mm']:.2e} | {m['interior_node_surface_max_mm']:.2e} | {m['hausdorff_mm']:.3f} | {m['scaled_jacobian_min']:.3f} | {m['fraction_min_angle_ge_30']:.4f} | {m['aspect_ratio_median']:.3f} |")
     L.append(f"\nSpeed-up: {peer['peer_seconds'] / pm['ours_seconds']:.1f}x (target >= 20x).\n")
 L.append("## Scaling (noise 0.25 mm)\n")
 L.append("| target triangles | status | fit s |")
