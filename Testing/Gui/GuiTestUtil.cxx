@@ -32,6 +32,25 @@
 
 namespace avmtest {
 
+EventLoopProbe::EventLoopProbe(std::function<void()> onTick) : onTick_(std::move(onTick)) {
+  timer_.setTimerType(Qt::PreciseTimer);
+  timer_.setInterval(10);
+  QObject::connect(&timer_, &QTimer::timeout, [this] {
+    const qint64 now = beat_.nsecsElapsed();
+    gapMs_ = std::max(gapMs_, (now - last_) / 1e6);
+    last_ = now;
+    if (onTick_) onTick_();
+  });
+}
+
+void EventLoopProbe::start() {
+  last_ = 0;
+  gapMs_ = 0;
+  beat_.start();
+  timer_.start();
+}
+
+
 QString shotsDir() {
   QDir().mkpath(AVM_GUI_SHOTS_DIR);
   return AVM_GUI_SHOTS_DIR;

@@ -5,16 +5,36 @@
 #include "MainWindow.h"
 #include "PluginLoader.h"
 
+#include <QElapsedTimer>
 #include <QListWidget>
+#include <QTimer>
 #include <QWindow>
 #include <QString>
 
 #include <array>
+#include <functional>
 #include <vector>
 
 namespace avmtest {
 
 using avm::Point3;
+
+// A 10 ms precise timer for measuring event-loop stalls: maxGapMs() is the longest time between
+// two of its ticks (or from start() to the first) while it ran; onTick runs at every tick.
+class EventLoopProbe {
+ public:
+  explicit EventLoopProbe(std::function<void()> onTick = {});
+  void start();
+  void stop() { timer_.stop(); }
+  double maxGapMs() const { return gapMs_; }
+
+ private:
+  QTimer timer_;
+  QElapsedTimer beat_;
+  qint64 last_ = 0;
+  double gapMs_ = 0;
+  std::function<void()> onTick_;
+};
 
 // Generate one synthetic case with `avm synth --seed seed` under dir; returns the case folder
 // ("" on failure). Also learns the case's valve axis (hinge-plane normal) for wallOutward().

@@ -129,19 +129,11 @@ class TestViewerExport : public QObject {
   };
   Run clickAndWait(const char* button, int timeoutMs = 120000) {
     Run r;
-    QElapsedTimer beat, total;
-    qint64 last = 0;
-    QTimer probe;
-    probe.setTimerType(Qt::PreciseTimer);
-    probe.setInterval(10);
-    connect(&probe, &QTimer::timeout, [&] {
-      const qint64 now = beat.nsecsElapsed();
-      r.maxGapMs = std::max(r.maxGapMs, (now - last) / 1e6);
-      last = now;
+    QElapsedTimer total;
+    avmtest::EventLoopProbe probe([&] {
       if (w_->feExportBusy()) ++r.ticksWhileBusy;
     });
     QSignalSpy done(w_, &avm::MainWindow::feExportFinished);
-    beat.start();
     total.start();
     probe.start();
     QTest::mouseClick(find<QPushButton>(button), Qt::LeftButton);
@@ -155,6 +147,7 @@ class TestViewerExport : public QObject {
     }
     while (w_->feExportBusy() && total.elapsed() < timeoutMs) QTest::qWait(5);
     probe.stop();
+    r.maxGapMs = probe.maxGapMs();
     r.seconds = total.nsecsElapsed() / 1e9;
     r.finished = !w_->feExportBusy() && done.count() == 1;
     return r;

@@ -81,24 +81,13 @@ class TestViewerGui : public QObject {
   // when it did not start); *maxGapMs: the longest gap between the ticks of a 10 ms timer
   // meanwhile (the export runs in a worker thread: the GUI must not stall for it).
   bool exportAndWait(const QString& path, bool solid, double* maxGapMs) {
-    QElapsedTimer beat;
-    qint64 last = 0;
-    double gap = 0;
-    QTimer probe;
-    probe.setTimerType(Qt::PreciseTimer);
-    probe.setInterval(10);
-    connect(&probe, &QTimer::timeout, [&] {
-      const qint64 now = beat.nsecsElapsed();
-      gap = std::max(gap, (now - last) / 1e6);
-      last = now;
-    });
-    beat.start();
+    EventLoopProbe probe;
     probe.start();
     if (!w_->exportFe(path, solid)) return false;
     QElapsedTimer t;
     t.start();
     while (w_->feExportBusy() && t.elapsed() < 120000) QTest::qWait(5);
-    *maxGapMs = gap;
+    *maxGapMs = probe.maxGapMs();
     return !w_->feExportBusy();
   }
 

@@ -54,22 +54,12 @@ class TestViewerInfer : public QObject {
   // 10 ms heartbeat ticks meanwhile.
   template <class Pred>
   bool waitFor(Pred pred, int ms, double* maxGapMs = nullptr) {
-    QElapsedTimer t, beat;
+    QElapsedTimer t;
     t.start();
-    beat.start();
-    qint64 last = 0;
-    double gap = 0;
-    QTimer probe;
-    probe.setTimerType(Qt::PreciseTimer);
-    probe.setInterval(10);
-    connect(&probe, &QTimer::timeout, [&] {
-      const qint64 now = beat.nsecsElapsed();
-      gap = std::max(gap, (now - last) / 1e6);
-      last = now;
-    });
+    EventLoopProbe probe;
     probe.start();
     while (!pred() && t.elapsed() < ms) QTest::qWait(5);
-    if (maxGapMs) *maxGapMs = gap;
+    if (maxGapMs) *maxGapMs = probe.maxGapMs();
     return pred();
   }
 
