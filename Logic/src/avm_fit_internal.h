@@ -89,7 +89,7 @@ void avm_fit_parallel_halves(int threads, size_t n, void (*fn)(void* user, int p
                              void* user);
 
 /* Value of each loss term of component c at the current positions (same functors as the
- * solver; boundary term only when include_boundary). */
+ * solver; the boundary and grading terms only when include_boundary, i.e. in stage 3). */
 void avm_fit_ceres_terms(const AvmFitState* s, int c, int include_boundary, AvmFitTerms* terms);
 
 /* ---- target checks (avm_fit_targets.c) ---- */

@@ -157,10 +157,10 @@ struct AngleFunctor {
   }
 };
 
-// Grading along a grid line a-b-c relative to the template: 1/2 log(|c-b|^2 / |b-a|^2) minus the
-// template's value. Unbounded and convex in the log ratio, so that a stretch between the
-// boundaries is spread over the rows (or columns) rather than taken by one of them, as the
-// bounded aspect and angle residuals alone let happen near the commissures.
+// Grading along a leaflet column a-b-c relative to the template: 1/2 log(|c-b|^2 / |b-a|^2) minus
+// the template's value. Unbounded in the log ratio, so that a stretch between the attachment and
+// the free edge is spread over the rows rather than taken by one of them, as the bounded aspect
+// and angle residuals alone let happen near the commissures.
 struct GradingFunctor {
   double sw, ref, eps2;  // eps2 keeps a collapsed edge finite: (1e-3 template edge)^2
   template <typename T>
