@@ -182,6 +182,9 @@ class MainWindow : public QMainWindow {
   QWidget* buildFittingSection();
   QWidget* buildInferenceSection();
   QWidget* buildExportSection();
+  // The Export section's FE choices (thicknesses, layers, shell/solid) from / to the settings.
+  void restoreFeSettings();
+  void saveFeSettings();
   void fail(const QString& message);
   void showSurface(int component);
   void updateSliceFrames();

@@ -16,6 +16,7 @@
 #include <QProgressBar>
 #include <QPushButton>
 #include <QRadioButton>
+#include <QSettings>
 #include <QSpinBox>
 #include <QStatusBar>
 #include <QTableWidget>
@@ -91,6 +92,12 @@ QWidget* MainWindow::buildExportSection() {
                             .arg(def.layers));
   feLayers_->setEnabled(false);  // shells are the default
   connect(solid, &QRadioButton::toggled, this, [this](bool on) { feLayers_->setEnabled(on && !exportThread_); });
+  restoreFeSettings();
+  auto save = [this] { saveFeSettings(); };
+  connect(feWall_, QOverload<double>::of(&QDoubleSpinBox::valueChanged), this, save);
+  connect(feLeaflet_, QOverload<double>::of(&QDoubleSpinBox::valueChanged), this, save);
+  connect(feLayers_, QOverload<int>::of(&QSpinBox::valueChanged), this, save);
+  connect(solid, &QRadioButton::toggled, this, save);
   auto* feForm = new QFormLayout;
   feForm->addRow("Wall thickness:", feWall_);
   feForm->addRow("Leaflet thickness:", feLeaflet_);
@@ -221,6 +228,35 @@ bool MainWindow::exportFe(const QString& path, bool solid) {
   statusBar()->showMessage("Exporting " + path + "...");
   exportThread_->start();
   return true;
+}
+
+// The FE export choices are remembered between sessions in the viewer's settings
+// (QSettings "AorticValveMesher" / "avm-viewer": ~/.config/AorticValveMesher/avm-viewer.conf on
+// Linux, or under $XDG_CONFIG_HOME). A value that is missing or not a number keeps the API's
+// default; the spin boxes clamp one out of range.
+static const char* const kFeSettingWall = "export/wall_thickness_mm";
+static const char* const kFeSettingLeaflet = "export/leaflet_thickness_mm";
+static const char* const kFeSettingLayers = "export/solid_layers";
+static const char* const kFeSettingSolid = "export/solid";
+
+void MainWindow::restoreFeSettings() {
+  QSettings settings("AorticValveMesher", "avm-viewer");
+  bool ok = false;
+  double v = settings.value(kFeSettingWall).toDouble(&ok);
+  if (ok) feWall_->setValue(v);
+  v = settings.value(kFeSettingLeaflet).toDouble(&ok);
+  if (ok) feLeaflet_->setValue(v);
+  const int layers = settings.value(kFeSettingLayers).toInt(&ok);
+  if (ok) feLayers_->setValue(layers);
+  if (settings.contains(kFeSettingSolid)) feSolid_->setChecked(settings.value(kFeSettingSolid).toBool());
+}
+
+void MainWindow::saveFeSettings() {
+  QSettings settings("AorticValveMesher", "avm-viewer");
+  settings.setValue(kFeSettingWall, feWall_->value());
+  settings.setValue(kFeSettingLeaflet, feLeaflet_->value());
+  settings.setValue(kFeSettingLayers, feLayers_->value());
+  settings.setValue(kFeSettingSolid, feSolid_->isChecked());
 }
 
 void MainWindow::onFeExportFinished() {

@@ -18,10 +18,13 @@
 #include <vtkTriangle.h>
 
 #include <QDir>
+#include <QFileInfo>
 #include <QListWidget>
 #include <QProcess>
 #include <QPushButton>
 #include <QRadioButton>
+#include <QSettings>
+#include <QTemporaryDir>
 #include <QtTest>
 
 #include <cmath>
@@ -100,7 +103,19 @@ Point3 valveAxis() { return gAxis; }
 
 QWindow* viewWindow(avm::VtkView* view) { return view->embeddedOpenGLWindow(); }
 
+void isolateSettings() {
+  static QTemporaryDir dir;  // removed at exit
+  if (!dir.isValid()) qFatal("no temporary folder for the viewer's settings");
+  QSettings::setPath(QSettings::NativeFormat, QSettings::UserScope, dir.path());
+  QSettings::setPath(QSettings::IniFormat, QSettings::UserScope, dir.path());
+}
+
+QString settingsFolder() {
+  return QFileInfo(QSettings("AorticValveMesher", "avm-viewer").fileName()).absolutePath();
+}
+
 const AvmPluginApi* loadModule(avm::PluginLoader* loader) {
+  isolateSettings();
   if (!loader->load(avm::PluginLoader::defaultModulePath())) qFatal("%s", loader->error().toLocal8Bit().constData());
   return loader->api();
 }

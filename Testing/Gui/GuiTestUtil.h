@@ -41,7 +41,12 @@ class EventLoopProbe {
 QString generateCase(const QString& dir, int seed = 1);
 // Unit valve axis (inflow to outflow) of the last generated case.
 Point3 valveAxis();
-// Load the real logic module (aborts the test on failure).
+// Point the viewer's settings (QSettings, user scope) at a fresh temporary folder for this
+// process, so that tests neither read nor change the user's own; loadModule() calls it.
+void isolateSettings();
+// The folder the viewer's settings file is in now (the temporary one after isolateSettings()).
+QString settingsFolder();
+// Load the real logic module (aborts the test on failure); isolates the settings first.
 const AvmPluginApi* loadModule(avm::PluginLoader* loader);
 // Points of a curve file / landmarks file (through the module).
 std::vector<Point3> readCurve(const AvmPluginApi* api, const QString& path);

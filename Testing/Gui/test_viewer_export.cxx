@@ -20,6 +20,7 @@
 #include <QProgressBar>
 #include <QPushButton>
 #include <QRadioButton>
+#include <QSettings>
 #include <QSpinBox>
 #include <QSurfaceFormat>
 #include <QTemporaryDir>
@@ -392,6 +393,42 @@ class TestViewerExport : public QObject {
   }
 
   // Closing the window while an export runs waits for it (no crash, no partial file).
+  // The choices are remembered: a new window (the next session) starts with them; a value that is
+  // not a number keeps the default, one out of range is clamped. The settings are the test's own
+  // (GuiTestUtil isolates them in a temporary folder), never the user's.
+  void settingsRemembered() {
+    QVERIFY(!settingsFolder().startsWith(QDir::homePath() + "/.config"));
+    typeInto(find<QDoubleSpinBox>("feWallThickness"), "1.7");
+    typeInto(find<QDoubleSpinBox>("feLeafletThickness"), "0.6");
+    QTest::mouseClick(find<QRadioButton>("feSolid"), Qt::LeftButton);
+    typeInto(find<QSpinBox>("feLayers"), "5");
+    {
+      avm::MainWindow next(api_, loader_.path());
+      auto* wall = next.findChild<QDoubleSpinBox*>("feWallThickness");
+      auto* leaflet = next.findChild<QDoubleSpinBox*>("feLeafletThickness");
+      auto* layers = next.findChild<QSpinBox*>("feLayers");
+      auto* solid = next.findChild<QRadioButton*>("feSolid");
+      QVERIFY(wall && leaflet && layers && solid);
+      QCOMPARE(wall->value(), 1.7);
+      QCOMPARE(leaflet->value(), 0.6);
+      QCOMPARE(layers->value(), 5);
+      QVERIFY(solid->isChecked());
+      QVERIFY(layers->isEnabled());
+      QCOMPARE(next.feOptions().layers, 5);
+    }
+    {
+      QSettings settings("AorticValveMesher", "avm-viewer");
+      settings.setValue("export/wall_thickness_mm", "thick");
+      settings.setValue("export/solid_layers", 99);
+    }
+    avm::MainWindow damaged(api_, loader_.path());
+    AvmFeOptions def;
+    api_->fe_options_default(&def);
+    QCOMPARE(damaged.findChild<QDoubleSpinBox*>("feWallThickness")->value(), def.thickness[AVM_COMPONENT_WALL]);
+    QCOMPARE(damaged.findChild<QSpinBox*>("feLayers")->value(), 16);
+    QCOMPARE(damaged.findChild<QDoubleSpinBox*>("feLeafletThickness")->value(), 0.6);
+  }
+
   void closeDuringExport() {
     QVERIFY(w_->exportFe(QDir(out_).filePath("closing.inp"), true));
     QVERIFY(w_->feExportBusy());
