@@ -236,6 +236,19 @@ int main(void) {
   AVM_CHECK_STATUS(avm_fit_run(ctx, g_template, degenerate, NULL, NULL, NULL, &none), AVM_ERR_FORMAT);
   AVM_CHECK_CONTAINS(avm_context_message(ctx), "leaflet0_attachment");
   AVM_CHECK_CONTAINS(avm_context_message(ctx), "degenerate");
+  /* A template whose leaflet grid lies over another component's nodes (the grading term walks
+   * the leaflet grids): refused with a message, not a mixed-up fit. */
+  {
+    AvmQuadMesh* bad_grid = avm_quadmesh_clone(ctx, g_template);
+    AVM_CHECK(bad_grid != NULL);
+    AvmComponentGrid g = *avm_quadmesh_find_grid(g_template, AVM_COMPONENT_LEAFLET0);
+    g.first_node = 0; /* the wall's first nodes */
+    AVM_CHECK_STATUS(avm_quadmesh_set_grid(ctx, bad_grid, &g), AVM_OK);
+    AVM_CHECK_STATUS(avm_fit_run(ctx, bad_grid, base, NULL, NULL, NULL, &none), AVM_ERR_FORMAT);
+    AVM_CHECK_CONTAINS(avm_context_message(ctx), "grid of leaflet0");
+    AVM_CHECK(none == NULL);
+    avm_quadmesh_destroy(bad_grid);
+  }
 
   /* 5. Cancellation from the callback in stage 3: AVM_ERR_CANCELLED and a usable mesh. */
   ProgressLog cancel = {0, -1, 1, {0}, 25};
