@@ -46,7 +46,7 @@ find_package(ZLIB REQUIRED)  # gzip checks ahead of VTK's NRRD reader
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(CJSON REQUIRED IMPORTED_TARGET libcjson)
 # LZ4 and LZMA (the compressors VTK XML files may name): the last cell offset of a compressed
-# .vtp/.vtu is decompressed ahead of VTK (Logic/src/vtk_xml_check.h).
+# .vtp/.vtu is decompressed ahead of VTK (Logic/src/io/avm_io_xml_check.h).
 pkg_check_modules(LZ4 REQUIRED IMPORTED_TARGET liblz4)
 pkg_check_modules(LZMA REQUIRED IMPORTED_TARGET liblzma)
 

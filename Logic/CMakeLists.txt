@@ -1,33 +1,35 @@
 # The logic library: C11 core, thin C++17 bridges to VTK and Ceres. No Qt here.
+# Sources grouped by area (README "Architecture"); each area's private header sits beside its
+# sources. Areas depend downwards: core <- io, template <- synth, fit, evaluate, fe, infer <- plugin.
+set(AVM_LOGIC_AREAS core io template synth fit evaluate fe infer plugin)
 set(AVM_LOGIC_C_SOURCES
-  src/avm_core.c
-  src/avm_fileutil.c
-  src/avm_geometry.c
-  src/avm_volume.c
-  src/avm_markups.c
-  src/avm_valve_shape.c
-  src/avm_template.c
-  src/avm_synth.c
-  src/avm_synth_ct.c
-  src/avm_synth_surface.c
-  src/avm_fit.c src/avm_fit_params.c src/avm_fit_targets.c src/avm_fit_curves.c src/avm_fit_lines.c
-  src/avm_bvh.c src/avm_evaluate.c src/avm_evaluate_quality.c src/avm_evaluate_json.c
-  src/avm_plugin.c
-  src/avm_infer.c src/avm_gcn.c src/avm_safetensors.c
-  src/avm_vtk_legacy.c src/avm_ply.c
-  src/avm_fe_mesh.c src/avm_fe_normals.c src/avm_fe_inp.c src/avm_fe_feb.c src/avm_measure.c src/avm_measure_json.c
+  src/core/avm_core.c src/core/avm_fileutil.c src/core/avm_geometry.c src/core/avm_volume.c
+  src/core/avm_bvh.c
+  src/io/avm_markups.c src/io/avm_vtk_legacy.c src/io/avm_ply.c
+  src/template/avm_valve_shape.c src/template/avm_template.c
+  src/synth/avm_synth.c src/synth/avm_synth_ct.c src/synth/avm_synth_surface.c
+  src/fit/avm_fit.c src/fit/avm_fit_params.c src/fit/avm_fit_targets.c src/fit/avm_fit_curves.c
+  src/fit/avm_fit_lines.c
+  src/evaluate/avm_evaluate.c src/evaluate/avm_evaluate_quality.c src/evaluate/avm_evaluate_json.c
+  src/evaluate/avm_measure.c src/evaluate/avm_measure_json.c
+  src/fe/avm_fe_mesh.c src/fe/avm_fe_normals.c src/fe/avm_fe_inp.c src/fe/avm_fe_feb.c
+  src/infer/avm_infer.c src/infer/avm_gcn.c src/infer/avm_safetensors.c
+  src/plugin/avm_plugin.c
 )
+# The C++17 bridges, named by area: VTK (io, evaluate, fe, synth), Ceres (fit), OpenCV dnn (infer).
 set(AVM_LOGIC_CXX_SOURCES
-  src/vtk_surface_io.cxx
-  src/vtk_quadmesh_io.cxx
-  src/vtk_legacy_io.cxx
-  src/vtk_volume_io.cxx
-  src/vtk_mesh_quality.cxx
-  src/vtk_triangulate.cxx
-  src/vtk_fe_io.cxx
-  src/ceres_fit_bridge.cxx
-  src/opencv_dnn_bridge.cxx
+  src/io/avm_io_surface.cxx src/io/avm_io_quadmesh.cxx src/io/avm_io_legacy.cxx src/io/avm_io_volume.cxx
+  src/evaluate/avm_quality_vtk.cxx
+  src/synth/avm_synth_delaunay.cxx
+  src/fe/avm_fe_vtk.cxx
+  src/fit/avm_fit_ceres.cxx
+  src/infer/avm_infer_dnn.cxx
 )
+set(AVM_LOGIC_PRIVATE_INCLUDE_DIRS)
+foreach(area ${AVM_LOGIC_AREAS})
+  list(APPEND AVM_LOGIC_PRIVATE_INCLUDE_DIRS ${CMAKE_CURRENT_SOURCE_DIR}/src/${area})
+endforeach()
+set(AVM_LOGIC_PRIVATE_INCLUDE_DIRS ${AVM_LOGIC_PRIVATE_INCLUDE_DIRS} PARENT_SCOPE)
 # OpenCV dnn runs the ONNX networks. Only its core and dnn libraries (Debian libopencv-dnn-dev):
 # libopencv-dev, which carries OpenCVConfig.cmake, pulls in all of OpenCV (GUI, video, contrib).
 find_path(AVM_OPENCV_INCLUDE_DIR opencv2/dnn.hpp PATH_SUFFIXES opencv4 REQUIRED)
@@ -36,9 +38,9 @@ find_library(AVM_OPENCV_CORE_LIBRARY opencv_core REQUIRED)
 add_library(avm_logic SHARED ${AVM_LOGIC_C_SOURCES} ${AVM_LOGIC_CXX_SOURCES})
 # UNet-GCN's graph kernels: fused multiply-adds (ISO C mode leaves a * b + c unfused otherwise).
 if(CMAKE_C_COMPILER_ID MATCHES "GNU|Clang")
-  set_source_files_properties(src/avm_gcn.c PROPERTIES COMPILE_OPTIONS "-ffp-contract=fast")
+  set_source_files_properties(src/infer/avm_gcn.c PROPERTIES COMPILE_OPTIONS "-ffp-contract=fast")
 endif()
-target_include_directories(avm_logic PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+target_include_directories(avm_logic PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include PRIVATE ${AVM_LOGIC_PRIVATE_INCLUDE_DIRS})
 target_include_directories(avm_logic SYSTEM PRIVATE ${AVM_OPENCV_INCLUDE_DIR})
 target_compile_options(avm_logic PRIVATE ${AVM_WARNINGS})
 set_target_properties(avm_logic PROPERTIES C_VISIBILITY_PRESET hidden CXX_VISIBILITY_PRESET hidden

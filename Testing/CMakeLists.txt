@@ -8,8 +8,8 @@ add_test(NAME check_feb_spec COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR
 add_test(NAME check_nifti_lps
   COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/Python/check_nifti_lps.py $<TARGET_FILE:io_nifti_fixture>)
 # Benchmarks: built, never run by ctest (see Benchmarks/README or results/fit.md).
-add_executable(bench_fit Benchmarks/bench_fit.c ${AVM_SOURCE_DIR}/Logic/src/avm_bvh.c)
-target_include_directories(bench_fit PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/Cxx ${AVM_SOURCE_DIR}/Logic/src)
+add_executable(bench_fit Benchmarks/bench_fit.c ${AVM_SOURCE_DIR}/Logic/src/core/avm_bvh.c)
+target_include_directories(bench_fit PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/Cxx ${AVM_LOGIC_PRIVATE_INCLUDE_DIRS})
 target_compile_options(bench_fit PRIVATE ${AVM_WARNINGS})
 target_link_libraries(bench_fit PRIVATE avm_logic m)
 add_executable(bench_synth Benchmarks/bench_synth.c)

@@ -1,6 +1,6 @@
 """Conventions shared by the UNet-Disp data preparation, training, export and tests.
 
-They are mirrored exactly in C (Logic/src/avm_infer.c); change both or neither.
+They are mirrored exactly in C (Logic/src/infer/avm_infer.c); change both or neither.
 
 Volumes are numpy arrays in NIfTI voxel order vol[i, j, k]; network tensors are [k][j][i]
 (D, H, W).  Geometry: LPS mm = M[:3,:3] @ (i, j, k) + M[:3, 3] with M = diag(-1,-1,1,1) @ sform.

@@ -306,8 +306,8 @@ def main():
                             text=True).stdout.strip() or "?"
     dirty = subprocess.run(["git", "-C", ROOT, "status", "--porcelain", "--untracked-files=no", "Logic"],
                            capture_output=True, text=True).stdout.strip()
-    net_commit = subprocess.run(["git", "-C", ROOT, "log", "-1", "--format=%h", "--", "Logic/src/avm_gcn.c",
-                                 "Logic/src/avm_infer.c", "Logic/src/opencv_dnn_bridge.cxx"],
+    net_commit = subprocess.run(["git", "-C", ROOT, "log", "-1", "--format=%h", "--", "Logic/src/infer/avm_gcn.c",
+                                 "Logic/src/infer/avm_infer.c", "Logic/src/infer/avm_infer_dnn.cxx"],
                                 capture_output=True, text=True).stdout.strip() or "?"
     lib_path = os.path.join(os.path.dirname(os.path.abspath(a.avm)), "..", "lib", "libavm_logic.so")
     lib_built = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime(os.path.getmtime(os.path.realpath(lib_path))))

@@ -1,5 +1,5 @@
 /* Private: the working state of one template fit, shared by the stage sources
- * (avm_fit*.c) and the Ceres bridge (ceres_fit_bridge.cxx). Not installed. */
+ * (avm_fit*.c) and the Ceres bridge (avm_fit_ceres.cxx). Not installed. */
 #ifndef AVM_FIT_INTERNAL_H
 #define AVM_FIT_INTERNAL_H
 

@@ -1,6 +1,6 @@
 /* Private (C++, not installed): legacy .vtk files read into VTK datasets by the library's own
- * parser (avm_vtk_legacy.c), never by VTK's legacy readers. Used by vtk_surface_io.cxx and
- * vtk_quadmesh_io.cxx. */
+ * parser (avm_vtk_legacy.c), never by VTK's legacy readers. Used by avm_io_surface.cxx and
+ * avm_io_quadmesh.cxx. */
 #ifndef AVM_VTK_LEGACY_IO_H
 #define AVM_VTK_LEGACY_IO_H
 

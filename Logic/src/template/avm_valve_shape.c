@@ -3,7 +3,7 @@
 
 #include <math.h>
 
-#define AVM_PI 3.14159265358979323846
+#include "avm_vec3.h"
 
 void avm_valve_shape_default(AvmValveShape* s) {
   s->annulus_radius = 12.2; /* annulus diameter 24.4 mm (Davis 2014, men) */

@@ -1,4 +1,4 @@
-/* Private layout of AvmFeMesh shared by the FE sources (avm_fe_*.c, vtk_fe_io.cxx). */
+/* Private layout of AvmFeMesh shared by the FE sources (avm_fe_*.c, avm_fe_vtk.cxx). */
 #ifndef AVM_FE_INTERNAL_H
 #define AVM_FE_INTERNAL_H
 

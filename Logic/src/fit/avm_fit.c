@@ -6,6 +6,7 @@
 
 #include "avm_fit_internal.h"
 #include "avm_internal.h"
+#include "avm_vec3.h"
 
 /* Corner sine below which a quad counts as folded by the safeguard (sin 10 degrees). */
 static const double kFoldSine = 0.17;
@@ -440,8 +441,8 @@ static void quad_angle_range(const double* x, const int32_t* q, double* lo, doub
     if (c > cmax) cmax = c;
     if (c < cmin) cmin = c;
   }
-  *lo = acos(cmax) * 57.29577951308232;
-  *hi = acos(cmin) * 57.29577951308232;
+  *lo = acos(cmax) * AVM_DEG;
+  *hi = acos(cmin) * AVM_DEG;
 }
 
 static double quad_min_angle_deg(const double* x, const int32_t* q) {
@@ -495,7 +496,7 @@ static double quad_score(RepairGoal goal, const double* x, const int32_t* quad, 
   }
   double lo, hi, sj = quad_repair_quality(x, quad, ref_n);
   quad_angle_range(x, quad, &lo, &hi);
-  double a = asin(sj > 1 ? 1 : sj) * 57.29577951308232 + kAngleSlack;
+  double a = asin(sj > 1 ? 1 : sj) * AVM_DEG + kAngleSlack;
   if (lo < a) a = lo;
   return a < kAngleCap ? a : kAngleCap;
 }

@@ -28,9 +28,9 @@
 #include "avm/avm_io.h"
 #include "avm_ply.h"
 #include "avm_vtk_legacy.h"
-#include "vtk_io_util.h"
-#include "vtk_legacy_io.h"
-#include "vtk_xml_check.h"
+#include "avm_io_vtk_util.h"
+#include "avm_io_legacy.h"
+#include "avm_io_xml_check.h"
 
 namespace {
 
@@ -58,7 +58,7 @@ vtkSmartPointer<vtkPolyData> run_reader(const char* path, VtkMessages& messages)
   return vtkSmartPointer<vtkPolyData>(reader->GetOutput());
 }
 
-// Legacy .vtk files are parsed by the library itself (vtk_legacy_io.h), never by VTK's
+// Legacy .vtk files are parsed by the library itself (avm_io_legacy.h), never by VTK's
 // legacy readers; only POLYDATA is a surface (other dataset types are refused by name).
 AvmStatus read_legacy_polydata(AvmContext* ctx, const char* path, vtkSmartPointer<vtkPolyData>& poly) {
   vtkSmartPointer<vtkDataSet> ds;

@@ -1,4 +1,4 @@
-/* Private helpers shared by the VTK IO bridges (vtk_*_io.cxx). C++17 only, not installed.
+/* Private helpers shared by the VTK IO bridges (avm_io_*.cxx). C++17 only, not installed.
  *
  * VTK reports problems through vtkErrorMacro/vtkWarningMacro, which print to stderr unless
  * someone listens. The library must never print, and it must turn what VTK said into the

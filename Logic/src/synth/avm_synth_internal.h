@@ -1,4 +1,4 @@
-/* Private helpers shared by the synthetic cohort sources (avm_synth*.c, vtk_triangulate.cxx). */
+/* Private helpers shared by the synthetic cohort sources (avm_synth*.c, avm_synth_delaunay.cxx). */
 #ifndef AVM_SYNTH_INTERNAL_H
 #define AVM_SYNTH_INTERNAL_H
 
@@ -8,7 +8,8 @@
 extern "C" {
 #endif
 
-#define AVM_SYNTH_PI 3.14159265358979323846
+#include "avm_vec3.h"
+#define AVM_SYNTH_PI AVM_PI
 
 /* xoshiro256** state seeded through splitmix64; lives on the caller's stack (no globals). */
 typedef struct AvmRng {

@@ -38,9 +38,9 @@
 
 #include "avm/avm_io.h"
 #include "avm_vtk_legacy.h"
-#include "vtk_io_util.h"
-#include "vtk_legacy_io.h"
-#include "vtk_xml_check.h"
+#include "avm_io_vtk_util.h"
+#include "avm_io_legacy.h"
+#include "avm_io_xml_check.h"
 
 namespace {
 

@@ -9,7 +9,7 @@
 #include "avm_fit_internal.h"
 #include "avm_internal.h"
 
-#define AVM_PI 3.14159265358979323846
+#include "avm_vec3.h"
 
 /* A working copy of a polyline: points (closed loops repeat the first point at the end)
  * and cumulative arc length. */

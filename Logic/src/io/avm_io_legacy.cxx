@@ -2,7 +2,7 @@
 // parser (avm_vtk_legacy.c): VTK's legacy readers never see the file. See avm_vtk_legacy.h
 // for why (VTK 9.1's vtkDataReader reads on after failed reads and dereferences NULL; the
 // one-rule-per-finding pre-checks of session 2 never let a fuzz run finish clean).
-#include "vtk_legacy_io.h"
+#include "avm_io_legacy.h"
 
 #include <vtkAbstractArray.h>
 #include <vtkCellArray.h>

@@ -8,7 +8,7 @@
 
 #include "avm_internal.h"
 
-#define AVM_PI 3.14159265358979323846
+#include "avm_vec3.h"
 
 void avm_template_params_default(AvmTemplateParams* p) {
   p->wall_columns = 144;

@@ -16,7 +16,7 @@
 #include <vtkUnstructuredGrid.h>
 #include <vtkXMLUnstructuredGridWriter.h>
 
-#include "vtk_io_util.h"
+#include "avm_io_vtk_util.h"
 
 extern "C" {
 #include "avm_fe_internal.h"

@@ -1,5 +1,5 @@
 /* Private pre-checks of VTK XML (.vtp .vtu) files, run before VTK's readers see them. C++17,
- * not installed; used by vtk_surface_io.cxx and vtk_quadmesh_io.cxx. (Legacy .vtk files are
+ * not installed; used by avm_io_surface.cxx and avm_io_quadmesh.cxx. (Legacy .vtk files are
  * not pre-checked but parsed by the library itself: avm_vtk_legacy.h.)
  *
  * VTK's readers allocate what a file's header says before reading the data: the Piece's

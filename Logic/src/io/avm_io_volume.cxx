@@ -40,7 +40,7 @@
 #include <vtkType.h>
 
 #include "avm/avm_io.h"
-#include "vtk_io_util.h"
+#include "avm_io_vtk_util.h"
 
 namespace {
 

@@ -7,7 +7,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#define AVM_PI 3.14159265358979323846
+#include "avm_vec3.h"
 
 static void sub3(const double* a, const double* b, double* r) {
   for (int d = 0; d < 3; ++d) r[d] = a[d] - b[d];

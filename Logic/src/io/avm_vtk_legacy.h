@@ -12,7 +12,7 @@
  * CELLS / CELL_TYPES in both the pre-5 layout and the 5.x OFFSETS / CONNECTIVITY layout,
  * FIELD blocks, POINT_DATA / CELL_DATA attributes, LOOKUP_TABLE, METADATA), checks every
  * count against the bytes present and the context's AvmLimits before allocating, and every
- * cell id against the points. vtk_legacy_io.cxx turns the result into vtkPolyData or a
+ * cell id against the points. avm_io_legacy.cxx turns the result into vtkPolyData or a
  * vtkUnstructuredGrid. Only POLYDATA and UNSTRUCTURED_GRID are read (what the surface and
  * quad-mesh readers accept); other dataset types are refused with a message saying so. */
 #ifndef AVM_VTK_LEGACY_H

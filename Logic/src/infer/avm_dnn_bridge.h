@@ -1,4 +1,4 @@
-/* Thin extern "C" interface to OpenCV dnn (opencv_dnn_bridge.cxx): load an ONNX network,
+/* Thin extern "C" interface to OpenCV dnn (avm_infer_dnn.cxx): load an ONNX network,
  * query its output shape for a given input shape, run it on one float tensor (one output, or
  * several named outputs, e.g. the UNet-GCN feature maps). */
 #ifndef AVM_DNN_BRIDGE_H
