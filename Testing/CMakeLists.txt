@@ -36,6 +36,16 @@ add_test(NAME check_loss_eq1 COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR
 # parameter accepted in a Slicer-style run (wrappers in bin/slicer-modules), declared outputs written.
 add_test(NAME check_slicer_modules
   COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/Python/check_slicer_modules.py $<TARGET_FILE:avm> ${AVM_SOURCE_DIR})
+
+# Slicer's own description parser (SlicerExecutionModel's ModuleDescriptionParser, as `semcheck`)
+# on every module's --xml: found on PATH or given as AVM_SEMCHECK_EXECUTABLE; skipped without it.
+find_program(AVM_SEMCHECK_EXECUTABLE semcheck DOC "SlicerExecutionModel description checker (semcheck)")
+if(NOT AVM_SEMCHECK_EXECUTABLE)
+  set(AVM_SEMCHECK_EXECUTABLE "")
+endif()
+add_test(NAME check_slicer_parser
+  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/Python/check_slicer_parser.py $<TARGET_FILE:avm> "${AVM_SEMCHECK_EXECUTABLE}")
+set_tests_properties(check_slicer_parser PROPERTIES SKIP_RETURN_CODE 77)
 # avm batch, local executor: failures isolated and listed, report = evaluate JSON, resume, stale-input rerun.
 add_test(NAME check_batch_local COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/Python/check_batch_local.py $<TARGET_FILE:avm>)
 # avm batch --executor slurm on a single-node Slurm (slurm-wlm + munge) started by the test; skipped

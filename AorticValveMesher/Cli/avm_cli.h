@@ -90,7 +90,9 @@ int avm_demo_infer_step(AvmContext* ctx, const char* case_dir, const char* templ
  * build time). Called first by fit, infer, export and measure: "--xml" prints the description
  * xml and returns 0 with *exit_code 0; otherwise the positional arguments (the parameters the
  * description declares with <index>) become "--positional[i] value", so the command parses one
- * style; known is the command's option table (to skip option values). Returns 1 to go on with
+ * style; an option spelt with underscores where the command's is hyphenated ("--curves_dir",
+ * as Slicer passes the XML's <longflag>) is taken as the hyphenated one ("--curves-dir");
+ * known is the command's option table (to skip option values). Returns 1 to go on with
  * the rewritten argc and argv (kept until exit), or 0 with *exit_code set (message printed). */
 int avm_cli_slicer_args(const char* command, const char* xml, const char* const* known,
                         const char* const* positional, int* argc, char*** argv, int* exit_code);

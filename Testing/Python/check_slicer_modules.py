@@ -31,12 +31,35 @@ MODULES_DIR = os.path.join(os.path.dirname(AVM), "slicer-modules")
 MODULES = ["fit", "infer", "export", "measure"]
 failures = []
 
+# The rules below are those SlicerExecutionModel's ModuleDescriptionParser enforces (read in its
+# ModuleDescriptionParser.cxx; ctest check_slicer_parser runs that parser itself where it is
+# installed), so that a new parameter breaks this test before it breaks Slicer's module list.
 SCALARS = {"integer", "float", "double"}
-VECTORS = {"integer-vector", "float-vector", "double-vector", "string-vector", "boolean-vector"}
+VECTORS = {"integer-vector", "float-vector", "double-vector", "string-vector"}
 ENUMS = {"integer-enumeration", "float-enumeration", "double-enumeration", "string-enumeration"}
 FILES = {"file", "directory", "image", "geometry", "pointfile", "transform", "table", "measurement"}
-POINTS = {"point", "point-vector", "region", "region-vector"}
+POINTS = {"point", "region"}
 KNOWN = SCALARS | VECTORS | ENUMS | FILES | POINTS | {"boolean", "string"}
+# Attributes the parser accepts per parameter element (any other is an error there).
+ATTRIBUTES = {
+    "integer": {"hidden", "multiple"}, "float": {"hidden", "multiple"}, "double": {"hidden", "multiple"},
+    "string": {"hidden", "multiple"}, "boolean": {"hidden"},
+    "integer-enumeration": {"hidden"}, "float-enumeration": {"hidden"}, "double-enumeration": {"hidden"},
+    "string-enumeration": {"hidden"}, "file": {"fileExtensions", "multiple"},
+    "point": {"coordinateSystem", "multiple"}, "region": {"coordinateSystem", "multiple"},
+    "pointfile": {"fileExtensions", "coordinateSystem", "multiple", "type"},
+    "geometry": {"reference", "aggregate", "fileExtensions", "multiple", "type"},
+    "transform": {"reference", "fileExtensions", "multiple", "type"},
+    "image": {"reference", "hidden", "fileExtensions", "multiple", "type"},
+    "table": {"reference", "hidden", "fileExtensions", "multiple", "type"},
+    "measurement": {"reference", "hidden", "fileExtensions", "multiple", "type"},
+}
+BOOLEAN_ATTRIBUTES = {"hidden", "multiple", "aggregate"}  # "true" or "false" only
+EXECUTABLE_CHILDREN = {"category", "title", "description", "version", "documentation-url", "license",
+                       "contributor", "acknowledgements", "location", "parameters"}
+PARAMETER_CHILDREN = {"name", "flag", "longflag", "label", "description", "default", "channel", "index",
+                      "element", "constraints"}
+IDENTIFIER = r"^[A-Za-z_][A-Za-z0-9_]*$"  # the parser's rule for <name> and <longflag>
 NEEDS_EXTENSIONS = {"file", "image", "geometry", "pointfile"}
 IMAGE_TYPES = {"scalar", "label", "tensor", "diffusion-weighted", "vector", "any"}
 GEOMETRY_TYPES = {"model", "fiberbundle"}
@@ -59,6 +82,9 @@ def check_structure(cmd, root):
     for tag in ("category", "title", "description", "version", "contributor", "license", "acknowledgements"):
         if not text(root, tag):
             fail("%s: <%s> missing or empty" % (cmd, tag))
+    for child in root:
+        if child.tag not in EXECUTABLE_CHILDREN:
+            fail("%s: <%s> is not an element Slicer's parser knows inside <executable>" % (cmd, child.tag))
     groups = root.findall("parameters")
     if not groups:
         fail("%s: no <parameters> group" % cmd)
@@ -74,7 +100,15 @@ def check_structure(cmd, root):
                 fail("%s: not a SlicerExecutionModel parameter type" % where)
                 continue
             name, label, desc = text(p, "name"), text(p, "label"), text(p, "description")
-            if not re.match(r"^[A-Za-z_][A-Za-z0-9_]*$", name):
+            for attr, value in p.attrib.items():
+                if attr not in ATTRIBUTES.get(p.tag, set()):
+                    fail("%s: attribute %s is not accepted by Slicer's parser on <%s>" % (where, attr, p.tag))
+                elif attr in BOOLEAN_ATTRIBUTES and value not in ("true", "false"):
+                    fail("%s: %s=\"%s\" must be true or false" % (where, attr, value))
+            for child in p:
+                if child.tag not in PARAMETER_CHILDREN:
+                    fail("%s: <%s> is not an element Slicer's parser knows in a parameter" % (where, child.tag))
+            if not re.match(IDENTIFIER, name):
                 fail("%s: name must be an identifier" % where)
             if name in names:
                 fail("%s: duplicate name" % where)
@@ -90,8 +124,9 @@ def check_structure(cmd, root):
                 fail("%s: a return parameter takes no flag or index" % where)
             if not is_return and not index and not longflag and not flag:
                 fail("%s: neither flag, longflag nor index" % where)
-            if longflag and not re.match(r"^[A-Za-z][A-Za-z0-9_-]*$", longflag):
-                fail("%s: longflag '%s' must be a bare name (Slicer adds the dashes)" % (where, longflag))
+            if longflag and not re.match(IDENTIFIER, longflag.lstrip("-")):
+                fail("%s: longflag '%s': letters, digits and underscores only, starting with a letter or _"
+                     " (Slicer's parser refuses the module otherwise)" % (where, longflag))
             if flag and not re.match(r"^-?[A-Za-z]$", flag):
                 fail("%s: flag '%s' must be one letter" % (where, flag))
             for f in (longflag and "--" + longflag, flag and "-" + flag.lstrip("-")):
@@ -296,7 +331,7 @@ try:
             "inputVolume": case + "/ct.nii.gz", "outputMesh": out("predicted.vtp"), "model": "",
             "templateMesh": templ if os.path.exists(templ) else "", "centre": ""})],
         # Solid hexahedra on the template: the fitted mesh of this coarse case folds at 1.8 mm.
-        "export": [("export %s%s" % (fmt, {"inp": " demo-step", "vtu": " solid (template)"}.get(fmt, "")), {
+        "export": [("export %s%s" % (fmt, {"inp": " demo_step", "vtu": " solid (template)"}.get(fmt, "")), {
             "inputMesh": templ if fmt == "vtu" else fitted, "outputFile": out("fe." + fmt), "format": fmt,
             "solid": "true" if fmt == "vtu" else "false", "layers": "2", "thickness": "wall=1.8,leaflet=0.4",
             "demoStep": "true" if fmt == "inp" else "false", "pressure": "0.0107"}) for fmt in ("inp", "feb", "vtu")],
@@ -341,8 +376,14 @@ try:
                 check_returns(label, returns, values["--returnparameterfile"], values)
     # Old style still works, and the helper refuses what it must.
     run("export --name style", [AVM, "export", "--mesh", fitted, "--out", out("old.vtu")])
+    # Underscore spellings of hyphenated options (as Slicer passes a <longflag>), both forms.
+    run("fit --curves_dir=DIR", [os.path.join(MODULES_DIR, "avm-fit"), "--case", case, "--curves_dir=" + case, "--out", out("fit_us.vtp")])
+    run("export --demo_step", [os.path.join(MODULES_DIR, "avm-export"), "--mesh", fitted, "--demo_step", "--out", out("us.inp")])
+    if os.path.exists(out("us.inp")) and "*STEP" not in open(out("us.inp")).read().upper():
+        fail("export --demo_step wrote no *STEP: the underscore spelling was not taken as --demo-step")
     for label, args in (("extra positional", [AVM, "measure", fitted, fitted]),
-                        ("unknown option", [AVM, "measure", fitted, "--bogus", "1"])):
+                        ("unknown option", [AVM, "measure", fitted, "--bogus", "1"]),
+                        ("underscore spelling of no option", [AVM, "measure", fitted, "--con_tact", "1"])):
         r = subprocess.run(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         if r.returncode != 2 or "error" not in r.stderr:
             fail("%s: expected a usage error (exit 2), got %d %r" % (label, r.returncode, r.stderr))

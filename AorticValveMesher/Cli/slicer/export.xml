@@ -71,7 +71,7 @@
     <description><![CDATA[A static step for a first simulation (.inp only).]]></description>
     <boolean>
       <name>demoStep</name>
-      <longflag>demo-step</longflag>
+      <longflag>demo_step</longflag>
       <label>Append demo step</label>
       <description><![CDATA[.inp only: rims clamped, pressure on the leaflets.]]></description>
       <default>false</default>

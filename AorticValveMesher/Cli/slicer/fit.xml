@@ -48,7 +48,7 @@
     </geometry>
     <directory>
       <name>curvesDir</name>
-      <longflag>curves-dir</longflag>
+      <longflag>curves_dir</longflag>
       <label>Curves folder</label>
       <channel>input</channel>
       <description><![CDATA[Folder of the eight boundary curves (.mrk.json) instead of the case folder's.]]></description>
