@@ -4,7 +4,7 @@
 set(AVM_LOGIC_AREAS core io template synth fit evaluate fe infer plugin)
 set(AVM_LOGIC_C_SOURCES
   src/core/avm_core.c src/core/avm_fileutil.c src/core/avm_geometry.c src/core/avm_volume.c
-  src/core/avm_bvh.c
+  src/core/avm_bvh.c src/core/avm_closest_point.c src/core/avm_quad_metrics.c
   src/io/avm_markups.c src/io/avm_vtk_legacy.c src/io/avm_ply.c
   src/template/avm_valve_shape.c src/template/avm_template.c
   src/synth/avm_synth.c src/synth/avm_synth_ct.c src/synth/avm_synth_surface.c
@@ -35,19 +35,28 @@ set(AVM_LOGIC_PRIVATE_INCLUDE_DIRS ${AVM_LOGIC_PRIVATE_INCLUDE_DIRS} PARENT_SCOP
 find_path(AVM_OPENCV_INCLUDE_DIR opencv2/dnn.hpp PATH_SUFFIXES opencv4 REQUIRED)
 find_library(AVM_OPENCV_DNN_LIBRARY opencv_dnn REQUIRED)
 find_library(AVM_OPENCV_CORE_LIBRARY opencv_core REQUIRED)
-add_library(avm_logic SHARED ${AVM_LOGIC_C_SOURCES} ${AVM_LOGIC_CXX_SOURCES})
+# Every source is compiled once, into an OBJECT library: the shared library is made of these
+# objects, and the unit tests that check private functions (avm_add_c_test(... PRIVATE_API))
+# link the same objects directly, so they reach every symbol without compiling a source twice.
+add_library(avm_logic_objects OBJECT ${AVM_LOGIC_C_SOURCES} ${AVM_LOGIC_CXX_SOURCES})
 # UNet-GCN's graph kernels: fused multiply-adds (ISO C mode leaves a * b + c unfused otherwise).
 if(CMAKE_C_COMPILER_ID MATCHES "GNU|Clang")
   set_source_files_properties(src/infer/avm_gcn.c PROPERTIES COMPILE_OPTIONS "-ffp-contract=fast")
 endif()
-target_include_directories(avm_logic PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include PRIVATE ${AVM_LOGIC_PRIVATE_INCLUDE_DIRS})
-target_include_directories(avm_logic SYSTEM PRIVATE ${AVM_OPENCV_INCLUDE_DIR})
-target_compile_options(avm_logic PRIVATE ${AVM_WARNINGS})
-set_target_properties(avm_logic PROPERTIES C_VISIBILITY_PRESET hidden CXX_VISIBILITY_PRESET hidden
-  VISIBILITY_INLINES_HIDDEN ON VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR})
-target_link_libraries(avm_logic PRIVATE ZLIB::ZLIB
+target_include_directories(avm_logic_objects PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include PRIVATE ${AVM_LOGIC_PRIVATE_INCLUDE_DIRS})
+target_include_directories(avm_logic_objects SYSTEM PRIVATE ${AVM_OPENCV_INCLUDE_DIR})
+target_compile_options(avm_logic_objects PRIVATE ${AVM_WARNINGS})
+set_target_properties(avm_logic_objects PROPERTIES POSITION_INDEPENDENT_CODE ON
+  C_VISIBILITY_PRESET hidden CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
+# The objects' dependencies, for whatever links them (the shared library, the tests).
+target_link_libraries(avm_logic_objects PUBLIC ZLIB::ZLIB
   VTK::CommonCore VTK::CommonDataModel VTK::CommonExecutionModel VTK::CommonTransforms
-  VTK::IOCore VTK::IOGeometry VTK::IOPLY VTK::IOLegacy VTK::IOXML VTK::IOImage
+  VTK::IOCore VTK::IOGeometry VTK::IOPLY VTK::IOLegacy VTK::IOXML VTK::IOImage VTK::DICOMParser
   VTK::FiltersCore VTK::FiltersGeneral VTK::FiltersGeometry VTK::FiltersVerdict VTK::FiltersModeling
   VTK::ImagingCore VTK::ImagingGeneral
   Ceres::ceres PkgConfig::CJSON PkgConfig::LZ4 PkgConfig::LZMA ${AVM_OPENCV_DNN_LIBRARY} ${AVM_OPENCV_CORE_LIBRARY} m)
+# The shipped library: the objects, exporting only the public API (AVM_API).
+add_library(avm_logic SHARED)
+target_link_libraries(avm_logic PRIVATE avm_logic_objects)
+target_include_directories(avm_logic PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+set_target_properties(avm_logic PROPERTIES LINKER_LANGUAGE CXX VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR})

@@ -8,10 +8,12 @@ add_test(NAME check_feb_spec COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR
 add_test(NAME check_nifti_lps
   COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/Python/check_nifti_lps.py $<TARGET_FILE:io_nifti_fixture>)
 # Benchmarks: built, never run by ctest (see Benchmarks/README or results/fit.md).
-add_executable(bench_fit Benchmarks/bench_fit.c ${AVM_SOURCE_DIR}/Logic/src/core/avm_bvh.c)
+add_executable(bench_fit Benchmarks/bench_fit.c)
 target_include_directories(bench_fit PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/Cxx ${AVM_LOGIC_PRIVATE_INCLUDE_DIRS})
 target_compile_options(bench_fit PRIVATE ${AVM_WARNINGS})
-target_link_libraries(bench_fit PRIVATE avm_logic m)
+# bench_fit measures with the BVH (private): it links the library's objects (Logic/CMakeLists.txt).
+target_link_libraries(bench_fit PRIVATE avm_logic_objects m)
+set_target_properties(bench_fit PROPERTIES LINKER_LANGUAGE CXX)
 add_executable(bench_synth Benchmarks/bench_synth.c)
 target_compile_options(bench_synth PRIVATE ${AVM_WARNINGS})
 target_link_libraries(bench_synth PRIVATE avm_logic m)

@@ -1,18 +1,30 @@
 # One C program per tested unit; each is a ctest test. AVM_TEST_DATA points at Testing/Data.
+# avm_add_c_test(name [PRIVATE_API]): with PRIVATE_API the test links the library's objects
+# (avm_logic_objects) instead of the shared library, so it can call private functions too.
 function(avm_add_c_test name)
+  cmake_parse_arguments(ARG "PRIVATE_API" "" "" ${ARGN})
   add_executable(${name} ${name}.c)
   target_compile_options(${name} PRIVATE ${AVM_WARNINGS})
   target_compile_definitions(${name} PRIVATE AVM_TEST_DATA="${AVM_SOURCE_DIR}/Testing/Data"
     AVM_RESOURCES_DIR="${AVM_RESOURCES_DIR}" AVM_BINARY="$<TARGET_FILE:avm>")
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${AVM_LOGIC_PRIVATE_INCLUDE_DIRS})
-  target_link_libraries(${name} PRIVATE avm_logic m)
+  if(ARG_PRIVATE_API)
+    target_link_libraries(${name} PRIVATE avm_logic_objects m)
+    set_target_properties(${name} PROPERTIES LINKER_LANGUAGE CXX)
+  else()
+    target_link_libraries(${name} PRIVATE avm_logic m)
+  endif()
   add_test(NAME ${name} COMMAND ${name})
 endfunction()
 
 avm_add_c_test(test_core)
+# The quad and hex quality kernels (core/avm_quad_metrics.c) against vtkMeshQuality.
+avm_add_c_test(test_quad_metrics PRIVATE_API)
 avm_add_c_test(test_template)
 avm_add_c_test(test_markups)
 avm_add_c_test(test_evaluate)
+# The closest-point BVH and the closest-point kernel (private: core/avm_bvh.c, avm_closest_point.c).
+avm_add_c_test(test_bvh PRIVATE_API)
 target_link_libraries(test_evaluate PRIVATE PkgConfig::CJSON)
 avm_add_c_test(test_evaluate_cli)
 target_link_libraries(test_evaluate_cli PRIVATE PkgConfig::CJSON)
@@ -28,11 +40,9 @@ avm_add_c_test(test_synth)
 target_link_libraries(test_synth PRIVATE PkgConfig::CJSON)
 avm_add_c_test(test_synth_cli)
 add_dependencies(test_synth_cli avm)
-avm_add_c_test(test_fit)
+avm_add_c_test(test_fit PRIVATE_API)
 avm_add_c_test(test_fit_cli)
 add_dependencies(test_fit_cli avm)
-target_sources(test_fit PRIVATE ${AVM_SOURCE_DIR}/Logic/src/core/avm_bvh.c)
 # The fit from polylines drawn the way the viewer's curve widget draws them (fit_handdrawn.h).
-avm_add_c_test(test_fit_handdrawn)
+avm_add_c_test(test_fit_handdrawn PRIVATE_API)
 add_dependencies(test_fit_handdrawn avm)
-target_sources(test_fit_handdrawn PRIVATE ${AVM_SOURCE_DIR}/Logic/src/core/avm_bvh.c)

@@ -1,5 +1,5 @@
 /* Evaluation metrics (avm_evaluate.h): APPD, Chamfer, Hausdorff, landmark errors, quality
- * report, surface evaluation, JSON; and the exactness of the spatial index behind them. */
+ * report, surface evaluation, JSON. The spatial index behind them has its own test (test_bvh.c). */
 #define _POSIX_C_SOURCE 200809L
 #include <math.h>
 #include <stdio.h>
@@ -12,8 +12,6 @@
 #include "avm/avm_evaluate.h"
 #include "avm/avm_template.h"
 #include "avm_test.h"
-/* The spatial index is private to the library (hidden symbols): compile it into the test. */
-#include "avm_bvh.c"
 
 static const double kTol = 1e-9;
 
@@ -386,64 +384,6 @@ static void test_json(AvmContext* ctx) {
   avm_quadmesh_destroy(g);
 }
 
-/* The spatial index is exact: it agrees with brute force on random queries near the template. */
-static void test_bvh_exact(AvmContext* ctx) {
-  AvmQuadMesh* m = small_template(ctx, 36);
-  const double* x = avm_quadmesh_points(m);
-  size_t nq = avm_quadmesh_quad_count(m), np = avm_quadmesh_point_count(m);
-  int32_t* tris = (int32_t*)malloc(6 * nq * sizeof(int32_t));
-  for (size_t c = 0; c < nq; ++c) {
-    const int32_t* q = avm_quadmesh_quads(m) + 4 * c;
-    int32_t t6[6] = {q[0], q[1], q[2], q[0], q[2], q[3]};
-    memcpy(tris + 6 * c, t6, sizeof t6);
-  }
-  AvmBvh* tri_tree = avm_bvh_build(ctx, x, np, tris, 2 * nq);
-  AvmBvh* pt_tree = avm_bvh_build(ctx, x, np, NULL, 0);
-  AVM_CHECK(tri_tree && pt_tree);
-  unsigned seed = 12345u;
-  int bad = 0;
-  for (int i = 0; i < 300; ++i) {
-    double q[3];
-    for (int k = 0; k < 3; ++k) {
-      seed = seed * 1103515245u + 12345u;
-      q[k] = ((seed >> 8) % 100000) / 100000.0 * 50.0 - 25.0;
-    }
-    q[2] = q[2] * 0.8 + 8.0;
-    double best_t = INFINITY, best_p = INFINITY;
-    for (size_t t = 0; t < 2 * nq; ++t) {
-      double c[3];
-      avm_closest_point_on_triangle(q, x + 3 * tris[3 * t], x + 3 * tris[3 * t + 1], x + 3 * tris[3 * t + 2], c);
-      double d = sqrt((c[0] - q[0]) * (c[0] - q[0]) + (c[1] - q[1]) * (c[1] - q[1]) + (c[2] - q[2]) * (c[2] - q[2]));
-      if (d < best_t) best_t = d;
-    }
-    for (size_t v = 0; v < np; ++v) {
-      const double* p = x + 3 * v;
-      double d = sqrt((p[0] - q[0]) * (p[0] - q[0]) + (p[1] - q[1]) * (p[1] - q[1]) + (p[2] - q[2]) * (p[2] - q[2]));
-      if (d < best_p) best_p = d;
-    }
-    if (fabs(avm_bvh_closest(tri_tree, q, NULL, NULL) - best_t) > 1e-12) ++bad;
-    if (fabs(avm_bvh_closest(pt_tree, q, NULL, NULL) - best_p) > 1e-12) ++bad;
-  }
-  AVM_CHECK_MSG(bad == 0, "%d of 600 queries disagree with brute force", bad);
-  /* Closest point on a triangle: face, edge and vertex regions, and a degenerate triangle. */
-  const double a[3] = {0, 0, 0}, b[3] = {2, 0, 0}, c[3] = {0, 2, 0}, e[3] = {4, 0, 0};
-  double out[3];
-  avm_closest_point_on_triangle((const double[3]){0.5, 0.5, 3}, a, b, c, out);
-  AVM_CHECK(out[0] == 0.5 && out[1] == 0.5 && out[2] == 0.0);
-  avm_closest_point_on_triangle((const double[3]){2, 2, 0}, a, b, c, out);
-  AVM_CHECK_NEAR(out[0], 1.0, 1e-15);
-  AVM_CHECK_NEAR(out[1], 1.0, 1e-15);
-  avm_closest_point_on_triangle((const double[3]){-1, -1, 1}, a, b, c, out);
-  AVM_CHECK(out[0] == 0.0 && out[1] == 0.0 && out[2] == 0.0);
-  avm_closest_point_on_triangle((const double[3]){3, 1, 0}, a, b, e, out);
-  AVM_CHECK_NEAR(out[0], 3.0, 1e-15);
-  AVM_CHECK_NEAR(out[1], 0.0, 1e-15);
-  avm_bvh_destroy(tri_tree);
-  avm_bvh_destroy(pt_tree);
-  free(tris);
-  avm_quadmesh_destroy(m);
-}
-
 int main(void) {
   AvmContext* ctx = avm_context_create();
   test_identical(ctx);
@@ -453,7 +393,6 @@ int main(void) {
   test_regions(ctx);
   test_quality(ctx);
   test_json(ctx);
-  test_bvh_exact(ctx);
   AVM_CHECK(strcmp(avm_eval_region_name(AVM_REGION_WHOLE), "whole") == 0 && !avm_eval_region_name(5));
   AVM_CHECK(avm_eval_region_of_component(AVM_COMPONENT_LEAFLET0) == AVM_REGION_LEAFLET0);
   avm_context_destroy(ctx);

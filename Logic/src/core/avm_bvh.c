@@ -1,6 +1,9 @@
 /* Bounding-volume hierarchy for exact point-to-triangle and point-to-point nearest distances. */
 #include "avm_bvh.h"
 
+#include "avm_closest_point.h"
+#include "avm_vec3.h"
+
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -26,71 +29,6 @@ struct AvmBvh {
 static double sq(double v) { return v * v; }
 
 static double dist2(const double a[3], const double b[3]) { return sq(a[0] - b[0]) + sq(a[1] - b[1]) + sq(a[2] - b[2]); }
-
-static double dot3(const double a[3], const double b[3]) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
-
-static void closest_on_segment(const double p[3], const double a[3], const double b[3], double out[3]) {
-  double ab[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]}, ap[3] = {p[0] - a[0], p[1] - a[1], p[2] - a[2]};
-  double len2 = dot3(ab, ab), t = len2 > 0.0 ? dot3(ap, ab) / len2 : 0.0;
-  t = t < 0.0 ? 0.0 : (t > 1.0 ? 1.0 : t);
-  for (int k = 0; k < 3; ++k) out[k] = a[k] + t * ab[k];
-}
-
-void avm_closest_point_on_triangle(const double p[3], const double a[3], const double b[3], const double c[3],
-                                   double out[3]) {
-  double ab[3], ac[3], ap[3], bp[3], cp[3], n[3];
-  for (int k = 0; k < 3; ++k) {
-    ab[k] = b[k] - a[k];
-    ac[k] = c[k] - a[k];
-    ap[k] = p[k] - a[k];
-    bp[k] = p[k] - b[k];
-    cp[k] = p[k] - c[k];
-  }
-  n[0] = ab[1] * ac[2] - ab[2] * ac[1];
-  n[1] = ab[2] * ac[0] - ab[0] * ac[2];
-  n[2] = ab[0] * ac[1] - ab[1] * ac[0];
-  double scale = dot3(ab, ab) + dot3(ac, ac);
-  if (!(dot3(n, n) > 1e-24 * scale * scale)) { /* degenerate: nearest of the three edges */
-    double best[3], cand[3], d = INFINITY;
-    const double* e[3][2] = {{a, b}, {b, c}, {c, a}};
-    for (int i = 0; i < 3; ++i) {
-      closest_on_segment(p, e[i][0], e[i][1], cand);
-      double di = dist2(p, cand);
-      if (di < d) {
-        d = di;
-        memcpy(best, cand, sizeof best);
-      }
-    }
-    memcpy(out, best, sizeof best);
-    return;
-  }
-  double d1 = dot3(ab, ap), d2 = dot3(ac, ap);
-  if (d1 <= 0.0 && d2 <= 0.0) { memcpy(out, a, 3 * sizeof(double)); return; }
-  double d3 = dot3(ab, bp), d4 = dot3(ac, bp);
-  if (d3 >= 0.0 && d4 <= d3) { memcpy(out, b, 3 * sizeof(double)); return; }
-  double vc = d1 * d4 - d3 * d2;
-  if (vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0) {
-    double v = d1 / (d1 - d3);
-    for (int k = 0; k < 3; ++k) out[k] = a[k] + v * ab[k];
-    return;
-  }
-  double d5 = dot3(ab, cp), d6 = dot3(ac, cp);
-  if (d6 >= 0.0 && d5 <= d6) { memcpy(out, c, 3 * sizeof(double)); return; }
-  double vb = d5 * d2 - d1 * d6;
-  if (vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0) {
-    double w = d2 / (d2 - d6);
-    for (int k = 0; k < 3; ++k) out[k] = a[k] + w * ac[k];
-    return;
-  }
-  double va = d3 * d6 - d5 * d4;
-  if (va <= 0.0 && (d4 - d3) >= 0.0 && (d5 - d6) >= 0.0) {
-    double w = (d4 - d3) / ((d4 - d3) + (d5 - d6));
-    for (int k = 0; k < 3; ++k) out[k] = b[k] + w * (c[k] - b[k]);
-    return;
-  }
-  double denom = 1.0 / (va + vb + vc), v = vb * denom, w = vc * denom;
-  for (int k = 0; k < 3; ++k) out[k] = a[k] + ab[k] * v + ac[k] * w;
-}
 
 static const double* vertex(const AvmBvh* t, size_t prim, int corner) {
   return t->tris ? t->xyz + 3 * (size_t)t->tris[3 * prim + corner] : t->xyz + 3 * prim;
@@ -322,15 +260,15 @@ double avm_bvh_line_hit(const AvmBvh* bvh, const double o[3], const double d[3],
       const double *a = vertex(bvh, prim, 0), *b = vertex(bvh, prim, 1), *c = vertex(bvh, prim, 2);
       double e1[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]}, e2[3] = {c[0] - a[0], c[1] - a[1], c[2] - a[2]};
       double pv[3] = {d[1] * e2[2] - d[2] * e2[1], d[2] * e2[0] - d[0] * e2[2], d[0] * e2[1] - d[1] * e2[0]};
-      double det = dot3(e1, pv);
+      double det = avm_dot3(e1, pv);
       if (fabs(det) < 1e-300) continue;
       double inv = 1.0 / det, sv[3] = {o[0] - a[0], o[1] - a[1], o[2] - a[2]};
-      double u = dot3(sv, pv) * inv;
+      double u = avm_dot3(sv, pv) * inv;
       if (u < -tol || u > 1.0 + tol) continue;
       double qv[3] = {sv[1] * e1[2] - sv[2] * e1[1], sv[2] * e1[0] - sv[0] * e1[2], sv[0] * e1[1] - sv[1] * e1[0]};
-      double v = dot3(d, qv) * inv;
+      double v = avm_dot3(d, qv) * inv;
       if (v < -tol || u + v > 1.0 + tol) continue;
-      double t = dot3(e2, qv) * inv;
+      double t = avm_dot3(e2, qv) * inv;
       if (fabs(t) <= t_max && fabs(t) < best) best = fabs(t), best_t = t, best_prim = prim;
     }
   }

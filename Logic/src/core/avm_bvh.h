@@ -1,6 +1,7 @@
 /* Private: a bounding-volume hierarchy (axis-aligned boxes) for exact nearest-distance
- * queries from a point to a set of triangles or to a set of points. Used by the
- * evaluation metrics (avm_evaluate.c). Not installed.
+ * queries from a point to a set of triangles or to a set of points, and line hits on
+ * triangles. Used by the fit (closest points and projections onto the surfaces) and the
+ * evaluation metrics. Not installed.
  *
  * Build: primitives are split recursively at the median of their centroids along the
  * longest axis of the centroid box (quickselect, O(n log n)); leaves hold at most 4.
@@ -41,12 +42,6 @@ double avm_bvh_closest(const AvmBvh* bvh, const double q[3], double closest[3], 
  * (barycentric tolerance 1e-9, so a line through an edge still hits). */
 double avm_bvh_line_hit(const AvmBvh* bvh, const double o[3], const double d[3], double t_max, double hit[3],
                         size_t* primitive);
-
-/* Closest point to p on triangle (a, b, c), exact (Ericson, Real-Time Collision
- * Detection, 5.1.5, Voronoi regions of the vertices, edges and face). Degenerate
- * triangles are handled (the answer lies on one of their edges or vertices). */
-void avm_closest_point_on_triangle(const double p[3], const double a[3], const double b[3], const double c[3],
-                                   double out[3]);
 
 #ifdef __cplusplus
 }

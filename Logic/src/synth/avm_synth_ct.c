@@ -21,58 +21,12 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "avm_closest_point.h"
 #include "avm_internal.h"
+#include "avm_vec3.h"
 
 #define WALL_TABLE_PHI 512
 #define WALL_TABLE_Z 256
-
-/* ================================================================== geometry helpers */
-
-static double dot3(const double a[3], const double b[3]) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
-
-static double dist_to_point(const double p[3], const double q[3]) {
-  double d[3] = {p[0] - q[0], p[1] - q[1], p[2] - q[2]};
-  return sqrt(dot3(d, d));
-}
-
-static double dist_to_segment(const double p[3], const double a[3], const double b[3]) {
-  double ab[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]}, ap[3] = {p[0] - a[0], p[1] - a[1], p[2] - a[2]};
-  double len2 = dot3(ab, ab), f = len2 > 0 ? dot3(ap, ab) / len2 : 0.0;
-  f = f < 0 ? 0 : (f > 1 ? 1 : f);
-  double q[3] = {a[0] + f * ab[0], a[1] + f * ab[1], a[2] + f * ab[2]};
-  return dist_to_point(p, q);
-}
-
-double avm_synth_point_triangle_distance(const double p[3], const double a[3], const double b[3], const double c[3]) {
-  double ab[3], ac[3], ap[3], bp[3], cp[3], q[3];
-  for (int i = 0; i < 3; ++i) {
-    ab[i] = b[i] - a[i];
-    ac[i] = c[i] - a[i];
-    ap[i] = p[i] - a[i];
-    bp[i] = p[i] - b[i];
-    cp[i] = p[i] - c[i];
-  }
-  double d1 = dot3(ab, ap), d2 = dot3(ac, ap);
-  if (d1 <= 0 && d2 <= 0) return dist_to_point(p, a);
-  double d3 = dot3(ab, bp), d4 = dot3(ac, bp);
-  if (d3 >= 0 && d4 <= d3) return dist_to_point(p, b);
-  double vc = d1 * d4 - d3 * d2;
-  if (vc <= 0 && d1 >= 0 && d3 <= 0) return dist_to_segment(p, a, b);
-  double d5 = dot3(ab, cp), d6 = dot3(ac, cp);
-  if (d6 >= 0 && d5 <= d6) return dist_to_point(p, c);
-  double vb = d5 * d2 - d1 * d6;
-  if (vb <= 0 && d2 >= 0 && d6 <= 0) return dist_to_segment(p, a, c);
-  double va = d3 * d6 - d5 * d4;
-  if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0) return dist_to_segment(p, b, c);
-  double sum = va + vb + vc; /* = |ab x ac|^2: zero for a degenerate triangle */
-  if (!(sum > 1e-300)) {
-    double e = dist_to_segment(p, a, b), f = dist_to_segment(p, b, c), g = dist_to_segment(p, a, c);
-    return fmin(e, fmin(f, g));
-  }
-  double v = vb / sum, w = vc / sum;
-  for (int i = 0; i < 3; ++i) q[i] = a[i] + v * ab[i] + w * ac[i];
-  return dist_to_point(p, q);
-}
 
 /* ================================================================== the scene */
 
@@ -112,9 +66,9 @@ static void scene_coronaries(Scene* sc) {
 static int in_coronary(const Scene* sc, const double v[3]) {
   for (int i = 0; i < AVM_SYNTH_CORONARY_COUNT; ++i) {
     double d[3] = {v[0] - sc->cor_start[i][0], v[1] - sc->cor_start[i][1], v[2] - sc->cor_start[i][2]};
-    double t = dot3(d, sc->cor_dir[i]);
+    double t = avm_dot3(d, sc->cor_dir[i]);
     if (t < 0 || t > sc->cor_length[i]) continue;
-    double r2 = dot3(d, d) - t * t;
+    double r2 = avm_dot3(d, d) - t * t;
     if (r2 < sc->cor_radius[i] * sc->cor_radius[i]) return 1;
   }
   return 0;
@@ -297,7 +251,9 @@ static AvmStatus stamp_leaflet(AvmContext* ctx, const Scene* sc, const AvmVolume
         for (int x = b0[0]; x <= b1[0]; ++x) {
           double p[3];
           voxel_lps(sc, origin, x, y, z, p);
-          double d = avm_synth_point_triangle_distance(p, a, b, c);
+          double cp[3];
+          avm_closest_point_on_triangle(p, a, b, c, cp);
+          double d = avm_dist3(p, cp);
           size_t idx = (size_t)z * nxy + (size_t)y * nx + (size_t)x;
           if (d < margin && d < f->dist[idx]) {
             f->dist[idx] = (float)d;
@@ -352,7 +308,7 @@ static void render_calcium(const Scene* sc, const AvmVolume* vol, float* hu, flo
         for (int x = b0[0]; x <= b1[0]; ++x) {
           double p[3];
           voxel_lps(sc, origin, x, y, z, p);
-          double d = dist_to_point(p, nod->centre_lps);
+          double d = avm_dist3(p, nod->centre_lps);
           float o = occupancy(nod->radius_mm, d, sc->voxel_size);
           if (o <= 0) continue;
           size_t idx = (size_t)z * nxy + (size_t)y * nx + (size_t)x;

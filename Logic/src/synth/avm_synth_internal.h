@@ -48,10 +48,6 @@ double avm_rng_normal(AvmRng* rng);
 AvmStatus avm_synth_triangulate_2d(AvmContext* ctx, size_t n_points, const double* xy, int32_t** triangles,
                                    size_t* n_triangles);
 
-/* Unsigned distance from p to the triangle (a, b, c) (exact; Ericson, Real-Time Collision
- * Detection 5.1.5). Degenerate triangles fall back to the nearest edge. */
-double avm_synth_point_triangle_distance(const double p[3], const double a[3], const double b[3], const double c[3]);
-
 /* A clean structured triangulation of leaflet k in the valve frame (ns x nt grid over (s, t),
  * zero-area triangles at the commissure corners dropped), for rendering the CT. */
 AvmStatus avm_synth_leaflet_grid(AvmContext* ctx, const AvmValveShape* shape, int k, int ns, int nt, double** xyz,

@@ -1,0 +1,73 @@
+/* Private: the library's one definition of a valid quad, and the hex corner Jacobian.
+ *
+ * Each metric is given Verdict-style: name, definition, acceptable range. Verdict is the
+ * quality library VTK's vtkMeshQuality wraps (C. J. Stimpson, C. D. Ernst, P. Knupp,
+ * P. P. Pebay, D. Thompson, "The Verdict Geometric Quality Library", Sandia report
+ * SAND2007-1751, 2007); where a function here equals a Verdict metric it says so, and
+ * Testing/Cxx/test_quad_metrics.c checks it against vtkMeshQuality on random and degenerate
+ * cells. The library's own checks (the fit's safeguards and repairs, the solid offset) use
+ * these functions so that they all mean the same thing by "folded".
+ *
+ * Notation: a quad is four node ids q[0..3] into xyz (3 doubles per node), counter-clockwise
+ * seen from its outward side; corner k has the edges e_next = x[q[k+1]] - x[q[k]] and
+ * e_prev = x[q[k-1]] - x[q[k]] (indices mod 4). A hex is eight node ids in VTK order (bottom
+ * face 0-3, top face 4-7, node 4 above node 0).
+ *
+ * Every function takes the node coordinates and ids as the callers hold them and does the
+ * arithmetic in one fixed order (the avm_vec3.h kernels), so that replacing a local copy by
+ * the function here changes no result. */
+#ifndef AVM_QUAD_METRICS_H
+#define AVM_QUAD_METRICS_H
+
+#include <stdint.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* Diagonal cross product (x[q2] - x[q0]) x (x[q3] - x[q1]) into out: normal to the quad, of
+ * length twice its area for a planar quad (the bilinear map's Jacobian at the centre; equal
+ * to half of Verdict's X1 x X2 of the principal axes). Area-weighted node normals sum it. */
+void avm_quad_diagonal_cross(const double* xyz, const int32_t q[4], double out[3]);
+
+/* Quad normal: the unit diagonal cross product (the direction of Verdict's centre normal);
+ * the zero vector when the diagonals are parallel or a diagonal vanishes. Returns the cross
+ * product's length before scaling. */
+double avm_quad_diagonal_normal(const double* xyz, const int32_t q[4], double n[3]);
+
+/* Corner sine of corner k about the unit direction dir: (e_next x e_prev) . dir /
+ * (|e_next| |e_prev|); -1 when an edge at the corner has zero length. Range [-1, 1]: 1 for a
+ * right-angled corner facing dir, <= 0 for a corner folded over against dir. With dir the
+ * offset direction of the corner's node, it is the thin-layer limit of the hex corner
+ * Jacobian of the column grown along dir. */
+double avm_quad_corner_sine(const double* xyz, const int32_t q[4], int k, const double dir[3]);
+
+/* Minimum corner sine about one unit direction n: min over k of avm_quad_corner_sine(k, n).
+ * With n the quad's own diagonal normal this is Verdict's quad scaled Jacobian (acceptable
+ * 0.3 to 1; <= 0: the quad is inverted or not convex); with n a reference normal (the quad's
+ * normal before a step) it also sees a quad that turned over as a whole. */
+double avm_quad_min_corner_sine(const double* xyz, const int32_t q[4], const double n[3]);
+
+/* Minimum corner sine about per-node directions: min over k of avm_quad_corner_sine(k,
+ * dirs + 3 q[k]), dirs holding one unit direction per node. <= 0: a corner is folded against
+ * its node's direction, so a hex column grown along those directions folds however thin it
+ * is ("is this corner folded?"). */
+double avm_quad_min_corner_sine_nodes(const double* xyz, const int32_t q[4], const double* dirs);
+
+/* Corner angle range: the smallest and largest interior corner angle, in degrees, each the
+ * unsigned angle between e_next and e_prev in 3D (a corner with a zero-length edge counts as
+ * 0 degrees). *min_deg is Verdict's quad minimum angle (acceptable 45 to 90 degrees); *max_deg
+ * is Verdict's maximum angle (acceptable 90 to 135) for a convex quad, while for a non-convex
+ * one Verdict reports 360 minus the reflex corner's angle and this function the angle itself. */
+void avm_quad_angle_range(const double* xyz, const int32_t q[4], double* min_deg, double* max_deg);
+
+/* Hex scaled Jacobian: the minimum, over the 8 corners, of det[e1 e2 e3] / (|e1| |e2| |e3|)
+ * with e1..e3 the corner's three edges in Verdict's order (right-handed for a valid hex), and
+ * the same at the centre from the three principal axes; -1 where an edge or axis has zero
+ * length. Verdict's hex scaled Jacobian (acceptable 0.5 to 1; 1 for a cube, <= 0 when folded). */
+double avm_hex_scaled_jacobian(const double* xyz, const int32_t hex[8]);
+
+#ifdef __cplusplus
+}
+#endif
+#endif
