@@ -11,7 +11,7 @@ set(AVM_LOGIC_C_SOURCES
   src/fit/avm_fit.c src/fit/avm_fit_params.c src/fit/avm_fit_targets.c src/fit/avm_fit_curves.c
   src/fit/avm_fit_lines.c
   src/evaluate/avm_evaluate.c src/evaluate/avm_evaluate_quality.c src/evaluate/avm_evaluate_json.c
-  src/evaluate/avm_measure.c src/evaluate/avm_measure_json.c
+  src/evaluate/avm_measure.c src/evaluate/avm_measure_leaflets.c src/evaluate/avm_measure_json.c
   src/fe/avm_fe_mesh.c src/fe/avm_fe_normals.c src/fe/avm_fe_inp.c src/fe/avm_fe_feb.c
   src/infer/avm_infer.c src/infer/avm_gcn.c src/infer/avm_safetensors.c
   src/plugin/avm_plugin.c

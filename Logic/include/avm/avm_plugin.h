@@ -40,8 +40,10 @@ extern "C" {
  *   1  the first table (fit, evaluate, FE export; a NULL placeholder for inference)
  *   2  the placeholder replaced by CT inference (avm_infer.h) and valve measurements
  *      (avm_measure.h) entries at the end of the table
- *   3  AvmFitParams.grading_weight and AvmFitProgress.cost_grading (the grading term) */
-#define AVM_PLUGIN_INTERFACE_VERSION 3u
+ *   3  AvmFitParams.grading_weight and AvmFitProgress.cost_grading (the grading term)
+ *   4  AvmValveMeasures: orifice, open/closed by the orifice, rim continuation, per-group
+ *      not-measurable reasons (NaN values) */
+#define AVM_PLUGIN_INTERFACE_VERSION 4u
 
 /* Name of the entry point a host looks up with dlsym(). */
 #define AVM_PLUGIN_ENTRY_SYMBOL "avm_plugin_entry"
