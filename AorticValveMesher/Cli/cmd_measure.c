@@ -1,5 +1,4 @@
 /* avm measure: clinical measurements of a template-layout valve mesh (table + JSON). */
-#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 
@@ -11,32 +10,21 @@
 static const char* const kMeasureOptions[] = {"mesh=", "json=", "contact=", "returnparameterfile=", "help", NULL};
 
 /* Slicer's return parameters (the "Results" group of slicer/measure.xml): "name = value" lines.
- * A value that is not measurable is left out (Slicer then shows the parameter's default). */
-static void put_scalar(char* text, size_t cap, size_t* len, const char* name, double v) {
-  if (isfinite(v) && *len < cap) *len += (size_t)snprintf(text + *len, cap - *len, "%s = %.6g\n", name, v);
-}
-static void put_triple(char* text, size_t cap, size_t* len, const char* name, const double* v) {
-  if (isfinite(v[0]) && isfinite(v[1]) && isfinite(v[2]) && *len < cap)
-    *len += (size_t)snprintf(text + *len, cap - *len, "%s = %.6g,%.6g,%.6g\n", name, v[0], v[1], v[2]);
-}
-
+ * A value that is not measurable is written as nan (the JSON and the table say why). */
 static AvmStatus write_return_parameters(AvmContext* ctx, const AvmValveMeasures* m, const char* path) {
   char text[2048];
-  size_t len = 0;
-  const size_t cap = sizeof text;
-  put_scalar(text, cap, &len, "annulusMinDiameter", m->annulus_min_diameter);
-  put_scalar(text, cap, &len, "annulusMaxDiameter", m->annulus_max_diameter);
-  put_scalar(text, cap, &len, "annulusAreaDiameter", m->annulus_area_diameter);
-  put_scalar(text, cap, &len, "annulusPerimeterDiameter", m->annulus_perimeter_diameter);
-  put_scalar(text, cap, &len, "sinusDiameter", m->sinus_diameter);
-  put_scalar(text, cap, &len, "stjDiameter", m->stj_diameter);
-  put_triple(text, cap, &len, "commissureHeights", m->commissure_height);
-  put_triple(text, cap, &len, "geometricHeights", m->geometric_height);
-  put_triple(text, cap, &len, "effectiveHeights", m->effective_height);
-  put_triple(text, cap, &len, "coaptationHeights", m->coaptation_height);
-  if (len < cap) len += (size_t)snprintf(text + len, cap - len, "closed = %s\n", m->closed ? "true" : "false");
-  if (len > cap - 1) len = cap - 1;
-  return avm_write_file_atomic(ctx, path, text, len);
+  int n = snprintf(text, sizeof text,
+                   "annulusMinDiameter = %.6g\nannulusMaxDiameter = %.6g\nannulusAreaDiameter = %.6g\n"
+                   "annulusPerimeterDiameter = %.6g\nsinusDiameter = %.6g\nstjDiameter = %.6g\n"
+                   "commissureHeights = %.6g,%.6g,%.6g\ngeometricHeights = %.6g,%.6g,%.6g\n"
+                   "effectiveHeights = %.6g,%.6g,%.6g\ncoaptationHeights = %.6g,%.6g,%.6g\nclosed = %s\n",
+                   m->annulus_min_diameter, m->annulus_max_diameter, m->annulus_area_diameter,
+                   m->annulus_perimeter_diameter, m->sinus_diameter, m->stj_diameter, m->commissure_height[0],
+                   m->commissure_height[1], m->commissure_height[2], m->geometric_height[0], m->geometric_height[1],
+                   m->geometric_height[2], m->effective_height[0], m->effective_height[1], m->effective_height[2],
+                   m->coaptation_height[0], m->coaptation_height[1], m->coaptation_height[2],
+                   m->closed ? "true" : "false");
+  return avm_write_file_atomic(ctx, path, text, (size_t)n);
 }
 
 static void print_help(void) {

@@ -5,7 +5,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "avm_bvh.h"
+#include "avm_closest_point.h"
 #include "avm_measure_internal.h"
 #include "avm_vec3.h"
 
