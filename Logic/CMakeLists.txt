@@ -7,7 +7,11 @@ set(AVM_LOGIC_C_SOURCES
   src/core/avm_bvh.c src/core/avm_closest_point.c src/core/avm_quad_metrics.c
   src/io/avm_markups.c src/io/avm_vtk_legacy.c src/io/avm_ply.c
   src/template/avm_valve_shape.c src/template/avm_template.c
-  src/synth/avm_synth.c src/synth/avm_synth_ct.c src/synth/avm_synth_surface.c
+  src/synth/avm_synth_rng.c src/synth/avm_synth_frame.c src/synth/avm_synth_family2.c src/synth/avm_synth_geometry.c
+  src/synth/avm_synth_component.c src/synth/avm_synth_sampling.c src/synth/avm_synth_triangulate.c
+  src/synth/avm_synth_surface.c src/synth/avm_synth_curves.c
+  src/synth/avm_synth_params.c src/synth/avm_synth_params2.c src/synth/avm_synth_measures.c src/synth/avm_synth_measures2.c
+  src/synth/avm_synth_ct.c src/synth/avm_synth_truth.c src/synth/avm_synth_truth2.c src/synth/avm_synth.c
   src/fit/avm_fit.c src/fit/avm_fit_params.c src/fit/avm_fit_targets.c src/fit/avm_fit_curves.c
   src/fit/avm_fit_lines.c
   src/evaluate/avm_evaluate.c src/evaluate/avm_evaluate_quality.c src/evaluate/avm_evaluate_json.c

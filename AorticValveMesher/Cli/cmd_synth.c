@@ -7,11 +7,12 @@
 #include "avm/avm_synth.h"
 #include "avm_cli.h"
 
-static const char* const kSynthOptions[] = {"out=", "count=", "seed=", "noise=", "triangles=", "case=", "no-ct", "help", NULL};
+static const char* const kSynthOptions[] = {"out=", "count=", "seed=", "noise=", "triangles=", "case=", "family=", "mesher=", "no-ct", "help", NULL};
 
 static void print_help(void) {
   printf(
-      "usage: avm synth --out DIR [--count N] [--seed S] [--noise MM] [--triangles N] [--no-ct] [--case I]\n"
+      "usage: avm synth --out DIR [--count N] [--seed S] [--noise MM] [--triangles N] [--family 1|2]\n"
+      "                 [--mesher auto|delaunay|segmentation] [--no-ct] [--case I]\n"
       "\n"
       "Generates a synthetic cohort of aortic valves in DIR: DIR/case_0000 ... each with\n"
       "  wall.vtp leaflet0.vtp leaflet1.vtp leaflet2.vtp     irregular triangle surfaces (LPS mm)\n"
@@ -31,6 +32,12 @@ static void print_help(void) {
       "  --triangles N    about N triangles over the 4 surfaces, 2000..4000000  default 100000\n"
       "  --no-ct          skip ct.nii.gz and labels.nii.gz (much faster, smaller)\n"
       "  --case I         regenerate only case I (0..N-1) of the cohort; no cohort files\n"
+      "  --family F       1: the parametric valve the shipped models were trained on (default;\n"
+      "                   byte-identical files); 2: a valve built differently (lofted Fourier root,\n"
+      "                   lofted leaflets, wider ranges: annulus 18-30 mm, hinge-to-rim 0-10 mm, ...)\n"
+      "  --mesher M       target surfaces from: delaunay (irregular Delaunay triangulations) or\n"
+      "                   segmentation (label map -> flying edges -> smoothing -> decimation);\n"
+      "                   auto (default): family 1 delaunay, family 2 chosen per case\n"
       "\n"
       "Splits follow the paper's 121/19/32 of 172 in proportion, assigned by a seeded shuffle.\n"
       "Exit codes: 0 done, 1 generation or writing failed, 2 bad command line.\n");
@@ -127,6 +134,24 @@ static int parse_args(int argc, char** argv, SynthArgs* a) {
   a->options.seed = (uint64_t)seed;
   a->options.target_triangles = (int)triangles;
   a->options.write_ct = !avm_cli_flag(argc, argv, "no-ct");
+  long family = 1;
+  if (!parse_long_option(argc, argv, "family", 1, 2, &family)) return 0;
+  a->options.family = (int)family;
+  const char* mesher = avm_cli_option(argc, argv, "mesher", &missing);
+  if (missing) {
+    avm_cli_usage_error("synth", "option '--mesher' needs a value");
+    return 0;
+  }
+  if (mesher) {
+    int found = -1;
+    for (int m = AVM_SYNTH_MESHER_AUTO; m <= AVM_SYNTH_MESHER_SEGMENTATION; ++m)
+      if (strcmp(mesher, avm_synth_mesher_name(m)) == 0) found = m;
+    if (found < 0) {
+      avm_cli_usage_error("synth", "--mesher '%s' is not auto, delaunay or segmentation", mesher);
+      return 0;
+    }
+    a->options.mesher = found;
+  }
   return 1;
 }
 

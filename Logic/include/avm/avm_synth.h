@@ -22,6 +22,15 @@
  * Reproducibility: everything about case i derives from (seed, i) alone through a small
  * local PRNG (splitmix64 + xoshiro256**), so one case can be regenerated on its own and
  * the same seed gives byte-identical files. No file holds a timestamp.
+ *
+ * Families. Family 1 (the default) is the parametric model of avm_valve_shape.h; the shipped
+ * models were trained on it and its files stay byte-identical (its truth.json and cohort.json
+ * have no "family" key: absent means family 1). Family 2 is built differently (AvmSynthShape2):
+ * the root is lofted through cross-sections whose radius is a Fourier series in the angle with
+ * height-dependent coefficients (three uneven sinus lobes), the leaflets are lofted between a
+ * U-shaped attachment line of random sharpness and a free edge, with wider ranges (see
+ * AvmSynthShape2), and its truth.json says "family": 2. Family 2's target surfaces come from
+ * one of two meshers per case (AvmSynthMesher).
  */
 #ifndef AVM_SYNTH_H
 #define AVM_SYNTH_H
@@ -41,12 +50,26 @@ typedef struct AvmSynthOptions {
   double surface_noise_mm; /* SD of the normal surface noise, smooth + white (default 0.2) */
   int target_triangles;    /* about this many triangles over the 4 surfaces, split by area (default 100000) */
   int write_ct;            /* non-zero: write ct.nii.gz and labels.nii.gz (default 1) */
+  int family;              /* valve family: 1 (default) or 2 */
+  int mesher;              /* AvmSynthMesher: AVM_SYNTH_MESHER_AUTO (default) or a forced one */
 } AvmSynthOptions;
+
+/* Which mesher makes a case's target surfaces. AUTO: family 1 always Delaunay (its files stay
+ * byte-identical), family 2 chosen per case (half each, from the case's parameter stream). */
+typedef enum AvmSynthMesher {
+  AVM_SYNTH_MESHER_AUTO = 0,
+  AVM_SYNTH_MESHER_DELAUNAY = 1,     /* irregular Delaunay triangulations of blue-noise points */
+  AVM_SYNTH_MESHER_SEGMENTATION = 2  /* label map -> flying edges -> smoothing -> decimation */
+} AvmSynthMesher;
+
+/* "auto", "delaunay", "segmentation"; NULL when out of range. */
+AVM_API const char* avm_synth_mesher_name(int mesher);
 
 /* Fill options with the defaults listed in AvmSynthOptions. */
 AVM_API void avm_synth_options_default(AvmSynthOptions* options);
 
-/* Check options (count 1..100000, noise 0..2 mm, target_triangles 2000..4000000); fails with a message. */
+/* Check options (count 1..100000, noise 0..2 mm, target_triangles 2000..4000000, family 1..2,
+ * mesher 0..2); fails with a message. */
 AVM_API AvmStatus avm_synth_options_validate(AvmContext* ctx, const AvmSynthOptions* options);
 
 /* Progress callback: called at the start of every stage of every case ("surfaces", "curves",
@@ -90,15 +113,80 @@ typedef struct AvmSynthCoronary {
   double phi_deg, height_fraction, diameter_mm, rise_deg, length_mm;
 } AvmSynthCoronary;
 
-/* Everything sampled for one case (a pure function of seed and case index). */
+/* Family 2's valve in its own frame (the same frame as AvmValveShape: z the axis from the
+ * ventricle to the aorta, z = 0 the hinge plane, angles about z from +x; leaflet k in sinus k
+ * between commissure k-1,k and commissure k,k+1). Lengths mm, angles rad. Ranges are those
+ * the sampler draws from (avm_synth_sample_family_case).
+ *
+ * Wall radius r(phi, z) = R(z) (1 + E(z) cos 2(phi - ellipse_angle)) + L(z / H) P(phi):
+ *   R(z)  base radius: annulus_radius at z = 0, stj_radius at z = H = root_height (smoothstep
+ *         between), towards annulus_radius * lvot_radius_ratio over 10 mm below z = 0, widening
+ *         by aorta_taper per mm above H;
+ *   E(z)  ellipticity * exp(-(z / (0.35 H))^2), an oval annulus fading upwards;
+ *   L(x)  sin^2(pi x^g) on 0 < x < 1 (0 outside), g = ln(1/2) / ln(sinus_peak_fraction): the
+ *         sinus lobes rise from the annulus, peak at sinus_peak_fraction H, vanish at the STJ;
+ *   P     the Fourier series sum_m lobe_cos[m] cos(m phi) + lobe_sin[m] sin(m phi), m = 0..8,
+ *         fitted to three sinus bumps of uneven widths, amplitudes and shapes.
+ * The wall runs from z = min(hinge_height) - inflow_depth (inflow rim; 0 = the wall stops at
+ * the lowest hinge) to z = H + outflow_extension (outflow rim).
+ * Attachment line of leaflet k, s in [0, 1]: phi(s) = phi_a + (phi_b - phi_a)(s + (f - 1/2)
+ *   sin(pi s)) with f = hinge_angle_fraction[k], z(s) = h + (zc(s) - h)(1 - sin(pi s)^q) with
+ *   h = hinge_height[k], zc linear between the two commissure heights and q =
+ *   scallop_sharpness[k] (small q: a wide U with steep sides; large q: a V); on the wall. The
+ *   hinge (lowest point) is s = 1/2.
+ * Free edge: closed, two arms from each commissure to a point near the triple point (offset
+ *   leaflet_separation towards the leaflet's own sinus, coaptation_depth below the lower
+ *   commissure), bowed by free_edge_slack towards the sinus; open, an arc at
+ *   open_radius_fraction of the wall radius; blended by opening; parametrised by arc length.
+ * Leaflet X(s, t) = (1 - t) A(s) + t F(s) - b sin(pi s)^belly_exponent_s sin(pi t')^belly_exponent_t d,
+ *   t' = t + belly_skew t (1 - t), b = belly_depth (1 - 0.6 opening), d the unit vector down the
+ *   axis tilted by belly_tilt towards it. */
+typedef struct AvmSynthShape2 {
+  double annulus_radius;          /* mm; nominal annulus diameter 18..30 mm */
+  double ellipticity;             /* 0..0.08 */
+  double ellipse_angle;           /* rad */
+  double lvot_radius_ratio;       /* 0.9..1.05 */
+  double sinus_ratio;             /* sampled sinus / annulus diameter, 1.15..1.5 (>= STJ ratio + 0.08) */
+  double stj_radius;              /* mm, 0.85..1.2 x annulus_radius */
+  double root_height;             /* H, mm, 14..24: hinge plane to the sinotubular junction */
+  double inflow_depth;            /* mm, 0..10 (0 in a fifth of the cases): lowest hinge to the inflow rim */
+  double outflow_extension;       /* mm, 1..8: STJ to the outflow rim */
+  double aorta_taper;             /* mm per mm, 0..0.08 */
+  double sinus_peak_fraction;     /* 0.35..0.55 */
+  double sinus_amplitude[3];      /* mm, the bump heights fitted by P (uneven: +-30 %) */
+  double sinus_exponent[3];       /* bump shape sin^p, 1.2..3 */
+  double lobe_cos[9], lobe_sin[9];/* P's Fourier coefficients, mm */
+  double commissure_angle[3];     /* rad, 90 + 120 k degrees +- 10 */
+  double commissure_height[3];    /* mm, 0.9..1.0 x root_height */
+  double hinge_height[3];         /* mm, -1..1 */
+  double hinge_angle_fraction[3]; /* 0.42..0.58: where in its sinus the hinge lies */
+  double scallop_sharpness[3];    /* q, 0.4..3 (log-uniform) */
+  double opening;                 /* 0..0.1 closed (55 %) or 0.5..1 open */
+  double open_radius_fraction;    /* 0.6..0.85 */
+  double triple_point[2];         /* mm, xy of the coaptation centre, within 0.08 x annulus_radius of the axis */
+  double coaptation_depth[3];     /* mm, 2..6 */
+  double leaflet_separation[3];   /* mm, 0.4..1 */
+  double free_edge_slack[3];      /* mm, 0..0.15 x annulus_radius; free-edge lengths differ by <= 20 % */
+  double belly_depth[3];          /* mm, 0..5 (flat to deep) */
+  double belly_exponent_s[3], belly_exponent_t[3]; /* 1..2 */
+  double belly_skew[3];           /* -0.5..0.5 */
+  double belly_tilt[3];           /* rad, -0.25..0.35 */
+  double leaflet_thickness;       /* mm, 0.3..0.8 */
+  double wall_thickness;          /* mm, 1.2..2.5 */
+} AvmSynthShape2;
+
+/* Everything sampled for one case (a pure function of seed, family and case index). */
 typedef struct AvmSynthCase {
   uint64_t seed;
   int case_index;
+  int family;                      /* 1: shape (AvmValveShape) is the valve; 2: shape2 is, shape is unused */
+  int mesher;                      /* AVM_SYNTH_MESHER_DELAUNAY or _SEGMENTATION, as drawn for this case */
+  AvmSynthShape2 shape2;
   int male;                        /* sex, 50/50 */
   double annulus_diameter_mm;      /* sampled diameters (FACTS.md, Davis 2014, truncated at mean +- 2 SD) */
   double sinus_diameter_mm;
   double stj_diameter_mm;
-  AvmValveShape shape;             /* the valve in its own frame */
+  AvmValveShape shape;             /* family 1: the valve in its own frame */
   double tilt_deg, azimuth_deg, twist_deg; /* axis tilt from LPS +z (20..50), its azimuth (195..255), twist (-azimuth +- 20) */
   double rotation[9];              /* row-major; columns are the valve frame axes in LPS */
   double translation[3];           /* lps = rotation * valve + translation */
@@ -115,8 +203,16 @@ typedef struct AvmSynthCase {
   AvmSynthCoronary coronary[AVM_SYNTH_CORONARY_COUNT];
 } AvmSynthCase;
 
-/* Sample the parameters of case case_index of the cohort with this seed (no files, no memory). */
+/* Sample the parameters of case case_index of the family-1 cohort with this seed (no files, no memory). */
 AVM_API void avm_synth_sample_case(uint64_t seed, int case_index, AvmSynthCase* out);
+
+/* Sample case case_index of the given family (1 or 2; anything else samples family 1). Family 2
+ * draws from its own random streams, so its case i is unrelated to family 1's case i. */
+AVM_API void avm_synth_sample_family_case(uint64_t seed, int family, int case_index, AvmSynthCase* out);
+
+/* The case a cohort with these options makes at case_index: the family's sample, with
+ * options->mesher applied when it forces one. */
+AVM_API void avm_synth_sample_options_case(const AvmSynthOptions* options, int case_index, AvmSynthCase* out);
 
 /* Map a valve-frame point to LPS with the case's pose. */
 AVM_API void avm_synth_valve_to_lps(const AvmSynthCase* c, const double valve[3], double lps[3]);
@@ -136,9 +232,17 @@ typedef struct AvmSynthMeasures {
   double effective_height_mm[3];     /* per leaflet, height of the free-edge centre above the hinge plane */
   double free_edge_length_mm[3];
   double attachment_length_mm[3];
+  /* Family 2 only (zero for family 1), with avm_measure.h's definitions on the exact geometry:
+   * the annulus as the wall's section by the plane through H0 H1 H2 (the virtual basal ring). */
+  double annulus_area_mm2, annulus_perimeter_mm;
+  double annulus_area_diameter_mm, annulus_perimeter_diameter_mm;
+  double annulus_min_diameter_mm, annulus_max_diameter_mm;
+  double sinus_diameters_mm[3];
+  double intercommissural_distance_mm[3]; /* C01-C12, C12-C20, C20-C01 */
+  int closed;                             /* opening < 0.3 */
 } AvmSynthMeasures;
 
-/* Compute the derived measures of a case's clean (noise-free) shape. */
+/* Compute the derived measures of a case's clean (noise-free) shape (either family). */
 AVM_API void avm_synth_measures(const AvmSynthCase* c, AvmSynthMeasures* out);
 
 /* The split sizes for count cases: the paper's 121/19/32 of 172 in proportion

@@ -227,7 +227,9 @@ static AvmStatus stamp_leaflet(AvmContext* ctx, const Scene* sc, const AvmVolume
   double* xyz = NULL;
   int32_t* tris = NULL;
   size_t np = 0, nt = 0;
-  AvmStatus st = avm_synth_leaflet_grid(ctx, &cs->shape, k, 96, 40, &xyz, &np, &tris, &nt);
+  AvmSynthGeometry geom;
+  avm_synth_geometry_init(cs, &geom);
+  AvmStatus st = avm_synth_leaflet_grid(ctx, &geom, k, 96, 40, &xyz, &np, &tris, &nt);
   if (st != AVM_OK) return st;
   for (size_t i = 0; i < np; ++i) {
     double lps[3];
@@ -389,6 +391,8 @@ static void add_noise(const Scene* sc, float* hu) {
 AvmStatus avm_synth_render_ct(AvmContext* ctx, const AvmSynthCase* cs, AvmVolume** ct_out, AvmVolume** labels_out) {
   if (!cs || !ct_out || !labels_out) return avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT, "synth: NULL argument");
   *ct_out = *labels_out = NULL;
+  if (cs->family == 2)
+    return avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT, "synth: family 2 has no CT phantom yet (use --no-ct)");
   AvmStatus st = avm_valve_shape_validate(ctx, &cs->shape);
   if (st != AVM_OK) return st;
   AvmVolume* ct = avm_volume_create(ctx, cs->ct_dims, cs->ct_spacing, cs->ct_origin, cs->ct_direction);

@@ -1,4 +1,13 @@
-/* Private helpers shared by the synthetic cohort sources (avm_synth*.c, avm_synth_delaunay.cxx). */
+/* Private helpers shared by the synthetic cohort sources. Layers, lowest first (each uses only
+ * those above it in this list):
+ *   avm_synth_rng.c       the random streams
+ *   avm_synth_frame.c     the valve-to-LPS pose
+ *   avm_synth_family2.c   family 2's shape; avm_synth_geometry.c: either family's geometry
+ *   avm_synth_component.c, _sampling.c, _triangulate.c, avm_synth_delaunay.cxx: one surface
+ *   avm_synth_surface.c (the case model, its surfaces), avm_synth_curves.c (curves, landmarks)
+ *   avm_synth_params.c, avm_synth_params2.c (case sampling), avm_synth_measures*.c (truth),
+ *   avm_synth_ct.c (the CT phantom)
+ *   avm_synth_truth*.c (truth.json), avm_synth.c (options, case folders, cohort files). */
 #ifndef AVM_SYNTH_INTERNAL_H
 #define AVM_SYNTH_INTERNAL_H
 
@@ -23,6 +32,7 @@ typedef struct AvmRng {
 enum AvmSynthStream {
   AVM_STREAM_PARAMETERS = 1,
   AVM_STREAM_SPLIT = 2,
+  AVM_STREAM_PARAMETERS_FAMILY2 = 3,
   AVM_STREAM_SURFACE = 16, /* + component (0 wall, 1..3 leaflets) */
   AVM_STREAM_CURVES = 32,
   AVM_STREAM_LANDMARKS = 33,
@@ -48,9 +58,72 @@ double avm_rng_normal(AvmRng* rng);
 AvmStatus avm_synth_triangulate_2d(AvmContext* ctx, size_t n_points, const double* xy, int32_t** triangles,
                                    size_t* n_triangles);
 
+/* ------------------------------------------------------------------ geometry of either family */
+
+enum { AVM_SYNTH2_FE_TABLE = 256 };
+
+/* The clean valve of a case in its frame, whichever family made it. Family 2 keeps its free
+ * edges' arc-length tables here (built once by avm_synth_geometry_init). */
+typedef struct AvmSynthGeometry {
+  int family;
+  const AvmValveShape* shape;   /* family 1 */
+  const AvmSynthShape2* shape2; /* family 2 */
+  double wall_z0, wall_z1;      /* inflow and outflow rims */
+  double fe_u[3][AVM_SYNTH2_FE_TABLE + 1]; /* family 2: free-edge parameter at arc-length fraction i / TABLE */
+} AvmSynthGeometry;
+
+/* Fill g for case c (which must outlive g: g points into it). */
+void avm_synth_geometry_init(const AvmSynthCase* c, AvmSynthGeometry* g);
+/* Check the case's shape parameters (either family); fails with a message. */
+AvmStatus avm_synth_geometry_validate(AvmContext* ctx, const AvmSynthCase* c);
+double avm_synth_geom_wall_radius(const AvmSynthGeometry* g, double phi, double z);
+void avm_synth_geom_wall_point(const AvmSynthGeometry* g, double phi, double z, double xyz[3]);
+void avm_synth_geom_leaflet_point(const AvmSynthGeometry* g, int k, double s, double t, double xyz[3]);
+void avm_synth_geom_hinge_point(const AvmSynthGeometry* g, int k, double xyz[3]);
+void avm_synth_geom_commissure_point(const AvmSynthGeometry* g, int k, double xyz[3]);
+/* Angles of leaflet k's start (s = 0) and end (s = 1) commissures, end > start. */
+void avm_synth_geom_sinus_span(const AvmSynthGeometry* g, int k, double* phi_start, double* phi_end);
+
+/* Family 2's shape (avm_synth_family2.c; formulas in avm_synth.h at AvmSynthShape2). */
+double avm_synth2_wall_radius(const AvmSynthShape2* s, double phi, double z);
+void avm_synth2_wall_point(const AvmSynthShape2* s, double phi, double z, double xyz[3]);
+void avm_synth2_sinus_span(const AvmSynthShape2* s, int k, double* phi_start, double* phi_end);
+void avm_synth2_attachment_point(const AvmSynthShape2* s, int k, double sparam, double xyz[3]);
+/* The free edge before its arc-length parametrisation, u in [0, 1]. */
+void avm_synth2_free_edge_raw(const AvmSynthShape2* s, int k, double u, double xyz[3]);
+/* fe_u[i] = the raw parameter u at arc-length fraction i / AVM_SYNTH2_FE_TABLE of leaflet k's free edge. */
+void avm_synth2_free_edge_table(const AvmSynthShape2* s, int k, double fe_u[AVM_SYNTH2_FE_TABLE + 1]);
+void avm_synth2_leaflet_point(const AvmSynthShape2* s, const double* fe_u, int k, double sparam, double t, double xyz[3]);
+double avm_synth2_wall_z0(const AvmSynthShape2* s);
+double avm_synth2_wall_z1(const AvmSynthShape2* s);
+
+/* The pose of a case: the rotation Rz(azimuth) Ry(tilt) Rz(twist) (degrees in c) into c->rotation,
+ * and a translation that puts the valve-frame point (0, 0, centre_z) at a random place at least
+ * margin mm inside every face of the case's CT grid (avm_synth_frame.c). */
+void avm_synth_sample_pose(AvmRng* rng, AvmSynthCase* c, double centre_z, double margin);
+
+/* Family 2's sampling and truth (avm_synth_params2.c, avm_synth_measures2.c). */
+void avm_synth2_sample_case(uint64_t seed, int case_index, AvmSynthCase* c);
+void avm_synth2_measures(const AvmSynthCase* c, AvmSynthMeasures* m);
+/* Diameter of the circle through three points (0 when they are collinear). */
+double avm_synth_circumcircle_diameter(const double a[3], const double b[3], const double c[3]);
+
+/* truth.json of a case (avm_synth_truth.c); the JSON writer (root is consumed: deleted here)
+ * and the seed field the cohort files share. */
+AvmStatus avm_synth_write_truth(AvmContext* ctx, const AvmSynthOptions* opt, const AvmSynthCase* c, const char* split,
+                                AvmSurface* const surfaces[4], const AvmPolyline* const curves[8], const int reversed[8],
+                                const char* path);
+struct cJSON;
+/* Family 2's valve_shape object, and its measures' extra fields and definitions (avm_synth_truth2.c). */
+#define AVM_SYNTH2_GENERATOR "family 2: lofted Fourier root and lofted leaflets, version 1"
+struct cJSON* avm_synth2_json_shape(const AvmSynthShape2* s);
+void avm_synth2_json_measures(struct cJSON* o, const AvmSynthMeasures* m);
+AvmStatus avm_synth_write_json(AvmContext* ctx, struct cJSON* root, const char* path);
+void avm_synth_json_add_seed(struct cJSON* obj, uint64_t seed);
+
 /* A clean structured triangulation of leaflet k in the valve frame (ns x nt grid over (s, t),
  * zero-area triangles at the commissure corners dropped), for rendering the CT. */
-AvmStatus avm_synth_leaflet_grid(AvmContext* ctx, const AvmValveShape* shape, int k, int ns, int nt, double** xyz,
+AvmStatus avm_synth_leaflet_grid(AvmContext* ctx, const AvmSynthGeometry* g, int k, int ns, int nt, double** xyz,
                                  size_t* n_points, int32_t** triangles, size_t* n_triangles);
 
 /* A case's surface model (component tables and random fields), built once per case and
