@@ -4,7 +4,7 @@
 set(AVM_LOGIC_AREAS core io template synth fit evaluate fe infer plugin)
 set(AVM_LOGIC_C_SOURCES
   src/core/avm_core.c src/core/avm_fileutil.c src/core/avm_geometry.c src/core/avm_volume.c
-  src/core/avm_bvh.c src/core/avm_closest_point.c src/core/avm_quad_metrics.c
+  src/core/avm_bvh.c src/core/avm_closest_point.c src/core/avm_quad_metrics.c src/core/avm_parallel.c
   src/io/avm_markups.c src/io/avm_vtk_legacy.c src/io/avm_ply.c
   src/template/avm_valve_shape.c src/template/avm_template.c
   src/synth/avm_synth_rng.c src/synth/avm_synth_frame.c src/synth/avm_synth_family2.c src/synth/avm_synth_geometry.c
@@ -13,7 +13,7 @@ set(AVM_LOGIC_C_SOURCES
   src/synth/avm_synth_params.c src/synth/avm_synth_params2.c src/synth/avm_synth_measures.c src/synth/avm_synth_measures2.c
   src/synth/avm_synth_ct.c src/synth/avm_synth_truth.c src/synth/avm_synth_truth2.c src/synth/avm_synth.c
   src/fit/avm_fit.c src/fit/avm_fit_params.c src/fit/avm_fit_targets.c src/fit/avm_fit_curves.c
-  src/fit/avm_fit_lines.c
+  src/fit/avm_fit_lines.c src/fit/avm_fit_state.c src/fit/avm_fit_projection.c
   src/evaluate/avm_evaluate.c src/evaluate/avm_evaluate_quality.c src/evaluate/avm_evaluate_json.c
   src/evaluate/avm_measure.c src/evaluate/avm_measure_leaflets.c src/evaluate/avm_measure_json.c
   src/fe/avm_fe_mesh.c src/fe/avm_fe_normals.c src/fe/avm_fe_inp.c src/fe/avm_fe_feb.c
@@ -53,7 +53,8 @@ target_compile_options(avm_logic_objects PRIVATE ${AVM_WARNINGS})
 set_target_properties(avm_logic_objects PROPERTIES POSITION_INDEPENDENT_CODE ON
   C_VISIBILITY_PRESET hidden CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
 # The objects' dependencies, for whatever links them (the shared library, the tests).
-target_link_libraries(avm_logic_objects PUBLIC ZLIB::ZLIB
+find_package(Threads REQUIRED)  # core/avm_parallel.c
+target_link_libraries(avm_logic_objects PUBLIC ZLIB::ZLIB Threads::Threads
   VTK::CommonCore VTK::CommonDataModel VTK::CommonExecutionModel VTK::CommonTransforms
   VTK::IOCore VTK::IOGeometry VTK::IOPLY VTK::IOLegacy VTK::IOXML VTK::IOImage VTK::DICOMParser
   VTK::FiltersCore VTK::FiltersGeneral VTK::FiltersGeometry VTK::FiltersVerdict VTK::FiltersModeling

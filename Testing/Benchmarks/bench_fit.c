@@ -139,22 +139,8 @@ static void print_metrics(FILE* f, const Metrics* m) {
           m->aspect_component_median[2], m->aspect_component_median[3]);
 }
 
-static FitTargetSpec case_spec(int i, size_t triangles, double noise) {
-  FitTargetSpec sp;
-  ftt_spec_default(&sp);
-  uint64_t r = 977 + 31 * (uint64_t)i;
-  sp.seed = r;
-  sp.triangles = triangles;
-  sp.noise_mm = noise;
-  sp.shape.annulus_radius = 10.5 + 2.5 * ftt_uniform(&r);
-  sp.shape.stj_radius = sp.shape.annulus_radius + 0.5 + 1.5 * ftt_uniform(&r);
-  sp.shape.sinus_bulge = 2.5 + 1.5 * ftt_uniform(&r);
-  sp.shape.commissure_height = 14 + 4 * ftt_uniform(&r);
-  for (int k = 0; k < 3; ++k) sp.shape.hinge_offset[k] = (ftt_uniform(&r) - 0.5) * 1.5;
-  sp.shape.belly_sag = 2 + 1.5 * ftt_uniform(&r);
-  for (int k = 0; k < 3; ++k) sp.rotation[k] = (ftt_uniform(&r) - 0.5) * 1.2;
-  return sp;
-}
+/* Case i: ftt_bench_case (fit_test_targets.h, shared with test_fit.c). */
+static FitTargetSpec case_spec(int i, size_t triangles, double noise) { return ftt_bench_case(i, triangles, noise); }
 
 /* The grading term's triples for the peer: consecutive nodes along every leaflet grid column
  * (avm_fit_lines.c), as a count then 3 ids each. */

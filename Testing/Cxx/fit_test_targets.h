@@ -79,6 +79,25 @@ static inline void ftt_rotate(const FitTargetSpec* sp, const double in[3], doubl
   for (int i = 0; i < 3; ++i) out[i] = in[i] * c + cx[i] * s + k[i] * d * (1 - c) + sp->translation[i];
 }
 
+/* Case i of the fitting benchmark (bench_fit.c) and of test_fit.c: a random valve shape and
+ * pose from seed 977 + 31 i, `triangles` irregular target triangles, Gaussian vertex noise. */
+static inline FitTargetSpec ftt_bench_case(int i, size_t triangles, double noise) {
+  FitTargetSpec sp;
+  ftt_spec_default(&sp);
+  uint64_t r = 977 + 31 * (uint64_t)i;
+  sp.seed = r;
+  sp.triangles = triangles;
+  sp.noise_mm = noise;
+  sp.shape.annulus_radius = 10.5 + 2.5 * ftt_uniform(&r);
+  sp.shape.stj_radius = sp.shape.annulus_radius + 0.5 + 1.5 * ftt_uniform(&r);
+  sp.shape.sinus_bulge = 2.5 + 1.5 * ftt_uniform(&r);
+  sp.shape.commissure_height = 14 + 4 * ftt_uniform(&r);
+  for (int k = 0; k < 3; ++k) sp.shape.hinge_offset[k] = (ftt_uniform(&r) - 0.5) * 1.5;
+  sp.shape.belly_sag = 2 + 1.5 * ftt_uniform(&r);
+  for (int k = 0; k < 3; ++k) sp.rotation[k] = (ftt_uniform(&r) - 0.5) * 1.2;
+  return sp;
+}
+
 /* Grid surface of nu x nv samples of f(u, v) in [0,1]^2 (u periodic when periodic), jittered. */
 typedef void (*FttSurfaceFn)(const AvmValveShape* shape, int k, double u, double v, double xyz[3]);
 

@@ -131,22 +131,10 @@ static double free_edge_row_share(const AvmQuadMesh* fit) {
   return avm_stats(ratios, n).median;
 }
 
-/* A generated case the way the benchmark makes them (bench_fit.c case_spec): random valve
- * shape and pose, about 100k irregular target triangles, Gaussian vertex noise. */
+/* Benchmark case i (ftt_bench_case, shared with bench_fit.c): random valve shape and pose,
+ * about 100k irregular target triangles, Gaussian vertex noise. */
 static AvmFitTargets* make_noisy_case(AvmContext* ctx, int i, double noise) {
-  FitTargetSpec sp;
-  ftt_spec_default(&sp);
-  uint64_t r = 977 + 31 * (uint64_t)i;
-  sp.seed = r;
-  sp.triangles = 100000;
-  sp.noise_mm = noise;
-  sp.shape.annulus_radius = 10.5 + 2.5 * ftt_uniform(&r);
-  sp.shape.stj_radius = sp.shape.annulus_radius + 0.5 + 1.5 * ftt_uniform(&r);
-  sp.shape.sinus_bulge = 2.5 + 1.5 * ftt_uniform(&r);
-  sp.shape.commissure_height = 14 + 4 * ftt_uniform(&r);
-  for (int k = 0; k < 3; ++k) sp.shape.hinge_offset[k] = (ftt_uniform(&r) - 0.5) * 1.5;
-  sp.shape.belly_sag = 2 + 1.5 * ftt_uniform(&r);
-  for (int k = 0; k < 3; ++k) sp.rotation[k] = (ftt_uniform(&r) - 0.5) * 1.2;
+  FitTargetSpec sp = ftt_bench_case(i, 100000, noise);
   return ftt_make(ctx, &sp);
 }
 
@@ -161,60 +149,72 @@ static double max_node_difference(const AvmQuadMesh* a, const AvmQuadMesh* b) {
   return worst;
 }
 
-int main(void) {
-  AvmContext* ctx = avm_context_create();
-  AVM_CHECK_STATUS(avm_template_generate(ctx, NULL, NULL, &g_template), AVM_OK);
-
-  /* 1. Known analytic target, curves in their drawn direction, progress. */
-  AvmFitTargets* base = make_targets(ctx, 0, 0, 1);
-  AVM_CHECK(base != NULL);
+/* Known analytic target, curves in their drawn direction: a valid fit, progress from every
+ * stage with strictly increasing iterations; *fit_base is kept for the comparisons. */
+static void test_known_target(AvmContext* ctx, const AvmFitTargets* base, AvmQuadMesh** fit_base) {
   ProgressLog log = {0, -1, 1, {0}, 0};
-  AvmQuadMesh* fit_base = NULL;
-  AVM_CHECK_STATUS(avm_fit_run(ctx, g_template, base, NULL, on_progress, &log, &fit_base), AVM_OK);
-  AVM_CHECK(fit_base != NULL);
-  if (fit_base) check_fitted(ctx, fit_base, base, base->landmarks);
+  AVM_CHECK_STATUS(avm_fit_run(ctx, g_template, base, NULL, on_progress, &log, fit_base), AVM_OK);
+  AVM_CHECK(*fit_base != NULL);
+  if (*fit_base) check_fitted(ctx, *fit_base, base, base->landmarks);
   AVM_CHECK(log.increasing);
   AVM_CHECK(log.calls > 20);
   for (int s = 1; s <= 5; ++s) AVM_CHECK_MSG(log.stages_seen[s], "no progress from stage %d", s);
+}
 
-  /* 1b. One thread gives the same nodes bit for bit (components are solved side by side
-   * with 2 threads, each single-threaded; the stage-5 projection is split by node). */
-  {
-    AvmFitParams one;
-    avm_fit_params_default(&one);
-    one.num_threads = 1;
-    AvmQuadMesh* fit_one = NULL;
-    AVM_CHECK_STATUS(avm_fit_run(ctx, g_template, base, &one, NULL, NULL, &fit_one), AVM_OK);
-    if (fit_base && fit_one)
-      AVM_CHECK_MSG(max_node_difference(fit_base, fit_one) == 0.0, "1 thread moves nodes %.3g mm",
-                    max_node_difference(fit_base, fit_one));
-    avm_quadmesh_destroy(fit_one);
-  }
+/* One thread gives the same nodes bit for bit (components are solved side by side with 2
+ * threads, each single-threaded; the stage-5 projection is split by node). */
+static void test_one_thread_same(AvmContext* ctx, const AvmFitTargets* base, const AvmQuadMesh* fit_base) {
+  AvmFitParams one;
+  avm_fit_params_default(&one);
+  one.num_threads = 1;
+  AvmQuadMesh* fit_one = NULL;
+  AVM_CHECK_STATUS(avm_fit_run(ctx, g_template, base, &one, NULL, NULL, &fit_one), AVM_OK);
+  if (fit_base && fit_one)
+    AVM_CHECK_MSG(max_node_difference(fit_base, fit_one) == 0.0, "1 thread moves nodes %.3g mm",
+                  max_node_difference(fit_base, fit_one));
+  avm_quadmesh_destroy(fit_one);
+}
 
-  /* 2. Every curve reversed, and curves resampled to other point counts: same result. */
+/* Every curve reversed, and curves resampled to other point counts: same result. */
+static void test_curve_direction_and_sampling(AvmContext* ctx, const AvmQuadMesh* fit_base) {
   AvmFitTargets* reversed = make_targets(ctx, 0xff, 0, 1);
   AvmQuadMesh* fit_rev = NULL;
   AVM_CHECK_STATUS(avm_fit_run(ctx, g_template, reversed, NULL, NULL, NULL, &fit_rev), AVM_OK);
-  if (fit_base && fit_rev) AVM_CHECK_MSG(max_node_difference(fit_base, fit_rev) < 0.05, "reversed curves move nodes %.3g mm",
-                                         max_node_difference(fit_base, fit_rev));
+  if (fit_base && fit_rev)
+    AVM_CHECK_MSG(max_node_difference(fit_base, fit_rev) < 0.05, "reversed curves move nodes %.3g mm",
+                  max_node_difference(fit_base, fit_rev));
   AvmFitTargets* dense = make_targets(ctx, 0, 400, 1);
   AvmQuadMesh* fit_dense = NULL;
   AVM_CHECK_STATUS(avm_fit_run(ctx, g_template, dense, NULL, NULL, NULL, &fit_dense), AVM_OK);
   if (fit_dense) check_fitted(ctx, fit_dense, dense, dense->landmarks);
-  if (fit_base && fit_dense) AVM_CHECK_MSG(max_node_difference(fit_base, fit_dense) < 0.3, "resampled curves move nodes %.3g mm",
-                                           max_node_difference(fit_base, fit_dense));
+  if (fit_base && fit_dense)
+    AVM_CHECK_MSG(max_node_difference(fit_base, fit_dense) < 0.3, "resampled curves move nodes %.3g mm",
+                  max_node_difference(fit_base, fit_dense));
+  avm_quadmesh_destroy(fit_rev);
+  avm_quadmesh_destroy(fit_dense);
+  avm_fit_targets_destroy(reversed);
+  avm_fit_targets_destroy(dense);
+}
 
-  /* 3. Missing landmarks: anchors derived from the curves. */
+/* Missing landmarks: anchors derived from the curves. */
+static void test_missing_landmarks(AvmContext* ctx, const AvmFitTargets* base, const AvmQuadMesh* fit_base) {
   AvmFitTargets* bare = make_targets(ctx, -1, 0, 0);
   AvmQuadMesh* fit_bare = NULL;
   AVM_CHECK_STATUS(avm_fit_run(ctx, g_template, bare, NULL, NULL, NULL, &fit_bare), AVM_OK);
   if (fit_bare) {
     check_fitted(ctx, fit_bare, bare, base->landmarks); /* base's landmarks are the truth */
-    AVM_CHECK_MSG(max_node_difference(fit_base, fit_bare) < 1.0, "no landmarks moves nodes %.3g mm",
-                  max_node_difference(fit_base, fit_bare));
+    if (fit_base)
+      AVM_CHECK_MSG(max_node_difference(fit_base, fit_bare) < 1.0, "no landmarks moves nodes %.3g mm",
+                    max_node_difference(fit_base, fit_bare));
   }
+  avm_quadmesh_destroy(fit_bare);
+  avm_fit_targets_destroy(bare);
+}
 
-  /* 4. Contradictory input: a curve far from its surface, a missing component. */
+/* Contradictory input: a curve far from its surface, a missing component, a degenerate
+ * curve, a template whose leaflet grid lies over another component's nodes (the grading term
+ * walks the leaflet grids): refused with a message naming the fault, no mesh. */
+static void test_contradictory_input(AvmContext* ctx, const AvmFitTargets* base) {
   AvmFitTargets* far = make_targets(ctx, 0, 0, 1);
   AvmPolyline* fe = far->curves[AVM_FIT_CURVE_FREE_EDGE0 + 1];
   for (size_t i = 0; i < fe->n_points; ++i) fe->points[3 * i + 0] += 6.0;
@@ -228,7 +228,6 @@ int main(void) {
   AVM_CHECK_STATUS(avm_fit_run(ctx, g_template, far, NULL, NULL, NULL, &none), AVM_ERR_INVALID_ARGUMENT);
   AVM_CHECK_CONTAINS(avm_context_message(ctx), "leaflet2");
   AVM_CHECK(none == NULL);
-  /* A degenerate curve. */
   AvmFitTargets* degenerate = make_targets(ctx, 0, 0, 1);
   AvmPolyline* att = degenerate->curves[AVM_FIT_CURVE_ATTACHMENT0];
   for (size_t i = 1; i < att->n_points; ++i)
@@ -236,21 +235,21 @@ int main(void) {
   AVM_CHECK_STATUS(avm_fit_run(ctx, g_template, degenerate, NULL, NULL, NULL, &none), AVM_ERR_FORMAT);
   AVM_CHECK_CONTAINS(avm_context_message(ctx), "leaflet0_attachment");
   AVM_CHECK_CONTAINS(avm_context_message(ctx), "degenerate");
-  /* A template whose leaflet grid lies over another component's nodes (the grading term walks
-   * the leaflet grids): refused with a message, not a mixed-up fit. */
-  {
-    AvmQuadMesh* bad_grid = avm_quadmesh_clone(ctx, g_template);
-    AVM_CHECK(bad_grid != NULL);
-    AvmComponentGrid g = *avm_quadmesh_find_grid(g_template, AVM_COMPONENT_LEAFLET0);
-    g.first_node = 0; /* the wall's first nodes */
-    AVM_CHECK_STATUS(avm_quadmesh_set_grid(ctx, bad_grid, &g), AVM_OK);
-    AVM_CHECK_STATUS(avm_fit_run(ctx, bad_grid, base, NULL, NULL, NULL, &none), AVM_ERR_FORMAT);
-    AVM_CHECK_CONTAINS(avm_context_message(ctx), "grid of leaflet0");
-    AVM_CHECK(none == NULL);
-    avm_quadmesh_destroy(bad_grid);
-  }
+  AvmQuadMesh* bad_grid = avm_quadmesh_clone(ctx, g_template);
+  AVM_CHECK(bad_grid != NULL);
+  AvmComponentGrid g = *avm_quadmesh_find_grid(g_template, AVM_COMPONENT_LEAFLET0);
+  g.first_node = 0; /* the wall's first nodes */
+  AVM_CHECK_STATUS(avm_quadmesh_set_grid(ctx, bad_grid, &g), AVM_OK);
+  AVM_CHECK_STATUS(avm_fit_run(ctx, bad_grid, base, NULL, NULL, NULL, &none), AVM_ERR_FORMAT);
+  AVM_CHECK_CONTAINS(avm_context_message(ctx), "grid of leaflet0");
+  AVM_CHECK(none == NULL);
+  avm_quadmesh_destroy(bad_grid);
+  avm_fit_targets_destroy(far);
+  avm_fit_targets_destroy(degenerate);
+}
 
-  /* 5. Cancellation from the callback in stage 3: AVM_ERR_CANCELLED and a usable mesh. */
+/* Cancellation from the callback in stage 3: AVM_ERR_CANCELLED and a usable mesh. */
+static void test_cancellation(AvmContext* ctx, const AvmFitTargets* base) {
   ProgressLog cancel = {0, -1, 1, {0}, 25};
   AvmQuadMesh* fit_cancel = NULL;
   AVM_CHECK_STATUS(avm_fit_run(ctx, g_template, base, NULL, on_progress, &cancel, &fit_cancel), AVM_ERR_CANCELLED);
@@ -258,71 +257,72 @@ int main(void) {
   AVM_CHECK(cancel.calls == 25);
   if (fit_cancel) {
     int finite = 1;
-    for (size_t i = 0; i < 3 * avm_quadmesh_point_count(fit_cancel); ++i) finite &= isfinite(avm_quadmesh_points(fit_cancel)[i]) != 0;
+    for (size_t i = 0; i < 3 * avm_quadmesh_point_count(fit_cancel); ++i)
+      finite &= isfinite(avm_quadmesh_points(fit_cancel)[i]) != 0;
     AVM_CHECK(finite);
     AVM_CHECK(avm_quadmesh_point_count(fit_cancel) == avm_quadmesh_point_count(g_template));
   }
+  avm_quadmesh_destroy(fit_cancel);
+}
 
-  /* 6. A noisy 100k-triangle case (benchmark case 15 at 0.4 mm noise;
-   * the previous stage 5 left 3 inverted quads here, scaled Jacobian min -0.429): no inverted quad (Verdict scaled
-   * Jacobian > 0). The closest-point projection of stage 5 folded thin rows on rough
-   * surfaces (it moves nodes tangentially); stage 5 now projects along the mesh normal and
-   * repairs what is left. */
-  {
-    AvmFitTargets* noisy = make_noisy_case(ctx, 15, 0.4);
-    AVM_CHECK(noisy != NULL);
-    AvmQuadMesh* fit_noisy = NULL;
-    AVM_CHECK_STATUS(avm_fit_run(ctx, g_template, noisy, NULL, NULL, NULL, &fit_noisy), AVM_OK);
-    if (fit_noisy) {
-      size_t nq = avm_quadmesh_quad_count(fit_noisy), inverted = 0;
-      double* sj = (double*)malloc(nq * sizeof(double));
-      AVM_CHECK_STATUS(avm_quad_quality(ctx, fit_noisy, AVM_QUAD_SCALED_JACOBIAN, sj), AVM_OK);
-      for (size_t q = 0; q < nq; ++q) inverted += !(sj[q] > 0);
-      AVM_CHECK_MSG(inverted == 0, "noisy case: %zu inverted quads, scaled Jacobian min %.3f", inverted,
-                    avm_stats(sj, nq).min);
-      /* The angle repair of stage 5 (without it: 0.9860 here, the projection onto the rough
-       * wall bends thin cells' corners below 30 degrees). */
-      AVM_CHECK_STATUS(avm_quad_quality(ctx, fit_noisy, AVM_QUAD_MIN_ANGLE, sj), AVM_OK);
-      AVM_CHECK_MSG(avm_fraction_at_least(sj, nq, 30.0) >= 0.99, "noisy case: %.4f of quads with min angle >= 30",
-                    avm_fraction_at_least(sj, nq, 30.0));
-      free(sj);
-    }
-    avm_quadmesh_destroy(fit_noisy);
-    avm_fit_targets_destroy(noisy);
+/* A noisy 100k-triangle case (benchmark case 15 at 0.4 mm noise): no inverted quad (Verdict
+ * scaled Jacobian > 0) and >= 99 % of quads with minimum angle >= 30 degrees. A closest-point
+ * projection in stage 5 folds thin rows on rough surfaces (it moves nodes tangentially); the
+ * projection along the mesh normal and the repairs after it must not. */
+static void test_noisy_case_valid(AvmContext* ctx) {
+  AvmFitTargets* noisy = make_noisy_case(ctx, 15, 0.4);
+  AVM_CHECK(noisy != NULL);
+  AvmQuadMesh* fit_noisy = NULL;
+  AVM_CHECK_STATUS(avm_fit_run(ctx, g_template, noisy, NULL, NULL, NULL, &fit_noisy), AVM_OK);
+  if (fit_noisy) {
+    size_t nq = avm_quadmesh_quad_count(fit_noisy), inverted = 0;
+    double* sj = (double*)malloc(nq * sizeof(double));
+    AVM_CHECK_STATUS(avm_quad_quality(ctx, fit_noisy, AVM_QUAD_SCALED_JACOBIAN, sj), AVM_OK);
+    for (size_t q = 0; q < nq; ++q) inverted += !(sj[q] > 0);
+    AVM_CHECK_MSG(inverted == 0, "noisy case: %zu inverted quads, scaled Jacobian min %.3f", inverted,
+                  avm_stats(sj, nq).min);
+    AVM_CHECK_STATUS(avm_quad_quality(ctx, fit_noisy, AVM_QUAD_MIN_ANGLE, sj), AVM_OK);
+    AVM_CHECK_MSG(avm_fraction_at_least(sj, nq, 30.0) >= 0.99, "noisy case: %.4f of quads with min angle >= 30",
+                  avm_fraction_at_least(sj, nq, 30.0));
+    free(sj);
   }
+  avm_quadmesh_destroy(fit_noisy);
+  avm_fit_targets_destroy(noisy);
+}
 
-  /* 6b. The grading term spreads a commissure's shear over the leaflet rows: on benchmark
-   * case 14 (noise-free) without it (grading_weight 0) the row at the free edge took 3.4x
-   * its template share of each column's height (median over the leaflet columns) and the
-   * median aspect ratio was 1.502; with it 2.34x and 1.496 (session 5). */
-  {
-    AvmFitTargets* c14 = make_noisy_case(ctx, 14, 0.0);
-    AVM_CHECK(c14 != NULL);
-    AvmFitParams off;
-    avm_fit_params_default(&off);
-    AVM_CHECK(off.grading_weight > 0);
-    off.grading_weight = 0;
-    AvmQuadMesh *graded = NULL, *ungraded = NULL;
-    AVM_CHECK_STATUS(avm_fit_run(ctx, g_template, c14, NULL, NULL, NULL, &graded), AVM_OK);
-    AVM_CHECK_STATUS(avm_fit_run(ctx, g_template, c14, &off, NULL, NULL, &ungraded), AVM_OK);
-    if (graded && ungraded) {
-      const double with = free_edge_row_share(graded), without = free_edge_row_share(ungraded);
-      printf("case 14: free-edge row share over template %.2f with the grading term, %.2f without\n", with, without);
-      AVM_CHECK_MSG(with > 0 && with <= 2.5, "grading term: free-edge row share %.2f x template", with);
-      AVM_CHECK_MSG(with < 0.75 * without, "grading term: share %.2f not below 0.75 x %.2f without it", with, without);
-      size_t nq = avm_quadmesh_quad_count(graded);
-      double* v = (double*)malloc(nq * sizeof(double));
-      AVM_CHECK_STATUS(avm_quad_quality(ctx, graded, AVM_QUAD_ASPECT_RATIO, v), AVM_OK);
-      AVM_CHECK_MSG(avm_stats(v, nq).median <= 1.5, "case 14: median aspect %.4f", avm_stats(v, nq).median);
-      free(v);
-    }
-    avm_quadmesh_destroy(graded);
-    avm_quadmesh_destroy(ungraded);
-    avm_fit_targets_destroy(c14);
+/* The grading term spreads a commissure's shear over the leaflet rows (benchmark case 14,
+ * noise-free): with it the row at the free edge takes at most 2.5x its template share of the
+ * column's height and less than 0.75x of what it takes without; median aspect <= 1.5. */
+static void test_grading_term(AvmContext* ctx) {
+  AvmFitTargets* c14 = make_noisy_case(ctx, 14, 0.0);
+  AVM_CHECK(c14 != NULL);
+  AvmFitParams off;
+  avm_fit_params_default(&off);
+  AVM_CHECK(off.grading_weight > 0);
+  off.grading_weight = 0;
+  AvmQuadMesh *graded = NULL, *ungraded = NULL;
+  AVM_CHECK_STATUS(avm_fit_run(ctx, g_template, c14, NULL, NULL, NULL, &graded), AVM_OK);
+  AVM_CHECK_STATUS(avm_fit_run(ctx, g_template, c14, &off, NULL, NULL, &ungraded), AVM_OK);
+  if (graded && ungraded) {
+    const double with = free_edge_row_share(graded), without = free_edge_row_share(ungraded);
+    printf("case 14: free-edge row share over template %.2f with the grading term, %.2f without\n", with, without);
+    AVM_CHECK_MSG(with > 0 && with <= 2.5, "grading term: free-edge row share %.2f x template", with);
+    AVM_CHECK_MSG(with < 0.75 * without, "grading term: share %.2f not below 0.75 x %.2f without it", with, without);
+    size_t nq = avm_quadmesh_quad_count(graded);
+    double* v = (double*)malloc(nq * sizeof(double));
+    AVM_CHECK_STATUS(avm_quad_quality(ctx, graded, AVM_QUAD_ASPECT_RATIO, v), AVM_OK);
+    AVM_CHECK_MSG(avm_stats(v, nq).median <= 1.5, "case 14: median aspect %.4f", avm_stats(v, nq).median);
+    free(v);
   }
+  avm_quadmesh_destroy(graded);
+  avm_quadmesh_destroy(ungraded);
+  avm_fit_targets_destroy(c14);
+}
 
-  /* 7. Parameters are validated. */
+/* Parameters are validated, the message names the field. */
+static void test_parameters_validated(AvmContext* ctx, const AvmFitTargets* base) {
   AvmFitParams bad;
+  AvmQuadMesh* none = NULL;
   avm_fit_params_default(&bad);
   bad.smoothness_weight = -1;
   AVM_CHECK_STATUS(avm_fit_run(ctx, g_template, base, &bad, NULL, NULL, &none), AVM_ERR_INVALID_ARGUMENT);
@@ -331,18 +331,26 @@ int main(void) {
   bad.grading_weight = NAN;
   AVM_CHECK_STATUS(avm_fit_run(ctx, g_template, base, &bad, NULL, NULL, &none), AVM_ERR_INVALID_ARGUMENT);
   AVM_CHECK_CONTAINS(avm_context_message(ctx), "grading_weight");
+  AVM_CHECK(none == NULL);
+}
 
+int main(void) {
+  AvmContext* ctx = avm_context_create();
+  AVM_CHECK_STATUS(avm_template_generate(ctx, NULL, NULL, &g_template), AVM_OK);
+  AvmFitTargets* base = make_targets(ctx, 0, 0, 1);
+  AVM_CHECK(base != NULL);
+  AvmQuadMesh* fit_base = NULL;
+  test_known_target(ctx, base, &fit_base);
+  test_one_thread_same(ctx, base, fit_base);
+  test_curve_direction_and_sampling(ctx, fit_base);
+  test_missing_landmarks(ctx, base, fit_base);
+  test_contradictory_input(ctx, base);
+  test_cancellation(ctx, base);
+  test_noisy_case_valid(ctx);
+  test_grading_term(ctx);
+  test_parameters_validated(ctx, base);
   avm_quadmesh_destroy(fit_base);
-  avm_quadmesh_destroy(fit_rev);
-  avm_quadmesh_destroy(fit_dense);
-  avm_quadmesh_destroy(fit_bare);
-  avm_quadmesh_destroy(fit_cancel);
   avm_fit_targets_destroy(base);
-  avm_fit_targets_destroy(reversed);
-  avm_fit_targets_destroy(dense);
-  avm_fit_targets_destroy(bare);
-  avm_fit_targets_destroy(far);
-  avm_fit_targets_destroy(degenerate);
   avm_quadmesh_destroy(g_template);
   avm_context_destroy(ctx);
   return AVM_TEST_EXIT_CODE();

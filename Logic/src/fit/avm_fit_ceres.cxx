@@ -512,23 +512,6 @@ SolveResult SolveComponent(AvmFitState* s, AvmFitState* main, StageShared* share
 
 extern "C" {
 
-void avm_fit_parallel_halves(int threads, size_t n, void (*fn)(void* user, int part, size_t begin, size_t end),
-                             void* user) {
-  const size_t half = n / 2;
-  if (threads >= 2 && n >= 2) {
-    try {
-      std::thread helper(fn, user, 1, half, n);
-      fn(user, 0, 0, half);
-      helper.join();
-      return;
-    } catch (const std::exception&) {
-      /* no thread: both halves here */
-    }
-  }
-  fn(user, 0, 0, half);
-  fn(user, 1, half, n);
-}
-
 AvmStatus avm_fit_ceres_stage(AvmFitState* s, int stage, int rounds, int iterations, int fix_boundary,
                               double fraction_begin, double fraction_share) {
   const int ncomp = AVM_COMPONENT_COUNT;

@@ -1,5 +1,7 @@
 /* Private: the working state of one template fit, shared by the stage sources
- * (avm_fit*.c) and the Ceres bridge (avm_fit_ceres.cxx). Not installed. */
+ * (avm_fit*.c) and the Ceres bridge (avm_fit_ceres.cxx). Not installed. Calls go one way:
+ * the driver (avm_fit.c) -> stages (Ceres bridge, avm_fit_projection.c) -> the state
+ * (avm_fit_state.c). */
 #ifndef AVM_FIT_INTERNAL_H
 #define AVM_FIT_INTERNAL_H
 
@@ -57,6 +59,20 @@ typedef struct AvmFitState {
   int cancelled;
 } AvmFitState;
 
+/* ---- the state (avm_fit_state.c) ---- */
+
+/* Set up the state of a fit of templ onto t: components, per-component node and quad lists,
+ * a BVH per target surface, neighbours; x starts at the template. Fails (AVM_ERR_FORMAT)
+ * on a template whose components are inconsistent. avm_fit_state_free() releases it, also
+ * after a failure. */
+AvmStatus avm_fit_state_init(AvmFitState* s, AvmContext* ctx, const AvmQuadMesh* templ, const AvmFitTargets* t,
+                             const AvmFitParams* p);
+void avm_fit_state_free(AvmFitState* s);
+
+/* Overall progress at the start of a stage (1..5) and the stage's share of it. */
+double avm_fit_stage_start(int stage);
+double avm_fit_stage_share(int stage);
+
 /* Report progress (stage, term values, current x). Returns non-zero when the caller
  * cancelled; the state remembers it (state->cancelled). */
 int avm_fit_report(AvmFitState* s, int stage, int component, const AvmFitTerms* terms, double mean_distance,
@@ -65,6 +81,13 @@ int avm_fit_report(AvmFitState* s, int stage, int component, const AvmFitTerms* 
 /* Recompute closest points and normals of the nodes of component c on its surface;
  * returns the mean distance. */
 double avm_fit_update_closest(AvmFitState* s, int c);
+
+/* Area-weighted mesh normal per node at positions x (sum of its quads' diagonal cross
+ * products, unit length; zero for a node without area): mn, 3 doubles per node. */
+void avm_fit_mesh_normals(const AvmFitState* s, const double* x, double* mn);
+
+/* Node -> quads adjacency (CSR): *offset (n + 1) and *list, both malloc'ed. */
+AvmStatus avm_fit_node_quads(const AvmFitState* s, int32_t** offset, int32_t** list);
 
 /* Stage 1 (Ceres): least-squares affine y ~ A x + t over n pairs with weights w (may be
  * NULL = 1). affine receives A row-major (9) then t (3). */
@@ -82,15 +105,13 @@ AvmStatus avm_fit_ceres_affine(AvmContext* ctx, size_t n, const double* x, const
 AvmStatus avm_fit_ceres_stage(AvmFitState* s, int stage, int rounds, int iterations, int fix_boundary,
                               double fraction_begin, double fraction_share);
 
-/* fn(user, 0, 0, n / 2) and fn(user, 1, n / 2, n): the second in a helper thread when
- * threads >= 2 (and a thread can be started), both in the calling thread otherwise;
- * returns when both are done. fn must not touch the context. */
-void avm_fit_parallel_halves(int threads, size_t n, void (*fn)(void* user, int part, size_t begin, size_t end),
-                             void* user);
-
 /* Value of each loss term of component c at the current positions (same functors as the
  * solver; the boundary and grading terms only when include_boundary, i.e. in stage 3). */
 void avm_fit_ceres_terms(const AvmFitState* s, int c, int include_boundary, AvmFitTerms* terms);
+
+/* Stage 5 (avm_fit_projection.c): relaxation and projection rounds, then the repairs;
+ * s->x_ref receives the stage-4 result. */
+AvmStatus avm_fit_stage_projection(AvmFitState* s);
 
 /* ---- target checks (avm_fit_targets.c) ---- */
 
