@@ -22,7 +22,7 @@ set(AVM_LOGIC_C_SOURCES
 )
 # The C++17 bridges, named by area: VTK (io, evaluate, fe, synth), Ceres (fit), OpenCV dnn (infer).
 set(AVM_LOGIC_CXX_SOURCES
-  src/io/avm_io_surface.cxx src/io/avm_io_quadmesh.cxx src/io/avm_io_legacy.cxx src/io/avm_io_volume.cxx
+  src/io/avm_io_surface.cxx src/io/avm_io_quadmesh.cxx src/io/avm_io_legacy.cxx src/io/avm_io_volume.cxx src/io/avm_io_xml_check.cxx
   src/evaluate/avm_quality_vtk.cxx
   src/synth/avm_synth_delaunay.cxx
   src/fe/avm_fe_vtk.cxx

@@ -709,6 +709,20 @@ static void test_bad_surfaces(AvmContext* ctx) {
              "# vtk DataFile Version 4.2\ng\nASCII\nDATASET STRUCTURED_POINTS\nDIMENSIONS 2 2 2\nSPACING 1 1 1\n"
              "ORIGIN 0 0 0\n");
   check_failure(ctx, avm_surface_read(ctx, tmp_path("grid.vtk"), &s), AVM_ERR_FORMAT, tmp_path("grid.vtk"));
+  /* A VTK XML file larger than the mesh limits allow is refused before it is read (the cap of
+   * the legacy and PLY parsers): with limits of 1 point and 1 cell, a sparse 65 MB file. */
+  AvmLimits saved = avm_context_limits(ctx), tiny = saved;
+  tiny.max_mesh_points = 1;
+  tiny.max_mesh_cells = 1;
+  avm_context_set_limits(ctx, &tiny);
+  const char* big = tmp_path("big.vtp");
+  write_text(big, "<VTKFile type=\"PolyData\">");
+  AVM_CHECK(truncate(big, 65 << 20) == 0);
+  check_failure(ctx, avm_surface_read(ctx, big, &s), AVM_ERR_LIMIT, big);
+  AVM_CHECK_CONTAINS(avm_context_message(ctx), "more than the limit");
+  check_failure(ctx, avm_quadmesh_read(ctx, big, &m), AVM_ERR_LIMIT, big);
+  avm_context_set_limits(ctx, &saved);
+  unlink(big);
   AVM_CHECK(s == NULL && m == NULL);
 }
 
