@@ -17,7 +17,7 @@ set(AVM_LOGIC_C_SOURCES
   src/evaluate/avm_evaluate.c src/evaluate/avm_evaluate_quality.c src/evaluate/avm_evaluate_json.c
   src/evaluate/avm_measure.c src/evaluate/avm_measure_leaflets.c src/evaluate/avm_measure_json.c
   src/fe/avm_fe_mesh.c src/fe/avm_fe_normals.c src/fe/avm_fe_inp.c src/fe/avm_fe_feb.c
-  src/infer/avm_infer.c src/infer/avm_gcn.c src/infer/avm_safetensors.c
+  src/infer/avm_infer.c src/infer/avm_gcn.c src/infer/avm_gcn_kernels.c src/infer/avm_safetensors.c
   src/plugin/avm_plugin.c
 )
 # The C++17 bridges, named by area: VTK (io, evaluate, fe, synth), Ceres (fit), OpenCV dnn (infer).
@@ -43,9 +43,9 @@ find_library(AVM_OPENCV_CORE_LIBRARY opencv_core REQUIRED)
 # objects, and the unit tests that check private functions (avm_add_c_test(... PRIVATE_API))
 # link the same objects directly, so they reach every symbol without compiling a source twice.
 add_library(avm_logic_objects OBJECT ${AVM_LOGIC_C_SOURCES} ${AVM_LOGIC_CXX_SOURCES})
-# UNet-GCN's graph kernels: fused multiply-adds (ISO C mode leaves a * b + c unfused otherwise).
+# UNet-GCN's numeric kernels, and only they: fused multiply-adds (ISO C mode leaves a * b + c unfused otherwise).
 if(CMAKE_C_COMPILER_ID MATCHES "GNU|Clang")
-  set_source_files_properties(src/infer/avm_gcn.c PROPERTIES COMPILE_OPTIONS "-ffp-contract=fast")
+  set_source_files_properties(src/infer/avm_gcn_kernels.c PROPERTIES COMPILE_OPTIONS "-ffp-contract=fast")
 endif()
 target_include_directories(avm_logic_objects PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include PRIVATE ${AVM_LOGIC_PRIVATE_INCLUDE_DIRS})
 target_include_directories(avm_logic_objects SYSTEM PRIVATE ${AVM_OPENCV_INCLUDE_DIR})

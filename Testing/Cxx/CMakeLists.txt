@@ -36,6 +36,8 @@ avm_add_c_test(test_io)
 add_executable(io_nifti_fixture io_nifti_fixture.c)
 target_compile_options(io_nifti_fixture PRIVATE ${AVM_WARNINGS})
 target_link_libraries(io_nifti_fixture PRIVATE avm_logic m)
+# UNet-GCN's kernels on every SIMD path the machine runs, against a scalar reference (private).
+avm_add_c_test(test_gcn_kernels PRIVATE_API)
 avm_add_c_test(test_synth)
 target_link_libraries(test_synth PRIVATE PkgConfig::CJSON)
 avm_add_c_test(test_synth_pin)

@@ -1,5 +1,6 @@
-/* UNet-GCN's graph part in C: sidecar spec, safetensors weights, quad-edge adjacency, feature
- * sampling and graph convolutions (definitions in avm_gcn.h). Activations are row-major
+/* UNet-GCN's graph part in C: sidecar spec, safetensors weights, quad-edge adjacency, and the
+ * driver of the feature sampling and graph convolutions (definitions in avm_gcn.h; the numeric
+ * kernels and their SIMD paths in avm_gcn_kernels.c). Activations are row-major
  * [node][channel] float32. A graph convolution x W0 + mean_j(x_j) W1 + b is computed as one
  * product Y = x [W0 | W1] (N x 2 Cout, register-blocked kernels) and an epilogue per node
  * y_i = Y0_i + b + mean_j Y1_j (+ residual, activation): M(x) W1 = M(x W1), so the neighbour mean
@@ -19,18 +20,9 @@
 #include <string.h>
 
 #include "avm_dnn_bridge.h"
+#include "avm_gcn_kernels.h"
 #include "avm_safetensors.h"
 
-/* x86-64 with GCC: the product kernels come in AVX-512 and AVX2+FMA variants picked at run time
- * (register blocking sized for each), the other loops as target clones. */
-#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && !defined(__SANITIZE_ADDRESS__)
-#define AVM_GCN_X86 1
-#define AVM_GCN_CLONES __attribute__((target_clones("arch=x86-64-v3", "default")))
-#else
-#define AVM_GCN_X86 0
-#define AVM_GCN_CLONES
-#endif
-#define AVM_GCN_INLINE static inline __attribute__((always_inline))
 #define AVM_GCN_ROW_ALIGN 8 /* rows are padded to a multiple of every kernel's row block (8, 4) */
 #define AVM_GCN_TILE 64     /* rows of Y made at a time (a multiple of AVM_GCN_ROW_ALIGN) */
 #define AVM_GCN_MAX_TASKS 4 /* parallel tasks (each with a ring) */
@@ -356,204 +348,6 @@ static void to_channels_last(const float* src, int c, int s, float* dst) {
   }
 }
 
-/* Source index of normalised coordinate x on an s-voxel axis, align_corners=True, border clamp
- * (as torch grid_sample, in float). */
-static inline float grid_index(float x, int s) {
-  float i = ((x + 1.0f) / 2.0f) * (float)(s - 1);
-  return fminf((float)(s - 1), fmaxf(i, 0.0f));
-}
-
-/* Trilinear sample of the channel-last map (c channels, s^3) at nodes [i0, i1) of u into the
- * first c columns of dst rows (stride ld); weights and summation order as torch's 3D grid sampler. */
-AVM_GCN_CLONES static void sample_rows(const float* map, int c, int s, const float* u, size_t i0, size_t i1, float* dst,
-                                       size_t ld) {
-  for (size_t i = i0; i < i1; ++i) {
-    float gx = grid_index(u[3 * i], s), gy = grid_index(u[3 * i + 1], s), gz = grid_index(u[3 * i + 2], s);
-    float fx = floorf(gx), fy = floorf(gy), fz = floorf(gz);
-    int x0 = (int)fx, y0 = (int)fy, z0 = (int)fz;
-    int x1 = x0 + 1 < s ? x0 + 1 : s - 1, y1 = y0 + 1 < s ? y0 + 1 : s - 1, z1 = z0 + 1 < s ? z0 + 1 : s - 1;
-    float ex = fx + 1.0f - gx, ey = fy + 1.0f - gy, ez = fz + 1.0f - gz; /* weights of the low corners */
-    float wx = gx - fx, wy = gy - fy, wz = gz - fz;
-    const float w[8] = {ex * ey * ez, wx * ey * ez, ex * wy * ez, wx * wy * ez,
-                        ex * ey * wz, wx * ey * wz, ex * wy * wz, wx * wy * wz};
-    const int xs[2] = {x0, x1}, ys[2] = {y0, y1}, zs[2] = {z0, z1};
-    const float* p[8];
-    for (int k = 0; k < 8; ++k) p[k] = map + (((size_t)zs[k >> 2] * s + ys[(k >> 1) & 1]) * s + xs[k & 1]) * c;
-    float* d = dst + i * ld;
-    for (int ch = 0; ch < c; ++ch)
-      d[ch] = p[0][ch] * w[0] + p[1][ch] * w[1] + p[2][ch] * w[2] + p[3][ch] * w[3] + p[4][ch] * w[4] +
-              p[5][ch] * w[5] + p[6][ch] * w[6] + p[7][ch] * w[7];
-  }
-}
-
-/* ------------------------------------------------------------------- product Y = X W (rows padded)
- * Rows [i0, i1) (multiples of MR) of Y (stride ldy) = X (stride ldx, k columns) times W (k x m,
- * row-major, m a multiple of 8: the weights are stored zero-padded). Register blocks of MR rows x
- * NV vectors of VW floats (GCC/Clang vector types: the auto-vectoriser did this badly for AVX2),
- * the columns left over in blocks of 8. */
-typedef float GcnV8 __attribute__((vector_size(32)));
-typedef int32_t GcnI8 __attribute__((vector_size(32)));
-typedef float GcnV16 __attribute__((vector_size(64)));
-/* Unaligned loads and stores (macros: functions passing vectors by value draw GCC's ABI note). */
-#define GCN_LD(v, p) memcpy(&(v), (p), sizeof(v))
-#define GCN_ST(p, v) memcpy((p), &(v), sizeof(v))
-#define GCN_LD8(v, p) GCN_LD(v, p)
-#define GCN_ST8(p, v) GCN_ST(p, v)
-
-#define GCN_GEMM_BLOCK(VT, VW, MR, NV)                                         \
-  do {                                                                         \
-    VT acc[MR][NV], wv[NV], xv;                                                \
-    const VT zero = {0};                                                       \
-    for (int r = 0; r < (MR); ++r)                                             \
-      for (int v = 0; v < (NV); ++v) acc[r][v] = zero;                         \
-    for (int q = 0; q < k; ++q) {                                              \
-      const float* wq = w + (size_t)q * m + j0;                                \
-      for (int v = 0; v < (NV); ++v) GCN_LD(wv[v], wq + (VW) * v);             \
-      for (int r = 0; r < (MR); ++r) {                                         \
-        xv = zero + xi[r * ldx + q];                                           \
-        for (int v = 0; v < (NV); ++v) acc[r][v] += xv * wv[v];                \
-      }                                                                        \
-    }                                                                          \
-    for (int r = 0; r < (MR); ++r)                                             \
-      for (int v = 0; v < (NV); ++v) GCN_ST(y + (i + r) * ldy + j0 + (VW) * v, acc[r][v]); \
-  } while (0)
-
-#define GCN_GEMM_KERNEL(NAME, VT, VW, MR, NV, ATTR)                                                          \
-  ATTR static void NAME(size_t i0, size_t i1, const float* x, size_t ldx, int k, const float* w, int m, float* y, \
-                        size_t ldy) {                                                                         \
-    const int nc = (VW) * (NV), mb = m / nc * nc;                                                            \
-    for (size_t i = i0; i < i1; i += (MR)) {                                                                 \
-      const float* xi = x + i * ldx;                                                                         \
-      for (int j0 = 0; j0 < mb; j0 += nc) GCN_GEMM_BLOCK(VT, VW, MR, NV);                                    \
-      for (int j0 = mb; j0 < m; j0 += 8) GCN_GEMM_BLOCK(GcnV8, 8, MR, 1);                                    \
-    }                                                                                                        \
-  }
-
-#if AVM_GCN_X86
-GCN_GEMM_KERNEL(gemm_avx512, GcnV16, 16, 8, 2, __attribute__((target("arch=x86-64-v4")))) /* 16 of 32 zmm */
-GCN_GEMM_KERNEL(gemm_avx2, GcnV8, 8, 4, 2, __attribute__((target("arch=x86-64-v3"))))     /* 8 of 16 ymm */
-#endif
-GCN_GEMM_KERNEL(gemm_base, GcnV8, 8, 4, 1, ) /* SSE2: 8 of 16 xmm */
-
-typedef void (*GemmFn)(size_t, size_t, const float*, size_t, int, const float*, int, float*, size_t);
-
-static GemmFn pick_gemm(void) {
-#if AVM_GCN_X86
-  __builtin_cpu_init();
-  if (__builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512vl") && __builtin_cpu_supports("avx512bw") &&
-      __builtin_cpu_supports("avx512dq") && __builtin_cpu_supports("fma") && __builtin_cpu_supports("avx2"))
-    return gemm_avx512;
-  if (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma")) return gemm_avx2;
-#endif
-  return gemm_base;
-}
-
-/* --------------------------------------------------------------------------- graph-conv epilogue */
-
-enum { EPI_LRELU, EPI_ADD_LRELU, EPI_DISP };
-
-/* Nodes [i0, i1): v = Y0_i + b + (1/deg_i) sum_{j in N(i)} Y1_j (row j of Y [Y0 | Y1], 2 M wide, at
- * y + (j & mask) ldy: a ring); then
- * EPI_LRELU out_i = lrelu(v), EPI_ADD_LRELU out_i = lrelu(out_i + v), EPI_DISP out_i += scale v.
- * M and MODE are compile-time constants in the instances below, so the accumulators stay in
- * registers and the channel loops vectorise. */
-#define GCN_EPI_BODY(M, MODE)                                                                 \
-  do {                                                                                        \
-    for (size_t i = i0; i < i1; ++i) {                                                        \
-      float acc[M];                                                                           \
-      for (int ch = 0; ch < (M); ++ch) acc[ch] = 0.0f;                                        \
-      for (int32_t e = g->nbr_start[i]; e < g->nbr_start[i + 1]; ++e) {                       \
-        const float* yj = y + ((size_t)g->nbr[e] & mask) * ldy + (M);                         \
-        for (int ch = 0; ch < (M); ++ch) acc[ch] += yj[ch];                                   \
-      }                                                                                       \
-      const float* yi = y + (i & mask) * ldy;                                                 \
-      const float inv = g->inv_deg[i];                                                        \
-      float* o = out + i * ldo;                                                               \
-      for (int ch = 0; ch < (M); ++ch) acc[ch] = yi[ch] + b[ch] + acc[ch] * inv;              \
-      if ((MODE) == EPI_DISP) {                                                               \
-        for (int ch = 0; ch < (M); ++ch) o[ch] += scale * acc[ch];                            \
-      } else { /* in the local array first: no aliasing, so the select vectorises */          \
-        if ((MODE) == EPI_ADD_LRELU)                                                          \
-          for (int ch = 0; ch < (M); ++ch) acc[ch] = o[ch] + acc[ch];                         \
-        for (int ch = 0; ch < (M); ++ch) acc[ch] = acc[ch] < 0.0f ? acc[ch] * slope : acc[ch]; \
-        for (int ch = 0; ch < (M); ++ch) o[ch] = acc[ch];                                     \
-      }                                                                                       \
-    }                                                                                         \
-  } while (0)
-
-/* The same with GCC/Clang vector types for M a multiple of 8 (the accumulators in registers; a
- * plain array of them was kept on the stack by GCC 12). The select is done with bit masks (C
- * has no ?: on vectors): the same values as the scalar v < 0 ? v slope : v. */
-
-#define GCN_EPI_BODY8(M, MODE)                                                                  \
-  do {                                                                                          \
-    enum { V = (M) / 8 };                                                                       \
-    const GcnV8 zero = {0, 0, 0, 0, 0, 0, 0, 0}, vslope = zero + slope;                         \
-    for (size_t i = i0; i < i1; ++i) {                                                          \
-      GcnV8 acc[V], t, q;                                                                       \
-      for (int v = 0; v < V; ++v) acc[v] = zero;                                                \
-      for (int32_t e = g->nbr_start[i]; e < g->nbr_start[i + 1]; ++e) {                         \
-        const float* yj = y + ((size_t)g->nbr[e] & mask) * ldy + (M);                           \
-        for (int v = 0; v < V; ++v) {                                                           \
-          GCN_LD8(q, yj + 8 * v);                                                               \
-          acc[v] += q;                                                                          \
-        }                                                                                       \
-      }                                                                                         \
-      const float* yi = y + (i & mask) * ldy;                                                   \
-      const GcnV8 inv = zero + g->inv_deg[i];                                                   \
-      float* o = out + i * ldo;                                                                 \
-      for (int v = 0; v < V; ++v) {                                                             \
-        GCN_LD8(t, yi + 8 * v);                                                                 \
-        GCN_LD8(q, b + 8 * v);                                                                  \
-        t = t + q + acc[v] * inv;                                                               \
-        GCN_LD8(q, o + 8 * v);                                                                  \
-        if ((MODE) == EPI_DISP) {                                                               \
-          t = q + scale * t;                                                                    \
-        } else {                                                                                \
-          if ((MODE) == EPI_ADD_LRELU) t = q + t;                                               \
-          GcnI8 neg = t < zero;                                                                 \
-          t = (GcnV8)(((GcnI8)(t * vslope) & neg) | ((GcnI8)t & ~neg));                         \
-        }                                                                                       \
-        GCN_ST8(o + 8 * v, t);                                                                  \
-      }                                                                                         \
-    }                                                                                           \
-  } while (0)
-
-#define GCN_EPI_FN(M, BODY)                                                                                   \
-  AVM_GCN_CLONES static void epilogue_##M(const AvmGcn* g, size_t i0, size_t i1, const float* y, size_t mask, \
-                                          size_t ldy, const float* b, float* out, size_t ldo, int mode,       \
-                                          float slope, float scale) {                                         \
-    if (mode == EPI_LRELU) BODY(M, EPI_LRELU);                                                                \
-    else if (mode == EPI_ADD_LRELU) BODY(M, EPI_ADD_LRELU);                                                   \
-    else BODY(M, EPI_DISP);                                                                                   \
-  }
-GCN_EPI_FN(3, GCN_EPI_BODY)
-GCN_EPI_FN(8, GCN_EPI_BODY8)
-GCN_EPI_FN(16, GCN_EPI_BODY8)
-GCN_EPI_FN(32, GCN_EPI_BODY8)
-GCN_EPI_FN(64, GCN_EPI_BODY8)
-GCN_EPI_FN(128, GCN_EPI_BODY8)
-
-static void epilogue_any(const AvmGcn* g, size_t i0, size_t i1, const float* y, size_t mask, size_t ldy, int m,
-                         const float* b, float* out, size_t ldo, int mode, float slope, float scale) {
-  if (mode == EPI_LRELU) GCN_EPI_BODY(m, EPI_LRELU);
-  else if (mode == EPI_ADD_LRELU) GCN_EPI_BODY(m, EPI_ADD_LRELU);
-  else GCN_EPI_BODY(m, EPI_DISP);
-}
-
-static void epilogue(const AvmGcn* g, size_t i0, size_t i1, const float* y, size_t mask, size_t ldy, int m,
-                     const float* b, float* out, size_t ldo, int mode, float slope, float scale) {
-  switch (m) {
-    case 3: epilogue_3(g, i0, i1, y, mask, ldy, b, out, ldo, mode, slope, scale); break;
-    case 8: epilogue_8(g, i0, i1, y, mask, ldy, b, out, ldo, mode, slope, scale); break;
-    case 16: epilogue_16(g, i0, i1, y, mask, ldy, b, out, ldo, mode, slope, scale); break;
-    case 32: epilogue_32(g, i0, i1, y, mask, ldy, b, out, ldo, mode, slope, scale); break;
-    case 64: epilogue_64(g, i0, i1, y, mask, ldy, b, out, ldo, mode, slope, scale); break;
-    case 128: epilogue_128(g, i0, i1, y, mask, ldy, b, out, ldo, mode, slope, scale); break;
-    default: epilogue_any(g, i0, i1, y, mask, ldy, m, b, out, ldo, mode, slope, scale); break;
-  }
-}
-
 /* ------------------------------------------------------------------------- parallel node ranges */
 
 enum { STEP_SAMPLE, STEP_CONV };
@@ -565,8 +359,8 @@ typedef struct GcnStep {
   /* STEP_SAMPLE */
   const float* u;
   int block;
+  AvmGcnPath path; /* the kernels' SIMD path */
   /* STEP_CONV: out = act(x [W0 | W1] -> epilogue) */
-  GemmFn gemm;
   const float* x;
   const GcnConv* c;
   float* out;
@@ -583,7 +377,7 @@ static void sample_nodes(const GcnStep* s, size_t i0, size_t i1) {
   int col = 3;
   for (int f = 0; f < k->n_feat; ++f) {
     const AvmGcnFeature* ft = &g->spec.features[k->feat[f]];
-    sample_rows(g->maps[k->feat[f]], ft->channels, ft->size, s->u, i0, i1, g->x + col, ldx);
+    avm_gcn_sample_rows(s->path, g->maps[k->feat[f]], ft->channels, ft->size, s->u, i0, i1, g->x + col, ldx);
     col += ft->channels;
   }
 }
@@ -596,14 +390,16 @@ static void conv_nodes(const GcnStep* s, size_t e0, size_t e1, float* ring) {
   const GcnConv* c = s->c;
   const size_t tile = AVM_GCN_TILE, ldx = (size_t)c->cin, mask = g->ring_rows - 1;
   size_t next = e0 > g->band ? (e0 - g->band) / tile * tile : 0;
+  const AvmGcnGraph graph = {g->nbr_start, g->nbr, g->inv_deg};
   for (size_t i = e0; i < e1; i += tile) {
     size_t ie = i + tile < e1 ? i + tile : e1, need = ie + g->band < g->np ? ie + g->band : g->np;
     for (; next < need; next += tile) {
       size_t te = next + tile < g->np ? next + tile : g->np; /* np and tile: multiples of every row block */
-      s->gemm(0, te - next, s->x + next * ldx, ldx, c->cin, c->w, c->ldw, ring + (next & mask) * g->ring_ld,
-              g->ring_ld);
+      avm_gcn_gemm(s->path, 0, te - next, s->x + next * ldx, ldx, c->cin, c->w, c->ldw,
+                   ring + (next & mask) * g->ring_ld, g->ring_ld);
     }
-    epilogue(g, i, ie, ring, mask, g->ring_ld, c->cout, c->b, s->out, s->ldo, s->mode, g->spec.slope, s->scale);
+    avm_gcn_epilogue(s->path, &graph, i, ie, ring, mask, g->ring_ld, c->cout, c->b, s->out, s->ldo, s->mode,
+                     g->spec.slope, s->scale);
   }
 }
 
@@ -630,12 +426,12 @@ static void run_step(GcnStep* s, size_t align) {
 }
 
 /* out = act(G(x)) for x rows of stride cin (np rows). */
-static void graph_conv(AvmGcn* g, GemmFn gemm, const float* x, const GcnConv* c, float* out, size_t ldo, int mode,
+static void graph_conv(AvmGcn* g, AvmGcnPath path, const float* x, const GcnConv* c, float* out, size_t ldo, int mode,
                        float scale) {
   GcnStep s = {0};
   s.g = g;
   s.kind = STEP_CONV;
-  s.gemm = gemm;
+  s.path = path;
   s.x = x;
   s.c = c;
   s.out = out;
@@ -645,7 +441,7 @@ static void graph_conv(AvmGcn* g, GemmFn gemm, const float* x, const GcnConv* c,
   run_step(&s, AVM_GCN_TILE);
 }
 
-static void run_block(AvmGcn* g, GemmFn gemm, int b, float* u) {
+static void run_block(AvmGcn* g, AvmGcnPath path, int b, float* u) {
   const AvmGcnBlockSpec* k = &g->spec.blocks[b];
   const GcnBlock* blk = &g->blocks[b];
   size_t ldh = (size_t)k->hidden;
@@ -654,13 +450,14 @@ static void run_block(AvmGcn* g, GemmFn gemm, int b, float* u) {
   s.kind = STEP_SAMPLE;
   s.u = u;
   s.block = b;
+  s.path = path;
   run_step(&s, 1);
-  graph_conv(g, gemm, g->x, &blk->in, g->h, ldh, EPI_LRELU, 0.0f);
+  graph_conv(g, path, g->x, &blk->in, g->h, ldh, AVM_GCN_EPI_LRELU, 0.0f);
   for (int r = 0; r < k->residual; ++r) {
-    graph_conv(g, gemm, g->h, &blk->res[2 * r], g->r, ldh, EPI_LRELU, 0.0f);
-    graph_conv(g, gemm, g->r, &blk->res[2 * r + 1], g->h, ldh, EPI_ADD_LRELU, 0.0f);
+    graph_conv(g, path, g->h, &blk->res[2 * r], g->r, ldh, AVM_GCN_EPI_LRELU, 0.0f);
+    graph_conv(g, path, g->r, &blk->res[2 * r + 1], g->h, ldh, AVM_GCN_EPI_ADD_LRELU, 0.0f);
   }
-  graph_conv(g, gemm, g->h, &blk->out, u, 3, EPI_DISP, g->spec.disp_scale);
+  graph_conv(g, path, g->h, &blk->out, u, 3, AVM_GCN_EPI_DISP, g->spec.disp_scale);
 }
 
 AvmStatus avm_gcn_run(AvmContext* ctx, AvmGcn* g, const float* const* fmaps, const float* u0, float* u,
@@ -669,9 +466,9 @@ AvmStatus avm_gcn_run(AvmContext* ctx, AvmGcn* g, const float* const* fmaps, con
   for (int f = 0; f < g->spec.n_features; ++f)
     to_channels_last(fmaps[f], g->spec.features[f].channels, g->spec.features[f].size, g->maps[f]);
   memcpy(u, u0, 3 * g->n * sizeof(float));
-  GemmFn gemm = pick_gemm();
+  const AvmGcnPath path = avm_gcn_best_path();
   for (int b = 0; b < g->spec.n_blocks; ++b) {
-    run_block(g, gemm, b, u);
+    run_block(g, path, b, u);
     if (u_blocks && u_blocks[b]) memcpy(u_blocks[b], u, 3 * g->n * sizeof(float));
   }
   for (size_t i = 0; i < 3 * g->n; ++i)
