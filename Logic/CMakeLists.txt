@@ -1,7 +1,7 @@
 # The logic library: C11 core, thin C++17 bridges to VTK and Ceres. No Qt here.
 # Sources grouped by area (README "Architecture"); each area's private header sits beside its
 # sources. Areas depend downwards: core <- io, template <- synth, fit, evaluate, fe, infer <- plugin.
-set(AVM_LOGIC_AREAS core io template synth fit evaluate fe infer plugin)
+set(AVM_LOGIC_AREAS core io template synth fit evaluate fe infer surfaces plugin)
 set(AVM_LOGIC_C_SOURCES
   src/core/avm_core.c src/core/avm_fileutil.c src/core/avm_geometry.c src/core/avm_volume.c
   src/core/avm_bvh.c src/core/avm_closest_point.c src/core/avm_quad_metrics.c src/core/avm_parallel.c
@@ -18,6 +18,8 @@ set(AVM_LOGIC_C_SOURCES
   src/evaluate/avm_measure.c src/evaluate/avm_measure_leaflets.c src/evaluate/avm_measure_json.c
   src/fe/avm_fe_mesh.c src/fe/avm_fe_normals.c src/fe/avm_fe_inp.c src/fe/avm_fe_feb.c
   src/infer/avm_infer.c src/infer/avm_gcn.c src/infer/avm_gcn_kernels.c src/infer/avm_safetensors.c
+  src/surfaces/avm_segmentation.c src/surfaces/avm_seg_nrrd.c src/surfaces/avm_surfaces.c
+  src/surfaces/avm_surfaces_sheet.c
   src/plugin/avm_plugin.c
 )
 # The C++17 bridges, named by area: VTK (io, evaluate, fe, synth), Ceres (fit), OpenCV dnn (infer).
@@ -28,6 +30,7 @@ set(AVM_LOGIC_CXX_SOURCES
   src/fe/avm_fe_vtk.cxx
   src/fit/avm_fit_ceres.cxx
   src/infer/avm_infer_dnn.cxx
+  src/surfaces/avm_surfaces_vtk.cxx
 )
 set(AVM_LOGIC_PRIVATE_INCLUDE_DIRS)
 foreach(area ${AVM_LOGIC_AREAS})

@@ -20,6 +20,7 @@ int avm_cmd_measure(int argc, char** argv);
 int avm_cmd_infer(int argc, char** argv);
 int avm_cmd_batch(int argc, char** argv);
 int avm_cmd_batch_case(int argc, char** argv);
+int avm_cmd_surfaces(int argc, char** argv);
 
 /* Exit codes shared by all commands. */
 enum { AVM_EXIT_OK = 0, AVM_EXIT_FAILURE = 1, AVM_EXIT_USAGE = 2 };

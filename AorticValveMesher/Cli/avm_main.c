@@ -14,6 +14,7 @@ static const AvmCommand commands[] = {
     {"template", avm_cmd_template, "generate the structured quad template (.vtp)"},
     {"synth", avm_cmd_synth, "generate a synthetic cohort (surfaces, curves, landmarks, CT)"},
     {"demo", avm_cmd_demo, "run the main job end to end on a generated case"},
+    {"surfaces", avm_cmd_surfaces, "the four fit surfaces from a segmentation (label map or Slicer .seg.nrrd)"},
     {"fit", avm_cmd_fit, "fit the quad template onto a case (Algorithm 1)"},
     {"info", avm_cmd_info, "describe a mesh, surface, volume or markups file"},
     {"evaluate", avm_cmd_evaluate, "APPD, Chamfer, Hausdorff, landmark errors and quality of a quad mesh"},

@@ -1,0 +1,226 @@
+#!/usr/bin/python3
+"""avm surfaces against the surfaces that generated the segmentation.
+
+For generated cases (avm synth, noise-free surfaces, two seeds: the label map it writes) and
+for a 3D Slicer .seg.nrrd written here from the same labels (named segments in two layers,
+the leaflets overlapping nothing but stored apart from the wall), every extracted surface must
+lie near its generating surface: distances from the extracted surface to the generating one
+(exact point-to-triangle; VTK's Python reader, scipy) with mean <= MEAN_VOXELS and max <= MAX_VOXELS
+voxels, and back from the generating surface to the extracted one (coverage; the leaflets'
+mid-surface stops short of the slab's rounded rim and of the commissure tips) over 2 voxels
+for at most UNCOVERED_SHARE of its area. avm fit on the extracted surfaces with the case's
+curves must run and put the mesh near the generating surfaces (
+the fitted mesh within FIT_HAUSDORFF_MM of the generating surfaces; its element quality is
+printed, not asserted: the extracted leaflets miss the narrow tips at the commissures, and the
+fit folds quads there). Bad segmentations are
+refused with a message naming the file and the structure, nothing written.
+
+usage: check_surfaces.py PATH/TO/avm
+"""
+import gzip
+import json
+import os
+import subprocess
+import sys
+import tempfile
+
+import nibabel
+import numpy
+import vtk
+from scipy.spatial import cKDTree
+from vtk.util.numpy_support import vtk_to_numpy
+
+MEAN_VOXELS = 0.5          # extracted -> generating, mean
+MAX_VOXELS = 2.0           # extracted -> generating, max (leaflets)
+WALL_MAX_VOXELS = 2.5      # the wall's max: across a coronary ostium the label has a hole, bridged by interpolation
+UNCOVERED_SHARE = 0.08     # share of a generating surface farther than 2 voxels from the extracted one
+FIT_HAUSDORFF_MM = 2.0
+STRUCTURES = ["wall", "leaflet0", "leaflet1", "leaflet2"]
+
+
+def read_surface(path):
+    r = vtk.vtkXMLPolyDataReader()
+    r.SetFileName(path)
+    r.Update()
+    pd = r.GetOutput()
+    xyz = vtk_to_numpy(pd.GetPoints().GetData()).astype(float)
+    cells = vtk_to_numpy(pd.GetPolys().GetConnectivityArray()).reshape(-1, 3)
+    return xyz, numpy.asarray(cells, int)
+
+
+def point_triangle_distance(p, a, b, c):
+    """Exact distances from points p (n,3) to triangles (a,b,c) (n,3 each), vectorised (Ericson 5.1.5)."""
+    ab, ac, ap = b - a, c - a, p - a
+    d1, d2 = (ab * ap).sum(1), (ac * ap).sum(1)
+    bp = p - b
+    d3, d4 = (ab * bp).sum(1), (ac * bp).sum(1)
+    cp = p - c
+    d5, d6 = (ab * cp).sum(1), (ac * cp).sum(1)
+    va, vb, vc = d3 * d6 - d5 * d4, d5 * d2 - d1 * d6, d1 * d4 - d3 * d2
+    denom = va + vb + vc
+    denom = numpy.where(numpy.abs(denom) < 1e-300, 1e-300, denom)
+    v, w = vb / denom, vc / denom
+    q = a + ab * v[:, None] + ac * w[:, None]  # inside the face
+    def seg(x, y):
+        xy = y - x
+        t = numpy.clip(((p - x) * xy).sum(1) / numpy.maximum((xy * xy).sum(1), 1e-300), 0, 1)
+        return x + xy * t[:, None]
+    inside = (va >= 0) & (vb >= 0) & (vc >= 0)
+    best = numpy.where(inside, numpy.linalg.norm(p - q, axis=1), numpy.inf)
+    for x, y in ((a, b), (b, c), (a, c)):
+        best = numpy.minimum(best, numpy.linalg.norm(p - seg(x, y), axis=1))
+    return best
+
+
+def distances(points, surface, k=24):
+    """Exact distance from each point to the triangle surface (candidates: k nearest triangle centroids)."""
+    xyz, tri = surface
+    cent = xyz[tri].mean(1)
+    radius = numpy.linalg.norm(xyz[tri] - cent[:, None, :], axis=2).max()
+    tree = cKDTree(cent)
+    _, idx = tree.query(points, k=min(k, len(cent)))
+    best = numpy.full(len(points), numpy.inf)
+    for j in range(idx.shape[1]):
+        t = tri[idx[:, j]]
+        best = numpy.minimum(best, point_triangle_distance(points, xyz[t[:, 0]], xyz[t[:, 1]], xyz[t[:, 2]]))
+    # a candidate set is exact when the k-th centroid is farther than best + the triangles' radius
+    return best, radius
+
+
+def sample(surface, n=20000, seed=0):
+    xyz, tri = surface
+    a, b, c = xyz[tri[:, 0]], xyz[tri[:, 1]], xyz[tri[:, 2]]
+    area = 0.5 * numpy.linalg.norm(numpy.cross(b - a, c - a), axis=1)
+    rng = numpy.random.default_rng(seed)
+    pick = rng.choice(len(tri), size=n, p=area / area.sum())
+    u, v = rng.random(n), rng.random(n)
+    flip = u + v > 1
+    u[flip], v[flip] = 1 - u[flip], 1 - v[flip]
+    return a[pick] + (b[pick] - a[pick]) * u[:, None] + (c[pick] - a[pick]) * v[:, None]
+
+
+def run(cmd, expect=0):
+    r = subprocess.run(cmd, capture_output=True, text=True)
+    if r.returncode != expect:
+        sys.exit(f"FAIL: {' '.join(cmd)} exited {r.returncode} (expected {expect})\n{r.stdout}\n{r.stderr}")
+    return r
+
+
+def write_seg_nrrd(labels_path, out_path):
+    """A Slicer-style .seg.nrrd: layer 0 the wall, layer 1 the three cusps (labels 1..3), gzip, RAS space."""
+    img = nibabel.load(labels_path)
+    lab = numpy.asarray(img.dataobj).astype(numpy.int32)
+    layers = numpy.zeros((2,) + lab.shape, numpy.uint8)
+    layers[0][lab == 1] = 1
+    for k in range(3):
+        layers[1][lab == 2 + k] = k + 1
+    aff = img.affine  # RAS
+    dirs = " ".join("(%r,%r,%r)" % tuple(aff[:3, i]) for i in range(3))
+    names = [("Segment_1", "Aortic root wall", 1, 0), ("Segment_2", "Cusp 1", 1, 1),
+             ("Segment_3", "Cusp 2", 2, 1), ("Segment_4", "Cusp 3", 3, 1)]
+    header = ["NRRD0004", "type: unsigned char", "dimension: 4", "space: right-anterior-superior",
+              "sizes: 2 %d %d %d" % lab.shape, "space directions: none " + dirs,
+              "kinds: list domain domain domain", "encoding: gzip",
+              "space origin: (%r,%r,%r)" % tuple(aff[:3, 3])]
+    for i, (sid, name, value, layer) in enumerate(names):
+        header += [f"Segment{i}_ID:={sid}", f"Segment{i}_Name:={name}", f"Segment{i}_LabelValue:={value}",
+                   f"Segment{i}_Layer:={layer}", f"Segment{i}_Extent:=0 {lab.shape[0]-1} 0 {lab.shape[1]-1} 0 {lab.shape[2]-1}"]
+    # voxel (i,j,k) of layer l at l + 2*(i + nx*(j + ny*k)): Fortran order over (l, i, j, k)
+    data = gzip.compress(numpy.asfortranarray(layers.transpose(0, 1, 2, 3)).tobytes(order="F"))
+    with open(out_path, "wb") as f:
+        f.write(("\n".join(header) + "\n\n").encode())
+        f.write(data)
+
+
+def check_case(avm, case, seg, out, voxel, label):
+    run([avm, "surfaces", "--labels", seg, "--out", out, "--cut-curves", case, "--quiet", "--report", out + "/report.json"])
+    report = json.load(open(out + "/report.json"))
+    worst = []
+    for s in STRUCTURES:
+        got = read_surface(f"{out}/{s}.vtp")
+        ref = read_surface(f"{case}/{s}.vtp")
+        d, _ = distances(sample(got), ref)
+        back, _ = distances(sample(ref), got)
+        loops = report["structures"][s]["boundary_loops"]
+        print(f"{label} {s}: extracted->generating mean {d.mean():.3f} max {d.max():.3f} mm; "
+              f"generating->extracted mean {back.mean():.3f} max {back.max():.3f} mm; loops {loops}")
+        limit = (WALL_MAX_VOXELS if s == "wall" else MAX_VOXELS) * voxel
+        if d.mean() > MEAN_VOXELS * voxel or d.max() > limit:
+            worst.append(f"{s}: extracted->generating mean {d.mean():.3f} max {d.max():.3f} mm (voxel {voxel:.3f})")
+        uncovered = float((back > 2 * voxel).mean())
+        if uncovered > UNCOVERED_SHARE:
+            worst.append(f"{s}: {100 * uncovered:.1f}% of the generating surface is over 2 voxels from the extracted one")
+    if report["structures"]["wall"]["boundary_loops"] != 2:
+        worst.append("the wall is not an open tube with two rims")
+    return worst
+
+
+def check_fit(avm, case, out):
+    r = run([avm, "fit", "--case", case, "--wall", f"{out}/wall.vtp", "--leaflet0", f"{out}/leaflet0.vtp",
+             "--leaflet1", f"{out}/leaflet1.vtp", "--leaflet2", f"{out}/leaflet2.vtp", "--out", f"{out}/fit.vtp",
+             "--quiet"])
+    ev = run([avm, "evaluate", "--mesh", f"{out}/fit.vtp", "--case", case, "--json", f"{out}/eval.json"])
+    e = json.load(open(f"{out}/eval.json"))
+    return e, r.stdout + ev.stdout
+
+
+def check_refusals(avm, case, seg, tmp):
+    """Bad segmentations: exit 1, a message naming the file and the structure, nothing written."""
+    failures = []
+    out = f"{tmp}/refused"
+    bad_nrrd = f"{tmp}/noroot.seg.nrrd"
+    text = open(seg, "rb").read()
+    open(bad_nrrd, "wb").write(text.replace(b"Aortic root wall", b"Something else  "))
+    truncated = f"{tmp}/truncated.seg.nrrd"
+    open(truncated, "wb").write(text[: len(text) - 200])
+    cases = [([f"--labels", f"{case}/labels.nii.gz", "--map", "leaflet2=9"], ["labels.nii.gz", "label 9", "leaflet2"]),
+             ([f"--labels", bad_nrrd], ["noroot.seg.nrrd", "wall"]),
+             ([f"--labels", bad_nrrd, "--map", "wall=Cusp 9"], ["noroot.seg.nrrd", "Cusp 9"]),
+             ([f"--labels", truncated], ["truncated.seg.nrrd", "gzip"]),
+             ([f"--labels", f"{tmp}/missing.nii.gz"], ["missing.nii.gz"])]
+    for args, words in cases:
+        r = run([avm, "surfaces", *args, "--out", out, "--quiet"], expect=1)
+        if not all(w in r.stderr for w in words):
+            failures.append(f"refusal of {args}: message {r.stderr.strip()!r} lacks {words}")
+        if os.path.exists(out) and os.listdir(out):
+            failures.append(f"refusal of {args} left files in {out}: {os.listdir(out)}")
+    return failures
+
+
+def main():
+    avm = sys.argv[1]
+    failures = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for seed in (3, 11):
+            cohort = f"{tmp}/synth{seed}"
+            run([avm, "synth", "--count", "1", "--seed", str(seed), "--noise", "0", "--triangles", "60000", "--out", cohort])
+            case = f"{cohort}/case_0000"
+            truth = json.load(open(f"{case}/truth.json"))
+            voxel = max(truth["ct"]["spacing_mm"])
+            failures += check_case(avm, case, f"{case}/labels.nii.gz", f"{tmp}/out{seed}", voxel, f"seed {seed} label map")
+            if seed == 3:
+                seg = f"{tmp}/case{seed}.seg.nrrd"
+                write_seg_nrrd(f"{case}/labels.nii.gz", seg)
+                failures += check_case(avm, case, seg, f"{tmp}/seg{seed}", voxel, f"seed {seed} .seg.nrrd")
+                failures += check_refusals(avm, case, seg, tmp)
+                for a, b in ((f"{tmp}/out{seed}", f"{tmp}/seg{seed}"),):
+                    for s in STRUCTURES:
+                        pa, pb = read_surface(f"{a}/{s}.vtp")[0], read_surface(f"{b}/{s}.vtp")[0]
+                        if len(pa) != len(pb) or numpy.abs(pa - pb).max() > 1e-6:
+                            failures.append(f"{s}: the .seg.nrrd and the label map of the same labels differ")
+            if seed == 3:
+                e, text = check_fit(avm, case, f"{tmp}/out{seed}")
+                hd = {r: e["regions"][r]["hausdorff"] for r in STRUCTURES + ["whole"]}
+                print(f"seed {seed} avm fit on the extracted surfaces: Hausdorff to the generating ones", hd)
+                print("\n".join(l for l in text.splitlines() if "inverted" in l or l.startswith(("aspect_ratio", "min_angle"))))
+                if hd["whole"] > FIT_HAUSDORFF_MM:
+                    failures.append(f"fit on the extracted surfaces: Hausdorff {hd['whole']:.3f} mm to the generating ones")
+    if failures:
+        print("\n".join("FAIL: " + f for f in failures))
+        return 1
+    print("all checks passed")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
