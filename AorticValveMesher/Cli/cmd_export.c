@@ -10,19 +10,22 @@
 #include "slicer_export_xml.h"
 
 static const char* const kExportOptions[] = {"mesh=", "format=", "out=",       "solid", "layers=",
-                                             "thickness=", "demo-step", "pressure=", "help", NULL};
+                                             "thickness=", "demo-step", "pressure=", "leaflet-material=", "full-integration", "help", NULL};
 
 static void print_help(void) {
   printf(
       "usage: avm export --mesh M --format inp|feb|vtu --out F [--solid --layers N]\n"
       "                  [--thickness leaflet=0.4,wall=1.8] [--demo-step [--pressure MPa]]\n"
+      "                  [--leaflet-material linear|hgo] [--full-integration]\n"
       "       avm export M F [options]      (the 3D Slicer module's order; --xml: its description)\n\n"
       "Writes the quad mesh M (template layout: a fitted, predicted or template .vtp/.vtk)\n"
       "as a finite element mesh: 4-node shells (S4R / quad4) or, with --solid, N layers of\n"
       "8-node hexahedra (C3D8R / hex8) offset along the node normals (leaflets centred on\n"
       "their surface, the wall outwards from the lumen surface). Node sets for every\n"
       "boundary set and landmark, element sets WALL LEAFLET0..2, placeholder linear elastic\n"
-      "materials, and a *TIE of each leaflet's attachment nodes to the wall (see avm_fe.h).\n\n"
+      "materials, per-element material axes (circumferential; radial or axial), and each\n"
+      "leaflet's attachment tied to the wall (.inp *TIE; .feb tied contact for solids,\n"
+      "linear constraints for shells; see avm_fe.h).\n\n"
       "  --mesh M          input quad mesh\n"
       "  --format F        inp (Abaqus/CalculiX), feb (FEBio 4.0) or vtu (VTK); default from --out\n"
       "  --out F           output file\n"
@@ -30,8 +33,13 @@ static void print_help(void) {
       "  --layers N        hexahedra through the thickness, 1..16 (default 2)\n"
       "  --thickness LIST  mm per component: wall=, leaflet= (all three), leaflet0= .. leaflet2=\n"
       "                    (default wall=1.8,leaflet=0.4)\n"
-      "  --demo-step       .inp only: append rims-clamped static step with leaflet pressure\n"
-      "  --pressure P      demo-step pressure in MPa (default 0.0107 = 80 mmHg)\n");
+      "  --demo-step       .inp and .feb: append a static step, rims fixed, a pressure on the\n"
+      "                    leaflets' aortic side\n"
+      "  --pressure P      demo-step pressure in MPa (default 0.0107 = 80 mmHg)\n"
+      "  --leaflet-material M  linear (placeholder, default) or hgo (fibre-reinforced\n"
+      "                    Holzapfel-Gasser-Ogden, fibres circumferential; .feb only)\n"
+      "  --full-integration  solids in .inp as C3D8 (2x2x2 Gauss points, FEBio's hex8)\n"
+      "                    instead of C3D8R\n");
 }
 
 static const char* format_of(const char* format, const char* out) {
@@ -100,6 +108,7 @@ int avm_cmd_export(int argc, char** argv) {
   avm_fe_options_default(&o);
   o.solid = avm_cli_flag(argc, argv, "solid");
   o.demo_step = avm_cli_flag(argc, argv, "demo-step");
+  o.full_integration = avm_cli_flag(argc, argv, "full-integration");
   const char* layers = avm_cli_option(argc, argv, "layers", NULL);
   long nl = o.layers;
   if (layers && !avm_cli_parse_int("export", "layers", layers, 1, 16, &nl)) return AVM_EXIT_USAGE;
@@ -107,8 +116,16 @@ int avm_cmd_export(int argc, char** argv) {
   const char* pressure = avm_cli_option(argc, argv, "pressure", NULL);
   if (pressure && !avm_cli_parse_double("export", "pressure", pressure, -10.0, 10.0, &o.demo_pressure))
     return AVM_EXIT_USAGE;
-  if (o.demo_step && strcmp(format, "inp") != 0)
-    return avm_cli_usage_error("export", "--demo-step applies to --format inp only");
+  if (o.demo_step && strcmp(format, "vtu") == 0)
+    return avm_cli_usage_error("export", "--demo-step applies to --format inp and feb only");
+  const char* material = avm_cli_option(argc, argv, "leaflet-material", NULL);
+  if (material && strcmp(material, "hgo") == 0)
+    o.leaflet_material = AVM_FE_LEAFLET_HGO;
+  else if (material && strcmp(material, "linear") != 0)
+    return avm_cli_usage_error("export", "unknown --leaflet-material '%s' (expected linear or hgo)", material);
+  if (o.leaflet_material == AVM_FE_LEAFLET_HGO && strcmp(format, "feb") != 0)
+    return avm_cli_usage_error("export", "--leaflet-material hgo applies to --format feb only (CalculiX has no "
+                                         "built-in Holzapfel-Gasser-Ogden law)");
   AvmContext* ctx = avm_cli_context_create();
   const char* thickness = avm_cli_option(argc, argv, "thickness", NULL);
   if (thickness && avm_fe_parse_thickness(ctx, thickness, &o) != AVM_OK) {

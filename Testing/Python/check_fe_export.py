@@ -230,7 +230,16 @@ def main():
             elems = root.findall("./Mesh/Elements/elem")
             check(len(nodes) == n_nodes, f"{tag} feb: {len(nodes)} nodes")
             check(len(elems) == n_elems, f"{tag} feb: {len(elems)} elements")
-            fe_conn = {tuple(int(v) - 1 for v in e.text.split(",")) for e in elems}
+            # Same elements; the wall's shells are written reversed in the .feb (FEBio's shells
+            # lie behind their nodes, so the reversal makes the wall grow outward; avm_fe.h).
+            wall_block = root.find("./Mesh/Elements[@name='Wall']")
+            fe_rows = [tuple(int(v) - 1 for v in e.text.split(",")) for e in elems]
+            wall_ids = {int(e.get("id")) for e in wall_block} if wall_block is not None else set()
+            fe_conn = set()
+            for e, r in zip(elems, fe_rows):
+                if not solid and int(e.get("id")) in wall_ids:
+                    r = (r[0], r[3], r[2], r[1])
+                fe_conn.add(r)
             check(fe_conn == {tuple(r) for r in cv.tolist()}, f"{tag} feb: connectivity differs from the vtu")
             feb_sets = {s.get("name"): len(s.text.split(",")) for s in root.findall("./Mesh/NodeSet")}
             check(feb_sets.get("wall_outflow") == cols * copies, f"{tag} feb: wall_outflow {feb_sets.get('wall_outflow')}")

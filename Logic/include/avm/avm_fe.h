@@ -106,16 +106,26 @@
 extern "C" {
 #endif
 
+/* Leaflet material of the export (see "Materials" above). */
+typedef enum AvmFeLeafletMaterial {
+  AVM_FE_LEAFLET_LINEAR = 0, /* placeholder linear elastic (leaflet_modulus, poisson) */
+  AVM_FE_LEAFLET_HGO = 1     /* fibre-reinforced Holzapfel-Gasser-Ogden, fibres circumferential (.feb only) */
+} AvmFeLeafletMaterial;
+
 typedef struct AvmFeOptions {
   int solid;                             /* 0: shells (quad4/S4R); 1: hexahedra (hex8/C3D8R) */
   int layers;                            /* hexahedra through the thickness, 1..16 (solid only) */
   double thickness[AVM_COMPONENT_COUNT]; /* mm per component: wall, leaflet0, leaflet1, leaflet2 */
   double leaflet_modulus, wall_modulus;  /* MPa, placeholder linear elastic materials */
   double poisson;                        /* placeholder Poisson ratio for both */
-  int demo_step;       /* .inp only: append a static step: both wall rims fixed (*BOUNDARY),
-                          pressure demo_pressure on the leaflets, NLGEOM off, U printed for
-                          the free edges and hinges (used by the CalculiX tests) */
+  int demo_step;       /* append a static load case ("Demo step" above): both wall rims fixed,
+                          pressure demo_pressure on the leaflets' aortic side (.inp: NLGEOM off,
+                          U printed for the free edges and hinge H0 and written to the .frd;
+                          .feb: ramped over 5 steps, nodal displacements in the .log) */
   double demo_pressure; /* MPa, default 0.0107 (80 mmHg diastolic transvalvular pressure) */
+  int leaflet_material; /* AvmFeLeafletMaterial; default AVM_FE_LEAFLET_LINEAR */
+  int full_integration; /* solids in .inp: C3D8 (2 x 2 x 2 Gauss points, the element FEBio's hex8
+                           is) instead of C3D8R (one point, hourglass control); default 0 */
 } AvmFeOptions;
 
 /* Defaults: shells, 2 layers (when solid), thickness wall 1.8 mm / leaflets 0.4 mm,
@@ -204,6 +214,13 @@ AVM_API const char* avm_fe_node_set(const AvmFeMesh* fe, size_t index, size_t* c
 /* Wall elements of the tie master surface (the cells touching the attachment crown; solids:
  * innermost layer only): sets *count, returns ids. */
 AVM_API const int32_t* avm_fe_tie_master_elements(const AvmFeMesh* fe, size_t* count);
+
+/* Local material axes of every element into axes (6 doubles per element: unit first axis a,
+ * then unit second axis d orthogonal to it in the element's mid-surface), from the template's
+ * grid: a is circumferential (along the grid rows) in the wall and the leaflets, d is axial
+ * (inflow to outflow) in the wall and radial (attachment to free edge) in the leaflets. The
+ * .feb writes them as mat_axis element data, the .inp as a *DISTRIBUTION behind *ORIENTATION. */
+AVM_API AvmStatus avm_fe_material_axes(AvmContext* ctx, const AvmFeMesh* fe, double* axes);
 
 /* Verdict scaled Jacobian of every element into values (element_count doubles), through
  * vtkMeshQuality: hexes min over the 8 corners of det[e1 e2 e3] / (|e1||e2||e3|) with the

@@ -3,7 +3,7 @@
 #include <stdio.h>
 #include <string.h>
 
-#include "avm_fe_internal.h"
+#include "avm_fe_write.h"
 
 static const char* const kElsetNames[AVM_COMPONENT_COUNT] = {"WALL", "LEAFLET0", "LEAFLET1", "LEAFLET2"};
 
@@ -13,8 +13,8 @@ static void write_id_lines(AvmFeText* t, const int32_t* ids, size_t n) {
     avm_fe_text_printf(t, "%d%s", ids[i] + 1, (i + 1) % 16 == 0 || i + 1 == n ? "\n" : ", ");
 }
 
-static void write_elements(AvmFeText* t, const AvmFeMesh* fe) {
-  const char* type = fe->solid ? "C3D8R" : "S4R";
+static void write_elements(AvmFeText* t, const AvmFeMesh* fe, const AvmFeOptions* o) {
+  const char* type = fe->solid ? (o->full_integration ? "C3D8" : "C3D8R") : "S4R";
   const int npe = fe->nodes_per_element;
   for (int c = 0; c < AVM_COMPONENT_COUNT; ++c) {
     avm_fe_text_printf(t, "*ELEMENT, TYPE=%s, ELSET=%s\n", type, kElsetNames[c]);
@@ -28,16 +28,21 @@ static void write_elements(AvmFeText* t, const AvmFeMesh* fe) {
   }
 }
 
-/* Element set of the innermost-layer leaflet elements of component c (the pressure face). */
-static void write_leaflet_load_elset(AvmFeText* t, const AvmFeMesh* fe) {
-  avm_fe_text_printf(t, "*ELSET, ELSET=LEAFLETS_LOADED\n");
-  size_t count = 0;
-  for (size_t e = 0; e < fe->surface_quads; ++e)
-    if (fe->component[e] != AVM_COMPONENT_WALL)
-      avm_fe_text_printf(t, "%zu%s", e + 1, ++count % 16 == 0 ? "\n" : ", ");
-  if (count % 16 != 0) {
-    t->size -= 2; /* drop the trailing ", " */
-    avm_fe_text_printf(t, "\n");
+/* Element sets LEAFLET<k>_AORTIC: the elements whose face carries the demo step's pressure on
+ * leaflet k's aortic side (shells: the leaflet's quads; solids: the layer on the aortic side). */
+static void write_aortic_elsets(AvmFeText* t, const AvmFeMesh* fe) {
+  const size_t nq = fe->surface_quads;
+  for (int k = 0; k < 3; ++k) {
+    int sign = avm_fe_leaflet_aortic_sign(fe, k);
+    size_t layer = fe->solid && sign > 0 ? (size_t)fe->layers - 1 : 0;
+    avm_fe_text_printf(t, "*ELSET, ELSET=LEAFLET%d_AORTIC\n", k);
+    size_t count = 0;
+    for (size_t c = 0; c < nq; ++c)
+      if (fe->component[c] == 1 + k) avm_fe_text_printf(t, "%zu%s", layer * nq + c + 1, ++count % 16 == 0 ? "\n" : ", ");
+    if (count % 16 != 0) {
+      t->size -= 2; /* drop the trailing ", " */
+      avm_fe_text_printf(t, "\n");
+    }
   }
 }
 
@@ -48,7 +53,7 @@ static void write_sets(AvmFeText* t, const AvmFeMesh* fe) {
   }
   avm_fe_text_printf(t, "*ELSET, ELSET=WALL_TIE\n");
   write_id_lines(t, fe->tie_master, fe->n_tie_master);
-  write_leaflet_load_elset(t, fe);
+  write_aortic_elsets(t, fe);
   if (fe->node_thickness && fe->report.elements_thinned) {
     /* Elements whose column thickness was reduced below nominal (see avm_fe.h, step 3). */
     avm_fe_text_printf(t, "** %zu elements have a node whose thickness was reduced below nominal\n*ELSET, ELSET=THINNED\n",
@@ -72,13 +77,23 @@ static void write_materials_sections(AvmFeText* t, const AvmFeMesh* fe, const Av
                      "*MATERIAL, NAME=WALL_PLACEHOLDER\n*ELASTIC\n%.6g, %.6g\n"
                      "*MATERIAL, NAME=LEAFLET_PLACEHOLDER\n*ELASTIC\n%.6g, %.6g\n",
                      o->wall_modulus, o->poisson, o->leaflet_modulus, o->poisson);
+  /* Local material axes per element (avm_fe_material_axes): first axis circumferential, second
+   * radial (leaflets) or axial (wall); the sections refer to them. */
+  avm_fe_text_printf(t, "** Material axes per element: a (circumferential), then b (leaflets radial, wall axial).\n"
+                        "*DISTRIBUTION, NAME=AXES_DIST\n, 1., 0., 0., 0., 1., 0.\n");
+  for (size_t e = 0; e < fe->n_elements; ++e) {
+    double a[3], d[3];
+    avm_fe_element_axes(fe, e, a, d);
+    avm_fe_text_printf(t, "%zu, %.9g, %.9g, %.9g, %.9g, %.9g, %.9g\n", e + 1, a[0], a[1], a[2], d[0], d[1], d[2]);
+  }
+  avm_fe_text_printf(t, "*ORIENTATION, NAME=AXES\nAXES_DIST\n");
   for (int c = 0; c < AVM_COMPONENT_COUNT; ++c) {
     const char* mat = c == AVM_COMPONENT_WALL ? "WALL_PLACEHOLDER" : "LEAFLET_PLACEHOLDER";
     if (fe->solid) {
-      avm_fe_text_printf(t, "*SOLID SECTION, ELSET=%s, MATERIAL=%s\n", kElsetNames[c], mat);
+      avm_fe_text_printf(t, "*SOLID SECTION, ELSET=%s, MATERIAL=%s, ORIENTATION=AXES\n", kElsetNames[c], mat);
     } else {
       /* The wall surface is the lumen face: the shell grows outwards from it. */
-      avm_fe_text_printf(t, "*SHELL SECTION, ELSET=%s, MATERIAL=%s%s%s\n%.6g\n", kElsetNames[c], mat,
+      avm_fe_text_printf(t, "*SHELL SECTION, ELSET=%s, MATERIAL=%s, ORIENTATION=AXES%s%s\n%.6g\n", kElsetNames[c], mat,
                          c == AVM_COMPONENT_WALL ? ", OFFSET=-0.5" : "", fe->shell_expansion ? ", NODAL THICKNESS" : "",
                          fe->thickness[c]);
     }
@@ -100,9 +115,7 @@ static void write_materials_sections(AvmFeText* t, const AvmFeMesh* fe, const Av
 }
 
 static void write_ties(AvmFeText* t, const AvmFeMesh* fe) {
-  double tol = 1.0;
-  for (int c = 0; c < AVM_COMPONENT_COUNT; ++c)
-    if (2.0 * fe->thickness[c] > tol) tol = 2.0 * fe->thickness[c];
+  double tol = avm_fe_attach_tolerance(fe);
   avm_fe_text_printf(t,
                      "** Leaflet-wall attachment: the leaflets share no nodes with the wall, so each leaflet's\n"
                      "** attachment nodes (slave) are tied to the wall faces at the crown (master).\n"
@@ -117,12 +130,25 @@ static void write_ties(AvmFeText* t, const AvmFeMesh* fe) {
 
 static void write_demo_step(AvmFeText* t, const AvmFeMesh* fe, const AvmFeOptions* o) {
   avm_fe_text_printf(t,
-                     "** Demonstration load case: both wall rims clamped, a uniform pressure on the leaflets.\n"
-                     "*BOUNDARY\nwall_inflow, 1, 3\nwall_outflow, 1, 3\n"
-                     "*STEP\n*STATIC\n*DLOAD\nLEAFLETS_LOADED, %s, %.6g\n",
-                     fe->solid ? "P1" : "P", o->demo_pressure);
+                     "** Demonstration load case: both wall rims fixed, a uniform pressure on the leaflets'\n"
+                     "** aortic side (avm_fe.h \"Demo step\").\n"
+                     "*NSET, NSET=ALL_NODES, GENERATE\n1, %zu, 1\n"
+                     "*BOUNDARY\nwall_inflow, 1, 3\nwall_outflow, 1, 3\n*STEP\n*STATIC\n*DLOAD\n",
+                     fe->n_nodes);
+  /* Solids: P2 is the top face (layer copies grow along the normal), P1 the bottom face; a
+   * positive pressure pushes into the face. Shells: CalculiX 2.20's P on an S4R pushes along
+   * the shell normal (seen: leaflets moved towards the outflow under a positive P), so the
+   * aortic side's pressure is negative there. */
+  for (int k = 0; k < 3; ++k) {
+    int sign = avm_fe_leaflet_aortic_sign(fe, k);
+    const char* label = fe->solid ? (sign > 0 ? "P2" : "P1") : "P";
+    double p = !fe->solid && sign > 0 ? -o->demo_pressure : o->demo_pressure;
+    avm_fe_text_printf(t, "LEAFLET%d_AORTIC, %s, %.6g\n", k, label, p);
+  }
   for (int k = 0; k < 3; ++k) avm_fe_text_printf(t, "*NODE PRINT, NSET=leaflet%d_free_edge\nU\n", k);
-  avm_fe_text_printf(t, "*NODE PRINT, NSET=H0\nU\n*END STEP\n");
+  /* Every node's displacement: .dat (shells: the reference nodes) and .frd (shells: the nodes
+   * CalculiX expands them into). */
+  avm_fe_text_printf(t, "*NODE PRINT, NSET=H0\nU\n*NODE PRINT, NSET=ALL_NODES\nU\n*NODE FILE\nU\n*END STEP\n");
 }
 
 AvmStatus avm_fe_write_inp(AvmContext* ctx, const AvmFeMesh* fe, const AvmFeOptions* options, const char* path) {
@@ -130,17 +156,21 @@ AvmStatus avm_fe_write_inp(AvmContext* ctx, const AvmFeMesh* fe, const AvmFeOpti
   AvmFeOptions o;
   AvmStatus st = avm_fe_resolve_options(ctx, options, &o);
   if (st != AVM_OK) return st;
+  if (o.leaflet_material != AVM_FE_LEAFLET_LINEAR)
+    return avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT,
+                    "inp: only the linear leaflet material is written to .inp (CalculiX has no built-in "
+                    "Holzapfel-Gasser-Ogden law; the .feb has it)");
   AvmFeText t = {0};
   avm_fe_text_printf(&t,
                      "*HEADING\nAorticValveMesher %s %s mesh: %zu nodes, %zu %s elements; mm, N, MPa\n"
                      "** Components: ELSET WALL, LEAFLET0..2. Node sets: template boundary sets and landmarks\n"
                      "** (solid meshes: every layer copy through the thickness).\n",
                      avm_version_string(), fe->solid ? "solid" : "shell", fe->n_nodes, fe->n_elements,
-                     fe->solid ? "C3D8R" : "S4R");
+                     fe->solid ? (o.full_integration ? "C3D8" : "C3D8R") : "S4R");
   avm_fe_text_printf(&t, "*NODE\n");
   for (size_t i = 0; i < fe->n_nodes; ++i)
     avm_fe_text_printf(&t, "%zu, %.12g, %.12g, %.12g\n", i + 1, fe->xyz[3 * i], fe->xyz[3 * i + 1], fe->xyz[3 * i + 2]);
-  write_elements(&t, fe);
+  write_elements(&t, fe, &o);
   write_sets(&t, fe);
   write_materials_sections(&t, fe, &o);
   write_ties(&t, fe);
