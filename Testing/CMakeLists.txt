@@ -58,8 +58,9 @@ set_tests_properties(check_batch_slurm PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 18
 # avm demo end to end (the README's demo command without the setup): every step, then the FE files
 # read back by meshio / ElementTree with the summary's counts, and the measurements (python3-meshio).
 # avm surfaces on two generated label maps and a Slicer .seg.nrrd written by the test, distances to
-# the generating surfaces, refusals, avm fit on the result: about 25 s of CPU (50 s wall at load 3).
+# the generating surfaces, refusals, avm fit on the result and on the generating surfaces: about 30 s
+# of CPU (50 s wall at load 3, 130 s at load 19).
 add_test(NAME check_surfaces COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/Python/check_surfaces.py $<TARGET_FILE:avm>)
-set_tests_properties(check_surfaces PROPERTIES TIMEOUT 240)
+set_tests_properties(check_surfaces PROPERTIES TIMEOUT 400)
 add_test(NAME check_demo COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/Python/check_demo.py $<TARGET_FILE:avm>)
 set_tests_properties(check_demo PROPERTIES TIMEOUT 600)

@@ -7,12 +7,11 @@ the leaflets overlapping nothing but stored apart from the wall), every extracte
 lie near its generating surface: distances from the extracted surface to the generating one
 (exact point-to-triangle; VTK's Python reader, scipy) with mean <= MEAN_VOXELS and max <= MAX_VOXELS
 voxels, and back from the generating surface to the extracted one (coverage; the leaflets'
-mid-surface stops short of the slab's rounded rim and of the commissure tips) over 2 voxels
-for at most UNCOVERED_SHARE of its area. avm fit on the extracted surfaces with the case's
-curves must run and put the mesh near the generating surfaces (
-the fitted mesh within FIT_HAUSDORFF_MM of the generating surfaces; its element quality is
-printed, not asserted: the extracted leaflets miss the narrow tips at the commissures, and the
-fit folds quads there). Bad segmentations are
+mid-surface must reach the slab's rim and the commissure tips) with max <= COVER_VOXELS; each
+leaflet one open sheet (one boundary loop), the wall a tube (two). avm fit on the extracted
+surfaces with the case's curves, against avm fit on the generating surfaces themselves: mesh
+within FIT_HAUSDORFF_MM of the generating surfaces, at most FIT_EXTRA_INVERTED more inverted
+quads and a median aspect ratio at most FIT_ASPECT_RATIO times theirs. Bad segmentations are
 refused with a message naming the file and the structure, nothing written.
 
 usage: check_surfaces.py PATH/TO/avm
@@ -31,10 +30,11 @@ from scipy.spatial import cKDTree
 from vtk.util.numpy_support import vtk_to_numpy
 
 MEAN_VOXELS = 0.5          # extracted -> generating, mean
-MAX_VOXELS = 2.0           # extracted -> generating, max (leaflets)
-WALL_MAX_VOXELS = 2.5      # the wall's max: across a coronary ostium the label has a hole, bridged by interpolation
-UNCOVERED_SHARE = 0.08     # share of a generating surface farther than 2 voxels from the extracted one
-FIT_HAUSDORFF_MM = 2.0
+MAX_VOXELS = 2.0           # extracted -> generating, max (the wall's across a coronary ostium, bridged, included)
+COVER_VOXELS = 2.0         # generating -> extracted, max (the sheets reach the slab's rim and the commissure tips)
+FIT_HAUSDORFF_MM = 1.5
+FIT_EXTRA_INVERTED = 5     # inverted quads a fit on the extracted surfaces may have beyond one on the generating ones
+FIT_ASPECT_RATIO = 1.05    # its median aspect ratio over the generating fit's, at most
 STRUCTURES = ["wall", "leaflet0", "leaflet1", "leaflet2"]
 
 
@@ -144,24 +144,42 @@ def check_case(avm, case, seg, out, voxel, label):
         loops = report["structures"][s]["boundary_loops"]
         print(f"{label} {s}: extracted->generating mean {d.mean():.3f} max {d.max():.3f} mm; "
               f"generating->extracted mean {back.mean():.3f} max {back.max():.3f} mm; loops {loops}")
-        limit = (WALL_MAX_VOXELS if s == "wall" else MAX_VOXELS) * voxel
+        limit = MAX_VOXELS * voxel
         if d.mean() > MEAN_VOXELS * voxel or d.max() > limit:
             worst.append(f"{s}: extracted->generating mean {d.mean():.3f} max {d.max():.3f} mm (voxel {voxel:.3f})")
-        uncovered = float((back > 2 * voxel).mean())
-        if uncovered > UNCOVERED_SHARE:
-            worst.append(f"{s}: {100 * uncovered:.1f}% of the generating surface is over 2 voxels from the extracted one")
+        if back.max() > COVER_VOXELS * voxel:
+            worst.append(f"{s}: the generating surface is up to {back.max():.3f} mm from the extracted one")
+        if s != "wall" and loops != 1:
+            worst.append(f"{s}: {loops} boundary loops (one open sheet expected)")
     if report["structures"]["wall"]["boundary_loops"] != 2:
         worst.append("the wall is not an open tube with two rims")
     return worst
 
 
+def quality(mesh):
+    """Inverted quads (scaled Jacobian <= 0) and the median aspect ratio, by VTK's Verdict metrics."""
+    r = vtk.vtkXMLPolyDataReader()
+    r.SetFileName(mesh)
+    r.Update()
+    out = {}
+    for name, setter in (("sj", "SetQuadQualityMeasureToScaledJacobian"), ("aspect", "SetQuadQualityMeasureToAspectRatio")):
+        q = vtk.vtkMeshQuality()
+        q.SetInputData(r.GetOutput())
+        getattr(q, setter)()
+        q.Update()
+        out[name] = vtk_to_numpy(q.GetOutput().GetCellData().GetArray("Quality"))
+    return int((out["sj"] <= 0).sum()), float(numpy.median(out["aspect"]))
+
+
 def check_fit(avm, case, out):
-    r = run([avm, "fit", "--case", case, "--wall", f"{out}/wall.vtp", "--leaflet0", f"{out}/leaflet0.vtp",
-             "--leaflet1", f"{out}/leaflet1.vtp", "--leaflet2", f"{out}/leaflet2.vtp", "--out", f"{out}/fit.vtp",
-             "--quiet"])
-    ev = run([avm, "evaluate", "--mesh", f"{out}/fit.vtp", "--case", case, "--json", f"{out}/eval.json"])
+    surfaces = []
+    for s in STRUCTURES:
+        surfaces += [f"--{s}", f"{out}/{s}.vtp"]
+    run([avm, "fit", "--case", case, *surfaces, "--out", f"{out}/fit.vtp", "--quiet"])
+    run([avm, "fit", "--case", case, "--out", f"{out}/fit_generating.vtp", "--quiet"])
+    run([avm, "evaluate", "--mesh", f"{out}/fit.vtp", "--case", case, "--json", f"{out}/eval.json"])
     e = json.load(open(f"{out}/eval.json"))
-    return e, r.stdout + ev.stdout
+    return e, quality(f"{out}/fit.vtp"), quality(f"{out}/fit_generating.vtp")
 
 
 def check_refusals(avm, case, seg, tmp):
@@ -209,12 +227,14 @@ def main():
                         if len(pa) != len(pb) or numpy.abs(pa - pb).max() > 1e-6:
                             failures.append(f"{s}: the .seg.nrrd and the label map of the same labels differ")
             if seed == 3:
-                e, text = check_fit(avm, case, f"{tmp}/out{seed}")
-                hd = {r: e["regions"][r]["hausdorff"] for r in STRUCTURES + ["whole"]}
-                print(f"seed {seed} avm fit on the extracted surfaces: Hausdorff to the generating ones", hd)
-                print("\n".join(l for l in text.splitlines() if "inverted" in l or l.startswith(("aspect_ratio", "min_angle"))))
+                e, (inv, aspect), (inv_ref, aspect_ref) = check_fit(avm, case, f"{tmp}/out{seed}")
+                hd = {r: round(e["regions"][r]["hausdorff"], 3) for r in STRUCTURES + ["whole"]}
+                print(f"seed {seed} avm fit on the extracted surfaces: Hausdorff to the generating ones {hd}; "
+                      f"inverted {inv}, median aspect {aspect:.3f} (fit on the generating surfaces: {inv_ref}, {aspect_ref:.3f})")
                 if hd["whole"] > FIT_HAUSDORFF_MM:
                     failures.append(f"fit on the extracted surfaces: Hausdorff {hd['whole']:.3f} mm to the generating ones")
+                if inv > inv_ref + FIT_EXTRA_INVERTED or aspect > FIT_ASPECT_RATIO * aspect_ref:
+                    failures.append(f"fit on the extracted surfaces: {inv} inverted quads, median aspect {aspect:.3f}")
     if failures:
         print("\n".join("FAIL: " + f for f in failures))
         return 1

@@ -31,7 +31,7 @@
 
 #define SECTORS 36
 #define LEAFLET_BLUR_VOXELS 0.5
-#define LEAFLET_LEVEL 0.3
+#define LEAFLET_LEVEL 0.15
 
 void avm_surfaces_params_default(AvmSurfacesParams* p) {
   if (!p) return;
@@ -140,6 +140,8 @@ static AvmStatus find_ends(AvmContext* ctx, const AvmSegmentation* seg, const ui
  * neighbours; such bins take the radius interpolated round the axis from the nearest good
  * bins, so that the lumen, star-shaped about the axis as a root's is, cannot leak. */
 #define RT_PHI 720
+#define HOLE_JUMP_MM 1.0  /* a ray this much beyond its neighbourhood's median passed through a hole */
+#define HOLE_WIDEN_BINS 4 /* 2 degrees */
 typedef struct RadialTable {
   double c[3], axis[3], u[3], w[3];
   double h0, dh, r_max, pad;
@@ -225,9 +227,19 @@ static AvmStatus radial_table(AvmContext* ctx, const AvmSegmentation* seg, const
         qsort(win, (size_t)m, sizeof *win, cmp_dbl);
         med = win[m / 2];
       }
-      hole[ip] = !isfinite(row[ip]) || !isfinite(med) || row[ip] > med + 3.0;
-      n_good += !hole[ip];
+      hole[ip] = !isfinite(row[ip]) || !isfinite(med) || row[ip] > med + HOLE_JUMP_MM;
     }
+    /* a ray grazing the hole's edge meets the wall obliquely, farther out: widen the holes */
+    for (int pass = 0; pass < HOLE_WIDEN_BINS; ++pass) {
+      unsigned char prev = hole[RT_PHI - 1], first = hole[0];
+      for (int ip = 0; ip < RT_PHI; ++ip) {
+        unsigned char here = hole[ip], next = ip + 1 < RT_PHI ? hole[ip + 1] : first;
+        if (!here && (prev == 1 || next == 1)) hole[ip] = 2;
+        prev = here;
+      }
+      for (int ip = 0; ip < RT_PHI; ++ip) hole[ip] = hole[ip] ? 1 : 0;
+    }
+    for (int ip = 0; ip < RT_PHI; ++ip) n_good += !hole[ip];
     if (n_good == 0) {
       for (int ip = 0; ip < RT_PHI; ++ip) row[ip] = INFINITY; /* no wall at this height: no limit */
     } else if (n_good < RT_PHI) {

@@ -21,6 +21,10 @@
 #include "avm_bvh.h"
 #include "avm_vec3.h"
 
+/* Two sides meet at the rim, where the normal turns half round within a few edges; along a
+ * side it turns by a few degrees per edge. Edges turning more than this are cut. */
+#define EDGE_NORMAL_DOT 0.9
+
 static double sample_field(const AvmSegmentation* seg, const float* f, const double lps[3]) {
   double ijk[3];
   avm_seg_lps_to_index(seg, lps, ijk);
@@ -75,6 +79,84 @@ static int cmp_piece(const void* a, const void* b) {
   const Piece* x = (const Piece*)a;
   const Piece* y = (const Piece*)b;
   return (x->size < y->size) - (x->size > y->size);
+}
+
+/* Breadth-first from the taken vertices across the closed surface's edges (see the caller). */
+static AvmStatus grow_side(AvmContext* ctx, const AvmTriMesh* closed, const unsigned char* paired, const Piece* pieces,
+                           size_t n_pieces, size_t* parent, double half_chord, double max_reach, unsigned char* taken,
+                           double* mid) {
+  const size_t n = closed->n_points, nt = closed->n_triangles;
+  size_t* start = (size_t*)calloc(n + 1, sizeof *start);
+  int32_t* adj = (int32_t*)malloc(6 * (nt ? nt : 1) * sizeof *adj);
+  double* ref = (double*)malloc(3 * (n ? n : 1) * sizeof *ref);
+  double* dist = (double*)malloc((n ? n : 1) * sizeof *dist);
+  size_t* queue = (size_t*)malloc((n ? n : 1) * sizeof *queue);
+  unsigned char* in_piece = (unsigned char*)calloc(n ? n : 1, 1);
+  if (!start || !adj || !ref || !queue || !in_piece || !dist) {
+    free(start);
+    free(adj);
+    free(dist);
+    free(ref);
+    free(queue);
+    free(in_piece);
+    return avm_fail(ctx, AVM_ERR_NO_MEMORY, "leaflet mid-surface: out of memory");
+  }
+  for (size_t t = 0; t < nt; ++t)
+    for (int e = 0; e < 3; ++e) start[closed->tri[3 * t + e] + 1] += 2;
+  for (size_t v = 0; v < n; ++v) start[v + 1] += start[v];
+  size_t* fill = (size_t*)malloc((n ? n : 1) * sizeof *fill);
+  if (!fill) {
+    free(start);
+    free(adj);
+    free(dist);
+    free(ref);
+    free(queue);
+    free(in_piece);
+    return avm_fail(ctx, AVM_ERR_NO_MEMORY, "leaflet mid-surface: out of memory");
+  }
+  memcpy(fill, start, n * sizeof *fill);
+  for (size_t t = 0; t < nt; ++t)
+    for (int e = 0; e < 3; ++e) {
+      int32_t a = closed->tri[3 * t + e], b = closed->tri[3 * t + (e + 1) % 3], c = closed->tri[3 * t + (e + 2) % 3];
+      adj[fill[a]++] = b;
+      adj[fill[a]++] = c;
+    }
+  free(fill);
+  for (size_t k = 0; k < n_pieces; ++k) in_piece[pieces[k].root] = 1;
+  size_t head = 0, tail = 0;
+  for (size_t v = 0; v < n; ++v)
+    if (taken[v]) {
+      memcpy(ref + 3 * v, closed->normal + 3 * v, 3 * sizeof(double));
+      dist[v] = 0;
+      queue[tail++] = v;
+    }
+  while (head < tail) {
+    size_t v = queue[head++];
+    for (size_t q = start[v]; q < start[v + 1]; ++q) {
+      size_t u = (size_t)adj[q];
+      if (taken[u]) continue;
+      if (paired[u] && in_piece[find_root(parent, u)]) continue; /* a side of its own (kept or not) */
+      const double* nu = closed->normal + 3 * u;
+      if (avm_dot3(nu, ref + 3 * v) < -0.2) continue; /* past the rim's crest */
+      double e[3];
+      avm_sub3(closed->xyz + 3 * u, closed->xyz + 3 * v, e);
+      double du = dist[v] + avm_norm3(e);
+      if (du > max_reach) continue; /* the rim and holes are that narrow; the other side is farther */
+      dist[u] = du;
+      taken[u] = 1;
+      memcpy(ref + 3 * u, ref + 3 * v, 3 * sizeof(double));
+      if (!paired[u])
+        for (int a = 0; a < 3; ++a) mid[3 * u + a] = closed->xyz[3 * u + a] - half_chord * nu[a];
+      queue[tail++] = u;
+    }
+  }
+  free(start);
+  free(adj);
+  free(dist);
+  free(ref);
+  free(queue);
+  free(in_piece);
+  return AVM_OK;
 }
 
 AvmStatus avm_sheet_midsurface(AvmContext* ctx, const AvmSegmentation* seg, const float* field, double level,
@@ -140,7 +222,7 @@ AvmStatus avm_sheet_midsurface(AvmContext* ctx, const AvmSegmentation* seg, cons
     for (int e = 0; e < 3; ++e) {
       size_t a = (size_t)closed->tri[3 * t + e], b = (size_t)closed->tri[3 * t + (e + 1) % 3];
       if (!paired[a] || !paired[b]) continue;
-      if (avm_dot3(closed->normal + 3 * a, closed->normal + 3 * b) < 0.5) continue;
+      if (avm_dot3(closed->normal + 3 * a, closed->normal + 3 * b) < EDGE_NORMAL_DOT) continue;
       size_t ra = find_root(parent, a), rb = find_root(parent, b);
       if (ra != rb) parent[ra] = rb;
     }
@@ -173,6 +255,14 @@ AvmStatus avm_sheet_midsurface(AvmContext* ctx, const AvmSegmentation* seg, cons
         memcpy(taken_xyz + 3 * n_taken, mid + 3 * v, 3 * sizeof(double));
         ++n_taken;
       }
+  }
+  /* Grow the taken side over the vertices with no chord of their own (holes in it, and the rim
+   * round it up to the rim's crest, where the normal turns past the sheet's plane, within a
+   * chord and a voxel of the side) and over pieces too small to count: they move inward by
+   * half the median chord. */
+  if (grow_side(ctx, closed, paired, pieces, n_pieces, parent, 0.5 * *thickness_mm, *thickness_mm + smax, taken, mid) != AVM_OK) {
+    st = avm_context_status(ctx);
+    goto done;
   }
   /* the sheet: triangles of taken vertices, at their midpoints */
   size_t np = 0, ntri = 0;
