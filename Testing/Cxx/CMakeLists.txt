@@ -31,6 +31,10 @@ target_link_libraries(test_evaluate_cli PRIVATE PkgConfig::CJSON)
 add_dependencies(test_evaluate_cli avm)
 avm_add_c_test(test_fe)
 avm_add_c_test(test_measure)
+# Fitted valves of both synthetic families against truth.json (about 50 s idle: 24 fits).
+avm_add_c_test(test_measure_cohort)
+target_link_libraries(test_measure_cohort PRIVATE PkgConfig::CJSON)
+set_tests_properties(test_measure_cohort PROPERTIES TIMEOUT 300)
 avm_add_c_test(test_io)
 # Writes and reads NIfTI files for Testing/Python/check_nifti_lps.py (nibabel cross-check).
 add_executable(io_nifti_fixture io_nifti_fixture.c)

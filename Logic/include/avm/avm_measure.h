@@ -28,7 +28,7 @@
  *   along p - c).
  * Sinus of Valsalva diameters (same consensus; sinus k lies between its two commissures):
  *   2 x the largest distance from the axis of a wall node of sinus k between the annular plane
- *   and the mean height of its two commissures (the radius form: sinus-to-axis doubled);
+ *   and the mean commissure height (the radius form: sinus-to-axis doubled);
  *   sinus_diameter is the mean of the three. Not measurable when the wall has no node there.
  * Sinotubular junction diameter (same consensus): area-derived diameter of the wall's contour in
  *   the plane through C01 C12 C20 (the commissures sit at the junction).

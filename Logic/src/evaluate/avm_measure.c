@@ -257,10 +257,10 @@ static void set_annulus(AvmValveMeasures* m, const Contour* c) {
 static void sinus_diameters(const double* x, const AvmComponentGrid* wall, const Frame* f, const double* centre,
                             AvmValveMeasures* m) {
   const int32_t msin = wall->nu / 3;
+  const double top = (m->commissure_height[0] + m->commissure_height[1] + m->commissure_height[2]) / 3.0;
   m->sinus_diameter = 0;
   for (int k = 0; k < 3; ++k) {
     /* Sinus k spans wall columns k*m .. (k+1)*m, between commissures C20/C01/C12 and C01/C12/C20. */
-    double top = 0.5 * (m->commissure_height[(k + 2) % 3] + m->commissure_height[k]);
     double rmax = -1;
     for (int32_t j = 0; j < wall->nv; ++j)
       for (int32_t i = k * msin; i <= (k + 1) * msin; ++i) {
