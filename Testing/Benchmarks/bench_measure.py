@@ -10,7 +10,7 @@ results/measure.md: per measure the median, 90th percentile and largest |error| 
 signed error; open/closed against truth; counts of not-measurable groups with their reasons.
 
 usage: bench_measure.py --avm build/bin/avm --out DIR [--count 16] [--seed 2101]
-                        [--families 1,2] [--infer]
+                        [--families 1,2] [--infer 1,2]
 """
 import argparse
 import json
@@ -83,14 +83,15 @@ def main():
     ap.add_argument("--count", type=int, default=16)
     ap.add_argument("--seed", type=int, default=2101)
     ap.add_argument("--families", default="1,2")
-    ap.add_argument("--infer", action="store_true", help="also predict with UNet-Disp from each CT")
+    ap.add_argument("--infer", default="", help="families (e.g. 1,2) whose cases get a CT and a UNet-Disp prediction")
     a = ap.parse_args()
     os.makedirs(a.out, exist_ok=True)
     log, cases = [], []
     for fam in [int(f) for f in a.families.split(",")]:
         d = os.path.join(a.out, "family%d" % fam)
         cmd = [a.avm, "synth", "--family", str(fam), "--count", str(a.count), "--seed", str(a.seed), "--out", d]
-        if not a.infer:
+        infer = str(fam) in a.infer.split(",")
+        if not infer:
             cmd.append("--no-ct")
         if run(cmd, log) != 0:
             sys.exit("synth failed: %s" % log[-1])
@@ -100,7 +101,7 @@ def main():
             tm = truth["measures"]
             rec = {"family": fam, "case": i, "truth_closed": tm.get("closed")}
             sources = [("fit", [a.avm, "fit", "--case", cd, "--out", os.path.join(cd, "fit.vtp"), "--quiet"])]
-            if a.infer:
+            if infer:
                 sources.append(("infer", [a.avm, "infer", "--ct", os.path.join(cd, "ct.nii.gz"),
                                           "--out", os.path.join(cd, "infer.vtp")]))
             for name, mk in sources:

@@ -13,8 +13,9 @@
  *   through H0 H1 H2 when the annulus is not measurable).
  * Level contour of the wall in a plane: for every wall column (a polyline over the wall rows,
  *   inflow to outflow) its crossing of the plane. A column that does not reach the plane
- *   (the wall's rim lies on the near side) is continued straight along the direction of its
- *   last AVM_MEASURE_RIM_SPAN_MM of length beyond the rim, by at most
+ *   (the wall's rim lies on the near side) is continued straight on from its node nearest the
+ *   plane (the rim, or the bottom of a fold beside it), along the direction of the
+ *   AVM_MEASURE_RIM_SPAN_MM of column leading to that node, by at most
  *   AVM_MEASURE_MAX_EXTRAPOLATION_MM; a plane farther from the rim makes the measure not
  *   measurable ("the wall's inflow rim lies up to X mm above the annular plane"). The number of
  *   continued columns and the longest continuation are reported.
@@ -22,7 +23,10 @@
  * Annulus (Blanke P et al., "Computed tomography imaging in the context of TAVI/TAVR: an
  *   expert consensus document of the Society of Cardiovascular Computed Tomography",
  *   J Cardiovasc Comput Tomogr 2019;13:1-20): the virtual basal ring, the wall's contour in
- *   the plane through the three hinge points; area A (shoelace, in the plane), perimeter L,
+ *   the plane through the three hinge points; area A (shoelace, in the plane), perimeter L of
+ *   the contour's convex hull (a band stretched around the annulus: a polygon through the nodes
+ *   of a noisy surface zigzags at the node spacing, which a plain polygon perimeter counts, 3-9 %
+ *   too long on fits of surfaces with 0.2 mm noise; on a smooth convex annulus both agree),
  *   area-derived diameter 2 sqrt(A / pi), perimeter-derived diameter L / pi, minimum and
  *   maximum diameter (over every contour vertex p, the chord through the contour centroid c
  *   along p - c).

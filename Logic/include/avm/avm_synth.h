@@ -232,8 +232,8 @@ typedef struct AvmSynthMeasures {
   double effective_height_mm[3];     /* per leaflet, height of the free-edge centre above the hinge plane */
   double free_edge_length_mm[3];
   double attachment_length_mm[3];
-  /* Family 2 only (zero for family 1), with avm_measure.h's definitions on the exact geometry:
-   * the annulus as the wall's section by the plane through H0 H1 H2 (the virtual basal ring). */
+  /* Both families, with avm_measure.h's definitions on the exact geometry: the annulus as the
+   * wall's section by the plane through H0 H1 H2 (the virtual basal ring). */
   double annulus_area_mm2, annulus_perimeter_mm;
   double annulus_area_diameter_mm, annulus_perimeter_diameter_mm;
   double annulus_min_diameter_mm, annulus_max_diameter_mm;

@@ -49,11 +49,19 @@ static int column_crossing(const double* x, const AvmComponentGrid* g, const Fra
       return 1;
     }
   }
-  /* No crossing: continue the rim's last AVM_MEASURE_RIM_SPAN_MM straight on. */
-  const int32_t rim = from_inflow ? 0 : nv - 1, step = from_inflow ? 1 : -1;
-  const double* r0 = wall_node(x, g, rim, i);
+  /* No crossing: continue the column straight on past its node nearest the plane (the rim, or
+   * the bottom of a fold next to it), along the direction of the AVM_MEASURE_RIM_SPAN_MM of
+   * column that lead to that node. */
+  const int32_t step = from_inflow ? 1 : -1; /* from the near rim into the wall */
+  int32_t near = 0;
+  double hnear = DBL_MAX;
+  for (int32_t j = 0; j < nv; ++j) {
+    double hj = fabs(avm_measure_height(f, wall_node(x, g, j, i)));
+    if (hj < hnear) hnear = hj, near = j;
+  }
+  const double* r0 = wall_node(x, g, near, i);
   double len = 0;
-  int32_t j = rim;
+  int32_t j = near;
   while (j + step >= 0 && j + step < nv && len < AVM_MEASURE_RIM_SPAN_MM) {
     len += avm_dist3(wall_node(x, g, j, i), wall_node(x, g, j + step, i));
     j += step;
@@ -108,7 +116,37 @@ static double ray_hit(const double* uv, int n, double dx, double dy) {
 
 /* Area, perimeter, min/max diameter and centroid of the closed polygon pts (n points) in f's
  * plane. Returns 0 (with why) when it has no area or does not enclose its centroid. */
-static int analyse_contour(const Frame* f, const double* pts, int n, double* uv, Contour* c, const char** why) {
+static int cmp_xy(const void* a, const void* b) {
+  const double *p = (const double*)a, *q = (const double*)b;
+  return p[0] < q[0] ? -1 : p[0] > q[0] ? 1 : (p[1] > q[1]) - (p[1] < q[1]);
+}
+
+static double turn(const double* o, const double* a, const double* b) {
+  return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0]);
+}
+
+/* Perimeter of the convex hull of the n points uv (Andrew's monotone chain); work holds 6n doubles. */
+static double hull_perimeter(const double* uv, int n, double* work) {
+  double* pts = work;          /* 2n: sorted copy */
+  double* h = work + 2 * n;    /* up to 2n + 2 points */
+  memcpy(pts, uv, 2 * (size_t)n * sizeof(double));
+  qsort(pts, (size_t)n, 2 * sizeof(double), cmp_xy);
+  int k = 0;
+  for (int i = 0; i < n; ++i) { /* lower hull */
+    while (k >= 2 && turn(h + 2 * (k - 2), h + 2 * (k - 1), pts + 2 * i) <= 0) --k;
+    memcpy(h + 2 * k++, pts + 2 * i, 2 * sizeof(double));
+  }
+  for (int i = n - 2, lower = k + 1; i >= 0; --i) { /* upper hull */
+    while (k >= lower && turn(h + 2 * (k - 2), h + 2 * (k - 1), pts + 2 * i) <= 0) --k;
+    memcpy(h + 2 * k++, pts + 2 * i, 2 * sizeof(double));
+  }
+  double len = 0;
+  for (int i = 0; i + 1 < k; ++i) len += hypot(h[2 * i + 2] - h[2 * i], h[2 * i + 3] - h[2 * i + 1]);
+  return len;
+}
+
+static int analyse_contour(const Frame* f, const double* pts, int n, double* uv, double* hull, Contour* c,
+                           const char** why) {
   double o[3] = {0, 0, 0};
   for (int i = 0; i < n; ++i)
     for (int d = 0; d < 3; ++d) o[d] += pts[3 * i + d] / n;
@@ -135,11 +173,7 @@ static int analyse_contour(const Frame* f, const double* pts, int n, double* uv,
     uv[2 * i] -= cx;
     uv[2 * i + 1] -= cy;
   }
-  for (int i = 0; i < n; ++i) {
-    const double* p = uv + 2 * i;
-    const double* q = uv + 2 * ((i + 1) % n);
-    c->perimeter += hypot(q[0] - p[0], q[1] - p[1]);
-  }
+  c->perimeter = hull_perimeter(uv, n, hull);
   c->dmin = DBL_MAX;
   c->dmax = 0;
   for (int i = 0; i < n; ++i) {
@@ -190,7 +224,7 @@ static int wall_contour(const double* x, const AvmComponentGrid* wall, const Fra
     return 0;
   }
   const char* reason = NULL;
-  if (!analyse_contour(f, pts, wall->nu, uv, c, &reason)) {
+  if (!analyse_contour(f, pts, wall->nu, uv, uv + 2 * wall->nu, c, &reason)) {
     snprintf(why, capacity, "%s (%s)", reason, plane);
     return 0;
   }
@@ -329,7 +363,7 @@ AvmStatus avm_measure_valve(AvmContext* ctx, const AvmQuadMesh* mesh, double con
   }
 
   double* pts = (double*)malloc(3 * (size_t)wall->nu * sizeof(double));
-  double* uv = (double*)malloc(2 * (size_t)wall->nu * sizeof(double));
+  double* uv = (double*)malloc(8 * (size_t)wall->nu * sizeof(double)); /* uv, then the hull's work */
   if (!pts || !uv) {
     free(pts);
     free(uv);

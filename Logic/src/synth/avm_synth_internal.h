@@ -118,6 +118,9 @@ struct cJSON;
 #define AVM_SYNTH2_GENERATOR "family 2: lofted Fourier root and lofted leaflets, version 1"
 struct cJSON* avm_synth2_json_shape(const AvmSynthShape2* s);
 void avm_synth2_json_measures(struct cJSON* o, const AvmSynthMeasures* m);
+/* The measures' fields both families have from avm_measure.h's definitions (hinge-plane annulus,
+ * sinus diameters, intercommissural distances, closed), without definitions. */
+void avm_synth_json_exact_measures(struct cJSON* o, const AvmSynthMeasures* m);
 AvmStatus avm_synth_write_json(AvmContext* ctx, struct cJSON* root, const char* path);
 void avm_synth_json_add_seed(struct cJSON* obj, uint64_t seed);
 

@@ -74,5 +74,18 @@ void avm_synth_measures(const AvmSynthCase* c, AvmSynthMeasures* m) {
     m->attachment_length_mm[k] = leaflet_arc_length(s, k, 1, 0.0);
   }
   m->mean_commissure_height_mm = sum;
+  /* The fields avm_measure.h's definitions give on the exact geometry (as family 2's); the
+   * family-1 fields above keep their values. */
+  AvmSynthMeasures exact;
+  avm_synth2_measures(c, &exact);
+  m->annulus_area_mm2 = exact.annulus_area_mm2;
+  m->annulus_perimeter_mm = exact.annulus_perimeter_mm;
+  m->annulus_area_diameter_mm = exact.annulus_area_diameter_mm;
+  m->annulus_perimeter_diameter_mm = exact.annulus_perimeter_diameter_mm;
+  m->annulus_min_diameter_mm = exact.annulus_min_diameter_mm;
+  m->annulus_max_diameter_mm = exact.annulus_max_diameter_mm;
+  memcpy(m->sinus_diameters_mm, exact.sinus_diameters_mm, sizeof m->sinus_diameters_mm);
+  memcpy(m->intercommissural_distance_mm, exact.intercommissural_distance_mm, sizeof m->intercommissural_distance_mm);
+  m->closed = exact.closed;
 }
 

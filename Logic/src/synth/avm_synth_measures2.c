@@ -1,5 +1,5 @@
-/* Synthetic cohort, family 2's derived measures: avm_measure.h's definitions evaluated on the
- * exact (clean) geometry instead of a mesh's nodes. The hinge plane passes through the centroid
+/* Synthetic cohort, family 2's derived measures (and family 1's hinge-plane fields):
+ * avm_measure.h's definitions evaluated on the exact (clean) geometry instead of a mesh's nodes. The hinge plane passes through the centroid
  * of H0 H1 H2 with its normal n towards the commissures; heights are along n; the annulus is the
  * wall's section by the hinge plane (the virtual basal ring; the wall's formula extends below its
  * inflow rim, so the section exists whatever the rim's height), the STJ its section by the plane
@@ -191,5 +191,5 @@ void avm_synth2_measures(const AvmSynthCase* c, AvmSynthMeasures* m) {
     m->free_edge_length_mm[k] = leaflet_arc(&g, k, 1, 1.0);
     m->attachment_length_mm[k] = leaflet_arc(&g, k, 1, 0.0);
   }
-  m->closed = c->shape2.opening < 0.3;
+  m->closed = (c->family == 2 ? c->shape2.opening : c->shape.opening) < 0.3;
 }

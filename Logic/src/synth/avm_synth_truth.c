@@ -162,8 +162,11 @@ static cJSON* json_measures(const AvmSynthCase* c) {
     avm_synth2_json_measures(o, &m);
     return o;
   }
+  avm_synth_json_exact_measures(o, &m);
   cJSON* d = cJSON_AddObjectToObject(o, "definitions");
   cJSON_AddStringToObject(d, "annulus_diameter_mm", "2 x wall radius at the hinge plane z = 0 of the valve frame");
+  cJSON_AddStringToObject(d, "annulus_area_diameter_mm", "area-derived diameter 2 sqrt(A / pi) of the wall's exact section by the plane through H0 H1 H2 (virtual basal ring; avm_measure.h), likewise perimeter, min and max; sinus_diameters_mm and intercommissural_distance_mm by avm_measure.h's definitions");
+  cJSON_AddStringToObject(d, "closed", "opening < 0.3 (the sampler draws 0-0.15 closed or 0.6-1 open)");
   cJSON_AddStringToObject(d, "hinge_ring_diameter_mm", "diameter of the circle through H0, H1, H2");
   cJSON_AddStringToObject(d, "sinus_diameter_mm", "2 x the largest wall radius on a mid-sinus line");
   cJSON_AddStringToObject(d, "stj_diameter_mm", "2 x wall radius at commissure height (circle through C01, C12, C20)");

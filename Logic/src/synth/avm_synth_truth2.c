@@ -50,7 +50,7 @@ cJSON* avm_synth2_json_shape(const AvmSynthShape2* s) {
   return o;
 }
 
-void avm_synth2_json_measures(cJSON* o, const AvmSynthMeasures* m) {
+void avm_synth_json_exact_measures(cJSON* o, const AvmSynthMeasures* m) {
   cJSON_AddNumberToObject(o, "annulus_area_mm2", m->annulus_area_mm2);
   cJSON_AddNumberToObject(o, "annulus_perimeter_mm", m->annulus_perimeter_mm);
   cJSON_AddNumberToObject(o, "annulus_area_diameter_mm", m->annulus_area_diameter_mm);
@@ -60,6 +60,10 @@ void avm_synth2_json_measures(cJSON* o, const AvmSynthMeasures* m) {
   cJSON_AddItemToObject(o, "sinus_diameters_mm", vec(m->sinus_diameters_mm, 3));
   cJSON_AddItemToObject(o, "intercommissural_distance_mm", vec(m->intercommissural_distance_mm, 3));
   cJSON_AddBoolToObject(o, "closed", m->closed);
+}
+
+void avm_synth2_json_measures(cJSON* o, const AvmSynthMeasures* m) {
+  avm_synth_json_exact_measures(o, m);
   cJSON* d = cJSON_AddObjectToObject(o, "definitions");
   cJSON_AddStringToObject(d, "frame", "hinge plane through the centroid of H0 H1 H2, normal n towards the commissures; heights along n; "
                                       "evaluated on the exact clean geometry (avm_measure.h's definitions, not a mesh)");
