@@ -2,7 +2,7 @@
 <executable>
   <category>Aortic Valve</category>
   <title>AVM Valve Measurements</title>
-  <description><![CDATA[Clinical measurements of a template-layout valve mesh (fitted, predicted or the template): annulus diameters (minimum, maximum, area- and perimeter-derived) at the hinge plane, sinus and sinotubular junction diameters, commissure heights, intercommissural distances, leaflet geometric heights, free-edge lengths, effective and coaptation heights. The table is printed to the module's output; the JSON file holds every number.]]></description>
+  <description><![CDATA[Clinical measurements of a template-layout valve mesh (fitted, predicted or the template): annulus diameters (minimum, maximum, area- and perimeter-derived) at the hinge plane, sinus and sinotubular junction diameters, commissure heights, intercommissural distances, leaflet geometric heights, free-edge lengths, effective heights, open or closed, and coaptation heights of a closed valve. A measure the mesh cannot give (a wall that stops short of a measuring plane) is nan here and its reason is in the table and the JSON. The table is printed to the module's output; the JSON file holds every number.]]></description>
   <version>@AVM_VERSION@</version>
   <documentation-url></documentation-url>
   <license>BSD 3-Clause</license>
@@ -108,14 +108,14 @@
       <name>coaptationHeights</name>
       <label>Coaptation heights (mm)</label>
       <channel>output</channel>
-      <description><![CDATA[Leaflets 0, 1, 2; 0 where a leaflet does not coapt.]]></description>
+      <description><![CDATA[Leaflets 0, 1, 2, closed valves only (nan for an open one); 0 where a leaflet does not coapt.]]></description>
       <default>0,0,0</default>
     </double-vector>
     <boolean>
       <name>closed</name>
       <label>Valve closed</label>
       <channel>output</channel>
-      <description><![CDATA[Every leaflet coapts with its neighbours (within the contact distance).]]></description>
+      <description><![CDATA[The widest passage between the leaflets seen along the valve axis is under 6 mm (avm_measure.h).]]></description>
       <default>false</default>
     </boolean>
   </parameters>
