@@ -1,0 +1,67 @@
+#!/usr/bin/python3
+"""FEBio and CalculiX on what `avm export --demo-step` writes: which files solve, FEBio's
+steps and iterations, times, peak displacements, and the FEBio/CalculiX difference.
+
+Meshes: the tests' coarse template (48 wall columns, 6 + 6 rows, 23 x 7 leaflets), the
+coarse fitted fixture (Testing/Data/fe/fitted_coarse_seed3_case0.vtp) and the default
+template (shells only: FEBio's skyline solver does not finish its 29.5k-node solid in 10 min).
+Shell, and solid with one layer. Loads: the demo step at 80 mmHg (0.0107 MPa, the default) and
+at 1/1000 of it (the linear range, where the two solvers are compared node by node; solids
+with the same element on both sides, CalculiX C3D8 = FEBio hex8). Prints a Markdown table.
+
+usage: bench_fe_febio.py AVM_BINARY [FEBIO_EXECUTABLE]   (ccx on PATH; run under nice)
+"""
+import os
+import subprocess
+import sys
+import tempfile
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, os.path.join(HERE, "..", "Python"))
+import check_fe_cross_solver as x  # noqa: E402
+
+
+def main():
+    avm = sys.argv[1]
+    febio = x.febio_executable()
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        coarse = os.path.join(tmp, "coarse.vtp")
+        default = os.path.join(tmp, "default.vtp")
+        subprocess.run([avm, "template", "--out", coarse, "--wall-columns", "48", "--wall-rows-below", "6",
+                        "--wall-rows-above", "6", "--leaflet-u", "23", "--leaflet-v", "7"], check=True, capture_output=True)
+        subprocess.run([avm, "template", "--out", default], check=True, capture_output=True)
+        cases = [("coarse template", coarse, False), ("coarse template", coarse, True), ("coarse fitted", x.FIXTURE, False),
+                 ("coarse fitted", x.FIXTURE, True), ("default template", default, False)]
+        for name, mesh, solid in cases:
+            form = "solid (1 layer)" if solid else "shell"
+            stem = os.path.join(tmp, f"{name.replace(' ', '_')}_{'solid' if solid else 'shell'}")
+            extra = ["--solid", "--layers", "1"] if solid else []
+            result = {}
+            for load, pressure in (("80 mmHg", "0.0107"), ("80/1000 mmHg", "1.07e-5")):
+                tag = f"{stem}_{'full' if pressure == '0.0107' else 'small'}"
+                for ext, more in ((".feb", []), (".inp", ["--full-integration"] if solid else [])):
+                    subprocess.run([avm, "export", "--mesh", mesh, "--out", tag + ext, "--demo-step", "--pressure", pressure,
+                                    *extra, *more], check=True, capture_output=True)
+                base = os.path.basename(tag)
+                x.FAILURES.clear()
+                u_feb, t_feb, its = x.run_febio(febio, tmp, base, base, True)
+                log = open(tag + ".log", errors="replace").read() if os.path.exists(tag + ".log") else ""
+                steps = next((l.split(":")[-1].strip() for l in log.splitlines() if "Number of time steps completed" in l), "?")
+                u_ccx, t_ccx = x.run_ccx(tmp, base, base, True)
+                c = x.compare(u_ccx, u_feb) if u_feb and u_ccx else None
+                result[load] = (bool(u_feb), t_feb, steps, its, bool(u_ccx), t_ccx, c)
+            rows.append((name, form, result))
+    print("| mesh | form | load | FEBio | steps | iterations | FEBio s | peak FEBio mm | CalculiX | ccx s | peak ccx mm | max diff % of peak | rms % | cosine |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    for name, form, result in rows:
+        for load, (fok, tf, steps, its, cok, tc, c) in result.items():
+            f = lambda v, fmt: (fmt % v) if c else "-"  # noqa: E731
+            print(f"| {name} | {form} | {load} | {'normal' if fok else 'error'} | {steps} | {its} | {tf:.1f} | "
+                  f"{f(c['peak_febio'] if c else 0, '%.4g')} | {'finished' if cok else 'error'} | {tc:.1f} | "
+                  f"{f(c['peak_ccx'] if c else 0, '%.4g')} | {f(100 * c['max_diff'] if c else 0, '%.2f')} | "
+                  f"{f(100 * c['rms_diff'] if c else 0, '%.2f')} | {f(c['cosine'] if c else 0, '%.3f')} |")
+
+
+if __name__ == "__main__":
+    main()

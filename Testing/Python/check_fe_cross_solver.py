@@ -1,0 +1,201 @@
+#!/usr/bin/python3
+"""FEBio and CalculiX solve the same `avm export --demo-step` load case and agree.
+
+For the coarse template (48 wall columns, 6 + 6 rows, 23 x 7 leaflets) and the coarse fitted
+fixture (Testing/Data/fe/fitted_coarse_seed3_case0.vtp), shell and solid (one layer), the
+demo step (rims fixed, a uniform pressure on the leaflets' aortic side) at 1/1000 of 80 mmHg,
+so that both solvers are in the linear, small-strain range (peak displacement about a tenth of
+the leaflet thickness; CalculiX runs without NLGEOM, FEBio is a nonlinear solver):
+- both terminate normally (CalculiX: exit 0, 'Job finished', no *ERROR; FEBio: exit 0,
+  NORMAL TERMINATION in its log);
+- solids, same element on both sides (FEBio's hex8 and CalculiX's C3D8, `--full-integration`:
+  trilinear, 2 x 2 x 2 Gauss points): every node's displacement agrees within 5 % of the peak
+  displacement. The default C3D8R (one point, hourglass control) is solved too and its
+  difference printed, not asserted: with one element through a 0.4 mm leaflet the fully
+  integrated hex locks in bending and the reduced one does not, so they cannot agree;
+- shells: the formulations differ (CalculiX expands an S4R into a C3D8R through the
+  thickness; FEBio's quad4 shell is a solid-shell with nodes on its front face and 2 x 2 x 2
+  points, stiffer in bending on this mesh), so the test asserts what both must share: the
+  same load direction and pattern (cosine of the two displacement fields > 0.9, both move the
+  leaflets towards the ventricle) and a peak ratio within 0.1-1.5, and prints the difference.
+Writes nothing outside a temporary folder. Without FEBio (argument 2, or febio4 on PATH) it
+prints SKIP and exits 77, which ctest reports as skipped.
+
+usage: check_fe_cross_solver.py AVM_BINARY [FEBIO_EXECUTABLE]
+"""
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+
+import numpy as np
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+FIXTURE = os.path.join(HERE, "..", "Data", "fe", "fitted_coarse_seed3_case0.vtp")
+PRESSURE = 1.07e-5  # MPa: 80 mmHg / 1000
+# The fitted fixture's solid is refused by FEBio 4.11 (a Gauss-point Jacobian below zero where
+# the corners are positive); making the export guarantee them is issue 20 part 3. Until then
+# that case is reported as KNOWN FAILURE, not asserted (see check_feb_spec.py).
+FITTED_SOLID_STRICT = False
+FAILURES = []
+
+
+def check(cond, what, known=False):
+    if not cond:
+        if known:
+            print("KNOWN FAILURE (issue 20 part 3):", what.splitlines()[0])
+        else:
+            FAILURES.append(what)
+            print("FAIL:", what)
+    return cond
+
+
+def febio_executable():
+    if len(sys.argv) > 2 and sys.argv[2] and os.access(sys.argv[2], os.X_OK):
+        return sys.argv[2]
+    return shutil.which("febio4")
+
+
+def ccx_displacements(dat):
+    """Nodal U of the ALL_NODES print block of a CalculiX .dat (shells: the reference nodes)."""
+    u, block = {}, None
+    for line in open(dat):
+        if "displacements" in line:
+            block = line.split(" set ")[1].split()[0]
+            continue
+        f = line.split()
+        if block == "ALL_NODES" and len(f) == 4:
+            u[int(f[0])] = [float(v) for v in f[1:]]
+    return u
+
+
+def febio_displacements(log):
+    """Nodal ux, uy, uz of the last data record of an FEBio log."""
+    u = {}
+    records = open(log, errors="replace").read().split("Data = ux;uy;uz")
+    if len(records) < 2:
+        return u
+    for line in records[-1].splitlines()[1:]:
+        f = line.split(",")
+        if len(f) != 4:
+            break
+        u[int(f[0])] = [float(v) for v in f[1:]]
+    return u
+
+
+def run_ccx(folder, stem, tag, known):
+    t0 = time.time()
+    p = subprocess.run(["ccx", "-i", stem], cwd=folder, capture_output=True, text=True,
+                       env=dict(os.environ, OMP_NUM_THREADS="1"), timeout=300)
+    log = p.stdout + p.stderr
+    ok = check(p.returncode == 0 and "Job finished" in log and "*ERROR" not in log,
+               f"{tag}: ccx exit {p.returncode}\n{log[-2000:]}", known)
+    return (ccx_displacements(os.path.join(folder, stem + ".dat")) if ok else {}), time.time() - t0
+
+
+def run_febio(febio, folder, stem, tag, known):
+    t0 = time.time()
+    p = subprocess.run([febio, "-i", stem + ".feb", "-silent"], cwd=folder, capture_output=True, text=True, timeout=300)
+    log_path = os.path.join(folder, stem + ".log")
+    log = open(log_path, errors="replace").read() if os.path.exists(log_path) else ""
+    ok = check(p.returncode == 0 and "N O R M A L   T E R M I N A T I O N" in log,
+               f"{tag}: FEBio exit {p.returncode}\n{log[-2000:]}", known)
+    iterations = ""
+    for line in log.splitlines():
+        if "Total number of equilibrium iterations" in line:
+            iterations = line.split(":")[-1].strip()
+    return (febio_displacements(log_path) if ok else {}), time.time() - t0, iterations
+
+
+def compare(a, b):
+    ids = sorted(set(a) & set(b))
+    A = np.array([a[i] for i in ids])
+    B = np.array([b[i] for i in ids])
+    peak = float(np.linalg.norm(A, axis=1).max())
+    diff = np.linalg.norm(A - B, axis=1)
+    cosine = float((A * B).sum() / (np.linalg.norm(A) * np.linalg.norm(B)))
+    return {"nodes": len(ids), "peak_ccx": peak, "peak_febio": float(np.linalg.norm(B, axis=1).max()),
+            "max_diff": float(diff.max()) / peak, "rms_diff": float(np.sqrt((diff ** 2).mean())) / peak, "cosine": cosine}
+
+
+def export(avm, mesh, out, *extra):
+    p = subprocess.run([avm, "export", "--mesh", mesh, "--out", out, "--demo-step", "--pressure", str(PRESSURE), *extra],
+                       capture_output=True, text=True)
+    check(p.returncode == 0, f"avm export {out}: {p.stderr}")
+
+
+def main():
+    avm = sys.argv[1]
+    febio = febio_executable()
+    if not febio:
+        print("SKIP: FEBio not found (pass it as argument 2 / AVM_FEBIO_EXECUTABLE, or put febio4 on PATH)")
+        return 77
+    if shutil.which("ccx") is None:
+        check(False, "ccx (Debian calculix-ccx) is not installed")
+        return 1
+    with tempfile.TemporaryDirectory() as tmp:
+        tpl = os.path.join(tmp, "coarse.vtp")
+        p = subprocess.run([avm, "template", "--out", tpl, "--wall-columns", "48", "--wall-rows-below", "6",
+                            "--wall-rows-above", "6", "--leaflet-u", "23", "--leaflet-v", "7"], capture_output=True, text=True)
+        check(p.returncode == 0, f"avm template: {p.stderr}")
+        for mesh_name, mesh in (("template", tpl), ("fitted", FIXTURE)):
+            for solid in (False, True):
+                tag = f"{mesh_name} {'solid' if solid else 'shell'}"
+                known = mesh_name == "fitted" and solid and not FITTED_SOLID_STRICT
+                stem = f"{mesh_name}_{'solid' if solid else 'shell'}"
+                extra = ["--solid", "--layers", "1"] if solid else []
+                export(avm, mesh, os.path.join(tmp, stem + ".feb"), *extra)
+                export(avm, mesh, os.path.join(tmp, stem + ".inp"), *extra, *(["--full-integration"] if solid else []))
+                u_feb, t_feb, its = run_febio(febio, tmp, stem, tag, known)
+                u_ccx, t_ccx = run_ccx(tmp, stem, tag, known)
+                if not u_feb or not u_ccx:
+                    continue
+                c = compare(u_ccx, u_feb)
+                line = (f"{tag}: {c['nodes']} nodes; FEBio {t_feb:.1f} s ({its} iterations), CalculiX {t_ccx:.1f} s; "
+                        f"peak |u| FEBio {c['peak_febio']:.4g} mm, CalculiX {c['peak_ccx']:.4g} mm; max difference "
+                        f"{100 * c['max_diff']:.2f} % of the peak, rms {100 * c['rms_diff']:.2f} %, cosine {c['cosine']:.3f}")
+                if solid:
+                    print(line + " (hex8 vs C3D8)")
+                    check(c["max_diff"] < 0.05, f"{tag}: FEBio and CalculiX C3D8 differ by {100 * c['max_diff']:.2f} % "
+                          "of the peak (limit 5 %)", known)
+                    # The default reduced-integration element, for the record.
+                    export(avm, mesh, os.path.join(tmp, stem + "_r.inp"), *extra)
+                    u_r, _ = run_ccx(tmp, stem + "_r", tag + " C3D8R", known)
+                    if u_r:
+                        r = compare(u_r, u_feb)
+                        print(f"{tag}: FEBio hex8 vs CalculiX C3D8R: peak {r['peak_febio']:.4g} vs {r['peak_ccx']:.4g} mm, "
+                              f"max difference {100 * r['max_diff']:.1f} % of the peak (formulations differ, not asserted)")
+                else:
+                    print(line + " (FEBio quad4 shell vs CalculiX S4R)")
+                    check(c["cosine"] > 0.9, f"{tag}: displacement fields point differently (cosine {c['cosine']:.3f})")
+                    ratio = c["peak_febio"] / c["peak_ccx"]
+                    check(0.1 < ratio < 1.5, f"{tag}: peak displacement ratio FEBio/CalculiX {ratio:.3g}")
+                # Both push the leaflets towards the ventricle (aortic-side pressure): the mean
+                # axial displacement of the leaflet free edges is negative along inflow->outflow.
+                edge, axis = free_edges_and_axis(os.path.join(tmp, stem + ".feb"))
+                for u, who in ((u_feb, "FEBio"), (u_ccx, "CalculiX")):
+                    z = float(np.mean([np.dot(u[n], axis) for n in edge if n in u]))
+                    check(z < 0, f"{tag}: {who} moves the free edges towards the outflow (mean {z:.3g} mm)")
+    if FAILURES:
+        print(f"{len(FAILURES)} check(s) failed")
+        return 1
+    print("all checks passed")
+    return 0
+
+
+def free_edges_and_axis(feb):
+    """Node ids of the three leaflet free edges (every layer) and the unit axis from the inflow
+    rim's centre to the outflow rim's, from the .feb's nodes and NodeSets."""
+    import xml.etree.ElementTree as ET
+    root = ET.parse(feb).getroot()
+    xyz = {int(n.get("id")): [float(v) for v in n.text.split(",")] for n in root.findall("./Mesh/Nodes/node")}
+    sets = {s.get("name"): [int(v) for v in s.text.split(",")] for s in root.findall("./Mesh/NodeSet")}
+    edge = {n for name, ids in sets.items() if name.endswith("_free_edge") for n in ids}
+    axis = np.mean([xyz[n] for n in sets["wall_outflow"]], axis=0) - np.mean([xyz[n] for n in sets["wall_inflow"]], axis=0)
+    return edge, axis / np.linalg.norm(axis)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

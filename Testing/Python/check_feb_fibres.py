@@ -1,0 +1,237 @@
+#!/usr/bin/python3
+"""FEBio reads the export's fibre directions: the leaflet material is stiffer along the fibres
+than across them, by the ratio its constants predict.
+
+1. `avm export --solid --layers 1 --leaflet-material hgo` of the coarse template: the
+   Holzapfel-Gasser-Ogden material is written, every leaflet element's first material axis
+   (MeshData mat_axis) runs along its grid row (circumferential) and its second along its
+   column (radial), and FEBio reads and solves the file (no load).
+2. A uniaxial test on one leaflet patch (a unit hex8 with that very material block, copied
+   from the export, and the export's mat_axis element data layout): stretched by 10 % along x
+   with symmetry planes at x = 0, y = 0, z = 0 (lateral faces free), once with the fibres
+   along the stretch (a = x) and once across it (a = y). The Cauchy stress sx FEBio reports
+   must match the incompressible uniaxial solution of the same strain energy (FEBio's
+   FEHolzapfelGasserOgden: c/2 (I1 - 3) + k1/(2 k2) sum_i (exp(k2 E_i^2) - 1), E_i = kappa
+   (I1 - 3) + (1 - 3 kappa)(I4i - 1), fibres at +-gamma from a, only in tension) within 3 %
+   in both directions, and so must the along/across ratio. If FEBio ignored mat_axis, both
+   runs would give the same stress.
+Without FEBio (argument 2, or febio4 on PATH) it prints SKIP and exits 77 (ctest: skipped).
+
+usage: check_feb_fibres.py AVM_BINARY [FEBIO_EXECUTABLE]
+"""
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import xml.etree.ElementTree as ET
+
+import numpy as np
+
+FAILURES = []
+STRETCH = 1.10
+
+
+def check(cond, what):
+    if not cond:
+        FAILURES.append(what)
+        print("FAIL:", what)
+    return cond
+
+
+def febio_executable():
+    if len(sys.argv) > 2 and sys.argv[2] and os.access(sys.argv[2], os.X_OK):
+        return sys.argv[2]
+    return shutil.which("febio4")
+
+
+def run_febio(febio, feb):
+    folder = os.path.dirname(feb)
+    p = subprocess.run([febio, "-i", feb, "-silent"], cwd=folder, capture_output=True, text=True, timeout=300)
+    log_path = feb[:-4] + ".log"
+    log = open(log_path, errors="replace").read() if os.path.exists(log_path) else ""
+    ok = p.returncode == 0 and "N O R M A L   T E R M I N A T I O N" in log
+    check(ok, f"FEBio on {os.path.basename(feb)}: exit {p.returncode}\n{log[-2000:]}")
+    return log if ok else ""
+
+
+def dev_stress(F, m, e1, e2):
+    """FEBio's HGO deviatoric Cauchy stress (J = 1) for deformation gradient F, fibres at
+    +-gamma from the first material axis e1 in the plane of e1 and e2."""
+    b = F @ F.T
+    C = F.T @ F
+    I1 = np.trace(C)
+    g = np.radians(m["gamma"])
+    s = m["c"] * b
+    for sign in (1, -1):
+        ar = np.cos(g) * e1 + sign * np.sin(g) * e2
+        a = F @ ar
+        E = m["kappa"] * (I1 - 3) + (1 - 3 * m["kappa"]) * (ar @ C @ ar - 1)
+        if E >= 0:
+            s = s + (m["kappa"] * b + (1 - 3 * m["kappa"]) * np.outer(a, a)) * (2 * m["k1"] * E * np.exp(m["k2"] * E * E))
+    return s - np.trace(s) / 3 * np.eye(3)
+
+
+def uniaxial_stress(m, fibres_along):
+    """Cauchy stress along a stretch STRETCH in x of an incompressible block, lateral faces
+    traction-free; fibres along x (fibres_along) or along y."""
+    lam = STRETCH
+    x, y = np.eye(3)[0], np.eye(3)[1]
+    if fibres_along:  # transversely isotropic about x: equal lateral stretches
+        F = np.diag([lam, lam ** -0.5, lam ** -0.5])
+        s = dev_stress(F, m, x, y)
+        return s[0, 0] - s[1, 1]
+    # Fibres along y (second axis -x, as in the patch model): the lateral stretches differ;
+    # find l_y with sigma_yy = sigma_zz (bisection).
+    def stress(ly):
+        return dev_stress(np.diag([lam, ly, 1 / (lam * ly)]), m, y, -x)
+
+    def f(ly):
+        s = stress(ly)
+        return s[1, 1] - s[2, 2]
+    lo, hi = 0.5, 1.2
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        if f(lo) * f(mid) <= 0:
+            hi = mid
+        else:
+            lo = mid
+    s = stress(0.5 * (lo + hi))
+    return s[0, 0] - s[2, 2]
+
+
+def patch_model(material_xml, a, d):
+    return f"""<?xml version="1.0" encoding="ISO-8859-1"?>
+<febio_spec version="4.0">
+  <Module type="solid"/>
+  <Control>
+    <analysis>STATIC</analysis>
+    <time_steps>10</time_steps>
+    <step_size>0.1</step_size>
+    <output_level>OUTPUT_FINAL</output_level>
+    <solver type="solid">
+      <max_refs>25</max_refs>
+      <qn_method type="full Newton"/>
+    </solver>
+  </Control>
+  <Material>
+{material_xml}
+  </Material>
+  <Mesh>
+    <Nodes name="patch">
+      <node id="1">0,0,0</node><node id="2">1,0,0</node><node id="3">1,1,0</node><node id="4">0,1,0</node>
+      <node id="5">0,0,1</node><node id="6">1,0,1</node><node id="7">1,1,1</node><node id="8">0,1,1</node>
+    </Nodes>
+    <Elements type="hex8" name="Patch">
+      <elem id="1">1,2,3,4,5,6,7,8</elem>
+    </Elements>
+    <NodeSet name="x0">1,4,5,8</NodeSet>
+    <NodeSet name="x1">2,3,6,7</NodeSet>
+    <NodeSet name="y0">1,2,5,6</NodeSet>
+    <NodeSet name="z0">1,2,3,4</NodeSet>
+  </Mesh>
+  <MeshDomains>
+    <SolidDomain name="Patch" mat="leaflet_hgo"/>
+  </MeshDomains>
+  <MeshData>
+    <ElementData name="Patch_axes" type="mat_axis" elem_set="Patch">
+      <elem lid="1"><a>{a}</a><d>{d}</d></elem>
+    </ElementData>
+  </MeshData>
+  <Boundary>
+    <bc name="sym_x" node_set="x0" type="zero displacement"><x_dof>1</x_dof><y_dof>0</y_dof><z_dof>0</z_dof></bc>
+    <bc name="sym_y" node_set="y0" type="zero displacement"><x_dof>0</x_dof><y_dof>1</y_dof><z_dof>0</z_dof></bc>
+    <bc name="sym_z" node_set="z0" type="zero displacement"><x_dof>0</x_dof><y_dof>0</y_dof><z_dof>1</z_dof></bc>
+    <bc name="pull" node_set="x1" type="prescribed displacement">
+      <dof>x</dof>
+      <value lc="1">{STRETCH - 1}</value>
+      <relative>0</relative>
+    </bc>
+  </Boundary>
+  <LoadData>
+    <load_controller id="1" name="ramp" type="loadcurve">
+      <interpolate>LINEAR</interpolate>
+      <points><pt>0,0</pt><pt>1,1</pt></points>
+    </load_controller>
+  </LoadData>
+  <Output>
+    <logfile>
+      <element_data data="sx;sy;sz" delim=","/>
+    </logfile>
+  </Output>
+</febio_spec>
+"""
+
+
+def main():
+    avm = sys.argv[1]
+    febio = febio_executable()
+    if not febio:
+        print("SKIP: FEBio not found (pass it as argument 2 / AVM_FEBIO_EXECUTABLE, or put febio4 on PATH)")
+        return 77
+    with tempfile.TemporaryDirectory() as tmp:
+        tpl = os.path.join(tmp, "coarse.vtp")
+        p = subprocess.run([avm, "template", "--out", tpl, "--wall-columns", "48", "--wall-rows-below", "6",
+                            "--wall-rows-above", "6", "--leaflet-u", "23", "--leaflet-v", "7"], capture_output=True, text=True)
+        check(p.returncode == 0, f"avm template: {p.stderr}")
+        feb = os.path.join(tmp, "hgo.feb")
+        p = subprocess.run([avm, "export", "--mesh", tpl, "--out", feb, "--solid", "--layers", "1", "--leaflet-material", "hgo"],
+                           capture_output=True, text=True)
+        if not check(p.returncode == 0, f"avm export --leaflet-material hgo: {p.stderr}"):
+            return 1
+        text = open(feb).read()
+        root = ET.fromstring(text)
+        mat = root.find("./Material/material[@type='Holzapfel-Gasser-Ogden']")
+        if not check(mat is not None, "no Holzapfel-Gasser-Ogden material in the export"):
+            return 1
+        m = {k: float(mat.findtext(k)) for k in ("c", "k1", "k2", "kappa", "gamma", "k")}
+        domains = {d.get("name"): d.get("mat") for d in root.findall("./MeshDomains/SolidDomain")}
+        check(all(domains.get(f"Leaflet{k}") == mat.get("name") for k in range(3)), f"leaflet domains {domains}")
+        # The exported axes: first along the row (q0 -> q1), second along the column, per element.
+        xyz = {int(n.get("id")): np.array([float(v) for v in n.text.split(",")]) for n in root.findall("./Mesh/Nodes/node")}
+        worst = 1.0
+        for k in range(3):
+            elems = root.find(f"./Mesh/Elements[@name='Leaflet{k}']")
+            data = root.find(f"./MeshData/ElementData[@elem_set='Leaflet{k}']")
+            axes = {int(e.get("lid")): e for e in data}
+            for lid, el in enumerate(elems, start=1):
+                v = [xyz[int(i)] for i in el.text.split(",")]
+                mid = [(v[i] + v[4 + i]) / 2 for i in range(4)]
+                row = (mid[1] - mid[0]) + (mid[2] - mid[3])
+                col = (mid[3] - mid[0]) + (mid[2] - mid[1])
+                a = np.array([float(x) for x in axes[lid].findtext("a").split(",")])
+                d = np.array([float(x) for x in axes[lid].findtext("d").split(",")])
+                worst = min(worst, abs(a @ row) / np.linalg.norm(row))
+                check(d @ col > 0 and abs(a @ d) < 1e-6, f"leaflet{k} element {lid}: second axis not radial")
+        check(worst > 0.999, f"leaflet first axes deviate from the rows (min cos {worst:.4f})")
+        print(f"export: HGO c {m['c']} k1 {m['k1']} k2 {m['k2']} kappa {m['kappa']} gamma {m['gamma']} k {m['k']}; "
+              f"leaflet first axes along the rows (min cos {worst:.5f})")
+        check(bool(run_febio(febio, feb)), "FEBio did not solve the exported HGO solid")
+        # The patch test with the exported material block.
+        mat.set("id", "1")  # the patch's only material
+        material_xml = ET.tostring(mat, encoding="unicode")
+        stress = {}
+        for name, a, d in (("along", "1,0,0", "0,1,0"), ("across", "0,1,0", "-1,0,0")):
+            path = os.path.join(tmp, f"patch_{name}.feb")
+            open(path, "w").write(patch_model(material_xml, a, d))
+            log = run_febio(febio, path)
+            rec = log.split("Data = sx;sy;sz")[-1].splitlines()[1] if "Data = sx;sy;sz" in log else ""
+            stress[name] = float(rec.split(",")[1]) if rec else float("nan")
+        want = {"along": uniaxial_stress(m, True), "across": uniaxial_stress(m, False)}
+        for name in ("along", "across"):
+            err = abs(stress[name] - want[name]) / want[name]
+            print(f"fibres {name} the stretch: FEBio sx {stress[name]:.6g} MPa, predicted {want[name]:.6g} MPa "
+                  f"({100 * err:.2f} %)")
+            check(err < 0.03, f"fibres {name}: FEBio {stress[name]} vs predicted {want[name]}")
+        ratio, ratio_want = stress["along"] / stress["across"], want["along"] / want["across"]
+        print(f"along/across at {100 * (STRETCH - 1):.0f} % stretch: FEBio {ratio:.4g}, predicted {ratio_want:.4g}")
+        check(ratio > 1.5 and abs(ratio - ratio_want) / ratio_want < 0.03, f"ratio {ratio} vs {ratio_want}")
+    if FAILURES:
+        print(f"{len(FAILURES)} check(s) failed")
+        return 1
+    print("all checks passed")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
