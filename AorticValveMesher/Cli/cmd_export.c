@@ -10,13 +10,14 @@
 #include "slicer_export_xml.h"
 
 static const char* const kExportOptions[] = {"mesh=", "format=", "out=",       "solid", "layers=",
-                                             "thickness=", "demo-step", "pressure=", "leaflet-material=", "full-integration", "help", NULL};
+                                             "thickness=", "demo-step", "pressure=", "leaflet-material=", "full-integration", "hgo=", "help", NULL};
 
 static void print_help(void) {
   printf(
       "usage: avm export --mesh M --format inp|feb|vtu --out F [--solid --layers N]\n"
       "                  [--thickness leaflet=0.4,wall=1.8] [--demo-step [--pressure MPa]]\n"
-      "                  [--leaflet-material linear|hgo] [--full-integration]\n"
+      "                  [--leaflet-material linear|hgo [--hgo c=..,k1=..,k2=..,kappa=..]]\n"
+      "                  [--full-integration]\n"
       "       avm export M F [options]      (the 3D Slicer module's order; --xml: its description)\n\n"
       "Writes the quad mesh M (template layout: a fitted, predicted or template .vtp/.vtk)\n"
       "as a finite element mesh: 4-node shells (S4R / quad4) or, with --solid, N layers of\n"
@@ -38,8 +39,31 @@ static void print_help(void) {
       "  --pressure P      demo-step pressure in MPa (default 0.0107 = 80 mmHg)\n"
       "  --leaflet-material M  linear (placeholder, default) or hgo (fibre-reinforced\n"
       "                    Holzapfel-Gasser-Ogden, fibres circumferential; .feb only)\n"
+      "  --hgo LIST        HGO constants c (MPa), k1 (MPa), k2, kappa (default: an illustrative\n"
+      "                    set, not a fit; see avm_fe.h)\n"
       "  --full-integration  solids in .inp as C3D8 (2x2x2 Gauss points, FEBio's hex8)\n"
       "                    instead of C3D8R\n");
+}
+
+/* "c=..,k1=..,k2=..,kappa=.." (all four, any order) into c, k1, k2, kappa. */
+static int parse_hgo(const char* text, double out[4]) {
+  static const char* const keys[4] = {"c", "k1", "k2", "kappa"};
+  int seen[4] = {0, 0, 0, 0};
+  const char* p = text;
+  while (*p) {
+    const char* eq = strchr(p, '=');
+    if (!eq) return 0;
+    int k = -1;
+    for (int i = 0; i < 4; ++i)
+      if ((size_t)(eq - p) == strlen(keys[i]) && strncmp(p, keys[i], strlen(keys[i])) == 0) k = i;
+    char* end = NULL;
+    double v = strtod(eq + 1, &end);
+    if (k < 0 || end == eq + 1 || (*end != ',' && *end != '\0') || seen[k]) return 0;
+    out[k] = v;
+    seen[k] = 1;
+    p = *end == ',' ? end + 1 : end;
+  }
+  return seen[0] && seen[1] && seen[2] && seen[3];
 }
 
 static const char* format_of(const char* format, const char* out) {
@@ -123,6 +147,11 @@ int avm_cmd_export(int argc, char** argv) {
     o.leaflet_material = AVM_FE_LEAFLET_HGO;
   else if (material && strcmp(material, "linear") != 0)
     return avm_cli_usage_error("export", "unknown --leaflet-material '%s' (expected linear or hgo)", material);
+  const char* hgo = avm_cli_option(argc, argv, "hgo", NULL);
+  if (hgo && o.leaflet_material != AVM_FE_LEAFLET_HGO)
+    return avm_cli_usage_error("export", "--hgo needs --leaflet-material hgo");
+  if (hgo && !parse_hgo(hgo, o.hgo))
+    return avm_cli_usage_error("export", "--hgo '%s': expected c=MPa,k1=MPa,k2=number,kappa=0..1/3 (all four)", hgo);
   if (o.leaflet_material == AVM_FE_LEAFLET_HGO && strcmp(format, "feb") != 0)
     return avm_cli_usage_error("export", "--leaflet-material hgo applies to --format feb only (CalculiX has no "
                                          "built-in Holzapfel-Gasser-Ogden law)");

@@ -12,8 +12,9 @@ than across them, by the ratio its constants predict.
    along the stretch (a = x) and once across it (a = y). The Cauchy stress sx FEBio reports
    must match the incompressible uniaxial solution of the same strain energy (FEBio's
    FEHolzapfelGasserOgden: c/2 (I1 - 3) + k1/(2 k2) sum_i (exp(k2 E_i^2) - 1), E_i = kappa
-   (I1 - 3) + (1 - 3 kappa)(I4i - 1), fibres at +-gamma from a, only in tension) within 3 %
-   in both directions, and so must the along/across ratio. If FEBio ignored mat_axis, both
+   (I1 - 3) + (1 - 3 kappa)(I4i - 1), fibres at +-gamma from a, only in tension; bulk term
+   k/2 ((J^2 - 1)/2 - ln J)) solved here for traction-free lateral faces, within 1 % in both
+   directions, and so must the along/across ratio. If FEBio ignored mat_axis, both
    runs would give the same stress.
 Without FEBio (argument 2, or febio4 on PATH) it prints SKIP and exits 77 (ctest: skipped).
 
@@ -55,49 +56,50 @@ def run_febio(febio, feb):
     return log if ok else ""
 
 
-def dev_stress(F, m, e1, e2):
-    """FEBio's HGO deviatoric Cauchy stress (J = 1) for deformation gradient F, fibres at
+def cauchy_stress(F, m, e1, e2):
+    """FEBio's HGO Cauchy stress (FEHolzapfelGasserOgden, uncoupled, its default volumetric
+    model 'Abaqus (GOH)': U = k/2 ((J^2 - 1)/2 - ln J)) for deformation gradient F, fibres at
     +-gamma from the first material axis e1 in the plane of e1 and e2."""
-    b = F @ F.T
-    C = F.T @ F
+    J = np.linalg.det(F)
+    Fb = F * J ** (-1 / 3)
+    b = Fb @ Fb.T
+    C = Fb.T @ Fb
     I1 = np.trace(C)
     g = np.radians(m["gamma"])
     s = m["c"] * b
     for sign in (1, -1):
         ar = np.cos(g) * e1 + sign * np.sin(g) * e2
-        a = F @ ar
+        a = Fb @ ar
         E = m["kappa"] * (I1 - 3) + (1 - 3 * m["kappa"]) * (ar @ C @ ar - 1)
         if E >= 0:
             s = s + (m["kappa"] * b + (1 - 3 * m["kappa"]) * np.outer(a, a)) * (2 * m["k1"] * E * np.exp(m["k2"] * E * E))
-    return s - np.trace(s) / 3 * np.eye(3)
+    dev = (s - np.trace(s) / 3 * np.eye(3)) / J
+    return dev + 0.5 * m["k"] * (J - 1 / J) * np.eye(3)
 
 
 def uniaxial_stress(m, fibres_along):
-    """Cauchy stress along a stretch STRETCH in x of an incompressible block, lateral faces
-    traction-free; fibres along x (fibres_along) or along y."""
-    lam = STRETCH
+    """Cauchy stress along a stretch STRETCH in x of the block, lateral faces traction-free
+    (Newton on the two lateral stretches); fibres along x, or along y (second axis -x, as in
+    the patch model)."""
     x, y = np.eye(3)[0], np.eye(3)[1]
-    if fibres_along:  # transversely isotropic about x: equal lateral stretches
-        F = np.diag([lam, lam ** -0.5, lam ** -0.5])
-        s = dev_stress(F, m, x, y)
-        return s[0, 0] - s[1, 1]
-    # Fibres along y (second axis -x, as in the patch model): the lateral stretches differ;
-    # find l_y with sigma_yy = sigma_zz (bisection).
-    def stress(ly):
-        return dev_stress(np.diag([lam, ly, 1 / (lam * ly)]), m, y, -x)
+    e1, e2 = (x, y) if fibres_along else (y, -x)
 
-    def f(ly):
-        s = stress(ly)
-        return s[1, 1] - s[2, 2]
-    lo, hi = 0.5, 1.2
-    for _ in range(200):
-        mid = 0.5 * (lo + hi)
-        if f(lo) * f(mid) <= 0:
-            hi = mid
-        else:
-            lo = mid
-    s = stress(0.5 * (lo + hi))
-    return s[0, 0] - s[2, 2]
+    def lateral(l):
+        sig = cauchy_stress(np.diag([STRETCH, l[0], l[1]]), m, e1, e2)
+        return np.array([sig[1, 1], sig[2, 2]]), sig[0, 0]
+
+    l = np.array([STRETCH ** -0.5, STRETCH ** -0.5])
+    for _ in range(50):
+        r, _ = lateral(l)
+        if np.abs(r).max() < 1e-13:
+            break
+        jac = np.empty((2, 2))
+        for j in range(2):
+            dl = np.zeros(2)
+            dl[j] = 1e-7
+            jac[:, j] = (lateral(l + dl)[0] - lateral(l - dl)[0]) / 2e-7
+        l = l - np.linalg.solve(jac, r)
+    return lateral(l)[1]
 
 
 def patch_model(material_xml, a, d):
@@ -207,12 +209,33 @@ def main():
         print(f"export: HGO c {m['c']} k1 {m['k1']} k2 {m['k2']} kappa {m['kappa']} gamma {m['gamma']} k {m['k']}; "
               f"leaflet first axes along the rows (min cos {worst:.5f})")
         check(bool(run_febio(febio, feb)), "FEBio did not solve the exported HGO solid")
-        # The patch test with the exported material block.
+        # The patch test with the exported material block: the default constants and a set
+        # passed with --hgo (which must reach the file).
+        hgo2 = os.path.join(tmp, "hgo2.feb")
+        p = subprocess.run([avm, "export", "--mesh", tpl, "--out", hgo2, "--solid", "--layers", "1", "--leaflet-material",
+                            "hgo", "--hgo", "c=0.02,k1=0.2,k2=5,kappa=0"], capture_output=True, text=True)
+        check(p.returncode == 0, f"avm export --hgo: {p.stderr}")
+        mat2 = ET.parse(hgo2).getroot().find("./Material/material[@type='Holzapfel-Gasser-Ogden']")
+        m2 = {k: float(mat2.findtext(k)) for k in ("c", "k1", "k2", "kappa", "gamma", "k")}
+        check((m2["c"], m2["k1"], m2["k2"], m2["kappa"], m2["k"]) == (0.02, 0.2, 5, 0, 20), f"--hgo constants in the file: {m2}")
+        for mat_, m_ in ((mat, m), (mat2, m2)):
+            patch_test(febio, tmp, mat_, m_)
+    if FAILURES:
+        print(f"{len(FAILURES)} check(s) failed")
+        return 1
+    print("all checks passed")
+    return 0
+
+
+def patch_test(febio, tmp, mat, m):
+    """Uniaxial patch along and across the fibres with this exported material block."""
+    tag = f"c {m['c']:g} k1 {m['k1']:g} k2 {m['k2']:g} kappa {m['kappa']:g}"
+    if True:
         mat.set("id", "1")  # the patch's only material
         material_xml = ET.tostring(mat, encoding="unicode")
         stress = {}
         for name, a, d in (("along", "1,0,0", "0,1,0"), ("across", "0,1,0", "-1,0,0")):
-            path = os.path.join(tmp, f"patch_{name}.feb")
+            path = os.path.join(tmp, f"patch_{name}_{m['c']:g}.feb")
             open(path, "w").write(patch_model(material_xml, a, d))
             log = run_febio(febio, path)
             rec = log.split("Data = sx;sy;sz")[-1].splitlines()[1] if "Data = sx;sy;sz" in log else ""
@@ -220,17 +243,12 @@ def main():
         want = {"along": uniaxial_stress(m, True), "across": uniaxial_stress(m, False)}
         for name in ("along", "across"):
             err = abs(stress[name] - want[name]) / want[name]
-            print(f"fibres {name} the stretch: FEBio sx {stress[name]:.6g} MPa, predicted {want[name]:.6g} MPa "
+            print(f"{tag}: fibres {name} the stretch: FEBio sx {stress[name]:.6g} MPa, predicted {want[name]:.6g} MPa "
                   f"({100 * err:.2f} %)")
-            check(err < 0.03, f"fibres {name}: FEBio {stress[name]} vs predicted {want[name]}")
+            check(err < 0.01, f"fibres {name}: FEBio {stress[name]} vs predicted {want[name]}")
         ratio, ratio_want = stress["along"] / stress["across"], want["along"] / want["across"]
-        print(f"along/across at {100 * (STRETCH - 1):.0f} % stretch: FEBio {ratio:.4g}, predicted {ratio_want:.4g}")
-        check(ratio > 1.5 and abs(ratio - ratio_want) / ratio_want < 0.03, f"ratio {ratio} vs {ratio_want}")
-    if FAILURES:
-        print(f"{len(FAILURES)} check(s) failed")
-        return 1
-    print("all checks passed")
-    return 0
+        print(f"{tag}: along/across at {100 * (STRETCH - 1):.0f} % stretch: FEBio {ratio:.4g}, predicted {ratio_want:.4g}")
+        check(ratio > 1.5 and abs(ratio - ratio_want) / ratio_want < 0.01, f"ratio {ratio} vs {ratio_want}")
 
 
 if __name__ == "__main__":

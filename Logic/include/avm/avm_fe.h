@@ -87,15 +87,54 @@
  *   cells in the two cell rows touching the attachment crown (shells: face SPOS; solids:
  *   face S1 of the innermost layer, the lumen face the leaflet sits on). ADJUST=NO keeps
  *   the geometry; the position tolerance is max(1 mm, 2 x the largest thickness).
- *   FEBio: the same surfaces as a SurfacePair per leaflet with a tied-elastic contact
- *   (solids; for shells the attachment is an edge, not a face, and the pair is given as
- *   NodeSet + Surface for the user to couple; see avm_fe_write_feb).
+ *   FEBio, shells and solids: linear constraints (Boundary bc type "linear constraint",
+ *   which FEBio's constraint manager eliminates exactly), per attachment node (every layer)
+ *   and x/y/z: u(node) = sum_i w_i u(wall node i), w the bilinear weights of the node's
+ *   nearest point on the same crown faces, within the same tolerance (a node further away
+ *   fails the export, naming it): the .inp *TIE's node-to-surface projection. FEBio 4.11's
+ *   tied-elastic contact on the solid leaflets' attachment side faces found no contact pairs
+ *   (those faces stand across the wall surface, not on it) and left the leaflets free; shells
+ *   have an edge there, no face. Shell nodes are coupled in translation only (a hinge about
+ *   the attachment line; FEBio's shells have no rotational degrees of freedom to tie).
  * Sets: every node set of the quad mesh (wall_inflow, leaflet0_attachment, ...) and every
  *   landmark (H0, C01, ...) becomes a node set; in a solid mesh it holds the node and all
  *   its copies through the thickness. Element sets WALL, LEAFLET0..2 (per component).
- * Materials: placeholders only, linear elastic, in N/mm/MPa units: leaflet E = 2 MPa,
- *   wall E = 2 MPa, nu = 0.45 (nearly incompressible soft tissue). Real analyses need a
- *   hyperelastic, anisotropic law fitted to data; the placeholder makes the file runnable.
+ * Materials, in N/mm/MPa units: the wall a linear elastic placeholder, E = 2 MPa,
+ *   nu = 0.45 (nearly incompressible soft tissue); the leaflets either the same placeholder
+ *   (leaflet_modulus, default) or, in .feb only (CalculiX has no built-in law of this kind),
+ *   the fibre-reinforced hyperelastic law of Gasser, Ogden & Holzapfel (J R Soc Interface
+ *   3:15-35, 2006; FEBio "Holzapfel-Gasser-Ogden", uncoupled): c/2 (I1 - 3) + k1/(2 k2)
+ *   sum_i (exp(k2 E_i^2) - 1), E_i = kappa (I1 - 3) + (1 - 3 kappa)(I4i - 1), with both
+ *   fibre families along the first material axis (circumferential: collagen runs from
+ *   commissure to commissure) and bulk modulus k. Its constants (c 0.01 MPa, k1 0.05 MPa,
+ *   k2 20, kappa 0.1, k 10 MPa; avm_fe_axes.c) are ILLUSTRATIVE, of the order of a soft
+ *   matrix stiffened strongly along the fibres; they are not a published leaflet fit (none
+ *   could be checked where this was written): pass a calibrated set (options hgo, avm export
+ *   --hgo c=..,k1=..,k2=..,kappa=..; k stays 1000 c).
+ * Material axes: every element carries local axes (avm_fe_material_axes): the first along its
+ *   grid row (circumferential in wall and leaflets), the second in its mid-surface along the
+ *   column (the wall's axis; a leaflet's radial direction, attachment to free edge): .feb
+ *   MeshData mat_axis per domain, .inp *DISTRIBUTION AXES_DIST behind *ORIENTATION AXES on
+ *   every section.
+ * Demo step (demo_step): both wall rims fixed, a uniform pressure on each leaflet's aortic
+ *   side: the side its quads face when their vector areas point, summed, towards the outflow
+ *   rim and radially towards the sinus wall (the template's quads do; a fitted mesh keeps
+ *   their order), so diastolic pressure pushes the cusps towards the ventricle. .inp: element
+ *   sets LEAFLET<k>_AORTIC (solids: the layer on the aortic side, face P2 or P1; shells: P of
+ *   the opposite sign, CalculiX's S4R pressure pushing along the normal), NLGEOM off, U
+ *   printed (free edges, H0, ALL_NODES) and written to the .frd. .feb: Surface
+ *   leaflets_aortic, a follower pressure ramped over 5 time steps (FEBio is a nonlinear
+ *   solver; the automatic stepper may cut them), displacements of all nodes in the .log.
+ * FEBio specifics: its shells (FESSIShellDomain) have their nodes on the front face and the
+ *   material behind it, against the facet normal, and FEBio 4 has no shell offset; so the
+ *   wall's shells are written reversed (the wall grows outward from the lumen surface, as the
+ *   .inp's OFFSET=-0.5) and a leaflet's shell lies on the ventricular side of its surface,
+ *   half a thickness off the .inp's mid-surface. FEBio's default quad4 shell is stiffer in
+ *   bending on these meshes than CalculiX's S4R (peak displacement about a quarter of
+ *   CalculiX's at a small load; results/fe.md); its EAS and ANS shells were closer but did not
+ *   converge at 80 mmHg with the placeholder material. Solids: FEBio's hex8 is CalculiX's
+ *   C3D8 (full_integration), not the default C3D8R; with one element through a leaflet the
+ *   fully integrated hex locks in bending.
  */
 #ifndef AVM_FE_H
 #define AVM_FE_H
@@ -123,9 +162,11 @@ typedef struct AvmFeOptions {
                           U printed for the free edges and hinge H0 and written to the .frd;
                           .feb: ramped over 5 steps, nodal displacements in the .log) */
   double demo_pressure; /* MPa, default 0.0107 (80 mmHg diastolic transvalvular pressure) */
-  int leaflet_material; /* AvmFeLeafletMaterial; default AVM_FE_LEAFLET_LINEAR */
+  int leaflet_material; /* AvmFeLeafletMaterial; default AVM_FE_LEAFLET_LINEAR (.inp refuses HGO) */
   int full_integration; /* solids in .inp: C3D8 (2 x 2 x 2 Gauss points, the element FEBio's hex8
                            is) instead of C3D8R (one point, hourglass control); default 0 */
+  double hgo[4];        /* HGO leaflet constants c (MPa), k1 (MPa), k2, kappa; all 0 (the default):
+                           the illustrative set of "Materials" above */
 } AvmFeOptions;
 
 /* Defaults: shells, 2 layers (when solid), thickness wall 1.8 mm / leaflets 0.4 mm,
@@ -229,14 +270,17 @@ AVM_API AvmStatus avm_fe_material_axes(AvmContext* ctx, const AvmFeMesh* fe, dou
 AVM_API AvmStatus avm_fe_scaled_jacobian(AvmContext* ctx, const AvmFeMesh* fe, double* values);
 
 /* Write Abaqus .inp (CalculiX-compatible keywords, 1-based ids, 16 ids per set line; see the
- * header comment for sets, sections, ties, materials; options->demo_step appends a step). */
+ * header comment for sets, sections, ties, materials, material axes; options->demo_step
+ * appends a step). Refuses the HGO leaflet material (.feb only). */
 AVM_API AvmStatus avm_fe_write_inp(AvmContext* ctx, const AvmFeMesh* fe, const AvmFeOptions* options, const char* path);
 
-/* Write FEBio .feb, febio_spec 4.0: Module, Control, Material, Mesh (Nodes, Elements per
- * component, NodeSets, Surfaces, SurfacePairs), MeshDomains (ShellDomain with the component's
- * shell_thickness, or SolidDomain), Boundary (rims fixed), Contact (tied-elastic leaflet-wall
- * pairs, solids only). Not run in FEBio here (no FEBio build is available to the project);
- * Testing/Python/check_feb_spec.py checks it against the FEBio 4 reader's rules. */
+/* Write FEBio .feb, febio_spec 4.0: Module, Control (static, a solid solver, automatic time
+ * stepping), Material, Mesh (Nodes, Elements per component, NodeSets, Surfaces wall_tie and
+ * leaflets_aortic), MeshDomains (ShellDomain with the component's shell_thickness, or
+ * SolidDomain), MeshData (mat_axis per domain), Boundary (rims fixed; the leaflet-wall linear
+ * constraints), and with demo_step Loads, LoadData and Output (see the header comment). FEBio
+ * 4.11 reads and solves these files (Testing/Python/check_feb_spec.py, check_fe_cross_solver.py).
+ * Fails, naming the node, when a leaflet attachment node is too far from the wall to couple. */
 AVM_API AvmStatus avm_fe_write_feb(AvmContext* ctx, const AvmFeMesh* fe, const AvmFeOptions* options, const char* path);
 
 /* Write VTK .vtu (VTK_QUAD or VTK_HEXAHEDRON cells) through VTK's XML writer, with cell data

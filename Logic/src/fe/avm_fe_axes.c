@@ -39,13 +39,25 @@ AvmStatus avm_fe_material_axes(AvmContext* ctx, const AvmFeMesh* fe, double* axe
 }
 
 /* See avm_fe.h "Materials" for the model and where the constants come from. */
-AvmFeHgo avm_fe_leaflet_hgo(void) {
+AvmStatus avm_fe_leaflet_hgo(AvmContext* ctx, const AvmFeOptions* o, AvmFeHgo* out) {
   AvmFeHgo m;
   m.c = 0.01;       /* MPa, ground matrix (neo-Hookean c/2 (I1 - 3)) */
   m.k1 = 0.05;      /* MPa, fibre stiffness */
   m.k2 = 20.0;      /* fibre exponential stiffening */
   m.kappa = 0.1;    /* fibre dispersion (0: aligned, 1/3: isotropic) */
   m.gamma_deg = 0;  /* both fibre families along the first axis: circumferential */
-  m.bulk = 10.0;    /* MPa, nearly incompressible (bulk / c = 1000) */
-  return m;
+  if (o->hgo[0] != 0 || o->hgo[1] != 0 || o->hgo[2] != 0 || o->hgo[3] != 0) {
+    if (!(o->hgo[0] > 0 && o->hgo[1] >= 0 && o->hgo[2] >= 0 && o->hgo[3] >= 0 && o->hgo[3] <= 1.0 / 3.0) ||
+        !isfinite(o->hgo[0] + o->hgo[1] + o->hgo[2] + o->hgo[3]))
+      return avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT,
+                      "fe: HGO constants c %g, k1 %g, k2 %g, kappa %g out of range (c > 0; k1, k2 >= 0; 0 <= kappa <= 1/3)",
+                      o->hgo[0], o->hgo[1], o->hgo[2], o->hgo[3]);
+    m.c = o->hgo[0];
+    m.k1 = o->hgo[1];
+    m.k2 = o->hgo[2];
+    m.kappa = o->hgo[3];
+  }
+  m.bulk = 1000.0 * m.c; /* MPa, nearly incompressible */
+  *out = m;
+  return AVM_OK;
 }

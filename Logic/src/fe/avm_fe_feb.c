@@ -94,14 +94,14 @@ static void write_aortic_surface(AvmFeText* t, const AvmFeMesh* fe) {
   avm_fe_text_printf(t, "    </Surface>\n");
 }
 
-static void write_materials(AvmFeText* t, const AvmFeOptions* o) {
+static void write_materials(AvmFeText* t, const AvmFeOptions* o, const AvmFeHgo* hgo) {
   avm_fe_text_printf(t,
                      "  <Material>\n"
                      "    <material id=\"1\" name=\"wall_placeholder\" type=\"isotropic elastic\">\n"
                      "      <density>1</density>\n      <E>%.6g</E>\n      <v>%.6g</v>\n    </material>\n",
                      o->wall_modulus, o->poisson);
   if (o->leaflet_material == AVM_FE_LEAFLET_HGO) {
-    AvmFeHgo h = avm_fe_leaflet_hgo();
+    AvmFeHgo h = *hgo;
     avm_fe_text_printf(t,
                        "    <!-- Fibre-reinforced leaflet (avm_fe.h \"Materials\"): fibres at +-gamma from the first\n"
                        "         material axis (circumferential, MeshData mat_axis) in the leaflet plane. -->\n"
@@ -211,6 +211,8 @@ AvmStatus avm_fe_write_feb(AvmContext* ctx, const AvmFeMesh* fe, const AvmFeOpti
   if (st != AVM_OK) return st;
   if (o.leaflet_material != AVM_FE_LEAFLET_LINEAR && o.leaflet_material != AVM_FE_LEAFLET_HGO)
     return avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT, "feb: unknown leaflet material %d", o.leaflet_material);
+  AvmFeHgo hgo;
+  if (o.leaflet_material == AVM_FE_LEAFLET_HGO && (st = avm_fe_leaflet_hgo(ctx, &o, &hgo)) != AVM_OK) return st;
   AvmFeText t = {0};
   avm_fe_text_printf(&t,
                      "<?xml version=\"1.0\" encoding=\"ISO-8859-1\"?>\n"
@@ -220,7 +222,7 @@ AvmStatus avm_fe_write_feb(AvmContext* ctx, const AvmFeMesh* fe, const AvmFeOpti
                      o.leaflet_material == AVM_FE_LEAFLET_HGO ? "fibre-reinforced (Holzapfel-Gasser-Ogden)"
                                                               : "placeholder linear elastic");
   write_control(&t, &o);
-  write_materials(&t, &o);
+  write_materials(&t, &o, &hgo);
   write_nodes_elements(&t, fe);
   write_wall_surface(&t, fe);
   write_aortic_surface(&t, fe);

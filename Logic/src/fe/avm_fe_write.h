@@ -44,7 +44,9 @@ void avm_fe_element_axes(const AvmFeMesh* fe, size_t e, double a[3], double d[3]
 typedef struct AvmFeHgo {
   double c, k1, k2, kappa, gamma_deg, bulk;
 } AvmFeHgo;
-AvmFeHgo avm_fe_leaflet_hgo(void);
+/* The options' constants (options->hgo), or the illustrative default set when they are all 0;
+ * fails when one is out of range (c, k1, k2 >= 0; 0 <= kappa <= 1/3; c > 0). */
+AvmStatus avm_fe_leaflet_hgo(AvmContext* ctx, const AvmFeOptions* options, AvmFeHgo* out);
 
 #ifdef __cplusplus
 }
