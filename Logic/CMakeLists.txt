@@ -9,7 +9,7 @@ set(AVM_LOGIC_C_SOURCES
   src/template/avm_valve_shape.c src/template/avm_template.c
   src/synth/avm_synth_rng.c src/synth/avm_synth_frame.c src/synth/avm_synth_family2.c src/synth/avm_synth_geometry.c
   src/synth/avm_synth_component.c src/synth/avm_synth_sampling.c src/synth/avm_synth_triangulate.c
-  src/synth/avm_synth_surface.c src/synth/avm_synth_curves.c
+  src/synth/avm_synth_surface.c src/synth/avm_synth_curves.c src/synth/avm_synth_segmesh.c src/synth/avm_synth_sheet.c
   src/synth/avm_synth_params.c src/synth/avm_synth_params2.c src/synth/avm_synth_measures.c src/synth/avm_synth_measures2.c
   src/synth/avm_synth_ct.c src/synth/avm_synth_truth.c src/synth/avm_synth_truth2.c src/synth/avm_synth.c
   src/fit/avm_fit.c src/fit/avm_fit_params.c src/fit/avm_fit_targets.c src/fit/avm_fit_curves.c
@@ -27,7 +27,7 @@ set(AVM_LOGIC_C_SOURCES
 set(AVM_LOGIC_CXX_SOURCES
   src/io/avm_io_surface.cxx src/io/avm_io_quadmesh.cxx src/io/avm_io_legacy.cxx src/io/avm_io_volume.cxx src/io/avm_io_xml_check.cxx
   src/evaluate/avm_quality_vtk.cxx
-  src/synth/avm_synth_delaunay.cxx
+  src/synth/avm_synth_delaunay.cxx src/synth/avm_synth_segmesh_vtk.cxx
   src/fe/avm_fe_vtk.cxx
   src/fit/avm_fit_ceres.cxx
   src/infer/avm_infer_dnn.cxx

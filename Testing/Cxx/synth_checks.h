@@ -70,6 +70,7 @@ static double sc_surface_distance(const AvmSurface* s, const double p[3], double
 
 typedef struct ScEdge {
   int32_t lo, hi, forward; /* forward: the triangle runs lo -> hi */
+  int32_t tri;
 } ScEdge;
 
 static int sc_edge_cmp(const void* x, const void* y) {
@@ -82,9 +83,27 @@ static int sc_edge_cmp(const void* x, const void* y) {
 /* Topology of a triangle surface: is it an open, consistently oriented 2-manifold (every edge on
  * one or two triangles, interior edges used once each way, no degenerate triangle, every vertex
  * used, every vertex's boundary edges two or none) in one connected piece? euler receives
- * V - E + F, boundary_edges the count of boundary edges; returns a static message, NULL when
- * the sheet is valid. Boundary edges' vertices go into *boundary (n_points flags, may be NULL). */
-static const char* sc_check_sheet(const AvmSurface* s, long* euler, long* boundary_edges, unsigned char* boundary) {
+ * V - E + F, boundary_edges the count of boundary edges, folds the interior edges whose two
+ * triangles' normals are more than 120 degrees apart (a surface folded back on itself); returns
+ * a static message, NULL when the sheet is valid. Boundary edges' vertices go into *boundary
+ * (n_points flags, may be NULL). */
+static double sc_normal_dot(const double* x, const int32_t* t, int32_t a, int32_t b) {
+  double n[2][3];
+  for (int h = 0; h < 2; ++h) {
+    const int32_t* q = t + 3 * (h ? b : a);
+    double u[3], v[3];
+    for (int d = 0; d < 3; ++d) {
+      u[d] = x[3 * q[1] + d] - x[3 * q[0] + d];
+      v[d] = x[3 * q[2] + d] - x[3 * q[0] + d];
+    }
+    n[h][0] = u[1] * v[2] - u[2] * v[1];
+    n[h][1] = u[2] * v[0] - u[0] * v[2];
+    n[h][2] = u[0] * v[1] - u[1] * v[0];
+  }
+  return sc_dot(n[0], n[1]) / sqrt(sc_dot(n[0], n[0]) * sc_dot(n[1], n[1]));
+}
+
+static const char* sc_check_sheet(const AvmSurface* s, long* euler, long* boundary_edges, long* folds, unsigned char* boundary) {
   size_t nv = avm_surface_point_count(s), nt = avm_surface_triangle_count(s);
   const int32_t* t = avm_surface_triangles(s);
   const double* x = avm_surface_points(s);
@@ -107,7 +126,7 @@ static const char* sc_check_sheet(const AvmSurface* s, long* euler, long* bounda
     if (!(sc_dot(n, n) > 1e-18)) fault = "a triangle has zero area";
     for (int k = 0; k < 3; ++k) {
       int32_t a = q[k], b = q[(k + 1) % 3];
-      e[3 * i + k] = (ScEdge){a < b ? a : b, a < b ? b : a, a < b};
+      e[3 * i + k] = (ScEdge){a < b ? a : b, a < b ? b : a, a < b, (int32_t)i};
       used[a] = 1;
       /* union-find for the connected components */
       int32_t ra = a, rb = b;
@@ -116,7 +135,7 @@ static const char* sc_check_sheet(const AvmSurface* s, long* euler, long* bounda
       if (ra != rb) parent[ra] = rb;
     }
   }
-  long n_edges = 0, n_boundary = 0;
+  long n_edges = 0, n_boundary = 0, n_folds = 0;
   if (!fault) {
     qsort(e, 3 * nt, sizeof *e, sc_edge_cmp);
     for (size_t i = 0; i < 3 * nt && !fault;) {
@@ -125,6 +144,7 @@ static const char* sc_check_sheet(const AvmSurface* s, long* euler, long* bounda
       ++n_edges;
       if (j - i > 2) fault = "an edge is shared by more than two triangles";
       else if (j - i == 2 && e[i].forward == e[i + 1].forward) fault = "two triangles across an edge are oppositely oriented";
+      else if (j - i == 2 && sc_normal_dot(x, t, e[i].tri, e[i + 1].tri) < -0.5) ++n_folds;
       else if (j - i == 1) {
         ++n_boundary;
         bcount[e[i].lo]++;
@@ -143,6 +163,7 @@ static const char* sc_check_sheet(const AvmSurface* s, long* euler, long* bounda
   if (!fault && roots != 1) fault = "the surface is in more than one piece";
   *euler = (long)nv - n_edges + (long)nt;
   *boundary_edges = n_boundary;
+  *folds = n_folds;
   free(e);
   free(parent);
   free(used);

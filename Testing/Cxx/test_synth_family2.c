@@ -87,7 +87,7 @@ static void test_ranges(void) {
   /* every kind the family promises occurs */
   AVM_CHECK_MSG(zero_inflow >= 20 && open >= 60 && closed >= 60, "inflow at the hinges %d, open %d, closed %d", zero_inflow,
                 open, closed);
-  (void)segmentation;
+  AVM_CHECK_MSG(segmentation >= 60 && segmentation <= 180, "%d of 240 cases chose the segmentation mesher", segmentation);
   AVM_CHECK_MSG(sharp_lo < 0.5 && sharp_hi > 2.5 && belly_hi > 4.5, "sharpness %g..%g, belly up to %g", sharp_lo, sharp_hi,
                 belly_hi);
   AVM_CHECK_MSG(big_size_difference >= 3, "only %d cases with free edges differing by more than 8 %%", big_size_difference);
@@ -157,8 +157,12 @@ static double boundary_distance(const AvmSurface* s, const unsigned char* on_bou
   return best;
 }
 
+static int g_mesher_seen[3];
+
 /* One case folder: sheets, curves on their surfaces and boundaries, landmarks where truth says,
- * and the wall measured again from its points. tol: how far a curve point may be from its surface. */
+ * and the wall measured again from its points. tol: how far a curve point may be from its surface
+ * (the noise); the segmentation mesher's leaflet sheets stop short of the leaflet's boundary by at
+ * most the shortfall truth.json states for them (itself asserted below 2 mm), which is added. */
 static void check_case(const char* dir, double tol) {
   AvmContext* ctx = avm_context_create();
   char path[4400];
@@ -170,6 +174,22 @@ static void check_case(const char* dir, double tol) {
     return;
   }
   AVM_CHECK(jnum(truth, "family") == 2 && cJSON_IsString(jget(truth, "family_generator")));
+  const cJSON* mesher = jget(jget(truth, "surfaces"), "mesher");
+  int segmentation = cJSON_IsString(mesher) && strcmp(mesher->valuestring, "segmentation") == 0;
+  AVM_CHECK(cJSON_IsString(mesher) && (segmentation || strcmp(mesher->valuestring, "delaunay") == 0));
+  g_mesher_seen[segmentation ? 2 : 1]++;
+  double shortfall = 0;
+  if (segmentation) {
+    const cJSON* e = jget(jget(jget(truth, "surfaces"), "segmentation_mesher"), "error_vs_exact_mm");
+    for (int k = 0; k < 3; ++k) {
+      shortfall = fmax(shortfall, jidx(e, "sheet_uncovered_max", k));
+      AVM_CHECK_MSG(jidx(e, "sheet_mean", k) < 0.15 && jidx(e, "sheet_max", k) < 0.8,
+                    "%s: leaflet %d mid-surface %.3f mm mean, %.3f mm max from the exact sheet", dir, k, jidx(e, "sheet_mean", k),
+                    jidx(e, "sheet_max", k));
+    }
+    AVM_CHECK_MSG(shortfall < 2.0, "%s: a mid-surface falls %.2f mm short of its leaflet", dir, shortfall);
+    AVM_CHECK(jnum(e, "wall_radial_max") < 0.5);
+  }
   AvmSurface* surf[4] = {NULL};
   unsigned char* boundary[4] = {NULL};
   for (int k = 0; k < 4; ++k) {
@@ -177,11 +197,30 @@ static void check_case(const char* dir, double tol) {
     AVM_CHECK_STATUS(avm_surface_read(ctx, path, &surf[k]), AVM_OK);
     if (!surf[k]) goto done;
     boundary[k] = (unsigned char*)calloc(avm_surface_point_count(surf[k]), 1);
-    long euler = 0, nb = 0;
-    const char* fault = sc_check_sheet(surf[k], &euler, &nb, boundary[k]);
+    long euler = 0, nb = 0, folds = 0;
+    const char* fault = sc_check_sheet(surf[k], &euler, &nb, &folds, boundary[k]);
+    AVM_CHECK_MSG(folds == 0, "%s: %ld edges where the surface folds back", path, folds);
     AVM_CHECK_MSG(fault == NULL, "%s: %s", path, fault ? fault : "");
     AVM_CHECK_MSG(euler == (k == 0 ? 0 : 1), "%s: Euler characteristic %ld (a %s)", path, euler, k == 0 ? "tube: 0" : "disc: 1");
     AVM_CHECK(nb > 20);
+    /* orientation as the fit expects: wall normals outward, leaflet normals towards the aorta */
+    double axis[3], origin[3], lean = 0;
+    for (int d = 0; d < 3; ++d) {
+      axis[d] = cJSON_GetArrayItem(cJSON_GetArrayItem(jget(jget(truth, "pose"), "rotation"), d), 2)->valuedouble;
+      origin[d] = jidx(jget(truth, "pose"), "translation_mm", d);
+    }
+    const double* x = avm_surface_points(surf[k]);
+    const int32_t* t = avm_surface_triangles(surf[k]);
+    for (size_t i = 0; i < avm_surface_triangle_count(surf[k]); ++i) {
+      const double *a = x + 3 * t[3 * i], *b = x + 3 * t[3 * i + 1], *c = x + 3 * t[3 * i + 2];
+      double u[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]}, v[3] = {c[0] - a[0], c[1] - a[1], c[2] - a[2]};
+      double n[3] = {u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]}, r[3];
+      for (int d = 0; d < 3; ++d) r[d] = (a[d] + b[d] + c[d]) / 3.0 - origin[d];
+      double along = sc_dot(r, axis);
+      for (int d = 0; d < 3; ++d) r[d] -= along * axis[d];
+      lean += k == 0 ? sc_dot(n, r) : sc_dot(n, axis);
+    }
+    AVM_CHECK_MSG(lean > 0, "%s: %s", path, k == 0 ? "wall normals point inwards" : "leaflet normals point towards the ventricle");
   }
   /* curves: on their surface (the attachment lines on the wall too) and on its boundary */
   double fe_length[3] = {0};
@@ -202,8 +241,9 @@ static void check_case(const char* dir, double tol) {
       double b = boundary_distance(surf[k], boundary[k], p + 3 * j);
       worst = fmax(worst, d);
       worst_edge = fmax(worst_edge, b);
-      bad += d > tol + 0.3 * edge;
-      bad_edge += b > tol + 0.4 + 0.3 * edge;
+      double extra = k > 0 ? shortfall : 0.0;
+      bad += d > tol + extra + 0.3 * edge;
+      bad_edge += b > tol + extra + 0.4 + 0.3 * edge;
       if (i < 6 && i % 2 == 0) {
         double dw = sc_surface_distance(surf[0], p + 3 * j, &wall_edge);
         worst_wall = fmax(worst_wall, dw);
@@ -301,7 +341,7 @@ static void test_cases(void) {
   avm_synth_options_default(&o);
   o.family = 2;
   o.seed = 31;
-  o.count = 4;
+  o.count = 3;
   o.target_triangles = 12000;
   o.write_ct = 0;
   o.surface_noise_mm = 0.0;
@@ -312,15 +352,25 @@ static void test_cases(void) {
   AVM_CHECK_STATUS(avm_synth_cohort(ctx, &o, b, NULL, NULL), AVM_OK);
   int files = 0;
   AVM_CHECK_MSG(same_files(a, b, &files), "two runs with the same seed differ");
-  AVM_CHECK_MSG(files == 4 * 14 + 2, "%d files", files);
+  AVM_CHECK_MSG(files == 3 * 14 + 2, "%d files", files);
   snprintf(p, sizeof p, "%s/cohort.json", a);
   cJSON* cohort = read_json(p);
   AVM_CHECK(cohort && jnum(cohort, "family") == 2);
   cJSON_Delete(cohort);
-  for (int i = 0; i < 4; ++i) {
+  for (int i = 0; i < 3; ++i) {
     snprintf(p, sizeof p, "%s/case_%04d", a, i);
     check_case(p, 0.12);
   }
+  /* each mesher forced once */
+  for (int mesher = AVM_SYNTH_MESHER_DELAUNAY; mesher <= AVM_SYNTH_MESHER_SEGMENTATION; ++mesher) {
+    o.mesher = mesher;
+    snprintf(p, sizeof p, "%s/forced_%d", g_dir, mesher);
+    AVM_CHECK_STATUS(avm_synth_write_case(ctx, &o, 3, "train", p, NULL, NULL), AVM_OK);
+    check_case(p, 0.12);
+  }
+  o.mesher = AVM_SYNTH_MESHER_AUTO;
+  AVM_CHECK_MSG(g_mesher_seen[1] >= 1 && g_mesher_seen[2] >= 1, "meshers seen: delaunay %d, segmentation %d", g_mesher_seen[1],
+                g_mesher_seen[2]);
   /* With the default surface noise (0.2 mm SD) the curves stay within a noise band of the surfaces. */
   o.surface_noise_mm = 0.2;
   o.count = 2;

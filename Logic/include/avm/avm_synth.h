@@ -30,7 +30,11 @@
  * height-dependent coefficients (three uneven sinus lobes), the leaflets are lofted between a
  * U-shaped attachment line of random sharpness and a free edge, with wider ranges (see
  * AvmSynthShape2), and its truth.json says "family": 2. Family 2's target surfaces come from
- * one of two meshers per case (AvmSynthMesher).
+ * one of two meshers per case (AvmSynthMesher): the Delaunay mesher above, or a segmentation
+ * pipeline (label map rasterised from the geometry -> VTK flying edges -> windowed-sinc smoothing
+ * -> decimation, the wall cut open at its rims, each leaflet's open mid-surface made from its
+ * closed slab; 5k..200k triangles at the default target). truth.json's "surfaces" then holds the
+ * mesher's settings and its errors against the exact geometry.
  */
 #ifndef AVM_SYNTH_H
 #define AVM_SYNTH_H

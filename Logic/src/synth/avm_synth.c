@@ -224,10 +224,12 @@ static AvmStatus run_case(CaseRun* run, const char* split) {
   int reversed[AVM_SYNTH_CURVE_COUNT] = {0};
   char truth_path[4096];
   AvmSynthModel* model = NULL;
+  AvmSynthSegmeshReport mesher;
+  memset(&mesher, 0, sizeof mesher);
   AvmStatus st = join_path(ctx, run->dir, "truth.json", truth_path, sizeof truth_path);
   if (st == AVM_OK) st = stage(run, "surfaces");
   if (st == AVM_OK) st = avm_synth_model_create(ctx, &c, &model);
-  if (st == AVM_OK) st = avm_synth_model_surfaces(ctx, model, run->options, surfaces);
+  if (st == AVM_OK) st = avm_synth_model_surfaces_report(ctx, model, run->options, surfaces, &mesher);
   if (st == AVM_OK) st = write_surfaces(run, surfaces);
   if (st == AVM_OK) st = stage(run, "curves");
   if (st == AVM_OK) st = avm_synth_model_curves(ctx, model, run->options, curves, reversed);
@@ -239,7 +241,8 @@ static AvmStatus run_case(CaseRun* run, const char* split) {
   if (st == AVM_OK) st = write_ct(run, &c);
   if (st == AVM_OK) st = stage(run, "truth");
   if (st == AVM_OK)
-    st = avm_synth_write_truth(ctx, run->options, &c, split, surfaces, (const AvmPolyline* const*)curves, reversed, truth_path);
+    st = avm_synth_write_truth(ctx, run->options, &c, split, surfaces, (const AvmPolyline* const*)curves, reversed, &mesher,
+                               truth_path);
   for (int k = 0; k < AVM_COMPONENT_COUNT; ++k) avm_surface_destroy(surfaces[k]);
   for (int i = 0; i < AVM_SYNTH_CURVE_COUNT; ++i) avm_polyline_destroy(curves[i]);
   return st;

@@ -4,7 +4,8 @@
  *   avm_synth_frame.c     the valve-to-LPS pose
  *   avm_synth_family2.c   family 2's shape; avm_synth_geometry.c: either family's geometry
  *   avm_synth_component.c, _sampling.c, _triangulate.c, avm_synth_delaunay.cxx: one surface
- *   avm_synth_surface.c (the case model, its surfaces), avm_synth_curves.c (curves, landmarks)
+ *   avm_synth_surface.c (the case model, its surfaces), avm_synth_curves.c (curves, landmarks),
+ *   avm_synth_segmesh.c + avm_synth_segmesh_vtk.cxx + avm_synth_sheet.c (the segmentation mesher)
  *   avm_synth_params.c, avm_synth_params2.c (case sampling), avm_synth_measures*.c (truth),
  *   avm_synth_ct.c (the CT phantom)
  *   avm_synth_truth*.c (truth.json), avm_synth.c (options, case folders, cohort files). */
@@ -35,6 +36,7 @@ enum AvmSynthStream {
   AVM_STREAM_PARAMETERS_FAMILY2 = 3,
   AVM_STREAM_SURFACE = 16, /* + component (0 wall, 1..3 leaflets) */
   AVM_STREAM_CURVES = 32,
+  AVM_STREAM_MESHER = 40, /* the segmentation mesher's settings */
   AVM_STREAM_LANDMARKS = 33,
   AVM_STREAM_CT_NOISE = 48
 };
@@ -110,19 +112,66 @@ double avm_synth_circumcircle_diameter(const double a[3], const double b[3], con
 
 /* truth.json of a case (avm_synth_truth.c); the JSON writer (root is consumed: deleted here)
  * and the seed field the cohort files share. */
+struct AvmSynthSegmeshReport;
 AvmStatus avm_synth_write_truth(AvmContext* ctx, const AvmSynthOptions* opt, const AvmSynthCase* c, const char* split,
                                 AvmSurface* const surfaces[4], const AvmPolyline* const curves[8], const int reversed[8],
-                                const char* path);
+                                const struct AvmSynthSegmeshReport* mesher, const char* path);
 struct cJSON;
 /* Family 2's valve_shape object, and its measures' extra fields and definitions (avm_synth_truth2.c). */
 #define AVM_SYNTH2_GENERATOR "family 2: lofted Fourier root and lofted leaflets, version 1"
 struct cJSON* avm_synth2_json_shape(const AvmSynthShape2* s);
+/* The segmentation mesher's settings and its errors against the exact geometry. */
+struct cJSON* avm_synth_json_segmesh(const struct AvmSynthSegmeshReport* r);
 void avm_synth2_json_measures(struct cJSON* o, const AvmSynthMeasures* m);
 /* The measures' fields both families have from avm_measure.h's definitions (hinge-plane annulus,
  * sinus diameters, intercommissural distances, closed), without definitions. */
 void avm_synth_json_exact_measures(struct cJSON* o, const AvmSynthMeasures* m);
 AvmStatus avm_synth_write_json(AvmContext* ctx, struct cJSON* root, const char* path);
 void avm_synth_json_add_seed(struct cJSON* obj, uint64_t seed);
+
+/* ------------------------------------------------------------------ the segmentation mesher */
+
+typedef struct AvmSynthModel AvmSynthModel;
+
+/* Its settings, drawn per case (avm_synth_segmesh.c). */
+typedef struct AvmSynthSegmeshSettings {
+  double voxel_mm;          /* label map voxel, 0.3..0.6 mm */
+  int smoothing_iterations; /* windowed sinc, 10..30 */
+  double passband;          /* windowed sinc pass band, 0.02..0.15 (log-uniform) */
+  int decimate_pro;         /* 1 vtkDecimatePro, 0 vtkQuadricDecimation */
+  long total_triangles;     /* over the four surfaces */
+} AvmSynthSegmeshSettings;
+
+/* What the segmentation mesher made and how far it is from the exact geometry (for truth.json). */
+typedef struct AvmSynthSegmeshReport {
+  int valid;                            /* 0 for the Delaunay mesher */
+  AvmSynthSegmeshSettings settings;
+  double slab_thickness_mm;             /* leaflet label slab, max(thickness, 1.5 voxels) */
+  double sheet_mean_mm[3], sheet_p95_mm[3], sheet_max_mm[3]; /* mid-surface vertices -> exact sheet */
+  double sheet_uncovered_max_mm[3];     /* exact sheet -> mid-surface (the boundary's shortfall) */
+  double wall_mean_mm, wall_max_mm;     /* wall vertices -> exact wall, radially */
+} AvmSynthSegmeshReport;
+
+void avm_synth_segmesh_settings(const AvmSynthCase* cs, const AvmSynthOptions* o, AvmSynthSegmeshSettings* p);
+
+/* The four surfaces of a model by the segmentation mesher; report (may be NULL) is filled. */
+AvmStatus avm_synth_segmesh_surfaces(AvmContext* ctx, const AvmSynthModel* m, const AvmSynthOptions* options,
+                                     AvmSurface* out[AVM_COMPONENT_COUNT], AvmSynthSegmeshReport* report);
+
+/* As avm_synth_model_surfaces, with the mesher's report (zeroed, valid = 0, for Delaunay). */
+AvmStatus avm_synth_model_surfaces_report(AvmContext* ctx, const AvmSynthModel* model, const AvmSynthOptions* options,
+                                          AvmSurface* out[AVM_COMPONENT_COUNT], AvmSynthSegmeshReport* report);
+
+/* Sheet repairs (avm_synth_sheet.c). A new surface of the triangles with keep[t] != 0. */
+AvmSurface* avm_synth_sheet_subset(AvmContext* ctx, const AvmSurface* s, const unsigned char* keep);
+/* Cut away edges on more than two triangles and pinched vertices, keep the largest piece;
+ * consumes s; NULL (message in ctx) when nothing is left or out of memory. */
+AvmSurface* avm_synth_sheet_repair(AvmContext* ctx, AvmSurface* s);
+void avm_synth_sheet_vector_area(const AvmSurface* s, double out[3]);
+/* Reverse every triangle when want < 0; consumes s. */
+AvmSurface* avm_synth_sheet_orient(AvmContext* ctx, AvmSurface* s, double want);
+/* Sum over triangles of 2 x area x (normal . direction away from the axis line). */
+double avm_synth_sheet_outwardness(const AvmSurface* s, const double axis_point[3], const double axis[3]);
 
 /* A clean structured triangulation of leaflet k in the valve frame (ns x nt grid over (s, t),
  * zero-area triangles at the commissure corners dropped), for rendering the CT. */

@@ -232,8 +232,7 @@ void avm_synth2_sample_case(uint64_t seed, int case_index, AvmSynthCase* c) {
   avm_rng_init(&rng, seed, (uint64_t)case_index, AVM_STREAM_PARAMETERS_FAMILY2);
   c->male = avm_rng_uniform(&rng) < 0.5;
   double mesher_draw = avm_rng_uniform(&rng);
-  c->mesher = AVM_SYNTH_MESHER_DELAUNAY; /* until the segmentation mesher lands: mesher_draw < 0.5 picks it */
-  (void)mesher_draw;
+  c->mesher = mesher_draw < 0.5 ? AVM_SYNTH_MESHER_DELAUNAY : AVM_SYNTH_MESHER_SEGMENTATION;
   sample_shape2(&rng, c);
   c->annulus_diameter_mm = 2.0 * c->shape2.annulus_radius;
   c->sinus_diameter_mm = c->shape2.sinus_ratio * c->annulus_diameter_mm;

@@ -153,12 +153,17 @@ AvmStatus avm_synth_model_create(AvmContext* ctx, const AvmSynthCase* cs, AvmSyn
 
 AvmStatus avm_synth_model_surfaces(AvmContext* ctx, const AvmSynthModel* m, const AvmSynthOptions* options,
                                    AvmSurface* out[AVM_COMPONENT_COUNT]) {
+  return avm_synth_model_surfaces_report(ctx, m, options, out, NULL);
+}
+
+AvmStatus avm_synth_model_surfaces_report(AvmContext* ctx, const AvmSynthModel* m, const AvmSynthOptions* options,
+                                          AvmSurface* out[AVM_COMPONENT_COUNT], AvmSynthSegmeshReport* report) {
   if (!m || !options || !out) return avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT, "synth: NULL argument");
   for (int k = 0; k < AVM_COMPONENT_COUNT; ++k) out[k] = NULL;
+  if (report) memset(report, 0, sizeof *report);
   AvmStatus st = avm_synth_options_validate(ctx, options);
   if (st != AVM_OK) return st;
-  if (m->cs.mesher == AVM_SYNTH_MESHER_SEGMENTATION)
-    return avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT, "synth: the segmentation mesher is not available yet");
+  if (m->cs.mesher == AVM_SYNTH_MESHER_SEGMENTATION) return avm_synth_segmesh_surfaces(ctx, m, options, out, report);
   double total_area = 0;
   for (int k = 0; k < AVM_COMPONENT_COUNT; ++k) total_area += m->comps[k]->area;
   for (int k = 0; st == AVM_OK && k < AVM_COMPONENT_COUNT; ++k) {

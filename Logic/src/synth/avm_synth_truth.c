@@ -79,14 +79,16 @@ static cJSON* json_coronaries(const AvmSynthCase* c) {
 }
 
 static cJSON* json_surfaces(const AvmSynthOptions* opt, const AvmSynthCase* c, AvmSurface* const surfaces[4],
-                            const AvmPolyline* const curves[8], const int reversed[8]) {
+                            const AvmPolyline* const curves[8], const int reversed[8], const AvmSynthSegmeshReport* mesher) {
   cJSON* o = cJSON_CreateObject();
   cJSON_AddNumberToObject(o, "noise_sd_mm", opt->surface_noise_mm);
   cJSON_AddNumberToObject(o, "smooth_noise_sd_mm", 0.8 * opt->surface_noise_mm);
   cJSON_AddNumberToObject(o, "white_noise_sd_mm", 0.6 * opt->surface_noise_mm);
   cJSON_AddNumberToObject(o, "target_triangles", opt->target_triangles);
   cJSON_AddStringToObject(o, "normals", "wall outward, leaflets towards the aorta");
-  if (c->family == 2) cJSON_AddStringToObject(o, "mesher", avm_synth_mesher_name(c->mesher));
+  if (c->family == 2 || c->mesher != AVM_SYNTH_MESHER_DELAUNAY)
+    cJSON_AddStringToObject(o, "mesher", avm_synth_mesher_name(c->mesher));
+  if (mesher && mesher->valid) cJSON_AddItemToObject(o, "segmentation_mesher", avm_synth_json_segmesh(mesher));
   cJSON* tri = cJSON_AddObjectToObject(o, "triangles");
   cJSON* pts = cJSON_AddObjectToObject(o, "points");
   cJSON* dens = cJSON_AddObjectToObject(o, "density_factor");
@@ -205,7 +207,7 @@ AvmStatus avm_synth_write_json(AvmContext* ctx, cJSON* root, const char* path) {
 
 AvmStatus avm_synth_write_truth(AvmContext* ctx, const AvmSynthOptions* opt, const AvmSynthCase* c, const char* split,
                              AvmSurface* const surfaces[4], const AvmPolyline* const curves[8], const int reversed[8],
-                             const char* path) {
+                             const AvmSynthSegmeshReport* mesher, const char* path) {
   char name[32];
   avm_synth_case_name(c->case_index, name, sizeof name);
   cJSON* root = cJSON_CreateObject();
@@ -230,7 +232,7 @@ AvmStatus avm_synth_write_truth(AvmContext* ctx, const AvmSynthOptions* opt, con
   cJSON_AddItemToObject(root, "pose", json_pose(c));
   if (c->family != 2) cJSON_AddItemToObject(root, "coronary_arteries", json_coronaries(c));
   cJSON_AddItemToObject(root, "landmarks_lps_mm", json_landmarks(c));
-  cJSON_AddItemToObject(root, "surfaces", json_surfaces(opt, c, surfaces, curves, reversed));
+  cJSON_AddItemToObject(root, "surfaces", json_surfaces(opt, c, surfaces, curves, reversed, mesher));
   cJSON_AddItemToObject(root, "ct", json_ct(opt, c));
   cJSON_AddItemToObject(root, "measures", json_measures(c));
   return avm_synth_write_json(ctx, root, path);

@@ -78,3 +78,27 @@ void avm_synth2_json_measures(cJSON* o, const AvmSynthMeasures* m) {
   cJSON_AddStringToObject(d, "free_edge_length_mm", "per leaflet, arc length of the free edge from commissure to commissure");
   cJSON_AddStringToObject(d, "closed", "opening < 0.3 (the free edges meet near the axis)");
 }
+
+cJSON* avm_synth_json_segmesh(const AvmSynthSegmeshReport* r) {
+  cJSON* o = cJSON_CreateObject();
+  cJSON_AddStringToObject(o, "pipeline", "label map (lumen, leaflet slabs) -> vtkDiscreteFlyingEdges3D -> vtkWindowedSincPolyDataFilter -> "
+                                         "wall cut at its rim planes; leaflet mid-surface from the slab's aortic side moved back half "
+                                         "its ray-measured thickness -> vtkQuadricDecimation or vtkDecimatePro -> manifold repair");
+  cJSON_AddNumberToObject(o, "voxel_mm", r->settings.voxel_mm);
+  cJSON_AddNumberToObject(o, "smoothing_iterations", r->settings.smoothing_iterations);
+  cJSON_AddNumberToObject(o, "passband", r->settings.passband);
+  cJSON_AddStringToObject(o, "decimation", r->settings.decimate_pro ? "vtkDecimatePro" : "vtkQuadricDecimation");
+  cJSON_AddNumberToObject(o, "target_triangles", (double)r->settings.total_triangles);
+  cJSON_AddNumberToObject(o, "leaflet_slab_thickness_mm", r->slab_thickness_mm);
+  cJSON* e = cJSON_AddObjectToObject(o, "error_vs_exact_mm");
+  cJSON_AddItemToObject(e, "sheet_mean", vec(r->sheet_mean_mm, 3));
+  cJSON_AddItemToObject(e, "sheet_p95", vec(r->sheet_p95_mm, 3));
+  cJSON_AddItemToObject(e, "sheet_max", vec(r->sheet_max_mm, 3));
+  cJSON_AddItemToObject(e, "sheet_uncovered_max", vec(r->sheet_uncovered_max_mm, 3));
+  cJSON_AddNumberToObject(e, "wall_radial_mean", r->wall_mean_mm);
+  cJSON_AddNumberToObject(e, "wall_radial_max", r->wall_max_mm);
+  cJSON_AddStringToObject(e, "definitions", "sheet_*: leaflet mid-surface vertices to the exact sheet; sheet_uncovered_max: the exact "
+                                           "sheet's farthest point from the mid-surface (the boundary's shortfall); wall_radial_*: wall "
+                                           "vertices to the exact wall along the radius");
+  return o;
+}
