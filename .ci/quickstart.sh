@@ -47,8 +47,10 @@ else
   ctest --test-dir build --output-on-failure -j2
   # The library, CLI and unit tests again under AddressSanitizer + UndefinedBehaviorSanitizer.
   # Left out there (run above): the GUI tests, and the Python drivers that start hundreds
-  # of avm processes or compare with PyTorch (their C code paths are the unit tests' own).
+  # of avm processes or compare with PyTorch (their C code paths are the unit tests' own), and
+  # test_measure_cohort (24 fits; the fit runs under the sanitizers in test_fit, the measures in
+  # test_measure).
   build build-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DAVM_SANITIZE=ON -DAVM_BUILD_VIEWER=OFF
   echo "== running the test suite (ASan + UBSan build)"
-  ctest --test-dir build-asan --output-on-failure -j2 -E "check_bad_corpus|check_sigkill|check_infer_vs_torch"
+  ctest --test-dir build-asan --output-on-failure -j2 -E "check_bad_corpus|check_sigkill|check_infer_vs_torch|test_measure_cohort"
 fi

@@ -31,10 +31,12 @@ target_link_libraries(test_evaluate_cli PRIVATE PkgConfig::CJSON)
 add_dependencies(test_evaluate_cli avm)
 avm_add_c_test(test_fe)
 avm_add_c_test(test_measure)
-# Fitted valves of both synthetic families against truth.json (about 50 s idle: 24 fits).
+# Fitted valves of both synthetic families against truth.json: 24 fits, about 75 s of CPU time
+# (60-75 s user in runs at load 19, 2.3-2.9 min wall then); longer than the ~60 s rule because the
+# issue asks for >= 24 fitted cases. The timeout allows a loaded machine running two tests at once.
 avm_add_c_test(test_measure_cohort)
 target_link_libraries(test_measure_cohort PRIVATE PkgConfig::CJSON)
-set_tests_properties(test_measure_cohort PROPERTIES TIMEOUT 300)
+set_tests_properties(test_measure_cohort PROPERTIES TIMEOUT 900)
 avm_add_c_test(test_io)
 # Writes and reads NIfTI files for Testing/Python/check_nifti_lps.py (nibabel cross-check).
 add_executable(io_nifti_fixture io_nifti_fixture.c)

@@ -404,6 +404,28 @@ static void test_json_and_errors(void) {
   AVM_CHECK_CONTAINS(text, "\"not_measurable\":\t{\n\t\t\"annulus\":\t\"the wall's inflow rim stops");
   AVM_CHECK(!strstr(text, "\"sinus_diameter\":\tnull") && !strstr(text, "\"stj_diameter\":\tnull"));
   remove(path);
+  /* Collinear commissures: the STJ alone is not measurable. A non-finite node: refused. */
+  {
+    AvmQuadMesh* bent = NULL;
+    AVM_CHECK_STATUS(avm_template_generate(ctx, NULL, NULL, &bent), AVM_OK);
+    size_t np = avm_quadmesh_point_count(bent);
+    double* x = (double*)malloc(3 * np * sizeof(double));
+    memcpy(x, avm_quadmesh_points(bent), 3 * np * sizeof(double));
+    int32_t c01 = avm_quadmesh_find_landmark(bent, "C01"), c12 = avm_quadmesh_find_landmark(bent, "C12"),
+            c20 = avm_quadmesh_find_landmark(bent, "C20");
+    for (int d = 0; d < 3; ++d) x[3 * c12 + d] = 0.5 * (x[3 * c01 + d] + x[3 * c20 + d]);
+    AVM_CHECK_STATUS(avm_quadmesh_set_points(ctx, bent, x), AVM_OK);
+    AVM_CHECK_STATUS(avm_measure_valve(ctx, bent, 0, &m), AVM_OK);
+    AVM_CHECK_CONTAINS(m.not_measurable[AVM_MEASURE_STJ], "collinear");
+    AVM_CHECK(isnan(m.stj_diameter) && isfinite(m.annulus_area_diameter));
+    x[3 * 7 + 1] = NAN;
+    if (avm_quadmesh_set_points(ctx, bent, x) == AVM_OK) {
+      AVM_CHECK_STATUS(avm_measure_valve(ctx, bent, 0, &m), AVM_ERR_NUMERIC);
+      AVM_CHECK_CONTAINS(avm_context_message(ctx), "node 7 has a non-finite coordinate");
+    }
+    free(x);
+    avm_quadmesh_destroy(bent);
+  }
   double xyz[12] = {0, 0, 0, 1, 0, 0, 1, 1, 0, 0, 1, 0};
   int32_t quad[4] = {0, 1, 2, 3};
   AvmQuadMesh* bare = avm_quadmesh_create(ctx, 4, xyz, 1, quad, NULL);

@@ -10,7 +10,8 @@
  * and landmarks jitter on them, and a hinge a few tenths of a mm off tilts the annular plane,
  * which moves every height. Testing/Benchmarks/results/measure.md has the distributions.
  *
- * Takes about 50 s on the idle 2-core machine (24 fits of about 2 s each); longer under load. */
+ * About 75 s of CPU time (24 fits of about 2 s on 2 threads each): roughly a minute on the idle
+ * 2-core machine, 2.3-2.9 min at load 19. */
 #define _XOPEN_SOURCE 700
 #include <ftw.h>
 #include <math.h>

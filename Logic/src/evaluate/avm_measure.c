@@ -233,14 +233,14 @@ static int wall_contour(const double* x, const AvmComponentGrid* wall, const Fra
 
 /* ----------------------------------------------------------------------- frame */
 
-/* Frame of the plane through x[a[0..2]], its normal towards the side of x[b[0..2]]. */
-static AvmStatus make_frame(AvmContext* ctx, const double* x, const int32_t* a, const int32_t* b, const char* what,
-                            Frame* f) {
+/* Frame of the plane through x[a[0..2]], its normal towards the side of x[b[0..2]]; 0 when the
+ * three points are collinear. */
+static int make_frame(const double* x, const int32_t* a, const int32_t* b, Frame* f) {
   double u[3], v[3];
   avm_sub3(x + 3 * a[1], x + 3 * a[0], u);
   avm_sub3(x + 3 * a[2], x + 3 * a[0], v);
   avm_cross3(u, v, f->n);
-  if (!(avm_normalize3(f->n) > 1e-9)) return avm_fail(ctx, AVM_ERR_NUMERIC, "measure: the %s are collinear", what);
+  if (!(avm_normalize3(f->n) > 1e-9)) return 0;
   for (int d = 0; d < 3; ++d) f->p[d] = (x[3 * a[0] + d] + x[3 * a[1] + d] + x[3 * a[2] + d]) / 3.0;
   double side = 0;
   for (int k = 0; k < 3; ++k) side += avm_measure_height(f, x + 3 * b[k]);
@@ -250,7 +250,7 @@ static AvmStatus make_frame(AvmContext* ctx, const double* x, const int32_t* a, 
   avm_cross3(f->n, t, f->e1);
   avm_normalize3(f->e1);
   avm_cross3(f->n, f->e1, f->e2);
-  return AVM_OK;
+  return 1;
 }
 
 /* Centre of the circle through a, b, c (in their plane). */
@@ -341,9 +341,12 @@ AvmStatus avm_measure_valve(AvmContext* ctx, const AvmQuadMesh* mesh, double con
       return avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT, "measure: leaflet %d's grid (%d x %d) is too small", k, lg[k]->nu,
                       lg[k]->nv);
   const double* x = avm_quadmesh_points(mesh);
+  const size_t n_points = avm_quadmesh_point_count(mesh);
+  for (size_t i = 0; i < 3 * n_points; ++i)
+    if (!isfinite(x[i]))
+      return avm_fail(ctx, AVM_ERR_NUMERIC, "measure: node %zu has a non-finite coordinate", i / 3);
   Frame f;
-  AvmStatus st = make_frame(ctx, x, h, c, "hinges H0 H1 H2", &f);
-  if (st != AVM_OK) return st;
+  if (!make_frame(x, h, c, &f)) return avm_fail(ctx, AVM_ERR_NUMERIC, "measure: the hinges H0 H1 H2 are collinear");
   memcpy(m->hinge_plane_point, f.p, sizeof f.p);
   memcpy(m->axis, f.n, sizeof f.n);
   for (int k = 0; k < 3; ++k) {
@@ -378,8 +381,9 @@ AvmStatus avm_measure_valve(AvmContext* ctx, const AvmQuadMesh* mesh, double con
   m->annulus_extrapolated_columns = ann.continued;
   m->annulus_extrapolation = ann.longest;
   Frame fc; /* the commissure plane through C01 C12 C20, normal away from the hinges */
-  st = make_frame(ctx, x, c, h, "commissures C01 C12 C20", &fc);
-  if (st == AVM_OK) {
+  if (!make_frame(x, c, h, &fc)) {
+    not_measurable(m, AVM_MEASURE_STJ, "the commissures C01 C12 C20 are collinear (no plane)");
+  } else {
     avm_scale3(fc.n, -1.0, fc.n);
     avm_scale3(fc.e2, -1.0, fc.e2); /* keeps e1 x e2 = n */
     if (wall_contour(x, wall, &fc, 0, "commissure plane", pts, uv, &stj, m->not_measurable[AVM_MEASURE_STJ],
@@ -390,7 +394,6 @@ AvmStatus avm_measure_valve(AvmContext* ctx, const AvmQuadMesh* mesh, double con
   }
   free(pts);
   free(uv);
-  if (st != AVM_OK) return st;
 
   double centre[3];
   if (m->not_measurable[AVM_MEASURE_ANNULUS][0])
@@ -399,7 +402,7 @@ AvmStatus avm_measure_valve(AvmContext* ctx, const AvmQuadMesh* mesh, double con
     memcpy(centre, ann.centroid, sizeof centre);
   sinus_diameters(x, wall, &f, centre, m);
 
-  st = avm_measure_orifice(ctx, mesh, lg, &f, c, m);
+  AvmStatus st = avm_measure_orifice(ctx, mesh, lg, &f, c, m);
   if (st != AVM_OK) return st;
   if (m->closed)
     avm_measure_coaptation(mesh, lg, &f, contact, c, m->coaptation_height);
