@@ -10,6 +10,7 @@ set(AVM_LOGIC_C_SOURCES
   src/synth/avm_synth_rng.c src/synth/avm_synth_frame.c src/synth/avm_synth_family2.c src/synth/avm_synth_geometry.c
   src/synth/avm_synth_component.c src/synth/avm_synth_sampling.c src/synth/avm_synth_triangulate.c
   src/synth/avm_synth_surface.c src/synth/avm_synth_curves.c src/synth/avm_synth_segmesh.c src/synth/avm_synth_sheet.c
+  src/synth/avm_synth_raster.c src/synth/avm_synth_ct2.c src/synth/avm_synth_filter.c
   src/synth/avm_synth_params.c src/synth/avm_synth_params2.c src/synth/avm_synth_measures.c src/synth/avm_synth_measures2.c
   src/synth/avm_synth_ct.c src/synth/avm_synth_truth.c src/synth/avm_synth_truth2.c src/synth/avm_synth.c
   src/fit/avm_fit.c src/fit/avm_fit_params.c src/fit/avm_fit_targets.c src/fit/avm_fit_curves.c

@@ -16,6 +16,7 @@
 #include "avm/avm_io.h"
 #include "avm/avm_markups.h"
 #include "avm/avm_synth.h"
+#include "avm/avm_volume.h"
 #include "avm_test.h"
 #include "synth_checks.h"
 
@@ -387,10 +388,89 @@ static void test_cases(void) {
   avm_context_destroy(ctx);
 }
 
+/* ------------------------------------------------------------ CT */
+
+/* Family 2's phantom on a coarse case (the first with voxels of at least 0.8 x 0.8 x 0.9 mm):
+ * every class present, intensities as sampled (blood within 30 %: it has a gradient up the axis;
+ * wall and leaflets darker than blood; calcium bright), the landmarks on the valve's labels, and
+ * the same voxels twice. */
+static void test_ct(void) {
+  AvmContext* ctx = avm_context_create();
+  AvmSynthCase c;
+  int index = 0;
+  for (; index < 500; ++index) {
+    avm_synth_sample_family_case(77, 2, index, &c);
+    if (c.ct_spacing[0] >= 0.8 && c.ct_spacing[2] >= 0.9) break;
+  }
+  AVM_CHECK(index < 500);
+  AvmVolume *ct = NULL, *labels = NULL, *ct2 = NULL, *labels2 = NULL;
+  AVM_CHECK_STATUS(avm_synth_render_ct(ctx, &c, &ct, &labels), AVM_OK);
+  AVM_CHECK_STATUS(avm_synth_render_ct(ctx, &c, &ct2, &labels2), AVM_OK);
+  if (!ct || !labels || !ct2 || !labels2) goto done;
+  int32_t d[3];
+  avm_volume_dims(ct, d);
+  AVM_CHECK(d[0] == c.ct_dims[0] && d[1] == c.ct_dims[1] && d[2] == c.ct_dims[2]);
+  size_t n = (size_t)d[0] * (size_t)d[1] * (size_t)d[2];
+  const float *hu = avm_volume_voxels_const(ct), *lab = avm_volume_voxels_const(labels);
+  AVM_CHECK(memcmp(hu, avm_volume_voxels_const(ct2), n * sizeof(float)) == 0 &&
+            memcmp(lab, avm_volume_voxels_const(labels2), n * sizeof(float)) == 0);
+  double sum[8] = {0};
+  size_t count[8] = {0}, bad = 0;
+  for (size_t i = 0; i < n; ++i) {
+    int l = (int)lab[i];
+    if (l < 0 || l >= 8 || lab[i] != (float)l) {
+      ++bad;
+      continue;
+    }
+    sum[l] += hu[i];
+    count[l]++;
+  }
+  AVM_CHECK_MSG(bad == 0, "%zu voxels with a label outside 0..7", bad);
+  static const int present[6] = {AVM_SYNTH_LABEL_WALL, AVM_SYNTH_LABEL_LEAFLET0, AVM_SYNTH_LABEL_LEAFLET1,
+                                 AVM_SYNTH_LABEL_LEAFLET2, AVM_SYNTH_LABEL_BLOOD, AVM_SYNTH_LABEL_MYOCARDIUM};
+  for (int i = 0; i < 6; ++i) AVM_CHECK_MSG(count[present[i]] > 50, "label %d: %zu voxels", present[i], count[present[i]]);
+  double mean[8];
+  for (int l = 0; l < 8; ++l) mean[l] = count[l] ? sum[l] / (double)count[l] : NAN;
+  AVM_CHECK_MSG(fabs(mean[AVM_SYNTH_LABEL_BLOOD] - c.hu_blood) < 0.3 * c.hu_blood, "blood %.0f HU, sampled %.0f",
+                mean[AVM_SYNTH_LABEL_BLOOD], c.hu_blood);
+  AVM_CHECK_MSG(mean[AVM_SYNTH_LABEL_WALL] < mean[AVM_SYNTH_LABEL_BLOOD] - 50, "wall %.0f HU, blood %.0f",
+                mean[AVM_SYNTH_LABEL_WALL], mean[AVM_SYNTH_LABEL_BLOOD]);
+  for (int k = 0; k < 3; ++k)
+    AVM_CHECK_MSG(mean[AVM_SYNTH_LABEL_LEAFLET0 + k] < mean[AVM_SYNTH_LABEL_BLOOD], "leaflet %d %.0f HU, blood %.0f", k,
+                  mean[AVM_SYNTH_LABEL_LEAFLET0 + k], mean[AVM_SYNTH_LABEL_BLOOD]);
+  AVM_CHECK((count[AVM_SYNTH_LABEL_CALCIUM] > 0) == (c.calcium_count > 0));
+  if (count[AVM_SYNTH_LABEL_CALCIUM] > 0) AVM_CHECK_MSG(mean[AVM_SYNTH_LABEL_CALCIUM] > 400, "calcium %.0f HU", mean[AVM_SYNTH_LABEL_CALCIUM]);
+  /* the clean landmarks (the pose convention) fall on the valve's labels */
+  double lm[AVM_VALVE_LANDMARK_COUNT][3];
+  avm_synth_case_landmarks_clean(&c, lm);
+  for (int i = 0; i < AVM_VALVE_LANDMARK_COUNT; ++i) {
+    double ijk[3];
+    avm_volume_lps_to_index(labels, lm[i], ijk);
+    int inside = 1;
+    size_t idx = 0, stride = 1;
+    for (int a = 0; a < 3; ++a) {
+      long q = lround(ijk[a]);
+      inside &= q >= 0 && q < d[a];
+      idx += (size_t)(q < 0 ? 0 : q) * stride;
+      stride *= (size_t)d[a];
+    }
+    AVM_CHECK_MSG(inside, "landmark %d outside the CT", i);
+    int l = inside ? (int)lab[idx] : -1;
+    AVM_CHECK_MSG(l >= AVM_SYNTH_LABEL_WALL && l <= AVM_SYNTH_LABEL_BLOOD, "landmark %s on label %d", avm_valve_landmark_label(i), l);
+  }
+done:
+  avm_volume_destroy(ct);
+  avm_volume_destroy(labels);
+  avm_volume_destroy(ct2);
+  avm_volume_destroy(labels2);
+  avm_context_destroy(ctx);
+}
+
 int main(void) {
   if (!mkdtemp(g_dir)) return 1;
   test_ranges();
   test_cases();
+  test_ct();
   char cmd[4200];
   snprintf(cmd, sizeof cmd, "rm -rf '%s'", g_dir);
   if (avm_test_failures == 0 && system(cmd) != 0) fprintf(stderr, "could not remove %s\n", g_dir);

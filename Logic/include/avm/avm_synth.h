@@ -100,7 +100,8 @@ AVM_API const char* avm_synth_label_name(int label);
 
 enum { AVM_SYNTH_MAX_CALCIUM = 3 };
 
-/* One calcium nodule: a sphere centred on leaflet `leaflet` at (s, t). */
+/* One calcium nodule: a sphere centred on leaflet `leaflet` at (s, t) (t = 0: on the annulus, where
+ * the leaflet is attached). */
 typedef struct AvmSynthCalcium {
   int leaflet;
   double s, t;
@@ -179,6 +180,20 @@ typedef struct AvmSynthShape2 {
   double wall_thickness;          /* mm, 1.2..2.5 */
 } AvmSynthShape2;
 
+/* Family 2's CT appearance, beyond the fields both families share (hu_*, noise, blur, calcium,
+ * coronaries): another phantom than family 1's, so that a network trained on one family meets
+ * an unseen appearance on the other. */
+typedef struct AvmSynthCt2 {
+  double blood_gradient;        /* relative change of the blood HU per 50 mm up the valve axis, -0.2..0.2 */
+  double hu_tissue;             /* soft tissue around the root, 20..60 HU */
+  double fat_layer_mm;          /* fat around the root and the outflow tract, 2..8 mm */
+  double chamber_centre_lps[3]; /* a neighbouring chamber (left-atrium-like), posterior to the root */
+  double chamber_radii_mm[3];   /* its semi-axes along L, P, S, 12..22 mm */
+  double chamber_hu;            /* 0.6..1.0 x blood */
+  double correlated_noise;      /* share of the noise variance that is spatially correlated, 0..0.6 */
+  double noise_correlation_mm;  /* the correlated part's Gaussian correlation length, 0.4..1.0 mm */
+} AvmSynthCt2;
+
 /* Everything sampled for one case (a pure function of seed, family and case index). */
 typedef struct AvmSynthCase {
   uint64_t seed;
@@ -205,6 +220,7 @@ typedef struct AvmSynthCase {
   int calcium_count;
   AvmSynthCalcium calcium[AVM_SYNTH_MAX_CALCIUM];
   AvmSynthCoronary coronary[AVM_SYNTH_CORONARY_COUNT];
+  AvmSynthCt2 ct2;                 /* family 2 only */
 } AvmSynthCase;
 
 /* Sample the parameters of case case_index of the family-1 cohort with this seed (no files, no memory). */
@@ -285,7 +301,11 @@ AVM_API AvmStatus avm_synth_case_landmarks(AvmContext* ctx, const AvmSynthOption
                                            AvmLandmarks** out);
 
 /* Render the CT phantom (HU, float) and its label map (AvmSynthLabel values, float) of a case
- * on the case's CT grid. The caller destroys both volumes. */
+ * on the case's CT grid. Family 1: avm_synth_ct.c's phantom; family 2: another appearance
+ * (AvmSynthCt2: blood 200-600 HU with a gradient, wall and leaflets 60-120 HU, noise SD 10-60 HU
+ * partly correlated, blur 0.3-1.2 mm, voxels 0.3-1.0 x 0.5-1.25 mm, calcium of 500-2000 HU on the
+ * leaflets or the annulus in 40 % of cases, fat, soft tissue and a neighbouring chamber), in the
+ * same pose convention. The caller destroys both volumes. */
 AVM_API AvmStatus avm_synth_render_ct(AvmContext* ctx, const AvmSynthCase* c, AvmVolume** ct, AvmVolume** labels);
 
 /* Folder name of a case: "case_0007" (4 digits at least). Returns snprintf's length. */

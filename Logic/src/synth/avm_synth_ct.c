@@ -322,60 +322,8 @@ static void render_calcium(const Scene* sc, const AvmVolume* vol, float* hu, flo
 
 /* ================================================================== blur and noise */
 
-/* Gaussian kernel of sigma voxels, radius ceil(3 sigma), normalised. Returns the radius. */
-static int gaussian_kernel(double sigma, float* w, int max_radius) {
-  int radius = (int)ceil(3.0 * sigma);
-  if (radius > max_radius) radius = max_radius;
-  double sum = 0;
-  for (int t = -radius; t <= radius; ++t) sum += exp(-0.5 * t * t / (sigma * sigma));
-  for (int t = -radius; t <= radius; ++t) w[t + radius] = (float)(exp(-0.5 * t * t / (sigma * sigma)) / sum);
-  return radius;
-}
-
-/* One separable pass along axis (0, 1, 2) from src into dst; edges replicate. The innermost loop
- * always runs along contiguous x so the strided axes stay cache-friendly. */
-static void blur_axis(const float* src, float* dst, const int32_t n[3], int axis, const float* w, int radius) {
-  size_t nx = (size_t)n[0], nxy = nx * (size_t)n[1];
-  for (int k = 0; k < n[2]; ++k)
-    for (int j = 0; j < n[1]; ++j) {
-      float* out = dst + (size_t)k * nxy + (size_t)j * nx;
-      if (axis == 0) {
-        const float* in = src + (size_t)k * nxy + (size_t)j * nx;
-        for (int i = 0; i < n[0]; ++i) {
-          float acc = 0;
-          for (int t = -radius; t <= radius; ++t) {
-            int q = i + t;
-            q = q < 0 ? 0 : (q >= n[0] ? n[0] - 1 : q);
-            acc += w[t + radius] * in[q];
-          }
-          out[i] = acc;
-        }
-        continue;
-      }
-      for (int i = 0; i < n[0]; ++i) out[i] = 0;
-      for (int t = -radius; t <= radius; ++t) {
-        int jj = axis == 1 ? j + t : j, kk = axis == 2 ? k + t : k;
-        jj = jj < 0 ? 0 : (jj >= n[1] ? n[1] - 1 : jj);
-        kk = kk < 0 ? 0 : (kk >= n[2] ? n[2] - 1 : kk);
-        const float* in = src + (size_t)kk * nxy + (size_t)jj * nx;
-        float wt = w[t + radius];
-        for (int i = 0; i < n[0]; ++i) out[i] += wt * in[i];
-      }
-    }
-}
-
 static AvmStatus blur(AvmContext* ctx, const Scene* sc, float* hu) {
-  size_t n = (size_t)sc->dims[0] * (size_t)sc->dims[1] * (size_t)sc->dims[2];
-  float* tmp = (float*)malloc(sizeof(float) * n);
-  if (!tmp) return avm_fail(ctx, AVM_ERR_NO_MEMORY, "synth: out of memory for the blur");
-  float w[65];
-  for (int axis = 0; axis < 3; ++axis) {
-    int radius = gaussian_kernel(sc->cs->blur_sigma_mm / sc->spacing[axis], w, 32);
-    blur_axis(hu, tmp, sc->dims, axis, w, radius);
-    memcpy(hu, tmp, sizeof(float) * n);
-  }
-  free(tmp);
-  return AVM_OK;
+  return avm_synth_blur(ctx, hu, sc->dims, sc->spacing, sc->cs->blur_sigma_mm);
 }
 
 static void add_noise(const Scene* sc, float* hu) {
@@ -391,8 +339,7 @@ static void add_noise(const Scene* sc, float* hu) {
 AvmStatus avm_synth_render_ct(AvmContext* ctx, const AvmSynthCase* cs, AvmVolume** ct_out, AvmVolume** labels_out) {
   if (!cs || !ct_out || !labels_out) return avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT, "synth: NULL argument");
   *ct_out = *labels_out = NULL;
-  if (cs->family == 2)
-    return avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT, "synth: family 2 has no CT phantom yet (use --no-ct)");
+  if (cs->family == 2) return avm_synth2_render_ct(ctx, cs, ct_out, labels_out);
   AvmStatus st = avm_valve_shape_validate(ctx, &cs->shape);
   if (st != AVM_OK) return st;
   AvmVolume* ct = avm_volume_create(ctx, cs->ct_dims, cs->ct_spacing, cs->ct_origin, cs->ct_direction);

@@ -7,7 +7,8 @@
  *   avm_synth_surface.c (the case model, its surfaces), avm_synth_curves.c (curves, landmarks),
  *   avm_synth_segmesh.c + avm_synth_segmesh_vtk.cxx + avm_synth_sheet.c (the segmentation mesher)
  *   avm_synth_params.c, avm_synth_params2.c (case sampling), avm_synth_measures*.c (truth),
- *   avm_synth_ct.c (the CT phantom)
+ *   avm_synth_raster.c (the geometry on a voxel grid), avm_synth_filter.c (blur),
+ *   avm_synth_ct.c (family 1's CT phantom), avm_synth_ct2.c (family 2's)
  *   avm_synth_truth*.c (truth.json), avm_synth.c (options, case folders, cohort files). */
 #ifndef AVM_SYNTH_INTERNAL_H
 #define AVM_SYNTH_INTERNAL_H
@@ -122,12 +123,47 @@ struct cJSON;
 struct cJSON* avm_synth2_json_shape(const AvmSynthShape2* s);
 /* The segmentation mesher's settings and its errors against the exact geometry. */
 struct cJSON* avm_synth_json_segmesh(const struct AvmSynthSegmeshReport* r);
+/* Family 2's CT appearance (truth.json "ct"). */
+struct cJSON* avm_synth2_json_ct(const AvmSynthCt2* e);
 void avm_synth2_json_measures(struct cJSON* o, const AvmSynthMeasures* m);
 /* The measures' fields both families have from avm_measure.h's definitions (hinge-plane annulus,
  * sinus diameters, intercommissural distances, closed), without definitions. */
 void avm_synth_json_exact_measures(struct cJSON* o, const AvmSynthMeasures* m);
 AvmStatus avm_synth_write_json(AvmContext* ctx, struct cJSON* root, const char* path);
 void avm_synth_json_add_seed(struct cJSON* obj, uint64_t seed);
+
+/* ------------------------------------------------------------------ rasterising (avm_synth_raster.c) */
+
+/* An axis-aligned LPS voxel grid (identity direction), x fastest. */
+typedef struct AvmSynthGrid {
+  int32_t dims[3];
+  double origin[3], spacing[3];
+} AvmSynthGrid;
+
+/* Voxel index -> valve frame: v = A ijk + b. */
+void avm_synth_grid_to_valve(const AvmSynthCase* cs, const AvmSynthGrid* g, double A[9], double b[3]);
+
+enum { AVM_SYNTH_TABLE_PHI = 512, AVM_SYNTH_TABLE_Z = 256 };
+/* The wall radius tabulated over phi in [0, 2 pi) and z in [z0, z1] (clamped outside). */
+typedef struct AvmSynthWallTable {
+  double z0, z1;
+  double* r;
+} AvmSynthWallTable;
+AvmStatus avm_synth_wall_table_create(AvmContext* ctx, const AvmSynthGeometry* geom, double z0, double z1, AvmSynthWallTable* t);
+void avm_synth_wall_table_destroy(AvmSynthWallTable* t);
+double avm_synth_wall_table_radius(const AvmSynthWallTable* t, double phi, double z);
+
+/* Per voxel of g the distance to the nearest leaflet sheet (dist, INFINITY beyond margin) and
+ * that leaflet (which, 0..2). */
+AvmStatus avm_synth_leaflet_distances(AvmContext* ctx, const AvmSynthCase* cs, const AvmSynthGeometry* geom,
+                                      const AvmSynthGrid* g, double margin, float* dist, uint8_t* which);
+
+/* Separable Gaussian blur of sigma_mm (per axis in voxels, radius ceil(3 sigma) up to 32 voxels,
+ * edges replicated) in place (avm_synth_filter.c). */
+AvmStatus avm_synth_blur(AvmContext* ctx, float* hu, const int32_t dims[3], const double spacing[3], double sigma_mm);
+
+/* Family 2's CT phantom and label map (avm_synth_ct2.c). */
+AvmStatus avm_synth2_render_ct(AvmContext* ctx, const AvmSynthCase* cs, AvmVolume** ct, AvmVolume** labels);
 
 /* ------------------------------------------------------------------ the segmentation mesher */
 

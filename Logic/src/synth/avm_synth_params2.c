@@ -223,6 +223,71 @@ static void sample_pose2(AvmRng* rng, AvmSynthCase* c) {
   avm_synth_sample_pose(rng, c, 0.5 * (z0 + z1), margin);
 }
 
+/* Coronary arteries as in family 1 (the left main from sinus 0, the right coronary artery from
+ * sinus 2, near mid-sinus): they tell the cusps apart in the image. Heights are fractions of the
+ * root height. */
+static void sample_coronaries2(AvmRng* rng, AvmSynthCase* c) {
+  static const int sinus_of[AVM_SYNTH_CORONARY_COUNT] = {0, 2};
+  static const double diameter_lo[AVM_SYNTH_CORONARY_COUNT] = {3.5, 3.0}, diameter_hi[AVM_SYNTH_CORONARY_COUNT] = {5.0, 4.5};
+  for (int i = 0; i < AVM_SYNTH_CORONARY_COUNT; ++i) {
+    AvmSynthCoronary* a = &c->coronary[i];
+    double lo, hi;
+    avm_synth2_sinus_span(&c->shape2, sinus_of[i], &lo, &hi);
+    a->sinus = sinus_of[i];
+    a->phi_deg = fmod((0.5 * (lo + hi) + avm_rng_range(rng, -0.15, 0.15) * (hi - lo)) * AVM_DEG + 720.0, 360.0);
+    a->height_fraction = avm_rng_range(rng, 0.5, 0.8);
+    a->diameter_mm = avm_rng_range(rng, diameter_lo[i], diameter_hi[i]);
+    a->rise_deg = avm_rng_range(rng, -10.0, 35.0);
+    a->length_mm = avm_rng_range(rng, 10.0, 25.0);
+  }
+}
+
+/* Family 2's CT appearance (AvmSynthCt2 and the shared fields): blood 200..600 HU, wall and
+ * leaflets 60..120 HU, noise SD 10..60 HU (partly correlated), blur 0.3..1.2 mm, calcium spots
+ * of 500..2000 HU on the leaflets or the annulus in 40 % of the cases, a neighbouring chamber. */
+static void sample_ct_contents2(AvmRng* rng, AvmSynthCase* c) {
+  c->hu_blood = avm_rng_range(rng, 200.0, 600.0);
+  c->hu_wall = avm_rng_range(rng, 60.0, 120.0);
+  c->hu_leaflet = avm_rng_range(rng, 60.0, 120.0);
+  c->hu_myocardium = avm_rng_range(rng, 60.0, 120.0);
+  c->hu_fat = avm_rng_range(rng, -120.0, -60.0);
+  c->noise_sd_hu = avm_rng_range(rng, 10.0, 60.0);
+  c->blur_sigma_mm = avm_rng_range(rng, 0.3, 1.2);
+  c->myocardium_thickness_mm = avm_rng_range(rng, 7.0, 13.0);
+  AvmSynthCt2* e = &c->ct2;
+  e->blood_gradient = avm_rng_range(rng, -0.2, 0.2);
+  e->hu_tissue = avm_rng_range(rng, 20.0, 60.0);
+  e->fat_layer_mm = avm_rng_range(rng, 2.0, 8.0);
+  e->chamber_hu = avm_rng_range(rng, 0.6, 1.0) * c->hu_blood;
+  e->correlated_noise = avm_rng_range(rng, 0.0, 0.6);
+  e->noise_correlation_mm = avm_rng_range(rng, 0.4, 1.0);
+  for (int d = 0; d < 3; ++d) e->chamber_radii_mm[d] = avm_rng_range(rng, 12.0, 22.0);
+  /* the chamber: posterior (+P in LPS) of the root at mid-root height, clear of the wall */
+  AvmSynthGeometry g;
+  avm_synth_geometry_init(c, &g);
+  double r_max = 0, centre_v[3] = {0, 0, 0.4 * c->shape2.root_height}, centre[3];
+  for (int i = 0; i < 64; ++i) r_max = fmax(r_max, avm_synth2_wall_radius(&c->shape2, 2.0 * AVM_PI * i / 64, centre_v[2]));
+  avm_synth_valve_to_lps(c, centre_v, centre);
+  double gap = r_max + c->shape2.wall_thickness + e->fat_layer_mm + avm_rng_range(rng, 1.0, 5.0);
+  e->chamber_centre_lps[0] = centre[0] + avm_rng_range(rng, -6.0, 6.0);
+  e->chamber_centre_lps[1] = centre[1] + gap + e->chamber_radii_mm[1];
+  e->chamber_centre_lps[2] = centre[2] + avm_rng_range(rng, -8.0, 4.0);
+  c->calcium_count = avm_rng_uniform(rng) < 0.4 ? avm_rng_int(rng, 1, AVM_SYNTH_MAX_CALCIUM) : 0;
+  for (int i = 0; i < c->calcium_count; ++i) {
+    AvmSynthCalcium* n = &c->calcium[i];
+    int annulus = avm_rng_uniform(rng) < 0.4;
+    n->leaflet = avm_rng_int(rng, 0, 2);
+    n->s = avm_rng_range(rng, annulus ? 0.3 : 0.15, annulus ? 0.7 : 0.85);
+    n->t = annulus ? 0.0 : avm_rng_range(rng, 0.05, 0.5);
+    n->radius_mm = avm_rng_range(rng, 0.6, 2.0);
+    n->hu = avm_rng_range(rng, 500.0, 2000.0);
+    double p[3];
+    avm_synth_geom_leaflet_point(&g, n->leaflet, n->s, n->t, p);
+    avm_synth_valve_to_lps(c, p, n->centre_lps);
+  }
+  sample_coronaries2(rng, c);
+}
+
 void avm_synth2_sample_case(uint64_t seed, int case_index, AvmSynthCase* c) {
   memset(c, 0, sizeof *c);
   c->seed = seed;
@@ -240,4 +305,5 @@ void avm_synth2_sample_case(uint64_t seed, int case_index, AvmSynthCase* c) {
   for (int k = 0; k < AVM_COMPONENT_COUNT; ++k) c->density_factor[k] = avm_rng_range(&rng, 3.0, 5.0);
   sample_ct_geometry2(&rng, c);
   sample_pose2(&rng, c);
+  sample_ct_contents2(&rng, c);
 }

@@ -27,11 +27,8 @@
 #include <string.h>
 
 #include "avm_bvh.h"
-#include "avm_closest_point.h"
 #include "avm_internal.h"
 
-#define TABLE_PHI 512
-#define TABLE_Z 256
 #define RIM_PAD 3.0 /* mm of lumen past each rim, so the isosurface crosses the rim planes */
 
 /* The VTK steps (avm_synth_segmesh_vtk.cxx). */
@@ -100,51 +97,32 @@ static AvmStatus raster_grid(AvmContext* ctx, const AvmSynthModel* m, double vox
   return r->labels ? AVM_OK : avm_fail(ctx, AVM_ERR_NO_MEMORY, "synth (segmentation mesher): out of memory for %zu voxels", n);
 }
 
-/* Voxel index -> valve frame: v = A ijk + b. */
-static void raster_to_valve(const AvmSynthCase* cs, const Raster* r, double A[9], double b[3]) {
-  double d[3];
-  for (int k = 0; k < 3; ++k) d[k] = r->origin[k] - cs->translation[k];
-  for (int row = 0; row < 3; ++row) {
-    b[row] = 0;
-    for (int k = 0; k < 3; ++k) b[row] += cs->rotation[3 * k + row] * d[k];
-    for (int col = 0; col < 3; ++col) A[3 * row + col] = cs->rotation[3 * col + row] * r->spacing[col];
-  }
-}
-
+/* Lumen: every voxel within RIM_PAD of the wall's z range and inside the wall. */
 static AvmStatus raster_lumen(AvmContext* ctx, const AvmSynthModel* m, Raster* r) {
   const AvmSynthGeometry* g = &m->geom;
-  double z0 = g->wall_z0 - RIM_PAD, z1 = g->wall_z1 + RIM_PAD;
-  double* table = (double*)malloc(sizeof(double) * TABLE_Z * TABLE_PHI);
-  if (!table) return avm_fail(ctx, AVM_ERR_NO_MEMORY, "synth (segmentation mesher): out of memory");
-  for (int j = 0; j < TABLE_Z; ++j)
-    for (int i = 0; i < TABLE_PHI; ++i)
-      table[j * TABLE_PHI + i] = avm_synth_geom_wall_radius(g, 2.0 * AVM_PI * i / TABLE_PHI, z0 + (z1 - z0) * j / (TABLE_Z - 1));
+  AvmSynthWallTable table;
+  AvmStatus st = avm_synth_wall_table_create(ctx, g, g->wall_z0 - RIM_PAD, g->wall_z1 + RIM_PAD, &table);
+  if (st != AVM_OK) return st;
+  AvmSynthGrid grid;
+  memcpy(grid.dims, r->dims, sizeof grid.dims);
+  memcpy(grid.origin, r->origin, sizeof grid.origin);
+  memcpy(grid.spacing, r->spacing, sizeof grid.spacing);
   double A[9], b[3];
-  raster_to_valve(&m->cs, r, A, b);
+  avm_synth_grid_to_valve(&m->cs, &grid, A, b);
   size_t idx = 0;
   for (int k = 0; k < r->dims[2]; ++k)
     for (int j = 0; j < r->dims[1]; ++j) {
       double v[3];
       for (int row = 0; row < 3; ++row) v[row] = A[3 * row + 1] * j + A[3 * row + 2] * k + b[row];
       for (int i = 0; i < r->dims[0]; ++i, ++idx) {
-        if (v[2] >= z0 && v[2] <= z1) {
-          double fz = (v[2] - z0) / (z1 - z0) * (TABLE_Z - 1);
-          int jz = (int)fz;
-          if (jz >= TABLE_Z - 1) jz = TABLE_Z - 2;
-          double bz = fz - jz, phi = atan2(v[1], v[0]);
-          double fp = (phi < 0 ? phi + 2 * AVM_PI : phi) / (2 * AVM_PI) * TABLE_PHI;
-          int ip = (int)fp;
-          double ap = fp - ip;
-          ip %= TABLE_PHI;
-          int ip1 = (ip + 1) % TABLE_PHI;
-          const double *t0 = table + jz * TABLE_PHI, *t1 = t0 + TABLE_PHI;
-          double rw = (1 - bz) * ((1 - ap) * t0[ip] + ap * t0[ip1]) + bz * ((1 - ap) * t1[ip] + ap * t1[ip1]);
+        if (v[2] >= table.z0 && v[2] <= table.z1) {
+          double rw = avm_synth_wall_table_radius(&table, atan2(v[1], v[0]), v[2]);
           if (v[0] * v[0] + v[1] * v[1] < rw * rw) r->labels[idx] = 1;
         }
         for (int row = 0; row < 3; ++row) v[row] += A[3 * row];
       }
     }
-  free(table);
+  avm_synth_wall_table_destroy(&table);
   return AVM_OK;
 }
 
@@ -154,56 +132,17 @@ static AvmStatus raster_leaflets(AvmContext* ctx, const AvmSynthModel* m, Raster
   float* dist = (float*)malloc(sizeof(float) * n);
   uint8_t* which = (uint8_t*)calloc(n, 1);
   AvmStatus st = (dist && which) ? AVM_OK : avm_fail(ctx, AVM_ERR_NO_MEMORY, "synth (segmentation mesher): out of memory");
-  for (size_t i = 0; st == AVM_OK && i < n; ++i) dist[i] = INFINITY;
-  double margin = half_thickness + r->spacing[0];
-  size_t nx = (size_t)r->dims[0], nxy = nx * (size_t)r->dims[1];
-  for (int k = 0; st == AVM_OK && k < 3; ++k) {
-    double* xyz = NULL;
-    int32_t* tris = NULL;
-    size_t np = 0, nt = 0;
-    st = avm_synth_leaflet_grid(ctx, &m->geom, k, 160, 60, &xyz, &np, &tris, &nt);
-    for (size_t i = 0; st == AVM_OK && i < np; ++i) {
-      double p[3];
-      avm_synth_valve_to_lps(&m->cs, xyz + 3 * i, p);
-      memcpy(xyz + 3 * i, p, sizeof p);
-    }
-    for (size_t t = 0; st == AVM_OK && t < nt; ++t) {
-      const double *a = xyz + 3 * tris[3 * t], *b = xyz + 3 * tris[3 * t + 1], *c = xyz + 3 * tris[3 * t + 2];
-      int32_t i0[3], i1[3];
-      int empty = 0;
-      for (int d = 0; d < 3; ++d) {
-        double lo = fmin(a[d], fmin(b[d], c[d])) - margin, hi = fmax(a[d], fmax(b[d], c[d])) + margin;
-        double f0 = ceil((lo - r->origin[d]) / r->spacing[d]), f1 = floor((hi - r->origin[d]) / r->spacing[d]);
-        if (f0 < 0) f0 = 0;
-        if (f1 > r->dims[d] - 1) f1 = r->dims[d] - 1;
-        empty |= f0 > f1;
-        i0[d] = (int32_t)f0;
-        i1[d] = (int32_t)f1;
-      }
-      if (empty) continue;
-      for (int z = i0[2]; z <= i1[2]; ++z)
-        for (int y = i0[1]; y <= i1[1]; ++y)
-          for (int x = i0[0]; x <= i1[0]; ++x) {
-            double p[3] = {r->origin[0] + x * r->spacing[0], r->origin[1] + y * r->spacing[1], r->origin[2] + z * r->spacing[2]}, q[3];
-            avm_closest_point_on_triangle(p, a, b, c, q);
-            double d = avm_dist3(p, q);
-            size_t idx = (size_t)z * nxy + (size_t)y * nx + (size_t)x;
-            if (d < dist[idx]) {
-              dist[idx] = (float)d;
-              which[idx] = (uint8_t)k;
-            }
-          }
-    }
-    free(xyz);
-    free(tris);
-  }
+  AvmSynthGrid grid;
+  memcpy(grid.dims, r->dims, sizeof grid.dims);
+  memcpy(grid.origin, r->origin, sizeof grid.origin);
+  memcpy(grid.spacing, r->spacing, sizeof grid.spacing);
+  if (st == AVM_OK) st = avm_synth_leaflet_distances(ctx, &m->cs, &m->geom, &grid, half_thickness + r->spacing[0], dist, which);
   for (size_t i = 0; st == AVM_OK && i < n; ++i)
     if (r->labels[i] && dist[i] <= half_thickness) r->labels[i] = (uint8_t)(2 + which[i]);
   free(dist);
   free(which);
   return st;
 }
-
 
 /* ================================================================== the leaflet mid-surface */
 

@@ -69,7 +69,8 @@ static cJSON* json_coronaries(const AvmSynthCase* c) {
     cJSON* e = cJSON_CreateObject();
     cJSON_AddNumberToObject(e, "sinus", a->sinus);
     cJSON_AddNumberToObject(e, "phi_deg", a->phi_deg);
-    cJSON_AddNumberToObject(e, "height_fraction_of_commissure_height", a->height_fraction);
+    cJSON_AddNumberToObject(e, c->family == 2 ? "height_fraction_of_root_height" : "height_fraction_of_commissure_height",
+                            a->height_fraction);
     cJSON_AddNumberToObject(e, "diameter_mm", a->diameter_mm);
     cJSON_AddNumberToObject(e, "rise_deg", a->rise_deg);
     cJSON_AddNumberToObject(e, "length_mm", a->length_mm);
@@ -117,6 +118,7 @@ static cJSON* json_ct(const AvmSynthOptions* opt, const AvmSynthCase* c) {
   cJSON_AddItemToObject(o, "direction", json_mat3(c->ct_direction));
   cJSON_AddStringToObject(o, "geometry", "voxel (i,j,k) centre = origin + direction * diag(spacing) * (i,j,k), LPS");
   cJSON_AddStringToObject(o, "rendered_from", "the clean (noise-free) shape; the surfaces and curves carry the annotation noise");
+  if (c->family == 2) cJSON_AddItemToObject(o, "family2_appearance", avm_synth2_json_ct(&c->ct2));
   cJSON* hu = cJSON_AddObjectToObject(o, "hu");
   cJSON_AddNumberToObject(hu, "blood", c->hu_blood);
   cJSON_AddNumberToObject(hu, "wall", c->hu_wall);
@@ -230,7 +232,7 @@ AvmStatus avm_synth_write_truth(AvmContext* ctx, const AvmSynthOptions* opt, con
   cJSON_AddNumberToObject(sd, "stj", c->stj_diameter_mm);
   cJSON_AddItemToObject(root, "valve_shape", c->family == 2 ? avm_synth2_json_shape(&c->shape2) : json_shape(&c->shape));
   cJSON_AddItemToObject(root, "pose", json_pose(c));
-  if (c->family != 2) cJSON_AddItemToObject(root, "coronary_arteries", json_coronaries(c));
+  cJSON_AddItemToObject(root, "coronary_arteries", json_coronaries(c));
   cJSON_AddItemToObject(root, "landmarks_lps_mm", json_landmarks(c));
   cJSON_AddItemToObject(root, "surfaces", json_surfaces(opt, c, surfaces, curves, reversed, mesher));
   cJSON_AddItemToObject(root, "ct", json_ct(opt, c));

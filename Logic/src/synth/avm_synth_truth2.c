@@ -102,3 +102,17 @@ cJSON* avm_synth_json_segmesh(const AvmSynthSegmeshReport* r) {
                                            "vertices to the exact wall along the radius");
   return o;
 }
+
+cJSON* avm_synth2_json_ct(const AvmSynthCt2* e) {
+  cJSON* o = cJSON_CreateObject();
+  cJSON_AddNumberToObject(o, "blood_gradient_per_50mm", e->blood_gradient);
+  cJSON_AddNumberToObject(o, "hu_tissue", e->hu_tissue);
+  cJSON_AddNumberToObject(o, "fat_layer_mm", e->fat_layer_mm);
+  cJSON_AddItemToObject(o, "chamber_centre_lps_mm", vec(e->chamber_centre_lps, 3));
+  cJSON_AddItemToObject(o, "chamber_radii_mm", vec(e->chamber_radii_mm, 3));
+  cJSON_AddNumberToObject(o, "chamber_hu", e->chamber_hu);
+  cJSON_AddStringToObject(o, "chamber_label", "background (a neighbouring chamber, not part of the valve)");
+  cJSON_AddNumberToObject(o, "correlated_noise_share", e->correlated_noise);
+  cJSON_AddNumberToObject(o, "noise_correlation_mm", e->noise_correlation_mm);
+  return o;
+}
