@@ -53,6 +53,10 @@ int main(void) {
   AVM_CHECK_CONTAINS(slurp("err.txt"), "frobnicate");
   AVM_CHECK(avm("synth --out x stray") == 2);
   AVM_CHECK(avm("synth --out x --count 3 --case 3") == 2);
+  AVM_CHECK(avm("synth --out x --family 3") == 2);
+  AVM_CHECK_CONTAINS(slurp("err.txt"), "--family");
+  AVM_CHECK(avm("synth --out x --mesher marching") == 2);
+  AVM_CHECK_CONTAINS(slurp("err.txt"), "marching");
   AVM_CHECK(!exists("x"));
   AVM_CHECK(avm("synth --help") == 0);
   AVM_CHECK_CONTAINS(slurp("out.txt"), "--no-ct");
@@ -73,6 +77,14 @@ int main(void) {
   AVM_CHECK(exists("d/case_0001/truth.json") && !exists("d/case_0000") && !exists("d/cohort.json"));
   snprintf(cmd, sizeof cmd, "cmp -s '%s/c/case_0001/truth.json' '%s/d/case_0001/truth.json'", g_dir, g_dir);
   AVM_CHECK(system(cmd) == 0);
+
+  /* Family 2 with both meshers forced: the case folder as family 1's, truth.json says which. */
+  AVM_CHECK(avm("synth --out f --family 2 --mesher segmentation --count 2 --seed 3 --no-ct --triangles 8000 --case 0") == 0);
+  AVM_CHECK(exists("f/case_0000/truth.json") && exists("f/case_0000/leaflet2.vtp") && exists("f/case_0000/wall_outflow.mrk.json"));
+  AVM_CHECK_CONTAINS(slurp("f/case_0000/truth.json"), "\"family\":\t2");
+  AVM_CHECK_CONTAINS(slurp("f/case_0000/truth.json"), "\"mesher\":\t\"segmentation\"");
+  AVM_CHECK(avm("synth --out g --family 2 --mesher delaunay --count 2 --seed 3 --no-ct --triangles 8000 --case 0") == 0);
+  AVM_CHECK_CONTAINS(slurp("g/case_0000/truth.json"), "\"mesher\":\t\"delaunay\"");
 
   snprintf(cmd, sizeof cmd, "rm -rf '%s'", g_dir);
   if (avm_test_failures == 0 && system(cmd) != 0) fprintf(stderr, "could not remove %s\n", g_dir);

@@ -264,6 +264,17 @@ static void check_case(const char* dir, double tol) {
     AVM_CHECK_MSG(fe_length[k] > 0.93 * want && fe_length[k] < 1.03 * want, "free edge %d: curve %.2f mm, truth %.2f mm", k,
                   fe_length[k], want);
   }
+  /* the shape truth.json records is inside the family's stated ranges */
+  {
+    const cJSON* sh = jget(truth, "valve_shape");
+    double ra = jnum(sh, "annulus_radius_mm"), root = jnum(sh, "root_height_mm");
+    AVM_CHECK(in(2 * ra, 18, 30) && in(jnum(sh, "sinus_ratio"), 1.15, 1.5) && in(jnum(sh, "stj_radius_mm") / ra, 0.85, 1.2));
+    AVM_CHECK(in(root, 14, 24) && in(jnum(sh, "inflow_depth_mm"), 0, 10) && in(jnum(sh, "outflow_extension_mm"), 1, 8));
+    for (int k = 0; k < 3; ++k) {
+      AVM_CHECK(in(jidx(sh, "commissure_height_mm", k) / root, 0.9, 1.0) && in(jidx(sh, "belly_depth_mm", k), 0, 5));
+      AVM_CHECK(in(jidx(sh, "commissure_angle_deg", k), 80 + 120 * k, 100 + 120 * k));
+    }
+  }
   /* landmarks where truth says, and on their surfaces */
   AvmLandmarks* lm = NULL;
   snprintf(path, sizeof path, "%s/landmarks.mrk.json", dir);
@@ -368,6 +379,12 @@ static void test_cases(void) {
     snprintf(p, sizeof p, "%s/forced_%d", g_dir, mesher);
     AVM_CHECK_STATUS(avm_synth_write_case(ctx, &o, 3, "train", p, NULL, NULL), AVM_OK);
     check_case(p, 0.12);
+    if (mesher == AVM_SYNTH_MESHER_SEGMENTATION) { /* VTK's filters too give the same bytes again */
+      char again[4400];
+      snprintf(again, sizeof again, "%s/forced_%d_again", g_dir, mesher);
+      AVM_CHECK_STATUS(avm_synth_write_case(ctx, &o, 3, "train", again, NULL, NULL), AVM_OK);
+      AVM_CHECK_MSG(same_files(p, again, NULL), "the segmentation mesher's case differs between runs");
+    }
   }
   o.mesher = AVM_SYNTH_MESHER_AUTO;
   AVM_CHECK_MSG(g_mesher_seen[1] >= 1 && g_mesher_seen[2] >= 1, "meshers seen: delaunay %d, segmentation %d", g_mesher_seen[1],
