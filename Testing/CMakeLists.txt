@@ -41,6 +41,10 @@ add_test(NAME check_bad_corpus
 add_test(NAME check_sigkill COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/Python/check_sigkill.py $<TARGET_FILE:avm> 4)
 # avm infer (C + OpenCV dnn) vs PyTorch on the same input (1e-3 mm), mismatched/non-model refusals (python3-torch, python3-onnx).
 add_test(NAME check_infer_vs_torch COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/Python/check_infer_vs_torch.py $<TARGET_FILE:avm>)
+# The same CT stored 6 ways (RAS, LAS, LPI, two axis permutations) and as a DICOM series (python3-pydicom):
+# avm infer's nodes within 0.05 mm of the LPS-stored CT's; oblique storage: exact on a linear CT, bounded on a real one.
+add_test(NAME check_infer_orientations COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/Python/check_infer_orientations.py
+         $<TARGET_FILE:avm> ${AVM_RESOURCES_DIR}/Models/avm_unetdisp.onnx)
 # avm infer with UNet-GCN (OpenCV dnn CNN + C graph convolutions, safetensors weights) vs PyTorch (1e-3 mm),
 # and models whose sidecar, CNN outputs or weights do not match refused (python3-torch, python3-onnx).
 add_test(NAME check_unetgcn_vs_torch COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/Python/check_unetgcn_vs_torch.py $<TARGET_FILE:avm>)

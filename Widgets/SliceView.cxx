@@ -79,11 +79,16 @@ void SliceView::setImage(vtkImageData* image, vtkMatrix4x4* indexToWorld) {
   image->GetDimensions(dims_);
   image->GetSpacing(spacing_);
   frame_->DeepCopy(indexToWorld);
+  // The patient rule (LPS, as the crop and the localiser): this view shows the voxel planes whose
+  // normal is the voxel axis nearest to its patient axis, whatever the CT's storage order.
+  ia_ = 0;
+  for (int a = 1; a < 3; ++a)
+    if (std::fabs(frame_->GetElement(axis_, a)) > std::fabs(frame_->GetElement(axis_, ia_))) ia_ = a;
   imageActor_->SetInputData(image);
   imageActor_->SetUserMatrix(frame_);
   slider_->blockSignals(true);
-  slider_->setRange(0, dims_[axis_] - 1);
-  slider_->setValue(dims_[axis_] / 2);
+  slider_->setRange(0, dims_[ia_] - 1);
+  slider_->setValue(dims_[ia_] / 2);
   slider_->blockSignals(false);
   cameraSet_ = false;
   updatePlane(true);
@@ -92,14 +97,15 @@ void SliceView::setImage(vtkImageData* image, vtkMatrix4x4* indexToWorld) {
 void SliceView::setBounds(const double bounds[6]) {
   if (hasImage_) return;
   frame_->Identity();
+  ia_ = axis_;
   for (int a = 0; a < 3; ++a) {
     frame_->SetElement(a, 3, bounds[2 * a]);
     spacing_[a] = 0.5;
     dims_[a] = std::max(1, static_cast<int>(std::ceil((bounds[2 * a + 1] - bounds[2 * a]) / 0.5)) + 1);
   }
   slider_->blockSignals(true);
-  slider_->setRange(0, dims_[axis_] - 1);
-  slider_->setValue(dims_[axis_] / 2);
+  slider_->setRange(0, dims_[ia_] - 1);
+  slider_->setValue(dims_[ia_] / 2);
   slider_->blockSignals(false);
   cameraSet_ = false;
   updatePlane(true);
@@ -170,17 +176,19 @@ void SliceView::setSliceThrough(const double p[3]) {
   const double in[4] = {p[0], p[1], p[2], 1.0};
   double out[4];
   inv->MultiplyPoint(in, out);
-  const int s = static_cast<int>(std::lround(out[axis_] / spacing_[axis_]));
-  setSlice(std::max(0, std::min(dims_[axis_] - 1, s)));
+  const int s = static_cast<int>(std::lround(out[ia_] / spacing_[ia_]));
+  setSlice(std::max(0, std::min(dims_[ia_] - 1, s)));
 }
 
 void SliceView::updatePlane(bool resetCamera) {
   const int s = slider_->value();
   double normal[3], origin[3], centre[3];
-  for (int r = 0; r < 3; ++r) normal[r] = frame_->GetElement(r, axis_);
+  // normal: the shown voxel axis, turned to point along +axis_ of the patient (L, P or S)
+  const double turn = frame_->GetElement(axis_, ia_) < 0 ? -1.0 : 1.0;
+  for (int r = 0; r < 3; ++r) normal[r] = turn * frame_->GetElement(r, ia_);
   double ijkOrigin[4] = {0, 0, 0, 1}, ijkCentre[4];
-  ijkOrigin[axis_] = s * spacing_[axis_];
-  for (int a = 0; a < 3; ++a) ijkCentre[a] = (a == axis_) ? ijkOrigin[a] : 0.5 * (dims_[a] - 1) * spacing_[a];
+  ijkOrigin[ia_] = s * spacing_[ia_];
+  for (int a = 0; a < 3; ++a) ijkCentre[a] = (a == ia_) ? ijkOrigin[a] : 0.5 * (dims_[a] - 1) * spacing_[a];
   ijkCentre[3] = 1;
   double o4[4], c4[4];
   frame_->MultiplyPoint(ijkOrigin, o4);
@@ -194,15 +202,15 @@ void SliceView::updatePlane(bool resetCamera) {
   for (size_t k = 0; k < cutters_.size(); ++k)
     if (cutOverridden_[k]) setCutLines(static_cast<int>(k), nullptr);
   int extent[6] = {0, dims_[0] - 1, 0, dims_[1] - 1, 0, dims_[2] - 1};
-  extent[2 * axis_] = extent[2 * axis_ + 1] = s;
+  extent[2 * ia_] = extent[2 * ia_ + 1] = s;
   imageActor_->SetDisplayExtent(extent);
   // The viewer looks at the plane from: axial below (inferior, -z), coronal the front
   // (anterior, -y), sagittal the patient's left (+x), as radiology viewers do.
   const double toward = (axis_ == Sagittal) ? 1.0 : -1.0;
   double lift[3];
-  for (int r = 0; r < 3; ++r) lift[r] = toward * normal[r] * 0.25 * spacing_[axis_];
+  for (int r = 0; r < 3; ++r) lift[r] = toward * normal[r] * 0.25 * spacing_[ia_];
   for (auto& actor : cutActors_) actor->SetPosition(lift);
-  label_->setText(QString("%1  slice %2 / %3").arg(axisName(axis_)).arg(s).arg(dims_[axis_] - 1));
+  label_->setText(QString("%1  slice %2 / %3").arg(axisName(axis_)).arg(s).arg(dims_[ia_] - 1));
   if (resetCamera || !cameraSet_) {
     vtkCamera* cam = renderer_->GetActiveCamera();
     cam->ParallelProjectionOn();
@@ -212,11 +220,11 @@ void SliceView::updatePlane(bool resetCamera) {
     double up[3];
     const int upAxis = (axis_ == Axial) ? 1 : 2;
     const double upSign = (axis_ == Axial) ? -1.0 : 1.0;  // axial: anterior (-y) up
-    for (int r = 0; r < 3; ++r) up[r] = upSign * frame_->GetElement(r, upAxis);
+    for (int r = 0; r < 3; ++r) up[r] = upSign * (r == upAxis ? 1.0 : 0.0);  // patient axes, not voxel axes
     cam->SetViewUp(up);
     double half = 0;
     for (int a = 0; a < 3; ++a)
-      if (a != axis_) half = std::max(half, 0.5 * (dims_[a] - 1) * spacing_[a]);
+      if (a != ia_) half = std::max(half, 0.5 * (dims_[a] - 1) * spacing_[a]);
     cam->SetParallelScale(half * 1.05 + 1.0);
     renderer_->ResetCameraClippingRange();
     cameraSet_ = true;

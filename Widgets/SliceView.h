@@ -77,6 +77,7 @@ class SliceView : public QWidget {
   void updatePlane(bool resetCamera);
 
   Axis axis_;
+  int ia_ = 0;  // the voxel axis whose planes this view shows (nearest to the patient axis axis_)
   VtkView* view_;
   QSlider* slider_;
   QLabel* label_;

@@ -6,10 +6,14 @@ Volumes are numpy arrays in NIfTI voxel order vol[i, j, k]; network tensors are 
 (D, H, W).  Geometry: LPS mm = M[:3,:3] @ (i, j, k) + M[:3, 3] with M = diag(-1,-1,1,1) @ sform.
 
 Intensity:   n = clamp((hu - HU_MIN) / (HU_MAX - HU_MIN), 0, 1) * 2 - 1; outside the CT hu = HU_OUTSIDE.
-Localiser:   the CT resampled trilinearly to LOC^3 over its index box: sample t along axis a sits at
-             index (t + 0.5) * dims[a] / LOC - 0.5. Its heat map (HEAT^3, same box) is soft-argmaxed:
-             heat voxel t has the normalised coordinate u = -1 + (2 t + 1) / HEAT, and u maps back to
-             index (u + 1) / 2 * dims - 0.5.
+Localiser:   patient space, never the voxel grid. The CT's cell box (the LPS-aligned bounding box of
+             its voxel cells, continuous index -0.5 .. dims - 0.5) [lo, lo + E] is resampled
+             trilinearly to LOC^3 points: sample t along LPS axis a sits at lo + (t + 0.5) E / LOC (for
+             a CT stored in LPS order these are the index-box samples the first models were trained on).
+             Its heat map (HEAT^3, same box) is soft-argmaxed: heat voxel t has the normalised
+             coordinate u = -1 + (2 t + 1) / HEAT, and u maps back to lo + (u + 1) / 2 E.
+             A windowed localiser (sidecar "window_mm" W) samples the box of size W centred on a
+             given centre the same way (window_input).
 Crop:        CROP^3 voxels at SPACING mm, axis-aligned in LPS: voxel (a, b, c) (a along L, b along P,
              c along S; tensor [c][b][a]) is at centre + SPACING * ((a, b, c) - (CROP - 1) / 2).
              Node coordinates in the crop: u = (x - centre) / HALF with HALF = SPACING * (CROP - 1) / 2,
@@ -91,24 +95,46 @@ def trilinear(vol, ijk, outside):
     return np.where(inside, out, outside)
 
 
-def localiser_input(vol):
-    """[LOC][LOC][LOC] ([k][j][i]) normalised intensities."""
-    dims = np.array(vol.shape, dtype=np.float64)
-    t = np.arange(LOC) + 0.5
-    ii, jj, kk = [t * dims[a] / LOC - 0.5 for a in range(3)]
-    K, J, I = np.meshgrid(kk, jj, ii, indexing="ij")
-    hu = trilinear(vol, np.stack([I, J, K], -1), HU_OUTSIDE)
-    return normalise(hu).astype(np.float32)
+def cell_box(m, shape):
+    """LPS-aligned bounding box (lo, hi) of the voxel cells of a volume of this shape and LPS matrix m."""
+    dims = np.array(shape, dtype=np.float64)
+    corners = np.array([[(dims[a] - 0.5) if (c >> a) & 1 else -0.5 for a in range(3)] for c in range(8)])
+    p = corners @ np.asarray(m)[:3, :3].T + np.asarray(m)[:3, 3]
+    return p.min(0), p.max(0)
+
+
+def grid_input(vol, m, origin, step, n):
+    """Normalised trilinear samples at origin + step * (a, b, c), [c][b][a] order (n points per axis)."""
+    ax = [origin[a] + step[a] * np.arange(n) for a in range(3)]
+    Cc, B, A = np.meshgrid(ax[2], ax[1], ax[0], indexing="ij")
+    lps = np.stack([A, B, Cc], -1)
+    ijk = np.einsum("ab,...b->...a", np.linalg.inv(np.asarray(m)[:3, :3]), lps - np.asarray(m)[:3, 3])
+    return normalise(trilinear(vol, ijk, HU_OUTSIDE)).astype(np.float32)
+
+
+def localiser_input(vol, m=None):
+    """[LOC][LOC][LOC] ([c][b][a], LPS axes) normalised intensities over the CT's cell box.
+    m None: the identity (the index box, as the first data preparation used)."""
+    m = np.eye(4) if m is None else m
+    lo, hi = cell_box(m, vol.shape)
+    step = (hi - lo) / LOC
+    return grid_input(vol, m, lo + 0.5 * step, step, LOC)
+
+
+def window_input(vol, m, centre, window, n=LOC):
+    """[n]^3 normalised intensities over the LPS box of size window (mm, 3) centred on centre."""
+    step = np.asarray(window, dtype=np.float64) / n
+    return grid_input(vol, m, np.asarray(centre) - step * 0.5 * (n - 1), step, n)
 
 
 def lps_to_loc_norm(p, m, shape):
-    ijk = np.linalg.solve(m[:3, :3], np.asarray(p) - m[:3, 3])
-    return 2.0 * (ijk + 0.5) / np.array(shape, dtype=np.float64) - 1.0
+    lo, hi = cell_box(m, shape)
+    return 2.0 * (np.asarray(p) - lo) / (hi - lo) - 1.0
 
 
 def loc_norm_to_lps(u, m, shape):
-    ijk = (np.asarray(u) + 1.0) / 2.0 * np.array(shape, dtype=np.float64) - 0.5
-    return m[:3, :3] @ ijk + m[:3, 3]
+    lo, hi = cell_box(m, shape)
+    return lo + (np.asarray(u) + 1.0) / 2.0 * (hi - lo)
 
 
 def heat_coords():

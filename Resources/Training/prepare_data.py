@@ -8,7 +8,7 @@ Steps (each skipped when its output already exists, so an interrupted run resume
   2. `avm fit` on every case (--jobs parallel) -> WORK/gt/case_XXXX.vtk: the fitted quad meshes
      are the ground truth, as in the paper (same template nodes in every case)
   3. per case, WORK/npy/case_XXXX.npz with
-       loc     the whole CT resampled to LOC^3 over its index box, intensity-normalised (localiser input)
+       loc     the whole CT resampled to LOC^3 over its LPS cell box, intensity-normalised (localiser input)
        loc_c   the valve centre in the localiser's normalised coordinates [-1, 1]^3 (its target)
        centre  the valve centre in LPS mm (bounding-box centre of the ground-truth nodes)
        crops   K crops CROP^3 at SPACING mm, axis-aligned in LPS, centred on centre + jitter_k
@@ -71,7 +71,7 @@ def main():
         vol, m_lps = C.read_ct_lps(os.path.join(cohort, case, "ct.nii.gz"))
         nodes = C.read_vtk_points(os.path.join(gt, case + ".vtk"))
         centre = 0.5 * (nodes.min(0) + nodes.max(0))
-        loc = C.localiser_input(vol)
+        loc = C.localiser_input(vol, m_lps)
         loc_c = C.lps_to_loc_norm(centre, m_lps, vol.shape)
         crops, tn = [], []
         for j in range(k):

@@ -67,7 +67,7 @@ def main():
         centre = np.array(json.load(open(crop_raw + ".json"))["centre_lps_mm"])
         vol, m = C.read_ct_lps(ct)
         with torch.no_grad():
-            u = N.soft_argmax(loc(torch.from_numpy(C.localiser_input(vol))[None, None]),
+            u = N.soft_argmax(loc(torch.from_numpy(C.localiser_input(vol, m))[None, None]),
                               torch.from_numpy(C.heat_coords()).float())[0].double().numpy()
         c_torch = C.loc_norm_to_lps(u, m, vol.shape)
         check(np.abs(c_torch - centre).max() < 1e-3, "localiser centre C vs PyTorch: max diff %.2e mm"

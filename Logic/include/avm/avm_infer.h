@@ -5,9 +5,18 @@
  *
  *   intensity   n = clamp((HU - hu_min) / (hu_max - hu_min), 0, 1) * 2 - 1; HU outside the CT is
  *               hu_outside (trilinear, avm_volume_sample_lps).
- *   localiser   the CT resampled to L^3 over its index box (sample t at index (t + 0.5) dims / L - 0.5),
- *               a heat map H^3 whose soft-argmax u (voxel t at u = -1 + (2t + 1) / H) maps back to
- *               index (u + 1) / 2 dims - 0.5, then to LPS.
+ *   localiser   patient space only: every input is resampled from the CT at fixed LPS points, so
+ *               the CT's voxel order, slice order, direction matrix and spacing never change the
+ *               centre. The fine network takes L^3 trilinear samples over a box [lo, lo + E]: the
+ *               sample t along LPS axis a at lo + (t + 0.5) E / L; its heat map H^3 is
+ *               soft-argmaxed and heat voxel t stands for lo + (t + 0.5) E / H. The box is, with the
+ *               sidecar's "window_mm" W, the LPS box of size W centred on the coarse centre (or on
+ *               the CT's box centre without a coarse network), re-centred "passes" times on the
+ *               previous answer; without "window_mm", the CT's cell box (the LPS-aligned bounding
+ *               box of its voxel cells). An optional "coarse" network {"network", "spacing_mm" s,
+ *               "stride" r} first sees the whole cell box on a grid of spacing s (each point the
+ *               mean of the voxels whose centres lie in its s-cube; padded with hu_outside to a
+ *               multiple of r, centred on the box) and gives a heat map at stride r over it.
  *   crop        S^3 voxels at s mm, axis-aligned in LPS around the centre c: voxel (a, b, k) is at
  *               c + s ((a, b, k) - (S - 1) / 2); tensor order [k][b][a].
  *   nodes       initial template nodes T (crop-normalised, from the model's nodes file); the

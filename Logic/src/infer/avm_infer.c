@@ -14,20 +14,19 @@
 #include "avm_dnn_bridge.h"
 #include "avm_gcn.h"
 #include "avm_internal.h"
+#include "avm_localise.h"
 
 enum { ARCH_UNETDISP, ARCH_UNETGCN };
 
 struct AvmInferModel {
   int arch;
   AvmDnnNet* unet; /* UNet-Disp, or UNet-GCN's CNN */
-  AvmDnnNet* loc; /* NULL when the sidecar names no localiser */
-  int32_t crop, loc_size, heat_size;
+  AvmLocaliser* loc; /* NULL when the sidecar names no localiser */
+  int32_t crop;
   double spacing, hu_min, hu_max, hu_outside;
   size_t n_nodes;
   float* nodes;  /* N x 3 crop-normalised initial template */
   float* field;  /* 3 x S^3 scratch */
-  float* heat;   /* H^3 scratch */
-  float* small;  /* L^3 scratch */
   float* crop_buf;
   AvmQuadMesh* templ;
   /* UNet-GCN only */
@@ -49,11 +48,9 @@ static double now_s(void) {
 void avm_infer_model_destroy(AvmInferModel* m) {
   if (!m) return;
   avm_dnn_destroy(m->unet);
-  avm_dnn_destroy(m->loc);
+  avm_localiser_destroy(m->loc);
   free(m->nodes);
   free(m->field);
-  free(m->heat);
-  free(m->small);
   free(m->crop_buf);
   avm_quadmesh_destroy(m->templ);
   avm_gcn_destroy(m->gcn);
@@ -68,24 +65,6 @@ const char* avm_infer_architecture(const AvmInferModel* m) {
 }
 double avm_infer_crop_spacing(const AvmInferModel* m) { return m ? m->spacing : 0.0; }
 
-static AvmStatus json_number(AvmContext* ctx, const char* path, const cJSON* o, const char* key, double lo, double hi,
-                             double* out) {
-  const cJSON* v = cJSON_GetObjectItemCaseSensitive(o, key);
-  if (!cJSON_IsNumber(v) || !(v->valuedouble >= lo && v->valuedouble <= hi))
-    return avm_fail(ctx, AVM_ERR_FORMAT, "%s: \"%s\" missing or not a number in [%g, %g]", path, key, lo, hi);
-  *out = v->valuedouble;
-  return AVM_OK;
-}
-
-static AvmStatus json_file(AvmContext* ctx, const char* path, const char* dir, const cJSON* o, const char* key,
-                           char* out, size_t cap) {
-  const cJSON* v = cJSON_GetObjectItemCaseSensitive(o, key);
-  if (!cJSON_IsString(v) || !v->valuestring[0] || strchr(v->valuestring, '/'))
-    return avm_fail(ctx, AVM_ERR_FORMAT, "%s: \"%s\" missing or not a file name next to the sidecar", path, key);
-  if ((size_t)snprintf(out, cap, "%s%s", dir, v->valuestring) >= cap)
-    return avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT, "%s: path too long", path);
-  return AVM_OK;
-}
 
 /* The network must map [1,1,n,n,n] to [1,c,m,m,m]. */
 static AvmStatus check_net(AvmContext* ctx, AvmDnnNet* net, const char* path, int n, int c, int m) {
@@ -128,11 +107,11 @@ static AvmStatus load_gcn_parts(AvmContext* ctx, AvmInferModel* m, const char* s
   char path[4096];
   double quads = 0;
   AvmStatus st = avm_gcn_parse_spec(ctx, side, j, m->crop, &m->spec);
-  if (st == AVM_OK) st = json_number(ctx, side, j, "quad_count", 1, 1e8, &quads);
+  if (st == AVM_OK) st = avm_sidecar_number(ctx, side, j, "quad_count", 1, 1e8, &quads);
   if (st == AVM_OK && (size_t)quads != avm_quadmesh_quad_count(templ))
     st = avm_fail(ctx, AVM_ERR_FORMAT, "%s: the model's graph has %zu quads but the template has %zu: model and "
                   "template do not match", side, (size_t)quads, avm_quadmesh_quad_count(templ));
-  if (st == AVM_OK) st = json_file(ctx, side, dir, j, "gcn_weights", path, sizeof path);
+  if (st == AVM_OK) st = avm_sidecar_file(ctx, side, dir, j, "gcn_weights", path, sizeof path);
   if (st == AVM_OK) st = avm_gcn_create(ctx, &m->spec, path, templ, &m->gcn);
   if (st == AVM_OK && !(m->u = malloc(3 * m->n_nodes * sizeof(float))))
     st = avm_fail(ctx, AVM_ERR_NO_MEMORY, "infer: out of memory");
@@ -164,7 +143,7 @@ AvmStatus avm_infer_model_load(AvmContext* ctx, const char* onnx_path, const Avm
   free(text);
   if (!j) return avm_fail(ctx, AVM_ERR_FORMAT, "%s: not JSON", side);
   AvmInferModel* m = calloc(1, sizeof *m);
-  double crop = 0, nodes = 0, ls = 0, hs = 0;
+  double crop = 0, nodes = 0;
   const cJSON* fmt = cJSON_GetObjectItemCaseSensitive(j, "format");
   const cJSON* inten = cJSON_GetObjectItemCaseSensitive(j, "intensity");
   const cJSON* loc = cJSON_GetObjectItemCaseSensitive(j, "localiser");
@@ -174,12 +153,12 @@ AvmStatus avm_infer_model_load(AvmContext* ctx, const char* onnx_path, const Avm
     st = avm_fail(ctx, AVM_ERR_FORMAT, "%s: \"format\" is neither \"avm-unetdisp\" nor \"avm-unetgcn\"", side);
   else if (!cJSON_IsObject(inten)) st = avm_fail(ctx, AVM_ERR_FORMAT, "%s: \"intensity\" missing", side);
   if (st == AVM_OK) m->arch = strcmp(fmt->valuestring, "avm-unetgcn") == 0 ? ARCH_UNETGCN : ARCH_UNETDISP;
-  if (st == AVM_OK) st = json_number(ctx, side, j, "crop_size", 8, 256, &crop);
-  if (st == AVM_OK) st = json_number(ctx, side, j, "spacing_mm", 1e-3, 100, &m->spacing);
-  if (st == AVM_OK) st = json_number(ctx, side, j, "node_count", 1, 1e8, &nodes);
-  if (st == AVM_OK) st = json_number(ctx, side, inten, "hu_min", -1e5, 1e5, &m->hu_min);
-  if (st == AVM_OK) st = json_number(ctx, side, inten, "hu_max", -1e5, 1e5, &m->hu_max);
-  if (st == AVM_OK) st = json_number(ctx, side, inten, "hu_outside", -1e5, 1e5, &m->hu_outside);
+  if (st == AVM_OK) st = avm_sidecar_number(ctx, side, j, "crop_size", 8, 256, &crop);
+  if (st == AVM_OK) st = avm_sidecar_number(ctx, side, j, "spacing_mm", 1e-3, 100, &m->spacing);
+  if (st == AVM_OK) st = avm_sidecar_number(ctx, side, j, "node_count", 1, 1e8, &nodes);
+  if (st == AVM_OK) st = avm_sidecar_number(ctx, side, inten, "hu_min", -1e5, 1e5, &m->hu_min);
+  if (st == AVM_OK) st = avm_sidecar_number(ctx, side, inten, "hu_max", -1e5, 1e5, &m->hu_max);
+  if (st == AVM_OK) st = avm_sidecar_number(ctx, side, inten, "hu_outside", -1e5, 1e5, &m->hu_outside);
   if (st == AVM_OK && !(m->hu_max > m->hu_min)) st = avm_fail(ctx, AVM_ERR_FORMAT, "%s: hu_max <= hu_min", side);
   if (st == AVM_OK) {
     m->crop = (int32_t)crop;
@@ -190,7 +169,7 @@ AvmStatus avm_infer_model_load(AvmContext* ctx, const char* onnx_path, const Avm
       st = avm_fail(ctx, AVM_ERR_FORMAT, "%s: the model predicts %zu nodes but the template has %zu: model and "
                     "template do not match", side, m->n_nodes, avm_quadmesh_point_count(templ));
   }
-  if (st == AVM_OK) st = json_file(ctx, side, dir, j, "nodes_file", path, sizeof path);
+  if (st == AVM_OK) st = avm_sidecar_file(ctx, side, dir, j, "nodes_file", path, sizeof path);
   if (st == AVM_OK) { /* N x 3 float32 little-endian */
     char* raw = NULL;
     size_t n = 0;
@@ -209,26 +188,16 @@ AvmStatus avm_infer_model_load(AvmContext* ctx, const char* onnx_path, const Avm
   if (st == AVM_OK && m->arch == ARCH_UNETDISP) st = check_net(ctx, m->unet, onnx_path, m->crop, 3, m->crop);
   if (st == AVM_OK && m->arch == ARCH_UNETGCN) st = check_feature_net(ctx, m, onnx_path);
   if (st == AVM_OK && loc) {
-    if (!cJSON_IsObject(loc)) st = avm_fail(ctx, AVM_ERR_FORMAT, "%s: \"localiser\" is not an object", side);
-    if (st == AVM_OK) st = json_number(ctx, side, loc, "size", 8, 256, &ls);
-    if (st == AVM_OK) st = json_number(ctx, side, loc, "heat_size", 1, 256, &hs);
-    if (st == AVM_OK) st = json_file(ctx, side, dir, loc, "network", path, sizeof path);
-    if (st == AVM_OK && !(m->loc = avm_dnn_load(ctx, path))) st = avm_context_status(ctx);
-    m->loc_size = (int32_t)ls;
-    m->heat_size = (int32_t)hs;
-    if (st == AVM_OK) st = check_net(ctx, m->loc, path, m->loc_size, 1, m->heat_size);
+    const AvmIntensity in = {m->hu_min, m->hu_max, m->hu_outside};
+    st = avm_localiser_load(ctx, side, dir, loc, &in, &m->loc);
   }
   cJSON_Delete(j);
   if (st == AVM_OK) {
     size_t s3 = (size_t)m->crop * m->crop * m->crop;
     m->field = malloc((m->arch == ARCH_UNETDISP ? 3 * s3 : 1) * sizeof(float));
     m->crop_buf = malloc(s3 * sizeof(float));
-    if (m->loc) {
-      m->small = malloc((size_t)m->loc_size * m->loc_size * m->loc_size * sizeof(float));
-      m->heat = malloc((size_t)m->heat_size * m->heat_size * m->heat_size * sizeof(float));
-    }
     m->templ = avm_quadmesh_clone(ctx, templ);
-    if (!m->field || !m->crop_buf || (m->loc && (!m->small || !m->heat)))
+    if (!m->field || !m->crop_buf)
       st = avm_fail(ctx, AVM_ERR_NO_MEMORY, "infer: out of memory");
     else if (!m->templ) st = avm_context_status(ctx);
   }
@@ -263,36 +232,7 @@ AvmStatus avm_infer_crop(AvmContext* ctx, const AvmInferModel* m, const AvmVolum
 AvmStatus avm_infer_localise(AvmContext* ctx, AvmInferModel* m, const AvmVolume* ct, double centre[3]) {
   if (!m || !ct || !centre) return avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT, "infer: NULL argument");
   if (!m->loc) return avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT, "infer: the model has no localiser; give the centre");
-  int32_t dims[3], L = m->loc_size, H = m->heat_size;
-  avm_volume_dims(ct, dims);
-  size_t idx = 0;
-  for (int32_t k = 0; k < L; ++k)
-    for (int32_t j = 0; j < L; ++j)
-      for (int32_t i = 0; i < L; ++i) {
-        double ijk[3] = {(i + 0.5) * dims[0] / L - 0.5, (j + 0.5) * dims[1] / L - 0.5, (k + 0.5) * dims[2] / L - 0.5}, p[3];
-        avm_volume_index_to_lps(ct, ijk, p);
-        m->small[idx++] = norm_hu(m, avm_volume_sample_lps(ct, p, (float)m->hu_outside));
-      }
-  int shape[5] = {1, 1, L, L, L};
-  size_t nh = (size_t)H * H * H;
-  AvmStatus st = avm_dnn_forward(ctx, m->loc, m->small, shape, 5, m->heat, nh);
-  if (st != AVM_OK) return st;
-  double mx = -INFINITY, sum = 0, u[3] = {0, 0, 0};
-  for (size_t q = 0; q < nh; ++q) mx = fmax(mx, m->heat[q]);
-  if (!isfinite(mx)) return avm_fail(ctx, AVM_ERR_NUMERIC, "infer: the localiser's heat map is not finite");
-  for (int32_t k = 0; k < H; ++k)
-    for (int32_t j = 0; j < H; ++j)
-      for (int32_t i = 0; i < H; ++i) { /* soft-argmax over voxel centres u = -1 + (2t + 1) / H */
-        double w = exp(m->heat[((size_t)k * H + j) * H + i] - mx);
-        sum += w;
-        u[0] += w * (-1.0 + (2.0 * i + 1.0) / H);
-        u[1] += w * (-1.0 + (2.0 * j + 1.0) / H);
-        u[2] += w * (-1.0 + (2.0 * k + 1.0) / H);
-      }
-  double ijk[3];
-  for (int a = 0; a < 3; ++a) ijk[a] = (u[a] / sum + 1.0) / 2.0 * dims[a] - 0.5;
-  avm_volume_index_to_lps(ct, ijk, centre);
-  return AVM_OK;
+  return avm_localiser_run(ctx, m->loc, ct, centre);
 }
 
 /* Trilinear sample of the 3-channel field at crop-normalised u (x -> a, y -> b, z -> k),

@@ -1,0 +1,105 @@
+/* Patient-space resampling of a CT onto LPS-aligned grids (definitions in avm_resample.h). */
+#include "avm_resample.h"
+
+#include <math.h>
+#include <stdlib.h>
+
+#include "avm_internal.h"
+
+void avm_resample_cell_box(const AvmVolume* ct, double lo[3], double hi[3]) {
+  for (int a = 0; a < 3; ++a) lo[a] = INFINITY, hi[a] = -INFINITY;
+  for (int corner = 0; corner < 8; ++corner) {
+    double ijk[3], p[3];
+    for (int a = 0; a < 3; ++a) ijk[a] = (corner >> a & 1) ? ct->dims[a] - 0.5 : -0.5;
+    avm_volume_index_to_lps(ct, ijk, p);
+    for (int a = 0; a < 3; ++a) {
+      if (p[a] < lo[a]) lo[a] = p[a];
+      if (p[a] > hi[a]) hi[a] = p[a];
+    }
+  }
+}
+
+/* Trilinear value at continuous index ijk, exactly as avm_volume_sample_lps. */
+static inline double sample_index(const AvmVolume* v, const double ijk[3], double outside) {
+  int base[3];
+  double f[3];
+  for (int k = 0; k < 3; ++k) {
+    if (!(ijk[k] >= 0.0) || ijk[k] > (double)(v->dims[k] - 1)) return outside;
+    base[k] = (int)floor(ijk[k]);
+    if (base[k] >= v->dims[k] - 1) base[k] = v->dims[k] > 1 ? v->dims[k] - 2 : 0;
+    f[k] = v->dims[k] > 1 ? ijk[k] - base[k] : 0.0;
+  }
+  size_t sy = (size_t)v->dims[0], sz = (size_t)v->dims[0] * (size_t)v->dims[1];
+  size_t dx = v->dims[0] > 1 ? 1 : 0, dy = v->dims[1] > 1 ? sy : 0, dz = v->dims[2] > 1 ? sz : 0;
+  const float* p = v->voxels + base[0] + base[1] * sy + base[2] * sz;
+  double c00 = p[0] * (1 - f[0]) + p[dx] * f[0];
+  double c10 = p[dy] * (1 - f[0]) + p[dy + dx] * f[0];
+  double c01 = p[dz] * (1 - f[0]) + p[dz + dx] * f[0];
+  double c11 = p[dz + dy] * (1 - f[0]) + p[dz + dy + dx] * f[0];
+  double c0 = c00 * (1 - f[1]) + c10 * f[1];
+  double c1 = c01 * (1 - f[1]) + c11 * f[1];
+  return c0 * (1 - f[2]) + c1 * f[2];
+}
+
+void avm_resample_grid(const AvmVolume* ct, const double origin[3], const double step[3], const int32_t n[3],
+                       float outside_value, float (*map)(const void* arg, double hu), const void* map_arg,
+                       float* out) {
+  size_t idx = 0;
+  for (int32_t c = 0; c < n[2]; ++c)
+    for (int32_t b = 0; b < n[1]; ++b)
+      for (int32_t a = 0; a < n[0]; ++a) {
+        /* Each point from its own LPS position (no accumulated increments), so a grid point has
+         * the same value whatever grid it belongs to. */
+        double p[3] = {origin[0] + step[0] * a, origin[1] + step[1] * b, origin[2] + step[2] * c}, ijk[3];
+        avm_volume_lps_to_index(ct, p, ijk);
+        double hu = sample_index(ct, ijk, outside_value);
+        out[idx++] = map ? map(map_arg, hu) : (float)hu;
+      }
+}
+
+AvmStatus avm_resample_grid_mean(AvmContext* ctx, const AvmVolume* ct, const double origin[3], const double step[3],
+                                 const int32_t n[3], float outside_value, float* out) {
+  size_t cells = (size_t)n[0] * n[1] * n[2];
+  double* sum = calloc(cells, sizeof *sum);
+  int32_t* count = calloc(cells, sizeof *count);
+  if (!sum || !count) {
+    free(sum);
+    free(count);
+    return avm_fail(ctx, AVM_ERR_NO_MEMORY, "infer: out of memory for a %d x %d x %d grid", n[0], n[1], n[2]);
+  }
+  /* LPS of voxel (i, j, k) = o + i ci + j cj + k ck (c* = direction column * spacing); the cell
+   * coordinate is linear in it, so it is accumulated along i and recomputed per row. */
+  double col[3][3], o[3];
+  for (int a = 0; a < 3; ++a)
+    for (int r = 0; r < 3; ++r) col[a][r] = ct->direction[3 * r + a] * ct->spacing[a] / step[r];
+  for (int r = 0; r < 3; ++r) o[r] = (ct->origin[r] - origin[r]) / step[r] + 0.5;
+  const float* vox = ct->voxels;
+  for (int32_t k = 0; k < ct->dims[2]; ++k)
+    for (int32_t j = 0; j < ct->dims[1]; ++j) {
+      double g[3];
+      for (int r = 0; r < 3; ++r) g[r] = o[r] + j * col[1][r] + k * col[2][r];
+      const float* row = vox + ((size_t)k * ct->dims[1] + j) * ct->dims[0];
+      for (int32_t i = 0; i < ct->dims[0]; ++i) {
+        double x = g[0] + i * col[0][0], y = g[1] + i * col[0][1], z = g[2] + i * col[0][2];
+        if (!(x >= 0 && y >= 0 && z >= 0 && x < n[0] && y < n[1] && z < n[2])) continue;
+        size_t q = ((size_t)(int32_t)z * n[1] + (int32_t)y) * n[0] + (int32_t)x;
+        sum[q] += row[i];
+        count[q]++;
+      }
+    }
+  size_t idx = 0;
+  for (int32_t c = 0; c < n[2]; ++c)
+    for (int32_t b = 0; b < n[1]; ++b)
+      for (int32_t a = 0; a < n[0]; ++a, ++idx) {
+        if (count[idx]) {
+          out[idx] = (float)(sum[idx] / count[idx]);
+          continue;
+        }
+        double p[3] = {origin[0] + step[0] * a, origin[1] + step[1] * b, origin[2] + step[2] * c}, ijk[3];
+        avm_volume_lps_to_index(ct, p, ijk);
+        out[idx] = (float)sample_index(ct, ijk, outside_value);
+      }
+  free(sum);
+  free(count);
+  return AVM_OK;
+}
