@@ -159,3 +159,29 @@ def lps_to_crop_norm(x, centre):
 
 def crop_norm_to_lps(u, centre):
     return np.asarray(u) * HALF + np.asarray(centre)
+
+
+def coarse_input(vol, m, spacing, stride):
+    """The coarse localiser's input (avm_localise.c): the CT's cell box on a grid of `spacing` mm,
+    n = ceil(extent / spacing) rounded up to a multiple of stride per axis, centred on the box; each
+    point the mean of the voxels whose centres lie in its spacing-cube, the trilinear value at the
+    point for a cube holding none. Returns (normalised [n2][n1][n0] float32, origin, n)."""
+    lo, hi = cell_box(m, vol.shape)
+    n = np.maximum(1, np.ceil((hi - lo) / spacing - 1e-9).astype(int))
+    n = (n + stride - 1) // stride * stride
+    origin = 0.5 * (lo + hi) - spacing * 0.5 * (n - 1)
+    ijk = np.stack(np.meshgrid(*[np.arange(s) for s in vol.shape], indexing="ij"), -1).reshape(-1, 3)
+    g = (ijk @ np.asarray(m)[:3, :3].T + np.asarray(m)[:3, 3] - origin) / spacing + 0.5
+    ok = np.all((g >= 0) & (g < n), -1)
+    q = np.floor(g[ok]).astype(np.int64)
+    flat = (q[:, 2] * n[1] + q[:, 1]) * n[0] + q[:, 0]
+    s = np.bincount(flat, weights=vol.reshape(-1)[ok].astype(np.float64), minlength=int(np.prod(n)))
+    k = np.bincount(flat, minlength=int(np.prod(n)))
+    out = np.where(k > 0, s / np.maximum(k, 1), 0.0).reshape(n[2], n[1], n[0])
+    empty = k.reshape(n[2], n[1], n[0]) == 0
+    if np.any(empty):
+        c, b, a = np.nonzero(empty)
+        p = origin + spacing * np.stack([a, b, c], -1)
+        ijk = np.einsum("ab,...b->...a", np.linalg.inv(np.asarray(m)[:3, :3]), p - np.asarray(m)[:3, 3])
+        out[empty] = trilinear(vol, ijk, HU_OUTSIDE)
+    return normalise(out).astype(np.float32), origin, n

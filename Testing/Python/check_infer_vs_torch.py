@@ -8,6 +8,8 @@ template, a small generated CT, runs `avm infer`, and checks:
   - the localiser centre equals PyTorch's soft-argmax on the same resampled CT (1e-3 mm);
   - the C crop equals avm_net_common.crop (1e-4, normalised units);
   - every predicted node equals PyTorch (UNet + grid_sample + mapping) on C's crop (1e-3 mm);
+  - a coarse + windowed localiser (sidecar "window_mm", "passes", "coarse"; random weights) gives
+    PyTorch's centre on avm_net_common's coarse_input / window_input (1e-3 mm);
   - a sidecar whose node count differs from the template, a nodes file of the wrong size, a
     network with the wrong output shape and an .onnx file that is not a model are refused
     (exit 1, a clear message), and no output file is left behind.
@@ -87,6 +89,34 @@ def main():
               % (diff, n, disp.min(), disp.max()))
         check(disp.mean() > 0.3, "the fixture displaces nodes (mean %.2f mm)" % disp.mean())
 
+        # the windowed localiser with a coarse pass (sidecar window_mm, passes, coarse), against PyTorch
+        import train_localisers as TL
+        coarse = TL.CoarseLocaliser(base=2).eval()
+        win = dict(network="win_loc.onnx", size=C.LOC, heat_size=C.HEAT, window_mm=[40.0, 36.0, 44.0], passes=2,
+                   coarse=dict(network="win_coarse.onnx", spacing_mm=4.0, stride=4))
+        write_model(d, "win", unet, loc, nodes)
+        onnx_export.export(loc, (1, 1, C.LOC, C.LOC, C.LOC), os.path.join(d, "win_loc.onnx"), "ct_small", "heat")
+        TL.export_dynamic(coarse, os.path.join(d, "win_coarse.onnx"))
+        meta = json.load(open(os.path.join(d, "win.json"))); meta["localiser"] = win
+        json.dump(meta, open(os.path.join(d, "win.json"), "w"))
+        r = run("infer", "--ct", ct, "--model", os.path.join(d, "win.onnx"), "--template", templ, "--out", out,
+                "--save-crop", crop_raw)
+        check(r.returncode == 0, "avm infer runs a coarse + windowed localiser: " + r.stderr.strip()[-300:])
+        if r.returncode == 0:
+            c_c = np.array(json.load(open(crop_raw + ".json"))["centre_lps_mm"])
+            with torch.no_grad():
+                x, origin, ncell = C.coarse_input(vol, m, 4.0, 4)
+                t = TL.soft_argmax_t(coarse(torch.from_numpy(x)[None, None]), [ncell // 4])[0].double().numpy()
+                c = origin + 4.0 * (4 * t + 1.5)
+                for _ in range(2):
+                    xw = C.window_input(vol, m, c, win["window_mm"])
+                    u = N.soft_argmax(loc(torch.from_numpy(xw)[None, None]),
+                                      torch.from_numpy(C.heat_coords()).float())[0].double().numpy()
+                    w = np.array(win["window_mm"])
+                    c = c - w / 2 + (u + 1) / 2 * w
+            check(np.abs(c - c_c).max() < 1e-3, "coarse + 2 windowed passes, C vs PyTorch: max diff %.2e mm (centre %s)"
+                  % (np.abs(c - c_c).max(), np.round(c_c, 2)))
+
         # refusals
         def refused(model_path, needle, what):
             CHECKS.refused(ct, templ, model_path, [needle], what, d)
@@ -105,6 +135,9 @@ def main():
         with open(os.path.join(d, "junk.onnx"), "wb") as f:
             f.write(b"this is not an ONNX model\n" * 10)
         refused(os.path.join(d, "junk.onnx"), "not an ONNX network", "an .onnx file that is not a model")
+        meta = json.load(open(os.path.join(d, "win.json"))); meta["localiser"]["window_mm"] = [40.0, 36.0]
+        json.dump(meta, open(os.path.join(d, "win.json"), "w"))
+        refused(os.path.join(d, "win.onnx"), "window_mm", "a localiser window that is not 3 numbers")
         os.remove(os.path.join(d, "junk.json"))
         refused(os.path.join(d, "junk.onnx"), "sidecar", "a model without its sidecar")
     finally:
