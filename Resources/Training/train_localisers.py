@@ -5,9 +5,10 @@
       [--init-fine Resources/Models/avm_unetdisp_weights.pt] [--coarse-steps 1500] [--fine-steps 1500]
 
 Both see only patient-space grids (avm_net_common.py, mirrored in Logic/src/infer/avm_localise.c):
-  coarse  the whole CT's cell box on a 4 mm grid (cell means), padded to a multiple of 4 and centred
+  coarse  the whole CT's cell box on an 8 mm grid (cell means), padded to a multiple of 2 and centred
           on the box; fully convolutional (no normalisation layer, so any size runs the same weights),
-          heat map at stride 4 (16 mm), soft-argmax over the whole CT.
+          heat map at stride 2 (16 mm), soft-argmax over the whole CT. (8 mm, not 4: a training step
+          costs an eighth, which is what this shared machine allowed.)
   fine    32^3 trilinear samples over a fixed WINDOW_MM LPS box around the previous centre (the
           network of avm_nets.Localiser, heat map 8^3), run twice (the second time re-centred).
 Training CTs are the cohort's CTs (train split) embedded in random synthetic chests
@@ -29,13 +30,13 @@ import avm_chest
 import onnx_export
 
 WINDOW_MM = (100.0, 100.0, 90.0)
-COARSE_MM, STRIDE = 4.0, 4
+COARSE_MM, STRIDE = 8.0, 2
 FINE_JITTER_MM = 12.0
 
 
 class CoarseLocaliser(nn.Module):
-    """4 mm grid -> heat map at stride 4; plain convolutions without normalisation layers, so a
-    grid of any size gets the same per-voxel computation (receptive field 37 cells, 148 mm)."""
+    """Coarse grid -> heat map at stride 2; plain convolutions without normalisation layers, so a
+    grid of any size gets the same per-voxel computation (receptive field 21 cells, 168 mm at 8 mm)."""
 
     def __init__(self, base=8):
         super().__init__()
@@ -43,8 +44,8 @@ class CoarseLocaliser(nn.Module):
         def blk(cin, cout, stride=1):
             return nn.Sequential(nn.Conv3d(cin, cout, 3, stride=stride, padding=1), nn.LeakyReLU(0.01, inplace=True))
         b = base
-        self.net = nn.Sequential(blk(1, b), blk(b, 2 * b, 2), blk(2 * b, 2 * b), blk(2 * b, 4 * b, 2),
-                                 blk(4 * b, 4 * b), blk(4 * b, 4 * b), blk(4 * b, 4 * b), nn.Conv3d(4 * b, 1, 1))
+        self.net = nn.Sequential(blk(1, b), blk(b, 2 * b, 2), blk(2 * b, 2 * b), blk(2 * b, 4 * b),
+                                 blk(4 * b, 4 * b), blk(4 * b, 4 * b), nn.Conv3d(4 * b, 1, 1))
 
     def forward(self, x):
         return self.net(x)
@@ -128,12 +129,13 @@ def coarse_sample(d, rng):
     s2 = s2 * inside[2][:, None, None] * inside[1][None, :, None] * inside[0][None, None, :]
     k2 = k2 * inside[2][:, None, None] * inside[1][None, :, None] * inside[0][None, None, :]
     S = np.zeros(tuple(need[::-1])); K = np.zeros(tuple(need[::-1]))
-    for dz in (0, 1):
-        for dy in (0, 1):
-            for dx in (0, 1):
-                iz = q0[2] + 2 * np.arange(need[2]) + dz
-                iy = q0[1] + 2 * np.arange(need[1]) + dy
-                ix = q0[0] + 2 * np.arange(need[0]) + dx
+    f = int(round(COARSE_MM / 2.0))  # 2 mm cells per coarse cell along an axis
+    for dz in range(f):
+        for dy in range(f):
+            for dx in range(f):
+                iz = q0[2] + f * np.arange(need[2]) + dz
+                iy = q0[1] + f * np.arange(need[1]) + dy
+                ix = q0[0] + f * np.arange(need[0]) + dx
                 okz, oky, okx = (iz >= 0) & (iz < n2[2]), (iy >= 0) & (iy < n2[1]), (ix >= 0) & (ix < n2[0])
                 sub_s = s2[np.clip(iz, 0, n2[2] - 1)][:, np.clip(iy, 0, n2[1] - 1)][:, :, np.clip(ix, 0, n2[0] - 1)]
                 sub_k = k2[np.clip(iz, 0, n2[2] - 1)][:, np.clip(iy, 0, n2[1] - 1)][:, :, np.clip(ix, 0, n2[0] - 1)]
@@ -207,6 +209,8 @@ def main():
     ap.add_argument("--limit", type=int, default=0, help="at most this many cases per split")
     ap.add_argument("--coarse-minutes", type=float, default=0, help="stop the coarse training after this (0: off)")
     ap.add_argument("--fine-minutes", type=float, default=0, help="stop the fine training after this (0: off)")
+    ap.add_argument("--deadline", default="", help="HH:MM UTC: both trainings end by then (the coarse one leaves "
+                    "the fine one 40%% of the time left when it starts), then export")
     a = ap.parse_args()
     torch.set_num_threads(1)
     torch.manual_seed(a.seed)
@@ -223,8 +227,8 @@ def main():
     data = {s: [read_case(a.cohort, c) for c in v] for s, v in cases.items()}
     log("cases train %d val %d read (%.0f s)" % (len(data["train"]), len(data["val"]), time.time() - t0))
     vrng = np.random.default_rng([a.seed, 99])
-    val_coarse = [coarse_sample(d, vrng) for d in data["val"] for _ in range(3)]
-    val_fine = [fine_sample(d, vrng) for d in data["val"] for _ in range(3)]
+    val_coarse = [coarse_sample(d, vrng) for d in data["val"]]
+    val_fine = [fine_sample(d, vrng) for d in data["val"] for _ in range(2)]
     hist = dict(coarse=[], fine=[])
 
     # coarse
@@ -241,6 +245,12 @@ def main():
         net.train()
         return float(np.mean(err)), float(np.percentile(err, 95)), float(np.max(err))
     tc = time.time()
+    end = None
+    if a.deadline:
+        hh, mm = map(int, a.deadline.split(":"))
+        g = time.gmtime()
+        end = time.mktime((g.tm_year, g.tm_mon, g.tm_mday, hh, mm, 0, 0, 0, 0)) - time.timezone
+        coarse_end = tc + 0.6 * max(0.0, end - tc)
     for step in range(a.coarse_steps):
         # one forward per draw (each has its own field of view, hence grid size), gradients summed
         opt.zero_grad()
@@ -255,7 +265,7 @@ def main():
             loss = (ce + 0.01 * mm2) / a.batch
             loss.backward()
         opt.step(); sched.step()
-        late = a.coarse_minutes and time.time() - tc > 60 * a.coarse_minutes
+        late = (a.coarse_minutes and time.time() - tc > 60 * a.coarse_minutes) or (end and time.time() > coarse_end)
         if (step + 1) % 100 == 0 or step + 1 == a.coarse_steps or late:
             v = coarse_val()
             hist["coarse"].append(dict(step=step + 1, loss=float(loss), val_mean_mm=v[0], val_p95_mm=v[1],
@@ -263,7 +273,7 @@ def main():
             log("coarse step %d loss %.3f val centre error mean %.2f p95 %.2f max %.2f mm (%.0f s)"
                 % (step + 1, float(loss), v[0], v[1], v[2], time.time() - tc))
         if late:
-            log("coarse training stopped by --coarse-minutes after step %d" % (step + 1))
+            log("coarse training stopped by its time budget after step %d" % (step + 1))
             hist["coarse_stopped_at"] = step + 1
             break
     coarse = net.eval()
@@ -297,7 +307,7 @@ def main():
         p = N.soft_argmax(fine(x), ht)
         loss = (((p - t) * torch.from_numpy(step_mm).float()) ** 2).sum(1).mean()
         opt.zero_grad(); loss.backward(); opt.step(); sched.step()
-        late = a.fine_minutes and time.time() - tf > 60 * a.fine_minutes
+        late = (a.fine_minutes and time.time() - tf > 60 * a.fine_minutes) or (end and time.time() > end)
         if (step + 1) % 100 == 0 or step + 1 == a.fine_steps or late:
             v = fine_val()
             hist["fine"].append(dict(step=step + 1, loss=float(loss), val_mean_mm=v[0], val_p95_mm=v[1],
@@ -305,7 +315,7 @@ def main():
             log("fine step %d loss %.2f mm^2 val centre error mean %.2f p95 %.2f max %.2f mm (%.0f s)"
                 % (step + 1, float(loss), v[0], v[1], v[2], time.time() - tf))
         if late:
-            log("fine training stopped by --fine-minutes after step %d" % (step + 1))
+            log("fine training stopped by its time budget after step %d" % (step + 1))
             hist["fine_stopped_at"] = step + 1
             break
     fine.eval()
@@ -348,7 +358,7 @@ def export_dynamic(net, path):
 def write_card(a, data, hist, minutes):
     L = ["# Model card: avm_localiser (fine) + avm_localiser_coarse\n",
          "Written by Resources/Training/train_localisers.py; do not edit by hand.\n", "## Data\n",
-         "The train split of `%s` (%d cases; validation %d cases x 3 draws), each case's CT embedded in a random "
+         "The train split of `%s` (%d cases; validation %d cases, 1 coarse and 2 fine draws each), each case's CT embedded in a random "
          "synthetic chest (Resources/Training/avm_chest.py: body, fat, lungs, spine and ribs, heart chambers, "
          "ascending and descending aorta; the case's CT blended in over its box) with a random field of view "
          "(a quarter 80-130 mm, a quarter 130-250 mm, half 250-350 x 250-350 x 150-250 mm) holding the valve "
@@ -359,16 +369,16 @@ def write_card(a, data, hist, minutes):
          % (a.cohort, len(data["train"]), len(data["val"])),
          "## Networks\n",
          "- coarse: the CT's LPS cell box on a %g mm grid of cell means, padded to a multiple of %d, fully "
-         "convolutional (7 conv layers, two of stride 2, no normalisation layer; receptive field 148 mm), heat map at stride %d, soft-argmax over the whole CT; loss cross-entropy to the valve's "
+         "convolutional (6 conv layers, one of stride 2, no normalisation layer; receptive field 168 mm), heat map at stride %d, soft-argmax over the whole CT; loss cross-entropy to the valve's "
          "heat voxel + 0.01 x squared centre error (mm^2); %d steps of %d draws (each its own grid size)%s.\n"
          % (COARSE_MM, STRIDE, STRIDE, a.coarse_steps, a.batch,
-            " — STOPPED by --coarse-minutes after step %d" % hist["coarse_stopped_at"] if "coarse_stopped_at" in hist else ""),
+            " — STOPPED by its time budget after step %d" % hist["coarse_stopped_at"] if "coarse_stopped_at" in hist else ""),
          "- fine: avm_nets.Localiser (32^3 trilinear samples over a %s mm LPS window, heat 8^3), window centre "
          "drawn within +-%g mm of the valve, squared centre error loss, %d steps of batch 8%s; `avm infer` runs "
          "it twice (passes 2), the second window centred on the first answer%s.\n"
          % (" x ".join("%g" % w for w in WINDOW_MM), FINE_JITTER_MM, a.fine_steps,
             ", initialised from `%s`" % a.init_fine if a.init_fine else "",
-            " — STOPPED by --fine-minutes after step %d" % hist["fine_stopped_at"] if "fine_stopped_at" in hist else ""),
+            " — STOPPED by its time budget after step %d" % hist["fine_stopped_at"] if "fine_stopped_at" in hist else ""),
          "Wall time %.1f min (1 torch thread, nice 19, shared machine).\n" % minutes,
          "## Validation (synthetic chests around the validation cases)\n",
          "| network | step | val centre error mean (mm) | p95 | max |", "|---|---|---|---|---|"]

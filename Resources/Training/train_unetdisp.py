@@ -162,6 +162,8 @@ def main():
     ap.add_argument("--aug-rot-deg", type=float, default=12.0)
     ap.add_argument("--aug-int-scale", type=float, default=0.1)
     ap.add_argument("--aug-int-offset", type=float, default=50.0)
+    ap.add_argument("--domain-rand", action="store_true", help="on-the-fly domain randomisation (avm_domain.py: "
+                    "tissue HU, calcium and streaks, neighbours, blur, slice profile, noise, smooth deformation)")
     ap.add_argument("--time-steps", type=int, default=0, help="development: time this many training steps and exit")
     ap.add_argument("--limit", type=int, default=0, help="development: use at most this many cases per split")
     ap.add_argument("--init-from", default="", help="fine-tune: start the UNet from this avm_unetdisp_weights.pt and take "
@@ -222,9 +224,14 @@ def main():
     else:
         load_ct_tensors(a.work, data["train"], log)
         n_samples = a.samples_per_case * len(data["train"])
+        sampler = augmented_sample
+        if a.domain_rand:
+            import avm_domain
+            avm_domain.attach_labels(data["train"], os.path.join(a.work, "cohort"))
+            sampler = avm_domain.randomised_sample
         # the augmented path at zero augmentation reproduces the precomputed true-centre crop
         d = data["train"][0]
-        x0, u0 = augmented_sample(d, None, a, identity=True)
+        x0, u0 = sampler(d, None, a, identity=True)
         err_x = float((x0 - torch.from_numpy(d["crops"][0])).abs().max())
         err_u = float((u0 - torch.from_numpy(d["nodes"][0])).abs().max()) * C.HALF
         log("augmented-path check on %s: crop max |diff| %.2e, nodes max |diff| %.2e mm" % (d["case"], err_x, err_u))
@@ -267,7 +274,7 @@ def main():
                 x = torch.from_numpy(xs[idx])[:, None]
                 t = torch.from_numpy(ys[idx])
             else:
-                pairs = [augmented_sample(data["train"][j % len(data["train"])], aug_rng, a) for j in idx]
+                pairs = [sampler(data["train"][j % len(data["train"])], aug_rng, a) for j in idx]
                 x = torch.stack([p[0] for p in pairs])[:, None]
                 t = torch.stack([p[1] for p in pairs])
             u = tmpl[None] + N.sample_nodes(net(x), tmpl[None].expand(len(idx), -1, -1))
@@ -376,6 +383,13 @@ def write_card(a, data, hist, loc_hist, loc_val, loc_test, vd, vl, td, tl, d0, m
                  "intensity jitter, base 8, 14 epochs) plateaued at val 1.31 mm while its training loss kept "
                  "falling (overfitting).\n"
                  % (a.samples_per_case, a.aug_jitter_mm, a.aug_rot_deg, a.aug_int_scale, a.aug_int_offset))
+    if getattr(a, "domain_rand", False):
+        L.append("- Domain randomisation (--domain-rand, Resources/Training/avm_domain.py, on top of the pose and "
+                 "intensity draws above): per draw the crop is re-rendered from the case's CT and labels: blood "
+                 "200-600 HU with a gradient up to 2 HU/mm, wall, leaflet, myocardium and background shifts, 0-3 "
+                 "calcium deposits of 500-2000 HU with streaks and a beam-hardening halo, 0-2 neighbouring "
+                 "ellipsoids of -100..600 HU, blur 0.3-1.5 mm with a slice profile of 0.3-1.25 mm, noise to 10-60 "
+                 "HU, a smooth deformation of the scene up to about 1.5 mm per term (the nodes move with it).\n")
     L.append("## Training\n")
     L.append("Seed %d, Adam, one-cycle lr max %g, batch %d, UNet base %d, %d levels, loss = paper eq. 1 "
              "(node MSE in mm^2 + mean-curvature term over quad-edge neighbours, weight 1:1). "

@@ -93,7 +93,7 @@ def main():
         import train_localisers as TL
         coarse = TL.CoarseLocaliser(base=2).eval()
         win = dict(network="win_loc.onnx", size=C.LOC, heat_size=C.HEAT, window_mm=[40.0, 36.0, 44.0], passes=2,
-                   coarse=dict(network="win_coarse.onnx", spacing_mm=4.0, stride=4))
+                   coarse=dict(network="win_coarse.onnx", spacing_mm=TL.COARSE_MM, stride=TL.STRIDE))
         write_model(d, "win", unet, loc, nodes)
         onnx_export.export(loc, (1, 1, C.LOC, C.LOC, C.LOC), os.path.join(d, "win_loc.onnx"), "ct_small", "heat")
         TL.export_dynamic(coarse, os.path.join(d, "win_coarse.onnx"))
@@ -105,9 +105,10 @@ def main():
         if r.returncode == 0:
             c_c = np.array(json.load(open(crop_raw + ".json"))["centre_lps_mm"])
             with torch.no_grad():
-                x, origin, ncell = C.coarse_input(vol, m, 4.0, 4)
-                t = TL.soft_argmax_t(coarse(torch.from_numpy(x)[None, None]), [ncell // 4])[0].double().numpy()
-                c = origin + 4.0 * (4 * t + 1.5)
+                sp, r = TL.COARSE_MM, TL.STRIDE
+                x, origin, ncell = C.coarse_input(vol, m, sp, r)
+                t = TL.soft_argmax_t(coarse(torch.from_numpy(x)[None, None]), [ncell // r])[0].double().numpy()
+                c = origin + sp * (r * t + 0.5 * (r - 1))
                 for _ in range(2):
                     xw = C.window_input(vol, m, c, win["window_mm"])
                     u = N.soft_argmax(loc(torch.from_numpy(xw)[None, None]),
