@@ -36,7 +36,9 @@ avm_add_c_test(test_measure)
 # issue asks for >= 24 fitted cases. The timeout allows a loaded machine running two tests at once.
 avm_add_c_test(test_measure_cohort)
 target_link_libraries(test_measure_cohort PRIVATE PkgConfig::CJSON)
-set_tests_properties(test_measure_cohort PROPERTIES TIMEOUT 900)
+# Cohort-sized property tests (many seeded fits) carry the label "cohort": the ASan + UBSan run
+# leaves them out (10-20x slower there; their code paths are the unit tests' own).
+set_tests_properties(test_measure_cohort PROPERTIES TIMEOUT 900 LABELS cohort)
 avm_add_c_test(test_io)
 # Writes and reads NIfTI files for Testing/Python/check_nifti_lps.py (nibabel cross-check).
 add_executable(io_nifti_fixture io_nifti_fixture.c)
