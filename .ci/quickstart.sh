@@ -52,5 +52,5 @@ else
   # test_measure).
   build build-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DAVM_SANITIZE=ON -DAVM_BUILD_VIEWER=OFF
   echo "== running the test suite (ASan + UBSan build)"
-  ctest --test-dir build-asan --output-on-failure -j2 -E "check_bad_corpus|check_sigkill|check_infer_vs_torch|test_measure_cohort"
+  ctest --test-dir build-asan --output-on-failure -j2 -LE cohort -E "check_bad_corpus|check_sigkill|check_infer_vs_torch"
 fi
