@@ -18,6 +18,8 @@ from the ground truth's bounding-box centre. Variants:
   fov80      the CT cut to an 80 mm cube holding the valve (random offset up to 10 mm)
   fov180     the CT embedded in a synthetic chest (Resources/Training/avm_chest.py), 180 x 180 x 160 mm
   chest      the same, a whole chest: 350 x 350 x 250 mm, 512 x 512 x 300 voxels
+  truecentre the CT as stored with the crop centred on the ground truth's centre (--centre): the
+             shape network alone, without the localiser's error
 The chest's draws are seeded by case, so every model sees the same CTs. Raw rows go to --raw (JSON).
 """
 import argparse, json, os, platform, statistics, subprocess, sys, tempfile, time
@@ -152,12 +154,16 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--avm", required=True)
     ap.add_argument("--family", action="append", required=True, help="N=WORK")
-    ap.add_argument("--model", action="append", required=True, help="NAME=path.onnx")
+    ap.add_argument("--model", action="append", required=True,
+                    help="NAME=path.onnx or NAME=path.onnx@AVM (that model run by another avm binary)")
     ap.add_argument("--cases", type=int, default=8)
     ap.add_argument("--variants", default="stored,LPI,PIR,oblique15,fov80,fov180,chest")
+    ap.add_argument("--chest-cases", type=int, default=0, help="fov180 and chest on the first N cases only (0: all)")
     ap.add_argument("--variants-family2", default="", help="variants for family 2 (default: the same)")
     ap.add_argument("--out", default=os.path.join(HERE, "results", "generalisation.md"))
     ap.add_argument("--raw", default=os.path.join(HERE, "results", "generalisation_raw.json"))
+    ap.add_argument("--keep-raw", action="store_true", help="add to --raw's rows (skipping runs already in it); "
+                    "the report covers them all")
     ap.add_argument("--notes", default="", help="a Markdown file appended under Notes")
     a = ap.parse_args()
     fams = [f.split("=", 1) for f in a.family]
@@ -168,7 +174,8 @@ def main():
     t_start = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
     commit = subprocess.run(["git", "-C", os.path.join(HERE, "..", ".."), "rev-parse", "--short", "HEAD"],
                             capture_output=True, text=True).stdout.strip()
-    rows = []
+    rows = json.load(open(a.raw)) if a.keep_raw and os.path.exists(a.raw) else []
+    done = {(r["family"], r["case"], r["variant"], r["model"]) for r in rows}
     for fam, work in fams:
         cohort = os.path.join(work, "cohort")
         allc = sorted(c for c in os.listdir(cohort) if c.startswith("case_") and
@@ -186,13 +193,20 @@ def main():
             truth = json.load(open(os.path.join(cohort, case, "truth.json")))
             axis = np.array(truth["pose"]["rotation"])[:, 2] if "pose" in truth else np.array([0, 0, 1.0])
             for var in fv:
+                if var in ("fov180", "chest") and a.chest_cases and cases.index(case) >= a.chest_cases:
+                    continue
+                if all((fam, case, var, n) in done for n, _ in models):
+                    continue
                 rng = np.random.default_rng([int(fam), int(case.split("_")[1]), sum(map(ord, var))])
-                ct = make_variant(var, vol, m, centre, axis, rng, os.path.join(tmp, "ct_%s.nii" % var))
+                ct = make_variant("stored" if var == "truecentre" else var, vol, m, centre, axis, rng,
+                                  os.path.join(tmp, "ct_%s.nii" % var))
+                extra = ["--centre", "%.6f,%.6f,%.6f" % tuple(centre)] if var == "truecentre" else []
                 for name, model in models:
+                    model, avm = (model.split("@", 1) + [a.avm])[:2]
                     pred = os.path.join(tmp, "pred.vtk")
                     crop = os.path.join(tmp, "crop.raw")
-                    code, out, err, rss = run_rss([a.avm, "infer", "--ct", ct, "--model", model, "--out", pred,
-                                                   "--timings", "--save-crop", crop])
+                    code, out, err, rss = run_rss([avm, "infer", "--ct", ct, "--model", model, "--out", pred,
+                                                   "--timings", "--save-crop", crop] + extra)
                     row = dict(family=fam, case=case, variant=var, model=name, ok=code == 0, rss_mb=rss)
                     if code == 0:
                         tm = json.loads(out.strip().splitlines()[-1])
@@ -218,7 +232,10 @@ def main():
                 os.remove(ct)
             with open(a.raw, "w") as f:
                 json.dump(rows, f, indent=0)
-    write_report(a, rows, fams, models, variants, commit, t_start, load_start)
+    fams_all = sorted({r["family"] for r in rows})
+    models_all = models + [(n, "(from --raw)") for n in sorted({r["model"] for r in rows}) if n not in dict(models)]
+    write_report(a, rows, [(f, dict(fams).get(f, "(from --raw)")) for f in fams_all], models_all, variants, commit,
+                 t_start, load_start)
 
 
 def write_report(a, rows, fams, models, variants, commit, t_start, load_start):
@@ -227,7 +244,7 @@ def write_report(a, rows, fams, models, variants, commit, t_start, load_start):
          "(1, 5, 15 min) at the start %s, at the end %s (shared machine). Models: %s. Families: %s.\n"
          % (t_start, time.strftime("%H:%M UTC", time.gmtime()), platform.node(), os.cpu_count(), commit,
             ", ".join("%.1f" % v for v in load_start), ", ".join("%.1f" % v for v in os.getloadavg()),
-            "; ".join("%s = `%s`" % (n, os.path.relpath(p, os.path.join(HERE, "..", ".."))) for n, p in models),
+            "; ".join("%s = `%s`" % (n, p) for n, p in models),
             "; ".join("%s = %s" % (f, w) for f, w in fams)),
          "Ground truth: `avm fit` of each case's own surfaces. Centre error: the localised crop centre against the "
          "ground truth's bounding-box centre. Medians over cases (mean in brackets); a failed run counts as missing "
