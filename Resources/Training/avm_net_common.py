@@ -121,10 +121,20 @@ def localiser_input(vol, m=None):
     return grid_input(vol, m, lo + 0.5 * step, step, LOC)
 
 
+def window_box(m, shape, centre, window):
+    """The localiser window as avm_localise.c places it: size min(window, the CT's cell box) per
+    axis, centred on centre but moved inwards until it lies in the cell box. Returns (mid, size)."""
+    lo, hi = cell_box(m, shape)
+    w = np.minimum(np.asarray(window, dtype=np.float64), hi - lo)
+    mid = np.minimum(np.maximum(np.asarray(centre, dtype=np.float64), lo + 0.5 * w), hi - 0.5 * w)
+    return mid, w
+
+
 def window_input(vol, m, centre, window, n=LOC):
-    """[n]^3 normalised intensities over the LPS box of size window (mm, 3) centred on centre."""
-    step = np.asarray(window, dtype=np.float64) / n
-    return grid_input(vol, m, np.asarray(centre) - step * 0.5 * (n - 1), step, n)
+    """[n]^3 normalised intensities over the window (window_box) around centre, and (mid, size)."""
+    mid, w = window_box(m, vol.shape, centre, window)
+    step = w / n
+    return grid_input(vol, m, mid - step * 0.5 * (n - 1), step, n), mid, w
 
 
 def lps_to_loc_norm(p, m, shape):

@@ -9,7 +9,8 @@ Both see only patient-space grids (avm_net_common.py, mirrored in Logic/src/infe
           on the box; fully convolutional (no normalisation layer, so any size runs the same weights),
           heat map at stride 2 (16 mm), soft-argmax over the whole CT. (8 mm, not 4: a training step
           costs an eighth, which is what this shared machine allowed.)
-  fine    32^3 trilinear samples over a fixed WINDOW_MM LPS box around the previous centre (the
+  fine    32^3 trilinear samples over a fixed WINDOW_MM LPS box around the previous centre, kept
+          inside the CT (shrunk to it along an axis where the CT is shorter) (the
           network of avm_nets.Localiser, heat map 8^3), run twice (the second time re-centred).
 Training CTs are the cohort's CTs (train split) embedded in random synthetic chests
 (avm_chest.py) with random fields of view from 80 mm to a whole chest (350 x 350 x 250 mm) and any
@@ -159,7 +160,10 @@ def fine_sample(d, rng, jitter=FINE_JITTER_MM):
     """(32^3 normalised window input, valve in heat-voxel coordinates)."""
     flo, fhi = random_fov(rng, d["centre"])
     c = d["centre"] + rng.uniform(-jitter, jitter, 3)
-    step = np.array(WINDOW_MM) / C.LOC
+    # placed as avm_localise.c places it: inside the field of view (shrunk to it where shorter)
+    w = np.minimum(np.array(WINDOW_MM), fhi - flo)
+    c = np.minimum(np.maximum(c, flo + 0.5 * w), fhi - 0.5 * w)
+    step = w / C.LOC
     origin = c - step * 0.5 * (C.LOC - 1)
     ax = [origin[a] + step[a] * np.arange(C.LOC) for a in range(3)]
     Cc, B, A = np.meshgrid(ax[2], ax[1], ax[0], indexing="ij")
@@ -180,7 +184,7 @@ def fine_sample(d, rng, jitter=FINE_JITTER_MM):
     hu = np.where(np.all((pts > flo) & (pts < fhi), -1), hu, C.HU_OUTSIDE)
     r = C.LOC // C.HEAT
     t = ((d["centre"] - origin) / step - 0.5 * (r - 1)) / r
-    return C.normalise(hu).astype(np.float32), t
+    return C.normalise(hu).astype(np.float32), t, (step * r).astype(np.float32)
 
 
 def soft_argmax_t(heat, nh):
@@ -285,17 +289,15 @@ def main():
         log("fine localiser initialised from %s" % a.init_fine)
     opt = torch.optim.Adam(fine.parameters(), lr=1e-3)
     sched = torch.optim.lr_scheduler.OneCycleLR(opt, max_lr=1e-3, total_steps=max(1, a.fine_steps), pct_start=0.1)
-    r = C.LOC // C.HEAT
-    step_mm = np.array(WINDOW_MM) / C.LOC * r
     ht = torch.from_numpy(np.stack(np.meshgrid(*[np.arange(C.HEAT)] * 3, indexing="ij"), -1)[..., ::-1].reshape(-1, 3)
                           .copy()).float()  # (a, b, c) of each heat voxel in [c][b][a] order
 
     def fine_val():
         fine.eval(); err = []
         with torch.no_grad():
-            for x, t in val_fine:
+            for x, t, smm in val_fine:
                 p = N.soft_argmax(fine(torch.from_numpy(x)[None, None]), ht)[0].numpy()
-                err.append(np.linalg.norm((p - t) * step_mm))
+                err.append(np.linalg.norm((p - t) * smm))
         fine.train()
         return float(np.mean(err)), float(np.percentile(err, 95)), float(np.max(err))
     tf = time.time()
@@ -304,8 +306,9 @@ def main():
         batch = [fine_sample(data["train"][int(rng.integers(len(data["train"])))], rng) for _ in range(bs)]
         x = torch.from_numpy(np.stack([b[0] for b in batch]))[:, None]
         t = torch.from_numpy(np.stack([b[1] for b in batch])).float()
+        smm = torch.from_numpy(np.stack([b[2] for b in batch]))
         p = N.soft_argmax(fine(x), ht)
-        loss = (((p - t) * torch.from_numpy(step_mm).float()) ** 2).sum(1).mean()
+        loss = (((p - t) * smm) ** 2).sum(1).mean()
         opt.zero_grad(); loss.backward(); opt.step(); sched.step()
         late = (a.fine_minutes and time.time() - tf > 60 * a.fine_minutes) or (end and time.time() > end)
         if (step + 1) % 100 == 0 or step + 1 == a.fine_steps or late:

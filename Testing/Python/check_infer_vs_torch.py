@@ -92,7 +92,7 @@ def main():
         # the windowed localiser with a coarse pass (sidecar window_mm, passes, coarse), against PyTorch
         import train_localisers as TL
         coarse = TL.CoarseLocaliser(base=2).eval()
-        win = dict(network="win_loc.onnx", size=C.LOC, heat_size=C.HEAT, window_mm=[40.0, 36.0, 44.0], passes=2,
+        win = dict(network="win_loc.onnx", size=C.LOC, heat_size=C.HEAT, window_mm=[40.0, 36.0, 70.0], passes=2,
                    coarse=dict(network="win_coarse.onnx", spacing_mm=TL.COARSE_MM, stride=TL.STRIDE))
         write_model(d, "win", unet, loc, nodes)
         onnx_export.export(loc, (1, 1, C.LOC, C.LOC, C.LOC), os.path.join(d, "win_loc.onnx"), "ct_small", "heat")
@@ -110,11 +110,10 @@ def main():
                 t = TL.soft_argmax_t(coarse(torch.from_numpy(x)[None, None]), [ncell // r])[0].double().numpy()
                 c = origin + sp * (r * t + 0.5 * (r - 1))
                 for _ in range(2):
-                    xw = C.window_input(vol, m, c, win["window_mm"])
+                    xw, mid, w = C.window_input(vol, m, c, win["window_mm"])
                     u = N.soft_argmax(loc(torch.from_numpy(xw)[None, None]),
                                       torch.from_numpy(C.heat_coords()).float())[0].double().numpy()
-                    w = np.array(win["window_mm"])
-                    c = c - w / 2 + (u + 1) / 2 * w
+                    c = mid - w / 2 + (u + 1) / 2 * w
             check(np.abs(c - c_c).max() < 1e-3, "coarse + 2 windowed passes, C vs PyTorch: max diff %.2e mm (centre %s)"
                   % (np.abs(c - c_c).max(), np.round(c_c, 2)))
 

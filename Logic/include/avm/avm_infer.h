@@ -12,7 +12,9 @@
  *               soft-argmaxed and heat voxel t stands for lo + (t + 0.5) E / H. The box is, with the
  *               sidecar's "window_mm" W, the LPS box of size W centred on the coarse centre (or on
  *               the CT's box centre without a coarse network), re-centred "passes" times on the
- *               previous answer; without "window_mm", the CT's cell box (the LPS-aligned bounding
+ *               previous answer, and kept inside the CT's cell box (shrunk to the CT's extent along
+ *               an axis where the CT is shorter than W, shifted inwards where it would stick out);
+ *               without "window_mm", the CT's cell box (the LPS-aligned bounding
  *               box of its voxel cells). An optional "coarse" network {"network", "spacing_mm" s,
  *               "stride" r} first sees the whole cell box on a grid of spacing s (each point the
  *               mean of the voxels whose centres lie in its s-cube; padded with hu_outside to a

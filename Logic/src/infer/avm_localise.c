@@ -7,7 +7,9 @@
  *            network gives a heat map at that stride, soft-argmaxed over the whole CT.
  *   fine     L^3 trilinear samples over a window: with "window_mm" a fixed LPS box centred on
  *            the coarse centre (or the CT's box centre), repeated "passes" times around the
- *            previous centre; without it the CT's whole cell box (the first models' input).
+ *            previous centre, and kept inside the CT's cell box (shrunk to it along an axis where
+ *            the CT is shorter, shifted inwards where it would stick out); without "window_mm"
+ *            the CT's whole cell box (the first models' input).
  */
 #include "avm_localise.h"
 
@@ -239,9 +241,11 @@ AvmStatus avm_localiser_run(AvmContext* ctx, AvmLocaliser* l, const AvmVolume* c
   else
     for (int a = 0; a < 3; ++a) c[a] = 0.5 * (lo[a] + hi[a]);
   for (int p = 0; st == AVM_OK && p < l->passes; ++p) {
-    for (int a = 0; a < 3; ++a) {
-      step[a] = l->window[a] / l->size;
-      origin[a] = c[a] - step[a] * 0.5 * (l->size - 1);
+    for (int a = 0; a < 3; ++a) { /* the window inside the CT's box: no padding the network never saw */
+      double w = fmin(l->window[a], hi[a] - lo[a]);
+      double mid = fmin(fmax(c[a], lo[a] + 0.5 * w), hi[a] - 0.5 * w);
+      step[a] = w / l->size;
+      origin[a] = mid - step[a] * 0.5 * (l->size - 1);
     }
     st = fine_pass(ctx, l, ct, origin, step, c);
   }
