@@ -26,6 +26,12 @@ target_compile_options(bench_fit PRIVATE ${AVM_WARNINGS})
 # bench_fit measures with the BVH (private): it links the library's objects (Logic/CMakeLists.txt).
 target_link_libraries(bench_fit PRIVATE avm_logic_objects m)
 set_target_properties(bench_fit PROPERTIES LINKER_LANGUAGE CXX)
+# bench_fit_stress: the fit on both stress families against every bar (fit_stress_cases.h).
+add_executable(bench_fit_stress Benchmarks/bench_fit_stress.c)
+target_include_directories(bench_fit_stress PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/Cxx ${AVM_LOGIC_PRIVATE_INCLUDE_DIRS})
+target_compile_options(bench_fit_stress PRIVATE ${AVM_WARNINGS})
+target_link_libraries(bench_fit_stress PRIVATE avm_logic_objects m)
+set_target_properties(bench_fit_stress PROPERTIES LINKER_LANGUAGE CXX)
 add_executable(bench_synth Benchmarks/bench_synth.c)
 target_compile_options(bench_synth PRIVATE ${AVM_WARNINGS})
 target_link_libraries(bench_synth PRIVATE avm_logic PkgConfig::CJSON m)

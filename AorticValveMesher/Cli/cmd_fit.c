@@ -15,6 +15,9 @@
 static const char* const kFitOptions[] = {"case=", "template=", "out=", "log=", "wall=", "leaflet0=", "leaflet1=",
                                           "leaflet2=", "curves-dir=", "landmarks=", "quiet", "help", NULL};
 
+/* Exit status of a fit that was written but does not meet the FE-surface guarantees. */
+enum { kExitNotValid = 3 };
+
 static void print_help(void) {
   printf(
       "usage: avm fit --case DIR --out mesh.vtp [options]\n\n"
@@ -26,12 +29,18 @@ static void print_help(void) {
       "                    landmarks.mrk.json (optional)\n"
       "  --template FILE   quad template (default Resources/Templates/avm_template_default.vtp)\n"
       "  --out FILE        fitted mesh (.vtp/.vtk/.vtu), arrays kept\n"
-      "  --log FILE        JSON lines: stage, iteration, cost terms, elapsed seconds\n"
+      "  --log FILE        JSON lines: stage, iteration, cost terms, elapsed seconds; last, the\n"
+      "                    fitted mesh's quality against the FE-surface guarantees\n"
       "  --wall F --leaflet0 F --leaflet1 F --leaflet2 F   surfaces instead of (or over) the case's\n"
       "  --curves-dir D    folder of the eight curve files instead of the case's\n"
       "  --landmarks F     landmarks file instead of the case's\n"
       "  --quiet           no progress bar\n"
-      "  --xml             print the 3D Slicer CLI module description (slicer/fit.xml)\n");
+      "  --xml             print the 3D Slicer CLI module description (slicer/fit.xml)\n\n"
+      "The fitted mesh is checked against the guarantees of a valid FE surface (no inverted\n"
+      "or folded quad, 99 %% of quads with every angle in [30, 150] degrees, median aspect\n"
+      "ratio <= 1.5 per component). Exit codes: 0 written and valid, 1 failed (nothing\n"
+      "written), 2 bad command line, 3 written but not valid (stderr says which quads fail,\n"
+      "where and why).\n");
 }
 
 typedef struct FitRun {
@@ -182,6 +191,27 @@ int avm_cmd_fit(int argc, char** argv) {
     }
     if (run.show_bar > 0) avm_progress_end(&run.bar, st == AVM_OK ? "done" : "failed");
   }
+  AvmFitQuality quality;
+  memset(&quality, 0, sizeof quality);
+  quality.meets = 1;
+  if (st == AVM_OK) st = avm_fit_quality(ctx, fitted, &quality);
+  if (st == AVM_OK && run.log) {
+    fprintf(run.log,
+            "{\"quality\":{\"meets\":%s,\"quads\":%zu,\"inverted\":%zu,\"scaled_jacobian_min\":%.6g,\"folded\":%zu,"
+            "\"fold_sine_min\":%.6g,\"angle_share\":%.6g,\"aspect_median\":[%.6g,%.6g,%.6g,%.6g],\"issues\":[",
+            quality.meets ? "true" : "false", quality.quads, quality.inverted, quality.scaled_jacobian_min,
+            quality.folded, quality.fold_sine_min, quality.angle_share, quality.aspect_median[0],
+            quality.aspect_median[1], quality.aspect_median[2], quality.aspect_median[3]);
+    for (size_t k = 0; k < quality.issue_count; ++k) {
+      const AvmFitIssue* is = quality.issues + k;
+      fprintf(run.log,
+              "%s{\"reason\":\"%s\",\"quad\":%d,\"node\":%d,\"component\":%d,\"row\":%d,\"column\":%d,"
+              "\"position\":[%.4f,%.4f,%.4f],\"value\":%.6g}",
+              k ? "," : "", avm_fit_issue_name(is->reason), is->quad, is->node, is->component, is->row, is->column,
+              is->position[0], is->position[1], is->position[2], is->value);
+    }
+    fprintf(run.log, "]}}\n");
+  }
   if (st == AVM_OK) st = avm_quadmesh_write(ctx, fitted, out);
   if (run.log) {
     int bad = fclose(run.log) != 0;
@@ -196,6 +226,12 @@ int avm_cmd_fit(int argc, char** argv) {
   if (st == AVM_OK) {
     printf("fitted %zu nodes in %.2f s -> %s\n", avm_quadmesh_point_count(fitted), avm_cli_now() - run.started, out);
     code = AVM_EXIT_OK;
+    if (!quality.meets) { /* written for inspection, but said to be unfit for FE, with where */
+      char text[4096];
+      avm_fit_quality_describe(&quality, text, sizeof text);
+      fprintf(stderr, "avm fit: warning: %s: %s\n", out, text);
+      code = kExitNotValid;
+    }
   } else {
     code = avm_cli_report("fit", ctx);
   }

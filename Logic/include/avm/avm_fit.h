@@ -12,7 +12,13 @@
  *   2 smoothing  boundary nodes placed on their polyline partners; the interior displacement
  *                field D = X - X_affine is Laplacian-smoothed with the boundary fixed
  *                (Gauss-Seidel sweeps of D_i <- mean_{j in N(i)} D_j): the affine template
- *                follows its new boundary without kinks.
+ *                follows its new boundary without kinks. Then (adapt_wall_rows) the template
+ *                adapts to the valve's proportions: every wall column's rows between the inflow
+ *                rim and the attachment row, and between it and the outflow rim, are spaced
+ *                evenly by arc length along the column, and that layout replaces the template
+ *                as the wall's reference of the aspect and angle terms (topology and node ids
+ *                unchanged). A hinge on the rim or 10 mm above it, tall or short commissures,
+ *                so give rows of the valve's band heights instead of the template's.
  *   3 boundary-constrained optimisation of X (Ceres, sparse, one problem per component):
  *                L = L_chamfer + a_mc L_mc + a_flat L_flat + a_ar L_ar + a_ang L_ang
  *                    + a_grad L_grad + a_b sum_{boundary i} |x_i - y_i|^2
@@ -103,6 +109,11 @@ typedef struct AvmFitParams {
   double landmark_weight;         /* 10: weight of a landmark pair vs. one boundary pair */
   /* stage 2 */
   int32_t smoothing_sweeps;       /* 150: Gauss-Seidel sweeps of the displacement Laplacian (n1) */
+  int32_t adapt_wall_rows;        /* 1: after stage 2, each wall column's rows are spaced evenly by arc
+                                     length between the inflow rim and the attachment row and between
+                                     it and the outflow rim, and that layout is the wall's reference
+                                     for the aspect and angle terms (the template adapted to the
+                                     valve's proportions); 0: the template's own shapes */
   /* stage 3 */
   int32_t boundary_rounds;        /* 4: closest-point rounds of stage 3 (n2 = rounds x iterations) */
   int32_t boundary_iterations;    /* 4: Ceres LM iterations per round */
@@ -225,10 +236,67 @@ typedef int (*AvmFitProgressFn)(void* user, const AvmFitProgress* progress);
  * *out holds the last consistent (finite, untangled by construction) state. Bad or
  * contradictory targets fail before any work with a message (see avm_fit_check_targets).
  * templ must carry the template's node sets and landmarks (avm_template_generate() or a
- * .vtp written by avm_quadmesh_write()). */
+ * .vtp written by avm_quadmesh_write()). The result is not guaranteed to be a valid FE surface
+ * on every input: check it with avm_fit_quality() (the avm fit command does, and says which
+ * quads fail, where and why). */
 AVM_API AvmStatus avm_fit_run(AvmContext* ctx, const AvmQuadMesh* templ, const AvmFitTargets* targets,
                               const AvmFitParams* params, AvmFitProgressFn progress, void* user,
                               AvmQuadMesh** out);
+
+/* ------------------------------------------------------------------ quality */
+
+/* The guarantees a fitted mesh must meet to be a valid FE surface, checked by
+ * avm_fit_quality(): no inverted quad (Verdict scaled Jacobian > 0); no fold (every corner's
+ * signed sine about its node's direction, the area-weighted node normal smoothed as the solid
+ * offset smooths it, at least AVM_FIT_FOLD_MARGIN); at least AVM_FIT_ANGLE_SHARE of the quads
+ * with every corner angle in [AVM_FIT_ANGLE_MIN, AVM_FIT_ANGLE_MAX] degrees; the median
+ * Verdict aspect ratio of every component at most AVM_FIT_ASPECT_MEDIAN. */
+#define AVM_FIT_FOLD_MARGIN 0.05
+#define AVM_FIT_ANGLE_MIN 30.0
+#define AVM_FIT_ANGLE_MAX 150.0
+#define AVM_FIT_ANGLE_SHARE 0.99
+#define AVM_FIT_ASPECT_MEDIAN 1.5
+
+/* Why a quad is listed in AvmFitQuality.issues. */
+enum { AVM_FIT_ISSUE_INVERTED = 0, AVM_FIT_ISSUE_FOLDED = 1, AVM_FIT_ISSUE_ANGLE = 2, AVM_FIT_ISSUE_COUNT = 3 };
+enum { AVM_FIT_QUALITY_MAX_ISSUES = 32 };
+
+/* "inverted", "folded", "angle"; NULL out of range. */
+AVM_API const char* avm_fit_issue_name(int reason);
+
+/* One failing quad: which, where, why. */
+typedef struct AvmFitIssue {
+  int32_t reason;     /* AVM_FIT_ISSUE_* */
+  int32_t quad;       /* quad id */
+  int32_t node;       /* its worst corner's node id */
+  int32_t component;  /* AVM_COMPONENT_* */
+  int32_t row, column; /* the quad's cell in its component's grid (-1 without a grid) */
+  double position[3]; /* the node's position (LPS mm) */
+  double value;       /* inverted, folded: the corner sine; angle: the corner angle (degrees) */
+} AvmFitIssue;
+
+/* What a fitted mesh meets of the guarantees above. */
+typedef struct AvmFitQuality {
+  size_t quads;
+  size_t inverted;                            /* quads with scaled Jacobian <= 0 */
+  double scaled_jacobian_min;
+  size_t folded;                              /* quads with a corner sine about the node directions < margin */
+  double fold_sine_min;
+  size_t angle_outside;                       /* quads with a corner angle outside [min, max] */
+  double angle_share;                         /* share of quads with every angle inside */
+  double aspect_median[AVM_COMPONENT_COUNT];  /* Verdict aspect ratio, median per component */
+  int meets;                                  /* 1 when every guarantee holds */
+  size_t issue_count;                         /* issues listed (worst first per reason, at most the max) */
+  AvmFitIssue issues[AVM_FIT_QUALITY_MAX_ISSUES];
+} AvmFitQuality;
+
+/* Check a fitted mesh (the template's topology and grids) against the guarantees; fills out.
+ * Fails only on a mesh without quads or out of memory. */
+AVM_API AvmStatus avm_fit_quality(AvmContext* ctx, const AvmQuadMesh* fitted, AvmFitQuality* out);
+
+/* A one-paragraph account of q for a person: what fails, by how much, and the worst quads
+ * with their component, grid cell, node and position. Returns snprintf's length. */
+AVM_API int avm_fit_quality_describe(const AvmFitQuality* q, char* buffer, size_t capacity);
 
 #ifdef __cplusplus
 }

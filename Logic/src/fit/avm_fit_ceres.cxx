@@ -202,16 +202,16 @@ double QuadSize(const double* x, const int32_t* q) {
 }
 
 AspectFunctor MakeAspect(const AvmFitState* s, const int32_t* q) {
-  const double* x0 = s->x0;
+  const double* x0 = s->shape_ref;
   AspectFunctor f;
-  f.sw = std::sqrt(s->params->aspect_weight) * QuadSize(s->x0, q);
+  f.sw = std::sqrt(s->params->aspect_weight) * QuadSize(s->shape_ref, q);
   f.ref_u = Len(x0 + 3 * q[1], x0 + 3 * q[0]) + Len(x0 + 3 * q[2], x0 + 3 * q[3]) + 1e-12;
   f.ref_v = Len(x0 + 3 * q[2], x0 + 3 * q[1]) + Len(x0 + 3 * q[3], x0 + 3 * q[0]) + 1e-12;
   return f;
 }
 
 GradingFunctor MakeGrading(const AvmFitState* s, const int32_t* t) {
-  const double* x0 = s->x0;
+  const double* x0 = s->shape_ref;
   const double l1 = Len(x0 + 3 * t[1], x0 + 3 * t[0]) + 1e-12, l2 = Len(x0 + 3 * t[2], x0 + 3 * t[1]) + 1e-12;
   GradingFunctor f;
   f.sw = std::sqrt(s->params->grading_weight) * std::sqrt(l1 * l2);
@@ -224,13 +224,13 @@ AngleFunctor MakeAngle(const AvmFitState* s, const int32_t* q, const double* qua
   AngleFunctor unit;
   unit.sw = 1.0;
   double n0[3], r[8];
-  QuadNormal(s->x0, q, n0);
+  QuadNormal(s->shape_ref, q, n0);
   unit.normal = n0;
   for (int k = 0; k < 4; ++k) unit.ref_cos[k] = unit.ref_sin[k] = 0.0;
-  const double* x0 = s->x0;
+  const double* x0 = s->shape_ref;
   unit(x0 + 3 * q[0], x0 + 3 * q[1], x0 + 3 * q[2], x0 + 3 * q[3], r);
   AngleFunctor f;
-  f.sw = std::sqrt(s->params->angle_weight) * QuadSize(s->x0, q);
+  f.sw = std::sqrt(s->params->angle_weight) * QuadSize(s->shape_ref, q);
   f.normal = quad_normal;
   for (int k = 0; k < 4; ++k) f.ref_cos[k] = r[2 * k], f.ref_sin[k] = r[2 * k + 1];
   return f;

@@ -28,6 +28,8 @@ typedef struct AvmFitState {
   const AvmFitParams* params;
   size_t n_nodes, n_quads;
   const double* x0;        /* template positions (3n) */
+  double* shape_ref;       /* reference layout of the shape terms (aspect, angle, grading; 3n): the
+                              template, its wall rows adapted to the target (avm_fit_adapt_wall) */
   double* x;               /* working positions (3n) */
   double* x_ref;           /* stage-4 result, reference layout for stage 5 (3n) */
   double* umbrella_ref;    /* umbrella vector (1/deg) sum_j (x_j - x_i) at the end of stage 2 (3n) */
@@ -108,6 +110,15 @@ AvmStatus avm_fit_ceres_stage(AvmFitState* s, int stage, int rounds, int iterati
 /* Value of each loss term of component c at the current positions (same functors as the
  * solver; the boundary and grading terms only when include_boundary, i.e. in stage 3). */
 void avm_fit_ceres_terms(const AvmFitState* s, int c, int include_boundary, AvmFitTerms* terms);
+
+/* The template adapted to the valve's proportions (avm_fit_adapt.c), after stage 2 placed the
+ * boundary: every wall column's rows between the inflow rim and the attachment (crown) row,
+ * and between the crown and the outflow rim, are spaced evenly by arc length along the
+ * column, and that layout becomes the wall's reference for the shape terms (s->shape_ref;
+ * the leaflets keep the template's). So the wall's rows follow the valve's band heights per
+ * column (hinges on the rim or far above it, tall or short commissures) instead of the
+ * template's. A template without a wall grid or crown row keeps its own shapes. */
+AvmStatus avm_fit_adapt_wall(AvmFitState* s, const AvmQuadMesh* templ);
 
 /* Stage 5 (avm_fit_projection.c): relaxation and projection rounds, then the repairs;
  * s->x_ref receives the stage-4 result. */

@@ -25,6 +25,7 @@ void avm_fit_params_default(AvmFitParams* p) {
   p->projection_relaxation = 0.5;
   p->max_curve_distance = 3.0;
   p->num_threads = 2;
+  p->adapt_wall_rows = 1;
 }
 
 static AvmStatus check_count(AvmContext* ctx, const char* name, int32_t v, int32_t lo, int32_t hi) {
@@ -54,6 +55,7 @@ AvmStatus avm_fit_params_validate(AvmContext* ctx, const AvmFitParams* p) {
   COUNT(relax_iterations, 1, 1000);
   COUNT(projection_rounds, 0, 1000);
   COUNT(num_threads, 1, 256);
+  COUNT(adapt_wall_rows, 0, 1);
   WEIGHT(landmark_weight, 1e6);
   WEIGHT(boundary_weight, 1e8);
   WEIGHT(chamfer_weight, 1e6);

@@ -68,6 +68,7 @@ double avm_fit_update_closest(AvmFitState* s, int c) {
 void avm_fit_state_free(AvmFitState* s) {
   free(s->x);
   free(s->x_ref);
+  free(s->shape_ref);
   free(s->y);
   free(s->umbrella_ref);
   free(s->closest);
@@ -131,6 +132,7 @@ AvmStatus avm_fit_state_init(AvmFitState* s, AvmContext* ctx, const AvmQuadMesh*
   const size_t n = s->n_nodes;
   s->x = (double*)calloc(3 * n, sizeof(double));
   s->x_ref = (double*)calloc(3 * n, sizeof(double));
+  s->shape_ref = (double*)malloc(3 * n * sizeof(double) + 1);
   s->y = (double*)calloc(3 * n, sizeof(double));
   s->umbrella_ref = (double*)calloc(3 * n, sizeof(double));
   s->closest = (double*)calloc(3 * n, sizeof(double));
@@ -138,9 +140,10 @@ AvmStatus avm_fit_state_init(AvmFitState* s, AvmContext* ctx, const AvmQuadMesh*
   s->node_component = (int32_t*)malloc(n * sizeof(int32_t));
   s->quad_component = (int32_t*)malloc((s->n_quads + 1) * sizeof(int32_t));
   s->role = (uint8_t*)calloc(n, 1);
-  if (!s->x || !s->x_ref || !s->y || !s->umbrella_ref || !s->closest || !s->normal || !s->node_component || !s->quad_component || !s->role)
+  if (!s->x || !s->x_ref || !s->shape_ref || !s->y || !s->umbrella_ref || !s->closest || !s->normal || !s->node_component || !s->quad_component || !s->role)
     return avm_fail(ctx, AVM_ERR_NO_MEMORY, "fit: out of memory for %zu nodes", n);
   memcpy(s->x, s->x0, 3 * n * sizeof(double));
+  memcpy(s->shape_ref, s->x0, 3 * n * sizeof(double));
   for (size_t i = 0; i < n; ++i) s->node_component[i] = -1;
   for (size_t q = 0; q < s->n_quads; ++q) {
     int32_t c = templ->component ? templ->component[q] : 0;

@@ -1,0 +1,74 @@
+#!/usr/bin/env python3
+"""Summarise bench_fit_stress JSON lines (one per fit) as the tables of results/fit_stress.md.
+
+usage: fit_stress_report.py RUN.jsonl [RUN2.jsonl ...]  (prints Markdown to stdout)
+"""
+import json
+import statistics
+import sys
+
+BARS = [
+    ("fit succeeded", lambda d: d["status"] == "ok"),
+    ("no inverted quad (Verdict scaled Jacobian > 0)", lambda d: d["inverted"] == 0),
+    ("no fold (corner sine about node normals >= 0.05)", lambda d: d["folded"] == 0),
+    (">= 99 % of quads with all angles in [30, 150] deg", lambda d: d["angle_share"] >= 0.99),
+    ("median aspect ratio <= 1.5 in every component", lambda d: d["aspect_worst"] <= 1.5),
+    ("boundary nodes within 0.025 mm of their curves", lambda d: d["curve_max_mm"] <= 0.025),
+    ("interior nodes within 0.01 mm of their surfaces", lambda d: d["surface_max_mm"] <= 0.01),
+    ("landmarks within 0.5 mm of the annotated ones", lambda d: d["landmark_max_mm"] <= 0.5),
+    ("every bar above", None),
+]
+
+
+def main():
+    rows = []
+    for path in sys.argv[1:]:
+        with open(path) as f:
+            rows += [json.loads(line) for line in f if line.strip()]
+    made = [d for d in rows if d.get("made")]
+    fams = sorted({d["family"] for d in made})
+    print("| bar | " + " | ".join(f"family {f}" for f in fams) + " | all |")
+    print("|---|" + "---|" * (len(fams) + 1))
+    for name, test in BARS:
+        cells = []
+        for group in [[d for d in made if d["family"] == f] for f in fams] + [made]:
+            ok = [d for d in group if d["status"] == "ok"]
+            if test is None:
+                n = sum(all(t(d) for _, t in BARS[1:-1]) for d in ok)
+            else:
+                n = sum(bool(test(d)) for d in (group if name == "fit succeeded" else ok))
+            cells.append(f"{n}/{len(group)}")
+        print(f"| {name} | " + " | ".join(cells) + " |")
+    ok = [d for d in made if d["status"] == "ok"]
+    print()
+    print("| worst value | " + " | ".join(f"family {f}" for f in fams) + " |")
+    print("|---|" + "---|" * len(fams))
+    def worst(key, fn=max, fmt="{:.3f}"):
+        return " | ".join(fmt.format(fn(d[key] for d in ok if d["family"] == f)) for f in fams)
+    print("| inverted quads (most in one case) | " + worst("inverted", fmt="{}") + " |")
+    print("| scaled Jacobian (smallest) | " + worst("sj_min", min) + " |")
+    print("| folded quads (most in one case) | " + worst("folded", fmt="{}") + " |")
+    print("| corner sine about node normals (smallest) | " + worst("fold_min", min) + " |")
+    print("| share of quads with angles in [30, 150] (smallest) | " + worst("angle_share", min, "{:.4f}") + " |")
+    print("| median aspect ratio, worst component (largest) | " + worst("aspect_worst") + " |")
+    print("| boundary node to its curve, mm (largest) | " + worst("curve_max_mm") + " |")
+    print("| interior node to its surface, mm (largest) | " + worst("surface_max_mm") + " |")
+    print("| landmark to annotated, mm (largest) | " + worst("landmark_max_mm") + " |")
+    print()
+    t = [d["fit_seconds"] for d in ok]
+    tris = [d["triangles"] for d in ok]
+    print(f"Fit time over {len(t)} fits: median {statistics.median(t):.2f} s, max {max(t):.2f} s "
+          f"(targets {min(tris)}-{max(tris)} triangles).")
+    # where the failures sit: by hinge-to-rim height
+    print()
+    print("| hinge to inflow rim | fits | no fold | angles >= 99 % |")
+    print("|---|---|---|---|")
+    for lo, hi in [(0, 0.01), (0.01, 2), (2, 5), (5, 10.01)]:
+        g = [d for d in ok if lo <= d["hinge_to_rim_mm"] < hi]
+        if g:
+            print(f"| {lo:g}-{hi:.0f} mm | {len(g)} | {sum(d['folded'] == 0 for d in g)} | "
+                  f"{sum(d['angle_share'] >= 0.99 for d in g)} |")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,85 @@
+/* The fit on valves of two independent families (fit_stress_cases.h: family 1 pushed beyond
+ * `avm synth`'s ranges, family 2 from `avm synth --family 2`), 12 seeded cases each, and its
+ * quality report (avm_fit_quality) against an independent measurement (Verdict through
+ * avm_quad_quality, node directions computed here): every case's report must give the same
+ * counts as the measurement, say "meets" exactly when every bar holds, and list failing quads
+ * that really fail. Asserted per case, as holds today: the fit succeeds, interior nodes lie on
+ * their surfaces within 1 mm. Which bars hold is printed per case; results/fit_stress.md has
+ * the counts over 200 cases. About 60-90 s on this machine (24 fits of 12k-triangle targets). */
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+
+#include "avm_test.h"
+#include "fit_stress_cases.h"
+
+enum { kCasesPerFamily = 12, kTriangles = 12000 };
+
+static void check_report(const AvmFitQuality* q, const FscBars* b, const AvmQuadMesh* m, int family, int index) {
+  AVM_CHECK_MSG(q->inverted == b->inverted, "family %d case %d: report %zu inverted, Verdict %zu", family, index,
+                q->inverted, b->inverted);
+  AVM_CHECK_MSG(q->folded == b->folded, "family %d case %d: report %zu folded, measured %zu", family, index, q->folded,
+                b->folded);
+  /* a non-convex (hence inverted) quad: Verdict's largest angle is 360 minus the reflex one */
+  AVM_CHECK_MSG(fabs(q->angle_share - b->angle_share) <= ((double)b->inverted + 1e-6) / (double)q->quads,
+                "family %d case %d: angle share %.6f vs Verdict %.6f", family, index, q->angle_share, b->angle_share);
+  for (int c = 0; c < AVM_COMPONENT_COUNT; ++c)
+    AVM_CHECK_MSG(fabs(q->aspect_median[c] - b->aspect_median[c]) < 1e-9, "family %d case %d: aspect %d %.6f vs %.6f",
+                  family, index, c, q->aspect_median[c], b->aspect_median[c]);
+  const int bars = b->inverted == 0 && b->folded == 0 && q->angle_share >= FSC_ANGLE_SHARE &&
+                   b->aspect_worst <= FSC_ASPECT_MEDIAN;
+  AVM_CHECK_MSG(q->meets == bars, "family %d case %d: report says meets=%d, the bars say %d", family, index, q->meets,
+                bars);
+  if (!q->meets && (q->inverted || q->folded || q->angle_share < 1.0))
+    AVM_CHECK_MSG(q->issue_count > 0, "family %d case %d: failing quads not listed", family, index);
+  const double* x = avm_quadmesh_points(m);
+  for (size_t k = 0; k < q->issue_count; ++k) { /* every listed quad fails its reason */
+    const AvmFitIssue* is = q->issues + k;
+    AVM_CHECK(is->quad >= 0 && (size_t)is->quad < avm_quadmesh_quad_count(m));
+    AVM_CHECK(is->node >= 0 && (size_t)is->node < avm_quadmesh_point_count(m));
+    AVM_CHECK(is->position[0] == x[3 * is->node] && is->position[2] == x[3 * is->node + 2]);
+    if (is->reason == AVM_FIT_ISSUE_INVERTED) AVM_CHECK(is->value <= 0);
+    if (is->reason == AVM_FIT_ISSUE_FOLDED) AVM_CHECK(is->value < AVM_FIT_FOLD_MARGIN);
+    if (is->reason == AVM_FIT_ISSUE_ANGLE) AVM_CHECK(is->value < AVM_FIT_ANGLE_MIN || is->value > AVM_FIT_ANGLE_MAX);
+  }
+  char text[2048];
+  AVM_CHECK(avm_fit_quality_describe(q, text, sizeof text) > 0);
+  if (!q->meets) AVM_CHECK_CONTAINS(text, "not a valid FE surface");
+}
+
+int main(void) {
+  AvmContext* ctx = avm_context_create();
+  AvmQuadMesh* templ = NULL;
+  AVM_CHECK_STATUS(avm_template_generate(ctx, NULL, NULL, &templ), AVM_OK);
+  int pass[4] = {0, 0, 0, 0}, total = 0;
+  for (int family = 1; family <= 2; ++family)
+    for (int i = 0; i < kCasesPerFamily; ++i) {
+      FscInfo info;
+      AvmFitTargets* t = fsc_make(ctx, family, 100 + i, kTriangles, 0.1, NULL, &info);
+      AVM_CHECK_MSG(t != NULL, "family %d case %d not made: %s", family, i, avm_context_message(ctx));
+      if (!t) continue;
+      AvmQuadMesh* fit = NULL;
+      AVM_CHECK_STATUS(avm_fit_run(ctx, templ, t, NULL, NULL, NULL, &fit), AVM_OK);
+      if (fit) {
+        FscBars b = fsc_measure(ctx, fit, t, 0);
+        AvmFitQuality q;
+        AVM_CHECK_STATUS(avm_fit_quality(ctx, fit, &q), AVM_OK);
+        check_report(&q, &b, fit, family, i);
+        AVM_CHECK_MSG(b.surface_max < 1.0, "family %d case %d: an interior node %.3f mm off its surface", family, i,
+                      b.surface_max);
+        ++total;
+        pass[0] += b.inverted == 0, pass[1] += b.folded == 0, pass[2] += b.angle_share >= FSC_ANGLE_SHARE;
+        pass[3] += b.aspect_worst <= FSC_ASPECT_MEDIAN;
+        printf("family %d case %3d (hinge-to-rim %4.1f mm, opening %.2f): inverted %zu, folded %zu, angles %.4f, "
+               "aspect %.3f, curve %.3f mm, surface %.3f mm, landmark %.3f mm -> %s\n",
+               family, 100 + i, info.hinge_to_rim_mm, info.opening, b.inverted, b.folded, b.angle_share, b.aspect_worst,
+               b.curve_max, b.surface_max, b.landmark_max, q.meets ? "valid" : "reported not valid");
+      }
+      avm_quadmesh_destroy(fit);
+      avm_fit_targets_destroy(t);
+    }
+  printf("%d cases: no inverted quad %d, no fold %d, angles %d, aspect %d\n", total, pass[0], pass[1], pass[2], pass[3]);
+  avm_quadmesh_destroy(templ);
+  avm_context_destroy(ctx);
+  return AVM_TEST_EXIT_CODE();
+}
