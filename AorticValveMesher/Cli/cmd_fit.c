@@ -15,9 +15,6 @@
 static const char* const kFitOptions[] = {"case=", "template=", "out=", "log=", "wall=", "leaflet0=", "leaflet1=",
                                           "leaflet2=", "curves-dir=", "landmarks=", "quiet", "help", NULL};
 
-/* Exit status of a fit that was written but does not meet the FE-surface guarantees. */
-enum { kExitNotValid = 3 };
-
 static void print_help(void) {
   printf(
       "usage: avm fit --case DIR --out mesh.vtp [options]\n\n"
@@ -38,9 +35,9 @@ static void print_help(void) {
       "  --xml             print the 3D Slicer CLI module description (slicer/fit.xml)\n\n"
       "The fitted mesh is checked against the guarantees of a valid FE surface (no inverted\n"
       "or folded quad, 99 %% of quads with every angle in [30, 150] degrees, median aspect\n"
-      "ratio <= 1.5 per component). Exit codes: 0 written and valid, 1 failed (nothing\n"
-      "written), 2 bad command line, 3 written but not valid (stderr says which quads fail,\n"
-      "where and why).\n");
+      "ratio <= 1.5 per component); when it does not meet them the mesh is written and a\n"
+      "warning on stderr (and the log's last line, \"meets\": false) says which quads fail,\n"
+      "where and why. Exit codes: 0 written, 1 failed (nothing written), 2 bad command line.\n");
 }
 
 typedef struct FitRun {
@@ -226,11 +223,10 @@ int avm_cmd_fit(int argc, char** argv) {
   if (st == AVM_OK) {
     printf("fitted %zu nodes in %.2f s -> %s\n", avm_quadmesh_point_count(fitted), avm_cli_now() - run.started, out);
     code = AVM_EXIT_OK;
-    if (!quality.meets) { /* written for inspection, but said to be unfit for FE, with where */
+    if (!quality.meets) { /* written (for inspection), and said to be unfit for FE, with where */
       char text[4096];
       avm_fit_quality_describe(&quality, text, sizeof text);
       fprintf(stderr, "avm fit: warning: %s: %s\n", out, text);
-      code = kExitNotValid;
     }
   } else {
     code = avm_cli_report("fit", ctx);

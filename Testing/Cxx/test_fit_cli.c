@@ -53,15 +53,21 @@ int main(void) {
   snprintf(path, sizeof path, "%s/fit.jsonl", dir);
   FILE* f = fopen(path, "r");
   AVM_CHECK(f != NULL);
-  int lines = 0, stage5 = 0;
-  char line[2048];
+  int lines = 0, stage5 = 0, quality = 0;
+  static char line[32768];
   while (f && fgets(line, sizeof line, f)) {
     ++lines;
+    AVM_CHECK_MSG(!quality, "a line after the quality line");
+    if (strncmp(line, "{\"quality\":{\"meets\":", strlen("{\"quality\":{\"meets\":")) == 0) { /* the last line: the guarantees checked */
+      quality = 1;
+      AVM_CHECK(strstr(line, "\"inverted\":") && strstr(line, "\"folded\":") && strstr(line, "\"issues\":["));
+      continue;
+    }
     stage5 |= strstr(line, "\"stage\":5") != NULL;
     AVM_CHECK(line[0] == '{' && strstr(line, "\"cost_total\"") && strstr(line, "\"elapsed\""));
   }
   if (f) fclose(f);
-  AVM_CHECK(lines > 20 && stage5);
+  AVM_CHECK(lines > 20 && stage5 && quality);
 
   /* A missing surface: exit 1, the message names the file, no output. */
   snprintf(path, sizeof path, "%s/leaflet1.vtp", dir);

@@ -12,7 +12,7 @@
  *   2 smoothing  boundary nodes placed on their polyline partners; the interior displacement
  *                field D = X - X_affine is Laplacian-smoothed with the boundary fixed
  *                (Gauss-Seidel sweeps of D_i <- mean_{j in N(i)} D_j): the affine template
- *                follows its new boundary without kinks. Then (adapt_wall_rows) the template
+ *                follows its new boundary without kinks. Then, with adapt_wall_rows, the template
  *                adapts to the valve's proportions: every wall column's rows between the inflow
  *                rim and the attachment row, and between it and the outflow rim, are spaced
  *                evenly by arc length along the column, and that layout replaces the template
@@ -109,11 +109,14 @@ typedef struct AvmFitParams {
   double landmark_weight;         /* 10: weight of a landmark pair vs. one boundary pair */
   /* stage 2 */
   int32_t smoothing_sweeps;       /* 150: Gauss-Seidel sweeps of the displacement Laplacian (n1) */
-  int32_t adapt_wall_rows;        /* 1: after stage 2, each wall column's rows are spaced evenly by arc
-                                     length between the inflow rim and the attachment row and between
-                                     it and the outflow rim, and that layout is the wall's reference
-                                     for the aspect and angle terms (the template adapted to the
-                                     valve's proportions); 0: the template's own shapes */
+  int32_t adapt_wall_rows;        /* 0: the template's own shapes are the reference of the aspect and
+                                     angle terms; 1: after stage 2 each wall column's rows are spaced
+                                     evenly by arc length between the inflow rim and the attachment row
+                                     and between it and the outflow rim, and that layout is the wall's
+                                     reference (the template adapted to the valve's proportions). Off by
+                                     default: on stress cases it folds fewer wall quads but bends more
+                                     corners out of [30, 150] degrees, and it raised benchmark case 14's
+                                     median aspect ratio from 1.496 to 1.573 (results/fit_stress.md) */
   /* stage 3 */
   int32_t boundary_rounds;        /* 4: closest-point rounds of stage 3 (n2 = rounds x iterations) */
   int32_t boundary_iterations;    /* 4: Ceres LM iterations per round */

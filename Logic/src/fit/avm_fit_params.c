@@ -25,7 +25,7 @@ void avm_fit_params_default(AvmFitParams* p) {
   p->projection_relaxation = 0.5;
   p->max_curve_distance = 3.0;
   p->num_threads = 2;
-  p->adapt_wall_rows = 1;
+  p->adapt_wall_rows = 0;
 }
 
 static AvmStatus check_count(AvmContext* ctx, const char* name, int32_t v, int32_t lo, int32_t hi) {
