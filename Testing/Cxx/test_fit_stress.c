@@ -5,7 +5,8 @@
  * counts as the measurement, say "meets" exactly when every bar holds, and list failing quads
  * that really fail. Asserted per case, as holds today: the fit succeeds, interior nodes lie on
  * their surfaces within 1 mm. Which bars hold is printed per case; results/fit_stress.md has
- * the counts over 200 cases. About 60-90 s on this machine (24 fits of 12k-triangle targets). */
+ * the counts per bar over the benchmark. About 90 s of CPU on this machine (24 fits of 12k-triangle
+ * targets; more than the usual 60 s because it needs 24 cases of two families). */
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
