@@ -84,31 +84,29 @@ static void print_quality(AvmContext* ctx, const AvmFeMesh* fe) {
   free(sj);
 }
 
-/* What the solid offset had to do to avoid inverted hexahedra (avm_fe.h, steps 1-3). */
+/* What the solid offset did (avm_fe.h "Contract"): directions, surface moves, thinning. */
 static void print_offset_report(const AvmFeMesh* fe) {
   const AvmFeSolidReport* r = avm_fe_solid_report(fe);
-  printf("offset: directions smoothed %d passes (largest tilt from the node normal %.1f deg), %d relaxation passes\n",
-         r->smoothing_passes, r->max_tilt_deg, r->relax_passes);
-  if (r->tangled_corners || r->nodes_moved)
-    printf("warning: %zu surface quad corners folded against the node normals; %zu directions turned, %zu surface nodes "
-           "moved (tangent-plane moves and conditioning; max %.3f mm; %zu of them node set members) -- point array SurfaceShift\n",
-           r->tangled_corners, r->directions_turned, r->nodes_moved, r->max_move, r->set_nodes_moved);
-  if (r->conditioning_rounds)
-    printf("warning: the surface was conditioned first (%d round(s) of local smoothing where the offset folded; %zu of the "
-           "moved nodes; attachment rows, landmarks and corners pinned) -- point array SurfaceShift\n",
-           r->conditioning_rounds, r->nodes_conditioned);
+  printf("offset: directions smoothed %d passes, %zu repaired (largest tilt from the node normal %.1f deg); "
+         "surface nodes moved %zu (max %.4f mm, bound %g mm)\n",
+         r->smoothing_passes, r->directions_turned, r->max_tilt_deg, r->nodes_moved, r->max_move, AVM_FE_MAX_SURFACE_MOVE);
+  if (r->tangled_corners || r->tangled_columns)
+    printf("warning: the input surface is tangled: %zu quad corners fold against the node normals, %zu cells folded "
+           "however thin before untangling -- point array SurfaceShift\n",
+           r->tangled_corners, r->tangled_columns);
   size_t thinned = 0;
   for (int c = 0; c < AVM_COMPONENT_COUNT; ++c) thinned += r->nodes_thinned[c];
   if (thinned) {
-    printf("warning: thickness reduced below nominal at %zu nodes (%zu elements, element set THINNED, point array "
-           "OffsetThickness):",
-           thinned, r->elements_thinned);
+    printf("warning: thickness reduced below nominal at %zu nodes (%zu below 50%%; %zu elements, element set THINNED, "
+           "point array OffsetThickness):",
+           thinned, r->nodes_below_half, r->elements_thinned);
     for (int c = 0; c < AVM_COMPONENT_COUNT; ++c)
       if (r->nodes_thinned[c])
         printf(" %s %zu nodes down to %.0f%%", avm_component_name(c), r->nodes_thinned[c],
                100.0 * r->min_thickness_fraction[c]);
     printf("\n");
   }
+  printf("Jacobian at the solver points (2x2x2 Gauss, corners, centre): min scaled %.4f\n", r->min_solver_jacobian);
 }
 
 int avm_cmd_export(int argc, char** argv) {
@@ -135,7 +133,8 @@ int avm_cmd_export(int argc, char** argv) {
   o.full_integration = avm_cli_flag(argc, argv, "full-integration");
   const char* layers = avm_cli_option(argc, argv, "layers", NULL);
   long nl = o.layers;
-  if (layers && !avm_cli_parse_int("export", "layers", layers, 1, 16, &nl)) return AVM_EXIT_USAGE;
+  if (layers && !avm_cli_parse_int("export", "layers", layers, AVM_FE_MIN_LAYERS, AVM_FE_MAX_LAYERS, &nl))
+    return AVM_EXIT_USAGE;
   o.layers = (int)nl;
   const char* pressure = avm_cli_option(argc, argv, "pressure", NULL);
   if (pressure && !avm_cli_parse_double("export", "pressure", pressure, -10.0, 10.0, &o.demo_pressure))

@@ -10,12 +10,9 @@
 /* What the solid offset did to avoid inverted hexes (never silent; see avm_fe.h). */
 static void report_offset(const AvmFeMesh* fe, FILE* summary) {
   const AvmFeSolidReport* r = avm_fe_solid_report(fe);
-  fprintf(summary, "  offset: %zu surface corners folded against the node normals, %zu nodes moved (tangent plane or conditioning) "
-          "(max %.3f mm, %zu node set members), %zu directions turned (max tilt %.1f deg)\n",
-          r->tangled_corners, r->nodes_moved, r->max_move, r->set_nodes_moved, r->directions_turned, r->max_tilt_deg);
-  if (r->conditioning_rounds)
-    fprintf(summary, "  offset: surface conditioned first where it folded (%d round(s) of local smoothing, %zu nodes)\n",
-            r->conditioning_rounds, r->nodes_conditioned);
+  fprintf(summary, "  offset: %zu surface nodes moved (max %.4f mm), %zu directions repaired (max tilt %.1f deg), "
+          "min Jacobian at the solver points %.4f\n",
+          r->nodes_moved, r->max_move, r->directions_turned, r->max_tilt_deg, r->min_solver_jacobian);
   size_t thinned = 0;
   for (int c = 0; c < AVM_COMPONENT_COUNT; ++c) thinned += r->nodes_thinned[c];
   if (thinned) {

@@ -24,11 +24,10 @@
 
 namespace avm {
 
-// The ranges avm_fe_options_validate accepts (avm_fe.h: layers 1..16, thickness 0.01..20 mm).
-// The plugin table has no query for them, so they are repeated here; the library validates
-// the options again when it builds the mesh.
-constexpr int kFeMinLayers = 1, kFeMaxLayers = 16;
-constexpr double kFeMinThickness = 0.01, kFeMaxThickness = 20.0;
+// The ranges avm_fe_options_validate accepts (avm_fe.h's named constants); the library
+// validates the options again when it builds the mesh.
+constexpr int kFeMinLayers = AVM_FE_MIN_LAYERS, kFeMaxLayers = AVM_FE_MAX_LAYERS;
+constexpr double kFeMinThickness = AVM_FE_MIN_THICKNESS_MM, kFeMaxThickness = AVM_FE_MAX_THICKNESS_MM;
 
 // "solid, 3 layers, wall 1.8 mm, leaflets 0.4 mm" (status texts).
 static QString describeFe(const AvmFeOptions& o) {

@@ -1,23 +1,25 @@
 #!/usr/bin/python3
-"""Solid (C3D8R) export of FITTED meshes of a synthetic cohort: does it succeed, the hex scaled
-Jacobian distribution (Verdict's value written in the .vtu, checked against a numpy recomputation),
-what the offset had to do (untangling moves, thinned nodes), and CalculiX on one of them.
+"""Solid (hex8) export against the bars of avm_fe.h's "Contract": export time, largest move of a
+fitted surface node, thinning distribution, smallest scaled Jacobian at the solvers' points (2x2x2
+Gauss points, corners, centre; recomputed here with numpy from the .vtu) and Verdict's.
 
-For each case of `avm synth --count N --seed S --no-ct` (the surfaces do not depend on --no-ct):
-  avm fit --case case_XXXX --out fit.vtp                      (default template, 9837 nodes)
-  avm export --mesh fit.vtp --solid --layers 2 --out solid.vtu (and .inp with --demo-step)
-(--also NAME=MESH adds other fitted meshes, e.g. the one `avm demo` writes, with CalculiX on each)
-and the same with the coarse template of the tests (48 x 10 wall, 15 x 7 leaflets), then ccx on
-the first default-template case whose export succeeded.
+Meshes: the default template (timed over --repeat runs) and the fits of a cohort of each family:
+  avm synth --family F --count N --seed S --no-ct --out DIR
+  avm fit --case DIR/case_XXXX --out fit.vtp                 (default template, 9837 nodes)
+  avm export --mesh fit.vtp --out shell.vtu                  (shell: keeps the fitted nodes; the
+                                                              fit's guarantees are judged on it)
+  avm export --mesh fit.vtp --solid --layers 2 --out solid.vtu  (timed)
+(--also NAME=MESH adds other quad meshes, e.g. the fitted mesh `avm demo` writes.)
+Writes results/fe_solid_raw.json and the section between the bench markers of results/fe.md.
 
-usage: bench_fe_solid.py AVM_BINARY WORK_DIR [--count 10] [--seed 7] [--also NAME=MESH] [--results results/fe.md]
-       bench_fe_solid.py --markdown-from results/fe_solid_raw.json   (re-render fe.md)
+usage: bench_fe_solid.py AVM_BINARY WORK_DIR [--count 5] [--seed 7] [--repeat 5] [--also NAME=MESH]
 """
 import argparse
 import datetime
 import json
 import os
 import re
+import resource
 import subprocess
 import sys
 import time
@@ -25,269 +27,156 @@ import time
 import meshio
 import numpy as np
 
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "Python"))
-from check_fe_export import hex_scaled_jacobian  # noqa: E402
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, os.path.join(HERE, "..", "Python"))
+from check_fe_solid_fits import solver_jacobian  # noqa: E402
+from fit_guarantees import broken_guarantees  # noqa: E402
+
+BEGIN, END = "<!-- bench_fe_solid.py: begin -->", "<!-- bench_fe_solid.py: end -->"
 
 
-SJ_BINS = [(-np.inf, 0.0), (0.0, 0.01), (0.01, 0.1), (0.1, 0.2), (0.2, 0.5), (0.5, 0.8), (0.8, 1.0)]
-SJ_BIN_NAMES = ["<=0", "0-0.01", "0.01-0.1", "0.1-0.2", "0.2-0.5", "0.5-0.8", "0.8-1"]
+CPU = {"last": 0.0}
 
 
-def sh(*args, cwd=None, env=None):
+def sh(*args):
+    """Runs a command; returns it and its wall seconds (its CPU seconds, user + system, in CPU["last"]:
+    on a loaded machine the wall time measures the load, the CPU time the work)."""
+    r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.monotonic()
-    p = subprocess.run([str(a) for a in args], capture_output=True, text=True, cwd=cwd, env=env)
+    p = subprocess.run([str(a) for a in args], capture_output=True, text=True)
+    r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    CPU["last"] = (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime)
     return p, time.monotonic() - t0
 
 
-def export_case(avm, mesh, out_dir, tag):
-    vtu = os.path.join(out_dir, f"{tag}_solid.vtu")
-    inp = os.path.join(out_dir, f"{tag}_solid.inp")
-    p, secs = sh(avm, "export", "--mesh", mesh, "--solid", "--layers", "2", "--out", vtu)
-    row = {"tag": tag, "ok": p.returncode == 0, "export_s": round(secs, 2)}
+def load():
+    return open("/proc/loadavg").read().split()[:3]
+
+
+def export_solid(avm, mesh, work, tag):
+    """One mesh: guarantees (from its shell), solid export time and the bars."""
+    shell, solid = os.path.join(work, f"{tag}_shell.vtu"), os.path.join(work, f"{tag}_solid.vtu")
+    row = {"mesh": tag}
+    p, _ = sh(avm, "export", "--mesh", mesh, "--out", shell)
+    if p.returncode == 0:
+        m = meshio.read(shell)
+        row["broken"] = broken_guarantees(m.points, np.concatenate([b.data for b in m.cells]),
+                                          np.concatenate(m.cell_data["ComponentId"]))
+    p, secs = sh(avm, "export", "--mesh", mesh, "--solid", "--layers", "2", "--out", solid)
+    row.update(written=p.returncode == 0, export_s=round(secs, 3), export_cpu_s=round(CPU["last"], 3))
     if p.returncode != 0:
-        row["error"] = p.stderr.strip().split("error: ", 1)[-1]
-        return row, None
-    sh(avm, "export", "--mesh", mesh, "--solid", "--layers", "2", "--demo-step", "--out", inp)
-    m = meshio.read(vtu)
-    hexes = np.concatenate([c.data for c in m.cells])
-    sj_np = hex_scaled_jacobian(m.points, hexes)
-    sj = np.concatenate(m.cell_data["ScaledJacobian"])
-    row.update(sj_p05=float(np.percentile(sj, 5)), sj_p25=float(np.percentile(sj, 25)),
-               sj_hist=[int(np.count_nonzero((sj > lo) & (sj <= hi))) for lo, hi in SJ_BINS])
-    row.update(hexes=len(hexes), sj_min=float(sj.min()), sj_p01=float(np.percentile(sj, 1)),
-               sj_median=float(np.median(sj)), sj_below_0_2=int(np.count_nonzero(sj < 0.2)),
-               sj_numpy_max_diff=float(np.abs(sj - sj_np).max()), inverted=int(np.count_nonzero(sj <= 0)))
-    # Directions consistent per component: the through-thickness vector of every hex against its
-    # bottom face's vector area, and the wall growing away from the axis (inflow -> outflow).
-    x = m.points
+        row["refusal"] = re.sub(r"^avm export: error: \S+: ", "", p.stderr.strip())[:220]
+        return row
+    m = meshio.read(solid)
+    hexes = np.concatenate([b.data for b in m.cells])
     comp = np.concatenate(m.cell_data["ComponentId"])
-    up = x[hexes[:, 4:]].mean(1) - x[hexes[:, :4]].mean(1)
-    area = np.cross(x[hexes[:, 2]] - x[hexes[:, 0]], x[hexes[:, 3]] - x[hexes[:, 1]])
-    cos = np.einsum("ij,ij->i", up, area) / (np.linalg.norm(up, axis=1) * np.linalg.norm(area, axis=1))
-    n = len(x) // 3
-    inflow = x[:n][m.point_data["set_wall_inflow"][:n] == 1].mean(0)
-    outflow = x[:n][m.point_data["set_wall_outflow"][:n] == 1].mean(0)
-    axis = (outflow - inflow) / np.linalg.norm(outflow - inflow)
-    wall = comp == 0
-    radial = x[hexes[wall, :4]].mean(1) - inflow
-    radial -= np.outer(radial @ axis, axis)
-    row.update(against_face=[int(np.count_nonzero(cos[comp == c] <= 0)) for c in range(4)], min_cos_face=float(cos.min()),
-               wall_outward_pct=float(100 * np.mean(np.einsum("ij,ij->i", up[wall], radial) > 0)))
-    out = p.stdout
-    g = re.search(r"(\d+) surface quad corners folded.*?(\d+) directions turned, (\d+) surface nodes moved .*?max ([\d.]+) mm; "
-                  r"(\d+) of them node set members", out)
-    row["tangled_corners"], row["dirs_turned"], row["nodes_moved"], row["max_move_mm"], row["set_nodes_moved"] = (
-        (int(g[1]), int(g[2]), int(g[3]), float(g[4]), int(g[5])) if g else (0, 0, 0, 0.0, 0))
-    g = re.search(r"thickness reduced below nominal at (\d+) nodes \((\d+) elements.*?\):(.*)", out)
-    row["thinned_nodes"], row["thinned_elements"], row["thinned_detail"] = (int(g[1]), int(g[2]), g[3].strip()) if g else (0, 0, "")
-    g = re.search(r"largest tilt from the node normal ([\d.]+) deg\), (\d+) relaxation passes", out)
-    row["max_tilt_deg"], row["relax_passes"] = (float(g[1]), int(g[2])) if g else (None, None)
-    shift = m.point_data["SurfaceShift"][: len(m.points) // 3]
-    row["moved_p99_mm"] = float(np.percentile(shift[shift > 0], 99)) if np.any(shift > 0) else 0.0
-    return row, inp
+    nv = len(m.points) // 3
+    node_comp = np.zeros(len(m.points), int)
+    node_comp[hexes.ravel()] = np.repeat(comp, 8)
+    frac = m.point_data["OffsetThickness"][:nv] / np.where(node_comp[:nv] == 0, 1.8, 0.4)
+    shift = m.point_data["SurfaceShift"][:nv]
+    row.update(nodes=nv, hexes=len(hexes), max_move_mm=float(shift.max()), moved=int(np.count_nonzero(shift > 0)),
+               thinned=int(np.count_nonzero(frac < 1 - 1e-9)), below_80=int(np.count_nonzero(frac < 0.8)),
+               below_50=int(np.count_nonzero(frac < 0.5)), min_fraction=float(frac.min()),
+               solver_sj_min=float(solver_jacobian(m.points, hexes).min()),
+               verdict_sj_min=float(np.concatenate(m.cell_data["ScaledJacobian"]).min()))
+    return row
 
 
-# avm measure on the fitted mesh against the case's truth.json (the generating shape's measures):
-# (our key, truth key, per-leaflet/commissure index or None). The truth's annulus is taken at z = 0
-# of the valve frame, ours in the plane through the hinges (tilted when the hinge offsets differ),
-# so that row compares two definitions and is reported, not judged.
-MEASURE_PAIRS = [("annulus_area_diameter", "annulus_diameter_mm", None), ("sinus_diameter", "sinus_diameter_mm", None),
-                 ("stj_diameter", "stj_diameter_mm", None), ("commissure_height", "commissure_heights_mm", 3),
-                 ("geometric_height", "geometric_height_mm", 3), ("free_edge_length", "free_edge_length_mm", 3),
-                 ("effective_height", "effective_height_mm", 3)]
-FITTED_MEASURE_TOL_MM = 1.0  # stated tolerance for FITTED meshes (fit Hausdorff 0.4-0.8 mm, results/fit.md)
+def fmt_row(r):
+    ok = "meets" if not r.get("broken") else "breaks: " + "; ".join(r["broken"])
+    if not r["written"]:
+        return f"| {r['mesh']} | {ok} | refused | {r['export_s']:.2f} ({r['export_cpu_s']:.2f}) | - | - | - | - | {r['refusal']} |"
+    dist = f"{r['thinned']} / {r['below_80']} / {r['below_50']} of {r['nodes']}; min {100 * r['min_fraction']:.0f}%"
+    return (f"| {r['mesh']} | {ok} | written | {r['export_s']:.2f} ({r['export_cpu_s']:.2f}) | {r['max_move_mm']:.4f} ({r['moved']} nodes) | {dist} | "
+            f"{r['solver_sj_min']:.4f} | {r['verdict_sj_min']:.4f} | |")
 
 
-def measure_errors(avm, mesh, case):
-    out = os.path.join(case, "measures_default.json")
-    p, _ = sh(avm, "measure", "--mesh", mesh, "--json", out)
-    if p.returncode != 0:
-        return {"error": p.stderr.strip()[-200:]}
-    got, truth = json.load(open(out)), json.load(open(os.path.join(case, "truth.json")))["measures"]
-    err = {}
-    for ours, theirs, n in MEASURE_PAIRS:
-        if n is None:
-            err[ours] = abs(got[ours] - truth[theirs])
-        else:
-            err[ours] = max(abs(got[ours][k] - truth[theirs][k]) for k in range(n))
-    err["closed"] = bool(got["closed"])
-    return err
-
-
-def run_ccx(inp):
-    d, job = os.path.dirname(inp), os.path.basename(inp)[:-4]
-    p, secs = sh("ccx", "-i", job, cwd=d, env=dict(os.environ, OMP_NUM_THREADS="1"))
-    log = p.stdout + p.stderr
-    res = {"case": inp, "exit": p.returncode, "seconds": round(secs, 1), "finished": "Job finished" in log,
-           "errors": log.count("*ERROR"), "tie_nodes_missed": 0}
-    miss = os.path.join(d, f"{job}_WarnNodeMissTiedContact.nam")
-    if "no tied MPC" in log and os.path.exists(miss):
-        res["tie_nodes_missed"] = sum(1 for line in open(miss) if line.strip() and not line.startswith("*"))
-    u, block = {}, None
-    for line in open(os.path.join(d, job + ".dat")) if os.path.exists(os.path.join(d, job + ".dat")) else []:
-        if "displacements" in line:
-            block = line.split(" set ")[1].split()[0]
-            u[block] = []
-        elif block and len(line.split()) == 4:
-            u[block].append([float(v) for v in line.split()[1:]])
-    for k, v in u.items():
-        res[f"max_U_{k}"] = round(float(np.linalg.norm(np.array(v), axis=1).max()), 4)
-    return res
+def write_md(path, meta, rows):
+    lines = [BEGIN, "# Solid FE export: the offset's contract (issue 17 part 4, issue 20 part 3)", "",
+             f"Produced by `Testing/Benchmarks/bench_fe_solid.py` from {meta['start']} to {meta['end']} UTC; binary built "
+             f"from commit {meta['commit']}; machine: 2 cores, load average {' '.join(meta['load_start'])} at the start, "
+             f"{' '.join(meta['load_end'])} at the end (other engineers' builds and tests ran). Raw rows: "
+             "`results/fe_solid_raw.json`.", "",
+             f"Default template solid (9837 nodes, 18864 hexes, 2 layers), {len(meta['template_s'])} runs: "
+             f"wall {', '.join(f'{t:.2f}' for t in meta['template_s'])} s, CPU (user + system) "
+             f"{', '.join(f'{t:.2f}' for t in meta['template_cpu_s'])} s, each a whole `avm export --solid` run "
+             "(reading the .vtp, the offset, the checks, writing the .vtu; bar: <= 2 s).", "",
+             f"Cohorts: `avm synth --family F --count {meta['count']} --seed {meta['seed']} --no-ct` (100k triangles), "
+             "fitted with `avm fit` (default template), exported with `avm export --solid --layers 2` (wall 1.8 mm "
+             "outward from the lumen, leaflets 0.4 mm centred). \"Fit\": the fit's guarantees (no inverted or folded "
+             "quad, >= 99 % of quads with corner angles in [30, 150] deg, median aspect <= 1.5 per component) judged on "
+             "the fitted nodes. Thinning: nodes below 100 % / 80 % / 50 % of nominal, and the thinnest. Solver points: "
+             "scaled Jacobian at the 2x2x2 Gauss points, corners and centre, recomputed with numpy from the .vtu.", "",
+             "| mesh | fit | solid | export s wall (CPU) | largest surface move mm | thinned (<100% / <80% / <50%) | solver points SJ min | Verdict SJ min | refusal |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    lines += [fmt_row(r) for r in rows]
+    valid = [r for r in rows if not r.get("broken")]
+    written = [r for r in rows if r["written"]]
+    lines += ["", f"{len(rows)} meshes: {len(valid)} meet the fit's guarantees, {len(written)} solids written "
+              f"({sum(1 for r in valid if r['written'])} of the {len(valid)} valid), "
+              f"{len(rows) - len(written)} refused with the cell named.", END]
+    text = open(path).read() if os.path.exists(path) else ""
+    if BEGIN in text and END in text:
+        text = text[: text.index(BEGIN)] + "\n".join(lines) + text[text.index(END) + len(END):]
+    else:
+        text = "\n".join(lines) + "\n\n" + text
+    with open(path, "w") as f:
+        f.write(text)
 
 
 def main():
-    if len(sys.argv) == 3 and sys.argv[1] == "--markdown-from":  # re-render a raw JSON file
-        raw = json.load(open(sys.argv[2]))
-        write_md(os.path.join(os.path.dirname(sys.argv[2]), "fe.md"), raw["meta"], raw["rows"], raw["ccx"])
-        return
     ap = argparse.ArgumentParser()
     ap.add_argument("avm")
     ap.add_argument("work")
-    ap.add_argument("--count", type=int, default=10)
+    ap.add_argument("--count", type=int, default=5)
     ap.add_argument("--seed", type=int, default=7)
-    ap.add_argument("--also", action="append", default=[], help="NAME=MESH: also export (and ccx) this fitted mesh")
-    ap.add_argument("--results", default=os.path.join(os.path.dirname(os.path.abspath(__file__)), "results", "fe.md"))
+    ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--also", action="append", default=[])
+    ap.add_argument("--results", default=os.path.join(HERE, "results", "fe.md"))
     a = ap.parse_args()
     os.makedirs(a.work, exist_ok=True)
-    cohort = os.path.join(a.work, "cohort")
-    p, secs = sh(a.avm, "synth", "--count", a.count, "--seed", a.seed, "--no-ct", "--out", cohort)
-    if p.returncode != 0:
-        sys.exit(f"synth failed: {p.stderr}")
-    coarse = os.path.join(a.work, "coarse.vtp")
-    sh(a.avm, "template", "--out", coarse, "--wall-columns", 48, "--wall-rows-below", 4, "--wall-rows-above", 6,
-       "--leaflet-u", 15, "--leaflet-v", 7)
-    rows, ccx_inp = [], None
-    for i in range(a.count):
-        case = os.path.join(cohort, f"case_{i:04d}")
-        for tpl, tag in ((None, "default"), (coarse, "coarse")):
-            fit = os.path.join(case, f"fit_{tag}.vtp")
-            p, fit_s = sh(a.avm, "fit", "--case", case, "--out", fit, "--quiet", *(["--template", tpl] if tpl else []))
+    commit = subprocess.run(["git", "-C", HERE, "describe", "--always", "--dirty"], capture_output=True, text=True).stdout.strip()
+    meta = {"start": datetime.datetime.utcnow().strftime("%Y-%m-%d %H:%M"), "load_start": load(), "commit": commit,
+            "count": a.count, "seed": a.seed, "template_s": []}
+    tpl = os.path.join(a.work, "template.vtp")
+    sh(a.avm, "template", "--out", tpl)
+    for _ in range(a.repeat):
+        p, secs = sh(a.avm, "export", "--mesh", tpl, "--solid", "--layers", "2", "--out", os.path.join(a.work, "tpl.vtu"))
+        meta["template_s"].append(round(secs, 3) if p.returncode == 0 else float("nan"))
+        meta.setdefault("template_cpu_s", []).append(round(CPU["last"], 3))
+    rows = [export_solid(a.avm, tpl, a.work, "template")]
+    rows[0]["mesh"] = "default template"
+    print(json.dumps(rows[0]), flush=True)
+    for family in (1, 2):
+        cohort = os.path.join(a.work, f"family{family}")
+        p, _ = sh(a.avm, "synth", "--family", family, "--count", a.count, "--seed", a.seed, "--no-ct", "--out", cohort)
+        if p.returncode != 0:
+            sys.exit(f"synth failed: {p.stderr}")
+        for i in range(a.count):
+            case = os.path.join(cohort, f"case_{i:04d}")
+            fit = os.path.join(case, "fit.vtp")
+            tag = f"family {family} case {i}"
+            p, fit_s = sh(a.avm, "fit", "--case", case, "--out", fit, "--quiet")
             if p.returncode != 0:
-                rows.append({"case": i, "template": tag, "ok": False, "error": "fit failed: " + p.stderr.strip()[-200:]})
+                rows.append({"mesh": tag, "written": False, "export_s": 0.0, "export_cpu_s": 0.0,
+                             "refusal": "fit failed: " + p.stderr.strip()[-150:]})
                 continue
-            row, inp = export_case(a.avm, fit, case, tag)
-            row.update(case=i, template=tag, fit_s=round(fit_s, 2))
-            if tag == "default":
-                row["measure_errors"] = measure_errors(a.avm, fit, case)
+            row = export_solid(a.avm, fit, case, f"f{family}_{i}")
+            row.update(mesh=tag, fit_s=round(fit_s, 2))
             rows.append(row)
             print(json.dumps(row), flush=True)
-            if tag == "default" and row["ok"] and ccx_inp is None:
-                ccx_inp, ccx_fit = inp, fit
-    ccx = run_ccx(ccx_inp) if ccx_inp else None
-    if ccx:  # the shell export of the same fitted mesh, same load case
-        shell_inp = os.path.join(os.path.dirname(ccx_inp), "default_shell.inp")
-        p, _ = sh(a.avm, "export", "--mesh", ccx_fit, "--demo-step", "--out", shell_inp)
-        ccx["shell"] = run_ccx(shell_inp) if p.returncode == 0 else {"export_error": p.stderr.strip()}
-    print(json.dumps(ccx))
     for item in a.also:
         name, mesh = item.split("=", 1)
-        d = os.path.join(a.work, name)
-        os.makedirs(d, exist_ok=True)
-        row, inp = export_case(a.avm, mesh, d, name)
-        row.update(case=name, template="also", mesh=mesh)
-        if inp:
-            row["ccx"] = run_ccx(inp)
+        row = export_solid(a.avm, mesh, a.work, name)
+        row["mesh"] = name
         rows.append(row)
         print(json.dumps(row), flush=True)
+    meta.update(end=datetime.datetime.utcnow().strftime("%H:%M"), load_end=load())
     raw = os.path.join(os.path.dirname(a.results), "fe_solid_raw.json")
-    load = open("/proc/loadavg").read().split()[:3]
-    meta = {"date": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"), "nproc": os.cpu_count(),
-            "loadavg": load, "seed": a.seed, "count": a.count, "avm": a.avm,
-            "commit": subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
-                                     cwd=os.path.dirname(os.path.abspath(__file__))).stdout.strip()}
-    json.dump({"meta": meta, "rows": rows, "ccx": ccx}, open(raw, "w"), indent=1)
-    write_md(a.results, meta, rows, ccx)
-
-
-def write_md(path, meta, rows, ccx):
-    L = []
-    L.append("# Solid FE export of fitted meshes (issue 7)\n")
-    L.append(f"Produced by `Testing/Benchmarks/bench_fe_solid.py` on {meta['date']}, tree at commit {meta['commit']} "
-             f"(plus uncommitted work of others in the shared tree); machine: {meta['nproc']} cores, load average "
-             f"{' '.join(meta['loadavg'])} at the end (a network trains in the background). Raw rows: "
-             "`results/fe_solid_raw.json`.\n")
-    L.append(f"Cohort: `avm synth --count {meta['count']} --seed {meta['seed']} --no-ct` (100k-triangle surfaces, "
-             "0.2 mm noise); each case fitted with `avm fit` (default template, 9837 nodes, and the tests' coarse "
-             "template, 843 nodes), then `avm export --solid --layers 2` (wall 1.8 mm outward from the lumen surface, "
-             "leaflets 0.4 mm centred). Scaled Jacobian: Verdict's (vtkMeshQuality) per hex, from the .vtu; a numpy "
-             "recomputation (8 corners + centre) agrees to the max difference given.\n")
-    for tag in ("default", "coarse", "also"):
-        rs = [r for r in rows if r.get("template") == tag]
-        if not rs:
-            continue
-        ok = [r for r in rs if r["ok"]]
-        title = f"{tag} template" if tag != "also" else "other fitted meshes (--also)"
-        L.append(f"\n## {title}: {len(ok)} of {len(rs)} fitted meshes exported as solids\n")
-        if tag == "also":
-            for r in rs:
-                L.append(f"- {r['case']}: `{r['mesh']}`" + (f"; CalculiX: {json.dumps(r['ccx'])}" if r.get("ccx") else ""))
-            L.append("")
-        L.append("| case | hexes | SJ min | SJ p01 | SJ median | SJ<0.2 | inverted | tangled corners | nodes moved (set members) "
-                 "| max move mm | thinned nodes (elements) | thinnest per component | max tilt deg | hexes against own face "
-                 "(wall/L0/L1/L2); min cos | wall outward % | export s |")
-        L.append("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
-        for r in rs:
-            if not r["ok"]:
-                L.append(f"| {r['case']} | refused: {r.get('error', '').split(': fe: ')[-1][:170]} |||||||||||||||")
-                continue
-            L.append(f"| {r['case']} | {r['hexes']} | {r['sj_min']:.3g} | {r['sj_p01']:.3f} | {r['sj_median']:.3f} | "
-                     f"{r['sj_below_0_2']} | {r['inverted']} | {r['tangled_corners']} | {r['nodes_moved']} "
-                     f"({r['set_nodes_moved']}) | {r['max_move_mm']:.3f} | {r['thinned_nodes']} ({r['thinned_elements']}) | "
-                     f"{r['thinned_detail'] or '-'} | {r['max_tilt_deg']} | {'/'.join(map(str, r['against_face']))}; "
-                     f"{r['min_cos_face']:.3f} | {r['wall_outward_pct']:.2f} | {r['export_s']} |")
-        if ok and "sj_hist" in ok[0]:
-            L.append("\nScaled Jacobian distribution per case (hex counts per bin; percentiles):\n")
-            L.append("| case | " + " | ".join(SJ_BIN_NAMES) + " | p01 | p05 | p25 | median |")
-            L.append("|---" * (len(SJ_BIN_NAMES) + 5) + "|")
-            for r in ok:
-                L.append(f"| {r['case']} | " + " | ".join(str(v) for v in r["sj_hist"]) +
-                         f" | {r['sj_p01']:.3f} | {r['sj_p05']:.3f} | {r['sj_p25']:.3f} | {r['sj_median']:.3f} |")
-        if ok:
-            mins = np.array([r["sj_min"] for r in ok])
-            L.append(f"\nOver the {len(ok)} exported: SJ min {mins.min():.3g} (worst case), median of the per-case "
-                     f"p01 {np.median([r['sj_p01'] for r in ok]):.3f}, median of the per-case medians "
-                     f"{np.median([r['sj_median'] for r in ok]):.3f}; inverted hexes: "
-                     f"{sum(r['inverted'] for r in ok)}; numpy vs Verdict max difference "
-                     f"{max(r['sj_numpy_max_diff'] for r in ok):.1e}.\n")
-    ms = [r for r in rows if r.get("template") == "default" and isinstance(r.get("measure_errors"), dict)
-          and "error" not in r["measure_errors"]]
-    if ms:
-        L.append("\n## Measurements of the fitted default-template meshes against truth.json\n")
-        L.append(f"`avm measure --mesh fit_default.vtp` against the case's `truth.json` measures (the generating shape); "
-                 f"largest |error| in mm over the leaflets/commissures of a case. Stated tolerance for fitted meshes: "
-                 f"{FITTED_MEASURE_TOL_MM} mm (the fit's own error is 0.4-0.8 mm Hausdorff). The annulus row compares "
-                 "two definitions (truth: z = 0 of the valve frame; ours: the plane through the hinges) and is not "
-                 "judged.\n")
-        keys = [k for k, _, _ in MEASURE_PAIRS]
-        L.append("| case | " + " | ".join(keys) + " | closed |")
-        L.append("|---" * (len(keys) + 2) + "|")
-        for r in ms:
-            e = r["measure_errors"]
-            L.append(f"| {r['case']} | " + " | ".join(f"{e[k]:.3f}" for k in keys) + f" | {e['closed']} |")
-        judged = keys[1:]
-        within = sum(all(r["measure_errors"][k] <= FITTED_MEASURE_TOL_MM for k in judged) for r in ms)
-        worst = {k: max(r["measure_errors"][k] for r in ms) for k in keys}
-        L.append(f"\n{within} of {len(ms)} cases have every judged measure within {FITTED_MEASURE_TOL_MM} mm; worst per "
-                 "measure: " + ", ".join(f"{k} {v:.3f}" for k, v in worst.items()) + ".\n")
-    L.append("\n## CalculiX\n")
-    if ccx:
-        L.append(f"`ccx -i` (OMP_NUM_THREADS=1) on `{os.path.basename(os.path.dirname(ccx['case']))}/"
-                 f"{os.path.basename(ccx['case'])}` (rims clamped, 0.0107 MPa on the leaflets, placeholder linear "
-                 f"elastic E 2 MPa, nu 0.45, NLGEOM off, so displacements are only a sanity check): exit {ccx['exit']}, "
-                 f"'Job finished' {ccx['finished']}, *ERROR lines {ccx['errors']}, {ccx['seconds']} s; tie slave nodes "
-                 f"without a master face: {ccx['tie_nodes_missed']}; max |U| "
-                 + ", ".join(f"{k[6:]} {v} mm" for k, v in ccx.items() if k.startswith("max_U_")) + ".\n")
-        sh_ = ccx.get("shell")
-        if sh_ and "exit" in sh_:
-            L.append(f"Shell (S4R) export of the same fitted mesh, same load case: exit {sh_['exit']}, 'Job finished' "
-                     f"{sh_['finished']}, *ERROR lines {sh_['errors']}, {sh_['seconds']} s; max |U| "
-                     + ", ".join(f"{k[6:]} {v} mm" for k, v in sh_.items() if k.startswith("max_U_")) + ".\n")
-        elif sh_:
-            L.append(f"Shell export of the same fitted mesh failed: {sh_}\n")
-    else:
-        L.append("No default-template case exported, so CalculiX did not run.\n")
-    open(path, "w").write("\n".join(L) + "\n")
-    print("wrote", path)
+    with open(raw, "w") as f:
+        json.dump({"meta": meta, "rows": rows}, f, indent=1)
+    write_md(a.results, meta, rows)
 
 
 if __name__ == "__main__":

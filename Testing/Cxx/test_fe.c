@@ -105,13 +105,183 @@ static void test_quality(void) {
   avm_context_destroy(ctx);
 }
 
-/* Crumpled leaflet corners, like the fit makes near a commissure (rows crowded into tens of
- * micrometres with node-scale zigzags; case 2 of the FE benchmark's cohort): rows 1-5 of
- * columns 0-4 of leaflet 0 of the coarse template squeezed to 5% of their distance from the
- * attachment row, plus uniform noise of +-0.3 mm per coordinate (own LCG, 8 seeds). Every
- * one must export as a solid with every Verdict scaled Jacobian > 0 (checked again here),
- * and some need the surface conditioning (before it, those were refused: "surface cells still
- * give folded hexahedra"); the attachment row stays within the tie's tolerance. */
+/* The solid offset's bars (avm_fe.h "Contract") on one built solid: surface moved <= 0.1 mm,
+ * no node below 20 % of nominal, at most max_below_half of the nodes below 50 %, every hex
+ * positive at the solver points (checked again here from the nodes) and for Verdict. */
+static void check_offset_bars(const char* label, const AvmFeMesh* fe, double max_below_half) {
+  const AvmFeSolidReport* r = avm_fe_solid_report(fe);
+  const size_t nv = avm_fe_surface_node_count(fe);
+  const double* t = avm_fe_node_thickness(fe);
+  const double* shift = avm_fe_node_shift(fe);
+  AVM_CHECK(t != NULL && shift != NULL);
+  if (!t || !shift) return;
+  const int32_t* comp = avm_fe_element_components(fe);
+  const int32_t* hex = avm_fe_elements(fe);
+  /* node -> component from the first layer's hexes */
+  double* nominal = (double*)calloc(nv, sizeof(double));
+  for (size_t c = 0; c < avm_fe_element_count(fe) && c < nv * 2; ++c)
+    for (int k = 0; k < 4; ++k)
+      if ((size_t)hex[8 * c + k] < nv) nominal[hex[8 * c + k]] = avm_fe_thickness(fe, comp[c]);
+  double worst_fraction = 1.0, max_shift = 0.0;
+  size_t below_half = 0;
+  for (size_t i = 0; i < nv; ++i) {
+    const double f = nominal[i] > 0 ? t[i] / nominal[i] : 1.0;
+    worst_fraction = fmin(worst_fraction, f);
+    below_half += f < 0.5;
+    max_shift = fmax(max_shift, shift[i]);
+  }
+  double worst_solver = 1.0;
+  const double* x = avm_fe_nodes(fe);
+  for (size_t e = 0; e < avm_fe_element_count(fe); ++e) {
+    double h[24];
+    for (int k = 0; k < 8; ++k) memcpy(h + 3 * k, x + 3 * (size_t)hex[8 * e + k], 3 * sizeof(double));
+    AvmHexJacobian j;
+    avm_fe_hex_jacobian(h, &j);
+    worst_solver = fmin(worst_solver, j.min_scaled);
+  }
+  printf("%s: surface moved max %.4f mm, thinnest %.0f%% of nominal, %zu of %zu nodes below 50%%, solver-point Jacobian "
+         "min %.4f (report %.4f), Verdict min %.4f\n",
+         label, max_shift, 100.0 * worst_fraction, below_half, nv, worst_solver, r->min_solver_jacobian,
+         r->min_scaled_jacobian);
+  AVM_CHECK_MSG(max_shift <= AVM_FE_MAX_SURFACE_MOVE + 1e-12, "%s: surface node moved %.4f mm", label, max_shift);
+  AVM_CHECK_NEAR(r->max_move, max_shift, 1e-12);
+  AVM_CHECK_MSG(worst_fraction >= 0.2 - 1e-9, "%s: a node thinned to %.1f%%", label, 100.0 * worst_fraction);
+  AVM_CHECK_MSG((double)below_half <= max_below_half * (double)nv, "%s: %zu nodes below 50%%", label, below_half);
+  AVM_CHECK(below_half == r->nodes_below_half);
+  AVM_CHECK_MSG(worst_solver > 0.0, "%s: hex with a Jacobian %.4g at a solver point", label, worst_solver);
+  AVM_CHECK_NEAR(worst_solver, r->min_solver_jacobian, 1e-12);
+  AVM_CHECK(r->min_scaled_jacobian > 0.0);
+  free(nominal);
+}
+
+/* Valves of many shapes (the template generated on random valve shapes: valid surfaces, as
+ * a fit that meets its guarantees gives them): every one exports as a solid meeting the bars,
+ * the fitted nodes kept exactly (nothing there is tangled), also with 1 and 4 layers. */
+static void test_offset_keeps_surface(void) {
+  AvmContext* ctx = avm_context_create();
+  unsigned long long lcg = 12345;
+#define UNIFORM(lo, hi) \
+  ((lcg = lcg * 6364136223846793005ull + 1442695040888963407ull), (lo) + ((hi) - (lo)) * (double)(lcg >> 11) / 9007199254740992.0)
+  const int cases = 12;
+  for (int c = 0; c < cases; ++c) {
+    AvmValveShape shape;
+    avm_valve_shape_default(&shape);
+    shape.annulus_radius = UNIFORM(9.0, 15.0);
+    shape.stj_radius = shape.annulus_radius * UNIFORM(0.85, 1.2);
+    shape.sinus_bulge = shape.annulus_radius * UNIFORM(0.15, 0.5);
+    shape.commissure_height = UNIFORM(14.0, 22.0);
+    shape.crown_exponent = UNIFORM(1.0, 2.5);
+    for (int k = 0; k < 3; ++k) {
+      shape.hinge_offset[k] = UNIFORM(-1.0, 1.0);
+      shape.commissure_angle[k] += UNIFORM(-0.17, 0.17);
+    }
+    shape.opening = UNIFORM(0.0, 1.0);
+    shape.belly_sag = UNIFORM(0.0, 5.0);
+    AvmQuadMesh* mesh = NULL;
+    AVM_CHECK_STATUS(avm_template_generate(ctx, NULL, &shape, &mesh), AVM_OK);
+    if (!mesh) continue;
+    AvmFeOptions o;
+    avm_fe_options_default(&o);
+    o.solid = 1;
+    o.layers = c % 3 == 0 ? 1 : c % 3 == 1 ? 2 : 4;
+    AvmFeMesh* fe = NULL;
+    double t0 = now_s();
+    AvmStatus st = avm_fe_mesh_build(ctx, mesh, &o, &fe);
+    double seconds = now_s() - t0;
+    AVM_CHECK_MSG(st == AVM_OK, "shape %d: %s", c, avm_context_message(ctx));
+    if (fe) {
+      char label[64];
+      snprintf(label, sizeof label, "shape %d (%d layers, %.2f s)", c, o.layers, seconds);
+      check_offset_bars(label, fe, 0.005);
+      AVM_CHECK(avm_fe_solid_report(fe)->nodes_moved == 0);
+      /* The shell keeps the fitted nodes too. */
+      AvmFeMesh* shell = NULL;
+      AVM_CHECK_STATUS(avm_fe_mesh_build(ctx, mesh, NULL, &shell), AVM_OK);
+      if (shell) {
+        AVM_CHECK(avm_fe_shell_expansion(shell) == 1);
+        AVM_CHECK(memcmp(avm_fe_nodes(shell), avm_quadmesh_points(mesh),
+                         3 * avm_quadmesh_point_count(mesh) * sizeof(double)) == 0);
+      }
+      avm_fe_mesh_destroy(shell);
+    }
+    avm_fe_mesh_destroy(fe);
+    avm_quadmesh_destroy(mesh);
+  }
+#undef UNIFORM
+  avm_context_destroy(ctx);
+}
+
+/* The default template's solid: the bars, and built well within the 2 s bar (the figure itself
+ * comes from bench_fe_solid.py; a loaded machine gets 5x slack here). */
+static void test_default_template_solid(void) {
+  AvmContext* ctx = avm_context_create();
+  AvmQuadMesh* def = NULL;
+  AVM_CHECK_STATUS(avm_template_generate(ctx, NULL, NULL, &def), AVM_OK);
+  AvmFeOptions o;
+  avm_fe_options_default(&o);
+  o.solid = 1;
+  AvmFeMesh* fe = NULL;
+  double t0 = now_s();
+  AVM_CHECK_STATUS(avm_fe_mesh_build(ctx, def, &o, &fe), AVM_OK);
+  double seconds = now_s() - t0;
+  if (fe) {
+    check_offset_bars("default template solid", fe, 0.005);
+    printf("default template solid: %.2f s\n", seconds);
+    AVM_CHECK_MSG(seconds < 10.0, "default template solid took %.1f s", seconds);
+  }
+  avm_fe_mesh_destroy(fe);
+  avm_quadmesh_destroy(def);
+  avm_context_destroy(ctx);
+}
+
+/* The solvers' check can fail where Verdict's passes: a hex positive at its 8 corners and
+ * centre (Verdict's scaled Jacobian > 0) but negative at a Gauss point: a unit cube with nodes
+ * 3 and 7 moved (found by a random search over perturbed cubes, coordinates rounded to 0.01). */
+static void test_gauss_point_jacobian(void) {
+  const double cube[24] = {0, 0, 0, 1, 0, 0, 1, 1, 0, 0, 1, 0, 0, 0, 1, 1, 0, 1, 1, 1, 1, 0, 1, 1};
+  AvmHexJacobian j;
+  avm_fe_hex_jacobian(cube, &j);
+  AVM_CHECK_NEAR(j.min_scaled, 1.0, 1e-12);
+  AVM_CHECK_NEAR(j.min_det, 0.125, 1e-12); /* (1/2)^3: the reference cube has edge 2 */
+  const double tricky[24] = {0, 0, 0, 1, 0, 0, 1, 1, 0, 0.31, 0.18, 0.42, 0, 0, 1, 1, 0, 1, 1, 1, 1, 0.95, 0.81, -0.64};
+  avm_fe_hex_jacobian(tricky, &j);
+  /* Corners: Verdict's corner Jacobians (points 8..15) and the centre, recomputed by hand. */
+  static const int corner[8][4] = {{0, 1, 3, 4}, {1, 2, 0, 5}, {2, 3, 1, 6}, {3, 0, 2, 7},
+                                   {4, 7, 5, 0}, {5, 4, 6, 1}, {6, 5, 7, 2}, {7, 6, 4, 3}};
+  double worst_corner = 1.0;
+  for (int c = 0; c < 8; ++c) {
+    double e[3][3];
+    for (int k = 0; k < 3; ++k)
+      for (int d = 0; d < 3; ++d) e[k][d] = tricky[3 * corner[c][k + 1] + d] - tricky[3 * corner[c][0] + d];
+    double det = e[0][0] * (e[1][1] * e[2][2] - e[1][2] * e[2][1]) - e[0][1] * (e[1][0] * e[2][2] - e[1][2] * e[2][0]) +
+                 e[0][2] * (e[1][0] * e[2][1] - e[1][1] * e[2][0]);
+    worst_corner = fmin(worst_corner, det);
+  }
+  /* Verdict's centre: the principal axes (sum of the +side nodes minus the -side nodes). */
+  static const int axis[3][8] = {{1, 2, 5, 6, 0, 3, 4, 7}, {2, 3, 6, 7, 0, 1, 4, 5}, {4, 5, 6, 7, 0, 1, 2, 3}};
+  double ax[3][3];
+  for (int a = 0; a < 3; ++a)
+    for (int d = 0; d < 3; ++d) {
+      ax[a][d] = 0;
+      for (int k = 0; k < 4; ++k) ax[a][d] += tricky[3 * axis[a][k] + d] - tricky[3 * axis[a][k + 4] + d];
+    }
+  const double centre = ax[0][0] * (ax[1][1] * ax[2][2] - ax[1][2] * ax[2][1]) -
+                        ax[0][1] * (ax[1][0] * ax[2][2] - ax[1][2] * ax[2][0]) +
+                        ax[0][2] * (ax[1][0] * ax[2][1] - ax[1][1] * ax[2][0]);
+  AVM_CHECK_MSG(centre > 0.0, "the hand-made hex should be positive at its centre (%g)", centre);
+  char where[32];
+  printf("hand-made hex: corner determinants >= %.4f, solver points min scaled %.4f at the %s\n", worst_corner,
+         j.min_scaled, avm_fe_hex_point_name(j.worst_point, where, sizeof where));
+  AVM_CHECK_MSG(worst_corner > 0.0, "the hand-made hex should be positive at its corners (%g)", worst_corner);
+  AVM_CHECK_MSG(j.min_det < 0.0 && j.min_scaled < 0.0, "the hand-made hex should be negative inside (%g)", j.min_det);
+  AVM_CHECK_MSG(j.worst_point >= 0 && j.worst_point < 8, "the worst point should be a Gauss point (%d)", j.worst_point);
+}
+
+/* Crumpled leaflet corners, like a fit that misses its guarantees makes near a commissure:
+ * rows 1-5 of columns 0-4 of leaflet 0 of the coarse template squeezed to 5% of their distance
+ * from the attachment row, plus uniform noise of +-0.3 mm per coordinate (own LCG, 8 seeds).
+ * The export keeps the fitted surface, so each is either a solid that meets the bars or
+ * refused with the cell named (never a solid whose surface was moved more than 0.1 mm). */
 static void test_crumpled_leaflets(void) {
   AvmContext* ctx = avm_context_create();
   AvmQuadMesh* mesh = coarse_template(ctx);
@@ -124,9 +294,7 @@ static void test_crumpled_leaflets(void) {
   double* x0 = (double*)malloc(3 * n * sizeof(double));
   double* x = (double*)malloc(3 * n * sizeof(double));
   memcpy(x0, avm_quadmesh_points(mesh), 3 * n * sizeof(double));
-  int exported = 0, conditioned = 0, seeds = 8;
-  double worst = 1.0, max_attach_shift = 0.0;
-  double t0 = now_s();
+  int exported = 0, refused = 0, seeds = 8;
   for (int seed = 1; seed <= seeds; ++seed) {
     unsigned long long lcg = (unsigned long long)seed * 2654435761ull + 1;
     memcpy(x, x0, 3 * n * sizeof(double));
@@ -146,31 +314,22 @@ static void test_crumpled_leaflets(void) {
     o.solid = 1;
     AvmFeMesh* fe = NULL;
     AvmStatus st = avm_fe_mesh_build(ctx, mesh, &o, &fe);
-    AVM_CHECK_MSG(st == AVM_OK, "crumpled seed %d: %s", seed, avm_context_message(ctx));
-    if (!fe) continue;
-    ++exported;
-    const AvmFeSolidReport* r = avm_fe_solid_report(fe);
-    conditioned += r->conditioning_rounds > 0;
-    size_t ne = avm_fe_element_count(fe);
-    double* sj = (double*)malloc(ne * sizeof(double));
-    AVM_CHECK_STATUS(avm_fe_scaled_jacobian(ctx, fe, sj), AVM_OK);
-    for (size_t e = 0; e < ne; ++e) worst = fmin(worst, sj[e]);
-    free(sj);
-    /* The attachment row (the tie's slave nodes) stays within the tie's position tolerance
-     * (max(1 mm, 2 x the largest thickness), avm_fe.h) of where the input put it. */
-    const double* shift = avm_fe_node_shift(fe);
-    for (int i = 0; i < g->nu; ++i) max_attach_shift = fmax(max_attach_shift, shift[g->first_node + i]);
-    if (r->conditioning_rounds > 0)
-      printf("  seed %d: %d conditioning round(s), %zu nodes conditioned\n", seed, r->conditioning_rounds,
-             r->nodes_conditioned);
+    if (st == AVM_OK) {
+      ++exported;
+      char label[64];
+      snprintf(label, sizeof label, "crumpled seed %d", seed);
+      check_offset_bars(label, fe, 1.0); /* this input is no valid fit: the 0.5 % bar is not owed */
+    } else {
+      ++refused;
+      AVM_CHECK(st == AVM_ERR_NUMERIC && fe == NULL);
+      AVM_CHECK_CONTAINS(avm_context_message(ctx), "surface cell");
+      AVM_CHECK_CONTAINS(avm_context_message(ctx), "leaflet0 cell row");
+      printf("  crumpled seed %d refused: %.160s...\n", seed, avm_context_message(ctx));
+    }
     avm_fe_mesh_destroy(fe);
   }
-  printf("crumpled leaflet corners: %d of %d seeds exported (%d needed surface conditioning), scaled Jacobian min %.4f, "
-         "attachment nodes moved up to %.3f mm, %.1f s\n", exported, seeds, conditioned, worst, max_attach_shift, now_s() - t0);
-  AVM_CHECK_MSG(max_attach_shift <= 3.6, "attachment node moved %.3f mm, beyond the tie tolerance", max_attach_shift);
-  AVM_CHECK(exported == seeds);
-  AVM_CHECK_MSG(worst > 0.0, "inverted hex (min scaled Jacobian %g)", worst);
-  AVM_CHECK_MSG(conditioned >= 1, "no seed needed conditioning: the test no longer exercises it");
+  printf("crumpled leaflet corners: %d of %d seeds exported, %d refused naming the cell\n", exported, seeds, refused);
+  AVM_CHECK_MSG(refused >= 1, "no seed was refused: the test no longer exercises the refusal");
   free(x);
   free(x0);
   avm_quadmesh_destroy(mesh);
@@ -310,6 +469,9 @@ static void test_calculix(void) {
 int main(void) {
   test_options_and_errors();
   test_quality();
+  test_gauss_point_jacobian();
+  test_default_template_solid();
+  test_offset_keeps_surface();
   test_crumpled_leaflets();
   test_calculix();
   return AVM_TEST_EXIT_CODE();

@@ -11,6 +11,9 @@ import json, os, re, subprocess, sys, tempfile
 import xml.etree.ElementTree as ET
 
 import meshio
+import numpy as np
+
+from fit_guarantees import broken_guarantees
 
 failures = []
 
@@ -62,8 +65,19 @@ def main():
             check(os.path.getsize(os.path.join(out, "predicted.vtp")) > 0, "predicted.vtp written")
         check(summary.find("measurements:") > summary.find("FE solid:") > fe_at,
               "the solid export and then the measurements follow the shell")
-        check("FE solid: not written" not in summary, "the solid export was written")
-        for kind, cell in (("shell", "S4R"), ("solid", "C3D8R")):
+        # The solid export owes a solid on every fit that meets the fit's guarantees (judged here
+        # from the shell, which keeps the fitted nodes); on one that does not, it may refuse, naming
+        # the surface cell.
+        shell = meshio.read(os.path.join(out, "valve_shell.vtu"))
+        broken = broken_guarantees(shell.points, np.concatenate([b.data for b in shell.cells]),
+                                   np.concatenate(shell.cell_data["ComponentId"]))
+        kinds = (("shell", "S4R"), ("solid", "C3D8R"))
+        if "FE solid: not written" in summary:
+            check(bool(broken), "the solid export was written (the fit meets its guarantees)")
+            check("surface cell" in summary, "the solid refusal names the surface cell")
+            print("note: the fit breaks its guarantees (%s), the solid was refused" % "; ".join(broken))
+            kinds = kinds[:1]
+        for kind, cell in kinds:
             inp = os.path.join(out, "valve_%s.inp" % kind)
             feb = os.path.join(out, "valve_%s.feb" % kind)
             vtu = os.path.join(out, "valve_%s.vtu" % kind)

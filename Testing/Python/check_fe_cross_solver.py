@@ -142,6 +142,8 @@ def main():
         check(p.returncode == 0, f"avm template: {p.stderr}")
         for mesh_name, mesh in (("template", tpl), ("fitted", FIXTURE)):
             for solid in (False, True):
+                if mesh_name == "fitted" and solid:
+                    continue  # a tangled surface: the solid export refuses it (check_fe_export checks the refusal)
                 tag = f"{mesh_name} {'solid' if solid else 'shell'}"
                 known = mesh_name == "fitted" and solid and not FITTED_SOLID_STRICT
                 stem = f"{mesh_name}_{'solid' if solid else 'shell'}"

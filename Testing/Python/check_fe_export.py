@@ -5,10 +5,14 @@ Abaqus .inp, the .vtu and the FEBio .feb, and match the template's structure; ba
 lines fail with a message. meshio names quads CAX4P and hexes C3D8RH in Abaqus files (a known
 quirk), so connectivity is compared, never type names.
 
-Also a FITTED mesh (Testing/Data/fe/fitted_coarse_seed3_case0.vtp, whose surface is tangled in
-places): its solid export has no inverted hex (Verdict's value in the .vtu and an independent numpy
-recomputation of the corner and centre Jacobians), every hex grows along its component's side of the
-surface, thinned nodes are reported and marked, and CalculiX solves the static demo case on it.
+Also a solid's details (check_solid, on the coarse template): no inverted hex (Verdict's value in
+the .vtu and an independent numpy recomputation of the corner and centre Jacobians, and of the
+Jacobian at the 2x2x2 Gauss points the solvers use), the surface kept (SurfaceShift <= 0.1 mm),
+every hex grows along its component's side of the surface, thinned nodes are reported and marked,
+and CalculiX solves the static demo case on it. And a TANGLED fitted mesh
+(Testing/Data/fe/fitted_coarse_seed3_case0.vtp, neighbouring quads overlapping near the leaflet
+attachments) is refused: exit 1, the message names the file and the surface cell, nothing is
+written (the export moves fitted nodes at most 0.1 mm, which cannot untangle it).
 
 usage: check_fe_export.py AVM_BINARY
 """
@@ -61,35 +65,67 @@ def hex_scaled_jacobian(x, h):
     return np.minimum(worst, det / np.prod([np.linalg.norm(v, axis=1) for v in ax], axis=0))
 
 
-def check_fitted(avm, tmp):
-    """Solid export of a fitted mesh: valid hexes, consistent directions, reported thinning, CalculiX."""
+GAUSS = 1 / np.sqrt(3)
+REF = np.array([[-1, -1, -1], [1, -1, -1], [1, 1, -1], [-1, 1, -1], [-1, -1, 1], [1, -1, 1], [1, 1, 1], [-1, 1, 1]], float)
+
+
+def gauss_jacobian(x, h):
+    """Scaled Jacobian of the trilinear map at the 2x2x2 Gauss points (FEBio hex8, CalculiX C3D8), min per hex."""
+    p = x[h]  # (n, 8, 3)
+    worst = np.full(len(h), np.inf)
+    for a, b, c in GAUSS * REF:
+        fa, fb, fc = 1 + REF[:, 0] * a, 1 + REF[:, 1] * b, 1 + REF[:, 2] * c
+        g = np.stack([REF[:, 0] * fb * fc, REF[:, 1] * fa * fc, REF[:, 2] * fa * fb], 1) / 8  # (8, 3)
+        J = np.einsum("kc,nkd->ncd", g, p)  # columns dX/dxi, dX/deta, dX/dzeta
+        det = np.einsum("nd,nd->n", np.cross(J[:, 0], J[:, 1]), J[:, 2])
+        worst = np.minimum(worst, det / np.prod(np.linalg.norm(J, axis=2), axis=1))
+    return worst
+
+
+def check_tangled_refused(avm, tmp):
+    """A tangled fitted mesh: refused with the file and the cell named, nothing written."""
+    out = os.path.join(tmp, "tangled.inp")
+    p = run(avm, "export", "--mesh", FIXTURE, "--solid", "--out", out, expect=1)
+    print("tangled fixture:", p.stderr.strip()[:300])
+    check("fitted_coarse_seed3_case0.vtp" in p.stderr and "surface cell" in p.stderr and "cell row" in p.stderr,
+          f"tangled fixture: the refusal names no file or cell:\n{p.stderr}")
+    check(not os.path.exists(out), "tangled fixture: a refused export left an output file")
+
+
+def check_solid(avm, tmp, mesh):
+    """Solid export of a valid surface: valid hexes at the solver points, the surface kept, consistent
+    directions, reported thinning, CalculiX."""
     inp, vtu = os.path.join(tmp, "fitted.inp"), os.path.join(tmp, "fitted.vtu")
-    p = run(avm, "export", "--mesh", FIXTURE, "--solid", "--layers", "2", "--demo-step", "--out", inp)
-    run(avm, "export", "--mesh", FIXTURE, "--solid", "--layers", "2", "--out", vtu)
+    p = run(avm, "export", "--mesh", mesh, "--solid", "--layers", "2", "--demo-step", "--out", inp)
+    run(avm, "export", "--mesh", mesh, "--solid", "--layers", "2", "--out", vtu)
     print(p.stdout.strip())
-    check("scaled Jacobian (hex): min" in p.stdout, f"fitted export printed no quality line:\n{p.stdout}")
-    check("surface nodes moved (tangent-plane moves" in p.stdout, "fitted export did not report the untangling")
+    check("scaled Jacobian (hex): min" in p.stdout, f"solid export printed no quality line:\n{p.stdout}")
+    check("Jacobian at the solver points" in p.stdout, "solid export did not report the solver-point Jacobian")
     if not (os.path.exists(inp) and os.path.exists(vtu)):
-        check(False, "fitted solid export wrote nothing")
+        check(False, "solid export wrote nothing")
         return
     m_inp, m_vtu = meshio.read(inp, file_format="abaqus"), meshio.read(vtu)
     hexes = cells_of(m_vtu)
     surf_nodes = len(m_vtu.points) // 3
-    check(len(m_inp.points) == len(m_vtu.points) == 3 * surf_nodes, f"fitted: node counts inp {len(m_inp.points)} vtu {len(m_vtu.points)}")
+    check(len(m_inp.points) == len(m_vtu.points) == 3 * surf_nodes, f"solid: node counts inp {len(m_inp.points)} vtu {len(m_vtu.points)}")
     ci = cells_of(m_inp)
     check(ci.shape == hexes.shape and {tuple(r) for r in ci.tolist()} == {tuple(r) for r in hexes.tolist()},
-          "fitted: inp and vtu hexes differ")
+          "solid: inp and vtu hexes differ")
     lower = {k.lower(): v for k, v in m_inp.point_sets.items()}
     for name in [k[4:] for k in m_vtu.point_data if k.startswith("set_")]:
         a = np.flatnonzero(m_vtu.point_data["set_" + name])
         b = np.sort(np.asarray(lower.get(name.lower(), []), dtype=int))
-        check(np.array_equal(a, b), f"fitted: node set {name} differs between inp ({len(b)}) and vtu ({len(a)})")
+        check(np.array_equal(a, b), f"solid: node set {name} differs between inp ({len(b)}) and vtu ({len(a)})")
     sj_vtk = np.concatenate(m_vtu.cell_data["ScaledJacobian"])
     sj_np = hex_scaled_jacobian(m_vtu.points, hexes)
-    check(sj_vtk.min() > 0 and sj_np.min() > 0, f"fitted: inverted hex (Verdict min {sj_vtk.min()}, numpy {sj_np.min()})")
-    check(np.allclose(sj_np, sj_vtk, atol=1e-6), f"fitted: numpy and Verdict scaled Jacobians differ by {np.abs(sj_np - sj_vtk).max()}")
-    print(f"fitted solid: {len(hexes)} hexes, scaled Jacobian min {sj_np.min():.3f} p01 {np.percentile(sj_np, 1):.3f} "
-          f"median {np.median(sj_np):.3f}")
+    check(sj_vtk.min() > 0 and sj_np.min() > 0, f"solid: inverted hex (Verdict min {sj_vtk.min()}, numpy {sj_np.min()})")
+    check(np.allclose(sj_np, sj_vtk, atol=1e-6), f"solid: numpy and Verdict scaled Jacobians differ by {np.abs(sj_np - sj_vtk).max()}")
+    gj = gauss_jacobian(m_vtu.points, hexes)
+    check(gj.min() > 0, f"solid: a hex is negative at a Gauss point (min scaled {gj.min()})")
+    shift = m_vtu.point_data["SurfaceShift"]
+    check(shift.max() <= 0.1 + 1e-12, f"solid: a surface node moved {shift.max()} mm")
+    print(f"solid: {len(hexes)} hexes, scaled Jacobian min {sj_np.min():.3f} p01 {np.percentile(sj_np, 1):.3f} "
+          f"median {np.median(sj_np):.3f}; at the Gauss points min {gj.min():.3f}; surface moved max {shift.max():.4f} mm")
     # Directions consistent per component: every hex's through-thickness vector (top face centre
     # minus bottom face centre) points to the same side of its bottom face as the component's
     # quads face (wall: outward, away from the axis; leaflets: their own orientation), for all.
@@ -99,7 +135,7 @@ def check_fitted(avm, tmp):
     area = np.cross(x[hexes[:, 2]] - x[hexes[:, 0]], x[hexes[:, 3]] - x[hexes[:, 1]])
     side = np.einsum("ij,ij->i", up, area)
     for c in range(4):
-        check(np.all(side[comp == c] > 0), f"fitted: component {c} has {np.count_nonzero(side[comp == c] <= 0)} hexes "
+        check(np.all(side[comp == c] > 0), f"solid: component {c} has {np.count_nonzero(side[comp == c] <= 0)} hexes "
               "growing against their face")
     wall = comp == 0
     inflow = x[:surf_nodes][m_vtu.point_data["set_wall_inflow"][:surf_nodes] == 1].mean(0)
@@ -108,7 +144,7 @@ def check_fitted(avm, tmp):
     radial = x[hexes[wall, :4]].mean(1) - inflow
     radial -= np.outer(radial @ axis, axis)
     outward = np.einsum("ij,ij->i", up[wall], radial) > 0
-    check(outward.mean() > 0.99, f"fitted: only {100 * outward.mean():.1f}% of wall hexes grow away from the axis")
+    check(outward.mean() > 0.99, f"solid: only {100 * outward.mean():.1f}% of wall hexes grow away from the axis")
     # Thinning is reported, never silent: OffsetThickness below nominal exactly where THINNED says.
     th = m_vtu.point_data["OffsetThickness"]
     node_comp = np.zeros(len(x), int)
@@ -118,13 +154,13 @@ def check_fitted(avm, tmp):
     thin_elems = np.flatnonzero(thin_nodes[hexes[:, :4]].any(1))
     elset = {k.lower(): v for k, v in m_inp.cell_sets.items()}.get("thinned")
     if thin_elems.size:
-        check("thickness reduced below nominal" in p.stdout, "fitted: thinning not reported on stdout")
-        check(elset is not None, "fitted: THINNED element set missing although nodes were thinned")
-    check((elset is None) == (thin_elems.size == 0), "fitted: THINNED set present without thinned nodes")
+        check("thickness reduced below nominal" in p.stdout, "solid: thinning not reported on stdout")
+        check(elset is not None, "solid: THINNED element set missing although nodes were thinned")
+    check((elset is None) == (thin_elems.size == 0), "solid: THINNED set present without thinned nodes")
     if elset is not None:
         ids = np.sort(np.concatenate([np.asarray(v).ravel() for v in elset]))
-        check(len(ids) == len(thin_elems), f"fitted: THINNED has {len(ids)} elements, thinned nodes touch {len(thin_elems)}")
-    # CalculiX solves the static demo case (rims clamped, leaflet pressure) on the fitted solid.
+        check(len(ids) == len(thin_elems), f"solid: THINNED has {len(ids)} elements, thinned nodes touch {len(thin_elems)}")
+    # CalculiX solves the static demo case (rims clamped, leaflet pressure) on the solid.
     if shutil.which("ccx") is None:
         check(False, "ccx (Debian calculix-ccx) is not installed")
         return
@@ -132,7 +168,7 @@ def check_fitted(avm, tmp):
                          env=dict(os.environ, OMP_NUM_THREADS="1"))
     log = job.stdout + job.stderr
     check(job.returncode == 0 and "Job finished" in log and "*ERROR" not in log,
-          f"ccx on the fitted solid: exit {job.returncode}\n{log[-3000:]}")
+          f"ccx on the solid: exit {job.returncode}\n{log[-3000:]}")
     check("no tied MPC" not in log, "ccx: some leaflet attachment nodes found no wall face to tie to")
     u = {}
     block = None
@@ -147,26 +183,26 @@ def check_fitted(avm, tmp):
             u[block].append([float(v) for v in f[1:]])
     free = np.linalg.norm(np.array(u.get("LEAFLET0_FREE_EDGE", [[np.nan] * 3])), axis=1).max()
     hinge = np.linalg.norm(np.array(u.get("H0", [[np.nan] * 3])), axis=1).max()
-    print(f"ccx fitted solid: max |U| leaflet 0 free edge {free:.4g} mm, hinge H0 {hinge:.4g} mm")
-    check(np.isfinite(free) and free > 1e-4, f"ccx fitted: free edge displacement {free}")
-    check(hinge < 0.5 * free, f"ccx fitted: hinge {hinge} vs free edge {free}: leaflet not tied?")
-    # The fitted SHELL: CalculiX expands each S4R into a C3D8R along the node normals, which
-    # folds on a tangled surface unless the .inp gives the offset's *NORMAL and *NODAL THICKNESS.
+    print(f"ccx solid: max |U| leaflet 0 free edge {free:.4g} mm, hinge H0 {hinge:.4g} mm")
+    check(np.isfinite(free) and free > 1e-4, f"ccx solid: free edge displacement {free}")
+    check(hinge < 0.5 * free, f"ccx solid: hinge {hinge} vs free edge {free}: leaflet not tied?")
+    # The SHELL: CalculiX expands each S4R into a C3D8R along the node normals, which folds where
+    # the surface curves tightly unless the .inp gives the offset's *NORMAL and *NODAL THICKNESS.
     shell_inp = os.path.join(tmp, "fitted_shell.inp")
-    p = run(avm, "export", "--mesh", FIXTURE, "--demo-step", "--out", shell_inp)
+    p = run(avm, "export", "--mesh", mesh, "--demo-step", "--out", shell_inp)
     text = open(shell_inp).read() if os.path.exists(shell_inp) else ""
     check("*NORMAL" in text and "*NODAL THICKNESS" in text and ", NODAL THICKNESS" in text,
-          "fitted shell .inp has no offset normals / nodal thickness")
+          "shell .inp has no offset normals / nodal thickness")
     m_sh = meshio.read(shell_inp, file_format="abaqus") if text else None
     if m_sh is not None:
-        check(len(m_sh.points) == surf_nodes, f"fitted shell: {len(m_sh.points)} nodes, expected {surf_nodes}")
+        check(len(m_sh.points) == surf_nodes, f"shell: {len(m_sh.points)} nodes, expected {surf_nodes}")
     job = subprocess.run(["ccx", "-i", "fitted_shell"], cwd=tmp, capture_output=True, text=True,
                          env=dict(os.environ, OMP_NUM_THREADS="1"))
     log = job.stdout + job.stderr
     check(job.returncode == 0 and "Job finished" in log and "*ERROR" not in log,
-          f"ccx on the fitted shell: exit {job.returncode}\n{log[-3000:]}")
+          f"ccx on the shell: exit {job.returncode}\n{log[-3000:]}")
     check("no tied MPC" not in log, "ccx shell: some leaflet attachment nodes found no wall face to tie to")
-    print(f"ccx fitted shell: exit {job.returncode}, finished {'Job finished' in log}, *ERROR lines {log.count('*ERROR')}")
+    print(f"ccx shell: exit {job.returncode}, finished {'Job finished' in log}, *ERROR lines {log.count('*ERROR')}")
 
 
 def main():
@@ -252,7 +288,8 @@ def main():
                       f"{tag} feb: shell_thickness per ShellDomain {th}")
             print(f"{tag}: {n_nodes} nodes, {n_elems} elements, {len(names)} node sets agree in inp/vtu/feb;"
                   f" scaled Jacobian min {sj.min():.3f}")
-        check_fitted(avm, tmp)
+        check_tangled_refused(avm, tmp)
+        check_solid(avm, tmp, tpl)
         # Bad command lines fail with a message and write nothing.
         bad = os.path.join(tmp, "bad.inp")
         p = run(avm, "export", "--mesh", tpl, "--format", "stl", "--out", bad, expect=2)

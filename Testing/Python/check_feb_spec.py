@@ -421,6 +421,8 @@ def main():
         refused = 0
         for mesh_name, mesh in (("template", tpl), ("fitted", fixture)):
             for solid in (False, True):
+                if mesh_name == "fitted" and solid:
+                    continue  # a tangled surface: the solid export refuses it (check_fe_export checks the refusal)
                 tag = f"{mesh_name} {'solid' if solid else 'shell'}"
                 extra = ["--solid", "--layers", "2"] if solid else []
                 stem = os.path.join(tmp, f"{mesh_name}_{'solid' if solid else 'shell'}")

@@ -3,7 +3,7 @@
  *
  * Shell mesh: the template quads as 4-node shells (Abaqus S4R, FEBio quad4) with one
  *   thickness per component. Defaults: leaflets 0.4 mm (uncalcified cusp, Hosny et al.
- *   JCCT 2018; FACTS.md); wall 1.8 mm (aortic root / sinus wall of adults is about
+ *   JCCT 2018); wall 1.8 mm (aortic root / sinus wall of adults is about
  *   1.5-2.2 mm in CT and histology; 1.8 mm is also the value of avm_valve_shape_default).
  * Solid mesh: every node x of the surface, with unit offset direction n and thickness t,
  *   gives layers+1 nodes x + (o + l * t / layers) * n, l = 0..layers, and every quad q0..q3
@@ -11,68 +11,52 @@
  *   VTK_HEXAHEDRON / Abaqus C3D8R node order, positive Jacobian because n follows the quad's
  *   right-hand rule. Components share no nodes, so every direction is taken within one
  *   component and is consistent over it (the structured grid orders every quad the same way).
- *   The offset of a fitted surface (noisy, with regions where the fit crowded rows together
- *   or made neighbouring quads overlap) is built in three steps, each reported (AvmFeSolidReport):
- *   1. Directions: area-weighted node normals (unit(sum of the adjacent quads' vector areas
- *      0.5 (p2 - p0) x (p3 - p1))), smoothed by AVM_FE_SMOOTHING_PASSES (4) Jacobi passes of
- *      n_i <- unit(sum of the corner normals of the quads around i): the normals of a smoothed
- *      surface, so node-scale noise does not fold the offset.
- *   2. Corners that fold however thin the hex: a corner's margin is its normalised cross
- *      product (next - o) x (prev - o) against its node's direction, a quad's centre margin
- *      the same for its bilinear axes against the sum of its directions (the thin limits of
- *      Verdict's corner and centre Jacobians). Fitted meshes have tangles (neighbouring quads
- *      overlapping where the fit crowded rows, e.g. just below the attachment crown at the
- *      hinges) where no direction can clear every corner. So, for at most 300 rounds, free
- *      nodes of quads with a margin below 0.1 move in their tangent plane to the Chebyshev
- *      centre of the region where their corners and centres are valid (a 3-variable LP),
- *      within half their shortest edge (at least 0.02 mm) per round and max(mean input edge,
- *      1 mm) in all, never lowering a corner margin below min(before, 0.1); from round 60
- *      the directions of nodes still below 0.1 are also turned towards their worst corner;
- *      from round 150, as a last resort, node set
- *      members (not landmarks) may move too; from round 100, every 20 rounds, a node whose
- *      own corners all stay below 1e-4 restarts from its neighbours' mean direction (it was
- *      turned into the tangent plane of a tangle). Every corner must end with a margin > 1e-4.
- *      The distance each node moved is kept (vtu point array SurfaceShift; counts in the
- *      report); the shell mesh is not changed.
- *   3. Where a hex column still folds (the thickness exceeds what the local curvature
- *      allows, e.g. the wall's kink at the hinge plane: 1.8 mm over 0.25 mm rows), the target
- *      is a Jacobian of 0.05 (or half what the column reaches at 1/1000 of the thickness, if
- *      lower): the directions around it are relaxed locally (three rings, never lowering a
- *      corner margin below 0.1), from pass 30 its free nodes spread tangentially (umbrella
- *      step, kept only if no corner gets worse than min(before, 0.05)), a column that folds
- *      even when thin (centre Jacobian) turns its nodes' directions towards its own normal
- *      (same acceptance), from pass 60 the nodes of nearly inverted columns (Jacobian < 0.01)
- *      are thinned (x 0.85 a pass, x 0.95 on the next ring), never below 1% of nominal, from
- *      pass 250 0.1% (fitted leaflets have edges of a few micrometres where the fit crowded
- *      rows, and directions that differ a lot over them); at most 400 passes, then every
- *      hex must have a Jacobian > 0. Reduced nodes are reported per component (count,
- *      smallest fraction), carried as the vtu point
- *      array OffsetThickness and the element set THINNED in the .inp (elements with a
- *      thinned node).
- *   4. Surface conditioning, only where steps 1-3 fail (fitted leaflets next to a commissure
- *      can have rows crowded into tens of micrometres with node-scale zigzags, so neighbouring
- *      quads overlap and no direction field or thickness gives valid hexes there): the nodes
- *      of the quads that stay folded and 2 + r rings around them take 4 (r + 1) Laplacian
- *      passes on the structured grid (half way to the mean of the edge neighbours; boundary
- *      nodes, e.g. the commissural side columns, slide along their boundary: the mean of
- *      their two boundary neighbours), each node at most half its mean input edge from the
- *      input, never the attachment rows (the tie's geometry), landmarks or grid corners; then
- *      steps 1-3 run again from the conditioned surface, for rounds r = 0 ..
- *      AVM_FE_CONDITIONING_ROUNDS - 1 (6). The moves are part of SurfaceShift (report:
- *      conditioning_rounds, nodes_conditioned). Fails if folds remain after the last round;
- *      finally avm_fe_mesh_build checks the Verdict scaled Jacobian of every hex is > 0.
+ *   Contract (what the offset guarantees; avm_fe_solid_report says what it did):
+ *   - The fitted surface is kept: the wall's lumen face and the leaflets' mid-surfaces are
+ *     the input nodes. Only where the input folds however thin the solid (a tangled fit) may
+ *     a node move, in its tangent plane and never more than AVM_FE_MAX_SURFACE_MOVE (0.1 mm).
+ *   - Thickness is nominal except where the surface curves more tightly than the thickness
+ *     allows (on the concave side of the offset), and never below 20 % of nominal.
+ *   - Every hexahedron has a positive Jacobian where FEBio and CalculiX evaluate it (the
+ *     2 x 2 x 2 Gauss points, the corners, the centre; avm_fe_hex_jacobian); otherwise the
+ *     build fails naming the element and why, and nothing is written.
+ *   Trade-offs: a tangled input is refused rather than repaired by large moves (an FE analyst
+ *   cannot use a solid whose surface is not the fitted one); tight curvature is met by thinner
+ *   columns there (reported per component, point array OffsetThickness, element set THINNED)
+ *   rather than by moving the surface.
+ *   The steps (Logic/src/fe/avm_fe_offset.c, settings with their reasons in avm_fe_offset.h):
+ *   1. Directions (avm_fe_normals.c): area-weighted node normals (unit(sum of the adjacent
+ *      quads' vector areas 0.5 (p2 - p0) x (p3 - p1))), smoothed by 4 Jacobi passes of
+ *      n_i <- unit(sum of the directions of the quads around i), a node keeping its direction
+ *      where smoothing would bring a corner's thin-limit Jacobian (the corner sine about the
+ *      direction) below 0.2. Where a column's thin-limit Jacobian (its hexes at 1/1000 of the
+ *      thickness) stays below 0.2, its nodes' directions turn towards their worst corner and
+ *      towards the quad's normal, never making a corner worse. On a valid surface (no fold,
+ *      corner angles in [30, 150] deg) every column's thin limit is then positive: the
+ *      directions are valid by construction.
+ *   2. Bounded untangling (avm_fe_untangle.c), only where a column still folds however thin:
+ *      its free nodes (not landmarks) move in their tangent plane to the Chebyshev centre of
+ *      the region where their corners are valid (a 3-variable LP), at most 0.1 mm from the
+ *      input; if a fold remains the build fails naming the cell (grid row and column).
+ *   3. Thickness: where a column's hexes fall below a scaled Jacobian of 0.1 (or half its thin
+ *      limit, if lower), the directions around it (two rings, one more every 4 passes) are first smoothed again, up to
+ *      40 passes, under the same corner floor: on a zigzag or crease of the surface nearly
+ *      parallel directions keep the full thickness. A column still below its target then
+ *      gets the largest thickness factor that meets it (bisection), applied
+ *      to its nodes as a minimum over their columns, repeated until every column meets it or
+ *      sits at the 20 % floor. The thickness a column keeps is what its curvature radius and
+ *      its neighbours' directions allow. A column below 1e-3 at the floor fails, named.
+ *   Finally avm_fe_mesh_build checks every hex at the solver points and with Verdict's scaled
+ *   Jacobian (vtkMeshQuality); the smallest values are in the report.
  * Shell expansion: CalculiX turns every S4R into one C3D8R through the thickness along the
- *   node normals, which folds where a fitted surface is tangled (591 "nonpositive jacobian"
- *   errors on a fitted default-template case). So a shell mesh takes its nodes, normals and
- *   per-node thickness from the one-layer solid offset below (on a clean surface: the input
- *   nodes, nominal thickness), and the .inp gives them as *NORMAL and *NODAL THICKNESS
- *   (with NODAL THICKNESS on *SHELL SECTION); SurfaceShift/OffsetThickness and THINNED as for
- *   solids. The .feb keeps the nominal thickness per ShellDomain. If that offset fails, the
- *   shell is the plain input surface without normals (avm_fe_shell_expansion 0). Trade-off:
- *   where the offset moved nodes of a folded surface, a shell quad can have a Verdict quad
- *   scaled Jacobian <= 0 about its own normal (22 of 9432 quads on the demo's fitted mesh, none
- *   on its input) while its expansion along the given normals is a valid hex; keeping the input
- *   nodes with the offset's normals still failed in CalculiX (16 errors on a fitted case).
+ *   node normals, which folds where the surface curves tightly. So a shell mesh takes its
+ *   normals and per-node thickness from the one-layer solid offset below, whose hexes are all
+ *   valid at the solver points; its nodes are the fitted nodes (the offset moves none on a valid
+ *   fit, at most AVM_FE_MAX_SURFACE_MOVE on a tangled one). The .inp gives them as *NORMAL and
+ *   *NODAL THICKNESS (with NODAL THICKNESS on *SHELL SECTION); SurfaceShift/OffsetThickness and
+ *   THINNED as for solids. The .feb keeps the nominal thickness per ShellDomain. If that offset
+ *   fails (a tangled surface), the shell is the plain input surface without normals
+ *   (avm_fe_shell_expansion 0).
  *   Placement o: leaflets are mid-surfaces, offset centred (o = -t/2); the wall surface is
  *   the lumen (blood-facing) surface that CT segmentation gives, so the wall grows outwards
  *   from it (o = 0; the wall's quads face outward). Shells use the same geometry: the wall's
@@ -145,6 +129,16 @@
 extern "C" {
 #endif
 
+/* Ranges avm_fe_options_validate accepts (the CLI's --thickness / --layers and the viewer's
+ * export panel use them): thickness in mm per component, layers of hexahedra. */
+#define AVM_FE_MIN_THICKNESS_MM 0.01
+#define AVM_FE_MAX_THICKNESS_MM 20.0
+#define AVM_FE_MIN_LAYERS 1
+#define AVM_FE_MAX_LAYERS 16
+/* The largest distance (mm) the solid offset may move a node of the fitted surface (only to
+ * untangle a surface that folds however thin the solid; see "Contract" above). */
+#define AVM_FE_MAX_SURFACE_MOVE 0.1
+
 /* Leaflet material of the export (see "Materials" above). */
 typedef enum AvmFeLeafletMaterial {
   AVM_FE_LEAFLET_LINEAR = 0, /* placeholder linear elastic (leaflet_modulus, poisson) */
@@ -173,7 +167,8 @@ typedef struct AvmFeOptions {
  * E 2 MPa both, nu 0.45, no demo step, 0.0107 MPa. */
 AVM_API void avm_fe_options_default(AvmFeOptions* options);
 
-/* Check options (thickness 0.01..20 mm, layers 1..16, moduli > 0, 0 <= nu < 0.5). */
+/* Check options (thickness AVM_FE_MIN_THICKNESS_MM..AVM_FE_MAX_THICKNESS_MM, layers
+ * AVM_FE_MIN_LAYERS..AVM_FE_MAX_LAYERS, moduli > 0, 0 <= nu < 0.5). */
 AVM_API AvmStatus avm_fe_options_validate(AvmContext* ctx, const AvmFeOptions* options);
 
 /* Parse a thickness list "leaflet=0.4,wall=1.8" (also "leaflet0=..", "leaflet1=..",
@@ -193,33 +188,34 @@ AVM_API AvmStatus avm_fe_mesh_build(AvmContext* ctx, const AvmQuadMesh* mesh, co
 /* Destroy an FE mesh; NULL is allowed. */
 AVM_API void avm_fe_mesh_destroy(AvmFeMesh* fe);
 
-/* What the solid offset had to do (see the header comment); all zero for shells. */
+/* What the solid offset did (see "Contract" in the header comment); all zero for shells
+ * without expansion. */
 typedef struct AvmFeSolidReport {
-  int smoothing_passes;        /* global smoothing passes of the directions */
-  size_t tangled_corners;      /* surface corners below the corner margin before step 2 */
-  size_t tangled_corners_left; /* ... after step 2 (0 on success) */
-  size_t directions_turned;    /* nodes whose direction step 2 turned (first round) */
-  size_t nodes_moved;          /* surface nodes moved (step 2's tangent-plane moves and step 4) */
-  size_t set_nodes_moved;      /* ... of which node set members (moved only as a last resort) */
-  int boundary_phase;          /* 1 when step 2 had to let node set members move */
-  double max_move;             /* mm, the largest such move (from the input surface) */
-  int relax_passes;            /* passes of step 3 (0: no hex column folded) */
+  int smoothing_passes;        /* global smoothing passes of the directions (step 1) */
+  size_t tangled_corners;      /* surface corners folded (sine <= 0) against the plain area normals:
+                                  the input's own defects */
+  size_t directions_turned;    /* nodes whose direction step 1's repair changed after smoothing */
+  double max_tilt_deg;         /* largest angle between a direction and the node's area normal */
+  size_t tangled_columns;      /* surface cells folding however thin after step 1 (step 2's work) */
+  size_t tangled_columns_left; /* ... after step 2 (0 on success) */
+  size_t nodes_moved;          /* surface nodes step 2 moved (0 on a valid fit) */
+  double max_move;             /* mm, the largest move of a surface node (<= AVM_FE_MAX_SURFACE_MOVE) */
+  int relax_passes;            /* passes of step 3's local direction relaxation (0: none needed) */
+  int thinning_passes;         /* passes of step 3's thinning (0: nominal thickness everywhere) */
   size_t nodes_thinned[AVM_COMPONENT_COUNT];         /* nodes with thickness below nominal */
   double min_thickness_fraction[AVM_COMPONENT_COUNT]; /* smallest applied / nominal (1: none) */
+  size_t nodes_below_half;     /* nodes thinned below 50 % of nominal */
   size_t elements_thinned;     /* hexes with a thinned node (element set THINNED) */
-  double max_tilt_deg;         /* largest angle between a direction and the node's area normal */
-  double min_scaled_jacobian;  /* Verdict hex scaled Jacobian, smallest over the mesh */
-  int conditioning_rounds;     /* rounds of surface conditioning before steps 1-3 succeeded (0: none) */
-  size_t nodes_conditioned;    /* surface nodes the conditioning moved */
+  double min_scaled_jacobian;  /* Verdict hex scaled Jacobian (corners and centre), smallest */
+  double min_solver_jacobian;  /* scaled Jacobian at the Gauss points, corners and centre
+                                  (avm_fe_hex_jacobian), smallest over the mesh */
 } AvmFeSolidReport;
 
 /* The solid offset's report (NULL for NULL; for shells the one-layer offset's, zeros when
  * avm_fe_shell_expansion is 0). */
 AVM_API const AvmFeSolidReport* avm_fe_solid_report(const AvmFeMesh* fe);
-/* Passes of local direction relaxation the solid offset needed (report->relax_passes). */
-AVM_API int avm_fe_relaxation_passes(const AvmFeMesh* fe);
 /* Applied thickness (mm) per surface node (surface_node_count values), and the distance each
- * surface node was moved to untangle the surface: solids, and shells with
+ * surface node was moved to untangle the surface (<= AVM_FE_MAX_SURFACE_MOVE): solids, and shells with
  * avm_fe_shell_expansion; NULL otherwise. */
 AVM_API const double* avm_fe_node_thickness(const AvmFeMesh* fe);
 /* See avm_fe_node_thickness. */
@@ -255,6 +251,25 @@ AVM_API const char* avm_fe_node_set(const AvmFeMesh* fe, size_t index, size_t* c
 /* Wall elements of the tie master surface (the cells touching the attachment crown; solids:
  * innermost layer only): sets *count, returns ids. */
 AVM_API const int32_t* avm_fe_tie_master_elements(const AvmFeMesh* fe, size_t* count);
+
+/* Points of one hexahedron where avm_fe_hex_jacobian evaluates the Jacobian: 0..7 the 2 x 2 x 2
+ * Gauss points (reference coordinates +-1/sqrt(3), FEBio's hex8 and CalculiX's C3D8 rule),
+ * 8..15 the corner nodes (Verdict's corner Jacobians), 16 the centre (C3D8R's one point). */
+#define AVM_FE_HEX_JACOBIAN_POINTS 17
+
+/* The Jacobian of one hexahedron's trilinear map at those points. */
+typedef struct AvmHexJacobian {
+  double min_det;    /* smallest det J (mm^3 per unit reference volume, reference cube [-1, 1]^3) */
+  double min_scaled; /* smallest det J / (|dX/dxi| |dX/deta| |dX/dzeta|): 1 for a cube, <= 0 inverted */
+  int worst_point;   /* where min_scaled is (0..AVM_FE_HEX_JACOBIAN_POINTS - 1) */
+} AvmHexJacobian;
+
+/* Jacobian of the 8-node hexahedron with nodes x (8 x 3 doubles, VTK / Abaqus C3D8 order) at
+ * the Gauss points, corners and centre. A hex can be positive at its corners (and so for
+ * Verdict) yet negative at a Gauss point, which a solver refuses; this is the solvers' check. */
+AVM_API void avm_fe_hex_jacobian(const double x[24], AvmHexJacobian* out);
+/* "Gauss point 3", "corner node 5" or "centre" for a point index, into buffer; returns buffer. */
+AVM_API const char* avm_fe_hex_point_name(int point, char* buffer, size_t size);
 
 /* Local material axes of every element into axes (6 doubles per element: unit first axis a,
  * then unit second axis d orthogonal to it in the element's mid-surface), from the template's

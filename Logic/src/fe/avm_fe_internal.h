@@ -40,25 +40,18 @@ struct AvmFeMesh {
   AvmFeSolidReport report;
 };
 
-/* Global smoothing passes of the offset directions (each: n_i <- unit(sum of the corner
- * normals of the quads around i)), before any local repair. */
-#define AVM_FE_SMOOTHING_PASSES 4
-
-/* Rounds of surface conditioning (Laplacian smoothing of the failing region, see avm_fe.h)
- * before the solid offset gives up. */
-#define AVM_FE_CONDITIONING_ROUNDS 6
-
-/* Verdict's hex scaled Jacobian: minimum over the 8 corners of det[e1 e2 e3] / (|e1||e2||e3|)
- * and the same at the centre from the three principal axes, of one hex (VTK order) with
- * nodes in x: 1 for a cube, <= 0 when folded. */
-double avm_fe_hex_min_corner_jacobian(const double* x, const int32_t* hex);
-
-/* The solid's node positions fe->xyz (fe->conn already holds the hexes): conditions the
- * surface (fe->surface_xyz; nodes with fixed[i] never move), chooses the offset directions and
- * the per-node thickness (fe->node_thickness, fe->node_shift) and fills fe->report; the
- * algorithm is described in avm_fe.h. Fails with AVM_ERR_NUMERIC when a normal vanishes or
- * folds remain; never returns a mesh with a hex corner Jacobian below 0.05. */
+/* The solid's node positions fe->xyz (fe->conn already holds the hexes): the offset
+ * directions, the surface (fe->surface_xyz: the input, moved at most AVM_FE_MAX_SURFACE_MOVE
+ * where it is tangled; landmarks, fixed[i] == 2, never) and the per-node thickness
+ * (fe->node_thickness, fe->node_shift, fe->node_dir), filling fe->report; the algorithm is
+ * described in avm_fe.h. Fails with AVM_ERR_NUMERIC naming the node or cell when a normal
+ * vanishes or a column cannot be made valid. */
 AvmStatus avm_fe_solid_offset(AvmContext* ctx, AvmFeMesh* fe, const AvmQuadMesh* mesh, const unsigned char* fixed);
+
+/* The solvers' check of a solid mesh: every hex positive at the Gauss points, corners and
+ * centre (avm_fe_hex_jacobian); sets fe->report.min_solver_jacobian; fails naming the first
+ * failing element (component, layer, surface cell, point, det J). */
+AvmStatus avm_fe_check_solver_jacobian(AvmContext* ctx, AvmFeMesh* fe);
 
 /* A growable text buffer for the hand-written formats; on allocation failure it sets
  * failed and drops further text. */
@@ -76,10 +69,10 @@ void avm_fe_text_printf(AvmFeText* text, const char* fmt, ...)
 /* Write the text atomically to path and free it. */
 AvmStatus avm_fe_text_commit(AvmContext* ctx, AvmFeText* text, const char* path);
 
-/* Find a node set by name; NULL when absent. */
 /* The caller's options, or the defaults when options is NULL, validated into *out. */
 AvmStatus avm_fe_resolve_options(AvmContext* ctx, const AvmFeOptions* options, AvmFeOptions* out);
 
+/* Find a node set by name; NULL when absent. */
 const AvmFeNodeSet* avm_fe_find_set(const AvmFeMesh* fe, const char* name);
 
 #ifdef __cplusplus

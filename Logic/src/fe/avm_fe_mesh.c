@@ -22,12 +22,13 @@ void avm_fe_options_default(AvmFeOptions* o) {
 
 AvmStatus avm_fe_options_validate(AvmContext* ctx, const AvmFeOptions* o) {
   if (!o) return avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT, "fe: NULL options");
-  if (o->solid && (o->layers < 1 || o->layers > 16))
-    return avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT, "fe: layers %d must be 1..16", o->layers);
+  if (o->solid && (o->layers < AVM_FE_MIN_LAYERS || o->layers > AVM_FE_MAX_LAYERS))
+    return avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT, "fe: layers %d must be %d..%d", o->layers, AVM_FE_MIN_LAYERS,
+                    AVM_FE_MAX_LAYERS);
   for (int k = 0; k < AVM_COMPONENT_COUNT; ++k)
-    if (!(o->thickness[k] >= 0.01 && o->thickness[k] <= 20.0))
-      return avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT, "fe: %s thickness %g mm must be 0.01..20", avm_component_name(k),
-                      o->thickness[k]);
+    if (!(o->thickness[k] >= AVM_FE_MIN_THICKNESS_MM && o->thickness[k] <= AVM_FE_MAX_THICKNESS_MM))
+      return avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT, "fe: %s thickness %g mm must be %g..%g", avm_component_name(k),
+                      o->thickness[k], AVM_FE_MIN_THICKNESS_MM, AVM_FE_MAX_THICKNESS_MM);
   if (!(o->leaflet_modulus > 0 && o->wall_modulus > 0 && isfinite(o->leaflet_modulus) && isfinite(o->wall_modulus)))
     return avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT, "fe: moduli must be positive");
   if (!(o->poisson >= 0.0 && o->poisson < 0.5))
@@ -55,9 +56,10 @@ AvmStatus avm_fe_parse_thickness(AvmContext* ctx, const char* text, AvmFeOptions
     *eq = '\0';
     char* num_end = NULL;
     double v = strtod(eq + 1, &num_end);
-    if (eq[1] == '\0' || !num_end || *num_end || !isfinite(v) || v < 0.01 || v > 20.0)
-      return avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT, "thickness: '%s' value '%s' is not a thickness in 0.01..20 mm", item,
-                      eq + 1);
+    if (eq[1] == '\0' || !num_end || *num_end || !isfinite(v) || v < AVM_FE_MIN_THICKNESS_MM ||
+        v > AVM_FE_MAX_THICKNESS_MM)
+      return avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT, "thickness: '%s' value '%s' is not a thickness in %g..%g mm", item,
+                      eq + 1, AVM_FE_MIN_THICKNESS_MM, AVM_FE_MAX_THICKNESS_MM);
     if (strcmp(item, "wall") == 0) {
       t[AVM_COMPONENT_WALL] = v;
     } else if (strcmp(item, "leaflet") == 0 || strcmp(item, "leaflets") == 0) {
@@ -194,8 +196,7 @@ static void build_topology(AvmFeMesh* fe, const AvmQuadMesh* mesh) {
     }
 }
 
-/* Nodes the solid offset may move only as a last resort (1: node set members) or never
- * (2: landmarks). */
+/* Node roles for the solid offset: 1 node set members, 2 landmarks (never moved). */
 static unsigned char* fixed_nodes(const AvmQuadMesh* mesh, size_t nv) {
   unsigned char* fixed = (unsigned char*)calloc(nv ? nv : 1, 1);
   if (!fixed) return NULL;
@@ -214,9 +215,11 @@ static unsigned char* fixed_nodes(const AvmQuadMesh* mesh, size_t nv) {
   return fixed;
 }
 
-/* The solid's final checks: Verdict scaled Jacobian > 0 for every hex (the report keeps the
- * smallest), and the thinned-element count. */
+/* The solid's final checks: the solvers' Jacobian check and Verdict's scaled Jacobian > 0 for
+ * every hex (the report keeps the smallest of each), and the thinned-element count. */
 static AvmStatus check_solid(AvmContext* ctx, AvmFeMesh* fe) {
+  AvmStatus solver = avm_fe_check_solver_jacobian(ctx, fe);
+  if (solver != AVM_OK) return solver;
   double* sj = (double*)malloc(fe->n_elements * sizeof(double));
   if (!sj) return avm_fail(ctx, AVM_ERR_NO_MEMORY, "fe: out of memory for the quality check");
   AvmStatus st = avm_fe_scaled_jacobian(ctx, fe, sj);
@@ -347,7 +350,6 @@ AvmStatus avm_fe_mesh_build(AvmContext* ctx, const AvmQuadMesh* mesh, const AvmF
 int avm_fe_is_solid(const AvmFeMesh* fe) { return fe ? fe->solid : 0; }
 int avm_fe_shell_expansion(const AvmFeMesh* fe) { return fe ? fe->shell_expansion : 0; }
 const double* avm_fe_node_directions(const AvmFeMesh* fe) { return fe ? fe->node_dir : NULL; }
-int avm_fe_relaxation_passes(const AvmFeMesh* fe) { return fe ? fe->report.relax_passes : 0; }
 const AvmFeSolidReport* avm_fe_solid_report(const AvmFeMesh* fe) { return fe ? &fe->report : NULL; }
 const double* avm_fe_node_thickness(const AvmFeMesh* fe) { return fe ? fe->node_thickness : NULL; }
 const double* avm_fe_node_shift(const AvmFeMesh* fe) { return fe ? fe->node_shift : NULL; }

@@ -1,0 +1,241 @@
+/* The solid offset's driver and its thickness step (step 3); the algorithm and its contract
+ * are in avm_fe.h, the settings in avm_fe_offset.h. */
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "avm_fe_offset.h"
+#include "avm_vec3.h"
+
+/* Position of layer-l node of surface node i for thickness t (wall: lumen face on the surface,
+ * growing along dir; leaflets: centred on their mid-surface). */
+static void solid_node(const AvmFeOffset* s, size_t i, int l, double t, double out[3]) {
+  const double o = s->node_comp[i] == AVM_COMPONENT_WALL ? 0.0 : -0.5 * t;
+  const double w = o + t * (double)l / (double)s->layers;
+  for (int d = 0; d < 3; ++d) out[d] = s->x[3 * i + d] + w * s->dir[3 * i + d];
+}
+
+void avm_fe_offset_hex(const AvmFeOffset* s, size_t c, int l, double scale, double x[24]) {
+  const int32_t* v = s->q + 4 * c;
+  for (int k = 0; k < 4; ++k) {
+    solid_node(s, (size_t)v[k], l, scale * s->t[v[k]], x + 3 * k);
+    solid_node(s, (size_t)v[k], l + 1, scale * s->t[v[k]], x + 3 * (k + 4));
+  }
+}
+
+double avm_fe_column_jacobian(const AvmFeOffset* s, size_t c, double scale) {
+  double worst = INFINITY;
+  for (int l = 0; l < s->layers; ++l) {
+    double x[24];
+    avm_fe_offset_hex(s, c, l, scale, x);
+    AvmHexJacobian j;
+    avm_fe_hex_jacobian(x, &j);
+    worst = fmin(worst, j.min_scaled);
+  }
+  return worst;
+}
+
+/* "wall cell row 12, column 40" for surface cell c. */
+static const char* describe_cell(const AvmQuadMesh* mesh, size_t c, char* buffer, size_t size) {
+  const int32_t comp = avm_quadmesh_components(mesh)[c];
+  const AvmComponentGrid* g = avm_quadmesh_find_grid(mesh, comp);
+  const int32_t per_row = g ? (g->periodic_u ? g->nu : g->nu - 1) : 0;
+  if (!g || per_row <= 0)
+    snprintf(buffer, size, "%s", avm_component_name(comp));
+  else
+    snprintf(buffer, size, "%s cell row %d, column %d", avm_component_name(comp), (int)((int32_t)c - g->first_cell) / per_row,
+             (int)((int32_t)c - g->first_cell) % per_row);
+  return buffer;
+}
+
+/* Step 3, thickness: every column whose hexes fall below its target (AVM_FE_JACOBIAN_TARGET,
+ * or half its thin limit) gets the largest thickness factor in [floor, 1] that meets the target
+ * (bisection; the Jacobian of a column shrinks as its thickness grows past the local curvature
+ * radius), applied to its four nodes as a minimum over their columns; repeated because a node
+ * is shared by up to four columns. Returns the first column that stays below
+ * AVM_FE_JACOBIAN_ACCEPT at the floor, or nq when every column is valid. */
+static size_t thickness_step(AvmFeOffset* s, AvmFeSolidReport* rep, double* target, double* want) {
+  for (size_t c = 0; c < s->nq; ++c)
+    target[c] = fmin(AVM_FE_JACOBIAN_TARGET, 0.5 * avm_fe_column_jacobian(s, c, AVM_FE_THIN_LIMIT_SCALE));
+  int pass = 0;
+  for (; pass < AVM_FE_THINNING_PASSES; ++pass) {
+    memcpy(want, s->t, s->nv * sizeof(double));
+    size_t below = 0;
+    for (size_t c = 0; c < s->nq; ++c) {
+      if (avm_fe_column_jacobian(s, c, 1.0) >= target[c]) continue;
+      ++below;
+      /* The column's factor relative to its current thickness: at least the floor of its
+       * thinnest node's nominal. */
+      const int32_t* v = s->q + 4 * c;
+      double lo = 0.0, hi = 1.0;
+      for (int k = 0; k < 4; ++k)
+        lo = fmax(lo, AVM_FE_MIN_THICKNESS_FRACTION * s->nominal[s->node_comp[v[k]]] / s->t[v[k]]);
+      if (lo >= 1.0) continue; /* already at the floor */
+      if (avm_fe_column_jacobian(s, c, lo) < target[c]) {
+        hi = lo;
+      } else {
+        for (int b = 0; b < AVM_FE_BISECTION_STEPS; ++b) {
+          const double mid = 0.5 * (lo + hi);
+          if (avm_fe_column_jacobian(s, c, mid) >= target[c])
+            lo = mid;
+          else
+            hi = mid;
+        }
+      }
+      for (int k = 0; k < 4; ++k) want[v[k]] = fmin(want[v[k]], lo * s->t[v[k]]);
+    }
+    if (below == 0) break;
+    int changed = 0;
+    for (size_t i = 0; i < s->nv; ++i) {
+      const double floor_t = AVM_FE_MIN_THICKNESS_FRACTION * s->nominal[s->node_comp[i]];
+      const double t = fmax(want[i], floor_t);
+      changed |= t < s->t[i];
+      s->t[i] = t;
+    }
+    if (!changed) break;
+  }
+  rep->thinning_passes = pass;
+  for (size_t c = 0; c < s->nq; ++c)
+    if (!(avm_fe_column_jacobian(s, c, 1.0) > AVM_FE_JACOBIAN_ACCEPT)) return c;
+  return s->nq;
+}
+
+/* Marks the nodes of the columns below their target at full thickness and ring rings around
+ * them; returns how many columns. scratch: nv bytes. */
+static size_t mark_below_target(const AvmFeOffset* s, const double* target, int rings, unsigned char* mark,
+                                unsigned char* scratch) {
+  size_t below = 0;
+  memset(mark, 0, s->nv);
+  for (size_t c = 0; c < s->nq; ++c)
+    if (avm_fe_column_jacobian(s, c, 1.0) < target[c]) {
+      ++below;
+      for (int k = 0; k < 4; ++k) mark[s->q[4 * c + k]] = 1;
+    }
+  for (int r = 0; r < rings; ++r) {
+    memcpy(scratch, mark, s->nv);
+    for (size_t c = 0; c < s->nq; ++c) {
+      const int32_t* v = s->q + 4 * c;
+      if (scratch[v[0]] | scratch[v[1]] | scratch[v[2]] | scratch[v[3]])
+        for (int k = 0; k < 4; ++k) mark[v[k]] = 1;
+    }
+  }
+  return below;
+}
+
+/* Step 3a: local relaxation of the directions where columns fall below their target at full
+ * thickness (AVM_FE_RELAX_PASSES passes); a pass that leaves a column folding however thin is
+ * repaired as in step 1. */
+static void relax_step(AvmFeOffset* s, AvmFeSolidReport* rep, double* target, unsigned char* mark, double* scratch) {
+  for (size_t c = 0; c < s->nq; ++c)
+    target[c] = fmin(AVM_FE_JACOBIAN_TARGET, 0.5 * avm_fe_column_jacobian(s, c, AVM_FE_THIN_LIMIT_SCALE));
+  for (int pass = 0; pass < AVM_FE_RELAX_PASSES; ++pass) {
+    /* The region widens as passes go by: a sharp kink needs its turn spread over several rows. */
+    if (mark_below_target(s, target, AVM_FE_RELAX_RINGS + pass / 4, mark, mark + s->nv) == 0) break;
+    avm_fe_relax_directions(s, mark, scratch);
+    if (avm_fe_mark_thin_failures(s, AVM_FE_DIRECTION_FLOOR, mark) > 0) avm_fe_repair_directions(s, AVM_FE_DIRECTION_FLOOR, mark);
+    rep->relax_passes = pass + 1;
+  }
+}
+
+static AvmStatus build_incidence(AvmContext* ctx, AvmFeOffset* s) {
+  s->inc_start = (int32_t*)calloc(s->nv + 1, sizeof(int32_t));
+  s->inc = (int32_t*)malloc(4 * s->nq * sizeof(int32_t) + 1);
+  int32_t* fill = (int32_t*)malloc(s->nv * sizeof(int32_t) + 1);
+  if (!s->inc_start || !s->inc || !fill) {
+    free(fill);
+    return avm_fail(ctx, AVM_ERR_NO_MEMORY, "fe: out of memory for the offset");
+  }
+  for (size_t c = 0; c < 4 * s->nq; ++c) ++s->inc_start[s->q[c] + 1];
+  for (size_t i = 0; i < s->nv; ++i) s->inc_start[i + 1] += s->inc_start[i];
+  memcpy(fill, s->inc_start, s->nv * sizeof(int32_t));
+  for (size_t c = 0; c < 4 * s->nq; ++c) s->inc[fill[s->q[c]]++] = (int32_t)c;
+  free(fill);
+  return AVM_OK;
+}
+
+/* The report's thickness and move fields, the solid's nodes and the per-node arrays. */
+static void finish(AvmFeOffset* s, AvmFeMesh* fe, double* scratch) {
+  AvmFeSolidReport* rep = &fe->report;
+  for (int c = 0; c < AVM_COMPONENT_COUNT; ++c) rep->min_thickness_fraction[c] = 1.0;
+  for (size_t i = 0; i < s->nv; ++i) {
+    const double dist = avm_dist3(s->x + 3 * i, s->x0 + 3 * i);
+    fe->node_shift[i] = dist;
+    if (dist > 0) ++rep->nodes_moved;
+    rep->max_move = fmax(rep->max_move, dist);
+    const int c = s->node_comp[i];
+    const double frac = s->t[i] / s->nominal[c];
+    if (frac < 1.0 - 1e-9) {
+      ++rep->nodes_thinned[c];
+      rep->min_thickness_fraction[c] = fmin(rep->min_thickness_fraction[c], frac);
+      rep->nodes_below_half += frac < 0.5;
+    }
+  }
+  rep->max_tilt_deg = avm_fe_offset_max_tilt_deg(s, scratch);
+  memcpy(fe->node_dir, s->dir, 3 * s->nv * sizeof(double));
+  for (int l = 0; l <= fe->layers; ++l)
+    for (size_t i = 0; i < s->nv; ++i) solid_node(s, i, l, s->t[i], fe->xyz + 3 * ((size_t)l * s->nv + i));
+}
+
+AvmStatus avm_fe_solid_offset(AvmContext* ctx, AvmFeMesh* fe, const AvmQuadMesh* mesh, const unsigned char* fixed) {
+  AvmFeSolidReport* rep = &fe->report;
+  memset(rep, 0, sizeof *rep);
+  AvmFeOffset s;
+  memset(&s, 0, sizeof s);
+  s.nv = fe->surface_nodes;
+  s.nq = fe->surface_quads;
+  s.layers = fe->layers;
+  s.q = avm_quadmesh_quads(mesh);
+  s.node_comp = fe->node_component;
+  s.x0 = avm_quadmesh_points(mesh);
+  s.x = fe->surface_xyz;
+  s.dir = fe->node_dir;
+  s.t = fe->node_thickness;
+  s.fixed = fixed;
+  memcpy(s.nominal, fe->thickness, sizeof s.nominal);
+  memcpy(s.x, s.x0, 3 * s.nv * sizeof(double));
+  for (size_t i = 0; i < s.nv; ++i) s.t[i] = s.nominal[s.node_comp[i]];
+  double* scratch = (double*)malloc(3 * s.nv * sizeof(double) + 1);
+  double* target = (double*)malloc(s.nq * sizeof(double) + 1);
+  unsigned char* mark = (unsigned char*)malloc(2 * s.nv + 1);
+  AvmStatus st = (!scratch || !target || !mark) ? avm_fail(ctx, AVM_ERR_NO_MEMORY, "fe: out of memory for the offset")
+                                                 : build_incidence(ctx, &s);
+  char where[96];
+  /* 1. Directions. */
+  if (st == AVM_OK) st = avm_fe_offset_directions(ctx, &s, rep, scratch, mark);
+  /* 2. Bounded untangling where the surface folds however thin the solid. */
+  if (st == AVM_OK) {
+    rep->tangled_columns = avm_fe_mark_thin_failures(&s, AVM_FE_JACOBIAN_ACCEPT, NULL);
+    rep->tangled_columns_left = rep->tangled_columns ? avm_fe_untangle(&s, mark) : 0;
+    if (rep->tangled_columns_left) {
+      size_t c = 0;
+      while (c < s.nq && avm_fe_column_jacobian(&s, c, AVM_FE_THIN_LIMIT_SCALE) >= AVM_FE_JACOBIAN_ACCEPT) ++c;
+      st = avm_fail(ctx, AVM_ERR_NUMERIC,
+                    "fe: %zu surface cells fold however thin the solid, against every offset direction tried and after "
+                    "moving their nodes up to %g mm in the tangent plane; the first is surface cell %zu (%s), whose "
+                    "thin-limit Jacobian is %.3g. The fitted surface is tangled there (neighbouring quads overlap): "
+                    "refit or repair it; the export moves fitted nodes at most %g mm",
+                    rep->tangled_columns_left, AVM_FE_MAX_SURFACE_MOVE, c, describe_cell(mesh, c, where, sizeof where),
+                    avm_fe_column_jacobian(&s, c, AVM_FE_THIN_LIMIT_SCALE), AVM_FE_MAX_SURFACE_MOVE);
+    }
+  }
+  /* 3. Directions relaxed locally, then thickness limited by the local curvature. */
+  if (st == AVM_OK) {
+    relax_step(&s, rep, target, mark, scratch);
+    size_t c = thickness_step(&s, rep, target, scratch);
+    if (c < s.nq)
+      st = avm_fail(ctx, AVM_ERR_NUMERIC,
+                    "fe: surface cell %zu (%s) gives a hexahedron with a scaled Jacobian of %.3g even at %.0f%% of the "
+                    "nominal thickness (the surface curves more tightly there than the thickness allows); export it "
+                    "thinner (--thickness) or refit",
+                    c, describe_cell(mesh, c, where, sizeof where), avm_fe_column_jacobian(&s, c, 1.0),
+                    100.0 * AVM_FE_MIN_THICKNESS_FRACTION);
+  }
+  if (st == AVM_OK) finish(&s, fe, scratch);
+  free(s.inc_start);
+  free(s.inc);
+  free(scratch);
+  free(target);
+  free(mark);
+  return st;
+}
