@@ -74,7 +74,7 @@ def main():
         kinds = (("shell", "S4R"), ("solid", "C3D8R"))
         if "FE solid: not written" in summary:
             check(bool(broken), "the solid export was written (the fit meets its guarantees)")
-            check("surface cell" in summary, "the solid refusal names the surface cell")
+            check("surface cell" in summary or "surface node" in summary, "the solid refusal names the surface cell")
             print("note: the fit breaks its guarantees (%s), the solid was refused" % "; ".join(broken))
             kinds = kinds[:1]
         for kind, cell in kinds:

@@ -7,7 +7,7 @@ For every fit: its shell export (which keeps the fitted nodes) is judged against
 surface node within 0.1 mm of the fit (SurfaceShift), no node below 20 % of nominal (OffsetThickness),
 and every hex positive at the 2x2x2 Gauss points, the corners and the centre (recomputed here); on a
 fit that meets the guarantees also at most 0.5 % of the nodes below 50 %. A fit that breaks them may
-be refused instead: exit 1, the message naming the surface cell, nothing written.
+be refused instead: exit 1, the message naming the surface cell (or node), nothing written.
 When no fit of the cohort meets the guarantees the bars on valid fits cannot be judged: the test
 then exits 77 (ctest: skipped), after the other checks passed.
 
@@ -113,7 +113,7 @@ def main():
                 else:
                     refused += 1
                     check(bool(broken), f"{label}: the solid export refused a fit that meets its guarantees:\n{p.stderr}")
-                    check(p.returncode == 1 and "surface cell" in p.stderr and fitted in p.stderr,
+                    check(p.returncode == 1 and ("surface cell" in p.stderr or "surface node" in p.stderr) and fitted in p.stderr,
                           f"{label}: the refusal names no file or surface cell (exit {p.returncode}):\n{p.stderr}")
                     check(not os.path.exists(solid), f"{label}: a refused export left {solid}")
                     print(f"  refused: {p.stderr.strip()[:240]}")

@@ -200,7 +200,10 @@ AvmStatus avm_fe_offset_directions(AvmContext* ctx, AvmFeOffset* s, AvmFeSolidRe
   area_normals(s, s->dir);
   for (size_t i = 0; i < s->nv; ++i)
     if (!unit3(s->dir + 3 * i))
-      return avm_fail(ctx, AVM_ERR_NUMERIC, "fe: node %zu has no normal (degenerate or unused surface node)", i);
+      return avm_fail(ctx, AVM_ERR_NUMERIC,
+                      "fe: surface node %zu (%s) has no normal: its quads are degenerate (collapsed to a line or a "
+                      "point) or it is unused; the fitted surface is not valid there",
+                      i, avm_component_name(s->node_comp[i]));
   /* Corners already folded against the plain area normals: the surface's own defects. */
   for (size_t c = 0; c < s->nq; ++c)
     for (int k = 0; k < 4; ++k) {
