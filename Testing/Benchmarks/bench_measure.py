@@ -99,7 +99,9 @@ def main():
             cd = os.path.join(d, "case_%04d" % i)
             truth = json.load(open(os.path.join(cd, "truth.json")))
             tm = truth["measures"]
-            rec = {"family": fam, "case": i, "truth_closed": tm.get("closed")}
+            rec = {"family": fam, "case": i, "truth_closed": tm.get("closed"),
+                   "mesher": truth.get("surfaces", {}).get("mesher"),
+                   "inflow_depth_mm": truth.get("valve_shape", {}).get("inflow_depth_mm")}
             sources = [("fit", [a.avm, "fit", "--case", cd, "--out", os.path.join(cd, "fit.vtp"), "--quiet"])]
             if infer:
                 sources.append(("infer", [a.avm, "infer", "--ct", os.path.join(cd, "ct.nii.gz"),

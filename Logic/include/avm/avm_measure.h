@@ -17,7 +17,7 @@
  *   plane (the rim, or the bottom of a fold beside it), along the direction of the
  *   AVM_MEASURE_RIM_SPAN_MM of column leading to that node, by at most
  *   AVM_MEASURE_MAX_EXTRAPOLATION_MM; a plane farther from the rim makes the measure not
- *   measurable ("the wall's inflow rim lies up to X mm above the annular plane"). The number of
+ *   measurable ("the wall's inflow rim stops up to X mm short of the annular plane"). The number of
  *   continued columns and the longest continuation are reported.
  *
  * Annulus (Blanke P et al., "Computed tomography imaging in the context of TAVI/TAVR: an
@@ -25,7 +25,7 @@
  *   J Cardiovasc Comput Tomogr 2019;13:1-20): the virtual basal ring, the wall's contour in
  *   the plane through the three hinge points; area A (shoelace, in the plane), perimeter L of
  *   the contour's convex hull (a band stretched around the annulus: a polygon through the nodes
- *   of a noisy surface zigzags at the node spacing, which a plain polygon perimeter counts, 3-9 %
+ *   of a noisy surface zigzags at the node spacing, which a plain polygon perimeter counts, 5-9 %
  *   too long on fits of surfaces with 0.2 mm noise; on a smooth convex annulus both agree: the
  *   exact sections of 600 generated valves of both families differ by at most 0.006 %),
  *   area-derived diameter 2 sqrt(A / pi), perimeter-derived diameter L / pi, minimum and
