@@ -16,18 +16,37 @@
 
 enum { kCasesPerFamily = 12, kTriangles = 12000 };
 
+/* Quads with two coincident corners (an edge shorter than 1e-9 mm): Verdict scores a collapsed
+ * quad as a triangle, the fit's definition counts it as inverted (it has a zero-length edge). */
+static size_t collapsed_quads(const AvmQuadMesh* m) {
+  const double* x = avm_quadmesh_points(m);
+  const int32_t* q = avm_quadmesh_quads(m);
+  size_t count = 0;
+  for (size_t k = 0; k < avm_quadmesh_quad_count(m); ++k) {
+    int collapsed = 0;
+    for (int j = 0; j < 4; ++j) {
+      const double *a = x + 3 * q[4 * k + j], *b = x + 3 * q[4 * k + (j + 1) % 4];
+      collapsed |= (a[0] - b[0]) * (a[0] - b[0]) + (a[1] - b[1]) * (a[1] - b[1]) + (a[2] - b[2]) * (a[2] - b[2]) < 1e-18;
+    }
+    count += (size_t)collapsed;
+  }
+  return count;
+}
+
 static void check_report(const AvmFitQuality* q, const FscBars* b, const AvmQuadMesh* m, int family, int index) {
-  AVM_CHECK_MSG(q->inverted == b->inverted, "family %d case %d: report %zu inverted, Verdict %zu", family, index,
-                q->inverted, b->inverted);
+  const size_t collapsed = collapsed_quads(m);
+  AVM_CHECK_MSG(q->inverted >= b->inverted && q->inverted <= b->inverted + collapsed,
+                "family %d case %d: report %zu inverted, Verdict %zu (%zu collapsed quads)", family, index,
+                q->inverted, b->inverted, collapsed);
   AVM_CHECK_MSG(q->folded == b->folded, "family %d case %d: report %zu folded, measured %zu", family, index, q->folded,
                 b->folded);
   /* a non-convex (hence inverted) quad: Verdict's largest angle is 360 minus the reflex one */
-  AVM_CHECK_MSG(fabs(q->angle_share - b->angle_share) <= ((double)b->inverted + 1e-6) / (double)q->quads,
+  AVM_CHECK_MSG(fabs(q->angle_share - b->angle_share) <= ((double)(b->inverted + collapsed) + 1e-6) / (double)q->quads,
                 "family %d case %d: angle share %.6f vs Verdict %.6f", family, index, q->angle_share, b->angle_share);
   for (int c = 0; c < AVM_COMPONENT_COUNT; ++c)
     AVM_CHECK_MSG(fabs(q->aspect_median[c] - b->aspect_median[c]) < 1e-9, "family %d case %d: aspect %d %.6f vs %.6f",
                   family, index, c, q->aspect_median[c], b->aspect_median[c]);
-  const int bars = b->inverted == 0 && b->folded == 0 && q->angle_share >= FSC_ANGLE_SHARE &&
+  const int bars = q->inverted == 0 && b->folded == 0 && q->angle_share >= FSC_ANGLE_SHARE &&
                    b->aspect_worst <= FSC_ASPECT_MEDIAN;
   AVM_CHECK_MSG(q->meets == bars, "family %d case %d: report says meets=%d, the bars say %d", family, index, q->meets,
                 bars);
