@@ -35,6 +35,12 @@ static double now(void) {
   return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
 
+static double cpu_now(void) {
+  struct timespec ts;
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
 static int on_progress(void* user, int case_index, int case_count, const char* stage) {
   Timing* t = (Timing*)user;
   (void)case_index;
@@ -129,24 +135,26 @@ int main(int argc, char** argv) {
   printf("family %d, mesher %s, CT %s, seed %llu\n", o.family, avm_synth_mesher_name(o.mesher), o.write_ct ? "on" : "off",
          (unsigned long long)o.seed);
   printf("case  mesher        surfaces  curves  landmarks  ct+labels  truth   total  triangles  folder MB  CT voxels"
-         "        sheet mean/p95/max/short (mm)  wall mean/max\n");
-  double sum = 0, time_by[3] = {0}, sheet_mean[4096], sheet_max[4096], sheet_p95[4096], shortfall[4096], wall_max[4096];
+         "  cpu s      sheet mean/p95/max/short (mm)  wall mean/max\n");
+  double sum = 0, cpu_sum = 0, time_by[3] = {0}, cpu_by[3] = {0}, sheet_mean[4096], sheet_max[4096], sheet_p95[4096], shortfall[4096], wall_max[4096];
   int n_by[3] = {0}, n_seg = 0;
   for (int i = 0; i < count; ++i) {
     char dir[4096];
     snprintf(dir, sizeof dir, "%s/case_%04d", out, i);
     Timing t = {now(), -1, {0}};
-    double start = t.last;
+    double start = t.last, cpu_start = cpu_now();
     if (avm_synth_write_case(ctx, &o, i, "train", dir, on_progress, &t) != AVM_OK) {
       fprintf(stderr, "bench_synth: %s\n", avm_context_message(ctx));
       return 1;
     }
     on_progress(&t, i, count, "end");
-    double total = now() - start;
+    double total = now() - start, cpu = cpu_now() - cpu_start;
     sum += total;
+    cpu_sum += cpu;
     AvmSynthCase c;
     avm_synth_sample_options_case(&o, i, &c);
     time_by[c.mesher] += total;
+    cpu_by[c.mesher] += cpu;
     n_by[c.mesher]++;
     cJSON* truth = read_truth(dir);
     const cJSON* surf = cJSON_GetObjectItemCaseSensitive(truth, "surfaces");
@@ -157,6 +165,7 @@ int main(int argc, char** argv) {
     printf("%4d  %-12s  %8.2f  %6.2f  %9.2f  %9.2f  %5.2f  %6.2f  %9.0f  %9.1f  %d x %d x %d", i, avm_synth_mesher_name(c.mesher),
            t.seconds[0], t.seconds[1], t.seconds[2], t.seconds[3], t.seconds[4], total, tri, folder_bytes(dir) / 1e6, c.ct_dims[0],
            c.ct_dims[1], c.ct_dims[2]);
+    printf("  %6.2f", cpu);
     const cJSON* err = cJSON_GetObjectItemCaseSensitive(cJSON_GetObjectItemCaseSensitive(surf, "segmentation_mesher"), "error_vs_exact_mm");
     if (err && n_seg < 4096) {
       sheet_mean[n_seg] = jmax3(err, "sheet_mean");
@@ -171,9 +180,10 @@ int main(int argc, char** argv) {
     printf("\n");
     cJSON_Delete(truth);
   }
-  printf("mean %.2f s per case", sum / count);
+  printf("mean %.2f s per case (%.2f s CPU)", sum / count, cpu_sum / count);
   for (int m = 1; m <= 2; ++m)
-    if (n_by[m]) printf("; %s %.2f s (%d cases)", avm_synth_mesher_name(m), time_by[m] / n_by[m], n_by[m]);
+    if (n_by[m])
+      printf("; %s %.2f s, %.2f s CPU (%d cases)", avm_synth_mesher_name(m), time_by[m] / n_by[m], cpu_by[m] / n_by[m], n_by[m]);
   printf("\n");
   if (n_seg > 0) {
     double worst_max = 0, worst_short = 0, worst_wall = 0;
