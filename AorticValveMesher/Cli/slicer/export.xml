@@ -68,19 +68,19 @@
   </parameters>
   <parameters advanced="true">
     <label>Demo load step</label>
-    <description><![CDATA[A static step for a first simulation (.inp only).]]></description>
+    <description><![CDATA[A static step for a first simulation (.inp and .feb).]]></description>
     <boolean>
       <name>demoStep</name>
       <longflag>demo_step</longflag>
       <label>Append demo step</label>
-      <description><![CDATA[.inp only: rims clamped, pressure on the leaflets.]]></description>
+      <description><![CDATA[.inp and .feb: rims fixed, pressure on the leaflets' aortic side.]]></description>
       <default>false</default>
     </boolean>
     <double>
       <name>pressure</name>
       <longflag>pressure</longflag>
       <label>Pressure (MPa)</label>
-      <description><![CDATA[Leaflet pressure of the demo step (0.0107 MPa = 80 mmHg).]]></description>
+      <description><![CDATA[Pressure on the leaflets' aortic side in the demo step (0.0107 MPa = 80 mmHg).]]></description>
       <default>0.0107</default>
       <constraints>
         <minimum>-10</minimum>
