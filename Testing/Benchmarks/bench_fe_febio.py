@@ -24,7 +24,9 @@ import check_fe_cross_solver as x  # noqa: E402
 def main():
     avm = sys.argv[1]
     febio = x.febio_executable()
-    rows = []
+    print("| mesh | form | load | FEBio | steps | iterations | FEBio s | peak FEBio mm | CalculiX | ccx s | peak ccx mm | max diff % of peak | rms % | cosine |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|", flush=True)
+    x.TIMEOUT = 600
     with tempfile.TemporaryDirectory() as tmp:
         coarse = os.path.join(tmp, "coarse.vtp")
         default = os.path.join(tmp, "default.vtp")
@@ -50,17 +52,19 @@ def main():
                 steps = next((l.split(":")[-1].strip() for l in log.splitlines() if "Number of time steps completed" in l), "?")
                 u_ccx, t_ccx = x.run_ccx(tmp, base, base, True)
                 c = x.compare(u_ccx, u_feb) if u_feb and u_ccx else None
-                result[load] = (bool(u_feb), t_feb, steps, its, bool(u_ccx), t_ccx, c)
-            rows.append((name, form, result))
-    print("| mesh | form | load | FEBio | steps | iterations | FEBio s | peak FEBio mm | CalculiX | ccx s | peak ccx mm | max diff % of peak | rms % | cosine |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
-    for name, form, result in rows:
-        for load, (fok, tf, steps, its, cok, tc, c) in result.items():
-            f = lambda v, fmt: (fmt % v) if c else "-"  # noqa: E731
-            print(f"| {name} | {form} | {load} | {'normal' if fok else 'error'} | {steps} | {its} | {tf:.1f} | "
-                  f"{f(c['peak_febio'] if c else 0, '%.4g')} | {'finished' if cok else 'error'} | {tc:.1f} | "
-                  f"{f(c['peak_ccx'] if c else 0, '%.4g')} | {f(100 * c['max_diff'] if c else 0, '%.2f')} | "
-                  f"{f(100 * c['rms_diff'] if c else 0, '%.2f')} | {f(c['cosine'] if c else 0, '%.3f')} |")
+                result[load] = (bool(u_feb), t_feb, steps, its, bool(u_ccx), t_ccx, c, peak(u_feb), peak(u_ccx))
+                print_row(name, form, load, result[load])
+
+
+def peak(u):
+    return max((sum(v * v for v in d) ** 0.5 for d in u.values()), default=float("nan")) if u else float("nan")
+
+
+def print_row(name, form, load, row):
+    fok, tf, steps, its, cok, tc, c, pf, pc = row
+    diff = f"{100 * c['max_diff']:.2f} | {100 * c['rms_diff']:.2f} | {c['cosine']:.3f}" if c else "- | - | -"
+    print(f"| {name} | {form} | {load} | {'normal' if fok else 'error'} | {steps} | {its} | {tf:.1f} | {pf:.4g} | "
+          f"{'finished' if cok else 'error'} | {tc:.1f} | {pc:.4g} | {diff} |", flush=True)
 
 
 if __name__ == "__main__":

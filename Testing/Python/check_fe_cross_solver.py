@@ -40,6 +40,7 @@ PRESSURE = 1.07e-5  # MPa: 80 mmHg / 1000
 # that case is reported as KNOWN FAILURE, not asserted (see check_feb_spec.py).
 FITTED_SOLID_STRICT = False
 FAILURES = []
+TIMEOUT = 300  # s per solver run (a run of the test takes about 25 s on the 2-core machine)
 
 
 def check(cond, what, known=False):
@@ -87,8 +88,12 @@ def febio_displacements(log):
 
 def run_ccx(folder, stem, tag, known):
     t0 = time.time()
-    p = subprocess.run(["ccx", "-i", stem], cwd=folder, capture_output=True, text=True,
-                       env=dict(os.environ, OMP_NUM_THREADS="1"), timeout=300)
+    try:
+        p = subprocess.run(["ccx", "-i", stem], cwd=folder, capture_output=True, text=True,
+                           env=dict(os.environ, OMP_NUM_THREADS="1"), timeout=TIMEOUT)
+    except subprocess.TimeoutExpired:
+        check(False, f"{tag}: ccx did not finish in {TIMEOUT} s", known)
+        return {}, time.time() - t0
     log = p.stdout + p.stderr
     ok = check(p.returncode == 0 and "Job finished" in log and "*ERROR" not in log,
                f"{tag}: ccx exit {p.returncode}\n{log[-2000:]}", known)
@@ -97,7 +102,12 @@ def run_ccx(folder, stem, tag, known):
 
 def run_febio(febio, folder, stem, tag, known):
     t0 = time.time()
-    p = subprocess.run([febio, "-i", stem + ".feb", "-silent"], cwd=folder, capture_output=True, text=True, timeout=300)
+    try:
+        p = subprocess.run([febio, "-i", stem + ".feb", "-silent"], cwd=folder, capture_output=True, text=True,
+                           timeout=TIMEOUT)
+    except subprocess.TimeoutExpired:
+        check(False, f"{tag}: FEBio did not finish in {TIMEOUT} s", known)
+        return {}, time.time() - t0, "?"
     log_path = os.path.join(folder, stem + ".log")
     log = open(log_path, errors="replace").read() if os.path.exists(log_path) else ""
     ok = check(p.returncode == 0 and "N O R M A L   T E R M I N A T I O N" in log,
