@@ -1,8 +1,9 @@
 #!/usr/bin/python3
 """FEBio and CalculiX solve the same `avm export --demo-step` load case and agree.
 
-For the coarse template (48 wall columns, 6 + 6 rows, 23 x 7 leaflets) and the coarse fitted
-fixture (Testing/Data/fe/fitted_coarse_seed3_case0.vtp), shell and solid (one layer), the
+For the coarse template (48 wall columns, 6 + 6 rows, 23 x 7 leaflets), shell and solid (one
+layer), and the coarse fitted fixture (Testing/Data/fe/fitted_coarse_seed3_case0.vtp), shell
+only (its tangled surface's solid is refused by avm export, naming the cell), the
 demo step (rims fixed, a uniform pressure on the leaflets' aortic side) at 1/1000 of 80 mmHg,
 so that both solvers are in the linear, small-strain range (peak displacement about a tenth of
 the leaflet thickness; CalculiX runs without NLGEOM, FEBio is a nonlinear solver):
@@ -35,10 +36,6 @@ import numpy as np
 HERE = os.path.dirname(os.path.abspath(__file__))
 FIXTURE = os.path.join(HERE, "..", "Data", "fe", "fitted_coarse_seed3_case0.vtp")
 PRESSURE = 1.07e-5  # MPa: 80 mmHg / 1000
-# The fitted fixture's solid is refused by FEBio 4.11 (a Gauss-point Jacobian below zero where
-# the corners are positive); making the export guarantee them is issue 20 part 3. Until then
-# that case is reported as KNOWN FAILURE, not asserted (see check_feb_spec.py).
-FITTED_SOLID_STRICT = False
 FAILURES = []
 TIMEOUT = 300  # s per solver run (a run of the test takes about 25 s on the 2-core machine)
 
@@ -46,7 +43,7 @@ TIMEOUT = 300  # s per solver run (a run of the test takes about 25 s on the 2-c
 def check(cond, what, known=False):
     if not cond:
         if known:
-            print("KNOWN FAILURE (issue 20 part 3):", what.splitlines()[0])
+            print("KNOWN FAILURE:", what.splitlines()[0])
         else:
             FAILURES.append(what)
             print("FAIL:", what)
@@ -155,7 +152,7 @@ def main():
                 if mesh_name == "fitted" and solid:
                     continue  # a tangled surface: the solid export refuses it (check_fe_export checks the refusal)
                 tag = f"{mesh_name} {'solid' if solid else 'shell'}"
-                known = mesh_name == "fitted" and solid and not FITTED_SOLID_STRICT
+                known = False
                 stem = f"{mesh_name}_{'solid' if solid else 'shell'}"
                 extra = ["--solid", "--layers", "1"] if solid else []
                 export(avm, mesh, os.path.join(tmp, stem + ".feb"), *extra)

@@ -59,12 +59,6 @@ import numpy as np
 
 FAILURES = []
 
-# The fitted fixture's solid has hexes whose Jacobian is negative at a Gauss point although its
-# corners are positive; FEBio 4.11 refuses it ("Negative jacobian detected during mesh
-# initialization"). Making the export refuse or repair such hexes is issue 20 part 3 (the solid
-# offset's area); until it lands, that file's Gauss-point check and FEBio run are reported as
-# KNOWN FAILURE instead of failing. Set to True once the export guarantees them.
-FITTED_SOLID_STRICT = False
 
 # FEBio 4's section map for febio_spec 4.0 (FEBioImport::BuildFileSectionMap).
 TOP_SECTIONS = {"Module", "Globals", "Output", "Control", "Material", "Mesh", "MeshDomains", "Include", "Initial",
@@ -77,8 +71,9 @@ COMPONENT_ELSET = {"Wall": "WALL", "Leaflet0": "LEAFLET0", "Leaflet1": "LEAFLET1
 
 
 def check(cond, what, sink=None, known=False):
+    """Records a failure unless cond; known=True only prints it (no caller passes it now)."""
     if not cond and known:
-        print("KNOWN FAILURE (issue 20 part 3):", what.splitlines()[0])
+        print("KNOWN FAILURE:", what.splitlines()[0])
         return cond
     if not cond:
         (FAILURES if sink is None else sink).append(what)
@@ -440,7 +435,7 @@ def main():
                     check(False, f"{tag}: {e}")
                 inp = meshio.read(files["inp"], file_format="abaqus")
                 gap = cross_check(root, inp, tag, solid)
-                known = mesh_name == "fitted" and solid and not FITTED_SOLID_STRICT
+                known = False
                 worst = geometry_check(root, tag, known)
                 aortic_check(demo, tag)
                 if febio:
