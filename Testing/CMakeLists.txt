@@ -89,5 +89,10 @@ set_tests_properties(check_batch_slurm PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 18
 # of CPU (50 s wall at load 3, 130 s at load 19).
 add_test(NAME check_surfaces COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/Python/check_surfaces.py $<TARGET_FILE:avm>)
 set_tests_properties(check_surfaces PROPERTIES TIMEOUT 400)
+# Training on a manifest end to end (4 generated cases, 1 epoch, base width 4; refusals of bad
+# manifests; avm infer --model on the result, its training-data warnings). Mostly PyTorch start-up
+# and the fits; the training runs at nice 19, so a loaded machine stretches it (see its results).
+add_test(NAME check_train_manifest COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/Python/check_train_manifest.py $<TARGET_FILE:avm>)
+set_tests_properties(check_train_manifest PROPERTIES TIMEOUT 900)
 add_test(NAME check_demo COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/Python/check_demo.py $<TARGET_FILE:avm>)
 set_tests_properties(check_demo PROPERTIES TIMEOUT 600)

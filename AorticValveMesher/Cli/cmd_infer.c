@@ -7,6 +7,7 @@
 
 #include "avm/avm_geometry.h"
 #include "avm/avm_infer.h"
+#include "avm/avm_infer_domain.h"
 #include "avm/avm_io.h"
 #include "avm/avm_template.h"
 #include "avm/avm_volume.h"
@@ -35,7 +36,11 @@ static void print_help(void) {
          "  --save-crop FILE  also write the network input (float32 raw, [k][j][i], with a\n"
          "                    one-line FILE.json giving the centre and size)\n"
          "  --timings         print the step times (and the peak memory) as one JSON line on stdout;\n"
-         "                    the model is loaded while the CT is read (model_load_s, ct_read_s overlap)\n\n"
+         "                    the model is loaded while the CT is read (model_load_s, ct_read_s overlap);\n"
+         "                    \"training_domain\" compares the CT with the model's training data\n\n"
+         "A CT unlike the model's training data (voxel spacing, field of view, the crop's intensity\n"
+         "percentiles, as its sidecar's training_data records them) is predicted all the same, with a\n"
+         "warning on stderr for each difference.\n"
          "Exit codes: 0 done, 1 inference or writing failed, 2 bad command line.\n");
 }
 
@@ -161,14 +166,20 @@ int avm_cmd_infer(int argc, char** argv) {
     free(buf);
   }
   int code = AVM_EXIT_OK;
+  char domain[4096] = "null";
+  if (st == AVM_OK) { /* warn, never refuse, when the CT is unlike the model's training data */
+    const AvmInferDomain* d = avm_infer_last_domain(model);
+    avm_infer_domain_json(d, domain, sizeof domain);
+    for (int w = 0; w < d->n_warnings; ++w) fprintf(stderr, "avm infer: warning: %s: %s\n", ct_path, d->warnings[w]);
+  }
   if (st != AVM_OK) {
     code = avm_cli_report("infer", ctx);
   } else if (avm_cli_flag(argc, argv, "timings")) {
     printf("{\"architecture\": \"%s\", \"template_read_s\": %.4f, \"model_load_s\": %.4f, \"ct_read_s\": %.4f, "
            "\"localise_s\": %.4f, \"crop_s\": %.4f, \"unet_s\": %.4f, \"infer_s\": %.4f, \"write_s\": %.4f, "
-           "\"total_s\": %.4f, \"peak_rss_mb\": %.1f}\n",
+           "\"total_s\": %.4f, \"peak_rss_mb\": %.1f, \"training_domain\": %s}\n",
            avm_infer_architecture(model), t_templ - t0, job.seconds, t_ct - t_templ, times.localise, times.crop,
-           times.unet, t_run - t_ready, t_write - t_run, t_write - t0, peak_rss_mb());
+           times.unet, t_run - t_ready, t_write - t_run, t_write - t0, peak_rss_mb(), domain);
   } else {
     fprintf(avm_cli_slicer_mode() ? stdout : stderr, "predicted %zu nodes in %.2f s -> %s\n", avm_quadmesh_point_count(mesh), t_write - t0, out);
   }

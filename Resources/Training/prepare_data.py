@@ -62,27 +62,33 @@ def main():
 
     npy = os.path.join(work, "npy"); os.makedirs(npy, exist_ok=True)
     for case in cases:
-        rng = np.random.default_rng([a.seed, int(case.split("_")[1])])  # per case: resumable, order-free
-        out = os.path.join(npy, case + ".npz")
-        k = a.crops_per_train_case if split[case] == "train" else 1
-        jit = rng.uniform(-a.jitter_mm, a.jitter_mm, size=(k, 3)); jit[0] = 0
-        if os.path.exists(out):
-            continue
-        vol, m_lps = C.read_ct_lps(os.path.join(cohort, case, "ct.nii.gz"))
-        nodes = C.read_vtk_points(os.path.join(gt, case + ".vtk"))
-        centre = 0.5 * (nodes.min(0) + nodes.max(0))
-        loc = C.localiser_input(vol, m_lps)
-        loc_c = C.lps_to_loc_norm(centre, m_lps, vol.shape)
-        crops, tn = [], []
-        for j in range(k):
-            c = centre + jit[j]
-            crops.append(C.crop(vol, m_lps, c))
-            tn.append(C.lps_to_crop_norm(nodes, c))
-        np.savez(out + ".tmp.npz", loc=loc.astype(np.float32), loc_c=loc_c.astype(np.float32),
-                 centre=centre, crops=np.stack(crops).astype(np.float32), nodes=np.stack(tn).astype(np.float32),
-                 split=split[case], m=m_lps, shape=np.array(vol.shape))
-        os.replace(out + ".tmp.npz", out)
-        print(case, split[case], "centre", np.round(centre, 2), flush=True)
+        build_case_npz(work, case, split[case], os.path.join(cohort, case, "ct.nii.gz"), os.path.join(gt, case + ".vtk"),
+                       a.seed, int(case.split("_")[1]), a.crops_per_train_case, a.jitter_mm)
+
+
+def build_case_npz(work, case, split, ct_path, gt_path, seed, index, crops_per_train_case, jitter_mm):
+    """WORK/npy/CASE.npz (see the module docstring); skipped when it exists. Also used by avm_manifest.py."""
+    rng = np.random.default_rng([seed, index])  # per case: resumable, order-free
+    out = os.path.join(work, "npy", case + ".npz")
+    k = crops_per_train_case if split == "train" else 1
+    jit = rng.uniform(-jitter_mm, jitter_mm, size=(k, 3)); jit[0] = 0
+    if os.path.exists(out):
+        return
+    vol, m_lps = C.read_ct_lps(ct_path)
+    nodes = C.read_vtk_points(gt_path)
+    centre = 0.5 * (nodes.min(0) + nodes.max(0))
+    loc = C.localiser_input(vol, m_lps)
+    loc_c = C.lps_to_loc_norm(centre, m_lps, vol.shape)
+    crops, tn = [], []
+    for j in range(k):
+        c = centre + jit[j]
+        crops.append(C.crop(vol, m_lps, c))
+        tn.append(C.lps_to_crop_norm(nodes, c))
+    np.savez(out + ".tmp.npz", loc=loc.astype(np.float32), loc_c=loc_c.astype(np.float32),
+             centre=centre, crops=np.stack(crops).astype(np.float32), nodes=np.stack(tn).astype(np.float32),
+             split=split, m=m_lps, shape=np.array(vol.shape))
+    os.replace(out + ".tmp.npz", out)
+    print(case, split, "centre", np.round(centre, 2), flush=True)
 
 
 if __name__ == "__main__":

@@ -31,6 +31,8 @@ import numpy as np
 import torch
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import avm_data_stats
+import avm_manifest
 import avm_net_common as C
 import avm_nets as N
 import onnx_export
@@ -139,10 +141,20 @@ def node_metrics(net, cases, tmpl, edges, a):
     return float(np.mean(dist)), float(np.mean(losses))
 
 
+def augmentation_of(a):
+    if a.no_aug:
+        return dict(kind="precomputed crops (prepare_data.py jitter)")
+    return dict(kind="on the fly", jitter_mm=a.aug_jitter_mm, rotation_deg=a.aug_rot_deg,
+                intensity_scale=a.aug_int_scale, intensity_offset_hu=a.aug_int_offset, samples_per_case=a.samples_per_case)
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--work", required=True)
     ap.add_argument("--out", required=True)
+    ap.add_argument("--manifest", default="", help="train on a lab's own cohort: a CSV of CTs and fitted meshes or case "
+                    "folders (avm_manifest.py); WORK is filled from it")
+    ap.add_argument("--avm", default="", help="the avm executable (--manifest rows that must be fitted first)")
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--epochs", type=int, default=12)
     ap.add_argument("--batch", type=int, default=2)
@@ -182,6 +194,11 @@ def main():
         print(line, flush=True); logf.write(line + "\n"); logf.flush()
 
     t0 = time.time()
+    if a.manifest:
+        try:
+            avm_manifest.prepare(a.manifest, a.work, a.avm, seed=a.seed, log=log)
+        except avm_manifest.ManifestError as e:
+            sys.exit("train_unetdisp.py: error: %s" % e)
     data = load(a.work)
     if a.limit:
         data = {k: v[:a.limit] for k, v in data.items()}
@@ -325,7 +342,8 @@ def main():
                 node_count=int(tmpl_np.shape[0]), quad_count=int(quads.shape[0]), nodes_file="avm_unetdisp_nodes.bin",
                 displacement_units="crop-normalised: mm = value * spacing_mm * (crop_size-1)/2",
                 localiser=dict(network="avm_localiser.onnx", input="ct_small", output="heat", size=C.LOC,
-                               heat_size=C.HEAT))
+                               heat_size=C.HEAT),
+                training_data=avm_data_stats.training_data(a.work, data, augmentation_of(a)))
     with open(os.path.join(a.out, "avm_unetdisp.json"), "w") as f:
         json.dump(meta, f, indent=2)
     history = dict(localiser=loc_hist, unetdisp=hist)
@@ -333,6 +351,7 @@ def main():
         json.dump(history, f, indent=1)
     card = write_card(a, data, hist, loc_hist, loc_val, loc_test, vd, vl, td, tl, d0, train_minutes, stopped,
                       steps_per_epoch)
+    card += "\n" + "\n".join(avm_data_stats.card_lines(meta["training_data"])) + "\n"
     with open(os.path.join(a.out, "avm_unetdisp_card.md"), "w") as f:
         f.write(card)
     log("done in %.1f min" % train_minutes)

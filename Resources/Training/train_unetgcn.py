@@ -32,6 +32,8 @@ import numpy as np
 import torch
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import avm_data_stats
+import avm_manifest
 import avm_net_common as C
 import avm_nets as N
 import avm_gcn as G
@@ -95,6 +97,10 @@ def main():
     ap.add_argument("--setting", required=True, choices=sorted(STEM))
     ap.add_argument("--work", required=True)
     ap.add_argument("--out", required=True)
+    ap.add_argument("--manifest", default="", help="train on a lab's own cohort: a CSV of CTs and fitted meshes or case "
+                    "folders (avm_manifest.py); WORK is filled from it (the quad setting: the tri settings also "
+                    "need prepare_tri.py's surfaces)")
+    ap.add_argument("--avm", default="", help="the avm executable (--manifest rows that must be fitted first)")
     ap.add_argument("--tri", default="", help="prepare_tri.py output (default WORK/gcn_tri)")
     ap.add_argument("--log-dir", default="")
     ap.add_argument("--seed", type=int, default=1)
@@ -134,6 +140,11 @@ def main():
         print(line, flush=True); logf.write(line + "\n"); logf.flush()
 
     t0 = time.time()
+    if a.manifest:
+        try:
+            avm_manifest.prepare(a.manifest, a.work, a.avm, seed=a.seed, log=log)
+        except avm_manifest.ManifestError as e:
+            sys.exit("train_unetgcn.py: error: %s" % e)
     data = load(a.work, a.tri, tri, a.limit)
     log("setting %s: cases train %d val %d test %d" % ((a.setting,) + tuple(len(data[k]) for k in ("train", "val", "test"))))
     gt0 = sorted(glob.glob(os.path.join(a.work, "gt", "case_*.vtk")))[0]
@@ -275,7 +286,10 @@ def main():
 
     stem = STEM[a.setting]
     meta = G.export_model(net, tmpl_np, quads.shape[0], a.out, stem, "avm_unetgcn_nodes.bin",
-                          extra=dict(setting=a.setting, model=NAME[a.setting], card=stem + "_card.md"))
+                          extra=dict(setting=a.setting, model=NAME[a.setting], card=stem + "_card.md",
+                                     training_data=avm_data_stats.training_data(
+                                         a.work, data, dict(kind="precomputed crops (prepare_data.py: 4 per "
+                                                            "training case, jitter +-4 mm)"))))
     torch.save(dict(net=net.state_dict(), config=dict(base=a.base, crop=C.CROP, hidden=list(net.hidden),
                                                       residual=net.residual, disp_scale=net.disp_scale)),
                os.path.join(a.out, stem + "_weights.pt"))
@@ -285,6 +299,7 @@ def main():
     a.planned_steps = planned_steps
     card = write_card(a, data, hist, planned, stopped, best["epoch"], vd, vc, td, tc, d0, train_minutes,
                       steps_per_epoch, meta)
+    card += "\n" + "\n".join(avm_data_stats.card_lines(meta["training_data"])) + "\n"
     with open(os.path.join(a.out, stem + "_card.md"), "w") as f:
         f.write(card)
     log("done: %.1f min training, %.1f min total" % (train_minutes, (time.time() - t0) / 60))

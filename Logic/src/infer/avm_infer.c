@@ -13,6 +13,7 @@
 
 #include "avm_dnn_bridge.h"
 #include "avm_gcn.h"
+#include "avm_infer_domain_internal.h"
 #include "avm_internal.h"
 #include "avm_localise.h"
 
@@ -37,7 +38,11 @@ struct AvmInferModel {
   size_t feat_count[AVM_GCN_MAX_FEATURES];
   float* u; /* N x 3 nodes after the last block */
   double last_cnn_s, last_rest_s; /* avm_infer_last_step_times */
+  AvmDomainRanges domain_ranges;   /* the sidecar's training data (avm_infer_domain.c) */
+  AvmInferDomain domain;           /* the last run's CT against it */
 };
+
+const AvmInferDomain* avm_infer_last_domain(const AvmInferModel* m) { return m ? &m->domain : NULL; }
 
 static double now_s(void) {
   struct timespec t;
@@ -183,6 +188,7 @@ AvmStatus avm_infer_model_load(AvmContext* ctx, const char* onnx_path, const Avm
     for (size_t i = 0; st == AVM_OK && i < m->n_nodes * 3; ++i)
       if (!isfinite(m->nodes[i])) st = avm_fail(ctx, AVM_ERR_FORMAT, "%s: non-finite node coordinate", path);
   }
+  if (st == AVM_OK) st = avm_domain_parse(ctx, side, j, &m->domain_ranges);
   if (st == AVM_OK && m->arch == ARCH_UNETGCN) st = load_gcn_parts(ctx, m, side, dir, j, templ);
   if (st == AVM_OK && !(m->unet = avm_dnn_load(ctx, onnx_path))) st = avm_context_status(ctx);
   if (st == AVM_OK && m->arch == ARCH_UNETDISP) st = check_net(ctx, m->unet, onnx_path, m->crop, 3, m->crop);
@@ -321,6 +327,7 @@ AvmStatus avm_infer_run(AvmContext* ctx, AvmInferModel* m, const AvmVolume* ct, 
   t.localise = centre_or_null ? 0.0 : now_s() - t0;
   double t1 = now_s();
   if (st == AVM_OK) st = avm_infer_crop(ctx, m, ct, c, m->crop_buf);
+  if (st == AVM_OK) avm_domain_check(&m->domain_ranges, ct, m->crop_buf, (size_t)m->crop * m->crop * m->crop, &m->domain);
   t.crop = now_s() - t1;
   double* xyz = st == AVM_OK ? malloc(3 * m->n_nodes * sizeof(double)) : NULL;
   if (st == AVM_OK && !xyz) st = avm_fail(ctx, AVM_ERR_NO_MEMORY, "infer: out of memory");

@@ -1,0 +1,45 @@
+/* AorticValveMesher: is a CT like the ones a model was trained on?
+ *
+ * A model's sidecar may record its training data in "training_data" (written by the training
+ * scripts, Resources/Training/avm_data_stats.py): per index axis the range of voxel spacing
+ * ("spacing_mm": {"min": [3], "max": [3]}) and of field of view ("field_of_view_mm"), and the
+ * range over the training crops of the crops' 1st, 50th and 99th intensity percentiles, in the
+ * network's normalised units ("crop_percentiles": {"p": [1, 50, 99], "min": [3], "max": [3]}).
+ * avm_infer_run compares each CT (and its crop) with these ranges and records warnings; it
+ * never refuses. Spacing and field of view count as outside when more than 5% beyond the range,
+ * a percentile when more than 0.05 beyond it. A sidecar without "training_data" (the models
+ * shipped before it existed) gives no warning and says that nothing is known.
+ */
+#ifndef AVM_INFER_DOMAIN_H
+#define AVM_INFER_DOMAIN_H
+
+#include "avm_infer.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+#define AVM_DOMAIN_MAX_WARNINGS 8
+#define AVM_DOMAIN_WARNING_CAPACITY 200
+
+typedef struct AvmInferDomain {
+  int known;                 /* the sidecar records its training data */
+  double spacing_mm[3];      /* the CT's voxel spacing per index axis */
+  double fov_mm[3];          /* the CT's field of view (dims x spacing) per index axis */
+  double crop_percentiles[3];/* the crop's 1st, 50th and 99th percentiles (normalised units) */
+  int n_warnings;
+  char warnings[AVM_DOMAIN_MAX_WARNINGS][AVM_DOMAIN_WARNING_CAPACITY];
+} AvmInferDomain;
+
+/* The check of the last avm_infer_run's CT against the model's training data (zeroed before
+ * the first run). */
+AVM_API const AvmInferDomain* avm_infer_last_domain(const AvmInferModel* model);
+
+/* The check as a JSON object ({"known": .., "warnings": [..], "spacing_mm": .., ...}) into buf
+ * (NUL-terminated, truncated to capacity); returns the length it needed. */
+AVM_API size_t avm_infer_domain_json(const AvmInferDomain* domain, char* buf, size_t capacity);
+
+#ifdef __cplusplus
+}
+#endif
+#endif
