@@ -24,7 +24,8 @@ def run(cmd, expect=0, **kw):
 
 
 def train(avm, manifest, work, out, expect=0):
-    cmd = ["nice", "-n", "19", "/usr/bin/python3", os.path.join(TRAIN, "train_unetdisp.py"), "--manifest", manifest,
+    # a refusal comes before any training: only a real run goes to nice 19 (it holds a core)
+    cmd = (["nice", "-n", "19"] if expect == 0 else []) + ["/usr/bin/python3", os.path.join(TRAIN, "train_unetdisp.py"), "--manifest", manifest,
            "--avm", avm, "--work", work, "--out", out, "--epochs", "1", "--loc-epochs", "1", "--base", "4",
            "--loc-base", "4", "--samples-per-case", "1"]
     return run(cmd, expect=expect)
