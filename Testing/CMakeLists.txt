@@ -90,8 +90,9 @@ set_tests_properties(check_batch_slurm PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 18
 add_test(NAME check_surfaces COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/Python/check_surfaces.py $<TARGET_FILE:avm>)
 set_tests_properties(check_surfaces PROPERTIES TIMEOUT 400)
 # Training on a manifest end to end (4 generated cases, 1 epoch, base width 4; refusals of bad
-# manifests; avm infer --model on the result, its training-data warnings). Mostly PyTorch start-up
-# and the fits; the training runs at nice 19, so a loaded machine stretches it (see its results).
+# manifests; avm infer --model on the result, its training-data warnings): about 25 s of CPU, mostly
+# PyTorch start-up and the fits; the training runs at nice 19, so a loaded machine stretches the wall
+# time (23 min at load 20 with every other engineer's jobs).
 add_test(NAME check_train_manifest COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/Python/check_train_manifest.py $<TARGET_FILE:avm>)
 set_tests_properties(check_train_manifest PROPERTIES TIMEOUT 900)
 add_test(NAME check_demo COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/Python/check_demo.py $<TARGET_FILE:avm>)
