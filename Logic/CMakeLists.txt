@@ -7,7 +7,7 @@ set(AVM_LOGIC_C_SOURCES
   src/core/avm_bvh.c src/core/avm_closest_point.c src/core/avm_quad_metrics.c src/core/avm_parallel.c
   src/io/avm_markups.c src/io/avm_vtk_legacy.c src/io/avm_ply.c
   src/template/avm_valve_shape.c src/template/avm_template.c
-  src/synth/avm_synth_rng.c src/synth/avm_synth_frame.c src/synth/avm_synth_family2.c src/synth/avm_synth_geometry.c
+  src/synth/avm_synth_rng.c src/synth/avm_synth_options.c src/synth/avm_synth_frame.c src/synth/avm_synth_family2.c src/synth/avm_synth_geometry.c
   src/synth/avm_synth_component.c src/synth/avm_synth_sampling.c src/synth/avm_synth_triangulate.c
   src/synth/avm_synth_surface.c src/synth/avm_synth_curves.c src/synth/avm_synth_segmesh.c src/synth/avm_synth_sheet.c
   src/synth/avm_synth_raster.c src/synth/avm_synth_ct2.c src/synth/avm_synth_filter.c

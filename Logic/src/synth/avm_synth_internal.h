@@ -1,6 +1,6 @@
 /* Private helpers shared by the synthetic cohort sources. Layers, lowest first (each uses only
  * those above it in this list):
- *   avm_synth_rng.c       the random streams
+ *   avm_synth_rng.c       the random streams; avm_synth_options.c: options, splits, names
  *   avm_synth_frame.c     the valve-to-LPS pose
  *   avm_synth_family2.c   family 2's shape; avm_synth_geometry.c: either family's geometry
  *   avm_synth_component.c, _sampling.c, _triangulate.c, avm_synth_delaunay.cxx: one surface
