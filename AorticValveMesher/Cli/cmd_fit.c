@@ -226,7 +226,9 @@ int avm_cmd_fit(int argc, char** argv) {
     if (!quality.meets) { /* written (for inspection), and said to be unfit for FE, with where */
       char text[4096];
       avm_fit_quality_describe(&quality, text, sizeof text);
-      fprintf(stderr, "avm fit: warning: %s: %s\n", out, text);
+      /* Under Slicer on stdout: Slicer shows it in the module's log, while any stderr output
+       * marks the whole run "completed with errors" although the mesh was written. */
+      fprintf(avm_cli_slicer_mode() ? stdout : stderr, "avm fit: warning: %s: %s\n", out, text);
     }
   } else {
     code = avm_cli_report("fit", ctx);
