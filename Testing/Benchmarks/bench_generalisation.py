@@ -7,8 +7,8 @@ embedded in a synthetic chest up to 512 x 512 x 300 voxels), another valve famil
       [--cases 8] [--variants stored,LPI,PIR,oblique15,fov80,fov180,chest] [--out results/generalisation.md]
 
 WORKn holds cohort/ (an `avm synth` cohort with CTs) and gt/case_XXXX.vtk (`avm fit` of the case's
-surfaces: the ground truth, as prepare_data.py makes it). The first --cases test-split cases of each
-family are used (family 2: its test split, or all its cases when it has none). For every model,
+surfaces: the ground truth, as prepare_data.py makes it). The first --cases cases: of family 1's
+test split, of any other family (never trained on) all its cases. For every model,
 case and variant: `avm infer --timings --save-crop` (a fresh process; peak RSS by wait4), then
 `avm evaluate` against the ground truth; the localiser's error is the distance of the crop centre
 from the ground truth's bounding-box centre. Variants:
@@ -182,7 +182,8 @@ def main():
                       os.path.exists(os.path.join(work, "gt", c + ".vtk")) and
                       os.path.exists(os.path.join(cohort, c, "ct.nii.gz")))
         test = [c for c in allc if json.load(open(os.path.join(cohort, c, "truth.json"))).get("split") == "test"]
-        cases = (test or allc)[:a.cases]
+        # the trained family: its test split; any other family was never trained on: all its cases
+        cases = ((test or allc) if fam == "1" else allc)[:a.cases]
         fv = a.variants_family2.split(",") if (fam == "2" and a.variants_family2) else variants
         for case in cases:
             vol, m = C.read_ct_lps(os.path.join(cohort, case, "ct.nii.gz"))
