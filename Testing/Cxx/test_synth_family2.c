@@ -1,7 +1,8 @@
 /* Family 2 of the synthetic cohort (AvmSynthShape2): its parameters stay in their documented
  * ranges over many seeds, its measures (truth.json) follow from its geometry, its case files
  * are valid open sheets with the curves on them and the landmarks where truth says, measured
- * again on the written surfaces, and the same seed gives the same bytes. */
+ * again on the written surfaces, and the same seed gives the same bytes. About 25 s of CPU (the
+ * segmentation mesher's cases and one coarse CT dominate); the wall time grows with the load. */
 #define _POSIX_C_SOURCE 200809L
 #include <dirent.h>
 #include <math.h>
