@@ -24,7 +24,7 @@ set_tests_properties(check_fe_cross_solver check_feb_fibres PROPERTIES SKIP_RETU
 # Python checks run with Debian's interpreter (python3-nibabel, python3-numpy).
 add_test(NAME check_nifti_lps
   COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/Python/check_nifti_lps.py $<TARGET_FILE:io_nifti_fixture>)
-# Benchmarks: built, never run by ctest (see Benchmarks/README or results/fit.md).
+# Benchmarks: built, never run by ctest (Benchmarks/README.md: what each measures, how to run it, its results file).
 add_executable(bench_fit Benchmarks/bench_fit.c)
 target_include_directories(bench_fit PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/Cxx ${AVM_LOGIC_PRIVATE_INCLUDE_DIRS})
 target_compile_options(bench_fit PRIVATE ${AVM_WARNINGS})

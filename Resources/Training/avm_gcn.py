@@ -1,7 +1,7 @@
 """UNet-GCN (after Kong et al.'s MeshDeformNet) and the tri-mesh losses of the paper (eqs. 2-4).
 
 The exact forward pass, the file formats and the tensor names are specified in
-/work/shared/session2/GCN_SPEC.md (copied to Resources/Training/GCN_SPEC.md); the C inference in
+Resources/Training/GCN_SPEC.md; the C inference in
 Logic/ mirrors this file. Summary:
 
   CNN (ONNX, OpenCV dnn): ct_crop [1,1,32,32,32] -> feature maps e3 [1,64,4^3], d2 [1,32,8^3],

@@ -91,7 +91,7 @@ static void test_landmark_geometry(const AvmQuadMesh* m) {
 
 /* Leaflet grading: every leaflet cell has about the same width/height ratio (mean lengths of
  * its two edges along the leaflet and across it), within -15% .. +18% of the leaflet's geometric
- * mean (the uniform-row grading of sessions 1-3 spread 0.62 .. 1.98 row by row), and the leaflet's
+ * mean (a uniform-row grading spreads 0.62 .. 1.98 row by row), and the leaflet's
  * commissural sides (columns 0 and nu-1) pass within 0.5 mm of their commissure: the noise-free
  * Hausdorff of a fit is set by that uncovered tip, and its goal is 0.5 mm (0.471 mm here; 0.785 mm
  * with the old gap of 0.03). */

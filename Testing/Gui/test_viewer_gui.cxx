@@ -318,93 +318,10 @@ class TestViewerGui : public QObject {
     QVERIFY(w_->metricsTable()->item(AVM_REGION_WHOLE, 1)->text().toDouble() < 1.0);  // chamfer mm
     // The final mesh against the fitting issue's quality bars (fit from the curves clicked above):
     // no inverted quad, >= 99% of quads with min angle >= 30 deg, median aspect ratio <= 1.5.
-    // (Session 3: 97.75% before annotateCase re-aimed the clicks that landed on a part of the valve
-    // hiding the aimed point; the paths are kept in <build>/Testing/viewer_gui_annotations/paths.)
+    // (The dense paths the fit receives are kept in <build>/Testing/viewer_gui_annotations/paths.)
     QVERIFY2(inverted == 0, qPrintable(QString("%1 inverted quads (min scaled Jacobian %2)").arg(inverted).arg(minSj)));
     QVERIFY2(angleOkPct >= 99.0, qPrintable(QString("%1% of quads with min angle >= 30 deg (bar 99%)").arg(angleOkPct)));
     QVERIFY2(medianAspect <= 1.5, qPrintable(QString("median aspect ratio %1").arg(medianAspect)));
-  }
-
-  // AVM_GUI_DEBUG: what one live-fit frame costs on the GUI thread, per view and configuration
-  // (Render() of the 3D view, then the paint/composition Qt does for it in processEvents()).
-  void renderCosts() {
-    if (!std::getenv("AVM_GUI_DEBUG")) QSKIP("AVM_GUI_DEBUG not set");
-    auto time3d = [this](const char* what) {
-      double best = 1e300, sumR = 0, sumP = 0, sumCpu = 0;
-      for (int rep = 0; rep < 5; ++rep) {
-        QElapsedTimer t;
-        t.start();
-        const double cpu0 = threadCpuMs();
-        w_->fitView()->updatePoints(api_->quadmesh_points(w_->fittedMesh()), api_->quadmesh_point_count(w_->fittedMesh()));
-        w_->view3d()->renderWindow()->Render();
-        const double r = t.nsecsElapsed() / 1e6;
-        QCoreApplication::processEvents();
-        const double all = t.nsecsElapsed() / 1e6;
-        sumCpu += threadCpuMs() - cpu0;
-        best = std::min(best, all);
-        sumR += r;
-        sumP += all - r;
-      }
-      std::printf("COST 3D %-40s render %.1f ms + paint %.1f ms (best total %.1f; GUI-thread CPU %.1f ms)\n", what, sumR / 5,
-                  sumP / 5, best, sumCpu / 5);
-    };
-    time3d("as shown");
-    for (int c = 0; c < AVM_COMPONENT_COUNT; ++c) w_->surfaceActor(c)->VisibilityOff();
-    time3d("fit mesh only");
-    w_->fitView()->actor()->GetProperty()->EdgeVisibilityOff();
-    time3d("fit mesh only, no edges");
-    w_->fitView()->actor()->GetProperty()->EdgeVisibilityOn();
-    for (int c = 0; c < AVM_COMPONENT_COUNT; ++c) w_->surfaceActor(c)->VisibilityOn();
-    w_->fitView()->actor()->VisibilityOff();
-    time3d("surfaces only");
-    w_->surfaceActor(AVM_COMPONENT_WALL)->VisibilityOff();
-    time3d("leaflet surfaces only");
-    w_->surfaceActor(AVM_COMPONENT_WALL)->VisibilityOn();
-    w_->surfaceActor(AVM_COMPONENT_WALL)->GetProperty()->SetOpacity(1.0);
-    time3d("surfaces only, wall opaque");
-    w_->surfaceActor(AVM_COMPONENT_WALL)->GetProperty()->SetOpacity(0.45);
-    w_->renderer3d()->GetActiveCamera()->Zoom(0.33);
-    time3d("surfaces only, zoomed out 3x");
-    w_->renderer3d()->GetActiveCamera()->Zoom(1.0 / 0.33);
-    w_->fitView()->actor()->VisibilityOn();
-    time3d("as shown again");
-    // as during a live fit: decimated surfaces, the mesh without edges
-    w_->showSurfaceLod(true);
-    w_->fitView()->setEdgesVisible(false);
-    time3d("live: LOD surfaces, mesh without edges");
-    w_->surfaceLodActor(AVM_COMPONENT_WALL)->VisibilityOff();
-    time3d("live, LOD wall hidden");
-    w_->surfaceLodActor(AVM_COMPONENT_WALL)->VisibilityOn();
-    w_->surfaceLodActor(AVM_COMPONENT_WALL)->GetProperty()->SetOpacity(1.0);
-    time3d("live, LOD wall opaque");
-    w_->surfaceLodActor(AVM_COMPONENT_WALL)->GetProperty()->SetOpacity(0.45);
-    w_->renderer3d()->GradientBackgroundOff();
-    time3d("live, no gradient background");
-    w_->renderer3d()->GradientBackgroundOn();
-    w_->showSurfaceLod(false);
-    w_->fitView()->setEdgesVisible(true);
-    for (int k = 0; k < 3; ++k) {
-      double sumR = 0, sumP = 0;
-      for (int rep = 0; rep < 5; ++rep) {
-        QElapsedTimer t;
-        t.start();
-        w_->fitView()->updatePoints(api_->quadmesh_points(w_->fittedMesh()), api_->quadmesh_point_count(w_->fittedMesh()));
-        w_->sliceView(k)->render();
-        const double r = t.nsecsElapsed() / 1e6;
-        QCoreApplication::processEvents();
-        sumR += r;
-        sumP += t.nsecsElapsed() / 1e6 - r;
-      }
-      std::printf("COST slice %d: render %.1f ms + paint %.1f ms\n", k, sumR / 5, sumP / 5);
-    }
-    QElapsedTimer t;
-    t.start();
-    for (int rep = 0; rep < 5; ++rep) {
-      w_->findChild<QProgressBar*>("fitProgress")->setValue(100 * rep);
-      QCoreApplication::processEvents();
-    }
-    std::printf("COST progress bar update + paint %.1f ms\n", t.nsecsElapsed() / 5e6);
-    std::fflush(stdout);
   }
 
   void colourAndScreenshots() {

@@ -1,5 +1,6 @@
-/* Template fitting: the paper's Algorithm 1 (reference/paper.tex, "Template-Fitting
- * Remeshing"). Deforms the structured quad template (avm_template.h) onto one patient's
+/* Template fitting: Algorithm 1 ("Template-Fitting Remeshing") of Qian, Chen, Gong, Sun, Liu and
+ * Liang, "Shape Deformation Networks for Automated Aortic Valve Finite Element Meshing from 3D CT
+ * Images" (SPIE Medical Imaging). Deforms the structured quad template (avm_template.h) onto one patient's
  * four target surfaces (wall, leaflet0..2), with every template boundary node set driven
  * onto its target boundary polyline, and keeps the template's topology, component ids,
  * node sets, landmarks and grids: node i of every fitted mesh is node i of the template.

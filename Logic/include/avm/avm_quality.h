@@ -7,7 +7,10 @@
  *   scaled Jacobian min over corners of the corner Jacobian / (adjacent edge lengths)  0.3 .. 1
  *   minimum angle   smallest interior corner angle, degrees           45 .. 90
  *   maximum angle   largest interior corner angle, degrees            90 .. 135
- *   taper, stretch  see FACTS.md / Verdict
+ *   taper           |P0 - P1 + P2 - P3| / min(|X1|, |X2|)               0 .. 0.7
+ *   stretch         sqrt(2) * Lmin / (longer diagonal)                0.25 .. 1
+ * (L: edge lengths, X1, X2: principal axes; C. J. Stimpson et al., "The Verdict Geometric
+ * Quality Library", Sandia report SAND2007-1751, 2007.)
  */
 #ifndef AVM_QUALITY_H
 #define AVM_QUALITY_H

@@ -202,7 +202,7 @@ typedef struct AvmSynthCase {
   int mesher;                      /* AVM_SYNTH_MESHER_DELAUNAY or _SEGMENTATION, as drawn for this case */
   AvmSynthShape2 shape2;
   int male;                        /* sex, 50/50 */
-  double annulus_diameter_mm;      /* sampled diameters (FACTS.md, Davis 2014, truncated at mean +- 2 SD) */
+  double annulus_diameter_mm;      /* sampled diameters (Davis et al., J Cardiovasc Magn Reson 2014;16:9, per sex, truncated at mean +- 2 SD) */
   double sinus_diameter_mm;
   double stj_diameter_mm;
   AvmValveShape shape;             /* family 1: the valve in its own frame */

@@ -39,8 +39,7 @@ typedef struct AvmTemplateParams {
   double commissure_gap;   /* leaflet parameter left free at each commissure, 0.005..0.1 */
 } AvmTemplateParams;
 
-/* The shipped default: 9837 nodes (wall 144 x 41, leaflets 3 x 69 x 19, gap 0.018; the
- * template of sessions 1-3 had gap 0.03, uniform rows and closed-form columns). */
+/* The shipped default: 9837 nodes (wall 144 x 41, leaflets 3 x 69 x 19, gap 0.018). */
 AVM_API void avm_template_params_default(AvmTemplateParams* params);
 
 /* Check template parameters; fails with a message naming the bad one. */

@@ -42,7 +42,8 @@ typedef struct AvmValveShape {
   double wall_thickness;        /* mm */
 } AvmValveShape;
 
-/* A typical adult valve (annulus 24.4 mm, sinus 32.4 mm, STJ 25 mm diameters; FACTS.md). */
+/* A typical adult valve: annulus 24.4 mm, sinus 32.4 mm, STJ 25 mm diameters (the adult male
+ * means of Davis et al., J Cardiovasc Magn Reson 2014;16:9). */
 AVM_API void avm_valve_shape_default(AvmValveShape* shape);
 
 /* Check parameters are finite and inside plausible bounds; fails with a message. */

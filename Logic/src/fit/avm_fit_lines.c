@@ -1,7 +1,7 @@
-/* Node triples of the grading term (stages 3 and 4): consecutive nodes along each column of
+/* Node triples of the grading term (stage 3): consecutive nodes along each column of
  * each leaflet's grid, attachment line to free edge.
  *
- * Only the leaflet columns: measured on the 20 benchmark cases (session 5), this is where the
+ * Only the leaflet columns: measured on the 20 benchmark cases (Testing/Benchmarks/results/fit.md), this is where the
  * bounded aspect and angle terms let one row take a commissure's whole shear. Adding the
  * leaflet rows, the wall columns or the wall rows made the median aspect ratio the same or
  * worse (wall columns: case 14 1.491 -> 1.511) for up to 3x the residual blocks. */

@@ -1,7 +1,7 @@
 // Legacy VTK (.vtk) files into vtkPolyData / vtkUnstructuredGrid through the library's own
 // parser (avm_vtk_legacy.c): VTK's legacy readers never see the file. See avm_vtk_legacy.h
-// for why (VTK 9.1's vtkDataReader reads on after failed reads and dereferences NULL; the
-// one-rule-per-finding pre-checks of session 2 never let a fuzz run finish clean).
+// for why (VTK 9.1's vtkDataReader reads on after failed reads and dereferences NULL; pre-checks
+// added one rule per fuzz finding never let a fuzz run finish clean, Testing/Fuzz/README.md).
 #include "avm_io_legacy.h"
 
 #include <vtkAbstractArray.h>

@@ -248,7 +248,7 @@ AvmStatus check_obj_vertices(AvmContext* ctx, const char* path) {
 
 // Whatever reader produced the polydata, no cell may use a point it does not have before a
 // filter runs on it: vtkTriangleFilter reads the points of every cell unchecked (an OBJ face
-// split at vertical tabs gave ids of no point: SEGV, found by fuzz_surface in session 3).
+// split at vertical tabs gave ids of no point: SEGV, found by fuzz_surface; Testing/Data/bad/surface).
 AvmStatus check_cell_ids(AvmContext* ctx, const char* path, vtkPolyData* poly) {
   const vtkIdType n = poly->GetNumberOfPoints();
   vtkCellArray* lists[4] = {poly->GetVerts(), poly->GetLines(), poly->GetPolys(), poly->GetStrips()};

@@ -3,8 +3,9 @@
  * Why a parser of our own and not a pre-check before vtkGenericDataObjectReader: VTK 9.1's
  * legacy readers match keywords by prefix, read on after a failed read (closing the file and
  * then dereferencing the NULL stream), and allocate what a header says before looking at the
- * bytes. Session 2 refused these one pattern per fuzz finding (21 findings, every fuzz run of
- * fuzz_surface / fuzz_quadmesh ended in a new one within minutes). A check that walks the
+ * bytes. Refusing these one pattern per fuzz finding did not converge (21 findings, every fuzz
+ * run of fuzz_surface / fuzz_quadmesh ended in a new one within minutes; Testing/Fuzz/README.md).
+ * A check that walks the
  * whole file must know every section, count, type and byte size anyway; storing the values it
  * has walked costs little more, and then VTK's legacy reader never sees an untrusted byte:
  * whatever this parser accepts is exactly what the caller gets. So avm_vtk_legacy_parse()

@@ -96,7 +96,8 @@ static void sample_coronaries(AvmRng* rng, AvmSynthCase* c) {
   }
 }
 
-/* Intensities (FACTS.md): blood 300..350, wall and leaflet 60..110, myocardium 79..104,
+/* Intensities: contrast blood 300..350 HU (Kawaguchi et al., Circ J 2014 report 299 +- 45 and
+ * 346 +- 24 HU), wall and leaflet 60..110, myocardium 79..104,
  * fat -100..-50 HU; noise SD one of 11/18/37.5/80 HU (MBIR/hybrid/FBP/low dose); blur
  * 0.4..0.8 mm; 0..3 calcium nodules on the leaflets in about 30% of cases. */
 static void sample_ct_contents(AvmRng* rng, AvmSynthCase* c) {
