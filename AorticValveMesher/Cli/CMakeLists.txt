@@ -11,7 +11,7 @@ add_executable(avm
   cmd_evaluate.c
   cmd_export.c cmd_measure.c demo_fe_steps.c cmd_infer.c demo_infer_step.c
   cmd_surfaces.c
-  cmd_batch.c batch_manifest.c batch_plan.c batch_case.c batch_local.c batch_slurm.c batch_report.c
+  cmd_batch.c batch_manifest.c batch_plan.c batch_case.c batch_exec.c batch_local.c batch_slurm.c batch_report.c
 )
 target_compile_definitions(avm PRIVATE AVM_RESOURCES_DIR_DEFAULT="${AVM_RESOURCES_DIR}")
 target_compile_options(avm PRIVATE ${AVM_WARNINGS})

@@ -1,11 +1,14 @@
-/* avm batch: cohort orchestration shared by cmd_batch.c (options, the per-case command),
- * batch_manifest.c (the CSV), batch_plan.c (a case's steps and their files), batch_case.c
- * (running them, resumable), batch_local.c and batch_slurm.c (executors) and batch_report.c
- * (the aggregated report). */
+/* avm batch: cohort orchestration shared by cmd_batch.c (options, the command), batch_manifest.c
+ * (the CSV), batch_plan.c (a case's steps and their files), batch_case.c (running them,
+ * resumable), batch_exec.c (what the executors share: the per-case command line, progress),
+ * batch_local.c and batch_slurm.c (the executors) and batch_report.c (the aggregated report).
+ * Dependencies run one way: cmd_batch.c -> executors -> batch_exec.c, batch_case.c. */
 #ifndef AVM_BATCH_H
 #define AVM_BATCH_H
 
 #include <stddef.h>
+
+#include "avm_cli.h"
 
 #define BATCH_PATH 4096
 
@@ -99,10 +102,15 @@ int batch_pending(const BatchOptions* o, const BatchManifest* m, int* pending);
 int batch_run_local(const BatchOptions* o, const BatchManifest* m, const int* pending, int count);
 int batch_run_slurm(const BatchOptions* o, const BatchManifest* m, const int* pending, int count);
 
-/* Progress on stderr for the executors: a bar on a terminal, plain lines otherwise. */
-void batch_progress_begin(int total);
-void batch_progress_case(const BatchOptions* o, const BatchCase* c, int done, int failed, int total);
-void batch_progress_end(int done, int failed, int total);
+/* Progress on stderr for the executors: a bar on a terminal, plain lines otherwise; one per run. */
+typedef struct BatchProgress {
+  AvmProgressBar bar;
+  char label[64];
+} BatchProgress;
+void batch_progress_begin(BatchProgress* p, int total);
+/* A case finished (c may be NULL): its line (ok, or FAILED with its error), then the bar. */
+void batch_progress_case(BatchProgress* p, const BatchOptions* o, const BatchCase* c, int done, int failed, int total);
+void batch_progress_end(BatchProgress* p, int done, int failed, int total);
 
 /* Aggregate the per-case folders OUT/cases/<id> into OUT/report.csv, OUT/summary.csv and OUT/report.md; prints the
  * summary path and failures. started: the batch's start time (a case.json older than it, for

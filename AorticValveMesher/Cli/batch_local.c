@@ -52,7 +52,8 @@ int batch_run_local(const BatchOptions* o, const BatchManifest* m, const int* pe
     return -1;
   }
   int next = 0, running = 0, done = 0, failed = 0, rc = 0;
-  batch_progress_begin(count);
+  BatchProgress progress;
+  batch_progress_begin(&progress, count);
   while (done < count) {
     for (int s = 0; s < jobs && next < count && rc == 0; ++s) {
       if (pids[s] > 0) continue;
@@ -78,10 +79,10 @@ int batch_run_local(const BatchOptions* o, const BatchManifest* m, const int* pe
       --running;
       ++done;
       if (!(WIFEXITED(status) && WEXITSTATUS(status) == 0)) ++failed;
-      batch_progress_case(o, &m->cases[slot_case[s]], done, failed, count);
+      batch_progress_case(&progress, o, &m->cases[slot_case[s]], done, failed, count);
     }
   }
-  batch_progress_end(done, failed, count);
+  batch_progress_end(&progress, done, failed, count);
   free(pids);
   free(slot_case);
   return rc;

@@ -111,7 +111,8 @@ int batch_run_slurm(const BatchOptions* o, const BatchManifest* m, const int* pe
     fprintf(stderr, "avm batch: not waiting; run the same command with --report-only when squeue shows no task\n");
     return 0;
   }
-  batch_progress_begin(count);
+  BatchProgress progress;
+  batch_progress_begin(&progress, count);
   int done = 0, failed = 0, errors = 0;
   char* reported = (char*)calloc((size_t)m->count, 1);
   double submitted = (double)time(NULL) - 1;
@@ -139,13 +140,13 @@ int batch_run_slurm(const BatchOptions* o, const BatchManifest* m, const int* pe
       reported[pending[k]] = 1;
       ++done;
       if (s == 0) ++failed;
-      batch_progress_case(o, c, done, failed, count);
+      batch_progress_case(&progress, o, c, done, failed, count);
     }
     if (remaining == 0) break;
     sleep_seconds(o->poll_seconds);
   }
   free(reported);
-  batch_progress_end(done, failed, count);
+  batch_progress_end(&progress, done, failed, count);
   if (done < count)
     fprintf(stderr, "avm batch: %d of %d tasks left no result (killed, time limit, node failure?): see %s/logs\n",
             count - done, count, o->out);

@@ -84,65 +84,11 @@ static int parse_common(const char* cmd, int argc, char** argv, BatchOptions* o)
   return 1;
 }
 
-int batch_case_argv(const BatchOptions* o, const char* index, char* argv[], int max, char* storage, size_t n) {
-  const char* items[32];
-  int k = 0;
-  items[k++] = o->self, items[k++] = "batch-case";
-  items[k++] = "--manifest", items[k++] = o->manifest, items[k++] = "--out", items[k++] = o->out;
-  items[k++] = "--steps", items[k++] = o->steps_text;
-  if (o->template_path) items[k++] = "--template", items[k++] = o->template_path;
-  if (o->model) items[k++] = "--model", items[k++] = o->model;
-  if (o->export_format) items[k++] = "--export-format", items[k++] = o->export_format;
-  if (o->force) items[k++] = "--force";
-  items[k++] = "--index", items[k++] = index;
-  size_t used = 0;
-  int argc = 0;
-  for (int i = 0; i < k && argc < max - 1; ++i) {
-    size_t len = strlen(items[i]) + 1;
-    if (used + len > n) break;
-    memcpy(storage + used, items[i], len);
-    argv[argc++] = storage + used;
-    used += len;
-  }
-  argv[argc] = NULL;
-  return argc;
-}
-
 int batch_pending(const BatchOptions* o, const BatchManifest* m, int* pending) {
   int count = 0;
   for (int i = 0; i < m->count; ++i)
     if (o->force || !batch_case_up_to_date(o, &m->cases[i])) pending[count++] = i;
   return count;
-}
-
-/* ---- progress on stderr ---- */
-static AvmProgressBar g_bar;
-
-void batch_progress_begin(int total) {
-  char label[64];
-  static char label_storage[64];
-  snprintf(label, sizeof label, "batch %d cases", total);
-  memcpy(label_storage, label, sizeof label);
-  avm_progress_begin(&g_bar, label_storage);
-}
-
-void batch_progress_case(const BatchOptions* o, const BatchCase* c, int done, int failed, int total) {
-  char error[1024] = "";
-  int st = c ? batch_case_status(o, c, error, sizeof error, NULL) : 1;
-  if (c) {
-    if (g_bar.is_tty) fprintf(stderr, "\r\033[K");
-    if (st == 1) fprintf(stderr, "  %-20s ok\n", c->id);
-    else fprintf(stderr, "  %-20s FAILED: %s\n", c->id, st < 0 ? "no case.json (see DIR/logs)" : error);
-  }
-  char detail[128];
-  snprintf(detail, sizeof detail, "%d/%d done, %d failed", done, total, failed);
-  avm_progress_update(&g_bar, total ? (double)done / total : 1.0, detail);
-}
-
-void batch_progress_end(int done, int failed, int total) {
-  char detail[128];
-  snprintf(detail, sizeof detail, "%d/%d cases ran, %d failed", done, total, failed);
-  avm_progress_end(&g_bar, detail);
 }
 
 int avm_cmd_batch_case(int argc, char** argv) {
