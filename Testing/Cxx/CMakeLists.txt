@@ -39,11 +39,19 @@ target_link_libraries(test_measure_cohort PRIVATE PkgConfig::CJSON)
 # Cohort-sized property tests (many seeded fits) carry the label "cohort": the ASan + UBSan run
 # leaves them out (10-20x slower there; their code paths are the unit tests' own).
 set_tests_properties(test_measure_cohort PROPERTIES TIMEOUT 900 LABELS cohort)
-avm_add_c_test(test_io)
+# The IO bridges by format family (shared helpers in test_io_common.h).
+avm_add_c_test(test_io_surface)
+avm_add_c_test(test_io_quadmesh)
+avm_add_c_test(test_io_volume)
 # Writes and reads NIfTI files for Testing/Python/check_nifti_lps.py (nibabel cross-check).
 add_executable(io_nifti_fixture io_nifti_fixture.c)
 target_compile_options(io_nifti_fixture PRIVATE ${AVM_WARNINGS})
 target_link_libraries(io_nifti_fixture PRIVATE avm_logic m)
+# Inference with the shipped models on a generated case (no PyTorch; skipped without the models).
+avm_add_c_test(test_infer)
+set_tests_properties(test_infer PROPERTIES SKIP_RETURN_CODE 77)
+# The safetensors reader: a good file, the shipped weights, every malformed header (private).
+avm_add_c_test(test_safetensors PRIVATE_API)
 # UNet-GCN's kernels on every SIMD path the machine runs, against a scalar reference (private).
 avm_add_c_test(test_gcn_kernels PRIVATE_API)
 avm_add_c_test(test_synth)
