@@ -9,20 +9,7 @@
 #include "avm_closest_point.h"
 #include "avm_quad_metrics.h"
 #include "avm_test.h"
-
-/* A small template (fast) with every component: a curved, irregular triangle set. */
-static AvmQuadMesh* small_template(AvmContext* ctx, int wall_columns) {
-  AvmTemplateParams p;
-  avm_template_params_default(&p);
-  p.wall_columns = wall_columns;
-  p.wall_rows_below = 4;
-  p.wall_rows_above = 4;
-  p.leaflet_u = 11;
-  p.leaflet_v = 6;
-  AvmQuadMesh* m = NULL;
-  AVM_CHECK_STATUS(avm_template_generate(ctx, &p, NULL, &m), AVM_OK);
-  return m;
-}
+#include "small_template.h"
 
 static double dist(const double a[3], const double b[3]) {
   return sqrt((a[0] - b[0]) * (a[0] - b[0]) + (a[1] - b[1]) * (a[1] - b[1]) + (a[2] - b[2]) * (a[2] - b[2]));

@@ -12,22 +12,9 @@
 #include "avm/avm_evaluate.h"
 #include "avm/avm_template.h"
 #include "avm_test.h"
+#include "small_template.h"
 
 static const double kTol = 1e-9;
-
-/* A small template (fast) with every component, node set and landmark. */
-static AvmQuadMesh* small_template(AvmContext* ctx, int wall_columns) {
-  AvmTemplateParams p;
-  avm_template_params_default(&p);
-  p.wall_columns = wall_columns;
-  p.wall_rows_below = 4;
-  p.wall_rows_above = 4;
-  p.leaflet_u = 11;
-  p.leaflet_v = 6;
-  AvmQuadMesh* m = NULL;
-  AVM_CHECK_STATUS(avm_template_generate(ctx, &p, NULL, &m), AVM_OK);
-  return m;
-}
 
 static AvmQuadMesh* translated(AvmContext* ctx, const AvmQuadMesh* m, const double t[3], int only_component) {
   AvmQuadMesh* c = avm_quadmesh_clone(ctx, m);
