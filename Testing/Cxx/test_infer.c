@@ -102,6 +102,7 @@ int main(void) {
   /* a case of a seed the cohort the models learnt from does not use */
   AvmSynthOptions opt;
   avm_synth_options_default(&opt);
+  opt.target_triangles = 20000; /* enough to measure a Chamfer distance, fast under the sanitizers */
   AvmSynthCase c;
   avm_synth_sample_case(424242u, 3, &c);
   AvmSurface* surfaces[AVM_COMPONENT_COUNT] = {NULL};
