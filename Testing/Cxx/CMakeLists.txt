@@ -18,6 +18,8 @@ function(avm_add_c_test name)
 endfunction()
 
 avm_add_c_test(test_core)
+# The plugin entry point's table (generated from AVM_PLUGIN_FUNCTIONS) and its version check.
+avm_add_c_test(test_plugin)
 # The quad and hex quality kernels (core/avm_quad_metrics.c) against vtkMeshQuality.
 avm_add_c_test(test_quad_metrics PRIVATE_API)
 avm_add_c_test(test_template)

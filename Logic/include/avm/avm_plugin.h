@@ -48,109 +48,97 @@ extern "C" {
 /* Name of the entry point a host looks up with dlsym(). */
 #define AVM_PLUGIN_ENTRY_SYMBOL "avm_plugin_entry"
 
+/* The module's functions, in table order: X(return type, name, (parameters)) for each, the
+ * function being avm_<name> of the header the comment names. The table (AvmPluginApi) and the
+ * module's instance of it (plugin/avm_plugin.c) are generated from this one list, so adding a
+ * function is one line here (and a new AVM_PLUGIN_INTERFACE_VERSION). */
+#define AVM_PLUGIN_FUNCTIONS(X) \
+  /* avm_core.h */ \
+  X(AvmContext*, context_create, (void)) \
+  X(void, context_destroy, (AvmContext* ctx)) \
+  X(const char*, context_message, (const AvmContext* ctx)) \
+  X(AvmStatus, write_file_atomic, (AvmContext* ctx, const char* path, const void* data, size_t size)) \
+  /* avm_geometry.h */ \
+  X(void, surface_destroy, (AvmSurface* surface)) \
+  X(size_t, surface_point_count, (const AvmSurface* surface)) \
+  X(const double*, surface_points, (const AvmSurface* surface)) \
+  X(size_t, surface_triangle_count, (const AvmSurface* surface)) \
+  X(const int32_t*, surface_triangles, (const AvmSurface* surface)) \
+  X(AvmQuadMesh*, quadmesh_clone, (AvmContext* ctx, const AvmQuadMesh* mesh)) \
+  X(void, quadmesh_destroy, (AvmQuadMesh* mesh)) \
+  X(size_t, quadmesh_point_count, (const AvmQuadMesh* mesh)) \
+  X(const double*, quadmesh_points, (const AvmQuadMesh* mesh)) \
+  X(AvmStatus, quadmesh_set_points, (AvmContext* ctx, AvmQuadMesh* mesh, const double* xyz)) \
+  X(size_t, quadmesh_quad_count, (const AvmQuadMesh* mesh)) \
+  X(const int32_t*, quadmesh_quads, (const AvmQuadMesh* mesh)) \
+  X(const int32_t*, quadmesh_components, (const AvmQuadMesh* mesh)) \
+  X(AvmPolyline*, polyline_create, (AvmContext* ctx, const char* name, size_t n_points, const double* xyz, int closed)) \
+  X(void, polyline_destroy, (AvmPolyline* polyline)) \
+  X(size_t, polyline_point_count, (const AvmPolyline* polyline)) \
+  X(const double*, polyline_points, (const AvmPolyline* polyline)) \
+  X(int, polyline_is_closed, (const AvmPolyline* polyline)) \
+  X(AvmLandmarks*, landmarks_create, (AvmContext* ctx)) \
+  X(void, landmarks_destroy, (AvmLandmarks* landmarks)) \
+  X(AvmStatus, landmarks_set, (AvmContext* ctx, AvmLandmarks* landmarks, const char* label, const double xyz[3])) \
+  X(size_t, landmarks_count, (const AvmLandmarks* landmarks)) \
+  X(const char*, landmarks_get, (const AvmLandmarks* landmarks, size_t index, double xyz[3])) \
+  X(const char*, valve_landmark_label, (int index)) \
+  /* avm_io.h */ \
+  X(AvmStatus, surface_read, (AvmContext* ctx, const char* path, AvmSurface** out)) \
+  X(AvmStatus, quadmesh_read, (AvmContext* ctx, const char* path, AvmQuadMesh** out)) \
+  X(AvmStatus, quadmesh_write, (AvmContext* ctx, const AvmQuadMesh* mesh, const char* path)) \
+  X(AvmStatus, volume_read, (AvmContext* ctx, const char* path, AvmVolume** out)) \
+  /* avm_volume.h */ \
+  X(void, volume_destroy, (AvmVolume* volume)) \
+  X(void, volume_dims, (const AvmVolume* volume, int32_t dims[3])) \
+  X(void, volume_spacing, (const AvmVolume* volume, double spacing[3])) \
+  X(void, volume_origin, (const AvmVolume* volume, double origin[3])) \
+  X(void, volume_direction, (const AvmVolume* volume, double direction[9])) \
+  X(const float*, volume_voxels_const, (const AvmVolume* volume)) \
+  /* avm_markups.h */ \
+  X(AvmStatus, markups_read_curve, (AvmContext* ctx, const char* path, AvmPolyline** out)) \
+  X(AvmStatus, markups_write_curve, (AvmContext* ctx, const AvmPolyline* polyline, const char* path)) \
+  X(AvmStatus, markups_read_landmarks, (AvmContext* ctx, const char* path, AvmLandmarks** out)) \
+  X(AvmStatus, markups_write_landmarks, (AvmContext* ctx, const AvmLandmarks* landmarks, const char* name, const char* path)) \
+  /* avm_fit.h */ \
+  X(void, fit_params_default, (AvmFitParams* params)) \
+  X(const char*, fit_curve_name, (int index)) \
+  X(AvmFitTargets*, fit_targets_create, (AvmContext* ctx)) \
+  X(void, fit_targets_destroy, (AvmFitTargets* targets)) \
+  X(AvmStatus, fit_run, (AvmContext* ctx, const AvmQuadMesh* templ, const AvmFitTargets* targets, const AvmFitParams* params, AvmFitProgressFn progress, void* user, AvmQuadMesh** out)) \
+  /* avm_quality.h, avm_evaluate.h */ \
+  X(const char*, quad_metric_name, (AvmQuadMetric metric)) \
+  X(AvmStatus, quad_quality, (AvmContext* ctx, const AvmQuadMesh* mesh, AvmQuadMetric metric, double* values)) \
+  X(AvmStatus, distances_to_surface, (AvmContext* ctx, const AvmSurface* surface, size_t n, const double* xyz, double* out)) \
+  X(const char*, eval_region_name, (int region)) \
+  X(int, quad_metric_acceptable_range, (AvmQuadMetric metric, double* lo, double* hi)) \
+  X(AvmStatus, evaluate_surfaces, (AvmContext* ctx, const AvmQuadMesh* pred, const AvmSurface* const surfaces[AVM_COMPONENT_COUNT], const AvmLandmarks* landmarks, const AvmEvalOptions* options, AvmEvaluation* out)) \
+  /* avm_fe.h */ \
+  X(void, fe_options_default, (AvmFeOptions* options)) \
+  X(AvmStatus, fe_mesh_build, (AvmContext* ctx, const AvmQuadMesh* mesh, const AvmFeOptions* options, AvmFeMesh** out)) \
+  X(void, fe_mesh_destroy, (AvmFeMesh* fe)) \
+  X(AvmStatus, fe_write_inp, (AvmContext* ctx, const AvmFeMesh* fe, const AvmFeOptions* options, const char* path)) \
+  X(AvmStatus, fe_write_feb, (AvmContext* ctx, const AvmFeMesh* fe, const AvmFeOptions* options, const char* path)) \
+  X(AvmStatus, fe_write_vtu, (AvmContext* ctx, const AvmFeMesh* fe, const char* path)) \
+  /* avm_infer.h (since version 2): CT -> localisation -> crop -> network -> quad mesh */ \
+  X(AvmStatus, infer_model_load, (AvmContext* ctx, const char* onnx_path, const AvmQuadMesh* templ, AvmInferModel** out)) \
+  X(void, infer_model_destroy, (AvmInferModel* model)) \
+  X(int32_t, infer_crop_size, (const AvmInferModel* model)) \
+  X(double, infer_crop_spacing, (const AvmInferModel* model)) \
+  X(AvmStatus, infer_localise, (AvmContext* ctx, AvmInferModel* model, const AvmVolume* ct, double centre[3])) \
+  X(AvmStatus, infer_run, (AvmContext* ctx, AvmInferModel* model, const AvmVolume* ct, const double* centre_or_null, AvmQuadMesh** out, AvmInferTimes* times)) \
+  /* avm_measure.h (since version 2) */ \
+  X(AvmStatus, measure_valve, (AvmContext* ctx, const AvmQuadMesh* mesh, double contact_distance, AvmValveMeasures* out)) \
+  X(AvmStatus, measure_write_json, (AvmContext* ctx, const AvmValveMeasures* m, const char* path)) \
+  X(size_t, measure_format_table, (const AvmValveMeasures* m, char* buf, size_t capacity))
+
 typedef struct AvmPluginApi {
   uint32_t interface_version; /* AVM_PLUGIN_INTERFACE_VERSION of the module */
   uint32_t struct_size;       /* sizeof(AvmPluginApi) in the module */
   const char* module_version; /* avm_version_string() */
-
-  /* avm_core.h */
-  AvmContext* (*context_create)(void);
-  void (*context_destroy)(AvmContext* ctx);
-  const char* (*context_message)(const AvmContext* ctx);
-  AvmStatus (*write_file_atomic)(AvmContext* ctx, const char* path, const void* data, size_t size);
-
-  /* avm_geometry.h */
-  void (*surface_destroy)(AvmSurface* surface);
-  size_t (*surface_point_count)(const AvmSurface* surface);
-  const double* (*surface_points)(const AvmSurface* surface);
-  size_t (*surface_triangle_count)(const AvmSurface* surface);
-  const int32_t* (*surface_triangles)(const AvmSurface* surface);
-  AvmQuadMesh* (*quadmesh_clone)(AvmContext* ctx, const AvmQuadMesh* mesh);
-  void (*quadmesh_destroy)(AvmQuadMesh* mesh);
-  size_t (*quadmesh_point_count)(const AvmQuadMesh* mesh);
-  const double* (*quadmesh_points)(const AvmQuadMesh* mesh);
-  AvmStatus (*quadmesh_set_points)(AvmContext* ctx, AvmQuadMesh* mesh, const double* xyz);
-  size_t (*quadmesh_quad_count)(const AvmQuadMesh* mesh);
-  const int32_t* (*quadmesh_quads)(const AvmQuadMesh* mesh);
-  const int32_t* (*quadmesh_components)(const AvmQuadMesh* mesh);
-  AvmPolyline* (*polyline_create)(AvmContext* ctx, const char* name, size_t n_points, const double* xyz,
-                                  int closed);
-  void (*polyline_destroy)(AvmPolyline* polyline);
-  size_t (*polyline_point_count)(const AvmPolyline* polyline);
-  const double* (*polyline_points)(const AvmPolyline* polyline);
-  int (*polyline_is_closed)(const AvmPolyline* polyline);
-  AvmLandmarks* (*landmarks_create)(AvmContext* ctx);
-  void (*landmarks_destroy)(AvmLandmarks* landmarks);
-  AvmStatus (*landmarks_set)(AvmContext* ctx, AvmLandmarks* landmarks, const char* label, const double xyz[3]);
-  size_t (*landmarks_count)(const AvmLandmarks* landmarks);
-  const char* (*landmarks_get)(const AvmLandmarks* landmarks, size_t index, double xyz[3]);
-  const char* (*valve_landmark_label)(int index);
-
-  /* avm_io.h */
-  AvmStatus (*surface_read)(AvmContext* ctx, const char* path, AvmSurface** out);
-  AvmStatus (*quadmesh_read)(AvmContext* ctx, const char* path, AvmQuadMesh** out);
-  AvmStatus (*quadmesh_write)(AvmContext* ctx, const AvmQuadMesh* mesh, const char* path);
-  AvmStatus (*volume_read)(AvmContext* ctx, const char* path, AvmVolume** out);
-
-  /* avm_volume.h */
-  void (*volume_destroy)(AvmVolume* volume);
-  void (*volume_dims)(const AvmVolume* volume, int32_t dims[3]);
-  void (*volume_spacing)(const AvmVolume* volume, double spacing[3]);
-  void (*volume_origin)(const AvmVolume* volume, double origin[3]);
-  void (*volume_direction)(const AvmVolume* volume, double direction[9]);
-  const float* (*volume_voxels_const)(const AvmVolume* volume);
-
-  /* avm_markups.h */
-  AvmStatus (*markups_read_curve)(AvmContext* ctx, const char* path, AvmPolyline** out);
-  AvmStatus (*markups_write_curve)(AvmContext* ctx, const AvmPolyline* polyline, const char* path);
-  AvmStatus (*markups_read_landmarks)(AvmContext* ctx, const char* path, AvmLandmarks** out);
-  AvmStatus (*markups_write_landmarks)(AvmContext* ctx, const AvmLandmarks* landmarks, const char* name,
-                                       const char* path);
-
-  /* avm_fit.h */
-  void (*fit_params_default)(AvmFitParams* params);
-  const char* (*fit_curve_name)(int index);
-  AvmFitTargets* (*fit_targets_create)(AvmContext* ctx);
-  void (*fit_targets_destroy)(AvmFitTargets* targets);
-  AvmStatus (*fit_run)(AvmContext* ctx, const AvmQuadMesh* templ, const AvmFitTargets* targets,
-                       const AvmFitParams* params, AvmFitProgressFn progress, void* user, AvmQuadMesh** out);
-
-  /* avm_quality.h, avm_evaluate.h */
-  const char* (*quad_metric_name)(AvmQuadMetric metric);
-  AvmStatus (*quad_quality)(AvmContext* ctx, const AvmQuadMesh* mesh, AvmQuadMetric metric, double* values);
-  AvmStatus (*distances_to_surface)(AvmContext* ctx, const AvmSurface* surface, size_t n, const double* xyz,
-                                    double* out);
-  const char* (*eval_region_name)(int region);
-  int (*quad_metric_acceptable_range)(AvmQuadMetric metric, double* lo, double* hi);
-  AvmStatus (*evaluate_surfaces)(AvmContext* ctx, const AvmQuadMesh* pred,
-                                 const AvmSurface* const surfaces[AVM_COMPONENT_COUNT],
-                                 const AvmLandmarks* landmarks, const AvmEvalOptions* options,
-                                 AvmEvaluation* out);
-
-  /* avm_fe.h */
-  void (*fe_options_default)(AvmFeOptions* options);
-  AvmStatus (*fe_mesh_build)(AvmContext* ctx, const AvmQuadMesh* mesh, const AvmFeOptions* options,
-                             AvmFeMesh** out);
-  void (*fe_mesh_destroy)(AvmFeMesh* fe);
-  AvmStatus (*fe_write_inp)(AvmContext* ctx, const AvmFeMesh* fe, const AvmFeOptions* options, const char* path);
-  AvmStatus (*fe_write_feb)(AvmContext* ctx, const AvmFeMesh* fe, const AvmFeOptions* options, const char* path);
-  AvmStatus (*fe_write_vtu)(AvmContext* ctx, const AvmFeMesh* fe, const char* path);
-
-  /* avm_infer.h (since version 2): CT -> localisation -> crop -> network -> quad mesh */
-  AvmStatus (*infer_model_load)(AvmContext* ctx, const char* onnx_path, const AvmQuadMesh* templ,
-                                AvmInferModel** out);
-  void (*infer_model_destroy)(AvmInferModel* model);
-  int32_t (*infer_crop_size)(const AvmInferModel* model);
-  double (*infer_crop_spacing)(const AvmInferModel* model);
-  AvmStatus (*infer_localise)(AvmContext* ctx, AvmInferModel* model, const AvmVolume* ct, double centre[3]);
-  AvmStatus (*infer_run)(AvmContext* ctx, AvmInferModel* model, const AvmVolume* ct, const double* centre_or_null,
-                         AvmQuadMesh** out, AvmInferTimes* times);
-
-  /* avm_measure.h (since version 2) */
-  AvmStatus (*measure_valve)(AvmContext* ctx, const AvmQuadMesh* mesh, double contact_distance,
-                             AvmValveMeasures* out);
-  AvmStatus (*measure_write_json)(AvmContext* ctx, const AvmValveMeasures* m, const char* path);
-  size_t (*measure_format_table)(const AvmValveMeasures* m, char* buf, size_t capacity);
+#define AVM_PLUGIN_MEMBER(ret, name, params) ret(*name) params;
+  AVM_PLUGIN_FUNCTIONS(AVM_PLUGIN_MEMBER)
+#undef AVM_PLUGIN_MEMBER
 } AvmPluginApi;
 
 /* Type of the entry point, for hosts that look it up with dlsym(). */
