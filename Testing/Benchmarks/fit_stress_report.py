@@ -57,16 +57,16 @@ def main():
     print()
     t = [d["fit_seconds"] for d in ok]
     tris = [d["triangles"] for d in ok]
-    print(f"Fit time over {len(t)} fits: median {statistics.median(t):.2f} s, max {max(t):.2f} s "
+    print(f"Fit time (wall clock) over {len(t)} fits: median {statistics.median(t):.2f} s, max {max(t):.2f} s "
           f"(targets {min(tris)}-{max(tris)} triangles).")
     # where the failures sit: by hinge-to-rim height
     print()
     print("| hinge to inflow rim | fits | no fold | angles >= 99 % |")
     print("|---|---|---|---|")
-    for lo, hi in [(0, 0.01), (0.01, 2), (2, 5), (5, 10.01)]:
+    for lo, hi, label in [(0, 0.01, "0 (on the rim)"), (0.01, 2, "0-2 mm"), (2, 5, "2-5 mm"), (5, 10.01, "5-10 mm")]:
         g = [d for d in ok if lo <= d["hinge_to_rim_mm"] < hi]
         if g:
-            print(f"| {lo:g}-{hi:.0f} mm | {len(g)} | {sum(d['folded'] == 0 for d in g)} | "
+            print(f"| {label} | {len(g)} | {sum(d['folded'] == 0 for d in g)} | "
                   f"{sum(d['angle_share'] >= 0.99 for d in g)} |")
 
 

@@ -61,6 +61,10 @@ int main(void) {
     if (strncmp(line, "{\"quality\":{\"meets\":", strlen("{\"quality\":{\"meets\":")) == 0) { /* the last line: the guarantees checked */
       quality = 1;
       AVM_CHECK(strstr(line, "\"inverted\":") && strstr(line, "\"folded\":") && strstr(line, "\"issues\":["));
+      /* never silent: a mesh that misses the guarantees is said to on stderr, a valid one is not */
+      const int meets = strstr(line, "\"meets\":true") != NULL;
+      AVM_CHECK_MSG(meets == (strstr(out, "not a valid FE surface") == NULL), "meets=%d but the output says: %s", meets,
+                    out);
       continue;
     }
     stage5 |= strstr(line, "\"stage\":5") != NULL;
