@@ -48,9 +48,10 @@ else
   # The library, CLI and unit tests again under AddressSanitizer + UndefinedBehaviorSanitizer.
   # Left out there (run above): the GUI tests, and the Python drivers that start hundreds
   # of avm processes or compare with PyTorch (their C code paths are the unit tests' own), and
-  # the cohort-sized property tests (ctest label "cohort", e.g. test_measure_cohort's 24 fits; the
-  # fit runs under the sanitizers in test_fit, the measures in test_measure).
+  # the cohort-sized property tests and other long drivers (ctest labels "cohort" and "heavy", e.g.
+  # test_measure_cohort's 24 fits; the fit runs under the sanitizers in test_fit, the measures in
+  # test_measure).
   build build-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DAVM_SANITIZE=ON -DAVM_BUILD_VIEWER=OFF
   echo "== running the test suite (ASan + UBSan build)"
-  ctest --test-dir build-asan --output-on-failure -j2 -LE cohort -E "check_bad_corpus|check_sigkill|check_infer_vs_torch"
+  ctest --test-dir build-asan --output-on-failure -j2 -LE "cohort|heavy" -E "check_bad_corpus|check_sigkill|check_infer_vs_torch"
 fi

@@ -95,5 +95,12 @@ set_tests_properties(check_surfaces PROPERTIES TIMEOUT 400)
 # time (23 min at load 20 with every other engineer's jobs).
 add_test(NAME check_train_manifest COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/Python/check_train_manifest.py $<TARGET_FILE:avm>)
 set_tests_properties(check_train_manifest PROPERTIES TIMEOUT 900)
+# Drivers of many avm processes, fits or solver runs carry the label "heavy": the ASan + UBSan run
+# of .ci/quickstart.sh leaves them out (their C code paths are the unit tests' own, and under the
+# sanitizers they would take most of CI's time).
+set_tests_properties(check_fe_solid_fits check_surfaces check_train_manifest check_fe_cross_solver
+  PROPERTIES LABELS heavy)
+# avm demo end to end (the README's demo command without the setup): every step, then the FE files
+# read back by meshio / ElementTree with the summary's counts, and the measurements (python3-meshio).
 add_test(NAME check_demo COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/Python/check_demo.py $<TARGET_FILE:avm>)
 set_tests_properties(check_demo PROPERTIES TIMEOUT 600)

@@ -68,7 +68,7 @@ avm_add_c_test(test_fit PRIVATE_API)
 avm_add_c_test(test_fit_cli)
 # The fit and its quality report on 24 cases of two valve families (fit_stress_cases.h); 60-90 s.
 avm_add_c_test(test_fit_stress PRIVATE_API)
-set_tests_properties(test_fit_stress PROPERTIES TIMEOUT 600)
+set_tests_properties(test_fit_stress PROPERTIES TIMEOUT 600 LABELS cohort)
 add_dependencies(test_fit_cli avm)
 # The fit from polylines drawn the way the viewer's curve widget draws them (fit_handdrawn.h).
 avm_add_c_test(test_fit_handdrawn PRIVATE_API)
