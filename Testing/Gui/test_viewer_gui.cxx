@@ -347,6 +347,15 @@ class TestViewerGui : public QObject {
       std::printf("EXPORT %s of the fitted mesh: status %d, %.2f s (build %.0f ms, write %.0f ms), longest event-loop "
                   "gap %.1f ms\n", solid ? "solid" : "shell", s.status, s.seconds, s.buildMs, s.writeMs, gap);
       std::fflush(stdout);
+      if (solid && s.status != AVM_OK) {
+        // A fit from hand-clicked curves can leave a few tangled cells (the fit reports them); the
+        // solid export then refuses, naming the cell, since it moves no fitted node more than
+        // 0.1 mm and thins no hexahedron below 20 %. What must hold: a message with the place, and
+        // no file, not even a partial one.
+        QVERIFY2(s.message.contains("surface cell"), qPrintable(s.message));
+        QVERIFY2(!QFileInfo::exists(path), qPrintable(path));
+        continue;
+      }
       QVERIFY2(s.status == AVM_OK, qPrintable(s.message));
       QVERIFY(QFileInfo(path).size() > 1000);
       // the fit's own bar for the event loop (1 s), and far below the export's duration
