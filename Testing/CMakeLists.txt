@@ -7,8 +7,9 @@ add_test(NAME check_fe_export COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DI
 # cohort meets the fit's guarantees.
 add_test(NAME check_fe_solid_fits COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/Python/check_fe_solid_fits.py $<TARGET_FILE:avm> 2)
 set_tests_properties(check_fe_solid_fits PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
-# FEBio 4 (optional; not a Debian package): this cache variable, else febio4 on PATH (.ci/run puts
-# ../shared/tools/febio/bin there when it exists). Tests that need it report themselves skipped.
+# FEBio 4 (optional; not a Debian package): this cache variable, else febio4 on PATH (.ci/run adds
+# a FEBio build lent to CI beside the checkout, when there is one). Tests that need it report
+# themselves skipped.
 set(AVM_FEBIO_EXECUTABLE "" CACHE FILEPATH "FEBio 4 solver (febio4); empty: looked up on PATH at test time")
 # FEBio .feb against the FEBio 4 reader's rules and the .inp of the same mesh; FEBio solves them when found.
 add_test(NAME check_feb_spec COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/Python/check_feb_spec.py $<TARGET_FILE:avm>

@@ -63,4 +63,24 @@ static inline double avm_normalize3(double a[3]) {
   return n;
 }
 
+/* Determinant of the row-major 3x3 matrix m. */
+static inline double avm_det3x3(const double m[9]) {
+  return m[0] * (m[4] * m[8] - m[5] * m[7]) - m[1] * (m[3] * m[8] - m[5] * m[6]) + m[2] * (m[3] * m[7] - m[4] * m[6]);
+}
+
+/* inv = m^-1 for the row-major 3x3 matrix m, by the adjugate (m need not be orthonormal); the
+ * caller makes sure det(m) is not zero. */
+static inline void avm_inverse3x3(const double m[9], double inv[9]) {
+  double det = avm_det3x3(m);
+  inv[0] = (m[4] * m[8] - m[5] * m[7]) / det;
+  inv[1] = (m[2] * m[7] - m[1] * m[8]) / det;
+  inv[2] = (m[1] * m[5] - m[2] * m[4]) / det;
+  inv[3] = (m[5] * m[6] - m[3] * m[8]) / det;
+  inv[4] = (m[0] * m[8] - m[2] * m[6]) / det;
+  inv[5] = (m[2] * m[3] - m[0] * m[5]) / det;
+  inv[6] = (m[3] * m[7] - m[4] * m[6]) / det;
+  inv[7] = (m[1] * m[6] - m[0] * m[7]) / det;
+  inv[8] = (m[0] * m[4] - m[1] * m[3]) / det;
+}
+
 #endif

@@ -1,13 +1,10 @@
 /* CT volumes: storage, index <-> LPS geometry, trilinear sampling. */
 #include "avm_internal.h"
+#include "avm_vec3.h"
 
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
-
-static double det3(const double m[9]) {
-  return m[0] * (m[4] * m[8] - m[5] * m[7]) - m[1] * (m[3] * m[8] - m[5] * m[6]) + m[2] * (m[3] * m[7] - m[4] * m[6]);
-}
 
 AvmVolume* avm_volume_create(AvmContext* ctx, const int32_t dims[3], const double spacing[3], const double origin[3],
                              const double direction[9]) {
@@ -36,7 +33,7 @@ AvmVolume* avm_volume_create(AvmContext* ctx, const int32_t dims[3], const doubl
     return NULL;
   }
   const double* d = direction ? direction : identity;
-  if (!avm_all_finite(origin, 3) || !avm_all_finite(d, 9) || fabs(det3(d)) < 1e-6) {
+  if (!avm_all_finite(origin, 3) || !avm_all_finite(d, 9) || fabs(avm_det3x3(d)) < 1e-6) {
     avm_fail(ctx, AVM_ERR_FORMAT, "image origin or direction is not finite or the direction matrix is singular");
     return NULL;
   }
@@ -76,16 +73,7 @@ void avm_volume_index_to_lps(const AvmVolume* v, const double ijk[3], double lps
 void avm_volume_lps_to_index(const AvmVolume* v, const double lps[3], double ijk[3]) {
   const double* m = v->direction;
   double inv[9];
-  double det = det3(m);
-  inv[0] = (m[4] * m[8] - m[5] * m[7]) / det;
-  inv[1] = (m[2] * m[7] - m[1] * m[8]) / det;
-  inv[2] = (m[1] * m[5] - m[2] * m[4]) / det;
-  inv[3] = (m[5] * m[6] - m[3] * m[8]) / det;
-  inv[4] = (m[0] * m[8] - m[2] * m[6]) / det;
-  inv[5] = (m[2] * m[3] - m[0] * m[5]) / det;
-  inv[6] = (m[3] * m[7] - m[4] * m[6]) / det;
-  inv[7] = (m[1] * m[6] - m[0] * m[7]) / det;
-  inv[8] = (m[0] * m[4] - m[1] * m[3]) / det;
+  avm_inverse3x3(m, inv);
   double d[3] = {lps[0] - v->origin[0], lps[1] - v->origin[1], lps[2] - v->origin[2]};
   for (int r = 0; r < 3; ++r) ijk[r] = (inv[3 * r] * d[0] + inv[3 * r + 1] * d[1] + inv[3 * r + 2] * d[2]) / v->spacing[r];
 }

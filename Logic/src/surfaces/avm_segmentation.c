@@ -10,6 +10,7 @@
 
 #include "avm/avm_io.h"
 #include "avm/avm_volume.h"
+#include "avm_vec3.h"
 
 static const char* const kStructureNames[AVM_SEG_STRUCTURE_COUNT] = {"wall", "leaflet0", "leaflet1", "leaflet2"};
 
@@ -121,16 +122,7 @@ void avm_seg_lps_to_index(const AvmSegmentation* seg, const double lps[3], doubl
   double m[9], inv[9], d[3] = {lps[0] - seg->origin[0], lps[1] - seg->origin[1], lps[2] - seg->origin[2]};
   for (int r = 0; r < 3; ++r)
     for (int c = 0; c < 3; ++c) m[3 * r + c] = seg->direction[3 * r + c] * seg->spacing[c];
-  double det = m[0] * (m[4] * m[8] - m[5] * m[7]) - m[1] * (m[3] * m[8] - m[5] * m[6]) + m[2] * (m[3] * m[7] - m[4] * m[6]);
-  inv[0] = (m[4] * m[8] - m[5] * m[7]) / det;
-  inv[1] = (m[2] * m[7] - m[1] * m[8]) / det;
-  inv[2] = (m[1] * m[5] - m[2] * m[4]) / det;
-  inv[3] = (m[5] * m[6] - m[3] * m[8]) / det;
-  inv[4] = (m[0] * m[8] - m[2] * m[6]) / det;
-  inv[5] = (m[2] * m[3] - m[0] * m[5]) / det;
-  inv[6] = (m[3] * m[7] - m[4] * m[6]) / det;
-  inv[7] = (m[1] * m[6] - m[0] * m[7]) / det;
-  inv[8] = (m[0] * m[4] - m[1] * m[3]) / det;
+  avm_inverse3x3(m, inv);
   for (int r = 0; r < 3; ++r) ijk[r] = inv[3 * r] * d[0] + inv[3 * r + 1] * d[1] + inv[3 * r + 2] * d[2];
 }
 
