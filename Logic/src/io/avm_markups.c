@@ -433,19 +433,33 @@ static AvmStatus curve_from_document(AvmContext* ctx, const char* source, const 
   return st;
 }
 
+/* What a document yields: a curve or a landmark set, read from the parsed JSON root into *out. */
+typedef AvmStatus (*DocumentReader)(AvmContext* ctx, const char* source, const cJSON* root, void* out);
+
+static AvmStatus read_curve_document(AvmContext* ctx, const char* source, const cJSON* root, void* out) {
+  return curve_from_document(ctx, source, root, (AvmPolyline**)out);
+}
+
+/* The one parse path of both public parsers: checks the buffer, parses it, hands the root to the reader,
+ * and clears the context's message on success. `what` names the calling function in argument errors. */
+static AvmStatus parse_buffer(AvmContext* ctx, const char* what, const char* source, const char* json, size_t length,
+                              DocumentReader reader, void* out) {
+  source = source_or_default(source);
+  if (!json) return avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT, "%s: %s: NULL buffer", source, what);
+  cJSON* root = NULL;
+  AvmStatus st = parse_document(ctx, source, json, length, &root);
+  if (st != AVM_OK) return st;
+  st = reader(ctx, source, root, out);
+  cJSON_Delete(root);
+  if (st == AVM_OK) avm_context_clear(ctx);
+  return st;
+}
+
 AvmStatus avm_markups_parse_curve(AvmContext* ctx, const char* source, const char* json, size_t length,
                                   AvmPolyline** curve_out) {
   if (!curve_out) return avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT, "markups_parse_curve: NULL output");
   *curve_out = NULL;
-  source = source_or_default(source);
-  if (!json) return avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT, "%s: markups_parse_curve: NULL buffer", source);
-  cJSON* root = NULL;
-  AvmStatus st = parse_document(ctx, source, json, length, &root);
-  if (st != AVM_OK) return st;
-  st = curve_from_document(ctx, source, root, curve_out);
-  cJSON_Delete(root);
-  if (st == AVM_OK) avm_context_clear(ctx);
-  return st;
+  return parse_buffer(ctx, "markups_parse_curve", source, json, length, read_curve_document, curve_out);
 }
 
 /* Reads a markups file whose size fits the limits: AVM_MARKUPS_MAX_FILE_BYTES, or 64
@@ -465,20 +479,24 @@ static AvmStatus read_markups_file(AvmContext* ctx, const char* path, char** dat
   return st;
 }
 
-AvmStatus avm_markups_read_curve(AvmContext* ctx, const char* path, AvmPolyline** out) {
-  if (!out) return avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT, "markups_read_curve: NULL output");
-  *out = NULL;
-  if (!path || !*path) return avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT, "markups_read_curve: no path given");
+/* The one file path of both public readers: the size-capped read, then the buffer parse with the file's path
+ * as the source every message names. */
+static AvmStatus read_path(AvmContext* ctx, const char* what, const char* path, DocumentReader reader, void* out) {
+  if (!path || !*path) return avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT, "%s: no path given", what);
   char* data = NULL;
   size_t size = 0;
   AvmStatus st = read_markups_file(ctx, path, &data, &size);
   if (st != AVM_OK) return st;
-  st = avm_markups_parse_curve(ctx, path, data, size, out);
+  st = parse_buffer(ctx, what, path, data, size, reader, out);
   free(data);
   return st;
 }
 
-/* ------------------------------------------------------------ landmarks */
+AvmStatus avm_markups_read_curve(AvmContext* ctx, const char* path, AvmPolyline** out) {
+  if (!out) return avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT, "markups_read_curve: NULL output");
+  *out = NULL;
+  return read_path(ctx, "markups_read_curve", path, read_curve_document, out);
+}
 
 static int compare_point_labels(const void* a, const void* b) {
   const FilePoint* pa = *(const FilePoint* const*)a;
@@ -554,32 +572,21 @@ static AvmStatus landmarks_from_document(AvmContext* ctx, const char* source, co
   return st;
 }
 
+static AvmStatus read_landmarks_document(AvmContext* ctx, const char* source, const cJSON* root, void* out) {
+  return landmarks_from_document(ctx, source, root, (AvmLandmarks**)out);
+}
+
 AvmStatus avm_markups_parse_landmarks(AvmContext* ctx, const char* source, const char* json, size_t length,
                                       AvmLandmarks** landmarks_out) {
   if (!landmarks_out) return avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT, "markups_parse_landmarks: NULL output");
   *landmarks_out = NULL;
-  source = source_or_default(source);
-  if (!json) return avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT, "%s: markups_parse_landmarks: NULL buffer", source);
-  cJSON* root = NULL;
-  AvmStatus st = parse_document(ctx, source, json, length, &root);
-  if (st != AVM_OK) return st;
-  st = landmarks_from_document(ctx, source, root, landmarks_out);
-  cJSON_Delete(root);
-  if (st == AVM_OK) avm_context_clear(ctx);
-  return st;
+  return parse_buffer(ctx, "markups_parse_landmarks", source, json, length, read_landmarks_document, landmarks_out);
 }
 
 AvmStatus avm_markups_read_landmarks(AvmContext* ctx, const char* path, AvmLandmarks** out) {
   if (!out) return avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT, "markups_read_landmarks: NULL output");
   *out = NULL;
-  if (!path || !*path) return avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT, "markups_read_landmarks: no path given");
-  char* data = NULL;
-  size_t size = 0;
-  AvmStatus st = read_markups_file(ctx, path, &data, &size);
-  if (st != AVM_OK) return st;
-  st = avm_markups_parse_landmarks(ctx, path, data, size, out);
-  free(data);
-  return st;
+  return read_path(ctx, "markups_read_landmarks", path, read_landmarks_document, out);
 }
 
 static int is_valve_label(const char* label) {
