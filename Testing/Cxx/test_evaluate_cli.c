@@ -10,28 +10,13 @@
 #include <cjson/cJSON.h>
 
 #include "avm_test.h"
+#include "test_files.h"
 
 static char g_dir[] = "/tmp/avm_test_evaluate_cli_XXXXXX";
 
-/* Run "avm ARGS" in the temporary folder; stderr into err.txt; returns the exit code. */
-static int avm(const char* args) {
-  char cmd[4096];
-  snprintf(cmd, sizeof cmd, "cd '%s' && '%s' %s >out.txt 2>err.txt", g_dir, AVM_BINARY, args);
-  int st = system(cmd);
-  return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-}
+static int avm(const char* args) { return avm_test_run_cli(g_dir, args); }
 
-static char* slurp(const char* name) {
-  char path[4096];
-  snprintf(path, sizeof path, "%s/%s", g_dir, name);
-  FILE* f = fopen(path, "rb");
-  if (!f) return NULL;
-  static char buf[1 << 20];
-  size_t n = fread(buf, 1, sizeof buf - 1, f);
-  fclose(f);
-  buf[n] = '\0';
-  return buf;
-}
+static const char* slurp(const char* name) { return avm_test_text_in(g_dir, name); }
 
 int main(void) {
   if (!mkdtemp(g_dir)) return 1;

@@ -4,6 +4,7 @@
 #define _POSIX_C_SOURCE 200809L /* mkdtemp, opendir, truncate */
 #include "avm/avm_markups.h"
 #include "avm_test.h"
+#include "test_files.h"
 
 #include <dirent.h>
 #include <float.h>
@@ -26,22 +27,6 @@ static int write_text(const char* path, const char* text) {
   size_t n = strlen(text);
   int ok = fwrite(text, 1, n, f) == n;
   return fclose(f) == 0 && ok;
-}
-
-static char* read_text(const char* path) {
-  FILE* f = fopen(path, "rb");
-  if (!f) return NULL;
-  fseek(f, 0, SEEK_END);
-  long n = ftell(f);
-  fseek(f, 0, SEEK_SET);
-  char* buf = (char*)malloc((size_t)n + 1);
-  if (buf && fread(buf, 1, (size_t)n, f) != (size_t)n) {
-    free(buf);
-    buf = NULL;
-  }
-  if (buf) buf[n] = '\0';
-  fclose(f);
-  return buf;
 }
 
 static int starts_with(const char* text, const char* prefix) { return strncmp(text, prefix, strlen(prefix)) == 0; }
@@ -103,7 +88,7 @@ static void test_open_curve_round_trip(AvmContext* ctx) {
   }
 
   /* What Slicer needs to see in the file. */
-  char* text = read_text(path);
+  char* text = avm_test_read_file(path, NULL);
   AVM_CHECK(text != NULL);
   if (text) {
     AVM_CHECK_CONTAINS(text, "\"@schema\":\t\"https://raw.githubusercontent.com/slicer/slicer/master/Modules/Loadable/"
@@ -143,7 +128,7 @@ static void test_closed_curve_round_trip(AvmContext* ctx) {
     AVM_CHECK(avm_polyline_point_count(back) == 4);
     AVM_CHECK(same_doubles(avm_polyline_points(back), xyz, 12));
   }
-  char* text = read_text(path);
+  char* text = avm_test_read_file(path, NULL);
   if (text) AVM_CHECK_CONTAINS(text, "\"type\":\t\"ClosedCurve\"");
   free(text);
   avm_polyline_destroy(back);
@@ -171,7 +156,7 @@ static void test_landmarks_round_trip(AvmContext* ctx) {
     AVM_CHECK(label && strcmp(label, avm_valve_landmark_label(i)) == 0); /* file order kept */
   }
   AVM_CHECK_STATUS(avm_landmarks_require_valve_labels(ctx, path, back, 0), AVM_OK);
-  char* text = read_text(path);
+  char* text = avm_test_read_file(path, NULL);
   if (text) {
     AVM_CHECK_CONTAINS(text, "\"type\":\t\"Fiducial\"");
     AVM_CHECK_CONTAINS(text, "\"name\":\t\"valve_landmarks\"");
@@ -211,7 +196,7 @@ static void test_round_trip_under_comma_locale(AvmContext* ctx) {
   AVM_CHECK_STATUS(avm_markups_read_curve(ctx, path, &back), AVM_OK);
   if (back) AVM_CHECK(same_doubles(avm_polyline_points(back), xyz, 6));
   setlocale(LC_NUMERIC, "C");
-  char* text = read_text(path);
+  char* text = avm_test_read_file(path, NULL);
   if (text) AVM_CHECK_CONTAINS(text, "[1.5, -2.25, 0.1]");
   free(text);
   avm_polyline_destroy(back);

@@ -28,6 +28,7 @@
 #include "avm/avm_synth.h"
 #include "avm/avm_template.h"
 #include "avm_test.h"
+#include "test_files.h"
 
 enum { CASES_PER_FAMILY = 12 };
 #define SEED 4242
@@ -46,23 +47,6 @@ enum { CASES_PER_FAMILY = 12 };
  * 0.2 mm noise, and a noisy polyline is longer than the curve (the drawn curves alone are up to
  * 0.64 mm longer than the truth in these cases); the fit follows them. */
 #define TOL_FREE_EDGE 1.5
-
-static char* read_text(const char* path) {
-  FILE* f = fopen(path, "rb");
-  if (!f) return NULL;
-  fseek(f, 0, SEEK_END);
-  long n = ftell(f);
-  fseek(f, 0, SEEK_SET);
-  char* buf = n >= 0 ? (char*)malloc((size_t)n + 1) : NULL;
-  if (buf && fread(buf, 1, (size_t)n, f) == (size_t)n)
-    buf[n] = '\0';
-  else {
-    free(buf);
-    buf = NULL;
-  }
-  fclose(f);
-  return buf;
-}
 
 static double jnum(const cJSON* o, const char* key) {
   const cJSON* v = cJSON_GetObjectItemCaseSensitive(o, key);
@@ -110,7 +94,7 @@ static void run_case(AvmContext* ctx, const AvmQuadMesh* templ, const char* root
   if (t) AVM_CHECK_STATUS(avm_fit_run(ctx, templ, t, NULL, NULL, NULL, &fit), AVM_OK);
   char path[600];
   snprintf(path, sizeof path, "%s/truth.json", dir);
-  char* text = read_text(path);
+  char* text = avm_test_read_file(path, NULL);
   cJSON* truth = text ? cJSON_Parse(text) : NULL;
   const cJSON* tm = cJSON_GetObjectItemCaseSensitive(truth, "measures");
   AVM_CHECK_MSG(tm != NULL, "%s: no measures", path);

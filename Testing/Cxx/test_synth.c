@@ -16,6 +16,7 @@
 #include "avm/avm_markups.h"
 #include "avm/avm_synth.h"
 #include "avm_test.h"
+#include "test_files.h"
 
 #define PI 3.14159265358979323846
 
@@ -34,31 +35,9 @@ static void path_join(char* out, size_t cap, const char* a, const char* b) {
   memcpy(out + na + 1, b, nb + 1);
 }
 
-static int file_exists(const char* path) {
-  struct stat sb;
-  return stat(path, &sb) == 0 && S_ISREG(sb.st_mode);
-}
-
-static char* read_all(const char* path, size_t* size) {
-  FILE* f = fopen(path, "rb");
-  if (!f) return NULL;
-  fseek(f, 0, SEEK_END);
-  long n = ftell(f);
-  fseek(f, 0, SEEK_SET);
-  char* buf = (char*)malloc((size_t)n + 1);
-  if (buf && fread(buf, 1, (size_t)n, f) != (size_t)n) {
-    free(buf);
-    buf = NULL;
-  }
-  fclose(f);
-  if (buf) buf[n] = '\0';
-  if (size) *size = (size_t)n;
-  return buf;
-}
-
 static int files_identical(const char* a, const char* b) {
   size_t na = 0, nb = 0;
-  char *da = read_all(a, &na), *db = read_all(b, &nb);
+  char *da = avm_test_read_file(a, &na), *db = avm_test_read_file(b, &nb);
   int same = da && db && na == nb && memcmp(da, db, na) == 0;
   free(da);
   free(db);
@@ -172,7 +151,7 @@ static void jvec(const cJSON* arr, double* out, int n) {
 }
 
 static cJSON* read_json(const char* path) {
-  char* text = read_all(path, NULL);
+  char* text = avm_test_read_file(path, NULL);
   cJSON* root = text ? cJSON_Parse(text) : NULL;
   free(text);
   return root;
@@ -635,13 +614,13 @@ static void test_cohort_files(void) {
     path_join(dir, sizeof dir, a, name);
     for (const char* const* f = kCaseFiles; *f; ++f) {
       path_join(p, sizeof p, dir, *f);
-      AVM_CHECK_MSG(file_exists(p), "missing %s", p);
+      AVM_CHECK_MSG(avm_test_file_exists(p), "missing %s", p);
     }
     path_join(p, sizeof p, dir, "ct.nii.gz");
-    AVM_CHECK(!file_exists(p));
+    AVM_CHECK(!avm_test_file_exists(p));
   }
   path_join(p, sizeof p, a, "manifest.csv");
-  char* manifest = read_all(p, NULL);
+  char* manifest = avm_test_read_file(p, NULL);
   AVM_CHECK(manifest && strncmp(manifest, "case,split,dir\ncase_0000,", 25) == 0);
   free(manifest);
   path_join(p, sizeof p, a, "cohort.json");
@@ -760,7 +739,7 @@ static void test_failures(void) {
   if (d) closedir(d);
   AVM_CHECK_MSG(left == 0, "%d files left in a cancelled case", left);
   path_join(p, sizeof p, dir, "cohort.json");
-  AVM_CHECK(!file_exists(p));
+  AVM_CHECK(!avm_test_file_exists(p));
   avm_context_destroy(ctx);
 }
 

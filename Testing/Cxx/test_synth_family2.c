@@ -19,6 +19,7 @@
 #include "avm/avm_synth.h"
 #include "avm/avm_volume.h"
 #include "avm_test.h"
+#include "test_files.h"
 #include "synth_checks.h"
 
 #define DEG (180.0 / 3.14159265358979323846)
@@ -97,25 +98,8 @@ static void test_ranges(void) {
 
 /* ------------------------------------------------------------ case files */
 
-static char* read_all(const char* path, size_t* size) {
-  FILE* f = fopen(path, "rb");
-  if (!f) return NULL;
-  fseek(f, 0, SEEK_END);
-  long n = ftell(f);
-  fseek(f, 0, SEEK_SET);
-  char* buf = (char*)malloc((size_t)n + 1);
-  if (buf && fread(buf, 1, (size_t)n, f) != (size_t)n) {
-    free(buf);
-    buf = NULL;
-  }
-  fclose(f);
-  if (buf) buf[n] = '\0';
-  if (size) *size = (size_t)n;
-  return buf;
-}
-
 static cJSON* read_json(const char* path) {
-  char* text = read_all(path, NULL);
+  char* text = avm_test_read_file(path, NULL);
   cJSON* j = text ? cJSON_Parse(text) : NULL;
   free(text);
   return j;
@@ -336,7 +320,7 @@ static int same_files(const char* a, const char* b, int* count) {
       continue;
     }
     size_t na = 0, nb = 0;
-    char *da = read_all(pa, &na), *db = read_all(pb, &nb);
+    char *da = avm_test_read_file(pa, &na), *db = avm_test_read_file(pb, &nb);
     int eq = da && db && na == nb && memcmp(da, db, na) == 0;
     if (!eq) fprintf(stderr, "differs: %s\n", pa);
     same = same && eq;
