@@ -87,9 +87,9 @@ static void print_quality(AvmContext* ctx, const AvmFeMesh* fe) {
 /* What the solid offset did (avm_fe.h "Contract"): directions, surface moves, thinning. */
 static void print_offset_report(const AvmFeMesh* fe) {
   const AvmFeSolidReport* r = avm_fe_solid_report(fe);
-  printf("offset: directions smoothed %d passes, %zu repaired (largest tilt from the node normal %.1f deg); "
+  printf("offset: %zu directions short of the smooth normal, %zu repaired (largest tilt from the node normal %.1f deg); "
          "surface nodes moved %zu (max %.4f mm, bound %g mm)\n",
-         r->smoothing_passes, r->directions_turned, r->max_tilt_deg, r->nodes_moved, r->max_move, AVM_FE_MAX_SURFACE_MOVE);
+         r->directions_limited, r->directions_turned, r->max_tilt_deg, r->nodes_moved, r->max_move, AVM_FE_MAX_SURFACE_MOVE);
   if (r->tangled_corners || r->tangled_columns)
     printf("warning: the input surface is tangled: %zu quad corners fold against the node normals, %zu cells folded "
            "however thin before untangling -- point array SurfaceShift\n",

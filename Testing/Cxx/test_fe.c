@@ -336,6 +336,77 @@ static void test_crumpled_leaflets(void) {
   avm_context_destroy(ctx);
 }
 
+/* Sharp wall kinks, as a fit that meets its guarantees can give where leaflet attachment rows
+ * meet the wall: the default template with its profile bent outward by theta over a band of
+ * height band just below the lowest leaflet node (a radial scaling r' = r (1 + sigma sin(theta) /
+ * r_ref) with sigma the height into the band, z' = z0 + sigma cos(theta) above z0), so the wall
+ * turns by theta into the band (the offset's concave side: the columns of a 1.8 mm wall grown
+ * outward converge there) and back by theta above it (convex). Angles 70, 80, 90 deg, bands
+ * 0.4 and 1.5 mm: each exports as a solid meeting the bars with the fitted nodes kept. */
+static void test_kinked_wall(void) {
+  AvmContext* ctx = avm_context_create();
+  AvmQuadMesh* mesh = NULL;
+  AVM_CHECK_STATUS(avm_template_generate(ctx, NULL, NULL, &mesh), AVM_OK);
+  if (!mesh) {
+    avm_context_destroy(ctx);
+    return;
+  }
+  const size_t n = avm_quadmesh_point_count(mesh);
+  const AvmComponentGrid* wall = avm_quadmesh_find_grid(mesh, AVM_COMPONENT_WALL);
+  double* x0 = (double*)malloc(3 * n * sizeof(double));
+  double* x = (double*)malloc(3 * n * sizeof(double));
+  memcpy(x0, avm_quadmesh_points(mesh), 3 * n * sizeof(double));
+  double zmin_leaflet = INFINITY, zmin_wall = INFINITY, r_ref = 0.0;
+  const int32_t wall_nodes = wall->nu * wall->nv;
+  for (size_t i = 0; i < n; ++i) {
+    if ((int32_t)i >= wall->first_node && (int32_t)i < wall->first_node + wall_nodes)
+      zmin_wall = fmin(zmin_wall, x0[3 * i + 2]);
+    else
+      zmin_leaflet = fmin(zmin_leaflet, x0[3 * i + 2]);
+  }
+  const double angles[3] = {70.0, 80.0, 90.0}, bands[2] = {0.4, 1.5};
+  for (int a = 0; a < 3; ++a)
+    for (int b = 0; b < 2; ++b) {
+      const double theta = angles[a] * acos(-1.0) / 180.0, band = bands[b];
+      const double z0 = zmin_leaflet - band - 1.0;
+      AVM_CHECK(z0 > zmin_wall + 2.0);
+      /* r_ref: the wall's mean radius at z0 (nodes within 1 mm of it). */
+      double sum = 0.0;
+      int count = 0;
+      for (int32_t i = wall->first_node; i < wall->first_node + wall_nodes; ++i)
+        if (fabs(x0[3 * i + 2] - z0) < 1.0) sum += hypot(x0[3 * i], x0[3 * i + 1]), ++count;
+      r_ref = count ? sum / count : 12.0;
+      for (size_t i = 0; i < n; ++i) {
+        const double* p = x0 + 3 * i;
+        const double sigma = fmin(fmax(p[2] - z0, 0.0), band);
+        const double scale = 1.0 + sigma * sin(theta) / r_ref;
+        x[3 * i] = p[0] * scale;
+        x[3 * i + 1] = p[1] * scale;
+        x[3 * i + 2] = p[2] <= z0 ? p[2] : z0 + sigma * cos(theta) + fmax(p[2] - z0 - band, 0.0);
+      }
+      AVM_CHECK_STATUS(avm_quadmesh_set_points(ctx, mesh, x), AVM_OK);
+      AvmFeOptions o;
+      avm_fe_options_default(&o);
+      o.solid = 1;
+      AvmFeMesh* fe = NULL;
+      const double t0 = now_s();
+      AvmStatus st = avm_fe_mesh_build(ctx, mesh, &o, &fe);
+      const double seconds = now_s() - t0;
+      AVM_CHECK_MSG(st == AVM_OK, "kink %.0f deg over %.1f mm: %s", angles[a], band, avm_context_message(ctx));
+      if (fe) {
+        char label[96];
+        snprintf(label, sizeof label, "wall kink %.0f deg over %.1f mm (%.2f s)", angles[a], band, seconds);
+        check_offset_bars(label, fe, 0.005);
+        AVM_CHECK(avm_fe_solid_report(fe)->nodes_moved == 0);
+      }
+      avm_fe_mesh_destroy(fe);
+    }
+  free(x);
+  free(x0);
+  avm_quadmesh_destroy(mesh);
+  avm_context_destroy(ctx);
+}
+
 static void test_options_and_errors(void) {
   AvmContext* ctx = avm_context_create();
   AvmFeOptions o;
@@ -473,6 +544,7 @@ int main(void) {
   test_default_template_solid();
   test_offset_keeps_surface();
   test_crumpled_leaflets();
+  test_kinked_wall();
   test_calculix();
   return AVM_TEST_EXIT_CODE();
 }

@@ -25,27 +25,30 @@
  *   columns there (reported per component, point array OffsetThickness, element set THINNED)
  *   rather than by moving the surface.
  *   The steps (Logic/src/fe/avm_fe_offset.c, settings with their reasons in avm_fe_offset.h):
- *   1. Directions (avm_fe_normals.c): area-weighted node normals (unit(sum of the adjacent
- *      quads' vector areas 0.5 (p2 - p0) x (p3 - p1))), smoothed by 4 Jacobi passes of
- *      n_i <- unit(sum of the directions of the quads around i), a node keeping its direction
- *      where smoothing would bring a corner's thin-limit Jacobian (the corner sine about the
- *      direction) below 0.2. Where a column's thin-limit Jacobian (its hexes at 1/1000 of the
- *      thickness) stays below 0.2, its nodes' directions turn towards their worst corner and
- *      towards the quad's normal, never making a corner worse. On a valid surface (no fold,
- *      corner angles in [30, 150] deg) every column's thin limit is then positive: the
- *      directions are valid by construction.
+ *   1. Safe directions (avm_fe_normals.c): every node takes the direction that maximises the
+ *      smallest sine of its incident quad corners about it (each corner sine is c . d with c
+ *      the corner's edge cross product over its edge lengths, so the optimum is the direction
+ *      of the point of the c's convex hull nearest the origin: the centre of the narrowest cone
+ *      around them). That sine is the thin-limit hex corner Jacobian, so on a surface without
+ *      folds every column is valid when thin. Where a column's thin limit at the Gauss points
+ *      stays below 0.2, its nodes turn towards their worst corner and the quad's normal, never
+ *      making a corner worse.
  *   2. Bounded untangling (avm_fe_untangle.c), only where a column still folds however thin:
  *      its free nodes (not landmarks) move in their tangent plane to the Chebyshev centre of
  *      the region where their corners are valid (a 3-variable LP), at most 0.1 mm from the
  *      input; if a fold remains the build fails naming the cell (grid row and column).
- *   3. Thickness: where a column's hexes fall below a scaled Jacobian of 0.1 (or half its thin
- *      limit, if lower), the directions around it (two rings, one more every 4 passes) are first smoothed again, up to
- *      40 passes, under the same corner floor: on a zigzag or crease of the surface nearly
- *      parallel directions keep the full thickness. A column still below its target then
- *      gets the largest thickness factor that meets it (bisection), applied
- *      to its nodes as a minimum over their columns, repeated until every column meets it or
- *      sits at the 20 % floor. The thickness a column keeps is what its curvature radius and
- *      its neighbours' directions allow. A column below 1e-3 at the floor fails, named.
+ *   3. Final directions (avm_fe_blend.c): each node blends from its safe direction towards its
+ *      smooth normal (the vector areas of its component within one nominal thickness, compact
+ *      kernel: the scale the solid's far face sees, so a crease narrower than the thickness
+ *      does not cross the columns on its concave side), as far as its corners keep a sine of
+ *      min(0.2, half the safe one); the blend weights change by at most 1 per thickness along
+ *      the surface, and a column whose thin limit drops below min(0.1, half the safe one)
+ *      halves its nodes' weights. On a smooth surface every node takes its smooth normal.
+ *   4. Thickness: a column whose hexes fall below a scaled Jacobian of 0.1 (or half its thin
+ *      limit, if lower) gets the largest thickness factor that meets it (bisection), applied to
+ *      its nodes as a minimum over their columns, graded (a node at most 0.5 mm per mm thicker
+ *      than a neighbour), repeated until every column meets it or sits at the 20 % floor. A
+ *      column below 1e-3 at the floor fails, named.
  *   Finally avm_fe_mesh_build checks every hex at the solver points and with Verdict's scaled
  *   Jacobian (vtkMeshQuality); the smallest values are in the report.
  * Shell expansion: CalculiX turns every S4R into one C3D8R through the thickness along the
@@ -191,17 +194,16 @@ AVM_API void avm_fe_mesh_destroy(AvmFeMesh* fe);
 /* What the solid offset did (see "Contract" in the header comment); all zero for shells
  * without expansion. */
 typedef struct AvmFeSolidReport {
-  int smoothing_passes;        /* global smoothing passes of the directions (step 1) */
   size_t tangled_corners;      /* surface corners folded (sine <= 0) against the plain area normals:
                                   the input's own defects */
-  size_t directions_turned;    /* nodes whose direction step 1's repair changed after smoothing */
+  size_t directions_turned;    /* nodes whose direction step 1's repair turned from the cone centre */
   double max_tilt_deg;         /* largest angle between a direction and the node's area normal */
   size_t tangled_columns;      /* surface cells folding however thin after step 1 (step 2's work) */
   size_t tangled_columns_left; /* ... after step 2 (0 on success) */
   size_t nodes_moved;          /* surface nodes step 2 moved (0 on a valid fit) */
   double max_move;             /* mm, the largest move of a surface node (<= AVM_FE_MAX_SURFACE_MOVE) */
-  int relax_passes;            /* passes of step 3's local direction relaxation (0: none needed) */
-  int thinning_passes;         /* passes of step 3's thinning (0: nominal thickness everywhere) */
+  size_t directions_limited;   /* nodes whose direction stops short of the smooth normal (step 3) */
+  int thinning_passes;         /* passes of step 4's thinning (0: nominal thickness everywhere) */
   size_t nodes_thinned[AVM_COMPONENT_COUNT];         /* nodes with thickness below nominal */
   double min_thickness_fraction[AVM_COMPONENT_COUNT]; /* smallest applied / nominal (1: none) */
   size_t nodes_below_half;     /* nodes thinned below 50 % of nominal */

@@ -43,30 +43,6 @@ static void area_normals(const AvmFeOffset* s, double* n) {
   }
 }
 
-/* One Jacobi pass n_i <- unit(sum over the quads around i of their nodes' directions), a
- * Laplacian of the direction field, over the nodes with mark[i] (all when mark is NULL). A
- * node whose corner margin would drop below AVM_FE_DIRECTION_FLOOR and below its current one
- * keeps its direction. */
-static void smooth_directions(const AvmFeOffset* s, const unsigned char* mark, double* scratch) {
-  memcpy(scratch, s->dir, 3 * s->nv * sizeof(double));
-  for (size_t c = 0; c < s->nq; ++c) {
-    const int32_t* v = s->q + 4 * c;
-    for (int k = 0; k < 4; ++k) {
-      if (mark && !mark[v[k]]) continue;
-      for (int j = 0; j < 4; ++j)
-        for (int d = 0; d < 3; ++d) scratch[3 * v[k] + d] += s->dir[3 * v[j] + d];
-    }
-  }
-  for (size_t i = 0; i < s->nv; ++i) {
-    if (mark && !mark[i]) continue;
-    double* n = scratch + 3 * i;
-    if (!unit3(n)) continue;
-    double after = avm_fe_node_margin(s, i, n);
-    if (after < AVM_FE_DIRECTION_FLOOR && after < avm_fe_node_margin(s, i, s->dir + 3 * i)) continue;
-    memcpy(s->dir + 3 * i, n, 3 * sizeof(double));
-  }
-}
-
 /* The direction that maximises node i's smallest corner sine, into best; returns that sine
  * (<= 0: no direction clears every corner, the surface folds at i). Each corner's sine about a
  * unit d is the linear function c . d with c = (e_next x e_prev) / (|e_next| |e_prev|), and
@@ -210,8 +186,12 @@ AvmStatus avm_fe_offset_directions(AvmContext* ctx, AvmFeOffset* s, AvmFeSolidRe
       const int32_t* v = s->q + 4 * c;
       rep->tangled_corners += avm_quad_corner_sine(s->x, v, k, s->dir + 3 * v[k]) <= 0.0;
     }
-  rep->smoothing_passes = AVM_FE_SMOOTHING_PASSES;
-  for (int p = 0; p < AVM_FE_SMOOTHING_PASSES; ++p) smooth_directions(s, NULL, scratch);
+  /* Every node starts at its cone centre, the direction farthest from folding any of its
+   * corners (best_direction); where its corners admit none (a fold) the area normal stays. */
+  for (size_t i = 0; i < s->nv; ++i) {
+    double best[3];
+    if (best_direction(s, i, best) > 0.0) memcpy(s->dir + 3 * i, best, sizeof best);
+  }
   memcpy(scratch, s->dir, 3 * s->nv * sizeof(double));
   for (int round = 0; round < AVM_FE_REPAIR_ROUNDS; ++round) {
     if (avm_fe_mark_thin_failures(s, AVM_FE_DIRECTION_FLOOR, mark) == 0) break;
@@ -230,6 +210,3 @@ double avm_fe_offset_max_tilt_deg(const AvmFeOffset* s, double* scratch) {
   return acos(fmax(-1.0, fmin(1.0, worst_cos))) * AVM_DEG;
 }
 
-void avm_fe_relax_directions(AvmFeOffset* s, const unsigned char* mark, double* scratch) {
-  smooth_directions(s, mark, scratch);
-}

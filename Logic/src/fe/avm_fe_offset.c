@@ -49,7 +49,25 @@ static const char* describe_cell(const AvmQuadMesh* mesh, size_t c, char* buffer
   return buffer;
 }
 
-/* Step 3, thickness: every column whose hexes fall below its target (AVM_FE_JACOBIAN_TARGET,
+/* Thickness t graded: t_i <= t_j + AVM_FE_THICKNESS_GRADE |x_i - x_j| over the quad edges
+ * (Bellman-Ford passes; stops when nothing changes). */
+static void grade(const AvmFeOffset* s, double* t) {
+  for (int pass = 0; pass < AVM_FE_GRADE_PASSES; ++pass) {
+    int changed = 0;
+    for (size_t c = 0; c < s->nq; ++c) {
+      const int32_t* v = s->q + 4 * c;
+      for (int k = 0; k < 4; ++k) {
+        const int32_t a = v[k], b = v[(k + 1) & 3];
+        const double slack = AVM_FE_THICKNESS_GRADE * avm_dist3(s->x + 3 * a, s->x + 3 * b);
+        if (t[a] > t[b] + slack) t[a] = t[b] + slack, changed = 1;
+        if (t[b] > t[a] + slack) t[b] = t[a] + slack, changed = 1;
+      }
+    }
+    if (!changed) break;
+  }
+}
+
+/* Step 4, thickness: every column whose hexes fall below its target (AVM_FE_JACOBIAN_TARGET,
  * or half its thin limit) gets the largest thickness factor in [floor, 1] that meets the target
  * (bisection; the Jacobian of a column shrinks as its thickness grows past the local curvature
  * radius), applied to its four nodes as a minimum over their columns; repeated because a node
@@ -86,6 +104,7 @@ static size_t thickness_step(AvmFeOffset* s, AvmFeSolidReport* rep, double* targ
       for (int k = 0; k < 4; ++k) want[v[k]] = fmin(want[v[k]], lo * s->t[v[k]]);
     }
     if (below == 0) break;
+    grade(s, want);
     int changed = 0;
     for (size_t i = 0; i < s->nv; ++i) {
       const double floor_t = AVM_FE_MIN_THICKNESS_FRACTION * s->nominal[s->node_comp[i]];
@@ -99,43 +118,6 @@ static size_t thickness_step(AvmFeOffset* s, AvmFeSolidReport* rep, double* targ
   for (size_t c = 0; c < s->nq; ++c)
     if (!(avm_fe_column_jacobian(s, c, 1.0) > AVM_FE_JACOBIAN_ACCEPT)) return c;
   return s->nq;
-}
-
-/* Marks the nodes of the columns below their target at full thickness and ring rings around
- * them; returns how many columns. scratch: nv bytes. */
-static size_t mark_below_target(const AvmFeOffset* s, const double* target, int rings, unsigned char* mark,
-                                unsigned char* scratch) {
-  size_t below = 0;
-  memset(mark, 0, s->nv);
-  for (size_t c = 0; c < s->nq; ++c)
-    if (avm_fe_column_jacobian(s, c, 1.0) < target[c]) {
-      ++below;
-      for (int k = 0; k < 4; ++k) mark[s->q[4 * c + k]] = 1;
-    }
-  for (int r = 0; r < rings; ++r) {
-    memcpy(scratch, mark, s->nv);
-    for (size_t c = 0; c < s->nq; ++c) {
-      const int32_t* v = s->q + 4 * c;
-      if (scratch[v[0]] | scratch[v[1]] | scratch[v[2]] | scratch[v[3]])
-        for (int k = 0; k < 4; ++k) mark[v[k]] = 1;
-    }
-  }
-  return below;
-}
-
-/* Step 3a: local relaxation of the directions where columns fall below their target at full
- * thickness (AVM_FE_RELAX_PASSES passes); a pass that leaves a column folding however thin is
- * repaired as in step 1. */
-static void relax_step(AvmFeOffset* s, AvmFeSolidReport* rep, double* target, unsigned char* mark, double* scratch) {
-  for (size_t c = 0; c < s->nq; ++c)
-    target[c] = fmin(AVM_FE_JACOBIAN_TARGET, 0.5 * avm_fe_column_jacobian(s, c, AVM_FE_THIN_LIMIT_SCALE));
-  for (int pass = 0; pass < AVM_FE_RELAX_PASSES; ++pass) {
-    /* The region widens as passes go by: a sharp kink needs its turn spread over several rows. */
-    if (mark_below_target(s, target, AVM_FE_RELAX_RINGS + pass / 4, mark, mark + s->nv) == 0) break;
-    avm_fe_relax_directions(s, mark, scratch);
-    if (avm_fe_mark_thin_failures(s, AVM_FE_DIRECTION_FLOOR, mark) > 0) avm_fe_repair_directions(s, AVM_FE_DIRECTION_FLOOR, mark);
-    rep->relax_passes = pass + 1;
-  }
 }
 
 static AvmStatus build_incidence(AvmContext* ctx, AvmFeOffset* s) {
@@ -201,7 +183,7 @@ AvmStatus avm_fe_solid_offset(AvmContext* ctx, AvmFeMesh* fe, const AvmQuadMesh*
   AvmStatus st = (!scratch || !target || !mark) ? avm_fail(ctx, AVM_ERR_NO_MEMORY, "fe: out of memory for the offset")
                                                  : build_incidence(ctx, &s);
   char where[96];
-  /* 1. Directions. */
+  /* 1. Safe directions. */
   if (st == AVM_OK) st = avm_fe_offset_directions(ctx, &s, rep, scratch, mark);
   /* 2. Bounded untangling where the surface folds however thin the solid. */
   if (st == AVM_OK) {
@@ -219,9 +201,10 @@ AvmStatus avm_fe_solid_offset(AvmContext* ctx, AvmFeMesh* fe, const AvmQuadMesh*
                     avm_fe_column_jacobian(&s, c, AVM_FE_THIN_LIMIT_SCALE), AVM_FE_MAX_SURFACE_MOVE);
     }
   }
-  /* 3. Directions relaxed locally, then thickness limited by the local curvature. */
+  /* 3. Directions blended towards the smooth normals as far as every column stays valid. */
+  if (st == AVM_OK) st = avm_fe_blend_directions(ctx, &s, rep);
+  /* 4. Thickness limited by the local curvature, graded. */
   if (st == AVM_OK) {
-    relax_step(&s, rep, target, mark, scratch);
     size_t c = thickness_step(&s, rep, target, scratch);
     if (c < s.nq)
       st = avm_fail(ctx, AVM_ERR_NUMERIC,

@@ -8,12 +8,10 @@
 
 /* ---- Settings, each with its reason (one place; avm_fe.h states the contract). ---- */
 
-/* Jacobi passes of direction smoothing: removes node-scale wiggles of the fitted surface's
- * normals (noise spans one or two nodes) and keeps the valve's curvature at the scale of rows. */
-#define AVM_FE_SMOOTHING_PASSES 4
-/* A smoothed direction is kept only if every corner of its node keeps a thin-limit Jacobian
- * (corner sine about the direction) of at least this, or does not get worse: a valid fit has
- * corner angles in [30, 150] deg (sine >= 0.5), so 0.2 leaves room for tilt. */
+/* A blended direction is kept only if every corner of its node keeps a thin-limit Jacobian
+ * (corner sine about the direction) of at least this, or half its cone centre's where that is
+ * lower: a valid fit has corner angles in [30, 150] deg (sine >= 0.5), so 0.2 leaves room for
+ * a tilt of up to about 65 deg from a right-angled corner's normal. */
 #define AVM_FE_DIRECTION_FLOOR 0.2
 /* Bisection steps of a direction's turn towards its node's optimal direction (2^-30 of the arc). */
 #define AVM_FE_TURN_STEPS 30
@@ -26,11 +24,22 @@
 /* The thin limit of a column: its hexes with every thickness times this (the Jacobian's
  * t -> 0 limit, set by the surface and the directions alone). */
 #define AVM_FE_THIN_LIMIT_SCALE 1e-3
-/* Passes of local direction relaxation (smoothing of the directions around columns below their
- * target at full thickness, AVM_FE_RELAX_RINGS rings wide, one more ring every 4 passes) before any thinning: on a zigzag or
- * a crease of the surface, near-parallel directions give valid columns at full thickness. */
-#define AVM_FE_RELAX_PASSES 40
-#define AVM_FE_RELAX_RINGS 2
+/* The smooth normal a node blends towards averages the surface over this times the nominal
+ * thickness of its component: the solid's far face lies one thickness away, so creases narrower
+ * than that must not steer the columns (on a crease's concave side they would cross). */
+#define AVM_FE_NORMAL_RADIUS 1.0
+/* Bisection steps of a node's blend weight (2^-20), and rounds in which a column that twists
+ * in the thin limit halves its nodes' blend weights (the last round sets them to 0). */
+#define AVM_FE_BLEND_STEPS 20
+#define AVM_FE_BLEND_ROUNDS 8
+/* Blend weights are graded: they change by at most 1 over this many nominal thicknesses along
+ * the surface (see avm_fe_blend.c). */
+#define AVM_FE_BLEND_GRADE 1.0
+/* Thinning is graded: a node's thickness exceeds a neighbour's by at most this many mm per mm
+ * of the edge between them, so a thinned patch tapers instead of stepping (a step tilts the far
+ * face of the columns next to it). */
+#define AVM_FE_THICKNESS_GRADE 0.5
+#define AVM_FE_GRADE_PASSES 64
 /* A column is valid when its scaled Jacobian at every solver point exceeds this; below it
  * a solver's determinant is at the level of rounding for sub-millimetre elements. */
 #define AVM_FE_JACOBIAN_ACCEPT 1e-3
@@ -78,16 +87,14 @@ void avm_fe_offset_hex(const AvmFeOffset* s, size_t c, int l, double scale, doub
  * column c with thickness scale times the applied one. */
 double avm_fe_column_jacobian(const AvmFeOffset* s, size_t c, double scale);
 
-/* Step 1, directions: area-weighted node normals, smoothed AVM_FE_SMOOTHING_PASSES times,
- * then repaired where a column's thin limit is below AVM_FE_DIRECTION_FLOOR (turned towards
- * the worst corner, untwisted towards the quad normal; never making a node's corners worse).
+/* Step 1, safe directions: every node's cone centre (the direction that maximises its smallest
+ * corner sine; the area-weighted normal where no direction clears every corner), then repaired
+ * where a column's thin limit is below AVM_FE_DIRECTION_FLOOR (turned towards the worst
+ * corner, untwisted towards the quad normal; never making a node's corners worse).
  * Fills the report's direction fields. Fails (AVM_ERR_NUMERIC, naming the node) when a
  * normal vanishes. scratch: 3 * nv doubles; mark: nv bytes. */
 AvmStatus avm_fe_offset_directions(AvmContext* ctx, AvmFeOffset* s, AvmFeSolidReport* rep, double* scratch,
                                    unsigned char* mark);
-/* One pass of direction smoothing over the nodes with mark[i], keeping every node's corners
- * above AVM_FE_DIRECTION_FLOOR or no worse than before. scratch: 3 * nv doubles. */
-void avm_fe_relax_directions(AvmFeOffset* s, const unsigned char* mark, double* scratch);
 /* Largest angle (deg) between a node's direction and its area-weighted normal. scratch: 3 * nv. */
 double avm_fe_offset_max_tilt_deg(const AvmFeOffset* s, double* scratch);
 /* Directions repair of the nodes of columns whose thin limit is below floor (one round). */
@@ -101,5 +108,12 @@ size_t avm_fe_mark_thin_failures(const AvmFeOffset* s, double floor, unsigned ch
  * AVM_FE_MAX_SURFACE_MOVE from the input, for AVM_FE_UNTANGLE_ROUNDS rounds. Returns the
  * columns still folded. mark, scratch: 2 * nv bytes. */
 size_t avm_fe_untangle(AvmFeOffset* s, unsigned char* mark);
+
+/* Step 3, final directions: every node's direction moves from its safe direction (step 1) as far
+ * towards its smooth normal (the surface's vector areas within AVM_FE_NORMAL_RADIUS thicknesses,
+ * compact kernel) as its corners stay above min(AVM_FE_DIRECTION_FLOOR, half the safe margin);
+ * the weights are graded (AVM_FE_BLEND_GRADE), and a column whose thin limit then falls below
+ * min(AVM_FE_JACOBIAN_TARGET, half its safe value) halves its nodes' weights (AVM_FE_BLEND_ROUNDS). Counts the nodes short of their smooth normal in the report. */
+AvmStatus avm_fe_blend_directions(AvmContext* ctx, AvmFeOffset* s, AvmFeSolidReport* rep);
 
 #endif
