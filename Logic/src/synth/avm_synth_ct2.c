@@ -150,17 +150,12 @@ static void render_calcium(const Scene2* sc, float* hu, float* labels) {
   for (int c = 0; c < cs->calcium_count; ++c) {
     const AvmSynthCalcium* nod = &cs->calcium[c];
     int32_t i0[3], i1[3];
-    int empty = 0;
+    double lo[3], hi[3];
     for (int d = 0; d < 3; ++d) {
-      double f0 = ceil((nod->centre_lps[d] - nod->radius_mm - voxel - g->origin[d]) / g->spacing[d]);
-      double f1 = floor((nod->centre_lps[d] + nod->radius_mm + voxel - g->origin[d]) / g->spacing[d]);
-      if (f0 < 0) f0 = 0;
-      if (f1 > g->dims[d] - 1) f1 = g->dims[d] - 1;
-      empty |= f0 > f1;
-      i0[d] = (int32_t)f0;
-      i1[d] = (int32_t)f1;
+      lo[d] = nod->centre_lps[d] - nod->radius_mm - voxel;
+      hi[d] = nod->centre_lps[d] + nod->radius_mm + voxel;
     }
-    if (empty) continue;
+    if (!avm_synth_grid_box(g, lo, hi, i0, i1)) continue;
     for (int z = i0[2]; z <= i1[2]; ++z)
       for (int y = i0[1]; y <= i1[1]; ++y)
         for (int x = i0[0]; x <= i1[0]; ++x) {

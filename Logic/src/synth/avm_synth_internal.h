@@ -140,6 +140,10 @@ typedef struct AvmSynthGrid {
   double origin[3], spacing[3];
 } AvmSynthGrid;
 
+/* The voxel index box [i0, i1] (inclusive, clamped to the grid) of the LPS box [lo, hi]; 0 when no voxel
+ * centre lies in it. */
+int avm_synth_grid_box(const AvmSynthGrid* g, const double lo[3], const double hi[3], int32_t i0[3], int32_t i1[3]);
+
 /* Voxel index -> valve frame: v = A ijk + b. */
 void avm_synth_grid_to_valve(const AvmSynthCase* cs, const AvmSynthGrid* g, double A[9], double b[3]);
 

@@ -38,6 +38,19 @@ void avm_synth_wall_table_destroy(AvmSynthWallTable* t) {
   t->r = NULL;
 }
 
+int avm_synth_grid_box(const AvmSynthGrid* g, const double lo[3], const double hi[3], int32_t i0[3], int32_t i1[3]) {
+  int empty = 0;
+  for (int d = 0; d < 3; ++d) {
+    double f0 = ceil((lo[d] - g->origin[d]) / g->spacing[d]), f1 = floor((hi[d] - g->origin[d]) / g->spacing[d]);
+    if (f0 < 0) f0 = 0;
+    if (f1 > g->dims[d] - 1) f1 = g->dims[d] - 1;
+    empty |= f0 > f1;
+    i0[d] = (int32_t)f0;
+    i1[d] = (int32_t)f1;
+  }
+  return !empty;
+}
+
 double avm_synth_wall_table_radius(const AvmSynthWallTable* t, double phi, double z) {
   double fz = (z - t->z0) / (t->z1 - t->z0) * (AVM_SYNTH_TABLE_Z - 1);
   if (fz < 0) fz = 0;
@@ -76,17 +89,12 @@ AvmStatus avm_synth_leaflet_distances(AvmContext* ctx, const AvmSynthCase* cs, c
     for (size_t t = 0; st == AVM_OK && t < nt; ++t) {
       const double *a = xyz + 3 * tris[3 * t], *b = xyz + 3 * tris[3 * t + 1], *c = xyz + 3 * tris[3 * t + 2];
       int32_t i0[3], i1[3];
-      int empty = 0;
+      double lo[3], hi[3];
       for (int d = 0; d < 3; ++d) {
-        double lo = fmin(a[d], fmin(b[d], c[d])) - margin, hi = fmax(a[d], fmax(b[d], c[d])) + margin;
-        double f0 = ceil((lo - g->origin[d]) / g->spacing[d]), f1 = floor((hi - g->origin[d]) / g->spacing[d]);
-        if (f0 < 0) f0 = 0;
-        if (f1 > g->dims[d] - 1) f1 = g->dims[d] - 1;
-        empty |= f0 > f1;
-        i0[d] = (int32_t)f0;
-        i1[d] = (int32_t)f1;
+        lo[d] = fmin(a[d], fmin(b[d], c[d])) - margin;
+        hi[d] = fmax(a[d], fmax(b[d], c[d])) + margin;
       }
-      if (empty) continue;
+      if (!avm_synth_grid_box(g, lo, hi, i0, i1)) continue;
       for (int z = i0[2]; z <= i1[2]; ++z)
         for (int y = i0[1]; y <= i1[1]; ++y)
           for (int x = i0[0]; x <= i1[0]; ++x) {
