@@ -1,5 +1,6 @@
 /* CT volumes: storage, index <-> LPS geometry, trilinear sampling. */
 #include "avm_internal.h"
+#include "avm_trilinear.h"
 #include "avm_vec3.h"
 
 #include <math.h>
@@ -81,22 +82,5 @@ void avm_volume_lps_to_index(const AvmVolume* v, const double lps[3], double ijk
 float avm_volume_sample_lps(const AvmVolume* v, const double lps[3], float outside) {
   double ijk[3];
   avm_volume_lps_to_index(v, lps, ijk);
-  int base[3];
-  double f[3];
-  for (int k = 0; k < 3; ++k) {
-    if (!(ijk[k] >= 0.0) || ijk[k] > (double)(v->dims[k] - 1)) return outside;
-    base[k] = (int)floor(ijk[k]);
-    if (base[k] >= v->dims[k] - 1) base[k] = v->dims[k] > 1 ? v->dims[k] - 2 : 0;
-    f[k] = v->dims[k] > 1 ? ijk[k] - base[k] : 0.0;
-  }
-  size_t sx = 1, sy = (size_t)v->dims[0], sz = (size_t)v->dims[0] * (size_t)v->dims[1];
-  size_t dx = v->dims[0] > 1 ? sx : 0, dy = v->dims[1] > 1 ? sy : 0, dz = v->dims[2] > 1 ? sz : 0;
-  const float* p = v->voxels + base[0] * sx + base[1] * sy + base[2] * sz;
-  double c00 = p[0] * (1 - f[0]) + p[dx] * f[0];
-  double c10 = p[dy] * (1 - f[0]) + p[dy + dx] * f[0];
-  double c01 = p[dz] * (1 - f[0]) + p[dz + dx] * f[0];
-  double c11 = p[dz + dy] * (1 - f[0]) + p[dz + dy + dx] * f[0];
-  double c0 = c00 * (1 - f[1]) + c10 * f[1];
-  double c1 = c01 * (1 - f[1]) + c11 * f[1];
-  return (float)(c0 * (1 - f[2]) + c1 * f[2]);
+  return (float)avm_trilinear_at_index(v, ijk, outside);
 }

@@ -5,6 +5,7 @@
 #include <stdlib.h>
 
 #include "avm_internal.h"
+#include "avm_trilinear.h"
 
 void avm_resample_cell_box(const AvmVolume* ct, double lo[3], double hi[3]) {
   for (int a = 0; a < 3; ++a) lo[a] = INFINITY, hi[a] = -INFINITY;
@@ -19,28 +20,6 @@ void avm_resample_cell_box(const AvmVolume* ct, double lo[3], double hi[3]) {
   }
 }
 
-/* Trilinear value at continuous index ijk, exactly as avm_volume_sample_lps. */
-static inline double sample_index(const AvmVolume* v, const double ijk[3], double outside) {
-  int base[3];
-  double f[3];
-  for (int k = 0; k < 3; ++k) {
-    if (!(ijk[k] >= 0.0) || ijk[k] > (double)(v->dims[k] - 1)) return outside;
-    base[k] = (int)floor(ijk[k]);
-    if (base[k] >= v->dims[k] - 1) base[k] = v->dims[k] > 1 ? v->dims[k] - 2 : 0;
-    f[k] = v->dims[k] > 1 ? ijk[k] - base[k] : 0.0;
-  }
-  size_t sy = (size_t)v->dims[0], sz = (size_t)v->dims[0] * (size_t)v->dims[1];
-  size_t dx = v->dims[0] > 1 ? 1 : 0, dy = v->dims[1] > 1 ? sy : 0, dz = v->dims[2] > 1 ? sz : 0;
-  const float* p = v->voxels + base[0] + base[1] * sy + base[2] * sz;
-  double c00 = p[0] * (1 - f[0]) + p[dx] * f[0];
-  double c10 = p[dy] * (1 - f[0]) + p[dy + dx] * f[0];
-  double c01 = p[dz] * (1 - f[0]) + p[dz + dx] * f[0];
-  double c11 = p[dz + dy] * (1 - f[0]) + p[dz + dy + dx] * f[0];
-  double c0 = c00 * (1 - f[1]) + c10 * f[1];
-  double c1 = c01 * (1 - f[1]) + c11 * f[1];
-  return c0 * (1 - f[2]) + c1 * f[2];
-}
-
 void avm_resample_grid(const AvmVolume* ct, const double origin[3], const double step[3], const int32_t n[3],
                        float outside_value, float (*map)(const void* arg, double hu), const void* map_arg,
                        float* out) {
@@ -52,7 +31,7 @@ void avm_resample_grid(const AvmVolume* ct, const double origin[3], const double
          * the same value whatever grid it belongs to. */
         double p[3] = {origin[0] + step[0] * a, origin[1] + step[1] * b, origin[2] + step[2] * c}, ijk[3];
         avm_volume_lps_to_index(ct, p, ijk);
-        double hu = sample_index(ct, ijk, outside_value);
+        double hu = avm_trilinear_at_index(ct, ijk, outside_value);
         out[idx++] = map ? map(map_arg, hu) : (float)hu;
       }
 }
@@ -97,7 +76,7 @@ AvmStatus avm_resample_grid_mean(AvmContext* ctx, const AvmVolume* ct, const dou
         }
         double p[3] = {origin[0] + step[0] * a, origin[1] + step[1] * b, origin[2] + step[2] * c}, ijk[3];
         avm_volume_lps_to_index(ct, p, ijk);
-        out[idx] = (float)sample_index(ct, ijk, outside_value);
+        out[idx] = (float)avm_trilinear_at_index(ct, ijk, outside_value);
       }
   free(sum);
   free(count);
