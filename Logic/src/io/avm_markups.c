@@ -769,6 +769,17 @@ static AvmStatus write_document(AvmContext* ctx, const char* path, cJSON* root) 
   return st;
 }
 
+/* Wraps a filled markup (ok: every control point was added) in its document and writes it atomically;
+ * frees the markup on every failure. */
+static AvmStatus finish_document(AvmContext* ctx, const char* path, cJSON* markup, int ok) {
+  cJSON* root = ok ? document_json(markup) : NULL;
+  if (!root) {
+    cJSON_Delete(markup);
+    return avm_fail(ctx, AVM_ERR_NO_MEMORY, "%s: out of memory building markups JSON", path);
+  }
+  return write_document(ctx, path, root);
+}
+
 AvmStatus avm_markups_write_curve(AvmContext* ctx, const AvmPolyline* polyline, const char* path) {
   if (!path || !*path) return avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT, "markups_write_curve: no path given");
   if (!polyline) return avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT, "%s: markups_write_curve: NULL polyline", path);
@@ -784,16 +795,7 @@ AvmStatus avm_markups_write_curve(AvmContext* ctx, const AvmPolyline* polyline, 
     ok = cp && cJSON_AddItemToArray(points, cp);
     if (!ok) cJSON_Delete(cp);
   }
-  if (!ok) {
-    cJSON_Delete(markup);
-    return avm_fail(ctx, AVM_ERR_NO_MEMORY, "%s: out of memory building markups JSON", path);
-  }
-  cJSON* root = document_json(markup);
-  if (!root) {
-    cJSON_Delete(markup);
-    return avm_fail(ctx, AVM_ERR_NO_MEMORY, "%s: out of memory building markups JSON", path);
-  }
-  return write_document(ctx, path, root);
+  return finish_document(ctx, path, markup, ok);
 }
 
 AvmStatus avm_markups_write_landmarks(AvmContext* ctx, const AvmLandmarks* landmarks, const char* name, const char* path) {
@@ -809,14 +811,5 @@ AvmStatus avm_markups_write_landmarks(AvmContext* ctx, const AvmLandmarks* landm
     ok = cp && cJSON_AddItemToArray(points, cp);
     if (!ok) cJSON_Delete(cp);
   }
-  if (!ok) {
-    cJSON_Delete(markup);
-    return avm_fail(ctx, AVM_ERR_NO_MEMORY, "%s: out of memory building markups JSON", path);
-  }
-  cJSON* root = document_json(markup);
-  if (!root) {
-    cJSON_Delete(markup);
-    return avm_fail(ctx, AVM_ERR_NO_MEMORY, "%s: out of memory building markups JSON", path);
-  }
-  return write_document(ctx, path, root);
+  return finish_document(ctx, path, markup, ok);
 }
