@@ -2,6 +2,7 @@
 #include "avm_quad_metrics.h"
 
 #include <math.h>
+#include <stddef.h>
 
 #include "avm_vec3.h"
 
@@ -65,39 +66,47 @@ void avm_quad_angle_range(const double* xyz, const int32_t q[4], double* min_deg
   if (max_deg) *max_deg = acos(cmin) * AVM_DEG;
 }
 
-/* det[a b c], expanded along a. */
-static double det3(const double a[3], const double b[3], const double c[3]) {
-  return a[0] * (b[1] * c[2] - b[2] * c[1]) - a[1] * (b[0] * c[2] - b[2] * c[0]) + a[2] * (b[0] * c[1] - b[1] * c[0]);
+/* Reference coordinates (xi, eta, zeta) of the 8 hex nodes in VTK order. */
+static const double kHexNode[8][3] = {{-1, -1, -1}, {1, -1, -1}, {1, 1, -1}, {-1, 1, -1},
+                                      {-1, -1, 1},  {1, -1, 1},  {1, 1, 1},  {-1, 1, 1}};
+
+void avm_hex_map_jacobian(const double* xyz, const int32_t hex[8], double a, double b, double c, double J[3][3]) {
+  for (int col = 0; col < 3; ++col) J[col][0] = J[col][1] = J[col][2] = 0.0;
+  for (int k = 0; k < 8; ++k) {
+    const double* r = kHexNode[k];
+    const double fa = 1.0 + r[0] * a, fb = 1.0 + r[1] * b, fc = 1.0 + r[2] * c;
+    const double g[3] = {0.125 * r[0] * fb * fc, 0.125 * r[1] * fa * fc, 0.125 * r[2] * fa * fb};
+    const double* x = xyz + 3 * hex[k];
+    for (int col = 0; col < 3; ++col)
+      for (int d = 0; d < 3; ++d) J[col][d] += g[col] * x[d];
+  }
+}
+
+void avm_hex_point(int point, double ref[3]) {
+  const double g = 0.57735026918962576; /* 1 / sqrt(3), the 2-point Gauss-Legendre abscissa */
+  for (int d = 0; d < 3; ++d)
+    ref[d] = point < 8 ? g * kHexNode[point][d] : point < 16 ? kHexNode[point - 8][d] : 0.0;
+}
+
+double avm_hex_point_jacobian(const double* xyz, const int32_t hex[8], int point, double* det) {
+  double r[3], J[3][3], cr[3];
+  avm_hex_point(point, r);
+  avm_hex_map_jacobian(xyz, hex, r[0], r[1], r[2], J);
+  avm_cross3(J[0], J[1], cr);
+  const double dj = avm_dot3(cr, J[2]);
+  if (det) *det = dj;
+  const double lengths = avm_norm3(J[0]) * avm_norm3(J[1]) * avm_norm3(J[2]);
+  return lengths > 0 ? dj / lengths : -1.0;
 }
 
 double avm_hex_scaled_jacobian(const double* xyz, const int32_t hex[8]) {
-  /* Verdict's corner edges (VTK order): the corner node, then its three neighbours. */
-  static const int kCorner[8][4] = {{0, 1, 3, 4}, {1, 2, 0, 5}, {2, 3, 1, 6}, {3, 0, 2, 7},
-                                    {4, 7, 5, 0}, {5, 4, 6, 1}, {6, 5, 7, 2}, {7, 6, 4, 3}};
+  /* Verdict's corner Jacobians are the trilinear map's at the corner nodes (its columns there
+   * are half the corner's edges, in Verdict's right-handed order), its centre Jacobian the map's
+   * at the centre (the principal axes over four). */
   double worst = 1.0;
-  for (int c = 0; c < 8; ++c) {
-    const double* o = xyz + 3 * hex[kCorner[c][0]];
-    double e[3][3], len[3];
-    for (int k = 0; k < 3; ++k) {
-      avm_sub3(xyz + 3 * hex[kCorner[c][k + 1]], o, e[k]);
-      len[k] = avm_norm3(e[k]);
-    }
-    double denom = len[0] * len[1] * len[2];
-    double sj = denom > 0 ? det3(e[0], e[1], e[2]) / denom : -1.0;
-    if (sj < worst) worst = sj;
+  for (int p = AVM_HEX_CORNER_POINT; p < AVM_HEX_POINTS; ++p) {
+    const double sj = avm_hex_point_jacobian(xyz, hex, p, NULL);
+    if (sj < worst || sj != sj) worst = sj;
   }
-  /* The centre: the principal axes, each the sum of the four edges along one direction. */
-  static const int kAxis[3][8] = {{1, 2, 5, 6, 0, 3, 4, 7}, {2, 3, 6, 7, 0, 1, 4, 5}, {4, 5, 6, 7, 0, 1, 2, 3}};
-  double ax[3][3], len[3];
-  for (int a = 0; a < 3; ++a) {
-    for (int d = 0; d < 3; ++d) {
-      double v = 0;
-      for (int k = 0; k < 4; ++k) v += xyz[3 * hex[kAxis[a][k]] + d] - xyz[3 * hex[kAxis[a][k + 4]] + d];
-      ax[a][d] = v;
-    }
-    len[a] = avm_norm3(ax[a]);
-  }
-  double denom = len[0] * len[1] * len[2];
-  double sj = denom > 0 ? det3(ax[0], ax[1], ax[2]) / denom : -1.0;
-  return sj < worst ? sj : worst;
+  return worst;
 }

@@ -1,4 +1,5 @@
-/* Private: the library's one definition of a valid quad, and the hex corner Jacobian.
+/* Private: the library's one definition of a valid quad, and the hex Jacobian (corners,
+ * centre and the solvers' Gauss points).
  *
  * Each metric is given Verdict-style: name, definition, acceptable range. Verdict is the
  * quality library VTK's vtkMeshQuality wraps (C. J. Stimpson, C. D. Ernst, P. Knupp,
@@ -61,10 +62,27 @@ double avm_quad_min_corner_sine_nodes(const double* xyz, const int32_t q[4], con
  * one Verdict reports 360 minus the reflex corner's angle and this function the angle itself. */
 void avm_quad_angle_range(const double* xyz, const int32_t q[4], double* min_deg, double* max_deg);
 
+/* Hex map Jacobian: the columns dX/dxi, dX/deta, dX/dzeta of the trilinear map of the hex
+ * from the reference cube [-1, 1]^3 (node k at kHexNode[k], VTK order), at (a, b, c). */
+void avm_hex_map_jacobian(const double* xyz, const int32_t hex[8], double a, double b, double c, double J[3][3]);
+
+/* The points where a hex is judged (the FE solvers' and Verdict's): 0..7 the 2 x 2 x 2 Gauss
+ * points (+-1/sqrt(3), FEBio's hex8 and CalculiX's C3D8 rule), 8..15 the corner nodes, 16 the
+ * centre (C3D8R's one point). */
+#define AVM_HEX_CORNER_POINT 8
+#define AVM_HEX_POINTS 17
+/* Reference coordinates of point (0..AVM_HEX_POINTS - 1) into ref. */
+void avm_hex_point(int point, double ref[3]);
+/* Scaled Jacobian det J / (|J_1| |J_2| |J_3|) of the map at that point (1 for a cube, <= 0
+ * inverted; -1 where a column vanishes); *det (if not NULL) gets det J. */
+double avm_hex_point_jacobian(const double* xyz, const int32_t hex[8], int point, double* det);
+
 /* Hex scaled Jacobian: the minimum, over the 8 corners, of det[e1 e2 e3] / (|e1| |e2| |e3|)
  * with e1..e3 the corner's three edges in Verdict's order (right-handed for a valid hex), and
  * the same at the centre from the three principal axes; -1 where an edge or axis has zero
- * length. Verdict's hex scaled Jacobian (acceptable 0.5 to 1; 1 for a cube, <= 0 when folded). */
+ * length. Verdict's hex scaled Jacobian (acceptable 0.5 to 1; 1 for a cube, <= 0 when folded).
+ * It is avm_hex_point_jacobian's minimum over the corners and the centre (the map's columns
+ * there are those edges and axes, scaled). */
 double avm_hex_scaled_jacobian(const double* xyz, const int32_t hex[8]);
 
 #ifdef __cplusplus

@@ -5,24 +5,7 @@
 #include <string.h>
 
 #include "avm_fe_internal.h"
-#include "avm_vec3.h"
-
-/* Reference coordinates (xi, eta, zeta) of the 8 nodes in VTK / Abaqus C3D8 order. */
-static const double kNode[8][3] = {{-1, -1, -1}, {1, -1, -1}, {1, 1, -1}, {-1, 1, -1},
-                                   {-1, -1, 1},  {1, -1, 1},  {1, 1, 1},  {-1, 1, 1}};
-
-/* The trilinear map's Jacobian columns dX/dxi, dX/deta, dX/dzeta at (a, b, c) of the reference
- * cube [-1, 1]^3: dN_k/dxi = xi_k (1 + eta_k b)(1 + zeta_k c) / 8, and so on. */
-static void jacobian_at(const double* x, double a, double b, double c, double J[3][3]) {
-  memset(J, 0, 9 * sizeof(double));
-  for (int k = 0; k < 8; ++k) {
-    const double* r = kNode[k];
-    const double fa = 1.0 + r[0] * a, fb = 1.0 + r[1] * b, fc = 1.0 + r[2] * c;
-    const double g[3] = {0.125 * r[0] * fb * fc, 0.125 * r[1] * fa * fc, 0.125 * r[2] * fa * fb};
-    for (int col = 0; col < 3; ++col)
-      for (int d = 0; d < 3; ++d) J[col][d] += g[col] * x[3 * k + d];
-  }
-}
+#include "avm_quad_metrics.h"
 
 const char* avm_fe_hex_point_name(int point, char* buffer, size_t size) {
   if (point >= 0 && point < 8)
@@ -34,24 +17,16 @@ const char* avm_fe_hex_point_name(int point, char* buffer, size_t size) {
   return buffer;
 }
 
+_Static_assert(AVM_FE_HEX_JACOBIAN_POINTS == AVM_HEX_POINTS, "the public point count is core's");
+
 void avm_fe_hex_jacobian(const double x[24], AvmHexJacobian* out) {
-  const double g = 1.0 / sqrt(3.0); /* the 2-point Gauss-Legendre abscissa */
+  static const int32_t kIds[8] = {0, 1, 2, 3, 4, 5, 6, 7};
   out->min_det = INFINITY;
   out->min_scaled = INFINITY;
   out->worst_point = -1;
   for (int p = 0; p < AVM_FE_HEX_JACOBIAN_POINTS; ++p) {
-    double a = 0, b = 0, c = 0;
-    if (p < 8) {
-      a = g * kNode[p][0], b = g * kNode[p][1], c = g * kNode[p][2];
-    } else if (p < 16) {
-      a = kNode[p - 8][0], b = kNode[p - 8][1], c = kNode[p - 8][2];
-    }
-    double J[3][3], cr[3];
-    jacobian_at(x, a, b, c, J);
-    avm_cross3(J[0], J[1], cr);
-    const double det = avm_dot3(cr, J[2]);
-    const double lengths = avm_norm3(J[0]) * avm_norm3(J[1]) * avm_norm3(J[2]);
-    const double scaled = lengths > 0 ? det / lengths : -1.0;
+    double det;
+    const double scaled = avm_hex_point_jacobian(x, kIds, p, &det);
     if (det < out->min_det || !isfinite(det)) out->min_det = det;
     if (scaled < out->min_scaled || !isfinite(scaled)) {
       out->min_scaled = scaled;
