@@ -8,12 +8,17 @@ surface node within 0.1 mm of the fit (SurfaceShift), no node below 20 % of nomi
 and every hex positive at the 2x2x2 Gauss points, the corners and the centre (recomputed here); on a
 fit that meets the guarantees also at most 0.5 % of the nodes below 50 %. A fit that breaks them may
 be refused instead: exit 1, the message naming the surface cell (or node), nothing written.
-When no fit of the cohort meets the guarantees the bars on valid fits cannot be judged: the test
-then exits 77 (ctest: skipped), after the other checks passed.
+Every written solid's .feb must pass FEBio's initialisation (its Jacobian check at the integration
+points; febio_init.py), and a copy of one with a hex turned inside out must not (so the check can fail).
+Without FEBio (argument 3, else febio4 on PATH) or when no fit of the cohort meets the guarantees the
+test exits 77 (ctest: skipped) after the other checks passed.
+The cases run two at a time (the machine's two cores).
 
-usage: check_fe_solid_fits.py AVM_BINARY [CASES_PER_FAMILY]
+usage: check_fe_solid_fits.py AVM_BINARY [CASES_PER_FAMILY [FEBIO]]
 """
+import concurrent.futures
 import os
+import re
 import subprocess
 import sys
 import tempfile
@@ -22,6 +27,7 @@ import time
 import meshio
 import numpy as np
 
+import febio_init
 from fit_guarantees import broken_guarantees
 
 FAILURES = []
@@ -74,55 +80,102 @@ def judge_solid(label, vtu, valid_fit):
         check(below_half <= 0.005 * nv, f"{label}: {below_half} nodes below 50% (> 0.5% of {nv})")
 
 
+def one_case(avm, febio, tmp, family, i):
+    """Fit, shell, solid (.vtu and .feb) of one case; returns (valid, written, refused, febio_ok)."""
+    label = f"family {family} case {i}"
+    case = os.path.join(tmp, f"f{family}", f"case_{i:04d}")
+    fitted = os.path.join(tmp, f"fit_{family}_{i}.vtp")
+    p = run(avm, "fit", "--case", case, "--out", fitted, "--quiet")
+    if p.returncode != 0:
+        print(f"  {label}: the fit refused it ({p.stderr.strip()[:200]}); nothing to export")
+        return 0, 0, 0, 0
+    shell = os.path.join(tmp, f"shell_{family}_{i}.vtu")
+    p = run(avm, "export", "--mesh", fitted, "--out", shell)
+    check(p.returncode == 0, f"{label}: shell export exit {p.returncode}\n{p.stderr[-500:]}")
+    if p.returncode != 0:
+        return 0, 0, 0, 0
+    sh = meshio.read(shell)
+    broken = broken_guarantees(sh.points, np.concatenate([b.data for b in sh.cells]),
+                               np.concatenate(sh.cell_data["ComponentId"]))
+    solid = os.path.join(tmp, f"solid_{family}_{i}.vtu")
+    t0 = time.monotonic()
+    p = run(avm, "export", "--mesh", fitted, "--solid", "--layers", "2", "--out", solid)
+    seconds = time.monotonic() - t0
+    print(f"{label}: fit {'meets its guarantees' if not broken else 'breaks ' + '; '.join(broken)}; "
+          f"solid export exit {p.returncode} in {seconds:.2f} s")
+    if p.returncode != 0:
+        check(bool(broken), f"{label}: the solid export refused a fit that meets its guarantees:\n{p.stderr}")
+        check(p.returncode == 1 and ("surface cell" in p.stderr or "surface node" in p.stderr) and fitted in p.stderr,
+              f"{label}: the refusal names no file or surface cell (exit {p.returncode}):\n{p.stderr}")
+        check(not os.path.exists(solid), f"{label}: a refused export left {solid}")
+        print(f"  refused: {p.stderr.strip()[:240]}")
+        return not broken, 0, 1, 0
+    judge_solid(label, solid, not broken)
+    febio_ok = 0
+    if febio:
+        feb = os.path.join(tmp, f"solid_{family}_{i}.feb")
+        p = run(avm, "export", "--mesh", fitted, "--solid", "--layers", "2", "--out", feb)
+        check(p.returncode == 0, f"{label}: the .feb export failed where the .vtu was written:\n{p.stderr}")
+        if p.returncode == 0:
+            ok, why = febio_init.initialises(febio, feb)
+            check(ok, f"{label}: FEBio refuses the solid at initialisation: {why}")
+            febio_ok = int(ok)
+            print(f"  {label}: FEBio initialises the solid: {'yes' if ok else 'NO'}")
+    return not broken, 1, 0, febio_ok
+
+
+def check_febio_refuses_inverted(avm, febio, tmp):
+    """The FEBio check can fail: the coarse template's solid initialises, the same file with one hex
+    turned inside out (its top and bottom faces swapped) is refused."""
+    coarse = os.path.join(tmp, "coarse.vtp")
+    run(avm, "template", "--wall-columns", "48", "--wall-rows-below", "6", "--wall-rows-above", "6",
+        "--leaflet-u", "23", "--leaflet-v", "7", "--out", coarse)
+    feb = os.path.join(tmp, "coarse_solid.feb")
+    p = run(avm, "export", "--mesh", coarse, "--solid", "--layers", "1", "--out", feb)
+    check(p.returncode == 0, f"coarse template solid export: {p.stderr}")
+    ok, why = febio_init.initialises(febio, feb)
+    check(ok, f"FEBio refuses the coarse template's solid: {why}")
+    text = open(feb).read()
+    m = re.search(r'<elem id="5">([^<]*)</elem>', text)
+    ids = m.group(1).split(",")
+    bad = os.path.join(tmp, "coarse_inverted.feb")
+    with open(bad, "w") as f:
+        f.write(text.replace(m.group(0), '<elem id="5">' + ",".join(ids[4:] + ids[:4]) + "</elem>"))
+    ok, why = febio_init.initialises(febio, bad)
+    check(not ok and "Negative jacobian" in why, f"FEBio initialised a solid with an inverted hex ({why})")
+    print(f"FEBio check: the coarse template's solid initialises; with hex 5 inverted: refused ({why[:120]})")
+
+
 def main():
     avm = sys.argv[1]
     per_family = int(sys.argv[2]) if len(sys.argv) > 2 else 3
-    valid, refused, written = 0, 0, 0
+    febio = febio_init.executable(3)
+    valid = refused = written = febio_ok = 0
     with tempfile.TemporaryDirectory(prefix="avm-fe-fits-") as tmp:
+        if febio:
+            check_febio_refuses_inverted(avm, febio, tmp)
+        else:
+            print("note: FEBio not found (argument 3 or febio4 on PATH): the solids' FEBio initialisation is not checked")
         for family in (1, 2):
             cohort = os.path.join(tmp, f"f{family}")
             p = run(avm, "synth", "--out", cohort, "--count", str(per_family), "--seed", "11", "--no-ct",
                     "--triangles", "20000", "--family", str(family))
             check(p.returncode == 0, f"synth family {family}: exit {p.returncode}\n{p.stderr[-500:]}")
-            for i in range(per_family):
-                label = f"family {family} case {i}"
-                case = os.path.join(cohort, f"case_{i:04d}")
-                fitted = os.path.join(tmp, f"fit_{family}_{i}.vtp")
-                p = run(avm, "fit", "--case", case, "--out", fitted, "--quiet")
-                if p.returncode != 0:
-                    print(f"  {label}: the fit refused it ({p.stderr.strip()[:200]}); nothing to export")
-                    continue
-                shell = os.path.join(tmp, f"shell_{family}_{i}.vtu")
-                p = run(avm, "export", "--mesh", fitted, "--out", shell)
-                check(p.returncode == 0, f"{label}: shell export exit {p.returncode}\n{p.stderr[-500:]}")
-                if p.returncode != 0:
-                    continue
-                sh = meshio.read(shell)
-                broken = broken_guarantees(sh.points, np.concatenate([b.data for b in sh.cells]),
-                                           np.concatenate(sh.cell_data["ComponentId"]))
-                valid += not broken
-                solid = os.path.join(tmp, f"solid_{family}_{i}.vtu")
-                t0 = time.monotonic()
-                p = run(avm, "export", "--mesh", fitted, "--solid", "--layers", "2", "--out", solid)
-                seconds = time.monotonic() - t0
-                print(f"{label}: fit {'meets its guarantees' if not broken else 'breaks ' + '; '.join(broken)}; "
-                      f"solid export exit {p.returncode} in {seconds:.2f} s")
-                if p.returncode == 0:
-                    written += 1
-                    judge_solid(label, solid, not broken)
-                else:
-                    refused += 1
-                    check(bool(broken), f"{label}: the solid export refused a fit that meets its guarantees:\n{p.stderr}")
-                    check(p.returncode == 1 and ("surface cell" in p.stderr or "surface node" in p.stderr) and fitted in p.stderr,
-                          f"{label}: the refusal names no file or surface cell (exit {p.returncode}):\n{p.stderr}")
-                    check(not os.path.exists(solid), f"{label}: a refused export left {solid}")
-                    print(f"  refused: {p.stderr.strip()[:240]}")
-    print(f"{2 * per_family} cases: {valid} fits meet the fit's guarantees; solids written {written}, refused {refused}")
+        with concurrent.futures.ThreadPoolExecutor(max_workers=2) as pool:
+            jobs = [pool.submit(one_case, avm, febio, tmp, family, i) for family in (1, 2) for i in range(per_family)]
+            for job in jobs:
+                v, w, r, f = job.result()
+                valid, written, refused, febio_ok = valid + v, written + w, refused + r, febio_ok + f
+    print(f"{2 * per_family} cases: {valid} fits meet the fit's guarantees; solids written {written}, refused {refused}; "
+          f"FEBio initialised {febio_ok if febio else '-'} of {written}")
     if FAILURES:
         print(f"{len(FAILURES)} check(s) failed")
         return 1
     if valid == 0:
         print("SKIPPED: no fit of the cohort meets the fit's guarantees, so the solid bars on valid fits were not judged")
+        return 77
+    if not febio:
+        print("SKIPPED: the bars passed, but without FEBio the solids' initialisation was not checked")
         return 77
     print("all checks passed")
     return 0
