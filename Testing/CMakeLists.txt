@@ -91,9 +91,9 @@ set_tests_properties(check_batch_slurm PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 18
 # of CPU (50 s wall at load 3, 130 s at load 19).
 add_test(NAME check_surfaces COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/Python/check_surfaces.py $<TARGET_FILE:avm>)
 set_tests_properties(check_surfaces PROPERTIES TIMEOUT 400)
-# Training on a manifest end to end (4 generated cases, 1 epoch, base width 4; refusals of bad
-# manifests; avm infer --model on the result, its training-data warnings): about 25 s of CPU, mostly
-# PyTorch start-up and the fits; the training runs at nice 19, so a loaded machine stretches the wall
+# Training on a manifest end to end (4 generated cases; UNet-Disp 1 epoch, base width 4; UNet-GCN quad
+# 2 steps from the same manifest; refusals of bad manifests; avm infer --model on both results, the
+# training-data warnings): about 33 s of CPU, mostly PyTorch start-up and the fits; the training runs at nice 19, so a loaded machine stretches the wall
 # time (23 min at load 20 with every other engineer's jobs).
 add_test(NAME check_train_manifest COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/Python/check_train_manifest.py $<TARGET_FILE:avm>)
 set_tests_properties(check_train_manifest PROPERTIES TIMEOUT 900)

@@ -382,7 +382,7 @@ def write_card(a, data, hist, minutes):
          % (" x ".join("%g" % w for w in WINDOW_MM), FINE_JITTER_MM, a.fine_steps,
             ", initialised from `%s`" % a.init_fine if a.init_fine else "",
             " — STOPPED by its time budget after step %d" % hist["fine_stopped_at"] if "fine_stopped_at" in hist else ""),
-         "Wall time %.1f min (1 torch thread, nice 19, shared machine).\n" % minutes,
+         "Wall time %.1f min (1 torch thread, nice %d, shared machine).\n" % (minutes, getattr(a, "nice", os.nice(0))),
          "## Validation (synthetic chests around the validation cases)\n",
          "| network | step | val centre error mean (mm) | p95 | max |", "|---|---|---|---|---|"]
     for k in ("coarse", "fine"):

@@ -144,8 +144,11 @@ def node_metrics(net, cases, tmpl, edges, a):
 def augmentation_of(a):
     if a.no_aug:
         return dict(kind="precomputed crops (prepare_data.py jitter)")
-    return dict(kind="on the fly", jitter_mm=a.aug_jitter_mm, rotation_deg=a.aug_rot_deg,
-                intensity_scale=a.aug_int_scale, intensity_offset_hu=a.aug_int_offset, samples_per_case=a.samples_per_case)
+    aug = dict(kind="on the fly", jitter_mm=a.aug_jitter_mm, rotation_deg=a.aug_rot_deg,
+               intensity_scale=a.aug_int_scale, intensity_offset_hu=a.aug_int_offset, samples_per_case=a.samples_per_case)
+    if getattr(a, "domain_rand", False):
+        aug["domain_randomisation"] = dict(module="avm_domain.py", probability=a.domain_rand_prob)
+    return aug
 
 
 def main():
@@ -176,6 +179,8 @@ def main():
     ap.add_argument("--aug-int-offset", type=float, default=50.0)
     ap.add_argument("--domain-rand", action="store_true", help="on-the-fly domain randomisation (avm_domain.py: "
                     "tissue HU, calcium and streaks, neighbours, blur, slice profile, noise, smooth deformation)")
+    ap.add_argument("--domain-rand-prob", type=float, default=1.0, help="with --domain-rand: the share of draws "
+                    "that are randomised (the others are the plain augmented crops)")
     ap.add_argument("--time-steps", type=int, default=0, help="development: time this many training steps and exit")
     ap.add_argument("--limit", type=int, default=0, help="development: use at most this many cases per split")
     ap.add_argument("--init-from", default="", help="fine-tune: start the UNet from this avm_unetdisp_weights.pt and take "
@@ -246,6 +251,11 @@ def main():
             import avm_domain
             avm_domain.attach_labels(data["train"], os.path.join(a.work, "cohort"))
             sampler = avm_domain.randomised_sample
+            if a.domain_rand_prob < 1.0:
+                def sampler(d, rng, a, identity=False):
+                    if identity or rng.uniform() < a.domain_rand_prob:
+                        return avm_domain.randomised_sample(d, rng, a, identity)
+                    return augmented_sample(d, rng, a)
         # the augmented path at zero augmentation reproduces the precomputed true-centre crop
         d = data["train"][0]
         x0, u0 = sampler(d, None, a, identity=True)
@@ -408,7 +418,8 @@ def write_card(a, data, hist, loc_hist, loc_val, loc_test, vd, vl, td, tl, d0, m
                  "200-600 HU with a gradient up to 2 HU/mm, wall, leaflet, myocardium and background shifts, 0-3 "
                  "calcium deposits of 500-2000 HU with streaks and a beam-hardening halo, 0-2 neighbouring "
                  "ellipsoids of -100..600 HU, blur 0.3-1.5 mm with a slice profile of 0.3-1.25 mm, noise to 10-60 "
-                 "HU, a smooth deformation of the scene up to about 1.5 mm per term (the nodes move with it).\n")
+                 "HU, a smooth deformation of the scene up to about 1.5 mm per term (the nodes move with it); "
+                 "share of randomised draws %g (the others are the plain augmented crops).\n" % a.domain_rand_prob)
     L.append("## Training\n")
     L.append("Seed %d, Adam, one-cycle lr max %g, batch %d, UNet base %d, %d levels, loss = paper eq. 1 "
              "(node MSE in mm^2 + mean-curvature term over quad-edge neighbours, weight 1:1). "

@@ -10,7 +10,7 @@ results/measure.md: per measure the median, 90th percentile and largest |error| 
 signed error; open/closed against truth; counts of not-measurable groups with their reasons.
 
 usage: bench_measure.py --avm build/bin/avm --out DIR [--count 16] [--seed 2101]
-                        [--families 1,2] [--infer 1,2]
+                        [--families 1,2] [--infer 1,2] [--model NAME=path.onnx ...] [--no-fit]
 """
 import argparse
 import json
@@ -84,7 +84,11 @@ def main():
     ap.add_argument("--seed", type=int, default=2101)
     ap.add_argument("--families", default="1,2")
     ap.add_argument("--infer", default="", help="families (e.g. 1,2) whose cases get a CT and a UNet-Disp prediction")
+    ap.add_argument("--model", action="append", default=[], help="NAME=path.onnx: predict with this model too "
+                    "(source infer_NAME; repeatable); without it the shipped model (source infer)")
+    ap.add_argument("--no-fit", action="store_true", help="measure the predictions only (no avm fit)")
     a = ap.parse_args()
+    models = [m.split("=", 1) for m in a.model]
     os.makedirs(a.out, exist_ok=True)
     log, cases = [], []
     for fam in [int(f) for f in a.families.split(",")]:
@@ -102,10 +106,13 @@ def main():
             rec = {"family": fam, "case": i, "truth_closed": tm.get("closed"),
                    "mesher": truth.get("surfaces", {}).get("mesher"),
                    "inflow_depth_mm": truth.get("valve_shape", {}).get("inflow_depth_mm")}
-            sources = [("fit", [a.avm, "fit", "--case", cd, "--out", os.path.join(cd, "fit.vtp"), "--quiet"])]
+            sources = [] if a.no_fit else [("fit", [a.avm, "fit", "--case", cd, "--out", os.path.join(cd, "fit.vtp"),
+                                                    "--quiet"])]
             if infer:
-                sources.append(("infer", [a.avm, "infer", "--ct", os.path.join(cd, "ct.nii.gz"),
-                                          "--out", os.path.join(cd, "infer.vtp")]))
+                for name, path in (models or [("", "")]):
+                    src = "infer_" + name if name else "infer"
+                    sources.append((src, [a.avm, "infer", "--ct", os.path.join(cd, "ct.nii.gz"),
+                                          "--out", os.path.join(cd, src + ".vtp")] + (["--model", path] if path else [])))
             for name, mk in sources:
                 mesh = os.path.join(cd, name + ".vtp")
                 js = os.path.join(cd, name + ".measure.json")
@@ -134,7 +141,7 @@ def main():
                                                if rec[n].get("not_measurable") else "")
                 for n, _ in sources if "errors" in rec[n])), flush=True)
     json.dump({"cases": cases, "log": log}, open(os.path.join(a.out, "measure_raw.json"), "w"), indent=1)
-    for source in ("fit", "infer"):
+    for source in ["fit", "infer"] + ["infer_" + n for n, _ in models]:
         for fam in sorted({c["family"] for c in cases}):
             sub = [c for c in cases if c["family"] == fam and source in c]
             if not sub:

@@ -1,7 +1,8 @@
 #!/usr/bin/python3
 """Training on a lab's own cohort, end to end on a tiny cohort: manifest -> train_unetdisp.py
 --manifest (1 epoch, base width 4) -> ONNX + sidecar with training_data -> avm infer --model loads it
-and predicts, and reports the CT against the training data. Bad manifests (a missing file, a
+and predicts, and reports the CT against the training data; then train_unetgcn.py --manifest (quad
+setting, 2 steps) from the same manifest, its sidecar and card, and avm infer --model with it. Bad manifests (a missing file, a
 duplicate id, a CT without a mesh) are refused with one message naming the row.
 
 The 4 cases are made here by avm synth (test data only: the training code never calls it); 3 rows
@@ -96,6 +97,34 @@ def main():
                  "--out", f"{tmp}/pred2.vtp", "--timings"])
         if "warning" not in r.stderr or "spacing" not in r.stderr or not os.path.isfile(f"{tmp}/pred2.vtp"):
             failures.append(f"no spacing warning for a CT outside the training spacing: {r.stderr!r}")
+
+        # UNet-GCN (quad setting) from the same manifest: train_unetgcn.py fills WORK again from the manifest
+        # (the splits now in it are kept), trains a few steps beside the UNet-Disp model (whose localiser its
+        # sidecar names), and avm infer --model predicts with it
+        r = run(["nice", "-n", "19", "/usr/bin/python3", os.path.join(TRAIN, "train_unetgcn.py"), "--setting", "quad",
+                 "--manifest", good, "--avm", avm, "--work", f"{tmp}/work", "--out", f"{tmp}/model", "--base", "4",
+                 "--steps", "2", "--max-minutes", "0"])
+        print("\n".join(l for l in r.stdout.splitlines() if "manifest" in l or "setting" in l or "done" in l))
+        if [row["split"] for row in csv.DictReader(open(good))] != splits:
+            failures.append("train_unetgcn.py --manifest changed the splits already written back")
+        gside = json.load(open(f"{tmp}/model/avm_unetgcn_quad.json"))
+        gtd = gside.get("training_data", {})
+        if gtd.get("manifest_sha256") != td.get("manifest_sha256") or gtd.get("cases") != td.get("cases"):
+            failures.append(f"UNet-GCN sidecar training_data {gtd.get('cases')} does not record the manifest's cases")
+        gcard = open(f"{tmp}/model/avm_unetgcn_quad_card.md").read()
+        if "## Training data" not in gcard or gtd.get("manifest_sha256", "?") not in gcard:
+            failures.append("the UNet-GCN model card does not record the training data")
+        r = run([avm, "infer", "--ct", f"{tmp}/syn/{train_ct}/ct.nii.gz", "--model", f"{tmp}/model/avm_unetgcn_quad.onnx",
+                 "--out", f"{tmp}/pred_gcn.vtk", "--timings"])
+        timing = json.loads(r.stdout.strip().splitlines()[-1])
+        print("avm infer --model (UNet-GCN):", json.dumps(timing["training_domain"]))
+        import numpy as np  # noqa: E402  (only here: the rest of the check needs no numpy)
+        sys.path.insert(0, TRAIN)
+        import avm_net_common as C
+        pred = C.read_vtk_points(f"{tmp}/pred_gcn.vtk")
+        if not timing["training_domain"]["known"] or len(pred) != gside["node_count"] or not np.all(np.isfinite(pred)):
+            failures.append(f"avm infer with the manifest-trained UNet-GCN: {len(pred)} nodes, sidecar "
+                            f"{gside.get('node_count')}, training data known {timing['training_domain']['known']}")
     if failures:
         print("\n".join("FAIL: " + f for f in failures))
         return 1
