@@ -9,10 +9,14 @@ Meshes: the default template (timed over --repeat runs) and the fits of a cohort
   avm export --mesh fit.vtp --out shell.vtu                  (shell: keeps the fitted nodes; the
                                                               fit's guarantees are judged on it)
   avm export --mesh fit.vtp --solid --layers 2 --out solid.vtu  (timed)
-(--also NAME=MESH adds other quad meshes, e.g. the fitted mesh `avm demo` writes.)
+(--also NAME=MESH adds other quad meshes, e.g. the fitted mesh `avm demo` writes; --stress N adds the
+stress cohort of bench_fit_stress, N cases per family, fitted and written by bench_fe_stress_fits.)
+Every written solid is also exported as .feb and must pass FEBio's initialisation (febio_init.py:
+its Jacobian check at the integration points) when febio4 is found (--febio, else PATH).
 Writes results/fe_solid_raw.json and the section between the bench markers of results/fe.md.
 
 usage: bench_fe_solid.py AVM_BINARY WORK_DIR [--count 5] [--seed 7] [--repeat 5] [--also NAME=MESH]
+                         [--stress N [--stress-fits BIN]] [--febio FEBIO]
 """
 import argparse
 import datetime
@@ -29,6 +33,7 @@ import numpy as np
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.join(HERE, "..", "Python"))
+import febio_init  # noqa: E402
 from check_fe_solid_fits import solver_jacobian  # noqa: E402
 from fit_guarantees import broken_guarantees  # noqa: E402
 
@@ -51,6 +56,9 @@ def sh(*args):
 
 def load():
     return open("/proc/loadavg").read().split()[:3]
+
+
+FEBIO = {"exe": None}
 
 
 def export_solid(avm, mesh, work, tag):
@@ -80,16 +88,24 @@ def export_solid(avm, mesh, work, tag):
                below_50=int(np.count_nonzero(frac < 0.5)), min_fraction=float(frac.min()),
                solver_sj_min=float(solver_jacobian(m.points, hexes).min()),
                verdict_sj_min=float(np.concatenate(m.cell_data["ScaledJacobian"]).min()))
+    if FEBIO["exe"]:
+        feb = os.path.join(work, f"{tag}_solid.feb")
+        p, _ = sh(avm, "export", "--mesh", mesh, "--solid", "--layers", "2", "--out", feb)
+        ok, why = febio_init.initialises(FEBIO["exe"], feb) if p.returncode == 0 else (False, p.stderr[-200:])
+        row.update(febio_init=ok, febio_message=why[:200])
+        os.remove(feb) if os.path.exists(feb) else None
     return row
 
 
 def fmt_row(r):
     ok = "meets" if not r.get("broken") else "breaks: " + "; ".join(r["broken"])
     if not r["written"]:
-        return f"| {r['mesh']} | {ok} | refused | {r['export_s']:.2f} ({r['export_cpu_s']:.2f}) | - | - | - | - | {r['refusal']} |"
+        return (f"| {r['mesh']} | {ok} | refused | {r['export_s']:.2f} ({r['export_cpu_s']:.2f}) | - | - | - | - | - | "
+                f"{r['refusal']} |")
     dist = f"{r['thinned']} / {r['below_80']} / {r['below_50']} of {r['nodes']}; min {100 * r['min_fraction']:.0f}%"
+    febio = "-" if "febio_init" not in r else "passes" if r["febio_init"] else "REFUSED: " + r["febio_message"]
     return (f"| {r['mesh']} | {ok} | written | {r['export_s']:.2f} ({r['export_cpu_s']:.2f}) | {r['max_move_mm']:.4f} ({r['moved']} nodes) | {dist} | "
-            f"{r['solver_sj_min']:.4f} | {r['verdict_sj_min']:.4f} | |")
+            f"{r['solver_sj_min']:.4f} | {r['verdict_sj_min']:.4f} | {febio} | |")
 
 
 def write_md(path, meta, rows):
@@ -102,20 +118,26 @@ def write_md(path, meta, rows):
              f"wall {', '.join(f'{t:.2f}' for t in meta['template_s'])} s, CPU (user + system) "
              f"{', '.join(f'{t:.2f}' for t in meta['template_cpu_s'])} s, each a whole `avm export --solid` run "
              "(reading the .vtp, the offset, the checks, writing the .vtu; bar: <= 2 s).", "",
-             f"Cohorts: `avm synth --family F --count {meta['count']} --seed {meta['seed']} --no-ct` (100k triangles), "
-             "fitted with `avm fit` (default template), exported with `avm export --solid --layers 2` (wall 1.8 mm "
+             (f"Cohorts: `avm synth --family F --count {meta['count']} --seed {meta['seed']} --no-ct` (100k triangles), "
+              "fitted with `avm fit` (default template). " if meta['count'] else "") +
+             "Solids: `avm export --solid --layers 2` (wall 1.8 mm "
              "outward from the lumen, leaflets 0.4 mm centred). \"Fit\": the fit's guarantees (no inverted or folded "
              "quad, >= 99 % of quads with corner angles in [30, 150] deg, median aspect <= 1.5 per component) judged on "
              "the fitted nodes. Thinning: nodes below 100 % / 80 % / 50 % of nominal, and the thinnest. Solver points: "
-             "scaled Jacobian at the 2x2x2 Gauss points, corners and centre, recomputed with numpy from the .vtu.", "",
-             "| mesh | fit | solid | export s wall (CPU) | largest surface move mm | thinned (<100% / <80% / <50%) | solver points SJ min | Verdict SJ min | refusal |",
-             "|---|---|---|---|---|---|---|---|---|"]
+             "scaled Jacobian at the 2x2x2 Gauss points, corners and centre, recomputed with numpy from the .vtu. "
+             "FEBio init: the solid's .feb read and initialised by FEBio 4 (febio_init.py, time_steps 0: its Jacobian "
+             "check at the integration points, no solve).", "",
+             meta.get("stress_text", ""), "",
+             "| mesh | fit | solid | export s wall (CPU) | largest surface move mm | thinned (<100% / <80% / <50%) | solver points SJ min | Verdict SJ min | FEBio init | refusal |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
     lines += [fmt_row(r) for r in rows]
     valid = [r for r in rows if not r.get("broken")]
     written = [r for r in rows if r["written"]]
+    febio = [r for r in written if "febio_init" in r]
     lines += ["", f"{len(rows)} meshes: {len(valid)} meet the fit's guarantees, {len(written)} solids written "
               f"({sum(1 for r in valid if r['written'])} of the {len(valid)} valid), "
-              f"{len(rows) - len(written)} refused with the cell named.", END]
+              f"{len(rows) - len(written)} refused with the cell named; FEBio initialises "
+              f"{sum(1 for r in febio if r['febio_init'])} of the {len(febio)} written solids it was given.", END]
     text = open(path).read() if os.path.exists(path) else ""
     if BEGIN in text and END in text:
         text = text[: text.index(BEGIN)] + "\n".join(lines) + text[text.index(END) + len(END):]
@@ -134,7 +156,11 @@ def main():
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--also", action="append", default=[])
     ap.add_argument("--results", default=os.path.join(HERE, "results", "fe.md"))
+    ap.add_argument("--stress", type=int, default=0)
+    ap.add_argument("--stress-fits", default=None)
+    ap.add_argument("--febio", default=None)
     a = ap.parse_args()
+    FEBIO["exe"] = a.febio or febio_init.executable()
     os.makedirs(a.work, exist_ok=True)
     commit = subprocess.run(["git", "-C", HERE, "describe", "--always", "--dirty"], capture_output=True, text=True).stdout.strip()
     meta = {"start": datetime.datetime.utcnow().strftime("%Y-%m-%d %H:%M"), "load_start": load(), "commit": commit,
@@ -148,7 +174,7 @@ def main():
     rows = [export_solid(a.avm, tpl, a.work, "template")]
     rows[0]["mesh"] = "default template"
     print(json.dumps(rows[0]), flush=True)
-    for family in (1, 2):
+    for family in ((1, 2) if a.count else ()):
         cohort = os.path.join(a.work, f"family{family}")
         p, _ = sh(a.avm, "synth", "--family", family, "--count", a.count, "--seed", a.seed, "--no-ct", "--out", cohort)
         if p.returncode != 0:
@@ -164,6 +190,25 @@ def main():
                 continue
             row = export_solid(a.avm, fit, case, f"f{family}_{i}")
             row.update(mesh=tag, fit_s=round(fit_s, 2))
+            rows.append(row)
+            print(json.dumps(row), flush=True)
+    if a.stress:
+        helper = a.stress_fits or os.path.join(os.path.dirname(os.path.abspath(a.avm)), "bench_fe_stress_fits")
+        folder = os.path.join(a.work, "stress")
+        os.makedirs(folder, exist_ok=True)
+        p, secs = sh(helper, folder, a.stress)
+        meta["stress_text"] = (f"Stress cohort: `bench_fe_stress_fits DIR {a.stress}` (fit_stress_cases.h, bench_fit_stress's "
+                               f"cases 0-{a.stress - 1} of each family, 20k triangles, 0.1 mm noise), fitted with the default "
+                               f"template in {secs:.0f} s; rows \"stress F/i\".")
+        for line in p.stdout.splitlines():
+            c = json.loads(line)
+            tag = f"stress {c['family']}/{c['case']}"
+            if not c.get("mesh"):
+                rows.append({"mesh": tag, "written": False, "export_s": 0.0, "export_cpu_s": 0.0,
+                             "refusal": f"fit {c.get('fit', 'not made')}"})
+                continue
+            row = export_solid(a.avm, c["mesh"], folder, f"s{c['family']}_{c['case']}")
+            row.update(mesh=tag, fit_s=c["fit_seconds"], fit_bars=c["fit_bars"])
             rows.append(row)
             print(json.dumps(row), flush=True)
     for item in a.also:
