@@ -41,7 +41,7 @@
  *      smooth normal (the vector areas of its component within one nominal thickness, compact
  *      kernel: the scale the solid's far face sees, so a crease narrower than the thickness
  *      does not cross the columns on its concave side), as far as its corners keep a sine of
- *      min(0.2, half the safe one); the blend weights change by at most 1 per thickness along
+ *      min(0.1, half the safe one); the blend weights change by at most 1 per thickness along
  *      the surface, and a column whose thin limit drops below min(0.1, half the safe one)
  *      halves its nodes' weights. On a smooth surface every node takes its smooth normal.
  *   4. Thickness: a column whose hexes fall below a scaled Jacobian of 0.1 (or half its thin

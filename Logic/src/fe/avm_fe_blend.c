@@ -128,7 +128,7 @@ AvmStatus avm_fe_blend_directions(AvmContext* ctx, AvmFeOffset* s, AvmFeSolidRep
       memcpy(ns + 3 * i, d0 + 3 * i, 3 * sizeof(double));
       continue;
     }
-    const double need = fmin(AVM_FE_DIRECTION_FLOOR, 0.5 * avm_fe_node_margin(s, i, d0 + 3 * i));
+    const double need = fmin(AVM_FE_BLEND_FLOOR, 0.5 * avm_fe_node_margin(s, i, d0 + 3 * i));
     if (need > 0.0) alpha[i] = largest_alpha(s, i, d0 + 3 * i, ns + 3 * i, need, 1.0);
   }
   /* Columns: the thin limit at every solver point (the four directions together can twist a

@@ -8,10 +8,9 @@
 
 /* ---- Settings, each with its reason (one place; avm_fe.h states the contract). ---- */
 
-/* A blended direction is kept only if every corner of its node keeps a thin-limit Jacobian
- * (corner sine about the direction) of at least this, or half its cone centre's where that is
- * lower: a valid fit has corner angles in [30, 150] deg (sine >= 0.5), so 0.2 leaves room for
- * a tilt of up to about 65 deg from a right-angled corner's normal. */
+/* Direction repair (step 1) works on the columns whose thin-limit Jacobian (corner sine about the
+ * direction) is below this: a valid fit has corner angles in [30, 150] deg (sine >= 0.5), so 0.2
+ * leaves room for tilt. */
 #define AVM_FE_DIRECTION_FLOOR 0.2
 /* Bisection steps of a direction's turn towards its node's optimal direction (2^-30 of the arc). */
 #define AVM_FE_TURN_STEPS 30
@@ -32,6 +31,12 @@
  * in the thin limit halves its nodes' blend weights (the last round sets them to 0). */
 #define AVM_FE_BLEND_STEPS 20
 #define AVM_FE_BLEND_ROUNDS 8
+/* A node blends towards its smooth normal only as far as every corner keeps a sine of at least
+ * this about the blend (or half its cone centre's, if lower): a thin-limit corner Jacobian of 0.1,
+ * the thickness step's target; a wrinkle narrower than the thickness needs directions tilted far
+ * from its local normals, so this floor is lower than AVM_FE_DIRECTION_FLOOR. */
+#define AVM_FE_BLEND_FLOOR 0.1
+
 /* Blend weights are graded: they change by at most 1 over this many nominal thicknesses along
  * the surface (see avm_fe_blend.c). */
 #define AVM_FE_BLEND_GRADE 1.0
@@ -111,7 +116,7 @@ size_t avm_fe_untangle(AvmFeOffset* s, unsigned char* mark);
 
 /* Step 3, final directions: every node's direction moves from its safe direction (step 1) as far
  * towards its smooth normal (the surface's vector areas within AVM_FE_NORMAL_RADIUS thicknesses,
- * compact kernel) as its corners stay above min(AVM_FE_DIRECTION_FLOOR, half the safe margin);
+ * compact kernel) as its corners stay above min(AVM_FE_BLEND_FLOOR, half the safe margin);
  * the weights are graded (AVM_FE_BLEND_GRADE), and a column whose thin limit then falls below
  * min(AVM_FE_JACOBIAN_TARGET, half its safe value) halves its nodes' weights (AVM_FE_BLEND_ROUNDS). Counts the nodes short of their smooth normal in the report. */
 AvmStatus avm_fe_blend_directions(AvmContext* ctx, AvmFeOffset* s, AvmFeSolidReport* rep);
