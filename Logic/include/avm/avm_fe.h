@@ -47,8 +47,11 @@
  *   4. Thickness: a column whose hexes fall below a scaled Jacobian of 0.1 (or half its thin
  *      limit, if lower) gets the largest thickness factor that meets it (bisection), applied to
  *      its nodes as a minimum over their columns, graded (a node at most 0.5 mm per mm thicker
- *      than a neighbour), repeated until every column meets it or sits at the 20 % floor. A
- *      column below 1e-3 at the floor fails, named.
+ *      than a neighbour), repeated until every column meets it or sits at the 20 % floor. Where
+ *      a column stays below 1e-3 at the floor, the directions of its nodes and one ring around
+ *      are searched directly (each tilted by decreasing steps while that raises the worst
+ *      Jacobian of its columns; corners kept above a sine of 0.05), then thinning runs again (up
+ *      to 4 rounds); a column still below 1e-3 fails, named.
  *   Finally avm_fe_mesh_build checks every hex at the solver points and with Verdict's scaled
  *   Jacobian (vtkMeshQuality); the smallest values are in the report.
  * Shell expansion: CalculiX turns every S4R into one C3D8R through the thickness along the
@@ -204,6 +207,7 @@ typedef struct AvmFeSolidReport {
   double max_move;             /* mm, the largest move of a surface node (<= AVM_FE_MAX_SURFACE_MOVE) */
   size_t directions_limited;   /* nodes whose direction stops short of the smooth normal (step 3) */
   int thinning_passes;         /* passes of step 4's thinning (0: nominal thickness everywhere) */
+  int search_rounds;           /* rounds of step 4's direction search (0: thinning was enough) */
   size_t nodes_thinned[AVM_COMPONENT_COUNT];         /* nodes with thickness below nominal */
   double min_thickness_fraction[AVM_COMPONENT_COUNT]; /* smallest applied / nominal (1: none) */
   size_t nodes_below_half;     /* nodes thinned below 50 % of nominal */

@@ -155,3 +155,46 @@ AvmStatus avm_fe_blend_directions(AvmContext* ctx, AvmFeOffset* s, AvmFeSolidRep
   free(centre), free(area), free(d0), free(ns), free(alpha), free(thin0), free(stamp), free(queue);
   return AVM_OK;
 }
+
+/* Smallest scaled Jacobian at the solver points of the columns around node i, at their applied
+ * thickness. */
+static double around(const AvmFeOffset* s, size_t i) {
+  double worst = INFINITY;
+  for (int32_t a = s->inc_start[i]; a < s->inc_start[i + 1]; ++a)
+    worst = fmin(worst, avm_fe_column_jacobian(s, (size_t)(s->inc[a] >> 2), 1.0));
+  return worst;
+}
+
+void avm_fe_search_directions(AvmFeOffset* s, const unsigned char* mark) {
+  static const double kStep[] = {0.35, 0.17, 0.09, 0.04, 0.02}; /* tangent of the tilt tried */
+  for (int sweep = 0; sweep < AVM_FE_SEARCH_SWEEPS; ++sweep)
+    for (size_t i = 0; i < s->nv; ++i) {
+      if (!mark[i]) continue;
+      double* d = s->dir + 3 * i;
+      double best = around(s, i);
+      for (size_t k = 0; k < sizeof kStep / sizeof kStep[0]; ++k)
+        for (int moved = 1, tries = 0; moved && tries < 4; ++tries) {
+          moved = 0;
+          double t1[3], t2[3], a[3] = {1, 0, 0};
+          if (fabs(d[0]) > 0.8) a[0] = 0, a[1] = 1;
+          avm_cross3(d, a, t1);
+          avm_normalize3(t1);
+          avm_cross3(d, t1, t2);
+          const double keep[3] = {d[0], d[1], d[2]};
+          for (int c = 0; c < 4 && !moved; ++c) {
+            const double* t = c < 2 ? t1 : t2;
+            const double sign = (c & 1) ? -1.0 : 1.0;
+            for (int j = 0; j < 3; ++j) d[j] = keep[j] + sign * kStep[k] * t[j];
+            if (unit3(d) && avm_fe_node_margin(s, i, d) >= 0.5 * AVM_FE_BLEND_FLOOR) {
+              const double now = around(s, i);
+              if (now > best + 1e-9) {
+                best = now;
+                moved = 1;
+                continue;
+              }
+            }
+            memcpy(d, keep, sizeof keep);
+          }
+        }
+    }
+}

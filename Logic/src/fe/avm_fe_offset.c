@@ -206,6 +206,23 @@ AvmStatus avm_fe_solid_offset(AvmContext* ctx, AvmFeMesh* fe, const AvmQuadMesh*
   /* 4. Thickness limited by the local curvature, graded. */
   if (st == AVM_OK) {
     size_t c = thickness_step(&s, rep, target, scratch);
+    /* 4b. Where the floor is not enough: a direct search on the directions around the failing
+     * columns (and a ring), then thinning again. */
+    for (int round = 0; c < s.nq && round < AVM_FE_SEARCH_ROUNDS; ++round) {
+      ++rep->search_rounds;
+      memset(mark, 0, s.nv);
+      for (size_t k = 0; k < s.nq; ++k)
+        if (!(avm_fe_column_jacobian(&s, k, 1.0) > AVM_FE_JACOBIAN_ACCEPT))
+          for (int j = 0; j < 4; ++j) mark[s.q[4 * k + j]] = 1;
+      memcpy(mark + s.nv, mark, s.nv);
+      for (size_t k = 0; k < s.nq; ++k) {
+        const int32_t* v = s.q + 4 * k;
+        if (mark[s.nv + v[0]] | mark[s.nv + v[1]] | mark[s.nv + v[2]] | mark[s.nv + v[3]])
+          for (int j = 0; j < 4; ++j) mark[v[j]] = 1;
+      }
+      avm_fe_search_directions(&s, mark);
+      c = thickness_step(&s, rep, target, scratch);
+    }
     if (c < s.nq)
       st = avm_fail(ctx, AVM_ERR_NUMERIC,
                     "fe: surface cell %zu (%s) gives a hexahedron with a scaled Jacobian of %.3g even at %.0f%% of the "

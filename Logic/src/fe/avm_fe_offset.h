@@ -40,6 +40,10 @@
 /* Blend weights are graded: they change by at most 1 over this many nominal thicknesses along
  * the surface (see avm_fe_blend.c). */
 #define AVM_FE_BLEND_GRADE 1.0
+/* Sweeps of the direction search, and rounds of search then thinning again, where thinning to
+ * the floor is not enough (avm_fe_search_directions). */
+#define AVM_FE_SEARCH_SWEEPS 8
+#define AVM_FE_SEARCH_ROUNDS 4
 /* Thinning is graded: a node's thickness exceeds a neighbour's by at most this many mm per mm
  * of the edge between them, so a thinned patch tapers instead of stepping (a step tilts the far
  * face of the columns next to it). */
@@ -120,5 +124,12 @@ size_t avm_fe_untangle(AvmFeOffset* s, unsigned char* mark);
  * the weights are graded (AVM_FE_BLEND_GRADE), and a column whose thin limit then falls below
  * min(AVM_FE_JACOBIAN_TARGET, half its safe value) halves its nodes' weights (AVM_FE_BLEND_ROUNDS). Counts the nodes short of their smooth normal in the report. */
 AvmStatus avm_fe_blend_directions(AvmContext* ctx, AvmFeOffset* s, AvmFeSolidReport* rep);
+
+/* Step 4's fallback where a column stays below its target at the thickness floor: each node with
+ * mark[i] tilts its direction by decreasing steps (tan 0.35 .. 0.02) about two tangent axes
+ * while that raises the smallest solver-point Jacobian of its columns at their applied thickness
+ * (a direct search, Hooke and Jeeves' pattern search on one node at a time), keeping every
+ * corner's sine >= AVM_FE_BLEND_FLOOR / 2; AVM_FE_SEARCH_SWEEPS sweeps. */
+void avm_fe_search_directions(AvmFeOffset* s, const unsigned char* mark);
 
 #endif
