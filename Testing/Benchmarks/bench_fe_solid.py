@@ -190,6 +190,8 @@ def main():
                 continue
             row = export_solid(a.avm, fit, case, f"f{family}_{i}")
             row.update(mesh=tag, fit_s=round(fit_s, 2))
+            if "not a valid FE surface" in p.stderr:
+                row.setdefault("broken", []).append("the fit says: not a valid FE surface")
             rows.append(row)
             print(json.dumps(row), flush=True)
     if a.stress:
@@ -209,6 +211,10 @@ def main():
                 continue
             row = export_solid(a.avm, c["mesh"], folder, f"s{c['family']}_{c['case']}")
             row.update(mesh=tag, fit_s=c["fit_seconds"], fit_bars=c["fit_bars"])
+            if not c["fit_bars"]:
+                row.setdefault("broken", []).append(
+                    f"the fit's bars (fsc_measure: {c['folded']} folded, {100 * c['angle_share']:.2f}% in [30, 150], "
+                    f"worst aspect median {c['aspect_worst']:.3f})")
             rows.append(row)
             print(json.dumps(row), flush=True)
     for item in a.also:

@@ -3,7 +3,8 @@
 --solid): the bars of avm_fe.h's "Contract", judged independently from the written .vtu with numpy.
 
 For every fit: its shell export (which keeps the fitted nodes) is judged against the fit's guarantees
-(fit_guarantees.py). A fit that meets them must export as a solid; a written solid must have every
+(fit_guarantees.py), and so is the fit by itself (`avm fit` warns "not a valid FE surface" when its
+own check, avm_fit_quality with its fold definition, fails). A fit that meets them must export as a solid; a written solid must have every
 surface node within 0.1 mm of the fit (SurfaceShift), no node below 20 % of nominal (OffsetThickness),
 and every hex positive at the 2x2x2 Gauss points, the corners and the centre (recomputed here); on a
 fit that meets the guarantees also at most 0.5 % of the nodes below 50 %. A fit that breaks them may
@@ -89,6 +90,8 @@ def one_case(avm, febio, tmp, family, i):
     if p.returncode != 0:
         print(f"  {label}: the fit refused it ({p.stderr.strip()[:200]}); nothing to export")
         return 0, 0, 0, 0
+    # The fit's own verdict (avm_fit_quality, its fold definition included) on stderr.
+    fit_warning = p.stderr.strip() if "not a valid FE surface" in p.stderr else ""
     shell = os.path.join(tmp, f"shell_{family}_{i}.vtu")
     p = run(avm, "export", "--mesh", fitted, "--out", shell)
     check(p.returncode == 0, f"{label}: shell export exit {p.returncode}\n{p.stderr[-500:]}")
@@ -97,6 +100,8 @@ def one_case(avm, febio, tmp, family, i):
     sh = meshio.read(shell)
     broken = broken_guarantees(sh.points, np.concatenate([b.data for b in sh.cells]),
                                np.concatenate(sh.cell_data["ComponentId"]))
+    if fit_warning:
+        broken.append("the fit says: " + fit_warning.split("not a valid FE surface: ", 1)[-1][:160])
     solid = os.path.join(tmp, f"solid_{family}_{i}.vtu")
     t0 = time.monotonic()
     p = run(avm, "export", "--mesh", fitted, "--solid", "--layers", "2", "--out", solid)
