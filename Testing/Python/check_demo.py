@@ -3,7 +3,8 @@
 generated case, the template, the fitted mesh and its evaluation, the network's prediction when a model
 ships, and last the FE meshes (.inp, .feb, .vtu; shell and solid) and the measurements, each readable
 by an independent reader (meshio for .inp and .vtu, ElementTree for .feb, json for the measurements),
-with the same node and element counts across the three FE formats.
+with the same node and element counts across the three FE formats; a written solid must pass FEBio's
+initialisation when febio4 is on PATH (febio_init.py).
 
   check_demo.py AVM
 """
@@ -13,6 +14,7 @@ import xml.etree.ElementTree as ET
 import meshio
 import numpy as np
 
+import febio_init
 from fit_guarantees import broken_guarantees
 
 failures = []
@@ -93,6 +95,13 @@ def main():
             check(got_inp == want, "%s .inp read by meshio: %s nodes/elements, summary %s" % (kind, got_inp, want))
             check(got_vtu == want, "%s .vtu read by meshio: %s, summary %s" % (kind, got_vtu, want))
             check(got_feb == want, "%s .feb read by ElementTree: %s, summary %s" % (kind, got_feb, want))
+            if kind == "solid":
+                febio = febio_init.executable()
+                if febio:
+                    ok, why = febio_init.initialises(febio, feb)
+                    check(ok, "FEBio initialises the demo's solid (its Jacobian check): %s" % (why or "yes"))
+                else:
+                    print("note: FEBio not on PATH: the demo's solid was not given to FEBio")
         with open(os.path.join(out, "measurements.json")) as f:
             meas = json.load(f)
 
