@@ -46,7 +46,7 @@
  *      halves its nodes' weights. On a smooth surface every node takes its smooth normal.
  *   4. Thickness: a column whose hexes fall below a scaled Jacobian of 0.1 (or half its thin
  *      limit, if lower) gets the largest thickness factor that meets it (bisection), applied to
- *      its nodes as a minimum over their columns, graded (a node at most 0.5 mm per mm thicker
+ *      its nodes as a minimum over their columns, graded (a node at most 2 mm per mm thicker
  *      than a neighbour), repeated until every column meets it or sits at the 20 % floor. Where
  *      a column stays below 1e-3 at the floor, the directions of its nodes and one ring around
  *      are searched directly (each tilted by decreasing steps while that raises the worst

@@ -47,7 +47,7 @@
 /* Thinning is graded: a node's thickness exceeds a neighbour's by at most this many mm per mm
  * of the edge between them, so a thinned patch tapers instead of stepping (a step tilts the far
  * face of the columns next to it). */
-#define AVM_FE_THICKNESS_GRADE 0.5
+#define AVM_FE_THICKNESS_GRADE 2.0
 #define AVM_FE_GRADE_PASSES 64
 /* A column is valid when its scaled Jacobian at every solver point exceeds this; below it
  * a solver's determinant is at the level of rounding for sub-millimetre elements. */
