@@ -113,8 +113,9 @@ static inline AvmFitTargets* fsc_make(AvmContext* ctx, int family, int index, in
 /* ---------------------------------------------------------------- the bars */
 
 /* Every corner's signed sine about its node's direction must be at least this: the node
- * directions are the fitted mesh's area-weighted node normals smoothed as a solid offset
- * smooths them (fsc_node_directions), so a positive margin means no fold. */
+ * directions are the fitted mesh's area-weighted node normals (fsc_node_directions), the
+ * direction a solid offset can grow every corner of the node along, so a positive margin means
+ * no fold. */
 #define FSC_FOLD_MARGIN 0.05
 #define FSC_ANGLE_LO 30.0
 #define FSC_ANGLE_HI 150.0
@@ -137,12 +138,11 @@ typedef struct FscBars {
   int passes;              /* every bar met */
 } FscBars;
 
-/* Smoothed area-weighted node normals (4 Jacobi passes over the quads around each node). */
+/* Area-weighted node normals: the unit sum of the diagonal cross products of each node's quads. */
 static inline void fsc_node_directions(const AvmQuadMesh* m, double* dirs) {
   const size_t n = avm_quadmesh_point_count(m), nq = avm_quadmesh_quad_count(m);
   const double* x = avm_quadmesh_points(m);
   const int32_t* q = avm_quadmesh_quads(m);
-  double* tmp = (double*)calloc(3 * n, sizeof(double));
   memset(dirs, 0, 3 * n * sizeof(double));
   for (size_t k = 0; k < nq; ++k) {
     const double *a = x + 3 * q[4 * k], *b = x + 3 * q[4 * k + 1], *c = x + 3 * q[4 * k + 2], *d = x + 3 * q[4 * k + 3];
@@ -151,24 +151,53 @@ static inline void fsc_node_directions(const AvmQuadMesh* m, double* dirs) {
     for (int j = 0; j < 4; ++j)
       for (int e = 0; e < 3; ++e) dirs[3 * q[4 * k + j] + e] += nn[e];
   }
-  for (int pass = 0; pass <= 4; ++pass) {
-    for (size_t i = 0; i < n; ++i) {
-      double* v = dirs + 3 * i;
-      double l = sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
-      if (l > 0) v[0] /= l, v[1] /= l, v[2] /= l;
-    }
-    if (pass == 4 || !tmp) break;
-    memcpy(tmp, dirs, 3 * n * sizeof(double));
-    for (size_t k = 0; k < nq; ++k) {
-      double s[3] = {0, 0, 0};
-      for (int j = 0; j < 4; ++j)
-        for (int e = 0; e < 3; ++e) s[e] += dirs[3 * q[4 * k + j] + e];
-      for (int j = 0; j < 4; ++j)
-        for (int e = 0; e < 3; ++e) tmp[3 * q[4 * k + j] + e] += s[e];
-    }
-    memcpy(dirs, tmp, 3 * n * sizeof(double));
+  for (size_t i = 0; i < n; ++i) {
+    double* v = dirs + 3 * i;
+    double l = sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+    if (l > 0) v[0] /= l, v[1] /= l, v[2] /= l;
   }
-  free(tmp);
+}
+
+/* Validity of every corner (4 per quad) of m's quads at positions x, as the fit's quality stage
+ * keeps it: the corner's sine about its node's area-weighted normal and about the quad's own
+ * diagonal normal both at least margin (FSC_FOLD_MARGIN, give or take rounding). valid: 4 bytes
+ * per quad. Returns the count of invalid corners. */
+static inline size_t fsc_corner_validity(const AvmQuadMesh* m, const double* x, double margin, unsigned char* valid) {
+  const size_t n = avm_quadmesh_point_count(m), nq = avm_quadmesh_quad_count(m);
+  const int32_t* q = avm_quadmesh_quads(m);
+  double* dirs = (double*)calloc(3 * n, sizeof(double));
+  size_t bad = 0;
+  for (size_t k = 0; k < nq; ++k) {
+    const double *a = x + 3 * q[4 * k], *b = x + 3 * q[4 * k + 1], *c = x + 3 * q[4 * k + 2], *d = x + 3 * q[4 * k + 3];
+    double d1[3] = {c[0] - a[0], c[1] - a[1], c[2] - a[2]}, d2[3] = {d[0] - b[0], d[1] - b[1], d[2] - b[2]};
+    double nn[3] = {d1[1] * d2[2] - d1[2] * d2[1], d1[2] * d2[0] - d1[0] * d2[2], d1[0] * d2[1] - d1[1] * d2[0]};
+    for (int j = 0; j < 4; ++j)
+      for (int e = 0; e < 3; ++e) dirs[3 * q[4 * k + j] + e] += nn[e];
+  }
+  for (size_t i = 0; i < n; ++i) {
+    double* v = dirs + 3 * i;
+    double l = sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+    if (l > 0) v[0] /= l, v[1] /= l, v[2] /= l;
+  }
+  for (size_t k = 0; k < nq; ++k) {
+    const double *a = x + 3 * q[4 * k], *b = x + 3 * q[4 * k + 1], *c = x + 3 * q[4 * k + 2], *d = x + 3 * q[4 * k + 3];
+    double d1[3] = {c[0] - a[0], c[1] - a[1], c[2] - a[2]}, d2[3] = {d[0] - b[0], d[1] - b[1], d[2] - b[2]};
+    double own[3] = {d1[1] * d2[2] - d1[2] * d2[1], d1[2] * d2[0] - d1[0] * d2[2], d1[0] * d2[1] - d1[1] * d2[0]};
+    double lo = sqrt(own[0] * own[0] + own[1] * own[1] + own[2] * own[2]);
+    for (int j = 0; j < 4; ++j) {
+      const double *p = x + 3 * q[4 * k + j], *u0 = x + 3 * q[4 * k + (j + 1) % 4], *w0 = x + 3 * q[4 * k + (j + 3) % 4];
+      double u[3] = {u0[0] - p[0], u0[1] - p[1], u0[2] - p[2]}, w[3] = {w0[0] - p[0], w0[1] - p[1], w0[2] - p[2]};
+      double cr[3] = {u[1] * w[2] - u[2] * w[1], u[2] * w[0] - u[0] * w[2], u[0] * w[1] - u[1] * w[0]};
+      double l = sqrt((u[0] * u[0] + u[1] * u[1] + u[2] * u[2]) * (w[0] * w[0] + w[1] * w[1] + w[2] * w[2]));
+      const double* dn = dirs + 3 * q[4 * k + j];
+      double sn = l > 0 ? (cr[0] * dn[0] + cr[1] * dn[1] + cr[2] * dn[2]) / l : -1;
+      double so = l > 0 && lo > 0 ? (cr[0] * own[0] + cr[1] * own[1] + cr[2] * own[2]) / (l * lo) : -1;
+      valid[4 * k + j] = sn >= margin && so >= margin;
+      bad += !valid[4 * k + j];
+    }
+  }
+  free(dirs);
+  return bad;
 }
 
 /* Measure fit m (NULL when the fit failed) of targets t against the bars. hausdorff only when

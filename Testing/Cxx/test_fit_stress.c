@@ -10,6 +10,7 @@
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
+#include <string.h>
 
 #include "avm_test.h"
 #include "fit_stress_cases.h"
@@ -67,6 +68,40 @@ static void check_report(const AvmFitQuality* q, const FscBars* b, const AvmQuad
   if (!q->meets) AVM_CHECK_CONTAINS(text, "not a valid FE surface");
 }
 
+/* The last positions stage 5 reported (after its repairs): what the quality stage starts from. */
+typedef struct Stage5 {
+  double* x;
+  size_t n;
+} Stage5;
+
+static int keep_stage5(void* user, const AvmFitProgress* p) {
+  Stage5* s = (Stage5*)user;
+  if (p->stage != AVM_FIT_STAGE_PROJECTION) return 0;
+  if (!s->x) s->x = (double*)malloc(3 * p->node_count * sizeof(double)), s->n = p->node_count;
+  if (s->x && s->n == p->node_count) memcpy(s->x, p->points, 3 * p->node_count * sizeof(double));
+  return 0;
+}
+
+/* The quality stage's guarantee: every corner that was valid when it started is valid at the end,
+ * so the count of invalid corners never grows (margins 1e-9 apart absorb rounding). */
+static void check_guarantee(const AvmQuadMesh* fit, const Stage5* s5, int family, int index) {
+  AVM_CHECK_MSG(s5->x != NULL, "family %d case %d: no stage-5 progress", family, index);
+  if (!s5->x) return;
+  const size_t nq = avm_quadmesh_quad_count(fit);
+  unsigned char* before = (unsigned char*)malloc(4 * nq);
+  unsigned char* after = (unsigned char*)malloc(4 * nq);
+  const size_t bad_before = fsc_corner_validity(fit, s5->x, FSC_FOLD_MARGIN + 1e-9, before);
+  const size_t bad_after = fsc_corner_validity(fit, avm_quadmesh_points(fit), FSC_FOLD_MARGIN - 1e-9, after);
+  size_t lost = 0;
+  for (size_t k = 0; k < 4 * nq; ++k) lost += before[k] && !after[k];
+  AVM_CHECK_MSG(lost == 0, "family %d case %d: the quality stage made %zu valid corners invalid", family, index, lost);
+  AVM_CHECK_MSG(bad_after <= bad_before, "family %d case %d: invalid corners %zu -> %zu", family, index, bad_before,
+                bad_after);
+  printf("family %d case %3d: invalid corners %zu before the quality stage, %zu after\n", family, index, bad_before,
+         bad_after);
+  free(before), free(after);
+}
+
 int main(void) {
   AvmContext* ctx = avm_context_create();
   AvmQuadMesh* templ = NULL;
@@ -79,8 +114,10 @@ int main(void) {
       AVM_CHECK_MSG(t != NULL, "family %d case %d not made: %s", family, i, avm_context_message(ctx));
       if (!t) continue;
       AvmQuadMesh* fit = NULL;
-      AVM_CHECK_STATUS(avm_fit_run(ctx, templ, t, NULL, NULL, NULL, &fit), AVM_OK);
+      Stage5 s5 = {NULL, 0};
+      AVM_CHECK_STATUS(avm_fit_run(ctx, templ, t, NULL, keep_stage5, &s5, &fit), AVM_OK);
       if (fit) {
+        check_guarantee(fit, &s5, family, 100 + i);
         FscBars b = fsc_measure(ctx, fit, t, 0);
         AvmFitQuality q;
         AVM_CHECK_STATUS(avm_fit_quality(ctx, fit, &q), AVM_OK);
@@ -95,6 +132,7 @@ int main(void) {
                family, 100 + i, info.hinge_to_rim_mm, info.opening, b.inverted, b.folded, b.angle_share, b.aspect_worst,
                b.curve_max, b.surface_max, b.landmark_max, q.meets ? "valid" : "reported not valid");
       }
+      free(s5.x);
       avm_quadmesh_destroy(fit);
       avm_fit_targets_destroy(t);
     }

@@ -5,7 +5,8 @@
  * onto its target boundary polyline, and keeps the template's topology, component ids,
  * node sets, landmarks and grids: node i of every fitted mesh is node i of the template.
  *
- * The five stages (X = node positions, S_c = target surface of component c):
+ * The stages (X = node positions, S_c = target surface of component c; 1-5 are the paper's, 6
+ * is ours):
  *   1 affine     X <- A X0 + t, the 12 parameters of (A, t) minimise
  *                sum_i |A x_i + t - y_i|^2 over boundary correspondences (template boundary
  *                node i <-> its arc-length partner y_i on the target polyline) and landmark
@@ -47,6 +48,22 @@
  *                tangential search then over 8 radii and 16 directions), and when no
  *                candidate does, at its closest point on S_c with its neighbours searched
  *                again for validity (kept only when all their quads end valid).
+ *   6 quality    Gauss-Seidel sweeps (at most quality_sweeps) over the interior nodes that
+ *                have an invalid corner or a corner angle outside [30, 150] degrees in their
+ *                neighbourhood (the corners of every node of their quads): the node moves in the
+ *                tangent plane of S_c along the descent direction of the neighbourhood's measure
+ *                sum (|a|/|b| + |b|/|a|) / 2 / h(sigma - m) over its corners (a, b the corner's
+ *                edges, sigma the corner's validity margin: the smaller of its sine about its node's
+ *                area-weighted normal and about the quad's own normal; m = AVM_FIT_FOLD_MARGIN;
+ *                Knupp's condition number of the corner with a barrier at the margin), then back
+ *                onto S_c (closest point), with a halving line search. h(t) = (t + sqrt(t^2 +
+ *                4 d^2)) / 2 is Escobar et al.'s regularisation (d = 0.05 where the neighbourhood
+ *                has an invalid corner, so folded corners are untangled; 1e-4 elsewhere). A move
+ *                is accepted only when the measure drops, every valid corner of the neighbourhood
+ *                stays valid, no corner turns over against its quad's normal and, where corners
+ *                are invalid, the smallest margin does not drop: the count of invalid corners
+ *                never grows, and a mesh that enters the stage valid leaves it valid. Boundary,
+ *                side and landmark nodes stay.
  *
  * The loss terms (each is a sum of squared residuals r; Ceres minimises 1/2 sum r^2):
  *   chamfer (paper eq. 3, first half, point-to-surface form)
@@ -141,6 +158,9 @@ typedef struct AvmFitParams {
   /* stage 5 */
   int32_t projection_rounds;      /* 8: relaxation + projection rounds */
   double projection_relaxation;   /* 0.5: step of the tangential umbrella move, 0..1 */
+  /* stage 6 */
+  int32_t quality_sweeps;         /* 12: Gauss-Seidel sweeps of the quality stage at most (it stops
+                                     earlier when a sweep moves no node); 0: no quality stage */
   /* input checks */
   double max_curve_distance;      /* 3 mm: a curve whose mean distance to its surface exceeds
                                      this is contradictory input (AVM_ERR_FORMAT) */
@@ -202,9 +222,10 @@ AVM_API AvmStatus avm_fit_check_targets(AvmContext* ctx, const AvmFitTargets* ta
 
 /* Stages of avm_fit_run(). */
 enum { AVM_FIT_STAGE_AFFINE = 1, AVM_FIT_STAGE_SMOOTHING = 2, AVM_FIT_STAGE_BOUNDARY = 3,
-       AVM_FIT_STAGE_RELAXATION = 4, AVM_FIT_STAGE_PROJECTION = 5, AVM_FIT_STAGE_COUNT = 5 };
+       AVM_FIT_STAGE_RELAXATION = 4, AVM_FIT_STAGE_PROJECTION = 5, AVM_FIT_STAGE_QUALITY = 6,
+       AVM_FIT_STAGE_COUNT = 6 };
 
-/* Name of a stage ("affine", "smoothing", "boundary", "relaxation", "projection"). */
+/* Name of a stage ("affine", "smoothing", "boundary", "relaxation", "projection", "quality"). */
 AVM_API const char* avm_fit_stage_name(int stage);
 
 /* One progress report. Cost terms are the current values of the stage's objective terms
@@ -251,11 +272,11 @@ AVM_API AvmStatus avm_fit_run(AvmContext* ctx, const AvmQuadMesh* templ, const A
 
 /* The guarantees a fitted mesh must meet to be a valid FE surface, checked by
  * avm_fit_quality(): no inverted quad (Verdict scaled Jacobian > 0); no fold (every corner's
- * signed sine about its node's direction, the area-weighted node normal smoothed as the solid
- * offset smooths it, at least AVM_FIT_FOLD_MARGIN); at least AVM_FIT_ANGLE_SHARE of the quads
+ * signed sine about its node's area-weighted normal, unsmoothed, at least AVM_FIT_FOLD_MARGIN:
+ * core/avm_quad_metrics' fold definition, the one the quality stage keeps); at least AVM_FIT_ANGLE_SHARE of the quads
  * with every corner angle in [AVM_FIT_ANGLE_MIN, AVM_FIT_ANGLE_MAX] degrees; the median
  * Verdict aspect ratio of every component at most AVM_FIT_ASPECT_MEDIAN. */
-#define AVM_FIT_FOLD_MARGIN 0.05
+#define AVM_FIT_FOLD_MARGIN 0.05 /* = AVM_QUAD_FOLD_MARGIN of the library's quad metrics */
 #define AVM_FIT_ANGLE_MIN 30.0
 #define AVM_FIT_ANGLE_MAX 150.0
 #define AVM_FIT_ANGLE_SHARE 0.99

@@ -49,6 +49,26 @@ double avm_quad_min_corner_sine_nodes(const double* xyz, const int32_t q[4], con
   return worst;
 }
 
+double avm_quad_node_normal(const double* xyz, const int32_t* quads, const int32_t* node_quads, int32_t count,
+                            double n[3]) {
+  n[0] = n[1] = n[2] = 0;
+  for (int32_t a = 0; a < count; ++a) {
+    double c[3];
+    avm_quad_diagonal_cross(xyz, quads + 4 * node_quads[a], c);
+    for (int d = 0; d < 3; ++d) n[d] += c[d];
+  }
+  double l = avm_norm3(n);
+  for (int d = 0; d < 3; ++d) n[d] = l > 0 ? n[d] / l : 0.0;
+  return l;
+}
+
+double avm_quad_corner_margin(const double* xyz, const int32_t q[4], int k, const double node_normal[3]) {
+  double own[3];
+  avm_quad_diagonal_normal(xyz, q, own);
+  const double a = avm_quad_corner_sine(xyz, q, k, node_normal), b = avm_quad_corner_sine(xyz, q, k, own);
+  return a < b ? a : b;
+}
+
 void avm_quad_angle_range(const double* xyz, const int32_t q[4], double* min_deg, double* max_deg) {
   double cmax = -1.0, cmin = 1.0; /* the corners' cosines */
   for (int k = 0; k < 4; ++k) {

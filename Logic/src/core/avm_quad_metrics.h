@@ -55,6 +55,29 @@ double avm_quad_min_corner_sine(const double* xyz, const int32_t q[4], const dou
  * is ("is this corner folded?"). */
 double avm_quad_min_corner_sine_nodes(const double* xyz, const int32_t q[4], const double* dirs);
 
+/* The fold definition of the library (the fit's quality stage and report, avm_fit_quality, and
+ * what the solid offset must be able to grow a column along). A node's normal is the unit sum of
+ * the diagonal cross products (avm_quad_diagonal_cross) of the quads around it: the
+ * area-weighted normal, unsmoothed, so that it depends only on the node's own quads. A corner
+ * (quad q, corner k at node v) is folded when its sine about v's normal is below
+ * AVM_QUAD_FOLD_MARGIN (sin 2.9 degrees): then no hex column grown along that normal is valid
+ * however thin, and a direction that clears every corner of v (what the solid offset may choose
+ * instead) is not guaranteed either. With every corner of v at or above the margin about v's
+ * normal, that normal itself clears them all with the margin. */
+#define AVM_QUAD_FOLD_MARGIN 0.05
+
+/* Node normal of the fold definition: unit sum of the diagonal cross products of the count
+ * quads node_quads[0..count) (quad ids into quads, 4 node ids each); the zero vector when the
+ * sum vanishes. Returns the sum's length before scaling. */
+double avm_quad_node_normal(const double* xyz, const int32_t* quads, const int32_t* node_quads, int32_t count,
+                            double n[3]);
+
+/* Corner validity margin: the smaller of corner k's sine about node_normal (the normal of its
+ * node, avm_quad_node_normal) and about the quad's own diagonal normal (the corner's share of
+ * Verdict's scaled Jacobian). At least AVM_QUAD_FOLD_MARGIN: the corner is neither folded nor
+ * inverted. */
+double avm_quad_corner_margin(const double* xyz, const int32_t q[4], int k, const double node_normal[3]);
+
 /* Corner angle range: the smallest and largest interior corner angle, in degrees, each the
  * unsigned angle between e_next and e_prev in 3D (a corner with a zero-length edge counts as
  * 0 degrees). *min_deg is Verdict's quad minimum angle (acceptable 45 to 90 degrees); *max_deg

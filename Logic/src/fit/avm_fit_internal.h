@@ -124,6 +124,13 @@ AvmStatus avm_fit_adapt_wall(AvmFitState* s, const AvmQuadMesh* templ);
  * s->x_ref receives the stage-4 result. */
 AvmStatus avm_fit_stage_projection(AvmFitState* s);
 
+/* Stage 6 (avm_fit_barrier.c): the quality stage. Gauss-Seidel moves of the interior nodes in
+ * their target's tangent plane and back onto it, each accepted only when it lowers the
+ * neighbourhood's corner measure (Knupp's condition number with a barrier at the fold margin,
+ * Escobar's regularisation where a corner is invalid) and keeps every valid corner of the
+ * neighbourhood valid (avm_quad_corner_margin >= AVM_QUAD_FOLD_MARGIN). */
+AvmStatus avm_fit_stage_quality(AvmFitState* s);
+
 /* ---- target checks (avm_fit_targets.c) ---- */
 
 /* All surfaces and curves present (AVM_ERR_INVALID_ARGUMENT naming the missing one). */

@@ -23,6 +23,7 @@ void avm_fit_params_default(AvmFitParams* p) {
   p->grading_weight = 0.5;
   p->projection_rounds = 8;
   p->projection_relaxation = 0.5;
+  p->quality_sweeps = 12;
   p->max_curve_distance = 3.0;
   p->num_threads = 2;
   p->adapt_wall_rows = 0;
@@ -54,6 +55,7 @@ AvmStatus avm_fit_params_validate(AvmContext* ctx, const AvmFitParams* p) {
   COUNT(relax_rounds, 0, 1000);
   COUNT(relax_iterations, 1, 1000);
   COUNT(projection_rounds, 0, 1000);
+  COUNT(quality_sweeps, 0, 1000);
   COUNT(num_threads, 1, 256);
   COUNT(adapt_wall_rows, 0, 1);
   WEIGHT(landmark_weight, 1e6);
@@ -75,8 +77,8 @@ AvmStatus avm_fit_params_validate(AvmContext* ctx, const AvmFitParams* p) {
 }
 
 const char* avm_fit_stage_name(int stage) {
-  static const char* const names[] = {"affine", "smoothing", "boundary", "relaxation", "projection"};
-  return stage >= 1 && stage <= 5 ? names[stage - 1] : NULL;
+  static const char* const names[] = {"affine", "smoothing", "boundary", "relaxation", "projection", "quality"};
+  return stage >= 1 && stage <= AVM_FIT_STAGE_COUNT ? names[stage - 1] : NULL;
 }
 
 static const char* const kCurveNames[AVM_FIT_CURVE_COUNT] = {

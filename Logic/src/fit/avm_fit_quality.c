@@ -11,42 +11,33 @@
 #include "avm_internal.h"
 #include "avm_quad_metrics.h"
 
-/* Passes of the node-direction smoothing: the solid offset's (fe/avm_fe_normals.c). */
-enum { kDirectionPasses = 4 };
-
 const char* avm_fit_issue_name(int reason) {
   static const char* const names[AVM_FIT_ISSUE_COUNT] = {"inverted", "folded", "angle"};
   return reason >= 0 && reason < AVM_FIT_ISSUE_COUNT ? names[reason] : NULL;
 }
 
-/* Area-weighted node normals, then kDirectionPasses Jacobi passes n_i <- unit(sum over the
- * quads around i of their four nodes' directions). scratch: 3 doubles per node. */
-static void node_directions(const double* x, size_t n, const int32_t* quads, size_t nq, double* dirs, double* scratch) {
-  memset(dirs, 0, 3 * n * sizeof(double));
-  for (size_t q = 0; q < nq; ++q) {
-    double c[3];
-    avm_quad_diagonal_cross(x, quads + 4 * q, c);
-    for (int k = 0; k < 4; ++k)
-      for (int d = 0; d < 3; ++d) dirs[3 * quads[4 * q + k] + d] += c[d];
+/* Node normals of the fold definition (avm_quad_node_normal: the unit sum of the diagonal
+ * cross products of the node's quads, in quad order, as the fit's quality stage takes them). */
+static int node_directions(const double* x, size_t n, const int32_t* quads, size_t nq, double* dirs) {
+  int32_t* off = (int32_t*)calloc(n + 1, sizeof(int32_t));
+  int32_t* list = (int32_t*)malloc(4 * nq * sizeof(int32_t) + 1);
+  if (!off || !list) {
+    free(off), free(list);
+    return 0;
   }
-  for (int pass = 0; pass <= kDirectionPasses; ++pass) {
-    for (size_t i = 0; i < n; ++i) {
-      double* v = dirs + 3 * i;
-      double l = sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
-      if (l > 0)
-        for (int d = 0; d < 3; ++d) v[d] /= l;
-    }
-    if (pass == kDirectionPasses) break;
-    memcpy(scratch, dirs, 3 * n * sizeof(double));
-    for (size_t q = 0; q < nq; ++q) {
-      double sum[3] = {0, 0, 0};
-      for (int k = 0; k < 4; ++k)
-        for (int d = 0; d < 3; ++d) sum[d] += dirs[3 * quads[4 * q + k] + d];
-      for (int k = 0; k < 4; ++k)
-        for (int d = 0; d < 3; ++d) scratch[3 * quads[4 * q + k] + d] += sum[d];
-    }
-    memcpy(dirs, scratch, 3 * n * sizeof(double));
+  for (size_t q = 0; q < 4 * nq; ++q) ++off[quads[q] + 1];
+  for (size_t i = 0; i < n; ++i) off[i + 1] += off[i];
+  int32_t* fill = (int32_t*)malloc((n + 1) * sizeof(int32_t));
+  if (!fill) {
+    free(off), free(list);
+    return 0;
   }
+  memcpy(fill, off, (n + 1) * sizeof(int32_t));
+  for (size_t q = 0; q < nq; ++q)
+    for (int k = 0; k < 4; ++k) list[fill[quads[4 * q + k]]++] = (int32_t)q;
+  for (size_t i = 0; i < n; ++i) avm_quad_node_normal(x, quads, list + off[i], off[i + 1] - off[i], dirs + 3 * i);
+  free(off), free(list), free(fill);
+  return 1;
 }
 
 /* The corner of quad q with the smallest value of a per-corner measure. */
@@ -97,13 +88,12 @@ AvmStatus avm_fit_quality(AvmContext* ctx, const AvmQuadMesh* m, AvmFitQuality* 
   const double* x = avm_quadmesh_points(m);
   const int32_t* quads = avm_quadmesh_quads(m);
   const int32_t* comp = avm_quadmesh_components(m);
-  double* dirs = (double*)malloc(6 * n * sizeof(double) + 1);
+  double* dirs = (double*)malloc(3 * n * sizeof(double) + 1);
   double* v = (double*)malloc(2 * nq * sizeof(double));
-  if (!dirs || !v) {
+  if (!dirs || !v || !node_directions(x, n, quads, nq, dirs)) {
     free(dirs), free(v);
     return avm_fail(ctx, AVM_ERR_NO_MEMORY, "fit quality: out of memory");
   }
-  node_directions(x, n, quads, nq, dirs, dirs + 3 * n);
   out->quads = nq;
   out->scaled_jacobian_min = 1, out->fold_sine_min = 1;
   for (size_t q = 0; q < nq; ++q) {

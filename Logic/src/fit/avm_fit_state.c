@@ -8,7 +8,7 @@
 #include "avm_internal.h"
 
 /* Share of the overall progress per stage. */
-static const double kStageShare[AVM_FIT_STAGE_COUNT] = {0.02, 0.03, 0.45, 0.40, 0.10};
+static const double kStageShare[AVM_FIT_STAGE_COUNT] = {0.02, 0.03, 0.45, 0.35, 0.08, 0.07};
 
 double avm_fit_stage_start(int stage) {
   double f = 0;

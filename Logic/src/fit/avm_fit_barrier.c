@@ -1,0 +1,274 @@
+/* Stage 6 of the fit (avm_fit.h): the quality stage. Local Gauss-Seidel node moves that lower a
+ * per-corner shape measure with a barrier on the corner's validity margin, and that never make a
+ * valid corner invalid. The measure is Knupp's condition number of the corner's 2-D Jacobian
+ * (P. M. Knupp, "Algebraic mesh quality metrics", SIAM J. Sci. Comput. 23, 2001) written with the
+ * sine about the node normal; invalid corners are untangled with the regularised area of Escobar,
+ * Rodriguez, Montenegro, Montero and Gonzalez-Yuste ("Simultaneous untangling and smoothing of
+ * tetrahedral meshes", Comput. Methods Appl. Mech. Engrg. 192, 2003),
+ * h(t) = (t + sqrt(t^2 + 4 delta^2)) / 2, so the measure stays finite where a corner is folded.
+ *
+ * Validity is core/avm_quad_metrics' fold definition: a corner is valid when
+ * avm_quad_corner_margin (its sine about its node's area-weighted normal and about its quad's own
+ * normal, the smaller) is at least AVM_QUAD_FOLD_MARGIN. A move of node i changes the corners of
+ * every node of i's quads (their normals and edges) and no other, so each move is checked on
+ * exactly that set: accepted only when the set's measure drops and every corner of it that was
+ * valid stays valid. Hence the count of invalid corners never grows, and a mesh that enters the
+ * stage valid leaves it valid: a guarantee by construction, not by a tuned constant. Interior
+ * nodes move in the tangent plane of their target surface and back onto it (closest point);
+ * boundary, side and landmark nodes stay where stages 3-5 put them. */
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "avm_fit_internal.h"
+#include "avm_internal.h"
+#include "avm_quad_metrics.h"
+#include "avm_vec3.h"
+
+/* The largest number of quads around a node and of nodes in one neighbourhood that the stage
+ * handles; a node beyond them (not in a quad template) is left where it is. */
+enum { kMaxValence = 8, kMaxRing = 32, kMaxCorners = kMaxRing * kMaxValence };
+/* Regularisation delta of h(t) where the neighbourhood holds an invalid corner (Escobar et al.
+ * take delta of the order of the most negative area; the margins here lie in [-1.05, 0.95]) and
+ * where it does not (then h(t) ~ t: the pure barrier). */
+static const double kDeltaUntangle = 0.05, kDeltaValid = 1e-4;
+/* A node takes part in a sweep when a corner of its neighbourhood is invalid or has a sine
+ * below 0.5 (an angle outside [30, 150] degrees, the angle bar); this only chooses where to work
+ * (every accepted move lowers the measure wherever it is made). Working everywhere would also
+ * move nodes whose corners are fine, at a cost in time and in the layout stages 3-4 made. */
+static const double kActiveSine = 0.5;
+/* Line search: first step as a fraction of the node's mean edge, halved up to kHalvings times. */
+static const double kFirstStep = 0.3;
+enum { kHalvings = 6 };
+
+typedef struct Barrier {
+  AvmFitState* s;
+  const int32_t *nq_off, *nq; /* node -> quads */
+  uint8_t* active;            /* node takes part in the next sweep */
+} Barrier;
+
+/* One neighbourhood's state: the measure and the validity of each of its corners, in a fixed
+ * order (so that two evaluations of the same node compare corner by corner). */
+typedef struct Hood {
+  double measure;
+  double worst;  /* smallest corner margin minus the fold margin */
+  double ratio;  /* largest edge-length ratio at a corner */
+  int corners;
+  int invalid;
+  uint8_t valid[kMaxCorners];
+  double margin[kMaxCorners];
+  uint8_t upright[kMaxCorners]; /* sine about the quad's own normal > 0 (not Verdict-inverted) */
+} Hood;
+
+static int corner_of(const int32_t* quad, int32_t v) {
+  for (int k = 0; k < 4; ++k)
+    if (quad[k] == v) return k;
+  return -1;
+}
+
+/* The nodes of node i's quads (i first), at most kMaxRing; -1 when i has too many. */
+static int ring_of(const Barrier* b, int32_t i, int32_t* ring) {
+  const int32_t* q = b->s->quads;
+  int n = 0;
+  ring[n++] = i;
+  if (b->nq_off[i + 1] - b->nq_off[i] > kMaxValence) return -1;
+  for (int32_t a = b->nq_off[i]; a < b->nq_off[i + 1]; ++a)
+    for (int k = 0; k < 4; ++k) {
+      const int32_t v = q[4 * b->nq[a] + k];
+      int seen = 0;
+      for (int m = 0; m < n && !seen; ++m) seen = ring[m] == v;
+      if (seen) continue;
+      if (n == kMaxRing) return -1;
+      ring[n++] = v;
+    }
+  return n;
+}
+
+/* Knupp's condition number of a corner with edges a, b and signed sine sigma about its node
+ * normal: (|a|^2 + |b|^2) / (2 |a| |b| sigma) = ((r + 1/r) / 2) / sigma with r = |a| / |b|;
+ * 1 for a right-angled corner of equal edges. sigma is replaced by Escobar's h of the margin
+ * t = sigma - fold margin, so the measure is infinite (delta -> 0) where the corner turns invalid
+ * and finite (delta > 0) where it already is. */
+static double corner_measure(double ratio_term, double t, double delta) {
+  const double h = 0.5 * (t + sqrt(t * t + 4.0 * delta * delta));
+  return ratio_term / h;
+}
+
+static const double* own_normal(const double* x, const int32_t* quad, double n[3]) {
+  avm_quad_diagonal_normal(x, quad, n);
+  return n;
+}
+
+/* Evaluate the neighbourhood of node i (ring, n nodes) at the current positions. */
+static int evaluate(const Barrier* b, const int32_t* ring, int n, double delta, Hood* h) {
+  const AvmFitState* s = b->s;
+  h->measure = 0, h->worst = INFINITY, h->ratio = 1, h->corners = 0, h->invalid = 0;
+  for (int r = 0; r < n; ++r) {
+    const int32_t v = ring[r];
+    const int32_t count = b->nq_off[v + 1] - b->nq_off[v];
+    if (count > kMaxValence) return 0;
+    double nn[3];
+    avm_quad_node_normal(s->x, s->quads, b->nq + b->nq_off[v], count, nn);
+    for (int32_t a = b->nq_off[v]; a < b->nq_off[v + 1]; ++a) {
+      const int32_t* quad = s->quads + 4 * b->nq[a];
+      const int k = corner_of(quad, v);
+      double on[3];
+      const double* o = s->x + 3 * v;
+      const double la = avm_dist3(s->x + 3 * quad[(k + 1) & 3], o), lb = avm_dist3(s->x + 3 * quad[(k + 3) & 3], o);
+      const double t = avm_quad_corner_margin(s->x, quad, k, nn) - AVM_QUAD_FOLD_MARGIN;
+      const double ratio = la > 0 && lb > 0 ? (la > lb ? la / lb : lb / la) : INFINITY;
+      const double term = isfinite(ratio) ? 0.5 * (ratio + 1.0 / ratio) : 1e6;
+      const int ok = t >= 0;
+      h->margin[h->corners] = t;
+      h->upright[h->corners] = avm_quad_corner_sine(s->x, quad, k, own_normal(s->x, quad, on)) > 0;
+      h->valid[h->corners++] = (uint8_t)ok;
+      h->invalid += !ok;
+      if (t < h->worst) h->worst = t;
+      if (ratio > h->ratio) h->ratio = ratio;
+      h->measure += corner_measure(term, t, delta);
+    }
+  }
+  return 1;
+}
+
+/* Unit normal of the target triangle nearest to p on surface c, or 0 when there is none. */
+static int target_normal(const AvmFitState* s, int c, const double p[3], double n[3]) {
+  size_t tri = 0;
+  double cp[3];
+  if (!isfinite(avm_bvh_closest(s->bvh[c], p, cp, &tri))) return 0;
+  const double* pts = avm_surface_points(s->surface[c]);
+  const int32_t* t = avm_surface_triangles(s->surface[c]) + 3 * tri;
+  double e1[3], e2[3];
+  avm_sub3(pts + 3 * t[1], pts + 3 * t[0], e1);
+  avm_sub3(pts + 3 * t[2], pts + 3 * t[0], e2);
+  avm_cross3(e1, e2, n);
+  return avm_normalize3(n) > 0;
+}
+
+/* Two unit vectors t1, t2 with (t1, t2, n) orthonormal, n unit. */
+static void tangent_frame(const double n[3], double t1[3], double t2[3]) {
+  const double a[3] = {fabs(n[0]) < 0.6 ? 1.0 : 0.0, fabs(n[0]) < 0.6 ? 0.0 : 1.0, 0.0};
+  avm_cross3(n, a, t1);
+  avm_normalize3(t1);
+  avm_cross3(n, t1, t2);
+}
+
+/* Accept: every corner valid in before is valid in after, and no invalid one has a smaller
+ * margin than before (so untangling never trades one folded corner for a worse one). */
+static int keeps_valid(const Hood* before, const Hood* after) {
+  if (before->corners != after->corners) return 0;
+  for (int k = 0; k < before->corners; ++k) {
+    if (before->valid[k] && !after->valid[k]) return 0;
+    if (before->upright[k] && !after->upright[k]) return 0;
+  }
+  return before->invalid == 0 || after->worst >= before->worst;
+}
+
+/* One Gauss-Seidel step of movable node i: onto its surface when it is off it, then a
+ * line search along the measure's descent direction in the target's tangent plane, each trial
+ * point put back on the surface (closest point). Returns 1 when the node moved. */
+static int move_node(Barrier* b, int32_t i) {
+  AvmFitState* s = b->s;
+  int32_t ring[kMaxRing];
+  const int n = ring_of(b, i, ring);
+  if (n < 0) return 0;
+  const int c = s->node_component[i];
+  double* xi = s->x + 3 * i;
+  double keep[3];
+  memcpy(keep, xi, sizeof keep);
+  Hood h0, h1;
+  if (!evaluate(b, ring, n, kDeltaValid, &h0)) return 0;
+  const double delta = h0.invalid ? kDeltaUntangle : kDeltaValid;
+  if (h0.invalid) evaluate(b, ring, n, delta, &h0);
+  int moved = 0;
+  double cp[3];
+  if (avm_bvh_closest(s->bvh[c], xi, cp, NULL) > 1e-9) { /* off its surface: onto it if that keeps validity */
+    memcpy(xi, cp, sizeof cp);
+    if (evaluate(b, ring, n, delta, &h1) && keeps_valid(&h0, &h1))
+      h0 = h1, memcpy(keep, xi, sizeof keep), moved = 1;
+    else
+      memcpy(xi, keep, sizeof keep);
+  }
+  double nrm[3], t1[3], t2[3];
+  if (!target_normal(s, c, xi, nrm)) return moved;
+  tangent_frame(nrm, t1, t2);
+  double len = 0;
+  const int32_t nb = s->nbr_offset[i], ne = s->nbr_offset[i + 1];
+  for (int32_t j = nb; j < ne; ++j) len += avm_dist3(s->x + 3 * s->nbr[j], keep) / (double)(ne - nb);
+  if (!(len > 0)) return moved;
+  /* forward differences of the measure in the tangent plane (no projection: a gradient only) */
+  const double fd = 1e-4 * len;
+  double g[2];
+  for (int axis = 0; axis < 2; ++axis) {
+    const double* t = axis ? t2 : t1;
+    for (int d = 0; d < 3; ++d) xi[d] = keep[d] + fd * t[d];
+    evaluate(b, ring, n, delta, &h1);
+    g[axis] = (h1.measure - h0.measure) / fd;
+  }
+  memcpy(xi, keep, sizeof keep);
+  const double gl = sqrt(g[0] * g[0] + g[1] * g[1]);
+  if (!(gl > 0) || !isfinite(gl)) return moved;
+  double dir[3];
+  for (int d = 0; d < 3; ++d) dir[d] = -(g[0] * t1[d] + g[1] * t2[d]) / gl;
+  double step = kFirstStep * len;
+  for (int k = 0; k <= kHalvings; ++k, step *= 0.5) {
+    double p[3];
+    for (int d = 0; d < 3; ++d) p[d] = keep[d] + step * dir[d];
+    avm_bvh_closest(s->bvh[c], p, xi, NULL);
+    if (evaluate(b, ring, n, delta, &h1) && h1.measure < h0.measure - 1e-12 * fabs(h0.measure) && keeps_valid(&h0, &h1)) {
+      for (int r = 0; r < n; ++r) b->active[ring[r]] = 1;
+      return 1;
+    }
+  }
+  memcpy(xi, keep, sizeof keep);
+  return moved;
+}
+
+/* Whether node i's neighbourhood needs work (kActiveSine, an invalid corner). */
+static int needs_work(const Barrier* b, int32_t i) {
+  int32_t ring[kMaxRing];
+  const int n = ring_of(b, i, ring);
+  Hood h;
+  if (n < 0 || !evaluate(b, ring, n, kDeltaValid, &h)) return 0;
+  return h.invalid > 0 || h.worst < kActiveSine - AVM_QUAD_FOLD_MARGIN;
+}
+
+AvmStatus avm_fit_stage_quality(AvmFitState* s) {
+  const size_t n = s->n_nodes;
+  if (s->params->quality_sweeps <= 0) return AVM_OK;
+  Barrier b = {s, NULL, NULL, NULL};
+  int32_t *nq_off = NULL, *nq = NULL;
+  AvmStatus st = avm_fit_node_quads(s, &nq_off, &nq);
+  if (st != AVM_OK) return st;
+  b.nq_off = nq_off, b.nq = nq;
+  b.active = (uint8_t*)calloc(n + 1, 1);
+  uint8_t* now = (uint8_t*)calloc(n + 1, 1);
+  if (!b.active || !now) {
+    free(nq_off), free(nq), free(b.active), free(now);
+    return avm_fail(s->ctx, AVM_ERR_NO_MEMORY, "fit: out of memory in the quality stage");
+  }
+  for (size_t i = 0; i < n; ++i) b.active[i] = s->role[i] == AVM_NODE_INTERIOR && needs_work(&b, (int32_t)i);
+  s->stage_iteration = 0;
+  const int sweeps = s->params->quality_sweeps;
+  for (int sweep = 0; sweep < sweeps; ++sweep) {
+    memcpy(now, b.active, n);
+    memset(b.active, 0, n);
+    size_t moved = 0, tried = 0;
+    for (size_t i = 0; i < n; ++i) {
+      if (!now[i] || s->role[i] != AVM_NODE_INTERIOR) continue;
+      ++tried;
+      moved += (size_t)move_node(&b, (int32_t)i);
+    }
+    for (size_t i = 0; i < n; ++i) /* a moved node's neighbours join only when they need work */
+      if (b.active[i]) b.active[i] = s->role[i] == AVM_NODE_INTERIOR && needs_work(&b, (int32_t)i);
+    if (avm_fit_report(s, AVM_FIT_STAGE_QUALITY, -1, NULL, -1.0,
+                       avm_fit_stage_start(AVM_FIT_STAGE_QUALITY) +
+                           avm_fit_stage_share(AVM_FIT_STAGE_QUALITY) * (sweep + 1) / (double)sweeps)) {
+      st = avm_fail(s->ctx, AVM_ERR_CANCELLED, "fit: cancelled in the quality stage");
+      break;
+    }
+    if (!moved || !tried) break;
+  }
+  free(nq_off), free(nq), free(b.active), free(now);
+  return st;
+}
