@@ -153,15 +153,16 @@ static void tangent_frame(const double n[3], double t1[3], double t2[3]) {
   avm_cross3(n, t1, t2);
 }
 
-/* Accept: every corner valid in before is valid in after, and no invalid one has a smaller
- * margin than before (so untangling never trades one folded corner for a worse one). */
-static int keeps_valid(const Hood* before, const Hood* after) {
+/* Accept: every corner valid in before is valid in after, no corner turns over against its
+ * quad's own normal, and (unless onto_surface: a node getting back onto its surface) the smallest
+ * margin of a neighbourhood with invalid corners does not drop. */
+static int keeps_valid(const Hood* before, const Hood* after, int onto_surface) {
   if (before->corners != after->corners) return 0;
   for (int k = 0; k < before->corners; ++k) {
     if (before->valid[k] && !after->valid[k]) return 0;
     if (before->upright[k] && !after->upright[k]) return 0;
   }
-  return before->invalid == 0 || after->worst >= before->worst;
+  return onto_surface || before->invalid == 0 || after->worst >= before->worst;
 }
 
 /* One Gauss-Seidel step of movable node i: onto its surface when it is off it, then a
@@ -182,10 +183,14 @@ static int move_node(Barrier* b, int32_t i) {
   if (h0.invalid) evaluate(b, ring, n, delta, &h0);
   int moved = 0;
   double cp[3];
-  if (avm_bvh_closest(s->bvh[c], xi, cp, NULL) > 1e-9) { /* off its surface: onto it if that keeps validity */
+  /* A node off its surface (stage 5's last resort leaves some) goes onto it at the first point of
+   * its surface that keeps validity, whatever the measure: the closest point, else a line search
+   * point below. */
+  int off = avm_bvh_closest(s->bvh[c], xi, cp, NULL) > 1e-9;
+  if (off) {
     memcpy(xi, cp, sizeof cp);
-    if (evaluate(b, ring, n, delta, &h1) && keeps_valid(&h0, &h1))
-      h0 = h1, memcpy(keep, xi, sizeof keep), moved = 1;
+    if (evaluate(b, ring, n, delta, &h1) && keeps_valid(&h0, &h1, 1))
+      h0 = h1, memcpy(keep, xi, sizeof keep), moved = 1, off = 0;
     else
       memcpy(xi, keep, sizeof keep);
   }
@@ -215,7 +220,8 @@ static int move_node(Barrier* b, int32_t i) {
     double p[3];
     for (int d = 0; d < 3; ++d) p[d] = keep[d] + step * dir[d];
     avm_bvh_closest(s->bvh[c], p, xi, NULL);
-    if (evaluate(b, ring, n, delta, &h1) && h1.measure < h0.measure - 1e-12 * fabs(h0.measure) && keeps_valid(&h0, &h1)) {
+    if (evaluate(b, ring, n, delta, &h1) && (off || h1.measure < h0.measure - 1e-12 * fabs(h0.measure)) &&
+        keeps_valid(&h0, &h1, off)) {
       for (int r = 0; r < n; ++r) b->active[ring[r]] = 1;
       return 1;
     }
@@ -224,12 +230,15 @@ static int move_node(Barrier* b, int32_t i) {
   return moved;
 }
 
-/* Whether node i's neighbourhood needs work (kActiveSine, an invalid corner). */
+/* Whether node i needs work: off its surface, or its neighbourhood has an invalid corner or one
+ * below kActiveSine. */
 static int needs_work(const Barrier* b, int32_t i) {
   int32_t ring[kMaxRing];
   const int n = ring_of(b, i, ring);
   Hood h;
   if (n < 0 || !evaluate(b, ring, n, kDeltaValid, &h)) return 0;
+  const AvmFitState* s = b->s;
+  if (avm_bvh_closest(s->bvh[s->node_component[i]], s->x + 3 * i, NULL, NULL) > 1e-9) return 1;
   return h.invalid > 0 || h.worst < kActiveSine - AVM_QUAD_FOLD_MARGIN;
 }
 
