@@ -131,7 +131,7 @@ typedef struct FscBars {
   double angle_share;      /* share of quads with every corner angle in [30, 150] */
   double aspect_median[AVM_COMPONENT_COUNT];
   double aspect_worst;     /* the largest of the four medians */
-  double curve_max;        /* boundary node to its polyline, mm */
+  double curve_max;        /* boundary node to its polyline (the nearer of two at a commissure), mm */
   double surface_max;      /* interior node to its surface, mm */
   double landmark_max;     /* landmark node to the annotated landmark, mm */
   double hausdorff;        /* two-sided, nodes and target vertices, mm */
@@ -251,6 +251,10 @@ static inline FscBars fsc_measure(AvmContext* ctx, const AvmQuadMesh* m, const A
     b.folded += worst < FSC_FOLD_MARGIN;
     if (worst < b.fold_min) b.fold_min = worst;
   }
+  /* A node on two curves (a commissure node ends two attachment curves, which annotated curves
+   * end apart) is measured to the nearer one: it cannot lie on both. */
+  double* curve_d = (double*)malloc(n * sizeof(double));
+  for (size_t i = 0; i < n; ++i) curve_d[i] = INFINITY;
   for (size_t k = 0; k < avm_quadmesh_node_set_count(m); ++k) {
     size_t count;
     const int32_t* ids;
@@ -260,9 +264,12 @@ static inline FscBars fsc_measure(AvmContext* ctx, const AvmQuadMesh* m, const A
     for (size_t i = 0; i < count; ++i) {
       on_curve[ids[i]] = 1;
       double d = polyline_distance(pl, x + 3 * ids[i]);
-      if (d > b.curve_max) b.curve_max = d;
+      if (d < curve_d[ids[i]]) curve_d[ids[i]] = d;
     }
   }
+  for (size_t i = 0; i < n; ++i)
+    if (on_curve[i] && curve_d[i] > b.curve_max) b.curve_max = curve_d[i];
+  free(curve_d);
   for (size_t e = 0; e < nq; ++e)
     for (int j = 0; j < 4; ++j) node_comp[q[4 * e + j]] = comp[e];
   for (int c = 0; c < AVM_COMPONENT_COUNT; ++c) {

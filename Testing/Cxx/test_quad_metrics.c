@@ -229,12 +229,42 @@ static void test_node_directions_predict_folds(void) {
   AVM_CHECK_MSG(folded > 20, "only %d folded corners drawn", folded);
 }
 
+/* The fold definition: on a flat 3 x 3 node patch (4 quads around the centre node 4) the node
+ * normal is +z and every corner's margin is its sine (1 for the square grid); the centre dragged
+ * past its right neighbour folds the corners there (margin < AVM_QUAD_FOLD_MARGIN) while a small
+ * move keeps them valid. */
+static void test_fold_definition(void) {
+  double x[27];
+  for (int j = 0; j < 3; ++j)
+    for (int i = 0; i < 3; ++i) x[3 * (3 * j + i)] = i, x[3 * (3 * j + i) + 1] = j, x[3 * (3 * j + i) + 2] = 0;
+  const int32_t quads[16] = {0, 1, 4, 3, 1, 2, 5, 4, 3, 4, 7, 6, 4, 5, 8, 7};
+  const int32_t around[4] = {0, 1, 2, 3};
+  double n[3];
+  AVM_CHECK(fabs(avm_quad_node_normal(x, quads, around, 4, n) - 8.0) < 1e-12);
+  AVM_CHECK(fabs(n[2] - 1.0) < 1e-12 && fabs(n[0]) < 1e-12 && fabs(n[1]) < 1e-12);
+  for (int q = 0; q < 4; ++q)
+    for (int k = 0; k < 4; ++k) AVM_CHECK(fabs(avm_quad_corner_margin(x, quads + 4 * q, k, n) - 1.0) < 1e-12);
+  x[3 * 4] = 1.2; /* a small move: still valid */
+  avm_quad_node_normal(x, quads, around, 4, n);
+  double worst = 1;
+  for (int q = 0; q < 4; ++q)
+    for (int k = 0; k < 4; ++k) worst = fmin(worst, avm_quad_corner_margin(x, quads + 4 * q, k, n));
+  AVM_CHECK_MSG(worst >= AVM_QUAD_FOLD_MARGIN, "small move: margin %.3f", worst);
+  x[3 * 4] = 2.5; /* past node 5: the quads on the right fold over */
+  avm_quad_node_normal(x, quads, around, 4, n);
+  worst = 1;
+  for (int q = 0; q < 4; ++q)
+    for (int k = 0; k < 4; ++k) worst = fmin(worst, avm_quad_corner_margin(x, quads + 4 * q, k, n));
+  AVM_CHECK_MSG(worst < 0, "folded patch: margin %.3f", worst);
+}
+
 int main(void) {
   AvmContext* ctx = avm_context_create();
   test_quads_against_verdict(ctx);
   test_degenerate_quads(ctx);
   test_hexes_against_verdict(ctx);
   test_node_directions_predict_folds();
+  test_fold_definition();
   avm_context_destroy(ctx);
   return AVM_TEST_EXIT_CODE();
 }
