@@ -36,7 +36,8 @@ static void print_help(void) {
       "  --xml             print the 3D Slicer CLI module description (slicer/fit.xml)\n\n"
       "The fitted mesh is checked against the guarantees of a valid FE surface (no inverted\n"
       "or folded quad, 99 %% of quads with every angle in [30, 150] degrees, median aspect\n"
-      "ratio <= 1.5 per component); when it does not meet them the mesh is written and a\n"
+      "ratio <= 1.5 per component, interior nodes within 0.01 mm of their surface, boundary\n"
+      "nodes within 0.025 mm of their curve); when it does not meet them the mesh is written and a\n"
       "warning on stderr (and the log's last line, \"meets\": false) says which quads fail,\n"
       "where and why. Exit codes: 0 written, 1 failed (nothing written), 2 bad command line.\n");
 }
@@ -192,14 +193,16 @@ int avm_cmd_fit(int argc, char** argv) {
   AvmFitQuality quality;
   memset(&quality, 0, sizeof quality);
   quality.meets = 1;
-  if (st == AVM_OK) st = avm_fit_quality(ctx, fitted, &quality);
+  if (st == AVM_OK) st = avm_fit_quality_targets(ctx, fitted, targets, &quality);
   if (st == AVM_OK && run.log) {
     fprintf(run.log,
             "{\"quality\":{\"meets\":%s,\"quads\":%zu,\"inverted\":%zu,\"scaled_jacobian_min\":%.6g,\"folded\":%zu,"
-            "\"fold_sine_min\":%.6g,\"angle_share\":%.6g,\"aspect_median\":[%.6g,%.6g,%.6g,%.6g],\"issues\":[",
+            "\"fold_sine_min\":%.6g,\"angle_share\":%.6g,\"aspect_median\":[%.6g,%.6g,%.6g,%.6g],"
+            "\"off_surface\":%zu,\"surface_max_mm\":%.6g,\"off_curve\":%zu,\"curve_max_mm\":%.6g,\"issues\":[",
             quality.meets ? "true" : "false", quality.quads, quality.inverted, quality.scaled_jacobian_min,
             quality.folded, quality.fold_sine_min, quality.angle_share, quality.aspect_median[0],
-            quality.aspect_median[1], quality.aspect_median[2], quality.aspect_median[3]);
+            quality.aspect_median[1], quality.aspect_median[2], quality.aspect_median[3], quality.off_surface,
+            quality.surface_max, quality.off_curve, quality.curve_max);
     for (size_t k = 0; k < quality.issue_count; ++k) {
       const AvmFitIssue* is = quality.issues + k;
       fprintf(run.log,

@@ -10,10 +10,11 @@ import sys
 BARS = [
     ("fit succeeded", lambda d: d["status"] == "ok"),
     ("no inverted quad (Verdict scaled Jacobian > 0)", lambda d: d["inverted"] == 0),
-    ("no fold (corner sine about node normals >= 0.05)", lambda d: d["folded"] == 0),
+    ("no fold (corner sine about the area-weighted node normals >= 0.05)", lambda d: d["folded"] == 0),
     (">= 99 % of quads with all angles in [30, 150] deg", lambda d: d["angle_share"] >= 0.99),
     ("median aspect ratio <= 1.5 in every component", lambda d: d["aspect_worst"] <= 1.5),
-    ("boundary nodes within 0.025 mm of their curves", lambda d: d["curve_max_mm"] <= 0.025),
+    ("boundary nodes within 0.025 mm of their curves (the nearer one at a commissure)",
+     lambda d: d["curve_max_mm"] <= 0.025),
     ("interior nodes within 0.01 mm of their surfaces", lambda d: d["surface_max_mm"] <= 0.01),
     ("landmarks within 0.5 mm of the annotated ones", lambda d: d["landmark_max_mm"] <= 0.5),
     ("every bar above", None),

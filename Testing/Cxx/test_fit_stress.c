@@ -3,8 +3,12 @@
  * quality report (avm_fit_quality) against an independent measurement (Verdict through
  * avm_quad_quality, node directions computed here): every case's report must give the same
  * counts as the measurement, say "meets" exactly when every bar holds, and list failing quads
- * that really fail. Asserted per case, as holds today: the fit succeeds, interior nodes lie on
- * their surfaces within 1 mm. Which bars hold is printed per case; results/fit_stress.md has
+ * that really fail, and its placement part (avm_fit_quality_targets: interior nodes to their
+ * surface, boundary nodes to the nearer of their curves) must equal the measurement. Asserted per
+ * case: the fit succeeds; the quality stage's guarantee (every corner valid when stage 6 starts is
+ * valid at the end, so invalid corners never grow); interior nodes lie on their surfaces within
+ * 1 mm. The FE-surface bars themselves do not hold on most of these cases yet (issue 17): which
+ * hold is printed per case; results/fit_stress.md has
  * the counts per bar over the benchmark. About 90 s of CPU on this machine (24 fits of 12k-triangle
  * targets; more than the usual 60 s because it needs 24 cases of two families). */
 #include <math.h>
@@ -122,6 +126,13 @@ int main(void) {
         AvmFitQuality q;
         AVM_CHECK_STATUS(avm_fit_quality(ctx, fit, &q), AVM_OK);
         check_report(&q, &b, fit, family, i);
+        AvmFitQuality qt; /* the placement part of the report against the measurement */
+        AVM_CHECK_STATUS(avm_fit_quality_targets(ctx, fit, t, &qt), AVM_OK);
+        AVM_CHECK_MSG(fabs(qt.surface_max - b.surface_max) < 1e-9 && fabs(qt.curve_max - b.curve_max) < 1e-9,
+                      "family %d case %d: report surface %.6f curve %.6f mm, measured %.6f %.6f", family, 100 + i,
+                      qt.surface_max, qt.curve_max, b.surface_max, b.curve_max);
+        AVM_CHECK(qt.meets == (q.meets && b.surface_max <= AVM_FIT_SURFACE_TOLERANCE &&
+                               b.curve_max <= AVM_FIT_CURVE_TOLERANCE));
         AVM_CHECK_MSG(b.surface_max < 1.0, "family %d case %d: an interior node %.3f mm off its surface", family, i,
                       b.surface_max);
         ++total;

@@ -282,22 +282,31 @@ AVM_API AvmStatus avm_fit_run(AvmContext* ctx, const AvmQuadMesh* templ, const A
 #define AVM_FIT_ANGLE_SHARE 0.99
 #define AVM_FIT_ASPECT_MEDIAN 1.5
 
-/* Why a quad is listed in AvmFitQuality.issues. */
-enum { AVM_FIT_ISSUE_INVERTED = 0, AVM_FIT_ISSUE_FOLDED = 1, AVM_FIT_ISSUE_ANGLE = 2, AVM_FIT_ISSUE_COUNT = 3 };
+/* Placement guarantees, checked by avm_fit_quality_targets(): interior nodes (in no curve's node
+ * set) within AVM_FIT_SURFACE_TOLERANCE mm of their component's target surface; boundary nodes
+ * within AVM_FIT_CURVE_TOLERANCE mm of their target curve, a node on two curves (a commissure
+ * node ends two attachment curves, which annotated curves end apart) of the nearer one. */
+#define AVM_FIT_SURFACE_TOLERANCE 0.01
+#define AVM_FIT_CURVE_TOLERANCE 0.025
+
+/* Why a quad or node is listed in AvmFitQuality.issues. */
+enum { AVM_FIT_ISSUE_INVERTED = 0, AVM_FIT_ISSUE_FOLDED = 1, AVM_FIT_ISSUE_ANGLE = 2, AVM_FIT_ISSUE_OFF_SURFACE = 3,
+       AVM_FIT_ISSUE_OFF_CURVE = 4, AVM_FIT_ISSUE_COUNT = 5 };
 enum { AVM_FIT_QUALITY_MAX_ISSUES = 32 };
 
-/* "inverted", "folded", "angle"; NULL out of range. */
+/* "inverted", "folded", "angle", "off_surface", "off_curve"; NULL out of range. */
 AVM_API const char* avm_fit_issue_name(int reason);
 
-/* One failing quad: which, where, why. */
+/* One failing quad or node: which, where, why. */
 typedef struct AvmFitIssue {
   int32_t reason;     /* AVM_FIT_ISSUE_* */
-  int32_t quad;       /* quad id */
-  int32_t node;       /* its worst corner's node id */
+  int32_t quad;       /* quad id; -1 for a node issue (off_surface, off_curve) */
+  int32_t node;       /* its worst corner's node id, or the node off its surface or curve */
   int32_t component;  /* AVM_COMPONENT_* */
   int32_t row, column; /* the quad's cell in its component's grid (-1 without a grid) */
   double position[3]; /* the node's position (LPS mm) */
-  double value;       /* inverted, folded: the corner sine; angle: the corner angle (degrees) */
+  double value;       /* inverted, folded: the corner sine; angle: the corner angle (degrees);
+                         off_surface, off_curve: the distance (mm) */
 } AvmFitIssue;
 
 /* What a fitted mesh meets of the guarantees above. */
@@ -310,7 +319,10 @@ typedef struct AvmFitQuality {
   size_t angle_outside;                       /* quads with a corner angle outside [min, max] */
   double angle_share;                         /* share of quads with every angle inside */
   double aspect_median[AVM_COMPONENT_COUNT];  /* Verdict aspect ratio, median per component */
-  int meets;                                  /* 1 when every guarantee holds */
+  int placement_checked;                      /* 1 when filled by avm_fit_quality_targets() */
+  size_t off_surface, off_curve;              /* nodes beyond the placement tolerances */
+  double surface_max, curve_max;              /* the largest such distances (mm) */
+  int meets;                                  /* 1 when every guarantee checked holds */
   size_t issue_count;                         /* issues listed (worst first per reason, at most the max) */
   AvmFitIssue issues[AVM_FIT_QUALITY_MAX_ISSUES];
 } AvmFitQuality;
@@ -318,6 +330,13 @@ typedef struct AvmFitQuality {
 /* Check a fitted mesh (the template's topology and grids) against the guarantees; fills out.
  * Fails only on a mesh without quads or out of memory. */
 AVM_API AvmStatus avm_fit_quality(AvmContext* ctx, const AvmQuadMesh* fitted, AvmFitQuality* out);
+
+/* avm_fit_quality() plus the placement guarantees against the targets the mesh was fitted to
+ * (AVM_FIT_SURFACE_TOLERANCE, AVM_FIT_CURVE_TOLERANCE): the nodes beyond them are counted, the
+ * worst listed as issues, and meets is 0 when any is. Fails on a mesh or targets that do not
+ * match (a component without its surface, a node set's curve missing). */
+AVM_API AvmStatus avm_fit_quality_targets(AvmContext* ctx, const AvmQuadMesh* fitted, const AvmFitTargets* targets,
+                                          AvmFitQuality* out);
 
 /* A one-paragraph account of q for a person: what fails, by how much, and the worst quads
  * with their component, grid cell, node and position. Returns snprintf's length. */

@@ -8,11 +8,14 @@
 
 #include "avm/avm_fit.h"
 #include "avm/avm_quality.h"
+#include "avm/avm_template.h"
+#include "avm_bvh.h"
 #include "avm_internal.h"
 #include "avm_quad_metrics.h"
+#include "avm_vec3.h"
 
 const char* avm_fit_issue_name(int reason) {
-  static const char* const names[AVM_FIT_ISSUE_COUNT] = {"inverted", "folded", "angle"};
+  static const char* const names[AVM_FIT_ISSUE_COUNT] = {"inverted", "folded", "angle", "off_surface", "off_curve"};
   return reason >= 0 && reason < AVM_FIT_ISSUE_COUNT ? names[reason] : NULL;
 }
 
@@ -161,9 +164,27 @@ int avm_fit_quality_describe(const AvmFitQuality* q, char* buf, size_t cap) {
   for (int c = 0; c < AVM_COMPONENT_COUNT; ++c)
     if (q->aspect_median[c] > AVM_FIT_ASPECT_MEDIAN)
       PUT(" %s median aspect ratio %.3f (needs <= %g);", comp_names[c], q->aspect_median[c], AVM_FIT_ASPECT_MEDIAN);
-  if (q->issue_count) PUT(" worst quads:");
-  for (size_t k = 0; k < q->issue_count && k < 8; ++k) {
+  if (q->off_surface)
+    PUT(" %zu interior nodes off their surface (up to %.3f mm, tolerance %g);", q->off_surface, q->surface_max,
+        AVM_FIT_SURFACE_TOLERANCE);
+  if (q->off_curve)
+    PUT(" %zu boundary nodes off their curves (up to %.3f mm, tolerance %g);", q->off_curve, q->curve_max,
+        AVM_FIT_CURVE_TOLERANCE);
+  if (q->issue_count) PUT(" worst:");
+  /* the node issues first (there are few), then the quads */
+  for (size_t k = 0, shown = 0; k < q->issue_count && shown < 4; ++k) {
     const AvmFitIssue* is = q->issues + k;
+    if (is->quad >= 0) continue;
+    ++shown;
+    PUT(" node %d (%s) %s, LPS (%.1f, %.1f, %.1f) mm, %.3f mm away;", is->node,
+        is->component >= 0 && is->component < AVM_COMPONENT_COUNT ? comp_names[is->component] : "?",
+        is->reason == AVM_FIT_ISSUE_OFF_SURFACE ? "off its surface" : "off its curve", is->position[0], is->position[1],
+        is->position[2], is->value);
+  }
+  for (size_t k = 0, shown = 0; k < q->issue_count && shown < 8; ++k) {
+    const AvmFitIssue* is = q->issues + k;
+    if (is->quad < 0) continue;
+    ++shown;
     PUT(" %s quad %d (%s row %d column %d) at node %d, LPS (%.1f, %.1f, %.1f) mm, %s %.3g;", avm_fit_issue_name(is->reason),
         is->quad, is->component >= 0 && is->component < AVM_COMPONENT_COUNT ? comp_names[is->component] : "?", is->row,
         is->column, is->node, is->position[0], is->position[1], is->position[2],
@@ -171,4 +192,115 @@ int avm_fit_quality_describe(const AvmFitQuality* q, char* buf, size_t cap) {
   }
 #undef PUT
   return (int)len;
+}
+
+/* A node beyond a placement tolerance. A full list makes room by dropping an angle issue (the
+ * mildest kind), else the nearest node of this reason. */
+static void add_node_issue(AvmFitQuality* out, int reason, int32_t node, int32_t component, double dist,
+                           const double* x) {
+  size_t at = out->issue_count;
+  if (at == AVM_FIT_QUALITY_MAX_ISSUES) {
+    size_t mild = AVM_FIT_QUALITY_MAX_ISSUES;
+    for (size_t k = out->issue_count; k-- > 0 && mild == AVM_FIT_QUALITY_MAX_ISSUES;)
+      if (out->issues[k].reason == AVM_FIT_ISSUE_ANGLE) mild = k;
+    for (size_t k = 0; k < out->issue_count && mild == AVM_FIT_QUALITY_MAX_ISSUES; ++k)
+      if (out->issues[k].reason == reason && out->issues[k].value < dist) mild = k;
+    if (mild == AVM_FIT_QUALITY_MAX_ISSUES) return;
+    at = mild;
+  } else {
+    ++out->issue_count;
+  }
+  AvmFitIssue* is = out->issues + at;
+  is->reason = reason, is->quad = -1, is->node = node, is->component = component, is->row = is->column = -1;
+  memcpy(is->position, x + 3 * node, sizeof is->position);
+  is->value = dist;
+}
+
+/* Distance from p to a polyline (closed: with the closing segment). */
+static double polyline_distance(const AvmPolyline* pl, const double p[3]) {
+  const size_t n = avm_polyline_point_count(pl);
+  const double* v = avm_polyline_points(pl);
+  const size_t segs = avm_polyline_is_closed(pl) ? n : n - 1;
+  double best = n ? avm_dist3(p, v) : INFINITY;
+  for (size_t k = 0; k < segs; ++k) {
+    const double *a = v + 3 * k, *b = v + 3 * ((k + 1) % n);
+    double ab[3], ap[3];
+    avm_sub3(b, a, ab);
+    avm_sub3(p, a, ap);
+    const double l2 = avm_dot3(ab, ab);
+    double t = l2 > 0 ? avm_dot3(ap, ab) / l2 : 0;
+    t = t < 0 ? 0 : t > 1 ? 1 : t;
+    double c[3] = {a[0] + t * ab[0], a[1] + t * ab[1], a[2] + t * ab[2]};
+    const double d = avm_dist3(p, c);
+    if (d < best) best = d;
+  }
+  return best;
+}
+
+AvmStatus avm_fit_quality_targets(AvmContext* ctx, const AvmQuadMesh* m, const AvmFitTargets* t, AvmFitQuality* out) {
+  if (!t) return avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT, "fit quality: NULL targets");
+  AvmStatus st = avm_fit_quality(ctx, m, out);
+  if (st != AVM_OK) return st;
+  const size_t n = avm_quadmesh_point_count(m), nq = avm_quadmesh_quad_count(m);
+  const double* x = avm_quadmesh_points(m);
+  const int32_t* quads = avm_quadmesh_quads(m);
+  const int32_t* comp = avm_quadmesh_components(m);
+  double* curve_d = (double*)malloc(n * sizeof(double) + 1);
+  int32_t* node_comp = (int32_t*)malloc(n * sizeof(int32_t) + 1);
+  if (!curve_d || !node_comp) {
+    free(curve_d), free(node_comp);
+    return avm_fail(ctx, AVM_ERR_NO_MEMORY, "fit quality: out of memory");
+  }
+  for (size_t i = 0; i < n; ++i) curve_d[i] = INFINITY, node_comp[i] = -1;
+  for (size_t q = 0; q < nq; ++q)
+    for (int k = 0; k < 4; ++k) node_comp[quads[4 * q + k]] = comp ? comp[q] : 0;
+  for (size_t k = 0; k < avm_quadmesh_node_set_count(m) && st == AVM_OK; ++k) {
+    size_t count;
+    const int32_t* ids;
+    const char* set = avm_quadmesh_node_set(m, k, &count, &ids);
+    const char* curve = avm_template_target_curve(set);
+    if (!curve) continue;
+    const int index = avm_fit_curve_index(curve);
+    const AvmPolyline* pl = index >= 0 ? t->curves[index] : NULL;
+    if (!pl || avm_polyline_point_count(pl) == 0) {
+      st = avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT, "fit quality: node set %s needs curve %s", set, curve);
+      break;
+    }
+    for (size_t i = 0; i < count; ++i) {
+      const double d = polyline_distance(pl, x + 3 * ids[i]);
+      if (d < curve_d[ids[i]]) curve_d[ids[i]] = d;
+    }
+  }
+  for (int c = 0; c < AVM_COMPONENT_COUNT && st == AVM_OK; ++c) {
+    const AvmSurface* s = t->surfaces[c];
+    int used = 0;
+    for (size_t i = 0; i < n && !used; ++i) used = node_comp[i] == c && !isfinite(curve_d[i]);
+    if (!used) continue;
+    AvmBvh* bvh = s ? avm_bvh_build(ctx, avm_surface_points(s), avm_surface_point_count(s), avm_surface_triangles(s),
+                                    avm_surface_triangle_count(s))
+                    : NULL;
+    if (!bvh) {
+      st = s ? avm_fail(ctx, AVM_ERR_NO_MEMORY, "fit quality: out of memory")
+             : avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT, "fit quality: no target surface for component %d", c);
+      break;
+    }
+    for (size_t i = 0; i < n; ++i) {
+      if (node_comp[i] != c || isfinite(curve_d[i])) continue;
+      const double d = avm_bvh_closest(bvh, x + 3 * i, NULL, NULL);
+      if (d > out->surface_max) out->surface_max = d;
+      if (d > AVM_FIT_SURFACE_TOLERANCE) ++out->off_surface, add_node_issue(out, AVM_FIT_ISSUE_OFF_SURFACE, (int32_t)i, c, d, x);
+    }
+    avm_bvh_destroy(bvh);
+  }
+  for (size_t i = 0; i < n && st == AVM_OK; ++i) {
+    if (!isfinite(curve_d[i])) continue;
+    if (curve_d[i] > out->curve_max) out->curve_max = curve_d[i];
+    if (curve_d[i] > AVM_FIT_CURVE_TOLERANCE)
+      ++out->off_curve, add_node_issue(out, AVM_FIT_ISSUE_OFF_CURVE, (int32_t)i, node_comp[i], curve_d[i], x);
+  }
+  free(curve_d), free(node_comp);
+  if (st != AVM_OK) return st;
+  out->placement_checked = 1;
+  out->meets = out->meets && out->off_surface == 0 && out->off_curve == 0;
+  return AVM_OK;
 }
