@@ -15,14 +15,18 @@ set_tests_properties(check_fe_solid_fits PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 
 # FEBio .feb against the FEBio 4 reader's rules and the .inp of the same mesh; FEBio solves them when found.
 add_test(NAME check_feb_spec COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/Python/check_feb_spec.py $<TARGET_FILE:avm>
   "${AVM_FEBIO_EXECUTABLE}")
-# FEBio and CalculiX solve the same demo step and agree (about 25 s); skipped without FEBio.
+# FEBio and CalculiX solve the same demo step and agree (about 40 s of CPU: label heavy); skipped without FEBio.
 add_test(NAME check_fe_cross_solver COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/Python/check_fe_cross_solver.py
   $<TARGET_FILE:avm> "${AVM_FEBIO_EXECUTABLE}")
 # FEBio reads the leaflet fibre directions: a uniaxial patch of the exported fibre material is
 # stiffer along the fibres than across, by the ratio its constants predict (about 10 s); skipped without FEBio.
 add_test(NAME check_feb_fibres COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/Python/check_feb_fibres.py
   $<TARGET_FILE:avm> "${AVM_FEBIO_EXECUTABLE}")
-set_tests_properties(check_fe_cross_solver check_feb_fibres PROPERTIES SKIP_RETURN_CODE 77)
+# The shell elements the writers choose bend as beam theory says on a flat strip, in FEBio and
+# CalculiX (a few seconds); skipped without FEBio.
+add_test(NAME check_fe_shell_plate COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/Python/check_fe_shell_plate.py
+  $<TARGET_FILE:avm> "${AVM_FEBIO_EXECUTABLE}")
+set_tests_properties(check_fe_cross_solver check_feb_fibres check_fe_shell_plate PROPERTIES SKIP_RETURN_CODE 77)
 # Python checks run with Debian's interpreter (python3-nibabel, python3-numpy).
 add_test(NAME check_nifti_lps
   COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/Python/check_nifti_lps.py $<TARGET_FILE:io_nifti_fixture>)

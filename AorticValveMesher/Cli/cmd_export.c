@@ -20,13 +20,13 @@ static void print_help(void) {
       "                  [--full-integration]\n"
       "       avm export M F [options]      (the 3D Slicer module's order; --xml: its description)\n\n"
       "Writes the quad mesh M (template layout: a fitted, predicted or template .vtp/.vtk)\n"
-      "as a finite element mesh: 4-node shells (S4R / quad4) or, with --solid, N layers of\n"
+      "as a finite element mesh: 4-node shells (S4 / quad4 EAS) or, with --solid, N layers of\n"
       "8-node hexahedra (C3D8R / hex8) offset along the node normals (leaflets centred on\n"
       "their surface, the wall outwards from the lumen surface). Node sets for every\n"
       "boundary set and landmark, element sets WALL LEAFLET0..2, placeholder linear elastic\n"
       "materials, per-element material axes (circumferential; radial or axial), and each\n"
-      "leaflet's attachment tied to the wall (.inp *TIE; .feb tied contact for solids,\n"
-      "linear constraints for shells; see avm_fe.h).\n\n"
+      "leaflet's attachment tied to the wall (.inp *TIE; .feb linear constraints;\n"
+      "see avm_fe.h).\n\n"
       "  --mesh M          input quad mesh\n"
       "  --format F        inp (Abaqus/CalculiX), feb (FEBio 4.0) or vtu (VTK); default from --out\n"
       "  --out F           output file\n"
@@ -189,6 +189,11 @@ int avm_cmd_export(int argc, char** argv) {
     printf("\nthickness: wall %.3g mm, leaflets %.3g/%.3g/%.3g mm\n", o.thickness[0], o.thickness[1], o.thickness[2],
            o.thickness[3]);
     if (o.solid) print_offset_report(fe);
+    if (!o.solid && !avm_fe_shell_expansion(fe))
+      printf("warning: the surface is tangled (no valid one-layer offset of it exists: neighbouring quads overlap), so "
+             "the shells have no normals or nodal thickness and overlap where it folds; CalculiX may refuse the S4 "
+             "expansion (nonpositive Jacobian) and FEBio's shells may not converge: refit or repair the surface "
+             "(avm export --solid names the first folded cell)\n");
     print_quality(ctx, fe);
   }
   avm_fe_mesh_destroy(fe);

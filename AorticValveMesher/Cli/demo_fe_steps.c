@@ -44,7 +44,7 @@ static int export_one(AvmContext* ctx, const AvmQuadMesh* mesh, int solid, const
   if (rc == 0 && sj && avm_fe_scaled_jacobian(ctx, fe, sj) == AVM_OK) {
     AvmStats s = avm_stats(sj, n);
     fprintf(summary, "FE %s: %s, %s, %s (%zu nodes, %zu %s; scaled Jacobian min %.3f p01 %.3f median %.3f)\n",
-            solid ? "solid" : "shell", inp, feb, vtu, avm_fe_node_count(fe), n, solid ? "C3D8R" : "S4R", s.min, s.p01, s.median);
+            solid ? "solid" : "shell", inp, feb, vtu, avm_fe_node_count(fe), n, solid ? "C3D8R" : "S4", s.min, s.p01, s.median);
     if (solid) report_offset(fe, summary);
   }
   free(sj);

@@ -1,5 +1,5 @@
 // MainWindow: the Export section. The current mesh (fitted or predicted) as .vtp, as an FE
-// mesh (Abaqus .inp, FEBio .feb, VTK .vtu; shell S4R or solid C3D8R with a layer count and wall /
+// mesh (Abaqus .inp, FEBio .feb, VTK .vtu; shell S4 or solid C3D8R with a layer count and wall /
 // leaflet thickness, avm_fe.h; built and written in a worker thread, FeExportWorker.h), its
 // clinical measurements (avm_measure.h) in a table and as JSON, and a screenshot of the window.
 #include "MainWindow.h"
@@ -42,7 +42,7 @@ QWidget* MainWindow::buildExportSection() {
   auto* layout = new QVBoxLayout(w);
   auto* mesh = new QPushButton("Save mesh (.vtp)...");
   mesh->setObjectName("exportMesh");
-  auto* shell = feShell_ = new QRadioButton("shell (S4R)");
+  auto* shell = feShell_ = new QRadioButton("shell (S4)");
   auto* solid = feSolid_ = new QRadioButton("solid (hex C3D8R)");
   shell->setObjectName("feShell");
   solid->setObjectName("feSolid");

@@ -304,7 +304,7 @@ class TestViewerExport : public QObject {
     InpFile inp;
     QString why;
     QVERIFY2(readInp(QDir(out_).filePath("valve.inp"), &inp, &why), qPrintable(why));
-    QCOMPARE(inp.elementsByType["S4R"], static_cast<int>(api_->quadmesh_quad_count(w_->fittedMesh())));
+    QCOMPARE(inp.elementsByType["S4"], static_cast<int>(api_->quadmesh_quad_count(w_->fittedMesh())));
     QCOMPARE(inp.shellThickness.size(), size_t(AVM_COMPONENT_COUNT));
     QCOMPARE(inp.shellThickness["WALL"], 2.5);
     for (const char* e : {"LEAFLET0", "LEAFLET1", "LEAFLET2"}) QCOMPARE(inp.shellThickness[e], 0.3);

@@ -230,7 +230,7 @@ class TestViewerInfer : public QObject {
     QFile inp(out.filePath("valve.inp"));
     QVERIFY2(inp.open(QIODevice::ReadOnly), qPrintable(w_->lastError()));
     const QByteArray inpText = inp.readAll();
-    QVERIFY(inpText.contains("S4R") && !inpText.contains("C3D8R"));
+    QVERIFY(inpText.contains("TYPE=S4,") && !inpText.contains("C3D8R"));
     // The shipped model's prediction is too rough for a solid mesh (folded quads; the FE
     // module refuses it) and for the measurements: the rest uses a well-formed mesh opened
     // from a file (the template), as a user opens a mesh fitted earlier.

@@ -73,7 +73,7 @@ def main():
         shell = meshio.read(os.path.join(out, "valve_shell.vtu"))
         broken = broken_guarantees(shell.points, np.concatenate([b.data for b in shell.cells]),
                                    np.concatenate(shell.cell_data["ComponentId"]))
-        kinds = (("shell", "S4R"), ("solid", "C3D8R"))
+        kinds = (("shell", "S4"), ("solid", "C3D8R"))
         if "FE solid: not written" in summary:
             check(bool(broken), "the solid export was written (the fit meets its guarantees)")
             check("surface cell" in summary or "surface node" in summary, "the solid refusal names the surface cell")

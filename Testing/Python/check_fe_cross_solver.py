@@ -1,9 +1,9 @@
 #!/usr/bin/python3
 """FEBio and CalculiX solve the same `avm export --demo-step` load case and agree.
 
-For the coarse template (48 wall columns, 6 + 6 rows, 23 x 7 leaflets), shell and solid (one
-layer), and the coarse fitted fixture (Testing/Data/fe/fitted_coarse_seed3_case0.vtp), shell
-only (its tangled surface's solid is refused by avm export, naming the cell), the
+For the coarse template (48 wall columns, 6 + 6 rows, 23 x 7 leaflets) and a coarse fit of it
+(Testing/Data/fe/fitted_coarse_seed7_case0.vtp, an untangled fit: its one-layer solid and
+the shells' expansion exist), each as shells and as a one-layer solid, the
 demo step (rims fixed, a uniform pressure on the leaflets' aortic side) at 1/1000 of 80 mmHg,
 so that both solvers are in the linear, small-strain range (peak displacement about a tenth of
 the leaflet thickness; CalculiX runs without NLGEOM, FEBio is a nonlinear solver):
@@ -14,11 +14,18 @@ the leaflet thickness; CalculiX runs without NLGEOM, FEBio is a nonlinear solver
   displacement. The default C3D8R (one point, hourglass control) is solved too and its
   difference printed, not asserted: with one element through a 0.4 mm leaflet the fully
   integrated hex locks in bending and the reduced one does not, so they cannot agree;
-- shells: the formulations differ (CalculiX expands an S4R into a C3D8R through the
-  thickness; FEBio's quad4 shell is a solid-shell with nodes on its front face and 2 x 2 x 2
-  points, stiffer in bending on this mesh), so the test asserts what both must share: the
-  same load direction and pattern (cosine of the two displacement fields > 0.9, both move the
-  leaflets towards the ventricle) and a peak ratio within 0.1-1.5, and prints the difference.
+- shells, FEBio's EAS quad4 shell (elastic-shell-eas) against CalculiX's S4 (expanded into a
+  C3D8I): both bend as plate theory says (check_fe_shell_plate: within 3 % of beam theory,
+  where FEBio's default quad4 shell is 4x too stiff and CalculiX's S4R 10x too soft), so the
+  test asserts agreement: rms of the nodal differences < 8 % of the peak, largest < 45 %,
+  peaks within 0.75-1.4 of each other, cosine > 0.97. FEBio's leaflet displacement is its
+  shells' mid-surface ((front + back face) / 2), where the S4 reference nodes are. What
+  remains (template: rms 6.9 %, largest 41 %, FEBio's peak 1.33 x CalculiX's; fitted: 5.2 %,
+  39 %, 1.10 x) is CalculiX's expansion along the given *NORMAL: with the same .inp and no
+  *NORMAL, CalculiX's own normals give the template a peak within 1 % of FEBio's (largest
+  difference 15 %, rms 4.7 %), but they fold the fitted surface's expansion, so the .inp must
+  give normals; why given normals that differ from CalculiX's by a few degrees stiffen its
+  leaflets by 25 % is not understood yet (results/fe.md).
 Writes nothing outside a temporary folder. Without FEBio (argument 2, or febio4 on PATH) it
 prints SKIP and exits 77, which ctest reports as skipped.
 
@@ -34,10 +41,10 @@ import time
 import numpy as np
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-FIXTURE = os.path.join(HERE, "..", "Data", "fe", "fitted_coarse_seed3_case0.vtp")
+FIXTURE = os.path.join(HERE, "..", "Data", "fe", "fitted_coarse_seed7_case0.vtp")
 PRESSURE = 1.07e-5  # MPa: 80 mmHg / 1000
 FAILURES = []
-TIMEOUT = 300  # s per solver run (a run of the test takes about 25 s on the 2-core machine)
+TIMEOUT = 300  # s per solver run (the test takes about 40 s of CPU; minutes of wall time under load)
 
 
 def check(cond, what, known=False):
@@ -69,17 +76,23 @@ def ccx_displacements(dat):
     return u
 
 
-def febio_displacements(log):
-    """Nodal ux, uy, uz of the last data record of an FEBio log."""
+def febio_displacements(log, mid_surface=()):
+    """Nodal displacements of the last data record of an FEBio log: ux, uy, uz (the node; a
+    shell's front face), or for the node ids in mid_surface the mean of front and back face
+    ((u + s) / 2, s = sx, sy, sz, the shell's back-face displacement): the leaflet shells'
+    mid-surface, which the .inp's S4 reference nodes are."""
     u = {}
-    records = open(log, errors="replace").read().split("Data = ux;uy;uz")
+    text = open(log, errors="replace").read()
+    records = text.split("Data = ux;uy;uz")
     if len(records) < 2:
         return u
     for line in records[-1].splitlines()[1:]:
         f = line.split(",")
-        if len(f) != 4:
+        if len(f) not in (4, 7):
             break
-        u[int(f[0])] = [float(v) for v in f[1:]]
+        v = [float(x) for x in f[1:]]
+        n = int(f[0])
+        u[n] = [(v[k] + v[k + 3]) / 2 for k in range(3)] if len(v) == 6 and n in mid_surface else v[:3]
     return u
 
 
@@ -97,7 +110,7 @@ def run_ccx(folder, stem, tag, known):
     return (ccx_displacements(os.path.join(folder, stem + ".dat")) if ok else {}), time.time() - t0
 
 
-def run_febio(febio, folder, stem, tag, known):
+def run_febio(febio, folder, stem, tag, known, mid_surface=()):
     t0 = time.time()
     try:
         p = subprocess.run([febio, "-i", stem + ".feb", "-silent"], cwd=folder, capture_output=True, text=True,
@@ -113,7 +126,7 @@ def run_febio(febio, folder, stem, tag, known):
     for line in log.splitlines():
         if "Total number of equilibrium iterations" in line:
             iterations = line.split(":")[-1].strip()
-    return (febio_displacements(log_path) if ok else {}), time.time() - t0, iterations
+    return (febio_displacements(log_path, mid_surface) if ok else {}), time.time() - t0, iterations
 
 
 def compare(a, b):
@@ -149,15 +162,14 @@ def main():
         check(p.returncode == 0, f"avm template: {p.stderr}")
         for mesh_name, mesh in (("template", tpl), ("fitted", FIXTURE)):
             for solid in (False, True):
-                if mesh_name == "fitted" and solid:
-                    continue  # a tangled surface: the solid export refuses it (check_fe_export checks the refusal)
                 tag = f"{mesh_name} {'solid' if solid else 'shell'}"
                 known = False
                 stem = f"{mesh_name}_{'solid' if solid else 'shell'}"
                 extra = ["--solid", "--layers", "1"] if solid else []
                 export(avm, mesh, os.path.join(tmp, stem + ".feb"), *extra)
                 export(avm, mesh, os.path.join(tmp, stem + ".inp"), *extra, *(["--full-integration"] if solid else []))
-                u_feb, t_feb, its = run_febio(febio, tmp, stem, tag, known)
+                mid = () if solid else leaflet_nodes(os.path.join(tmp, stem + ".feb"))
+                u_feb, t_feb, its = run_febio(febio, tmp, stem, tag, known, mid)
                 u_ccx, t_ccx = run_ccx(tmp, stem, tag, known)
                 if not u_feb or not u_ccx:
                     continue
@@ -177,10 +189,12 @@ def main():
                         print(f"{tag}: FEBio hex8 vs CalculiX C3D8R: peak {r['peak_febio']:.4g} vs {r['peak_ccx']:.4g} mm, "
                               f"max difference {100 * r['max_diff']:.1f} % of the peak (formulations differ, not asserted)")
                 else:
-                    print(line + " (FEBio quad4 shell vs CalculiX S4R)")
-                    check(c["cosine"] > 0.9, f"{tag}: displacement fields point differently (cosine {c['cosine']:.3f})")
+                    print(line + " (FEBio EAS quad4 shell mid-surface vs CalculiX S4)")
+                    check(c["rms_diff"] < 0.08, f"{tag}: rms difference {100 * c['rms_diff']:.2f} % of the peak (limit 8 %)")
+                    check(c["max_diff"] < 0.45, f"{tag}: largest difference {100 * c['max_diff']:.2f} % of the peak (limit 45 %)")
+                    check(c["cosine"] > 0.97, f"{tag}: displacement fields point differently (cosine {c['cosine']:.3f})")
                     ratio = c["peak_febio"] / c["peak_ccx"]
-                    check(0.1 < ratio < 1.5, f"{tag}: peak displacement ratio FEBio/CalculiX {ratio:.3g}")
+                    check(0.75 < ratio < 1.4, f"{tag}: peak displacement ratio FEBio/CalculiX {ratio:.3g}")
                 # Both push the leaflets towards the ventricle (aortic-side pressure): the mean
                 # axial displacement of the leaflet free edges is negative along inflow->outflow.
                 edge, axis = free_edges_and_axis(os.path.join(tmp, stem + ".feb"))
@@ -192,6 +206,14 @@ def main():
         return 1
     print("all checks passed")
     return 0
+
+
+def leaflet_nodes(feb):
+    """Node ids of the .feb's Leaflet0..2 Elements blocks."""
+    import xml.etree.ElementTree as ET
+    root = ET.parse(feb).getroot()
+    return {int(v) for block in root.findall("./Mesh/Elements") if block.get("name", "").startswith("Leaflet")
+            for e in block.findall("elem") for v in e.text.split(",")}
 
 
 def free_edges_and_axis(feb):

@@ -4,7 +4,7 @@ the same mesh, and (when FEBio is found) by FEBio itself.
 
 What it checks, with Python's own XML parser (xml.etree) and meshio for the Abaqus file, on
 shell and solid exports (with and without --demo-step) of the tests' coarse template and of a
-fitted mesh (Testing/Data/fe/fitted_coarse_seed3_case0.vtp):
+fitted mesh (Testing/Data/fe/fitted_coarse_seed7_case0.vtp, an untangled coarse fit):
 
 1. The rules of FEBio 4's reader for febio_spec 4.0 (FEBio's public sources, FEBioXML/*4.cpp,
    and what FEBio 4.11 refused or ignored when it ran the files):
@@ -246,7 +246,28 @@ def elset_connectivity(inp, name):
 def cross_check(root, inp, tag, solid):
     xyz = {int(n.get("id")): [float(v) for v in n.text.split(",")] for n in root.findall("./Mesh/Nodes/node")}
     pts = np.array([xyz[i + 1] for i in range(len(xyz))]) if len(xyz) == len(inp.points) else None
-    check(pts is not None and np.allclose(pts, inp.points, atol=1e-8), f"{tag}: feb and inp node coordinates differ")
+    expected = np.array(inp.points, dtype=float)
+    if not solid and pts is not None:
+        # Leaflet shells: FEBio's shell lies behind its nodes, so the .feb moves each leaflet
+        # node half the thickness along FEBio's director (the unit sum of its shells' unit
+        # facet normals) and the shell spans the .inp's mid-surface +- t/2.
+        thick = {d.get("name"): float(d.find("shell_thickness").text) for d in root.findall("./MeshDomains/ShellDomain")}
+        director = np.zeros_like(expected)
+        owner = {}
+        for block in root.findall("./Mesh/Elements"):
+            if block.get("name") == "Wall":
+                continue
+            for e in block:
+                q = [v - 1 for v in ints(e.text)]
+                n = np.cross(expected[q[2]] - expected[q[0]], expected[q[3]] - expected[q[1]])
+                n /= np.linalg.norm(n)
+                for v in q:
+                    director[v] += n
+                    owner[v] = block.get("name")
+        for v, name in owner.items():
+            expected[v] += 0.5 * thick[name] * director[v] / np.linalg.norm(director[v])
+    check(pts is not None and np.allclose(pts, expected, atol=1e-7),
+          f"{tag}: feb node coordinates differ from the inp's (leaflet shells: moved t/2 along the director)")
     conn_of = {}
     for block in root.findall("./Mesh/Elements"):
         rows = [tuple(ints(e.text)) for e in block]
@@ -406,7 +427,7 @@ def aortic_check(root, tag):
 def main():
     avm = sys.argv[1]
     febio = febio_executable()
-    fixture = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "Data", "fe", "fitted_coarse_seed3_case0.vtp")
+    fixture = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "Data", "fe", "fitted_coarse_seed7_case0.vtp")
     solved = 0
     with tempfile.TemporaryDirectory() as tmp:
         tpl = os.path.join(tmp, "coarse.vtp")
@@ -416,8 +437,6 @@ def main():
         refused = 0
         for mesh_name, mesh in (("template", tpl), ("fitted", fixture)):
             for solid in (False, True):
-                if mesh_name == "fitted" and solid:
-                    continue  # a tangled surface: the solid export refuses it (check_fe_export checks the refusal)
                 tag = f"{mesh_name} {'solid' if solid else 'shell'}"
                 extra = ["--solid", "--layers", "2"] if solid else []
                 stem = os.path.join(tmp, f"{mesh_name}_{'solid' if solid else 'shell'}")

@@ -1,7 +1,7 @@
 /* Finite element meshes from the structured quad template: shells and solids, and
  * their export to Abaqus .inp (read by CalculiX), FEBio .feb and VTK .vtu.
  *
- * Shell mesh: the template quads as 4-node shells (Abaqus S4R, FEBio quad4) with one
+ * Shell mesh: the template quads as 4-node shells (Abaqus S4, FEBio quad4 EAS) with one
  *   thickness per component. Defaults: leaflets 0.4 mm (uncalcified cusp, Hosny et al.
  *   JCCT 2018); wall 1.8 mm (aortic root / sinus wall of adults is about
  *   1.5-2.2 mm in CT and histology; 1.8 mm is also the value of avm_valve_shape_default).
@@ -54,15 +54,18 @@
  *      to 4 rounds); a column still below 1e-3 fails, named.
  *   Finally avm_fe_mesh_build checks every hex at the solver points and with Verdict's scaled
  *   Jacobian (vtkMeshQuality); the smallest values are in the report.
- * Shell expansion: CalculiX turns every S4R into one C3D8R through the thickness along the
+ * Shell expansion: CalculiX turns every S4 into one C3D8I through the thickness along the
  *   node normals, which folds where the surface curves tightly. So a shell mesh takes its
- *   normals and per-node thickness from the one-layer solid offset below, whose hexes are all
- *   valid at the solver points; its nodes are the fitted nodes (the offset moves none on a valid
- *   fit, at most AVM_FE_MAX_SURFACE_MOVE on a tangled one). The .inp gives them as *NORMAL and
- *   *NODAL THICKNESS (with NODAL THICKNESS on *SHELL SECTION); SurfaceShift/OffsetThickness and
- *   THINNED as for solids. The .feb keeps the nominal thickness per ShellDomain. If that offset
- *   fails (a tangled surface), the shell is the plain input surface without normals
- *   (avm_fe_shell_expansion 0).
+ *   per-node thickness from the one-layer solid offset below, whose hexes are all valid at the
+ *   solver points, and its normals are FEBio's directors (the unit sum of the shells' unit
+ *   facet normals at a node) wherever the expansion along them is valid at the solver points,
+ *   the offset's directions at the nodes of the elements where it is not; its nodes are the
+ *   fitted nodes (the offset moves none on a valid fit, at most AVM_FE_MAX_SURFACE_MOVE on a
+ *   tangled one). The .inp gives them as *NORMAL and *NODAL THICKNESS (with NODAL THICKNESS
+ *   on *SHELL SECTION); SurfaceShift/OffsetThickness and THINNED as for solids. The .feb keeps
+ *   the nominal thickness per ShellDomain. If that offset fails (a tangled surface), the shell
+ *   is the plain input surface without normals (avm_fe_shell_expansion 0): the files say so
+ *   and avm export warns; CalculiX may then refuse the expansion and FEBio may not converge.
  *   Placement o: leaflets are mid-surfaces, offset centred (o = -t/2); the wall surface is
  *   the lumen (blood-facing) surface that CT segmentation gives, so the wall grows outwards
  *   from it (o = 0; the wall's quads face outward). Shells use the same geometry: the wall's
@@ -74,8 +77,8 @@
  *   attachment lines coincide as curves), so the export ties them: in Abaqus/CalculiX a
  *   *TIE per leaflet whose slave is a node-based surface of the leaflet's attachment nodes
  *   (every layer in a solid mesh) and whose master is an element-face surface of the wall
- *   cells in the two cell rows touching the attachment crown (shells: face SPOS; solids:
- *   face S1 of the innermost layer, the lumen face the leaflet sits on). ADJUST=NO keeps
+ *   cells in the two cell rows touching the attachment crown (the lumen face the leaflet sits
+ *   on: shells face SNEG, solids face S1 of the innermost layer). ADJUST=NO keeps
  *   the geometry; the position tolerance is max(1 mm, 2 x the largest thickness).
  *   FEBio, shells and solids: linear constraints (Boundary bc type "linear constraint",
  *   which FEBio's constraint manager eliminates exactly), per attachment node (every layer)
@@ -85,7 +88,9 @@
  *   tied-elastic contact on the solid leaflets' attachment side faces found no contact pairs
  *   (those faces stand across the wall surface, not on it) and left the leaflets free; shells
  *   have an edge there, no face. Shell nodes are coupled in translation only (a hinge about
- *   the attachment line; FEBio's shells have no rotational degrees of freedom to tie).
+ *   the attachment line; FEBio's shells have no rotational degrees of freedom, and linear
+ *   constraints on their back-face degrees of freedom sx/sy/sz kept Newton's iterations from
+ *   converging in FEBio 4.11).
  * Sets: every node set of the quad mesh (wall_inflow, leaflet0_attachment, ...) and every
  *   landmark (H0, C01, ...) becomes a node set; in a solid mesh it holds the node and all
  *   its copies through the thickness. Element sets WALL, LEAFLET0..2 (per component).
@@ -111,20 +116,26 @@
  *   rim and radially towards the sinus wall (the template's quads do; a fitted mesh keeps
  *   their order), so diastolic pressure pushes the cusps towards the ventricle. .inp: element
  *   sets LEAFLET<k>_AORTIC (solids: the layer on the aortic side, face P2 or P1; shells: P of
- *   the opposite sign, CalculiX's S4R pressure pushing along the normal), NLGEOM off, U
+ *   the opposite sign, CalculiX's S4 pressure pushing along the normal), NLGEOM off, U
  *   printed (free edges, H0, ALL_NODES) and written to the .frd. .feb: Surface
  *   leaflets_aortic, a follower pressure ramped over 5 time steps (FEBio is a nonlinear
  *   solver; the automatic stepper may cut them), displacements of all nodes in the .log.
  * FEBio specifics: its shells (FESSIShellDomain) have their nodes on the front face and the
- *   material behind it, against the facet normal, and FEBio 4 has no shell offset; so the
- *   wall's shells are written reversed (the wall grows outward from the lumen surface, as the
- *   .inp's OFFSET=-0.5) and a leaflet's shell lies on the ventricular side of its surface,
- *   half a thickness off the .inp's mid-surface. FEBio's default quad4 shell is stiffer in
- *   bending on these meshes than CalculiX's S4R (peak displacement about a quarter of
- *   CalculiX's at a small load; results/fe.md); its EAS and ANS shells were closer but did not
- *   converge at 80 mmHg with the placeholder material. Solids: FEBio's hex8 is CalculiX's
- *   C3D8 (full_integration), not the default C3D8R; with one element through a leaflet the
- *   fully integrated hex locks in bending.
+ *   material behind it, against the director (the facet normals averaged at the node), and
+ *   FEBio 4 has no shell offset; so the wall's shells are written reversed (the wall grows
+ *   outward from the lumen surface, as the .inp's OFFSET=-0.5) and each leaflet node is moved
+ *   half the leaflet's thickness along its director, so that the leaflet spans its surface
+ *   +- t/2 as the .inp's mid-surface S4 and the solid export do (the .feb's leaflet node
+ *   coordinates differ from the .inp's by that; its shells' mid-surface displacement is the
+ *   mean of the node's and its back face's, ux/sx..). Element choice, from a simply supported
+ *   10 x 2 x 0.4 mm strip of 1 mm cells (Testing/Python/check_fe_shell_plate.py; beam theory
+ *   0.122 mm): FEBio's default quad4 shell, fully integrated, locks in bending (0.029 mm) and
+ *   CalculiX's S4R, expanded into a one-point C3D8R with one element through the thickness,
+ *   has only hourglass control against bending (1.21 mm); FEBio's enhanced assumed strain shell
+ *   (elastic-shell-eas, 0.119 mm) and CalculiX's S4 (C3D8I, incompatible modes, 0.120 mm) are
+ *   right, so those are written. Solids: FEBio's hex8 is CalculiX's C3D8 (full_integration),
+ *   not the default C3D8R; with one element through a leaflet the fully integrated hex locks
+ *   in bending.
  */
 #ifndef AVM_FE_H
 #define AVM_FE_H
@@ -152,7 +163,7 @@ typedef enum AvmFeLeafletMaterial {
 } AvmFeLeafletMaterial;
 
 typedef struct AvmFeOptions {
-  int solid;                             /* 0: shells (quad4/S4R); 1: hexahedra (hex8/C3D8R) */
+  int solid;                             /* 0: shells (quad4 EAS/S4); 1: hexahedra (hex8/C3D8R) */
   int layers;                            /* hexahedra through the thickness, 1..16 (solid only) */
   double thickness[AVM_COMPONENT_COUNT]; /* mm per component: wall, leaflet0, leaflet1, leaflet2 */
   double leaflet_modulus, wall_modulus;  /* MPa, placeholder linear elastic materials */

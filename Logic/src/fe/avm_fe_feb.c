@@ -5,6 +5,7 @@
 #include <string.h>
 
 #include "avm_fe_write.h"
+#include "avm_vec3.h"
 
 static const char* const kDomainNames[AVM_COMPONENT_COUNT] = {"Wall", "Leaflet0", "Leaflet1", "Leaflet2"};
 
@@ -22,11 +23,37 @@ static void write_list(AvmFeText* t, const int32_t* ids, size_t n) {
  * outward; its shell grows outward from the lumen surface, as the .inp's OFFSET=-0.5). */
 static int reversed_shell(const AvmFeMesh* fe, size_t e) { return !fe->solid && fe->component[e] == AVM_COMPONENT_WALL; }
 
-static void write_nodes_elements(AvmFeText* t, const AvmFeMesh* fe) {
+/* Where FEBio gets a leaflet shell node: the node moved half the leaflet's thickness along its
+ * director (FEBio's own: the unit sum of the adjacent shells' facet normals), so that the shell,
+ * which lies behind its nodes, spans the leaflet's mid-surface +- t/2 as the .inp's S4 and the
+ * solid export do. Shells only; wall nodes stay (the wall grows outward from the lumen surface,
+ * reversed_shell). out gets 3 * n_nodes coordinates; returns 0 when out of memory. */
+static int shell_front_faces(const AvmFeMesh* fe, double* out) {
+  memcpy(out, fe->xyz, 3 * fe->n_nodes * sizeof(double));
+  if (fe->solid) return 1;
+  double* dir = (double*)malloc(3 * fe->n_nodes * sizeof(double) + 1);
+  if (!dir) return 0;
+  avm_fe_facet_directors(fe, dir);
+  for (size_t i = 0; i < fe->n_nodes; ++i) {
+    int c = fe->node_component[i];
+    if (c == AVM_COMPONENT_WALL) continue;
+    for (int k = 0; k < 3; ++k) out[3 * i + (size_t)k] += 0.5 * fe->thickness[c] * dir[3 * i + (size_t)k];
+  }
+  free(dir);
+  return 1;
+}
+
+static int write_nodes_elements(AvmFeText* t, const AvmFeMesh* fe) {
+  double* xyz = (double*)malloc(3 * fe->n_nodes * sizeof(double) + 1);
+  if (!xyz || !shell_front_faces(fe, xyz)) {
+    free(xyz);
+    return 0;
+  }
   avm_fe_text_printf(t, "  <Mesh>\n    <Nodes name=\"AllNodes\">\n");
   for (size_t i = 0; i < fe->n_nodes; ++i)
-    avm_fe_text_printf(t, "      <node id=\"%zu\">%.12g,%.12g,%.12g</node>\n", i + 1, fe->xyz[3 * i], fe->xyz[3 * i + 1],
-                       fe->xyz[3 * i + 2]);
+    avm_fe_text_printf(t, "      <node id=\"%zu\">%.12g,%.12g,%.12g</node>\n", i + 1, xyz[3 * i], xyz[3 * i + 1],
+                       xyz[3 * i + 2]);
+  free(xyz);
   avm_fe_text_printf(t, "    </Nodes>\n");
   const int npe = fe->nodes_per_element;
   for (int c = 0; c < AVM_COMPONENT_COUNT; ++c) {
@@ -48,6 +75,7 @@ static void write_nodes_elements(AvmFeText* t, const AvmFeMesh* fe) {
     write_list(t, fe->sets[s].ids, fe->sets[s].count);
     avm_fe_text_printf(t, "</NodeSet>\n");
   }
+  return 1;
 }
 
 /* Wall lumen faces of the tie master cells (solid: innermost layer face, outward order). */
@@ -119,7 +147,11 @@ static void write_materials(AvmFeText* t, const AvmFeOptions* o, const AvmFeHgo*
 }
 
 /* Domains; shells carry their component's thickness as the ShellDomain parameter
- * shell_thickness (FEBio 4's FEShellDomainNew parameter). */
+ * shell_thickness (FEBio 4's FEShellDomainNew parameter) and are FEBio's enhanced assumed
+ * strain shell (elastic-shell-eas): its default quad4 shell, fully integrated, locks in
+ * bending at these thickness-to-cell ratios (a simply supported 10 x 2 x 0.4 mm strip of
+ * 1 mm cells deflects 0.029 mm in it, 0.119 mm in the EAS shell, 0.122 mm by beam theory;
+ * avm_fe.h "FEBio specifics"). */
 static void write_domains(AvmFeText* t, const AvmFeMesh* fe, const AvmFeOptions* o) {
   avm_fe_text_printf(t, "  <MeshDomains>\n");
   const char* leaflet_mat = o->leaflet_material == AVM_FE_LEAFLET_HGO ? "leaflet_hgo" : "leaflet_placeholder";
@@ -128,7 +160,8 @@ static void write_domains(AvmFeText* t, const AvmFeMesh* fe, const AvmFeOptions*
     if (fe->solid)
       avm_fe_text_printf(t, "    <SolidDomain name=\"%s\" mat=\"%s\"/>\n", kDomainNames[c], mat);
     else
-      avm_fe_text_printf(t, "    <ShellDomain name=\"%s\" mat=\"%s\">\n      <shell_thickness>%.6g</shell_thickness>\n"
+      avm_fe_text_printf(t, "    <ShellDomain name=\"%s\" type=\"elastic-shell-eas\" mat=\"%s\">\n"
+                            "      <shell_thickness>%.6g</shell_thickness>\n"
                             "    </ShellDomain>\n", kDomainNames[c], mat, fe->thickness[c]);
   }
   avm_fe_text_printf(t, "  </MeshDomains>\n");
@@ -221,9 +254,15 @@ AvmStatus avm_fe_write_feb(AvmContext* ctx, const AvmFeMesh* fe, const AvmFeOpti
                      avm_version_string(), fe->solid ? "solid" : "shell",
                      o.leaflet_material == AVM_FE_LEAFLET_HGO ? "fibre-reinforced (Holzapfel-Gasser-Ogden)"
                                                               : "placeholder linear elastic");
+  if (!fe->solid && !fe->shell_expansion)
+    avm_fe_text_printf(&t, "  <!-- WARNING: the surface is tangled (no valid one-layer offset of it exists): the shells\n"
+                           "       overlap where it folds and FEBio may not converge. Refit or repair the surface. -->\n");
   write_control(&t, &o);
   write_materials(&t, &o, &hgo);
-  write_nodes_elements(&t, fe);
+  if (!write_nodes_elements(&t, fe)) {
+    free(t.data);
+    return avm_fail(ctx, AVM_ERR_NO_MEMORY, "feb: out of memory for the shell nodes");
+  }
   write_wall_surface(&t, fe);
   write_aortic_surface(&t, fe);
   avm_fe_text_printf(&t, "  </Mesh>\n");
@@ -257,7 +296,8 @@ AvmStatus avm_fe_write_feb(AvmContext* ctx, const AvmFeMesh* fe, const AvmFeOpti
                        "        <pt>1,1</pt>\n      </points>\n    </load_controller>\n  </LoadData>\n"
                        "  <Output>\n    <plotfile type=\"febio\">\n      <var type=\"displacement\"/>\n"
                        "      <var type=\"stress\"/>\n    </plotfile>\n    <logfile>\n"
-                       "      <node_data data=\"ux;uy;uz\" delim=\",\"/>\n    </logfile>\n  </Output>\n");
+                       "      <node_data data=\"%s\" delim=\",\"/>\n    </logfile>\n  </Output>\n",
+                       fe->solid ? "ux;uy;uz" : "ux;uy;uz;sx;sy;sz");
   avm_fe_text_printf(&t, "</febio_spec>\n");
   return avm_fe_text_commit(ctx, &t, path);
 }

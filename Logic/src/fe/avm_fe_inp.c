@@ -1,6 +1,7 @@
 /* Abaqus .inp writer (by hand: no library writes it), CalculiX-compatible keywords.
  * Layout and the tie choice are documented in avm_fe.h. */
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 
 #include "avm_fe_write.h"
@@ -14,7 +15,12 @@ static void write_id_lines(AvmFeText* t, const int32_t* ids, size_t n) {
 }
 
 static void write_elements(AvmFeText* t, const AvmFeMesh* fe, const AvmFeOptions* o) {
-  const char* type = fe->solid ? (o->full_integration ? "C3D8" : "C3D8R") : "S4R";
+  /* Shells are S4, which CalculiX expands into a C3D8I (incompatible modes) through the
+   * thickness: S4R's expansion, a one-point C3D8R with a single element through the
+   * thickness, has only its hourglass control against bending (a simply supported 10 x 2 x
+   * 0.4 mm strip of 1 mm cells deflects 1.21 mm as S4R, 0.120 mm as S4, 0.122 mm by beam
+   * theory; avm_fe.h "FEBio specifics"). */
+  const char* type = fe->solid ? (o->full_integration ? "C3D8" : "C3D8R") : "S4";
   const int npe = fe->nodes_per_element;
   for (int c = 0; c < AVM_COMPONENT_COUNT; ++c) {
     avm_fe_text_printf(t, "*ELEMENT, TYPE=%s, ELSET=%s\n", type, kElsetNames[c]);
@@ -71,7 +77,7 @@ static void write_sets(AvmFeText* t, const AvmFeMesh* fe) {
   }
 }
 
-static void write_materials_sections(AvmFeText* t, const AvmFeMesh* fe, const AvmFeOptions* o) {
+static int write_materials_sections(AvmFeText* t, const AvmFeMesh* fe, const AvmFeOptions* o) {
   avm_fe_text_printf(t,
                      "** Placeholder materials (linear elastic, N/mm/MPa): replace with a calibrated law.\n"
                      "*MATERIAL, NAME=WALL_PLACEHOLDER\n*ELASTIC\n%.6g, %.6g\n"
@@ -98,29 +104,46 @@ static void write_materials_sections(AvmFeText* t, const AvmFeMesh* fe, const Av
                          fe->thickness[c]);
     }
   }
-  if (fe->solid || !fe->shell_expansion) return;
-  /* CalculiX expands each S4R into a C3D8R along the node normals: these are the one-layer
-   * solid offset's directions and thicknesses (avm_fe.h), so the expansion has no inverted
-   * element even where the fitted surface folds. */
-  avm_fe_text_printf(t, "** Shell expansion: node normals and thickness of the one-layer solid offset (avm_fe.h).\n"
-                        "*NODAL THICKNESS\n");
+  if (fe->solid || !fe->shell_expansion) return 1;
+  /* CalculiX expands each S4 into a C3D8I along the node normals given here: FEBio's own
+   * directors (the facet normals averaged) wherever that expansion is valid, so both solvers'
+   * shells have one thickness direction; the one-layer solid offset's directions, valid by
+   * construction, at the nodes of the elements where it would fold (avm_fe_expansion_directors).
+   * Thickness from the same offset. Without *NORMAL CalculiX's own normals agree better with
+   * FEBio on the template (results/fe.md) but fold the expansion of fitted surfaces. */
+  double* dir = (double*)malloc(3 * fe->n_nodes * sizeof(double) + 1);
+  unsigned char* own = (unsigned char*)malloc(fe->n_nodes + 1);
+  if (!dir || !own) {
+    free(dir);
+    free(own);
+    return 0;
+  }
+  avm_fe_expansion_directors(fe, dir, own);
+  size_t from_offset = 0;
+  for (size_t i = 0; i < fe->n_nodes; ++i) from_offset += own[i];
+  avm_fe_text_printf(t, "** Shell expansion: node normals (the shells' facet normals averaged, FEBio's directors; the\n"
+                        "** one-layer solid offset's direction at the %zu nodes where those would fold the expansion)\n"
+                        "** and the offset's thickness (avm_fe.h).\n*NODAL THICKNESS\n", from_offset);
   for (size_t i = 0; i < fe->surface_nodes; ++i) avm_fe_text_printf(t, "%zu, %.9g\n", i + 1, fe->node_thickness[i]);
   avm_fe_text_printf(t, "*NORMAL\n");
   for (size_t e = 0; e < fe->n_elements; ++e)
     for (int k = 0; k < 4; ++k) {
       int32_t v = fe->conn[4 * e + (size_t)k];
-      const double* d = fe->node_dir + 3 * (size_t)v;
+      const double* d = dir + 3 * (size_t)v;
       avm_fe_text_printf(t, "%zu, %d, %.9g, %.9g, %.9g\n", e + 1, v + 1, d[0], d[1], d[2]);
     }
+  free(dir);
+  free(own);
+  return 1;
 }
 
 static void write_ties(AvmFeText* t, const AvmFeMesh* fe) {
   double tol = avm_fe_attach_tolerance(fe);
   avm_fe_text_printf(t,
                      "** Leaflet-wall attachment: the leaflets share no nodes with the wall, so each leaflet's\n"
-                     "** attachment nodes (slave) are tied to the wall faces at the crown (master).\n"
+                     "** attachment nodes (slave) are tied to the wall's lumen faces at the crown (master).\n"
                      "*SURFACE, NAME=WALL_TIE_SURF, TYPE=ELEMENT\nWALL_TIE, %s\n",
-                     fe->solid ? "S1" : "SPOS");
+                     fe->solid ? "S1" : "SNEG");
   for (int k = 0; k < 3; ++k) {
     avm_fe_text_printf(t, "*SURFACE, NAME=LEAFLET%d_ATTACH_SURF, TYPE=NODE\nleaflet%d_attachment\n", k, k);
     avm_fe_text_printf(t, "*TIE, NAME=TIE_LEAFLET%d, POSITION TOLERANCE=%.3g, ADJUST=NO\nLEAFLET%d_ATTACH_SURF, WALL_TIE_SURF\n",
@@ -136,9 +159,9 @@ static void write_demo_step(AvmFeText* t, const AvmFeMesh* fe, const AvmFeOption
                      "*BOUNDARY\nwall_inflow, 1, 3\nwall_outflow, 1, 3\n*STEP\n*STATIC\n*DLOAD\n",
                      fe->n_nodes);
   /* Solids: P2 is the top face (layer copies grow along the normal), P1 the bottom face; a
-   * positive pressure pushes into the face. Shells: CalculiX 2.20's P on an S4R pushes along
+   * positive pressure pushes into the face. Shells: CalculiX 2.20's P on an S4(R) pushes along
    * the shell normal (seen: leaflets moved towards the outflow under a positive P), so the
-   * aortic side's pressure is negative there. */
+   * aortic side's pressure is negative there (S4 as S4R). */
   for (int k = 0; k < 3; ++k) {
     int sign = avm_fe_leaflet_aortic_sign(fe, k);
     const char* label = fe->solid ? (sign > 0 ? "P2" : "P1") : "P";
@@ -166,13 +189,20 @@ AvmStatus avm_fe_write_inp(AvmContext* ctx, const AvmFeMesh* fe, const AvmFeOpti
                      "** Components: ELSET WALL, LEAFLET0..2. Node sets: template boundary sets and landmarks\n"
                      "** (solid meshes: every layer copy through the thickness).\n",
                      avm_version_string(), fe->solid ? "solid" : "shell", fe->n_nodes, fe->n_elements,
-                     fe->solid ? (o.full_integration ? "C3D8" : "C3D8R") : "S4R");
+                     fe->solid ? (o.full_integration ? "C3D8" : "C3D8R") : "S4");
+  if (!fe->solid && !fe->shell_expansion)
+    avm_fe_text_printf(&t, "** WARNING: the surface is tangled (no valid one-layer offset of it exists), so these shells\n"
+                           "** have no *NORMAL / *NODAL THICKNESS and overlap where it folds; CalculiX may refuse their\n"
+                           "** expansion (nonpositive Jacobian). Refit or repair the surface.\n");
   avm_fe_text_printf(&t, "*NODE\n");
   for (size_t i = 0; i < fe->n_nodes; ++i)
     avm_fe_text_printf(&t, "%zu, %.12g, %.12g, %.12g\n", i + 1, fe->xyz[3 * i], fe->xyz[3 * i + 1], fe->xyz[3 * i + 2]);
   write_elements(&t, fe, &o);
   write_sets(&t, fe);
-  write_materials_sections(&t, fe, &o);
+  if (!write_materials_sections(&t, fe, &o)) {
+    free(t.data);
+    return avm_fail(ctx, AVM_ERR_NO_MEMORY, "inp: out of memory for the shell normals");
+  }
   write_ties(&t, fe);
   if (o.demo_step) write_demo_step(&t, fe, &o);
   return avm_fe_text_commit(ctx, &t, path);

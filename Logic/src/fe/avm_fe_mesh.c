@@ -249,7 +249,7 @@ static AvmStatus check_solid(AvmContext* ctx, AvmFeMesh* fe) {
   return AVM_OK;
 }
 
-/* Shells: the geometry CalculiX expands them into (S4R -> one C3D8R through the thickness,
+/* Shells: the geometry CalculiX expands them into (S4 -> one C3D8I through the thickness,
  * along the node normals) is a one-layer solid; so the shell takes its nodes, normals and
  * nodal thickness from the one-layer solid offset of the same surface (avm_fe.h), whose hexes
  * all have a positive scaled Jacobian. On a clean surface that offset moves no node and thins

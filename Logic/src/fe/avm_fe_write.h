@@ -38,6 +38,19 @@ int avm_fe_leaflet_aortic_sign(const AvmFeMesh* fe, int leaflet);
  * (orthogonal to a, in the element's mid-surface), from the structured grid's directions. */
 void avm_fe_element_axes(const AvmFeMesh* fe, size_t e, double a[3], double d[3]);
 
+/* FEBio's shell directors (FESSIShellDomain with nodal normals): per node the unit sum of the
+ * unit facet normals of its shells (components share no nodes), into dir (3 per node); zeros
+ * for solids. */
+void avm_fe_facet_directors(const AvmFeMesh* fe, double* dir);
+
+/* Where a shell mesh with shell_expansion needs the one-layer offset's direction
+ * (fe->node_dir, valid by construction) instead of FEBio's director: own[i] (n_nodes flags) is
+ * set at the nodes of every element whose C3D8I expansion along the facet directors (wall
+ * outward from its lumen surface, leaflets centred, nodal thickness) is not positive at every
+ * solver point, repeated until every expansion is valid; dir (3 per node) gets the directors
+ * so chosen. All zero for solids and shells without expansion. */
+void avm_fe_expansion_directors(const AvmFeMesh* fe, double* dir, unsigned char* own);
+
 /* Holzapfel-Gasser-Ogden leaflet constants (avm_fe.h "Materials"): c (MPa, ground matrix
  * c/2 (I1 - 3)), k1 (MPa), k2 (-), kappa (fibre dispersion, 0..1/3), fibre angle gamma (deg)
  * from the first material axis, bulk modulus (MPa). */
