@@ -186,8 +186,8 @@ def check_solid(avm, tmp, mesh):
     print(f"ccx solid: max |U| leaflet 0 free edge {free:.4g} mm, hinge H0 {hinge:.4g} mm")
     check(np.isfinite(free) and free > 1e-4, f"ccx solid: free edge displacement {free}")
     check(hinge < 0.5 * free, f"ccx solid: hinge {hinge} vs free edge {free}: leaflet not tied?")
-    # The SHELL: CalculiX expands each S4R into a C3D8R along the node normals, which folds where
-    # the surface curves tightly unless the .inp gives the offset's *NORMAL and *NODAL THICKNESS.
+    # The SHELL: CalculiX expands each S4 into a C3D8I along the node normals, which folds where
+    # the surface curves tightly unless the .inp gives normals that keep it valid and *NODAL THICKNESS.
     shell_inp = os.path.join(tmp, "fitted_shell.inp")
     p = run(avm, "export", "--mesh", mesh, "--demo-step", "--out", shell_inp)
     text = open(shell_inp).read() if os.path.exists(shell_inp) else ""
