@@ -1,4 +1,5 @@
 /* avm export: a template-layout quad mesh as a shell or solid FE mesh (.inp, .feb, .vtu). */
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -189,6 +190,13 @@ int avm_cmd_export(int argc, char** argv) {
     printf("\nthickness: wall %.3g mm, leaflets %.3g/%.3g/%.3g mm\n", o.thickness[0], o.thickness[1], o.thickness[2],
            o.thickness[3]);
     if (o.solid) print_offset_report(fe);
+    if (o.demo_step && !o.solid && strcmp(format, "feb") == 0 && o.leaflet_material == AVM_FE_LEAFLET_LINEAR &&
+        fabs(o.demo_pressure) > AVM_FE_SHELL_DEMO_PRESSURE_SOLVED)
+      printf("warning: at %g MPa the placeholder leaflet shells deflect many thicknesses (no leaflet contact); FEBio "
+             "4.11 did not finish this demo step beyond 1.4 mmHg on a coarse fit (46 mmHg on the coarse template; "
+             "negative Jacobians through the thickness): use --pressure %g or less for a small-strain check, or add "
+             "contact and a calibrated leaflet law\n",
+             o.demo_pressure, AVM_FE_SHELL_DEMO_PRESSURE_SOLVED);
     if (!o.solid && !avm_fe_shell_expansion(fe))
       printf("warning: the surface is tangled (no valid one-layer offset of it exists: neighbouring quads overlap), so "
              "the shells have no normals or nodal thickness and overlap where it folds; CalculiX may refuse the S4 "

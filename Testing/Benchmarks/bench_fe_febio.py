@@ -3,13 +3,16 @@
 steps and iterations, times, peak displacements, and the FEBio/CalculiX difference.
 
 Meshes: the tests' coarse template (48 wall columns, 6 + 6 rows, 23 x 7 leaflets), the
-coarse fitted fixture (Testing/Data/fe/fitted_coarse_seed3_case0.vtp) and the default
-template (shells only: FEBio's skyline solver does not finish its 29.5k-node solid in 10 min).
+coarse fitted fixture (Testing/Data/fe/fitted_coarse_seed7_case0.vtp, an untangled coarse
+fit) and the default template (shells only: FEBio's skyline solver does not finish its
+29.5k-node solid in 10 min). --quick: the coarse meshes at the small load only (minutes instead
+of an hour under load). Shells: FEBio's values are its shells' mid-surface for the leaflets
+(check_fe_cross_solver.febio_displacements).
 Shell, and solid with one layer. Loads: the demo step at 80 mmHg (0.0107 MPa, the default) and
 at 1/1000 of it (the linear range, where the two solvers are compared node by node; solids
 with the same element on both sides, CalculiX C3D8 = FEBio hex8). Prints a Markdown table.
 
-usage: bench_fe_febio.py AVM_BINARY [FEBIO_EXECUTABLE]   (ccx on PATH; run under nice)
+usage: bench_fe_febio.py AVM_BINARY [FEBIO_EXECUTABLE] [--quick]   (ccx on PATH; run under nice)
 """
 import os
 import subprocess
@@ -22,6 +25,9 @@ import check_fe_cross_solver as x  # noqa: E402
 
 
 def main():
+    quick = "--quick" in sys.argv
+    if quick:
+        sys.argv.remove("--quick")
     avm = sys.argv[1]
     febio = x.febio_executable()
     print("| mesh | form | load | FEBio | steps | iterations | FEBio s | peak FEBio mm | CalculiX | ccx s | peak ccx mm | max diff % of peak | rms % | cosine |")
@@ -34,20 +40,21 @@ def main():
                         "--wall-rows-above", "6", "--leaflet-u", "23", "--leaflet-v", "7"], check=True, capture_output=True)
         subprocess.run([avm, "template", "--out", default], check=True, capture_output=True)
         cases = [("coarse template", coarse, False), ("coarse template", coarse, True), ("coarse fitted", x.FIXTURE, False),
-                 ("coarse fitted", x.FIXTURE, True), ("default template", default, False)]
+                 ("coarse fitted", x.FIXTURE, True)] + ([] if quick else [("default template", default, False)])
         for name, mesh, solid in cases:
             form = "solid (1 layer)" if solid else "shell"
             stem = os.path.join(tmp, f"{name.replace(' ', '_')}_{'solid' if solid else 'shell'}")
             extra = ["--solid", "--layers", "1"] if solid else []
             result = {}
-            for load, pressure in (("80 mmHg", "0.0107"), ("80/1000 mmHg", "1.07e-5")):
+            for load, pressure in (("80 mmHg", "0.0107"), ("80/1000 mmHg", "1.07e-5"))[1 if quick else 0:]:
                 tag = f"{stem}_{'full' if pressure == '0.0107' else 'small'}"
                 for ext, more in ((".feb", []), (".inp", ["--full-integration"] if solid else [])):
                     subprocess.run([avm, "export", "--mesh", mesh, "--out", tag + ext, "--demo-step", "--pressure", pressure,
                                     *extra, *more], check=True, capture_output=True)
                 base = os.path.basename(tag)
                 x.FAILURES.clear()
-                u_feb, t_feb, its = x.run_febio(febio, tmp, base, base, True)
+                mid = () if solid else x.leaflet_nodes(tag + ".feb")
+                u_feb, t_feb, its = x.run_febio(febio, tmp, base, base, True, mid)
                 log = open(tag + ".log", errors="replace").read() if os.path.exists(tag + ".log") else ""
                 steps = next((l.split(":")[-1].strip() for l in log.splitlines() if "Number of time steps completed" in l), "?")
                 u_ccx, t_ccx = x.run_ccx(tmp, base, base, True)

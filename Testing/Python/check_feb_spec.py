@@ -478,6 +478,16 @@ def main():
         if os.path.exists(hgo):
             for e in spec_errors(ET.parse(hgo).getroot()):
                 check(False, f"hgo: {e}")
+        # The shell demo step above the load FEBio was seen to solve is written with a warning
+        # (file and CLI; avm_fe.h AVM_FE_SHELL_DEMO_PRESSURE_SOLVED), and not below it.
+        for pressure, warned in (("0.0107", True), ("1.07e-5", False)):
+            demo = os.path.join(tmp, f"warn_{pressure}.feb")
+            p = subprocess.run([avm, "export", "--mesh", tpl, "--out", demo, "--demo-step", "--pressure", pressure],
+                               capture_output=True, text=True)
+            text = open(demo).read() if os.path.exists(demo) else ""
+            said = "deflect many thicknesses" in p.stdout, "WARNING: at" in text
+            check(p.returncode == 0 and said == (warned, warned),
+                  f"shell demo step at {pressure} MPa: CLI / file warning {said}, expected {warned}")
         print(f"broken copies refused: {refused}")
         print(f"FEBio: {febio} solved {solved} files" if febio else "FEBio not found: files not solved here "
               "(check_fe_cross_solver is skipped then)")

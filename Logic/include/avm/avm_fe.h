@@ -152,6 +152,14 @@ extern "C" {
 #define AVM_FE_MAX_THICKNESS_MM 20.0
 #define AVM_FE_MIN_LAYERS 1
 #define AVM_FE_MAX_LAYERS 16
+/* Above this demo-step pressure (MPa; 1 mmHg is 1.333e-4) the placeholder leaflets' shells deflect
+ * many thicknesses, and FEBio 4.11 did not finish the demo step in our runs: the coarse template's
+ * EAS shells stopped at 46 mmHg, a coarse fit's in the first increment (1.4 mmHg; 8.8 mmHg with
+ * 20 steps and halving cut-backs), with negative Jacobians through the thickness (no leaflet
+ * contact, the placeholder St Venant-Kirchhoff law; results/fe.md),
+ * while 1/1000 of 80 mmHg solves in both. The .feb then says so and avm export warns. It is ten
+ * times the largest load seen to solve in both, not a physical limit. */
+#define AVM_FE_SHELL_DEMO_PRESSURE_SOLVED 1.07e-4
 /* The largest distance (mm) the solid offset may move a node of the fitted surface (only to
  * untangle a surface that folds however thin the solid; see "Contract" above). */
 #define AVM_FE_MAX_SURFACE_MOVE 0.1

@@ -1,5 +1,6 @@
 /* FEBio .feb writer (febio_spec 4.0), by hand: no library writes it. Layout in avm_fe.h
  * ("FEBio"); every section was checked against FEBio 4.11's reader by solving the files. */
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -281,6 +282,15 @@ AvmStatus avm_fe_write_feb(AvmContext* ctx, const AvmFeMesh* fe, const AvmFeOpti
     return st;
   }
   avm_fe_text_printf(&t, "  </Boundary>\n");
+  if (o.demo_step && !fe->solid && o.leaflet_material == AVM_FE_LEAFLET_LINEAR &&
+      fabs(o.demo_pressure) > AVM_FE_SHELL_DEMO_PRESSURE_SOLVED)
+    avm_fe_text_printf(&t,
+                       "  <!-- WARNING: at %.3g MPa the placeholder leaflet shells deflect many thicknesses (no\n"
+                       "       leaflet contact, St Venant-Kirchhoff); FEBio 4.11 did not finish this step beyond 1.4 mmHg\n"
+                       "       on a coarse fit nor 46 mmHg on the coarse template (negative Jacobians through the\n"
+                       "       thickness). Use a smaller pressure for a small-strain check, or add contact and a\n"
+                       "       calibrated leaflet law (avm_fe.h AVM_FE_SHELL_DEMO_PRESSURE_SOLVED). -->\n",
+                       o.demo_pressure);
   if (o.demo_step)
     avm_fe_text_printf(&t,
                        "  <!-- Demonstration load case: both rims fixed, a uniform pressure on the leaflets' aortic\n"
