@@ -103,9 +103,13 @@
  *   fibre families along the first material axis (circumferential: collagen runs from
  *   commissure to commissure) and bulk modulus k. Its constants (c 0.01 MPa, k1 0.05 MPa,
  *   k2 20, kappa 0.1, k 10 MPa; avm_fe_axes.c) are ILLUSTRATIVE, of the order of a soft
- *   matrix stiffened strongly along the fibres; they are not a published leaflet fit (none
- *   could be checked where this was written): pass a calibrated set (options hgo, avm export
- *   --hgo c=..,k1=..,k2=..,kappa=..; k stays 1000 c).
+ *   matrix stiffened strongly along the fibres; they are not a published leaflet fit. Papers
+ *   that fit this family of laws to aortic leaflet tissue exist (for example Abbasi et al.,
+ *   J Mech Behav Biomed Mater 62:33-44, 2016, inverse FE of porcine leaflets; Aggarwal et al.,
+ *   J Mech Behav Biomed Mater 138:105657, 2023, biaxial tests of 46 porcine samples), but
+ *   their parameter tables could not be read where this was written, so no values are taken
+ *   from them: pass a calibrated set (options hgo, avm export --hgo c=..,k1=..,k2=..,kappa=..;
+ *   k stays 1000 c).
  * Material axes: every element carries local axes (avm_fe_material_axes): the first along its
  *   grid row (circumferential in wall and leaflets), the second in its mid-surface along the
  *   column (the wall's axis; a leaflet's radial direction, attachment to free edge): .feb
