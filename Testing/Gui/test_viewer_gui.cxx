@@ -30,6 +30,8 @@
 #include <cstdio>
 #include <cstdlib>
 #include <ctime>
+#include <string>
+#include <vector>
 #include <vtkActor.h>
 #include <vtkProperty.h>
 
@@ -68,6 +70,63 @@ class TestViewerGui : public QObject {
     w_->renderer3d()->ResetCamera(b);
     w_->renderer3d()->GetActiveCamera()->Zoom(1.15);
     w_->renderer3d()->ResetCameraClippingRange();
+  }
+
+  // Does the fitted mesh meet the fit's guarantees (avm_fit.h: no inverted quad, no corner folded
+  // against its node's area-weighted normal by a sine below 0.05, >= 99 % of quads with corner
+  // angles in [30, 150] deg, median edge ratio <= 1.5 per component)? Then the solid is owed.
+  bool fitMeetsGuarantees(std::string* why) {
+    const AvmQuadMesh* m = w_->fittedMesh();
+    const size_t nv = api_->quadmesh_point_count(m), nq = api_->quadmesh_quad_count(m);
+    const double* x = api_->quadmesh_points(m);
+    const int32_t* q = api_->quadmesh_quads(m);
+    const int32_t* comp = api_->quadmesh_components(m);
+    auto sub = [&](int a, int b, int d) { return x[3 * a + d] - x[3 * b + d]; };
+    std::vector<double> n(3 * nv, 0.0), cq(3 * nq);
+    for (size_t c = 0; c < nq; ++c) {
+      const int32_t* v = q + 4 * c;
+      for (int d = 0; d < 3; ++d)
+        cq[3 * c + d] = sub(v[2], v[0], (d + 1) % 3) * sub(v[3], v[1], (d + 2) % 3) -
+                        sub(v[2], v[0], (d + 2) % 3) * sub(v[3], v[1], (d + 1) % 3);
+      for (int k = 0; k < 4; ++k)
+        for (int d = 0; d < 3; ++d) n[3 * v[k] + d] += cq[3 * c + d];
+    }
+    size_t inverted = 0, folded = 0, inRange = 0;
+    std::vector<std::vector<double>> ratio(AVM_COMPONENT_COUNT);
+    for (size_t c = 0; c < nq; ++c) {
+      const int32_t* v = q + 4 * c;
+      bool inv = false, fold = false, angles = true;
+      double lmin = 1e300, lmax = 0;
+      for (int k = 0; k < 4; ++k) {
+        const int o = v[k], a = v[(k + 1) % 4], b = v[(k + 3) % 4];
+        double e1[3], e2[3], cr[3];
+        for (int d = 0; d < 3; ++d) e1[d] = sub(a, o, d), e2[d] = sub(b, o, d);
+        for (int d = 0; d < 3; ++d) cr[d] = e1[(d + 1) % 3] * e2[(d + 2) % 3] - e1[(d + 2) % 3] * e2[(d + 1) % 3];
+        const double l1 = std::sqrt(e1[0] * e1[0] + e1[1] * e1[1] + e1[2] * e1[2]);
+        const double l2 = std::sqrt(e2[0] * e2[0] + e2[1] * e2[1] + e2[2] * e2[2]);
+        const double* nn = n.data() + 3 * o;
+        const double ln = std::sqrt(nn[0] * nn[0] + nn[1] * nn[1] + nn[2] * nn[2]);
+        const double* nc = cq.data() + 3 * c;
+        const double lc = std::sqrt(nc[0] * nc[0] + nc[1] * nc[1] + nc[2] * nc[2]);
+        inv |= !((cr[0] * nc[0] + cr[1] * nc[1] + cr[2] * nc[2]) / (l1 * l2 * lc) > 0);
+        fold |= !((cr[0] * nn[0] + cr[1] * nn[1] + cr[2] * nn[2]) / (l1 * l2 * ln) >= 0.05);
+        const double deg = std::acos(std::max(-1.0, std::min(1.0, (e1[0] * e2[0] + e1[1] * e2[1] + e1[2] * e2[2]) / (l1 * l2)))) * 180 / M_PI;
+        angles &= deg >= 30 && deg <= 150;
+        lmin = std::min(lmin, l1), lmax = std::max(lmax, l1);
+      }
+      inverted += inv, folded += fold, inRange += angles;
+      if (comp[c] >= 0 && comp[c] < AVM_COMPONENT_COUNT) ratio[comp[c]].push_back(lmax / lmin);
+    }
+    bool aspect = true;
+    for (auto& r : ratio)
+      if (!r.empty()) {
+        std::nth_element(r.begin(), r.begin() + r.size() / 2, r.end());
+        aspect &= r[r.size() / 2] <= 1.5;
+      }
+    *why = QString("%1 inverted, %2 folded, %3 % of quads in [30, 150] deg, median edge ratios %4")
+               .arg(inverted).arg(folded).arg(100.0 * inRange / nq, 0, 'f', 2).arg(aspect ? "<= 1.5" : "> 1.5 somewhere")
+               .toStdString();
+    return inverted == 0 && folded == 0 && inRange >= 0.99 * nq && aspect;
   }
 
   bool waitFit(int ms) {
@@ -347,11 +406,15 @@ class TestViewerGui : public QObject {
       std::printf("EXPORT %s of the fitted mesh: status %d, %.2f s (build %.0f ms, write %.0f ms), longest event-loop "
                   "gap %.1f ms\n", solid ? "solid" : "shell", s.status, s.seconds, s.buildMs, s.writeMs, gap);
       std::fflush(stdout);
+      std::string why;
+      const bool valid = fitMeetsGuarantees(&why);
+      if (solid) std::printf("EXPORT the fit %s its guarantees (%s)\n", valid ? "meets" : "misses", why.c_str());
       if (solid && s.status != AVM_OK) {
         // A fit from hand-clicked curves can leave a few tangled cells (the fit reports them); the
         // solid export then refuses, naming the cell, since it moves no fitted node more than
         // 0.1 mm and thins no hexahedron below 20 %. What must hold: a message with the place, and
-        // no file, not even a partial one.
+        // no file, not even a partial one; on a fit that meets its guarantees the solid is owed.
+        QVERIFY2(!valid, qPrintable("the fit meets its guarantees, yet the solid was refused: " + s.message));
         QVERIFY2(s.message.contains("surface cell"), qPrintable(s.message));
         QVERIFY2(!QFileInfo::exists(path), qPrintable(path));
         continue;
