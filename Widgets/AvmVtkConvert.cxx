@@ -12,19 +12,25 @@
 
 namespace avm {
 
-static vtkSmartPointer<vtkPoints> makePoints(const double* xyz, size_t n) {
+vtkSmartPointer<vtkPoints> pointsFrom(const double* xyz, size_t n, bool asFloat) {
   auto points = vtkSmartPointer<vtkPoints>::New();
-  points->SetDataTypeToDouble();
-  points->SetNumberOfPoints(static_cast<vtkIdType>(n));
-  auto* data = vtkDoubleArray::SafeDownCast(points->GetData());
-  std::memcpy(data->GetPointer(0), xyz, 3 * n * sizeof(double));
+  if (asFloat) {
+    points->SetDataTypeToFloat();
+    points->SetNumberOfPoints(static_cast<vtkIdType>(n));
+    float* dst = vtkFloatArray::SafeDownCast(points->GetData())->GetPointer(0);
+    for (size_t i = 0; i < 3 * n; ++i) dst[i] = static_cast<float>(xyz[i]);
+  } else {
+    points->SetDataTypeToDouble();
+    points->SetNumberOfPoints(static_cast<vtkIdType>(n));
+    if (n > 0) std::memcpy(vtkDoubleArray::SafeDownCast(points->GetData())->GetPointer(0), xyz, 3 * n * sizeof(double));
+  }
   return points;
 }
 
 vtkSmartPointer<vtkPolyData> surfaceToPolyData(const AvmPluginApi& api, const AvmSurface* surface) {
   auto pd = vtkSmartPointer<vtkPolyData>::New();
   const size_t n = api.surface_point_count(surface);
-  pd->SetPoints(makePoints(api.surface_points(surface), n));
+  pd->SetPoints(pointsFrom(api.surface_points(surface), n));
   const size_t nt = api.surface_triangle_count(surface);
   const int32_t* tri = api.surface_triangles(surface);
   auto cells = vtkSmartPointer<vtkCellArray>::New();
@@ -39,7 +45,7 @@ vtkSmartPointer<vtkPolyData> surfaceToPolyData(const AvmPluginApi& api, const Av
 
 vtkSmartPointer<vtkPolyData> quadMeshToPolyData(const AvmPluginApi& api, const AvmQuadMesh* mesh) {
   auto pd = vtkSmartPointer<vtkPolyData>::New();
-  pd->SetPoints(makePoints(api.quadmesh_points(mesh), api.quadmesh_point_count(mesh)));
+  pd->SetPoints(pointsFrom(api.quadmesh_points(mesh), api.quadmesh_point_count(mesh)));
   const size_t nq = api.quadmesh_quad_count(mesh);
   const int32_t* quads = api.quadmesh_quads(mesh);
   const int32_t* comp = api.quadmesh_components(mesh);
@@ -63,10 +69,10 @@ void setPolyDataPoints(vtkPolyData* pd, const double* xyz, size_t n) {
   auto* data = vtkDoubleArray::SafeDownCast(pd->GetPoints()->GetData());
   if (data) {
     std::memcpy(data->GetPointer(0), xyz, 3 * n * sizeof(double));
+    pd->GetPoints()->Modified();
   } else {
-    for (size_t i = 0; i < n; ++i) pd->GetPoints()->SetPoint(static_cast<vtkIdType>(i), xyz + 3 * i);
+    pd->SetPoints(pointsFrom(xyz, n));
   }
-  pd->GetPoints()->Modified();
   pd->Modified();
 }
 

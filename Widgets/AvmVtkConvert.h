@@ -5,10 +5,15 @@
 
 #include <vtkImageData.h>
 #include <vtkMatrix4x4.h>
+#include <vtkPoints.h>
 #include <vtkPolyData.h>
 #include <vtkSmartPointer.h>
 
 namespace avm {
+
+// n xyz triples as new vtkPoints: double precision, or float (what an OpenGL mapper uploads).
+// The one place that fills vtkPoints from the logic's (or the annotations') coordinate arrays.
+vtkSmartPointer<vtkPoints> pointsFrom(const double* xyz, size_t n, bool asFloat = false);
 
 // A triangle surface as vtkPolyData (points + triangles).
 vtkSmartPointer<vtkPolyData> surfaceToPolyData(const AvmPluginApi& api, const AvmSurface* surface);

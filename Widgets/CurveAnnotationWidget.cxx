@@ -1,5 +1,7 @@
 #include "CurveAnnotationWidget.h"
 
+#include "AvmVtkConvert.h"
+
 #include <vtkCallbackCommand.h>
 #include <vtkCellArray.h>
 #include <vtkCommand.h>
@@ -279,15 +281,16 @@ void CurveAnnotationWidget::refreshStaticCurves() {
     vtkActor* actor = curveActors_[static_cast<size_t>(i)];
     const std::vector<Point3>& path = model_->curve(i).path;
     auto pd = vtkSmartPointer<vtkPolyData>::New();
-    auto pts = vtkSmartPointer<vtkPoints>::New();
     auto lines = vtkSmartPointer<vtkCellArray>::New();
     const bool loop = AnnotationModel::curveClosed(i) && model_->curveDone(i);
-    if (path.size() >= 2) {
+    const bool drawn = path.size() >= 2;
+    if (drawn) {
       lines->InsertNextCell(static_cast<vtkIdType>(path.size() + (loop ? 1 : 0)));
-      for (size_t k = 0; k < path.size(); ++k) lines->InsertCellPoint(pts->InsertNextPoint(path[k].data()));
+      for (size_t k = 0; k < path.size(); ++k) lines->InsertCellPoint(static_cast<vtkIdType>(k));
       if (loop) lines->InsertCellPoint(0);
     }
-    pd->SetPoints(pts);
+    // Point3 is a std::array<double, 3>: a path is a contiguous array of xyz triples
+    pd->SetPoints(pointsFrom(drawn ? path[0].data() : nullptr, drawn ? path.size() : 0));
     pd->SetLines(lines);
     static_cast<vtkPolyDataMapper*>(actor->GetMapper())->SetInputData(pd);
     actor->SetVisibility(!(editing_ && i == active_));

@@ -57,12 +57,12 @@ void LiveFitView::setVisible(bool visible) {
 }
 
 void LiveFitView::updatePoints(const double* xyz, size_t n) {
+  if (static_cast<size_t>(mesh_->GetNumberOfPoints()) != n) return;
   if (mesh_->GetPoints() && mesh_->GetPoints()->GetDataType() != VTK_DOUBLE) {
     // after swapPoints(): own double points again (the swapped ones may be shared)
-    auto p = vtkSmartPointer<vtkPoints>::New();
-    p->SetDataTypeToDouble();
-    p->SetNumberOfPoints(mesh_->GetNumberOfPoints());
-    mesh_->SetPoints(p);
+    mesh_->SetPoints(pointsFrom(xyz, n));
+    mesh_->Modified();
+    return;
   }
   setPolyDataPoints(mesh_, xyz, n);
 }

@@ -7,7 +7,7 @@
 // window through OpenGL on every update of any widget in it (20-60 ms per update with software
 // OpenGL, measured in Testing/Benchmarks/results/viewer.md).
 //
-// Consequences: QWidget::grab() does not see the native views (MainWindow::saveScreenshot
+// Consequences: QWidget::grab() does not see the native views (ExportPanel::saveScreenshot
 // paints each view's framebuffer into the grabbed image), and the views must not be put in a
 // QScrollArea (VTK does not support the container being forced native there).
 #pragma once

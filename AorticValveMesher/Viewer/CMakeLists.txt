@@ -4,9 +4,11 @@ if(NOT AVM_HAVE_GUI)
   return()
 endif()
 set(CMAKE_AUTOMOC ON)
-add_library(avm_viewer_core STATIC PluginLoader.cxx FitWorker.cxx FeExportWorker.cxx
-  MainWindow.cxx MainWindowFit.cxx MainWindowInfer.cxx MainWindowExport.cxx)
-target_include_directories(avm_viewer_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+add_library(avm_viewer_core STATIC PluginLoader.cxx FitWorker.cxx FeExportWorker.cxx SegmentationWorker.cxx
+  ViewerScene.cxx MainWindow.cxx
+  Panels/InputsPanel.cxx Panels/AnnotationPanel.cxx Panels/FittingPanel.cxx Panels/InferencePanel.cxx
+  Panels/ExportPanel.cxx)
+target_include_directories(avm_viewer_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/Panels)
 target_compile_options(avm_viewer_core PRIVATE ${AVM_WARNINGS})
 target_compile_definitions(avm_viewer_core PUBLIC
   AVM_LOGIC_MODULE_PATH="$<TARGET_FILE:avm_logic>"

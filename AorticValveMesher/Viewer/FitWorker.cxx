@@ -1,5 +1,7 @@
 #include "FitWorker.h"
 
+#include "AvmVtkConvert.h"
+
 #include <QThread>
 
 #include <vtkCellArray.h>
@@ -57,11 +59,7 @@ void FitWorker::prepare(const AvmFitProgress* p, const double* xyz, size_t n) {
     f.planes = planes_;
   }
   // Float points (what the OpenGL mapper uploads); never modified once handed over.
-  f.points = vtkSmartPointer<vtkPoints>::New();
-  f.points->SetDataTypeToFloat();
-  f.points->SetNumberOfPoints(static_cast<vtkIdType>(n));
-  float* dst = vtkFloatArray::SafeDownCast(f.points->GetData())->GetPointer(0);
-  for (size_t i = 0; i < 3 * n; ++i) dst[i] = static_cast<float>(xyz[i]);
+  f.points = pointsFrom(xyz, n, true);
   // The cuts, on the worker's own polydata (nothing shared with the GUI but the points).
   topology_->SetPoints(f.points);
   for (size_t k = 0; k < 3; ++k) {

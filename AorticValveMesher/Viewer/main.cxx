@@ -2,6 +2,8 @@
 //   avm-viewer [--module libavm_logic.so] [--case DIR] [--annotations DIR] [--autosave DIR] [--batch]
 // --batch: no modal dialogs (messages go to stderr), for scripted runs.
 #include "MainWindow.h"
+#include "Panels/AnnotationPanel.h"
+#include "Panels/InputsPanel.h"
 #include "PluginLoader.h"
 
 #include <QApplication>
@@ -37,9 +39,9 @@ int main(int argc, char** argv) {
     return 2;
   }
   avm::MainWindow window(loader.api(), loader.path());
-  if (cli.isSet(autosave)) window.setAutosaveDirectory(cli.value(autosave));
+  if (cli.isSet(autosave)) window.annotation()->setAutosaveDirectory(cli.value(autosave));
   window.show();
-  if (cli.isSet(caseDir) && !window.openCase(cli.value(caseDir)) && cli.isSet(batch)) return 1;
-  if (cli.isSet(annotations)) window.loadAnnotations(cli.value(annotations));
+  if (cli.isSet(caseDir) && !window.inputs()->openCase(cli.value(caseDir)) && cli.isSet(batch)) return 1;
+  if (cli.isSet(annotations)) window.annotation()->loadAnnotations(cli.value(annotations));
   return app.exec();
 }

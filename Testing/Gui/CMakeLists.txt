@@ -18,7 +18,8 @@ target_compile_definitions(avm_gui_test_util PUBLIC
   AVM_VIEWER_PATH="$<TARGET_FILE:avm-viewer>"
   AVM_FAKE_MODULE_PATH="$<TARGET_FILE:avm_fake_module_v999>"
   AVM_GUI_SHOTS_DIR="${AVM_GUI_SHOTS}")
-foreach(t test_plugin_loader test_viewer_gui test_viewer_autosave test_viewer_infer test_viewer_export)
+foreach(t test_plugin_loader test_viewer_gui test_viewer_autosave test_viewer_infer test_viewer_export
+    test_viewer_segmentation)
   add_executable(${t} ${t}.cxx)
   target_link_libraries(${t} PRIVATE avm_gui_test_util)
   target_compile_options(${t} PRIVATE ${AVM_WARNINGS})
@@ -36,3 +37,5 @@ set_tests_properties(test_viewer_gui PROPERTIES TIMEOUT 300)
 # the dense paths the fit receives) in <build>/Testing/viewer_gui_annotations. test_viewer_infer
 # needs the shipped model (Resources/Models/avm_unetdisp.onnx). test_viewer_export checks the
 # Export section's FE export (layers and thickness controls, worker thread, failures).
+# test_viewer_segmentation: Open segmentation... on the label map of `avm synth --seed 3` (three
+# extractions of a few seconds of CPU each, with the failure cases).

@@ -3,6 +3,11 @@
 #pragma once
 
 #include "MainWindow.h"
+#include "Panels/AnnotationPanel.h"
+#include "Panels/ExportPanel.h"
+#include "Panels/FittingPanel.h"
+#include "Panels/InferencePanel.h"
+#include "Panels/InputsPanel.h"
 #include "PluginLoader.h"
 
 #include <QElapsedTimer>

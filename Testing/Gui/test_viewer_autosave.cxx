@@ -27,10 +27,10 @@ static int runChild(const QString& caseDir, const QString& autosave, const QStri
   avm::PluginLoader loader;
   const AvmPluginApi* api = loadModule(&loader);
   avm::MainWindow w(api, loader.path());
-  w.setAutosaveDirectory(autosave);
+  w.annotation()->setAutosaveDirectory(autosave);
   w.resize(1400, 900);
   w.show();
-  if (!QTest::qWaitForWindowExposed(&w) || !w.openCase(caseDir)) return 3;
+  if (!QTest::qWaitForWindowExposed(&w) || !w.inputs()->openCase(caseDir)) return 3;
   // one curve (5 clicks) and three landmarks
   QTest::mouseClick(w.findChild<QRadioButton*>("modeCurves"), Qt::LeftButton);
   clickRow(w.curveWidget()->list(), AVM_FIT_CURVE_FREE_EDGE0 + 1);
@@ -86,9 +86,9 @@ class TestViewerAutosave : public QObject {
     avm::PluginLoader loader;
     const AvmPluginApi* api = loadModule(&loader);
     avm::MainWindow w(api, loader.path());
-    w.setAutosaveDirectory(autosave);
+    w.annotation()->setAutosaveDirectory(autosave);
     w.show();
-    QVERIFY(w.openCase(caseDir));  // restores the autosave
+    QVERIFY(w.inputs()->openCase(caseDir));  // restores the autosave
     avm::AnnotationModel want(api);
     QString err;
     QVERIFY2(want.load(expected, &err), qPrintable(err));

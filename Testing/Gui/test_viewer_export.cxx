@@ -132,13 +132,13 @@ class TestViewerExport : public QObject {
     Run r;
     QElapsedTimer total;
     avmtest::EventLoopProbe probe([&] {
-      if (w_->feExportBusy()) ++r.ticksWhileBusy;
+      if (w_->exportPanel()->feExportBusy()) ++r.ticksWhileBusy;
     });
     QSignalSpy done(w_, &avm::MainWindow::feExportFinished);
     total.start();
     probe.start();
     QTest::mouseClick(find<QPushButton>(button), Qt::LeftButton);
-    r.started = w_->feExportBusy();
+    r.started = w_->exportPanel()->feExportBusy();
     if (r.started) {
       r.buttonsDisabledWhileBusy = true;
       for (const char* b : {"exportInp", "exportFeb", "exportVtu"}) r.buttonsDisabledWhileBusy &= !find<QPushButton>(b)->isEnabled();
@@ -146,11 +146,11 @@ class TestViewerExport : public QObject {
       auto* bar = find<QProgressBar>("feExportProgress");
       r.busyBar = bar->minimum() == 0 && bar->maximum() == 0;
     }
-    while (w_->feExportBusy() && total.elapsed() < timeoutMs) QTest::qWait(5);
+    while (w_->exportPanel()->feExportBusy() && total.elapsed() < timeoutMs) QTest::qWait(5);
     probe.stop();
     r.maxGapMs = probe.maxGapMs();
     r.seconds = total.nsecsElapsed() / 1e9;
-    r.finished = !w_->feExportBusy() && done.count() == 1;
+    r.finished = !w_->exportPanel()->feExportBusy() && done.count() == 1;
     return r;
   }
   static QStringList leftovers(const QString& dir) {
@@ -163,16 +163,16 @@ class TestViewerExport : public QObject {
     out_ = tmp_.filePath("export");
     QVERIFY(QDir().mkpath(out_));
     w_ = new avm::MainWindow(api_, loader_.path());
-    w_->setAutosaveDirectory(tmp_.filePath("autosave"));
-    w_->setExportDirectory(out_);
+    w_->annotation()->setAutosaveDirectory(tmp_.filePath("autosave"));
+    w_->exportPanel()->setExportDirectory(out_);
     w_->resize(1500, 950);
     w_->show();
     QVERIFY(QTest::qWaitForWindowExposed(w_));
     auto* s = find<avm::CollapsibleSection>("sectionExport");
     if (!s->isExpanded()) QTest::mouseClick(s->header(), Qt::LeftButton);
     QVERIFY(s->isExpanded());
-    QVERIFY2(w_->openMesh(QString::fromUtf8(AVM_RESOURCES_DIR) + "/Templates/avm_template_default.vtp"),
-             qPrintable(w_->lastError()));
+    QVERIFY2(w_->inputs()->openMesh(QString::fromUtf8(AVM_RESOURCES_DIR) + "/Templates/avm_template_default.vtp"),
+             qPrintable(w_->scene()->lastError()));
   }
 
   // The controls start at the API's defaults, with its ranges, say their unit, and the layer
@@ -196,7 +196,7 @@ class TestViewerExport : public QObject {
     QCOMPARE(layers->maximum(), 16);
     QVERIFY(layers->toolTip().contains("mm"));
     // the options the export takes are the controls' (defaults so far)
-    const AvmFeOptions now = w_->feOptions();
+    const AvmFeOptions now = w_->exportPanel()->feOptions();
     QCOMPARE(now.layers, def.layers);
     for (int c = 0; c < AVM_COMPONENT_COUNT; ++c) QCOMPARE(now.thickness[c], def.thickness[c]);
     QVERIFY(find<QRadioButton>("feShell")->isChecked());
@@ -227,7 +227,7 @@ class TestViewerExport : public QObject {
     QCOMPARE(leaflet->value(), tLeaflet);
 
     const Run r = clickAndWait("exportInp");
-    const avm::FeExportStats& s = w_->lastFeExportStats();
+    const avm::FeExportStats& s = w_->exportPanel()->lastFeExportStats();
     std::printf("EXPORT solid (%d layers) of the template: %.2f s (build %.0f ms, write %.0f ms); longest event-loop gap "
                 "%.1f ms, %d heartbeat ticks while it ran\n",
                 L, r.seconds, s.buildMs, s.writeMs, r.maxGapMs, r.ticksWhileBusy);
@@ -251,7 +251,7 @@ class TestViewerExport : public QObject {
     InpFile inp;
     QString why;
     QVERIFY2(readInp(QDir(out_).filePath("valve.inp"), &inp, &why), qPrintable(why));
-    const AvmQuadMesh* m = w_->fittedMesh();
+    const AvmQuadMesh* m = w_->scene()->currentMesh();
     const size_t nv = api_->quadmesh_point_count(m), nq = api_->quadmesh_quad_count(m);
     QCOMPARE(inp.elementsByType.size(), size_t(1));
     QCOMPARE(inp.elementsByType.begin()->first, QString("C3D8R"));
@@ -300,18 +300,18 @@ class TestViewerExport : public QObject {
     std::printf("EXPORT shell of the template: %.2f s; longest event-loop gap %.1f ms\n", r.seconds, r.maxGapMs);
     std::fflush(stdout);
     QVERIFY(r.started && r.finished);
-    QCOMPARE(w_->lastFeExportStats().status, static_cast<int>(AVM_OK));
+    QCOMPARE(w_->exportPanel()->lastFeExportStats().status, static_cast<int>(AVM_OK));
     InpFile inp;
     QString why;
     QVERIFY2(readInp(QDir(out_).filePath("valve.inp"), &inp, &why), qPrintable(why));
-    QCOMPARE(inp.elementsByType["S4"], static_cast<int>(api_->quadmesh_quad_count(w_->fittedMesh())));
+    QCOMPARE(inp.elementsByType["S4"], static_cast<int>(api_->quadmesh_quad_count(w_->scene()->currentMesh())));
     QCOMPARE(inp.shellThickness.size(), size_t(AVM_COMPONENT_COUNT));
     QCOMPARE(inp.shellThickness["WALL"], 2.5);
     for (const char* e : {"LEAFLET0", "LEAFLET1", "LEAFLET2"}) QCOMPARE(inp.shellThickness[e], 0.3);
     for (const char* b : {"exportFeb", "exportVtu"}) {
       const Run rr = clickAndWait(b);
       QVERIFY(rr.started && rr.finished);
-      QCOMPARE(w_->lastFeExportStats().status, static_cast<int>(AVM_OK));
+      QCOMPARE(w_->exportPanel()->lastFeExportStats().status, static_cast<int>(AVM_OK));
     }
     QFile feb(QDir(out_).filePath("valve.feb"));
     QVERIFY(feb.open(QIODevice::ReadOnly));
@@ -343,16 +343,16 @@ class TestViewerExport : public QObject {
     else
       std::printf("EXPORT: running as root, the read-only directory case is skipped\n");
     for (const Bad& b : bad) {
-      w_->setExportDirectory(b.dir);
+      w_->exportPanel()->setExportDirectory(b.dir);
       const QString target = QDir(b.dir).filePath("valve.inp");
       const Run r = clickAndWait("exportInp");
       QVERIFY2(r.started && r.finished, qPrintable(b.why));
-      const avm::FeExportStats& s = w_->lastFeExportStats();
+      const avm::FeExportStats& s = w_->exportPanel()->lastFeExportStats();
       std::printf("EXPORT to %s: status %d, message: %s\n", qPrintable(b.why), s.status, qPrintable(s.message));
       std::fflush(stdout);
       QVERIFY2(s.status != AVM_OK, qPrintable(b.why));
       QVERIFY2(s.message.contains(target) && s.message.contains("failed"), qPrintable(s.message));
-      QCOMPARE(w_->lastError(), s.message);
+      QCOMPARE(w_->scene()->lastError(), s.message);
       auto* box = w_->findChild<QMessageBox*>("feExportError");
       QVERIFY2(box && box->isVisible(), qPrintable(b.why));
       QVERIFY(box->text().contains(target));
@@ -365,31 +365,31 @@ class TestViewerExport : public QObject {
     }
     QFile::setPermissions(readOnly, QFileDevice::ReadOwner | QFileDevice::WriteOwner | QFileDevice::ExeOwner);
     // still working: a good export after the failures
-    w_->setExportDirectory(out_);
+    w_->exportPanel()->setExportDirectory(out_);
     QFile::remove(QDir(out_).filePath("valve.inp"));
     const Run r = clickAndWait("exportInp");
     QVERIFY(r.started && r.finished);
-    QCOMPARE(w_->lastFeExportStats().status, static_cast<int>(AVM_OK));
+    QCOMPARE(w_->exportPanel()->lastFeExportStats().status, static_cast<int>(AVM_OK));
     QVERIFY(QFileInfo(QDir(out_).filePath("valve.inp")).size() > 1000);
   }
 
   // One export at a time; the mesh may change while an export runs (the worker has a copy).
   void oneExportAtATime() {
     QTest::mouseClick(find<QRadioButton>("feSolid"), Qt::LeftButton);
-    QVERIFY(w_->exportFe(QDir(out_).filePath("first.inp"), true));
-    QVERIFY(w_->feExportBusy());
-    QVERIFY(!w_->exportFe(QDir(out_).filePath("second.inp"), true));
-    QVERIFY(w_->lastError().contains("already running"));
+    QVERIFY(w_->exportPanel()->exportFe(QDir(out_).filePath("first.inp"), true));
+    QVERIFY(w_->exportPanel()->feExportBusy());
+    QVERIFY(!w_->exportPanel()->exportFe(QDir(out_).filePath("second.inp"), true));
+    QVERIFY(w_->scene()->lastError().contains("already running"));
     // replace the current mesh while the worker runs
-    QVERIFY2(w_->openMesh(QString::fromUtf8(AVM_RESOURCES_DIR) + "/Templates/avm_template_default.vtp"),
-             qPrintable(w_->lastError()));
-    QTRY_VERIFY_WITH_TIMEOUT(!w_->feExportBusy(), 120000);
-    QCOMPARE(w_->lastFeExportStats().status, static_cast<int>(AVM_OK));
+    QVERIFY2(w_->inputs()->openMesh(QString::fromUtf8(AVM_RESOURCES_DIR) + "/Templates/avm_template_default.vtp"),
+             qPrintable(w_->scene()->lastError()));
+    QTRY_VERIFY_WITH_TIMEOUT(!w_->exportPanel()->feExportBusy(), 120000);
+    QCOMPARE(w_->exportPanel()->lastFeExportStats().status, static_cast<int>(AVM_OK));
     QVERIFY(QFileInfo(QDir(out_).filePath("first.inp")).size() > 1000);
     QVERIFY(!QFileInfo::exists(QDir(out_).filePath("second.inp")));
-    QVERIFY(!w_->exportFe(QDir(out_).filePath("valve.stl"), true));
-    QVERIFY(w_->lastError().contains(".inp, .feb or .vtu"));
-    QVERIFY(!w_->feExportBusy());
+    QVERIFY(!w_->exportPanel()->exportFe(QDir(out_).filePath("valve.stl"), true));
+    QVERIFY(w_->scene()->lastError().contains(".inp, .feb or .vtu"));
+    QVERIFY(!w_->exportPanel()->feExportBusy());
   }
 
   // Closing the window while an export runs waits for it (no crash, no partial file).
@@ -414,7 +414,7 @@ class TestViewerExport : public QObject {
       QCOMPARE(layers->value(), 5);
       QVERIFY(solid->isChecked());
       QVERIFY(layers->isEnabled());
-      QCOMPARE(next.feOptions().layers, 5);
+      QCOMPARE(next.exportPanel()->feOptions().layers, 5);
     }
     {
       QSettings settings("AorticValveMesher", "avm-viewer");
@@ -430,8 +430,8 @@ class TestViewerExport : public QObject {
   }
 
   void closeDuringExport() {
-    QVERIFY(w_->exportFe(QDir(out_).filePath("closing.inp"), true));
-    QVERIFY(w_->feExportBusy());
+    QVERIFY(w_->exportPanel()->exportFe(QDir(out_).filePath("closing.inp"), true));
+    QVERIFY(w_->exportPanel()->feExportBusy());
     delete w_;
     w_ = nullptr;
     QVERIFY(QFileInfo(QDir(out_).filePath("closing.inp")).size() > 1000);

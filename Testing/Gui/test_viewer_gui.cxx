@@ -132,8 +132,8 @@ class TestViewerGui : public QObject {
   bool waitFit(int ms) {
     QElapsedTimer t;
     t.start();
-    while (w_->fitRunning() && t.elapsed() < ms) QTest::qWait(20);
-    return !w_->fitRunning();
+    while (w_->fitting()->fitRunning() && t.elapsed() < ms) QTest::qWait(20);
+    return !w_->fitting()->fitRunning();
   }
 
   // Start an FE export and run the event loop until it has finished (false on a timeout or
@@ -142,12 +142,12 @@ class TestViewerGui : public QObject {
   bool exportAndWait(const QString& path, bool solid, double* maxGapMs) {
     EventLoopProbe probe;
     probe.start();
-    if (!w_->exportFe(path, solid)) return false;
+    if (!w_->exportPanel()->exportFe(path, solid)) return false;
     QElapsedTimer t;
     t.start();
-    while (w_->feExportBusy() && t.elapsed() < 120000) QTest::qWait(5);
+    while (w_->exportPanel()->feExportBusy() && t.elapsed() < 120000) QTest::qWait(5);
     *maxGapMs = probe.maxGapMs();
-    return !w_->feExportBusy();
+    return !w_->exportPanel()->feExportBusy();
   }
 
  private slots:
@@ -156,11 +156,11 @@ class TestViewerGui : public QObject {
     case_ = generateCase(tmp_.filePath("cohort"));
     QVERIFY(!case_.isEmpty());
     w_ = new avm::MainWindow(api_, loader_.path());
-    w_->setAutosaveDirectory(tmp_.filePath("autosave"));
+    w_->annotation()->setAutosaveDirectory(tmp_.filePath("autosave"));
     w_->resize(1500, 950);
     w_->show();
     QVERIFY(QTest::qWaitForWindowExposed(w_));
-    QVERIFY2(w_->openCase(case_), qPrintable(w_->lastError()));
+    QVERIFY2(w_->inputs()->openCase(case_), qPrintable(w_->scene()->lastError()));
     QTest::qWait(100);
   }
 
@@ -168,8 +168,8 @@ class TestViewerGui : public QObject {
     annotateCase(w_, case_, 10);
     QVERIFY(w_->model()->allDone());
     frameValve();
-    w_->renderAll();
-    QVERIFY(w_->saveScreenshot(shotsDir() + "/viewer_annotated.png"));
+    w_->scene()->renderAll();
+    QVERIFY(w_->exportPanel()->saveScreenshot(shotsDir() + "/viewer_annotated.png"));
     smallCopy("viewer_annotated");
   }
 
@@ -221,7 +221,7 @@ class TestViewerGui : public QObject {
 
   void saveAndReloadIdentically() {
     const QString dir = tmp_.filePath("saved");
-    QVERIFY(w_->saveAnnotations(dir));
+    QVERIFY(w_->annotation()->saveAnnotations(dir));
     avm::AnnotationModel other(api_);
     QString err;
     QVERIFY2(other.load(dir, &err), qPrintable(err));
@@ -233,7 +233,7 @@ class TestViewerGui : public QObject {
     // A copy beside the screenshots: the curves and landmarks as clicked in the GUI (the case is
     // `avm synth --count 1 --seed 1`), to reproduce the GUI's fit outside it.
     const QString keep = QDir(shotsDir()).filePath("../viewer_gui_annotations");
-    QVERIFY(w_->saveAnnotations(keep));
+    QVERIFY(w_->annotation()->saveAnnotations(keep));
     // and the dense surface paths the fit receives (what the widget drew between the clicks)
     QDir().mkpath(keep + "/paths");
     AvmContext* ctx = api_->context_create();
@@ -264,16 +264,16 @@ class TestViewerGui : public QObject {
           w_->findChildren<avm::SliceView*>()[k]->render();
           sl.push_back(t.nsecsElapsed() / 1e6);
         }
-        w_->surfaceActor(AVM_COMPONENT_WALL)->GetProperty()->SetOpacity(rep == 0 ? 1.0 : 0.45);
+        w_->scene()->surfaceActor(AVM_COMPONENT_WALL)->GetProperty()->SetOpacity(rep == 0 ? 1.0 : 0.45);
         std::printf("RENDER: 3D %.1f ms, slices %.1f %.1f %.1f ms\n", a, sl[0], sl[1], sl[2]);
       }
       t.start();
       w_->view3d()->renderWindow()->Render();
       std::printf("RENDER: 3D opaque wall %.1f ms\n", t.nsecsElapsed() / 1e6);
-      w_->surfaceActor(AVM_COMPONENT_WALL)->GetProperty()->SetOpacity(0.45);
+      w_->scene()->surfaceActor(AVM_COMPONENT_WALL)->GetProperty()->SetOpacity(0.45);
       for (int c = 0; c < AVM_COMPONENT_COUNT; ++c) {
         std::printf("RENDER: surface %d: %lld cells\n", c, static_cast<long long>(w_->surfacePolyData(c)->GetNumberOfCells()));
-        w_->surfaceActor(c)->VisibilityOff();
+        w_->scene()->surfaceActor(c)->VisibilityOff();
       }
       t.start();
       w_->view3d()->renderWindow()->Render();
@@ -282,7 +282,7 @@ class TestViewerGui : public QObject {
       t.start();
       w_->view3d()->renderWindow()->Render();
       std::printf("RENDER: 3D no surfaces again %.1f ms\n", t.nsecsElapsed() / 1e6);
-      for (int c = 0; c < AVM_COMPONENT_COUNT; ++c) w_->surfaceActor(c)->VisibilityOn();
+      for (int c = 0; c < AVM_COMPONENT_COUNT; ++c) w_->scene()->surfaceActor(c)->VisibilityOn();
       w_->view3d()->renderWindow()->Render();
       t.start();
       w_->view3d()->renderWindow()->Render();
@@ -295,12 +295,12 @@ class TestViewerGui : public QObject {
     gEventStats = EventStats();
     gEventStats.on = true;
     QTest::mouseClick(w_->findChild<QPushButton*>("runFit"), Qt::LeftButton);
-    QVERIFY(w_->fitRunning());
+    QVERIFY(w_->fitting()->fitRunning());
     // Nothing else happens in the GUI during this fit (the mid-fit screenshot is taken in the
     // cancel run: grabbing the window is itself a long GUI-thread job).
     QVERIFY(waitFit(90000));
     gEventStats.on = false;
-    const avm::FitRunStats s = w_->lastFitStats();
+    const avm::FitRunStats s = w_->fitting()->lastFitStats();
     std::vector<double> gaps = s.gapsMs;
     std::sort(gaps.begin(), gaps.end());
     auto pct = [&gaps](double q) { return gaps.empty() ? 0.0 : gaps[std::min(gaps.size() - 1, static_cast<size_t>(q * gaps.size()))]; };
@@ -332,7 +332,7 @@ class TestViewerGui : public QObject {
                 gEventStats.over100Cpu, std::getenv("LP_NUM_THREADS") ? std::getenv("LP_NUM_THREADS") : "unset");
     std::fflush(stdout);
     QVERIFY2(s.status == AVM_OK, qPrintable(s.message));
-    const AvmQuadMesh* mesh = w_->fittedMesh();
+    const AvmQuadMesh* mesh = w_->scene()->currentMesh();
     QVERIFY(mesh);
     // The fitting issue's quality bars, through the module's Verdict functions.
     const size_t nq = api_->quadmesh_quad_count(mesh);
@@ -356,8 +356,8 @@ class TestViewerGui : public QObject {
     const double angleOkPct = 100.0 * static_cast<double>(angleOk) / static_cast<double>(nq);
     std::printf("FIT: %zu quads: %zu inverted (min scaled Jacobian %.3f), %.2f%% with min angle >= 30 deg, median aspect "
                 "ratio %.3f; metrics table: chamfer %s mm, inverted %s\n",
-                nq, inverted, minSj, angleOkPct, medianAspect, qPrintable(w_->metricsTable()->item(AVM_REGION_WHOLE, 1)->text()),
-                qPrintable(w_->metricsTable()->item(AVM_REGION_WHOLE, 4)->text()));
+                nq, inverted, minSj, angleOkPct, medianAspect, qPrintable(w_->fitting()->metricsTable()->item(AVM_REGION_WHOLE, 1)->text()),
+                qPrintable(w_->fitting()->metricsTable()->item(AVM_REGION_WHOLE, 4)->text()));
     std::fflush(stdout);
     // Behaviour: the view follows the solver (redrawn repeatedly while it runs), the GUI thread
     // does no pipeline work (the worker builds every frame), and the event loop stays free most
@@ -373,8 +373,8 @@ class TestViewerGui : public QObject {
     QVERIFY2(pct(0.5) < 50.0, qPrintable(QString("median event-loop gap %1 ms").arg(pct(0.5))));
     const double* x = api_->quadmesh_points(mesh);
     for (size_t i = 0; i < 3 * api_->quadmesh_point_count(mesh); ++i) QVERIFY(std::isfinite(x[i]));
-    QCOMPARE(w_->metricsTable()->item(AVM_REGION_WHOLE, 4)->text(), QString::number(inverted));
-    QVERIFY(w_->metricsTable()->item(AVM_REGION_WHOLE, 1)->text().toDouble() < 1.0);  // chamfer mm
+    QCOMPARE(w_->fitting()->metricsTable()->item(AVM_REGION_WHOLE, 4)->text(), QString::number(inverted));
+    QVERIFY(w_->fitting()->metricsTable()->item(AVM_REGION_WHOLE, 1)->text().toDouble() < 1.0);  // chamfer mm
     // The final mesh against the fitting issue's quality bars (fit from the curves clicked above):
     // no inverted quad, >= 99% of quads with min angle >= 30 deg, median aspect ratio <= 1.5.
     // (The dense paths the fit receives are kept in <build>/Testing/viewer_gui_annotations/paths.)
@@ -384,15 +384,15 @@ class TestViewerGui : public QObject {
   }
 
   void colourAndScreenshots() {
-    w_->setColorMode("distance");
+    w_->fitting()->setColorMode("distance");
     frameValve();
-    w_->renderAll();
-    QVERIFY(w_->saveScreenshot(shotsDir() + "/viewer_fit_distance.png"));
-    w_->setColorMode("scaled_jacobian");
-    w_->renderAll();
-    QVERIFY(w_->saveScreenshot(shotsDir() + "/viewer_fit_scaled_jacobian.png"));
+    w_->scene()->renderAll();
+    QVERIFY(w_->exportPanel()->saveScreenshot(shotsDir() + "/viewer_fit_distance.png"));
+    w_->fitting()->setColorMode("scaled_jacobian");
+    w_->scene()->renderAll();
+    QVERIFY(w_->exportPanel()->saveScreenshot(shotsDir() + "/viewer_fit_scaled_jacobian.png"));
     smallCopy("viewer_fit_scaled_jacobian");
-    QCOMPARE(QString::fromStdString(w_->fitView()->colorTitle()), QString("scaled_jacobian"));
+    QCOMPARE(QString::fromStdString(w_->scene()->fitView()->colorTitle()), QString("scaled_jacobian"));
   }
 
   // The FE export of the fitted mesh (shells, then solids with the default 2 layers) runs in a
@@ -401,8 +401,8 @@ class TestViewerGui : public QObject {
     for (const bool solid : {false, true}) {
       const QString path = tmp_.filePath(solid ? "fitted_solid.inp" : "fitted_shell.inp");
       double gap = 0;
-      QVERIFY2(exportAndWait(path, solid, &gap), qPrintable(w_->lastError()));
-      const avm::FeExportStats& s = w_->lastFeExportStats();
+      QVERIFY2(exportAndWait(path, solid, &gap), qPrintable(w_->scene()->lastError()));
+      const avm::FeExportStats& s = w_->exportPanel()->lastFeExportStats();
       std::printf("EXPORT %s of the fitted mesh: status %d, %.2f s (build %.0f ms, write %.0f ms), longest event-loop "
                   "gap %.1f ms\n", solid ? "solid" : "shell", s.status, s.seconds, s.buildMs, s.writeMs, gap);
       std::fflush(stdout);
@@ -431,32 +431,32 @@ class TestViewerGui : public QObject {
     // a screenshot of the live fit in progress (stage 3 or later), then Cancel
     QElapsedTimer mid;
     mid.start();
-    while (w_->fitRunning() && mid.elapsed() < 30000 && w_->findChild<QProgressBar*>("fitProgress")->value() < 300) QTest::qWait(10);
-    QVERIFY(w_->fitRunning());
-    QVERIFY(w_->saveScreenshot(shotsDir() + "/viewer_fit_live.png"));
+    while (w_->fitting()->fitRunning() && mid.elapsed() < 30000 && w_->findChild<QProgressBar*>("fitProgress")->value() < 300) QTest::qWait(10);
+    QVERIFY(w_->fitting()->fitRunning());
+    QVERIFY(w_->exportPanel()->saveScreenshot(shotsDir() + "/viewer_fit_live.png"));
     smallCopy("viewer_fit_live");
     QTest::qWait(100);
-    QVERIFY(w_->fitRunning());
+    QVERIFY(w_->fitting()->fitRunning());
     QTest::mouseClick(w_->findChild<QPushButton*>("cancelFit"), Qt::LeftButton);
     QVERIFY(waitFit(5000));
-    const avm::FitRunStats s = w_->lastFitStats();
+    const avm::FitRunStats s = w_->fitting()->lastFitStats();
     std::printf("CANCEL: status %d after %.2f s, cancel latency %.0f ms (the solver's next callback stopped it after "
                 "%.0f ms)\n", s.status, s.seconds, s.cancelLatencyMs, s.cancelAckMs);
     QCOMPARE(s.status, static_cast<int>(AVM_ERR_CANCELLED));
     // measured 74-653 ms with the machine at load 12-16 (the solver's iteration and a redraw in
     // progress both have to end); "a fraction of a second", with margin for a loaded CI machine
     QVERIFY2(s.cancelLatencyMs >= 0 && s.cancelLatencyMs < 1000, qPrintable(QString("cancel took %1 ms").arg(s.cancelLatencyMs)));
-    const AvmQuadMesh* mesh = w_->fittedMesh();
+    const AvmQuadMesh* mesh = w_->scene()->currentMesh();
     QVERIFY(mesh);
     const double* x = api_->quadmesh_points(mesh);
     for (size_t i = 0; i < 3 * api_->quadmesh_point_count(mesh); ++i) QVERIFY(std::isfinite(x[i]));
   }
 
   void exportMeshAndFe() {
-    QVERIFY(w_->exportMesh(tmp_.filePath("fitted.vtp")));
+    QVERIFY(w_->exportPanel()->exportMesh(tmp_.filePath("fitted.vtp")));
     double gap = 0;
-    QVERIFY2(exportAndWait(tmp_.filePath("valve.inp"), false, &gap), qPrintable(w_->lastError()));
-    QVERIFY2(w_->lastFeExportStats().status == AVM_OK, qPrintable(w_->lastFeExportStats().message));
+    QVERIFY2(exportAndWait(tmp_.filePath("valve.inp"), false, &gap), qPrintable(w_->scene()->lastError()));
+    QVERIFY2(w_->exportPanel()->lastFeExportStats().status == AVM_OK, qPrintable(w_->exportPanel()->lastFeExportStats().message));
     QVERIFY(QFileInfo(tmp_.filePath("fitted.vtp")).size() > 1000);
     QVERIFY(QFileInfo(tmp_.filePath("valve.inp")).size() > 1000);
   }

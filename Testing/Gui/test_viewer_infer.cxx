@@ -85,8 +85,8 @@ class TestViewerInfer : public QObject {
     api_->context_destroy(ctx);
     for (int k = 0; k < 3; ++k) truthCentre_[k] = 0.5 * (lo[k] + hi[k]);
     w_ = new avm::MainWindow(api_, loader_.path());
-    w_->setAutosaveDirectory(tmp_.filePath("autosave"));
-    w_->setExportDirectory(tmp_.filePath("export"));
+    w_->annotation()->setAutosaveDirectory(tmp_.filePath("autosave"));
+    w_->exportPanel()->setExportDirectory(tmp_.filePath("export"));
     QDir().mkpath(tmp_.filePath("export"));
     w_->resize(1500, 950);
     w_->show();
@@ -94,29 +94,29 @@ class TestViewerInfer : public QObject {
   }
 
   void roiPlacedByLocaliser() {
-    QVERIFY(!w_->roiPlaced());
-    QVERIFY2(w_->openCase(case_), qPrintable(w_->lastError()));
-    QVERIFY(w_->inferenceAvailable());
+    QVERIFY(!w_->inference()->roiPlaced());
+    QVERIFY2(w_->inputs()->openCase(case_), qPrintable(w_->scene()->lastError()));
+    QVERIFY(w_->inference()->inferenceAvailable());
     double gap = 0;
-    QVERIFY2(waitFor([this] { return w_->roiPlaced() && !w_->inferenceBusy(); }, 60000, &gap), qPrintable(w_->lastError()));
+    QVERIFY2(waitFor([this] { return w_->inference()->roiPlaced() && !w_->inference()->inferenceBusy(); }, 60000, &gap), qPrintable(w_->scene()->lastError()));
     double c[3];
-    w_->roiCentre(c);
+    w_->inference()->roiCentre(c);
     const double err = dist(c, truthCentre_);
     std::printf("ROI: localiser %.0f ms (model load included), centre (%.1f %.1f %.1f), %.1f mm from the valve's box "
                 "centre; cube %.1f mm; longest event-loop gap meanwhile %.1f ms\n",
-                w_->lastLocaliseMs(), c[0], c[1], c[2], err, 2 * w_->roiHalfExtent(), gap);
+                w_->inference()->lastLocaliseMs(), c[0], c[1], c[2], err, 2 * w_->inference()->roiHalfExtent(), gap);
     std::fflush(stdout);
     QVERIFY2(err < 15.0, qPrintable(QString("ROI centre %1 mm from the valve").arg(err)));
-    QVERIFY(std::fabs(2 * w_->roiHalfExtent() - 1.875 * 31) < 1e-6);  // 32 voxels at 1.875 mm
-    QVERIFY(w_->roiWidget() && w_->roiWidget()->GetEnabled());
+    QVERIFY(std::fabs(2 * w_->inference()->roiHalfExtent() - 1.875 * 31) < 1e-6);  // 32 voxels at 1.875 mm
+    QVERIFY(w_->inference()->roiWidget() && w_->inference()->roiWidget()->GetEnabled());
     // the box outline crosses every slice view (they moved to the ROI centre)
-    for (int a = 0; a < 3; ++a) QVERIFY2(w_->roiOutlineLines(a) >= 4, qPrintable(QString("axis %1").arg(a)));
+    for (int a = 0; a < 3; ++a) QVERIFY2(w_->inference()->roiOutlineLines(a) >= 4, qPrintable(QString("axis %1").arg(a)));
   }
 
   void dragRoiByHand() {
     QTest::mouseClick(w_->findChild<QRadioButton*>("modeView"), Qt::LeftButton);
     double before[3];
-    w_->roiCentre(before);
+    w_->inference()->roiCentre(before);
     // look at the box obliquely (so that no face handle hides the centre handle), then drag the
     // centre handle 40 pixels to the right
     vtkCamera* cam = w_->renderer3d()->GetActiveCamera();
@@ -125,7 +125,7 @@ class TestViewerInfer : public QObject {
     cam->SetViewUp(0, 0, 1);
     cam->OrthogonalizeViewUp();
     w_->renderer3d()->ResetCameraClippingRange();
-    w_->renderAll();
+    w_->scene()->renderAll();
     const QPoint at = worldToWidget(w_, {before[0], before[1], before[2]});
     QWindow* view = viewWindow(w_->view3d());
     QTest::mouseMove(view, at);
@@ -134,7 +134,7 @@ class TestViewerInfer : public QObject {
     QTest::mouseRelease(view, Qt::LeftButton, Qt::NoModifier, at + QPoint(40, 0));
     QCoreApplication::processEvents();
     double after[3];
-    w_->roiCentre(after);
+    w_->inference()->roiCentre(after);
     const double d[3] = {after[0] - before[0], after[1] - before[1], after[2] - before[2]};
     const double moved = dist(before, after);
     // screen-right in world coordinates: direction of projection x view-up
@@ -150,10 +150,10 @@ class TestViewerInfer : public QObject {
     QVERIFY2(moved > 3.0 && moved < 60.0, qPrintable(QString("moved %1 mm").arg(moved)));
     QVERIFY(along > 0.9 * moved);
     // the cube keeps the network's size, and the slice outlines follow
-    double* b = w_->roiWidget()->GetRepresentation()->GetBounds();
-    QVERIFY(std::fabs((b[1] - b[0]) - 2 * w_->roiHalfExtent()) < 1e-3);
+    double* b = w_->inference()->roiWidget()->GetRepresentation()->GetBounds();
+    QVERIFY(std::fabs((b[1] - b[0]) - 2 * w_->inference()->roiHalfExtent()) < 1e-3);
     // back to the localiser's centre for the prediction
-    w_->setRoiCentre(before);
+    w_->inference()->setRoiCentre(before);
   }
 
   void runInference() {
@@ -161,16 +161,16 @@ class TestViewerInfer : public QObject {
     auto* run = w_->findChild<QPushButton*>("runInference");
     QVERIFY(run && run->isEnabled());
     QTest::mouseClick(run, Qt::LeftButton);
-    QVERIFY(w_->inferenceBusy());
+    QVERIFY(w_->inference()->inferenceBusy());
     double gap = 0;
-    QVERIFY2(waitFor([this] { return !w_->inferenceBusy(); }, 60000, &gap), "inference did not finish");
-    QCOMPARE(w_->meshSource(), QString("inference"));
-    const AvmQuadMesh* mesh = w_->fittedMesh();
+    QVERIFY2(waitFor([this] { return !w_->inference()->inferenceBusy(); }, 60000, &gap), "inference did not finish");
+    QCOMPARE(w_->scene()->meshSource(), QString("inference"));
+    const AvmQuadMesh* mesh = w_->scene()->currentMesh();
     QVERIFY(mesh);
     QCOMPARE(api_->quadmesh_point_count(mesh), static_cast<size_t>(9837));
     const double* x = api_->quadmesh_points(mesh);
     double c[3], lo[3] = {1e300, 1e300, 1e300}, hi[3] = {-1e300, -1e300, -1e300};
-    w_->roiCentre(c);
+    w_->inference()->roiCentre(c);
     size_t inside = 0;
     const size_t n = api_->quadmesh_point_count(mesh);
     for (size_t i = 0; i < n; ++i) {
@@ -179,19 +179,19 @@ class TestViewerInfer : public QObject {
         QVERIFY(std::isfinite(x[3 * i + k]));
         lo[k] = std::min(lo[k], x[3 * i + k]);
         hi[k] = std::max(hi[k], x[3 * i + k]);
-        in = in && std::fabs(x[3 * i + k] - c[k]) <= w_->roiHalfExtent();
+        in = in && std::fabs(x[3 * i + k] - c[k]) <= w_->inference()->roiHalfExtent();
       }
       inside += in ? 1 : 0;
     }
     const double mc[3] = {0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1]), 0.5 * (lo[2] + hi[2])};
     std::printf("INFER: %.0f ms in the worker, %zu nodes, %.1f%% inside the ROI crop, mesh box centre %.1f mm from the "
                 "valve's; longest event-loop gap meanwhile %.1f ms\n",
-                w_->lastInferenceMs(), n, 100.0 * inside / n, dist(mc, truthCentre_), gap);
+                w_->inference()->lastInferenceMs(), n, 100.0 * inside / n, dist(mc, truthCentre_), gap);
     std::fflush(stdout);
     QVERIFY(inside > n * 9 / 10);              // the mesh comes from the crop
     QVERIFY(dist(mc, truthCentre_) < 15.0);    // and sits on the valve
-    QVERIFY(w_->fitView()->actor()->GetVisibility());
-    for (int a = 0; a < 3; ++a) w_->sliceView(a)->setSliceThrough(c);
+    QVERIFY(w_->scene()->fitView()->actor()->GetVisibility());
+    for (int a = 0; a < 3; ++a) w_->scene()->sliceView(a)->setSliceThrough(c);
     // the screenshot shows the Inference section: fold Annotation and Fitting
     for (const char* sec : {"sectionAnnotation", "sectionFitting"}) {
       auto* s = w_->findChild<avm::CollapsibleSection*>(sec);
@@ -199,8 +199,8 @@ class TestViewerInfer : public QObject {
     }
     QTest::qWait(100);  // let the panel lay itself out again
     w_->renderer3d()->ResetCamera();
-    w_->renderAll();
-    QVERIFY(w_->saveScreenshot(shotsDir() + "/viewer_inference.png"));
+    w_->scene()->renderAll();
+    QVERIFY(w_->exportPanel()->saveScreenshot(shotsDir() + "/viewer_inference.png"));
     QImage(shotsDir() + "/viewer_inference.png").scaledToWidth(750, Qt::SmoothTransformation).save(shotsDir() + "/viewer_inference_small.png");
   }
 
@@ -212,54 +212,54 @@ class TestViewerInfer : public QObject {
       QVERIFY2(b, name);
       QTest::mouseClick(b, Qt::LeftButton);
       // the FE exports run in a worker thread: wait for the file
-      QTRY_VERIFY_WITH_TIMEOUT(!w_->feExportBusy(), 120000);
+      QTRY_VERIFY_WITH_TIMEOUT(!w_->exportPanel()->feExportBusy(), 120000);
     };
     // the predicted mesh: .vtp and the shell FE mesh
     click("exportMesh");
     AvmContext* ctx = api_->context_create();
     AvmQuadMesh* back = nullptr;
     QCOMPARE(api_->quadmesh_read(ctx, QFile::encodeName(out.filePath("mesh.vtp")).constData(), &back), AVM_OK);
-    QCOMPARE(api_->quadmesh_point_count(back), api_->quadmesh_point_count(w_->fittedMesh()));
+    QCOMPARE(api_->quadmesh_point_count(back), api_->quadmesh_point_count(w_->scene()->currentMesh()));
     const double* a = api_->quadmesh_points(back);
-    const double* b = api_->quadmesh_points(w_->fittedMesh());
+    const double* b = api_->quadmesh_points(w_->scene()->currentMesh());
     for (size_t i = 0; i < 3 * api_->quadmesh_point_count(back); ++i) QVERIFY(std::fabs(a[i] - b[i]) < 1e-4);
     api_->quadmesh_destroy(back);
     api_->context_destroy(ctx);
     QTest::mouseClick(w_->findChild<QRadioButton*>("feShell"), Qt::LeftButton);
     click("exportInp");
     QFile inp(out.filePath("valve.inp"));
-    QVERIFY2(inp.open(QIODevice::ReadOnly), qPrintable(w_->lastError()));
+    QVERIFY2(inp.open(QIODevice::ReadOnly), qPrintable(w_->scene()->lastError()));
     const QByteArray inpText = inp.readAll();
     QVERIFY(inpText.contains("TYPE=S4,") && !inpText.contains("C3D8R"));
     // The shipped model's prediction is too rough for a solid mesh (folded quads; the FE
     // module refuses it) and for the measurements: the rest uses a well-formed mesh opened
     // from a file (the template), as a user opens a mesh fitted earlier.
-    QVERIFY2(w_->openMesh(QString::fromUtf8(AVM_RESOURCES_DIR) + "/Templates/avm_template_default.vtp"),
-             qPrintable(w_->lastError()));
-    QCOMPARE(w_->meshSource(), QString("file"));
+    QVERIFY2(w_->inputs()->openMesh(QString::fromUtf8(AVM_RESOURCES_DIR) + "/Templates/avm_template_default.vtp"),
+             qPrintable(w_->scene()->lastError()));
+    QCOMPARE(w_->scene()->meshSource(), QString("file"));
     QTest::mouseClick(w_->findChild<QRadioButton*>("feSolid"), Qt::LeftButton);
     click("exportFeb");
     QFile feb(out.filePath("valve.feb"));
-    QVERIFY2(feb.open(QIODevice::ReadOnly), qPrintable(w_->lastError()));
+    QVERIFY2(feb.open(QIODevice::ReadOnly), qPrintable(w_->scene()->lastError()));
     const QByteArray febText = feb.readAll();
     QVERIFY(febText.contains("<febio_spec") && febText.contains("hex8"));
     click("exportVtu");
-    QVERIFY2(QFileInfo(out.filePath("valve.vtu")).size() > 10000, qPrintable(w_->lastError()));
+    QVERIFY2(QFileInfo(out.filePath("valve.vtu")).size() > 10000, qPrintable(w_->scene()->lastError()));
     click("measure");
-    QVERIFY2(w_->measureTable()->rowCount() > 10, qPrintable(w_->lastError()));
-    const double annulusMin = w_->measureTable()->item(0, 1)->text().toDouble();
-    QVERIFY2(annulusMin > 20.0 && annulusMin < 30.0, qPrintable(w_->measureTable()->item(0, 1)->text()));  // template: 24.4 mm
+    QVERIFY2(w_->exportPanel()->measureTable()->rowCount() > 10, qPrintable(w_->scene()->lastError()));
+    const double annulusMin = w_->exportPanel()->measureTable()->item(0, 1)->text().toDouble();
+    QVERIFY2(annulusMin > 20.0 && annulusMin < 30.0, qPrintable(w_->exportPanel()->measureTable()->item(0, 1)->text()));  // template: 24.4 mm
     click("exportMeasurements");
     QFile json(out.filePath("measurements.json"));
-    QVERIFY2(json.open(QIODevice::ReadOnly), qPrintable(w_->lastError()));
+    QVERIFY2(json.open(QIODevice::ReadOnly), qPrintable(w_->scene()->lastError()));
     QVERIFY(json.readAll().contains("annulus_min_diameter"));
     click("screenshot");
     QImage shot(out.filePath("screenshot.png"));
     QVERIFY(!shot.isNull() && shot.width() >= 1000);
     w_->renderer3d()->ResetCamera();
-    w_->renderAll();
+    w_->scene()->renderAll();
     QTest::qWait(100);
-    QVERIFY(w_->saveScreenshot(shotsDir() + "/viewer_export.png"));
+    QVERIFY(w_->exportPanel()->saveScreenshot(shotsDir() + "/viewer_export.png"));
   }
 
   void cleanupTestCase() { delete w_; }

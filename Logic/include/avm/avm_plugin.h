@@ -25,10 +25,12 @@
 #include "avm_fit.h"
 #include "avm_geometry.h"
 #include "avm_infer.h"
+#include "avm_infer_domain.h"
 #include "avm_io.h"
 #include "avm_markups.h"
 #include "avm_measure.h"
 #include "avm_quality.h"
+#include "avm_surfaces.h"
 #include "avm_template.h"
 #include "avm_volume.h"
 
@@ -42,8 +44,11 @@ extern "C" {
  *      (avm_measure.h) entries at the end of the table
  *   3  AvmFitParams.grading_weight and AvmFitProgress.cost_grading (the grading term)
  *   4  AvmValveMeasures: orifice, open/closed by the orifice, rim continuation, per-group
- *      not-measurable reasons (NaN values) */
-#define AVM_PLUGIN_INTERFACE_VERSION 4u
+ *      not-measurable reasons (NaN values)
+ *   5  segmentation -> surfaces (avm_surfaces.h, and avm_surface_write), the inference domain check
+ *      (avm_infer_domain.h), the fit quality check (avm_fit.h) and the measure group names,
+ *      at the end of the table */
+#define AVM_PLUGIN_INTERFACE_VERSION 5u
 
 /* Name of the entry point a host looks up with dlsym(). */
 #define AVM_PLUGIN_ENTRY_SYMBOL "avm_plugin_entry"
@@ -130,7 +135,26 @@ extern "C" {
   /* avm_measure.h (since version 2) */ \
   X(AvmStatus, measure_valve, (AvmContext* ctx, const AvmQuadMesh* mesh, double contact_distance, AvmValveMeasures* out)) \
   X(AvmStatus, measure_write_json, (AvmContext* ctx, const AvmValveMeasures* m, const char* path)) \
-  X(size_t, measure_format_table, (const AvmValveMeasures* m, char* buf, size_t capacity))
+  X(size_t, measure_format_table, (const AvmValveMeasures* m, char* buf, size_t capacity)) \
+  /* since version 5: avm_measure.h */ \
+  X(const char*, measure_item_name, (AvmMeasureItem item)) \
+  /* avm_io.h */ \
+  X(AvmStatus, surface_write, (AvmContext* ctx, const AvmSurface* surface, const char* path)) \
+  /* avm_surfaces.h */ \
+  X(const char*, seg_structure_name, (int structure)) \
+  X(void, seg_map_default, (AvmSegMap* map)) \
+  X(AvmStatus, seg_map_parse, (AvmContext* ctx, const char* text, AvmSegMap* map)) \
+  X(AvmStatus, segmentation_read, (AvmContext* ctx, const char* path, const AvmSegMap* map, AvmSegmentation** out)) \
+  X(void, segmentation_destroy, (AvmSegmentation* seg)) \
+  X(const char*, segmentation_source, (const AvmSegmentation* seg, int structure)) \
+  X(void, surfaces_params_default, (AvmSurfacesParams* params)) \
+  X(AvmStatus, surfaces_extract, (AvmContext* ctx, const AvmSegmentation* seg, const AvmSurfacesParams* params, AvmSurface* out[AVM_SEG_STRUCTURE_COUNT], AvmSurfacesReport* report)) \
+  /* avm_infer_domain.h */ \
+  X(const AvmInferDomain*, infer_last_domain, (const AvmInferModel* model)) \
+  /* avm_fit.h: the FE-surface guarantees */ \
+  X(AvmStatus, fit_quality, (AvmContext* ctx, const AvmQuadMesh* fitted, AvmFitQuality* out)) \
+  X(int, fit_quality_describe, (const AvmFitQuality* q, char* buffer, size_t capacity)) \
+  X(const char*, fit_issue_name, (int reason))
 
 typedef struct AvmPluginApi {
   uint32_t interface_version; /* AVM_PLUGIN_INTERFACE_VERSION of the module */

@@ -1,36 +1,30 @@
-// MainWindow: the Fitting section (live fit in a worker thread, colouring, per-region
-// metrics) and the mesh / screenshot export (the FE export is in MainWindowExport.cxx).
-#include "MainWindow.h"
+#include "FittingPanel.h"
 
 #include "AvmVtkConvert.h"
-#include "CurveAnnotationWidget.h"
 #include "LiveFitView.h"
 #include "SliceView.h"
 
-#include <vtkPNGWriter.h>
-#include <vtkImageData.h>
-#include <vtkPolyData.h>
+#include <vtkCallbackCommand.h>
+#include <vtkCommand.h>
 #include <vtkRenderWindow.h>
-#include <vtkWindowToImageFilter.h>
 
 #include <QComboBox>
-#include <QElapsedTimer>
 #include <QFile>
+#include <QHBoxLayout>
 #include <QHeaderView>
 #include <QLabel>
-#include <QPainter>
-#include <QPixmap>
 #include <QProgressBar>
 #include <QPushButton>
-#include <QStatusBar>
 #include <QTableWidget>
+#include <QThread>
 #include <QVBoxLayout>
 
 #include <algorithm>
 #include <cmath>
-#include <cstring>
+#include <cstdio>
 #include <ctime>
 #include <functional>
+#include <memory>
 
 namespace avm {
 
@@ -42,9 +36,8 @@ static double threadCpuMs() {
   return ts.tv_sec * 1e3 + ts.tv_nsec / 1e6;
 }
 
-QWidget* MainWindow::buildFittingSection() {
-  auto* w = new QWidget;
-  auto* layout = new QVBoxLayout(w);
+FittingPanel::FittingPanel(ViewerScene* scene, QWidget* parent) : QWidget(parent), scene_(scene), api_(scene->api()) {
+  auto* layout = new QVBoxLayout(this);
   runFit_ = new QPushButton("Run fit (Algorithm 1)");
   runFit_->setObjectName("runFit");
   cancelFit_ = new QPushButton("Cancel");
@@ -75,7 +68,7 @@ QWidget* MainWindow::buildFittingSection() {
   layout->addLayout(colorRow);
   connect(colorMode_, &QComboBox::currentTextChanged, this, [this](const QString&) {
     applyColorMode();
-    renderAll();
+    scene_->renderAll();
   });
   table_ = new QTableWidget(AVM_REGION_COUNT, 6);
   table_->setObjectName("metricsTable");
@@ -85,67 +78,100 @@ QWidget* MainWindow::buildFittingSection() {
   table_->setMinimumHeight(170);
   layout->addWidget(table_);
   connect(runFit_, &QPushButton::clicked, this, [this] { startFit(); });
-  connect(cancelFit_, &QPushButton::clicked, this, &MainWindow::cancelFit);
-  return w;
+  connect(cancelFit_, &QPushButton::clicked, this, &FittingPanel::cancelFit);
+  connect(scene_, &ViewerScene::busyChanged, this, &FittingPanel::updateRunEnabled);
+  // A mesh from elsewhere (inference, a file) is shown by component first.
+  connect(scene_, &ViewerScene::currentMeshChanged, this, [this](const QString& source) {
+    if (source == "fit") return;
+    colorMode_->blockSignals(true);
+    colorMode_->setCurrentText("component");
+    colorMode_->blockSignals(false);
+  });
+  // Count completed 3D renders (the live-fit test checks the view was redrawn during a fit).
+  auto renderCounter = vtkSmartPointer<vtkCallbackCommand>::New();
+  renderCounter->SetClientData(this);
+  renderCounter->SetCallback([](vtkObject*, unsigned long, void* self, void*) {
+    auto* p = static_cast<FittingPanel*>(self);
+    if (p->thread_) ++p->stats_.renders3d;
+  });
+  scene_->view3d()->renderWindow()->AddObserver(vtkCommand::EndEvent, renderCounter);
+  heartbeat_.setInterval(10);
+  heartbeat_.setTimerType(Qt::PreciseTimer);
+  connect(&heartbeat_, &QTimer::timeout, this, [this] {
+    const qint64 now = beatClock_.nsecsElapsed();
+    const double gapMs = (now - lastBeat_) / 1e6;
+    if (gapMs > stats_.maxStallMs) stats_.maxStallMs = gapMs;
+    stats_.gapsMs.push_back(gapMs);
+    lastBeat_ = now;
+  });
 }
 
-std::array<CutPlane, 3> MainWindow::slicePlanes() const {
-  std::array<CutPlane, 3> planes;
-  for (size_t a = 0; a < 3; ++a) slices_[a]->plane(planes[a].origin.data(), planes[a].normal.data());
-  return planes;
+FittingPanel::~FittingPanel() {
+  if (worker_) worker_->requestCancel();
+  if (thread_) {
+    thread_->quit();
+    thread_->wait();
+  }
+  delete worker_;
 }
 
-bool MainWindow::startFit() {
+void FittingPanel::updateRunEnabled() { runFit_->setEnabled(!thread_ && !scene_->inferenceBusy()); }
+
+bool FittingPanel::startFit() {
   if (thread_ || finishing_) return false;
   // The event-loop probe starts with the click: everything below counts as GUI time.
   stats_ = FitRunStats();
   beatClock_.start();
   lastBeat_ = 0;
   fitClock_.start();
-  if (!template_ || !surfaces_[0]) {
-    fail("open a case (surfaces and template) before fitting");
+  if (scene_->surfacesBusy()) {
+    scene_->fail("surfaces are being extracted from a segmentation: wait for them before fitting");
     return false;
   }
-  if (!model_->allDone()) {
-    fail("every boundary curve must be drawn before fitting (see the Annotation list)");
+  if (!scene_->templateMesh() || !scene_->surface(0)) {
+    scene_->fail("open a case (surfaces and template) before fitting");
+    return false;
+  }
+  if (!scene_->model()->allDone()) {
+    scene_->fail("every boundary curve must be drawn before fitting (see the Annotation list)");
     return false;
   }
   // A snapshot of what the worker needs; it reads the surfaces and builds the targets itself.
   FitInput input;
-  for (size_t c = 0; c < AVM_COMPONENT_COUNT; ++c) input.surfacePaths[c] = QFile::encodeName(surfacePaths_[c]).toStdString();
+  for (size_t c = 0; c < AVM_COMPONENT_COUNT; ++c) input.surfacePaths[c] = QFile::encodeName(scene_->surfacePath(static_cast<int>(c))).toStdString();
   for (int i = 0; i < AVM_FIT_CURVE_COUNT; ++i) {
-    const CurveAnnotation& c = model_->curve(i);
+    const CurveAnnotation& c = scene_->model()->curve(i);
     for (const Point3& p : c.path) input.curves[static_cast<size_t>(i)].insert(input.curves[static_cast<size_t>(i)].end(), p.begin(), p.end());
     input.closed[static_cast<size_t>(i)] = AnnotationModel::curveClosed(i);
   }
-  for (const auto& kv : model_->state().landmarks) input.landmarks[kv.first] = kv.second;
-  input.source = caseDir_.toStdString() + " (annotations in the viewer)";
-  AvmQuadMesh* templ = api_->quadmesh_clone(ctx_, template_);
+  for (const auto& kv : scene_->model()->state().landmarks) input.landmarks[kv.first] = kv.second;
+  input.source = scene_->caseDir().toStdString() + " (annotations in the viewer)";
+  AvmQuadMesh* templ = api_->quadmesh_clone(scene_->context(), scene_->templateMesh());
   if (!templ) {
-    fail(QString::fromUtf8(api_->context_message(ctx_)));
+    scene_->fail(QString::fromUtf8(api_->context_message(scene_->context())));
     return false;
   }
-  fit_->setMesh(quadMeshToPolyData(*api_, template_));
-  fit_->setEdgesVisible(false);  // the live mesh: faces only (edges are a second pass per redraw)
+  scene_->fitView()->setMesh(quadMeshToPolyData(*api_, scene_->templateMesh()));
+  scene_->fitView()->setEdgesVisible(false);  // the live mesh: faces only (edges are a second pass per redraw)
   for (size_t a = 0; a < 3; ++a) {
-    slices_[a]->setCutInput(cutIds_[AVM_COMPONENT_COUNT][a], fit_->mesh());
-    slices_[a]->setCutVisible(cutIds_[AVM_COMPONENT_COUNT][a], true);
+    scene_->sliceViews()[a]->setCutInput(scene_->meshCutId(static_cast<int>(a)), scene_->fitView()->mesh());
+    scene_->sliceViews()[a]->setCutVisible(scene_->meshCutId(static_cast<int>(a)), true);
   }
   colorMode_->blockSignals(true);
   colorMode_->setCurrentText("component");
   colorMode_->blockSignals(false);
-  showSurfaceLod(true);
-  worker_ = new FitWorker(api_, templ, fit_->mesh(), std::move(input), slicePlanes());
+  scene_->showSurfaceLod(true);
+  worker_ = new FitWorker(api_, templ, scene_->fitView()->mesh(), std::move(input), scene_->slicePlanes());
   thread_ = new QThread(this);
   worker_->moveToThread(thread_);
   connect(thread_, &QThread::started, worker_, &FitWorker::run);
-  connect(worker_, &FitWorker::frameReady, this, &MainWindow::onFrameReady, Qt::QueuedConnection);
-  connect(worker_, &FitWorker::finished, this, &MainWindow::onFitFinished, Qt::QueuedConnection);
-  for (SliceView* s : slices_)
+  connect(worker_, &FitWorker::frameReady, this, &FittingPanel::onFrameReady, Qt::QueuedConnection);
+  connect(worker_, &FitWorker::finished, this, &FittingPanel::onFitFinished, Qt::QueuedConnection);
+  for (SliceView* s : scene_->sliceViews())
     connect(s, &SliceView::planeChanged, worker_, [this] {
-      if (worker_) worker_->setPlanes(slicePlanes());
+      if (worker_) worker_->setPlanes(scene_->slicePlanes());
     }, Qt::DirectConnection);
-  runFit_->setEnabled(false);
+  scene_->setFitBusy(true);
   cancelFit_->setEnabled(true);
   progress_->setValue(0);
   progress_->setFormat("starting");
@@ -155,26 +181,26 @@ bool MainWindow::startFit() {
   return true;
 }
 
-void MainWindow::cancelFit() {
+void FittingPanel::cancelFit() {
   if (!worker_) return;
   cancelClock_.start();
   worker_->requestCancel();
   progress_->setFormat("cancelling...");
 }
 
-void MainWindow::onFrameReady() {
+void FittingPanel::onFrameReady() {
   if (!worker_ || frameStep_ >= 0) return;  // a frame is being drawn: its end looks for the next
   frameStep_ = 0;
-  QTimer::singleShot(0, this, &MainWindow::frameStep);
+  QTimer::singleShot(0, this, &FittingPanel::frameStep);
 }
 
-void MainWindow::applyFrameCuts(const FitFrame& f) {
-  const std::array<CutPlane, 3> now = slicePlanes();
+void FittingPanel::applyFrameCuts(const FitFrame& f) {
+  const std::array<CutPlane, 3> now = scene_->slicePlanes();
   for (size_t a = 0; a < 3; ++a) {
-    const int id = cutIds_[AVM_COMPONENT_COUNT][a];
-    slices_[a]->setCutInput(id, fit_->mesh());
+    const int id = scene_->meshCutId(static_cast<int>(a));
+    scene_->sliceViews()[a]->setCutInput(id, scene_->fitView()->mesh());
     // the worker's lines when they were cut on the plane shown now, else the view cuts itself
-    slices_[a]->setCutLines(id, f.cuts[a] && f.planes[a] == now[a] ? f.cuts[a].GetPointer() : nullptr);
+    scene_->sliceViews()[a]->setCutLines(id, f.cuts[a] && f.planes[a] == now[a] ? f.cuts[a].GetPointer() : nullptr);
   }
 }
 
@@ -182,7 +208,7 @@ void MainWindow::applyFrameCuts(const FitFrame& f) {
 // slice lines built by the worker) and redraws the 3D view, step 1 the three slice views. No
 // pipeline work is left for the GUI thread but the OpenGL upload and drawing, and Qt composes
 // the window between the two steps, so no single event holds the loop for a whole frame.
-void MainWindow::frameStep() {
+void FittingPanel::frameStep() {
   if (frameStep_ < 0) return;  // a step left over from a finished fit
   if (!worker_) {
     frameStep_ = -1;
@@ -196,24 +222,24 @@ void MainWindow::frameStep() {
       return;
     }
     frameMs_ = 0;
-    fit_->swapPoints(frame_.points);
+    scene_->fitView()->swapPoints(frame_.points);
     progress_->setValue(static_cast<int>(std::lround(1000.0 * frame_.fraction)));
     progress_->setFormat(QString("stage %1 %2, iteration %3, cost %4")
                              .arg(frame_.stage)
                              .arg(frame_.stageName)
                              .arg(frame_.iteration)
                              .arg(frame_.cost, 0, 'g', 4));
-    view3d_->renderWindow()->Render();
+    scene_->view3d()->renderWindow()->Render();
   } else {
     applyFrameCuts(frame_);
-    for (SliceView* s : slices_) s->render();
+    for (SliceView* s : scene_->sliceViews()) s->render();
   }
   const double ms = clock.nsecsElapsed() / 1e6;
   stats_.maxFrameMs = std::max(stats_.maxFrameMs, ms);
   frameMs_ += ms;
   if (++frameStep_ <= 1) {
     // after a short breath, so that Qt composes the 3D view and input is handled in between
-    QTimer::singleShot(1, this, &MainWindow::frameStep);
+    QTimer::singleShot(1, this, &FittingPanel::frameStep);
     return;
   }
   stats_.meanFrameMs = (stats_.meanFrameMs * stats_.framesDrawn + frameMs_) / (stats_.framesDrawn + 1);
@@ -221,10 +247,10 @@ void MainWindow::frameStep() {
   // The next frame, if the worker made one meanwhile: no sooner than 30 ms, which leaves the
   // loop free for input and the solver the CPU between frames.
   frameStep_ = 0;
-  QTimer::singleShot(30, this, &MainWindow::frameStep);
+  QTimer::singleShot(30, this, &FittingPanel::frameStep);
 }
 
-void MainWindow::onFitFinished(int status, const QString& message) {
+void FittingPanel::onFitFinished(int status, const QString& message) {
   // The solver has stopped: the GUI has control back. The result and its metrics are ready
   // (computed in the worker); drawing them is spread over the next event-loop turns.
   QElapsedTimer clock;
@@ -256,27 +282,25 @@ void MainWindow::onFitFinished(int status, const QString& message) {
   thread_->deleteLater();
   thread_ = nullptr;
   finishing_ = true;
-  runFit_->setEnabled(true);
+  scene_->setFitBusy(false);
   cancelFit_->setEnabled(false);
   if (result) {
-    api_->quadmesh_destroy(fitted_);
-    fitted_ = result;
-    fit_->updatePoints(api_->quadmesh_points(fitted_), api_->quadmesh_point_count(fitted_));
-    meshSource_ = "fit";
+    scene_->adoptFitResult(result);
+    scene_->fitView()->updatePoints(api_->quadmesh_points(result), api_->quadmesh_point_count(result));
     if (haveEval) fillMetrics(ev);
     else
       for (int r = 0; r < AVM_REGION_COUNT; ++r)
         for (int c = 1; c < table_->columnCount(); ++c) table_->setItem(r, c, new QTableWidgetItem("-"));
   }
-  fit_->setEdgesVisible(true);
-  for (size_t a = 0; a < 3; ++a) slices_[a]->setCutInput(cutIds_[AVM_COMPONENT_COUNT][a], fit_->mesh());
+  scene_->fitView()->setEdgesVisible(true);
+  for (size_t a = 0; a < 3; ++a) scene_->sliceViews()[a]->setCutInput(scene_->meshCutId(static_cast<int>(a)), scene_->fitView()->mesh());
   if (haveLast) {
     applyFrameCuts(last);  // the final mesh's lines, cut by the worker
   }
   const QString what = status == AVM_OK ? "fit done" : (status == AVM_ERR_CANCELLED ? "fit cancelled" : "fit failed");
   progress_->setFormat(what);
   if (status == AVM_OK) progress_->setValue(1000);
-  if (status != AVM_OK && status != AVM_ERR_CANCELLED) fail(message);
+  if (status != AVM_OK && status != AVM_ERR_CANCELLED) scene_->fail(message);
   stats_.finishMs = clock.nsecsElapsed() / 1e6;
   // Final drawing, one step per event-loop turn (the probe keeps running until it is on screen):
   // the 3D view with the result (new buffers, edges) over the decimated surfaces, then the 3D view
@@ -290,29 +314,29 @@ void MainWindow::onFitFinished(int status, const QString& message) {
     stats_.finalDrawCpuMs[static_cast<size_t>(step)] = threadCpuMs() - cpu0;
   };
   QTimer::singleShot(1, this, [this, timed, haveMeasures, measureStatus, measures, measureWhy] {
-    timed(0, [this] { view3d_->renderWindow()->Render(); });
+    timed(0, [this] { scene_->view3d()->renderWindow()->Render(); });
     QTimer::singleShot(1, this, [this, timed, haveMeasures, measureStatus, measures, measureWhy] {
       timed(1, [this] {
-        showSurfaceLod(false);
-        view3d_->renderWindow()->Render();
+        scene_->showSurfaceLod(false);
+        scene_->view3d()->renderWindow()->Render();
       });
       QTimer::singleShot(1, this, [this, timed, haveMeasures, measureStatus, measures, measureWhy] {
         timed(2, [this] {
-          for (SliceView* s : slices_) s->render();
+          for (SliceView* s : scene_->sliceViews()) s->render();
         });
         QTimer::singleShot(1, this, [this, haveMeasures, measureStatus, measures, measureWhy] {
           if (haveMeasures)
-            showMeasures(measureStatus, *measures, *measureWhy);
-          else if (fitted_)
-            measureMesh();  // a cancelled or failed fit: the mesh shown now
-          QTimer::singleShot(40, this, &MainWindow::finishFitDrawing);
+            emit measuresReady(static_cast<int>(measureStatus), *measures, *measureWhy);
+          else if (scene_->currentMesh())
+            emit measureRequested();  // a cancelled or failed fit: the mesh shown now
+          QTimer::singleShot(40, this, &FittingPanel::finishFitDrawing);
         });
       });
     });
   });
 }
 
-void MainWindow::finishFitDrawing() {
+void FittingPanel::finishFitDrawing() {
   heartbeat_.stop();
   finishing_ = false;
   const QString what = stats_.status == AVM_OK ? "fit done"
@@ -341,7 +365,7 @@ void MainWindow::finishFitDrawing() {
   emit fitFinished(stats_.status);
 }
 
-void MainWindow::fillMetrics(const AvmEvaluation& ev) {
+void FittingPanel::fillMetrics(const AvmEvaluation& ev) {
   for (int r = 0; r < AVM_REGION_COUNT; ++r) {
     const AvmRegionEval& e = ev.region[r];
     const QStringList cells = {QString::fromUtf8(api_->eval_region_name(r)),
@@ -354,13 +378,13 @@ void MainWindow::fillMetrics(const AvmEvaluation& ev) {
   }
 }
 
-void MainWindow::setColorMode(const QString& mode) { colorMode_->setCurrentText(mode); }
+void FittingPanel::setColorMode(const QString& mode) { colorMode_->setCurrentText(mode); }
 
-void MainWindow::applyColorMode() {
-  const AvmQuadMesh* mesh = fitted_;
+void FittingPanel::applyColorMode() {
+  const AvmQuadMesh* mesh = scene_->currentMesh();
   const QString mode = colorMode_->currentText();
   if (!mesh || mode == "component") {
-    fit_->colorByComponent();
+    scene_->fitView()->colorByComponent();
     return;
   }
   const size_t n = api_->quadmesh_point_count(mesh);
@@ -382,18 +406,18 @@ void MainWindow::applyColorMode() {
           ids.push_back(i);
         }
       std::vector<double> d(ids.size());
-      if (!ids.empty() && api_->distances_to_surface(ctx_, surfaces_[static_cast<size_t>(c)], ids.size(), pts.data(),
+      if (!ids.empty() && api_->distances_to_surface(scene_->context(), scene_->surface(c), ids.size(), pts.data(),
                                                      d.data()) == AVM_OK)
         for (size_t k = 0; k < ids.size(); ++k) dist[ids[k]] = d[k];
     }
-    fit_->colorByScalars("distance to target (mm)", dist, true, 0.0, 0.5);
+    scene_->fitView()->colorByScalars("distance to target (mm)", dist, true, 0.0, 0.5);
     return;
   }
   for (int m = 0; m < AVM_QUAD_METRIC_COUNT; ++m) {
     if (mode != api_->quad_metric_name(static_cast<AvmQuadMetric>(m))) continue;
     std::vector<double> v(nq);
-    if (api_->quad_quality(ctx_, mesh, static_cast<AvmQuadMetric>(m), v.data()) != AVM_OK) {
-      fail(QString::fromUtf8(api_->context_message(ctx_)));
+    if (api_->quad_quality(scene_->context(), mesh, static_cast<AvmQuadMetric>(m), v.data()) != AVM_OK) {
+      scene_->fail(QString::fromUtf8(api_->context_message(scene_->context())));
       return;
     }
     double lo = 1e300, hi = -1e300;
@@ -407,58 +431,8 @@ void MainWindow::applyColorMode() {
       hi = std::min(hi, ahi);
       if (hi <= lo) hi = lo + 1e-6;
     }
-    fit_->colorByScalars(mode.toStdString(), v, false, lo, hi);
+    scene_->fitView()->colorByScalars(mode.toStdString(), v, false, lo, hi);
   }
-}
-
-bool MainWindow::exportMesh(const QString& path) {
-  if (!fitted_) {
-    fail("no mesh to save yet (fit or run inference first)");
-    return false;
-  }
-  if (api_->quadmesh_write(ctx_, fitted_, QFile::encodeName(path).constData()) != AVM_OK) {
-    fail(QString::fromUtf8(api_->context_message(ctx_)));
-    return false;
-  }
-  statusBar()->showMessage("Saved " + path);
-  return true;
-}
-
-// What a VTK view shows, read back from VTK's own framebuffer after a fresh render (the native
-// window's buffer cannot be read back reliably once it has been swapped).
-static QImage vtkViewImage(vtkRenderWindow* window) {
-  auto grab = vtkSmartPointer<vtkWindowToImageFilter>::New();
-  grab->SetInput(window);
-  grab->SetInputBufferTypeToRGB();
-  grab->ReadFrontBufferOff();
-  grab->ShouldRerenderOn();
-  grab->Update();
-  vtkImageData* image = grab->GetOutput();
-  int dims[3];
-  image->GetDimensions(dims);
-  if (dims[0] <= 0 || dims[1] <= 0 || image->GetNumberOfScalarComponents() != 3) return QImage();
-  QImage out(dims[0], dims[1], QImage::Format_RGB888);
-  const auto* rgb = static_cast<const unsigned char*>(image->GetScalarPointer());
-  for (int y = 0; y < dims[1]; ++y)  // VTK's rows run bottom-up
-    std::memcpy(out.scanLine(dims[1] - 1 - y), rgb + static_cast<size_t>(3 * dims[0]) * static_cast<size_t>(y),
-                static_cast<size_t>(3 * dims[0]));
-  return out;
-}
-
-bool MainWindow::saveScreenshot(const QString& path) {
-  // The VTK views are native OpenGL windows, which QWidget::grab() does not see: paint each
-  // view's framebuffer over its place in the grabbed window.
-  QPixmap shot = grab();
-  {
-    QPainter painter(&shot);
-    std::vector<VtkView*> views = {view3d_};
-    for (SliceView* s : slices_) views.push_back(s->vtkWidget());
-    for (VtkView* v : views)
-      if (v->isVisible()) painter.drawImage(QRect(v->mapTo(this, QPoint(0, 0)), v->size()), vtkViewImage(v->renderWindow()));
-  }
-  const bool ok = shot.save(path, "PNG");
-  if (!ok) fail(path + ": cannot write the screenshot");
-  return ok;
 }
 
 }  // namespace avm

@@ -1,26 +1,40 @@
-// MainWindow: the Export section. The current mesh (fitted or predicted) as .vtp, as an FE
-// mesh (Abaqus .inp, FEBio .feb, VTK .vtu; shell S4 or solid C3D8R with a layer count and wall /
+// The Export panel. The current mesh (fitted, predicted or opened) as .vtp, as an FE mesh
+// (Abaqus .inp, FEBio .feb, VTK .vtu; shell S4 or solid C3D8R with a layer count and wall /
 // leaflet thickness, avm_fe.h; built and written in a worker thread, FeExportWorker.h), its
 // clinical measurements (avm_measure.h) in a table and as JSON, and a screenshot of the window.
-#include "MainWindow.h"
+#include "ExportPanel.h"
+
+#include "SliceView.h"
+
+#include <vtkImageData.h>
+#include <vtkRenderWindow.h>
+#include <vtkWindowToImageFilter.h>
 
 #include <QButtonGroup>
 #include <QDir>
 #include <QDoubleSpinBox>
+#include <QFile>
 #include <QFileDialog>
 #include <QFileInfo>
 #include <QFormLayout>
+#include <QHBoxLayout>
 #include <QHeaderView>
+#include <QImage>
 #include <QLabel>
 #include <QMessageBox>
+#include <QPainter>
+#include <QPixmap>
 #include <QProgressBar>
 #include <QPushButton>
 #include <QRadioButton>
 #include <QSettings>
 #include <QSpinBox>
-#include <QStatusBar>
 #include <QTableWidget>
+#include <QThread>
 #include <QVBoxLayout>
+
+#include <cstring>
+#include <vector>
 
 namespace avm {
 
@@ -37,9 +51,8 @@ static QString describeFe(const AvmFeOptions& o) {
                  .arg(o.thickness[AVM_COMPONENT_LEAFLET0], 0, 'g', 4);
 }
 
-QWidget* MainWindow::buildExportSection() {
-  auto* w = new QWidget;
-  auto* layout = new QVBoxLayout(w);
+ExportPanel::ExportPanel(ViewerScene* scene, QWidget* parent) : QWidget(parent), scene_(scene), api_(scene->api()) {
+  auto* layout = new QVBoxLayout(this);
   auto* mesh = new QPushButton("Save mesh (.vtp)...");
   mesh->setObjectName("exportMesh");
   auto* shell = feShell_ = new QRadioButton("shell (S4)");
@@ -47,7 +60,7 @@ QWidget* MainWindow::buildExportSection() {
   shell->setObjectName("feShell");
   solid->setObjectName("feSolid");
   shell->setChecked(true);
-  auto* group = new QButtonGroup(w);
+  auto* group = new QButtonGroup(this);
   group->addButton(shell);
   group->addButton(solid);
   auto* kinds = new QHBoxLayout;
@@ -170,10 +183,20 @@ QWidget* MainWindow::buildExportSection() {
     const QString f = target("Screenshot", "screenshot.png", "PNG (*.png)");
     if (!f.isEmpty()) saveScreenshot(f);
   });
-  return w;
+  connect(scene_, &ViewerScene::currentMeshChanged, this, [this](const QString& source) {
+    if (source != "fit") measureMesh();  // a fit's measures come from its worker (showMeasures)
+  });
 }
 
-AvmFeOptions MainWindow::feOptions() const {
+ExportPanel::~ExportPanel() {
+  if (exportThread_) {  // the FE API has no cancel: let the export end (its result is dropped)
+    exportThread_->quit();
+    exportThread_->wait();
+    delete exportWorker_;
+  }
+}
+
+AvmFeOptions ExportPanel::feOptions() const {
   AvmFeOptions o;
   api_->fe_options_default(&o);
   o.solid = feSolid_->isChecked() ? 1 : 0;
@@ -183,33 +206,33 @@ AvmFeOptions MainWindow::feOptions() const {
   return o;
 }
 
-void MainWindow::setFeControlsEnabled(bool enabled) {
+void ExportPanel::setFeControlsEnabled(bool enabled) {
   for (QPushButton* b : feButtons_) b->setEnabled(enabled);
   for (QWidget* c : std::initializer_list<QWidget*>{feShell_, feSolid_, feWall_, feLeaflet_}) c->setEnabled(enabled);
   feLayers_->setEnabled(enabled && feSolid_->isChecked());
 }
 
-bool MainWindow::exportFe(const QString& path, bool solid) {
+bool ExportPanel::exportFe(const QString& path, bool solid) {
   if (exportThread_) {
-    fail("an FE export is already running (" + feStats_.path + ")");
+    scene_->fail("an FE export is already running (" + feStats_.path + ")");
     return false;
   }
-  if (!fitted_) {
-    fail("no mesh to export yet (fit or run inference first)");
+  if (!scene_->currentMesh()) {
+    scene_->fail("no mesh to export yet (fit or run inference first)");
     return false;
   }
   FeExportRequest request;
   request.path = path;
   if (!FeExportRequest::formatFor(path, &request.format)) {
-    fail(path + ": FE export writes .inp, .feb or .vtu");
+    scene_->fail(path + ": FE export writes .inp, .feb or .vtu");
     return false;
   }
   request.options = feOptions();
   request.options.solid = solid ? 1 : 0;
   // The worker's own copy: a fit or an inference may replace the current mesh meanwhile.
-  AvmQuadMesh* copy = api_->quadmesh_clone(ctx_, fitted_);
+  AvmQuadMesh* copy = api_->quadmesh_clone(scene_->context(), scene_->currentMesh());
   if (!copy) {
-    fail(QString::fromUtf8(api_->context_message(ctx_)));
+    scene_->fail(QString::fromUtf8(api_->context_message(scene_->context())));
     return false;
   }
   feStats_ = FeExportStats();
@@ -220,11 +243,11 @@ bool MainWindow::exportFe(const QString& path, bool solid) {
   exportThread_ = new QThread(this);
   exportWorker_->moveToThread(exportThread_);
   connect(exportThread_, &QThread::started, exportWorker_, &FeExportWorker::run);
-  connect(exportWorker_, &FeExportWorker::finished, this, &MainWindow::onFeExportFinished, Qt::QueuedConnection);
+  connect(exportWorker_, &FeExportWorker::finished, this, &ExportPanel::onFeExportFinished, Qt::QueuedConnection);
   setFeControlsEnabled(false);
   feProgress_->setRange(0, 0);  // busy: the FE API reports no progress
   feStatus_->setText(QString("Exporting %1 (%2)...").arg(QFileInfo(path).fileName(), describeFe(feStats_.options)));
-  statusBar()->showMessage("Exporting " + path + "...");
+  scene_->status("Exporting " + path + "...");
   exportThread_->start();
   return true;
 }
@@ -238,7 +261,7 @@ static const char* const kFeSettingLeaflet = "export/leaflet_thickness_mm";
 static const char* const kFeSettingLayers = "export/solid_layers";
 static const char* const kFeSettingSolid = "export/solid";
 
-void MainWindow::restoreFeSettings() {
+void ExportPanel::restoreFeSettings() {
   QSettings settings("AorticValveMesher", "avm-viewer");
   bool ok = false;
   double v = settings.value(kFeSettingWall).toDouble(&ok);
@@ -250,7 +273,7 @@ void MainWindow::restoreFeSettings() {
   if (settings.contains(kFeSettingSolid)) feSolid_->setChecked(settings.value(kFeSettingSolid).toBool());
 }
 
-void MainWindow::saveFeSettings() {
+void ExportPanel::saveFeSettings() {
   QSettings settings("AorticValveMesher", "avm-viewer");
   settings.setValue(kFeSettingWall, feWall_->value());
   settings.setValue(kFeSettingLeaflet, feLeaflet_->value());
@@ -258,7 +281,7 @@ void MainWindow::saveFeSettings() {
   settings.setValue(kFeSettingSolid, feSolid_->isChecked());
 }
 
-void MainWindow::onFeExportFinished() {
+void ExportPanel::onFeExportFinished() {
   if (!exportWorker_) return;
   const FeExportResult r = exportWorker_->result();
   exportThread_->quit();
@@ -279,15 +302,15 @@ void MainWindow::onFeExportFinished() {
     feStatus_->setText(QString("Exported %1 (%2) in %3 s.")
                            .arg(QFileInfo(path).fileName(), describeFe(feStats_.options))
                            .arg(feStats_.seconds, 0, 'f', 1));
-    statusBar()->showMessage("Exported " + path);
+    scene_->status("Exported " + path);
   } else {
     feProgress_->setValue(0);
     feStats_.message = QString("FE export to %1 failed: %2").arg(path, r.message);
     feStatus_->setText(feStats_.message);
-    fail(feStats_.message);
+    scene_->fail(feStats_.message);
     // Non-modal: scripted runs (--batch) and tests are not blocked; one box, the newest fault.
     if (!feErrorBox_) {
-      feErrorBox_ = new QMessageBox(QMessageBox::Warning, "FE export failed", "", QMessageBox::Ok, this);
+      feErrorBox_ = new QMessageBox(QMessageBox::Warning, "FE export failed", "", QMessageBox::Ok, scene_->window());
       feErrorBox_->setObjectName("feExportError");
       feErrorBox_->setAttribute(Qt::WA_DeleteOnClose);
       feErrorBox_->setWindowModality(Qt::NonModal);
@@ -299,26 +322,26 @@ void MainWindow::onFeExportFinished() {
   emit feExportFinished(r.status, path);
 }
 
-bool MainWindow::measureMesh() {
+bool ExportPanel::measureMesh() {
   measureTable_->setRowCount(0);
-  if (!fitted_) {
-    fail("no mesh to measure yet (fit or run inference first)");
+  if (!scene_->currentMesh()) {
+    scene_->fail("no mesh to measure yet (fit or run inference first)");
     return false;
   }
   AvmValveMeasures m;
-  const AvmStatus st = api_->measure_valve(ctx_, fitted_, 0.0, &m);
-  return showMeasures(st, m, st == AVM_OK ? QString() : QString::fromUtf8(api_->context_message(ctx_)));
+  const AvmStatus st = api_->measure_valve(scene_->context(), scene_->currentMesh(), 0.0, &m);
+  return showMeasures(st, m, st == AVM_OK ? QString() : QString::fromUtf8(api_->context_message(scene_->context())));
 }
 
-bool MainWindow::showMeasures(AvmStatus status, const AvmValveMeasures& m, const QString& why) {
+bool ExportPanel::showMeasures(int status, const AvmValveMeasures& m, const QString& why) {
   measureTable_->setRowCount(0);
   if (status != AVM_OK) {
     // a rough mesh (e.g. a poor prediction) can be unmeasurable: say why in the table
     measureTable_->setRowCount(1);
     measureTable_->setItem(0, 0, new QTableWidgetItem("not measurable"));
     measureTable_->setItem(0, 1, new QTableWidgetItem(why));
-    lastError_ = why;
-    statusBar()->showMessage("Measurements: " + why);
+    scene_->setLastError(why);
+    scene_->status("Measurements: " + why);
     return false;
   }
   struct Row {
@@ -351,19 +374,70 @@ bool MainWindow::showMeasures(AvmStatus status, const AvmValveMeasures& m, const
   return true;
 }
 
-bool MainWindow::saveMeasurements(const QString& path) {
-  if (!fitted_) {
-    fail("no mesh to measure yet (fit or run inference first)");
+bool ExportPanel::saveMeasurements(const QString& path) {
+  if (!scene_->currentMesh()) {
+    scene_->fail("no mesh to measure yet (fit or run inference first)");
     return false;
   }
   AvmValveMeasures m;
-  if (api_->measure_valve(ctx_, fitted_, 0.0, &m) != AVM_OK ||
-      api_->measure_write_json(ctx_, &m, QFile::encodeName(path).constData()) != AVM_OK) {
-    fail(QString::fromUtf8(api_->context_message(ctx_)));
+  if (api_->measure_valve(scene_->context(), scene_->currentMesh(), 0.0, &m) != AVM_OK ||
+      api_->measure_write_json(scene_->context(), &m, QFile::encodeName(path).constData()) != AVM_OK) {
+    scene_->fail(QString::fromUtf8(api_->context_message(scene_->context())));
     return false;
   }
-  statusBar()->showMessage("Saved " + path);
+  scene_->status("Saved " + path);
   return true;
+}
+
+bool ExportPanel::exportMesh(const QString& path) {
+  if (!scene_->currentMesh()) {
+    scene_->fail("no mesh to save yet (fit or run inference first)");
+    return false;
+  }
+  if (api_->quadmesh_write(scene_->context(), scene_->currentMesh(), QFile::encodeName(path).constData()) != AVM_OK) {
+    scene_->fail(QString::fromUtf8(api_->context_message(scene_->context())));
+    return false;
+  }
+  scene_->status("Saved " + path);
+  return true;
+}
+
+// What a VTK view shows, read back from VTK's own framebuffer after a fresh render (the native
+// window's buffer cannot be read back reliably once it has been swapped).
+static QImage vtkViewImage(vtkRenderWindow* window) {
+  auto grab = vtkSmartPointer<vtkWindowToImageFilter>::New();
+  grab->SetInput(window);
+  grab->SetInputBufferTypeToRGB();
+  grab->ReadFrontBufferOff();
+  grab->ShouldRerenderOn();
+  grab->Update();
+  vtkImageData* image = grab->GetOutput();
+  int dims[3];
+  image->GetDimensions(dims);
+  if (dims[0] <= 0 || dims[1] <= 0 || image->GetNumberOfScalarComponents() != 3) return QImage();
+  QImage out(dims[0], dims[1], QImage::Format_RGB888);
+  const auto* rgb = static_cast<const unsigned char*>(image->GetScalarPointer());
+  for (int y = 0; y < dims[1]; ++y)  // VTK's rows run bottom-up
+    std::memcpy(out.scanLine(dims[1] - 1 - y), rgb + static_cast<size_t>(3 * dims[0]) * static_cast<size_t>(y),
+                static_cast<size_t>(3 * dims[0]));
+  return out;
+}
+
+bool ExportPanel::saveScreenshot(const QString& path) {
+  // The VTK views are native OpenGL windows, which QWidget::grab() does not see: paint each
+  // view's framebuffer over its place in the grabbed window.
+  QWidget* window = scene_->window();
+  QPixmap shot = window->grab();
+  {
+    QPainter painter(&shot);
+    std::vector<VtkView*> views = {scene_->view3d()};
+    for (SliceView* s : scene_->sliceViews()) views.push_back(s->vtkWidget());
+    for (VtkView* v : views)
+      if (v->isVisible()) painter.drawImage(QRect(v->mapTo(window, QPoint(0, 0)), v->size()), vtkViewImage(v->renderWindow()));
+  }
+  const bool ok = shot.save(path, "PNG");
+  if (!ok) scene_->fail(path + ": cannot write the screenshot");
+  return ok;
 }
 
 }  // namespace avm

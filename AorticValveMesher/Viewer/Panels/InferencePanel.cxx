@@ -1,14 +1,11 @@
-// MainWindow: the Inference section. The ROI is the network's crop, a cube of fixed size
-// (crop voxels x spacing, from the model): a vtkBoxWidget2 in the 3D view that can be moved
-// (not scaled or rotated: the network only takes that crop), and its outline on the slices.
-// Localisation places it automatically when a CT is opened and a model is installed; Run
-// predicts the mesh from the crop. Both run in a worker thread (model load, localiser, crop,
-// UNet-Disp, node mapping); the GUI thread only places the box and shows the mesh.
-#include "MainWindow.h"
+// The Inference panel. The ROI is the network's crop, a cube of fixed size (crop voxels x
+// spacing, from the model): a vtkBoxWidget2 in the 3D view that can be moved (not scaled or
+// rotated: the network only takes that crop), and its outline on the slices. Localisation
+// places it automatically when a CT is opened and a model is installed; Run predicts the mesh
+// from the crop. Both run in a worker thread (model load, localiser, crop, UNet-Disp, node
+// mapping); the GUI thread only places the box and shows the mesh.
+#include "InferencePanel.h"
 
-#include "AvmVtkConvert.h"
-#include "CurveAnnotationWidget.h"
-#include "LiveFitView.h"
 #include "SliceView.h"
 
 #include <vtkBoxRepresentation.h>
@@ -20,45 +17,42 @@
 #include <vtkRenderWindow.h>
 #include <vtkRenderWindowInteractor.h>
 
-#include <QComboBox>
-#include <QDir>
-#include <QFileInfo>
-#include <QRadioButton>
 #include <QElapsedTimer>
 #include <QFile>
+#include <QFileInfo>
 #include <QLabel>
 #include <QPushButton>
-#include <QStatusBar>
 #include <QThread>
 #include <QVBoxLayout>
 
+#include <array>
 #include <cmath>
+#include <string>
 
 namespace avm {
 
-QString MainWindow::modelPath() const {
+QString InferencePanel::modelPath() const {
   return QString::fromUtf8(AVM_RESOURCES_DIR) + "/Models/avm_unetdisp.onnx";
 }
 
-bool MainWindow::inferenceAvailable() const {
-  return volume_ != nullptr && QFile::exists(modelPath()) && api_->infer_run != nullptr;
+bool InferencePanel::inferenceAvailable() const {
+  return scene_->volume() != nullptr && QFile::exists(modelPath()) && api_->infer_run != nullptr;
 }
 
-vtkBoxWidget2* MainWindow::roiWidget() const { return roiWidget_; }
+vtkBoxWidget2* InferencePanel::roiWidget() const { return roiWidget_; }
 
-int MainWindow::roiOutlineLines(int axis) const {
+int InferencePanel::roiOutlineLines(int axis) const {
   if (!roiPlaced_ || axis < 0 || axis > 2) return 0;
-  vtkPolyData* lines = slices_[static_cast<size_t>(axis)]->cutOutput(roiCutIds_[static_cast<size_t>(axis)]);
+  vtkPolyData* lines = scene_->sliceView(axis)->cutOutput(roiCutIds_[static_cast<size_t>(axis)]);
   return lines ? static_cast<int>(lines->GetNumberOfLines()) : 0;
 }
 
-void MainWindow::roiCentre(double c[3]) const {
+void InferencePanel::roiCentre(double c[3]) const {
   for (int k = 0; k < 3; ++k) c[k] = roiC_[k];
 }
 
-QWidget* MainWindow::buildInferenceSection() {
-  auto* w = new QWidget;
-  auto* layout = new QVBoxLayout(w);
+InferencePanel::InferencePanel(ViewerScene* scene, QWidget* parent) : QWidget(parent), scene_(scene), api_(scene->api()) {
+  auto* layout = new QVBoxLayout(this);
   inferStatus_ = new QLabel;
   inferStatus_->setObjectName("inferenceStatus");
   inferStatus_->setWordWrap(true);
@@ -79,10 +73,27 @@ QWidget* MainWindow::buildInferenceSection() {
                                         .arg(QFileInfo(modelPath()).fileName())
                                   : QString("<b>No network model is installed</b> (%1 is missing): annotate and fit instead.")
                                         .arg(modelPath()));
-  return w;
+  connect(scene_, &ViewerScene::volumeChanged, this, &InferencePanel::onVolumeChanged);
+  connect(scene_, &ViewerScene::annotationModeChanged, this, [this](int mode) {
+    if (roiWidget_ && roiPlaced_) roiWidget_->SetProcessEvents(mode == ViewerScene::ViewMode ? 1 : 0);
+  });
 }
 
-void MainWindow::setupRoiWidget() {
+InferencePanel::~InferencePanel() {
+  if (inferThread_) inferThread_->wait();  // its queued result is dropped with this object
+  api_->infer_model_destroy(inferModel_);
+}
+
+void InferencePanel::onVolumeChanged() {
+  // With a model installed the localiser places the ROI box straight away (in the background).
+  roiPlaced_ = false;
+  if (roiWidget_) roiWidget_->Off();
+  placeRoi_->setEnabled(inferenceAvailable());
+  runInfer_->setEnabled(false);
+  if (inferenceAvailable()) localiseRoi();
+}
+
+void InferencePanel::setupRoiWidget() {
   if (roiWidget_) return;
   roiRep_ = vtkSmartPointer<vtkBoxRepresentation>::New();
   roiRep_->SetPlaceFactor(1.0);
@@ -93,7 +104,7 @@ void MainWindow::setupRoiWidget() {
   roiRep_->GetSelectedOutlineProperty()->SetLineWidth(2.0);
   roiRep_->OutlineCursorWiresOff();
   roiWidget_ = vtkSmartPointer<vtkBoxWidget2>::New();
-  roiWidget_->SetInteractor(view3d_->interactor());
+  roiWidget_->SetInteractor(scene_->view3d()->interactor());
   roiWidget_->SetRepresentation(roiRep_);
   // The crop has the network's size and axes: move only.
   roiWidget_->RotationEnabledOff();
@@ -102,17 +113,17 @@ void MainWindow::setupRoiWidget() {
   roiWidget_->SetPriority(0.6f);
   auto moved = vtkSmartPointer<vtkCallbackCommand>::New();
   moved->SetClientData(this);
-  moved->SetCallback([](vtkObject*, unsigned long, void* self, void*) { static_cast<MainWindow*>(self)->onRoiMoved(); });
+  moved->SetCallback([](vtkObject*, unsigned long, void* self, void*) { static_cast<InferencePanel*>(self)->onRoiMoved(); });
   roiWidget_->AddObserver(vtkCommand::InteractionEvent, moved);
   roiWidget_->AddObserver(vtkCommand::EndInteractionEvent, moved);
   roiPd_ = vtkSmartPointer<vtkPolyData>::New();
   for (size_t a = 0; a < 3; ++a) {
     const double rgb[3] = {1.0, 0.55, 0.1};
-    roiCutIds_[a] = slices_[a]->addCut(roiPd_, rgb, 1.5);
+    roiCutIds_[a] = scene_->sliceViews()[a]->addCut(roiPd_, rgb, 1.5);
   }
 }
 
-void MainWindow::updateRoiOutline() {
+void InferencePanel::updateRoiOutline() {
   auto cube = vtkSmartPointer<vtkCubeSource>::New();
   cube->SetCenter(roiC_);
   cube->SetXLength(2 * roiHalf_);
@@ -122,16 +133,16 @@ void MainWindow::updateRoiOutline() {
   roiPd_->DeepCopy(cube->GetOutput());
 }
 
-void MainWindow::setRoiCentre(const double c[3]) {
+void InferencePanel::setRoiCentre(const double c[3]) {
   setupRoiWidget();
   for (int k = 0; k < 3; ++k) roiC_[k] = c[k];
   const double b[6] = {c[0] - roiHalf_, c[0] + roiHalf_, c[1] - roiHalf_, c[1] + roiHalf_, c[2] - roiHalf_, c[2] + roiHalf_};
   roiRep_->PlaceWidget(const_cast<double*>(b));
   roiWidget_->On();
-  roiWidget_->SetProcessEvents(curvesMode_->isChecked() || landmarksMode_->isChecked() ? 0 : 1);
+  roiWidget_->SetProcessEvents(scene_->annotationMode() == ViewerScene::ViewMode ? 1 : 0);
   roiPlaced_ = true;
   updateRoiOutline();
-  for (SliceView* s : slices_) s->setSliceThrough(roiC_);
+  for (SliceView* s : scene_->sliceViews()) s->setSliceThrough(roiC_);
   runInfer_->setEnabled(!inferThread_);
   inferStatus_->setText(QString("ROI: centre (%1, %2, %3) mm LPS, %4 mm cube. Drag the box's centre handle in the 3D "
                                 "view to move it, then Run.")
@@ -139,16 +150,16 @@ void MainWindow::setRoiCentre(const double c[3]) {
                             .arg(roiC_[1], 0, 'f', 1)
                             .arg(roiC_[2], 0, 'f', 1)
                             .arg(2 * roiHalf_, 0, 'f', 1));
-  renderAll();
+  scene_->renderAll();
 }
 
-void MainWindow::onRoiMoved() {
+void InferencePanel::onRoiMoved() {
   // The box was dragged: its centre is the new crop centre; the size stays the network's.
   double* b = roiRep_->GetBounds();
   const double c[3] = {0.5 * (b[0] + b[1]), 0.5 * (b[2] + b[3]), 0.5 * (b[4] + b[5])};
   for (int k = 0; k < 3; ++k) roiC_[k] = c[k];
   updateRoiOutline();
-  for (SliceView* s : slices_) s->render();
+  for (SliceView* s : scene_->sliceViews()) s->render();
   inferStatus_->setText(QString("ROI: centre (%1, %2, %3) mm LPS (moved by hand), %4 mm cube.")
                             .arg(roiC_[0], 0, 'f', 1)
                             .arg(roiC_[1], 0, 'f', 1)
@@ -156,9 +167,9 @@ void MainWindow::onRoiMoved() {
                             .arg(2 * roiHalf_, 0, 'f', 1));
 }
 
-bool MainWindow::localiseRoi() {
+bool InferencePanel::localiseRoi() {
   if (!inferenceAvailable()) {
-    fail(volume_ ? "no network model is installed (Resources/Models/avm_unetdisp.onnx)" : "open a CT before placing the ROI");
+    scene_->fail(scene_->volume() ? "no network model is installed (Resources/Models/avm_unetdisp.onnx)" : "open a CT before placing the ROI");
     return false;
   }
   if (inferThread_) return false;
@@ -166,32 +177,32 @@ bool MainWindow::localiseRoi() {
   return true;
 }
 
-bool MainWindow::startInference() {
+bool InferencePanel::startInference() {
   if (!inferenceAvailable()) {
-    fail(volume_ ? "no network model is installed (Resources/Models/avm_unetdisp.onnx)" : "open a CT before inference");
+    scene_->fail(scene_->volume() ? "no network model is installed (Resources/Models/avm_unetdisp.onnx)" : "open a CT before inference");
     return false;
   }
   if (!roiPlaced_) {
-    fail("place the ROI box first (Place ROI box)");
+    scene_->fail("place the ROI box first (Place ROI box)");
     return false;
   }
-  if (inferThread_ || thread_) return false;
+  if (inferThread_ || scene_->fitBusy()) return false;
   runInferenceJob(false);
   return true;
 }
 
 // One job on a worker thread: load the model on first use, then either the localiser (the ROI
 // centre) or the whole prediction from the ROI centre. The result comes back as a queued call.
-void MainWindow::runInferenceJob(bool localiseOnly) {
+void InferencePanel::runInferenceJob(bool localiseOnly) {
   placeRoi_->setEnabled(false);
   runInfer_->setEnabled(false);
-  runFit_->setEnabled(false);
+  scene_->setInferenceBusy(true);
   inferStatus_->setText(localiseOnly ? "Localising the valve..." : "Predicting the mesh from the ROI crop...");
   const double centre[3] = {roiC_[0], roiC_[1], roiC_[2]};
   const std::string model = QFile::encodeName(modelPath()).toStdString();
   const std::string templ =
       QFile::encodeName(QString::fromUtf8(AVM_RESOURCES_DIR) + "/Templates/avm_template_default.vtp").toStdString();
-  const AvmVolume* ct = volume_;
+  const AvmVolume* ct = scene_->volume();
   inferThread_ = QThread::create([this, localiseOnly, centre, model, templ, ct] {
     QElapsedTimer clock;
     clock.start();
@@ -222,12 +233,12 @@ void MainWindow::runInferenceJob(bool localiseOnly) {
       inferThread_->deleteLater();
       inferThread_ = nullptr;
       placeRoi_->setEnabled(inferenceAvailable());
-      runFit_->setEnabled(!thread_);
+      scene_->setInferenceBusy(false);
       if (st != AVM_OK) {
         api_->quadmesh_destroy(mesh);
         inferStatus_->setText("Inference failed: " + message);
         runInfer_->setEnabled(roiPlaced_);
-        fail(message);
+        scene_->fail(message);
         emit inferenceFinished(static_cast<int>(st));
         return;
       }
@@ -235,14 +246,14 @@ void MainWindow::runInferenceJob(bool localiseOnly) {
         localiseMs_ = ms;
         roiHalf_ = half;
         setRoiCentre(cc.data());
-        statusBar()->showMessage(QString("ROI placed by the localiser in %1 ms").arg(ms, 0, 'f', 0));
+        scene_->status(QString("ROI placed by the localiser in %1 ms").arg(ms, 0, 'f', 0));
         emit roiPlacedSignal();
         emit inferenceFinished(AVM_OK);
         return;
       }
       inferMs_ = ms;
       runInfer_->setEnabled(true);
-      setCurrentMesh(mesh, "inference");
+      scene_->setCurrentMesh(mesh, "inference");
       inferStatus_->setText(QString("Predicted mesh (UNet-Disp) from the ROI at (%1, %2, %3) in %4 ms.")
                                 .arg(cc[0], 0, 'f', 1)
                                 .arg(cc[1], 0, 'f', 1)
@@ -252,26 +263,6 @@ void MainWindow::runInferenceJob(bool localiseOnly) {
     }, Qt::QueuedConnection);
   });
   inferThread_->start();
-}
-
-// Show mesh (taken over) as the current result: the 3D view, its lines on the slices, the
-// measurements; exports use it.
-void MainWindow::setCurrentMesh(AvmQuadMesh* mesh, const QString& source) {
-  api_->quadmesh_destroy(fitted_);
-  fitted_ = mesh;
-  meshSource_ = source;
-  fit_->setMesh(quadMeshToPolyData(*api_, fitted_));
-  fit_->setEdgesVisible(true);
-  for (size_t a = 0; a < 3; ++a) {
-    slices_[a]->setCutInput(cutIds_[AVM_COMPONENT_COUNT][a], fit_->mesh());
-    slices_[a]->setCutLines(cutIds_[AVM_COMPONENT_COUNT][a], nullptr);
-    slices_[a]->setCutVisible(cutIds_[AVM_COMPONENT_COUNT][a], true);
-  }
-  colorMode_->blockSignals(true);
-  colorMode_->setCurrentText("component");
-  colorMode_->blockSignals(false);
-  measureMesh();
-  renderAll();
 }
 
 }  // namespace avm

@@ -1,0 +1,72 @@
+// The Inference panel: the shipped UNet-Disp model (avm_infer.h through the plugin table) on
+// the open CT. The ROI is the network's crop: a cube of fixed size (crop voxels x spacing) that
+// the user moves; the localiser places it when a CT is opened.
+#pragma once
+
+#include "ViewerScene.h"
+
+#include <vtkSmartPointer.h>
+
+#include <QWidget>
+
+#include <array>
+
+class QLabel;
+class QPushButton;
+class QThread;
+class vtkBoxRepresentation;
+class vtkBoxWidget2;
+class vtkPolyData;
+
+namespace avm {
+
+class InferencePanel : public QWidget {
+  Q_OBJECT
+ public:
+  InferencePanel(ViewerScene* scene, QWidget* parent = nullptr);
+  ~InferencePanel() override;
+
+  bool inferenceAvailable() const;           // a CT is open and a model is installed
+  bool inferenceBusy() const { return inferThread_ != nullptr; }
+  bool localiseRoi();                        // start the localiser (worker thread); places the ROI
+  bool startInference();                     // start UNet-Disp on the ROI crop (worker thread)
+  bool roiPlaced() const { return roiPlaced_; }
+  void roiCentre(double c[3]) const;
+  double roiHalfExtent() const { return roiHalf_; }
+  void setRoiCentre(const double c[3]);      // move the ROI (as a drag of the box does)
+  vtkBoxWidget2* roiWidget() const;
+  double lastInferenceMs() const { return inferMs_; }
+  double lastLocaliseMs() const { return localiseMs_; }
+  // Number of line cells of the ROI outline on slice view axis (tests).
+  int roiOutlineLines(int axis) const;
+
+ signals:
+  void roiPlacedSignal();
+  void inferenceFinished(int status);
+
+ private:
+  void onVolumeChanged();
+  void setupRoiWidget();
+  void onRoiMoved();
+  void updateRoiOutline();
+  void runInferenceJob(bool localiseOnly);
+  QString modelPath() const;
+
+  ViewerScene* scene_;
+  const AvmPluginApi* api_;
+  AvmInferModel* inferModel_ = nullptr;  // used only by the inference thread while it runs
+  QThread* inferThread_ = nullptr;
+  QLabel* inferStatus_ = nullptr;
+  QPushButton* placeRoi_ = nullptr;
+  QPushButton* runInfer_ = nullptr;
+  vtkSmartPointer<vtkBoxWidget2> roiWidget_;
+  vtkSmartPointer<vtkBoxRepresentation> roiRep_;
+  vtkSmartPointer<vtkPolyData> roiPd_;
+  std::array<int, 3> roiCutIds_{{-1, -1, -1}};
+  double roiC_[3] = {0, 0, 0};
+  double roiHalf_ = 0;
+  bool roiPlaced_ = false;
+  double inferMs_ = -1, localiseMs_ = -1;
+};
+
+}  // namespace avm
