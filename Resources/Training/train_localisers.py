@@ -16,8 +16,10 @@ Training CTs are the cohort's CTs (train split) embedded in random synthetic che
 (avm_chest.py) with random fields of view from 80 mm to a whole chest (350 x 350 x 250 mm) and any
 valve position in them, with random intensity scale/offset, per-tissue shifts (the case's labels)
 and noise. The fine window's centre is drawn within +-FINE_JITTER_MM of the valve.
-Writes avm_localiser.onnx, avm_localiser_coarse.onnx, avm_localiser_weights.pt,
-avm_localiser_card.md and puts the "localiser" block into every sidecar named by --sidecars.
+Writes avm_localiser_window.onnx (fine), avm_localiser_coarse.onnx, avm_localiser_weights.pt,
+avm_localiser_card.md and puts the "localiser" block into every sidecar named by --sidecars (by default
+the any-field-of-view model's, avm_unetdisp_anyfov.json: the default models keep their own localiser,
+avm_localiser.onnx, which does better on the ~100 mm CTs it was trained on and on the unseen family).
 """
 import argparse, json, os, sys, time
 import numpy as np
@@ -33,6 +35,7 @@ import onnx_export
 WINDOW_MM = (100.0, 100.0, 90.0)
 COARSE_MM, STRIDE = 8.0, 2
 FINE_JITTER_MM = 12.0
+FOV_RANGE_MM = (80.0, 350.0)  # the smallest and largest edge random_fov draws
 
 
 class CoarseLocaliser(nn.Module):
@@ -83,12 +86,13 @@ def read_case(cohort, case):
 def random_fov(rng, centre):
     """An LPS box (lo, hi) of a random field of view holding the valve centre."""
     kind = rng.uniform()
+    lo, hi = FOV_RANGE_MM
     if kind < 0.25:
-        size = rng.uniform(80, 130, 3)
+        size = rng.uniform(lo, 130, 3)
     elif kind < 0.5:
         size = np.array([rng.uniform(130, 250), rng.uniform(130, 250), rng.uniform(100, 200)])
     else:
-        size = np.array([rng.uniform(250, 350), rng.uniform(250, 350), rng.uniform(150, 250)])
+        size = np.array([rng.uniform(250, hi), rng.uniform(250, hi), rng.uniform(150, 250)])
     margin = np.minimum(25.0, size / 2 - 5)
     off = rng.uniform(-(size / 2 - margin), size / 2 - margin)
     c = np.asarray(centre) - off
@@ -203,8 +207,8 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--cohort", required=True)
     ap.add_argument("--out", required=True)
-    ap.add_argument("--sidecars", default="avm_unetdisp.json,avm_unetgcn_quad.json,avm_unetgcn_triadd.json,"
-                    "avm_unetgcn_trimul.json", help="sidecars in --out that get the new localiser block")
+    ap.add_argument("--sidecars", default="avm_unetdisp_anyfov.json",
+                    help="comma-separated sidecars in --out that get the new localiser block")
     ap.add_argument("--init-fine", default="", help="start the fine localiser from this avm_unetdisp_weights.pt")
     ap.add_argument("--coarse-steps", type=int, default=1500)
     ap.add_argument("--fine-steps", type=int, default=1500)
@@ -324,17 +328,18 @@ def main():
     fine.eval()
 
     # export (the coarse network with dynamic spatial axes: OpenCV runs it at any multiple of 4)
-    onnx_export.export(fine, (1, 1, C.LOC, C.LOC, C.LOC), os.path.join(a.out, "avm_localiser.onnx"), "ct_small", "heat")
+    onnx_export.export(fine, (1, 1, C.LOC, C.LOC, C.LOC), os.path.join(a.out, "avm_localiser_window.onnx"), "ct_small",
+                       "heat")
     export_dynamic(coarse, os.path.join(a.out, "avm_localiser_coarse.onnx"))
     torch.save(dict(coarse=coarse.state_dict(), fine=fine.state_dict()), os.path.join(a.out, "avm_localiser_weights.pt"))
-    block = dict(network="avm_localiser.onnx", input="ct_small", output="heat", size=C.LOC, heat_size=C.HEAT,
+    block = dict(network="avm_localiser_window.onnx", input="ct_small", output="heat", size=C.LOC, heat_size=C.HEAT,
                  window_mm=list(WINDOW_MM), passes=2,
                  coarse=dict(network="avm_localiser_coarse.onnx", spacing_mm=COARSE_MM, stride=STRIDE))
     for s in a.sidecars.split(","):
         p = os.path.join(a.out, s)
         if os.path.exists(p):
             j = json.load(open(p))
-            j["localiser"] = block
+            set_localiser(j, block)
             with open(p + ".tmp", "w") as f:
                 json.dump(j, f, indent=2)
             os.replace(p + ".tmp", p)
@@ -342,6 +347,21 @@ def main():
         json.dump(hist, f, indent=1)
     write_card(a, data, hist, (time.time() - t0) / 60)
     log("done in %.1f min" % ((time.time() - t0) / 60))
+
+
+def set_localiser(sidecar, block):
+    """Put the localiser block into a sidecar dict. The CT's field of view is the localisers' input, so the
+    training data's field-of-view range (avm infer's out-of-distribution warning) becomes the union of the
+    shape network's training CTs and the localisers' random fields of view (per index axis: a stored CT's
+    index axis may be any LPS axis, so every axis gets FOV_RANGE_MM)."""
+    sidecar["localiser"] = block
+    td = sidecar.get("training_data")
+    if td and "field_of_view_mm" in td:
+        f = td["field_of_view_mm"]
+        td["field_of_view_mm"] = dict(min=[min(v, FOV_RANGE_MM[0]) for v in f["min"]],
+                                      max=[max(v, FOV_RANGE_MM[1]) for v in f["max"]],
+                                      source="union of the shape network's training CTs and the localisers' "
+                                             "training fields of view (train_localisers.py)")
 
 
 def export_dynamic(net, path):
@@ -359,7 +379,7 @@ def export_dynamic(net, path):
 
 
 def write_card(a, data, hist, minutes):
-    L = ["# Model card: avm_localiser (fine) + avm_localiser_coarse\n",
+    L = ["# Model card: avm_localiser_window (fine) + avm_localiser_coarse (model avm_unetdisp_anyfov)\n",
          "Written by Resources/Training/train_localisers.py; do not edit by hand.\n", "## Data\n",
          "The train split of `%s` (%d cases; validation %d cases, 1 coarse and 2 fine draws each), each case's CT embedded in a random "
          "synthetic chest (Resources/Training/avm_chest.py: body, fat, lungs, spine and ribs, heart chambers, "
