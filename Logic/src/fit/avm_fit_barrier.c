@@ -22,6 +22,7 @@
 
 #include "avm_fit_internal.h"
 #include "avm_internal.h"
+#include "avm_parallel.h"
 #include "avm_quad_metrics.h"
 #include "avm_vec3.h"
 
@@ -242,6 +243,36 @@ static int needs_work(const Barrier* b, int32_t i) {
   return h.invalid > 0 || h.worst < kActiveSine - AVM_QUAD_FOLD_MARGIN;
 }
 
+/* One sweep's work split by component (avm_parallel_halves with n = 2): part 0 the wall, part 1
+ * the leaflets. A node's neighbourhood lies in its own component and components share no node,
+ * so the halves touch disjoint data and the result does not depend on the split. Phase 0 moves the
+ * nodes marked in now; phase 1 keeps a mark in b->active only where the node needs work. */
+typedef struct SweepJob {
+  Barrier* b;
+  const uint8_t* now;
+  int phase;
+  size_t moved[2], tried[2];
+} SweepJob;
+
+static void sweep_part(void* user, int part, size_t begin, size_t end) {
+  (void)begin, (void)end;
+  SweepJob* job = (SweepJob*)user;
+  Barrier* b = job->b;
+  const AvmFitState* s = b->s;
+  size_t moved = 0, tried = 0;
+  for (size_t i = 0; i < s->n_nodes; ++i) {
+    if ((s->node_component[i] == AVM_COMPONENT_WALL) != (part == 0)) continue;
+    if (job->phase == 0) {
+      if (!job->now[i] || s->role[i] != AVM_NODE_INTERIOR) continue;
+      ++tried;
+      moved += (size_t)move_node(b, (int32_t)i);
+    } else if (b->active[i]) {
+      b->active[i] = s->role[i] == AVM_NODE_INTERIOR && needs_work(b, (int32_t)i);
+    }
+  }
+  job->moved[part] = moved, job->tried[part] = tried;
+}
+
 AvmStatus avm_fit_stage_quality(AvmFitState* s) {
   const size_t n = s->n_nodes;
   if (s->params->quality_sweeps <= 0) return AVM_OK;
@@ -256,20 +287,19 @@ AvmStatus avm_fit_stage_quality(AvmFitState* s) {
     free(nq_off), free(nq), free(b.active), free(now);
     return avm_fail(s->ctx, AVM_ERR_NO_MEMORY, "fit: out of memory in the quality stage");
   }
-  for (size_t i = 0; i < n; ++i) b.active[i] = s->role[i] == AVM_NODE_INTERIOR && needs_work(&b, (int32_t)i);
+  SweepJob job = {&b, now, 1, {0, 0}, {0, 0}};
+  memset(b.active, 1, n);
+  avm_parallel_halves(s->params->num_threads, 2, sweep_part, &job);
   s->stage_iteration = 0;
   const int sweeps = s->params->quality_sweeps;
   for (int sweep = 0; sweep < sweeps; ++sweep) {
     memcpy(now, b.active, n);
     memset(b.active, 0, n);
-    size_t moved = 0, tried = 0;
-    for (size_t i = 0; i < n; ++i) {
-      if (!now[i] || s->role[i] != AVM_NODE_INTERIOR) continue;
-      ++tried;
-      moved += (size_t)move_node(&b, (int32_t)i);
-    }
-    for (size_t i = 0; i < n; ++i) /* a moved node's neighbours join only when they need work */
-      if (b.active[i]) b.active[i] = s->role[i] == AVM_NODE_INTERIOR && needs_work(&b, (int32_t)i);
+    job.phase = 0;
+    avm_parallel_halves(s->params->num_threads, 2, sweep_part, &job);
+    const size_t moved = job.moved[0] + job.moved[1], tried = job.tried[0] + job.tried[1];
+    job.phase = 1; /* a moved node's neighbours join only when they need work */
+    avm_parallel_halves(s->params->num_threads, 2, sweep_part, &job);
     if (avm_fit_report(s, AVM_FIT_STAGE_QUALITY, -1, NULL, -1.0,
                        avm_fit_stage_start(AVM_FIT_STAGE_QUALITY) +
                            avm_fit_stage_share(AVM_FIT_STAGE_QUALITY) * (sweep + 1) / (double)sweeps)) {
