@@ -164,7 +164,7 @@ typedef struct AvmFitParams {
   /* input checks */
   double max_curve_distance;      /* 3 mm: a curve whose mean distance to its surface exceeds
                                      this is contradictory input (AVM_ERR_FORMAT) */
-  int32_t num_threads;            /* 2: threads of stages 3 and 4 (components solved side by
+  int32_t num_threads;            /* 2: threads of stages 3, 4 and 6 (components solved side by
                                      side, each single-threaded; 1: one after another, same result) */
 } AvmFitParams;
 
