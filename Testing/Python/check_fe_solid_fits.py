@@ -4,7 +4,8 @@
 
 For every fit: its shell export (which keeps the fitted nodes) is judged against the fit's guarantees
 (fit_guarantees.py), and so is the fit by itself (`avm fit` warns "not a valid FE surface" when its
-own check, avm_fit_quality with its fold definition, fails). A fit that meets them must export as a solid; a written solid must have every
+own check, avm_fit_quality with its fold definition, fails). A fit that meets them, or misses only the
+median aspect bar (which the offset does not need), must export as a solid; a written solid must have every
 surface node within 0.1 mm of the fit (SurfaceShift), no node below 20 % of nominal (OffsetThickness),
 and every hex positive at the 2x2x2 Gauss points, the corners and the centre (recomputed here); on a
 fit that meets the guarantees also at most 0.5 % of the nodes below 50 %. A fit that breaks them may
@@ -108,14 +109,18 @@ def one_case(avm, febio, tmp, family, i):
     seconds = time.monotonic() - t0
     print(f"{label}: fit {'meets its guarantees' if not broken else 'breaks ' + '; '.join(broken)}; "
           f"solid export exit {p.returncode} in {seconds:.2f} s")
+    # The offset needs no fold and sane corners; the aspect bar is the fit's business, so a fit that
+    # misses only that is owed a solid too (a stricter test of the export than the bars alone).
+    owed = all("median aspect ratio" in b and not any(w in b for w in ("folded", "inverted", "% of quads"))
+               for b in broken)
     if p.returncode != 0:
-        check(bool(broken), f"{label}: the solid export refused a fit that meets its guarantees:\n{p.stderr}")
+        check(not owed, f"{label}: the solid export refused a fit without folds and with its corner angles in range:\n{p.stderr}")
         check(p.returncode == 1 and ("surface cell" in p.stderr or "surface node" in p.stderr) and fitted in p.stderr,
               f"{label}: the refusal names no file or surface cell (exit {p.returncode}):\n{p.stderr}")
         check(not os.path.exists(solid), f"{label}: a refused export left {solid}")
         print(f"  refused: {p.stderr.strip()[:240]}")
-        return not broken, 0, 1, 0
-    judge_solid(label, solid, not broken)
+        return owed, 0, 1, 0
+    judge_solid(label, solid, owed)
     febio_ok = 0
     if febio:
         feb = os.path.join(tmp, f"solid_{family}_{i}.feb")
@@ -126,7 +131,7 @@ def one_case(avm, febio, tmp, family, i):
             check(ok, f"{label}: FEBio refuses the solid at initialisation: {why}")
             febio_ok = int(ok)
             print(f"  {label}: FEBio initialises the solid: {'yes' if ok else 'NO'}")
-    return not broken, 1, 0, febio_ok
+    return owed, 1, 0, febio_ok
 
 
 def check_febio_refuses_inverted(avm, febio, tmp):
@@ -171,13 +176,13 @@ def main():
             for job in jobs:
                 v, w, r, f = job.result()
                 valid, written, refused, febio_ok = valid + v, written + w, refused + r, febio_ok + f
-    print(f"{2 * per_family} cases: {valid} fits meet the fit's guarantees; solids written {written}, refused {refused}; "
+    print(f"{2 * per_family} cases: {valid} fits owed a solid (no fold, corner angles in range); solids written {written}, refused {refused}; "
           f"FEBio initialised {febio_ok if febio else '-'} of {written}")
     if FAILURES:
         print(f"{len(FAILURES)} check(s) failed")
         return 1
     if valid == 0:
-        print("SKIPPED: no fit of the cohort meets the fit's guarantees, so the solid bars on valid fits were not judged")
+        print("SKIPPED: no fit of the cohort is free of folds with its corner angles in range, so the solid bars on valid fits were not judged")
         return 77
     if not febio:
         print("SKIPPED: the bars passed, but without FEBio the solids' initialisation was not checked")
