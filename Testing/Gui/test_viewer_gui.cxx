@@ -76,7 +76,7 @@ class TestViewerGui : public QObject {
   // against its node's area-weighted normal by a sine below 0.05, >= 99 % of quads with corner
   // angles in [30, 150] deg, median edge ratio <= 1.5 per component)? Then the solid is owed.
   bool fitMeetsGuarantees(std::string* why) {
-    const AvmQuadMesh* m = w_->fittedMesh();
+    const AvmQuadMesh* m = w_->scene()->currentMesh();
     const size_t nv = api_->quadmesh_point_count(m), nq = api_->quadmesh_quad_count(m);
     const double* x = api_->quadmesh_points(m);
     const int32_t* q = api_->quadmesh_quads(m);
