@@ -22,7 +22,9 @@
 #include <QRadioButton>
 #include <QSettings>
 #include <QSpinBox>
+#include <QStatusBar>
 #include <QSurfaceFormat>
+#include <QTableWidget>
 #include <QTemporaryDir>
 #include <QtTest>
 
@@ -436,6 +438,74 @@ class TestViewerExport : public QObject {
     w_ = nullptr;
     QVERIFY(QFileInfo(QDir(out_).filePath("closing.inp")).size() > 1000);
     QVERIFY(leftovers(out_).isEmpty());
+  }
+
+  // A measure the mesh cannot give shows why instead of a number (issue 21): the template with
+  // its leaflets pushed out towards the wall is an open valve, whose coaptation height is not
+  // measurable; the other measures are still shown as numbers.
+  void measureReasonsShown() {
+    AvmContext* ctx = api_->context_create();
+    AvmQuadMesh* m = nullptr;
+    QCOMPARE(api_->quadmesh_read(ctx, QFile::encodeName(QString::fromUtf8(AVM_RESOURCES_DIR) +
+                                                        "/Templates/avm_template_default.vtp").constData(), &m),
+             AVM_OK);
+    const size_t n = api_->quadmesh_point_count(m), nq = api_->quadmesh_quad_count(m);
+    std::vector<double> xyz(api_->quadmesh_points(m), api_->quadmesh_points(m) + 3 * n);
+    std::vector<int> leaflet(n, 0);
+    const int32_t* quads = api_->quadmesh_quads(m);
+    const int32_t* comp = api_->quadmesh_components(m);
+    for (size_t q = 0; q < nq; ++q)
+      for (int k = 0; k < 4; ++k)
+        if (comp[q] != AVM_COMPONENT_WALL) leaflet[static_cast<size_t>(quads[4 * q + k])] = 1;
+    for (size_t q = 0; q < nq; ++q)  // nodes shared with the wall (the attachment) stay
+      for (int k = 0; k < 4; ++k)
+        if (comp[q] == AVM_COMPONENT_WALL) leaflet[static_cast<size_t>(quads[4 * q + k])] = 0;
+    double cx = 0, cy = 0, cnt = 0;
+    for (size_t i = 0; i < n; ++i)
+      if (leaflet[i]) {
+        cx += xyz[3 * i];
+        cy += xyz[3 * i + 1];
+        ++cnt;
+      }
+    cx /= cnt;
+    cy /= cnt;
+    for (size_t i = 0; i < n; ++i)  // the template's axis is z: open the leaflets radially
+      if (leaflet[i]) {
+        const double dx = xyz[3 * i] - cx, dy = xyz[3 * i + 1] - cy, r = std::hypot(dx, dy);
+        const double to = std::max(r, 9.0 + 0.2 * r);
+        if (r > 1e-9) {
+          xyz[3 * i] = cx + dx * to / r;
+          xyz[3 * i + 1] = cy + dy * to / r;
+        }
+      }
+    QCOMPARE(api_->quadmesh_set_points(ctx, m, xyz.data()), AVM_OK);
+    AvmValveMeasures direct;
+    QCOMPARE(api_->measure_valve(ctx, m, 0.0, &direct), AVM_OK);
+    std::printf("MEASURE: opened template: opening %.2f mm, closed %d, coaptation: '%s'\n", direct.orifice_opening,
+                direct.closed, direct.not_measurable[AVM_MEASURE_COAPTATION]);
+    QVERIFY(!direct.closed);
+    QVERIFY(direct.not_measurable[AVM_MEASURE_COAPTATION][0] != 0);
+    w_->scene()->setCurrentMesh(m, "file");  // the scene owns it now
+    api_->context_destroy(ctx);
+    QTableWidget* t = w_->exportPanel()->measureTable();
+    int coaptation = -1, geometric = -1, valve = -1;
+    for (int r = 0; r < t->rowCount(); ++r) {
+      const QString name = t->item(r, 0) ? t->item(r, 0)->text() : QString();
+      if (name.startsWith("coaptation height")) coaptation = r;
+      if (name.startsWith("geometric height")) geometric = r;
+      if (name.startsWith("valve")) valve = r;
+    }
+    QVERIFY(coaptation >= 0 && geometric >= 0 && valve >= 0);
+    const QString why = t->item(coaptation, 1)->text();
+    QVERIFY2(why.startsWith("not measurable here, because ") &&
+                 why.contains(QString::fromUtf8(direct.not_measurable[AVM_MEASURE_COAPTATION])),
+             qPrintable(why));
+    QVERIFY(!t->item(coaptation, 2));  // no number beside the reason
+    QCOMPARE(t->item(valve, 1)->text(), QString("open"));
+    bool ok = false;
+    const double g = t->item(geometric, 1)->text().toDouble(&ok);
+    QVERIFY(ok && g > 5.0);  // the other measures are still numbers
+    QVERIFY(w_->statusBar()->currentMessage().contains("not measurable here: coaptation"));
   }
 
   void cleanupTestCase() { delete w_; }

@@ -11,6 +11,7 @@
 #include <vtkWindowToImageFilter.h>
 
 #include <QButtonGroup>
+#include <QColor>
 #include <QDir>
 #include <QDoubleSpinBox>
 #include <QFile>
@@ -33,6 +34,7 @@
 #include <QThread>
 #include <QVBoxLayout>
 
+#include <cmath>
 #include <cstring>
 #include <vector>
 
@@ -344,33 +346,57 @@ bool ExportPanel::showMeasures(int status, const AvmValveMeasures& m, const QStr
     scene_->status("Measurements: " + why);
     return false;
   }
+  // A group the mesh cannot give (avm_measure.h: NaN values, the reason in not_measurable)
+  // shows its reason in place of the numbers; -1: always measured.
   struct Row {
     QString name;
     std::vector<double> v;
+    int group;
   };
   const std::vector<Row> rows = {
-      {"annulus diameter min / max", {m.annulus_min_diameter, m.annulus_max_diameter}},
-      {"annulus diameter (area / perimeter)", {m.annulus_area_diameter, m.annulus_perimeter_diameter}},
-      {"annulus area (mm^2)", {m.annulus_area}},
-      {"sinus diameter (mean)", {m.sinus_diameter}},
-      {"sinus diameter 0 / 1 / 2", {m.sinus_diameters[0], m.sinus_diameters[1], m.sinus_diameters[2]}},
-      {"STJ diameter", {m.stj_diameter}},
-      {"commissure height C01 / C12 / C20", {m.commissure_height[0], m.commissure_height[1], m.commissure_height[2]}},
-      {"intercommissural distance", {m.intercommissural_distance[0], m.intercommissural_distance[1], m.intercommissural_distance[2]}},
-      {"geometric height L0 / L1 / L2", {m.geometric_height[0], m.geometric_height[1], m.geometric_height[2]}},
-      {"free-edge length L0 / L1 / L2", {m.free_edge_length[0], m.free_edge_length[1], m.free_edge_length[2]}},
-      {"effective height L0 / L1 / L2", {m.effective_height[0], m.effective_height[1], m.effective_height[2]}},
-      {"coaptation height L0 / L1 / L2", {m.coaptation_height[0], m.coaptation_height[1], m.coaptation_height[2]}},
+      {"annulus diameter min / max", {m.annulus_min_diameter, m.annulus_max_diameter}, AVM_MEASURE_ANNULUS},
+      {"annulus diameter (area / perimeter)", {m.annulus_area_diameter, m.annulus_perimeter_diameter}, AVM_MEASURE_ANNULUS},
+      {"annulus area (mm^2)", {m.annulus_area}, AVM_MEASURE_ANNULUS},
+      {"sinus diameter (mean)", {m.sinus_diameter}, AVM_MEASURE_SINUS},
+      {"sinus diameter 0 / 1 / 2", {m.sinus_diameters[0], m.sinus_diameters[1], m.sinus_diameters[2]}, AVM_MEASURE_SINUS},
+      {"STJ diameter", {m.stj_diameter}, AVM_MEASURE_STJ},
+      {"commissure height C01 / C12 / C20", {m.commissure_height[0], m.commissure_height[1], m.commissure_height[2]}, -1},
+      {"intercommissural distance", {m.intercommissural_distance[0], m.intercommissural_distance[1], m.intercommissural_distance[2]}, -1},
+      {"geometric height L0 / L1 / L2", {m.geometric_height[0], m.geometric_height[1], m.geometric_height[2]}, -1},
+      {"free-edge length L0 / L1 / L2", {m.free_edge_length[0], m.free_edge_length[1], m.free_edge_length[2]}, -1},
+      {"effective height L0 / L1 / L2", {m.effective_height[0], m.effective_height[1], m.effective_height[2]}, -1},
+      {"coaptation height L0 / L1 / L2", {m.coaptation_height[0], m.coaptation_height[1], m.coaptation_height[2]}, AVM_MEASURE_COAPTATION},
   };
-  measureTable_->setRowCount(static_cast<int>(rows.size()) + 1);
+  measureTable_->setRowCount(static_cast<int>(rows.size()) + 2);
+  QStringList reasons;
   for (size_t r = 0; r < rows.size(); ++r) {
-    measureTable_->setItem(static_cast<int>(r), 0, new QTableWidgetItem(rows[r].name));
+    const int row = static_cast<int>(r);
+    measureTable_->setItem(row, 0, new QTableWidgetItem(rows[r].name));
+    const int g = rows[r].group;
+    const char* reason = g >= 0 ? m.not_measurable[g] : "";
+    if (reason[0]) {
+      auto* item = new QTableWidgetItem(QString("not measurable here, because %1").arg(QString::fromUtf8(reason)));
+      item->setToolTip(item->text());
+      item->setForeground(QColor(170, 60, 0));
+      measureTable_->setItem(row, 1, item);
+      measureTable_->setSpan(row, 1, 1, measureTable_->columnCount() - 1);
+      const QString line = QString("%1: %2").arg(QString::fromUtf8(api_->measure_item_name(static_cast<AvmMeasureItem>(g))),
+                                                 QString::fromUtf8(reason));
+      if (!reasons.contains(line)) reasons << line;
+      continue;
+    }
+    measureTable_->setSpan(row, 1, 1, 1);
     for (size_t k = 0; k < rows[r].v.size(); ++k)
-      measureTable_->setItem(static_cast<int>(r), static_cast<int>(k) + 1, new QTableWidgetItem(QString::number(rows[r].v[k], 'f', 2)));
+      measureTable_->setItem(row, static_cast<int>(k) + 1,
+                             new QTableWidgetItem(std::isfinite(rows[r].v[k]) ? QString::number(rows[r].v[k], 'f', 2) : "-"));
   }
   const int last = static_cast<int>(rows.size());
   measureTable_->setItem(last, 0, new QTableWidgetItem("valve (coaptation)"));
-  measureTable_->setItem(last, 1, new QTableWidgetItem(m.closed ? "closed" : "not closed"));
+  measureTable_->setItem(last, 1, new QTableWidgetItem(m.closed ? "closed" : "open"));
+  measureTable_->setItem(last + 1, 0, new QTableWidgetItem("widest axial passage / orifice (mm^2)"));
+  measureTable_->setItem(last + 1, 1, new QTableWidgetItem(QString::number(m.orifice_opening, 'f', 2)));
+  measureTable_->setItem(last + 1, 2, new QTableWidgetItem(QString::number(m.orifice_area, 'f', 1)));
+  if (!reasons.isEmpty()) scene_->status("Measurements: not measurable here: " + reasons.join("; "));
   return true;
 }
 
