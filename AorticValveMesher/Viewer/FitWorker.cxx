@@ -223,6 +223,7 @@ void FitWorker::run() {
     measureStatus_ = api_->measure_valve(ctx, result_, 0.0, &measures_);
     measureMessage_ = measureStatus_ == AVM_OK ? QString() : QString::fromUtf8(api_->context_message(ctx));
     haveMeasures_ = true;
+    haveQuality_ = api_->fit_quality_targets(ctx, result_, targets, &quality_) == AVM_OK;
   }
   api_->fit_targets_destroy(targets);
   api_->context_destroy(ctx);

@@ -84,6 +84,13 @@ class FitWorker : public QObject {
   // The result's valve measurements (avm_measure.h), taken in the worker after a successful fit:
   // false when none were taken; else *status (and *message when it is not AVM_OK).
   bool measures(AvmStatus* status, AvmValveMeasures* out, QString* message) const;
+  // The result's check against the FE-surface and placement guarantees (avm_fit_quality_targets),
+  // made in the worker after a successful fit: false when none was made.
+  bool quality(AvmFitQuality* out) const {
+    if (!haveQuality_) return false;
+    *out = quality_;
+    return true;
+  }
   int callbackCount() const { return callbacks_.load(); }
   int framesPrepared() const { return framesPrepared_.load(); }
   double maxPrepareMs() const { return maxPrepareMs_.load(); }
@@ -111,6 +118,8 @@ class FitWorker : public QObject {
   AvmStatus measureStatus_ = AVM_OK;
   QString measureMessage_;
   bool haveMeasures_ = false;
+  AvmFitQuality quality_{};
+  bool haveQuality_ = false;
   std::mutex mutex_;        // guards ready_, haveReady_, planes_
   FitFrame ready_;
   bool haveReady_ = false;

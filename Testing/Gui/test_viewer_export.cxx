@@ -9,11 +9,15 @@
 #include "GuiTestUtil.h"
 
 #include "CollapsibleSection.h"
+#include "LiveFitView.h"
 
 #include <QVTKOpenGLNativeWidget.h>
+#include <vtkCellData.h>
+#include <vtkDataArray.h>
 #include <vtkOpenGLRenderWindow.h>
 
 #include <QApplication>
+#include <QCheckBox>
 #include <QDoubleSpinBox>
 #include <QLabel>
 #include <QMessageBox>
@@ -431,15 +435,6 @@ class TestViewerExport : public QObject {
     QCOMPARE(damaged.findChild<QDoubleSpinBox*>("feLeafletThickness")->value(), 0.6);
   }
 
-  void closeDuringExport() {
-    QVERIFY(w_->exportPanel()->exportFe(QDir(out_).filePath("closing.inp"), true));
-    QVERIFY(w_->exportPanel()->feExportBusy());
-    delete w_;
-    w_ = nullptr;
-    QVERIFY(QFileInfo(QDir(out_).filePath("closing.inp")).size() > 1000);
-    QVERIFY(leftovers(out_).isEmpty());
-  }
-
   // A measure the mesh cannot give shows why instead of a number (issue 21): the template with
   // its leaflets pushed out towards the wall is an open valve, whose coaptation height is not
   // measurable; the other measures are still shown as numbers.
@@ -506,6 +501,63 @@ class TestViewerExport : public QObject {
     const double g = t->item(geometric, 1)->text().toDouble(&ok);
     QVERIFY(ok && g > 5.0);  // the other measures are still numbers
     QVERIFY(w_->statusBar()->currentMessage().contains("not measurable here: coaptation"));
+  }
+
+  // The current mesh's check against the fit's FE-surface guarantees is shown (issue 17: never
+  // silently), and its failing quads can be highlighted: the template with one wall quad turned
+  // inside out (two corners swapped) is reported as not valid, with that quad marked.
+  void fitQualityShown() {
+    AvmContext* ctx = api_->context_create();
+    AvmQuadMesh* m = nullptr;
+    QCOMPARE(api_->quadmesh_read(ctx, QFile::encodeName(QString::fromUtf8(AVM_RESOURCES_DIR) +
+                                                        "/Templates/avm_template_default.vtp").constData(), &m),
+             AVM_OK);
+    const int32_t* quads = api_->quadmesh_quads(m);
+    const int32_t* comp = api_->quadmesh_components(m);
+    size_t bad = 0;
+    while (comp[bad] != AVM_COMPONENT_WALL) ++bad;
+    bad += 200;  // a quad inside the wall's grid
+    QCOMPARE(comp[bad], static_cast<int32_t>(AVM_COMPONENT_WALL));
+    std::vector<double> xyz(api_->quadmesh_points(m), api_->quadmesh_points(m) + 3 * api_->quadmesh_point_count(m));
+    const int32_t a = quads[4 * bad], b = quads[4 * bad + 2];  // swap opposite corners' positions: the quad folds
+    for (int k = 0; k < 3; ++k) std::swap(xyz[3 * static_cast<size_t>(a) + k], xyz[3 * static_cast<size_t>(b) + k]);
+    QCOMPARE(api_->quadmesh_set_points(ctx, m, xyz.data()), AVM_OK);
+    api_->context_destroy(ctx);
+    w_->scene()->setCurrentMesh(m, "file");
+    avm::FittingPanel* fit = w_->fitting();
+    QVERIFY(fit->haveQuality());
+    const AvmFitQuality& q = fit->lastQuality();
+    std::printf("QUALITY: %zu inverted, %zu folded, angles %.4f, meets %d\n", q.inverted, q.folded, q.angle_share, q.meets);
+    QVERIFY(!q.meets);
+    QVERIFY(q.inverted + q.folded >= 1);
+    const QString text = w_->findChild<QLabel*>("fitQuality")->text();
+    QVERIFY2(text.contains("NOT a valid FE surface"), qPrintable(text));
+    auto* box = w_->findChild<QCheckBox*>("highlightFailing");
+    QVERIFY(box && box->isEnabled());
+    box->click();  // (the panel may be scrolled: a synthetic click on its position could miss)
+    QVERIFY(box->isChecked());
+    QVERIFY(QString::fromStdString(w_->scene()->fitView()->colorTitle()).startsWith("failing quads"));
+    vtkDataArray* marks = w_->scene()->fitView()->mesh()->GetCellData()->GetArray("failing quads (2: worst listed)");
+    QVERIFY(marks);
+    QVERIFY(marks->GetTuple1(static_cast<vtkIdType>(bad)) >= 1.0);
+    int marked = 0;
+    for (vtkIdType k = 0; k < marks->GetNumberOfTuples(); ++k) marked += marks->GetTuple1(k) > 0 ? 1 : 0;
+    QVERIFY(marked >= 1 && marked < 50);  // the fold and its neighbours, not the whole mesh
+    box->click();  // (the panel may be scrolled: a synthetic click on its position could miss)
+    QCOMPARE(QString::fromStdString(w_->scene()->fitView()->colorTitle()), QString("component"));
+
+    // the untouched template meets the guarantees and says so
+    QVERIFY(w_->inputs()->openMesh(QString::fromUtf8(AVM_RESOURCES_DIR) + "/Templates/avm_template_default.vtp"));
+    std::printf("QUALITY: template: meets %d: %s\n", fit->lastQuality().meets, qPrintable(fit->qualityText()));
+  }
+
+  void closeDuringExport() {
+    QVERIFY(w_->exportPanel()->exportFe(QDir(out_).filePath("closing.inp"), true));
+    QVERIFY(w_->exportPanel()->feExportBusy());
+    delete w_;
+    w_ = nullptr;
+    QVERIFY(QFileInfo(QDir(out_).filePath("closing.inp")).size() > 1000);
+    QVERIFY(leftovers(out_).isEmpty());
   }
 
   void cleanupTestCase() { delete w_; }

@@ -8,6 +8,7 @@
 #include <vtkCommand.h>
 #include <vtkRenderWindow.h>
 
+#include <QCheckBox>
 #include <QComboBox>
 #include <QFile>
 #include <QHBoxLayout>
@@ -77,12 +78,29 @@ FittingPanel::FittingPanel(ViewerScene* scene, QWidget* parent) : QWidget(parent
   table_->horizontalHeader()->setSectionResizeMode(QHeaderView::Stretch);
   table_->setMinimumHeight(170);
   layout->addWidget(table_);
+  qualityLabel_ = new QLabel("");
+  qualityLabel_->setObjectName("fitQuality");
+  qualityLabel_->setWordWrap(true);
+  qualityLabel_->setTextInteractionFlags(Qt::TextSelectableByMouse);
+  layout->addWidget(qualityLabel_);
+  highlight_ = new QCheckBox("Highlight failing quads");
+  highlight_->setObjectName("highlightFailing");
+  highlight_->setEnabled(false);
+  layout->addWidget(highlight_);
+  connect(highlight_, &QCheckBox::toggled, this, [this](bool on) { setHighlightFailing(on); });
   connect(runFit_, &QPushButton::clicked, this, [this] { startFit(); });
   connect(cancelFit_, &QPushButton::clicked, this, &FittingPanel::cancelFit);
   connect(scene_, &ViewerScene::busyChanged, this, &FittingPanel::updateRunEnabled);
   // A mesh from elsewhere (inference, a file) is shown by component first.
   connect(scene_, &ViewerScene::currentMeshChanged, this, [this](const QString& source) {
     if (source == "fit") return;
+    // a mesh from elsewhere is checked against the same guarantees (no targets: no placement)
+    AvmFitQuality q;
+    const bool ok = scene_->currentMesh() && api_->fit_quality(scene_->context(), scene_->currentMesh(), &q) == AVM_OK;
+    highlight_->blockSignals(true);
+    highlight_->setChecked(false);
+    highlight_->blockSignals(false);
+    showQuality(ok ? &q : nullptr);
     colorMode_->blockSignals(true);
     colorMode_->setCurrentText("component");
     colorMode_->blockSignals(false);
@@ -113,6 +131,61 @@ FittingPanel::~FittingPanel() {
     thread_->wait();
   }
   delete worker_;
+}
+
+void FittingPanel::showQuality(const AvmFitQuality* q) {
+  haveQuality_ = q != nullptr;
+  if (q) quality_ = *q;
+  highlight_->setEnabled(haveQuality_);
+  qualityLabel_->setText(qualityText());
+}
+
+QString FittingPanel::qualityText() const {
+  if (!haveQuality_) return QString();
+  char buf[4096];
+  api_->fit_quality_describe(&quality_, buf, sizeof buf);
+  const AvmFitQuality& q = quality_;
+  QString aspect;
+  for (int c = 0; c < AVM_COMPONENT_COUNT; ++c) aspect += QString(c ? " / %1" : "%1").arg(q.aspect_median[c], 0, 'f', 2);
+  return QString("<b>%1</b><br>%2 of %3 quads inverted, %4 folded; %5 % with every corner angle in [%6, %7] deg "
+                 "(bar %8 %); median aspect ratio %9 (wall / leaflets; bar %10)%11<br><small>%12</small>")
+      .arg(q.meets ? "A valid FE surface: every guarantee holds" : "NOT a valid FE surface")
+      .arg(q.inverted)
+      .arg(q.quads)
+      .arg(q.folded)
+      .arg(100.0 * q.angle_share, 0, 'f', 2)
+      .arg(AVM_FIT_ANGLE_MIN)
+      .arg(AVM_FIT_ANGLE_MAX)
+      .arg(100.0 * AVM_FIT_ANGLE_SHARE)
+      .arg(aspect)
+      .arg(AVM_FIT_ASPECT_MEDIAN)
+      .arg(q.placement_checked ? QString("; %1 nodes off their surface, %2 off their curve").arg(q.off_surface).arg(q.off_curve)
+                               : QString())
+      .arg(QString::fromUtf8(buf).toHtmlEscaped());
+}
+
+void FittingPanel::setHighlightFailing(bool on) {
+  if (highlight_->isChecked() != on) {
+    highlight_->setChecked(on);  // re-enters through toggled
+    return;
+  }
+  const AvmQuadMesh* mesh = scene_->currentMesh();
+  if (!on || !mesh || !haveQuality_) {
+    applyColorMode();
+    scene_->renderAll();
+    return;
+  }
+  const size_t nq = api_->quadmesh_quad_count(mesh);
+  std::vector<double> fail(nq, 0.0), sj(nq), lo(nq), hi(nq);
+  if (api_->quad_quality(scene_->context(), mesh, AVM_QUAD_SCALED_JACOBIAN, sj.data()) == AVM_OK &&
+      api_->quad_quality(scene_->context(), mesh, AVM_QUAD_MIN_ANGLE, lo.data()) == AVM_OK &&
+      api_->quad_quality(scene_->context(), mesh, AVM_QUAD_MAX_ANGLE, hi.data()) == AVM_OK)
+    for (size_t k = 0; k < nq; ++k)
+      if (sj[k] <= 0 || lo[k] < AVM_FIT_ANGLE_MIN || hi[k] > AVM_FIT_ANGLE_MAX) fail[k] = 1.0;
+  for (size_t i = 0; i < quality_.issue_count; ++i)
+    if (quality_.issues[i].quad >= 0 && static_cast<size_t>(quality_.issues[i].quad) < nq) fail[static_cast<size_t>(quality_.issues[i].quad)] = 2.0;
+  scene_->fitView()->colorByScalars("failing quads (2: worst listed)", fail, false, 0.0, 2.0);
+  scene_->renderAll();
 }
 
 void FittingPanel::updateRunEnabled() { runFit_->setEnabled(!thread_ && !scene_->inferenceBusy()); }
@@ -270,6 +343,8 @@ void FittingPanel::onFitFinished(int status, const QString& message) {
   const bool haveLast = status == AVM_OK && worker_->takeFrame(&last);
   AvmEvaluation ev;
   const bool haveEval = worker_->evaluation(&ev);
+  AvmFitQuality fitQuality;
+  const bool haveFitQuality = result && worker_->quality(&fitQuality);
   // the result's measurements, taken in the worker (shared: the lambdas below are copied)
   auto measures = std::make_shared<AvmValveMeasures>();
   auto measureWhy = std::make_shared<QString>();
@@ -292,6 +367,11 @@ void FittingPanel::onFitFinished(int status, const QString& message) {
       for (int r = 0; r < AVM_REGION_COUNT; ++r)
         for (int c = 1; c < table_->columnCount(); ++c) table_->setItem(r, c, new QTableWidgetItem("-"));
   }
+  highlight_->blockSignals(true);
+  highlight_->setChecked(false);
+  highlight_->blockSignals(false);
+  showQuality(haveFitQuality ? &fitQuality : nullptr);
+  if (haveFitQuality && !fitQuality.meets) scene_->status("The fitted mesh is not a valid FE surface: " + qualityText());
   scene_->fitView()->setEdgesVisible(true);
   for (size_t a = 0; a < 3; ++a) scene_->sliceViews()[a]->setCutInput(scene_->meshCutId(static_cast<int>(a)), scene_->fitView()->mesh());
   if (haveLast) {

@@ -13,6 +13,7 @@
 #include <array>
 #include <vector>
 
+class QCheckBox;
 class QComboBox;
 class QLabel;
 class QProgressBar;
@@ -58,6 +59,14 @@ class FittingPanel : public QWidget {
   const FitRunStats& lastFitStats() const { return stats_; }
   void setColorMode(const QString& mode);  // "component", "distance", or a Verdict metric name
   QTableWidget* metricsTable() const { return table_; }
+  // The current mesh's check against the fit's FE-surface guarantees (avm_fit.h; after a fit
+  // also the placement against its targets): shown in the panel, never silently.
+  bool haveQuality() const { return haveQuality_; }
+  const AvmFitQuality& lastQuality() const { return quality_; }
+  QString qualityText() const;
+  // Colour the mesh by failing quads (2: listed as the worst issues, 1: inverted or a corner
+  // angle outside the bars by Verdict, 0: valid) or back by component.
+  void setHighlightFailing(bool on);
 
  signals:
   void fitFinished(int status);
@@ -78,6 +87,7 @@ class FittingPanel : public QWidget {
   void applyFrameCuts(const FitFrame& f);
   void applyColorMode();
   void updateRunEnabled();
+  void showQuality(const AvmFitQuality* q);
 
   ViewerScene* scene_;
   const AvmPluginApi* api_;
@@ -87,6 +97,10 @@ class FittingPanel : public QWidget {
   QLabel* fitStatus_ = nullptr;
   QComboBox* colorMode_ = nullptr;
   QTableWidget* table_ = nullptr;
+  QLabel* qualityLabel_ = nullptr;
+  QCheckBox* highlight_ = nullptr;
+  AvmFitQuality quality_{};
+  bool haveQuality_ = false;
 
   QThread* thread_ = nullptr;
   FitWorker* worker_ = nullptr;

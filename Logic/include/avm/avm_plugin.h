@@ -47,8 +47,9 @@ extern "C" {
  *      not-measurable reasons (NaN values)
  *   5  segmentation -> surfaces (avm_surfaces.h, and avm_surface_write), the inference domain check
  *      (avm_infer_domain.h), the fit quality check (avm_fit.h) and the measure group names,
- *      at the end of the table */
-#define AVM_PLUGIN_INTERFACE_VERSION 5u
+ *      at the end of the table
+ *   6  avm_fit_quality_targets (the placement guarantees against the targets) */
+#define AVM_PLUGIN_INTERFACE_VERSION 6u
 
 /* Name of the entry point a host looks up with dlsym(). */
 #define AVM_PLUGIN_ENTRY_SYMBOL "avm_plugin_entry"
@@ -154,7 +155,9 @@ extern "C" {
   /* avm_fit.h: the FE-surface guarantees */ \
   X(AvmStatus, fit_quality, (AvmContext* ctx, const AvmQuadMesh* fitted, AvmFitQuality* out)) \
   X(int, fit_quality_describe, (const AvmFitQuality* q, char* buffer, size_t capacity)) \
-  X(const char*, fit_issue_name, (int reason))
+  X(const char*, fit_issue_name, (int reason)) \
+  /* since version 6 */ \
+  X(AvmStatus, fit_quality_targets, (AvmContext* ctx, const AvmQuadMesh* fitted, const AvmFitTargets* targets, AvmFitQuality* out))
 
 typedef struct AvmPluginApi {
   uint32_t interface_version; /* AVM_PLUGIN_INTERFACE_VERSION of the module */
