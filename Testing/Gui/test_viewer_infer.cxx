@@ -16,6 +16,11 @@
 #include <vtkRenderer.h>
 
 #include <QApplication>
+#include <QJsonArray>
+#include <QJsonDocument>
+#include <QJsonObject>
+#include <QLabel>
+#include <QStatusBar>
 #include <QImage>
 #include <QPushButton>
 #include <QRadioButton>
@@ -202,6 +207,54 @@ class TestViewerInfer : public QObject {
     w_->scene()->renderAll();
     QVERIFY(w_->exportPanel()->saveScreenshot(shotsDir() + "/viewer_inference.png"));
     QImage(shotsDir() + "/viewer_inference.png").scaledToWidth(750, Qt::SmoothTransformation).save(shotsDir() + "/viewer_inference_small.png");
+  }
+
+  // Models that say what they know (issue 19 part 3): the note matches what the shipped model's
+  // sidecar records (nothing, or this CT within / outside its training data); a copy of it whose sidecar records a
+  // training spacing of 0.2-0.3 mm and a field of view of 10-20 mm (this CT is outside both)
+  // predicts the same way, and the panel and the status bar show the logic's warnings.
+  void domainWarnings() {
+    auto* note = w_->findChild<QLabel*>("inferenceDomain");
+    QVERIFY(note && !note->isHidden());
+    const AvmInferDomain& shipped = w_->inference()->lastDomain();
+    const char* expect = !shipped.known ? "records no training data"
+                                        : (shipped.n_warnings ? "outside the model's training data" : "within the model's training data");
+    std::printf("DOMAIN: shipped model: known %d, %d warnings\n", shipped.known, shipped.n_warnings);
+    QVERIFY2(note->text().contains(expect), qPrintable(note->text()));
+    const QString models = QString::fromUtf8(AVM_RESOURCES_DIR) + "/Models/";
+    const QString dir = tmp_.filePath("model_copy");
+    QVERIFY(QDir().mkpath(dir));
+    for (const char* f : {"avm_unetdisp.onnx", "avm_unetdisp_nodes.bin", "avm_localiser.onnx"})
+      QVERIFY(QFile::copy(models + f, dir + "/" + f));
+    QFile in(models + "avm_unetdisp.json");
+    QVERIFY(in.open(QIODevice::ReadOnly));
+    QJsonObject sidecar = QJsonDocument::fromJson(in.readAll()).object();
+    auto range = [](double lo, double hi) {
+      return QJsonObject{{"min", QJsonArray{lo, lo, lo}}, {"max", QJsonArray{hi, hi, hi}}};
+    };
+    QJsonObject pct = range(-1.0, 1.0);
+    pct["p"] = QJsonArray{1, 50, 99};
+    sidecar["training_data"] = QJsonObject{{"spacing_mm", range(0.2, 0.3)}, {"field_of_view_mm", range(10, 20)},
+                                           {"crop_percentiles", pct}};
+    QFile out(dir + "/avm_unetdisp.json");
+    QVERIFY(out.open(QIODevice::WriteOnly));
+    out.write(QJsonDocument(sidecar).toJson());
+    out.close();
+    QVERIFY(w_->inference()->setModelPath(dir + "/avm_unetdisp.onnx"));
+    QVERIFY(w_->inference()->startInference());
+    QVERIFY2(waitFor([this] { return !w_->inference()->inferenceBusy(); }, 60000), "inference did not finish");
+    QCOMPARE(w_->scene()->meshSource(), QString("inference"));  // warned, not refused
+    const AvmInferDomain& d = w_->inference()->lastDomain();
+    QCOMPARE(d.known, 1);
+    QVERIFY(d.n_warnings >= 2);
+    std::printf("DOMAIN: %d warnings, first: %s\n", d.n_warnings, d.warnings[0]);
+    QVERIFY2(note->text().contains("outside the model's training data") && note->text().contains("voxel spacing"),
+             qPrintable(note->text()));
+    QVERIFY(!note->isHidden());
+    const QString bar = w_->statusBar()->currentMessage();
+    QVERIFY2(bar.startsWith("Inference: ") && bar.contains("warning") && bar.contains(QString::fromUtf8(d.warnings[0])),
+             qPrintable(bar));
+    QVERIFY(w_->inference()->setModelPath(QString()));  // back to the shipped model
   }
 
   void exportButtons() {

@@ -32,7 +32,15 @@
 namespace avm {
 
 QString InferencePanel::modelPath() const {
-  return QString::fromUtf8(AVM_RESOURCES_DIR) + "/Models/avm_unetdisp.onnx";
+  return !modelPath_.isEmpty() ? modelPath_ : QString::fromUtf8(AVM_RESOURCES_DIR) + "/Models/avm_unetdisp.onnx";
+}
+
+bool InferencePanel::setModelPath(const QString& onnx) {
+  if (inferThread_) return false;
+  api_->infer_model_destroy(inferModel_);
+  inferModel_ = nullptr;
+  modelPath_ = onnx;
+  return true;
 }
 
 bool InferencePanel::inferenceAvailable() const {
@@ -57,6 +65,11 @@ InferencePanel::InferencePanel(ViewerScene* scene, QWidget* parent) : QWidget(pa
   inferStatus_->setObjectName("inferenceStatus");
   inferStatus_->setWordWrap(true);
   layout->addWidget(inferStatus_);
+  domainNote_ = new QLabel;
+  domainNote_->setObjectName("inferenceDomain");
+  domainNote_->setWordWrap(true);
+  domainNote_->hide();
+  layout->addWidget(domainNote_);
   placeRoi_ = new QPushButton("Place ROI box (localisation)");
   placeRoi_->setObjectName("placeRoi");
   runInfer_ = new QPushButton("Run inference (UNet-Disp on the ROI)");
@@ -224,11 +237,13 @@ void InferencePanel::runInferenceJob(bool localiseOnly) {
       else
         st = api_->infer_run(ctx, inferModel_, ct, c, &mesh, nullptr);
     }
+    AvmInferDomain domain{};
+    if (st == AVM_OK && !localiseOnly) domain = *api_->infer_last_domain(inferModel_);
     const QString message = st == AVM_OK ? QString() : QString::fromUtf8(api_->context_message(ctx));
     api_->context_destroy(ctx);
     const double ms = clock.nsecsElapsed() / 1e6;
     const std::array<double, 3> cc{{c[0], c[1], c[2]}};
-    QMetaObject::invokeMethod(this, [this, st, message, localiseOnly, cc, half, mesh, ms] {
+    QMetaObject::invokeMethod(this, [this, st, message, localiseOnly, cc, half, mesh, ms, domain] {
       inferThread_->wait();
       inferThread_->deleteLater();
       inferThread_ = nullptr;
@@ -259,6 +274,24 @@ void InferencePanel::runInferenceJob(bool localiseOnly) {
                                 .arg(cc[1], 0, 'f', 1)
                                 .arg(cc[2], 0, 'f', 1)
                                 .arg(ms, 0, 'f', 0));
+      // What the model knows: warnings when this CT is outside its training data (never refused).
+      domain_ = domain;
+      if (domain.n_warnings > 0) {
+        QStringList w;
+        for (int i = 0; i < domain.n_warnings; ++i) w << QString::fromUtf8(domain.warnings[i]);
+        domainNote_->setText(QString("<b>This CT is outside the model's training data</b>; the prediction may be "
+                                     "poor:<br>%1").arg(w.join("<br>").toHtmlEscaped().replace("&lt;br&gt;", "<br>")));
+        domainNote_->setStyleSheet("color: #a03c00;");
+        scene_->status(QString("Inference: %1 warning%2: %3").arg(w.size()).arg(w.size() == 1 ? "" : "s", w.join("; ")));
+      } else if (!domain.known) {
+        domainNote_->setText("The model's sidecar records no training data: whether this CT is like the ones it "
+                             "learned from is not known.");
+        domainNote_->setStyleSheet("color: #606060;");
+      } else {
+        domainNote_->setText("This CT is within the model's training data (spacing, field of view, intensities).");
+        domainNote_->setStyleSheet("");
+      }
+      domainNote_->show();
       emit inferenceFinished(AVM_OK);
     }, Qt::QueuedConnection);
   });

@@ -39,6 +39,11 @@ class InferencePanel : public QWidget {
   double lastLocaliseMs() const { return localiseMs_; }
   // Number of line cells of the ROI outline on slice view axis (tests).
   int roiOutlineLines(int axis) const;
+  // Use another model (an .onnx with its sidecar); not while a job runs.
+  bool setModelPath(const QString& onnx);
+  // The last prediction's check of the CT against the model's training data (avm_infer_domain.h):
+  // its warnings are shown in the panel and the status bar; the prediction is kept.
+  const AvmInferDomain& lastDomain() const { return domain_; }
 
  signals:
   void roiPlacedSignal();
@@ -57,6 +62,9 @@ class InferencePanel : public QWidget {
   AvmInferModel* inferModel_ = nullptr;  // used only by the inference thread while it runs
   QThread* inferThread_ = nullptr;
   QLabel* inferStatus_ = nullptr;
+  QLabel* domainNote_ = nullptr;
+  QString modelPath_;
+  AvmInferDomain domain_{};
   QPushButton* placeRoi_ = nullptr;
   QPushButton* runInfer_ = nullptr;
   vtkSmartPointer<vtkBoxWidget2> roiWidget_;
