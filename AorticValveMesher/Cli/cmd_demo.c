@@ -77,7 +77,7 @@ static int step_fit(AvmContext* ctx, const char* case_dir, const char* template_
   avm_quadmesh_destroy(templ);
   if (st != AVM_OK || avm_quadmesh_write(ctx, *fitted, fitted_path) != AVM_OK) return -1;
   avm_progress_end(&bar, fitted_path);
-  fprintf(summary, "fit: %s (Algorithm 1, five stages, %.2f s)\n", fitted_path, avm_cli_now() - started);
+  fprintf(summary, "fit: %s (Algorithm 1 and the quality stage, %.2f s)\n", fitted_path, avm_cli_now() - started);
   return 0;
 }
 

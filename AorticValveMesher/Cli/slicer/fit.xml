@@ -2,7 +2,7 @@
 <executable>
   <category>Aortic Valve</category>
   <title>AVM Fit Quad Template</title>
-  <description><![CDATA[Fits AorticValveMesher's structured quad template onto one patient's valve: the aortic root wall and three leaflet surfaces, the eight boundary curves and (optionally) the six landmarks (H0 H1 H2 C01 C12 C20), with the five stages of Algorithm 1 (affine, smoothing, boundary-constrained optimisation, interior relaxation, projection). Give a case folder, or the four surfaces and a folder of curves. The output is a quad mesh in the template layout (node i is the same anatomical place in every patient), in LPS millimetres.]]></description>
+  <description><![CDATA[Fits AorticValveMesher's structured quad template onto one patient's valve: the aortic root wall and three leaflet surfaces, the eight boundary curves and (optionally) the six landmarks (H0 H1 H2 C01 C12 C20), with the five stages of Algorithm 1 (affine, smoothing, boundary-constrained optimisation, interior relaxation, projection) and a quality stage that untangles and smooths corners without making a valid one invalid. Give a case folder, or the four surfaces and a folder of curves. The output is a quad mesh in the template layout (node i is the same anatomical place in every patient), in LPS millimetres.]]></description>
   <version>@AVM_VERSION@</version>
   <documentation-url></documentation-url>
   <license>BSD 3-Clause</license>

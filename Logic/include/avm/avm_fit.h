@@ -119,7 +119,8 @@ extern "C" {
 
 /* --------------------------------------------------------------- parameters */
 
-/* Iteration counts, weights and tolerances of the five stages. avm_fit_params_default()
+/* Iteration counts, weights and tolerances of the six stages (Algorithm 1's five and the quality
+ * stage). avm_fit_params_default()
  * is the one place the defaults live; each field says its default and meaning. */
 typedef struct AvmFitParams {
   /* stage 1 */

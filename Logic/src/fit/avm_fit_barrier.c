@@ -13,7 +13,10 @@
  * every node of i's quads (their normals and edges) and no other, so each move is checked on
  * exactly that set: accepted only when the set's measure drops and every corner of it that was
  * valid stays valid. Hence the count of invalid corners never grows, and a mesh that enters the
- * stage valid leaves it valid: a guarantee by construction, not by a tuned constant. Interior
+ * stage valid leaves it valid: a guarantee by construction, not by a tuned constant. The fit's angle
+ * bar is kept the same way: no move takes a corner angle out of [AVM_FIT_ANGLE_MIN, AVM_FIT_ANGLE_MAX]
+ * (except a node's step back onto its surface), so the stage never lowers the share of quads whose
+ * angles are all in range. Interior
  * nodes move in the tangent plane of their target surface and back onto it (closest point);
  * boundary, side and landmark nodes stay where stages 3-5 put them. */
 #include <math.h>
@@ -59,6 +62,7 @@ typedef struct Hood {
   uint8_t valid[kMaxCorners];
   double margin[kMaxCorners];
   uint8_t upright[kMaxCorners]; /* sine about the quad's own normal > 0 (not Verdict-inverted) */
+  uint8_t in_range[kMaxCorners]; /* corner angle within [AVM_FIT_ANGLE_MIN, AVM_FIT_ANGLE_MAX] degrees */
 } Hood;
 
 static int corner_of(const int32_t* quad, int32_t v) {
@@ -100,6 +104,16 @@ static const double* own_normal(const double* x, const int32_t* quad, double n[3
   return n;
 }
 
+/* Whether corner k's angle (between its two edges, lengths la and lb) lies within the fit's angle bar. */
+static int angle_in_range(const double* x, const int32_t* quad, int k, double la, double lb) {
+  if (!(la > 0 && lb > 0)) return 0;
+  double ea[3], eb[3];
+  avm_sub3(x + 3 * quad[(k + 1) & 3], x + 3 * quad[k], ea);
+  avm_sub3(x + 3 * quad[(k + 3) & 3], x + 3 * quad[k], eb);
+  const double c = avm_dot3(ea, eb) / (la * lb);
+  return c <= cos(AVM_FIT_ANGLE_MIN / AVM_DEG) && c >= cos(AVM_FIT_ANGLE_MAX / AVM_DEG);
+}
+
 /* Evaluate the neighbourhood of node i (ring, n nodes) at the current positions. */
 static int evaluate(const Barrier* b, const int32_t* ring, int n, double delta, Hood* h) {
   const AvmFitState* s = b->s;
@@ -122,6 +136,7 @@ static int evaluate(const Barrier* b, const int32_t* ring, int n, double delta, 
       const int ok = t >= 0;
       h->margin[h->corners] = t;
       h->upright[h->corners] = avm_quad_corner_sine(s->x, quad, k, own_normal(s->x, quad, on)) > 0;
+      h->in_range[h->corners] = angle_in_range(s->x, quad, k, la, lb);
       h->valid[h->corners++] = (uint8_t)ok;
       h->invalid += !ok;
       if (t < h->worst) h->worst = t;
@@ -155,13 +170,16 @@ static void tangent_frame(const double n[3], double t1[3], double t2[3]) {
 }
 
 /* Accept: every corner valid in before is valid in after, no corner turns over against its
- * quad's own normal, and (unless onto_surface: a node getting back onto its surface) the smallest
+ * quad's own normal, no corner angle leaves the fit's angle bar, and (unless onto_surface: a node getting back onto its surface) the smallest
  * margin of a neighbourhood with invalid corners does not drop. */
 static int keeps_valid(const Hood* before, const Hood* after, int onto_surface) {
   if (before->corners != after->corners) return 0;
   for (int k = 0; k < before->corners; ++k) {
     if (before->valid[k] && !after->valid[k]) return 0;
     if (before->upright[k] && !after->upright[k]) return 0;
+    /* the angle bar is kept like validity, so the share of quads with every angle in range never drops
+     * (a node getting back onto its surface is exempt: being on the surface comes first) */
+    if (!onto_surface && before->in_range[k] && !after->in_range[k]) return 0;
   }
   return onto_surface || before->invalid == 0 || after->worst >= before->worst;
 }
