@@ -21,8 +21,11 @@
 
 enum { kCasesPerFamily = 12, kTriangles = 12000 };
 
-/* Quads with two coincident corners (an edge shorter than 1e-9 mm): Verdict scores a collapsed
- * quad as a triangle, the fit's definition counts it as inverted (it has a zero-length edge). */
+/* Degenerate quads, where Verdict's and the fit's definitions part by construction: two coincident
+ * corners (an edge shorter than 1e-9 mm; Verdict scores a collapsed quad as a triangle, the fit counts
+ * it as inverted), or a straight corner (its two edges collinear, sine below 1e-9: the angle is 0 or 180
+ * degrees by acos, and Verdict's reflex-angle rule, which decides by the corner normals' signs, has no
+ * sign to go by; its scaled Jacobian there is 0 to rounding, so it may or may not count as inverted). */
 static size_t collapsed_quads(const AvmQuadMesh* m) {
   const double* x = avm_quadmesh_points(m);
   const int32_t* q = avm_quadmesh_quads(m);
@@ -32,6 +35,11 @@ static size_t collapsed_quads(const AvmQuadMesh* m) {
     for (int j = 0; j < 4; ++j) {
       const double *a = x + 3 * q[4 * k + j], *b = x + 3 * q[4 * k + (j + 1) % 4];
       collapsed |= (a[0] - b[0]) * (a[0] - b[0]) + (a[1] - b[1]) * (a[1] - b[1]) + (a[2] - b[2]) * (a[2] - b[2]) < 1e-18;
+      const double* c = x + 3 * q[4 * k + (j + 3) % 4];
+      double e1[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]}, e2[3] = {c[0] - a[0], c[1] - a[1], c[2] - a[2]};
+      double cr[3] = {e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2], e1[0] * e2[1] - e1[1] * e2[0]};
+      double l1 = sqrt(e1[0] * e1[0] + e1[1] * e1[1] + e1[2] * e1[2]), l2 = sqrt(e2[0] * e2[0] + e2[1] * e2[1] + e2[2] * e2[2]);
+      collapsed |= sqrt(cr[0] * cr[0] + cr[1] * cr[1] + cr[2] * cr[2]) <= 1e-9 * l1 * l2;
     }
     count += (size_t)collapsed;
   }

@@ -63,6 +63,7 @@ typedef struct Hood {
   double margin[kMaxCorners];
   uint8_t upright[kMaxCorners]; /* sine about the quad's own normal > 0 (not Verdict-inverted) */
   uint8_t in_range[kMaxCorners]; /* corner angle within [AVM_FIT_ANGLE_MIN, AVM_FIT_ANGLE_MAX] degrees */
+  uint8_t in_range_clear[kMaxCorners]; /* the same, kAngleClearance inside the bounds */
 } Hood;
 
 static int corner_of(const int32_t* quad, int32_t v) {
@@ -104,14 +105,19 @@ static const double* own_normal(const double* x, const int32_t* quad, double n[3
   return n;
 }
 
-/* Whether corner k's angle (between its two edges, lengths la and lb) lies within the fit's angle bar. */
-static int angle_in_range(const double* x, const int32_t* quad, int k, double la, double lb) {
+/* A corner the stage keeps in the angle bar is kept this far inside it (degrees): at the bound itself the
+ * quality report's acos and Verdict's own angle may round to opposite sides. */
+static const double kAngleClearance = 0.01;
+
+/* Whether corner k's angle (between its two edges, lengths la and lb) lies within the fit's angle bar
+ * narrowed by clearance degrees at both ends. */
+static int angle_in_range(const double* x, const int32_t* quad, int k, double la, double lb, double clearance) {
   if (!(la > 0 && lb > 0)) return 0;
   double ea[3], eb[3];
   avm_sub3(x + 3 * quad[(k + 1) & 3], x + 3 * quad[k], ea);
   avm_sub3(x + 3 * quad[(k + 3) & 3], x + 3 * quad[k], eb);
   const double c = avm_dot3(ea, eb) / (la * lb);
-  return c <= cos(AVM_FIT_ANGLE_MIN / AVM_DEG) && c >= cos(AVM_FIT_ANGLE_MAX / AVM_DEG);
+  return c <= cos((AVM_FIT_ANGLE_MIN + clearance) / AVM_DEG) && c >= cos((AVM_FIT_ANGLE_MAX - clearance) / AVM_DEG);
 }
 
 /* Evaluate the neighbourhood of node i (ring, n nodes) at the current positions. */
@@ -136,7 +142,8 @@ static int evaluate(const Barrier* b, const int32_t* ring, int n, double delta, 
       const int ok = t >= 0;
       h->margin[h->corners] = t;
       h->upright[h->corners] = avm_quad_corner_sine(s->x, quad, k, own_normal(s->x, quad, on)) > 0;
-      h->in_range[h->corners] = angle_in_range(s->x, quad, k, la, lb);
+      h->in_range[h->corners] = angle_in_range(s->x, quad, k, la, lb, 0.0);
+      h->in_range_clear[h->corners] = angle_in_range(s->x, quad, k, la, lb, kAngleClearance);
       h->valid[h->corners++] = (uint8_t)ok;
       h->invalid += !ok;
       if (t < h->worst) h->worst = t;
@@ -179,7 +186,7 @@ static int keeps_valid(const Hood* before, const Hood* after, int onto_surface) 
     if (before->upright[k] && !after->upright[k]) return 0;
     /* the angle bar is kept like validity, so the share of quads with every angle in range never drops
      * (a node getting back onto its surface is exempt: being on the surface comes first) */
-    if (!onto_surface && before->in_range[k] && !after->in_range[k]) return 0;
+    if (!onto_surface && before->in_range[k] && !after->in_range_clear[k]) return 0;
   }
   return onto_surface || before->invalid == 0 || after->worst >= before->worst;
 }
