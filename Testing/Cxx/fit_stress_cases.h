@@ -138,10 +138,10 @@ typedef struct FscBars {
   int passes;              /* every bar met */
 } FscBars;
 
-/* Area-weighted node normals: the unit sum of the diagonal cross products of each node's quads. */
-static inline void fsc_node_directions(const AvmQuadMesh* m, double* dirs) {
+/* Area-weighted node normals of m's quads at positions x: the unit sum of the diagonal cross
+ * products of each node's quads. */
+static inline void fsc_node_directions_at(const AvmQuadMesh* m, const double* x, double* dirs) {
   const size_t n = avm_quadmesh_point_count(m), nq = avm_quadmesh_quad_count(m);
-  const double* x = avm_quadmesh_points(m);
   const int32_t* q = avm_quadmesh_quads(m);
   memset(dirs, 0, 3 * n * sizeof(double));
   for (size_t k = 0; k < nq; ++k) {
@@ -158,6 +158,11 @@ static inline void fsc_node_directions(const AvmQuadMesh* m, double* dirs) {
   }
 }
 
+/* The same at m's own positions. */
+static inline void fsc_node_directions(const AvmQuadMesh* m, double* dirs) {
+  fsc_node_directions_at(m, avm_quadmesh_points(m), dirs);
+}
+
 /* Validity of every corner (4 per quad) of m's quads at positions x, as the fit's quality stage
  * keeps it: the corner's sine about its node's area-weighted normal and about the quad's own
  * diagonal normal both at least margin (FSC_FOLD_MARGIN, give or take rounding). valid: 4 bytes
@@ -165,20 +170,10 @@ static inline void fsc_node_directions(const AvmQuadMesh* m, double* dirs) {
 static inline size_t fsc_corner_validity(const AvmQuadMesh* m, const double* x, double margin, unsigned char* valid) {
   const size_t n = avm_quadmesh_point_count(m), nq = avm_quadmesh_quad_count(m);
   const int32_t* q = avm_quadmesh_quads(m);
-  double* dirs = (double*)calloc(3 * n, sizeof(double));
+  double* dirs = (double*)malloc(3 * n * sizeof(double));
   size_t bad = 0;
-  for (size_t k = 0; k < nq; ++k) {
-    const double *a = x + 3 * q[4 * k], *b = x + 3 * q[4 * k + 1], *c = x + 3 * q[4 * k + 2], *d = x + 3 * q[4 * k + 3];
-    double d1[3] = {c[0] - a[0], c[1] - a[1], c[2] - a[2]}, d2[3] = {d[0] - b[0], d[1] - b[1], d[2] - b[2]};
-    double nn[3] = {d1[1] * d2[2] - d1[2] * d2[1], d1[2] * d2[0] - d1[0] * d2[2], d1[0] * d2[1] - d1[1] * d2[0]};
-    for (int j = 0; j < 4; ++j)
-      for (int e = 0; e < 3; ++e) dirs[3 * q[4 * k + j] + e] += nn[e];
-  }
-  for (size_t i = 0; i < n; ++i) {
-    double* v = dirs + 3 * i;
-    double l = sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
-    if (l > 0) v[0] /= l, v[1] /= l, v[2] /= l;
-  }
+  if (!dirs) return memset(valid, 0, 4 * nq), 4 * nq; /* no memory: nothing is known valid */
+  fsc_node_directions_at(m, x, dirs);
   for (size_t k = 0; k < nq; ++k) {
     const double *a = x + 3 * q[4 * k], *b = x + 3 * q[4 * k + 1], *c = x + 3 * q[4 * k + 2], *d = x + 3 * q[4 * k + 3];
     double d1[3] = {c[0] - a[0], c[1] - a[1], c[2] - a[2]}, d2[3] = {d[0] - b[0], d[1] - b[1], d[2] - b[2]};
