@@ -71,6 +71,9 @@ add_test(NAME check_infer_vs_torch COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOUR
 # avm infer's nodes within 0.05 mm of the LPS-stored CT's; oblique storage: exact on a linear CT, bounded on a real one.
 add_test(NAME check_infer_orientations COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/Python/check_infer_orientations.py
          $<TARGET_FILE:avm> ${AVM_RESOURCES_DIR}/Models/avm_unetdisp.onnx)
+# avm infer without --model on a 180 mm CT: the any-field-of-view localiser is chosen (by the default model's
+# sidecar training_data), says so, and the centre is within 2 mm (about 10 s of CPU, 45 s wall at load 8).
+add_test(NAME check_infer_fov COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/Python/check_infer_fov.py $<TARGET_FILE:avm>)
 # avm infer with UNet-GCN (OpenCV dnn CNN + C graph convolutions, safetensors weights) vs PyTorch (1e-3 mm),
 # and models whose sidecar, CNN outputs or weights do not match refused (python3-torch, python3-onnx).
 add_test(NAME check_unetgcn_vs_torch COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/Python/check_unetgcn_vs_torch.py $<TARGET_FILE:avm>)

@@ -113,5 +113,7 @@ const char* avm_cli_resources_dir(void);
 /* The network `avm infer`, the demo and `avm batch` use when no --model is given (relative to
  * avm_cli_resources_dir(); its sidecar is the same name with .json). One place to change it. */
 #define AVM_CLI_DEFAULT_MODEL "Models/avm_unetdisp"
+/* The same shape network behind coarse + windowed localisers (any field of view). */
+#define AVM_CLI_ANYFOV_MODEL "Models/avm_unetdisp_anyfov"
 
 #endif

@@ -30,7 +30,9 @@ static void print_help(void) {
          "  --out FILE        predicted mesh (.vtp/.vtk/.vtu)                          required\n"
          "  --model FILE      network .onnx with its .json sidecar (UNet-GCN: and its\n"
          "                    .safetensors graph weights) (default\n"
-         "                    Resources/Models/avm_unetdisp.onnx)\n"
+         "                    Resources/Models/avm_unetdisp.onnx; for a CT larger than\n"
+         "                    that model's training CTs, avm_unetdisp_anyfov.onnx, whose\n"
+         "                    localiser finds the valve in any field of view)\n"
          "  --template FILE   quad template (default Resources/Templates/avm_template_default.vtp)\n"
          "  --centre X,Y,Z    crop centre in LPS mm instead of the localiser's\n"
          "  --save-crop FILE  also write the network input (float32 raw, [k][j][i], with a\n"
@@ -89,6 +91,35 @@ static int parse_centre(const char* text, double c[3]) {
   return *end == '\0';
 }
 
+/* Without --model: the default model's localiser sees the CT's whole box, so a CT larger than its
+ * training CTs (by its sidecar's training_data) goes to the any-field-of-view model instead, whose
+ * coarse + windowed localiser does not depend on the CT's extent; *model is replaced. */
+static AvmStatus choose_localiser(AvmContext* ctx, AvmInferModel** model, const AvmQuadMesh* templ, const AvmVolume* ct,
+                                  const char** name, char* why, size_t cap) {
+  double extent = 0, trained = 0;
+  AvmLocaliserFit fit = avm_infer_localiser_fit(*model, ct, &extent, &trained);
+  *name = "whole-CT (" AVM_CLI_DEFAULT_MODEL ")";
+  if (fit == AVM_LOCALISER_FIT_INSIDE)
+    snprintf(why, cap, "the CT's box (longest edge %.0f mm) is within its training CTs' %.0f mm", extent, trained);
+  if (fit != AVM_LOCALISER_FIT_OUTSIDE) return AVM_OK;
+  char path[4096];
+  snprintf(path, sizeof path, "%s/" AVM_CLI_ANYFOV_MODEL ".onnx", avm_cli_resources_dir());
+  if (access(path, R_OK) != 0) {
+    snprintf(why, cap, "the CT's box (longest edge %.0f mm) is larger than its training CTs' %.0f mm and "
+             AVM_CLI_ANYFOV_MODEL ".onnx is missing: the valve may be lost", extent, trained);
+    return AVM_OK;
+  }
+  AvmInferModel* anyfov = NULL;
+  AvmStatus st = avm_infer_model_load(ctx, path, templ, &anyfov);
+  if (st != AVM_OK) return st;
+  avm_infer_model_destroy(*model);
+  *model = anyfov;
+  *name = "coarse + windowed (" AVM_CLI_ANYFOV_MODEL ")";
+  snprintf(why, cap, "the CT's box (longest edge %.0f mm) is larger than the default localiser's training CTs (%.0f mm)",
+           extent, trained);
+  return AVM_OK;
+}
+
 int avm_cmd_infer(int argc, char** argv) {
   static const char* const positional[] = {"ct", "out", NULL}; /* <index> 0 and 1 of slicer/infer.xml */
   int slicer_exit;
@@ -138,7 +169,12 @@ int avm_cmd_infer(int argc, char** argv) {
     st = avm_fail(ctx, job.status, "%s", avm_context_message(job.ctx));
   else if (st == AVM_OK) st = st_ct;
   avm_context_destroy(job.ctx);
+  const char* localiser = centre_opt ? "none (--centre given)" : "the model's";
+  char why[512] = "";
+  double t_joined = avm_cli_now();
+  if (st == AVM_OK && !model_opt && !centre_opt) st = choose_localiser(ctx, &model, templ, ct, &localiser, why, sizeof why);
   double t_ready = avm_cli_now();
+  job.seconds += t_ready - t_joined; /* a second model loaded for the CT's size counts as model loading */
   if (st == AVM_OK) st = avm_infer_run(ctx, model, ct, centre_opt ? centre : NULL, &mesh, &times);
   double t_run = avm_cli_now();
   if (st == AVM_OK) st = avm_quadmesh_write(ctx, mesh, out);
@@ -165,6 +201,8 @@ int avm_cmd_infer(int argc, char** argv) {
     }
     free(buf);
   }
+  if (st == AVM_OK) /* progress: which localiser ran and why */
+    fprintf(avm_cli_slicer_mode() ? stdout : stderr, "avm infer: localiser: %s%s%s\n", localiser, why[0] ? ": " : "", why);
   int code = AVM_EXIT_OK;
   char domain[4096] = "null";
   if (st == AVM_OK) { /* warn, never refuse, when the CT is unlike the model's training data */
@@ -177,9 +215,9 @@ int avm_cmd_infer(int argc, char** argv) {
   } else if (avm_cli_flag(argc, argv, "timings")) {
     printf("{\"architecture\": \"%s\", \"template_read_s\": %.4f, \"model_load_s\": %.4f, \"ct_read_s\": %.4f, "
            "\"localise_s\": %.4f, \"crop_s\": %.4f, \"unet_s\": %.4f, \"infer_s\": %.4f, \"write_s\": %.4f, "
-           "\"total_s\": %.4f, \"peak_rss_mb\": %.1f, \"training_domain\": %s}\n",
+           "\"total_s\": %.4f, \"peak_rss_mb\": %.1f, \"localiser\": \"%s\", \"training_domain\": %s}\n",
            avm_infer_architecture(model), t_templ - t0, job.seconds, t_ct - t_templ, times.localise, times.crop,
-           times.unet, t_run - t_ready, t_write - t_run, t_write - t0, peak_rss_mb(), domain);
+           times.unet, t_run - t_ready, t_write - t_run, t_write - t0, peak_rss_mb(), localiser, domain);
   } else {
     fprintf(avm_cli_slicer_mode() ? stdout : stderr, "predicted %zu nodes in %.2f s -> %s\n", avm_quadmesh_point_count(mesh), t_write - t0, out);
   }

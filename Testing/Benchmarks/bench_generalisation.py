@@ -4,8 +4,11 @@ embedded in a synthetic chest up to 512 x 512 x 300 voxels), another valve famil
 
   /usr/bin/python3 Testing/Benchmarks/bench_generalisation.py --avm build/bin/avm \
       --family 1=WORK1 [--family 2=WORK2] --model shipped=OLD/avm_unetdisp.onnx --model new=Resources/Models/avm_unetdisp.onnx \
+      [--model cli=default] \
       [--cases 8] [--variants stored,LPI,PIR,oblique15,fov80,fov180,chest] [--out results/generalisation.md]
 
+A model given as NAME=default runs `avm infer` without --model (the CLI chooses, by the CT's size,
+between the default model and the any-field-of-view one).
 WORKn holds cohort/ (an `avm synth` cohort with CTs) and gt/case_XXXX.vtk (`avm fit` of the case's
 surfaces: the ground truth, as prepare_data.py makes it). The first --cases cases: of family 1's
 test split, of any other family (never trained on) all its cases. For every model,
@@ -206,7 +209,8 @@ def main():
                     model, avm = (model.split("@", 1) + [a.avm])[:2]
                     pred = os.path.join(tmp, "pred.vtk")
                     crop = os.path.join(tmp, "crop.raw")
-                    code, out, err, rss = run_rss([avm, "infer", "--ct", ct, "--model", model, "--out", pred,
+                    by_model = [] if model == "default" else ["--model", model]  # default: the CLI's own choice
+                    code, out, err, rss = run_rss([avm, "infer", "--ct", ct] + by_model + ["--out", pred,
                                                    "--timings", "--save-crop", crop] + extra)
                     row = dict(family=fam, case=case, variant=var, model=name, ok=code == 0, rss_mb=rss)
                     if code == 0:
@@ -216,7 +220,7 @@ def main():
                         subprocess.run([a.avm, "evaluate", "--mesh", pred, "--reference", gtp, "--json", ev, "--quiet"],
                                        check=True, capture_output=True)
                         j = json.load(open(ev))
-                        row.update(total_s=tm["total_s"], localise_s=tm.get("localise_s"),
+                        row.update(total_s=tm["total_s"], localise_s=tm.get("localise_s"), localiser=tm.get("localiser"),
                                    centre_err=float(np.linalg.norm(c - centre)),
                                    node_dist=float(np.linalg.norm(C.read_vtk_points(pred) - gtn, axis=1).mean()))
                         for r in REGIONS:

@@ -35,6 +35,23 @@ typedef struct AvmInferDomain {
  * the first run). */
 AVM_API const AvmInferDomain* avm_infer_last_domain(const AvmInferModel* model);
 
+/* How a model's localiser stands to a CT's size (avm_infer_localiser_fit). */
+typedef enum AvmLocaliserFit {
+  AVM_LOCALISER_FIT_UNKNOWN = -1, /* no localiser, or the sidecar records no training data */
+  AVM_LOCALISER_FIT_OUTSIDE = 0,  /* the CT is larger than the training CTs: the valve may be lost */
+  AVM_LOCALISER_FIT_INSIDE = 1,   /* the CT is no larger than the training CTs */
+  AVM_LOCALISER_FIT_ANY = 2       /* coarse + windowed localiser: any field of view by construction */
+} AvmLocaliserFit;
+
+/* Whether the model's localiser was trained on CTs as large as ct. A localiser whose one network
+ * sees the CT's whole LPS cell box (resampled to a fixed grid) only knows the fields of view it was
+ * trained on: the CT is OUTSIDE when its cell box, along some LPS axis, is more than 5% longer than
+ * the largest training field of view the sidecar records (training_data.field_of_view_mm.max, the
+ * largest of its three axes, so that storage order does not matter). extent_mm and trained_mm (may
+ * be NULL) receive the CT's longest box edge and that training field of view (0 when unknown). */
+AVM_API AvmLocaliserFit avm_infer_localiser_fit(const AvmInferModel* model, const AvmVolume* ct, double* extent_mm,
+                                                double* trained_mm);
+
 /* The check as a JSON object ({"known": .., "warnings": [..], "spacing_mm": .., ...}) into buf
  * (NUL-terminated, truncated to capacity); returns the length it needed. */
 AVM_API size_t avm_infer_domain_json(const AvmInferDomain* domain, char* buf, size_t capacity);

@@ -16,6 +16,7 @@
 #include "avm_infer_domain_internal.h"
 #include "avm_internal.h"
 #include "avm_localise.h"
+#include "avm_resample.h"
 
 enum { ARCH_UNETDISP, ARCH_UNETGCN };
 
@@ -43,6 +44,22 @@ struct AvmInferModel {
 };
 
 const AvmInferDomain* avm_infer_last_domain(const AvmInferModel* m) { return m ? &m->domain : NULL; }
+
+AvmLocaliserFit avm_infer_localiser_fit(const AvmInferModel* m, const AvmVolume* ct, double* extent_mm, double* trained_mm) {
+  double lo[3], hi[3], extent = 0, trained = 0;
+  if (ct) {
+    avm_resample_cell_box(ct, lo, hi);
+    for (int a = 0; a < 3; ++a) extent = fmax(extent, hi[a] - lo[a]);
+  }
+  if (m && m->domain_ranges.known)
+    for (int a = 0; a < 3; ++a) trained = fmax(trained, m->domain_ranges.fov_max[a]);
+  if (extent_mm) *extent_mm = extent;
+  if (trained_mm) *trained_mm = trained;
+  if (!m || !ct || !m->loc) return AVM_LOCALISER_FIT_UNKNOWN;
+  if (avm_localiser_any_extent(m->loc)) return AVM_LOCALISER_FIT_ANY;
+  if (!m->domain_ranges.known) return AVM_LOCALISER_FIT_UNKNOWN;
+  return extent > trained * (1.0 + AVM_DOMAIN_RANGE_SLACK) ? AVM_LOCALISER_FIT_OUTSIDE : AVM_LOCALISER_FIT_INSIDE;
+}
 
 static double now_s(void) {
   struct timespec t;

@@ -9,7 +9,7 @@
 
 #include "avm_internal.h"
 
-#define RANGE_SLACK 0.05      /* relative, spacing and field of view */
+#define RANGE_SLACK AVM_DOMAIN_RANGE_SLACK /* relative, spacing and field of view */
 #define PERCENTILE_SLACK 0.05 /* normalised units (the range is -1..1) */
 
 static const double kPercentiles[3] = {1, 50, 99};

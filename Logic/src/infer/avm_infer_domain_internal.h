@@ -7,6 +7,9 @@
 #include "avm/avm_infer_domain.h"
 #include "avm/avm_volume.h"
 
+/* Spacing and field of view count as outside the training data when more than this share beyond it. */
+#define AVM_DOMAIN_RANGE_SLACK 0.05
+
 typedef struct AvmDomainRanges {
   int known;
   double spacing_min[3], spacing_max[3], fov_min[3], fov_max[3], pct_min[3], pct_max[3];

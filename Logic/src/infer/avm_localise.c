@@ -83,6 +83,8 @@ void avm_localiser_destroy(AvmLocaliser* l) {
   free(l);
 }
 
+int avm_localiser_any_extent(const AvmLocaliser* l) { return l && l->windowed && l->coarse; }
+
 static AvmStatus load_coarse(AvmContext* ctx, AvmLocaliser* l, const char* side, const char* dir, const cJSON* co) {
   char path[4096];
   double sp = 0, stride = 0;

@@ -31,6 +31,9 @@ AvmStatus avm_localiser_load(AvmContext* ctx, const char* side, const char* dir,
                              const AvmIntensity* intensity, AvmLocaliser** out);
 /* Destroy; NULL is allowed. */
 void avm_localiser_destroy(AvmLocaliser* loc);
+/* 1 when the localiser sees any field of view by construction (a coarse pass over the whole CT,
+ * then windows of fixed LPS size), 0 when its one network sees the CT's whole cell box. */
+int avm_localiser_any_extent(const AvmLocaliser* loc);
 /* The valve centre (LPS mm) of ct. */
 AvmStatus avm_localiser_run(AvmContext* ctx, AvmLocaliser* loc, const AvmVolume* ct, double centre[3]);
 
