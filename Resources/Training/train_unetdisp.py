@@ -185,6 +185,10 @@ def main():
     ap.add_argument("--limit", type=int, default=0, help="development: use at most this many cases per split")
     ap.add_argument("--init-from", default="", help="fine-tune: start the UNet from this avm_unetdisp_weights.pt and take "
                     "its localiser unchanged (its avm_unetdisp_history.json beside it is quoted in the card)")
+    ap.add_argument("--data-desc", default="Synthetic cohort `avm synth --count 172 --seed 1` (paper's split)",
+                    help="the model card's one-line description of WORK's cohort(s)")
+    ap.add_argument("--retrain-localiser", action="store_true", help="with --init-from: train the whole-CT localiser "
+                    "afresh on this work's data (seeded, --loc-epochs) instead of keeping the file's")
     a = ap.parse_args()
     if a.init_from and not os.path.isfile(a.init_from):
         ap.error("--init-from %s: no such file (an avm_unetdisp_weights.pt is expected)" % a.init_from)
@@ -217,12 +221,22 @@ def main():
     init = None
     if a.init_from:   # fine-tuning: the localiser does not depend on the node layout, so it is kept
         init = torch.load(a.init_from)
-        loc = N.Localiser(base=init["config"]["loc_base"]); loc.load_state_dict(init["localiser"])
         hp = os.path.join(os.path.dirname(os.path.abspath(a.init_from)), "avm_unetdisp_history.json")
         prev = json.load(open(hp)) if os.path.exists(hp) else dict(localiser=[], unetdisp=[])
-        loc_hist = prev["localiser"]
         a.init_history = prev["unetdisp"]
-        log("UNet and localiser initialised from %s (%d earlier UNet epochs)" % (a.init_from, len(a.init_history)))
+        if a.retrain_localiser:  # new data (e.g. another family) the kept localiser never saw
+            if a.resume and os.path.exists(lpath):
+                s = torch.load(lpath)
+                loc = N.Localiser(base=a.loc_base); loc.load_state_dict(s["net"]); loc_hist = s["hist"]
+                log("localiser reused from %s" % lpath)
+            else:
+                loc, loc_hist = train_localiser(data, a, coords, log)
+                torch.save(dict(net=loc.state_dict(), hist=loc_hist), lpath + ".tmp"); os.replace(lpath + ".tmp", lpath)
+        else:
+            loc = N.Localiser(base=init["config"]["loc_base"]); loc.load_state_dict(init["localiser"])
+            loc_hist = prev["localiser"]
+        log("UNet initialised from %s (%d earlier UNet epochs), localiser %s" % (
+            a.init_from, len(a.init_history), "trained afresh" if a.retrain_localiser else "kept"))
     elif a.resume and os.path.exists(lpath):  # seeded and deterministic: reuse rather than retrain
         s = torch.load(lpath)
         loc = N.Localiser(base=a.loc_base); loc.load_state_dict(s["net"]); loc_hist = s["hist"]
@@ -372,10 +386,10 @@ def write_card(a, data, hist, loc_hist, loc_val, loc_test, vd, vl, td, tl, d0, m
     L.append("# Model card: avm_unetdisp (UNet-Disp) + avm_localiser\n")
     L.append("Written by Resources/Training/train_unetdisp.py; do not edit by hand.\n")
     L.append("## Data\n")
-    L.append("Synthetic cohort `avm synth --count 172 --seed 1` (paper's split): train %d, val %d, test %d cases. "
+    L.append("%s: train %d, val %d, test %d cases. "
              "Ground truth: `avm fit` quad meshes (template nodes, %s). Rebuild: "
              "`/usr/bin/python3 Resources/Training/prepare_data.py --avm build/bin/avm --work WORK`.\n"
-             % (len(data["train"]), len(data["val"]), len(data["test"]), "9837 nodes"))
+             % (a.data_desc, len(data["train"]), len(data["val"]), len(data["test"]), "9837 nodes"))
     L.append("## Inputs and why\n")
     L.append("- Crop %d^3 at %.3f mm (%.1f mm field of view), axis-aligned in LPS around the localised centre. "
              "The fitted roots span at most about 38 mm (|u| <= 0.66 of the half-extent at the true centre), so the "
@@ -431,10 +445,13 @@ def write_card(a, data, hist, loc_hist, loc_val, loc_test, vd, vl, td, tl, d0, m
     if a.init_from:
         ih = a.init_history
         L.append("Fine-tuned: the UNet started from `%s` (%d earlier epochs, %.1f min, best validation %.3f mm on "
-                 "its own ground truth) and the localiser is that file's, unchanged (its curve below is the earlier "
-                 "run's); the epochs above are the fine-tuning on the ground truth in `%s/gt` only.\n"
+                 "its own ground truth) and %s; the epochs above are the fine-tuning on the ground truth in "
+                 "`%s/gt` only.\n"
                  % (a.init_from, len(ih), sum(h["seconds"] for h in ih) / 60,
-                    min(h["val_mean_node_dist_mm"] for h in ih) if ih else float("nan"), a.work))
+                    min(h["val_mean_node_dist_mm"] for h in ih) if ih else float("nan"),
+                    "the localiser was trained afresh on this run's data (--retrain-localiser, %d epochs)" % a.loc_epochs
+                    if a.retrain_localiser else "the localiser is that file's, unchanged (its curve below is the "
+                    "earlier run's)", a.work))
     L.append("### Loss curve (UNet-Disp)\n")
     L.append("| epoch | train loss | train geom (mm^2) | train mc | val loss | val mean node dist (mm) | s |")
     L.append("|---|---|---|---|---|---|---|")
