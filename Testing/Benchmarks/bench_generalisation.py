@@ -33,59 +33,8 @@ sys.path.insert(0, os.path.join(HERE, "..", "..", "Resources", "Training"))
 sys.path.insert(0, os.path.join(HERE, "..", "Python"))
 import avm_net_common as C  # noqa: E402
 import avm_chest  # noqa: E402
-
-REGIONS = ["leaflet0", "leaflet1", "leaflet2", "wall", "whole"]
-LANDMARKS = ["H0", "H1", "H2", "C01", "C12", "C20"]
-
-
-def save_nifti(path, data, m_lps):
-    import nibabel as nib
-    ras = np.diag([-1.0, -1.0, 1.0, 1.0]) @ m_lps
-    im = nib.Nifti1Image(np.ascontiguousarray(data), ras)
-    im.set_sform(ras, 1)
-    im.set_qform(ras, 1)
-    nib.save(im, path)
-    return path
-
-
-def permuted(vol, m, perm, flips):
-    v = np.transpose(vol, perm)
-    mm = np.eye(4)
-    mm[:3, :3] = m[:3, :3][:, perm]
-    mm[:3, 3] = m[:3, 3]
-    for a in range(3):
-        if flips[a]:
-            v = np.flip(v, a)
-            mm[:3, 3] = mm[:3, 3] + mm[:3, a] * (v.shape[a] - 1)
-            mm[:3, a] = -mm[:3, a]
-    return v, mm
-
-
-def rotation(axis, deg):
-    axis = np.asarray(axis, dtype=np.float64) / np.linalg.norm(axis)
-    k = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
-    a = np.deg2rad(deg)
-    return np.eye(3) + np.sin(a) * k + (1 - np.cos(a)) * (k @ k)
-
-
-def oblique(vol, m, rot):
-    dims = np.array(vol.shape, dtype=np.float64)
-    sp = np.linalg.norm(m[:3, :3], axis=0)
-    centre = m[:3, :3] @ ((dims - 1) / 2) + m[:3, 3]
-    axes = rot @ (m[:3, :3] / sp)
-    half = np.abs(axes.T @ (m[:3, :3] / sp)) @ (dims * sp / 2)
-    shape = tuple(int(np.ceil(2 * half[a] / sp[a])) + 1 for a in range(3))
-    nd = np.array(shape, dtype=np.float64)
-    mm = np.eye(4)
-    mm[:3, :3] = axes * sp
-    mm[:3, 3] = centre - mm[:3, :3] @ ((nd - 1) / 2)
-    out = np.empty(shape, dtype=np.int16)
-    minv = np.linalg.inv(m[:3, :3])
-    for k in range(shape[2]):
-        g = np.stack(np.meshgrid(np.arange(shape[0]), np.arange(shape[1]), [k], indexing="ij"), -1).reshape(-1, 3)
-        ijk = (g @ mm[:3, :3].T + mm[:3, 3] - m[:3, 3]) @ minv.T
-        out[:, :, k] = np.round(C.trilinear(vol, ijk, C.HU_OUTSIDE)).reshape(shape[0], shape[1]).astype(np.int16)
-    return out, mm
+from ct_storage import permuted, resampled, rotation, save_nifti  # noqa: E402
+from bench_common import LANDMARKS, REGIONS, run_waited  # noqa: E402
 
 
 def chest_ct(vol, m, centre, axis, size, dims, rng, noise_sd=20.0):
@@ -126,7 +75,7 @@ def make_variant(name, vol, m, centre, axis, rng, path):
     if name == "PIR":
         return save_nifti(path, *permuted(vol, m, (1, 2, 0), (0, 1, 1)))
     if name == "oblique15":
-        return save_nifti(path, *oblique(vol, m, rotation([0.3, -0.5, 0.8], 15.0)))
+        return save_nifti(path, *resampled(vol, m, rotation([0.3, -0.5, 0.8], 15.0), cover=True))
     if name == "fov80":
         c = np.asarray(centre) + rng.uniform(-10, 10, 3)
         lo = np.floor(np.linalg.solve(m[:3, :3], c - 40 - m[:3, 3])).astype(int)
@@ -140,12 +89,6 @@ def make_variant(name, vol, m, centre, axis, rng, path):
     if name == "chest":
         return save_nifti(path, *chest_ct(vol, m, centre, axis, (350, 350, 250), (512, 512, 300), rng))
     raise ValueError(name)
-
-
-def run_rss(cmd):
-    p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    _, status, ru = os.wait4(p.pid, 0)
-    return (status >> 8), p.stdout.read(), p.stderr.read(), ru.ru_maxrss / 1024.0
 
 
 def summary(rows, key):
@@ -210,8 +153,8 @@ def main():
                     pred = os.path.join(tmp, "pred.vtk")
                     crop = os.path.join(tmp, "crop.raw")
                     by_model = [] if model == "default" else ["--model", model]  # default: the CLI's own choice
-                    code, out, err, rss = run_rss([avm, "infer", "--ct", ct] + by_model + ["--out", pred,
-                                                   "--timings", "--save-crop", crop] + extra)
+                    code, out, err, rss, _ = run_waited([avm, "infer", "--ct", ct] + by_model + ["--out", pred,
+                                                         "--timings", "--save-crop", crop] + extra)
                     row = dict(family=fam, case=case, variant=var, model=name, ok=code == 0, rss_mb=rss)
                     if code == 0:
                         tm = json.loads(out.strip().splitlines()[-1])

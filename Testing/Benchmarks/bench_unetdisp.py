@@ -18,21 +18,7 @@ import numpy as np
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.join(HERE, "..", "..", "Resources", "Training"))
 import avm_net_common as C  # noqa: E402
-
-REGIONS = ["leaflet0", "leaflet1", "leaflet2", "wall", "whole"]
-LANDMARKS = ["H0", "H1", "H2", "C01", "C12", "C20"]
-
-
-def run_rss(cmd):
-    t = time.time()
-    p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    _, status, ru = os.wait4(p.pid, 0)
-    out, err = p.stdout.read(), p.stderr.read()
-    return (status >> 8), out, err, ru.ru_maxrss / 1024.0, ru.ru_utime + ru.ru_stime
-
-
-def ms(v):
-    return "%.3f" % statistics.mean(v), "%.3f" % (statistics.stdev(v) if len(v) > 1 else 0.0)
+from bench_common import accuracy_tables, run_waited  # noqa: E402
 
 
 def main():
@@ -71,8 +57,8 @@ def main():
     for case in cases:
         pred = os.path.join(tmp, case + ".vtk")
         crop = os.path.join(tmp, case + ".crop")
-        code, out, err, peak, cpu = run_rss([a.avm, "infer", "--ct", os.path.join(cohort, case, "ct.nii.gz"),
-                                              "--model", a.model, "--out", pred, "--timings"])
+        code, out, err, peak, cpu = run_waited([a.avm, "infer", "--ct", os.path.join(cohort, case, "ct.nii.gz"),
+                                                 "--model", a.model, "--out", pred, "--timings"])
         if code != 0:
             print(case, "infer failed:", err.strip()); continue
         tm = json.loads(out.strip().splitlines()[-1])
@@ -109,17 +95,8 @@ def main():
                                                       len(rows), len(cases)),
          "Commit %s. Load average (1, 5, 15 min) at the start: %s; at the end: %s (the machine was shared with "
          "other engineers' builds and tests).\n"
-         % (commit, ", ".join("%.1f" % v for v in load_start), ", ".join("%.1f" % v for v in os.getloadavg())),
-         "## Table 1 layout: surface accuracy (mm), mean and std over the test cases\n",
-         "| Region | metric | mean | std |", "|---|---|---|---|"]
-    for r in REGIONS:
-        for key, name in (("appd", "APPD"), ("chamfer", "Chamfer"), ("hausdorff", "HD")):
-            m, s = ms([j["regions"][r][key] for j in rows])
-            L.append("| %s | %s | %s | %s |" % (r, name, m, s))
-    L += ["\n## Table 2 layout: landmark errors (mm)\n", "| Landmark | mean | std |", "|---|---|---|"]
-    for lm in LANDMARKS:
-        m, s = ms([j["landmarks"][lm]["error"] for j in rows])
-        L.append("| Landmark-%s | %s | %s |" % (lm, m, s))
+         % (commit, ", ".join("%.1f" % v for v in load_start), ", ".join("%.1f" % v for v in os.getloadavg()))]
+    L += accuracy_tables(rows)
     L += ["\n## Localisation\n",
           "Centre error (C localiser vs the ground-truth bounding-box centre): mean %.2f mm, std %.2f, max %.2f.\n"
           % (statistics.mean(centre_err), statistics.stdev(centre_err), max(centre_err)),

@@ -46,21 +46,8 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.join(HERE, "..", "..")
 sys.path.insert(0, os.path.join(ROOT, "Resources", "Training"))
 import avm_net_common as C  # noqa: E402
-
-REGIONS = ["leaflet0", "leaflet1", "leaflet2", "wall", "whole"]
-LANDMARKS = ["H0", "H1", "H2", "C01", "C12", "C20"]
+from bench_common import accuracy_tables, run_waited  # noqa: E402
 TEMPLATE = os.path.join(ROOT, "Resources", "Templates", "avm_template_default.vtp")
-
-
-def run_cpu(cmd):
-    p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    _, status, ru = os.wait4(p.pid, 0)
-    out, err = p.stdout.read(), p.stderr.read()
-    return (status >> 8), out, err, ru.ru_utime + ru.ru_stime
-
-
-def ms(v):
-    return "%.3f" % statistics.mean(v), "%.3f" % (statistics.stdev(v) if len(v) > 1 else 0.0)
 
 
 def template_graph(avm, tmp):
@@ -332,7 +319,7 @@ def main():
         ct = os.path.join(cohort, case, "ct.nii.gz")
         pred = os.path.join(tmp, case + ".vtk")
         crop_path = os.path.join(tmp, case + ".crop")
-        code, out, err, cpu = run_cpu([a.avm, "infer", "--ct", ct, "--model", a.model, "--out", pred, "--timings"])
+        code, out, err, _, cpu = run_waited([a.avm, "infer", "--ct", ct, "--model", a.model, "--out", pred, "--timings"])
         if code != 0:
             print(case, "infer failed:", err.strip()); continue
         tm = json.loads(out.strip().splitlines()[-1])
@@ -386,16 +373,7 @@ def main():
          "Thread settings: %s; %s. `avm infer` itself runs with its default (2 OpenCV threads).\n"
          % (opencv_settings(a.avm), thread_settings())]
     if rows:
-        L += ["## Table 1 layout: surface accuracy (mm), mean and std over the test cases\n",
-              "| Region | metric | mean | std |", "|---|---|---|---|"]
-        for r in REGIONS:
-            for key, name in (("appd", "APPD"), ("chamfer", "Chamfer"), ("hausdorff", "HD")):
-                m, s = ms([j["regions"][r][key] for j in rows])
-                L.append("| %s | %s | %s | %s |" % (r, name, m, s))
-        L += ["\n## Table 2 layout: landmark errors (mm)\n", "| Landmark | mean | std |", "|---|---|---|"]
-        for lm in LANDMARKS:
-            m, s = ms([j["landmarks"][lm]["error"] for j in rows])
-            L.append("| Landmark-%s | %s | %s |" % (lm, m, s))
+        L += accuracy_tables(rows)
         L.append("")
     L += ["## Speed and memory\n",
           "- CT to mesh (`avm infer`, a fresh process per case, incl. reading template, model and CT and writing "

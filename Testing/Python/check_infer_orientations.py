@@ -22,72 +22,17 @@ samples of it. Two checks cover it:
     error but the cost of resampling the image once: the same CT resampled onto an LPS grid
     shifted by half a voxel (no rotation) moves the nodes by a similar amount, printed beside it.
 """
-import json, os, shutil, subprocess, sys, tempfile
+import os, shutil, sys, tempfile
 import numpy as np
 
 import infer_check_common as common  # noqa: E402  (puts Resources/Training on sys.path)
 import avm_net_common as C  # noqa: E402
-import nibabel as nib  # noqa: E402
+from ct_storage import permuted, resampled, rotation, save_nifti  # noqa: E402
 
 SAME_TOL_MM = 0.05
 OBLIQUE_TOL_MM = 0.25  # mean; the max is bounded by 4x that
 CHECKS = common.Checks(sys.argv[1])
 check, run = CHECKS.check, CHECKS.run
-
-
-def save_nifti(path, data, m_lps):
-    """data[i,j,k] with LPS = m_lps @ (i,j,k,1) as NIfTI (RAS sform and qform)."""
-    ras = np.diag([-1.0, -1.0, 1.0, 1.0]) @ m_lps
-    im = nib.Nifti1Image(np.ascontiguousarray(data), ras)
-    im.set_sform(ras, 1)
-    im.set_qform(ras, 1)
-    nib.save(im, path)
-    return path
-
-
-def permuted(vol, m, perm, flips):
-    """The same image with voxel axes permuted (new axis a = old axis perm[a]) then flipped."""
-    v = np.transpose(vol, perm)
-    mm = np.eye(4)
-    mm[:3, :3] = m[:3, :3][:, perm]
-    mm[:3, 3] = m[:3, 3]
-    for a in range(3):
-        if flips[a]:
-            v = np.flip(v, a)
-            n = v.shape[a] - 1
-            mm[:3, 3] = mm[:3, 3] + mm[:3, a] * n
-            mm[:3, a] = -mm[:3, a]
-    return v, mm
-
-
-def resampled(vol, m, rot, shift_vox=0.0, cover=False):
-    """vol resampled (trilinear, HU_OUTSIDE outside) onto a grid of the same spacing whose axes
-    are rot @ (the old axes), centred on the same point, shifted by shift_vox voxels; its shape is
-    vol's, or with cover the smallest that holds the whole of the old grid's box."""
-    dims = np.array(vol.shape, dtype=np.float64)
-    sp = np.linalg.norm(m[:3, :3], axis=0)
-    centre = m[:3, :3] @ ((dims - 1) / 2) + m[:3, 3]
-    axes = rot @ (m[:3, :3] / sp)
-    shape = tuple(vol.shape)
-    if cover:  # the old box's half extents along the new axes
-        half = np.abs(axes.T @ (m[:3, :3] / sp)) @ (dims * sp / 2)
-        shape = tuple(int(np.ceil(2 * half[a] / sp[a])) + 1 for a in range(3))
-    nd = np.array(shape, dtype=np.float64)
-    mm = np.eye(4)
-    mm[:3, :3] = axes * sp
-    mm[:3, 3] = centre - mm[:3, :3] @ ((nd - 1) / 2 - shift_vox)
-    g = np.stack(np.meshgrid(*[np.arange(s) for s in shape], indexing="ij"), -1).reshape(-1, 3).astype(np.float64)
-    lps = g @ mm[:3, :3].T + mm[:3, 3]
-    ijk = (lps - m[:3, 3]) @ np.linalg.inv(m[:3, :3]).T
-    out = C.trilinear(vol, ijk, C.HU_OUTSIDE).reshape(shape)
-    return np.round(out).astype(np.int16), mm
-
-
-def rotation(axis, deg):
-    axis = np.asarray(axis, dtype=np.float64) / np.linalg.norm(axis)
-    k = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
-    a = np.deg2rad(deg)
-    return np.eye(3) + np.sin(a) * k + (1 - np.cos(a)) * (k @ k)
 
 
 def write_dicom(folder, vol, m):
