@@ -11,7 +11,7 @@ Meshes: the default template (timed over --repeat runs) and the fits of a cohort
   avm export --mesh fit.vtp --solid --layers 2 --out solid.vtu  (timed)
 (--also NAME=MESH adds other quad meshes, e.g. the fitted mesh `avm demo` writes; --stress N adds the
 stress cohort of bench_fit_stress, N cases per family, fitted and written by bench_fe_stress_fits.)
-Every written solid is also exported as .feb and must pass FEBio's initialisation (febio_init.py:
+Every written solid is also exported as .feb and must pass FEBio's initialisation (fe_solvers.py:
 its Jacobian check at the integration points) when febio4 is found (--febio, else PATH).
 Writes results/fe_solid_raw.json and the section between the bench markers of results/fe.md.
 
@@ -33,7 +33,7 @@ import numpy as np
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.join(HERE, "..", "Python"))
-import febio_init  # noqa: E402
+import fe_solvers  # noqa: E402
 from check_fe_solid_fits import solver_jacobian  # noqa: E402
 from fit_guarantees import broken_guarantees  # noqa: E402
 
@@ -91,7 +91,7 @@ def export_solid(avm, mesh, work, tag):
     if FEBIO["exe"]:
         feb = os.path.join(work, f"{tag}_solid.feb")
         p, _ = sh(avm, "export", "--mesh", mesh, "--solid", "--layers", "2", "--out", feb)
-        ok, why = febio_init.initialises(FEBIO["exe"], feb) if p.returncode == 0 else (False, p.stderr[-200:])
+        ok, why = fe_solvers.initialises(FEBIO["exe"], feb) if p.returncode == 0 else (False, p.stderr[-200:])
         row.update(febio_init=ok, febio_message=why[:200])
         os.remove(feb) if os.path.exists(feb) else None
     return row
@@ -125,7 +125,7 @@ def write_md(path, meta, rows):
              "quad, >= 99 % of quads with corner angles in [30, 150] deg, median aspect <= 1.5 per component) judged on "
              "the fitted nodes. Thinning: nodes below 100 % / 80 % / 50 % of nominal, and the thinnest. Solver points: "
              "scaled Jacobian at the 2x2x2 Gauss points, corners and centre, recomputed with numpy from the .vtu. "
-             "FEBio init: the solid's .feb read and initialised by FEBio 4 (febio_init.py, time_steps 0: its Jacobian "
+             "FEBio init: the solid's .feb read and initialised by FEBio 4 (fe_solvers.py, time_steps 0: its Jacobian "
              "check at the integration points, no solve).", "",
              meta.get("stress_text", ""), "",
              "| mesh | fit | solid | export s wall (CPU) | largest surface move mm | thinned (<100% / <80% / <50%) | solver points SJ min | Verdict SJ min | FEBio init | refusal |",
@@ -160,7 +160,7 @@ def main():
     ap.add_argument("--stress-fits", default=None)
     ap.add_argument("--febio", default=None)
     a = ap.parse_args()
-    FEBIO["exe"] = a.febio or febio_init.executable()
+    FEBIO["exe"] = a.febio or fe_solvers.executable()
     os.makedirs(a.work, exist_ok=True)
     commit = subprocess.run(["git", "-C", HERE, "describe", "--always", "--dirty"], capture_output=True, text=True).stdout.strip()
     meta = {"start": datetime.datetime.utcnow().strftime("%Y-%m-%d %H:%M"), "load_start": load(), "commit": commit,

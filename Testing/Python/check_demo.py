@@ -4,7 +4,7 @@ generated case, the template, the fitted mesh and its evaluation, the network's 
 ships, and last the FE meshes (.inp, .feb, .vtu; shell and solid) and the measurements, each readable
 by an independent reader (meshio for .inp and .vtu, ElementTree for .feb, json for the measurements),
 with the same node and element counts across the three FE formats; a written solid must pass FEBio's
-initialisation when febio4 is on PATH (febio_init.py).
+initialisation when febio4 is on PATH (fe_solvers.py).
 
   check_demo.py AVM
 """
@@ -14,7 +14,7 @@ import xml.etree.ElementTree as ET
 import meshio
 import numpy as np
 
-import febio_init
+import fe_solvers
 from fit_guarantees import broken_guarantees
 
 failures = []
@@ -96,9 +96,9 @@ def main():
             check(got_vtu == want, "%s .vtu read by meshio: %s, summary %s" % (kind, got_vtu, want))
             check(got_feb == want, "%s .feb read by ElementTree: %s, summary %s" % (kind, got_feb, want))
             if kind == "solid":
-                febio = febio_init.executable()
+                febio = fe_solvers.executable()
                 if febio:
-                    ok, why = febio_init.initialises(febio, feb)
+                    ok, why = fe_solvers.initialises(febio, feb)
                     check(ok, "FEBio initialises the demo's solid (its Jacobian check): %s" % (why or "yes"))
                 else:
                     print("note: FEBio not on PATH: the demo's solid was not given to FEBio")

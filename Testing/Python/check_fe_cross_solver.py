@@ -40,6 +40,8 @@ import time
 
 import numpy as np
 
+import fe_solvers
+
 HERE = os.path.dirname(os.path.abspath(__file__))
 FIXTURE = os.path.join(HERE, "..", "Data", "fe", "fitted_coarse_seed7_case0.vtp")
 PRESSURE = 1.07e-5  # MPa: 80 mmHg / 1000
@@ -55,25 +57,6 @@ def check(cond, what, known=False):
             FAILURES.append(what)
             print("FAIL:", what)
     return cond
-
-
-def febio_executable():
-    if len(sys.argv) > 2 and sys.argv[2] and os.access(sys.argv[2], os.X_OK):
-        return sys.argv[2]
-    return shutil.which("febio4")
-
-
-def ccx_displacements(dat):
-    """Nodal U of the ALL_NODES print block of a CalculiX .dat (shells: the reference nodes)."""
-    u, block = {}, None
-    for line in open(dat):
-        if "displacements" in line:
-            block = line.split(" set ")[1].split()[0]
-            continue
-        f = line.split()
-        if block == "ALL_NODES" and len(f) == 4:
-            u[int(f[0])] = [float(v) for v in f[1:]]
-    return u
 
 
 def febio_displacements(log, mid_surface=()):
@@ -98,35 +81,20 @@ def febio_displacements(log, mid_surface=()):
 
 def run_ccx(folder, stem, tag, known):
     t0 = time.time()
-    try:
-        p = subprocess.run(["ccx", "-i", stem], cwd=folder, capture_output=True, text=True,
-                           env=dict(os.environ, OMP_NUM_THREADS="1"), timeout=TIMEOUT)
-    except subprocess.TimeoutExpired:
-        check(False, f"{tag}: ccx did not finish in {TIMEOUT} s", known)
-        return {}, time.time() - t0
-    log = p.stdout + p.stderr
-    ok = check(p.returncode == 0 and "Job finished" in log and "*ERROR" not in log,
-               f"{tag}: ccx exit {p.returncode}\n{log[-2000:]}", known)
-    return (ccx_displacements(os.path.join(folder, stem + ".dat")) if ok else {}), time.time() - t0
+    ok, why, _ = fe_solvers.ccx_solve(folder, stem, TIMEOUT)
+    check(ok, f"{tag}: {why}", known)
+    return (fe_solvers.ccx_displacements(os.path.join(folder, stem + ".dat")) if ok else {}), time.time() - t0
 
 
 def run_febio(febio, folder, stem, tag, known, mid_surface=()):
     t0 = time.time()
-    try:
-        p = subprocess.run([febio, "-i", stem + ".feb", "-silent"], cwd=folder, capture_output=True, text=True,
-                           timeout=TIMEOUT)
-    except subprocess.TimeoutExpired:
-        check(False, f"{tag}: FEBio did not finish in {TIMEOUT} s", known)
-        return {}, time.time() - t0, "?"
-    log_path = os.path.join(folder, stem + ".log")
-    log = open(log_path, errors="replace").read() if os.path.exists(log_path) else ""
-    ok = check(p.returncode == 0 and "N O R M A L   T E R M I N A T I O N" in log,
-               f"{tag}: FEBio exit {p.returncode}\n{log[-2000:]}", known)
-    iterations = ""
+    ok, why, log = fe_solvers.solve(febio, os.path.join(folder, stem + ".feb"), TIMEOUT)
+    check(ok, f"{tag}: {why}", known)
+    iterations = "?" if not log else ""
     for line in log.splitlines():
         if "Total number of equilibrium iterations" in line:
             iterations = line.split(":")[-1].strip()
-    return (febio_displacements(log_path, mid_surface) if ok else {}), time.time() - t0, iterations
+    return (febio_displacements(os.path.join(folder, stem + ".log"), mid_surface) if ok else {}), time.time() - t0, iterations
 
 
 def compare(a, b):
@@ -148,7 +116,7 @@ def export(avm, mesh, out, *extra):
 
 def main():
     avm = sys.argv[1]
-    febio = febio_executable()
+    febio = fe_solvers.executable(2)
     if not febio:
         print("SKIP: FEBio not found (pass it as argument 2 / AVM_FEBIO_EXECUTABLE, or put febio4 on PATH)")
         return 77
@@ -157,8 +125,7 @@ def main():
         return 1
     with tempfile.TemporaryDirectory() as tmp:
         tpl = os.path.join(tmp, "coarse.vtp")
-        p = subprocess.run([avm, "template", "--out", tpl, "--wall-columns", "48", "--wall-rows-below", "6",
-                            "--wall-rows-above", "6", "--leaflet-u", "23", "--leaflet-v", "7"], capture_output=True, text=True)
+        p = fe_solvers.coarse_template(avm, tpl)
         check(p.returncode == 0, f"avm template: {p.stderr}")
         for mesh_name, mesh in (("template", tpl), ("fitted", FIXTURE)):
             for solid in (False, True):

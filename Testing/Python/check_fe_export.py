@@ -26,6 +26,8 @@ import xml.etree.ElementTree as ET
 import meshio
 import numpy as np
 
+import fe_solvers
+
 FAILURES = []
 
 
@@ -164,11 +166,8 @@ def check_solid(avm, tmp, mesh):
     if shutil.which("ccx") is None:
         check(False, "ccx (Debian calculix-ccx) is not installed")
         return
-    job = subprocess.run(["ccx", "-i", "fitted"], cwd=tmp, capture_output=True, text=True,
-                         env=dict(os.environ, OMP_NUM_THREADS="1"))
-    log = job.stdout + job.stderr
-    check(job.returncode == 0 and "Job finished" in log and "*ERROR" not in log,
-          f"ccx on the solid: exit {job.returncode}\n{log[-3000:]}")
+    ok, why, log = fe_solvers.ccx_solve(tmp, "fitted", timeout=900)
+    check(ok, f"ccx on the solid: {why}")
     check("no tied MPC" not in log, "ccx: some leaflet attachment nodes found no wall face to tie to")
     u = {}
     block = None
@@ -196,13 +195,10 @@ def check_solid(avm, tmp, mesh):
     m_sh = meshio.read(shell_inp, file_format="abaqus") if text else None
     if m_sh is not None:
         check(len(m_sh.points) == surf_nodes, f"shell: {len(m_sh.points)} nodes, expected {surf_nodes}")
-    job = subprocess.run(["ccx", "-i", "fitted_shell"], cwd=tmp, capture_output=True, text=True,
-                         env=dict(os.environ, OMP_NUM_THREADS="1"))
-    log = job.stdout + job.stderr
-    check(job.returncode == 0 and "Job finished" in log and "*ERROR" not in log,
-          f"ccx on the shell: exit {job.returncode}\n{log[-3000:]}")
+    ok, why, log = fe_solvers.ccx_solve(tmp, "fitted_shell", timeout=900)
+    check(ok, f"ccx on the shell: {why}")
     check("no tied MPC" not in log, "ccx shell: some leaflet attachment nodes found no wall face to tie to")
-    print(f"ccx shell: exit {job.returncode}, finished {'Job finished' in log}, *ERROR lines {log.count('*ERROR')}")
+    print(f"ccx shell: ok {ok}, finished {'Job finished' in log}, *ERROR lines {log.count('*ERROR')}")
 
 
 def main():

@@ -21,6 +21,8 @@ import subprocess
 import sys
 import tempfile
 
+import fe_solvers
+
 L, W, T, NX, NY, E, P = 10.0, 2.0, 0.4, 10, 2, 2.0, 1e-5
 BEAM = 5 * P * L ** 4 / (384 * E * T ** 3 / 12)
 FAILURES = []
@@ -82,18 +84,15 @@ def write_inp(path, element, nu):
 
 
 def febio_peak(febio, folder, stem):
-    p = subprocess.run([febio, "-i", stem + ".feb", "-silent"], cwd=folder, capture_output=True, text=True, timeout=300)
-    log = open(os.path.join(folder, stem + ".log"), errors="replace").read()
-    if p.returncode != 0 or "N O R M A L   T E R M I N A T I O N" not in log:
+    ok, _, log = fe_solvers.solve(febio, os.path.join(folder, stem + ".feb"))
+    if not ok:
         return None
     values = [float(line.split(",")[1]) for line in log.split("Data = uz")[-1].splitlines()[1:] if line.count(",") == 1]
     return max(abs(v) for v in values) if values else None
 
 
 def ccx_peak(folder, stem):
-    p = subprocess.run(["ccx", "-i", stem], cwd=folder, capture_output=True, text=True, timeout=300,
-                       env=dict(os.environ, OMP_NUM_THREADS="1"))
-    if p.returncode != 0 or "*ERROR" in p.stdout:
+    if not fe_solvers.ccx_solve(folder, stem)[0]:
         return None
     w = []
     for line in open(os.path.join(folder, stem + ".dat")):
@@ -105,7 +104,7 @@ def ccx_peak(folder, stem):
 
 def main():
     avm = sys.argv[1]
-    febio = sys.argv[2] if len(sys.argv) > 2 and sys.argv[2] and os.access(sys.argv[2], os.X_OK) else shutil.which("febio4")
+    febio = fe_solvers.executable(2)
     if not febio:
         print("SKIP: FEBio not found (pass it as argument 2 / AVM_FEBIO_EXECUTABLE, or put febio4 on PATH)")
         return 77
@@ -114,8 +113,7 @@ def main():
         return 1
     with tempfile.TemporaryDirectory() as tmp:
         tpl = os.path.join(tmp, "coarse.vtp")
-        subprocess.run([avm, "template", "--out", tpl, "--wall-columns", "48", "--wall-rows-below", "6",
-                        "--wall-rows-above", "6", "--leaflet-u", "23", "--leaflet-v", "7"], capture_output=True, check=True)
+        fe_solvers.coarse_template(avm, tpl).check_returncode()
         for ext in ("feb", "inp"):
             subprocess.run([avm, "export", "--mesh", tpl, "--out", os.path.join(tmp, "valve." + ext)], capture_output=True,
                            check=True)

@@ -11,7 +11,7 @@ and every hex positive at the 2x2x2 Gauss points, the corners and the centre (re
 fit that meets the guarantees also at most 0.5 % of the nodes below 50 %. A fit that breaks them may
 be refused instead: exit 1, the message naming the surface cell (or node), nothing written.
 Every written solid's .feb must pass FEBio's initialisation (its Jacobian check at the integration
-points; febio_init.py), and a copy of one with a hex turned inside out must not (so the check can fail).
+points; fe_solvers.py), and a copy of one with a hex turned inside out must not (so the check can fail).
 Without FEBio (argument 3, else febio4 on PATH) or when no fit of the cohort meets the guarantees the
 test exits 77 (ctest: skipped) after the other checks passed.
 The cases run two at a time (the machine's two cores).
@@ -29,7 +29,7 @@ import time
 import meshio
 import numpy as np
 
-import febio_init
+import fe_solvers
 from fit_guarantees import broken_guarantees
 
 FAILURES = []
@@ -127,7 +127,7 @@ def one_case(avm, febio, tmp, family, i):
         p = run(avm, "export", "--mesh", fitted, "--solid", "--layers", "2", "--out", feb)
         check(p.returncode == 0, f"{label}: the .feb export failed where the .vtu was written:\n{p.stderr}")
         if p.returncode == 0:
-            ok, why = febio_init.initialises(febio, feb)
+            ok, why = fe_solvers.initialises(febio, feb)
             check(ok, f"{label}: FEBio refuses the solid at initialisation: {why}")
             febio_ok = int(ok)
             print(f"  {label}: FEBio initialises the solid: {'yes' if ok else 'NO'}")
@@ -143,7 +143,7 @@ def check_febio_refuses_inverted(avm, febio, tmp):
     feb = os.path.join(tmp, "coarse_solid.feb")
     p = run(avm, "export", "--mesh", coarse, "--solid", "--layers", "1", "--out", feb)
     check(p.returncode == 0, f"coarse template solid export: {p.stderr}")
-    ok, why = febio_init.initialises(febio, feb)
+    ok, why = fe_solvers.initialises(febio, feb)
     check(ok, f"FEBio refuses the coarse template's solid: {why}")
     text = open(feb).read()
     m = re.search(r'<elem id="5">([^<]*)</elem>', text)
@@ -151,7 +151,7 @@ def check_febio_refuses_inverted(avm, febio, tmp):
     bad = os.path.join(tmp, "coarse_inverted.feb")
     with open(bad, "w") as f:
         f.write(text.replace(m.group(0), '<elem id="5">' + ",".join(ids[4:] + ids[:4]) + "</elem>"))
-    ok, why = febio_init.initialises(febio, bad)
+    ok, why = fe_solvers.initialises(febio, bad)
     check(not ok and "Negative jacobian" in why, f"FEBio initialised a solid with an inverted hex ({why})")
     print(f"FEBio check: the coarse template's solid initialises; with hex 5 inverted: refused ({why[:120]})")
 
@@ -159,7 +159,7 @@ def check_febio_refuses_inverted(avm, febio, tmp):
 def main():
     avm = sys.argv[1]
     per_family = int(sys.argv[2]) if len(sys.argv) > 2 else 3
-    febio = febio_init.executable(3)
+    febio = fe_solvers.executable(3)
     valid = refused = written = febio_ok = 0
     with tempfile.TemporaryDirectory(prefix="avm-fe-fits-") as tmp:
         if febio:

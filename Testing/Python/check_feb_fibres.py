@@ -21,13 +21,14 @@ Without FEBio (argument 2, or febio4 on PATH) it prints SKIP and exits 77 (ctest
 usage: check_feb_fibres.py AVM_BINARY [FEBIO_EXECUTABLE]
 """
 import os
-import shutil
 import subprocess
 import sys
 import tempfile
 import xml.etree.ElementTree as ET
 
 import numpy as np
+
+import fe_solvers
 
 FAILURES = []
 STRETCH = 1.10
@@ -40,19 +41,9 @@ def check(cond, what):
     return cond
 
 
-def febio_executable():
-    if len(sys.argv) > 2 and sys.argv[2] and os.access(sys.argv[2], os.X_OK):
-        return sys.argv[2]
-    return shutil.which("febio4")
-
-
 def run_febio(febio, feb):
-    folder = os.path.dirname(feb)
-    p = subprocess.run([febio, "-i", feb, "-silent"], cwd=folder, capture_output=True, text=True, timeout=300)
-    log_path = feb[:-4] + ".log"
-    log = open(log_path, errors="replace").read() if os.path.exists(log_path) else ""
-    ok = p.returncode == 0 and "N O R M A L   T E R M I N A T I O N" in log
-    check(ok, f"FEBio on {os.path.basename(feb)}: exit {p.returncode}\n{log[-2000:]}")
+    ok, why, log = fe_solvers.solve(febio, feb)
+    check(ok, why)
     return log if ok else ""
 
 
@@ -167,14 +158,13 @@ def patch_model(material_xml, a, d):
 
 def main():
     avm = sys.argv[1]
-    febio = febio_executable()
+    febio = fe_solvers.executable(2)
     if not febio:
         print("SKIP: FEBio not found (pass it as argument 2 / AVM_FEBIO_EXECUTABLE, or put febio4 on PATH)")
         return 77
     with tempfile.TemporaryDirectory() as tmp:
         tpl = os.path.join(tmp, "coarse.vtp")
-        p = subprocess.run([avm, "template", "--out", tpl, "--wall-columns", "48", "--wall-rows-below", "6",
-                            "--wall-rows-above", "6", "--leaflet-u", "23", "--leaflet-v", "7"], capture_output=True, text=True)
+        p = fe_solvers.coarse_template(avm, tpl)
         check(p.returncode == 0, f"avm template: {p.stderr}")
         feb = os.path.join(tmp, "hgo.feb")
         p = subprocess.run([avm, "export", "--mesh", tpl, "--out", feb, "--solid", "--layers", "1", "--leaflet-material", "hgo"],

@@ -57,6 +57,8 @@ import xml.etree.ElementTree as ET
 import meshio
 import numpy as np
 
+import fe_solvers
+
 FAILURES = []
 
 
@@ -382,21 +384,13 @@ def mutations(root):
     return out
 
 
-def febio_executable():
-    if len(sys.argv) > 2 and sys.argv[2] and os.access(sys.argv[2], os.X_OK):
-        return sys.argv[2]
-    return shutil.which("febio4")
-
-
 def run_febio(febio, feb, tag, known=False):
     """FEBio on a copy in its own folder: exit 0 and NORMAL TERMINATION in the log."""
     with tempfile.TemporaryDirectory() as d:
         copy_path = os.path.join(d, "model.feb")
         shutil.copy(feb, copy_path)
-        p = subprocess.run([febio, "-i", copy_path, "-silent"], capture_output=True, text=True, cwd=d, timeout=300)
-        log = open(os.path.join(d, "model.log"), errors="replace").read() if os.path.exists(os.path.join(d, "model.log")) else ""
-        ok = p.returncode == 0 and "N O R M A L   T E R M I N A T I O N" in log
-        check(ok, f"{tag}: FEBio exit {p.returncode}\n{log[-2000:] or p.stdout[-2000:]}", known=known)
+        ok, why, _ = fe_solvers.solve(febio, copy_path)
+        check(ok, f"{tag}: {why}", known=known)
         return ok
 
 
@@ -426,7 +420,7 @@ def aortic_check(root, tag):
 
 def main():
     avm = sys.argv[1]
-    febio = febio_executable()
+    febio = fe_solvers.executable(2)
     fixture = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "Data", "fe", "fitted_coarse_seed7_case0.vtp")
     solved = 0
     with tempfile.TemporaryDirectory() as tmp:
