@@ -4,7 +4,8 @@
   /usr/bin/python3 Resources/Training/prepare_data.py --avm build/bin/avm --work /path/to/work
 
 Steps (each skipped when its output already exists, so an interrupted run resumes):
-  1. `avm synth --count 172 --seed 1` -> WORK/cohort (the paper's 121/19/32 split, cohort.json)
+  1. `avm synth --count 172 --seed 1` -> WORK/cohort (the paper's 121/19/32 split, cohort.json);
+     --family 2 --count N --seed S: a cohort of the second valve family (same split proportions)
   2. `avm fit` on every case (--jobs parallel) -> WORK/gt/case_XXXX.vtk: the fitted quad meshes
      are the ground truth, as in the paper (same template nodes in every case)
   3. per case, WORK/npy/case_XXXX.npz with
@@ -30,6 +31,7 @@ def main():
     ap.add_argument("--work", required=True, help="work directory (created)")
     ap.add_argument("--count", type=int, default=172)
     ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--family", type=int, default=1, choices=(1, 2), help="avm synth --family (2: the second valve model)")
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--crops-per-train-case", type=int, default=4)
     ap.add_argument("--jitter-mm", type=float, default=4.0)
@@ -44,7 +46,8 @@ def main():
         cases = sorted(f[:-4] for f in os.listdir(gt) if f.startswith("case_") and f.endswith(".vtk") and ".tmp" not in f)
     else:
         if not os.path.exists(os.path.join(cohort, "cohort.json")):
-            subprocess.run([a.avm, "synth", "--count", str(a.count), "--seed", str(a.seed), "--out", cohort], check=True)
+            subprocess.run([a.avm, "synth", "--count", str(a.count), "--seed", str(a.seed), "--family", str(a.family),
+                            "--out", cohort], check=True)
         cases = sorted(d for d in os.listdir(cohort) if d.startswith("case_"))
     split = {c: json.load(open(os.path.join(cohort, c, "truth.json")))["split"] for c in cases}
 

@@ -210,6 +210,8 @@ def main():
     ap.add_argument("--sidecars", default="avm_unetdisp_anyfov.json",
                     help="comma-separated sidecars in --out that get the new localiser block")
     ap.add_argument("--init-fine", default="", help="start the fine localiser from this avm_unetdisp_weights.pt")
+    ap.add_argument("--init-from", default="", help="fine-tune: start both localisers from this "
+                    "avm_localiser_weights.pt (e.g. on a cohort with another valve family)")
     ap.add_argument("--coarse-steps", type=int, default=1500)
     ap.add_argument("--fine-steps", type=int, default=1500)
     ap.add_argument("--batch", type=int, default=4)
@@ -241,6 +243,10 @@ def main():
 
     # coarse
     net = CoarseLocaliser()
+    init = torch.load(a.init_from) if a.init_from else None
+    if init is not None:
+        net.load_state_dict(init["coarse"])
+        log("both localisers initialised from %s" % a.init_from)
     opt = torch.optim.Adam(net.parameters(), lr=2e-3)
     sched = torch.optim.lr_scheduler.OneCycleLR(opt, max_lr=2e-3, total_steps=max(1, a.coarse_steps), pct_start=0.1)
 
@@ -288,7 +294,9 @@ def main():
 
     # fine
     fine = N.Localiser(base=8)
-    if a.init_fine:
+    if init is not None:
+        fine.load_state_dict(init["fine"])
+    elif a.init_fine:
         fine.load_state_dict(torch.load(a.init_fine)["localiser"])
         log("fine localiser initialised from %s" % a.init_fine)
     opt = torch.optim.Adam(fine.parameters(), lr=1e-3)
@@ -393,14 +401,15 @@ def write_card(a, data, hist, minutes):
          "## Networks\n",
          "- coarse: the CT's LPS cell box on a %g mm grid of cell means, padded to a multiple of %d, fully "
          "convolutional (6 conv layers, one of stride 2, no normalisation layer; receptive field 168 mm), heat map at stride %d, soft-argmax over the whole CT; loss cross-entropy to the valve's "
-         "heat voxel + 0.01 x squared centre error (mm^2); %d steps of %d draws (each its own grid size)%s.\n"
+         "heat voxel + 0.01 x squared centre error (mm^2); %d steps of %d draws (each its own grid size)%s%s.\n"
          % (COARSE_MM, STRIDE, STRIDE, a.coarse_steps, a.batch,
+            (", initialised from `%s`" % a.init_from) if a.init_from else "",
             " — STOPPED by its time budget after step %d" % hist["coarse_stopped_at"] if "coarse_stopped_at" in hist else ""),
          "- fine: avm_nets.Localiser (32^3 trilinear samples over a %s mm LPS window, heat 8^3), window centre "
          "drawn within +-%g mm of the valve, squared centre error loss, %d steps of batch 8%s; `avm infer` runs "
          "it twice (passes 2), the second window centred on the first answer%s.\n"
          % (" x ".join("%g" % w for w in WINDOW_MM), FINE_JITTER_MM, a.fine_steps,
-            ", initialised from `%s`" % a.init_fine if a.init_fine else "",
+            (", initialised from `%s`" % (a.init_from or a.init_fine)) if (a.init_from or a.init_fine) else "",
             " — STOPPED by its time budget after step %d" % hist["fine_stopped_at"] if "fine_stopped_at" in hist else ""),
          "Wall time %.1f min (1 torch thread, nice %d, shared machine).\n" % (minutes, getattr(a, "nice", os.nice(0))),
          "## Validation (synthetic chests around the validation cases)\n",

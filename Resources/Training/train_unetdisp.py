@@ -32,8 +32,8 @@ import torch
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import avm_data_stats
-import avm_manifest
 import avm_net_common as C
+import avm_train_common
 import avm_nets as N
 import onnx_export
 
@@ -68,6 +68,19 @@ def train_localiser(data, a, coords, log):
         hist.append(dict(epoch=ep + 1, train_loss=tot / len(x), val_centre_err_mm=float(np.mean(err))))
         log("loc epoch %d loss %.5f val centre error %.2f mm" % (ep + 1, tot / len(x), np.mean(err)))
     return net, hist
+
+
+def trained_localiser(data, a, coords, log, lpath):
+    """The seeded localiser: reused from its checkpoint lpath on --resume (deterministic, so
+    reusing equals retraining), else trained and checkpointed. Returns (net, history)."""
+    if a.resume and os.path.exists(lpath):
+        s = torch.load(lpath)
+        loc = N.Localiser(base=a.loc_base); loc.load_state_dict(s["net"])
+        log("localiser reused from %s" % lpath)
+        return loc, s["hist"]
+    loc, hist = train_localiser(data, a, coords, log)
+    torch.save(dict(net=loc.state_dict(), hist=hist), lpath + ".tmp"); os.replace(lpath + ".tmp", lpath)
+    return loc, hist
 
 
 def load_ct_tensors(work, cases, log):
@@ -196,18 +209,9 @@ def main():
     torch.manual_seed(a.seed); np.random.seed(a.seed)
     os.makedirs(a.out, exist_ok=True)
     ck = a.ckpt or os.path.join(a.work, "ckpt"); os.makedirs(ck, exist_ok=True)
-    logf = open(os.path.join(ck, "train.log"), "a")
-
-    def log(msg):
-        line = time.strftime("%H:%M:%S ") + msg
-        print(line, flush=True); logf.write(line + "\n"); logf.flush()
-
+    log = avm_train_common.open_log(os.path.join(ck, "train.log"))
     t0 = time.time()
-    if a.manifest:
-        try:
-            avm_manifest.prepare(a.manifest, a.work, a.avm, seed=a.seed, log=log)
-        except avm_manifest.ManifestError as e:
-            sys.exit("train_unetdisp.py: error: %s" % e)
+    avm_train_common.prepare_manifest(a, "train_unetdisp.py", log)
     data = load(a.work)
     if a.limit:
         data = {k: v[:a.limit] for k, v in data.items()}
@@ -225,25 +229,14 @@ def main():
         prev = json.load(open(hp)) if os.path.exists(hp) else dict(localiser=[], unetdisp=[])
         a.init_history = prev["unetdisp"]
         if a.retrain_localiser:  # new data (e.g. another family) the kept localiser never saw
-            if a.resume and os.path.exists(lpath):
-                s = torch.load(lpath)
-                loc = N.Localiser(base=a.loc_base); loc.load_state_dict(s["net"]); loc_hist = s["hist"]
-                log("localiser reused from %s" % lpath)
-            else:
-                loc, loc_hist = train_localiser(data, a, coords, log)
-                torch.save(dict(net=loc.state_dict(), hist=loc_hist), lpath + ".tmp"); os.replace(lpath + ".tmp", lpath)
+            loc, loc_hist = trained_localiser(data, a, coords, log, lpath)
         else:
             loc = N.Localiser(base=init["config"]["loc_base"]); loc.load_state_dict(init["localiser"])
             loc_hist = prev["localiser"]
         log("UNet initialised from %s (%d earlier UNet epochs), localiser %s" % (
             a.init_from, len(a.init_history), "trained afresh" if a.retrain_localiser else "kept"))
-    elif a.resume and os.path.exists(lpath):  # seeded and deterministic: reuse rather than retrain
-        s = torch.load(lpath)
-        loc = N.Localiser(base=a.loc_base); loc.load_state_dict(s["net"]); loc_hist = s["hist"]
-        log("localiser reused from %s" % lpath)
     else:
-        loc, loc_hist = train_localiser(data, a, coords, log)
-        torch.save(dict(net=loc.state_dict(), hist=loc_hist), lpath + ".tmp"); os.replace(lpath + ".tmp", lpath)
+        loc, loc_hist = trained_localiser(data, a, coords, log, lpath)
     loc_val = centre_errors(loc, data["val"], coords)
     loc_test = centre_errors(loc, data["test"], coords)
     log("localiser: val centre error %.2f +- %.2f mm, test %.2f +- %.2f mm (%.0f s)"

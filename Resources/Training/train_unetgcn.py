@@ -33,8 +33,8 @@ import torch
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import avm_data_stats
-import avm_manifest
 import avm_net_common as C
+import avm_train_common
 import avm_nets as N
 import avm_gcn as G
 
@@ -133,18 +133,9 @@ def main():
     a.tri = a.tri or os.path.join(a.work, "gcn_tri")
     a.log_dir = a.log_dir or os.path.join(a.work, "gcn_" + a.setting)
     os.makedirs(a.out, exist_ok=True); os.makedirs(a.log_dir, exist_ok=True)
-    logf = open(os.path.join(a.log_dir, "train.log"), "a")
-
-    def log(msg):
-        line = time.strftime("%H:%M:%S ") + msg
-        print(line, flush=True); logf.write(line + "\n"); logf.flush()
-
+    log = avm_train_common.open_log(os.path.join(a.log_dir, "train.log"))
     t0 = time.time()
-    if a.manifest:
-        try:
-            avm_manifest.prepare(a.manifest, a.work, a.avm, seed=a.seed, log=log)
-        except avm_manifest.ManifestError as e:
-            sys.exit("train_unetgcn.py: error: %s" % e)
+    avm_train_common.prepare_manifest(a, "train_unetgcn.py", log)
     data = load(a.work, a.tri, tri, a.limit)
     log("setting %s: cases train %d val %d test %d" % ((a.setting,) + tuple(len(data[k]) for k in ("train", "val", "test"))))
     gt0 = sorted(glob.glob(os.path.join(a.work, "gt", "case_*.vtk")))[0]
