@@ -162,6 +162,9 @@ typedef struct AvmFitParams {
   /* stage 6 */
   int32_t quality_sweeps;         /* 12: Gauss-Seidel sweeps of the quality stage at most (it stops
                                      earlier when a sweep moves no node); 0: no quality stage */
+  int32_t quality_boundary;       /* 1: the quality stage also slides boundary nodes along their target
+                                     curves (not landmarks, curve ends or nodes on two curves) and moves
+                                     leaflet side-column nodes on their leaflet; 0: interior nodes only */
   /* input checks */
   double max_curve_distance;      /* 3 mm: a curve whose mean distance to its surface exceeds
                                      this is contradictory input (AVM_ERR_FORMAT) */

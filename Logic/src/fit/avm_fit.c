@@ -194,7 +194,7 @@ AvmStatus avm_fit_run(AvmContext* ctx, const AvmQuadMesh* templ, const AvmFitTar
     memcpy(before, s.x, 3 * s.n_nodes * sizeof(double));
     st = avm_fit_stage_projection(&s);
   }
-  if (st == AVM_OK) st = avm_fit_stage_quality(&s);
+  if (st == AVM_OK) st = avm_fit_stage_quality(&s, templ, targets);
   free(before);
   if (st == AVM_OK && !avm_all_finite(s.x, 3 * s.n_nodes))
     st = avm_fail(ctx, AVM_ERR_NUMERIC, "fit: node positions became non-finite");

@@ -24,6 +24,7 @@
 #include <string.h>
 
 #include "avm_fit_internal.h"
+#include "avm_fit_slide.h"
 #include "avm_internal.h"
 #include "avm_parallel.h"
 #include "avm_quad_metrics.h"
@@ -49,7 +50,20 @@ typedef struct Barrier {
   AvmFitState* s;
   const int32_t *nq_off, *nq; /* node -> quads */
   uint8_t* active;            /* node takes part in the next sweep */
+  AvmFitSlide slide;          /* boundary nodes' curves (node_curve NULL: boundary nodes stay) */
 } Barrier;
+
+/* How node i moves: 1 on its surface (interior nodes; leaflet side-column nodes when boundary
+ * nodes move too), 2 along its curve (AvmFitSlide), 0 not at all (landmarks, curve ends, nodes on
+ * two curves, and every non-interior node when params->quality_boundary is 0). */
+enum { kStays = 0, kOnSurface = 1, kAlongCurve = 2 };
+static int how_moves(const Barrier* b, size_t i) {
+  const uint8_t role = b->s->role[i];
+  if (role == AVM_NODE_INTERIOR) return kOnSurface;
+  if (!b->slide.node_curve) return kStays;
+  if (role == AVM_NODE_SIDE) return kOnSurface;
+  return role == AVM_NODE_POLYLINE && b->slide.node_curve[i] >= 0 ? kAlongCurve : kStays;
+}
 
 /* One neighbourhood's state: the measure and the validity of each of its corners, in a fixed
  * order (so that two evaluations of the same node compare corner by corner). */
@@ -256,6 +270,48 @@ static int move_node(Barrier* b, int32_t i) {
   return moved;
 }
 
+/* One Gauss-Seidel step of boundary node i along its curve c (1-D, arc length u): the measure's
+ * central difference in u gives the direction, then a line search of points on the curve itself,
+ * accepted by the same rule as a surface move. A node that moves lies on the curve exactly. */
+static int move_curve_node(Barrier* b, int32_t i, const AvmSlideCurve* c) {
+  AvmFitState* s = b->s;
+  int32_t ring[kMaxRing];
+  const int n = ring_of(b, i, ring);
+  if (n < 0) return 0;
+  double* xi = s->x + 3 * i;
+  double keep[3];
+  memcpy(keep, xi, sizeof keep);
+  Hood h0, h1;
+  if (!evaluate(b, ring, n, kDeltaValid, &h0)) return 0;
+  const double delta = h0.invalid ? kDeltaUntangle : kDeltaValid;
+  if (h0.invalid) evaluate(b, ring, n, delta, &h0);
+  double len = 0;
+  const int32_t nb = s->nbr_offset[i], ne = s->nbr_offset[i + 1];
+  for (int32_t j = nb; j < ne; ++j) len += avm_dist3(s->x + 3 * s->nbr[j], keep) / (double)(ne - nb);
+  if (!(len > 0)) return 0;
+  const double u0 = avm_fit_slide_param(c, keep), fd = 1e-4 * len;
+  double m[2];
+  for (int side = 0; side < 2; ++side) {
+    avm_fit_slide_point(c, u0 + (side ? fd : -fd), xi);
+    evaluate(b, ring, n, delta, &h1);
+    m[side] = h1.measure;
+  }
+  memcpy(xi, keep, sizeof keep);
+  if (!(m[0] != m[1]) || !isfinite(m[0] - m[1])) return 0;
+  const double dir = m[1] < m[0] ? 1.0 : -1.0;
+  double step = kFirstStep * len;
+  for (int k = 0; k <= kHalvings; ++k, step *= 0.5) {
+    avm_fit_slide_point(c, u0 + dir * step, xi);
+    if (evaluate(b, ring, n, delta, &h1) && h1.measure < h0.measure - 1e-12 * fabs(h0.measure) &&
+        keeps_valid(&h0, &h1, 0)) {
+      for (int r = 0; r < n; ++r) b->active[ring[r]] = 1;
+      return 1;
+    }
+  }
+  memcpy(xi, keep, sizeof keep);
+  return 0;
+}
+
 /* Whether node i needs work: off its surface, or its neighbourhood has an invalid corner or one
  * below kActiveSine. */
 static int needs_work(const Barrier* b, int32_t i) {
@@ -264,7 +320,9 @@ static int needs_work(const Barrier* b, int32_t i) {
   Hood h;
   if (n < 0 || !evaluate(b, ring, n, kDeltaValid, &h)) return 0;
   const AvmFitState* s = b->s;
-  if (avm_bvh_closest(s->bvh[s->node_component[i]], s->x + 3 * i, NULL, NULL) > 1e-9) return 1;
+  if (how_moves(b, (size_t)i) == kOnSurface &&
+      avm_bvh_closest(s->bvh[s->node_component[i]], s->x + 3 * i, NULL, NULL) > 1e-9)
+    return 1;
   return h.invalid > 0 || h.worst < kActiveSine - AVM_QUAD_FOLD_MARGIN;
 }
 
@@ -287,29 +345,38 @@ static void sweep_part(void* user, int part, size_t begin, size_t end) {
   size_t moved = 0, tried = 0;
   for (size_t i = 0; i < s->n_nodes; ++i) {
     if ((s->node_component[i] == AVM_COMPONENT_WALL) != (part == 0)) continue;
+    const int how = how_moves(b, i);
     if (job->phase == 0) {
-      if (!job->now[i] || s->role[i] != AVM_NODE_INTERIOR) continue;
+      if (!job->now[i] || how == kStays) continue;
       ++tried;
-      moved += (size_t)move_node(b, (int32_t)i);
+      moved += (size_t)(how == kOnSurface ? move_node(b, (int32_t)i)
+                                          : move_curve_node(b, (int32_t)i, &b->slide.curve[b->slide.node_curve[i]]));
     } else if (b->active[i]) {
-      b->active[i] = s->role[i] == AVM_NODE_INTERIOR && needs_work(b, (int32_t)i);
+      b->active[i] = how != kStays && needs_work(b, (int32_t)i);
     }
   }
   job->moved[part] = moved, job->tried[part] = tried;
 }
 
-AvmStatus avm_fit_stage_quality(AvmFitState* s) {
+AvmStatus avm_fit_stage_quality(AvmFitState* s, const AvmQuadMesh* templ, const AvmFitTargets* targets) {
   const size_t n = s->n_nodes;
   if (s->params->quality_sweeps <= 0) return AVM_OK;
-  Barrier b = {s, NULL, NULL, NULL};
+  Barrier b;
+  memset(&b, 0, sizeof b);
+  b.s = s;
   int32_t *nq_off = NULL, *nq = NULL;
-  AvmStatus st = avm_fit_node_quads(s, &nq_off, &nq);
-  if (st != AVM_OK) return st;
+  AvmStatus st = s->params->quality_boundary ? avm_fit_slide_init(&b.slide, s->ctx, n, templ, targets) : AVM_OK;
+  if (st == AVM_OK) st = avm_fit_node_quads(s, &nq_off, &nq);
+  if (st != AVM_OK) {
+    avm_fit_slide_free(&b.slide);
+    return st;
+  }
   b.nq_off = nq_off, b.nq = nq;
   b.active = (uint8_t*)calloc(n + 1, 1);
   uint8_t* now = (uint8_t*)calloc(n + 1, 1);
   if (!b.active || !now) {
     free(nq_off), free(nq), free(b.active), free(now);
+    avm_fit_slide_free(&b.slide);
     return avm_fail(s->ctx, AVM_ERR_NO_MEMORY, "fit: out of memory in the quality stage");
   }
   SweepJob job = {&b, now, 1, {0, 0}, {0, 0}};
@@ -334,5 +401,6 @@ AvmStatus avm_fit_stage_quality(AvmFitState* s) {
     if (!moved || !tried) break;
   }
   free(nq_off), free(nq), free(b.active), free(now);
+  avm_fit_slide_free(&b.slide);
   return st;
 }

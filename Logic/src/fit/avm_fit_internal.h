@@ -128,8 +128,10 @@ AvmStatus avm_fit_stage_projection(AvmFitState* s);
  * their target's tangent plane and back onto it, each accepted only when it lowers the
  * neighbourhood's corner measure (Knupp's condition number with a barrier at the fold margin,
  * Escobar's regularisation where a corner is invalid) and keeps every valid corner of the
- * neighbourhood valid (avm_quad_corner_margin >= AVM_QUAD_FOLD_MARGIN). */
-AvmStatus avm_fit_stage_quality(AvmFitState* s);
+ * neighbourhood valid (avm_quad_corner_margin >= AVM_QUAD_FOLD_MARGIN). With
+ * params->quality_boundary, boundary nodes also slide along their target curves (templ's node sets,
+ * targets' curves; avm_fit_slide.h) and leaflet side-column nodes move on their leaflet. */
+AvmStatus avm_fit_stage_quality(AvmFitState* s, const AvmQuadMesh* templ, const AvmFitTargets* targets);
 
 /* ---- target checks (avm_fit_targets.c) ---- */
 

@@ -1,0 +1,122 @@
+/* Stage 6's boundary curves (avm_fit_slide.h): which node slides along which target curve, and
+ * the 1-D arc-length parametrisation of the curve as given, so that a node moved along it lies on
+ * the curve exactly (distance 0, inside the fit's curve bar by construction). */
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "avm/avm_template.h"
+#include "avm_fit_slide.h"
+#include "avm_internal.h"
+#include "avm_vec3.h"
+
+static int curve_make(AvmSlideCurve* c, const AvmPolyline* pl, int closed) {
+  memset(c, 0, sizeof *c);
+  const size_t n = pl ? avm_polyline_point_count(pl) : 0;
+  if (n < 2) return 1;
+  const double* xyz = avm_polyline_points(pl);
+  c->p = (double*)malloc(3 * (n + 1) * sizeof(double));
+  c->cum = (double*)malloc((n + 1) * sizeof(double));
+  if (!c->p || !c->cum) return 0;
+  size_t m = 0;
+  for (size_t i = 0; i < n; ++i) {
+    if (m > 0 && avm_dist3(c->p + 3 * (m - 1), xyz + 3 * i) < 1e-9) continue;
+    memcpy(c->p + 3 * m++, xyz + 3 * i, 3 * sizeof(double));
+  }
+  if (closed && m > 1 && avm_dist3(c->p, c->p + 3 * (m - 1)) < 1e-9) --m;
+  if (closed && m > 1) memcpy(c->p + 3 * m++, c->p, 3 * sizeof(double));
+  c->n = m, c->closed = closed;
+  c->cum[0] = 0;
+  for (size_t i = 1; i < m; ++i) c->cum[i] = c->cum[i - 1] + avm_dist3(c->p + 3 * (i - 1), c->p + 3 * i);
+  c->length = c->cum[m - 1];
+  if (!(c->length > 0)) c->n = 0;
+  return 1;
+}
+
+void avm_fit_slide_free(AvmFitSlide* sl) {
+  for (int k = 0; k < AVM_FIT_CURVE_COUNT; ++k) free(sl->curve[k].p), free(sl->curve[k].cum);
+  free(sl->node_curve);
+  memset(sl, 0, sizeof *sl);
+}
+
+AvmStatus avm_fit_slide_init(AvmFitSlide* sl, AvmContext* ctx, size_t n_nodes, const AvmQuadMesh* templ,
+                             const AvmFitTargets* t) {
+  memset(sl, 0, sizeof *sl);
+  sl->node_curve = (int8_t*)malloc(n_nodes + 1);
+  uint8_t* sets = (uint8_t*)calloc(n_nodes + 1, 1); /* how many curve node sets hold the node */
+  int ok = sl->node_curve && sets;
+  for (int k = 0; k < AVM_FIT_CURVE_COUNT && ok; ++k)
+    ok = curve_make(&sl->curve[k], t ? t->curves[k] : NULL,
+                    k == AVM_FIT_CURVE_WALL_INFLOW || k == AVM_FIT_CURVE_WALL_OUTFLOW);
+  if (!ok) {
+    free(sets);
+    avm_fit_slide_free(sl);
+    return avm_fail(ctx, AVM_ERR_NO_MEMORY, "fit: out of memory in the quality stage");
+  }
+  memset(sl->node_curve, -1, n_nodes + 1);
+  for (size_t k = 0; k < avm_quadmesh_node_set_count(templ); ++k) {
+    size_t count;
+    const int32_t* ids;
+    const char* name = avm_quadmesh_node_set(templ, k, &count, &ids);
+    const int curve = avm_fit_curve_index(avm_template_target_curve(name));
+    if (curve < 0 || !ids) continue;
+    const int loop = curve == AVM_FIT_CURVE_WALL_INFLOW || curve == AVM_FIT_CURVE_WALL_OUTFLOW;
+    for (size_t i = 0; i < count; ++i) {
+      const int32_t v = ids[i];
+      if (v < 0 || (size_t)v >= n_nodes) continue;
+      if (sets[v] < 255) ++sets[v];
+      const int end = !loop && (i == 0 || i + 1 == count);
+      sl->node_curve[v] = end || sets[v] > 1 || sl->curve[curve].n < 2 ? (int8_t)-2 : (int8_t)curve;
+    }
+  }
+  for (size_t v = 0; v < n_nodes; ++v)
+    if (sl->node_curve[v] == -2) sl->node_curve[v] = -1;
+  for (int k = 0; k < AVM_VALVE_LANDMARK_COUNT; ++k) {
+    const int32_t v = avm_quadmesh_find_landmark(templ, avm_valve_landmark_label(k));
+    if (v >= 0 && (size_t)v < n_nodes) sl->node_curve[v] = -1;
+  }
+  free(sets);
+  return AVM_OK;
+}
+
+double avm_fit_slide_param(const AvmSlideCurve* c, const double q[3]) {
+  double best = INFINITY, best_u = 0;
+  for (size_t i = 0; i + 1 < c->n; ++i) {
+    const double *a = c->p + 3 * i, *b = c->p + 3 * (i + 1);
+    double ab[3], aq[3];
+    avm_sub3(b, a, ab);
+    avm_sub3(q, a, aq);
+    const double l2 = avm_dot3(ab, ab);
+    double f = l2 > 0 ? avm_dot3(ab, aq) / l2 : 0;
+    f = f < 0 ? 0 : f > 1 ? 1 : f;
+    const double pt[3] = {a[0] + f * ab[0], a[1] + f * ab[1], a[2] + f * ab[2]};
+    const double d = avm_dist3(pt, q);
+    if (d < best) best = d, best_u = c->cum[i] + f * (c->cum[i + 1] - c->cum[i]);
+  }
+  return best_u;
+}
+
+void avm_fit_slide_point(const AvmSlideCurve* c, double u, double out[3]) {
+  if (c->closed) {
+    u = fmod(u, c->length);
+    if (u < 0) u += c->length;
+  }
+  if (u <= 0) {
+    memcpy(out, c->p, 3 * sizeof(double));
+    return;
+  }
+  if (u >= c->length) {
+    memcpy(out, c->p + 3 * (c->n - 1), 3 * sizeof(double));
+    return;
+  }
+  size_t lo = 0, hi = c->n - 1;
+  while (hi - lo > 1) {
+    const size_t mid = (lo + hi) / 2;
+    if (c->cum[mid] <= u)
+      lo = mid;
+    else
+      hi = mid;
+  }
+  const double seg = c->cum[hi] - c->cum[lo], f = seg > 0 ? (u - c->cum[lo]) / seg : 0;
+  for (int d = 0; d < 3; ++d) out[d] = c->p[3 * lo + d] + f * (c->p[3 * hi + d] - c->p[3 * lo + d]);
+}

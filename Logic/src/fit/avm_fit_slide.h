@@ -1,0 +1,45 @@
+/* Private to stage 6 (avm_fit_barrier.c): the target curves along which the quality stage slides
+ * boundary nodes (avm_fit_slide.c). Not installed. */
+#ifndef AVM_FIT_SLIDE_H
+#define AVM_FIT_SLIDE_H
+
+#include "avm_fit_internal.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* A target curve as given (the raw polyline, duplicates dropped; a loop repeats its first point at
+ * the end), with cumulative arc length. */
+typedef struct AvmSlideCurve {
+  size_t n;
+  double* p;   /* 3n */
+  double* cum; /* n */
+  int closed;
+  double length;
+} AvmSlideCurve;
+
+typedef struct AvmFitSlide {
+  AvmSlideCurve curve[AVM_FIT_CURVE_COUNT];
+  int8_t* node_curve; /* per node: the curve it slides along (AVM_FIT_CURVE_*), or -1: it does not */
+} AvmFitSlide;
+
+/* Which nodes slide along which curve: every node of a template node set with a target curve
+ * (avm_template_target_curve) except the two end nodes of an open set (commissure ends), nodes in
+ * two such sets and landmark nodes (hinges, commissures), which stay. The rims are loops. Fails
+ * only when out of memory; a curve missing from t gives no sliding nodes. avm_fit_slide_free()
+ * releases it (also after a failure). */
+AvmStatus avm_fit_slide_init(AvmFitSlide* sl, AvmContext* ctx, size_t n_nodes, const AvmQuadMesh* templ,
+                             const AvmFitTargets* t);
+void avm_fit_slide_free(AvmFitSlide* sl);
+
+/* Arc length of the point of curve c nearest to p. */
+double avm_fit_slide_param(const AvmSlideCurve* c, const double p[3]);
+
+/* The point of curve c at arc length u (wrapped on a loop, clamped to the ends otherwise). */
+void avm_fit_slide_point(const AvmSlideCurve* c, double u, double out[3]);
+
+#ifdef __cplusplus
+}
+#endif
+#endif
