@@ -21,19 +21,20 @@ set(AVM_LOGIC_C_SOURCES
   src/fe/avm_fe_jacobian.c src/fe/avm_fe_inp.c src/fe/avm_fe_feb.c
   src/fe/avm_fe_attach.c src/fe/avm_fe_axes.c src/fe/avm_fe_directors.c
   src/infer/avm_infer.c src/infer/avm_infer_domain.c src/infer/avm_localise.c src/infer/avm_resample.c src/infer/avm_gcn.c src/infer/avm_gcn_kernels.c
-  src/infer/avm_safetensors.c
+  src/infer/avm_safetensors.c src/infer/avm_refine.c
   src/surfaces/avm_segmentation.c src/surfaces/avm_seg_nrrd.c src/surfaces/avm_surfaces.c
   src/surfaces/avm_surfaces_sheet.c
   src/plugin/avm_plugin.c
 )
-# The C++17 bridges, named by area: VTK (io, evaluate, fe, synth), Ceres (fit), OpenCV dnn (infer).
+# The C++17 bridges, named by area: VTK (io, evaluate, fe, synth), Ceres (fit, the infer area's refinement),
+# OpenCV dnn (infer).
 set(AVM_LOGIC_CXX_SOURCES
   src/io/avm_io_surface.cxx src/io/avm_io_quadmesh.cxx src/io/avm_io_legacy.cxx src/io/avm_io_volume.cxx src/io/avm_io_xml_check.cxx
   src/evaluate/avm_quality_vtk.cxx
   src/synth/avm_synth_delaunay.cxx src/synth/avm_synth_segmesh_vtk.cxx
   src/fe/avm_fe_vtk.cxx
   src/fit/avm_fit_ceres.cxx
-  src/infer/avm_infer_dnn.cxx
+  src/infer/avm_infer_dnn.cxx src/infer/avm_refine_ceres.cxx
   src/surfaces/avm_surfaces_vtk.cxx
 )
 set(AVM_LOGIC_PRIVATE_INCLUDE_DIRS)

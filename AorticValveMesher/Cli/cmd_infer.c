@@ -9,13 +9,14 @@
 #include "avm/avm_infer.h"
 #include "avm/avm_infer_domain.h"
 #include "avm/avm_io.h"
+#include "avm/avm_refine.h"
 #include "avm/avm_template.h"
 #include "avm/avm_volume.h"
 #include "avm_cli.h"
 #include "slicer_infer_xml.h"
 
 static const char* const kInferOptions[] = {"ct=", "model=", "template=", "out=", "centre=", "save-crop=", "timings",
-                                            "help", NULL};
+                                            "refine", "refine-iterations=", "help", NULL};
 
 static void print_help(void) {
   printf("usage: avm infer --ct CT --out mesh.vtp [--model M.onnx] [options]\n"
@@ -37,6 +38,11 @@ static void print_help(void) {
          "  --centre X,Y,Z    crop centre in LPS mm instead of the localiser's\n"
          "  --save-crop FILE  also write the network input (float32 raw, [k][j][i], with a\n"
          "                    one-line FILE.json giving the centre and size)\n"
+         "  --refine          then pull the mesh onto the CT (avm_refine.h): wall nodes along their\n"
+         "                    normals to the blood-to-wall edge, leaflet nodes to the darker sheet in\n"
+         "                    the blood, the displacement kept smooth over the template's grid and the\n"
+         "                    leaflets' attachment on the wall's; one progress line per iteration\n"
+         "  --refine-iterations N  outer iterations of --refine (default 3, 1..20)\n"
          "  --timings         print the step times (and the peak memory) as one JSON line on stdout;\n"
          "                    the model is loaded while the CT is read (model_load_s, ct_read_s overlap);\n"
          "                    \"training_domain\" compares the CT with the model's training data\n\n"
@@ -75,6 +81,14 @@ static void* model_job(void* arg) {
   job->status = avm_infer_model_load(job->ctx, job->path, job->templ, &job->model);
   job->seconds = avm_cli_now() - t;
   return NULL;
+}
+
+/* One line per refinement iteration: stderr, or Slicer's progress on stdout. */
+static void refine_progress(void* user, int32_t iteration, int32_t iterations, double mean_move_mm, size_t evidence) {
+  (void)user;
+  if (avm_cli_slicer_mode()) avm_cli_slicer_progress(0.9 + 0.1 * iteration / iterations);
+  else fprintf(stderr, "avm infer: refine iteration %d/%d: nodes moved %.3f mm on average, %zu with evidence\n",
+               (int)iteration, (int)iterations, mean_move_mm, evidence);
 }
 
 static int parse_centre(const char* text, double c[3]) {
@@ -145,6 +159,17 @@ int avm_cmd_infer(int argc, char** argv) {
   if (templ_opt) snprintf(template_path, sizeof template_path, "%s", templ_opt);
   else snprintf(template_path, sizeof template_path, "%s/Templates/avm_template_default.vtp", avm_cli_resources_dir());
   const char* save_crop = avm_cli_option(argc, argv, "save-crop", NULL);
+  AvmRefineParams refine;
+  avm_refine_params_default(&refine);
+  const int do_refine = avm_cli_flag(argc, argv, "refine");
+  const char* refine_iter = avm_cli_option(argc, argv, "refine-iterations", NULL);
+  if (refine_iter) {
+    char* end = NULL;
+    long v = strtol(refine_iter, &end, 10);
+    if (end == refine_iter || *end != '\0' || v < 1 || v > 20)
+      return avm_cli_usage_error("infer", "--refine-iterations wants 1..20, got \"%s\"", refine_iter);
+    refine.iterations = (int32_t)v;
+  }
 
   double t0 = avm_cli_now();
   AvmContext* ctx = avm_cli_context_create();
@@ -176,6 +201,8 @@ int avm_cmd_infer(int argc, char** argv) {
   double t_ready = avm_cli_now();
   job.seconds += t_ready - t_joined; /* a second model loaded for the CT's size counts as model loading */
   if (st == AVM_OK) st = avm_infer_run(ctx, model, ct, centre_opt ? centre : NULL, &mesh, &times);
+  double t_net = avm_cli_now();
+  if (st == AVM_OK && do_refine) st = avm_infer_refine(ctx, ct, &refine, mesh, NULL, refine_progress, NULL);
   double t_run = avm_cli_now();
   if (st == AVM_OK) st = avm_quadmesh_write(ctx, mesh, out);
   double t_write = avm_cli_now();
@@ -215,9 +242,10 @@ int avm_cmd_infer(int argc, char** argv) {
   } else if (avm_cli_flag(argc, argv, "timings")) {
     printf("{\"architecture\": \"%s\", \"template_read_s\": %.4f, \"model_load_s\": %.4f, \"ct_read_s\": %.4f, "
            "\"localise_s\": %.4f, \"crop_s\": %.4f, \"unet_s\": %.4f, \"infer_s\": %.4f, \"write_s\": %.4f, "
-           "\"total_s\": %.4f, \"peak_rss_mb\": %.1f, \"localiser\": \"%s\", \"training_domain\": %s}\n",
+           "\"refine_s\": %.4f, \"total_s\": %.4f, \"peak_rss_mb\": %.1f, \"localiser\": \"%s\", "
+           "\"training_domain\": %s}\n",
            avm_infer_architecture(model), t_templ - t0, job.seconds, t_ct - t_templ, times.localise, times.crop,
-           times.unet, t_run - t_ready, t_write - t_run, t_write - t0, peak_rss_mb(), localiser, domain);
+           times.unet, t_run - t_ready, t_write - t_run, t_run - t_net, t_write - t0, peak_rss_mb(), localiser, domain);
   } else {
     fprintf(avm_cli_slicer_mode() ? stdout : stderr, "predicted %zu nodes in %.2f s -> %s\n", avm_quadmesh_point_count(mesh), t_write - t0, out);
   }

@@ -51,6 +51,8 @@ target_compile_options(io_nifti_fixture PRIVATE ${AVM_WARNINGS})
 target_link_libraries(io_nifti_fixture PRIVATE avm_logic m)
 # Inference with the shipped models on a generated case (no PyTorch; skipped without the models).
 avm_add_c_test(test_infer)
+# Test-time refinement onto generated CTs (avm_refine.h): perturbed meshes come back, right ones stay.
+avm_add_c_test(test_refine)
 set_tests_properties(test_infer PROPERTIES SKIP_RETURN_CODE 77)
 # The safetensors reader: a good file, the shipped weights, every malformed header (private).
 avm_add_c_test(test_safetensors PRIVATE_API)

@@ -25,6 +25,13 @@
       <channel>output</channel>
       <description><![CDATA[Predicted quad mesh (template layout, LPS mm).]]></description>
     </geometry>
+    <boolean>
+      <name>refine</name>
+      <longflag>refine</longflag>
+      <label>Refine onto the CT</label>
+      <description><![CDATA[After the prediction, pull the mesh onto the CT: wall nodes along their normals to the blood-to-wall edge, leaflet nodes to the darker sheet in the blood, with the template's smoothness and the leaflets' attachment kept on the wall (a few Ceres iterations).]]></description>
+      <default>false</default>
+    </boolean>
   </parameters>
   <parameters advanced="true">
     <label>Advanced</label>
