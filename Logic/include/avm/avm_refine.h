@@ -48,7 +48,7 @@ typedef struct AvmRefineParams {
   double wall_search_mm;    /* half length of a wall node's search along its normal, 0.5..10; default 3 */
   double leaflet_search_mm; /* the same for a leaflet node, 0.5..10; default 2.5 */
   double smoothness;        /* weight per grid edge of the displacement's difference, relative to a node
-                               with full evidence; 0..1e4; default 16 */
+                               with full evidence; 0..1e4; default 6 */
   double prior;             /* weight pulling each node towards its input position, 0..1e4; default 0.02 */
   double attachment;        /* weight tying the leaflets' attachment rows to the wall's, 0..1e4; default 10 */
   double robust_mm;         /* scale of the data term's Cauchy loss, 0.05..10 mm; default 1 */

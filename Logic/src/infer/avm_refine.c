@@ -50,7 +50,7 @@ void avm_refine_params_default(AvmRefineParams* p) {
   p->iterations = 3;
   p->wall_search_mm = 3.0;
   p->leaflet_search_mm = 2.5;
-  p->smoothness = 16.0;
+  p->smoothness = 6.0;
   p->prior = 0.02;
   p->attachment = 10.0;
   p->robust_mm = 1.0;
