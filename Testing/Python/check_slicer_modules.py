@@ -329,7 +329,7 @@ try:
             "outputMesh": fitted, "progressLog": out("fit.jsonl")})],
         "infer": [("infer all parameters", {
             "inputVolume": case + "/ct.nii.gz", "outputMesh": out("predicted.vtp"), "model": "",
-            "templateMesh": templ if os.path.exists(templ) else "", "centre": ""})],
+            "templateMesh": templ if os.path.exists(templ) else "", "centre": "", "refine": "false"})],
         # Solid hexahedra on the template: the fitted mesh of this coarse case folds at 1.8 mm.
         "export": [("export %s%s" % (fmt, {"inp": " demo_step", "vtu": " solid (template)"}.get(fmt, "")), {
             "inputMesh": templ if fmt == "vtu" else fitted, "outputFile": out("fe." + fmt), "format": fmt,
@@ -338,7 +338,7 @@ try:
         "measure": [("measure all parameters", {
             "inputMesh": fitted, "measurementsJson": out("measures.json"), "contact": "1.0"})],
     }
-    # infer's optional inputs get real values in a second run (shipped model, a crop centre).
+    # infer's optional inputs get real values in a second run (shipped model, a crop centre, refinement).
     model = os.path.join(os.environ.get("AVM_RESOURCES", os.path.join(SOURCE, "Resources")), "Models",
                          "avm_unetdisp.onnx")
     if os.path.exists(model):
@@ -346,7 +346,7 @@ try:
         marks = list(truth["landmarks_lps_mm"].values())  # the crop centre: the landmarks' mean
         centre = [sum(p[i] for p in marks) / len(marks) for i in range(3)]
         runs["infer"].append(("infer with model and centre", dict(runs["infer"][0][1], model=model,
-                              outputMesh=out("predicted2.vtp"),
+                              outputMesh=out("predicted2.vtp"), refine="true",
                               centre=",".join("%.3f" % c for c in centre))))
     for m in MODULES:
         if m not in described:

@@ -15,7 +15,7 @@
  *             no evidence. The image's levels are its own: "blood" is the 90th and "dark" the 10th
  *             percentile of the smoothed wall profiles of the first iteration, every threshold a
  *             fraction of blood - dark; no HU constant of any phantom is used.
- *   solve     Ceres (Levenberg-Marquardt, sparse normal Cholesky, at most 10 steps) minimises over
+ *   solve     Ceres (Levenberg-Marquardt, Eigen's sparse normal Cholesky, at most 5 steps) minimises over
  *             all node positions x: the data term w_i rho((n_i . (x_i - x_i')) - t_i) (x' the
  *             iteration's start, t_i the target offset, rho a Cauchy loss of scale robust_mm),
  *             smoothness * |(x_i - p_i) - (x_j - p_j)|^2 over every grid edge of each component
@@ -28,8 +28,8 @@
  *
  * Deterministic (one thread; the same input gives the same mesh bit for bit). Bounded time: each
  * iteration samples O(nodes x profile samples) and solves one sparse problem of 3 x nodes unknowns
- * in at most 10 steps; about 0.3-0.5 s per iteration for the default template on one core of this
- * project's machine (results/refine.md has the measured times). Nothing is printed.
+ * in at most 5 steps: about 0.8 s of CPU per iteration for the default template (2.3-2.6 s for the
+ * default 3 iterations, 65 MB more peak memory; Testing/Benchmarks/results/refine.md). Nothing is printed.
  */
 #ifndef AVM_REFINE_H
 #define AVM_REFINE_H
