@@ -105,33 +105,13 @@ static int parse_centre(const char* text, double c[3]) {
   return *end == '\0';
 }
 
-/* Without --model: the default model's localiser sees the CT's whole box, so a CT larger than its
- * training CTs (by its sidecar's training_data) goes to the any-field-of-view model instead, whose
- * coarse + windowed localiser does not depend on the CT's extent; *model is replaced. */
+/* Without --model: a CT larger than the default model's training CTs goes to the any-field-of-view
+ * model (avm_infer_model_for_ct, the rule the viewer uses too); *model may be replaced. */
 static AvmStatus choose_localiser(AvmContext* ctx, AvmInferModel** model, const AvmQuadMesh* templ, const AvmVolume* ct,
-                                  const char** name, char* why, size_t cap) {
-  double extent = 0, trained = 0;
-  AvmLocaliserFit fit = avm_infer_localiser_fit(*model, ct, &extent, &trained);
-  *name = "whole-CT (" AVM_CLI_DEFAULT_MODEL ")";
-  if (fit == AVM_LOCALISER_FIT_INSIDE)
-    snprintf(why, cap, "the CT's box (longest edge %.0f mm) is within its training CTs' %.0f mm", extent, trained);
-  if (fit != AVM_LOCALISER_FIT_OUTSIDE) return AVM_OK;
+                                  char* why, size_t cap) {
   char path[4096];
   snprintf(path, sizeof path, "%s/" AVM_CLI_ANYFOV_MODEL ".onnx", avm_cli_resources_dir());
-  if (access(path, R_OK) != 0) {
-    snprintf(why, cap, "the CT's box (longest edge %.0f mm) is larger than its training CTs' %.0f mm and "
-             AVM_CLI_ANYFOV_MODEL ".onnx is missing: the valve may be lost", extent, trained);
-    return AVM_OK;
-  }
-  AvmInferModel* anyfov = NULL;
-  AvmStatus st = avm_infer_model_load(ctx, path, templ, &anyfov);
-  if (st != AVM_OK) return st;
-  avm_infer_model_destroy(*model);
-  *model = anyfov;
-  *name = "coarse + windowed (" AVM_CLI_ANYFOV_MODEL ")";
-  snprintf(why, cap, "the CT's box (longest edge %.0f mm) is larger than the default localiser's training CTs (%.0f mm)",
-           extent, trained);
-  return AVM_OK;
+  return avm_infer_model_for_ct(ctx, model, templ, ct, path, NULL, why, cap);
 }
 
 int avm_cmd_infer(int argc, char** argv) {
@@ -194,10 +174,10 @@ int avm_cmd_infer(int argc, char** argv) {
     st = avm_fail(ctx, job.status, "%s", avm_context_message(job.ctx));
   else if (st == AVM_OK) st = st_ct;
   avm_context_destroy(job.ctx);
-  const char* localiser = centre_opt ? "none (--centre given)" : "the model's";
-  char why[512] = "";
+  char localiser[1024];
+  snprintf(localiser, sizeof localiser, "%s", centre_opt ? "none (--centre given)" : "the model's (--model given)");
   double t_joined = avm_cli_now();
-  if (st == AVM_OK && !model_opt && !centre_opt) st = choose_localiser(ctx, &model, templ, ct, &localiser, why, sizeof why);
+  if (st == AVM_OK && !model_opt && !centre_opt) st = choose_localiser(ctx, &model, templ, ct, localiser, sizeof localiser);
   double t_ready = avm_cli_now();
   job.seconds += t_ready - t_joined; /* a second model loaded for the CT's size counts as model loading */
   if (st == AVM_OK) st = avm_infer_run(ctx, model, ct, centre_opt ? centre : NULL, &mesh, &times);
@@ -229,7 +209,7 @@ int avm_cmd_infer(int argc, char** argv) {
     free(buf);
   }
   if (st == AVM_OK) /* progress: which localiser ran and why */
-    fprintf(avm_cli_slicer_mode() ? stdout : stderr, "avm infer: localiser: %s%s%s\n", localiser, why[0] ? ": " : "", why);
+    fprintf(avm_cli_slicer_mode() ? stdout : stderr, "avm infer: localiser: %s\n", localiser);
   int code = AVM_EXIT_OK;
   char domain[4096] = "null";
   if (st == AVM_OK) { /* warn, never refuse, when the CT is unlike the model's training data */
@@ -240,12 +220,18 @@ int avm_cmd_infer(int argc, char** argv) {
   if (st != AVM_OK) {
     code = avm_cli_report("infer", ctx);
   } else if (avm_cli_flag(argc, argv, "timings")) {
+    /* the localiser's name (the summary up to its reason), kept JSON-safe */
+    char localiser_name[256];
+    size_t n = 0;
+    for (const char* c = localiser; *c && *c != ':' && n + 1 < sizeof localiser_name; ++c)
+      if (*c != '"' && *c != '\\' && (unsigned char)*c >= 0x20) localiser_name[n++] = *c;
+    localiser_name[n] = '\0';
     printf("{\"architecture\": \"%s\", \"template_read_s\": %.4f, \"model_load_s\": %.4f, \"ct_read_s\": %.4f, "
            "\"localise_s\": %.4f, \"crop_s\": %.4f, \"unet_s\": %.4f, \"infer_s\": %.4f, \"write_s\": %.4f, "
            "\"refine_s\": %.4f, \"total_s\": %.4f, \"peak_rss_mb\": %.1f, \"localiser\": \"%s\", "
            "\"training_domain\": %s}\n",
            avm_infer_architecture(model), t_templ - t0, job.seconds, t_ct - t_templ, times.localise, times.crop,
-           times.unet, t_run - t_ready, t_write - t_run, t_run - t_net, t_write - t0, peak_rss_mb(), localiser, domain);
+           times.unet, t_run - t_ready, t_write - t_run, t_run - t_net, t_write - t0, peak_rss_mb(), localiser_name, domain);
   } else {
     fprintf(avm_cli_slicer_mode() ? stdout : stderr, "predicted %zu nodes in %.2f s -> %s\n", avm_quadmesh_point_count(mesh), t_write - t0, out);
   }

@@ -30,6 +30,9 @@ endforeach()
 # Its fit takes 33 s alone and 37 s beside the heavy tests of a parallel ctest (2 cores): 120 s was
 # too close once, so it gets more room; its own timing assertions are unchanged.
 set_tests_properties(test_viewer_gui PROPERTIES TIMEOUT 300)
+# test_viewer_infer loads the network models and localises three CTs (one 200 mm wide); about 40 s
+# idle, but 95 s at load 15 on 2 cores, so it gets the same room.
+set_tests_properties(test_viewer_infer PROPERTIES TIMEOUT 300)
 # test_viewer_gui asserts the live fit's behaviour (redrawn during the fit from frames the worker
 # prepared, longest event-loop gap < 1 s, median < 50 ms, Cancel < 1 s) and prints the fitted
 # mesh's quality against the fitting issue's bars; the measured figures against the issue's

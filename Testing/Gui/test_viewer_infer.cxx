@@ -11,6 +11,11 @@
 #include <vtkBoxRepresentation.h>
 #include <vtkBoxWidget2.h>
 #include <vtkCamera.h>
+#include <vtkFloatArray.h>
+#include <vtkImageData.h>
+#include <vtkMetaImageWriter.h>
+#include <vtkNew.h>
+#include <vtkPointData.h>
 #include <vtkOpenGLRenderWindow.h>
 #include <vtkRenderWindow.h>
 #include <vtkRenderer.h>
@@ -313,6 +318,72 @@ class TestViewerInfer : public QObject {
     w_->scene()->renderAll();
     QTest::qWait(100);
     QVERIFY(w_->exportPanel()->saveScreenshot(shotsDir() + "/viewer_export.png"));
+  }
+
+  // A CT wider than the shipped model's training CTs (the case's CT padded with air to 200 mm a
+  // side): the panel switches to the any-field-of-view model by itself, says so, and the ROI still
+  // lands on the valve; the case's own CT goes back to the shipped model's localiser.
+  void wideFieldOfViewSwitchesLocaliser() {
+    if (!QFile::exists(QString::fromUtf8(AVM_RESOURCES_DIR) + "/Models/avm_unetdisp_anyfov.onnx"))
+      QSKIP("the any-field-of-view model is not installed");
+    AvmContext* ctx = api_->context_create();
+    AvmVolume* v = nullptr;
+    QCOMPARE(api_->volume_read(ctx, QFile::encodeName(QDir(case_).filePath("ct.nii.gz")).constData(), &v), AVM_OK);
+    int32_t d[3];
+    double sp[3], org[3], dir[9];
+    api_->volume_dims(v, d);
+    api_->volume_spacing(v, sp);
+    api_->volume_origin(v, org);
+    api_->volume_direction(v, dir);
+    for (int i = 0; i < 9; ++i) QVERIFY(std::fabs(dir[i] - (i % 4 == 0 ? 1.0 : 0.0)) < 1e-9);  // stored in LPS order
+    int pad[3], D[3];
+    for (int a = 0; a < 3; ++a) {
+      pad[a] = static_cast<int>(std::ceil((200.0 - d[a] * sp[a]) / (2 * sp[a])));
+      QVERIFY(pad[a] > 0);
+      D[a] = d[a] + 2 * pad[a];
+    }
+    vtkNew<vtkImageData> img;
+    img->SetDimensions(D);
+    img->SetSpacing(sp);
+    img->SetOrigin(org[0] - pad[0] * sp[0], org[1] - pad[1] * sp[1], org[2] - pad[2] * sp[2]);
+    vtkNew<vtkFloatArray> hu;
+    hu->SetNumberOfValues(static_cast<vtkIdType>(D[0]) * D[1] * D[2]);
+    hu->Fill(-1000.0);
+    const float* src = api_->volume_voxels_const(v);
+    for (int k = 0; k < d[2]; ++k)
+      for (int j = 0; j < d[1]; ++j)
+        for (int i = 0; i < d[0]; ++i)
+          hu->SetValue((static_cast<vtkIdType>(k + pad[2]) * D[1] + (j + pad[1])) * D[0] + (i + pad[0]),
+                       src[(static_cast<size_t>(k) * d[1] + j) * d[0] + i]);
+    img->GetPointData()->SetScalars(hu);
+    api_->volume_destroy(v);
+    api_->context_destroy(ctx);
+    const QString wide = tmp_.filePath("wide_ct.mha");
+    vtkNew<vtkMetaImageWriter> writer;
+    writer->SetInputData(img);
+    writer->SetFileName(QFile::encodeName(wide).constData());
+    writer->SetCompression(false);
+    writer->Write();
+    QVERIFY(QFileInfo(wide).size() > 0);
+
+    QVERIFY2(w_->inputs()->openCt(wide), qPrintable(w_->scene()->lastError()));
+    QVERIFY2(waitFor([this] { return w_->inference()->roiPlaced() && !w_->inference()->inferenceBusy(); }, 90000),
+             qPrintable(w_->scene()->lastError()));
+    const QString summary = w_->inference()->localiserSummary();
+    QVERIFY2(summary.startsWith("coarse + windowed") && summary.contains("avm_unetdisp_anyfov.onnx") &&
+                 summary.contains("larger than"), qPrintable(summary));
+    auto* status = w_->findChild<QLabel*>("inferenceStatus");
+    QVERIFY(status && status->text().contains("coarse + windowed"));
+    double c[3];
+    w_->inference()->roiCentre(c);
+    const double err = dist(c, truthCentre_);
+    QVERIFY2(err < 5.0, qPrintable(QString("ROI centre %1 mm from the valve on the 200 mm CT").arg(err)));
+
+    QVERIFY2(w_->inputs()->openCt(QDir(case_).filePath("ct.nii.gz")), qPrintable(w_->scene()->lastError()));
+    QVERIFY2(waitFor([this] { return w_->inference()->roiPlaced() && !w_->inference()->inferenceBusy(); }, 60000),
+             qPrintable(w_->scene()->lastError()));
+    QVERIFY2(w_->inference()->localiserSummary().startsWith("whole-CT (the model's)"),
+             qPrintable(w_->inference()->localiserSummary()));
   }
 
   void cleanupTestCase() { delete w_; }

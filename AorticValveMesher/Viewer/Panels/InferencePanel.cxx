@@ -27,6 +27,7 @@
 
 #include <array>
 #include <cmath>
+#include <cstdio>
 #include <string>
 
 namespace avm {
@@ -99,6 +100,13 @@ InferencePanel::~InferencePanel() {
 
 void InferencePanel::onVolumeChanged() {
   // With a model installed the localiser places the ROI box straight away (in the background).
+  // The shipped model is chosen again for each CT: a CT larger than its training CTs gets the
+  // any-field-of-view model (avm_infer_model_for_ct); a model the user named is kept.
+  if (!inferThread_ && modelPath_.isEmpty()) {
+    api_->infer_model_destroy(inferModel_);
+    inferModel_ = nullptr;
+    localiserSummary_.clear();
+  }
   roiPlaced_ = false;
   if (roiWidget_) roiWidget_->Off();
   placeRoi_->setEnabled(inferenceAvailable());
@@ -215,16 +223,24 @@ void InferencePanel::runInferenceJob(bool localiseOnly) {
   const std::string model = QFile::encodeName(modelPath()).toStdString();
   const std::string templ =
       QFile::encodeName(QString::fromUtf8(AVM_RESOURCES_DIR) + "/Templates/avm_template_default.vtp").toStdString();
+  const std::string anyfov =
+      QFile::encodeName(QString::fromUtf8(AVM_RESOURCES_DIR) + "/Models/avm_unetdisp_anyfov.onnx").toStdString();
+  const bool chooseForCt = modelPath_.isEmpty();
   const AvmVolume* ct = scene_->volume();
-  inferThread_ = QThread::create([this, localiseOnly, centre, model, templ, ct] {
+  inferThread_ = QThread::create([this, localiseOnly, centre, model, templ, anyfov, chooseForCt, ct] {
     QElapsedTimer clock;
     clock.start();
     AvmContext* ctx = api_->context_create();
     AvmStatus st = AVM_OK;
+    char summary[1024] = "";
     if (!inferModel_) {
       AvmQuadMesh* t = nullptr;
       st = api_->quadmesh_read(ctx, templ.c_str(), &t);
       if (st == AVM_OK) st = api_->infer_model_load(ctx, model.c_str(), t, &inferModel_);
+      if (st == AVM_OK && chooseForCt)
+        st = api_->infer_model_for_ct(ctx, &inferModel_, t, ct, anyfov.c_str(), nullptr, summary, sizeof summary);
+      else if (st == AVM_OK)
+        std::snprintf(summary, sizeof summary, "the model's (%s, chosen by the user)", model.c_str());
       api_->quadmesh_destroy(t);
     }
     double c[3] = {centre[0], centre[1], centre[2]};
@@ -243,7 +259,8 @@ void InferencePanel::runInferenceJob(bool localiseOnly) {
     api_->context_destroy(ctx);
     const double ms = clock.nsecsElapsed() / 1e6;
     const std::array<double, 3> cc{{c[0], c[1], c[2]}};
-    QMetaObject::invokeMethod(this, [this, st, message, localiseOnly, cc, half, mesh, ms, domain] {
+    const QString localiser = QString::fromUtf8(summary);
+    QMetaObject::invokeMethod(this, [this, st, message, localiseOnly, cc, half, mesh, ms, domain, localiser] {
       inferThread_->wait();
       inferThread_->deleteLater();
       inferThread_ = nullptr;
@@ -257,11 +274,14 @@ void InferencePanel::runInferenceJob(bool localiseOnly) {
         emit inferenceFinished(static_cast<int>(st));
         return;
       }
+      if (!localiser.isEmpty()) localiserSummary_ = localiser;
       if (localiseOnly) {
         localiseMs_ = ms;
         roiHalf_ = half;
         setRoiCentre(cc.data());
-        scene_->status(QString("ROI placed by the localiser in %1 ms").arg(ms, 0, 'f', 0));
+        inferStatus_->setText(QString("ROI placed by the localiser: %1. Drag the box in the 3D view to adjust, then Run.")
+                                  .arg(localiserSummary_.toHtmlEscaped()));
+        scene_->status(QString("ROI placed by the localiser in %1 ms (%2)").arg(ms, 0, 'f', 0).arg(localiserSummary_));
         emit roiPlacedSignal();
         emit inferenceFinished(AVM_OK);
         return;

@@ -44,6 +44,9 @@ class InferencePanel : public QWidget {
   // The last prediction's check of the CT against the model's training data (avm_infer_domain.h):
   // its warnings are shown in the panel and the status bar; the prediction is kept.
   const AvmInferDomain& lastDomain() const { return domain_; }
+  // Which localiser the loaded model runs on this CT and why (avm_infer_model_for_ct: the shipped
+  // model's, or the any-field-of-view model's for a CT larger than its training CTs); empty before.
+  QString localiserSummary() const { return localiserSummary_; }
 
  signals:
   void roiPlacedSignal();
@@ -64,6 +67,7 @@ class InferencePanel : public QWidget {
   QLabel* inferStatus_ = nullptr;
   QLabel* domainNote_ = nullptr;
   QString modelPath_;
+  QString localiserSummary_;
   AvmInferDomain domain_{};
   QPushButton* placeRoi_ = nullptr;
   QPushButton* runInfer_ = nullptr;

@@ -52,6 +52,17 @@ typedef enum AvmLocaliserFit {
 AVM_API AvmLocaliserFit avm_infer_localiser_fit(const AvmInferModel* model, const AvmVolume* ct, double* extent_mm,
                                                 double* trained_mm);
 
+/* The localiser to run on ct, by one rule shared by the CLI and the viewer: *model is kept when its
+ * localiser fits ct (avm_infer_localiser_fit: INSIDE, ANY, or UNKNOWN when the sidecar records no
+ * training field of view); when ct is larger than its training CTs (OUTSIDE) and anyfov_onnx names a
+ * readable model, that model is loaded with templ and replaces *model (the old one destroyed; *switched,
+ * may be NULL, set to 1). summary (may be NULL) receives one line naming the localiser and why, and
+ * says when the valve may be lost because no any-field-of-view model is installed. Fails only when
+ * that model exists but does not load; *model is then unchanged. */
+AVM_API AvmStatus avm_infer_model_for_ct(AvmContext* ctx, AvmInferModel** model, const AvmQuadMesh* templ,
+                                         const AvmVolume* ct, const char* anyfov_onnx, int* switched, char* summary,
+                                         size_t capacity);
+
 /* The check as a JSON object ({"known": .., "warnings": [..], "spacing_mm": .., ...}) into buf
  * (NUL-terminated, truncated to capacity); returns the length it needed. */
 AVM_API size_t avm_infer_domain_json(const AvmInferDomain* domain, char* buf, size_t capacity);

@@ -48,8 +48,9 @@ extern "C" {
  *   5  segmentation -> surfaces (avm_surfaces.h, and avm_surface_write), the inference domain check
  *      (avm_infer_domain.h), the fit quality check (avm_fit.h) and the measure group names,
  *      at the end of the table
- *   6  avm_fit_quality_targets (the placement guarantees against the targets) */
-#define AVM_PLUGIN_INTERFACE_VERSION 6u
+ *   6  avm_fit_quality_targets (the placement guarantees against the targets)
+ *   7  avm_infer_model_for_ct (the localiser for a CT's field of view) */
+#define AVM_PLUGIN_INTERFACE_VERSION 7u
 
 /* Name of the entry point a host looks up with dlsym(). */
 #define AVM_PLUGIN_ENTRY_SYMBOL "avm_plugin_entry"
@@ -157,7 +158,9 @@ extern "C" {
   X(int, fit_quality_describe, (const AvmFitQuality* q, char* buffer, size_t capacity)) \
   X(const char*, fit_issue_name, (int reason)) \
   /* since version 6 */ \
-  X(AvmStatus, fit_quality_targets, (AvmContext* ctx, const AvmQuadMesh* fitted, const AvmFitTargets* targets, AvmFitQuality* out))
+  X(AvmStatus, fit_quality_targets, (AvmContext* ctx, const AvmQuadMesh* fitted, const AvmFitTargets* targets, AvmFitQuality* out)) \
+  /* since version 7 */ \
+  X(AvmStatus, infer_model_for_ct, (AvmContext* ctx, AvmInferModel** model, const AvmQuadMesh* templ, const AvmVolume* ct, const char* anyfov_onnx, int* switched, char* summary, size_t capacity))
 
 typedef struct AvmPluginApi {
   uint32_t interface_version; /* AVM_PLUGIN_INTERFACE_VERSION of the module */
