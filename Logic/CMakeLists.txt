@@ -5,7 +5,7 @@ set(AVM_LOGIC_AREAS core io template synth fit evaluate fe infer surfaces plugin
 set(AVM_LOGIC_C_SOURCES
   src/core/avm_core.c src/core/avm_fileutil.c src/core/avm_geometry.c src/core/avm_volume.c
   src/core/avm_bvh.c src/core/avm_closest_point.c src/core/avm_quad_metrics.c src/core/avm_parallel.c
-  src/io/avm_markups.c src/io/avm_vtk_legacy.c src/io/avm_ply.c
+  src/io/avm_markups.c src/io/avm_markups_write.c src/io/avm_vtk_legacy.c src/io/avm_ply.c
   src/template/avm_valve_shape.c src/template/avm_template.c
   src/synth/avm_synth_rng.c src/synth/avm_synth_options.c src/synth/avm_synth_frame.c src/synth/avm_synth_family2.c src/synth/avm_synth_geometry.c
   src/synth/avm_synth_component.c src/synth/avm_synth_sampling.c src/synth/avm_synth_triangulate.c
@@ -23,13 +23,14 @@ set(AVM_LOGIC_C_SOURCES
   src/infer/avm_infer.c src/infer/avm_infer_domain.c src/infer/avm_infer_choose.c src/infer/avm_localise.c src/infer/avm_resample.c src/infer/avm_gcn.c src/infer/avm_gcn_kernels.c
   src/infer/avm_safetensors.c src/infer/avm_refine.c
   src/surfaces/avm_segmentation.c src/surfaces/avm_seg_nrrd.c src/surfaces/avm_surfaces.c
-  src/surfaces/avm_surfaces_sheet.c
+  src/surfaces/avm_surfaces_sheet.c src/surfaces/avm_surfaces_planes.c src/surfaces/avm_surfaces_lumen.c
   src/plugin/avm_plugin.c
 )
 # The C++17 bridges, named by area: VTK (io, evaluate, fe, synth), Ceres (fit, the infer area's refinement),
 # OpenCV dnn (infer).
 set(AVM_LOGIC_CXX_SOURCES
-  src/io/avm_io_surface.cxx src/io/avm_io_quadmesh.cxx src/io/avm_io_legacy.cxx src/io/avm_io_volume.cxx src/io/avm_io_xml_check.cxx
+  src/io/avm_io_surface.cxx src/io/avm_io_quadmesh.cxx src/io/avm_io_legacy.cxx src/io/avm_io_volume.cxx
+  src/io/avm_io_nifti.cxx src/io/avm_io_nrrd.cxx src/io/avm_io_metaimage.cxx src/io/avm_io_dicom.cxx src/io/avm_io_xml_check.cxx
   src/evaluate/avm_quality_vtk.cxx
   src/synth/avm_synth_delaunay.cxx src/synth/avm_synth_segmesh_vtk.cxx
   src/fe/avm_fe_vtk.cxx

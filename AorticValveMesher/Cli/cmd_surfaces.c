@@ -67,30 +67,36 @@ static int parse_plane(const char* text, AvmCutPlane* pl) {
   return 1;
 }
 
-/* The best plane through a rim curve: its centroid and Newell normal. */
-static int curve_plane(AvmContext* ctx, const char* path, double centre[3], double normal[3]) {
+/* A rim curve's points (xyz triples, malloc'ed; the caller frees), NULL on failure. */
+static double* read_rim(AvmContext* ctx, const char* path, size_t* n) {
   AvmPolyline* pl = NULL;
-  if (avm_markups_read_curve(ctx, path, &pl) != AVM_OK) return 0;
-  size_t n = avm_polyline_point_count(pl);
-  const double* x = avm_polyline_points(pl);
-  centre[0] = centre[1] = centre[2] = 0;
-  normal[0] = normal[1] = normal[2] = 0;
-  for (size_t i = 0; i < n; ++i) {
-    const double* a = x + 3 * i;
-    const double* b = x + 3 * ((i + 1) % n);
-    normal[0] += (a[1] - b[1]) * (a[2] + b[2]);
-    normal[1] += (a[2] - b[2]) * (a[0] + b[0]);
-    normal[2] += (a[0] - b[0]) * (a[1] + b[1]);
-    for (int k = 0; k < 3; ++k) centre[k] += a[k] / (double)n;
-  }
+  if (avm_markups_read_curve(ctx, path, &pl) != AVM_OK) return NULL;
+  *n = avm_polyline_point_count(pl);
+  double* x = malloc(3 * (*n ? *n : 1) * sizeof *x);
+  if (x) memcpy(x, avm_polyline_points(pl), 3 * *n * sizeof *x);
+  else avm_fail(ctx, AVM_ERR_NO_MEMORY, "%s: out of memory", path);
   avm_polyline_destroy(pl);
-  double len = sqrt(normal[0] * normal[0] + normal[1] * normal[1] + normal[2] * normal[2]);
-  if (!(len > 0)) {
-    avm_fail(ctx, AVM_ERR_FORMAT, "%s: the curve spans no plane", path);
-    return 0;
+  return x;
+}
+
+/* The two cut planes from DIR/wall_inflow.mrk.json and DIR/wall_outflow.mrk.json; a failure's
+ * message names the file. */
+static int rim_planes(AvmContext* ctx, const char* dir, AvmCutPlane planes[2]) {
+  char path[2][4096];
+  snprintf(path[0], sizeof path[0], "%s/wall_inflow.mrk.json", dir);
+  snprintf(path[1], sizeof path[1], "%s/wall_outflow.mrk.json", dir);
+  size_t n[2] = {0, 0};
+  double* x[2] = {NULL, NULL};
+  int ok = (x[0] = read_rim(ctx, path[0], &n[0])) != NULL && (x[1] = read_rim(ctx, path[1], &n[1])) != NULL;
+  if (ok && avm_surfaces_cut_planes_from_rims(ctx, n[0], x[0], n[1], x[1], planes) != AVM_OK) {
+    char why[512];
+    snprintf(why, sizeof why, "%s", avm_context_message(ctx));
+    avm_fail(ctx, avm_context_status(ctx), "%s: %s", path[strncmp(why, "outflow", 7) == 0 ? 1 : 0], why);
+    ok = 0;
   }
-  for (int k = 0; k < 3; ++k) normal[k] /= len;
-  return 1;
+  free(x[0]);
+  free(x[1]);
+  return ok;
 }
 
 static int cli_progress(void* user, double fraction, const char* stage) {
@@ -183,22 +189,10 @@ int avm_cmd_surfaces(int argc, char** argv) {
       avm_context_destroy(ctx);
       return avm_cli_usage_error("surfaces", "--cut and --cut-curves exclude each other");
     }
-    char in_path[4096], out_path[4096];
-    double ci[3], ni[3], co[3], no[3];
-    snprintf(in_path, sizeof in_path, "%s/wall_inflow.mrk.json", curves);
-    snprintf(out_path, sizeof out_path, "%s/wall_outflow.mrk.json", curves);
-    if (!curve_plane(ctx, in_path, ci, ni) || !curve_plane(ctx, out_path, co, no)) {
+    if (!rim_planes(ctx, curves, params.planes)) {
       rc = avm_cli_report("surfaces", ctx);
       avm_context_destroy(ctx);
       return rc;
-    }
-    double dir[3] = {co[0] - ci[0], co[1] - ci[1], co[2] - ci[2]};
-    double si = ni[0] * dir[0] + ni[1] * dir[1] + ni[2] * dir[2], so = no[0] * dir[0] + no[1] * dir[1] + no[2] * dir[2];
-    for (int k = 0; k < 3; ++k) {
-      params.planes[0].point[k] = ci[k];
-      params.planes[0].normal[k] = si >= 0 ? ni[k] : -ni[k]; /* towards the outflow */
-      params.planes[1].point[k] = co[k];
-      params.planes[1].normal[k] = so <= 0 ? no[k] : -no[k]; /* towards the inflow */
     }
     params.n_planes = 2;
   }

@@ -3,41 +3,15 @@
 #include <QDir>
 #include <QFile>
 
-#include <cmath>
-
 namespace avm {
 
-static bool curvePlane(const std::vector<double>& x, double centre[3], double normal[3]) {
-  const size_t n = x.size() / 3;
-  for (int k = 0; k < 3; ++k) centre[k] = normal[k] = 0;
-  for (size_t i = 0; i < n; ++i) {
-    const double* a = x.data() + 3 * i;
-    const double* b = x.data() + 3 * ((i + 1) % n);
-    normal[0] += (a[1] - b[1]) * (a[2] + b[2]);
-    normal[1] += (a[2] - b[2]) * (a[0] + b[0]);
-    normal[2] += (a[0] - b[0]) * (a[1] + b[1]);
-    for (int k = 0; k < 3; ++k) centre[k] += a[k] / static_cast<double>(n);
-  }
-  const double len = std::sqrt(normal[0] * normal[0] + normal[1] * normal[1] + normal[2] * normal[2]);
-  if (!(len > 0)) return false;
-  for (int k = 0; k < 3; ++k) normal[k] /= len;
-  return true;
-}
-
-bool cutPlanesFromRims(const std::vector<double>& inflow, const std::vector<double>& outflow,
+bool cutPlanesFromRims(const AvmPluginApi* api, const std::vector<double>& inflow, const std::vector<double>& outflow,
                        std::array<AvmCutPlane, 2>* planes) {
-  double ci[3], ni[3], co[3], no[3];
-  if (inflow.size() < 9 || outflow.size() < 9 || !curvePlane(inflow, ci, ni) || !curvePlane(outflow, co, no)) return false;
-  const double dir[3] = {co[0] - ci[0], co[1] - ci[1], co[2] - ci[2]};
-  const double si = ni[0] * dir[0] + ni[1] * dir[1] + ni[2] * dir[2];
-  const double so = no[0] * dir[0] + no[1] * dir[1] + no[2] * dir[2];
-  for (int k = 0; k < 3; ++k) {
-    (*planes)[0].point[k] = ci[k];
-    (*planes)[0].normal[k] = si >= 0 ? ni[k] : -ni[k];  // towards the outflow
-    (*planes)[1].point[k] = co[k];
-    (*planes)[1].normal[k] = so <= 0 ? no[k] : -no[k];  // towards the inflow
-  }
-  return true;
+  AvmContext* scratch = api->context_create();  // the message of a rim that spans no plane is not shown
+  const bool ok = scratch && api->surfaces_cut_planes_from_rims(scratch, inflow.size() / 3, inflow.data(), outflow.size() / 3,
+                                                                outflow.data(), planes->data()) == AVM_OK;
+  api->context_destroy(scratch);
+  return ok;
 }
 
 SegmentationWorker::SegmentationWorker(const AvmPluginApi* api, SegmentationRequest request)

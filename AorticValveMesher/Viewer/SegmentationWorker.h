@@ -31,9 +31,9 @@ struct SegmentationRequest {
 };
 
 // The wall's two cut planes from its rim curves (inflow, outflow; xyz triples), as `avm
-// surfaces --cut-curves` makes them: each curve's centroid and its Newell normal, oriented so
-// that both planes keep the tube between them. False when a curve spans no plane.
-bool cutPlanesFromRims(const std::vector<double>& inflow, const std::vector<double>& outflow,
+// surfaces --cut-curves` makes them (avm_surfaces_cut_planes_from_rims). False when a curve
+// spans no plane; the reason is not kept (the caller falls back to other planes).
+bool cutPlanesFromRims(const AvmPluginApi* api, const std::vector<double>& inflow, const std::vector<double>& outflow,
                        std::array<AvmCutPlane, 2>* planes);
 
 struct SegmentationResult {

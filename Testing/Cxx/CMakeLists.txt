@@ -24,6 +24,8 @@ avm_add_c_test(test_plugin)
 avm_add_c_test(test_quad_metrics PRIVATE_API)
 avm_add_c_test(test_template)
 avm_add_c_test(test_markups)
+# The surfaces area's small functions: rim cut planes over random rims, the structure map.
+avm_add_c_test(test_surfaces)
 avm_add_c_test(test_evaluate)
 # The closest-point BVH and the closest-point kernel (private: core/avm_bvh.c, avm_closest_point.c).
 avm_add_c_test(test_bvh PRIVATE_API)

@@ -248,7 +248,7 @@ bool InputsPanel::openSegmentation(const QString& path, const QString& mapText, 
     rims[static_cast<size_t>(k)].assign(x, x + 3 * api_->polyline_point_count(line));
     api_->polyline_destroy(line);
   }
-  if (besideFile && cutPlanesFromRims(rims[0], rims[1], &request.planes)) {
+  if (besideFile && cutPlanesFromRims(api_, rims[0], rims[1], &request.planes)) {
     request.nPlanes = 2;
     request.planesFrom = "the rim curves beside the file";
   } else {
@@ -259,7 +259,7 @@ bool InputsPanel::openSegmentation(const QString& path, const QString& mapText, 
       if (k < 0 || !scene_->model()->curveDone(i)) continue;
       for (const Point3& p : scene_->model()->curve(i).path) rims[static_cast<size_t>(k)].insert(rims[static_cast<size_t>(k)].end(), p.begin(), p.end());
     }
-    if (cutPlanesFromRims(rims[0], rims[1], &request.planes)) {
+    if (cutPlanesFromRims(api_, rims[0], rims[1], &request.planes)) {
       request.nPlanes = 2;
       request.planesFrom = "the rims drawn in the Annotation panel";
     } else {

@@ -49,8 +49,9 @@ extern "C" {
  *      (avm_infer_domain.h), the fit quality check (avm_fit.h) and the measure group names,
  *      at the end of the table
  *   6  avm_fit_quality_targets (the placement guarantees against the targets)
- *   7  avm_infer_model_for_ct (the localiser for a CT's field of view) */
-#define AVM_PLUGIN_INTERFACE_VERSION 7u
+ *   7  avm_infer_model_for_ct (the localiser for a CT's field of view)
+ *   8  avm_surfaces_cut_planes_from_rims (the wall's cut planes from its rim curves) */
+#define AVM_PLUGIN_INTERFACE_VERSION 8u
 
 /* Name of the entry point a host looks up with dlsym(). */
 #define AVM_PLUGIN_ENTRY_SYMBOL "avm_plugin_entry"
@@ -160,7 +161,9 @@ extern "C" {
   /* since version 6 */ \
   X(AvmStatus, fit_quality_targets, (AvmContext* ctx, const AvmQuadMesh* fitted, const AvmFitTargets* targets, AvmFitQuality* out)) \
   /* since version 7 */ \
-  X(AvmStatus, infer_model_for_ct, (AvmContext* ctx, AvmInferModel** model, const AvmQuadMesh* templ, const AvmVolume* ct, const char* anyfov_onnx, int* switched, char* summary, size_t capacity))
+  X(AvmStatus, infer_model_for_ct, (AvmContext* ctx, AvmInferModel** model, const AvmQuadMesh* templ, const AvmVolume* ct, const char* anyfov_onnx, int* switched, char* summary, size_t capacity)) \
+  /* since version 8: avm_surfaces.h */ \
+  X(AvmStatus, surfaces_cut_planes_from_rims, (AvmContext* ctx, size_t n_inflow, const double* inflow, size_t n_outflow, const double* outflow, AvmCutPlane planes[2]))
 
 typedef struct AvmPluginApi {
   uint32_t interface_version; /* AVM_PLUGIN_INTERFACE_VERSION of the module */

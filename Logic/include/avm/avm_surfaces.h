@@ -78,6 +78,18 @@ typedef struct AvmCutPlane {
   double point[3], normal[3];
 } AvmCutPlane;
 
+/* The wall's two cut planes from its rim curves, as `avm surfaces --cut-curves` and the viewer
+ * make them: inflow and outflow are closed curves of n_inflow and n_outflow points (xyz triples,
+ * LPS mm; the last point joins the first). planes[k] passes through rim k's centroid (the mean
+ * of its points) along its Newell normal (the polygon's area vector normalised: the best plane's
+ * normal of a closed curve, Newell's method), turned so that the inflow plane keeps the side
+ * towards the outflow rim's centroid and the outflow plane the side towards the inflow rim's:
+ * the tube between them. Fails with AVM_ERR_INVALID_ARGUMENT on NULL arguments, and with
+ * AVM_ERR_FORMAT (the message beginning "inflow rim" or "outflow rim") when a rim spans no plane
+ * (fewer than 3 points, all on one line, or non-finite); planes is then left unchanged. */
+AVM_API AvmStatus avm_surfaces_cut_planes_from_rims(AvmContext* ctx, size_t n_inflow, const double* inflow,
+                                                    size_t n_outflow, const double* outflow, AvmCutPlane planes[2]);
+
 /* Extraction settings. */
 typedef struct AvmSurfacesParams {
   /* Cut planes of the wall tube (0, 1 or 2); where fewer than two are given, the ends of

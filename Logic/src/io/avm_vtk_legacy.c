@@ -25,7 +25,12 @@
  * VTK's length prefix); the data start on the line after their header. Every count is checked
  * against the AvmLimits and against the bytes left in the file before anything is allocated
  * (an ASCII value takes at least two bytes), every cell id against the points, every cell
- * type against its point count, every attribute's tuple count against its block. */
+ * type against its point count, every attribute's tuple count against its block.
+ *
+ * One file on purpose (about 950 lines): it is one recursive-descent parser, read top to bottom
+ * as the grammar above (tokens and values, cells, attributes, the file), whose every step
+ * shares the private cursor and error state (Parser), which a split would have to publish in a
+ * header for the sole use of the other half. */
 #include "avm_vtk_legacy.h"
 
 #include <ctype.h>

@@ -39,6 +39,24 @@ void avm_seg_lps_to_index(const AvmSegmentation* seg, const double lps[3], doubl
 AvmStatus avm_mask_keep_largest(AvmContext* ctx, uint8_t* mask, const int32_t dims[3], size_t* islands,
                                 size_t* island_voxels);
 
+/* ---- the masks' geometry and the wall's lumen (avm_surfaces_lumen.c) ---- */
+
+/* Voxels of the segmentation's grid. */
+size_t avm_seg_n_voxels(const AvmSegmentation* seg);
+/* Nearest voxel's value of mask m at an LPS point (0 outside the grid). */
+int avm_seg_mask_at(const AvmSegmentation* seg, const uint8_t* m, const double lps[3]);
+/* LPS centroid of the voxels set in m (the origin when none is). */
+void avm_seg_mask_centroid(const AvmSegmentation* seg, const uint8_t* m, double c[3]);
+/* The ends of the labelled root along the axis through c: *lo and *hi (mm along axis from c),
+ * the last cross-sections in which the wall label closes all the way round, one voxel inside. */
+AvmStatus avm_lumen_find_ends(AvmContext* ctx, const AvmSegmentation* seg, const uint8_t* wall, const double c[3],
+                              const double axis[3], double* lo, double* hi);
+/* The lumen between the two cut planes (a mask on the grid, *lumen_voxels set), flood-filled
+ * from the leaflets and the axis with the wall as barrier (avm_surfaces_lumen.c). */
+AvmStatus avm_lumen_flood(AvmContext* ctx, const AvmSegmentation* seg, const uint8_t* wall,
+                          const uint8_t* const leaflets[3], const AvmCutPlane planes[2], const double c[3],
+                          const double axis[3], uint8_t* lumen, size_t* lumen_voxels);
+
 /* ---- the VTK bridge (avm_surfaces_vtk.cxx) ---- */
 
 /* Morphological closing of mask with a ball of radius_mm (Euclidean distance transforms,
