@@ -18,6 +18,10 @@ function(avm_add_c_test name)
 endfunction()
 
 avm_add_c_test(test_core)
+# Atomic writes and bounded reads (private: core/avm_fileutil.c).
+avm_add_c_test(test_fileutil PRIVATE_API)
+# The thread helper's halves, with one thread and two (private: core/avm_parallel.c).
+avm_add_c_test(test_parallel PRIVATE_API)
 # The plugin entry point's table (generated from AVM_PLUGIN_FUNCTIONS) and its version check.
 avm_add_c_test(test_plugin)
 # The quad and hex quality kernels (core/avm_quad_metrics.c) against vtkMeshQuality.
@@ -56,6 +60,8 @@ avm_add_c_test(test_infer)
 # Test-time refinement onto generated CTs (avm_refine.h): perturbed meshes come back, right ones stay.
 avm_add_c_test(test_refine)
 set_tests_properties(test_infer PROPERTIES SKIP_RETURN_CODE 77)
+# Patient-space resampling against exact answers (private: infer/avm_resample.c).
+avm_add_c_test(test_resample PRIVATE_API)
 # The safetensors reader: a good file, the shipped weights, every malformed header (private).
 avm_add_c_test(test_safetensors PRIVATE_API)
 # UNet-GCN's kernels on every SIMD path the machine runs, against a scalar reference (private).

@@ -64,11 +64,6 @@ AvmStatus avm_lumen_flood(AvmContext* ctx, const AvmSegmentation* seg, const uin
 AvmStatus avm_vtk_mask_close(AvmContext* ctx, uint8_t* mask, const int32_t dims[3], const double spacing[3],
                              double radius_mm, size_t* added);
 
-/* Morphological opening (erosion then dilation) with a ball of radius_mm; *removed receives
- * the voxels it cleared (necks narrower than the ball, such as a leak through an ostium). */
-AvmStatus avm_vtk_mask_open(AvmContext* ctx, uint8_t* mask, const int32_t dims[3], const double spacing[3],
-                            double radius_mm, size_t* removed);
-
 /* Gaussian blur of a 0/1 mask into a float field (sigma in voxels along each axis). */
 AvmStatus avm_vtk_mask_blur(AvmContext* ctx, const uint8_t* mask, const int32_t dims[3], double sigma_voxels,
                             float* field);

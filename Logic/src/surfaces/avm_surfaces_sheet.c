@@ -92,28 +92,20 @@ static AvmStatus grow_side(AvmContext* ctx, const AvmTriMesh* closed, const unsi
   double* dist = (double*)malloc((n ? n : 1) * sizeof *dist);
   size_t* queue = (size_t*)malloc((n ? n : 1) * sizeof *queue);
   unsigned char* in_piece = (unsigned char*)calloc(n ? n : 1, 1);
-  if (!start || !adj || !ref || !queue || !in_piece || !dist) {
+  size_t* fill = (size_t*)malloc((n ? n : 1) * sizeof *fill);
+  if (!start || !adj || !ref || !queue || !in_piece || !dist || !fill) {
     free(start);
     free(adj);
     free(dist);
     free(ref);
     free(queue);
     free(in_piece);
+    free(fill);
     return avm_fail(ctx, AVM_ERR_NO_MEMORY, "leaflet mid-surface: out of memory");
   }
   for (size_t t = 0; t < nt; ++t)
     for (int e = 0; e < 3; ++e) start[closed->tri[3 * t + e] + 1] += 2;
   for (size_t v = 0; v < n; ++v) start[v + 1] += start[v];
-  size_t* fill = (size_t*)malloc((n ? n : 1) * sizeof *fill);
-  if (!fill) {
-    free(start);
-    free(adj);
-    free(dist);
-    free(ref);
-    free(queue);
-    free(in_piece);
-    return avm_fail(ctx, AVM_ERR_NO_MEMORY, "leaflet mid-surface: out of memory");
-  }
   memcpy(fill, start, n * sizeof *fill);
   for (size_t t = 0; t < nt; ++t)
     for (int e = 0; e < 3; ++e) {

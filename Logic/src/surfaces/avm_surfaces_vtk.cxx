@@ -205,34 +205,6 @@ extern "C" AvmStatus avm_vtk_mask_close(AvmContext* ctx, uint8_t* mask, const in
   }
 }
 
-extern "C" AvmStatus avm_vtk_mask_open(AvmContext* ctx, uint8_t* mask, const int32_t dims[3], const double spacing[3],
-                                       double radius_mm, size_t* removed) {
-  *removed = 0;
-  if (!(radius_mm > 0)) return AVM_OK;
-  try {
-    avm_vtk::VtkMessages messages;
-    size_t n = voxel_count(dims);
-    const double r2 = radius_mm * radius_mm;
-    std::vector<unsigned char> zero(n);
-    for (size_t i = 0; i < n; ++i) zero[i] = mask[i] == 0;  // distance to outside the mask
-    auto d1 = squared_distance(zero, dims, spacing);
-    const double* a = static_cast<const double*>(d1->GetScalarPointer());
-    for (size_t i = 0; i < n; ++i) zero[i] = a[i] > r2;  // distance to the erosion
-    auto d2 = squared_distance(zero, dims, spacing);
-    const double* b = static_cast<const double*>(d2->GetScalarPointer());
-    for (size_t i = 0; i < n; ++i)
-      if (mask[i] && !(b[i] <= r2)) {
-        mask[i] = 0;
-        ++*removed;
-      }
-    if (messages.has_error())
-      return avm_fail(ctx, AVM_ERR_INTERNAL, "surfaces: opening: %s", messages.describe("VTK failed").c_str());
-    return AVM_OK;
-  } catch (const std::exception& e) {
-    return avm_fail(ctx, AVM_ERR_NO_MEMORY, "surfaces: opening: %s", e.what());
-  }
-}
-
 extern "C" AvmStatus avm_vtk_mask_blur(AvmContext* ctx, const uint8_t* mask, const int32_t dims[3], double sigma_voxels,
                                        float* field) {
   try {
