@@ -1,8 +1,8 @@
 /* Fit stress benchmark (not a test): avm_fit_run() with the default template on cases of both
  * stress families (fit_stress_cases.h) against every bar of issue 17 part 1, one JSON line per
  * case. Usage: bench_fit_stress OUT.jsonl [cases_per_family] [triangles] [noise_mm] [first] [adapt 0|1]
- * [quality_sweeps] [quality_boundary] (the last three override the defaults' adapt_wall_rows,
- * quality_sweeps and quality_boundary, for A/B runs).
+ * [quality_sweeps] [quality_boundary] [quality_untangle] (the last four override the defaults'
+ * adapt_wall_rows, quality_sweeps, quality_boundary and quality_untangle, for A/B runs).
  * fit_stress_report.py turns the lines into results/fit_stress.md. */
 #define _POSIX_C_SOURCE 200809L
 #include <stdio.h>
@@ -30,6 +30,8 @@ int main(int argc, char** argv) {
   if (argc > 6) params.adapt_wall_rows = atoi(argv[6]);
   if (argc > 7) params.quality_sweeps = atoi(argv[7]);
   if (argc > 8) params.quality_boundary = atoi(argv[8]);
+  if (argc > 9) params.quality_untangle = atoi(argv[9]);
+  if (argc > 10) params.quality_target_normal = atoi(argv[10]);
   FILE* out = fopen(argv[1], "w");
   if (!out) {
     fprintf(stderr, "bench_fit_stress: cannot write %s\n", argv[1]);

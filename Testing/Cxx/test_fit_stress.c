@@ -6,8 +6,9 @@
  * that really fail, and its placement part (avm_fit_quality_targets: interior nodes to their
  * surface, boundary nodes to the nearer of their curves) must equal the measurement. Asserted per
  * case: the fit succeeds; the quality stage's guarantee (every corner valid when stage 6 starts is
- * valid at the end, so invalid corners never grow); interior nodes lie on their surfaces within
- * 1 mm. The FE-surface bars themselves do not hold on most of these cases yet (issue 17): which
+ * valid at the end, so invalid corners never grow);
+ * boundary nodes within AVM_FIT_CURVE_TOLERANCE of their curves; interior nodes lie on their
+ * surfaces within 1 mm. The FE-surface bars themselves do not hold on most of these cases yet (issue 17): which
  * hold is printed per case; results/fit_stress.md has
  * the counts per bar over the benchmark. About 90 s of CPU on this machine (24 fits of 12k-triangle
  * targets; more than the usual 60 s because it needs 24 cases of two families). */
@@ -94,8 +95,9 @@ static int keep_stage5(void* user, const AvmFitProgress* p) {
   return 0;
 }
 
-/* The quality stage's guarantee: every corner that was valid when it started is valid at the end,
- * so the count of invalid corners never grows (margins 1e-9 apart absorb rounding). */
+/* The quality stage's guarantee: every corner that was valid when it started is valid at the end
+ * (its sweeps and the patches it untangles keep them), so the count of invalid corners never grows
+ * (margins 1e-9 apart absorb rounding). */
 static void check_guarantee(const AvmQuadMesh* fit, const Stage5* s5, int family, int index) {
   AVM_CHECK_MSG(s5->x != NULL, "family %d case %d: no stage-5 progress", family, index);
   if (!s5->x) return;
@@ -141,6 +143,10 @@ int main(void) {
                       qt.surface_max, qt.curve_max, b.surface_max, b.curve_max);
         AVM_CHECK(qt.meets == (q.meets && b.surface_max <= AVM_FIT_SURFACE_TOLERANCE &&
                                b.curve_max <= AVM_FIT_CURVE_TOLERANCE));
+        /* boundary nodes stay on their curves by construction (the quality stage moves them along the
+         * curves as given): the curve bar holds on every case */
+        AVM_CHECK_MSG(b.curve_max <= AVM_FIT_CURVE_TOLERANCE, "family %d case %d: a boundary node %.4f mm off its curve",
+                      family, i, b.curve_max);
         AVM_CHECK_MSG(b.surface_max < 1.0, "family %d case %d: an interior node %.3f mm off its surface", family, i,
                       b.surface_max);
         ++total;

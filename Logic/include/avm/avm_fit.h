@@ -165,6 +165,14 @@ typedef struct AvmFitParams {
   int32_t quality_boundary;       /* 1: the quality stage also slides boundary nodes along their target
                                      curves (not landmarks, curve ends or nodes on two curves) and moves
                                      leaflet side-column nodes on their leaflet; 0: interior nodes only */
+  int32_t quality_untangle;       /* 1: where a corner is still invalid after the sweeps, the quality
+                                     stage untangles patches around it (all their free nodes jointly,
+                                     kept only when invalid corners fall and none turns invalid) and
+                                     sweeps again; 0: sweeps only */
+  int32_t quality_target_normal;  /* 0 (default): the mesh's own node normals only; 1: the quality stage also keeps every corner's sine about its target
+                                     surface's normal at the node (a physical-space reference that folded
+                                     quads cannot tilt) at or above the fold margin, and untangles
+                                     against it (measured: no fewer folds, slower) */
   /* input checks */
   double max_curve_distance;      /* 3 mm: a curve whose mean distance to its surface exceeds
                                      this is contradictory input (AVM_ERR_FORMAT) */

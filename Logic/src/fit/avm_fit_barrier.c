@@ -51,6 +51,8 @@ typedef struct Barrier {
   const int32_t *nq_off, *nq; /* node -> quads */
   uint8_t* active;            /* node takes part in the next sweep */
   AvmFitSlide slide;          /* boundary nodes' curves (node_curve NULL: boundary nodes stay) */
+  double* tn;                 /* per node: unit normal of its target surface there (3n), or NULL */
+  double tn_sign[AVM_COMPONENT_COUNT]; /* +-1: the target's winding against the mesh's, per component */
 } Barrier;
 
 /* How node i moves: 1 on its surface (interior nodes; leaflet side-column nodes when boundary
@@ -150,15 +152,17 @@ static int evaluate(const Barrier* b, const int32_t* ring, int n, double delta, 
       double on[3];
       const double* o = s->x + 3 * v;
       const double la = avm_dist3(s->x + 3 * quad[(k + 1) & 3], o), lb = avm_dist3(s->x + 3 * quad[(k + 3) & 3], o);
-      const double t = avm_quad_corner_margin(s->x, quad, k, nn) - AVM_QUAD_FOLD_MARGIN;
+      const double tm = avm_quad_corner_margin(s->x, quad, k, nn) - AVM_QUAD_FOLD_MARGIN;
+      const double tt = b->tn ? avm_quad_corner_sine(s->x, quad, k, b->tn + 3 * v) - AVM_QUAD_FOLD_MARGIN : tm;
+      const double t = tm < tt ? tm : tt;
       const double ratio = la > 0 && lb > 0 ? (la > lb ? la / lb : lb / la) : INFINITY;
       const double term = isfinite(ratio) ? 0.5 * (ratio + 1.0 / ratio) : 1e6;
-      const int ok = t >= 0;
+      const int bits = (tm >= 0) | (tt >= 0) << 1, ok = bits == 3;
       h->margin[h->corners] = t;
       h->upright[h->corners] = avm_quad_corner_sine(s->x, quad, k, own_normal(s->x, quad, on)) > 0;
       h->in_range[h->corners] = angle_in_range(s->x, quad, k, la, lb, 0.0);
       h->in_range_clear[h->corners] = angle_in_range(s->x, quad, k, la, lb, kAngleClearance);
-      h->valid[h->corners++] = (uint8_t)ok;
+      h->valid[h->corners++] = (uint8_t)bits;
       h->invalid += !ok;
       if (t < h->worst) h->worst = t;
       if (ratio > h->ratio) h->ratio = ratio;
@@ -190,13 +194,23 @@ static void tangent_frame(const double n[3], double t1[3], double t2[3]) {
   avm_cross3(n, t1, t2);
 }
 
+/* b->tn at node i for its current position: its target's normal there, oriented like the mesh. */
+static void update_tn(Barrier* b, int32_t i) {
+  if (!b->tn) return;
+  const int c = b->s->node_component[i];
+  double n[3];
+  if (!target_normal(b->s, c, b->s->x + 3 * i, n)) return;
+  for (int d = 0; d < 3; ++d) b->tn[3 * i + d] = b->tn_sign[c] * n[d];
+}
+
 /* Accept: every corner valid in before is valid in after, no corner turns over against its
  * quad's own normal, no corner angle leaves the fit's angle bar, and (unless onto_surface: a node getting back onto its surface) the smallest
  * margin of a neighbourhood with invalid corners does not drop. */
-static int keeps_valid(const Hood* before, const Hood* after, int onto_surface) {
+static int keeps_valid(const Hood* before, const Hood* after, int onto_surface, int free_move) {
   if (before->corners != after->corners) return 0;
+  if (free_move) return 1; /* inside an untangled patch: the patch as a whole is judged */
   for (int k = 0; k < before->corners; ++k) {
-    if (before->valid[k] && !after->valid[k]) return 0;
+    if (before->valid[k] & ~after->valid[k]) return 0;
     if (before->upright[k] && !after->upright[k]) return 0;
     /* the angle bar is kept like validity, so the share of quads with every angle in range never drops
      * (a node getting back onto its surface is exempt: being on the surface comes first) */
@@ -208,19 +222,20 @@ static int keeps_valid(const Hood* before, const Hood* after, int onto_surface) 
 /* One Gauss-Seidel step of movable node i: onto its surface when it is off it, then a
  * line search along the measure's descent direction in the target's tangent plane, each trial
  * point put back on the surface (closest point). Returns 1 when the node moved. */
-static int move_node(Barrier* b, int32_t i) {
+static int move_node(Barrier* b, int32_t i, int free_move) {
   AvmFitState* s = b->s;
   int32_t ring[kMaxRing];
   const int n = ring_of(b, i, ring);
   if (n < 0) return 0;
   const int c = s->node_component[i];
   double* xi = s->x + 3 * i;
-  double keep[3];
+  double keep[3], tn_keep[3] = {0, 0, 0};
   memcpy(keep, xi, sizeof keep);
+  if (b->tn) memcpy(tn_keep, b->tn + 3 * i, sizeof tn_keep);
   Hood h0, h1;
   if (!evaluate(b, ring, n, kDeltaValid, &h0)) return 0;
-  const double delta = h0.invalid ? kDeltaUntangle : kDeltaValid;
-  if (h0.invalid) evaluate(b, ring, n, delta, &h0);
+  const double delta = h0.invalid || free_move ? kDeltaUntangle : kDeltaValid;
+  if (delta != kDeltaValid) evaluate(b, ring, n, delta, &h0);
   int moved = 0;
   double cp[3];
   /* A node off its surface (stage 5's last resort leaves some) goes onto it at the first point of
@@ -229,10 +244,17 @@ static int move_node(Barrier* b, int32_t i) {
   int off = avm_bvh_closest(s->bvh[c], xi, cp, NULL) > 1e-9;
   if (off) {
     memcpy(xi, cp, sizeof cp);
-    if (evaluate(b, ring, n, delta, &h1) && keeps_valid(&h0, &h1, 1))
+    update_tn(b, i);
+    if (evaluate(b, ring, n, delta, &h1) && keeps_valid(&h0, &h1, 1, free_move))
       h0 = h1, memcpy(keep, xi, sizeof keep), moved = 1, off = 0;
     else
       memcpy(xi, keep, sizeof keep);
+    if (b->tn) {
+      if (moved)
+        memcpy(tn_keep, b->tn + 3 * i, sizeof tn_keep);
+      else
+        memcpy(b->tn + 3 * i, tn_keep, sizeof tn_keep);
+    }
   }
   double nrm[3], t1[3], t2[3];
   if (!target_normal(s, c, xi, nrm)) return moved;
@@ -247,10 +269,12 @@ static int move_node(Barrier* b, int32_t i) {
   for (int axis = 0; axis < 2; ++axis) {
     const double* t = axis ? t2 : t1;
     for (int d = 0; d < 3; ++d) xi[d] = keep[d] + fd * t[d];
+    update_tn(b, i);
     evaluate(b, ring, n, delta, &h1);
     g[axis] = (h1.measure - h0.measure) / fd;
   }
   memcpy(xi, keep, sizeof keep);
+  if (b->tn) memcpy(b->tn + 3 * i, tn_keep, sizeof tn_keep);
   const double gl = sqrt(g[0] * g[0] + g[1] * g[1]);
   if (!(gl > 0) || !isfinite(gl)) return moved;
   double dir[3];
@@ -260,31 +284,34 @@ static int move_node(Barrier* b, int32_t i) {
     double p[3];
     for (int d = 0; d < 3; ++d) p[d] = keep[d] + step * dir[d];
     avm_bvh_closest(s->bvh[c], p, xi, NULL);
+    update_tn(b, i);
     if (evaluate(b, ring, n, delta, &h1) && (off || h1.measure < h0.measure - 1e-12 * fabs(h0.measure)) &&
-        keeps_valid(&h0, &h1, off)) {
+        keeps_valid(&h0, &h1, off, free_move)) {
       for (int r = 0; r < n; ++r) b->active[ring[r]] = 1;
       return 1;
     }
   }
   memcpy(xi, keep, sizeof keep);
+  if (b->tn) memcpy(b->tn + 3 * i, tn_keep, sizeof tn_keep);
   return moved;
 }
 
 /* One Gauss-Seidel step of boundary node i along its curve c (1-D, arc length u): the measure's
  * central difference in u gives the direction, then a line search of points on the curve itself,
  * accepted by the same rule as a surface move. A node that moves lies on the curve exactly. */
-static int move_curve_node(Barrier* b, int32_t i, const AvmSlideCurve* c) {
+static int move_curve_node(Barrier* b, int32_t i, const AvmSlideCurve* c, int free_move) {
   AvmFitState* s = b->s;
   int32_t ring[kMaxRing];
   const int n = ring_of(b, i, ring);
   if (n < 0) return 0;
   double* xi = s->x + 3 * i;
-  double keep[3];
+  double keep[3], tn_keep[3] = {0, 0, 0};
   memcpy(keep, xi, sizeof keep);
+  if (b->tn) memcpy(tn_keep, b->tn + 3 * i, sizeof tn_keep);
   Hood h0, h1;
   if (!evaluate(b, ring, n, kDeltaValid, &h0)) return 0;
-  const double delta = h0.invalid ? kDeltaUntangle : kDeltaValid;
-  if (h0.invalid) evaluate(b, ring, n, delta, &h0);
+  const double delta = h0.invalid || free_move ? kDeltaUntangle : kDeltaValid;
+  if (delta != kDeltaValid) evaluate(b, ring, n, delta, &h0);
   double len = 0;
   const int32_t nb = s->nbr_offset[i], ne = s->nbr_offset[i + 1];
   for (int32_t j = nb; j < ne; ++j) len += avm_dist3(s->x + 3 * s->nbr[j], keep) / (double)(ne - nb);
@@ -293,22 +320,32 @@ static int move_curve_node(Barrier* b, int32_t i, const AvmSlideCurve* c) {
   double m[2];
   for (int side = 0; side < 2; ++side) {
     avm_fit_slide_point(c, u0 + (side ? fd : -fd), xi);
+    update_tn(b, i);
     evaluate(b, ring, n, delta, &h1);
     m[side] = h1.measure;
   }
   memcpy(xi, keep, sizeof keep);
+  if (b->tn) memcpy(b->tn + 3 * i, tn_keep, sizeof tn_keep);
   if (!(m[0] != m[1]) || !isfinite(m[0] - m[1])) return 0;
   const double dir = m[1] < m[0] ? 1.0 : -1.0;
   double step = kFirstStep * len;
   for (int k = 0; k <= kHalvings; ++k, step *= 0.5) {
     avm_fit_slide_point(c, u0 + dir * step, xi);
+    update_tn(b, i);
     if (evaluate(b, ring, n, delta, &h1) && h1.measure < h0.measure - 1e-12 * fabs(h0.measure) &&
-        keeps_valid(&h0, &h1, 0)) {
+        keeps_valid(&h0, &h1, 0, free_move)) {
       for (int r = 0; r < n; ++r) b->active[ring[r]] = 1;
       return 1;
     }
   }
   memcpy(xi, keep, sizeof keep);
+  if (b->tn) memcpy(b->tn + 3 * i, tn_keep, sizeof tn_keep);
+  return 0;
+}
+
+static int move_any(Barrier* b, int32_t i, int how, int free_move) {
+  if (how == kOnSurface) return move_node(b, i, free_move);
+  if (how == kAlongCurve) return move_curve_node(b, i, &b->slide.curve[b->slide.node_curve[i]], free_move);
   return 0;
 }
 
@@ -324,6 +361,224 @@ static int needs_work(const Barrier* b, int32_t i) {
       avm_bvh_closest(s->bvh[s->node_component[i]], s->x + 3 * i, NULL, NULL) > 1e-9)
     return 1;
   return h.invalid > 0 || h.worst < kActiveSine - AVM_QUAD_FOLD_MARGIN;
+}
+
+/* ------------------------------------------------------------------ patch untangling
+ *
+ * Single-node moves that may never invalidate a valid corner cannot undo a fold whose repair
+ * passes through worse states. So, where a node has an invalid corner, the free nodes of a patch
+ * around it (all nodes within kPatchRings[r] quad rings) minimise the patch's regularised measure
+ * jointly (block Gauss-Seidel: each node in turn, its move accepted when the measure drops, with
+ * no validity rule), and the patch result is kept only when it has fewer invalid corners than
+ * before, no corner of the patch or of the ring around it (every corner the moves can change)
+ * that was valid turned invalid, and no more inverted or out-of-angle-bar quads; otherwise the
+ * patch goes back. The per-corner guarantee of the stage therefore still holds. */
+static const int kPatchRings[] = {2, 4};
+enum { kPatchPasses = 12, kMaxPatch = 1024 };
+
+/* The corners at node v: bits 2a and 2a + 1 of valid set when v's corner in its a-th quad is valid
+ * by the fold definition and about the target's normal (b->tn; always set without it). */
+typedef struct NodeCorners {
+  uint16_t valid;
+  uint8_t invalid;
+} NodeCorners;
+
+static void node_corners(const Barrier* b, int32_t v, NodeCorners* out) {
+  const AvmFitState* s = b->s;
+  const int32_t count = b->nq_off[v + 1] - b->nq_off[v];
+  out->valid = 0, out->invalid = 0;
+  if (count > kMaxValence) return;
+  double nn[3];
+  avm_quad_node_normal(s->x, s->quads, b->nq + b->nq_off[v], count, nn);
+  for (int32_t a = 0; a < count; ++a) {
+    const int32_t* quad = s->quads + 4 * b->nq[b->nq_off[v] + a];
+    const int k = corner_of(quad, v);
+    const int ok_m = avm_quad_corner_margin(s->x, quad, k, nn) >= AVM_QUAD_FOLD_MARGIN;
+    const int ok_t = !b->tn || avm_quad_corner_sine(s->x, quad, k, b->tn + 3 * v) >= AVM_QUAD_FOLD_MARGIN;
+    out->valid |= (uint16_t)((ok_m | ok_t << 1) << (2 * a));
+    out->invalid += !(ok_m && ok_t);
+  }
+}
+
+/* Quad q: bit 0 inverted (a corner turned over against the quad's own normal), bit 1 a corner angle
+ * outside the angle bar, bit 2 a corner invalid (node_corners' definition). */
+static int quad_faults(const Barrier* b, int32_t q) {
+  const AvmFitState* s = b->s;
+  const int32_t* quad = s->quads + 4 * q;
+  double on[3];
+  own_normal(s->x, quad, on);
+  int f = 0;
+  for (int k = 0; k < 4; ++k) {
+    const int32_t v = quad[k];
+    const double* o = s->x + 3 * v;
+    const double la = avm_dist3(s->x + 3 * quad[(k + 1) & 3], o), lb = avm_dist3(s->x + 3 * quad[(k + 3) & 3], o);
+    if (!(avm_quad_corner_sine(s->x, quad, k, on) > 0)) f |= 1;
+    if (!angle_in_range(s->x, quad, k, la, lb, 0.0)) f |= 2;
+    const int32_t count = b->nq_off[v + 1] - b->nq_off[v];
+    double nn[3];
+    avm_quad_node_normal(s->x, s->quads, b->nq + b->nq_off[v], count, nn);
+    if (avm_quad_corner_margin(s->x, quad, k, nn) < AVM_QUAD_FOLD_MARGIN ||
+        (b->tn && avm_quad_corner_sine(s->x, quad, k, b->tn + 3 * v) < AVM_QUAD_FOLD_MARGIN))
+      f |= 4;
+  }
+  return f;
+}
+
+/* Per-part scratch of the untangling (components are disjoint, so the halves never share an
+ * entry of the node and quad stamps). */
+typedef struct Patch {
+  int32_t* nodes;  /* the patch (BFS order), then the ring around it: n_all in all */
+  NodeCorners* before;
+  double* keep;    /* positions of the patch nodes */
+  double* keep_tn; /* and their target normals (when b->tn) */
+  int32_t* quads;  /* quads of the patch and ring nodes */
+  int n_patch, n_all, n_quads;
+} Patch;
+
+typedef struct Untangle {
+  Barrier* b;
+  uint8_t* seeded; /* node lies in a patch already tried in this round (not a seed again) */
+  int32_t *node_stamp, *quad_stamp; /* n_nodes and n_quads entries */
+  int32_t stamp[2];
+  Patch patch[2];
+  size_t tried[2], kept[2], fixed[2]; /* patches tried, kept, invalid corners removed */
+} Untangle;
+
+/* Gathers the patch of rings quad rings around seed and the ring around it. Returns 0 when the
+ * patch would exceed kMaxPatch nodes. */
+static int gather(Untangle* u, int part, int32_t seed, int rings) {
+  Barrier* b = u->b;
+  Patch* p = &u->patch[part];
+  const int32_t stamp = u->stamp[part] += 2; /* even stamps part 0, odd part 1 */
+  int n = 0, level_begin = 0;
+  p->nodes[n++] = seed, u->node_stamp[seed] = stamp;
+  for (int r = 0; r <= rings; ++r) {
+    const int level_end = n;
+    if (r == rings) p->n_patch = n;
+    for (int k = level_begin; k < level_end; ++k) {
+      const int32_t v = p->nodes[k];
+      for (int32_t a = b->nq_off[v]; a < b->nq_off[v + 1]; ++a)
+        for (int c = 0; c < 4; ++c) {
+          const int32_t w = b->s->quads[4 * b->nq[a] + c];
+          if (u->node_stamp[w] == stamp) continue;
+          if (n == kMaxPatch) return 0;
+          u->node_stamp[w] = stamp, p->nodes[n++] = w;
+        }
+    }
+    level_begin = level_end;
+  }
+  p->n_all = n;
+  p->n_quads = 0;
+  for (int k = 0; k < n; ++k) {
+    const int32_t v = p->nodes[k];
+    for (int32_t a = b->nq_off[v]; a < b->nq_off[v + 1]; ++a) {
+      const int32_t q = b->nq[a];
+      if (u->quad_stamp[q] == stamp) continue;
+      if (p->n_quads == kMaxPatch * kMaxValence) return 0;
+      u->quad_stamp[q] = stamp, p->quads[p->n_quads++] = q;
+    }
+  }
+  return 1;
+}
+
+/* Quads of the patch and its ring that are inverted, and that fail the angle bar. */
+static void patch_faults(const Barrier* b, const Patch* p, int* inverted, int* failing) {
+  *inverted = 0, *failing = 0;
+  for (int k = 0; k < p->n_quads; ++k) {
+    const int f = quad_faults(b, p->quads[k]);
+    *inverted += f & 1, *failing += (f & 2) != 0;
+  }
+}
+
+/* Untangles the patch around seed; returns the number of invalid corners it removed (0 when the
+ * patch went back). */
+static int untangle_patch(Untangle* u, int part, int32_t seed, int rings) {
+  Barrier* b = u->b;
+  AvmFitState* s = b->s;
+  Patch* p = &u->patch[part];
+  if (!gather(u, part, seed, rings)) return 0;
+  for (int k = 0; k < p->n_patch; ++k) u->seeded[p->nodes[k]] = 1;
+  int invalid0 = 0, inverted0, angle0;
+  for (int k = 0; k < p->n_all; ++k) {
+    node_corners(b, p->nodes[k], &p->before[k]);
+    invalid0 += p->before[k].invalid;
+  }
+  if (!invalid0) return 0;
+  patch_faults(b, p, &inverted0, &angle0);
+  for (int k = 0; k < p->n_patch; ++k) {
+    memcpy(p->keep + 3 * k, s->x + 3 * p->nodes[k], 3 * sizeof(double));
+    if (b->tn) memcpy(p->keep_tn + 3 * k, b->tn + 3 * p->nodes[k], 3 * sizeof(double));
+  }
+  ++u->tried[part];
+  for (int pass = 0; pass < kPatchPasses; ++pass) {
+    int moved = 0;
+    for (int k = 0; k < p->n_patch; ++k) {
+      const int32_t v = p->nodes[k];
+      moved += move_any(b, v, how_moves(b, (size_t)v), 1);
+    }
+    if (!moved) break;
+  }
+  int invalid1 = 0, inverted1, angle1, lost = 0;
+  for (int k = 0; k < p->n_all && !lost; ++k) {
+    NodeCorners now;
+    node_corners(b, p->nodes[k], &now);
+    invalid1 += now.invalid;
+    lost = (p->before[k].valid & ~now.valid) != 0;
+  }
+  patch_faults(b, p, &inverted1, &angle1);
+  if (!lost && invalid1 < invalid0 && inverted1 <= inverted0 && angle1 <= angle0) {
+    ++u->kept[part];
+    for (int k = 0; k < p->n_all; ++k) b->active[p->nodes[k]] = 1;
+    return invalid0 - invalid1;
+  }
+  for (int k = 0; k < p->n_patch; ++k) {
+    memcpy(s->x + 3 * p->nodes[k], p->keep + 3 * k, 3 * sizeof(double));
+    if (b->tn) memcpy(b->tn + 3 * p->nodes[k], p->keep_tn + 3 * k, 3 * sizeof(double));
+  }
+  return 0;
+}
+
+static void untangle_part(void* user, int part, size_t begin, size_t end) {
+  (void)begin, (void)end;
+  Untangle* u = (Untangle*)user;
+  const AvmFitState* s = u->b->s;
+  for (size_t r = 0; r < sizeof kPatchRings / sizeof kPatchRings[0]; ++r) {
+    for (size_t i = 0; i < s->n_nodes; ++i)
+      if ((s->node_component[i] == AVM_COMPONENT_WALL) == (part == 0)) u->seeded[i] = 0;
+    for (size_t i = 0; i < s->n_nodes; ++i) {
+      if ((s->node_component[i] == AVM_COMPONENT_WALL) != (part == 0) || u->seeded[i]) continue;
+      NodeCorners c;
+      node_corners(u->b, (int32_t)i, &c);
+      if (c.invalid) u->fixed[part] += (size_t)untangle_patch(u, part, (int32_t)i, kPatchRings[r]);
+    }
+  }
+}
+
+/* Runs the patch untangling over the whole mesh (the wall and the leaflets side by side). */
+static AvmStatus untangle(Barrier* b) {
+  const AvmFitState* s = b->s;
+  Untangle u;
+  memset(&u, 0, sizeof u);
+  u.b = b, u.stamp[1] = 1;
+  u.node_stamp = (int32_t*)calloc(s->n_nodes + 1, sizeof(int32_t));
+  u.quad_stamp = (int32_t*)calloc(s->n_quads + 1, sizeof(int32_t));
+  u.seeded = (uint8_t*)calloc(s->n_nodes + 1, 1);
+  int ok = u.node_stamp && u.quad_stamp && u.seeded;
+  for (int part = 0; part < 2 && ok; ++part) {
+    Patch* p = &u.patch[part];
+    p->nodes = (int32_t*)malloc(kMaxPatch * sizeof(int32_t));
+    p->before = (NodeCorners*)malloc(kMaxPatch * sizeof(NodeCorners));
+    p->keep = (double*)malloc(3 * kMaxPatch * sizeof(double));
+    p->keep_tn = (double*)malloc(3 * kMaxPatch * sizeof(double));
+    p->quads = (int32_t*)malloc(kMaxPatch * kMaxValence * sizeof(int32_t));
+    ok = p->nodes && p->before && p->keep && p->keep_tn && p->quads;
+  }
+  if (ok) avm_parallel_halves(s->params->num_threads, 2, untangle_part, &u);
+  for (int part = 0; part < 2; ++part)
+    free(u.patch[part].nodes), free(u.patch[part].before), free(u.patch[part].keep), free(u.patch[part].keep_tn),
+        free(u.patch[part].quads);
+  free(u.node_stamp), free(u.quad_stamp), free(u.seeded);
+  return ok ? AVM_OK : avm_fail(s->ctx, AVM_ERR_NO_MEMORY, "fit: out of memory in the quality stage");
 }
 
 /* One sweep's work split by component (avm_parallel_halves with n = 2): part 0 the wall, part 1
@@ -349,13 +604,37 @@ static void sweep_part(void* user, int part, size_t begin, size_t end) {
     if (job->phase == 0) {
       if (!job->now[i] || how == kStays) continue;
       ++tried;
-      moved += (size_t)(how == kOnSurface ? move_node(b, (int32_t)i)
-                                          : move_curve_node(b, (int32_t)i, &b->slide.curve[b->slide.node_curve[i]]));
+      moved += (size_t)move_any(b, (int32_t)i, how, 0);
     } else if (b->active[i]) {
       b->active[i] = how != kStays && needs_work(b, (int32_t)i);
     }
   }
   job->moved[part] = moved, job->tried[part] = tried;
+}
+
+/* Sweeps from the nodes marked in job->b->active until one moves no node (at most quality_sweeps),
+ * reporting progress over [from, to] of the stage's share. */
+static AvmStatus run_sweeps(SweepJob* job, double from, double to) {
+  Barrier* b = job->b;
+  AvmFitState* s = b->s;
+  const size_t n = s->n_nodes;
+  uint8_t* now = (uint8_t*)job->now;
+  const int sweeps = s->params->quality_sweeps;
+  for (int sweep = 0; sweep < sweeps; ++sweep) {
+    memcpy(now, b->active, n);
+    memset(b->active, 0, n);
+    job->phase = 0;
+    avm_parallel_halves(s->params->num_threads, 2, sweep_part, job);
+    const size_t moved = job->moved[0] + job->moved[1], tried = job->tried[0] + job->tried[1];
+    job->phase = 1; /* a moved node's neighbours join only when they need work */
+    avm_parallel_halves(s->params->num_threads, 2, sweep_part, job);
+    const double f = from + (to - from) * (sweep + 1) / (double)sweeps;
+    if (avm_fit_report(s, AVM_FIT_STAGE_QUALITY, -1, NULL, -1.0,
+                       avm_fit_stage_start(AVM_FIT_STAGE_QUALITY) + avm_fit_stage_share(AVM_FIT_STAGE_QUALITY) * f))
+      return avm_fail(s->ctx, AVM_ERR_CANCELLED, "fit: cancelled in the quality stage");
+    if (!moved || !tried) break;
+  }
+  return AVM_OK;
 }
 
 AvmStatus avm_fit_stage_quality(AvmFitState* s, const AvmQuadMesh* templ, const AvmFitTargets* targets) {
@@ -379,28 +658,35 @@ AvmStatus avm_fit_stage_quality(AvmFitState* s, const AvmQuadMesh* templ, const 
     avm_fit_slide_free(&b.slide);
     return avm_fail(s->ctx, AVM_ERR_NO_MEMORY, "fit: out of memory in the quality stage");
   }
+  if (s->params->quality_target_normal && (b.tn = (double*)malloc(3 * n * sizeof(double) + 1)) != NULL) {
+    /* each target's winding against the mesh's, by the majority of nodes */
+    double agree[AVM_COMPONENT_COUNT] = {0};
+    for (size_t v = 0; v < n; ++v) {
+      double nn[3], t[3] = {0, 0, 0};
+      const int c = s->node_component[v];
+      target_normal(s, c, s->x + 3 * v, t);
+      memcpy(b.tn + 3 * v, t, sizeof t);
+      const int32_t count = nq_off[v + 1] - nq_off[v];
+      avm_quad_node_normal(s->x, s->quads, nq + nq_off[v], count, nn);
+      if (c >= 0 && c < AVM_COMPONENT_COUNT) agree[c] += avm_dot3(nn, t) >= 0 ? 1 : -1;
+    }
+    for (int c = 0; c < AVM_COMPONENT_COUNT; ++c) b.tn_sign[c] = agree[c] >= 0 ? 1.0 : -1.0;
+    for (size_t v = 0; v < n; ++v)
+      for (int d = 0; d < 3; ++d) b.tn[3 * v + d] *= b.tn_sign[s->node_component[v]];
+  }
   SweepJob job = {&b, now, 1, {0, 0}, {0, 0}};
   memset(b.active, 1, n);
   avm_parallel_halves(s->params->num_threads, 2, sweep_part, &job);
   s->stage_iteration = 0;
-  const int sweeps = s->params->quality_sweeps;
-  for (int sweep = 0; sweep < sweeps; ++sweep) {
-    memcpy(now, b.active, n);
-    memset(b.active, 0, n);
-    job.phase = 0;
-    avm_parallel_halves(s->params->num_threads, 2, sweep_part, &job);
-    const size_t moved = job.moved[0] + job.moved[1], tried = job.tried[0] + job.tried[1];
-    job.phase = 1; /* a moved node's neighbours join only when they need work */
-    avm_parallel_halves(s->params->num_threads, 2, sweep_part, &job);
-    if (avm_fit_report(s, AVM_FIT_STAGE_QUALITY, -1, NULL, -1.0,
-                       avm_fit_stage_start(AVM_FIT_STAGE_QUALITY) +
-                           avm_fit_stage_share(AVM_FIT_STAGE_QUALITY) * (sweep + 1) / (double)sweeps)) {
-      st = avm_fail(s->ctx, AVM_ERR_CANCELLED, "fit: cancelled in the quality stage");
-      break;
-    }
-    if (!moved || !tried) break;
+  /* sweeps, then (when a corner is still invalid) the patch untangling and sweeps again from the
+   * nodes of the patches it kept */
+  const int untangling = s->params->quality_untangle;
+  st = run_sweeps(&job, 0.0, untangling ? 0.5 : 1.0);
+  if (st == AVM_OK && untangling) {
+    st = untangle(&b);
+    if (st == AVM_OK) st = run_sweeps(&job, 0.5, 1.0);
   }
-  free(nq_off), free(nq), free(b.active), free(now);
+  free(nq_off), free(nq), free(b.active), free(now), free(b.tn);
   avm_fit_slide_free(&b.slide);
   return st;
 }

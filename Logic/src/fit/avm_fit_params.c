@@ -25,6 +25,8 @@ void avm_fit_params_default(AvmFitParams* p) {
   p->projection_relaxation = 0.5;
   p->quality_sweeps = 12;
   p->quality_boundary = 1;
+  p->quality_untangle = 1;
+  p->quality_target_normal = 0;
   p->max_curve_distance = 3.0;
   p->num_threads = 2;
   p->adapt_wall_rows = 0;
@@ -58,6 +60,8 @@ AvmStatus avm_fit_params_validate(AvmContext* ctx, const AvmFitParams* p) {
   COUNT(projection_rounds, 0, 1000);
   COUNT(quality_sweeps, 0, 1000);
   COUNT(quality_boundary, 0, 1);
+  COUNT(quality_untangle, 0, 1);
+  COUNT(quality_target_normal, 0, 1);
   COUNT(num_threads, 1, 256);
   COUNT(adapt_wall_rows, 0, 1);
   WEIGHT(landmark_weight, 1e6);
