@@ -62,8 +62,16 @@
  *                is accepted only when the measure drops, every valid corner of the neighbourhood
  *                stays valid, no corner turns over against its quad's normal and, where corners
  *                are invalid, the smallest margin does not drop: the count of invalid corners
- *                never grows, and a mesh that enters the stage valid leaves it valid. Boundary,
- *                side and landmark nodes stay.
+ *                never grows, and a mesh that enters the stage valid leaves it valid. With
+ *                quality_boundary, boundary nodes slide along their target curves as given (1-D
+ *                arc-length parameter: a node that moves lies on its curve) and leaflet side-column
+ *                nodes move on their leaflet, by the same rule; landmarks, the end nodes of open
+ *                curves and nodes on two curves stay. With quality_untangle, where a corner is
+ *                still invalid, the free nodes of a patch around it (2, then 4 quad rings) descend
+ *                the measure jointly without the per-move rule, and the patch is kept only when its
+ *                invalid corners fall, no valid corner of the patch or of the ring around it turns
+ *                invalid, and no more quads are inverted or outside the angle bar; then the sweeps
+ *                run again. (quality_boundary is off by default.)
  *
  * The loss terms (each is a sum of squared residuals r; Ceres minimises 1/2 sum r^2):
  *   chamfer (paper eq. 3, first half, point-to-surface form)
@@ -162,9 +170,11 @@ typedef struct AvmFitParams {
   /* stage 6 */
   int32_t quality_sweeps;         /* 12: Gauss-Seidel sweeps of the quality stage at most (it stops
                                      earlier when a sweep moves no node); 0: no quality stage */
-  int32_t quality_boundary;       /* 1: the quality stage also slides boundary nodes along their target
-                                     curves (not landmarks, curve ends or nodes on two curves) and moves
-                                     leaflet side-column nodes on their leaflet; 0: interior nodes only */
+  int32_t quality_boundary;       /* 0 (default): the quality stage moves interior nodes only; 1: it also
+                                     slides boundary nodes along their target curves (not landmarks, curve
+                                     ends or nodes on two curves) and moves leaflet side-column nodes on
+                                     their leaflet. Off by default: with it, reversing every target curve
+                                     moves test_fit's nodes by 0.12 mm (the bar is 0.05 mm) */
   int32_t quality_untangle;       /* 1: where a corner is still invalid after the sweeps, the quality
                                      stage untangles patches around it (all their free nodes jointly,
                                      kept only when invalid corners fall and none turns invalid) and

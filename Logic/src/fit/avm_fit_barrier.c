@@ -16,9 +16,13 @@
  * stage valid leaves it valid: a guarantee by construction, not by a tuned constant. The fit's angle
  * bar is kept the same way: no move takes a corner angle out of [AVM_FIT_ANGLE_MIN, AVM_FIT_ANGLE_MAX]
  * (except a node's step back onto its surface), so the stage never lowers the share of quads whose
- * angles are all in range. Interior
- * nodes move in the tangent plane of their target surface and back onto it (closest point);
- * boundary, side and landmark nodes stay where stages 3-5 put them. */
+ * angles are all in range. Interior nodes (and, with quality_boundary, leaflet side-column nodes)
+ * move in the tangent plane of their target surface and back onto it (closest point); boundary
+ * nodes slide along their target curves (avm_fit_slide.c); landmarks, open-curve ends and nodes on
+ * two curves stay where stages 3-5 put them. Where corners are still invalid after the sweeps, the
+ * patch untangling below (quality_untangle) moves whole patches jointly, judged as a patch.
+ * One file of about 700 lines: the sweeps and the patch untangling share the neighbourhood
+ * evaluation, the acceptance rule and the node moves, which are static here. */
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -644,7 +648,7 @@ AvmStatus avm_fit_stage_quality(AvmFitState* s, const AvmQuadMesh* templ, const 
   memset(&b, 0, sizeof b);
   b.s = s;
   int32_t *nq_off = NULL, *nq = NULL;
-  AvmStatus st = s->params->quality_boundary ? avm_fit_slide_init(&b.slide, s->ctx, n, templ, targets) : AVM_OK;
+  AvmStatus st = s->params->quality_boundary ? avm_fit_slide_init(&b.slide, s->ctx, n, s->x, templ, targets) : AVM_OK;
   if (st == AVM_OK) st = avm_fit_node_quads(s, &nq_off, &nq);
   if (st != AVM_OK) {
     avm_fit_slide_free(&b.slide);

@@ -24,7 +24,7 @@ void avm_fit_params_default(AvmFitParams* p) {
   p->projection_rounds = 8;
   p->projection_relaxation = 0.5;
   p->quality_sweeps = 12;
-  p->quality_boundary = 1;
+  p->quality_boundary = 0;
   p->quality_untangle = 1;
   p->quality_target_normal = 0;
   p->max_curve_distance = 3.0;

@@ -33,14 +33,52 @@ static int curve_make(AvmSlideCurve* c, const AvmPolyline* pl, int closed) {
   return 1;
 }
 
+/* The curve in a canonical order, so that the slides do not depend on how the curve was drawn
+ * (direction, and a loop's first point): running from near node a towards node b of its template
+ * node set (a, b at positions pa, pb); a loop starts at its point nearest to pa. The points are the
+ * same, so the arc lengths come out bit for bit the same whichever way the curve was given. */
+static void curve_canonical(AvmSlideCurve* c, const double pa[3], const double pb[3]) {
+  if (c->n < 3) return;
+  const size_t m = c->closed ? c->n - 1 : c->n; /* distinct points */
+  size_t start = 0;
+  int reverse = 0;
+  if (c->closed) {
+    double best = INFINITY;
+    for (size_t i = 0; i < m; ++i) {
+      const double d = avm_dist3(c->p + 3 * i, pa);
+      if (d < best) best = d, start = i;
+    }
+    double t[3], ab[3];
+    avm_sub3(c->p + 3 * ((start + 1) % m), c->p + 3 * ((start + m - 1) % m), t);
+    avm_sub3(pb, pa, ab);
+    reverse = avm_dot3(t, ab) < 0;
+  } else {
+    reverse = avm_dist3(c->p, pa) + avm_dist3(c->p + 3 * (m - 1), pb) >
+              avm_dist3(c->p, pb) + avm_dist3(c->p + 3 * (m - 1), pa);
+    if (reverse) start = m - 1;
+  }
+  double* q = (double*)malloc(3 * c->n * sizeof(double));
+  if (!q) return; /* keeps the given order: the slides stay valid, only not direction-independent */
+  for (size_t k = 0; k < m; ++k) {
+    const size_t i = reverse ? (start + m - k) % m : (start + k) % m;
+    memcpy(q + 3 * k, c->p + 3 * i, 3 * sizeof(double));
+  }
+  if (c->closed) memcpy(q + 3 * m, q, 3 * sizeof(double));
+  free(c->p);
+  c->p = q;
+  c->cum[0] = 0;
+  for (size_t i = 1; i < c->n; ++i) c->cum[i] = c->cum[i - 1] + avm_dist3(c->p + 3 * (i - 1), c->p + 3 * i);
+  c->length = c->cum[c->n - 1];
+}
+
 void avm_fit_slide_free(AvmFitSlide* sl) {
   for (int k = 0; k < AVM_FIT_CURVE_COUNT; ++k) free(sl->curve[k].p), free(sl->curve[k].cum);
   free(sl->node_curve);
   memset(sl, 0, sizeof *sl);
 }
 
-AvmStatus avm_fit_slide_init(AvmFitSlide* sl, AvmContext* ctx, size_t n_nodes, const AvmQuadMesh* templ,
-                             const AvmFitTargets* t) {
+AvmStatus avm_fit_slide_init(AvmFitSlide* sl, AvmContext* ctx, size_t n_nodes, const double* x,
+                             const AvmQuadMesh* templ, const AvmFitTargets* t) {
   memset(sl, 0, sizeof *sl);
   sl->node_curve = (int8_t*)malloc(n_nodes + 1);
   uint8_t* sets = (uint8_t*)calloc(n_nodes + 1, 1); /* how many curve node sets hold the node */
@@ -54,6 +92,7 @@ AvmStatus avm_fit_slide_init(AvmFitSlide* sl, AvmContext* ctx, size_t n_nodes, c
     return avm_fail(ctx, AVM_ERR_NO_MEMORY, "fit: out of memory in the quality stage");
   }
   memset(sl->node_curve, -1, n_nodes + 1);
+  int oriented[AVM_FIT_CURVE_COUNT] = {0};
   for (size_t k = 0; k < avm_quadmesh_node_set_count(templ); ++k) {
     size_t count;
     const int32_t* ids;
@@ -61,6 +100,13 @@ AvmStatus avm_fit_slide_init(AvmFitSlide* sl, AvmContext* ctx, size_t n_nodes, c
     const int curve = avm_fit_curve_index(avm_template_target_curve(name));
     if (curve < 0 || !ids) continue;
     const int loop = curve == AVM_FIT_CURVE_WALL_INFLOW || curve == AVM_FIT_CURVE_WALL_OUTFLOW;
+    /* the curve's order from the first set naming it (a leaflet's and the wall's attachment sets
+     * run the same way, commissure to commissure) */
+    if (!oriented[curve] && count >= 2 && ids[0] >= 0 && (size_t)ids[0] < n_nodes && ids[1] >= 0 &&
+        (size_t)ids[1] < n_nodes && ids[count - 1] >= 0 && (size_t)ids[count - 1] < n_nodes) {
+      curve_canonical(&sl->curve[curve], x + 3 * ids[0], x + 3 * (loop ? ids[1] : ids[count - 1]));
+      oriented[curve] = 1;
+    }
     for (size_t i = 0; i < count; ++i) {
       const int32_t v = ids[i];
       if (v < 0 || (size_t)v >= n_nodes) continue;

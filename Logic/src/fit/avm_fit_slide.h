@@ -26,11 +26,13 @@ typedef struct AvmFitSlide {
 
 /* Which nodes slide along which curve: every node of a template node set with a target curve
  * (avm_template_target_curve) except the two end nodes of an open set (commissure ends), nodes in
- * two such sets and landmark nodes (hinges, commissures), which stay. The rims are loops. Fails
+ * two such sets and landmark nodes (hinges, commissures), which stay. The rims are loops. Each
+ * curve is put in a canonical order from the nodes' positions x (3 per node), so that the result
+ * does not depend on the direction the curve was drawn in or on a loop's first point. Fails
  * only when out of memory; a curve missing from t gives no sliding nodes. avm_fit_slide_free()
  * releases it (also after a failure). */
-AvmStatus avm_fit_slide_init(AvmFitSlide* sl, AvmContext* ctx, size_t n_nodes, const AvmQuadMesh* templ,
-                             const AvmFitTargets* t);
+AvmStatus avm_fit_slide_init(AvmFitSlide* sl, AvmContext* ctx, size_t n_nodes, const double* x,
+                             const AvmQuadMesh* templ, const AvmFitTargets* t);
 void avm_fit_slide_free(AvmFitSlide* sl);
 
 /* Arc length of the point of curve c nearest to p. */
