@@ -377,7 +377,9 @@ class TestViewerInfer : public QObject {
     double c[3];
     w_->inference()->roiCentre(c);
     const double err = dist(c, truthCentre_);
-    QVERIFY2(err < 5.0, qPrintable(QString("ROI centre %1 mm from the valve on the 200 mm CT").arg(err)));
+    // The panel's criterion, as on the case's own CT: the valve inside the 58 mm crop. The localiser's
+    // accuracy on wide CTs (2 mm, on a synthetic chest) is check_infer_fov's.
+    QVERIFY2(err < 15.0, qPrintable(QString("ROI centre %1 mm from the valve on the 200 mm CT").arg(err)));
 
     QVERIFY2(w_->inputs()->openCt(QDir(case_).filePath("ct.nii.gz")), qPrintable(w_->scene()->lastError()));
     QVERIFY2(waitFor([this] { return w_->inference()->roiPlaced() && !w_->inference()->inferenceBusy(); }, 60000),
