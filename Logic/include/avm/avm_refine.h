@@ -28,8 +28,8 @@
  *
  * Deterministic (one thread; the same input gives the same mesh bit for bit). Bounded time: each
  * iteration samples O(nodes x profile samples) and solves one sparse problem of 3 x nodes unknowns
- * in at most 5 steps: about 0.8 s of CPU per iteration for the default template (2.3-2.6 s for the
- * default 3 iterations, 65 MB more peak memory; Testing/Benchmarks/results/refine.md). Nothing is printed.
+ * in at most 5 steps: 1.9-2.8 s of CPU for the default 3 iterations on the default template, about 65 MB more
+ * peak memory (Testing/Benchmarks/results/refine.md). Nothing is printed.
  */
 #ifndef AVM_REFINE_H
 #define AVM_REFINE_H
