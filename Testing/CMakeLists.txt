@@ -46,6 +46,12 @@ target_include_directories(bench_fit_stress PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/
 target_compile_options(bench_fit_stress PRIVATE ${AVM_WARNINGS})
 target_link_libraries(bench_fit_stress PRIVATE avm_logic_objects m)
 set_target_properties(bench_fit_stress PROPERTIES LINKER_LANGUAGE CXX)
+# bench_fit_where: where on the template the fit's folded and out-of-angle quads are.
+add_executable(bench_fit_where Benchmarks/bench_fit_where.c)
+target_include_directories(bench_fit_where PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/Cxx ${AVM_LOGIC_PRIVATE_INCLUDE_DIRS})
+target_compile_options(bench_fit_where PRIVATE ${AVM_WARNINGS})
+target_link_libraries(bench_fit_where PRIVATE avm_logic_objects m)
+set_target_properties(bench_fit_where PROPERTIES LINKER_LANGUAGE CXX)
 # bench_fe_stress_fits: the same cohort's fitted meshes written out for bench_fe_solid.py --stress.
 add_executable(bench_fe_stress_fits Benchmarks/bench_fe_stress_fits.c)
 target_include_directories(bench_fe_stress_fits PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/Cxx ${AVM_LOGIC_PRIVATE_INCLUDE_DIRS})

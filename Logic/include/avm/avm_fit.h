@@ -14,13 +14,15 @@
  *   2 smoothing  boundary nodes placed on their polyline partners; the interior displacement
  *                field D = X - X_affine is Laplacian-smoothed with the boundary fixed
  *                (Gauss-Seidel sweeps of D_i <- mean_{j in N(i)} D_j): the affine template
- *                follows its new boundary without kinks. Then, with adapt_wall_rows, the template
- *                adapts to the valve's proportions: every wall column's rows between the inflow
- *                rim and the attachment row, and between it and the outflow rim, are spaced
- *                evenly by arc length along the column, and that layout replaces the template
- *                as the wall's reference of the aspect and angle terms (topology and node ids
- *                unchanged). A hinge on the rim or 10 mm above it, tall or short commissures,
- *                so give rows of the valve's band heights instead of the template's.
+ *                follows its new boundary without kinks. Then, with adapt_wall_rows, the wall
+ *                adapts to the valve's proportions: every wall column's nodes between the inflow
+ *                rim and the attachment row, and between it and the outflow rim, are put on the
+ *                wall's target under the chord between the column's end nodes (so a column cannot
+ *                fold back however thin its band) and spaced evenly by arc length; that layout
+ *                is the wall's reference of the aspect term, and of the angle term where a band's
+ *                rows are flatter than half the column's width (topology and node ids
+ *                unchanged). With adapt_leaflet_rows the leaflets' stage-2 layout is their
+ *                reference of the shape terms.
  *   3 boundary-constrained optimisation of X (Ceres, sparse, one problem per component):
  *                L = L_chamfer + a_mc L_mc + a_flat L_flat + a_ar L_ar + a_ang L_ang
  *                    + a_grad L_grad + a_b sum_{boundary i} |x_i - y_i|^2
@@ -36,18 +38,17 @@
  *                (about its own normal, and about its stage-4 normal) is below 0.1: its
  *                nodes are moved to better candidate points on S_c (projections of points
  *                towards the neighbour mean and of a tangential search); a quad still
- *                inverted after that gets its nodes moved back towards their stage-4
- *                positions by the smallest fraction (1/32 .. 1) that makes it valid, which
- *                leaves those nodes off the surface by that fraction of their stage-4 distance;
- *                then an angle repair: the nodes of every quad whose smallest corner angle
+ *                inverted after that gets each of its nodes tried at the points of S_c under
+ *                its path back to its stage-4 position (closest points and line projections
+ *                of x + f (x_ref - x), f = 1/32 .. 1): the first that makes its quads valid,
+ *                else the best; when none does, a wider tangential search (8 radii, 16
+ *                directions) and then a search of its neighbours follow, so every node stays
+ *                on S_c; then an angle repair: the nodes of every quad whose smallest corner angle
  *                (Verdict's minimum angle) is below 31 degrees are moved, by the same
  *                candidate search on S_c, to the candidate that most raises the smallest
  *                score min(min angle, asin(scaled Jacobian) + 15 deg) of their quads while
- *                every quad stays valid; last, a node still off S_c (from the step back)
- *                is put on S_c at the best candidate that keeps its quads valid (the
- *                tangential search then over 8 radii and 16 directions), and when no
- *                candidate does, at its closest point on S_c with its neighbours searched
- *                again for validity (kept only when all their quads end valid).
+ *                every quad stays valid. The quads stage 5 leaves inverted are what stage 6
+ *                starts from (the fit's quality report lists what is left at the end).
  *   6 quality    Gauss-Seidel sweeps (at most quality_sweeps) over the interior nodes that
  *                have an invalid corner or a corner angle outside [30, 150] degrees in their
  *                neighbourhood (the corners of every node of their quads): the node moves in the
@@ -136,14 +137,21 @@ typedef struct AvmFitParams {
   double landmark_weight;         /* 10: weight of a landmark pair vs. one boundary pair */
   /* stage 2 */
   int32_t smoothing_sweeps;       /* 150: Gauss-Seidel sweeps of the displacement Laplacian (n1) */
-  int32_t adapt_wall_rows;        /* 0: the template's own shapes are the reference of the aspect and
-                                     angle terms; 1: after stage 2 each wall column's rows are spaced
-                                     evenly by arc length between the inflow rim and the attachment row
-                                     and between it and the outflow rim, and that layout is the wall's
-                                     reference (the template adapted to the valve's proportions). Off by
-                                     default: on stress cases it folds fewer wall quads but bends more
-                                     corners out of [30, 150] degrees, and it raised benchmark case 14's
-                                     median aspect ratio from 1.496 to 1.573 (results/fit_stress.md) */
+  int32_t adapt_wall_rows;        /* 0: the template's own shapes are the reference of the wall's aspect
+                                     and angle terms; 1: after stage 2 every wall column's nodes between
+                                     the inflow rim and the attachment row, and between it and the outflow
+                                     rim, are put on the wall's target under the chord between the
+                                     column's end nodes and spaced evenly by arc length, and that layout is
+                                     the wall's reference of the aspect term, and of the angle term in
+                                     bands whose rows are flatter than half their column's width (the
+                                     template's corners elsewhere). Off by default: on 16 stress fits it
+                                     folded 18 % fewer quads (32 % fewer with the hinge 0-2 mm above the
+                                     rim) but left fewer fits with every median aspect ratio <= 1.5 (7 ->
+                                     3) and took 16 % longer (results/fit_stress.md) */
+  int32_t adapt_leaflet_rows;     /* 0: the template's own shapes are the reference of the leaflets'
+                                     aspect, angle and grading terms; 1: their stage-2 layout is (the
+                                     template's rows and columns between the valve's own attachment
+                                     line, free edge and sides) */
   /* stage 3 */
   int32_t boundary_rounds;        /* 4: closest-point rounds of stage 3 (n2 = rounds x iterations) */
   int32_t boundary_iterations;    /* 4: Ceres LM iterations per round */

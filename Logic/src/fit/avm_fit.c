@@ -103,6 +103,10 @@ static AvmStatus stage_smoothing(AvmFitState* s, const AvmQuadMesh* templ, const
     AvmStatus st = avm_fit_adapt_wall(s, templ);
     if (st != AVM_OK) return st;
   }
+  if (s->params->adapt_leaflet_rows) {
+    AvmStatus st = avm_fit_adapt_leaflets(s);
+    if (st != AVM_OK) return st;
+  }
   for (size_t i = 0; i < n; ++i) { /* reference umbrella vectors of stages 3 and 4 */
     int32_t b = s->nbr_offset[i], e = s->nbr_offset[i + 1];
     for (int d = 0; d < 3; ++d) {

@@ -7,6 +7,11 @@
 #include "avm_internal.h"
 #include "avm_vec3.h"
 
+/* A band whose rows are flatter than this fraction of their column's width takes its adapted
+ * corners as the angle term's reference: the boundary's slant across such a band is a shear that
+ * the interior nodes could only undo by bending the column, which in rows this thin folds them. */
+static const double kThinBand = 0.5;
+
 /* Row of the wall grid that holds the attachment (crown) nodes, from the wall_attachment0
  * node set; -1 when the template has none or it is not one row of the grid. */
 static int32_t crown_row(const AvmQuadMesh* templ, const AvmComponentGrid* g) {
@@ -43,24 +48,79 @@ static void even_column(double* x, const AvmComponentGrid* g, int32_t i, int32_t
   }
 }
 
+/* Nodes of column i strictly between rows j0 and j1 placed on the wall's target surface under the
+ * chord between the column's end nodes (closest points of evenly spaced chord points). A chord
+ * runs inside the root from rim to crown, so its closest points on the wall keep their order along
+ * the column: the column cannot fold back on itself, however thin the band, whereas stage 2's
+ * smoothed layout folds it where the crown sits much nearer the rim than in the template. */
+static void chord_column(AvmFitState* s, const AvmComponentGrid* g, int32_t i, int32_t j0, int32_t j1) {
+  const double *a = s->x + 3 * (g->first_node + j0 * g->nu + i), *b = s->x + 3 * (g->first_node + j1 * g->nu + i);
+  for (int32_t j = j0 + 1; j < j1; ++j) {
+    const double f = (double)(j - j0) / (double)(j1 - j0);
+    double p[3];
+    for (int d = 0; d < 3; ++d) p[d] = a[d] + f * (b[d] - a[d]);
+    double* out = s->x + 3 * (g->first_node + j * g->nu + i);
+    if (s->bvh[AVM_COMPONENT_WALL])
+      avm_bvh_closest(s->bvh[AVM_COMPONENT_WALL], p, out, NULL);
+    else
+      memcpy(out, p, sizeof p);
+  }
+}
+
 AvmStatus avm_fit_adapt_wall(AvmFitState* s, const AvmQuadMesh* templ) {
   const AvmComponentGrid* g = avm_quadmesh_find_grid(templ, AVM_COMPONENT_WALL);
   memcpy(s->shape_ref, s->x0, 3 * s->n_nodes * sizeof(double));
-  if (!g || g->nv < 3 || g->first_node < 0 || (size_t)g->first_node + (size_t)g->nu * (size_t)g->nv > s->n_nodes)
+  if (!g || g->nv < 3 || g->nu < 3 || g->first_node < 0 ||
+      (size_t)g->first_node + (size_t)g->nu * (size_t)g->nv > s->n_nodes)
     return AVM_OK; /* no wall grid: the template's own shapes stay the reference */
   const int32_t crown = crown_row(templ, g);
   if (crown < 0) return AVM_OK;
   double* arc = (double*)malloc(4 * (size_t)g->nv * sizeof(double));
   if (!arc) return avm_fail(s->ctx, AVM_ERR_NO_MEMORY, "fit: out of memory");
   for (int32_t i = 0; i < g->nu; ++i) {
+    chord_column(s, g, i, 0, crown);
+    chord_column(s, g, i, crown, g->nv - 1);
     even_column(s->x, g, i, 0, crown, arc, arc + g->nv);
     even_column(s->x, g, i, crown, g->nv - 1, arc, arc + g->nv);
   }
   free(arc);
+  { /* the thin bands */
+    free(s->angle_from_shape);
+    s->angle_from_shape = (uint8_t*)calloc(s->n_quads + 1, 1);
+    if (!s->angle_from_shape) return avm_fail(s->ctx, AVM_ERR_NO_MEMORY, "fit: out of memory");
+    for (int32_t i = 0; i < g->nu; ++i)
+      for (int band = 0; band < 2; ++band) {
+        const int32_t j0 = band ? crown : 0, j1 = band ? g->nv - 1 : crown;
+        double height = 0, width = 0;
+        for (int32_t j = j0; j < j1; ++j) {
+          const double* a = s->x + 3 * (g->first_node + j * g->nu + i);
+          height += avm_dist3(a, a + 3 * g->nu);
+          width += avm_dist3(a, s->x + 3 * (g->first_node + j * g->nu + (i + 1) % g->nu)) / (j1 - j0);
+        }
+        if (!(height / (j1 - j0) < kThinBand * width)) continue;
+        for (int32_t j = j0; j < j1; ++j) {
+          s->angle_from_shape[g->first_cell + j * g->nu + i] = 1;
+          s->angle_from_shape[g->first_cell + j * g->nu + (i + g->nu - 1) % g->nu] = 1;
+        }
+      }
+  }
   for (int32_t j = 0; j < g->nv; ++j)
     for (int32_t i = 0; i < g->nu; ++i) {
       const size_t id = (size_t)g->first_node + (size_t)j * g->nu + i;
       memcpy(s->shape_ref + 3 * id, s->x + 3 * id, 3 * sizeof(double));
     }
+  return AVM_OK;
+}
+
+AvmStatus avm_fit_adapt_leaflets(AvmFitState* s) {
+  if (!s->angle_from_shape) s->angle_from_shape = (uint8_t*)calloc(s->n_quads + 1, 1);
+  if (!s->angle_from_shape) return avm_fail(s->ctx, AVM_ERR_NO_MEMORY, "fit: out of memory");
+  for (int c = AVM_COMPONENT_LEAFLET0; c < AVM_COMPONENT_COUNT; ++c) {
+    for (size_t k = 0; k < s->comp_node_count[c]; ++k) {
+      const int32_t i = s->comp_nodes[c][k];
+      memcpy(s->shape_ref + 3 * i, s->x + 3 * i, 3 * sizeof(double));
+    }
+    for (size_t k = 0; k < s->comp_quad_count[c]; ++k) s->angle_from_shape[s->comp_quads[c][k]] = 1;
+  }
   return AVM_OK;
 }

@@ -220,14 +220,19 @@ GradingFunctor MakeGrading(const AvmFitState* s, const int32_t* t) {
   return f;
 }
 
+// The angle term's reference is the template's own corners (near right angles) even where the
+// wall's rows are adapted to the valve (s->shape_ref): adapted rows follow a steep crown, and
+// corners taken from them would hold the shear a steep crown gives axial columns. Only in a band
+// too thin for the template's corners (s->angle_from_shape) are the adapted corners the reference.
 AngleFunctor MakeAngle(const AvmFitState* s, const int32_t* q, const double* quad_normal) {
   AngleFunctor unit;
   unit.sw = 1.0;
   double n0[3], r[8];
-  QuadNormal(s->shape_ref, q, n0);
+  const size_t index = (size_t)(q - s->quads) / 4;
+  const double* x0 = s->angle_from_shape && s->angle_from_shape[index] ? s->shape_ref : s->x0;
+  QuadNormal(x0, q, n0);
   unit.normal = n0;
   for (int k = 0; k < 4; ++k) unit.ref_cos[k] = unit.ref_sin[k] = 0.0;
-  const double* x0 = s->shape_ref;
   unit(x0 + 3 * q[0], x0 + 3 * q[1], x0 + 3 * q[2], x0 + 3 * q[3], r);
   AngleFunctor f;
   f.sw = std::sqrt(s->params->angle_weight) * QuadSize(s->shape_ref, q);

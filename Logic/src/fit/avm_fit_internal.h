@@ -30,6 +30,9 @@ typedef struct AvmFitState {
   const double* x0;        /* template positions (3n) */
   double* shape_ref;       /* reference layout of the shape terms (aspect, angle, grading; 3n): the
                               template, its wall rows adapted to the target (avm_fit_adapt_wall) */
+  uint8_t* angle_from_shape; /* per quad, or NULL: 1 where the angle term's reference corners are
+                              shape_ref's (a wall band too thin for the template's corners), 0 where
+                              they are the template's */
   double* x;               /* working positions (3n) */
   double* x_ref;           /* stage-4 result, reference layout for stage 5 (3n) */
   double* umbrella_ref;    /* umbrella vector (1/deg) sum_j (x_j - x_i) at the end of stage 2 (3n) */
@@ -37,6 +40,9 @@ typedef struct AvmFitState {
   double* closest;         /* closest target point per node (3n), current round */
   double* normal;          /* unit normal of that target triangle (3n) */
   double* dirs;            /* stage 5: node directions of the tangle repair (3n), or NULL */
+  uint8_t* unresolved;     /* end of stage 5: 1 per quad that stage 5 left inverted (Verdict scaled
+                              Jacobian <= 0, or turned against its stage-4 neighbourhood), for stage 6 */
+  size_t unresolved_count; /* the number of such quads */
   const int32_t* quads;    /* 4 per quad */
   int32_t* node_component; /* component per node */
   int32_t* quad_component; /* component per quad */
@@ -112,16 +118,24 @@ AvmStatus avm_fit_ceres_stage(AvmFitState* s, int stage, int rounds, int iterati
 void avm_fit_ceres_terms(const AvmFitState* s, int c, int include_boundary, AvmFitTerms* terms);
 
 /* The template adapted to the valve's proportions (avm_fit_adapt.c), after stage 2 placed the
- * boundary: every wall column's rows between the inflow rim and the attachment (crown) row,
- * and between the crown and the outflow rim, are spaced evenly by arc length along the
- * column, and that layout becomes the wall's reference for the shape terms (s->shape_ref;
- * the leaflets keep the template's). So the wall's rows follow the valve's band heights per
- * column (hinges on the rim or far above it, tall or short commissures) instead of the
- * template's. A template without a wall grid or crown row keeps its own shapes. */
+ * boundary: every wall column's nodes between the inflow rim and the attachment (crown) row, and
+ * between the crown and the outflow rim, go onto the wall's target under the chord between the
+ * column's end nodes (closest points, so the column keeps its order however thin its band), spaced
+ * evenly by arc length along the column. That layout becomes the wall's reference for the aspect
+ * term (s->shape_ref), and for the angle term in bands whose rows are flatter than half their
+ * column's width (s->angle_from_shape; elsewhere the template's corners, which a steep crown's
+ * adapted rows would shear). A template without a wall grid or crown row keeps its own shapes. */
 AvmStatus avm_fit_adapt_wall(AvmFitState* s, const AvmQuadMesh* templ);
 
+/* The leaflets' reference of the shape terms (aspect, angle, grading: s->shape_ref and
+ * s->angle_from_shape) from their stage-2 layout: the template's rows and columns between the
+ * valve's own attachment line, free edge and sides, instead of the template's proportions. */
+AvmStatus avm_fit_adapt_leaflets(AvmFitState* s);
+
 /* Stage 5 (avm_fit_projection.c): relaxation and projection rounds, then the repairs;
- * s->x_ref receives the stage-4 result. */
+ * s->x_ref receives the stage-4 result. Every non-polyline node ends on its target surface;
+ * the quads the repairs could not make valid are marked in s->unresolved (counted in
+ * s->unresolved_count). */
 AvmStatus avm_fit_stage_projection(AvmFitState* s);
 
 /* Stage 6 (avm_fit_barrier.c): the quality stage. Gauss-Seidel moves of the interior nodes in

@@ -30,6 +30,7 @@ void avm_fit_params_default(AvmFitParams* p) {
   p->max_curve_distance = 3.0;
   p->num_threads = 2;
   p->adapt_wall_rows = 0;
+  p->adapt_leaflet_rows = 0;
 }
 
 static AvmStatus check_count(AvmContext* ctx, const char* name, int32_t v, int32_t lo, int32_t hi) {
@@ -64,6 +65,7 @@ AvmStatus avm_fit_params_validate(AvmContext* ctx, const AvmFitParams* p) {
   COUNT(quality_target_normal, 0, 1);
   COUNT(num_threads, 1, 256);
   COUNT(adapt_wall_rows, 0, 1);
+  COUNT(adapt_leaflet_rows, 0, 1);
   WEIGHT(landmark_weight, 1e6);
   WEIGHT(boundary_weight, 1e8);
   WEIGHT(chamfer_weight, 1e6);

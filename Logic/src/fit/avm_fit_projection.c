@@ -1,8 +1,8 @@
 /* Stage 5 of Algorithm 1 (avm_fit.h): the final projection of every non-polyline node onto
  * its target surface along its mesh normal, after rounds of tangential relaxation, and the
- * local repairs that follow it (inverted quads, small angles, nodes left off the surface,
- * corners tangled against the node directions). Every repair move is to a point on the
- * target surface. */
+ * local repairs that follow it (inverted quads, small angles, corners tangled against the node
+ * directions). Every repair move is to a point on the target surface, so every non-polyline node
+ * ends on it; the quads left inverted are marked for stage 6 (s->unresolved). */
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -32,15 +32,15 @@ static const double kAngleSlack = 15.0;
 static const double kTangleTarget = 0.05;
 /* Gauss-Seidel passes of one repair: it stops earlier when no quad fails or no move helps. */
 enum { kRepairPasses = 30 };
-/* Passes of the step back towards stage 4 and of putting nodes back on the surface: each
+/* Passes of the last resort (surface points towards stage 4) and of its neighbour search: each
  * pass only handles what the one before could not. */
-enum { kStepBackPasses = 4, kSettlePasses = 4, kSettleNeighbourPasses = 3 };
+enum { kStepBackPasses = 4, kSettleNeighbourPasses = 3 };
 /* Smoothing passes of the reference normals (a quad folded in stage 4 is judged against
  * its neighbourhood) and of the node directions (as the solid offset smooths them). */
 enum { kRefSmoothing = 2, kDirSmoothing = 4 };
 /* Candidates of the local search (search_node): steps a towards a neighbour mean, and
  * tangential radii as fractions of the node's mean edge: small ones for a repair, a wider
- * and finer set for a node that must get back onto its surface. */
+ * and finer set for the last resort of the fold repair. */
 static const double kAlpha[4] = {0.25, 0.5, 0.75, 1.0};
 static const double kRadius[3] = {0.1, 0.25, 0.5};
 static const double kWideRadius[8] = {0.03, 0.06, 0.1, 0.17, 0.25, 0.35, 0.5, 0.7};
@@ -131,16 +131,15 @@ static double node_score(const AvmFitState* s, RepairGoal goal, int32_t i, const
  * the projections (line along the node's mesh normal mn_i, and closest point) of
  * x + a (m - x), m the mean of the node's neighbours or the position whose offsets to the
  * neighbours are the stage-4 ones on average, a in {0.25, 0.5, 0.75, 1}, and the line
- * projections of 8 tangential directions x 3 radii (fractions of the mean edge); the node
- * moves to the candidate with the highest node_score when that beats its current one
- * (leave: when it is above -999, i.e. with REPAIR_ANGLES any candidate that keeps the
- * node's quads valid, so that a node off its surface gets onto it). Every candidate lies on
- * the target surface. Returns 1 when the node moved. */
+ * projections of 8 tangential directions x 3 radii (fractions of the mean edge; wide: 16
+ * directions x 8 radii up to 0.7); the node moves to the candidate with the highest node_score
+ * when that beats its current one. Every candidate lies on the target surface. Returns 1 when
+ * the node moved. */
 static int search_node(AvmFitState* s, RepairGoal goal, int32_t i, const double* mn, const double* ref_normal,
-                       const int32_t* nq_off, const int32_t* nq, int leave) {
+                       const int32_t* nq_off, const int32_t* nq, int wide) {
   double* xi = s->x + 3 * i;
   const int c = s->node_component[i];
-  double keep[3], best[3], best_score = leave ? -999.0 : node_score(s, goal, i, ref_normal, nq_off, nq);
+  double keep[3], best[3], best_score = node_score(s, goal, i, ref_normal, nq_off, nq);
   memcpy(keep, xi, sizeof keep);
   memcpy(best, keep, sizeof best);
   double m[2][3] = {{0, 0, 0}, {0, 0, 0}};
@@ -179,11 +178,11 @@ static int search_node(AvmFitState* s, RepairGoal goal, int32_t i, const double*
   double l1 = sqrt(t1[0] * t1[0] + t1[1] * t1[1] + t1[2] * t1[2]);
   for (int d = 0; d < 3; ++d) t1[d] = l1 > 0 ? t1[d] / l1 : 0;
   t2[0] = nn[1] * t1[2] - nn[2] * t1[1], t2[1] = nn[2] * t1[0] - nn[0] * t1[2], t2[2] = nn[0] * t1[1] - nn[1] * t1[0];
-  const int n_radii = leave ? 8 : 3, n_dirs = leave ? 16 : 8;
+  const int n_radii = wide ? 8 : 3, n_dirs = wide ? 16 : 8;
   for (int rr = 0; rr < n_radii && h > 0 && l1 > 0; ++rr)
     for (int dir = 0; dir < n_dirs; ++dir) {
       double ang = dir * (2.0 * AVM_PI / n_dirs), p[3], cand[3];
-      const double rad = leave ? kWideRadius[rr] : kRadius[rr];
+      const double rad = wide ? kWideRadius[rr] : kRadius[rr];
       for (int d = 0; d < 3; ++d) p[d] = keep[d] + rad * h * (cos(ang) * t1[d] + sin(ang) * t2[d]);
       project_point(s, c, p, nn, cand);
       memcpy(xi, cand, sizeof cand);
@@ -252,60 +251,11 @@ static size_t repair_passes(AvmFitState* s, RepairGoal goal, const double* ref_n
   return bad;
 }
 
-/* Local repair after the projection: every quad whose quality (quad_repair_quality about
- * its stage-4 normal) is below kRepairQuality has its movable (non-polyline) nodes searched
- * (search_node, REPAIR_FOLDS); Gauss-Seidel passes until no quad is below the threshold or
- * no move helps. Candidates lie on the target surface, so the projection's exactness is
- * kept. Returns the number of quads still inverted (quality <= 0). */
-static size_t repair_inverted(AvmFitState* s, const double* ref_normal, const int32_t* nq_off, const int32_t* nq,
-                              double* mn, uint8_t* mark) {
-  const size_t n = s->n_nodes;
-  repair_passes(s, REPAIR_FOLDS, ref_normal, nq_off, nq, mn, mark);
-  /* Last resort, for quads still inverted: their movable nodes go back towards their
-   * stage-4 positions (where every quad was valid) by the smallest fraction f in 1/32 ..
-   * 1 that leaves all their quads valid; this trades exactness of the projection (the
-   * node is then up to f times its stage-4 distance off the surface) for validity. */
-  for (int pass = 0; pass < kStepBackPasses; ++pass) {
-    memset(mark, 0, n);
-    size_t bad = 0;
-    for (size_t q = 0; q < s->n_quads; ++q)
-      if (!quad_valid(s->x, s->quads + 4 * q, ref_normal + 3 * q)) {
-        ++bad;
-        for (int k = 0; k < 4; ++k) mark[s->quads[4 * q + k]] = 1;
-      }
-    if (!bad) break;
-    for (size_t i = 0; i < n; ++i) {
-      if (!mark[i] || s->role[i] == AVM_NODE_POLYLINE) continue;
-      double* xi = s->x + 3 * i;
-      double keep[3];
-      memcpy(keep, xi, sizeof keep);
-      /* the first fraction that makes every quad of the node valid; when none does (the
-       * quad was folded in stage 4 already), the one with the best worst quality */
-      double best_f = 0, best_q = node_score(s, REPAIR_FOLDS, (int32_t)i, ref_normal, nq_off, nq);
-      int found = 0;
-      for (double f = 1.0 / 32; f <= 1.0 && !found; f *= 2) {
-        for (int d = 0; d < 3; ++d) xi[d] = keep[d] + f * (s->x_ref[3 * i + d] - keep[d]);
-        int ok = 1;
-        for (int32_t k = nq_off[i]; k < nq_off[i + 1] && ok; ++k) ok = quad_valid(s->x, s->quads + 4 * nq[k], ref_normal + 3 * nq[k]);
-        double qv = node_score(s, REPAIR_FOLDS, (int32_t)i, ref_normal, nq_off, nq);
-        if (ok) found = 1, best_f = f;
-        else if (qv > best_q) best_q = qv, best_f = f;
-      }
-      for (int d = 0; d < 3; ++d) xi[d] = keep[d] + best_f * (s->x_ref[3 * i + d] - keep[d]);
-    }
-  }
-  size_t inverted = 0;
-  for (size_t q = 0; q < s->n_quads; ++q)
-    inverted += !quad_valid(s->x, s->quads + 4 * q, ref_normal + 3 * q);
-  return inverted;
-}
-
-
-/* Fallback of settle_off_surface for node i, which no candidate of its own puts on its
- * surface with its quads valid: i goes to its closest point on the surface, then its movable
- * neighbours (on the surface already) are searched (search_node, REPAIR_FOLDS) in up to 3
- * passes; kept when every quad of i and of its neighbours is then valid, otherwise all of
- * them are put back. Returns 1 when kept. */
+/* Fallback of the last resort of repair_inverted for node i, which no surface point of its own
+ * makes valid: i goes to its closest point on the surface (it is there already, unless a caller
+ * moved it off), then its movable neighbours are searched (search_node, REPAIR_FOLDS) in up to 3
+ * passes; kept when every quad of i and of its neighbours is then valid, otherwise all of them
+ * are put back. Returns 1 when kept. */
 static int settle_with_neighbours(AvmFitState* s, int32_t i, const double* mn, const double* ref_normal,
                                   const int32_t* nq_off, const int32_t* nq) {
   const int32_t b = s->nbr_offset[i], e = s->nbr_offset[i + 1];
@@ -333,26 +283,69 @@ static int settle_with_neighbours(AvmFitState* s, int32_t i, const double* mn, c
   return ok;
 }
 
-/* Nodes that the last resort of repair_inverted left off their surface (more than 1e-9 mm
- * from it) are put back on it at the best of search_node's candidates that keeps their quads
- * valid (search_node with leave), in up to 4 passes. Returns the nodes still off. */
-static size_t settle_off_surface(AvmFitState* s, const double* ref_normal, const int32_t* nq_off, const int32_t* nq,
-                                 double* mn) {
-  size_t off = 0;
-  for (int pass = 0; pass < kSettlePasses; ++pass) {
-    off = 0;
-    int normals = 0;
-    for (size_t i = 0; i < s->n_nodes; ++i) {
-      if (s->role[i] == AVM_NODE_POLYLINE) continue;
-      if (avm_bvh_closest(s->bvh[s->node_component[i]], s->x + 3 * i, NULL, NULL) <= 1e-9) continue;
-      if (!normals) avm_fit_mesh_normals(s, s->x, mn), normals = 1;
-      if (search_node(s, REPAIR_ANGLES, (int32_t)i, mn, ref_normal, nq_off, nq, 1)) continue;
-      if (!settle_with_neighbours(s, (int32_t)i, mn, ref_normal, nq_off, nq)) ++off;
+/* Local repair after the projection: every quad whose quality (quad_repair_quality about
+ * its stage-4 normal) is below kRepairQuality has its movable (non-polyline) nodes searched
+ * (search_node, REPAIR_FOLDS); Gauss-Seidel passes until no quad is below the threshold or
+ * no move helps. Candidates lie on the target surface, so the projection's exactness is
+ * kept. Returns the number of quads still inverted (quality <= 0). */
+static size_t repair_inverted(AvmFitState* s, const double* ref_normal, const int32_t* nq_off, const int32_t* nq,
+                              double* mn, uint8_t* mark) {
+  const size_t n = s->n_nodes;
+  repair_passes(s, REPAIR_FOLDS, ref_normal, nq_off, nq, mn, mark);
+  /* Last resort, for quads still inverted: each movable node of theirs is tried at the surface
+   * points under its path back to its stage-4 position (where every quad was valid): the closest
+   * points and the line projections of x + f (x_ref - x), f in 1/32 .. 1. The node takes the
+   * first that leaves all its quads valid, or else the one with the best worst quality, so it
+   * ends on its surface either way; when none makes its quads valid, the wide search follows
+   * (search_node), then a search of its neighbours around it (settle_with_neighbours). */
+  for (int pass = 0; pass < kStepBackPasses; ++pass) {
+    memset(mark, 0, n);
+    size_t bad = 0;
+    for (size_t q = 0; q < s->n_quads; ++q)
+      if (!quad_valid(s->x, s->quads + 4 * q, ref_normal + 3 * q)) {
+        ++bad;
+        for (int k = 0; k < 4; ++k) mark[s->quads[4 * q + k]] = 1;
+      }
+    if (!bad) break;
+    avm_fit_mesh_normals(s, s->x, mn);
+    for (size_t i = 0; i < n; ++i) {
+      if (!mark[i] || s->role[i] == AVM_NODE_POLYLINE) continue;
+      double* xi = s->x + 3 * i;
+      const int c = s->node_component[i];
+      double keep[3], best[3];
+      memcpy(keep, xi, sizeof keep);
+      memcpy(best, keep, sizeof best);
+      double best_q = node_score(s, REPAIR_FOLDS, (int32_t)i, ref_normal, nq_off, nq);
+      int found = 0;
+      for (double f = 1.0 / 32; f <= 1.0 && !found; f *= 2)
+        for (int mode = 0; mode < 2 && !found; ++mode) {
+          double p[3], cand[3];
+          for (int d = 0; d < 3; ++d) p[d] = keep[d] + f * (s->x_ref[3 * i + d] - keep[d]);
+          if (mode == 0)
+            avm_bvh_closest(s->bvh[c], p, cand, NULL);
+          else
+            project_point(s, c, p, mn + 3 * i, cand);
+          memcpy(xi, cand, sizeof cand);
+          int ok = 1;
+          for (int32_t k = nq_off[i]; k < nq_off[i + 1] && ok; ++k) ok = quad_valid(s->x, s->quads + 4 * nq[k], ref_normal + 3 * nq[k]);
+          const double qv = node_score(s, REPAIR_FOLDS, (int32_t)i, ref_normal, nq_off, nq);
+          if (ok) found = 1, memcpy(best, cand, sizeof best);
+          else if (qv > best_q + 1e-12) best_q = qv, memcpy(best, cand, sizeof best);
+        }
+      memcpy(xi, best, sizeof best);
+      if (found) continue;
+      search_node(s, REPAIR_FOLDS, (int32_t)i, mn, ref_normal, nq_off, nq, 1);
+      int ok = 1;
+      for (int32_t k = nq_off[i]; k < nq_off[i + 1] && ok; ++k) ok = quad_valid(s->x, s->quads + 4 * nq[k], ref_normal + 3 * nq[k]);
+      if (!ok) settle_with_neighbours(s, (int32_t)i, mn, ref_normal, nq_off, nq);
     }
-    if (!off) break;
   }
-  return off;
+  size_t inverted = 0;
+  for (size_t q = 0; q < s->n_quads; ++q)
+    inverted += !quad_valid(s->x, s->quads + 4 * q, ref_normal + 3 * q);
+  return inverted;
 }
+
 
 /* Angle repair after the fold repair: the movable nodes of every quad whose smallest corner
  * angle is below kAngleTarget are searched (search_node, REPAIR_ANGLES: raise the smallest
@@ -455,7 +448,6 @@ AvmStatus avm_fit_stage_projection(AvmFitState* s) {
     if (r == rounds) {
       repair_inverted(s, ref_normal, nq_off, nq, mn, mark);
       repair_angles(s, ref_normal, nq_off, nq, mn, mark);
-      settle_off_surface(s, ref_normal, nq_off, nq, mn);
       /* corners tangled against the node normal (what a solid offset cannot survive) */
       s->dirs = (double*)malloc(3 * n * sizeof(double) + 1);
       if (!s->dirs) {
@@ -465,6 +457,16 @@ AvmStatus avm_fit_stage_projection(AvmFitState* s) {
       repair_passes(s, REPAIR_TANGLES, ref_normal, nq_off, nq, mn, mark);
       free(s->dirs);
       s->dirs = NULL;
+      /* what stage 5 could not make valid, for stage 6 and the report */
+      free(s->unresolved);
+      s->unresolved = (uint8_t*)calloc(s->n_quads + 1, 1);
+      if (!s->unresolved) {
+        st = avm_fail(s->ctx, AVM_ERR_NO_MEMORY, "fit: out of memory for the report of stage 5");
+        goto done;
+      }
+      s->unresolved_count = 0;
+      for (size_t q = 0; q < s->n_quads; ++q)
+        if (!quad_valid(s->x, s->quads + 4 * q, ref_normal + 3 * q)) s->unresolved[q] = 1, ++s->unresolved_count;
     }
     if (avm_fit_report(s, AVM_FIT_STAGE_PROJECTION, -1, NULL, mean,
                        avm_fit_stage_start(AVM_FIT_STAGE_PROJECTION) + avm_fit_stage_share(AVM_FIT_STAGE_PROJECTION) * (r + 1) / (double)(rounds + 1))) {

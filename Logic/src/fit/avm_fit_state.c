@@ -66,6 +66,8 @@ double avm_fit_update_closest(AvmFitState* s, int c) {
 /* ------------------------------------------------------------ state set-up */
 
 void avm_fit_state_free(AvmFitState* s) {
+  free(s->unresolved);
+  free(s->angle_from_shape);
   free(s->x);
   free(s->x_ref);
   free(s->shape_ref);
