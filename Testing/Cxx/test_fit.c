@@ -291,18 +291,35 @@ static void test_noisy_case_valid(AvmContext* ctx) {
 }
 
 /* The grading term spreads a commissure's shear over the leaflet rows (benchmark case 14,
- * noise-free): with it the row at the free edge takes at most 2.5x its template share of the
- * column's height and less than 0.75x of what it takes without; median aspect <= 1.5. */
+ * noise-free), measured with the template's own proportions as the leaflets' reference
+ * (adapt_leaflet_rows 0), where the row at the free edge would otherwise take the shear: with it
+ * that row takes at most 2.5x its template share of the column's height and less than 0.75x of
+ * what it takes without. With the defaults (the leaflets' stage-2 layout as their reference) the
+ * row takes at most 2.5x its share too; median aspect <= 1.5. */
 static void test_grading_term(AvmContext* ctx) {
   AvmFitTargets* c14 = make_noisy_case(ctx, 14, 0.0);
   AVM_CHECK(c14 != NULL);
-  AvmFitParams off;
-  avm_fit_params_default(&off);
+  AvmFitParams on, off;
+  avm_fit_params_default(&on);
+  on.adapt_leaflet_rows = 0;
+  off = on;
   AVM_CHECK(off.grading_weight > 0);
   off.grading_weight = 0;
-  AvmQuadMesh *graded = NULL, *ungraded = NULL;
-  AVM_CHECK_STATUS(avm_fit_run(ctx, g_template, c14, NULL, NULL, NULL, &graded), AVM_OK);
+  AvmQuadMesh *graded = NULL, *ungraded = NULL, *adapted = NULL;
+  AVM_CHECK_STATUS(avm_fit_run(ctx, g_template, c14, &on, NULL, NULL, &graded), AVM_OK);
   AVM_CHECK_STATUS(avm_fit_run(ctx, g_template, c14, &off, NULL, NULL, &ungraded), AVM_OK);
+  AVM_CHECK_STATUS(avm_fit_run(ctx, g_template, c14, NULL, NULL, NULL, &adapted), AVM_OK);
+  if (adapted) {
+    const double share = free_edge_row_share(adapted);
+    printf("case 14: free-edge row share over template %.2f with the default parameters\n", share);
+    AVM_CHECK_MSG(share > 0 && share <= 2.5, "defaults: free-edge row share %.2f x template", share);
+    size_t nq = avm_quadmesh_quad_count(adapted);
+    double* v = (double*)malloc(nq * sizeof(double));
+    AVM_CHECK_STATUS(avm_quad_quality(ctx, adapted, AVM_QUAD_ASPECT_RATIO, v), AVM_OK);
+    AVM_CHECK_MSG(avm_stats(v, nq).median <= 1.5, "case 14, defaults: median aspect %.4f", avm_stats(v, nq).median);
+    free(v);
+  }
+  avm_quadmesh_destroy(adapted);
   if (graded && ungraded) {
     const double with = free_edge_row_share(graded), without = free_edge_row_share(ungraded);
     printf("case 14: free-edge row share over template %.2f with the grading term, %.2f without\n", with, without);
@@ -331,6 +348,10 @@ static void test_parameters_validated(AvmContext* ctx, const AvmFitTargets* base
   bad.grading_weight = NAN;
   AVM_CHECK_STATUS(avm_fit_run(ctx, g_template, base, &bad, NULL, NULL, &none), AVM_ERR_INVALID_ARGUMENT);
   AVM_CHECK_CONTAINS(avm_context_message(ctx), "grading_weight");
+  avm_fit_params_default(&bad);
+  bad.adapt_leaflet_rows = 2;
+  AVM_CHECK_STATUS(avm_fit_run(ctx, g_template, base, &bad, NULL, NULL, &none), AVM_ERR_INVALID_ARGUMENT);
+  AVM_CHECK_CONTAINS(avm_context_message(ctx), "adapt_leaflet_rows");
   AVM_CHECK(none == NULL);
 }
 

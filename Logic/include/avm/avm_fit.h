@@ -21,8 +21,11 @@
  *                fold back however thin its band) and spaced evenly by arc length; that layout
  *                is the wall's reference of the aspect term, and of the angle term where a band's
  *                rows are flatter than half the column's width (topology and node ids
- *                unchanged). With adapt_leaflet_rows the leaflets' stage-2 layout is their
- *                reference of the shape terms.
+ *                unchanged). With adapt_leaflet_rows (the default) the leaflets' stage-2 layout,
+ *                the template's rows between the valve's own attachment line, free edge and
+ *                sides, is their reference of the shape terms instead of the template's
+ *                proportions (a leaflet narrower or wider than the template's near a commissure
+ *                otherwise gets its rows squeezed there).
  *   3 boundary-constrained optimisation of X (Ceres, sparse, one problem per component):
  *                L = L_chamfer + a_mc L_mc + a_flat L_flat + a_ar L_ar + a_ang L_ang
  *                    + a_grad L_grad + a_b sum_{boundary i} |x_i - y_i|^2
@@ -99,6 +102,9 @@
  *     free edge grew to 10x its share); this log term is not, so the shear is spread.
  *   h_q = sqrt(template quad area) scales the two dimensionless terms (aspect, angle) so
  *   that their stiffness per mm of motion is the same in thin and wide cells.
+ *   "The template" of the aspect, angle and grading terms is the reference layout: the template
+ *   itself, or where adapted (adapt_leaflet_rows, adapt_wall_rows) the stage-2 layout; the areas
+ *   h_q and lengths l0 are taken from the same layout.
  *   The umbrella term acts on the displacement from the stage-2 layout:
  *     r_i = sqrt(a_mc) [(1/|N(i)|) sum_j (v_j - v_i) - U_i], U_i its stage-2 value.
  * Safeguard: a quad that stage 4 folds (corner sine < sin 10 deg) gets its interior
@@ -148,10 +154,13 @@ typedef struct AvmFitParams {
                                      folded 18 % fewer quads (32 % fewer with the hinge 0-2 mm above the
                                      rim) but left fewer fits with every median aspect ratio <= 1.5 (7 ->
                                      3) and took 16 % longer (results/fit_stress.md) */
-  int32_t adapt_leaflet_rows;     /* 0: the template's own shapes are the reference of the leaflets'
-                                     aspect, angle and grading terms; 1: their stage-2 layout is (the
-                                     template's rows and columns between the valve's own attachment
-                                     line, free edge and sides) */
+  int32_t adapt_leaflet_rows;     /* 1: the leaflets' stage-2 layout (the template's rows and columns
+                                     between the valve's own attachment line, free edge and sides) is
+                                     the reference of their aspect, angle and grading terms; 0: the
+                                     template's own shapes are. On by default: on 20 stress fits it
+                                     folded 30 % fewer quads (fewer in 13, more in 1), 48 -> 32
+                                     inverted, mean angle share 0.9565 -> 0.9603, as many fits with
+                                     every median aspect <= 1.5 (results/fit_stress.md) */
   /* stage 3 */
   int32_t boundary_rounds;        /* 4: closest-point rounds of stage 3 (n2 = rounds x iterations) */
   int32_t boundary_iterations;    /* 4: Ceres LM iterations per round */

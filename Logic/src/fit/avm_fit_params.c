@@ -30,7 +30,7 @@ void avm_fit_params_default(AvmFitParams* p) {
   p->max_curve_distance = 3.0;
   p->num_threads = 2;
   p->adapt_wall_rows = 0;
-  p->adapt_leaflet_rows = 0;
+  p->adapt_leaflet_rows = 1;
 }
 
 static AvmStatus check_count(AvmContext* ctx, const char* name, int32_t v, int32_t lo, int32_t hi) {
