@@ -242,8 +242,8 @@ static int move_node(Barrier* b, int32_t i, int free_move) {
   if (delta != kDeltaValid) evaluate(b, ring, n, delta, &h0);
   int moved = 0;
   double cp[3];
-  /* A node off its surface (stage 5 ends every interior node on it; a slid side node or a patch move
-   * may not) goes onto it at the first point of
+  /* A node off its surface (stage 5 ends every interior node on it; the leaflets' side-column nodes,
+   * placed by interpolation, need not be) goes onto it at the first point of
    * its surface that keeps validity, whatever the measure: the closest point, else a line search
    * point below. */
   int off = avm_bvh_closest(s->bvh[c], xi, cp, NULL) > 1e-9;
