@@ -3,7 +3,7 @@
  * zig-zag, a spike at every click, uneven spacing, 15-30% more arc length than the curve;
  * fit_handdrawn.h) on the viewer GUI test's case (`avm synth --seed 1`), drawn with 10
  * clicks as the GUI test does, with fewer and more clicks and in either direction. Before
- * the drawn-curve correspondence (avm_fit_curves.c) 10 clicks left an inverted quad
+ * the drawn-curve correspondence (avm_fit_drawn.c) 10 clicks left an inverted quad
  * (scaled Jacobian -0.39) and 4 nodes up to 0.058 mm off their surface here. Asserts the
  * issue's bars on every fit: no inverted quad, >= 99% of quads with minimum angle >= 30
  * degrees, median aspect ratio <= 1.5, interior nodes within 0.01 mm of their surface,

@@ -156,7 +156,67 @@ AvmStatus avm_fit_check_presence(AvmContext* ctx, const AvmFitTargets* t);
 AvmStatus avm_fit_check_targets_with(AvmContext* ctx, const AvmFitTargets* t, const AvmFitParams* p,
                                      AvmBvh* const* bvh);
 
-/* ---- curves and correspondences (avm_fit_curves.c) ---- */
+/* ---- polylines (avm_fit_polyline.c) ---- */
+
+/* The fit's working copy of a polyline: n points (a loop repeats its first point at the end),
+ * the cumulative arc length at each (cum, n) and the total length. */
+typedef struct AvmFitCurve {
+  size_t n;
+  double* p;
+  double* cum;
+  int closed;
+  double length;
+} AvmFitCurve;
+
+/* Copy n points xyz, dropping consecutive duplicates (within 1e-9 mm); closed appends the first
+ * point (once: a loop closed by hand is not closed twice). Returns 0 when out of memory (c is
+ * then empty); a curve with fewer than 2 distinct points has n < 2 and no arc length. */
+int avm_fit_curve_from_points(AvmFitCurve* c, size_t n, const double* xyz, int closed);
+/* Releases c's arrays and empties it (also an empty or zeroed curve). */
+void avm_fit_curve_free(AvmFitCurve* c);
+/* Recomputes cum and length from the points (n >= 2). */
+void avm_fit_curve_measure(AvmFitCurve* c);
+/* Reverses the point order in place and re-measures. */
+void avm_fit_curve_reverse(AvmFitCurve* c);
+/* Index lo of the segment [lo, lo + 1] holding arc length s (0 <= s <= length). */
+size_t avm_fit_curve_segment_at(const AvmFitCurve* c, double s);
+/* Point at arc length s: clamped to the ends for open curves, wrapped for loops. */
+void avm_fit_curve_eval(const AvmFitCurve* c, double s, double out[3]);
+/* Arc length of the curve's point closest to q. */
+double avm_fit_curve_param_of_point(const AvmFitCurve* c, const double q[3]);
+/* Arc-length weighted centroid of the curve's segments (its first point when it has no length). */
+void avm_fit_curve_centroid(const AvmFitCurve* c, double out[3]);
+/* Closest point pt to q on segment ab; returns its parameter in [0, 1]. */
+double avm_fit_closest_on_segment(const double* a, const double* b, const double* q, double pt[3]);
+/* Mean distance (mm) of a polyline's points (resampled to about 200) to a BVH. */
+double avm_fit_curve_surface_distance(const AvmPolyline* curve, const AvmBvh* bvh);
+
+/* ---- drawn curves (avm_fit_drawn.c) ---- */
+
+/* A target curve for the arc-length correspondence. A polyline drawn on the surface (clicks
+ * joined by geodesics along its edges) zig-zags; the correspondence then runs on a smoothed copy
+ * and its partners are brought within 0.025 mm of the drawn polyline (avm_fit_drawn.c says how);
+ * a polyline that does not zig-zag is its own copy. */
+typedef struct AvmFitDrawnCurve {
+  AvmFitCurve raw;    /* the polyline as given (duplicates dropped; loops closed) */
+  AvmFitCurve sm;     /* smoothed copy, on which arc-length correspondence runs (a copy of raw
+                       * when raw does not zig-zag) */
+  double* sm_raw;     /* arc length on raw of each point of sm (before smoothing) */
+  int drawn;          /* raw zig-zags: sm smoothed, partners by avm_fit_drawn_eval */
+} AvmFitDrawnCurve;
+
+/* The drawn curve from n points (loops: closed). Returns 0 when out of memory; a curve with
+ * fewer than 2 distinct points leaves sm empty (sm.n < 2). */
+int avm_fit_drawn_make(AvmFitDrawnCurve* d, size_t n, const double* xyz, int closed);
+/* Reverses the curve (raw and its smoothed copy). Returns 0 when out of memory. */
+int avm_fit_drawn_reverse(AvmFitDrawnCurve* d);
+/* Releases d's arrays. */
+void avm_fit_drawn_free(AvmFitDrawnCurve* d);
+/* Boundary partner at arc length s of the smoothed copy (the point of sm there, brought near the
+ * drawn polyline when it zig-zags). */
+void avm_fit_drawn_eval(const AvmFitDrawnCurve* d, double s, double out[3]);
+
+/* ---- anchors (avm_fit_anchors.c) and boundary partners (avm_fit_partners.c) ---- */
 
 /* Target landmark positions H0 H1 H2 C01 C12 C20 (canonical order), given or derived. */
 typedef struct AvmFitAnchors {
@@ -179,12 +239,12 @@ AvmStatus avm_fit_boundary_partners(AvmFitState* s, const AvmQuadMesh* templ, co
  * end nodes' displacements, projected onto the leaflet surface; also sets x there. */
 void avm_fit_place_sides(AvmFitState* s, const AvmQuadMesh* templ, const double* x_affine);
 
+/* ---- grading lines (avm_fit_lines.c) ---- */
+
 /* Grading-term triples (s->comp_lines): consecutive nodes along each leaflet grid column,
  * built after the roles are set; triples of three fixed nodes are left out, and a leaflet
  * without a grid in the template gets none. Fails on a grid inconsistent with the mesh. */
 AvmStatus avm_fit_build_lines(AvmFitState* s, const AvmQuadMesh* templ);
-/* Mean distance (mm) of a polyline's points (resampled to about 200) to a BVH. */
-double avm_fit_curve_surface_distance(const AvmPolyline* curve, const AvmBvh* bvh);
 
 #ifdef __cplusplus
 }
