@@ -25,7 +25,7 @@ from the ground truth's bounding-box centre. Variants:
              shape network alone, without the localiser's error
 The chest's draws are seeded by case, so every model sees the same CTs. Raw rows go to --raw (JSON).
 """
-import argparse, json, os, platform, statistics, subprocess, sys, tempfile, time
+import argparse, json, os, platform, statistics, sys, tempfile, time
 import numpy as np
 
 HERE = os.path.dirname(os.path.abspath(__file__))
@@ -34,7 +34,8 @@ sys.path.insert(0, os.path.join(HERE, "..", "Python"))
 import avm_net_common as C  # noqa: E402
 import avm_chest  # noqa: E402
 from ct_storage import permuted, resampled, rotation, save_nifti  # noqa: E402
-from bench_common import LANDMARKS, REGIONS, run_waited  # noqa: E402
+from bench_common import (LANDMARKS, REGIONS, ct_cases, evaluate_prediction, report_tail, run_start,  # noqa: E402
+                          run_waited, summary)
 
 
 def chest_ct(vol, m, centre, axis, size, dims, rng, noise_sd=20.0):
@@ -91,11 +92,6 @@ def make_variant(name, vol, m, centre, axis, rng, path):
     raise ValueError(name)
 
 
-def summary(rows, key):
-    v = [r[key] for r in rows if r.get(key) is not None]
-    return (statistics.median(v), statistics.mean(v), min(v), max(v), len(v)) if v else None
-
-
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--avm", required=True)
@@ -116,20 +112,12 @@ def main():
     models = [mm.split("=", 1) for mm in a.model]
     variants = a.variants.split(",")
     tmp = tempfile.mkdtemp(prefix="avm_bench_gen_")
-    load_start = os.getloadavg()
-    t_start = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
-    commit = subprocess.run(["git", "-C", os.path.join(HERE, "..", ".."), "rev-parse", "--short", "HEAD"],
-                            capture_output=True, text=True).stdout.strip()
+    load_start, t_start, commit = run_start()
     rows = json.load(open(a.raw)) if a.keep_raw and os.path.exists(a.raw) else []
     done = {(r["family"], r["case"], r["variant"], r["model"]) for r in rows}
     for fam, work in fams:
         cohort = os.path.join(work, "cohort")
-        allc = sorted(c for c in os.listdir(cohort) if c.startswith("case_") and
-                      os.path.exists(os.path.join(work, "gt", c + ".vtk")) and
-                      os.path.exists(os.path.join(cohort, c, "ct.nii.gz")))
-        test = [c for c in allc if json.load(open(os.path.join(cohort, c, "truth.json"))).get("split") == "test"]
-        # the trained family: its test split; any other family was never trained on: all its cases
-        cases = ((test or allc) if fam == "1" else allc)[:a.cases]
+        cases = ct_cases(fam, work, a.cases)
         fv = a.variants_family2.split(",") if (fam == "2" and a.variants_family2) else variants
         for case in cases:
             vol, m = C.read_ct_lps(os.path.join(cohort, case, "ct.nii.gz"))
@@ -159,18 +147,10 @@ def main():
                     if code == 0:
                         tm = json.loads(out.strip().splitlines()[-1])
                         c = np.array(json.load(open(crop + ".json"))["centre_lps_mm"])
-                        ev = os.path.join(tmp, "ev.json")
-                        subprocess.run([a.avm, "evaluate", "--mesh", pred, "--reference", gtp, "--json", ev, "--quiet"],
-                                       check=True, capture_output=True)
-                        j = json.load(open(ev))
                         row.update(total_s=tm["total_s"], localise_s=tm.get("localise_s"), localiser=tm.get("localiser"),
                                    centre_err=float(np.linalg.norm(c - centre)),
                                    node_dist=float(np.linalg.norm(C.read_vtk_points(pred) - gtn, axis=1).mean()))
-                        for r in REGIONS:
-                            for k in ("appd", "chamfer", "hausdorff"):
-                                row["%s_%s" % (r, k)] = j["regions"][r][k]
-                        for lm in LANDMARKS:
-                            row["lm_" + lm] = j["landmarks"][lm]["error"]
+                        row.update(evaluate_prediction(a.avm, pred, gtp, tmp))
                     else:
                         row["error"] = err.strip()[-300:]
                     rows.append(row)
@@ -234,12 +214,7 @@ def write_report(a, rows, fams, models, variants, commit, t_start, load_start):
             if ok:
                 L.append("| %s | %s | %s |" % (fam, name, " | ".join(
                     "%.2f" % statistics.median([r["lm_" + lm] for r in ok]) for lm in LANDMARKS)))
-    bad = [r for r in rows if not r["ok"]]
-    if bad:
-        L += ["\n## Failed runs\n"] + ["- family %s %s %s %s: %s" % (r["family"], r["case"], r["variant"], r["model"],
-                                                                    r.get("error", "")) for r in bad]
-    if a.notes and os.path.exists(a.notes):
-        L += ["\n## Notes\n", open(a.notes).read()]
+    L += report_tail(rows, "model", a.notes)
     with open(a.out, "w") as f:
         f.write("\n".join(L) + "\n")
     print("\n".join(L))

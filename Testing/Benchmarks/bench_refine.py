@@ -5,8 +5,8 @@
       --family 1=WORK1 --family 2=WORK2 [--cases 8] [--variants stored,truecentre] [--out results/refine.md]
 
 WORKn holds cohort/ (an `avm synth` cohort with CTs and truth.json) and gt/case_XXXX.vtk (`avm fit` of the
-case's surfaces: the ground truth), as for bench_generalisation.py, whose case choice and summaries this
-reuses: family 1 its test split, any other family (never trained on) all its cases, the first --cases.
+case's surfaces: the ground truth), as for bench_generalisation.py, with the same case choice (bench_common's
+ct_cases): family 1 its test split, any other family (never trained on) all its cases, the first --cases.
 For every case, variant (stored: the CT as it is; truecentre: the crop centred on the ground truth's centre,
 the shape network without the localiser's error) and mode (plain, refine): `avm infer [--refine] --timings`
 in a fresh process (wall clock and CPU seconds by wait4), `avm evaluate` against the ground truth (whole and
@@ -20,19 +20,12 @@ import numpy as np
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
-from bench_generalisation import C, summary  # noqa: E402  (avm_net_common and the median/mean summary)
-from bench_common import LANDMARKS, REGIONS, run_waited  # noqa: E402
+sys.path.insert(0, os.path.join(HERE, "..", "..", "Resources", "Training"))
+import avm_net_common as C  # noqa: E402
+from bench_common import (LANDMARKS, REGIONS, ct_cases, evaluate_prediction, report_tail, run_start,  # noqa: E402
+                          run_waited, summary)
 
 MODES = ["plain", "refine"]
-
-
-def cases_of(fam, work, n):
-    cohort = os.path.join(work, "cohort")
-    allc = sorted(c for c in os.listdir(cohort) if c.startswith("case_") and
-                  os.path.exists(os.path.join(work, "gt", c + ".vtk")) and
-                  os.path.exists(os.path.join(cohort, c, "ct.nii.gz")))
-    test = [c for c in allc if json.load(open(os.path.join(cohort, c, "truth.json"))).get("split") == "test"]
-    return ((test or allc) if fam == "1" else allc)[:n]
 
 
 def truth_closed_of(fam, fams, truth_dirs, case):
@@ -68,10 +61,7 @@ def main():
     fams = [f.split("=", 1) for f in a.family]
     variants = a.variants.split(",")
     tmp = tempfile.mkdtemp(prefix="avm_bench_refine_")
-    load_start = os.getloadavg()
-    t_start = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
-    commit = subprocess.run(["git", "-C", os.path.join(HERE, "..", ".."), "rev-parse", "--short", "HEAD"],
-                            capture_output=True, text=True).stdout.strip()
+    load_start, t_start, commit = run_start()
     rows, gts = [], []
     if a.report_only:
         raw = json.load(open(a.raw))
@@ -83,7 +73,7 @@ def main():
                      raw.get("load_start", load_start), raw.get("end"), raw.get("load_end"))
         return
     for fam, work in fams:
-        for case in cases_of(fam, work, a.cases):
+        for case in ct_cases(fam, work, a.cases):
             cd = os.path.join(work, "cohort", case)
             gtp = os.path.join(work, "gt", case + ".vtk")
             gtn = C.read_vtk_points(gtp)
@@ -101,17 +91,9 @@ def main():
                                truth_closed=truth_closed)
                     if code == 0:
                         tm = json.loads(out.strip().splitlines()[-1])
-                        ev = os.path.join(tmp, "ev.json")
-                        subprocess.run([a.avm, "evaluate", "--mesh", pred, "--reference", gtp, "--json", ev, "--quiet"],
-                                       check=True, capture_output=True)
-                        j = json.load(open(ev))
                         row.update(total_s=tm["total_s"], refine_s=tm.get("refine_s"),
                                    node_dist=float(np.linalg.norm(C.read_vtk_points(pred) - gtn, axis=1).mean()))
-                        for r in REGIONS:
-                            for k in ("appd", "chamfer", "hausdorff"):
-                                row["%s_%s" % (r, k)] = j["regions"][r][k]
-                        for lm in LANDMARKS:
-                            row["lm_" + lm] = j["landmarks"][lm]["error"]
+                        row.update(evaluate_prediction(a.avm, pred, gtp, tmp))
                         row["lm_mean"] = float(np.mean([row["lm_" + lm] for lm in LANDMARKS]))
                         row["closed"], row["opening"] = measure(a.avm, pred, tmp)
                     else:
@@ -211,12 +193,7 @@ def write_report(a, rows, gts, fams, variants, commit, t_start, load_start, end=
         for var in variants:
             for mode in MODES:
                 oc(sel(fam, var, mode), "%s %s" % (var, mode), fam)
-    bad = [r for r in rows if not r["ok"]]
-    if bad:
-        L += ["\n## Failed runs\n"] + ["- family %s %s %s %s: %s" % (r["family"], r["case"], r["variant"], r["mode"],
-                                                                    r.get("error", "")) for r in bad]
-    if a.notes and os.path.exists(a.notes):
-        L += ["\n## Notes\n", open(a.notes).read()]
+    L += report_tail(rows, "mode", a.notes)
     with open(a.out, "w") as fh:
         fh.write("\n".join(L) + "\n")
     print("\n".join(L))
