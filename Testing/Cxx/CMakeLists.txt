@@ -30,6 +30,10 @@ avm_add_c_test(test_template)
 avm_add_c_test(test_markups)
 # The surfaces area's small functions: rim cut planes over random rims, the structure map.
 avm_add_c_test(test_surfaces)
+# Reading segmentations: label maps and Slicer .seg.nrrd, every malformed file refused (private:
+# surfaces/avm_segmentation.c, avm_seg_nrrd.c).
+avm_add_c_test(test_segmentation PRIVATE_API)
+target_link_libraries(test_segmentation PRIVATE ZLIB::ZLIB)
 avm_add_c_test(test_evaluate)
 # The closest-point BVH and the closest-point kernel (private: core/avm_bvh.c, avm_closest_point.c).
 avm_add_c_test(test_bvh PRIVATE_API)
@@ -60,6 +64,10 @@ avm_add_c_test(test_infer)
 # Test-time refinement onto generated CTs (avm_refine.h): perturbed meshes come back, right ones stay.
 avm_add_c_test(test_refine)
 set_tests_properties(test_infer PROPERTIES SKIP_RETURN_CODE 77)
+# A CT against its model's training data, and the localiser chosen for a CT (private:
+# infer/avm_infer_domain.c, avm_infer_choose.c; the choice with the shipped models).
+avm_add_c_test(test_infer_domain PRIVATE_API)
+target_link_libraries(test_infer_domain PRIVATE PkgConfig::CJSON)
 # Patient-space resampling against exact answers (private: infer/avm_resample.c).
 avm_add_c_test(test_resample PRIVATE_API)
 # The safetensors reader: a good file, the shipped weights, every malformed header (private).
