@@ -17,15 +17,17 @@ the leaflet thickness; CalculiX runs without NLGEOM, FEBio is a nonlinear solver
 - shells, FEBio's EAS quad4 shell (elastic-shell-eas) against CalculiX's S4 (expanded into a
   C3D8I): both bend as plate theory says (check_fe_shell_plate: within 3 % of beam theory,
   where FEBio's default quad4 shell is 4x too stiff and CalculiX's S4R 10x too soft), so the
-  test asserts agreement: rms of the nodal differences < 8 % of the peak, largest < 45 %,
-  peaks within 0.75-1.4 of each other, cosine > 0.97. FEBio's leaflet displacement is its
-  shells' mid-surface ((front + back face) / 2), where the S4 reference nodes are. What
-  remains (template: rms 6.9 %, largest 41 %, FEBio's peak 1.33 x CalculiX's; fitted: 5.2 %,
-  39 %, 1.10 x) is CalculiX's expansion along the given *NORMAL: with the same .inp and no
-  *NORMAL, CalculiX's own normals give the template a peak within 1 % of FEBio's (largest
-  difference 15 %, rms 4.7 %), but they fold the fitted surface's expansion, so the .inp must
-  give normals; why given normals that differ from CalculiX's by a few degrees stiffen its
-  leaflets by 25 % is not understood yet (results/fe.md).
+  test asserts agreement: rms of the nodal differences < 5 % of the peak, largest < 22 %,
+  peaks within 0.85-1.15 of each other, cosine > 0.975. FEBio's leaflet displacement is its
+  shells' mid-surface ((front + back face) / 2), where the S4 reference nodes are. The
+  template's leaflets are creased along their centre column (adjacent shells at 60-75
+  degrees): CalculiX, left to compute its own normals, splits them there and joins the sides
+  by a knot; one averaged normal across the crease (what the .inp wrote before) made its
+  leaflets 25 % stiffer (rms 6.9 %, largest 41 %, FEBio's peak 1.33 x CalculiX's). The .inp
+  now gives one normal per side where the shells meet at more than CalculiX's 20 degrees
+  (avm_fe_expansion_directors): template rms 4.7 %, largest 15 %, peak ratio 1.01; fitted
+  4.0 %, 18 %, 0.92 (results/fe.md). The largest differences sit at the free edge next to the
+  commissures, where the leaflet cells are smallest.
 Writes nothing outside a temporary folder. Without FEBio (argument 2, or febio4 on PATH) it
 prints SKIP and exits 77, which ctest reports as skipped.
 
@@ -157,11 +159,11 @@ def main():
                               f"max difference {100 * r['max_diff']:.1f} % of the peak (formulations differ, not asserted)")
                 else:
                     print(line + " (FEBio EAS quad4 shell mid-surface vs CalculiX S4)")
-                    check(c["rms_diff"] < 0.08, f"{tag}: rms difference {100 * c['rms_diff']:.2f} % of the peak (limit 8 %)")
-                    check(c["max_diff"] < 0.45, f"{tag}: largest difference {100 * c['max_diff']:.2f} % of the peak (limit 45 %)")
-                    check(c["cosine"] > 0.97, f"{tag}: displacement fields point differently (cosine {c['cosine']:.3f})")
+                    check(c["rms_diff"] < 0.05, f"{tag}: rms difference {100 * c['rms_diff']:.2f} % of the peak (limit 5 %)")
+                    check(c["max_diff"] < 0.22, f"{tag}: largest difference {100 * c['max_diff']:.2f} % of the peak (limit 22 %)")
+                    check(c["cosine"] > 0.975, f"{tag}: displacement fields point differently (cosine {c['cosine']:.3f})")
                     ratio = c["peak_febio"] / c["peak_ccx"]
-                    check(0.75 < ratio < 1.4, f"{tag}: peak displacement ratio FEBio/CalculiX {ratio:.3g}")
+                    check(0.85 < ratio < 1.15, f"{tag}: peak displacement ratio FEBio/CalculiX {ratio:.3g}")
                 # Both push the leaflets towards the ventricle (aortic-side pressure): the mean
                 # axial displacement of the leaflet free edges is negative along inflow->outflow.
                 edge, axis = free_edges_and_axis(os.path.join(tmp, stem + ".feb"))

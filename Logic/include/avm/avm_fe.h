@@ -59,7 +59,12 @@
  *   per-node thickness from the one-layer solid offset below, whose hexes are all valid at the
  *   solver points, and its normals are FEBio's directors (the unit sum of the shells' unit
  *   facet normals at a node) wherever the expansion along them is valid at the solver points,
- *   the offset's directions at the nodes of the elements where it is not; its nodes are the
+ *   except where the shells at a node meet at more than 20 degrees (the template's leaflets
+ *   are creased along their centre column, 60-75 degrees): there each side gets the unit sum
+ *   of its own facet normals, grouped as CalculiX groups the normals it computes itself, so
+ *   CalculiX joins the sides by a knot as it would without *NORMAL (one normal averaged
+ *   across the crease made its leaflets 25 % stiffer than FEBio's); the offset's directions
+ *   at the nodes of the elements where the expansion is not valid; its nodes are the
  *   fitted nodes (the offset moves none on a valid fit, at most AVM_FE_MAX_SURFACE_MOVE on a
  *   tangled one). The .inp gives them as *NORMAL and *NODAL THICKNESS (with NODAL THICKNESS
  *   on *SHELL SECTION); SurfaceShift/OffsetThickness and THINNED as for solids. The .feb keeps

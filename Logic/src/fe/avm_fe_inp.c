@@ -105,34 +105,36 @@ static int write_materials_sections(AvmFeText* t, const AvmFeMesh* fe, const Avm
     }
   }
   if (fe->solid || !fe->shell_expansion) return 1;
-  /* CalculiX expands each S4 into a C3D8I along the node normals given here: FEBio's own
-   * directors (the facet normals averaged) wherever that expansion is valid, so both solvers'
-   * shells have one thickness direction; the one-layer solid offset's directions, valid by
-   * construction, at the nodes of the elements where it would fold (avm_fe_expansion_directors).
-   * Thickness from the same offset. Without *NORMAL CalculiX's own normals agree better with
-   * FEBio on the template (results/fe.md) but fold the expansion of fitted surfaces. */
-  double* dir = (double*)malloc(3 * fe->n_nodes * sizeof(double) + 1);
+  /* CalculiX expands each S4 into a C3D8I along the normals given here, per element corner
+   * (avm_fe_expansion_directors): FEBio's own directors (the facet normals averaged) wherever
+   * that expansion is valid, one per side of a crease sharper than CalculiX's knot angle (so
+   * it joins the sides by the knot it would make with its own normals), and the one-layer
+   * solid offset's directions, valid by construction, at the nodes of the elements where the
+   * expansion would fold. Thickness from the same offset. */
+  double* cdir = (double*)malloc(12 * fe->n_elements * sizeof(double) + 1);
   unsigned char* own = (unsigned char*)malloc(fe->n_nodes + 1);
-  if (!dir || !own) {
-    free(dir);
+  size_t split = 0;
+  if (!cdir || !own || !avm_fe_expansion_directors(fe, cdir, own, &split)) {
+    free(cdir);
     free(own);
     return 0;
   }
-  avm_fe_expansion_directors(fe, dir, own);
   size_t from_offset = 0;
   for (size_t i = 0; i < fe->n_nodes; ++i) from_offset += own[i];
-  avm_fe_text_printf(t, "** Shell expansion: node normals (the shells' facet normals averaged, FEBio's directors; the\n"
-                        "** one-layer solid offset's direction at the %zu nodes where those would fold the expansion)\n"
-                        "** and the offset's thickness (avm_fe.h).\n*NODAL THICKNESS\n", from_offset);
+  avm_fe_text_printf(t, "** Shell expansion: node normals (the shells' facet normals averaged, FEBio's directors; one\n"
+                        "** per side at the %zu nodes where shells meet at more than %g degrees, which CalculiX joins\n"
+                        "** by a knot; the one-layer solid offset's direction at the %zu nodes where those would fold\n"
+                        "** the expansion) and the offset's thickness (avm_fe.h).\n*NODAL THICKNESS\n",
+                     split, AVM_FE_KNOT_DEG, from_offset);
   for (size_t i = 0; i < fe->surface_nodes; ++i) avm_fe_text_printf(t, "%zu, %.9g\n", i + 1, fe->node_thickness[i]);
   avm_fe_text_printf(t, "*NORMAL\n");
   for (size_t e = 0; e < fe->n_elements; ++e)
     for (int k = 0; k < 4; ++k) {
       int32_t v = fe->conn[4 * e + (size_t)k];
-      const double* d = dir + 3 * (size_t)v;
+      const double* d = cdir + 3 * (4 * e + (size_t)k);
       avm_fe_text_printf(t, "%zu, %d, %.9g, %.9g, %.9g\n", e + 1, v + 1, d[0], d[1], d[2]);
     }
-  free(dir);
+  free(cdir);
   free(own);
   return 1;
 }

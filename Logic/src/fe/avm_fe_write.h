@@ -43,13 +43,27 @@ void avm_fe_element_axes(const AvmFeMesh* fe, size_t e, double a[3], double d[3]
  * for solids. */
 void avm_fe_facet_directors(const AvmFeMesh* fe, double* dir);
 
-/* Where a shell mesh with shell_expansion needs the one-layer offset's direction
- * (fe->node_dir, valid by construction) instead of FEBio's director: own[i] (n_nodes flags) is
- * set at the nodes of every element whose C3D8I expansion along the facet directors (wall
- * outward from its lumen surface, leaflets centred, nodal thickness) is not positive at every
- * solver point, repeated until every expansion is valid; dir (3 per node) gets the directors
- * so chosen. All zero for solids and shells without expansion. */
-void avm_fe_expansion_directors(const AvmFeMesh* fe, double* dir, unsigned char* own);
+/* CalculiX's angle (degrees) beyond which the normals of shells meeting at a node are kept
+ * apart: it then expands the node once per normal and joins the copies by a knot (a rigid
+ * body that may expand uniformly); below it the normals are averaged (CalculiX 2.x manual,
+ * shell elements, for the normals it computes itself). */
+#define AVM_FE_KNOT_DEG 20.0
+
+/* The normals the .inp gives CalculiX for the expansion of each shell corner, cdir (3 per
+ * corner, 12 per element). Per node the elements are grouped as CalculiX groups its own
+ * normals (the lowest-numbered element left is the reference; others within AVM_FE_KNOT_DEG
+ * of it join) and each group's corners take the unit sum of its facet normals: one group,
+ * the common case, is FEBio's director (avm_fe_facet_directors); at a crease sharper than
+ * AVM_FE_KNOT_DEG each side gets its own, so CalculiX generates the knot it would generate
+ * with its own normals (one averaged normal across a 60-75 degree crease skews the C3D8I
+ * expansions there and stiffened the template's leaflets by 25 %, results/fe.md). Then, where
+ * an element's C3D8I expansion (wall outward from its lumen surface, leaflets centred, nodal
+ * thickness) is not positive at every solver point, its nodes take the one-layer offset's
+ * direction (fe->node_dir, valid by construction) at every corner and own[n] is set,
+ * repeated until every expansion is valid. *split gets the nodes left with more than one
+ * normal. Nothing is set for solids and shells without expansion. Returns 0 when out of
+ * memory. */
+int avm_fe_expansion_directors(const AvmFeMesh* fe, double* cdir, unsigned char* own, size_t* split);
 
 /* Holzapfel-Gasser-Ogden leaflet constants (avm_fe.h "Materials"): c (MPa, ground matrix
  * c/2 (I1 - 3)), k1 (MPa), k2 (-), kappa (fibre dispersion, 0..1/3), fibre angle gamma (deg)
