@@ -55,6 +55,13 @@ set_tests_properties(test_measure_cohort PROPERTIES TIMEOUT 900 LABELS cohort)
 avm_add_c_test(test_io_surface)
 avm_add_c_test(test_io_quadmesh)
 avm_add_c_test(test_io_volume)
+# The library's own legacy .vtk and PLY parsers, good files and every kind of damage (private:
+# io/avm_vtk_legacy.c, io/avm_ply.c).
+avm_add_c_test(test_vtk_legacy PRIVATE_API)
+avm_add_c_test(test_ply PRIVATE_API)
+# The pre-check of VTK XML files (io/avm_io_xml_check.cxx) through the readers that run it.
+avm_add_c_test(test_io_xml_check)
+target_link_libraries(test_io_xml_check PRIVATE ZLIB::ZLIB)
 # Writes and reads NIfTI files for Testing/Python/check_nifti_lps.py (nibabel cross-check).
 add_executable(io_nifti_fixture io_nifti_fixture.c)
 target_compile_options(io_nifti_fixture PRIVATE ${AVM_WARNINGS})
