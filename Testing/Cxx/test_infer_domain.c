@@ -62,13 +62,16 @@ static void test_parse(AvmContext* ctx) {
   AVM_CHECK(r.pct_min[1] == -0.5 && r.pct_max[2] == 0.1);
 
   check_refused(ctx, "[1, 2]", "training_data is not an object");
-  check_refused(ctx, "{\"field_of_view_mm\": {\"min\": [1, 1, 1], \"max\": [2, 2, 2]}}", "training_data.spacing_mm is missing");
-  check_refused(ctx, "{\"spacing_mm\": {\"min\": [0.5, 0.5], \"max\": [0.8, 0.8, 0.8]}}", "spacing_mm.min is not 3 numbers");
+  check_refused(ctx, "{\"field_of_view_mm\": {\"min\": [1, 1, 1], \"max\": [2, 2, 2]}}",
+                "training_data.spacing_mm is missing");
+  check_refused(ctx, "{\"spacing_mm\": {\"min\": [0.5, 0.5], \"max\": [0.8, 0.8, 0.8]}}",
+                "spacing_mm.min is not 3 numbers");
   check_refused(ctx, "{\"spacing_mm\": {\"min\": [0.5, \"a\", 0.5], \"max\": [0.8, 0.8, 0.8]}}",
                 "spacing_mm.min[1] is not a finite number");
   check_refused(ctx, "{\"spacing_mm\": {\"min\": [0.5, 0.5, 1e999], \"max\": [0.8, 0.8, 0.8]}}",
                 "spacing_mm.min[2] is not a finite number");
-  check_refused(ctx, "{\"spacing_mm\": {\"min\": [0.5, 0.9, 0.5], \"max\": [0.8, 0.8, 0.8]}}", "spacing_mm min[1] > max[1]");
+  check_refused(ctx, "{\"spacing_mm\": {\"min\": [0.5, 0.9, 0.5], \"max\": [0.8, 0.8, 0.8]}}",
+                "spacing_mm min[1] > max[1]");
   check_refused(ctx,
                 "{\"spacing_mm\": {\"min\": [0.5, 0.5, 0.5], \"max\": [0.8, 0.8, 0.8]},"
                 " \"field_of_view_mm\": {\"min\": [100, 100, 100], \"max\": [120, 120, 120]},"
@@ -198,8 +201,10 @@ static void test_json(void) {
     AVM_CHECK(cJSON_GetArraySize(pc) == 3 && cJSON_GetArrayItem(pc, 2)->valuedouble == 0.25);
     const cJSON* w = cJSON_GetObjectItem(j, "warnings");
     AVM_CHECK(cJSON_GetArraySize(w) == 2);
-    AVM_CHECK(cJSON_IsString(cJSON_GetArrayItem(w, 0)) && strcmp(cJSON_GetArrayItem(w, 0)->valuestring, d.warnings[0]) == 0);
-    AVM_CHECK(cJSON_IsString(cJSON_GetArrayItem(w, 1)) && strcmp(cJSON_GetArrayItem(w, 1)->valuestring, d.warnings[1]) == 0);
+    AVM_CHECK(cJSON_IsString(cJSON_GetArrayItem(w, 0)) &&
+              strcmp(cJSON_GetArrayItem(w, 0)->valuestring, d.warnings[0]) == 0);
+    AVM_CHECK(cJSON_IsString(cJSON_GetArrayItem(w, 1)) &&
+              strcmp(cJSON_GetArrayItem(w, 1)->valuestring, d.warnings[1]) == 0);
     cJSON_Delete(j);
   }
   /* cut short: NUL-terminated within capacity, the needed length still reported */
@@ -222,9 +227,9 @@ static int test_choose(AvmContext* ctx) {
   AvmInferModel* model = NULL;
   AVM_CHECK_STATUS(avm_infer_model_load(ctx, model_path, templ, &model), AVM_OK);
   /* CTs in the shipped model's training size (its sidecar: fields of view up to 100.3 mm) and larger */
-  AvmVolume* small = volume(ctx, 50, 50, 45, 2.0, 2.0, 2.0);     /* 100 x 100 x 90 mm */
-  AvmVolume* edge = volume(ctx, 105, 105, 105, 1.0, 1.0, 1.0);   /* 105 mm: within 5 % of 100.3 */
-  AvmVolume* large = volume(ctx, 100, 100, 100, 2.0, 2.0, 2.0);  /* 200 mm a side */
+  AvmVolume* small = volume(ctx, 50, 50, 45, 2.0, 2.0, 2.0);    /* 100 x 100 x 90 mm */
+  AvmVolume* edge = volume(ctx, 105, 105, 105, 1.0, 1.0, 1.0);  /* 105 mm: within 5 % of 100.3 */
+  AvmVolume* large = volume(ctx, 100, 100, 100, 2.0, 2.0, 2.0); /* 200 mm a side */
   if (!templ || !model || !small || !edge || !large) goto done;
 
   double extent = -1, trained = -1;
@@ -239,13 +244,15 @@ static int test_choose(AvmContext* ctx) {
   char summary[512];
   int switched = -1;
   AvmInferModel* kept = model;
-  AVM_CHECK_STATUS(avm_infer_model_for_ct(ctx, &model, templ, small, anyfov_path, &switched, summary, sizeof summary), AVM_OK);
+  AVM_CHECK_STATUS(avm_infer_model_for_ct(ctx, &model, templ, small, anyfov_path, &switched, summary, sizeof summary),
+                   AVM_OK);
   AVM_CHECK(model == kept && switched == 0);
   AVM_CHECK_CONTAINS(summary, "within its training CTs' 100 mm");
 
   /* no any-FOV model where it should be: kept, and the summary says the valve may be lost */
-  AVM_CHECK_STATUS(avm_infer_model_for_ct(ctx, &model, templ, large, "/nonexistent/anyfov.onnx", &switched, summary,
-                                          sizeof summary), AVM_OK);
+  AVM_CHECK_STATUS(
+      avm_infer_model_for_ct(ctx, &model, templ, large, "/nonexistent/anyfov.onnx", &switched, summary, sizeof summary),
+      AVM_OK);
   AVM_CHECK(model == kept && switched == 0);
   AVM_CHECK_CONTAINS(summary, "no any-field-of-view model is installed at /nonexistent/anyfov.onnx");
   AVM_CHECK_CONTAINS(summary, "the valve may be lost");
@@ -270,14 +277,16 @@ static int test_choose(AvmContext* ctx) {
   rmdir(dir);
 
   /* the any-FOV model for the large CT: loaded in place of the old one, and then kept for any CT */
-  AVM_CHECK_STATUS(avm_infer_model_for_ct(ctx, &model, templ, large, anyfov_path, &switched, summary, sizeof summary), AVM_OK);
+  AVM_CHECK_STATUS(avm_infer_model_for_ct(ctx, &model, templ, large, anyfov_path, &switched, summary, sizeof summary),
+                   AVM_OK);
   AVM_CHECK(switched == 1);
   printf("a 200 mm CT: %s\n", summary);
   AVM_CHECK_CONTAINS(summary, "coarse + windowed (");
   AVM_CHECK_CONTAINS(summary, "longest edge 200 mm");
   AVM_CHECK(avm_infer_localiser_fit(model, large, NULL, NULL) == AVM_LOCALISER_FIT_ANY);
   AvmInferModel* anyfov = model;
-  AVM_CHECK_STATUS(avm_infer_model_for_ct(ctx, &model, templ, small, anyfov_path, &switched, summary, sizeof summary), AVM_OK);
+  AVM_CHECK_STATUS(avm_infer_model_for_ct(ctx, &model, templ, small, anyfov_path, &switched, summary, sizeof summary),
+                   AVM_OK);
   AVM_CHECK(model == anyfov && switched == 0);
   AVM_CHECK_CONTAINS(summary, "any field of view");
 

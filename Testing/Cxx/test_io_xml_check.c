@@ -74,42 +74,49 @@ static const char* kAscii =
     "<?xml version=\"1.0\"?>\n"
     "<VTKFile type=\"PolyData\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"UInt32\">\n"
     "<PolyData>\n<Piece NumberOfPoints=\"4\" NumberOfPolys=\"2\">\n"
-    "<Points><DataArray type=\"Float32\" NumberOfComponents=\"3\" format=\"ascii\">0 0 0 1 0 0 1 1 0 0 1 0</DataArray></Points>\n"
+    "<Points><DataArray type=\"Float32\" NumberOfComponents=\"3\" format=\"ascii\">0 0 0 1 0 0 1 1 0 0 1 "
+    "0</DataArray></Points>\n"
     "<Polys><DataArray type=\"Int32\" Name=\"connectivity\" format=\"ascii\">0 1 2 0 2 3</DataArray>\n"
     "<DataArray type=\"Int32\" Name=\"offsets\" format=\"ascii\">3 6</DataArray></Polys>\n"
     "</Piece>\n</PolyData>\n</VTKFile>\n";
 
+/* kAscii with from replaced by to, written as name, must be refused with status, naming it and saying fault. */
+static void check_edit(AvmContext* ctx, const char* name, const char* from, const char* to, AvmStatus status,
+                       const char* fault) {
+  const char* t = edit(kAscii, from, to);
+  check_bad(ctx, put(name, t, strlen(t)), status, fault);
+}
+
 static void test_ascii(AvmContext* ctx) {
   const size_t n = strlen(kAscii);
   check_good(ctx, put("good.vtp", kAscii, n), 4, 2);
-  const char* t;
-  t = edit(kAscii, "header_type=\"UInt32\"", "header_type=\"UInt16\"");
-  check_bad(ctx, put("header_type.vtp", t, strlen(t)), AVM_ERR_FORMAT, "VTKFile header_type 'UInt16' is not UInt32 or UInt64");
-  t = edit(kAscii, "header_type=\"UInt32\"", "compressor=\"vtkSnappyDataCompressor\"");
-  check_bad(ctx, put("compressor.vtp", t, strlen(t)), AVM_ERR_FORMAT, "compressor 'vtkSnappyDataCompressor' is not");
-  t = edit(kAscii, "NumberOfPoints=\"4\"", "NumberOfPoints=\"4x\"");
-  check_bad(ctx, put("points_word.vtp", t, strlen(t)), AVM_ERR_FORMAT, "Piece NumberOfPoints=\"4x\" is not a count");
-  t = edit(kAscii, "NumberOfPoints=\"4\"", "NumberOfPoints=\"200000000000\"");
-  check_bad(ctx, put("points_limit.vtp", t, strlen(t)), AVM_ERR_LIMIT,
-            "Piece NumberOfPoints=200000000000 exceeds the limit");
-  t = edit(kAscii, "NumberOfPolys=\"2\"", "NumberOfPolys=\"-2\"");
-  check_bad(ctx, put("polys_negative.vtp", t, strlen(t)), AVM_ERR_FORMAT, "Piece NumberOfPolys=\"-2\" is not a count");
-  t = edit(kAscii, "NumberOfComponents=\"3\"", "NumberOfComponents=\"4\"");
-  check_bad(ctx, put("points_four.vtp", t, strlen(t)), AVM_ERR_FORMAT, "the Points array has 4 components, not 3");
-  t = edit(kAscii, "NumberOfComponents=\"3\"", "NumberOfComponents=\"0\"");
-  check_bad(ctx, put("components_zero.vtp", t, strlen(t)), AVM_ERR_FORMAT, "NumberOfComponents=\"0\" (1..1024 expected)");
-  t = edit(kAscii, "type=\"Float32\"", "type=\"Float128\"");
-  check_bad(ctx, put("type.vtp", t, strlen(t)), AVM_ERR_FORMAT, "Points array  has type 'Float128', not a VTK XML type");
-  t = edit(kAscii, "Name=\"connectivity\"", "Name=\"connectivity\" NumberOfTuples=\"lots\"");
-  check_bad(ctx, put("tuples.vtp", t, strlen(t)), AVM_ERR_FORMAT, "Polys array connectivity has NumberOfTuples=\"lots\", not a count");
-  t = edit(kAscii, "Name=\"connectivity\"", "Name=\"connectivity\" NumberOfTuples=\"900000000000\"");
-  check_bad(ctx, put("tuples_limit.vtp", t, strlen(t)), AVM_ERR_LIMIT, "Polys array connectivity declares 900000000000 values");
-  t = edit(kAscii, "format=\"ascii\">3 6<", "format=\"ascii\">3 1000000000000<");
-  check_bad(ctx, put("offsets_last.vtp", t, strlen(t)), AVM_ERR_LIMIT, "Polys connectivity (the last offset) declares 1000000000000 values");
-  t = edit(kAscii, "format=\"ascii\">0 1 2 0 2 3<", "format=\"appended\">0 1 2 0 2 3<");
-  check_bad(ctx, put("appended_no_offset.vtp", t, strlen(t)), AVM_ERR_FORMAT, "appended Polys array connectivity has no valid offset");
-  t = edit(kAscii, "format=\"ascii\">0 1 2 0 2 3<", "format=\"appended\" offset=\"0\">0 1 2 0 2 3<");
-  check_bad(ctx, put("appended_nothing.vtp", t, strlen(t)), AVM_ERR_FORMAT, "is appended but the file has no AppendedData");
+  check_edit(ctx, "header_type.vtp", "header_type=\"UInt32\"", "header_type=\"UInt16\"", AVM_ERR_FORMAT,
+             "VTKFile header_type 'UInt16' is not UInt32 or UInt64");
+  check_edit(ctx, "compressor.vtp", "header_type=\"UInt32\"", "compressor=\"vtkSnappyDataCompressor\"", AVM_ERR_FORMAT,
+             "compressor 'vtkSnappyDataCompressor' is not");
+  check_edit(ctx, "points_word.vtp", "NumberOfPoints=\"4\"", "NumberOfPoints=\"4x\"", AVM_ERR_FORMAT,
+             "Piece NumberOfPoints=\"4x\" is not a count");
+  check_edit(ctx, "points_limit.vtp", "NumberOfPoints=\"4\"", "NumberOfPoints=\"200000000000\"", AVM_ERR_LIMIT,
+             "Piece NumberOfPoints=200000000000 exceeds the limit");
+  check_edit(ctx, "polys_negative.vtp", "NumberOfPolys=\"2\"", "NumberOfPolys=\"-2\"", AVM_ERR_FORMAT,
+             "Piece NumberOfPolys=\"-2\" is not a count");
+  check_edit(ctx, "points_four.vtp", "NumberOfComponents=\"3\"", "NumberOfComponents=\"4\"", AVM_ERR_FORMAT,
+             "the Points array has 4 components, not 3");
+  check_edit(ctx, "components_zero.vtp", "NumberOfComponents=\"3\"", "NumberOfComponents=\"0\"", AVM_ERR_FORMAT,
+             "NumberOfComponents=\"0\" (1..1024 expected)");
+  check_edit(ctx, "type.vtp", "type=\"Float32\"", "type=\"Float128\"", AVM_ERR_FORMAT,
+             "Points array  has type 'Float128', not a VTK XML type");
+  check_edit(ctx, "tuples.vtp", "Name=\"connectivity\"", "Name=\"connectivity\" NumberOfTuples=\"lots\"",
+             AVM_ERR_FORMAT, "Polys array connectivity has NumberOfTuples=\"lots\", not a count");
+  check_edit(ctx, "tuples_limit.vtp", "Name=\"connectivity\"", "Name=\"connectivity\" NumberOfTuples=\"900000000000\"",
+             AVM_ERR_LIMIT, "Polys array connectivity declares 900000000000 values");
+  check_edit(ctx, "offsets_last.vtp", "format=\"ascii\">3 6<", "format=\"ascii\">3 1000000000000<", AVM_ERR_LIMIT,
+             "Polys connectivity (the last offset) declares 1000000000000 values");
+  check_edit(ctx, "appended_no_offset.vtp", "format=\"ascii\">0 1 2 0 2 3<", "format=\"appended\">0 1 2 0 2 3<",
+             AVM_ERR_FORMAT, "appended Polys array connectivity has no valid offset");
+  check_edit(ctx, "appended_nothing.vtp", "format=\"ascii\">0 1 2 0 2 3<",
+             "format=\"appended\" offset=\"0\">0 1 2 0 2 3<", AVM_ERR_FORMAT,
+             "is appended but the file has no AppendedData");
 
   /* several pieces: each within the limits, together over them */
   AvmLimits saved = avm_context_limits(ctx), lim = saved;
@@ -137,7 +144,8 @@ static size_t appended_raw(unsigned char* out, uint32_t conn_size, uint32_t offs
       "<?xml version=\"1.0\"?>\n"
       "<VTKFile type=\"PolyData\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"UInt32\">\n"
       "<PolyData>\n<Piece NumberOfPoints=\"4\" NumberOfPolys=\"2\">\n"
-      "<Points><DataArray type=\"Float32\" NumberOfComponents=\"3\" format=\"ascii\">0 0 0 1 0 0 1 1 0 0 1 0</DataArray></Points>\n"
+      "<Points><DataArray type=\"Float32\" NumberOfComponents=\"3\" format=\"ascii\">0 0 0 1 0 0 1 1 0 0 1 "
+      "0</DataArray></Points>\n"
       "<Polys><DataArray type=\"Int32\" Name=\"connectivity\" format=\"appended\" offset=\"0\"/>\n"
       "<DataArray type=\"Int32\" Name=\"offsets\" format=\"appended\" offset=\"28\"/></Polys>\n"
       "</Piece>\n</PolyData>\n<AppendedData encoding=\"raw\">\n_";
@@ -160,7 +168,8 @@ static void test_appended(AvmContext* ctx) {
   size_t n = appended_raw(buf, 24, 8, 6, 0);
   check_good(ctx, put("raw.vtp", buf, n), 4, 2);
   n = appended_raw(buf, 24, 8, 2000000000u, 0);
-  check_bad(ctx, put("raw_last.vtp", buf, n), AVM_ERR_LIMIT, "Polys connectivity (the last offset) declares 2000000000 values");
+  check_bad(ctx, put("raw_last.vtp", buf, n), AVM_ERR_LIMIT,
+            "Polys connectivity (the last offset) declares 2000000000 values");
   n = appended_raw(buf, 24, 4000000u, 6, 0);
   check_bad(ctx, put("raw_size.vtp", buf, n), AVM_ERR_FORMAT,
             "Polys array offsets: the size header says 4000000 bytes but the file holds");
@@ -180,7 +189,8 @@ static void test_compressed(AvmContext* ctx) {
       "<VTKFile type=\"PolyData\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"UInt32\" "
       "compressor=\"vtkZLibDataCompressor\">\n"
       "<PolyData>\n<Piece NumberOfPoints=\"4\" NumberOfPolys=\"2\">\n"
-      "<Points><DataArray type=\"Float32\" NumberOfComponents=\"3\" format=\"ascii\">0 0 0 1 0 0 1 1 0 0 1 0</DataArray></Points>\n"
+      "<Points><DataArray type=\"Float32\" NumberOfComponents=\"3\" format=\"ascii\">0 0 0 1 0 0 1 1 0 0 1 "
+      "0</DataArray></Points>\n"
       "<Polys><DataArray type=\"Int32\" Name=\"connectivity\" format=\"ascii\">0 1 2 0 2 3</DataArray>\n"
       "<DataArray type=\"Int32\" Name=\"offsets\" format=\"appended\" offset=\"0\"/></Polys>\n"
       "</Piece>\n</PolyData>\n<AppendedData encoding=\"raw\">\n_";
@@ -195,8 +205,8 @@ static void test_compressed(AvmContext* ctx) {
     size_t n = strlen(head);
     memcpy(buf, head, n);
     n += put_u32(buf + n, variant == 2 ? 100000u : 1); /* blocks */
-    n += put_u32(buf + n, 8);                         /* uncompressed block size */
-    n += put_u32(buf + n, 8);                         /* last block's size */
+    n += put_u32(buf + n, 8);                          /* uncompressed block size */
+    n += put_u32(buf + n, 8);                          /* last block's size */
     n += put_u32(buf + n, (uint32_t)zn);
     memcpy(buf + n, z, zn);
     n += zn;
@@ -204,9 +214,11 @@ static void test_compressed(AvmContext* ctx) {
     n += strlen(tail);
     if (variant == 0) check_good(ctx, put("zlib.vtp", buf, n), 4, 2);
     if (variant == 1)
-      check_bad(ctx, put("zlib_last.vtp", buf, n), AVM_ERR_LIMIT, "Polys connectivity (the last offset) declares 2000000000 values");
+      check_bad(ctx, put("zlib_last.vtp", buf, n), AVM_ERR_LIMIT,
+                "Polys connectivity (the last offset) declares 2000000000 values");
     if (variant == 2)
-      check_bad(ctx, put("zlib_blocks.vtp", buf, n), AVM_ERR_FORMAT, "a compression header of 100000 blocks, more than the file holds");
+      check_bad(ctx, put("zlib_blocks.vtp", buf, n), AVM_ERR_FORMAT,
+                "a compression header of 100000 blocks, more than the file holds");
   }
 }
 

@@ -52,9 +52,10 @@ static void test_ascii(AvmContext* ctx) {
   check_square(&m);
   avm_ply_free(&m);
   /* vertex_index (VTK's own writer's name), CRLF line ends, no trailing newline */
-  const char* crlf = "ply\r\nformat ascii 1.0\r\nelement vertex 5\r\nproperty float x\r\nproperty float y\r\nproperty float z\r\n"
-                     "element face 2\r\nproperty list uint8 int32 vertex_index\r\nend_header\r\n"
-                     "0 0 0\r\n1 0 0\r\n1 1 0\r\n0 1 0\r\n0.5 0.5 -0.5\r\n4 0 1 2 3\r\n3 0 1 4";
+  const char* crlf =
+      "ply\r\nformat ascii 1.0\r\nelement vertex 5\r\nproperty float x\r\nproperty float y\r\nproperty float z\r\n"
+      "element face 2\r\nproperty list uint8 int32 vertex_index\r\nend_header\r\n"
+      "0 0 0\r\n1 0 0\r\n1 1 0\r\n0 1 0\r\n0.5 0.5 -0.5\r\n4 0 1 2 3\r\n3 0 1 4";
   st = parse(ctx, crlf, strlen(crlf), &m);
   AVM_CHECK_MSG(st == AVM_OK, "%s", avm_context_message(ctx));
   AVM_CHECK(m.n_vertices == 5 && m.n_faces == 2 && m.conn[6] == 4 && m.xyz[14] == -0.5);
@@ -110,7 +111,8 @@ static void test_binary(AvmContext* ctx) {
   const char* end = strstr((const char*)buf, "end_header\n");
   const size_t body = (size_t)(end - (const char*)buf) + 11;
   AVM_CHECK_STATUS(parse(ctx, (const char*)buf, body + 30, &m), AVM_ERR_FORMAT);
-  AVM_CHECK_CONTAINS(avm_context_message(ctx), "PLY element vertex declares 5 items, which need at least 60 bytes, but 30 are left");
+  AVM_CHECK_CONTAINS(avm_context_message(ctx),
+                     "PLY element vertex declares 5 items, which need at least 60 bytes, but 30 are left");
   avm_ply_free(&m);
   /* a vertex id past the vertices */
   buf[n - 4] = 9;
@@ -124,31 +126,38 @@ static void test_refusals(AvmContext* ctx) {
   check_bad(ctx, "# vtk DataFile Version 4.2\n", AVM_ERR_FORMAT, "not a PLY file");
   check_bad(ctx, "ply\nformat ascii 1.0\nelement vertex 1\n", AVM_ERR_FORMAT, "no end_header line");
   check_bad(ctx, HEAD "vertex 3\nend_header\n", AVM_ERR_FORMAT, "PLY header line 5: 'vertex' is not a PLY keyword");
-  check_bad(ctx, "ply\nformat ascii 1.0\nformat ascii 1.0\nend_header\n", AVM_ERR_FORMAT, "PLY header line 3: not 'format");
-  check_bad(ctx, "ply\nformat ascii 1.0\nproperty float x\nend_header\n", AVM_ERR_FORMAT, "a property before any element");
+  check_bad(ctx, "ply\nformat ascii 1.0\nformat ascii 1.0\nend_header\n", AVM_ERR_FORMAT,
+            "PLY header line 3: not 'format");
+  check_bad(ctx, "ply\nformat ascii 1.0\nproperty float x\nend_header\n", AVM_ERR_FORMAT,
+            "a property before any element");
   check_bad(ctx, "ply\nend_header\n", AVM_ERR_FORMAT, "end_header before a format line");
   check_bad(ctx, HEAD "element vertex x\nend_header\n", AVM_ERR_FORMAT, "not 'element <name> <count>'");
   check_bad(ctx, HEAD "element vertex 1\nelement vertex 1\nend_header\n", AVM_ERR_FORMAT, "a second element 'vertex'");
   check_bad(ctx, HEAD "element vertex 1\nproperty float x\nproperty float x\nend_header\n", AVM_ERR_FORMAT,
             "a second property 'x'");
-  check_bad(ctx, HEAD "element vertex 1\nproperty quad x\nend_header\n", AVM_ERR_FORMAT, "not 'property <type> <name>'");
+  check_bad(ctx, HEAD "element vertex 1\nproperty quad x\nend_header\n", AVM_ERR_FORMAT,
+            "not 'property <type> <name>'");
   check_bad(ctx, HEAD "element face 1\nproperty list uchar float vertex_indices\nend_header\n", AVM_ERR_FORMAT,
             "face vertex indices of a real type (float)");
   check_bad(ctx, HEAD "element face 1\nproperty list float int vertex_indices\nend_header\n", AVM_ERR_FORMAT,
             "not 'property list <integer count type>");
   check_bad(ctx, "ply\nformat ascii 1.0\ncomment \x01 here\nend_header\n", AVM_ERR_FORMAT, "a binary byte (0x01)");
-  check_bad(ctx, HEAD "element vertex 1\nend_header\n0 0 0\n", AVM_ERR_FORMAT, "PLY element vertex has 1 items but no properties");
+  check_bad(ctx, HEAD "element vertex 1\nend_header\n0 0 0\n", AVM_ERR_FORMAT,
+            "PLY element vertex has 1 items but no properties");
   check_bad(ctx, HEAD "element vertex 1\nproperty float x\nproperty float y\nend_header\n0 0\n", AVM_ERR_FORMAT,
             "the PLY vertex element has no property z");
-  check_bad(ctx, HEAD "element vertex 1\nproperty float x\nproperty float y\nproperty float z\nelement face 1\n"
-                      "property int n\nend_header\n0 0 0\n3\n",
+  check_bad(ctx,
+            HEAD
+            "element vertex 1\nproperty float x\nproperty float y\nproperty float z\nelement face 1\n"
+            "property int n\nend_header\n0 0 0\n3\n",
             AVM_ERR_FORMAT, "the PLY face element has no 'property list ... vertex_indices'");
   check_bad(ctx, HEAD "element face 1\nproperty list uchar int vertex_indices\nend_header\n3 0 1 2\n", AVM_ERR_FORMAT,
             "PLY face 1 uses vertex 0 but the file has 0 vertices");
   check_bad(ctx, HEAD "element edge 1\nproperty int vertex1\nend_header\n3\n", AVM_ERR_FORMAT,
             "the PLY header declares no vertex element");
-  const char* verts = HEAD "element vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
-                           "element face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n";
+  const char* verts = HEAD
+      "element vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
+      "element face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n";
   char text[1024];
   snprintf(text, sizeof text, "%s%s", verts, "3 0 1 3\n");
   check_bad(ctx, text, AVM_ERR_FORMAT, "PLY face 1 uses vertex 3 but the file has 3 vertices");
@@ -161,8 +170,10 @@ static void test_refusals(AvmContext* ctx) {
   snprintf(text, sizeof text, "%s%s", verts, "3 0 1\n");
   check_bad(ctx, text, AVM_ERR_FORMAT, "truncated");
   /* the line of an ASCII fault is named */
-  snprintf(text, sizeof text, "%s", HEAD "element vertex 2\nproperty float x\nproperty float y\nproperty float z\nend_header\n"
-                                         "0 0 0\n1 zero 0\n");
+  snprintf(text, sizeof text, "%s",
+           HEAD
+           "element vertex 2\nproperty float x\nproperty float y\nproperty float z\nend_header\n"
+           "0 0 0\n1 zero 0\n");
   check_bad(ctx, text, AVM_ERR_FORMAT, "ASCII PLY line 11 (vertex 2 of 2): 'zero' is not a float");
 }
 
@@ -171,14 +182,20 @@ static void test_limits(AvmContext* ctx) {
   lim.max_mesh_points = 4;
   lim.max_mesh_cells = 1;
   avm_context_set_limits(ctx, &lim);
-  check_bad(ctx, HEAD "element vertex 5\nproperty float x\nproperty float y\nproperty float z\nend_header\n", AVM_ERR_LIMIT,
+  check_bad(ctx, HEAD "element vertex 5\nproperty float x\nproperty float y\nproperty float z\nend_header\n",
+            AVM_ERR_LIMIT,
             "PLY element vertex has 5 items, more than the limit of 4 (raise AvmLimits.max_mesh_points)");
-  check_bad(ctx, HEAD "element vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
-                      "element face 2\nproperty list uchar int vertex_indices\nend_header\n",
+  check_bad(ctx,
+            HEAD
+            "element vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
+            "element face 2\nproperty list uchar int vertex_indices\nend_header\n",
             AVM_ERR_LIMIT, "PLY element face has 2 items, more than the limit of 1 (raise AvmLimits.max_mesh_cells)");
-  check_bad(ctx, HEAD "element vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
-                      "element face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n9 0 1 2 0 1 2 0 1 2\n",
-            AVM_ERR_LIMIT, "a list of 9 items, more than the limit of 4");
+  check_bad(
+      ctx,
+      HEAD
+      "element vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
+      "element face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n9 0 1 2 0 1 2 0 1 2\n",
+      AVM_ERR_LIMIT, "a list of 9 items, more than the limit of 4");
   avm_context_set_limits(ctx, &saved);
   check_bad(ctx, HEAD "element vertex 100000000000\nproperty float x\nproperty float y\nproperty float z\nend_header\n",
             AVM_ERR_LIMIT, "more than the limit");

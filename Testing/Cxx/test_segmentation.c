@@ -49,14 +49,19 @@ static void check_masks(const AvmSegmentation* seg, const int labels[4]) {
     size_t wrong = 0;
     for (int k = 0; k < NZ; ++k)
       for (int j = 0; j < NY; ++j)
-        for (int i = 0; i < NX; ++i)
-          wrong += seg->mask[s][i + NX * (j + NY * k)] != (label_of(i, j, k) == labels[s]);
+        for (int i = 0; i < NX; ++i) wrong += seg->mask[s][i + NX * (j + NY * k)] != (label_of(i, j, k) == labels[s]);
     AVM_CHECK_MSG(wrong == 0, "%s: %zu voxels wrong", avm_seg_structure_name(s), wrong);
     AVM_CHECK(avm_segmentation_voxel_count(seg, s) == count_of(labels[s]));
   }
 }
 
-static void path_of(char* out, size_t cap, const char* name) { snprintf(out, cap, "%s/%s", g_dir, name); }
+static char g_names[64][40]; /* the files made, removed at the end */
+static int g_files = 0;
+
+static void path_of(char* out, size_t cap, const char* name) {
+  snprintf(out, cap, "%s/%s", g_dir, name);
+  if (g_files < 64) snprintf(g_names[g_files++], sizeof g_names[0], "%s", name);
+}
 
 static void write_bytes(const char* path, const void* data, size_t n) {
   FILE* f = fopen(path, "wb");
@@ -99,18 +104,19 @@ static void write_seg(const char* path, const SegFile* f) {
   char header[4096];
   const int layered = f->layers > 0;
   const int layers = layered ? f->layers : 1;
-  int len = snprintf(header, sizeof header,
-                     "NRRD0004\n# Complete NRRD file format specification at: http://teem.sourceforge.net/nrrd/format.html\n"
-                     "type: %s\ndimension: %d\nspace: %s\n",
-                     f->bytes == 2 ? "short" : "unsigned char", layered ? 4 : 3, f->space ? f->space : "left-posterior-superior");
+  int len = snprintf(
+      header, sizeof header,
+      "NRRD0004\n# Complete NRRD file format specification at: http://teem.sourceforge.net/nrrd/format.html\n"
+      "type: %s\ndimension: %d\nspace: %s\n",
+      f->bytes == 2 ? "short" : "unsigned char", layered ? 4 : 3, f->space ? f->space : "left-posterior-superior");
   const char* dirs = f->directions ? f->directions : "(0.5,0,0) (0,0.6,0) (0,0,0.7)";
   if (layered)
     len += snprintf(header + len, sizeof header - len,
-                    "sizes: %d %d %d %d\nspace directions: none %s\nkinds: list domain domain domain\n", layers, NX, NY, NZ,
-                    dirs);
+                    "sizes: %d %d %d %d\nspace directions: none %s\nkinds: list domain domain domain\n", layers, NX, NY,
+                    NZ, dirs);
   else
-    len += snprintf(header + len, sizeof header - len, "sizes: %d %d %d\nspace directions: %s\nkinds: domain domain domain\n",
-                    NX, NY, NZ, dirs);
+    len += snprintf(header + len, sizeof header - len,
+                    "sizes: %d %d %d\nspace directions: %s\nkinds: domain domain domain\n", NX, NY, NZ, dirs);
   len += snprintf(header + len, sizeof header - len, "endian: %s\nencoding: %s\nspace origin: (10,20,30)\n%s%s\n",
                   f->big ? "big" : "little", f->gz ? "gzip" : "raw", f->header_fields ? f->header_fields : "",
                   f->segments ? f->segments : "");
@@ -194,6 +200,14 @@ static void check_bad(AvmContext* ctx, const char* path, const AvmSegMap* map, c
   if (st == AVM_OK) avm_segmentation_destroy(seg);
 }
 
+/* The file t written as name must be refused, naming it and saying fault. */
+static void refused(AvmContext* ctx, const SegFile* t, const char* name, const char* fault) {
+  char path[256];
+  path_of(path, sizeof path, name);
+  write_seg(path, t);
+  check_bad(ctx, path, NULL, fault);
+}
+
 static void test_seg_nrrd(AvmContext* ctx) {
   char path[256];
   const int by_number[4] = {1, 2, 3, 4}; /* the cusps ordered by the numbers in their names: Cusp 1 = label 2 */
@@ -205,7 +219,8 @@ static void test_seg_nrrd(AvmContext* ctx) {
   check_good(ctx, path, NULL, by_number, 1);
   AvmSegmentation* seg = NULL;
   if (avm_segmentation_read(ctx, path, NULL, &seg) == AVM_OK) {
-    AVM_CHECK_CONTAINS(avm_segmentation_source(seg, AVM_SEG_WALL), "segment 'Aortic root' (Segment0, layer 0, label 1)");
+    AVM_CHECK_CONTAINS(avm_segmentation_source(seg, AVM_SEG_WALL),
+                       "segment 'Aortic root' (Segment0, layer 0, label 1)");
     AVM_CHECK_CONTAINS(avm_segmentation_source(seg, AVM_SEG_LEAFLET0), "'Cusp 1'");
     AVM_CHECK_CONTAINS(avm_segmentation_source(seg, AVM_SEG_LEAFLET2), "'Cusp 3'");
     avm_segmentation_destroy(seg);
@@ -256,91 +271,63 @@ static void test_seg_nrrd(AvmContext* ctx) {
 
   SegFile t = f;
   t.gz = 0, t.cut = 7;
-  path_of(path, sizeof path, "truncated.seg.nrrd");
-  write_seg(path, &t);
-  check_bad(ctx, path, NULL, "it is truncated");
+  refused(ctx, &t, "truncated.seg.nrrd", "it is truncated");
 
   t.gz = 1, t.cut = 12;
-  path_of(path, sizeof path, "truncated_gz.seg.nrrd");
-  write_seg(path, &t);
-  check_bad(ctx, path, NULL, "gzip voxel data is");
+  refused(ctx, &t, "truncated_gz.seg.nrrd", "gzip voxel data is");
 
   t = f;
   t.gz = 0, t.header_fields = "data file: voxels.raw\n";
-  path_of(path, sizeof path, "detached.seg.nrrd");
-  write_seg(path, &t);
-  check_bad(ctx, path, NULL, "detached .seg.nrrd");
+  refused(ctx, &t, "detached.seg.nrrd", "detached .seg.nrrd");
 
   t.header_fields = "this line has no colon\n";
-  path_of(path, sizeof path, "noline.seg.nrrd");
-  write_seg(path, &t);
-  check_bad(ctx, path, NULL, "is not 'field: value'");
+  refused(ctx, &t, "noline.seg.nrrd", "is not 'field: value'");
 
   t.header_fields = NULL, t.space = "scanner-xyz";
-  path_of(path, sizeof path, "space.seg.nrrd");
-  write_seg(path, &t);
-  check_bad(ctx, path, NULL, "unsupported space 'scanner-xyz'");
+  refused(ctx, &t, "space.seg.nrrd", "unsupported space 'scanner-xyz'");
 
   t.space = NULL, t.header_fields = "type: float\n"; /* a later field wins */
-  path_of(path, sizeof path, "float.seg.nrrd");
-  write_seg(path, &t);
-  check_bad(ctx, path, NULL, "voxel type 'float' is not an integer type");
+  refused(ctx, &t, "float.seg.nrrd", "voxel type 'float' is not an integer type");
 
   t.header_fields = "encoding: ascii\n";
-  path_of(path, sizeof path, "ascii.seg.nrrd");
-  write_seg(path, &t);
-  check_bad(ctx, path, NULL, "encoding 'ascii' is not supported");
+  refused(ctx, &t, "ascii.seg.nrrd", "encoding 'ascii' is not supported");
 
   t.header_fields = "dimension: 2\n";
-  path_of(path, sizeof path, "dim2.seg.nrrd");
-  write_seg(path, &t);
-  check_bad(ctx, path, NULL, "dimension 2");
+  refused(ctx, &t, "dim2.seg.nrrd", "dimension 2");
 
   t.header_fields = NULL, t.directions = "(0.5,0,0) (1,0,0) (0,0,0.7)";
-  path_of(path, sizeof path, "degenerate.seg.nrrd");
-  write_seg(path, &t);
-  check_bad(ctx, path, NULL, "space directions are degenerate");
+  refused(ctx, &t, "degenerate.seg.nrrd", "space directions are degenerate");
 
   t.directions = "(0.5,0,0) (0,0.6,0)";
-  path_of(path, sizeof path, "twodirs.seg.nrrd");
-  write_seg(path, &t);
-  check_bad(ctx, path, NULL, "space directions must give one vector per spatial axis");
+  refused(ctx, &t, "twodirs.seg.nrrd", "space directions must give one vector per spatial axis");
 
   t.directions = NULL;
-  t.segments = "Segment0_Name:=Aortic root\nSegment0_LabelValue:=1\nSegment1_Name:=Cusp 1\nSegment1_LabelValue:=2\n"
-               "Segment2_Name:=Cusp 2\nSegment2_LabelValue:=3\n";
-  path_of(path, sizeof path, "two_cusps.seg.nrrd");
-  write_seg(path, &t);
-  check_bad(ctx, path, NULL, "2 segments named leaflet/cusp (3 expected)");
+  t.segments =
+      "Segment0_Name:=Aortic root\nSegment0_LabelValue:=1\nSegment1_Name:=Cusp 1\nSegment1_LabelValue:=2\n"
+      "Segment2_Name:=Cusp 2\nSegment2_LabelValue:=3\n";
+  refused(ctx, &t, "two_cusps.seg.nrrd", "2 segments named leaflet/cusp (3 expected)");
 
-  t.segments = "Segment0_Name:=Cusp 1\nSegment0_LabelValue:=2\nSegment1_Name:=Cusp 2\nSegment1_LabelValue:=3\n"
-               "Segment2_Name:=Cusp 3\nSegment2_LabelValue:=4\n";
-  path_of(path, sizeof path, "nowall.seg.nrrd");
-  write_seg(path, &t);
-  check_bad(ctx, path, NULL, "no segment named wall/root/aorta");
+  t.segments =
+      "Segment0_Name:=Cusp 1\nSegment0_LabelValue:=2\nSegment1_Name:=Cusp 2\nSegment1_LabelValue:=3\n"
+      "Segment2_Name:=Cusp 3\nSegment2_LabelValue:=4\n";
+  refused(ctx, &t, "nowall.seg.nrrd", "no segment named wall/root/aorta");
 
-  t.segments = "Segment0_Name:=Aortic root\nSegment0_LabelValue:=1\nSegment1_Name:=Cusp 1\nSegment1_LabelValue:=2\n"
-               "Segment2_Name:=Cusp 2\nSegment2_LabelValue:=3\nSegment3_Name:=Cusp 3\nSegment3_LabelValue:=9\n";
-  path_of(path, sizeof path, "empty.seg.nrrd");
-  write_seg(path, &t);
-  check_bad(ctx, path, NULL, "segment 'Cusp 3' (Segment3, for leaflet2) is empty");
+  t.segments =
+      "Segment0_Name:=Aortic root\nSegment0_LabelValue:=1\nSegment1_Name:=Cusp 1\nSegment1_LabelValue:=2\n"
+      "Segment2_Name:=Cusp 2\nSegment2_LabelValue:=3\nSegment3_Name:=Cusp 3\nSegment3_LabelValue:=9\n";
+  refused(ctx, &t, "empty.seg.nrrd", "segment 'Cusp 3' (Segment3, for leaflet2) is empty");
 
-  t.segments = "Segment0_Name:=Aortic root\nSegment0_LabelValue:=1\nSegment1_Name:=Cusp 1\nSegment1_LabelValue:=2\n"
-               "Segment2_Name:=Cusp 2\nSegment2_LabelValue:=3\nSegment3_Name:=Cusp 3\nSegment3_LabelValue:=4\n"
-               "Segment3_Layer:=1\n";
-  path_of(path, sizeof path, "layer.seg.nrrd");
-  write_seg(path, &t);
-  check_bad(ctx, path, NULL, "is on layer 1 but the file has 1");
+  t.segments =
+      "Segment0_Name:=Aortic root\nSegment0_LabelValue:=1\nSegment1_Name:=Cusp 1\nSegment1_LabelValue:=2\n"
+      "Segment2_Name:=Cusp 2\nSegment2_LabelValue:=3\nSegment3_Name:=Cusp 3\nSegment3_LabelValue:=4\n"
+      "Segment3_Layer:=1\n";
+  refused(ctx, &t, "layer.seg.nrrd", "is on layer 1 but the file has 1");
 
   t.segments = "Segment0_Name:=Aortic root\nSegment0_LabelValue:=x1\n";
-  path_of(path, sizeof path, "label.seg.nrrd");
-  write_seg(path, &t);
-  check_bad(ctx, path, NULL, "Segment0_LabelValue 'x1' is not a whole number");
+  refused(ctx, &t, "label.seg.nrrd", "Segment0_LabelValue 'x1' is not a whole number");
 
   t.segments = "Segment300_Name:=Aortic root\n";
-  path_of(path, sizeof path, "segnum.seg.nrrd");
-  write_seg(path, &t);
-  check_bad(ctx, path, NULL, "segment number 300");
+  refused(ctx, &t, "segnum.seg.nrrd", "segment number 300");
 
   t.segments = kFourSegments;
   path_of(path, sizeof path, "raw2.seg.nrrd");
@@ -427,11 +414,13 @@ static void test_keep_largest(AvmContext* ctx) {
 
 static void test_index_lps(AvmContext* ctx) {
   /* an oblique grid: direction columns rotated 30 degrees about z, then 20 about x */
-  const double c30 = cos(30 * AVM_PI / 180), s30 = sin(30 * AVM_PI / 180), c20 = cos(20 * AVM_PI / 180), s20 = sin(20 * AVM_PI / 180);
+  const double c30 = cos(30 * AVM_PI / 180), s30 = sin(30 * AVM_PI / 180), c20 = cos(20 * AVM_PI / 180),
+               s20 = sin(20 * AVM_PI / 180);
   const double rz[9] = {c30, -s30, 0, s30, c30, 0, 0, 0, 1}, rx[9] = {1, 0, 0, 0, c20, -s20, 0, s20, c20};
   double dir[9];
   for (int r = 0; r < 3; ++r)
-    for (int c = 0; c < 3; ++c) dir[3 * r + c] = rx[3 * r] * rz[c] + rx[3 * r + 1] * rz[3 + c] + rx[3 * r + 2] * rz[6 + c];
+    for (int c = 0; c < 3; ++c)
+      dir[3 * r + c] = rx[3 * r] * rz[c] + rx[3 * r + 1] * rz[3 + c] + rx[3 * r + 2] * rz[6 + c];
   const int32_t dims[3] = {4, 4, 4};
   const double spacing[3] = {0.5, 0.75, 1.25}, origin[3] = {-3, 7, 11};
   AvmSegmentation* seg = avm_seg_alloc(ctx, "grid", dims, spacing, origin, dir);
@@ -455,15 +444,9 @@ static void test_index_lps(AvmContext* ctx) {
 }
 
 static void remove_dir(void) {
-  static const char* const names[] = {
-      "raw.seg.nrrd", "gzip.seg.nrrd", "big16.seg.nrrd", "ras.seg.nrrd", "layers.seg.nrrd", "layers_gz.seg.nrrd",
-      "text.seg.nrrd", "noend.seg.nrrd", "truncated.seg.nrrd", "truncated_gz.seg.nrrd", "detached.seg.nrrd",
-      "noline.seg.nrrd", "space.seg.nrrd", "float.seg.nrrd", "ascii.seg.nrrd", "dim2.seg.nrrd", "degenerate.seg.nrrd", "twodirs.seg.nrrd",
-      "two_cusps.seg.nrrd", "nowall.seg.nrrd", "empty.seg.nrrd", "layer.seg.nrrd", "label.seg.nrrd", "segnum.seg.nrrd",
-      "raw2.seg.nrrd", "labels.nii.gz", "labels_bad.nii.gz"};
-  char path[256];
-  for (size_t i = 0; i < sizeof names / sizeof names[0]; ++i) {
-    path_of(path, sizeof path, names[i]);
+  char path[128];
+  for (int i = 0; i < g_files; ++i) {
+    snprintf(path, sizeof path, "%.63s/%.39s", g_dir, g_names[i]);
     unlink(path);
   }
   AVM_CHECK_MSG(rmdir(g_dir) == 0, "%s: files left behind", g_dir);

@@ -54,7 +54,8 @@ static void test_ascii_polydata(AvmContext* ctx) {
       "LINES 1 3\n2 3 4\n"
       "POINT_DATA 5\nSCALARS thick%20ness double 1\nLOOKUP_TABLE default\n0.5 0.6 0.7 0.8 0.9\n"
       "VECTORS dir float\n1 0 0 0 1 0 0 0 1 1 1 1 -1 -2 -3\n"
-      "CELL_DATA 3\nFIELD FieldData 2\nid 1 3 int\n7 8 9\nnames 1 3 string\nleaflet%200\nwall\nx\n"; /* strings: one a line */
+      "CELL_DATA 3\nFIELD FieldData 2\nid 1 3 int\n7 8 9\nnames 1 3 string\nleaflet%200\nwall\nx\n"; /* strings: one a
+                                                                                                        line */
   AvmLegacyData d;
   AvmStatus st = parse(ctx, v4, strlen(v4), AVM_LEGACY_POLYDATA, &d);
   AVM_CHECK_MSG(st == AVM_OK, "%s", avm_context_message(ctx));
@@ -122,7 +123,9 @@ static void test_binary(AvmContext* ctx) {
   avm_vtk_legacy_free(&d);
   /* the same bytes cut inside the points, inside the cells, and with one id past the points */
   AVM_CHECK_STATUS(parse(ctx, (const char*)buf, strlen(h1) + 20, AVM_LEGACY_POLYDATA, &d), AVM_ERR_FORMAT);
-  AVM_CHECK_CONTAINS(avm_context_message(ctx), "POINTS declares 9 values, which need at least 36 bytes, but the file holds 21 after its header: truncated");
+  AVM_CHECK_CONTAINS(
+      avm_context_message(ctx),
+      "POINTS declares 9 values, which need at least 36 bytes, but the file holds 21 after its header: truncated");
   avm_vtk_legacy_free(&d);
   AVM_CHECK_STATUS(parse(ctx, (const char*)buf, strlen(h1) + 36 + strlen(h2) + 10, AVM_LEGACY_POLYDATA, &d),
                    AVM_ERR_FORMAT);
@@ -135,10 +138,11 @@ static void test_binary(AvmContext* ctx) {
 }
 
 static void test_grid(AvmContext* ctx) {
-  const char* grid = "# vtk DataFile Version 4.2\ngrid\nASCII\nDATASET UNSTRUCTURED_GRID\n"
-                     "POINTS 5 float\n0 0 0 1 0 0 1 1 0 0 1 0 0 0 1\n"
-                     "CELLS 2 9\n4 0 1 2 3\n3 0 1 4\nCELL_TYPES 2\n9\n5\n"
-                     "CELL_DATA 2\nSCALARS kind int\nLOOKUP_TABLE default\n1 2\n";
+  const char* grid =
+      "# vtk DataFile Version 4.2\ngrid\nASCII\nDATASET UNSTRUCTURED_GRID\n"
+      "POINTS 5 float\n0 0 0 1 0 0 1 1 0 0 1 0 0 0 1\n"
+      "CELLS 2 9\n4 0 1 2 3\n3 0 1 4\nCELL_TYPES 2\n9\n5\n"
+      "CELL_DATA 2\nSCALARS kind int\nLOOKUP_TABLE default\n1 2\n";
   AvmLegacyData d;
   AVM_CHECK_STATUS(parse(ctx, grid, strlen(grid), AVM_LEGACY_UNSTRUCTURED_GRID, &d), AVM_OK);
   AVM_CHECK(d.kind == AVM_LEGACY_UNSTRUCTURED_GRID && d.cells.n_cells == 2 && d.n_cell_types == 2 &&
@@ -149,18 +153,21 @@ static void test_grid(AvmContext* ctx) {
   AVM_CHECK_STATUS(parse(ctx, grid, strlen(grid), AVM_LEGACY_POLYDATA, &d), AVM_ERR_FORMAT);
   AVM_CHECK_CONTAINS(avm_context_message(ctx), "only POLYDATA is read here");
   avm_vtk_legacy_free(&d);
-  check_bad(ctx,
-            "# vtk DataFile Version 4.2\ngrid\nASCII\nDATASET UNSTRUCTURED_GRID\nPOINTS 4 float\n0 0 0 1 0 0 1 1 0 0 1 0\n"
-            "CELLS 1 5\n4 0 1 2 3\nCELL_TYPES 1\n5\n",
-            AVM_ERR_FORMAT, 0, "CELLS cell 1 has 4 points but its cell type 5 takes 3");
-  check_bad(ctx,
-            "# vtk DataFile Version 4.2\ngrid\nASCII\nDATASET UNSTRUCTURED_GRID\nPOINTS 4 float\n0 0 0 1 0 0 1 1 0 0 1 0\n"
-            "CELLS 1 5\n4 0 1 2 3\nCELL_TYPES 2\n9 9\n",
-            AVM_ERR_FORMAT, 0, "CELL_TYPES gives 2 types for 1 cells");
-  check_bad(ctx,
-            "# vtk DataFile Version 4.2\ngrid\nASCII\nDATASET UNSTRUCTURED_GRID\nPOINTS 4 float\n0 0 0 1 0 0 1 1 0 0 1 0\n"
-            "CELLS 1 5\n4 0 1 2 3\n",
-            AVM_ERR_FORMAT, 0, "CELLS without CELL_TYPES");
+  check_bad(
+      ctx,
+      "# vtk DataFile Version 4.2\ngrid\nASCII\nDATASET UNSTRUCTURED_GRID\nPOINTS 4 float\n0 0 0 1 0 0 1 1 0 0 1 0\n"
+      "CELLS 1 5\n4 0 1 2 3\nCELL_TYPES 1\n5\n",
+      AVM_ERR_FORMAT, 0, "CELLS cell 1 has 4 points but its cell type 5 takes 3");
+  check_bad(
+      ctx,
+      "# vtk DataFile Version 4.2\ngrid\nASCII\nDATASET UNSTRUCTURED_GRID\nPOINTS 4 float\n0 0 0 1 0 0 1 1 0 0 1 0\n"
+      "CELLS 1 5\n4 0 1 2 3\nCELL_TYPES 2\n9 9\n",
+      AVM_ERR_FORMAT, 0, "CELL_TYPES gives 2 types for 1 cells");
+  check_bad(
+      ctx,
+      "# vtk DataFile Version 4.2\ngrid\nASCII\nDATASET UNSTRUCTURED_GRID\nPOINTS 4 float\n0 0 0 1 0 0 1 1 0 0 1 0\n"
+      "CELLS 1 5\n4 0 1 2 3\n",
+      AVM_ERR_FORMAT, 0, "CELLS without CELL_TYPES");
 }
 
 static void test_refusals(AvmContext* ctx) {
@@ -176,7 +183,8 @@ static void test_refusals(AvmContext* ctx) {
   check_bad(ctx, "# vtk DataFile Version 4.2\nt\nASCII\nDATASET BLOB\n", AVM_ERR_FORMAT, 4,
             "'BLOB' is not a legacy VTK dataset type");
   check_bad(ctx, HEAD4 "POINTS x float\n", AVM_ERR_FORMAT, 5, "must be a whole number, found 'x'");
-  check_bad(ctx, HEAD4 "POINTS 2 float\n0 0 0 1 0\n", AVM_ERR_FORMAT, 7, "the file ends after 5 of the 6 values of POINTS: truncated");
+  check_bad(ctx, HEAD4 "POINTS 2 float\n0 0 0 1 0\n", AVM_ERR_FORMAT, 7,
+            "the file ends after 5 of the 6 values of POINTS: truncated");
   check_bad(ctx, HEAD4 "POINTS 2 float\n0 0 0 1 zero 0\n", AVM_ERR_FORMAT, 6, "('zero') is not a");
   check_bad(ctx, HEAD4 "POINTS 1 float\n0 0 0\nPOINTS 1 float\n0 0 0\n", AVM_ERR_FORMAT, 7, "POINTS appears twice");
   check_bad(ctx, HEAD4 "POINTS 1 bit\n0 0 0\n", AVM_ERR_FORMAT, 5, "POINTS of type bit");
@@ -195,13 +203,24 @@ static void test_refusals(AvmContext* ctx) {
             AVM_ERR_FORMAT, 0, "POLYGONS appears twice");
   check_bad(ctx, HEAD4 "POINTS 3 float\n0 0 0 1 0 0 0 1 0\nPYRAMIDS 1\n", AVM_ERR_FORMAT, 7,
             "'PYRAMIDS' is not a section of a legacy");
-  check_bad(ctx, HEAD5 "POINTS 3 float\n0 0 0 1 0 0 0 1 0\nPOLYGONS 2 3\nOFFSETS vtktypeint64\n1 3\nCONNECTIVITY vtktypeint64\n0 1 2\n",
-            AVM_ERR_FORMAT, 0, "the first offset is 1, not 0");
-  check_bad(ctx, HEAD5 "POINTS 3 float\n0 0 0 1 0 0 0 1 0\nPOLYGONS 3 3\nOFFSETS vtktypeint64\n0 3 2\nCONNECTIVITY vtktypeint64\n0 1 2\n",
+  check_bad(
+      ctx,
+      HEAD5
+      "POINTS 3 float\n0 0 0 1 0 0 0 1 0\nPOLYGONS 2 3\nOFFSETS vtktypeint64\n1 3\nCONNECTIVITY vtktypeint64\n0 1 2\n",
+      AVM_ERR_FORMAT, 0, "the first offset is 1, not 0");
+  check_bad(ctx,
+            HEAD5
+            "POINTS 3 float\n0 0 0 1 0 0 0 1 0\nPOLYGONS 3 3\nOFFSETS vtktypeint64\n0 3 2\nCONNECTIVITY "
+            "vtktypeint64\n0 1 2\n",
             AVM_ERR_FORMAT, 0, "is below the one before it");
-  check_bad(ctx, HEAD5 "POINTS 3 float\n0 0 0 1 0 0 0 1 0\nPOLYGONS 2 3\nOFFSETS vtktypeint64\n0 2\nCONNECTIVITY vtktypeint64\n0 1 2\n",
-            AVM_ERR_FORMAT, 0, "the last offset is 2 but there are 3 connectivity ids");
-  check_bad(ctx, HEAD5 "POINTS 3 float\n0 0 0 1 0 0 0 1 0\nPOLYGONS 2 3\nOFFSETS float\n0 3\nCONNECTIVITY vtktypeint64\n0 1 2\n",
+  check_bad(
+      ctx,
+      HEAD5
+      "POINTS 3 float\n0 0 0 1 0 0 0 1 0\nPOLYGONS 2 3\nOFFSETS vtktypeint64\n0 2\nCONNECTIVITY vtktypeint64\n0 1 2\n",
+      AVM_ERR_FORMAT, 0, "the last offset is 2 but there are 3 connectivity ids");
+  check_bad(ctx,
+            HEAD5
+            "POINTS 3 float\n0 0 0 1 0 0 0 1 0\nPOLYGONS 2 3\nOFFSETS float\n0 3\nCONNECTIVITY vtktypeint64\n0 1 2\n",
             AVM_ERR_FORMAT, 0, "must be of an integer type, not float");
   check_bad(ctx, HEAD5 "POINTS 3 float\n0 0 0 1 0 0 0 1 0\nPOLYGONS 2 3\nCONNECTIVITY vtktypeint64\n0 1 2\n",
             AVM_ERR_FORMAT, 0, "must be followed by OFFSETS");
@@ -211,8 +230,8 @@ static void test_refusals(AvmContext* ctx) {
             AVM_ERR_FORMAT, 0, "'7' is neither a component count (1..4) nor LOOKUP_TABLE");
   check_bad(ctx, HEAD4 "POINTS 2 float\n0 0 0 1 0 0\nPOINT_DATA 2\nSCALARS s float\n1 2\n", AVM_ERR_FORMAT, 9,
             "SCALARS s must name a LOOKUP_TABLE, found '2'");
-  check_bad(ctx, HEAD4 "POINTS 2 float\n0 0 0 1 0 0\nPOINT_DATA 2\nFIELD f 1\na 1 5 float\n1 2 3 4 5\n", AVM_ERR_FORMAT, 0,
-            "has 5 tuples in a block of 2");
+  check_bad(ctx, HEAD4 "POINTS 2 float\n0 0 0 1 0 0\nPOINT_DATA 2\nFIELD f 1\na 1 5 float\n1 2 3 4 5\n", AVM_ERR_FORMAT,
+            0, "has 5 tuples in a block of 2");
   /* a word longer than VTK's 255 characters */
   char longword[400];
   snprintf(longword, sizeof longword, HEAD4 "POINTS %0300d float\n", 1);
@@ -225,7 +244,8 @@ static void test_limits(AvmContext* ctx) {
   lim.max_mesh_cells = 2;
   avm_context_set_limits(ctx, &lim);
   /* counts over the limits are refused from the header, before values a file this short could hold */
-  check_bad(ctx, HEAD4 "POINTS 5 float\n", AVM_ERR_LIMIT, 5, "POINTS 5 exceeds the limit of 4 (raise AvmLimits.max_mesh_points)");
+  check_bad(ctx, HEAD4 "POINTS 5 float\n", AVM_ERR_LIMIT, 5,
+            "POINTS 5 exceeds the limit of 4 (raise AvmLimits.max_mesh_points)");
   check_bad(ctx, HEAD4 "POINTS 3 float\n0 0 0 1 0 0 0 1 0\nPOLYGONS 3 12\n", AVM_ERR_LIMIT, 0,
             "raise AvmLimits.max_mesh_cells");
   avm_context_set_limits(ctx, &saved);
@@ -242,8 +262,10 @@ static void test_read_file(AvmContext* ctx) {
   FILE* f = fopen(path, "wb");
   AVM_CHECK(f != NULL);
   if (!f) return;
-  fputs(HEAD5 "POINTS 4 float\n0 0 0 1 0 0 1 1 0 0 1 0\nPOLYGONS 2 4\nOFFSETS vtktypeint64\n0 4\n"
-              "CONNECTIVITY vtktypeint64\n0 1 2 3\n", f);
+  fputs(HEAD5
+        "POINTS 4 float\n0 0 0 1 0 0 1 1 0 0 1 0\nPOLYGONS 2 4\nOFFSETS vtktypeint64\n0 4\n"
+        "CONNECTIVITY vtktypeint64\n0 1 2 3\n",
+        f);
   fclose(f);
   AvmLegacyData d;
   memset(&d, 0, sizeof d);
