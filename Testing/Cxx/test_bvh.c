@@ -123,11 +123,14 @@ static void test_closest_point_random(void) {
   AVM_CHECK_MSG(bad == 0, "%d of 400 random closest points wrong", bad);
   const double a[3] = {0, 0, 0}, b[3] = {2, 0, 0}, p[3] = {1, 3, 0}, q[3] = {-1, 1, 0};
   double out[3];
-  avm_closest_point_on_segment(p, a, b, out);
+  AVM_CHECK(avm_closest_point_on_segment(p, a, b, out) == 0.5); /* the parameter along [a, b] */
   AVM_CHECK(out[0] == 1.0 && out[1] == 0.0 && out[2] == 0.0);
-  avm_closest_point_on_segment(q, a, b, out);
+  AVM_CHECK(avm_closest_point_on_segment(q, a, b, out) == 0.0); /* clamped */
   AVM_CHECK(out[0] == 0.0 && out[1] == 0.0);
-  avm_closest_point_on_segment(p, a, a, out);
+  const double r[3] = {7, -1, 2};
+  AVM_CHECK(avm_closest_point_on_segment(r, a, b, out) == 1.0);
+  AVM_CHECK(out[0] == 2.0 && out[1] == 0.0 && out[2] == 0.0);
+  AVM_CHECK(avm_closest_point_on_segment(p, a, a, out) == 0.0);
   AVM_CHECK(out[0] == 0.0 && out[1] == 0.0);
 }
 

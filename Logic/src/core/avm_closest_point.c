@@ -13,11 +13,12 @@ static double dist2(const double a[3], const double b[3]) {
   return avm_dot3(d, d);
 }
 
-void avm_closest_point_on_segment(const double p[3], const double a[3], const double b[3], double out[3]) {
+double avm_closest_point_on_segment(const double p[3], const double a[3], const double b[3], double out[3]) {
   double ab[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]}, ap[3] = {p[0] - a[0], p[1] - a[1], p[2] - a[2]};
   double len2 = avm_dot3(ab, ab), t = len2 > 0.0 ? avm_dot3(ap, ab) / len2 : 0.0;
   t = t < 0.0 ? 0.0 : (t > 1.0 ? 1.0 : t);
   for (int k = 0; k < 3; ++k) out[k] = a[k] + t * ab[k];
+  return t;
 }
 
 void avm_closest_point_on_triangle(const double p[3], const double a[3], const double b[3], const double c[3],

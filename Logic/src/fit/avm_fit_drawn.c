@@ -7,6 +7,7 @@
 
 #include "avm/avm_template.h"
 #include "avm_fit_internal.h"
+#include "avm_closest_point.h"
 #include "avm_internal.h"
 
 #include "avm_vec3.h"
@@ -190,7 +191,7 @@ static void raw_crossing_in(const AvmFitCurve* c, const double q[3], const doubl
     if (!in) continue;
     const double *a = c->p + 3 * i, *b = c->p + 3 * (i + 1);
     double pt[3];
-    avm_fit_closest_on_segment(a, b, q, pt);
+    avm_closest_point_on_segment(q, a, b, pt);
     double dd = avm_dist3(pt, q);
     if (dd < best_near) best_near = dd, memcpy(near, pt, sizeof pt);
     double da = (a[0] - q[0]) * t[0] + (a[1] - q[1]) * t[1] + (a[2] - q[2]) * t[2];

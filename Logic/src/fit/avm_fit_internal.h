@@ -186,8 +186,6 @@ void avm_fit_curve_eval(const AvmFitCurve* c, double s, double out[3]);
 double avm_fit_curve_param_of_point(const AvmFitCurve* c, const double q[3]);
 /* Arc-length weighted centroid of the curve's segments (its first point when it has no length). */
 void avm_fit_curve_centroid(const AvmFitCurve* c, double out[3]);
-/* Closest point pt to q on segment ab; returns its parameter in [0, 1]. */
-double avm_fit_closest_on_segment(const double* a, const double* b, const double* q, double pt[3]);
 /* Mean distance (mm) of a polyline's points (resampled to about 200) to a BVH. */
 double avm_fit_curve_surface_distance(const AvmPolyline* curve, const AvmBvh* bvh);
 

@@ -8,6 +8,7 @@
 
 #include "avm/avm_template.h"
 #include "avm_fit_internal.h"
+#include "avm_closest_point.h"
 #include "avm_internal.h"
 
 #include "avm_vec3.h"
@@ -16,16 +17,6 @@ void avm_fit_curve_free(AvmFitCurve* c) {
   free(c->p);
   free(c->cum);
   memset(c, 0, sizeof *c);
-}
-
-/* Closest point pt to q on segment ab; returns its parameter in [0, 1]. */
-double avm_fit_closest_on_segment(const double* a, const double* b, const double* q, double pt[3]) {
-  double ab[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]}, aq[3] = {q[0] - a[0], q[1] - a[1], q[2] - a[2]};
-  double l2 = ab[0] * ab[0] + ab[1] * ab[1] + ab[2] * ab[2];
-  double f = l2 > 0 ? (ab[0] * aq[0] + ab[1] * aq[1] + ab[2] * aq[2]) / l2 : 0;
-  f = f < 0 ? 0 : f > 1 ? 1 : f;
-  for (int d = 0; d < 3; ++d) pt[d] = a[d] + f * ab[d];
-  return f;
 }
 
 void avm_fit_curve_measure(AvmFitCurve* c) {
@@ -108,7 +99,7 @@ double avm_fit_curve_param_of_point(const AvmFitCurve* c, const double q[3]) {
   for (size_t i = 0; i + 1 < c->n; ++i) {
     const double *a = c->p + 3 * i, *b = c->p + 3 * (i + 1);
     double pt[3];
-    const double f = avm_fit_closest_on_segment(a, b, q, pt);
+    const double f = avm_closest_point_on_segment(q, a, b, pt);
     double d = avm_dist3(pt, q);
     if (d < best) {
       best = d;

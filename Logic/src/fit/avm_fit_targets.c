@@ -7,8 +7,10 @@
 
 #include "avm/avm_io.h"
 #include "avm/avm_markups.h"
+#include "avm_closest_point.h"
 #include "avm_fit_internal.h"
 #include "avm_internal.h"
+#include "avm_vec3.h"
 
 AvmFitTargets* avm_fit_targets_create(AvmContext* ctx) {
   AvmFitTargets* t = (AvmFitTargets*)calloc(1, sizeof *t);
@@ -124,12 +126,9 @@ AvmStatus avm_fit_check_targets_with(AvmContext* ctx, const AvmFitTargets* t, co
       double best = INFINITY;
       for (size_t k = 0; k + 1 < c->n_points; ++k) {
         const double *a = c->points + 3 * k, *b = a + 3;
-        double ab[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]}, aq[3] = {q[0] - a[0], q[1] - a[1], q[2] - a[2]};
-        double l2 = ab[0] * ab[0] + ab[1] * ab[1] + ab[2] * ab[2];
-        double f = l2 > 0 ? (ab[0] * aq[0] + ab[1] * aq[1] + ab[2] * aq[2]) / l2 : 0;
-        f = f < 0 ? 0 : f > 1 ? 1 : f;
-        double dx = a[0] + f * ab[0] - q[0], dy = a[1] + f * ab[1] - q[1], dz = a[2] + f * ab[2] - q[2];
-        double d = sqrt(dx * dx + dy * dy + dz * dz);
+        double pt[3];
+        avm_closest_point_on_segment(q, a, b, pt);
+        const double d = avm_dist3(pt, q);
         if (d < best) best = d;
       }
       if (!(best <= p->max_curve_distance))
