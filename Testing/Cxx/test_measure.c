@@ -13,6 +13,7 @@
 #include "avm/avm_template.h"
 #include "avm/avm_valve_shape.h"
 #include "avm_test.h"
+#include "avm_vec3.h"
 
 #define PI 3.14159265358979323846
 
@@ -129,13 +130,9 @@ static void check_against_shape(const char* label, const AvmValveShape* s, int r
 static void hinge_plane_annulus_truth2(const AvmValveShape* s, double* area_d, double* perim_d) {
   double h[3][3], u[3], v[3], n[3];
   for (int k = 0; k < 3; ++k) avm_valve_hinge_point(s, k, h[k]);
-  for (int d = 0; d < 3; ++d) {
-    u[d] = h[1][d] - h[0][d];
-    v[d] = h[2][d] - h[0][d];
-  }
-  n[0] = u[1] * v[2] - u[2] * v[1];
-  n[1] = u[2] * v[0] - u[0] * v[2];
-  n[2] = u[0] * v[1] - u[1] * v[0];
+  avm_sub3(h[1], h[0], u);
+  avm_sub3(h[2], h[0], v);
+  avm_cross3(u, v, n);
   const int N = 3600;
   double area2 = 0, perim = 0, prev[3] = {0, 0, 0}, first[3] = {0, 0, 0};
   for (int i = 0; i <= N; ++i) {

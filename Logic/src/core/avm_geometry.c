@@ -5,6 +5,8 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "avm_vec3.h"
+
 int avm_all_finite(const double* v, size_t n) {
   for (size_t i = 0; i < n; ++i)
     if (!isfinite(v[i])) return 0;
@@ -99,9 +101,11 @@ double avm_surface_area(const AvmSurface* s) {
     const double* a = s->points + 3 * s->triangles[3 * t];
     const double* b = s->points + 3 * s->triangles[3 * t + 1];
     const double* c = s->points + 3 * s->triangles[3 * t + 2];
-    double u[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]}, v[3] = {c[0] - a[0], c[1] - a[1], c[2] - a[2]};
-    double n[3] = {u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]};
-    area += 0.5 * sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
+    double u[3], v[3], n[3];
+    avm_sub3(b, a, u);
+    avm_sub3(c, a, v);
+    avm_cross3(u, v, n);
+    area += 0.5 * avm_norm3(n);
   }
   return area;
 }

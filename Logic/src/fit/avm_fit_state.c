@@ -6,6 +6,7 @@
 
 #include "avm_fit_internal.h"
 #include "avm_internal.h"
+#include "avm_vec3.h"
 
 /* Share of the overall progress per stage. */
 static const double kStageShare[AVM_FIT_STAGE_COUNT] = {0.02, 0.03, 0.45, 0.35, 0.08, 0.07};
@@ -55,9 +56,11 @@ double avm_fit_update_closest(AvmFitState* s, int c) {
     sum += avm_bvh_closest(s->bvh[c], s->x + 3 * i, s->closest + 3 * i, &tri);
     const int32_t* t = surf->triangles + 3 * tri;
     const double *a = surf->points + 3 * t[0], *b = surf->points + 3 * t[1], *cc = surf->points + 3 * t[2];
-    double u[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]}, v[3] = {cc[0] - a[0], cc[1] - a[1], cc[2] - a[2]};
-    double n[3] = {u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]};
-    double l = sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
+    double u[3], v[3], n[3];
+    avm_sub3(b, a, u);
+    avm_sub3(cc, a, v);
+    avm_cross3(u, v, n);
+    const double l = avm_norm3(n);
     for (int d = 0; d < 3; ++d) s->normal[3 * i + d] = l > 0 ? n[d] / l : 0.0;
   }
   return s->comp_node_count[c] ? sum / (double)s->comp_node_count[c] : 0.0;

@@ -21,9 +21,11 @@ static double leaflet_arc_length(const AvmValveShape* s, int k, int along_s, dou
 /* Diameter of the circle through three points. */
 double avm_synth_circumcircle_diameter(const double a[3], const double b[3], const double c[3]) {
   double la = avm_dist3(b, c), lb = avm_dist3(a, c), lc = avm_dist3(a, b);
-  double u[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]}, v[3] = {c[0] - a[0], c[1] - a[1], c[2] - a[2]};
-  double cx = u[1] * v[2] - u[2] * v[1], cy = u[2] * v[0] - u[0] * v[2], cz = u[0] * v[1] - u[1] * v[0];
-  double area2 = sqrt(cx * cx + cy * cy + cz * cz);
+  double u[3], v[3], n[3];
+  avm_sub3(b, a, u);
+  avm_sub3(c, a, v);
+  avm_cross3(u, v, n);
+  double area2 = avm_norm3(n);
   return area2 > 0 ? la * lb * lc / area2 : 0.0; /* 2R = abc / (2 * area) */
 }
 
@@ -52,14 +54,10 @@ void avm_synth_measures(const AvmSynthCase* c, AvmSynthMeasures* m) {
   m->sinus_diameter_mm = sinus;
   /* Hinge plane through H0 H1 H2, normal towards the aorta. */
   double u[3], v[3], n[3];
-  for (int d = 0; d < 3; ++d) {
-    u[d] = h[1][d] - h[0][d];
-    v[d] = h[2][d] - h[0][d];
-  }
-  n[0] = u[1] * v[2] - u[2] * v[1];
-  n[1] = u[2] * v[0] - u[0] * v[2];
-  n[2] = u[0] * v[1] - u[1] * v[0];
-  double len = sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
+  avm_sub3(h[1], h[0], u);
+  avm_sub3(h[2], h[0], v);
+  avm_cross3(u, v, n);
+  double len = avm_norm3(n);
   double sign = n[2] < 0 ? -1.0 : 1.0;
   for (int d = 0; d < 3; ++d) n[d] *= sign / len;
   double sum = 0;
