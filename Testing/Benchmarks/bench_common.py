@@ -68,6 +68,17 @@ def evaluate_prediction(avm, pred, gtp, tmp):
     return row
 
 
+def region_medians(rows):
+    """One Markdown cell per region: the medians over rows of its APPD / Chamfer / Hausdorff ("%.2f / %.2f / %.2f")."""
+    return " | ".join("%.2f / %.2f / %.2f" % tuple(statistics.median([r["%s_%s" % (reg, k)] for r in rows])
+                                                   for k in ("appd", "chamfer", "hausdorff")) for reg in REGIONS)
+
+
+def landmark_medians(rows):
+    """One Markdown cell per landmark: the median over rows of its error ("%.2f")."""
+    return " | ".join("%.2f" % statistics.median([r["lm_" + lm] for r in rows]) for lm in LANDMARKS)
+
+
 def report_tail(rows, label, notes):
     """The last lines of a report: its failed runs (each row's family, case, variant and row[label]) and the
     Markdown file notes under Notes (when given and present)."""

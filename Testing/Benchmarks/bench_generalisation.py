@@ -25,7 +25,7 @@ from the ground truth's bounding-box centre. Variants:
              shape network alone, without the localiser's error
 The chest's draws are seeded by case, so every model sees the same CTs. Raw rows go to --raw (JSON).
 """
-import argparse, json, os, platform, statistics, sys, tempfile, time
+import argparse, json, os, platform, sys, tempfile, time
 import numpy as np
 
 HERE = os.path.dirname(os.path.abspath(__file__))
@@ -34,8 +34,8 @@ sys.path.insert(0, os.path.join(HERE, "..", "Python"))
 import avm_net_common as C  # noqa: E402
 import avm_chest  # noqa: E402
 from ct_storage import permuted, resampled, rotation, save_nifti  # noqa: E402
-from bench_common import (LANDMARKS, REGIONS, ct_cases, evaluate_prediction, report_tail, run_start,  # noqa: E402
-                          run_waited, summary)
+from bench_common import (LANDMARKS, REGIONS, ct_cases, evaluate_prediction, landmark_medians,  # noqa: E402
+                          region_medians, report_tail, run_start, run_waited, summary)
 
 
 def chest_ct(vol, m, centre, axis, size, dims, rng, noise_sd=20.0):
@@ -203,17 +203,14 @@ def write_report(a, rows, fams, models, variants, commit, t_start, load_start):
         for name, _ in models:
             ok = [r for r in rows if r["family"] == fam and r["variant"] == "stored" and r["model"] == name and r["ok"]]
             if ok:
-                L.append("| %s | %s | %s |" % (fam, name, " | ".join(
-                    "%.2f / %.2f / %.2f" % tuple(statistics.median([r["%s_%s" % (reg, k)] for r in ok])
-                                                 for k in ("appd", "chamfer", "hausdorff")) for reg in REGIONS)))
+                L.append("| %s | %s | %s |" % (fam, name, region_medians(ok)))
     L += ["\n## Landmark errors (mm, medians), variant `stored`\n",
           "| family | model | " + " | ".join(LANDMARKS) + " |", "|---|---|" + "---|" * len(LANDMARKS)]
     for fam, _ in fams:
         for name, _ in models:
             ok = [r for r in rows if r["family"] == fam and r["variant"] == "stored" and r["model"] == name and r["ok"]]
             if ok:
-                L.append("| %s | %s | %s |" % (fam, name, " | ".join(
-                    "%.2f" % statistics.median([r["lm_" + lm] for r in ok]) for lm in LANDMARKS)))
+                L.append("| %s | %s | %s |" % (fam, name, landmark_medians(ok)))
     L += report_tail(rows, "model", a.notes)
     with open(a.out, "w") as f:
         f.write("\n".join(L) + "\n")
