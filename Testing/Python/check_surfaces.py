@@ -19,7 +19,6 @@ usage: check_surfaces.py PATH/TO/avm
 import gzip
 import json
 import os
-import subprocess
 import sys
 import tempfile
 
@@ -28,6 +27,9 @@ import numpy
 import vtk
 from scipy.spatial import cKDTree
 from vtk.util.numpy_support import vtk_to_numpy
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from check_common import finish, run  # noqa: E402
 
 MEAN_VOXELS = 0.5          # extracted -> generating, mean
 MAX_VOXELS = 2.0           # extracted -> generating, max (the wall's across a coronary ostium, bridged, included)
@@ -97,13 +99,6 @@ def sample(surface, n=20000, seed=0):
     flip = u + v > 1
     u[flip], v[flip] = 1 - u[flip], 1 - v[flip]
     return a[pick] + (b[pick] - a[pick]) * u[:, None] + (c[pick] - a[pick]) * v[:, None]
-
-
-def run(cmd, expect=0):
-    r = subprocess.run(cmd, capture_output=True, text=True)
-    if r.returncode != expect:
-        sys.exit(f"FAIL: {' '.join(cmd)} exited {r.returncode} (expected {expect})\n{r.stdout}\n{r.stderr}")
-    return r
 
 
 def write_seg_nrrd(labels_path, out_path):
@@ -191,11 +186,11 @@ def check_refusals(avm, case, seg, tmp):
     open(bad_nrrd, "wb").write(text.replace(b"Aortic root wall", b"Something else  "))
     truncated = f"{tmp}/truncated.seg.nrrd"
     open(truncated, "wb").write(text[: len(text) - 200])
-    cases = [([f"--labels", f"{case}/labels.nii.gz", "--map", "leaflet2=9"], ["labels.nii.gz", "label 9", "leaflet2"]),
-             ([f"--labels", bad_nrrd], ["noroot.seg.nrrd", "wall"]),
-             ([f"--labels", bad_nrrd, "--map", "wall=Cusp 9"], ["noroot.seg.nrrd", "Cusp 9"]),
-             ([f"--labels", truncated], ["truncated.seg.nrrd", "gzip"]),
-             ([f"--labels", f"{tmp}/missing.nii.gz"], ["missing.nii.gz"])]
+    cases = [(["--labels", f"{case}/labels.nii.gz", "--map", "leaflet2=9"], ["labels.nii.gz", "label 9", "leaflet2"]),
+             (["--labels", bad_nrrd], ["noroot.seg.nrrd", "wall"]),
+             (["--labels", bad_nrrd, "--map", "wall=Cusp 9"], ["noroot.seg.nrrd", "Cusp 9"]),
+             (["--labels", truncated], ["truncated.seg.nrrd", "gzip"]),
+             (["--labels", f"{tmp}/missing.nii.gz"], ["missing.nii.gz"])]
     for args, words in cases:
         r = run([avm, "surfaces", *args, "--out", out, "--quiet"], expect=1)
         if not all(w in r.stderr for w in words):
@@ -235,11 +230,7 @@ def main():
                     failures.append(f"fit on the extracted surfaces: Hausdorff {hd['whole']:.3f} mm to the generating ones")
                 if inv > inv_ref + FIT_EXTRA_INVERTED or aspect > FIT_ASPECT_RATIO * aspect_ref:
                     failures.append(f"fit on the extracted surfaces: {inv} inverted quads, median aspect {aspect:.3f}")
-    if failures:
-        print("\n".join("FAIL: " + f for f in failures))
-        return 1
-    print("all checks passed")
-    return 0
+    return finish(failures)
 
 
 if __name__ == "__main__":

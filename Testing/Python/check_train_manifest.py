@@ -11,17 +11,12 @@ manifest has no split column, so the splits are drawn and written back.
 
 usage: check_train_manifest.py PATH/TO/avm
 """
-import csv, json, os, subprocess, sys, tempfile
+import csv, json, os, sys, tempfile
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 TRAIN = os.path.join(HERE, "..", "..", "Resources", "Training")
-
-
-def run(cmd, expect=0, **kw):
-    r = subprocess.run(cmd, capture_output=True, text=True, **kw)
-    if (expect == 0 and r.returncode != 0) or (expect != 0 and r.returncode == 0):
-        sys.exit("FAIL: %s exited %d\n%s\n%s" % (" ".join(cmd), r.returncode, r.stdout[-3000:], r.stderr[-3000:]))
-    return r
+sys.path.insert(0, HERE)
+from check_common import finish, run  # noqa: E402
 
 
 def train(avm, manifest, work, out, expect=0):
@@ -125,11 +120,7 @@ def main():
         if not timing["training_domain"]["known"] or len(pred) != gside["node_count"] or not np.all(np.isfinite(pred)):
             failures.append(f"avm infer with the manifest-trained UNet-GCN: {len(pred)} nodes, sidecar "
                             f"{gside.get('node_count')}, training data known {timing['training_domain']['known']}")
-    if failures:
-        print("\n".join("FAIL: " + f for f in failures))
-        return 1
-    print("all checks passed")
-    return 0
+    return finish(failures)
 
 
 if __name__ == "__main__":
