@@ -34,7 +34,6 @@ prints SKIP and exits 77, which ctest reports as skipped.
 usage: check_fe_cross_solver.py AVM_BINARY [FEBIO_EXECUTABLE]
 """
 import os
-import shutil
 import subprocess
 import sys
 import tempfile
@@ -47,18 +46,9 @@ import fe_solvers
 HERE = os.path.dirname(os.path.abspath(__file__))
 FIXTURE = os.path.join(HERE, "..", "Data", "fe", "fitted_coarse_seed7_case0.vtp")
 PRESSURE = 1.07e-5  # MPa: 80 mmHg / 1000
-FAILURES = []
+FAILURES = fe_solvers.Failures()
+check = FAILURES.check
 TIMEOUT = 300  # s per solver run (the test takes about 40 s of CPU; minutes of wall time under load)
-
-
-def check(cond, what, known=False):
-    if not cond:
-        if known:
-            print("KNOWN FAILURE:", what.splitlines()[0])
-        else:
-            FAILURES.append(what)
-            print("FAIL:", what)
-    return cond
 
 
 def febio_displacements(log, mid_surface=()):
@@ -118,12 +108,10 @@ def export(avm, mesh, out, *extra):
 
 def main():
     avm = sys.argv[1]
-    febio = fe_solvers.executable(2)
+    febio = fe_solvers.febio_or_skip(2)
     if not febio:
-        print("SKIP: FEBio not found (pass it as argument 2 / AVM_FEBIO_EXECUTABLE, or put febio4 on PATH)")
-        return 77
-    if shutil.which("ccx") is None:
-        check(False, "ccx (Debian calculix-ccx) is not installed")
+        return fe_solvers.SKIP
+    if not fe_solvers.ccx_present(FAILURES):
         return 1
     with tempfile.TemporaryDirectory() as tmp:
         tpl = os.path.join(tmp, "coarse.vtp")
@@ -170,11 +158,7 @@ def main():
                 for u, who in ((u_feb, "FEBio"), (u_ccx, "CalculiX")):
                     z = float(np.mean([np.dot(u[n], axis) for n in edge if n in u]))
                     check(z < 0, f"{tag}: {who} moves the free edges towards the outflow (mean {z:.3g} mm)")
-    if FAILURES:
-        print(f"{len(FAILURES)} check(s) failed")
-        return 1
-    print("all checks passed")
-    return 0
+    return FAILURES.exit_code()
 
 
 def leaflet_nodes(feb):

@@ -17,7 +17,6 @@ written (the export moves fitted nodes at most 0.1 mm, which cannot untangle it)
 usage: check_fe_export.py AVM_BINARY
 """
 import os
-import shutil
 import subprocess
 import sys
 import tempfile
@@ -28,13 +27,8 @@ import numpy as np
 
 import fe_solvers
 
-FAILURES = []
-
-
-def check(cond, what):
-    if not cond:
-        FAILURES.append(what)
-        print("FAIL:", what)
+FAILURES = fe_solvers.Failures()
+check = FAILURES.check
 
 
 def run(avm, *args, expect=0):
@@ -163,8 +157,7 @@ def check_solid(avm, tmp, mesh):
         ids = np.sort(np.concatenate([np.asarray(v).ravel() for v in elset]))
         check(len(ids) == len(thin_elems), f"solid: THINNED has {len(ids)} elements, thinned nodes touch {len(thin_elems)}")
     # CalculiX solves the static demo case (rims clamped, leaflet pressure) on the solid.
-    if shutil.which("ccx") is None:
-        check(False, "ccx (Debian calculix-ccx) is not installed")
+    if not fe_solvers.ccx_present(FAILURES):
         return
     ok, why, log = fe_solvers.ccx_solve(tmp, "fitted", timeout=900)
     check(ok, f"ccx on the solid: {why}")
@@ -297,11 +290,7 @@ def main():
         p = run(avm, "export", "--mesh", os.path.join(tmp, "missing.vtp"), "--out", bad, expect=1)
         check("missing.vtp" in p.stderr, f"missing mesh message: {p.stderr}")
         check(not os.path.exists(bad), "a failed export left an output file")
-    if FAILURES:
-        print(f"{len(FAILURES)} check(s) failed")
-        return 1
-    print("all checks passed")
-    return 0
+    return FAILURES.exit_code()
 
 
 if __name__ == "__main__":

@@ -16,7 +16,6 @@ usage: check_fe_shell_plate.py AVM_BINARY [FEBIO_EXECUTABLE]
 """
 import os
 import re
-import shutil
 import subprocess
 import sys
 import tempfile
@@ -25,13 +24,8 @@ import fe_solvers
 
 L, W, T, NX, NY, E, P = 10.0, 2.0, 0.4, 10, 2, 2.0, 1e-5
 BEAM = 5 * P * L ** 4 / (384 * E * T ** 3 / 12)
-FAILURES = []
-
-
-def check(cond, what):
-    if not cond:
-        FAILURES.append(what)
-        print("FAIL:", what)
+FAILURES = fe_solvers.Failures()
+check = FAILURES.check
 
 
 def grid():
@@ -104,12 +98,10 @@ def ccx_peak(folder, stem):
 
 def main():
     avm = sys.argv[1]
-    febio = fe_solvers.executable(2)
+    febio = fe_solvers.febio_or_skip(2)
     if not febio:
-        print("SKIP: FEBio not found (pass it as argument 2 / AVM_FEBIO_EXECUTABLE, or put febio4 on PATH)")
-        return 77
-    if shutil.which("ccx") is None:
-        print("FAIL: ccx (Debian calculix-ccx) is not installed")
+        return fe_solvers.SKIP
+    if not fe_solvers.ccx_present(FAILURES):
         return 1
     with tempfile.TemporaryDirectory() as tmp:
         tpl = os.path.join(tmp, "coarse.vtp")
@@ -142,11 +134,7 @@ def main():
                 if element_type == ours[1]:
                     check(w is not None and abs(w / BEAM - 1) < 0.03, f"CalculiX {element_type} (nu {nu}): {w} mm, "
                           f"beam theory {BEAM:.4f}")
-    if FAILURES:
-        print(f"{len(FAILURES)} check(s) failed")
-        return 1
-    print("all checks passed")
-    return 0
+    return FAILURES.exit_code()
 
 
 if __name__ == "__main__":

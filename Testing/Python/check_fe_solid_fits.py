@@ -32,16 +32,11 @@ import numpy as np
 import fe_solvers
 from fit_guarantees import broken_guarantees
 
-FAILURES = []
+FAILURES = fe_solvers.Failures()
+check = FAILURES.check
 GAUSS = 1 / np.sqrt(3)
 REF = np.array([[-1, -1, -1], [1, -1, -1], [1, 1, -1], [-1, 1, -1], [-1, -1, 1], [1, -1, 1], [1, 1, 1], [-1, 1, 1]], float)
 POINTS = np.vstack([GAUSS * REF, REF, np.zeros((1, 3))])  # the solvers' points, as avm_fe_hex_jacobian
-
-
-def check(cond, what):
-    if not cond:
-        FAILURES.append(what)
-        print("FAIL:", what)
 
 
 def solver_jacobian(x, h):
@@ -179,16 +174,14 @@ def main():
     print(f"{2 * per_family} cases: {valid} fits owed a solid (no fold, corner angles in range); solids written {written}, refused {refused}; "
           f"FEBio initialised {febio_ok if febio else '-'} of {written}")
     if FAILURES:
-        print(f"{len(FAILURES)} check(s) failed")
-        return 1
+        return FAILURES.exit_code()
     if valid == 0:
         print("SKIPPED: no fit of the cohort is free of folds with its corner angles in range, so the solid bars on valid fits were not judged")
-        return 77
+        return fe_solvers.SKIP
     if not febio:
         print("SKIPPED: the bars passed, but without FEBio the solids' initialisation was not checked")
-        return 77
-    print("all checks passed")
-    return 0
+        return fe_solvers.SKIP
+    return FAILURES.exit_code()
 
 
 if __name__ == "__main__":

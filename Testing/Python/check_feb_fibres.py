@@ -30,15 +30,9 @@ import numpy as np
 
 import fe_solvers
 
-FAILURES = []
+FAILURES = fe_solvers.Failures()
+check = FAILURES.check
 STRETCH = 1.10
-
-
-def check(cond, what):
-    if not cond:
-        FAILURES.append(what)
-        print("FAIL:", what)
-    return cond
 
 
 def run_febio(febio, feb):
@@ -158,10 +152,9 @@ def patch_model(material_xml, a, d):
 
 def main():
     avm = sys.argv[1]
-    febio = fe_solvers.executable(2)
+    febio = fe_solvers.febio_or_skip(2)
     if not febio:
-        print("SKIP: FEBio not found (pass it as argument 2 / AVM_FEBIO_EXECUTABLE, or put febio4 on PATH)")
-        return 77
+        return fe_solvers.SKIP
     with tempfile.TemporaryDirectory() as tmp:
         tpl = os.path.join(tmp, "coarse.vtp")
         p = fe_solvers.coarse_template(avm, tpl)
@@ -210,11 +203,7 @@ def main():
         check((m2["c"], m2["k1"], m2["k2"], m2["kappa"], m2["k"]) == (0.02, 0.2, 5, 0, 20), f"--hgo constants in the file: {m2}")
         for mat_, m_ in ((mat, m), (mat2, m2)):
             patch_test(febio, tmp, mat_, m_)
-    if FAILURES:
-        print(f"{len(FAILURES)} check(s) failed")
-        return 1
-    print("all checks passed")
-    return 0
+    return FAILURES.exit_code()
 
 
 def patch_test(febio, tmp, mat, m):

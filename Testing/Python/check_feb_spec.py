@@ -59,7 +59,7 @@ import numpy as np
 
 import fe_solvers
 
-FAILURES = []
+FAILURES = fe_solvers.Failures()
 
 
 # FEBio 4's section map for febio_spec 4.0 (FEBioImport::BuildFileSectionMap).
@@ -485,11 +485,7 @@ def main():
         print(f"broken copies refused: {refused}")
         print(f"FEBio: {febio} solved {solved} files" if febio else "FEBio not found: files not solved here "
               "(check_fe_cross_solver is skipped then)")
-    if FAILURES:
-        print(f"{len(FAILURES)} check(s) failed")
-        return 1
-    print("all checks passed")
-    return 0
+    return FAILURES.exit_code()
 
 
 if __name__ == "__main__":
