@@ -17,8 +17,8 @@
 #include "avm/avm_synth.h"
 #include "avm_test.h"
 #include "test_files.h"
+#include "avm_vec3.h"
 
-#define PI 3.14159265358979323846
 
 static char g_dir[] = "/tmp/avm_test_synth_XXXXXX";
 
@@ -44,17 +44,13 @@ static int files_identical(const char* a, const char* b) {
   return same;
 }
 
-static double dist3(const double a[3], const double b[3]) {
-  return sqrt((a[0] - b[0]) * (a[0] - b[0]) + (a[1] - b[1]) * (a[1] - b[1]) + (a[2] - b[2]) * (a[2] - b[2]));
-}
-
 static double seg_dist(const double p[3], const double a[3], const double b[3]) {
   double ab[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]}, ap[3] = {p[0] - a[0], p[1] - a[1], p[2] - a[2]};
   double l2 = ab[0] * ab[0] + ab[1] * ab[1] + ab[2] * ab[2];
   double f = l2 > 0 ? (ap[0] * ab[0] + ap[1] * ab[1] + ap[2] * ab[2]) / l2 : 0;
   f = f < 0 ? 0 : (f > 1 ? 1 : f);
   double q[3] = {a[0] + f * ab[0], a[1] + f * ab[1], a[2] + f * ab[2]};
-  return dist3(p, q);
+  return avm_dist3(p, q);
 }
 
 /* Distance from p to triangle abc: inside the prism the plane distance, else the nearest edge. */
@@ -97,12 +93,12 @@ static double surface_distance(const AvmSurface* s, const double p[3], double* e
   for (size_t i = 0; i < avm_surface_triangle_count(s); ++i) {
     const double *a = x + 3 * t[3 * i], *b = x + 3 * t[3 * i + 1], *c = x + 3 * t[3 * i + 2];
     /* cheap reject by the distance to a vertex minus the triangle's size */
-    double r = fmax(dist3(a, b), dist3(a, c));
-    if (dist3(p, a) - r > best) continue;
+    double r = fmax(avm_dist3(a, b), avm_dist3(a, c));
+    if (avm_dist3(p, a) - r > best) continue;
     double d = tri_dist(p, a, b, c);
     if (d < best) {
       best = d;
-      *edge = fmax(r, dist3(b, c));
+      *edge = fmax(r, avm_dist3(b, c));
     }
   }
   return best;
@@ -113,7 +109,7 @@ static double longest_segment(const AvmPolyline* l) {
   const double* x = avm_polyline_points(l);
   size_t n = avm_polyline_point_count(l);
   double longest = 0;
-  for (size_t i = 0; i + 1 < n; ++i) longest = fmax(longest, dist3(x + 3 * i, x + 3 * i + 3));
+  for (size_t i = 0; i + 1 < n; ++i) longest = fmax(longest, avm_dist3(x + 3 * i, x + 3 * i + 3));
   return longest;
 }
 
@@ -218,7 +214,7 @@ static void test_parameter_ranges(void) {
       double a, b;
       AVM_CHECK(in(s->hinge_offset[k], -1.5, 1.5));
       avm_valve_sinus_span(s, k, &a, &b);
-      AVM_CHECK_MSG(in((b - a) * 180 / PI, 108, 132), "sinus span %g", (b - a) * 180 / PI);
+      AVM_CHECK_MSG(in((b - a) * AVM_DEG, 108, 132), "sinus span %g", (b - a) * AVM_DEG);
     }
     AVM_CHECK(in(s->opening, 0, 0.15) || in(s->opening, 0.6, 1.0));
     closed += s->opening <= 0.15;
@@ -226,7 +222,7 @@ static void test_parameter_ranges(void) {
     AVM_CHECK(in(s->leaflet_thickness, 0.3, 0.5) && in(s->wall_thickness, 1.5, 2.2));
     AVM_CHECK(in(s->lvot_length, 4, 7) && in(s->aorta_length, 4, 7));
     /* pose: the valve axis (third rotation column) is 20..50 degrees from +z */
-    double tilt = acos(c.rotation[8]) * 180 / PI;
+    double tilt = acos(c.rotation[8]) * AVM_DEG;
     AVM_CHECK_MSG(in(tilt, 20, 50), "tilt %g", tilt);
     double det = c.rotation[0] * (c.rotation[4] * c.rotation[8] - c.rotation[5] * c.rotation[7]) -
                  c.rotation[1] * (c.rotation[3] * c.rotation[8] - c.rotation[5] * c.rotation[6]) +
@@ -243,7 +239,7 @@ static void test_parameter_ranges(void) {
     }
     double back[3];
     avm_synth_lps_to_valve(&c, centre, back);
-    AVM_CHECK(dist3(back, centre_v) < 1e-9);
+    AVM_CHECK(avm_dist3(back, centre_v) < 1e-9);
     AVM_CHECK(in(c.hu_blood, 300, 350) && in(c.hu_wall, 60, 110) && in(c.hu_leaflet, 60, 110));
     AVM_CHECK(in(c.hu_myocardium, 79, 104) && in(c.hu_fat, -100, -50) && in(c.blur_sigma_mm, 0.4, 0.8));
     int level = c.noise_sd_hu == 11 ? 0 : c.noise_sd_hu == 18 ? 1 : c.noise_sd_hu == 37.5 ? 2 : c.noise_sd_hu == 80 ? 3 : -1;
@@ -472,7 +468,7 @@ static void check_case_curves_and_landmarks(const char* case_dir, double sigma) 
           if (!lines[l]) continue;
           const double* x = avm_polyline_points(lines[l]);
           size_t n = avm_polyline_point_count(lines[l]);
-          double d = fmin(dist3(p, x), dist3(p, x + 3 * (n - 1)));
+          double d = fmin(avm_dist3(p, x), avm_dist3(p, x + 3 * (n - 1)));
           AVM_CHECK_MSG(d <= end_tol, "%s: %.3f mm from an end of attachment line %d", avm_valve_landmark_label(i), d, l);
           worst_landmark = fmax(worst_landmark, d);
         }

@@ -28,7 +28,6 @@ struct AvmBvh {
 
 static double sq(double v) { return v * v; }
 
-static double dist2(const double a[3], const double b[3]) { return sq(a[0] - b[0]) + sq(a[1] - b[1]) + sq(a[2] - b[2]); }
 
 static const double* vertex(const AvmBvh* t, size_t prim, int corner) {
   return t->tris ? t->xyz + 3 * (size_t)t->tris[3 * prim + corner] : t->xyz + 3 * prim;
@@ -186,7 +185,7 @@ double avm_bvh_closest(const AvmBvh* bvh, const double q[3], double closest[3], 
           avm_closest_point_on_triangle(q, vertex(bvh, prim, 0), vertex(bvh, prim, 1), vertex(bvh, prim, 2), c);
         else
           memcpy(c, vertex(bvh, prim, 0), sizeof c);
-        double d = dist2(q, c);
+        double d = avm_sqdist3(q, c);
         if (d < best) {
           best = d;
           best_prim = prim;

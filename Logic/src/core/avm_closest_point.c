@@ -6,12 +6,6 @@
 
 #include "avm_vec3.h"
 
-/* |a - b|^2 */
-static double dist2(const double a[3], const double b[3]) {
-  double d[3];
-  avm_sub3(a, b, d);
-  return avm_dot3(d, d);
-}
 
 double avm_closest_point_on_segment(const double p[3], const double a[3], const double b[3], double out[3]) {
   double ab[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]}, ap[3] = {p[0] - a[0], p[1] - a[1], p[2] - a[2]};
@@ -38,7 +32,7 @@ void avm_closest_point_on_triangle(const double p[3], const double a[3], const d
     const double* e[3][2] = {{a, b}, {b, c}, {c, a}};
     for (int i = 0; i < 3; ++i) {
       avm_closest_point_on_segment(p, e[i][0], e[i][1], cand);
-      double di = dist2(p, cand);
+      double di = avm_sqdist3(p, cand);
       if (di < d) {
         d = di;
         memcpy(best, cand, sizeof best);

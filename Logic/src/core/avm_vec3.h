@@ -49,6 +49,13 @@ static inline void avm_cross3(const double a[3], const double b[3], double out[3
 /* |a| */
 static inline double avm_norm3(const double a[3]) { return sqrt(avm_dot3(a, a)); }
 
+/* |a - b|^2 */
+static inline double avm_sqdist3(const double a[3], const double b[3]) {
+  double d[3];
+  avm_sub3(a, b, d);
+  return avm_dot3(d, d);
+}
+
 /* |a - b| */
 static inline double avm_dist3(const double a[3], const double b[3]) {
   double d[3];

@@ -56,11 +56,6 @@ static double closed_form_s(double u, double gap) {
   return (2.0 / AVM_PI) * atan(exp(t_end * (1.0 - 2.0 * u)));
 }
 
-static double dist3(const double* a, const double* b) {
-  double dx = a[0] - b[0], dy = a[1] - b[1], dz = a[2] - b[2];
-  return sqrt(dx * dx + dy * dy + dz * dz);
-}
-
 /* s (nu values) and t (nv values) of leaflet k; scratch: 3 nu nv + nu + nv doubles. */
 static void leaflet_grading(const AvmValveShape* shape, int k, int nu, int nv, double gap, double* s, double* t,
                             double* scratch) {
@@ -81,7 +76,7 @@ static void leaflet_grading(const AvmValveShape* shape, int k, int nu, int nv, d
     for (int j = 0; j + 1 < nv; ++j)
       for (int i = 0; i + 1 < nu; ++i) {
         const double *a = P + 3 * ((size_t)j * nu + i), *b = a + 3, *d = a + 3 * nu, *c = d + 3;
-        double w = 0.5 * (dist3(a, b) + dist3(d, c)), h = 0.5 * (dist3(a, d) + dist3(b, c));
+        double w = 0.5 * (avm_dist3(a, b) + avm_dist3(d, c)), h = 0.5 * (avm_dist3(a, d) + avm_dist3(b, c));
         double l = log(w / h);
         lc[i] += l / (nv - 1);
         lr[j] += l / (nu - 1);
