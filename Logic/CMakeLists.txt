@@ -21,7 +21,7 @@ set(AVM_LOGIC_C_SOURCES
   src/fe/avm_fe_mesh.c src/fe/avm_fe_offset.c src/fe/avm_fe_normals.c src/fe/avm_fe_blend.c src/fe/avm_fe_untangle.c
   src/fe/avm_fe_jacobian.c src/fe/avm_fe_inp.c src/fe/avm_fe_feb.c
   src/fe/avm_fe_attach.c src/fe/avm_fe_axes.c src/fe/avm_fe_directors.c
-  src/infer/avm_infer.c src/infer/avm_infer_domain.c src/infer/avm_infer_choose.c src/infer/avm_localise.c src/infer/avm_resample.c src/infer/avm_gcn.c src/infer/avm_gcn_kernels.c
+  src/infer/avm_infer.c src/infer/avm_infer_domain.c src/infer/avm_infer_choose.c src/infer/avm_infer_frame.c src/infer/avm_localise.c src/infer/avm_resample.c src/infer/avm_gcn.c src/infer/avm_gcn_kernels.c
   src/infer/avm_safetensors.c src/infer/avm_refine.c
   src/surfaces/avm_segmentation.c src/surfaces/avm_seg_nrrd.c src/surfaces/avm_surfaces.c
   src/surfaces/avm_surfaces_sheet.c src/surfaces/avm_surfaces_planes.c src/surfaces/avm_surfaces_lumen.c

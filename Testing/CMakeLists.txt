@@ -80,6 +80,8 @@ add_test(NAME check_infer_orientations COMMAND /usr/bin/python3 ${CMAKE_CURRENT_
 # avm infer without --model on a 180 mm CT: the any-field-of-view localiser is chosen (by the default model's
 # sidecar training_data), says so, and the centre is within 2 mm (about 10 s of CPU, 45 s wall at load 8).
 add_test(NAME check_infer_fov COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/Python/check_infer_fov.py $<TARGET_FILE:avm>)
+# avm infer --refine-iterations outside 1..20 or not an integer: exit 2 naming the option, nothing read or written.
+add_test(NAME check_infer_options COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/Python/check_infer_options.py $<TARGET_FILE:avm>)
 # avm infer with UNet-GCN (OpenCV dnn CNN + C graph convolutions, safetensors weights) vs PyTorch (1e-3 mm),
 # and models whose sidecar, CNN outputs or weights do not match refused (python3-torch, python3-onnx).
 add_test(NAME check_unetgcn_vs_torch COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/Python/check_unetgcn_vs_torch.py $<TARGET_FILE:avm>)

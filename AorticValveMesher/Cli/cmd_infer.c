@@ -1,4 +1,5 @@
 /* avm infer: CT -> localisation -> crop -> UNet-Disp or UNet-GCN -> quad mesh in LPS (avm_infer.h). */
+#include <ctype.h>
 #include <pthread.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -37,7 +38,8 @@ static void print_help(void) {
          "  --template FILE   quad template (default Resources/Templates/avm_template_default.vtp)\n"
          "  --centre X,Y,Z    crop centre in LPS mm instead of the localiser's\n"
          "  --save-crop FILE  also write the network input (float32 raw, [k][j][i], with a\n"
-         "                    one-line FILE.json giving the centre and size)\n"
+         "                    one-line FILE.json giving the centre, size and the crop's frame R\n"
+         "                    (row-major; the identity but for a frame model))\n"
          "  --refine          then pull the mesh onto the CT (avm_refine.h): wall nodes along their\n"
          "                    normals to the blood-to-wall edge, leaflet nodes to the darker sheet in\n"
          "                    the blood, the displacement kept smooth over the template's grid and the\n"
@@ -146,7 +148,7 @@ int avm_cmd_infer(int argc, char** argv) {
   if (refine_iter) {
     char* end = NULL;
     long v = strtol(refine_iter, &end, 10);
-    if (end == refine_iter || *end != '\0' || v < 1 || v > 20)
+    if (!isdigit((unsigned char)refine_iter[0]) || end == refine_iter || *end != '\0' || v < 1 || v > 20)
       return avm_cli_usage_error("infer", "--refine-iterations wants 1..20, got \"%s\"", refine_iter);
     refine.iterations = (int32_t)v;
   }
@@ -187,21 +189,22 @@ int avm_cmd_infer(int argc, char** argv) {
   if (st == AVM_OK) st = avm_quadmesh_write(ctx, mesh, out);
   double t_write = avm_cli_now();
   if (st == AVM_OK && save_crop) { /* the network input, for cross-checks against PyTorch */
-    double c[3];
-    if (centre_opt) memcpy(c, centre, sizeof c);
-    else st = avm_infer_localise(ctx, model, ct, c);
+    double c[3], R[9];
+    st = avm_infer_valve_frame(ctx, model, ct, centre_opt ? centre : NULL, c, R);
     int32_t s = avm_infer_crop_size(model);
     size_t n = (size_t)s * s * s;
     float* buf = st == AVM_OK ? malloc(n * sizeof(float)) : NULL;
     if (st == AVM_OK && !buf) st = avm_fail(ctx, AVM_ERR_NO_MEMORY, "infer: out of memory");
-    if (st == AVM_OK) st = avm_infer_crop(ctx, model, ct, c, buf);
+    if (st == AVM_OK) st = avm_infer_crop_frame(ctx, model, ct, c, R, buf);
     if (st == AVM_OK) {
       char meta[4200];
       snprintf(meta, sizeof meta, "%s.json", save_crop);
       FILE* f = fopen(save_crop, "wb");
       FILE* g = fopen(meta, "w");
       if (!f || !g || fwrite(buf, sizeof(float), n, f) != n ||
-          fprintf(g, "{\"centre_lps_mm\": [%.17g, %.17g, %.17g], \"crop_size\": %d}\n", c[0], c[1], c[2], (int)s) < 0)
+          fprintf(g, "{\"centre_lps_mm\": [%.17g, %.17g, %.17g], \"crop_size\": %d, \"frame_rows\": [%.17g, %.17g, "
+                  "%.17g, %.17g, %.17g, %.17g, %.17g, %.17g, %.17g]}\n", c[0], c[1], c[2], (int)s, R[0], R[1], R[2], R[3],
+                  R[4], R[5], R[6], R[7], R[8]) < 0)
         st = avm_fail(ctx, AVM_ERR_IO, "%s: cannot write the crop", save_crop);
       if (f && fclose(f) != 0) st = avm_fail(ctx, AVM_ERR_IO, "%s: cannot write the crop", save_crop);
       if (g && fclose(g) != 0) st = avm_fail(ctx, AVM_ERR_IO, "%s: cannot write the crop", meta);

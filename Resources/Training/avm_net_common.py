@@ -154,11 +154,13 @@ def heat_coords():
     return np.stack([I, J, K], -1).reshape(-1, 3)
 
 
-def crop(vol, m, centre):
-    """[CROP][CROP][CROP] ([c][b][a]) normalised crop around centre (LPS)."""
+def crop(vol, m, centre, R=None):
+    """[CROP][CROP][CROP] ([c][b][a]) normalised crop around centre (LPS); with R (3 x 3, columns the
+    frame axes in LPS: a frame model's crop, avm_frame.py) voxel v sits at centre + R v."""
     t = (np.arange(CROP) - (CROP - 1) / 2.0) * SPACING
     C_, B, A = np.meshgrid(t, t, t, indexing="ij")
-    lps = np.stack([A, B, C_], -1) + np.asarray(centre)
+    v = np.stack([A, B, C_], -1)
+    lps = (v if R is None else v @ np.asarray(R).T) + np.asarray(centre)
     ijk = np.einsum("ab,...b->...a", np.linalg.inv(m[:3, :3]), lps - m[:3, 3])
     return normalise(trilinear(vol, ijk, HU_OUTSIDE)).astype(np.float32)
 

@@ -119,6 +119,8 @@ def augmented_sample(d, rng, a, identity=False):
         R = random_rotation(rng, a.aug_rot_deg)
         s = 1.0 + rng.uniform(-a.aug_int_scale, a.aug_int_scale)
         o = rng.uniform(-a.aug_int_offset, a.aug_int_offset)
+    if "R0" in d:  # --frame: the crop in the valve's frame (avm_frame.py), the draw's rotation within it
+        R = d["R0"] @ R
     c = d["centre"] + t
     theta = np.concatenate([d["g_lin"] @ R * C.HALF, (d["g_lin"] @ c + d["g_off"])[:, None]], 1)
     grid = torch.nn.functional.affine_grid(torch.from_numpy(theta).float()[None], (1, 1, C.CROP, C.CROP, C.CROP),
@@ -126,9 +128,29 @@ def augmented_sample(d, rng, a, identity=False):
     hu = torch.nn.functional.grid_sample(d["ct"], grid, mode="bilinear", padding_mode="zeros",
                                          align_corners=True)[0, 0] + C.HU_OUTSIDE
     x = torch.clamp((s * hu + o - C.HU_MIN) / (C.HU_MAX - C.HU_MIN), 0.0, 1.0) * 2.0 - 1.0
-    n0 = d["nodes"][0].astype(np.float64) * C.HALF  # nodes - centre, mm
+    n0 = d.get("nodes_lps0", d["nodes"][0]).astype(np.float64) * C.HALF  # nodes - centre, mm (LPS)
     u = ((n0 - t) @ R) / C.HALF                     # rows: R^T (x - c) / HALF
     return x, torch.from_numpy(u.astype(np.float32))
+
+
+def to_frame(work, data, log):
+    """--frame: each case's ground-truth valve frame R0 (avm_frame.valve_frame of its LPS nodes); the
+    validation/test crops and nodes become the unjittered frame crops (crop voxel u at centre + HALF R0 u)
+    and the training draws rotate within the frame. The LPS node offsets stay in nodes_lps0."""
+    import avm_frame
+    t0 = time.time()
+    load_ct_tensors(work, data["val"] + data["test"], log)
+    for split in ("train", "val", "test"):
+        for d in data[split]:
+            n0 = d["nodes"][0].astype(np.float64)
+            d["R0"] = avm_frame.valve_frame(n0 * C.HALF + d["centre"])
+            d["nodes_lps0"] = n0.astype(np.float32)
+            x, u = augmented_sample(d, None, None, identity=True)
+            d["crops"] = x.numpy()[None]
+            d["nodes"] = u.numpy()[None]
+            if split != "train":
+                del d["ct"]
+    log("frame crops: ground-truth frames of %d cases (%.0f s)" % (sum(len(v) for v in data.values()), time.time() - t0))
 
 
 def centre_errors(net, cases, coords):
@@ -159,6 +181,8 @@ def augmentation_of(a):
         return dict(kind="precomputed crops (prepare_data.py jitter)")
     aug = dict(kind="on the fly", jitter_mm=a.aug_jitter_mm, rotation_deg=a.aug_rot_deg,
                intensity_scale=a.aug_int_scale, intensity_offset_hu=a.aug_int_offset, samples_per_case=a.samples_per_case)
+    if getattr(a, "frame", False):
+        aug["crop_frame"] = "valve (avm_frame.py); rotation_deg is the jitter within it"
     if getattr(a, "domain_rand", False):
         aug["domain_randomisation"] = dict(module="avm_domain.py", probability=a.domain_rand_prob)
     return aug
@@ -194,6 +218,12 @@ def main():
                     "tissue HU, calcium and streaks, neighbours, blur, slice profile, noise, smooth deformation)")
     ap.add_argument("--domain-rand-prob", type=float, default=1.0, help="with --domain-rand: the share of draws "
                     "that are randomised (the others are the plain augmented crops)")
+    ap.add_argument("--frame", action="store_true", help="crops in the valve's frame (avm_frame.py: the crown row's "
+                    "axis and rotation from the ground truth; --aug-rot-deg is then the rotation jitter within that frame, "
+                    "for the first pass's frame error at inference)")
+    ap.add_argument("--first-pass", default="avm_unetdisp.onnx", help="with --frame: the model whose nodes give the "
+                    "frame at inference (the sidecar's crop_frame.first_pass, a file beside the exported model)")
+    ap.add_argument("--name", default="avm_unetdisp", help="stem of the exported files (NAME.onnx, NAME.json, ...)")
     ap.add_argument("--time-steps", type=int, default=0, help="development: time this many training steps and exit")
     ap.add_argument("--limit", type=int, default=0, help="development: use at most this many cases per split")
     ap.add_argument("--init-from", default="", help="fine-tune: start the UNet from this avm_unetdisp_weights.pt and take "
@@ -203,6 +233,8 @@ def main():
     ap.add_argument("--retrain-localiser", action="store_true", help="with --init-from: train the whole-CT localiser "
                     "afresh on this work's data (seeded, --loc-epochs) instead of keeping the file's")
     a = ap.parse_args()
+    if a.frame and (a.no_aug or a.domain_rand):
+        ap.error("--frame needs the plain on-the-fly augmentation (neither --no-aug nor --domain-rand)")
     if a.init_from and not os.path.isfile(a.init_from):
         ap.error("--init-from %s: no such file (an avm_unetdisp_weights.pt is expected)" % a.init_from)
     torch.set_num_threads(1)
@@ -242,7 +274,8 @@ def main():
     log("localiser: val centre error %.2f +- %.2f mm, test %.2f +- %.2f mm (%.0f s)"
         % (np.mean(loc_val), np.std(loc_val), np.mean(loc_test), np.std(loc_test), time.time() - t0))
 
-    # initial template: the mean of the training ground truth in crop coordinates (true centre)
+    # initial template: the mean of the training ground truth in crop coordinates (true centre; with --frame
+    # the frame crop's coordinates, to_frame)
     tmpl_np = np.mean([d["nodes"][0] for d in data["train"]], axis=0).astype(np.float32)
     tmpl = torch.from_numpy(tmpl_np)
     if a.no_aug:
@@ -270,6 +303,8 @@ def main():
         err_u = float((u0 - torch.from_numpy(d["nodes"][0])).abs().max()) * C.HALF
         log("augmented-path check on %s: crop max |diff| %.2e, nodes max |diff| %.2e mm" % (d["case"], err_x, err_u))
         assert err_x < 1e-3 and err_u < 1e-4, "augmented crop does not match the precomputed crop"
+        if a.frame:
+            to_frame(a.work, data, log)
         log("UNet training samples per epoch %d (%d augmented draws per case: jitter +-%g mm, rotation <= %g deg, "
             "intensity scale 1+-%g offset +-%g HU)" % (n_samples, a.samples_per_case, a.aug_jitter_mm, a.aug_rot_deg,
                                                         a.aug_int_scale, a.aug_int_offset))
@@ -345,31 +380,38 @@ def main():
     d0 = float(np.mean([np.linalg.norm(tmpl_np - d["nodes"][0], axis=1).mean() * C.HALF for d in data["val"]]))
 
     # export
-    onnx_export.export(loc, (1, 1, C.LOC, C.LOC, C.LOC), os.path.join(a.out, "avm_localiser.onnx"), "ct_small", "heat")
-    onnx_export.export(net, (1, 1, C.CROP, C.CROP, C.CROP), os.path.join(a.out, "avm_unetdisp.onnx"), "ct_crop",
+    if not a.frame:  # a frame model localises with its first pass
+        onnx_export.export(loc, (1, 1, C.LOC, C.LOC, C.LOC), os.path.join(a.out, "avm_localiser.onnx"), "ct_small", "heat")
+    onnx_export.export(net, (1, 1, C.CROP, C.CROP, C.CROP), os.path.join(a.out, a.name + ".onnx"), "ct_crop",
                        "displacement")
-    tmpl_np.astype("<f4").tofile(os.path.join(a.out, "avm_unetdisp_nodes.bin"))
+    tmpl_np.astype("<f4").tofile(os.path.join(a.out, a.name + "_nodes.bin"))
     torch.save(dict(unet=net.state_dict(), localiser=loc.state_dict(),
                     config=dict(base=a.base, levels=a.levels, loc_base=a.loc_base, crop=C.CROP)),
-               os.path.join(a.out, "avm_unetdisp_weights.pt"))
-    meta = dict(format="avm-unetdisp", format_version=1, network="avm_unetdisp.onnx", input="ct_crop",
+               os.path.join(a.out, a.name + "_weights.pt"))
+    meta = dict(format="avm-unetdisp", format_version=1, network=a.name + ".onnx", input="ct_crop",
                 output="displacement", crop_size=C.CROP, spacing_mm=C.SPACING,
                 intensity=dict(hu_min=C.HU_MIN, hu_max=C.HU_MAX, hu_outside=C.HU_OUTSIDE,
                                formula="clamp((hu-hu_min)/(hu_max-hu_min),0,1)*2-1"),
-                node_count=int(tmpl_np.shape[0]), quad_count=int(quads.shape[0]), nodes_file="avm_unetdisp_nodes.bin",
+                node_count=int(tmpl_np.shape[0]), quad_count=int(quads.shape[0]), nodes_file=a.name + "_nodes.bin",
                 displacement_units="crop-normalised: mm = value * spacing_mm * (crop_size-1)/2",
                 localiser=dict(network="avm_localiser.onnx", input="ct_small", output="heat", size=C.LOC,
                                heat_size=C.HEAT),
                 training_data=avm_data_stats.training_data(a.work, data, augmentation_of(a)))
-    with open(os.path.join(a.out, "avm_unetdisp.json"), "w") as f:
+    if a.frame:
+        del meta["localiser"]
+        meta["crop_frame"] = dict(kind="valve", first_pass=a.first_pass,
+                                  definition="avm_frame.py: crown-row plane normal (inflow to outflow), crown phase "
+                                             "(column 0 towards x) of the first pass's nodes; crop voxel u at centre + HALF * "
+                                             "R u, centre the first pass's own crop centre (localised or given)")
+    with open(os.path.join(a.out, a.name + ".json"), "w") as f:
         json.dump(meta, f, indent=2)
     history = dict(localiser=loc_hist, unetdisp=hist)
-    with open(os.path.join(a.out, "avm_unetdisp_history.json"), "w") as f:
+    with open(os.path.join(a.out, a.name + "_history.json"), "w") as f:
         json.dump(history, f, indent=1)
     card = write_card(a, data, hist, loc_hist, loc_val, loc_test, vd, vl, td, tl, d0, train_minutes, stopped,
                       steps_per_epoch)
     card += "\n" + "\n".join(avm_data_stats.card_lines(meta["training_data"])) + "\n"
-    with open(os.path.join(a.out, "avm_unetdisp_card.md"), "w") as f:
+    with open(os.path.join(a.out, a.name + "_card.md"), "w") as f:
         f.write(card)
     log("done in %.1f min" % train_minutes)
 
@@ -397,6 +439,13 @@ def write_card(a, data, hist, loc_hist, loc_val, loc_test, vd, vl, td, tl, d0, m
              "within +-20 degrees of their usual places) and its CT shows the left and right coronary arteries: "
              "with session 1's uniformly random twist the cusps could not be told apart and the same network "
              "stayed at 11.5 mm.\n")
+    if getattr(a, "frame", False):
+        L.append("- **Crop in the valve's frame** (--frame, Resources/Training/avm_frame.py): the crop grid is rotated "
+                 "into each case's ground-truth frame (axis: the normal of the wall crown row's least-squares plane, "
+                 "inflow to outflow; rotation: the crown's phase about it), so the network sees every valve in one "
+                 "pose; the training draws rotate by up to %g degrees within that frame and move the centre by up to "
+                 "+-%g mm, for the first pass's error. At inference the frame and centre come from the nodes of the "
+                 "first-pass model `%s` (sidecar crop_frame).\n" % (a.aug_rot_deg, a.aug_jitter_mm, a.first_pass))
     L.append("- Intensity: clamp((HU - %g) / %g, 0, 1) * 2 - 1; outside the CT HU = %g.\n"
              % (C.HU_MIN, C.HU_MAX - C.HU_MIN, C.HU_OUTSIDE))
     L.append("- Localiser: whole CT resampled to %d^3 over its index box, heat map %d^3, soft-argmax.\n" % (C.LOC, C.HEAT))

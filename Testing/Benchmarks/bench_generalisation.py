@@ -141,13 +141,13 @@ def main():
                     pred = os.path.join(tmp, "pred.vtk")
                     crop = os.path.join(tmp, "crop.raw")
                     by_model = [] if model == "default" else ["--model", model]  # default: the CLI's own choice
-                    code, out, err, rss, _ = run_waited([avm, "infer", "--ct", ct] + by_model + ["--out", pred,
+                    code, out, err, rss, cpu = run_waited([avm, "infer", "--ct", ct] + by_model + ["--out", pred,
                                                          "--timings", "--save-crop", crop] + extra)
                     row = dict(family=fam, case=case, variant=var, model=name, ok=code == 0, rss_mb=rss)
                     if code == 0:
                         tm = json.loads(out.strip().splitlines()[-1])
                         c = np.array(json.load(open(crop + ".json"))["centre_lps_mm"])
-                        row.update(total_s=tm["total_s"], localise_s=tm.get("localise_s"), localiser=tm.get("localiser"),
+                        row.update(total_s=tm["total_s"], cpu_s=cpu, localise_s=tm.get("localise_s"), localiser=tm.get("localiser"),
                                    centre_err=float(np.linalg.norm(c - centre)),
                                    node_dist=float(np.linalg.norm(C.read_vtk_points(pred) - gtn, axis=1).mean()))
                         row.update(evaluate_prediction(a.avm, pred, gtp, tmp))

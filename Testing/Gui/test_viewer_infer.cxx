@@ -28,6 +28,8 @@
 #include <QStatusBar>
 #include <QImage>
 #include <QPushButton>
+#include <QCheckBox>
+#include <QProgressBar>
 #include <QRadioButton>
 #include <QSurfaceFormat>
 #include <QTableWidget>
@@ -36,6 +38,7 @@
 #include <QtTest>
 
 #include <cmath>
+#include <vector>
 #include <cstdio>
 
 #include "CollapsibleSection.h"
@@ -212,6 +215,56 @@ class TestViewerInfer : public QObject {
     w_->scene()->renderAll();
     QVERIFY(w_->exportPanel()->saveScreenshot(shotsDir() + "/viewer_inference.png"));
     QImage(shotsDir() + "/viewer_inference.png").scaledToWidth(750, Qt::SmoothTransformation).save(shotsDir() + "/viewer_inference_small.png");
+  }
+
+  // The "Refine onto the CT" check box: the same ROI gives the network's mesh, then the refinement
+  // moves it (avm_refine.h) with one progress step per iteration shown in the panel; unchecked again,
+  // the next run is the network's mesh again, bit for bit.
+  void refineCheckBox() {
+    auto* box = w_->findChild<QCheckBox*>("refineInference");
+    auto* run = w_->findChild<QPushButton*>("runInference");
+    QVERIFY(box && run && !box->isChecked());
+    const AvmQuadMesh* plain = w_->scene()->currentMesh();
+    QVERIFY(plain);
+    const size_t n = api_->quadmesh_point_count(plain);
+    std::vector<double> before(api_->quadmesh_points(plain), api_->quadmesh_points(plain) + 3 * n);
+    QTest::mouseClick(box, Qt::LeftButton);
+    QVERIFY(box->isChecked() && w_->inference()->refineEnabled());
+    QTest::mouseClick(run, Qt::LeftButton);
+    QVERIFY(w_->inference()->inferenceBusy());
+    QVERIFY(!box->isEnabled());  // not changed while a run uses it
+    auto* bar = w_->findChild<QProgressBar*>("refineProgress");
+    QVERIFY(bar);
+    bool barSeen = false;
+    QVERIFY2(waitFor([&] { barSeen = barSeen || bar->isVisible(); return !w_->inference()->inferenceBusy(); }, 120000),
+             "refined inference did not finish");
+    const AvmRefineReport& rep = w_->inference()->lastRefineReport();
+    const AvmQuadMesh* refined = w_->scene()->currentMesh();
+    QVERIFY(refined && api_->quadmesh_point_count(refined) == n);
+    double moved = 0;
+    const double* x = api_->quadmesh_points(refined);
+    for (size_t i = 0; i < n; ++i) {
+      const double d[3] = {x[3 * i] - before[3 * i], x[3 * i + 1] - before[3 * i + 1], x[3 * i + 2] - before[3 * i + 2]};
+      moved += std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]) / n;
+    }
+    auto* status = w_->findChild<QLabel*>("inferenceStatus");
+    std::printf("REFINE: %d iterations, %d progress steps, nodes moved %.3f mm on average (report %.3f), bar seen %d\n",
+                rep.iterations, w_->inference()->lastRefineProgressSteps(), moved, rep.mean_move_mm, barSeen ? 1 : 0);
+    std::fflush(stdout);
+    QVERIFY(rep.iterations >= 1);
+    QCOMPARE(w_->inference()->lastRefineProgressSteps(), static_cast<int>(rep.iterations));
+    QVERIFY(barSeen);
+    QVERIFY(moved > 0.01 && moved < 3.0);               // it moved the mesh, not away from the valve
+    QVERIFY(std::fabs(moved - rep.mean_move_mm) < 1e-6); // the report describes this mesh
+    QVERIFY2(status && status->text().contains("refined onto the CT"), qPrintable(status ? status->text() : QString()));
+    QVERIFY(box->isEnabled());
+    QTest::mouseClick(box, Qt::LeftButton);
+    QVERIFY(!box->isChecked());
+    QTest::mouseClick(run, Qt::LeftButton);
+    QVERIFY2(waitFor([this] { return !w_->inference()->inferenceBusy(); }, 60000), "inference did not finish");
+    const double* y = api_->quadmesh_points(w_->scene()->currentMesh());
+    for (size_t i = 0; i < 3 * n; ++i) QCOMPARE(y[i], before[i]);
+    QCOMPARE(w_->inference()->lastRefineProgressSteps(), 0);
   }
 
   // Models that say what they know (issue 19 part 3): the note matches what the shipped model's

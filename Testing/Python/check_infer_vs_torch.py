@@ -8,6 +8,10 @@ template, a small generated CT, runs `avm infer`, and checks:
   - the localiser centre equals PyTorch's soft-argmax on the same resampled CT (1e-3 mm);
   - the C crop equals avm_net_common.crop (1e-4, normalised units);
   - every predicted node equals PyTorch (UNet + grid_sample + mapping) on C's crop (1e-3 mm);
+  - a frame model (sidecar crop_frame): its first pass's nodes give the frame as avm_frame.py does
+    and its localised centre the crop's centre,
+    the crop in that frame equals avm_net_common.crop(..., R), and its nodes equal PyTorch's mapped
+    back through R (1e-3 mm); nested, unknown-kind and missing first passes are refused;
   - a coarse + windowed localiser (sidecar "window_mm", "passes", "coarse"; random weights) gives
     PyTorch's centre on avm_net_common's coarse_input / window_input (1e-3 mm);
   - a sidecar whose node count differs from the template, a nodes file of the wrong size, a
@@ -117,6 +121,45 @@ def main():
             check(np.abs(c - c_c).max() < 1e-3, "coarse + 2 windowed passes, C vs PyTorch: max diff %.2e mm (centre %s)"
                   % (np.abs(c - c_c).max(), np.round(c_c, 2)))
 
+        # a frame model (sidecar crop_frame): a first pass on nearly the template's own shape (so its crown row
+        # has a well-defined plane), then the crop in the frame of its nodes and a second network
+        import avm_frame
+        tn = C.read_vtk_points(templ)
+        fp_nodes = (0.9 * (tn - 0.5 * (tn.min(0) + tn.max(0))) / C.HALF).astype(np.float32)
+        write_model(d, "fp", unet, loc, fp_nodes)
+        unet2 = N.UNetDisp(size=C.CROP, base=4, levels=2).eval()
+        with torch.no_grad():
+            unet2.head.weight.normal_(0, 0.05)
+            unet2.head.bias.uniform_(-0.02, 0.02)
+        write_model(d, "frame", unet2, loc, nodes, crop_frame=dict(kind="valve", first_pass="fp.onnx"))
+        meta = json.load(open(os.path.join(d, "frame.json"))); del meta["localiser"]
+        json.dump(meta, open(os.path.join(d, "frame.json"), "w"))
+        fp_out = os.path.join(d, "fp.vtk")
+        r1 = run("infer", "--ct", ct, "--model", os.path.join(d, "fp.onnx"), "--template", templ, "--out", fp_out)
+        r = run("infer", "--ct", ct, "--model", os.path.join(d, "frame.onnx"), "--template", templ, "--out", out,
+                "--save-crop", crop_raw)
+        check(r1.returncode == 0 and r.returncode == 0, "avm infer runs a frame model and its first pass: "
+              + (r1.stderr + r.stderr).strip()[-300:])
+        if r1.returncode == 0 and r.returncode == 0:
+            first = C.read_vtk_points(fp_out)
+            R_py = avm_frame.valve_frame(first)
+            c_py = centre  # the crop centre is the first pass's own (its localiser is the fixture's: same CT, same net)
+            j = json.load(open(crop_raw + ".json"))
+            R_c, c_c = np.array(j["frame_rows"]).reshape(3, 3), np.array(j["centre_lps_mm"])
+            check(np.abs(R_c - R_py).max() < 1e-9 and np.abs(c_c - c_py).max() < 1e-9,
+                  "frame of the first pass's nodes, C vs avm_frame.py: R max diff %.2e; centre = the first pass's localised centre: "
+                  "%.2e mm (%.1f deg from LPS)"
+                  % (np.abs(R_c - R_py).max(), np.abs(c_c - c_py).max(), avm_frame.rotation_angle_deg(R_c, np.eye(3))))
+            crop_c = np.fromfile(crop_raw, dtype="<f4").reshape(C.CROP, C.CROP, C.CROP)
+            crop_py = C.crop(vol, m, c_c, R_c)
+            check(np.abs(crop_c - crop_py).max() < 1e-4, "frame crop C vs numpy: max diff %.2e" % np.abs(crop_c - crop_py).max())
+            with torch.no_grad():
+                t = torch.from_numpy(nodes)[None]
+                uu = (t + N.sample_nodes(unet2(torch.from_numpy(crop_c)[None, None]), t))[0].double().numpy()
+            ref = c_c + C.HALF * uu @ R_c.T
+            diff = np.linalg.norm(C.read_vtk_points(out) - ref, axis=1).max()
+            check(diff < 1e-3, "frame model nodes C vs PyTorch (mapped back through R): max diff %.2e mm" % diff)
+
         # refusals
         def refused(model_path, needle, what):
             CHECKS.refused(ct, templ, model_path, [needle], what, d)
@@ -138,6 +181,17 @@ def main():
         meta = json.load(open(os.path.join(d, "win.json"))); meta["localiser"]["window_mm"] = [40.0, 36.0]
         json.dump(meta, open(os.path.join(d, "win.json"), "w"))
         refused(os.path.join(d, "win.onnx"), "window_mm", "a localiser window that is not 3 numbers")
+        meta = json.load(open(os.path.join(d, "frame.json")))
+        shutil.copy(os.path.join(d, "frame.onnx"), os.path.join(d, "nested.onnx"))
+        meta["crop_frame"]["first_pass"] = "nested.onnx"
+        json.dump(meta, open(os.path.join(d, "nested.json"), "w"))
+        refused(os.path.join(d, "nested.onnx"), "itself a frame model", "a frame model whose first pass is itself (a loop)")
+        meta["crop_frame"] = dict(kind="aorta", first_pass="fp.onnx")
+        json.dump(meta, open(os.path.join(d, "nested.json"), "w"))
+        refused(os.path.join(d, "nested.onnx"), "crop_frame", "a crop_frame of an unknown kind")
+        meta["crop_frame"] = dict(kind="valve", first_pass="missing.onnx")
+        json.dump(meta, open(os.path.join(d, "nested.json"), "w"))
+        refused(os.path.join(d, "nested.onnx"), "missing", "a crop_frame whose first pass is missing")
         os.remove(os.path.join(d, "junk.json"))
         refused(os.path.join(d, "junk.onnx"), "sidecar", "a model without its sidecar")
     finally:

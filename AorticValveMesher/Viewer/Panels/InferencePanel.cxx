@@ -17,10 +17,12 @@
 #include <vtkRenderWindow.h>
 #include <vtkRenderWindowInteractor.h>
 
+#include <QCheckBox>
 #include <QElapsedTimer>
 #include <QFile>
 #include <QFileInfo>
 #include <QLabel>
+#include <QProgressBar>
 #include <QPushButton>
 #include <QThread>
 #include <QVBoxLayout>
@@ -75,8 +77,17 @@ InferencePanel::InferencePanel(ViewerScene* scene, QWidget* parent) : QWidget(pa
   placeRoi_->setObjectName("placeRoi");
   runInfer_ = new QPushButton("Run inference (UNet-Disp on the ROI)");
   runInfer_->setObjectName("runInference");
+  refine_ = new QCheckBox("Refine onto the CT (test-time, about 2-3 s more)");
+  refine_->setObjectName("refineInference");
+  refine_->setToolTip("After the network, pull the mesh onto the CT's edges (avm_refine.h): wall nodes to the "
+                      "blood-to-wall edge, leaflet nodes to the darker sheet in the blood, kept smooth.");
+  refineProgress_ = new QProgressBar;
+  refineProgress_->setObjectName("refineProgress");
+  refineProgress_->hide();
   layout->addWidget(placeRoi_);
+  layout->addWidget(refine_);
   layout->addWidget(runInfer_);
+  layout->addWidget(refineProgress_);
   connect(placeRoi_, &QPushButton::clicked, this, [this] { localiseRoi(); });
   connect(runInfer_, &QPushButton::clicked, this, [this] { startInference(); });
   placeRoi_->setEnabled(false);
@@ -92,6 +103,9 @@ InferencePanel::InferencePanel(ViewerScene* scene, QWidget* parent) : QWidget(pa
     if (roiWidget_ && roiPlaced_) roiWidget_->SetProcessEvents(mode == ViewerScene::ViewMode ? 1 : 0);
   });
 }
+
+void InferencePanel::setRefine(bool on) { refine_->setChecked(on); }
+bool InferencePanel::refineEnabled() const { return refine_->isChecked(); }
 
 InferencePanel::~InferencePanel() {
   if (inferThread_) inferThread_->wait();  // its queued result is dropped with this object
@@ -226,8 +240,16 @@ void InferencePanel::runInferenceJob(bool localiseOnly) {
   const std::string anyfov =
       QFile::encodeName(QString::fromUtf8(AVM_RESOURCES_DIR) + "/Models/avm_unetdisp_anyfov.onnx").toStdString();
   const bool chooseForCt = modelPath_.isEmpty();
+  const bool refine = !localiseOnly && refine_->isChecked() && api_->infer_refine != nullptr;
   const AvmVolume* ct = scene_->volume();
-  inferThread_ = QThread::create([this, localiseOnly, centre, model, templ, anyfov, chooseForCt, ct] {
+  AvmRefineParams params{};
+  if (refine) api_->refine_params_default(&params);
+  refineSteps_ = 0;
+  refineReport_ = AvmRefineReport{};
+  refine_->setEnabled(false);
+  refineProgress_->setRange(0, params.iterations);
+  refineProgress_->setValue(0);
+  inferThread_ = QThread::create([this, localiseOnly, centre, model, templ, anyfov, chooseForCt, ct, refine, params] {
     QElapsedTimer clock;
     clock.start();
     AvmContext* ctx = api_->context_create();
@@ -253,6 +275,24 @@ void InferencePanel::runInferenceJob(bool localiseOnly) {
       else
         st = api_->infer_run(ctx, inferModel_, ct, c, &mesh, nullptr);
     }
+    AvmRefineReport report{};
+    if (st == AVM_OK && refine) { // progress goes to the GUI thread as queued calls
+      QMetaObject::invokeMethod(this, [this] {
+        inferStatus_->setText("Refining the predicted mesh onto the CT...");
+        refineProgress_->show();
+      }, Qt::QueuedConnection);
+      auto progress = [](void* user, int32_t it, int32_t n, double move, size_t evidence) {
+        auto* self = static_cast<InferencePanel*>(user);
+        QMetaObject::invokeMethod(self, [self, it, n, move, evidence] {
+          ++self->refineSteps_;
+          self->refineProgress_->setValue(it);
+          self->inferStatus_->setText(QString("Refining onto the CT: iteration %1 of %2, nodes moved %3 mm on average, "
+                                              "%4 with evidence")
+                                          .arg(it).arg(n).arg(move, 0, 'f', 3).arg(static_cast<qulonglong>(evidence)));
+        }, Qt::QueuedConnection);
+      };
+      st = api_->infer_refine(ctx, ct, &params, mesh, &report, progress, this);
+    }
     AvmInferDomain domain{};
     if (st == AVM_OK && !localiseOnly) domain = *api_->infer_last_domain(inferModel_);
     const QString message = st == AVM_OK ? QString() : QString::fromUtf8(api_->context_message(ctx));
@@ -260,10 +300,13 @@ void InferencePanel::runInferenceJob(bool localiseOnly) {
     const double ms = clock.nsecsElapsed() / 1e6;
     const std::array<double, 3> cc{{c[0], c[1], c[2]}};
     const QString localiser = QString::fromUtf8(summary);
-    QMetaObject::invokeMethod(this, [this, st, message, localiseOnly, cc, half, mesh, ms, domain, localiser] {
+    QMetaObject::invokeMethod(this, [this, st, message, localiseOnly, cc, half, mesh, ms, domain, localiser, refine, report] {
       inferThread_->wait();
       inferThread_->deleteLater();
       inferThread_ = nullptr;
+      refine_->setEnabled(true);
+      refineProgress_->hide();
+      refineReport_ = report;
       placeRoi_->setEnabled(inferenceAvailable());
       scene_->setInferenceBusy(false);
       if (st != AVM_OK) {
@@ -289,11 +332,14 @@ void InferencePanel::runInferenceJob(bool localiseOnly) {
       inferMs_ = ms;
       runInfer_->setEnabled(true);
       scene_->setCurrentMesh(mesh, "inference");
-      inferStatus_->setText(QString("Predicted mesh (UNet-Disp) from the ROI at (%1, %2, %3) in %4 ms.")
+      inferStatus_->setText(QString("Predicted mesh (UNet-Disp%5) from the ROI at (%1, %2, %3) in %4 ms.")
                                 .arg(cc[0], 0, 'f', 1)
                                 .arg(cc[1], 0, 'f', 1)
                                 .arg(cc[2], 0, 'f', 1)
-                                .arg(ms, 0, 'f', 0));
+                                .arg(ms, 0, 'f', 0)
+                                .arg(refine ? QString(", refined onto the CT in %1 iterations: nodes moved %2 mm on "
+                                                      "average").arg(report.iterations).arg(report.mean_move_mm, 0, 'f', 2)
+                                            : QString()));
       // What the model knows: warnings when this CT is outside its training data (never refused).
       domain_ = domain;
       if (domain.n_warnings > 0) {

@@ -11,7 +11,9 @@
 
 #include <array>
 
+class QCheckBox;
 class QLabel;
+class QProgressBar;
 class QPushButton;
 class QThread;
 class vtkBoxRepresentation;
@@ -47,6 +49,14 @@ class InferencePanel : public QWidget {
   // Which localiser the loaded model runs on this CT and why (avm_infer_model_for_ct: the shipped
   // model's, or the any-field-of-view model's for a CT larger than its training CTs); empty before.
   QString localiserSummary() const { return localiserSummary_; }
+  // Test-time refinement after the network (avm_refine.h, the check box "Refine onto the CT"):
+  // off by default (it adds 2-3 s of CPU); its progress shows in the panel, one step per iteration.
+  void setRefine(bool on);
+  bool refineEnabled() const;
+  // The last run's refinement: iterations reported through the progress callback (0 when off)
+  // and its report (zeros when off).
+  int lastRefineProgressSteps() const { return refineSteps_; }
+  const AvmRefineReport& lastRefineReport() const { return refineReport_; }
 
  signals:
   void roiPlacedSignal();
@@ -71,6 +81,10 @@ class InferencePanel : public QWidget {
   AvmInferDomain domain_{};
   QPushButton* placeRoi_ = nullptr;
   QPushButton* runInfer_ = nullptr;
+  QCheckBox* refine_ = nullptr;
+  QProgressBar* refineProgress_ = nullptr;
+  int refineSteps_ = 0;
+  AvmRefineReport refineReport_{};
   vtkSmartPointer<vtkBoxWidget2> roiWidget_;
   vtkSmartPointer<vtkBoxRepresentation> roiRep_;
   vtkSmartPointer<vtkPolyData> roiPd_;

@@ -83,6 +83,22 @@ AVM_API AvmStatus avm_infer_crop(AvmContext* ctx, const AvmInferModel* model, co
  * xyz (N = the template's node count). */
 AVM_API AvmStatus avm_infer_nodes_from_crop(AvmContext* ctx, AvmInferModel* model, const float* crop,
                                             const double centre[3], double* xyz);
+/* Frame models (sidecar "crop_frame": {"kind": "valve", "first_pass": FILE.onnx}, UNet-Disp): the
+ * first-pass model (a plain model beside it) localises and predicts the nodes; their frame (axis:
+ * the normal of the wall crown row's least-squares plane, inflow to outflow; rotation: the crown's
+ * phase about it; Resources/Training/avm_frame.py) and the first pass's centre c (its localiser's,
+ * or the one given) place the crop: voxel (a, b, k) at c + R s ((a, b, k) - (S - 1) / 2), node i at
+ * c + h R (T_i + D(T_i)). crop_frame "passes" P (1..4, default 1): the frame model runs P times, each
+ * time in the frame of its previous nodes (c unchanged).
+ * avm_infer_valve_frame gives that centre and R (row-major, columns the frame axes in LPS) for a
+ * frame model, and the centre (localised or given) with R = identity for a plain one. The _frame
+ * variants of the crop and the node mapping take R (NULL: identity, the plain functions above). */
+AVM_API AvmStatus avm_infer_valve_frame(AvmContext* ctx, AvmInferModel* model, const AvmVolume* ct,
+                                        const double* centre_or_null, double centre[3], double R[9]);
+AVM_API AvmStatus avm_infer_crop_frame(AvmContext* ctx, const AvmInferModel* model, const AvmVolume* ct,
+                                       const double centre[3], const double* R, float* crop);
+AVM_API AvmStatus avm_infer_nodes_from_crop_frame(AvmContext* ctx, AvmInferModel* model, const float* crop,
+                                                  const double centre[3], const double* R, double* xyz);
 /* Threads of the network steps (OpenCV dnn's parallel loops and the UNet-GCN graph blocks),
  * process-wide (OpenCV's setting is global): n > 0 exactly n, 0 the default (2, one per core of
  * the target machine; when the environment sets OpenCV's OPENCV_FOR_THREADS_NUM, that). Applies

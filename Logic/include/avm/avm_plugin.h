@@ -29,6 +29,7 @@
 #include "avm_io.h"
 #include "avm_markups.h"
 #include "avm_measure.h"
+#include "avm_refine.h"
 #include "avm_quality.h"
 #include "avm_surfaces.h"
 #include "avm_template.h"
@@ -50,8 +51,9 @@ extern "C" {
  *      at the end of the table
  *   6  avm_fit_quality_targets (the placement guarantees against the targets)
  *   7  avm_infer_model_for_ct (the localiser for a CT's field of view)
- *   8  avm_surfaces_cut_planes_from_rims (the wall's cut planes from its rim curves) */
-#define AVM_PLUGIN_INTERFACE_VERSION 8u
+ *   8  avm_surfaces_cut_planes_from_rims (the wall's cut planes from its rim curves)
+ *   9  avm_refine_params_default and avm_infer_refine (test-time refinement, avm_refine.h) */
+#define AVM_PLUGIN_INTERFACE_VERSION 9u
 
 /* Name of the entry point a host looks up with dlsym(). */
 #define AVM_PLUGIN_ENTRY_SYMBOL "avm_plugin_entry"
@@ -163,7 +165,10 @@ extern "C" {
   /* since version 7 */ \
   X(AvmStatus, infer_model_for_ct, (AvmContext* ctx, AvmInferModel** model, const AvmQuadMesh* templ, const AvmVolume* ct, const char* anyfov_onnx, int* switched, char* summary, size_t capacity)) \
   /* since version 8: avm_surfaces.h */ \
-  X(AvmStatus, surfaces_cut_planes_from_rims, (AvmContext* ctx, size_t n_inflow, const double* inflow, size_t n_outflow, const double* outflow, AvmCutPlane planes[2]))
+  X(AvmStatus, surfaces_cut_planes_from_rims, (AvmContext* ctx, size_t n_inflow, const double* inflow, size_t n_outflow, const double* outflow, AvmCutPlane planes[2])) \
+  /* since version 9: avm_refine.h */ \
+  X(void, refine_params_default, (AvmRefineParams* params)) \
+  X(AvmStatus, infer_refine, (AvmContext* ctx, const AvmVolume* ct, const AvmRefineParams* params, AvmQuadMesh* mesh, AvmRefineReport* report, AvmRefineProgress progress, void* user))
 
 typedef struct AvmPluginApi {
   uint32_t interface_version; /* AVM_PLUGIN_INTERFACE_VERSION of the module */

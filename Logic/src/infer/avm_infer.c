@@ -14,6 +14,7 @@
 #include "avm_dnn_bridge.h"
 #include "avm_gcn.h"
 #include "avm_infer_domain_internal.h"
+#include "avm_infer_frame.h"
 #include "avm_internal.h"
 #include "avm_localise.h"
 #include "avm_resample.h"
@@ -41,11 +42,16 @@ struct AvmInferModel {
   double last_cnn_s, last_rest_s; /* avm_infer_last_step_times */
   AvmDomainRanges domain_ranges;   /* the sidecar's training data (avm_infer_domain.c) */
   AvmInferDomain domain;           /* the last run's CT against it */
+  AvmInferModel* first;            /* a frame model's first pass (sidecar crop_frame), else NULL */
+  int32_t frame_passes;            /* crop_frame "passes": the frame model's runs, each in its last frame */
 };
 
 const AvmInferDomain* avm_infer_last_domain(const AvmInferModel* m) { return m ? &m->domain : NULL; }
 
+AvmInferModel** avm_infer_first_pass_slot(AvmInferModel* m) { return m && m->first ? &m->first : NULL; }
+
 AvmLocaliserFit avm_infer_localiser_fit(const AvmInferModel* m, const AvmVolume* ct, double* extent_mm, double* trained_mm) {
+  if (m && m->first) return avm_infer_localiser_fit(m->first, ct, extent_mm, trained_mm);
   double lo[3], hi[3], extent = 0, trained = 0;
   if (ct) {
     avm_resample_cell_box(ct, lo, hi);
@@ -78,6 +84,7 @@ void avm_infer_model_destroy(AvmInferModel* m) {
   avm_gcn_destroy(m->gcn);
   for (int f = 0; f < AVM_GCN_MAX_FEATURES; ++f) free(m->feat[f]);
   free(m->u);
+  avm_infer_model_destroy(m->first);
   free(m);
 }
 
@@ -140,7 +147,40 @@ static AvmStatus load_gcn_parts(AvmContext* ctx, AvmInferModel* m, const char* s
   return st;
 }
 
+/* A frame model (sidecar "crop_frame": {"kind": "valve", "first_pass": FILE.onnx}): its first pass,
+ * a plain model whose localiser and nodes give the crop's centre and frame. */
+static AvmStatus model_load(AvmContext* ctx, const char* onnx_path, const AvmQuadMesh* templ, int is_first_pass,
+                            AvmInferModel** out);
+
+static AvmStatus load_first_pass(AvmContext* ctx, AvmInferModel* m, const char* side, const char* dir,
+                                 const cJSON* frame, const AvmQuadMesh* templ, int is_first_pass) {
+  if (is_first_pass) /* refused before loading further: a chain (or a loop) of frame models */
+    return avm_fail(ctx, AVM_ERR_FORMAT, "%s: a first pass that is itself a frame model (\"crop_frame\")", side);
+  char path[4096];
+  const cJSON* kind = cJSON_GetObjectItemCaseSensitive(frame, "kind");
+  if (!cJSON_IsObject(frame) || !cJSON_IsString(kind) || strcmp(kind->valuestring, "valve") != 0)
+    return avm_fail(ctx, AVM_ERR_FORMAT, "%s: \"crop_frame\" is not an object with \"kind\": \"valve\"", side);
+  if (m->arch != ARCH_UNETDISP)
+    return avm_fail(ctx, AVM_ERR_FORMAT, "%s: \"crop_frame\" is for UNet-Disp models only", side);
+  double R[9], c[3];
+  AvmStatus st = avm_infer_frame_from_nodes(ctx, templ, avm_quadmesh_points(templ), c, R);
+  if (st != AVM_OK) return st;
+  double passes = 1;
+  if (cJSON_GetObjectItemCaseSensitive(frame, "passes")) st = avm_sidecar_number(ctx, side, frame, "passes", 1, 4, &passes);
+  if (st != AVM_OK) return st;
+  m->frame_passes = (int32_t)passes;
+  if (m->frame_passes != passes) return avm_fail(ctx, AVM_ERR_FORMAT, "%s: crop_frame \"passes\" is not a whole number", side);
+  st = avm_sidecar_file(ctx, side, dir, frame, "first_pass", path, sizeof path);
+  if (st == AVM_OK) st = model_load(ctx, path, templ, 1, &m->first);
+  return st;
+}
+
 AvmStatus avm_infer_model_load(AvmContext* ctx, const char* onnx_path, const AvmQuadMesh* templ, AvmInferModel** out) {
+  return model_load(ctx, onnx_path, templ, 0, out);
+}
+
+static AvmStatus model_load(AvmContext* ctx, const char* onnx_path, const AvmQuadMesh* templ, int is_first_pass,
+                            AvmInferModel** out) {
   if (!onnx_path || !templ || !out) return avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT, "infer: NULL argument");
   *out = NULL;
   size_t len = strlen(onnx_path);
@@ -169,6 +209,7 @@ AvmStatus avm_infer_model_load(AvmContext* ctx, const char* onnx_path, const Avm
   const cJSON* fmt = cJSON_GetObjectItemCaseSensitive(j, "format");
   const cJSON* inten = cJSON_GetObjectItemCaseSensitive(j, "intensity");
   const cJSON* loc = cJSON_GetObjectItemCaseSensitive(j, "localiser");
+  const cJSON* frame = cJSON_GetObjectItemCaseSensitive(j, "crop_frame");
   if (!m) st = avm_fail(ctx, AVM_ERR_NO_MEMORY, "infer: out of memory");
   else if (!cJSON_IsString(fmt) ||
            (strcmp(fmt->valuestring, "avm-unetdisp") != 0 && strcmp(fmt->valuestring, "avm-unetgcn") != 0))
@@ -210,6 +251,7 @@ AvmStatus avm_infer_model_load(AvmContext* ctx, const char* onnx_path, const Avm
   if (st == AVM_OK && !(m->unet = avm_dnn_load(ctx, onnx_path))) st = avm_context_status(ctx);
   if (st == AVM_OK && m->arch == ARCH_UNETDISP) st = check_net(ctx, m->unet, onnx_path, m->crop, 3, m->crop);
   if (st == AVM_OK && m->arch == ARCH_UNETGCN) st = check_feature_net(ctx, m, onnx_path);
+  if (st == AVM_OK && frame) st = load_first_pass(ctx, m, side, dir, frame, templ, is_first_pass);
   if (st == AVM_OK && loc) {
     const AvmIntensity in = {m->hu_min, m->hu_max, m->hu_outside};
     st = avm_localiser_load(ctx, side, dir, loc, &in, &m->loc);
@@ -238,22 +280,55 @@ static inline float norm_hu(const AvmInferModel* m, double hu) {
   return (float)(t * 2.0 - 1.0);
 }
 
-AvmStatus avm_infer_crop(AvmContext* ctx, const AvmInferModel* m, const AvmVolume* ct, const double c[3], float* crop) {
+static const double kIdentity[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1};
+
+AvmStatus avm_infer_crop_frame(AvmContext* ctx, const AvmInferModel* m, const AvmVolume* ct, const double c[3],
+                               const double* R, float* crop) {
   if (!m || !ct || !c || !crop) return avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT, "infer: NULL argument");
+  if (!R) R = kIdentity;
   int32_t s = m->crop;
   double h = 0.5 * (s - 1);
   size_t idx = 0;
   for (int32_t k = 0; k < s; ++k)
     for (int32_t b = 0; b < s; ++b)
       for (int32_t a = 0; a < s; ++a) {
-        double p[3] = {c[0] + m->spacing * (a - h), c[1] + m->spacing * (b - h), c[2] + m->spacing * (k - h)};
+        const double v[3] = {m->spacing * (a - h), m->spacing * (b - h), m->spacing * (k - h)};
+        double p[3];
+        for (int r = 0; r < 3; ++r) p[r] = c[r] + R[3 * r] * v[0] + R[3 * r + 1] * v[1] + R[3 * r + 2] * v[2];
         crop[idx++] = norm_hu(m, avm_volume_sample_lps(ct, p, (float)m->hu_outside));
       }
   return AVM_OK;
 }
 
+AvmStatus avm_infer_crop(AvmContext* ctx, const AvmInferModel* m, const AvmVolume* ct, const double c[3], float* crop) {
+  return avm_infer_crop_frame(ctx, m, ct, c, NULL, crop);
+}
+
+AvmStatus avm_infer_valve_frame(AvmContext* ctx, AvmInferModel* m, const AvmVolume* ct, const double* centre_or_null,
+                                double centre[3], double R[9]) {
+  if (!m || !ct || !centre || !R) return avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT, "infer: NULL argument");
+  if (!m->first) {
+    memcpy(R, kIdentity, sizeof kIdentity);
+    if (centre_or_null) {
+      memcpy(centre, centre_or_null, 3 * sizeof(double));
+      return AVM_OK;
+    }
+    return avm_infer_localise(ctx, m, ct, centre);
+  }
+  AvmQuadMesh* first = NULL;
+  double bbox_centre[3];
+  AvmStatus st = AVM_OK;
+  if (centre_or_null) memcpy(centre, centre_or_null, 3 * sizeof(double));
+  else st = avm_infer_localise(ctx, m->first, ct, centre);
+  if (st == AVM_OK) st = avm_infer_run(ctx, m->first, ct, centre, &first, NULL);
+  if (st == AVM_OK) st = avm_infer_frame_from_nodes(ctx, m->templ, avm_quadmesh_points(first), bbox_centre, R);
+  avm_quadmesh_destroy(first);
+  return st;
+}
+
 AvmStatus avm_infer_localise(AvmContext* ctx, AvmInferModel* m, const AvmVolume* ct, double centre[3]) {
   if (!m || !ct || !centre) return avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT, "infer: NULL argument");
+  if (m->first) return avm_infer_localise(ctx, m->first, ct, centre);
   if (!m->loc) return avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT, "infer: the model has no localiser; give the centre");
   return avm_localiser_run(ctx, m->loc, ct, centre);
 }
@@ -307,14 +382,22 @@ static AvmStatus gcn_nodes(AvmContext* ctx, AvmInferModel* m, const float* crop)
 }
 
 AvmStatus avm_infer_nodes_from_crop(AvmContext* ctx, AvmInferModel* m, const float* crop, const double c[3], double* xyz) {
+  return avm_infer_nodes_from_crop_frame(ctx, m, crop, c, NULL, xyz);
+}
+
+AvmStatus avm_infer_nodes_from_crop_frame(AvmContext* ctx, AvmInferModel* m, const float* crop, const double c[3],
+                                          const double* R, double* xyz) {
   if (!m || !crop || !c || !xyz) return avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT, "infer: NULL argument");
+  if (!R) R = kIdentity;
   int32_t s = m->crop;
   double h = m->spacing * 0.5 * (s - 1), t0 = now_s();
   m->last_cnn_s = m->last_rest_s = 0.0;
   if (m->arch == ARCH_UNETGCN) {
     AvmStatus st = gcn_nodes(ctx, m, crop);
     if (st != AVM_OK) return st;
-    for (size_t i = 0; i < 3 * m->n_nodes; ++i) xyz[i] = c[i % 3] + h * (double)m->u[i];
+    for (size_t i = 0; i < m->n_nodes; ++i)
+      for (int r = 0; r < 3; ++r)
+        xyz[3 * i + r] = c[r] + h * (R[3 * r] * m->u[3 * i] + R[3 * r + 1] * m->u[3 * i + 1] + R[3 * r + 2] * m->u[3 * i + 2]);
     m->last_rest_s = now_s() - t0 - m->last_cnn_s;
     return AVM_OK;
   }
@@ -325,7 +408,8 @@ AvmStatus avm_infer_nodes_from_crop(AvmContext* ctx, AvmInferModel* m, const flo
   for (size_t i = 0; i < m->n_nodes; ++i) {
     double d[3];
     sample_field(m->field, s, m->nodes + 3 * i, d);
-    for (int a = 0; a < 3; ++a) xyz[3 * i + a] = c[a] + h * ((double)m->nodes[3 * i + a] + d[a]);
+    for (int a = 0; a < 3; ++a) d[a] += (double)m->nodes[3 * i + a];
+    for (int r = 0; r < 3; ++r) xyz[3 * i + r] = c[r] + h * (R[3 * r] * d[0] + R[3 * r + 1] * d[1] + R[3 * r + 2] * d[2]);
   }
   m->last_rest_s = now_s() - t0 - m->last_cnn_s;
   if (!avm_all_finite(xyz, 3 * m->n_nodes)) return avm_fail(ctx, AVM_ERR_NUMERIC, "infer: non-finite node positions");
@@ -336,21 +420,37 @@ AvmStatus avm_infer_run(AvmContext* ctx, AvmInferModel* m, const AvmVolume* ct, 
                         AvmQuadMesh** out, AvmInferTimes* times) {
   if (!m || !ct || !out) return avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT, "infer: NULL argument");
   *out = NULL;
-  AvmInferTimes t = {0, 0, 0};
-  double c[3], t0 = now_s();
+  AvmInferTimes t = {0, 0, 0}, t_first = {0, 0, 0};
+  double c[3], R[9], t0 = now_s(), t_loc = 0.0;
   AvmStatus st = AVM_OK;
-  if (centre_or_null) memcpy(c, centre_or_null, sizeof c);
+  memcpy(R, kIdentity, sizeof R);
+  if (m->first) { /* the first pass's centre (localised or given) and the frame of its nodes */
+    AvmQuadMesh* first = NULL;
+    double bbox_centre[3];
+    if (centre_or_null) memcpy(c, centre_or_null, sizeof c);
+    else st = avm_infer_localise(ctx, m->first, ct, c);
+    t_loc = now_s() - t0;
+    if (st == AVM_OK) st = avm_infer_run(ctx, m->first, ct, c, &first, &t_first);
+    if (st == AVM_OK) st = avm_infer_frame_from_nodes(ctx, m->templ, avm_quadmesh_points(first), bbox_centre, R);
+    avm_quadmesh_destroy(first);
+  } else if (centre_or_null) memcpy(c, centre_or_null, sizeof c);
   else st = avm_infer_localise(ctx, m, ct, c);
-  t.localise = centre_or_null ? 0.0 : now_s() - t0;
+  t.localise = centre_or_null ? 0.0 : (m->first ? t_loc : now_s() - t0);
   double t1 = now_s();
-  if (st == AVM_OK) st = avm_infer_crop(ctx, m, ct, c, m->crop_buf);
+  if (st == AVM_OK) st = avm_infer_crop_frame(ctx, m, ct, c, R, m->crop_buf);
   if (st == AVM_OK) avm_domain_check(&m->domain_ranges, ct, m->crop_buf, (size_t)m->crop * m->crop * m->crop, &m->domain);
-  t.crop = now_s() - t1;
+  t.crop = now_s() - t1 + t_first.crop;
   double* xyz = st == AVM_OK ? malloc(3 * m->n_nodes * sizeof(double)) : NULL;
   if (st == AVM_OK && !xyz) st = avm_fail(ctx, AVM_ERR_NO_MEMORY, "infer: out of memory");
   double t2 = now_s();
-  if (st == AVM_OK) st = avm_infer_nodes_from_crop(ctx, m, m->crop_buf, c, xyz);
-  t.unet = now_s() - t2;
+  if (st == AVM_OK) st = avm_infer_nodes_from_crop_frame(ctx, m, m->crop_buf, c, R, xyz);
+  for (int32_t pass = 1; st == AVM_OK && pass < m->frame_passes; ++pass) { /* the frame again, from its own nodes */
+    double bbox_centre[3];
+    st = avm_infer_frame_from_nodes(ctx, m->templ, xyz, bbox_centre, R);
+    if (st == AVM_OK) st = avm_infer_crop_frame(ctx, m, ct, c, R, m->crop_buf);
+    if (st == AVM_OK) st = avm_infer_nodes_from_crop_frame(ctx, m, m->crop_buf, c, R, xyz);
+  }
+  t.unet = now_s() - t2 + t_first.unet;
   AvmQuadMesh* mesh = NULL;
   if (st == AVM_OK && !(mesh = avm_quadmesh_clone(ctx, m->templ))) st = avm_context_status(ctx);
   if (st == AVM_OK) st = avm_quadmesh_set_points(ctx, mesh, xyz);

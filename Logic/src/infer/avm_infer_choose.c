@@ -4,6 +4,7 @@
 
 #include "avm/avm_infer.h"
 #include "avm/avm_infer_domain.h"
+#include "avm_infer_frame.h"
 #include "avm_internal.h"
 
 AvmStatus avm_infer_model_for_ct(AvmContext* ctx, AvmInferModel** model, const AvmQuadMesh* templ, const AvmVolume* ct,
@@ -39,8 +40,10 @@ AvmStatus avm_infer_model_for_ct(AvmContext* ctx, AvmInferModel** model, const A
   AvmInferModel* anyfov = NULL;
   AvmStatus st = avm_infer_model_load(ctx, anyfov_onnx, templ, &anyfov);
   if (st != AVM_OK) return st;
-  avm_infer_model_destroy(*model);
-  *model = anyfov;
+  AvmInferModel** slot = avm_infer_first_pass_slot(*model); /* a frame model keeps its own second pass */
+  if (!slot) slot = model;
+  avm_infer_model_destroy(*slot);
+  *slot = anyfov;
   if (switched) *switched = 1;
   snprintf(summary, capacity, "coarse + windowed (%s): the CT's box (longest edge %.0f mm) is larger than the default "
            "localiser's training CTs (%.0f mm)", anyfov_onnx, extent, trained);
