@@ -39,39 +39,17 @@ typedef struct Scene {
   double M[9], A[9], b[3];
   int32_t dims[3];
   double spacing[3], voxel_size, max_spacing;
-  /* coronary arteries in the valve frame: segment start, unit direction, length, radius */
-  double cor_start[AVM_SYNTH_CORONARY_COUNT][3], cor_dir[AVM_SYNTH_CORONARY_COUNT][3];
-  double cor_length[AVM_SYNTH_CORONARY_COUNT], cor_radius[AVM_SYNTH_CORONARY_COUNT];
+  AvmSynthTube coronary[AVM_SYNTH_CORONARY_COUNT]; /* the coronary arteries in the valve frame */
 } Scene;
 
-/* Each coronary runs from the axis (inside the lumen, so the ostium opens into the sinus)
- * through the wall and length_mm beyond it. */
 static void scene_coronaries(Scene* sc) {
   const AvmSynthCase* cs = sc->cs;
   for (int i = 0; i < AVM_SYNTH_CORONARY_COUNT; ++i) {
     const AvmSynthCoronary* a = &cs->coronary[i];
     double phi = a->phi_deg * AVM_SYNTH_PI / 180.0, rise = a->rise_deg * AVM_SYNTH_PI / 180.0;
     double z = a->height_fraction * cs->shape.commissure_height;
-    sc->cor_start[i][0] = sc->cor_start[i][1] = 0.0;
-    sc->cor_start[i][2] = z;
-    sc->cor_dir[i][0] = cos(phi) * cos(rise);
-    sc->cor_dir[i][1] = sin(phi) * cos(rise);
-    sc->cor_dir[i][2] = sin(rise);
-    sc->cor_length[i] = avm_valve_wall_radius(&cs->shape, phi, z) + sc->wall + a->length_mm;
-    sc->cor_radius[i] = 0.5 * a->diameter_mm;
+    avm_synth_coronary_tube(a, phi, rise, z, avm_valve_wall_radius(&cs->shape, phi, z), sc->wall, &sc->coronary[i]);
   }
-}
-
-/* Whether a valve-frame point lies inside a coronary artery's lumen. */
-static int in_coronary(const Scene* sc, const double v[3]) {
-  for (int i = 0; i < AVM_SYNTH_CORONARY_COUNT; ++i) {
-    double d[3] = {v[0] - sc->cor_start[i][0], v[1] - sc->cor_start[i][1], v[2] - sc->cor_start[i][2]};
-    double t = avm_dot3(d, sc->cor_dir[i]);
-    if (t < 0 || t > sc->cor_length[i]) continue;
-    double r2 = avm_dot3(d, d) - t * t;
-    if (r2 < sc->cor_radius[i] * sc->cor_radius[i]) return 1;
-  }
-  return 0;
 }
 
 static void scene_tables(Scene* sc) {
@@ -144,7 +122,7 @@ static double lumen_radius(const Scene* sc, double phi, double z) {
 /* Tissue class and HU of a valve-frame point. */
 static int classify(const Scene* sc, const double v[3], float* hu) {
   const AvmSynthCase* cs = sc->cs;
-  if (in_coronary(sc, v)) {
+  if (avm_synth_in_tubes(sc->coronary, AVM_SYNTH_CORONARY_COUNT, v)) {
     *hu = (float)cs->hu_blood;
     return AVM_SYNTH_LABEL_BLOOD;
   }

@@ -28,8 +28,7 @@ typedef struct Scene2 {
   AvmSynthWallTable table;
   AvmSynthGrid grid;
   double z_rim, wall, myo, fat;
-  double cor_dir[AVM_SYNTH_CORONARY_COUNT][3], cor_z[AVM_SYNTH_CORONARY_COUNT];
-  double cor_length[AVM_SYNTH_CORONARY_COUNT], cor_radius[AVM_SYNTH_CORONARY_COUNT];
+  AvmSynthTube coronary[AVM_SYNTH_CORONARY_COUNT]; /* the coronary arteries in the valve frame */
 } Scene2;
 
 static void scene_coronaries(Scene2* sc) {
@@ -37,23 +36,9 @@ static void scene_coronaries(Scene2* sc) {
   for (int i = 0; i < AVM_SYNTH_CORONARY_COUNT; ++i) {
     const AvmSynthCoronary* a = &cs->coronary[i];
     double phi = a->phi_deg / AVM_DEG, rise = a->rise_deg / AVM_DEG;
-    sc->cor_z[i] = a->height_fraction * cs->shape2.root_height;
-    sc->cor_dir[i][0] = cos(phi) * cos(rise);
-    sc->cor_dir[i][1] = sin(phi) * cos(rise);
-    sc->cor_dir[i][2] = sin(rise);
-    sc->cor_length[i] = avm_synth2_wall_radius(&cs->shape2, phi, sc->cor_z[i]) + sc->wall + a->length_mm;
-    sc->cor_radius[i] = 0.5 * a->diameter_mm;
+    double z = a->height_fraction * cs->shape2.root_height;
+    avm_synth_coronary_tube(a, phi, rise, z, avm_synth2_wall_radius(&cs->shape2, phi, z), sc->wall, &sc->coronary[i]);
   }
-}
-
-static int in_coronary(const Scene2* sc, const double v[3]) {
-  for (int i = 0; i < AVM_SYNTH_CORONARY_COUNT; ++i) {
-    double d[3] = {v[0], v[1], v[2] - sc->cor_z[i]};
-    double t = avm_dot3(d, sc->cor_dir[i]);
-    if (t < 0 || t > sc->cor_length[i]) continue;
-    if (avm_dot3(d, d) - t * t < sc->cor_radius[i] * sc->cor_radius[i]) return 1;
-  }
-  return 0;
 }
 
 static int in_chamber(const AvmSynthCt2* e, const double lps[3]) {
@@ -69,7 +54,7 @@ static int in_chamber(const AvmSynthCt2* e, const double lps[3]) {
 static int classify(const Scene2* sc, const double v[3], const double lps[3], float* hu) {
   const AvmSynthCase* cs = sc->cs;
   double blood = cs->hu_blood * (1.0 + cs->ct2.blood_gradient * v[2] / 50.0);
-  if (in_coronary(sc, v)) {
+  if (avm_synth_in_tubes(sc->coronary, AVM_SYNTH_CORONARY_COUNT, v)) {
     *hu = (float)blood;
     return AVM_SYNTH_LABEL_BLOOD;
   }

@@ -99,3 +99,26 @@ void avm_synth_geom_sinus_span(const AvmSynthGeometry* g, int k, double* phi_sta
   else
     avm_valve_sinus_span(g->shape, k, phi_start, phi_end);
 }
+
+void avm_synth_coronary_tube(const AvmSynthCoronary* a, double phi, double rise, double z, double wall_radius,
+                             double wall, AvmSynthTube* tube) {
+  tube->start[0] = tube->start[1] = 0.0;
+  tube->start[2] = z;
+  tube->dir[0] = cos(phi) * cos(rise);
+  tube->dir[1] = sin(phi) * cos(rise);
+  tube->dir[2] = sin(rise);
+  tube->length = wall_radius + wall + a->length_mm;
+  tube->radius = 0.5 * a->diameter_mm;
+}
+
+int avm_synth_in_tubes(const AvmSynthTube* tubes, int n, const double v[3]) {
+  for (int i = 0; i < n; ++i) {
+    const AvmSynthTube* c = &tubes[i];
+    double d[3];
+    avm_sub3(v, c->start, d);
+    const double t = avm_dot3(d, c->dir);
+    if (t < 0 || t > c->length) continue;
+    if (avm_dot3(d, d) - t * t < c->radius * c->radius) return 1;
+  }
+  return 0;
+}

@@ -87,6 +87,19 @@ void avm_synth_geom_commissure_point(const AvmSynthGeometry* g, int k, double xy
 /* Angles of leaflet k's start (s = 0) and end (s = 1) commissures, end > start. */
 void avm_synth_geom_sinus_span(const AvmSynthGeometry* g, int k, double* phi_start, double* phi_end);
 
+/* A coronary artery's lumen in the valve frame (both families' CT phantoms): the cylinder of the
+ * given radius around the segment from start along the unit direction dir, length long. */
+typedef struct AvmSynthTube {
+  double start[3], dir[3], length, radius;
+} AvmSynthTube;
+/* Coronary a's lumen: from the axis at height z (inside the lumen, so that the ostium opens into the
+ * sinus) at azimuth phi and rise (radians) through the wall (its radius wall_radius there, its
+ * thickness wall) and a->length_mm beyond it, a->diameter_mm wide. */
+void avm_synth_coronary_tube(const AvmSynthCoronary* a, double phi, double rise, double z, double wall_radius,
+                             double wall, AvmSynthTube* tube);
+/* Whether the valve-frame point v lies inside one of the n tubes. */
+int avm_synth_in_tubes(const AvmSynthTube* tubes, int n, const double v[3]);
+
 /* Family 2's shape (avm_synth_family2.c; formulas in avm_synth.h at AvmSynthShape2). */
 double avm_synth2_wall_radius(const AvmSynthShape2* s, double phi, double z);
 void avm_synth2_wall_point(const AvmSynthShape2* s, double phi, double z, double xyz[3]);
