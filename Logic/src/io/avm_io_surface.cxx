@@ -110,10 +110,18 @@ AvmStatus read_polydata(AvmContext* ctx, const char* path, SurfaceFormat format,
   return AVM_OK;
 }
 
-// Polygons and strips become triangles; lines and vertices are dropped (not a surface).
+// Polygons and strips become triangles; lines and vertices are dropped (not a surface). Only the
+// geometry goes through (a surface is points and triangles): vtkOBJReader 9.1 gives a file with
+// lines and faces a GroupIds cell array of one value per face, while the cells are numbered lines
+// first, and vtkTriangleFilter copies cell data unchecked (a heap over-read valgrind found reading
+// a face and a line in test_io_surface).
 vtkSmartPointer<vtkPolyData> triangulate(vtkPolyData* poly) {
+  vtkNew<vtkPolyData> geometry;
+  geometry->SetPoints(poly->GetPoints());
+  if (poly->GetPolys()) geometry->SetPolys(poly->GetPolys());
+  if (poly->GetStrips()) geometry->SetStrips(poly->GetStrips());
   vtkNew<vtkTriangleFilter> filter;
-  filter->SetInputData(poly);
+  filter->SetInputData(geometry);
   filter->PassLinesOff();
   filter->PassVertsOff();
   filter->Update();
