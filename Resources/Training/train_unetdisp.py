@@ -426,7 +426,7 @@ def write_card(a, data, hist, loc_hist, loc_val, loc_test, vd, vl, td, tl, d0, m
              "`/usr/bin/python3 Resources/Training/prepare_data.py --avm build/bin/avm --work WORK`.\n"
              % (a.data_desc, len(data["train"]), len(data["val"]), len(data["test"]), "9837 nodes"))
     L.append("## Inputs and why\n")
-    L.append("- Crop %d^3 at %.3f mm (%.1f mm field of view), axis-aligned in LPS around the localised centre. "
+    L.append("- Crop %d^3 at %.3f mm (%.1f mm field of view), %s. "
              "The fitted roots span at most about 38 mm (|u| <= 0.66 of the half-extent at the true centre), so the "
              "root fits with room for the localiser's error (test centre error %.2f mm, below). 48^3 at 1.25 mm was the "
              "first choice, but on this shared 2-core machine a base-8 batch-2 step took 18-41 s at 48^3 against "
@@ -434,7 +434,9 @@ def write_card(a, data, hist, loc_hist, loc_val, loc_test, vd, vl, td, tl, d0, m
              "augmentation took 0.29 s at base 8, 0.46 s at base 12, 0.57 s at base 16 (load 3-5, one thread); "
              "the C network part of `avm infer` took 0.18-0.23 s at base 8 and 0.31-0.42 s at base 12 (load 4), "
              "so base 12 keeps CT to mesh under 1 s.\n"
-             % (C.CROP, C.SPACING, C.SPACING * C.CROP, np.mean(loc_test)))
+             % (C.CROP, C.SPACING, C.SPACING * C.CROP, "rotated into the valve's frame around the first pass's centre "
+                "(below)" if getattr(a, "frame", False) else "axis-aligned in LPS around the localised centre",
+                np.mean(loc_test)))
     L.append("- The cohort's pose is anatomical (axis tilted 20-50 degrees towards patient right-anterior, cusps "
              "within +-20 degrees of their usual places) and its CT shows the left and right coronary arteries: "
              "with session 1's uniformly random twist the cusps could not be told apart and the same network "
@@ -444,8 +446,8 @@ def write_card(a, data, hist, loc_hist, loc_val, loc_test, vd, vl, td, tl, d0, m
                  "into each case's ground-truth frame (axis: the normal of the wall crown row's least-squares plane, "
                  "inflow to outflow; rotation: the crown's phase about it), so the network sees every valve in one "
                  "pose; the training draws rotate by up to %g degrees within that frame and move the centre by up to "
-                 "+-%g mm, for the first pass's error. At inference the frame and centre come from the nodes of the "
-                 "first-pass model `%s` (sidecar crop_frame).\n" % (a.aug_rot_deg, a.aug_jitter_mm, a.first_pass))
+                 "+-%g mm, for the first pass's error. At inference the frame comes from the nodes of the first-pass "
+                 "model `%s` (sidecar crop_frame), the centre is the first pass's own (localised or given).\n" % (a.aug_rot_deg, a.aug_jitter_mm, a.first_pass))
     L.append("- Intensity: clamp((HU - %g) / %g, 0, 1) * 2 - 1; outside the CT HU = %g.\n"
              % (C.HU_MIN, C.HU_MAX - C.HU_MIN, C.HU_OUTSIDE))
     L.append("- Localiser: whole CT resampled to %d^3 over its index box, heat map %d^3, soft-argmax.\n" % (C.LOC, C.HEAT))
