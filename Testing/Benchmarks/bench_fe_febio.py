@@ -12,7 +12,9 @@ Shell, and solid with one layer. Loads: the demo step at 80 mmHg (0.0107 MPa, th
 at 1/1000 of it (the linear range, where the two solvers are compared node by node; solids
 with the same element on both sides, CalculiX C3D8 = FEBio hex8). Prints a Markdown table.
 
-usage: bench_fe_febio.py AVM_BINARY [FEBIO_EXECUTABLE] [--quick]   (ccx on PATH; run under nice)
+--timeout S: seconds per solver run (default 600); a run cut off is an error row.
+
+usage: bench_fe_febio.py AVM_BINARY [FEBIO_EXECUTABLE] [--quick] [--timeout S]   (ccx on PATH; run under nice)
 """
 import os
 import subprocess
@@ -22,17 +24,25 @@ import tempfile
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.join(HERE, "..", "Python"))
 import check_fe_cross_solver as x  # noqa: E402
+import fe_solvers  # noqa: E402
 
 
 def main():
     quick = "--quick" in sys.argv
     if quick:
         sys.argv.remove("--quick")
+    timeout = 600
+    if "--timeout" in sys.argv:
+        i = sys.argv.index("--timeout")
+        timeout = float(sys.argv[i + 1])
+        del sys.argv[i:i + 2]
     avm = sys.argv[1]
-    febio = x.febio_executable()
+    febio = fe_solvers.executable(2)
+    if not febio:
+        sys.exit("FEBio not found (argument 2 or febio4 on PATH)")
     print("| mesh | form | load | FEBio | steps | iterations | FEBio s | peak FEBio mm | CalculiX | ccx s | peak ccx mm | max diff % of peak | rms % | cosine |")
     print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|", flush=True)
-    x.TIMEOUT = 600
+    x.TIMEOUT = timeout
     with tempfile.TemporaryDirectory() as tmp:
         coarse = os.path.join(tmp, "coarse.vtp")
         default = os.path.join(tmp, "default.vtp")

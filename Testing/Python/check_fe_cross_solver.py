@@ -6,12 +6,13 @@ For the coarse template (48 wall columns, 6 + 6 rows, 23 x 7 leaflets) and a coa
 the shells' expansion exist), each as shells and as a one-layer solid, the
 demo step (rims fixed, a uniform pressure on the leaflets' aortic side) at 1/1000 of 80 mmHg,
 so that both solvers are in the linear, small-strain range (peak displacement about a tenth of
-the leaflet thickness; CalculiX runs without NLGEOM, FEBio is a nonlinear solver):
+the leaflet thickness; both solve it geometrically nonlinear, CalculiX with NLGEOM, one increment):
 - both terminate normally (CalculiX: exit 0, 'Job finished', no *ERROR; FEBio: exit 0,
   NORMAL TERMINATION in its log);
 - solids, same element on both sides (FEBio's hex8 and CalculiX's C3D8, `--full-integration`:
-  trilinear, 2 x 2 x 2 Gauss points): every node's displacement agrees within 5 % of the peak
-  displacement. The default C3D8R (one point, hourglass control) is solved too and its
+  trilinear, 2 x 2 x 2 Gauss points): every node's displacement agrees within 0.1 % of the peak
+  displacement (0.01 % seen: the same element and the same nonlinear analysis; with CalculiX's
+  linear step it was 0.31 %). The default C3D8R (one point, hourglass control) is solved too and its
   difference printed, not asserted: with one element through a 0.4 mm leaflet the fully
   integrated hex locks in bending and the reduced one does not, so they cannot agree;
 - shells, FEBio's EAS quad4 shell (elastic-shell-eas) against CalculiX's S4 (expanded into a
@@ -25,8 +26,8 @@ the leaflet thickness; CalculiX runs without NLGEOM, FEBio is a nonlinear solver
   by a knot; one averaged normal across the crease (what the .inp wrote before) made its
   leaflets 25 % stiffer (rms 6.9 %, largest 41 %, FEBio's peak 1.33 x CalculiX's). The .inp
   now gives one normal per side where the shells meet at more than CalculiX's 20 degrees
-  (avm_fe_expansion_directors): template rms 4.7 %, largest 15 %, peak ratio 1.01; fitted
-  4.0 %, 18 %, 0.92 (results/fe.md). The largest differences sit at the free edge next to the
+  (avm_fe_expansion_directors): template rms 4.5 %, largest 14 %, peak ratio 1.03; fitted
+  3.9 %, 17 %, 0.94 (results/fe.md). The largest differences sit at the free edge next to the
   commissures, where the leaflet cells are smallest.
 Writes nothing outside a temporary folder. Without FEBio (argument 2, or febio4 on PATH) it
 prints SKIP and exits 77, which ctest reports as skipped.
@@ -136,8 +137,8 @@ def main():
                         f"{100 * c['max_diff']:.2f} % of the peak, rms {100 * c['rms_diff']:.2f} %, cosine {c['cosine']:.3f}")
                 if solid:
                     print(line + " (hex8 vs C3D8)")
-                    check(c["max_diff"] < 0.05, f"{tag}: FEBio and CalculiX C3D8 differ by {100 * c['max_diff']:.2f} % "
-                          "of the peak (limit 5 %)", known)
+                    check(c["max_diff"] < 0.001, f"{tag}: FEBio and CalculiX C3D8 differ by {100 * c['max_diff']:.2f} % "
+                          "of the peak (limit 0.1 %)", known)
                     # The default reduced-integration element, for the record.
                     export(avm, mesh, os.path.join(tmp, stem + "_r.inp"), *extra)
                     u_r, _ = run_ccx(tmp, stem + "_r", tag + " C3D8R", known)

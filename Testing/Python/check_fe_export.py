@@ -29,6 +29,7 @@ import fe_solvers
 
 FAILURES = fe_solvers.Failures()
 check = FAILURES.check
+SMALL_PRESSURE = "1.07e-4"  # MPa, 80 mmHg / 100
 
 
 def run(avm, *args, expect=0):
@@ -92,7 +93,10 @@ def check_solid(avm, tmp, mesh):
     """Solid export of a valid surface: valid hexes at the solver points, the surface kept, consistent
     directions, reported thinning, CalculiX."""
     inp, vtu = os.path.join(tmp, "fitted.inp"), os.path.join(tmp, "fitted.vtu")
-    p = run(avm, "export", "--mesh", mesh, "--solid", "--layers", "2", "--demo-step", "--out", inp)
+    # The demo step at 1/100 of 80 mmHg: CalculiX's geometrically nonlinear solve of it takes one
+    # increment (at 80 mmHg its cut-backs took minutes); bench_fe_febio.py solves the full pressure.
+    p = run(avm, "export", "--mesh", mesh, "--solid", "--layers", "2", "--demo-step", "--pressure", SMALL_PRESSURE,
+            "--out", inp)
     run(avm, "export", "--mesh", mesh, "--solid", "--layers", "2", "--out", vtu)
     print(p.stdout.strip())
     check("scaled Jacobian (hex): min" in p.stdout, f"solid export printed no quality line:\n{p.stdout}")
@@ -181,7 +185,7 @@ def check_solid(avm, tmp, mesh):
     # The SHELL: CalculiX expands each S4 into a C3D8I along the node normals, which folds where
     # the surface curves tightly unless the .inp gives normals that keep it valid and *NODAL THICKNESS.
     shell_inp = os.path.join(tmp, "fitted_shell.inp")
-    p = run(avm, "export", "--mesh", mesh, "--demo-step", "--out", shell_inp)
+    p = run(avm, "export", "--mesh", mesh, "--demo-step", "--pressure", SMALL_PRESSURE, "--out", shell_inp)
     text = open(shell_inp).read() if os.path.exists(shell_inp) else ""
     check("*NORMAL" in text and "*NODAL THICKNESS" in text and ", NODAL THICKNESS" in text,
           "shell .inp has no offset normals / nodal thickness")

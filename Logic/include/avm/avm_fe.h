@@ -125,7 +125,9 @@
  *   rim and radially towards the sinus wall (the template's quads do; a fitted mesh keeps
  *   their order), so diastolic pressure pushes the cusps towards the ventricle. .inp: element
  *   sets LEAFLET<k>_AORTIC (solids: the layer on the aortic side, face P2 or P1; shells: P of
- *   the opposite sign, CalculiX's S4 pressure pushing along the normal), NLGEOM off, U
+ *   the opposite sign, CalculiX's S4 pressure pushing along the normal), NLGEOM (the same
+ *   geometrically nonlinear static step as FEBio's, St Venant-Kirchhoff on both sides;
+ *   automatic increments from the whole step down to 1e-5 of it), U
  *   printed (free edges, H0, ALL_NODES) and written to the .frd. .feb: Surface
  *   leaflets_aortic, a follower pressure ramped over 5 time steps (FEBio is a nonlinear
  *   solver; the automatic stepper may cut them), displacements of all nodes in the .log.
@@ -186,7 +188,7 @@ typedef struct AvmFeOptions {
   double leaflet_modulus, wall_modulus;  /* MPa, placeholder linear elastic materials */
   double poisson;                        /* placeholder Poisson ratio for both */
   int demo_step;       /* append a static load case ("Demo step" above): both wall rims fixed,
-                          pressure demo_pressure on the leaflets' aortic side (.inp: NLGEOM off,
+                          pressure demo_pressure on the leaflets' aortic side (.inp: NLGEOM,
                           U printed for the free edges and hinge H0 and written to the .frd;
                           .feb: ramped over 5 steps, nodal displacements in the .log) */
   double demo_pressure; /* MPa, default 0.0107 (80 mmHg diastolic transvalvular pressure) */

@@ -158,7 +158,10 @@ static void write_demo_step(AvmFeText* t, const AvmFeMesh* fe, const AvmFeOption
                      "** Demonstration load case: both wall rims fixed, a uniform pressure on the leaflets'\n"
                      "** aortic side (avm_fe.h \"Demo step\").\n"
                      "*NSET, NSET=ALL_NODES, GENERATE\n1, %zu, 1\n"
-                     "*BOUNDARY\nwall_inflow, 1, 3\nwall_outflow, 1, 3\n*STEP\n*STATIC\n*DLOAD\n",
+                     "*BOUNDARY\nwall_inflow, 1, 3\nwall_outflow, 1, 3\n"
+                     "** Geometrically nonlinear (NLGEOM), as FEBio always is; *ELASTIC then is St Venant-Kirchhoff,\n"
+                     "** FEBio's \"isotropic elastic\". The whole step is tried first; CalculiX cuts it back by itself.\n"
+                     "*STEP, NLGEOM, INC=1000\n*STATIC\n1., 1., 1e-05, 1.\n*DLOAD\n",
                      fe->n_nodes);
   /* Solids: P2 is the top face (layer copies grow along the normal), P1 the bottom face; a
    * positive pressure pushes into the face. Shells: CalculiX 2.20's P on an S4(R) pushes along
