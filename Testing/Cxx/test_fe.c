@@ -490,6 +490,9 @@ static void solve_with_ccx(const char* dir, const AvmQuadMesh* coarse, int solid
   o.solid = solid;
   o.layers = 2;
   o.demo_step = 1;
+  /* 1/100 of 80 mmHg: the demo step is geometrically nonlinear (NLGEOM), which CalculiX solves
+   * in one increment here; at 80 mmHg the shells' nonlinear step does not finish. */
+  o.demo_pressure = 1.07e-4;
   AvmFeMesh* fe = NULL;
   AVM_CHECK_STATUS(avm_fe_mesh_build(ctx, coarse, &o, &fe), AVM_OK);
   const char* job = solid ? "solid" : "shell";
