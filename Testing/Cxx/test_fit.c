@@ -4,6 +4,7 @@
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
+#include <string.h>
 
 #include "avm/avm_fit.h"
 #include "avm/avm_quality.h"
@@ -175,14 +176,47 @@ static void test_one_thread_same(AvmContext* ctx, const AvmFitTargets* base, con
   avm_quadmesh_destroy(fit_one);
 }
 
-/* Every curve reversed, and curves resampled to other point counts: same result. */
+/* Each rim loop of t started `shift` points later (its points and direction kept). */
+static void shift_loops(AvmContext* ctx, AvmFitTargets* t, size_t shift) {
+  for (int k = AVM_FIT_CURVE_WALL_INFLOW; k <= AVM_FIT_CURVE_WALL_OUTFLOW; ++k) {
+    const size_t n = avm_polyline_point_count(t->curves[k]);
+    const double* p = avm_polyline_points(t->curves[k]);
+    double* q = (double*)malloc(3 * n * sizeof(double));
+    for (size_t i = 0; i < n; ++i) memcpy(q + 3 * i, p + 3 * ((i + shift) % n), 3 * sizeof(double));
+    AvmPolyline* c = avm_polyline_create(ctx, avm_polyline_name(t->curves[k]), n, q, 1);
+    free(q);
+    AVM_CHECK(c != NULL);
+    if (!c) continue;
+    avm_polyline_destroy(t->curves[k]);
+    t->curves[k] = c;
+  }
+}
+
+/* Every curve reversed, the rim loops started elsewhere, with the quality stage's boundary moves on
+ * and off: the same fit bit for bit (the fit puts the curves in a canonical order first); curves
+ * resampled to other point counts: nearly the same fit. */
 static void test_curve_direction_and_sampling(AvmContext* ctx, const AvmQuadMesh* fit_base) {
   AvmFitTargets* reversed = make_targets(ctx, 0xff, 0, 1);
   AvmQuadMesh* fit_rev = NULL;
   AVM_CHECK_STATUS(avm_fit_run(ctx, g_template, reversed, NULL, NULL, NULL, &fit_rev), AVM_OK);
   if (fit_base && fit_rev)
-    AVM_CHECK_MSG(max_node_difference(fit_base, fit_rev) < 0.05, "reversed curves move nodes %.3g mm",
+    AVM_CHECK_MSG(max_node_difference(fit_base, fit_rev) == 0.0, "reversed curves move nodes %.3g mm",
                   max_node_difference(fit_base, fit_rev));
+  AvmFitParams other;
+  avm_fit_params_default(&other);
+  other.quality_boundary = !other.quality_boundary;
+  AvmFitTargets* plain = make_targets(ctx, 0, 0, 1);
+  shift_loops(ctx, reversed, 7);
+  AvmQuadMesh *fit_plain = NULL, *fit_shifted = NULL;
+  AVM_CHECK_STATUS(avm_fit_run(ctx, g_template, plain, &other, NULL, NULL, &fit_plain), AVM_OK);
+  AVM_CHECK_STATUS(avm_fit_run(ctx, g_template, reversed, &other, NULL, NULL, &fit_shifted), AVM_OK);
+  if (fit_plain && fit_shifted)
+    AVM_CHECK_MSG(max_node_difference(fit_plain, fit_shifted) == 0.0,
+                  "reversed curves with the loops started elsewhere move nodes %.3g mm (quality_boundary %d)",
+                  max_node_difference(fit_plain, fit_shifted), other.quality_boundary);
+  avm_quadmesh_destroy(fit_plain);
+  avm_quadmesh_destroy(fit_shifted);
+  avm_fit_targets_destroy(plain);
   AvmFitTargets* dense = make_targets(ctx, 0, 400, 1);
   AvmQuadMesh* fit_dense = NULL;
   AVM_CHECK_STATUS(avm_fit_run(ctx, g_template, dense, NULL, NULL, NULL, &fit_dense), AVM_OK);

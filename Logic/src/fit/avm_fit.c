@@ -167,6 +167,12 @@ AvmStatus avm_fit_run(AvmContext* ctx, const AvmQuadMesh* templ, const AvmFitTar
   AvmStatus st = avm_fit_params_validate(ctx, params);
   if (st == AVM_OK) st = avm_fit_check_presence(ctx, targets);
   if (st != AVM_OK) return st;
+  /* every stage works on the curves in their canonical order (avm_fit_canonical.c) */
+  const AvmFitTargets* given = targets;
+  AvmFitTargets canonical;
+  st = avm_fit_canonical_targets(ctx, given, &canonical);
+  if (st != AVM_OK) return st;
+  targets = &canonical;
 
   AvmFitState s;
   st = avm_fit_state_init(&s, ctx, templ, targets, params);
@@ -215,5 +221,6 @@ AvmStatus avm_fit_run(AvmContext* ctx, const AvmQuadMesh* templ, const AvmFitTar
   }
   free(xa);
   avm_fit_state_free(&s);
+  avm_fit_canonical_free(&canonical, given);
   return st;
 }

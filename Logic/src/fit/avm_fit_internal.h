@@ -151,6 +151,12 @@ AvmStatus avm_fit_stage_quality(AvmFitState* s, const AvmQuadMesh* templ, const 
 
 /* All surfaces and curves present (AVM_ERR_INVALID_ARGUMENT naming the missing one). */
 AvmStatus avm_fit_check_presence(AvmContext* ctx, const AvmFitTargets* t);
+/* out: in with its curves replaced by copies in a canonical order (avm_fit_canonical.c: a loop from
+ * its lexicographically smallest point towards the smaller neighbour, an open curve from its smaller
+ * end), so that nothing in the fit depends on how a curve was drawn; surfaces and landmarks are in's.
+ * Fails only when out of memory. avm_fit_canonical_free(out, in) releases the copies. */
+AvmStatus avm_fit_canonical_targets(AvmContext* ctx, const AvmFitTargets* in, AvmFitTargets* out);
+void avm_fit_canonical_free(AvmFitTargets* out, const AvmFitTargets* in);
 
 /* avm_fit_check_targets() with the surfaces' trees already built (bvh by component). */
 AvmStatus avm_fit_check_targets_with(AvmContext* ctx, const AvmFitTargets* t, const AvmFitParams* p,
