@@ -75,7 +75,12 @@
  *                the measure jointly without the per-move rule, and the patch is kept only when its
  *                invalid corners fall, no valid corner of the patch or of the ring around it turns
  *                invalid, and no more quads are inverted or outside the angle bar; then the sweeps
- *                run again. (quality_boundary is off by default.)
+ *                run again. With quality_aspect, nodes with a quad whose aspect ratio is above
+ *                AVM_FIT_ASPECT_MEDIAN take part in the sweeps too (the same measure and rule).
+ *                The fit works on the target curves in a canonical order (a loop from its
+ *                lexicographically smallest point, an open curve from its smaller end), so the
+ *                result is the same bit for bit whichever way a curve was drawn and wherever a
+ *                loop starts.
  *
  * The loss terms (each is a sum of squared residuals r; Ceres minimises 1/2 sum r^2):
  *   chamfer (paper eq. 3, first half, point-to-surface form)
@@ -187,11 +192,10 @@ typedef struct AvmFitParams {
   /* stage 6 */
   int32_t quality_sweeps;         /* 12: Gauss-Seidel sweeps of the quality stage at most (it stops
                                      earlier when a sweep moves no node); 0: no quality stage */
-  int32_t quality_boundary;       /* 0 (default): the quality stage moves interior nodes only; 1: it also
-                                     slides boundary nodes along their target curves (not landmarks, curve
-                                     ends or nodes on two curves) and moves leaflet side-column nodes on
-                                     their leaflet. Off by default: with it, reversing every target curve
-                                     moves test_fit's nodes by 0.12 mm (the bar is 0.05 mm) */
+  int32_t quality_boundary;       /* 1 (default): the quality stage also slides boundary nodes along
+                                     their target curves (not landmarks, curve ends or nodes on two
+                                     curves) and moves leaflet side-column nodes on their leaflet;
+                                     0: it moves interior nodes only */
   int32_t quality_untangle;       /* 1: where a corner is still invalid after the sweeps, the quality
                                      stage untangles patches around it (all their free nodes jointly,
                                      kept only when invalid corners fall and none turns invalid) and
@@ -200,6 +204,10 @@ typedef struct AvmFitParams {
                                      surface's normal at the node (a physical-space reference that folded
                                      quads cannot tilt) at or above the fold margin, and untangles
                                      against it (measured: no fewer folds, slower) */
+  int32_t quality_aspect;         /* 1: the quality stage also works on nodes with a quad whose aspect
+                                     ratio (Verdict's) is above AVM_FIT_ASPECT_MEDIAN, lowering the
+                                     corners' condition numbers there under the same guarantee;
+                                     0: only where a corner is invalid or outside the angle bar */
   /* input checks */
   double max_curve_distance;      /* 3 mm: a curve whose mean distance to its surface exceeds
                                      this is contradictory input (AVM_ERR_FORMAT) */

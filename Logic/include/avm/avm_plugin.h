@@ -52,8 +52,9 @@ extern "C" {
  *   6  avm_fit_quality_targets (the placement guarantees against the targets)
  *   7  avm_infer_model_for_ct (the localiser for a CT's field of view)
  *   8  avm_surfaces_cut_planes_from_rims (the wall's cut planes from its rim curves)
- *   9  avm_refine_params_default and avm_infer_refine (test-time refinement, avm_refine.h) */
-#define AVM_PLUGIN_INTERFACE_VERSION 9u
+ *   9  avm_refine_params_default and avm_infer_refine (test-time refinement, avm_refine.h)
+ *  10  AvmFitParams.quality_aspect (the quality stage's aspect-ratio work) */
+#define AVM_PLUGIN_INTERFACE_VERSION 10u
 
 /* Name of the entry point a host looks up with dlsym(). */
 #define AVM_PLUGIN_ENTRY_SYMBOL "avm_plugin_entry"

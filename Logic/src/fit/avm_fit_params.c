@@ -24,9 +24,10 @@ void avm_fit_params_default(AvmFitParams* p) {
   p->projection_rounds = 8;
   p->projection_relaxation = 0.5;
   p->quality_sweeps = 12;
-  p->quality_boundary = 0;
+  p->quality_boundary = 1;
   p->quality_untangle = 1;
   p->quality_target_normal = 0;
+  p->quality_aspect = 0;
   p->max_curve_distance = 3.0;
   p->num_threads = 2;
   p->adapt_wall_rows = 0;
@@ -63,6 +64,7 @@ AvmStatus avm_fit_params_validate(AvmContext* ctx, const AvmFitParams* p) {
   COUNT(quality_boundary, 0, 1);
   COUNT(quality_untangle, 0, 1);
   COUNT(quality_target_normal, 0, 1);
+  COUNT(quality_aspect, 0, 1);
   COUNT(num_threads, 1, 256);
   COUNT(adapt_wall_rows, 0, 1);
   COUNT(adapt_leaflet_rows, 0, 1);
