@@ -1,25 +1,23 @@
 /* Fit stress benchmark (not a test): avm_fit_run() with the default template on cases of both
  * stress families (fit_stress_cases.h) against every bar of issue 17 part 1, one JSON line per
- * case. Usage: bench_fit_stress OUT.jsonl [cases_per_family] [triangles] [noise_mm] [first] [adapt 0|1]
- * [quality_sweeps] [quality_boundary] [quality_untangle] (the last four override the defaults'
- * adapt_wall_rows, quality_sweeps, quality_boundary and quality_untangle, for A/B runs).
- * fit_stress_report.py turns the lines into results/fit_stress.md. */
-#define _POSIX_C_SOURCE 200809L
-#include <stdio.h>
-#include <stdlib.h>
-#include <time.h>
-
+ * case. Usage: bench_fit_stress OUT.jsonl [cases_per_family] [triangles] [noise_mm] [first]
+ * [adapt_wall_rows] [quality_sweeps] [quality_boundary] [quality_untangle] [quality_target_normal]
+ * [name=value ...] (the parameters after `first` override the defaults, positionally or by name,
+ * for A/B runs; fit_bench_common.h). fit_stress_report.py turns the lines into results/fit_stress.md. */
+#include "fit_bench_common.h"
 #include "fit_stress_cases.h"
 
-static double now(void) {
-  struct timespec t;
-  clock_gettime(CLOCK_MONOTONIC, &t);
-  return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
+/* The wall clock at the last stage-5 progress report: stage 6 runs from there to the end. */
+static int note_stage5(void* user, const AvmFitProgress* p) {
+  if (p->stage == AVM_FIT_STAGE_PROJECTION) *(double*)user = fbc_now();
+  return 0;
 }
 
 int main(int argc, char** argv) {
   if (argc < 2) {
-    fprintf(stderr, "usage: bench_fit_stress OUT.jsonl [cases_per_family] [triangles] [noise_mm] [first]\n");
+    fprintf(stderr, "usage: bench_fit_stress OUT.jsonl [cases_per_family] [triangles] [noise_mm] [first] "
+                    "[adapt_wall_rows] [quality_sweeps] [quality_boundary] [quality_untangle] "
+                    "[quality_target_normal] [name=value ...]\n");
     return 2;
   }
   const int count = argc > 2 ? atoi(argv[2]) : 100, triangles = argc > 3 ? atoi(argv[3]) : 20000;
@@ -27,11 +25,9 @@ int main(int argc, char** argv) {
   const int first = argc > 5 ? atoi(argv[5]) : 0;
   AvmFitParams params;
   avm_fit_params_default(&params);
-  if (argc > 6) params.adapt_wall_rows = atoi(argv[6]);
-  if (argc > 7) params.quality_sweeps = atoi(argv[7]);
-  if (argc > 8) params.quality_boundary = atoi(argv[8]);
-  if (argc > 9) params.quality_untangle = atoi(argv[9]);
-  if (argc > 10) params.quality_target_normal = atoi(argv[10]);
+  static const char* const kPositional[] = {"adapt_wall_rows", "quality_sweeps", "quality_boundary", "quality_untangle",
+                                            "quality_target_normal"};
+  if (!fbc_params(argc, argv, 6, kPositional, 5, &params)) return 2;
   FILE* out = fopen(argv[1], "w");
   if (!out) {
     fprintf(stderr, "bench_fit_stress: cannot write %s\n", argv[1]);
@@ -54,18 +50,19 @@ int main(int argc, char** argv) {
       size_t tris = 0;
       for (int c = 0; c < AVM_COMPONENT_COUNT; ++c) tris += t->surfaces[c]->n_triangles;
       AvmQuadMesh* fit = NULL;
-      const double t0 = now();
-      AvmStatus st = avm_fit_run(ctx, templ, t, &params, NULL, NULL, &fit);
-      const double seconds = now() - t0;
+      const double t0 = fbc_now();
+      double t5 = t0;
+      AvmStatus st = avm_fit_run(ctx, templ, t, &params, note_stage5, &t5, &fit);
+      const double seconds = fbc_now() - t0, quality_seconds = fbc_now() - t5;
       FscBars b = fsc_measure(ctx, st == AVM_OK ? fit : NULL, t, noise == 0);
       fprintf(out,
               "{\"family\":%d,\"case\":%d,\"made\":true,\"mesher\":%d,\"hinge_to_rim_mm\":%.3f,\"opening\":%.3f,"
-              "\"crown\":%.3f,\"triangles\":%zu,\"noise_mm\":%.3g,\"status\":\"%s\",\"message\":\"%s\",\"fit_seconds\":%.3f,"
+              "\"crown\":%.3f,\"triangles\":%zu,\"noise_mm\":%.3g,\"status\":\"%s\",\"message\":\"%s\",\"fit_seconds\":%.3f,\"quality_seconds\":%.3f,"
               "\"inverted\":%zu,\"sj_min\":%.4f,\"folded\":%zu,\"fold_min\":%.4f,\"angle_share\":%.5f,"
               "\"aspect_median\":[%.4f,%.4f,%.4f,%.4f],\"aspect_worst\":%.4f,\"curve_max_mm\":%.3g,"
               "\"surface_max_mm\":%.3g,\"landmark_max_mm\":%.4f,\"hausdorff_mm\":%.4f,\"passes\":%s}\n",
               family, i, info.mesher, info.hinge_to_rim_mm, info.opening, info.crown, tris, noise, avm_status_name(st),
-              st == AVM_OK ? "" : avm_context_message(ctx), seconds, b.inverted, b.sj_min, b.folded, b.fold_min,
+              st == AVM_OK ? "" : avm_context_message(ctx), seconds, quality_seconds, b.inverted, b.sj_min, b.folded, b.fold_min,
               b.angle_share, b.aspect_median[0], b.aspect_median[1], b.aspect_median[2], b.aspect_median[3],
               b.aspect_worst, b.curve_max, b.surface_max, b.landmark_max, noise == 0 ? b.hausdorff : -1.0,
               b.passes ? "true" : "false");

@@ -7,12 +7,9 @@
  * leaflets' rows beside the attachment line (the first quarter) and the rest, split into the
  * columns near the commissures (first and last sixth) and the middle.
  * Usage: bench_fit_where OUT.jsonl [cases_per_family] [triangles] [noise_mm] [first] [adapt_wall_rows]
- * [adapt_leaflet_rows]: the last two override the defaults, for A/B runs. */
-#define _POSIX_C_SOURCE 200809L
-#include <stdio.h>
-#include <stdlib.h>
-#include <time.h>
-
+ * [adapt_leaflet_rows] [name=value ...]: the parameters after `first` override the defaults, for A/B
+ * runs (fit_bench_common.h). */
+#include "fit_bench_common.h"
 #include "fit_stress_cases.h"
 
 enum { kRegions = 12 };
@@ -34,12 +31,6 @@ static int keep_stages(void* user, const AvmFitProgress* p) {
   if (d->x[p->stage]) memcpy(d->x[p->stage], p->points, 3 * p->node_count * sizeof(double));
   d->n = p->node_count;
   return 0;
-}
-
-static double now(void) {
-  struct timespec t;
-  clock_gettime(CLOCK_MONOTONIC, &t);
-  return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
 }
 
 /* Region of quad q (its grid cell from the component grids). */
@@ -64,7 +55,7 @@ static int region_of(const AvmQuadMesh* m, size_t q) {
 
 int main(int argc, char** argv) {
   if (argc < 2) {
-    fprintf(stderr, "usage: bench_fit_where OUT.jsonl [cases_per_family] [triangles] [noise_mm] [first] [adapt_wall_rows] [adapt_leaflet_rows]\n");
+    fprintf(stderr, "usage: bench_fit_where OUT.jsonl [cases_per_family] [triangles] [noise_mm] [first] [adapt_wall_rows] [adapt_leaflet_rows] [name=value ...]\n");
     return 2;
   }
   const int count = argc > 2 ? atoi(argv[2]) : 10, triangles = argc > 3 ? atoi(argv[3]) : 20000;
@@ -72,8 +63,8 @@ int main(int argc, char** argv) {
   const int first = argc > 5 ? atoi(argv[5]) : 0;
   AvmFitParams params;
   avm_fit_params_default(&params);
-  if (argc > 6) params.adapt_wall_rows = atoi(argv[6]);
-  if (argc > 7) params.adapt_leaflet_rows = atoi(argv[7]);
+  static const char* const kPositional[] = {"adapt_wall_rows", "adapt_leaflet_rows"};
+  if (!fbc_params(argc, argv, 6, kPositional, 2, &params)) return 2;
   FILE* out = fopen(argv[1], "w");
   if (!out) {
     fprintf(stderr, "bench_fit_where: cannot write %s\n", argv[1]);
@@ -91,11 +82,11 @@ int main(int argc, char** argv) {
       AvmFitTargets* t = fsc_make(ctx, family, i, triangles, noise, NULL, &info);
       if (!t) continue;
       AvmQuadMesh* fit = NULL;
-      const double t0 = now();
+      const double t0 = fbc_now();
       StageDump sd = {{0}, 0};
       const char* dump = getenv("AVM_WHERE_DUMP"); /* folder: the fitted nodes as text, for a closer look */
       AvmStatus st = avm_fit_run(ctx, templ, t, &params, dump ? keep_stages : NULL, &sd, &fit);
-      const double seconds = now() - t0;
+      const double seconds = fbc_now() - t0;
       if (st != AVM_OK) {
         fprintf(out, "{\"family\":%d,\"case\":%d,\"status\":\"%s\"}\n", family, i, avm_status_name(st));
         avm_fit_targets_destroy(t);

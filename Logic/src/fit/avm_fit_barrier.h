@@ -91,8 +91,9 @@ int avm_barrier_target_normal(const AvmFitState* s, int c, const double p[3], do
  * node's neighbourhood active when it moves; returns 1 when it moved. */
 int avm_barrier_move(AvmBarrier* b, int32_t i, int how, int free_move);
 
-/* Whether node i needs work: off its surface, or its neighbourhood has an invalid corner or one
- * outside the angle bar. */
+/* Whether node i needs work: off its surface, its neighbourhood has an invalid corner or one
+ * outside the angle bar, or (params->quality_aspect) one of its quads has an aspect ratio above
+ * AVM_FIT_ASPECT_MEDIAN. */
 int avm_barrier_needs_work(const AvmBarrier* b, int32_t i);
 
 /* The patch untangling over the whole mesh (the wall and the leaflets side by side); marks the

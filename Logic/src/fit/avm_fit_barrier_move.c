@@ -200,6 +200,21 @@ int avm_barrier_move(AvmBarrier* b, int32_t i, int how, int free_move) {
   return 0;
 }
 
+/* Aspect ratio of a quad as Verdict defines it, Lmax (L0 + L1 + L2 + L3) / (4 A), with A the area
+ * of the planar quad spanned by the diagonals (half their cross product): 1 for a square,
+ * (r + 1) / 2 for a rectangle of side ratio r (the bar's 1.5 at r = 2). It only chooses where the
+ * sweeps work, so the planar area is close enough for a non-planar quad. */
+static double quad_aspect(const double* x, const int32_t* q) {
+  double lmax = 0, sum = 0, d[3];
+  for (int k = 0; k < 4; ++k) {
+    const double l = avm_dist3(x + 3 * q[k], x + 3 * q[(k + 1) & 3]);
+    sum += l, lmax = l > lmax ? l : lmax;
+  }
+  avm_quad_diagonal_cross(x, q, d);
+  const double area = 0.5 * avm_norm3(d);
+  return area > 0 ? lmax * sum / (4.0 * area) : INFINITY;
+}
+
 int avm_barrier_needs_work(const AvmBarrier* b, int32_t i) {
   int32_t ring[AVM_BARRIER_MAX_RING];
   const int n = avm_barrier_ring(b, i, ring);
@@ -209,5 +224,9 @@ int avm_barrier_needs_work(const AvmBarrier* b, int32_t i) {
   if (avm_barrier_how_moves(b, (size_t)i) == AVM_BARRIER_ON_SURFACE &&
       avm_bvh_closest(s->bvh[s->node_component[i]], s->x + 3 * i, NULL, NULL) > 1e-9)
     return 1;
-  return h.invalid > 0 || h.worst < kActiveSine - AVM_QUAD_FOLD_MARGIN;
+  if (h.invalid > 0 || h.worst < kActiveSine - AVM_QUAD_FOLD_MARGIN) return 1;
+  if (!s->params->quality_aspect) return 0;
+  for (int32_t a = b->nq_off[i]; a < b->nq_off[i + 1]; ++a)
+    if (quad_aspect(s->x, s->quads + 4 * b->nq[a]) > AVM_FIT_ASPECT_MEDIAN) return 1;
+  return 0;
 }
