@@ -60,6 +60,11 @@ def main():
     tris = [d["triangles"] for d in ok]
     print(f"Fit time (wall clock) over {len(t)} fits: median {statistics.median(t):.2f} s, max {max(t):.2f} s "
           f"(targets {min(tris)}-{max(tris)} triangles).")
+    q = [d["quality_seconds"] for d in ok if "quality_seconds" in d]
+    if q:
+        share = [d["quality_seconds"] / d["fit_seconds"] for d in ok if "quality_seconds" in d and d["fit_seconds"] > 0]
+        print(f"Of which stage 6 (from the last stage-5 report to the end): median {statistics.median(q):.2f} s, "
+              f"max {max(q):.2f} s, median share of the fit {100 * statistics.median(share):.0f} %.")
     # where the failures sit: by hinge-to-rim height
     print()
     print("| hinge to inflow rim | fits | no fold | angles >= 99 % |")

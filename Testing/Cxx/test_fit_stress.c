@@ -6,10 +6,12 @@
  * that really fail, and its placement part (avm_fit_quality_targets: interior nodes to their
  * surface, boundary nodes to the nearer of their curves) must equal the measurement. Asserted per
  * case: the fit succeeds; the quality stage's guarantee (every corner valid when stage 6 starts is
- * valid at the end, so invalid corners never grow);
- * boundary nodes within AVM_FIT_CURVE_TOLERANCE of their curves; interior nodes lie on their
- * surfaces within 1 mm. The FE-surface bars themselves do not hold on most of these cases yet (issue 17): which
- * hold is printed per case; results/fit_stress.md has
+ * valid at the end, so invalid corners never grow),
+ * and every bar that held on all 24 cases when last measured (results/fit_stress.md): boundary
+ * nodes within AVM_FIT_CURVE_TOLERANCE of their curves, interior nodes within
+ * AVM_FIT_SURFACE_TOLERANCE of their surfaces. The other FE-surface bars (no inverted quad: 18 of
+ * 24; no fold: 0; angle share: 5; median aspect: 5, with quality_boundary on) do not hold on every
+ * case yet (issue 17): which hold is printed per case, with the counts at the end; results/fit_stress.md has
  * the counts per bar over the benchmark. About 90 s of CPU on this machine (24 fits of 12k-triangle
  * targets; more than the usual 60 s because it needs 24 cases of two families). */
 #include <math.h>
@@ -147,8 +149,8 @@ int main(void) {
          * curves as given): the curve bar holds on every case */
         AVM_CHECK_MSG(b.curve_max <= AVM_FIT_CURVE_TOLERANCE, "family %d case %d: a boundary node %.4f mm off its curve",
                       family, i, b.curve_max);
-        AVM_CHECK_MSG(b.surface_max < 1.0, "family %d case %d: an interior node %.3f mm off its surface", family, i,
-                      b.surface_max);
+        AVM_CHECK_MSG(b.surface_max <= AVM_FIT_SURFACE_TOLERANCE, "family %d case %d: an interior node %.4f mm off its surface",
+                      family, i, b.surface_max);
         ++total;
         pass[0] += b.inverted == 0, pass[1] += b.folded == 0, pass[2] += b.angle_share >= FSC_ANGLE_SHARE;
         pass[3] += b.aspect_worst <= FSC_ASPECT_MEDIAN;
