@@ -8,12 +8,6 @@
 #include "avm_quad_metrics.h"
 #include "avm_vec3.h"
 
-/* Normalises a in place; 0 when it has no direction. */
-static int unit3(double a[3]) {
-  double l = avm_normalize3(a);
-  return l > 1e-12 && isfinite(l);
-}
-
 /* The smooth normal of node i: the sum of the vector areas of the quads of its component whose
  * centre lies within R = radius + (farthest incident quad centre) of x_i, reached through shared
  * nodes, weighted by the compact kernel (1 - (r / R)^2)^2. The solid's far face x + t n sees the
@@ -48,13 +42,13 @@ static int smooth_normal(const AvmFeOffset* s, size_t i, double radius, const do
         if (avm_dist3(centre + 3 * nb, xi) < R && tail < (int32_t)s->nq) queue[tail++] = nb;
       }
   }
-  return unit3(n);
+  return avm_fe_unit3(n);
 }
 
 /* Direction between the safe direction d0 (weight 1 - alpha) and the smooth normal ns. */
 static int blend(const double* d0, const double* ns, double alpha, double out[3]) {
   for (int d = 0; d < 3; ++d) out[d] = (1.0 - alpha) * d0[d] + alpha * ns[d];
-  return unit3(out);
+  return avm_fe_unit3(out);
 }
 
 /* The largest alpha in [0, hi] whose blend keeps node i's corner margin at least need: the
@@ -185,7 +179,7 @@ void avm_fe_search_directions(AvmFeOffset* s, const unsigned char* mark) {
             const double* t = c < 2 ? t1 : t2;
             const double sign = (c & 1) ? -1.0 : 1.0;
             for (int j = 0; j < 3; ++j) d[j] = keep[j] + sign * kStep[k] * t[j];
-            if (unit3(d) && avm_fe_node_margin(s, i, d) >= 0.5 * AVM_FE_BLEND_FLOOR) {
+            if (avm_fe_unit3(d) && avm_fe_node_margin(s, i, d) >= 0.5 * AVM_FE_BLEND_FLOOR) {
               const double now = around(s, i);
               if (now > best + 1e-9) {
                 best = now;

@@ -7,8 +7,7 @@
 #include "avm_quad_metrics.h"
 #include "avm_vec3.h"
 
-/* Normalises a in place; 0 when it has no direction. */
-static int unit3(double a[3]) {
+int avm_fe_unit3(double a[3]) {
   double l = avm_normalize3(a);
   return l > 1e-12 && isfinite(l);
 }
@@ -122,13 +121,13 @@ static void turn_direction(const AvmFeOffset* s, size_t i, double target) {
   for (int it = 0; it < AVM_FE_TURN_STEPS; ++it) {
     const double mid = 0.5 * (lo + hi);
     for (int k = 0; k < 3; ++k) cand[k] = (1.0 - mid) * d[k] + mid * opt[k];
-    if (unit3(cand) && avm_fe_node_margin(s, i, cand) >= target)
+    if (avm_fe_unit3(cand) && avm_fe_node_margin(s, i, cand) >= target)
       hi = mid;
     else
       lo = mid;
   }
   for (int k = 0; k < 3; ++k) cand[k] = (1.0 - hi) * d[k] + hi * opt[k];
-  if (unit3(cand)) memcpy(d, cand, sizeof cand);
+  if (avm_fe_unit3(cand)) memcpy(d, cand, sizeof cand);
 }
 
 /* Turns the directions of quad v's nodes a step towards the quad's normal (bilinear axes
@@ -141,12 +140,12 @@ static void untwist_column(AvmFeOffset* s, const int32_t* v, double floor) {
     a2[d] = s->x[3 * v[2] + d] + s->x[3 * v[3] + d] - s->x[3 * v[0] + d] - s->x[3 * v[1] + d];
   }
   avm_cross3(a1, a2, n);
-  if (!unit3(n)) return;
+  if (!avm_fe_unit3(n)) return;
   for (int k = 0; k < 4; ++k) {
     double* d = s->dir + 3 * v[k];
     double cand[3];
     for (int j = 0; j < 3; ++j) cand[j] = d[j] + AVM_FE_UNTWIST_STEP * n[j];
-    if (!unit3(cand)) continue;
+    if (!avm_fe_unit3(cand)) continue;
     if (avm_fe_node_margin(s, (size_t)v[k], cand) >= fmin(avm_fe_node_margin(s, (size_t)v[k], d), floor))
       memcpy(d, cand, sizeof cand);
   }
@@ -175,7 +174,7 @@ AvmStatus avm_fe_offset_directions(AvmContext* ctx, AvmFeOffset* s, AvmFeSolidRe
                                    unsigned char* mark) {
   area_normals(s, s->dir);
   for (size_t i = 0; i < s->nv; ++i)
-    if (!unit3(s->dir + 3 * i))
+    if (!avm_fe_unit3(s->dir + 3 * i))
       return avm_fail(ctx, AVM_ERR_NUMERIC,
                       "fe: surface node %zu (%s) has no normal: its quads are degenerate (collapsed to a line or a "
                       "point) or it is unused; the fitted surface is not valid there",
@@ -206,7 +205,7 @@ double avm_fe_offset_max_tilt_deg(const AvmFeOffset* s, double* scratch) {
   area_normals(s, scratch);
   double worst_cos = 1.0;
   for (size_t i = 0; i < s->nv; ++i)
-    if (unit3(scratch + 3 * i)) worst_cos = fmin(worst_cos, avm_dot3(scratch + 3 * i, s->dir + 3 * i));
+    if (avm_fe_unit3(scratch + 3 * i)) worst_cos = fmin(worst_cos, avm_dot3(scratch + 3 * i, s->dir + 3 * i));
   return acos(fmax(-1.0, fmin(1.0, worst_cos))) * AVM_DEG;
 }
 

@@ -83,6 +83,9 @@ typedef struct AvmFeOffset {
   int32_t* inc;
 } AvmFeOffset;
 
+/* Normalises a in place; 0 when it has no direction (length <= 1e-12 or not finite). */
+int avm_fe_unit3(double a[3]);
+
 /* Corner margins are avm_quad_corner_sine (core/avm_quad_metrics.h): the corner sine about a
  * direction, the t -> 0 limit of the hex corner Jacobian of a column grown along it. */
 /* Smallest corner margin of node i with direction dir over its incident corners. */

@@ -93,15 +93,10 @@ static AvmStatus grow_side(AvmContext* ctx, const AvmTriMesh* closed, const unsi
   size_t* queue = (size_t*)malloc((n ? n : 1) * sizeof *queue);
   unsigned char* in_piece = (unsigned char*)calloc(n ? n : 1, 1);
   size_t* fill = (size_t*)malloc((n ? n : 1) * sizeof *fill);
+  AvmStatus st = AVM_OK;
   if (!start || !adj || !ref || !queue || !in_piece || !dist || !fill) {
-    free(start);
-    free(adj);
-    free(dist);
-    free(ref);
-    free(queue);
-    free(in_piece);
-    free(fill);
-    return avm_fail(ctx, AVM_ERR_NO_MEMORY, "leaflet mid-surface: out of memory");
+    st = avm_fail(ctx, AVM_ERR_NO_MEMORY, "leaflet mid-surface: out of memory");
+    goto done;
   }
   for (size_t t = 0; t < nt; ++t)
     for (int e = 0; e < 3; ++e) start[closed->tri[3 * t + e] + 1] += 2;
@@ -113,7 +108,6 @@ static AvmStatus grow_side(AvmContext* ctx, const AvmTriMesh* closed, const unsi
       adj[fill[a]++] = b;
       adj[fill[a]++] = c;
     }
-  free(fill);
   for (size_t k = 0; k < n_pieces; ++k) in_piece[pieces[k].root] = 1;
   size_t head = 0, tail = 0;
   for (size_t v = 0; v < n; ++v)
@@ -142,13 +136,15 @@ static AvmStatus grow_side(AvmContext* ctx, const AvmTriMesh* closed, const unsi
       queue[tail++] = u;
     }
   }
+done:
   free(start);
   free(adj);
   free(dist);
   free(ref);
   free(queue);
   free(in_piece);
-  return AVM_OK;
+  free(fill);
+  return st;
 }
 
 AvmStatus avm_sheet_midsurface(AvmContext* ctx, const AvmSegmentation* seg, const float* field, double level,
