@@ -2,24 +2,17 @@
  * (fit_stress_cases.h, the cohort of bench_fit_stress) with the default template and writes each
  * fitted mesh as DIR/f<family>_<case>.vtp, with one JSON line per case on stdout (the fit's bars
  * as fsc_measure judges them, fit seconds), so that the solid export can be measured on exactly
- * that cohort. Usage: bench_fe_stress_fits DIR [cases_per_family] [triangles] [noise_mm] [first]. */
-#define _POSIX_C_SOURCE 200809L
-#include <stdio.h>
-#include <stdlib.h>
-#include <time.h>
+ * that cohort. Usage: bench_fe_stress_fits DIR [cases_per_family] [triangles] [noise_mm] [first]
+ * [name=value ...] (fit parameters overridden as bench_fit_stress takes them, fit_bench_common.h). */
+#include "fit_bench_common.h"
 
 #include "avm/avm_io.h"
 #include "fit_stress_cases.h"
 
-static double now(void) {
-  struct timespec t;
-  clock_gettime(CLOCK_MONOTONIC, &t);
-  return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
-}
-
 int main(int argc, char** argv) {
   if (argc < 2) {
-    fprintf(stderr, "usage: bench_fe_stress_fits DIR [cases_per_family] [triangles] [noise_mm] [first]\n");
+    fprintf(stderr,
+            "usage: bench_fe_stress_fits DIR [cases_per_family] [triangles] [noise_mm] [first] [name=value ...]\n");
     return 2;
   }
   const int count = argc > 2 ? atoi(argv[2]) : 10, triangles = argc > 3 ? atoi(argv[3]) : 20000;
@@ -27,6 +20,7 @@ int main(int argc, char** argv) {
   const int first = argc > 5 ? atoi(argv[5]) : 0;
   AvmFitParams params;
   avm_fit_params_default(&params);
+  if (!fbc_params(argc, argv, 6, NULL, 0, &params)) return 2;
   AvmContext* ctx = avm_context_create();
   AvmQuadMesh* templ = NULL;
   if (avm_template_generate(ctx, NULL, NULL, &templ) != AVM_OK) {
@@ -43,9 +37,9 @@ int main(int argc, char** argv) {
         continue;
       }
       AvmQuadMesh* fit = NULL;
-      const double t0 = now();
+      const double t0 = fbc_now();
       AvmStatus st = avm_fit_run(ctx, templ, t, &params, NULL, NULL, &fit);
-      const double seconds = now() - t0;
+      const double seconds = fbc_now() - t0;
       FscBars b = fsc_measure(ctx, st == AVM_OK ? fit : NULL, t, 0);
       char path[4096];
       snprintf(path, sizeof path, "%s/f%d_%d.vtp", argv[1], family, i);
