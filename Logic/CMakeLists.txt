@@ -16,6 +16,7 @@ set(AVM_LOGIC_C_SOURCES
   src/fit/avm_fit.c src/fit/avm_fit_params.c src/fit/avm_fit_targets.c src/fit/avm_fit_canonical.c src/fit/avm_fit_polyline.c
   src/fit/avm_fit_drawn.c src/fit/avm_fit_anchors.c src/fit/avm_fit_partners.c
   src/fit/avm_fit_lines.c src/fit/avm_fit_state.c src/fit/avm_fit_adapt.c src/fit/avm_fit_quality.c src/fit/avm_fit_projection.c src/fit/avm_fit_barrier.c src/fit/avm_fit_barrier_accept.c src/fit/avm_fit_barrier_move.c src/fit/avm_fit_untangle.c src/fit/avm_fit_slide.c
+  src/fit/avm_fit_place.c src/fit/avm_fit_place_wall.c src/fit/avm_fit_place_chart.c
   src/evaluate/avm_evaluate.c src/evaluate/avm_evaluate_quality.c src/evaluate/avm_evaluate_json.c
   src/evaluate/avm_measure.c src/evaluate/avm_measure_leaflets.c src/evaluate/avm_measure_json.c
   src/fe/avm_fe_mesh.c src/fe/avm_fe_offset.c src/fe/avm_fe_normals.c src/fe/avm_fe_blend.c src/fe/avm_fe_untangle.c
@@ -35,7 +36,7 @@ set(AVM_LOGIC_CXX_SOURCES
   src/evaluate/avm_quality_vtk.cxx
   src/synth/avm_synth_delaunay.cxx src/synth/avm_synth_segmesh_vtk.cxx
   src/fe/avm_fe_vtk.cxx
-  src/fit/avm_fit_ceres.cxx
+  src/fit/avm_fit_ceres.cxx src/fit/avm_fit_place_solve.cxx
   src/infer/avm_infer_dnn.cxx src/infer/avm_refine_ceres.cxx
   src/surfaces/avm_surfaces_vtk.cxx
 )

@@ -6,9 +6,12 @@
  * (within 1/6 of a sinus), near a hinge (within 1/6 of the sinus middle) and between; the
  * leaflets' rows beside the attachment line (the first quarter) and the rest, split into the
  * columns near the commissures (first and last sixth) and the middle.
+ * Also per case: invalid corners of the fold definition (fsc_corner_validity) at the end of stage 2
+ * and of stage 5 (the positions those stages last reported), what stage 2's placement did
+ * (avm_fit_run_report), and with noise_mm 0 the two-sided Hausdorff distance to the targets.
  * Usage: bench_fit_where OUT.jsonl [cases_per_family] [triangles] [noise_mm] [first] [adapt_wall_rows]
  * [adapt_leaflet_rows] [name=value ...]: the parameters after `first` override the defaults, for A/B
- * runs (fit_bench_common.h). */
+ * runs (fit_bench_common.h; place_template=1: stage 2 by placement). */
 #include "fit_bench_common.h"
 #include "fit_stress_cases.h"
 
@@ -85,7 +88,8 @@ int main(int argc, char** argv) {
       const double t0 = fbc_now();
       StageDump sd = {{0}, 0};
       const char* dump = getenv("AVM_WHERE_DUMP"); /* folder: the fitted nodes as text, for a closer look */
-      AvmStatus st = avm_fit_run(ctx, templ, t, &params, dump ? keep_stages : NULL, &sd, &fit);
+      AvmFitPlaceReport place;
+      AvmStatus st = avm_fit_run_report(ctx, templ, t, &params, keep_stages, &sd, &fit, &place);
       const double seconds = fbc_now() - t0;
       if (st != AVM_OK) {
         fprintf(out, "{\"family\":%d,\"case\":%d,\"status\":\"%s\"}\n", family, i, avm_status_name(st));
@@ -93,8 +97,15 @@ int main(int argc, char** argv) {
         for (int stage = 0; stage <= AVM_FIT_STAGE_COUNT; ++stage) free(sd.x[stage]);
         continue;
       }
-      FscBars b = fsc_measure(ctx, fit, t, 0);
+      FscBars b = fsc_measure(ctx, fit, t, noise == 0);
       const size_t n = avm_quadmesh_point_count(fit), nq = avm_quadmesh_quad_count(fit);
+      size_t invalid_stage[3] = {0, 0, 0}; /* after stage 2, stage 5, at the end */
+      {
+        unsigned char* valid = (unsigned char*)malloc(4 * nq);
+        const double* at[3] = {sd.x[AVM_FIT_STAGE_SMOOTHING], sd.x[AVM_FIT_STAGE_PROJECTION], avm_quadmesh_points(fit)};
+        for (int k = 0; k < 3; ++k) invalid_stage[k] = at[k] ? fsc_corner_validity(fit, at[k], FSC_FOLD_MARGIN, valid) : 0;
+        free(valid);
+      }
       const double* x = avm_quadmesh_points(fit);
       const int32_t* q = avm_quadmesh_quads(fit);
       double* dirs = (double*)malloc(3 * n * sizeof(double));
@@ -134,10 +145,15 @@ int main(int argc, char** argv) {
               "{\"family\":%d,\"case\":%d,\"mesher\":%d,\"hinge_to_rim_mm\":%.3f,\"opening\":%.3f,\"crown\":%.3f,"
               "\"fit_seconds\":%.3f,\"inverted\":%zu,\"folded\":%zu,\"angle_share\":%.5f,\"aspect_worst\":%.4f,"
               "\"aspect_median\":[%.4f,%.4f,%.4f,%.4f],\"surface_max_mm\":%.3g,\"curve_max_mm\":%.3g,\"landmark_max_mm\":%.4f,"
+              "\"hausdorff_mm\":%.4f,\"invalid_corners\":{\"stage2\":%zu,\"stage5\":%zu,\"end\":%zu},"
+              "\"place\":{\"placed\":[%d,%d,%d,%d],\"fallback_nodes\":%zu,\"seconds\":%.3f},"
               "\"regions\":{",
               family, i, info.mesher, info.hinge_to_rim_mm, info.opening, info.crown, seconds, b.inverted, b.folded,
               b.angle_share, b.aspect_worst, b.aspect_median[0], b.aspect_median[1], b.aspect_median[2],
-              b.aspect_median[3], b.surface_max, b.curve_max, b.landmark_max);
+              b.aspect_median[3], b.surface_max, b.curve_max, b.landmark_max, noise == 0 ? b.hausdorff : -1.0,
+              invalid_stage[0], invalid_stage[1], invalid_stage[2], place.placed[0], place.placed[1], place.placed[2],
+              place.placed[3], place.fallback_nodes[0] + place.fallback_nodes[1] + place.fallback_nodes[2] + place.fallback_nodes[3],
+              place.seconds);
       for (int r = 0; r < kRegions; ++r)
         fprintf(out, "%s\"%s\":[%zu,%zu,%zu]", r ? "," : "", kRegionName[r], quads[r], folded[r], angle[r]);
       fprintf(out, "}}\n");

@@ -26,6 +26,7 @@ static inline int32_t* fbc_param(AvmFitParams* p, const char* name) {
   if (strcmp(name, #f) == 0) return &p->f;
   FBC_FIELD(adapt_wall_rows)
   FBC_FIELD(adapt_leaflet_rows)
+  FBC_FIELD(place_template)
   FBC_FIELD(quality_sweeps)
   FBC_FIELD(quality_boundary)
   FBC_FIELD(quality_untangle)

@@ -95,6 +95,9 @@ avm_add_c_test(test_fit_cli)
 avm_add_c_test(test_fit_stress PRIVATE_API)
 set_tests_properties(test_fit_stress PROPERTIES TIMEOUT 600 LABELS cohort)
 add_dependencies(test_fit_cli avm)
+# Stage 2 by placement through the targets' charts on 24 cases of two families; about 30 s.
+avm_add_c_test(test_fit_place PRIVATE_API)
+set_tests_properties(test_fit_place PROPERTIES TIMEOUT 300)
 # The fit from polylines drawn the way the viewer's curve widget draws them (fit_handdrawn.h).
 avm_add_c_test(test_fit_handdrawn PRIVATE_API)
 add_dependencies(test_fit_handdrawn avm)

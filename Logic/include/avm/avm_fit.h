@@ -166,6 +166,14 @@ typedef struct AvmFitParams {
                                      folded 30 % fewer quads (fewer in 13, more in 1), 48 -> 32
                                      inverted, mean angle share 0.9565 -> 0.9603, as many fits with
                                      every median aspect <= 1.5 (results/fit_stress.md) */
+  int32_t place_template;         /* 0: stage 2 as above (boundary on its partners, interior displacement
+                                     smoothed); 1: the nodes are placed through a chart of each target
+                                     surface instead (a Tutte embedding with mean-value weights, wall on a
+                                     flat cylinder, leaflets on a disc) where the template's grid is valid
+                                     by construction, and mapped onto the surface by barycentric
+                                     interpolation; corners the map's distortion leaves invalid fall back
+                                     node by node to the old layout, a surface that cannot be charted
+                                     (non-manifold) to the old stage 2, and avm_fit_run_report says so */
   /* stage 3 */
   int32_t boundary_rounds;        /* 4: closest-point rounds of stage 3 (n2 = rounds x iterations) */
   int32_t boundary_iterations;    /* 4: Ceres LM iterations per round */
@@ -297,6 +305,20 @@ typedef struct AvmFitProgress {
   const double* points;        /* 3*node_count current positions; valid only during the call */
 } AvmFitProgress;
 
+/* What stage 2's placement (place_template) did, per component (AVM_COMPONENT_*). */
+typedef struct AvmFitPlaceReport {
+  int32_t placed[AVM_COMPONENT_COUNT];          /* 1: the nodes come from the chart (but fallback nodes);
+                                                   0: the old stage 2's layout, reason says why */
+  char reason[AVM_COMPONENT_COUNT][160];        /* empty when placed */
+  int32_t holes_filled[AVM_COMPONENT_COUNT];    /* boundary loops of the target closed by a fan */
+  int32_t island_triangles[AVM_COMPONENT_COUNT]; /* target triangles not connected to the main piece */
+  size_t invalid_corners[AVM_COMPONENT_COUNT];  /* corners below the fold margin (0.05, the corner sine about
+                                                   its node normal) after stage 2 */
+  size_t invalid_corners_old[AVM_COMPONENT_COUNT]; /* the same for the old stage 2's layout */
+  size_t fallback_nodes[AVM_COMPONENT_COUNT];   /* nodes put back to the old layout */
+  double seconds;                               /* time of the placement */
+} AvmFitPlaceReport;
+
 /* Progress callback: return 0 to continue, non-zero to cancel the fit. */
 typedef int (*AvmFitProgressFn)(void* user, const AvmFitProgress* progress);
 
@@ -314,6 +336,12 @@ typedef int (*AvmFitProgressFn)(void* user, const AvmFitProgress* progress);
 AVM_API AvmStatus avm_fit_run(AvmContext* ctx, const AvmQuadMesh* templ, const AvmFitTargets* targets,
                               const AvmFitParams* params, AvmFitProgressFn progress, void* user,
                               AvmQuadMesh** out);
+
+/* avm_fit_run() that also fills *place (may be NULL) with what stage 2's placement did (all zero
+ * and empty reasons when params->place_template is 0). */
+AVM_API AvmStatus avm_fit_run_report(AvmContext* ctx, const AvmQuadMesh* templ, const AvmFitTargets* targets,
+                                     const AvmFitParams* params, AvmFitProgressFn progress, void* user, AvmQuadMesh** out,
+                                     AvmFitPlaceReport* place);
 
 /* ------------------------------------------------------------------ quality */
 

@@ -7,6 +7,7 @@
 #include <string.h>
 
 #include "avm_fit_internal.h"
+#include "avm_fit_place.h"
 #include "avm_quad_metrics.h"
 #include "avm_internal.h"
 
@@ -64,8 +65,9 @@ static AvmStatus stage_affine(AvmFitState* s, const AvmQuadMesh* templ, const Av
 }
 
 /* Stage 2: boundary nodes on their partners, interior displacement Laplacian-smoothed by
- * successive over-relaxation (omega 1.8) of D_i <- mean_{j in N(i)} D_j. */
-static AvmStatus stage_smoothing(AvmFitState* s, const AvmQuadMesh* templ, const double* xa) {
+ * successive over-relaxation (omega 1.8) of D_i <- mean_{j in N(i)} D_j; with place_template
+ * that layout is the fallback of the placement through the targets' charts (avm_fit_place.c). */
+static AvmStatus stage_smoothing(AvmFitState* s, const AvmQuadMesh* templ, const double* xa, AvmFitPlaceReport* rep) {
   const size_t n = s->n_nodes;
   for (size_t i = 0; i < n; ++i)
     if (s->role[i] == AVM_NODE_POLYLINE) memcpy(s->x + 3 * i, s->y + 3 * i, 3 * sizeof(double));
@@ -98,9 +100,23 @@ static AvmStatus stage_smoothing(AvmFitState* s, const AvmQuadMesh* templ, const
     }
   }
   for (size_t i = 0; i < 3 * n; ++i) s->x[i] = xa[i] + D[i];
+  int wall_placed = 0;
+  if (s->params->place_template) {
+    memcpy(D, s->x, 3 * n * sizeof(double)); /* the smoothed layout: the placement's fallback */
+    AvmStatus st = avm_fit_place(s, templ, D, rep);
+    if (st != AVM_OK) {
+      free(D);
+      return st;
+    }
+    wall_placed = rep->placed[AVM_COMPONENT_WALL];
+    if (avm_fit_report(s, AVM_FIT_STAGE_SMOOTHING, -1, NULL, -1.0, avm_fit_stage_start(2) + avm_fit_stage_share(2))) {
+      free(D);
+      return avm_fail(s->ctx, AVM_ERR_CANCELLED, "fit: cancelled in stage 2");
+    }
+  }
   free(D);
   if (s->params->adapt_wall_rows) {
-    AvmStatus st = avm_fit_adapt_wall(s, templ);
+    AvmStatus st = avm_fit_adapt_wall(s, templ, !wall_placed);
     if (st != AVM_OK) return st;
   }
   if (s->params->adapt_leaflet_rows) {
@@ -160,6 +176,15 @@ static size_t restore_folded(AvmFitState* s, const double* before, double min_si
 
 AvmStatus avm_fit_run(AvmContext* ctx, const AvmQuadMesh* templ, const AvmFitTargets* targets,
                       const AvmFitParams* params, AvmFitProgressFn progress, void* user, AvmQuadMesh** out) {
+  return avm_fit_run_report(ctx, templ, targets, params, progress, user, out, NULL);
+}
+
+AvmStatus avm_fit_run_report(AvmContext* ctx, const AvmQuadMesh* templ, const AvmFitTargets* targets,
+                             const AvmFitParams* params, AvmFitProgressFn progress, void* user, AvmQuadMesh** out,
+                             AvmFitPlaceReport* place) {
+  AvmFitPlaceReport place_local;
+  if (!place) place = &place_local;
+  memset(place, 0, sizeof *place);
   if (!templ || !out) return avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT, "fit: NULL template or output");
   *out = NULL;
   AvmFitParams defaults;
@@ -191,7 +216,7 @@ AvmStatus avm_fit_run(AvmContext* ctx, const AvmQuadMesh* templ, const AvmFitTar
     started = st == AVM_OK;
     if (st == AVM_OK && s.cancelled) st = avm_fail(ctx, AVM_ERR_CANCELLED, "fit: cancelled in stage 1");
   }
-  if (st == AVM_OK) st = stage_smoothing(&s, templ, xa);
+  if (st == AVM_OK) st = stage_smoothing(&s, templ, xa, place);
   if (st == AVM_OK) st = stage_optimise(&s, AVM_FIT_STAGE_BOUNDARY);
   double* before = st == AVM_OK ? (double*)malloc(3 * s.n_nodes * sizeof(double)) : NULL;
   if (st == AVM_OK && !before) st = avm_fail(ctx, AVM_ERR_NO_MEMORY, "fit: out of memory");

@@ -12,9 +12,7 @@
  * the interior nodes could only undo by bending the column, which in rows this thin folds them. */
 static const double kThinBand = 0.5;
 
-/* Row of the wall grid that holds the attachment (crown) nodes, from the wall_attachment0
- * node set; -1 when the template has none or it is not one row of the grid. */
-static int32_t crown_row(const AvmQuadMesh* templ, const AvmComponentGrid* g) {
+int32_t avm_fit_wall_crown_row(const AvmQuadMesh* templ, const AvmComponentGrid* g) {
   for (size_t k = 0; k < avm_quadmesh_node_set_count(templ); ++k) {
     size_t count;
     const int32_t* ids;
@@ -67,17 +65,17 @@ static void chord_column(AvmFitState* s, const AvmComponentGrid* g, int32_t i, i
   }
 }
 
-AvmStatus avm_fit_adapt_wall(AvmFitState* s, const AvmQuadMesh* templ) {
+AvmStatus avm_fit_adapt_wall(AvmFitState* s, const AvmQuadMesh* templ, int relayout) {
   const AvmComponentGrid* g = avm_quadmesh_find_grid(templ, AVM_COMPONENT_WALL);
   memcpy(s->shape_ref, s->x0, 3 * s->n_nodes * sizeof(double));
   if (!g || g->nv < 3 || g->nu < 3 || g->first_node < 0 ||
       (size_t)g->first_node + (size_t)g->nu * (size_t)g->nv > s->n_nodes)
     return AVM_OK; /* no wall grid: the template's own shapes stay the reference */
-  const int32_t crown = crown_row(templ, g);
+  const int32_t crown = avm_fit_wall_crown_row(templ, g);
   if (crown < 0) return AVM_OK;
   double* arc = (double*)malloc(4 * (size_t)g->nv * sizeof(double));
   if (!arc) return avm_fail(s->ctx, AVM_ERR_NO_MEMORY, "fit: out of memory");
-  for (int32_t i = 0; i < g->nu; ++i) {
+  for (int32_t i = 0; relayout && i < g->nu; ++i) {
     chord_column(s, g, i, 0, crown);
     chord_column(s, g, i, crown, g->nv - 1);
     even_column(s->x, g, i, 0, crown, arc, arc + g->nv);

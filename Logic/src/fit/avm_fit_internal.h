@@ -124,8 +124,13 @@ void avm_fit_ceres_terms(const AvmFitState* s, int c, int include_boundary, AvmF
  * evenly by arc length along the column. That layout becomes the wall's reference for the aspect
  * term (s->shape_ref), and for the angle term in bands whose rows are flatter than half their
  * column's width (s->angle_from_shape; elsewhere the template's corners, which a steep crown's
- * adapted rows would shear). A template without a wall grid or crown row keeps its own shapes. */
-AvmStatus avm_fit_adapt_wall(AvmFitState* s, const AvmQuadMesh* templ);
+ * adapted rows would shear). relayout 0: the wall's current layout (stage 2's placement) is taken
+ * as it is, without the chords. A template without a wall grid or crown row keeps its own shapes. */
+AvmStatus avm_fit_adapt_wall(AvmFitState* s, const AvmQuadMesh* templ, int relayout);
+
+/* Row of the wall grid g that holds the attachment (crown) nodes, from the wall_attachment0 node
+ * set; -1 when the template has none or it is not one inner row of the grid. */
+int32_t avm_fit_wall_crown_row(const AvmQuadMesh* templ, const AvmComponentGrid* g);
 
 /* The leaflets' reference of the shape terms (aspect, angle, grading: s->shape_ref and
  * s->angle_from_shape) from their stage-2 layout: the template's rows and columns between the

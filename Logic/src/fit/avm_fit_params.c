@@ -32,6 +32,7 @@ void avm_fit_params_default(AvmFitParams* p) {
   p->num_threads = 2;
   p->adapt_wall_rows = 0;
   p->adapt_leaflet_rows = 1;
+  p->place_template = 0;
 }
 
 static AvmStatus check_count(AvmContext* ctx, const char* name, int32_t v, int32_t lo, int32_t hi) {
@@ -68,6 +69,7 @@ AvmStatus avm_fit_params_validate(AvmContext* ctx, const AvmFitParams* p) {
   COUNT(num_threads, 1, 256);
   COUNT(adapt_wall_rows, 0, 1);
   COUNT(adapt_leaflet_rows, 0, 1);
+  COUNT(place_template, 0, 1);
   WEIGHT(landmark_weight, 1e6);
   WEIGHT(boundary_weight, 1e8);
   WEIGHT(chamfer_weight, 1e6);
