@@ -14,7 +14,12 @@
  *   2 smoothing  boundary nodes placed on their polyline partners; the interior displacement
  *                field D = X - X_affine is Laplacian-smoothed with the boundary fixed
  *                (Gauss-Seidel sweeps of D_i <- mean_{j in N(i)} D_j): the affine template
- *                follows its new boundary without kinks. Then, with adapt_wall_rows, the wall
+ *                follows its new boundary without kinks. With place_template the interior is
+ *                placed instead through a chart of each target surface (a Tutte embedding, where
+ *                the template's grid is valid by construction; fit/avm_fit_place.c says how),
+ *                that smoothed layout being the fallback node by node and per component, and
+ *                avm_fit_run_report() saying what was placed, what fell back and why. Then, with
+ *                adapt_wall_rows, the wall
  *                adapts to the valve's proportions: every wall column's nodes between the inflow
  *                rim and the attachment row, and between it and the outflow rim, are put on the
  *                wall's target under the chord between the column's end nodes (so a column cannot

@@ -261,26 +261,38 @@ AvmStatus avm_fit_place(AvmFitState* s, const AvmQuadMesh* templ, const double* 
     }
     rep->placed[c] = 1;
     why[0] = '\0';
-    /* node by node back to the old layout where that leaves fewer invalid corners round it */
+    /* node by node back to the old layout where that leaves fewer invalid corners round it (bad:
+     * per quad, has an invalid corner now; kept up to date, so only nodes near one are tried) */
     int32_t around[256];
+    uint8_t* bad = (uint8_t*)calloc(s->n_quads + 1, 1);
+    if (!bad) {
+      free(nq_off), free(nq), free(xnew);
+      return avm_fail(s->ctx, AVM_ERR_NO_MEMORY, "fit: out of memory");
+    }
+    for (size_t k = 0; k < count; ++k) bad[list[k]] = invalid_corners(s, xnew, nq_off, nq, list + k, 1) > 0;
     for (int pass = 0; pass < 3; ++pass) {
       size_t changed = 0;
       for (size_t k = 0; k < s->comp_node_count[c]; ++k) {
         const int32_t v = s->comp_nodes[c][k];
         if (s->role[v] == AVM_NODE_POLYLINE || avm_dist3(xnew + 3 * v, x_old + 3 * v) == 0) continue;
         const size_t na = affected_quads(s, nq_off, nq, v, around, 256);
+        int near_bad = 0;
+        for (size_t a = 0; a < na && !near_bad; ++a) near_bad = bad[around[a]];
+        if (!near_bad) continue;
         const size_t before = invalid_corners(s, xnew, nq_off, nq, around, na);
-        if (!before) continue;
         double keep[3];
         memcpy(keep, xnew + 3 * v, sizeof keep);
         memcpy(xnew + 3 * v, x_old + 3 * v, sizeof keep);
-        if (invalid_corners(s, xnew, nq_off, nq, around, na) < before)
+        if (invalid_corners(s, xnew, nq_off, nq, around, na) < before) {
           ++changed, ++rep->fallback_nodes[c];
-        else
+          for (size_t a = 0; a < na; ++a) bad[around[a]] = invalid_corners(s, xnew, nq_off, nq, around + a, 1) > 0;
+        } else {
           memcpy(xnew + 3 * v, keep, sizeof keep);
+        }
       }
       if (!changed) break;
     }
+    free(bad);
     rep->invalid_corners[c] = invalid_corners(s, xnew, nq_off, nq, list, count);
     if (rep->invalid_corners[c] > rep->invalid_corners_old[c]) {
       snprintf(why, wn, "the placed layout left %zu invalid corners, the old stage 2 %zu: the old one kept",

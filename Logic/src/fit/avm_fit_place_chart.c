@@ -179,9 +179,19 @@ int avm_place_chart_fill_holes(AvmPlaceChart* c, int32_t keep_a, int32_t keep_b)
     p[0] = p[1] = p[2] = 0;
     for (int32_t i = b; i < e; ++i)
       for (int d = 0; d < 3; ++d) p[d] += c->xyz[3 * c->loop[i] + d] / (double)(e - b);
+    /* the fan turns as the mesh does: against the direction its boundary edge runs in its triangle */
+    int reverse = 0;
+    const int32_t from = c->loop[b], to = c->loop[b + 1 < e ? b + 1 : b];
+    for (int32_t t = 0; t < c->n_surface_triangles; ++t) {
+      const int32_t* v = c->tri + 3 * t;
+      if (v[0] < 0) continue;
+      for (int j = 0; j < 3; ++j)
+        if (v[j] == from && v[(j + 1) % 3] == to) reverse = 1;
+    }
     for (int32_t i = b; i < e; ++i) {
       int32_t* t = c->tri + 3 * c->nt++;
-      t[0] = c->loop[i], t[1] = c->loop[i + 1 < e ? i + 1 : b], t[2] = centre;
+      const int32_t a = c->loop[i], a1 = c->loop[i + 1 < e ? i + 1 : b];
+      t[0] = reverse ? a1 : a, t[1] = reverse ? a : a1, t[2] = centre;
     }
     ++c->holes_filled;
   }
