@@ -17,6 +17,7 @@ set(AVM_LOGIC_C_SOURCES
   src/fit/avm_fit_drawn.c src/fit/avm_fit_anchors.c src/fit/avm_fit_partners.c
   src/fit/avm_fit_lines.c src/fit/avm_fit_state.c src/fit/avm_fit_adapt.c src/fit/avm_fit_quality.c src/fit/avm_fit_projection.c src/fit/avm_fit_barrier.c src/fit/avm_fit_barrier_accept.c src/fit/avm_fit_barrier_move.c src/fit/avm_fit_untangle.c src/fit/avm_fit_slide.c
   src/fit/avm_fit_place.c src/fit/avm_fit_place_wall.c src/fit/avm_fit_place_chart.c
+  src/fit/avm_fit_guard.c
   src/evaluate/avm_evaluate.c src/evaluate/avm_evaluate_quality.c src/evaluate/avm_evaluate_json.c
   src/evaluate/avm_measure.c src/evaluate/avm_measure_leaflets.c src/evaluate/avm_measure_json.c
   src/fe/avm_fe_mesh.c src/fe/avm_fe_offset.c src/fe/avm_fe_normals.c src/fe/avm_fe_blend.c src/fe/avm_fe_untangle.c

@@ -52,6 +52,12 @@ target_include_directories(bench_fit_where PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/C
 target_compile_options(bench_fit_where PRIVATE ${AVM_WARNINGS})
 target_link_libraries(bench_fit_where PRIVATE avm_logic_objects m)
 set_target_properties(bench_fit_where PROPERTIES LINKER_LANGUAGE CXX)
+# bench_fit_barrier: the corner barrier of stages 3-5, per stage, on the stress cases.
+add_executable(bench_fit_barrier Benchmarks/bench_fit_barrier.c)
+target_include_directories(bench_fit_barrier PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/Cxx ${AVM_LOGIC_PRIVATE_INCLUDE_DIRS})
+target_compile_options(bench_fit_barrier PRIVATE ${AVM_WARNINGS})
+target_link_libraries(bench_fit_barrier PRIVATE avm_logic_objects m)
+set_target_properties(bench_fit_barrier PROPERTIES LINKER_LANGUAGE CXX)
 # bench_fe_stress_fits: the same cohort's fitted meshes written out for bench_fe_solid.py --stress.
 add_executable(bench_fe_stress_fits Benchmarks/bench_fe_stress_fits.c)
 target_include_directories(bench_fe_stress_fits PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/Cxx ${AVM_LOGIC_PRIVATE_INCLUDE_DIRS})

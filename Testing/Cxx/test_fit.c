@@ -14,6 +14,7 @@
 #include "avm_test.h"
 #include "polyline_distance.h"
 #include "fit_test_targets.h"
+#include "fit_stress_cases.h"
 
 static AvmQuadMesh* g_template;
 
@@ -370,6 +371,68 @@ static void test_grading_term(AvmContext* ctx) {
   avm_fit_targets_destroy(c14);
 }
 
+/* The corner barrier of stages 3-5 (corner_barrier 1): every corner valid when stage 3 opens is
+ * valid when stage 5 closes and in the fitted mesh (measured here, fsc_corner_validity, against
+ * the positions the opening and closing progress reports carry), each stage's closing report says
+ * it lost none, and the fit still meets the analytic target's bars (check_fitted). */
+typedef struct BarrierLog {
+  double* x3; /* positions when stage 3 opened */
+  double* x5; /* when stage 5 closed */
+  long long lost[AVM_FIT_STAGE_COUNT + 1], opened[AVM_FIT_STAGE_COUNT + 1];
+} BarrierLog;
+
+static int keep_barrier(void* user, const AvmFitProgress* p) {
+  BarrierLog* log = (BarrierLog*)user;
+  if (p->invalid_corners < 0 || p->stage < 1 || p->stage > AVM_FIT_STAGE_COUNT) return 0;
+  double** keep = NULL;
+  if (p->corners_lost < 0) {
+    log->opened[p->stage] = p->invalid_corners;
+    if (p->stage == AVM_FIT_STAGE_BOUNDARY) keep = &log->x3;
+  } else {
+    log->lost[p->stage] = p->corners_lost;
+    if (p->stage == AVM_FIT_STAGE_PROJECTION) keep = &log->x5;
+  }
+  if (keep && !*keep) *keep = (double*)malloc(3 * p->node_count * sizeof(double));
+  if (keep && *keep) memcpy(*keep, p->points, 3 * p->node_count * sizeof(double));
+  return 0;
+}
+
+static void test_corner_barrier(AvmContext* ctx, const AvmFitTargets* base) {
+  AvmFitParams p;
+  avm_fit_params_default(&p);
+  p.corner_barrier = 1;
+  BarrierLog log;
+  memset(&log, 0, sizeof log);
+  for (int s = 0; s <= AVM_FIT_STAGE_COUNT; ++s) log.lost[s] = log.opened[s] = -1;
+  AvmQuadMesh* fit = NULL;
+  AVM_CHECK_STATUS(avm_fit_run(ctx, g_template, base, &p, keep_barrier, &log, &fit), AVM_OK);
+  AVM_CHECK(fit != NULL && log.x3 != NULL && log.x5 != NULL);
+  if (fit && log.x3 && log.x5) {
+    check_fitted(ctx, fit, base, base->landmarks);
+    const size_t nq = avm_quadmesh_quad_count(fit);
+    unsigned char* at3 = (unsigned char*)malloc(4 * nq);
+    unsigned char* at5 = (unsigned char*)malloc(4 * nq);
+    unsigned char* end = (unsigned char*)malloc(4 * nq);
+    const size_t bad3 = fsc_corner_validity(fit, log.x3, FSC_FOLD_MARGIN + 1e-9, at3);
+    fsc_corner_validity(fit, log.x5, FSC_FOLD_MARGIN - 1e-9, at5);
+    fsc_corner_validity(fit, avm_quadmesh_points(fit), FSC_FOLD_MARGIN - 1e-9, end);
+    size_t lost5 = 0, lost_end = 0;
+    for (size_t k = 0; k < 4 * nq; ++k) lost5 += at3[k] && !at5[k], lost_end += at3[k] && !end[k];
+    AVM_CHECK_MSG(lost5 == 0, "barrier: %zu corners valid when stage 3 opened are invalid when stage 5 closes", lost5);
+    AVM_CHECK_MSG(lost_end == 0, "barrier: %zu corners valid when stage 3 opened are invalid in the fit", lost_end);
+    const size_t bad3_loose = fsc_corner_validity(fit, log.x3, FSC_FOLD_MARGIN - 1e-9, end); /* end: scratch now */
+    AVM_CHECK_MSG(log.opened[AVM_FIT_STAGE_BOUNDARY] >= (long long)bad3_loose &&
+                      log.opened[AVM_FIT_STAGE_BOUNDARY] <= (long long)bad3,
+                  "barrier: stage 3 opened with %lld invalid corners reported, %zu-%zu measured",
+                  log.opened[AVM_FIT_STAGE_BOUNDARY], bad3_loose, bad3);
+    for (int s = AVM_FIT_STAGE_BOUNDARY; s <= AVM_FIT_STAGE_PROJECTION; ++s)
+      AVM_CHECK_MSG(log.lost[s] == 0, "barrier: stage %d reports %lld corners lost", s, log.lost[s]);
+    free(at3), free(at5), free(end);
+  }
+  free(log.x3), free(log.x5);
+  avm_quadmesh_destroy(fit);
+}
+
 /* Parameters are validated, the message names the field. */
 static void test_parameters_validated(AvmContext* ctx, const AvmFitTargets* base) {
   AvmFitParams bad;
@@ -386,6 +449,10 @@ static void test_parameters_validated(AvmContext* ctx, const AvmFitTargets* base
   bad.adapt_leaflet_rows = 2;
   AVM_CHECK_STATUS(avm_fit_run(ctx, g_template, base, &bad, NULL, NULL, &none), AVM_ERR_INVALID_ARGUMENT);
   AVM_CHECK_CONTAINS(avm_context_message(ctx), "adapt_leaflet_rows");
+  avm_fit_params_default(&bad);
+  bad.corner_barrier = 2;
+  AVM_CHECK_STATUS(avm_fit_run(ctx, g_template, base, &bad, NULL, NULL, &none), AVM_ERR_INVALID_ARGUMENT);
+  AVM_CHECK_CONTAINS(avm_context_message(ctx), "corner_barrier");
   AVM_CHECK(none == NULL);
 }
 
@@ -403,6 +470,7 @@ int main(void) {
   test_cancellation(ctx, base);
   test_noisy_case_valid(ctx);
   test_grading_term(ctx);
+  test_corner_barrier(ctx, base);
   test_parameters_validated(ctx, base);
   avm_quadmesh_destroy(fit_base);
   avm_fit_targets_destroy(base);

@@ -57,6 +57,23 @@
  *                score min(min angle, asin(scaled Jacobian) + 15 deg) of their quads while
  *                every quad stays valid. The quads stage 5 leaves inverted are what stage 6
  *                starts from (the fit's quality report lists what is left at the end).
+ *   corner barrier (corner_barrier, ours): stages 3, 4 and 5 keep every corner that is valid when
+ *                each starts valid (the fold definition below: sine about the node's area-weighted
+ *                normal and about the quad's own normal >= AVM_FIT_FOLD_MARGIN). Guaranteed: no
+ *                iterate stage 3 or 4 keeps or reports, and no node move of stage 5, makes such a
+ *                corner invalid. Stages 3 and 4 run Ceres one iteration at a time; after each, the
+ *                nodes whose move would invalidate one are pulled back halfway towards where the
+ *                iteration started, again while one is invalid (all the way after 7 halvings, where
+ *                they were valid). Stage 3 holds the boundary nodes on their partners (where stage
+ *                2 put them), stage 4 needs no fold safeguard. In stage 5 each node moves towards
+ *                its relaxed-and-projected target only as far as the barrier allows (bisection of
+ *                the step), every repair candidate must keep the corners valid too, and a node left
+ *                off its surface then takes the best candidate point on the surface that keeps
+ *                them (or stays off it: stage 6 moves it onto the surface as far as validity allows
+ *                and the fit's report lists the nodes left off). Not guaranteed: that every node
+ *                reaches its surface, nor anything about corners that were invalid when the stage
+ *                started (they do not block the solve; each stage's opening and closing progress
+ *                reports count them).
  *   6 quality    Gauss-Seidel sweeps (at most quality_sweeps) over the interior nodes that
  *                have an invalid corner or a corner angle outside [30, 150] degrees in their
  *                neighbourhood (the corners of every node of their quads): the node moves in the
@@ -117,8 +134,8 @@
  *   h_q and lengths l0 are taken from the same layout.
  *   The umbrella term acts on the displacement from the stage-2 layout:
  *     r_i = sqrt(a_mc) [(1/|N(i)|) sum_j (v_j - v_i) - U_i], U_i its stage-2 value.
- * Safeguard: a quad that stage 4 folds (corner sine < sin 10 deg) gets its interior
- * nodes back from before that stage; stage 5 has its own repair (above).
+ * Safeguard (without corner_barrier): a quad that stage 4 folds (corner sine < sin 10 deg) gets
+ * its interior nodes back from before that stage; stage 5 has its own repair (above).
  *
  * Correspondence rules (stage 1 and 3): each boundary node set is mapped onto its target
  * curve (avm_template_target_curve()) by normalised arc length, piecewise between anchors:
@@ -199,6 +216,13 @@ typedef struct AvmFitParams {
                                      stage 3 only. Not in the paper: without it the bounded aspect and
                                      angle terms let the row at the free edge take a commissure's whole
                                      shear; in stage 4 it folded quads beside hand-drawn curves */
+  /* stages 3-5 */
+  int32_t corner_barrier;         /* 0: stages 3-5 as Algorithm 1 has them (stage 4 with its fold
+                                     safeguard); 1: they keep every corner that is valid when each starts
+                                     valid (the fold definition; "corner barrier" above): no Ceres iterate
+                                     of stage 3 or 4 and no node move of stage 5 makes one invalid. Corners
+                                     invalid when a stage starts are not covered, only counted (progress
+                                     reports) */
   /* stage 5 */
   int32_t projection_rounds;      /* 8: relaxation + projection rounds */
   double projection_relaxation;   /* 0.5: step of the tangential umbrella move, 0..1 */
@@ -308,6 +332,16 @@ typedef struct AvmFitProgress {
   double mean_distance;        /* mean node-to-target distance when known, else -1 (mm) */
   size_t node_count;
   const double* points;        /* 3*node_count current positions; valid only during the call */
+  /* Corner validity (the fold definition, AVM_FIT_FOLD_MARGIN) in the reports that open and close
+   * stages 3, 4 and 5 (component -1); -1 in every other report. */
+  int64_t invalid_corners;     /* corners invalid at this point */
+  int64_t corners_lost;        /* closing reports: corners valid when the stage opened and invalid now
+                                  (0 by construction with corner_barrier) */
+  int64_t steps_tried;         /* closing reports of stages 3 and 4: Ceres steps tried */
+  int64_t steps_rejected;      /* ... and rejected (by the corner barrier or the trust region) */
+  int64_t unreached_nodes;     /* closing report of stage 5: nodes its barrier left off their surface */
+  int64_t nodes_pulled_back;   /* closing reports of stages 3 and 4 with corner_barrier: node moves the
+                                  barrier pulled back, summed over the Ceres iterations */
 } AvmFitProgress;
 
 /* What stage 2's placement (place_template) did, per component (AVM_COMPONENT_*). */

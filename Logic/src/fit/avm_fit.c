@@ -134,26 +134,9 @@ static AvmStatus stage_smoothing(AvmFitState* s, const AvmQuadMesh* templ, const
   return AVM_OK;
 }
 
-/* Stages 3 and 4: one Ceres problem per component (avm_fit_ceres_stage). */
-static AvmStatus stage_optimise(AvmFitState* s, int stage) {
-  const AvmFitParams* p = s->params;
-  const int rounds = stage == AVM_FIT_STAGE_BOUNDARY ? p->boundary_rounds : p->relax_rounds;
-  const int iterations = stage == AVM_FIT_STAGE_BOUNDARY ? p->boundary_iterations : p->relax_iterations;
-  s->stage_iteration = 0;
-  if (rounds > 0) {
-    AvmStatus st = avm_fit_ceres_stage(s, stage, rounds, iterations, stage == AVM_FIT_STAGE_RELAXATION,
-                                       avm_fit_stage_start(stage), avm_fit_stage_share(stage));
-    if (st != AVM_OK) return st;
-  }
-  if (stage == AVM_FIT_STAGE_BOUNDARY) /* the boundary is final from here on */
-    for (size_t i = 0; i < s->n_nodes; ++i)
-      if (s->role[i] != AVM_NODE_INTERIOR) memcpy(s->x + 3 * i, s->y + 3 * i, 3 * sizeof(double));
-  return AVM_OK;
-}
-
-/* Safeguard of stage 4: a quad that a stage folded (a corner whose signed sine about
- * the quad's normal before the stage dropped below min_sine while it was above before)
- * gets its interior nodes back from before, repeated until no such quad is left (at most
+/* Safeguard of stage 4 without the corner barrier: a quad that a stage folded (a corner whose
+ * signed sine about the quad's normal before the stage dropped below min_sine while it was above
+ * before) gets its interior nodes back from before, repeated until no such quad is left (at most
  * 8 passes). Returns the number of quads restored. */
 static size_t restore_folded(AvmFitState* s, const double* before, double min_sine) {
   size_t restored = 0;
@@ -172,6 +155,43 @@ static size_t restore_folded(AvmFitState* s, const double* before, double min_si
     if (!now) break;
   }
   return restored;
+}
+
+/* Stages 3 and 4: one Ceres problem per component (avm_fit_ceres_stage), opened and closed by a
+ * progress report with the corner counts (avm_fit_guard_begin/end). With params->corner_barrier,
+ * stage 3 starts with the boundary nodes on their partners and holds them there, and Ceres keeps
+ * every corner valid at the stage's start valid; without it, stage 4 has the fold safeguard
+ * (restore_folded). */
+static AvmStatus stage_optimise(AvmFitState* s, int stage) {
+  const AvmFitParams* p = s->params;
+  const int rounds = stage == AVM_FIT_STAGE_BOUNDARY ? p->boundary_rounds : p->relax_rounds;
+  const int iterations = stage == AVM_FIT_STAGE_BOUNDARY ? p->boundary_iterations : p->relax_iterations;
+  s->stage_iteration = 0;
+  if (p->corner_barrier && stage == AVM_FIT_STAGE_BOUNDARY)
+    for (size_t i = 0; i < s->n_nodes; ++i)
+      if (s->role[i] != AVM_NODE_INTERIOR) memcpy(s->x + 3 * i, s->y + 3 * i, 3 * sizeof(double));
+  double* before = NULL;
+  if (!p->corner_barrier && stage == AVM_FIT_STAGE_RELAXATION) {
+    before = (double*)malloc(3 * s->n_nodes * sizeof(double) + 1);
+    if (!before) return avm_fail(s->ctx, AVM_ERR_NO_MEMORY, "fit: out of memory");
+    memcpy(before, s->x, 3 * s->n_nodes * sizeof(double));
+  }
+  AvmStatus st = avm_fit_guard_begin(s, stage);
+  if (st == AVM_OK && avm_fit_report_corners(s, stage, avm_fit_stage_start(stage)))
+    st = avm_fail(s->ctx, AVM_ERR_CANCELLED, "fit: cancelled in stage %d", stage);
+  if (st == AVM_OK && rounds > 0)
+    st = avm_fit_ceres_stage(s, stage, rounds, iterations, stage == AVM_FIT_STAGE_RELAXATION,
+                             avm_fit_stage_start(stage), avm_fit_stage_share(stage));
+  if (st == AVM_OK && stage == AVM_FIT_STAGE_BOUNDARY) /* the boundary is final from here on */
+    for (size_t i = 0; i < s->n_nodes; ++i)
+      if (s->role[i] != AVM_NODE_INTERIOR) memcpy(s->x + 3 * i, s->y + 3 * i, 3 * sizeof(double));
+  if (st == AVM_OK && before) restore_folded(s, before, kFoldSine);
+  free(before);
+  if (st != AVM_OK) return st;
+  avm_fit_guard_end(s, stage);
+  if (avm_fit_report_corners(s, stage, avm_fit_stage_start(stage) + avm_fit_stage_share(stage)))
+    return avm_fail(s->ctx, AVM_ERR_CANCELLED, "fit: cancelled in stage %d", stage);
+  return AVM_OK;
 }
 
 AvmStatus avm_fit_run(AvmContext* ctx, const AvmQuadMesh* templ, const AvmFitTargets* targets,
@@ -218,19 +238,9 @@ AvmStatus avm_fit_run_report(AvmContext* ctx, const AvmQuadMesh* templ, const Av
   }
   if (st == AVM_OK) st = stage_smoothing(&s, templ, xa, place);
   if (st == AVM_OK) st = stage_optimise(&s, AVM_FIT_STAGE_BOUNDARY);
-  double* before = st == AVM_OK ? (double*)malloc(3 * s.n_nodes * sizeof(double)) : NULL;
-  if (st == AVM_OK && !before) st = avm_fail(ctx, AVM_ERR_NO_MEMORY, "fit: out of memory");
-  if (st == AVM_OK) {
-    memcpy(before, s.x, 3 * s.n_nodes * sizeof(double));
-    st = stage_optimise(&s, AVM_FIT_STAGE_RELAXATION);
-    if (st == AVM_OK) restore_folded(&s, before, kFoldSine);
-  }
-  if (st == AVM_OK) {
-    memcpy(before, s.x, 3 * s.n_nodes * sizeof(double));
-    st = avm_fit_stage_projection(&s);
-  }
+  if (st == AVM_OK) st = stage_optimise(&s, AVM_FIT_STAGE_RELAXATION);
+  if (st == AVM_OK) st = avm_fit_stage_projection(&s);
   if (st == AVM_OK) st = avm_fit_stage_quality(&s, templ, targets);
-  free(before);
   if (st == AVM_OK && !avm_all_finite(s.x, 3 * s.n_nodes))
     st = avm_fail(ctx, AVM_ERR_NUMERIC, "fit: node positions became non-finite");
   if ((st == AVM_OK || (st == AVM_ERR_CANCELLED && started)) && avm_all_finite(s.x, 3 * s.n_nodes)) {

@@ -1,6 +1,8 @@
 // Thin C++ bridge from the fit (avm_fit*.c) to Ceres: the 12-parameter affine of stage 1
 // and the per-component sparse problems of stages 3 and 4 (loss terms in avm_fit.h).
-// Progress goes out through avm_fit_report() from a Ceres IterationCallback.
+// Progress goes out through avm_fit_report() from a Ceres IterationCallback. With the corner
+// barrier (avm_fit.h, corner_barrier) each solve is one iteration, followed by the barrier's
+// pull-back (avm_fit_guard_restore) and then the progress report.
 #include <ceres/ceres.h>
 
 #include <atomic>
@@ -9,11 +11,13 @@
 #include <mutex>
 #include <string>
 #include <thread>
+#include <utility>
 #include <new>
 #include <vector>
 
 #include "avm_fit_internal.h"
 #include "avm_internal.h"
+#include "avm_quad_metrics.h"
 
 namespace {
 
@@ -402,11 +406,23 @@ class ComponentCallback final : public ceres::IterationCallback {
   double f0_, f1_;
 };
 
+// Keeps the trust region radius of the last iteration (for the barrier's one-iteration solves).
+class RadiusCallback final : public ceres::IterationCallback {
+ public:
+  ceres::CallbackReturnType operator()(const ceres::IterationSummary& summary) override {
+    radius = summary.trust_region_radius;
+    return ceres::SOLVER_CONTINUE;
+  }
+  double radius = 0;
+};
+
 // Outcome of one component solve, kept apart from the context (which only the calling
 // thread may touch).
 struct SolveResult {
   AvmStatus status = AVM_OK;
   std::string message;
+  int64_t steps = 0, rejected = 0; /* Ceres steps tried and rejected over the rounds */
+  int64_t pulled = 0;               /* nodes the corner barrier pulled back (summed over its steps) */
 };
 
 // Stages 3 and 4 for component c on state s (the caller's, or the helper's private copy).
@@ -444,7 +460,7 @@ SolveResult SolveComponent(AvmFitState* s, AvmFitState* main, StageShared* share
           for (int j = s->nbr_offset[i]; j < s->nbr_offset[i + 1]; ++j) blocks.push_back(s->x + 3 * s->nbr[j]);
           problem.AddResidualBlock(new UmbrellaCost(deg, smc, s->umbrella_ref + 3 * i), nullptr, blocks);
         }
-      } else if (fix_boundary) {
+      } else if (fix_boundary || s->guard.enforced) { /* with the barrier, stage 3 holds them too */
         problem.SetParameterBlockConstant(xi);
       } else {
         problem.AddResidualBlock(new BoundaryCost(s->y + 3 * i, sb), nullptr, xi);
@@ -483,13 +499,56 @@ SolveResult SolveComponent(AvmFitState* s, AvmFitState* main, StageShared* share
     o.logging_type = ceres::SILENT;
     o.minimizer_progress_to_stdout = false;
     o.update_state_every_iteration = true;
-    o.callbacks.push_back(&callback);
+    const bool barrier = s->guard.enforced != 0;
+    RadiusCallback radius;
+    std::vector<double> prev, full;
+    std::vector<float> scale;
+    if (barrier) { /* one Ceres iteration per solve, each followed by the barrier (guarded_solve) */
+      o.max_num_iterations = 1;
+      o.callbacks.push_back(&radius);
+      prev.resize(3 * s->n_nodes);
+      full.resize(3 * s->n_nodes);
+      scale.resize(s->n_nodes);
+    } else {
+      o.callbacks.push_back(&callback);
+    }
+    // The corner barrier: after each Ceres iteration the nodes whose move would make a corner
+    // valid at the stage's start invalid are pulled back towards where the iteration started
+    // (avm_fit_guard_restore), so every iterate the stage keeps, reports and ends with has them
+    // valid. The trust region radius carries over from one iteration to the next.
+    auto guarded_solve = [&](ceres::Solver::Summary& summary) {
+      for (int it = 0; it < iterations; ++it) {
+        for (size_t k = 0; k < s->comp_node_count[c]; ++k) {
+          const int32_t i = s->comp_nodes[c][k];
+          for (int d = 0; d < 3; ++d) prev[3 * i + d] = s->x[3 * i + d];
+        }
+        ceres::Solve(o, &problem, &summary);
+        res.steps += summary.num_successful_steps + summary.num_unsuccessful_steps;
+        res.rejected += summary.num_unsuccessful_steps;
+        if (summary.termination_type == ceres::FAILURE) return;
+        for (size_t k = 0; k < s->comp_node_count[c]; ++k) {
+          const int32_t i = s->comp_nodes[c][k];
+          for (int d = 0; d < 3; ++d) full[3 * i + d] = s->x[3 * i + d];
+        }
+        res.pulled += avm_fit_guard_restore(s, c, s->x, prev.data(), full.data(), scale.data());
+        if (radius.radius > 0) o.initial_trust_region_radius = radius.radius;
+        if (callback.Step() == ceres::SOLVER_ABORT || shared->cancel.load()) return;
+        if (summary.termination_type == ceres::CONVERGENCE) return;
+      }
+    };
     for (int r = 0; r < rounds; ++r) {
       avm_fit_update_closest(s, c);
       update_quad_normals();
       callback.fraction_ = (double)r / rounds;
       ceres::Solver::Summary summary;
-      ceres::Solve(o, &problem, &summary);
+      if (barrier) {
+        o.initial_trust_region_radius = 1e4; /* Ceres's default, at every round's start */
+        guarded_solve(summary);
+      } else {
+        ceres::Solve(o, &problem, &summary);
+        res.steps += summary.num_successful_steps + summary.num_unsuccessful_steps;
+        res.rejected += summary.num_unsuccessful_steps;
+      }
       if (shared->cancel.load()) {
         res.status = AVM_ERR_CANCELLED;
         res.message = "fit: cancelled in stage " + std::to_string(stage);
@@ -566,6 +625,13 @@ AvmStatus avm_fit_ceres_stage(AvmFitState* s, int stage, int rounds, int iterati
       if (avm_fit_report(s, stage, -1, nullptr, -1.0, shared.last_fraction)) shared.cancel.store(1);
     }
     helper.join();
+  }
+  AvmFitCornerStats* stats = s->corner_stats + stage;
+  stats->steps = stats->rejected_steps = 0;
+  stats->pulled = 0;
+  for (int c = 0; c < ncomp; ++c) {
+    stats->steps += results[c].steps, stats->rejected_steps += results[c].rejected;
+    stats->pulled += results[c].pulled;
   }
   for (int c = 0; c < ncomp; ++c)
     if (results[c].status != AVM_OK && results[c].status != AVM_ERR_CANCELLED)

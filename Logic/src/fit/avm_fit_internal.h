@@ -23,6 +23,28 @@ typedef struct AvmFitTerms {
   double v[AVM_TERM_COUNT];
 } AvmFitTerms;
 
+/* The corner barrier of stages 3-5 (avm_fit_guard.c): the corners valid (fold definition,
+ * avm_quad_corner_margin >= AVM_QUAD_FOLD_MARGIN) when the current stage started. With
+ * params->corner_barrier the stage accepts no move that makes one of them invalid; corners
+ * invalid at the start are not covered (they must not block the solve), only counted. */
+typedef struct AvmFitGuard {
+  uint8_t* guarded;        /* 4 per quad (corner k of quad q at 4 q + k): 1 valid at the stage's start */
+  int32_t *nq_off, *nq;    /* node -> quads (CSR, avm_fit_node_quads) */
+  int stage;               /* the stage the set was taken for */
+  int enforced;            /* 1 while a stage with params->corner_barrier runs */
+} AvmFitGuard;
+
+/* Corner counts of one stage (-1: not counted). */
+typedef struct AvmFitCornerStats {
+  int64_t invalid_start;   /* corners invalid when the stage started (not covered by the barrier) */
+  int64_t invalid_end;     /* corners invalid when it ended */
+  int64_t lost;            /* corners valid at its start and invalid at its end (0 with the barrier) */
+  int64_t rejected_steps;  /* stages 3-4: Ceres steps rejected (by the barrier or the trust region) */
+  int64_t steps;           /* stages 3-4: Ceres steps tried */
+  int64_t unreached;       /* stage 5: nodes its barrier left off their surface */
+  int64_t pulled;          /* stages 3-4: node moves the barrier pulled back (over all iterations) */
+} AvmFitCornerStats;
+
 typedef struct AvmFitState {
   AvmContext* ctx;
   const AvmFitParams* params;
@@ -43,6 +65,13 @@ typedef struct AvmFitState {
   uint8_t* unresolved;     /* end of stage 5: 1 per quad that stage 5 left inverted (Verdict scaled
                               Jacobian <= 0, or turned against its stage-4 neighbourhood), for stage 6 */
   size_t unresolved_count; /* the number of such quads */
+  uint8_t* unreached;      /* end of stage 5 with the corner barrier: 1 per node whose every step onto
+                              its surface would have made a corner valid at the stage's start invalid,
+                              so it stopped short (stage 6 takes it the rest of the way); or NULL */
+  size_t unreached_count;  /* the number of such nodes */
+  AvmFitGuard guard;       /* the corner barrier of the running stage (3-5) */
+  AvmFitCornerStats corner_stats[AVM_FIT_STAGE_COUNT + 1]; /* by stage (3-5 filled) */
+  AvmFitCornerStats* report_stats; /* attached to the next progress report, then cleared (or NULL) */
   const int32_t* quads;    /* 4 per quad */
   int32_t* node_component; /* component per node */
   int32_t* quad_component; /* component per quad */
@@ -86,9 +115,34 @@ double avm_fit_stage_share(int stage);
 int avm_fit_report(AvmFitState* s, int stage, int component, const AvmFitTerms* terms, double mean_distance,
                    double fraction);
 
+/* A progress report (component -1, no terms) that opens or closes stage `stage` with its corner
+ * counts (s->corner_stats[stage]); returns non-zero when the caller cancelled. */
+int avm_fit_report_corners(AvmFitState* s, int stage, double fraction);
+
 /* Recompute closest points and normals of the nodes of component c on its surface;
  * returns the mean distance. */
 double avm_fit_update_closest(AvmFitState* s, int c);
+
+/* The corner barrier (avm_fit_guard.c). avm_fit_guard_begin takes the corners valid at s->x as
+ * the set the stage keeps (s->guard; enforced when params->corner_barrier) and counts the others
+ * (s->corner_stats[stage].invalid_start); avm_fit_guard_end counts the corners invalid at the end
+ * and those of the set lost, and stops enforcing. */
+AvmStatus avm_fit_guard_begin(AvmFitState* s, int stage);
+void avm_fit_guard_end(AvmFitState* s, int stage);
+/* 1 when every guarded corner at node v is valid at positions x. */
+int avm_fit_guard_node_ok(const AvmFitState* s, const double* x, int32_t v);
+/* 1 when node i's move left every guarded corner it can change valid at x (the corners at the
+ * nodes of i's quads); always 1 while the barrier is not enforced. */
+int avm_fit_guard_move_ok(const AvmFitState* s, const double* x, int32_t i);
+/* The barrier after a step of component c's nodes from prev to full (both 3 per node, s's node
+ * ids; x holds full on entry): while a guarded corner of the component is invalid at x, every node
+ * its validity depends on (the nodes of its node's quads) is pulled back halfway to prev (to prev
+ * itself after 7 halvings). Ends with every guarded corner valid: prev had them valid, and a
+ * corner whose nodes are all back at prev is as it was there. f: 1 float per node (scratch).
+ * Returns the number of nodes pulled back. */
+size_t avm_fit_guard_restore(const AvmFitState* s, int c, double* x, const double* prev, const double* full,
+                             float* f);
+void avm_fit_guard_free(AvmFitGuard* g);
 
 /* Area-weighted mesh normal per node at positions x (sum of its quads' diagonal cross
  * products, unit length; zero for a node without area): mn, 3 doubles per node. */

@@ -21,6 +21,7 @@ void avm_fit_params_default(AvmFitParams* p) {
   p->aspect_weight = 0.5;
   p->angle_weight = 0.5;
   p->grading_weight = 0.5;
+  p->corner_barrier = 0;
   p->projection_rounds = 8;
   p->projection_relaxation = 0.5;
   p->quality_sweeps = 12;
@@ -70,6 +71,7 @@ AvmStatus avm_fit_params_validate(AvmContext* ctx, const AvmFitParams* p) {
   COUNT(adapt_wall_rows, 0, 1);
   COUNT(adapt_leaflet_rows, 0, 1);
   COUNT(place_template, 0, 1);
+  COUNT(corner_barrier, 0, 1);
   WEIGHT(landmark_weight, 1e6);
   WEIGHT(boundary_weight, 1e8);
   WEIGHT(chamfer_weight, 1e6);

@@ -135,13 +135,24 @@ static double node_score(const AvmFitState* s, RepairGoal goal, int32_t i, const
  * directions x 8 radii up to 0.7); the node moves to the candidate with the highest node_score
  * when that beats its current one. Every candidate lies on the target surface. Returns 1 when
  * the node moved. */
-static int search_node(AvmFitState* s, RepairGoal goal, int32_t i, const double* mn, const double* ref_normal,
-                       const int32_t* nq_off, const int32_t* nq, int wide) {
+static int search_node_to(AvmFitState* s, RepairGoal goal, int32_t i, const double* mn, const double* ref_normal,
+                          const int32_t* nq_off, const int32_t* nq, int wide, int reach) {
   double* xi = s->x + 3 * i;
   const int c = s->node_component[i];
-  double keep[3], best[3], best_score = node_score(s, goal, i, ref_normal, nq_off, nq);
+  double keep[3], best[3], best_score = reach ? -INFINITY : node_score(s, goal, i, ref_normal, nq_off, nq);
   memcpy(keep, xi, sizeof keep);
   memcpy(best, keep, sizeof best);
+  for (int mode = 0; mode < 2 * reach; ++mode) { /* reach: the node's own projections too */
+    double cand[3];
+    if (mode == 0)
+      project_point(s, c, keep, mn + 3 * i, cand);
+    else
+      avm_bvh_closest(s->bvh[c], keep, cand, NULL);
+    memcpy(xi, cand, sizeof cand);
+    if (!avm_fit_guard_move_ok(s, s->x, i)) continue;
+    double score = node_score(s, goal, i, ref_normal, nq_off, nq);
+    if (score > best_score + 1e-9) best_score = score, memcpy(best, cand, sizeof best);
+  }
   double m[2][3] = {{0, 0, 0}, {0, 0, 0}};
   int32_t b = s->nbr_offset[i], e = s->nbr_offset[i + 1];
   if (e == b) return 0;
@@ -161,6 +172,7 @@ static int search_node(AvmFitState* s, RepairGoal goal, int32_t i, const double*
       else
         avm_bvh_closest(s->bvh[c], p, cand, NULL);
       memcpy(xi, cand, sizeof cand);
+      if (!avm_fit_guard_move_ok(s, s->x, i)) continue; /* the corner barrier (a no-op without it) */
       double score = node_score(s, goal, i, ref_normal, nq_off, nq);
       if (score > best_score + 1e-9) best_score = score, memcpy(best, cand, sizeof best);
     }
@@ -186,11 +198,35 @@ static int search_node(AvmFitState* s, RepairGoal goal, int32_t i, const double*
       for (int d = 0; d < 3; ++d) p[d] = keep[d] + rad * h * (cos(ang) * t1[d] + sin(ang) * t2[d]);
       project_point(s, c, p, nn, cand);
       memcpy(xi, cand, sizeof cand);
+      if (!avm_fit_guard_move_ok(s, s->x, i)) continue;
       double score = node_score(s, goal, i, ref_normal, nq_off, nq);
       if (score > best_score + 1e-9) best_score = score, memcpy(best, cand, sizeof best);
     }
   memcpy(xi, best, sizeof best);
   return best[0] != keep[0] || best[1] != keep[1] || best[2] != keep[2];
+}
+
+static int search_node(AvmFitState* s, RepairGoal goal, int32_t i, const double* mn, const double* ref_normal,
+                       const int32_t* nq_off, const int32_t* nq, int wide) {
+  return search_node_to(s, goal, i, mn, ref_normal, nq_off, nq, wide, 0);
+}
+
+/* Under the corner barrier: every movable node off its surface (its projection was cut short) goes
+ * to the candidate point on its surface (search_node's wide set and its own projections) that
+ * keeps the barrier's corners valid with the best repair quality, better than its current one or
+ * not (being on the surface comes first); it stays where none keeps them valid. Returns the nodes
+ * still off their surface. */
+static size_t reach_surfaces(AvmFitState* s, const double* ref_normal, const int32_t* nq_off, const int32_t* nq,
+                             double* mn) {
+  size_t off = 0;
+  avm_fit_mesh_normals(s, s->x, mn);
+  for (size_t i = 0; i < s->n_nodes; ++i) {
+    if (s->role[i] == AVM_NODE_POLYLINE) continue;
+    if (!(avm_bvh_closest(s->bvh[s->node_component[i]], s->x + 3 * i, NULL, NULL) > 1e-9)) continue;
+    search_node_to(s, REPAIR_FOLDS, (int32_t)i, mn, ref_normal, nq_off, nq, 1, 1);
+    off += avm_bvh_closest(s->bvh[s->node_component[i]], s->x + 3 * i, NULL, NULL) > 1e-9;
+  }
+  return off;
 }
 
 /* Node directions as the solid offset takes them (avm_fe_normals.c): area-weighted node
@@ -274,6 +310,7 @@ static int settle_with_neighbours(AvmFitState* s, int32_t i, const double* mn, c
     for (int32_t j = b - 1; j < e && ok; ++j) {
       const int32_t v = j < b ? i : s->nbr[j];
       for (int32_t k = nq_off[v]; k < nq_off[v + 1] && ok; ++k) ok = quad_valid(s->x, s->quads + 4 * nq[k], ref_normal + 3 * nq[k]);
+      ok = ok && avm_fit_guard_move_ok(s, s->x, v); /* every node that moved keeps the barrier's corners */
     }
   }
   if (!ok) {
@@ -326,6 +363,7 @@ static size_t repair_inverted(AvmFitState* s, const double* ref_normal, const in
           else
             project_point(s, c, p, mn + 3 * i, cand);
           memcpy(xi, cand, sizeof cand);
+          if (!avm_fit_guard_move_ok(s, s->x, (int32_t)i)) continue;
           int ok = 1;
           for (int32_t k = nq_off[i]; k < nq_off[i + 1] && ok; ++k) ok = quad_valid(s->x, s->quads + 4 * nq[k], ref_normal + 3 * nq[k]);
           const double qv = node_score(s, REPAIR_FOLDS, (int32_t)i, ref_normal, nq_off, nq);
@@ -384,6 +422,8 @@ static void reference_normals(const AvmFitState* s, double* ref_normal, double* 
 typedef struct ProjectJob {
   AvmFitState* s;
   const double* mn;
+  const double* from; /* the points projected (3n; s->x, or the relaxed points under the barrier) */
+  double* to;         /* their projections (s->x, or the barrier's targets) */
   double moved[2];
 } ProjectJob;
 
@@ -394,12 +434,43 @@ static void project_range(void* user, int part, size_t begin, size_t end) {
   for (size_t i = begin; i < end; ++i) {
     if (s->role[i] == AVM_NODE_POLYLINE) continue;
     double p[3];
-    memcpy(p, s->x + 3 * i, sizeof p);
-    project_point(s, s->node_component[i], p, job->mn + 3 * i, s->x + 3 * i);
-    sum += sqrt((p[0] - s->x[3 * i]) * (p[0] - s->x[3 * i]) + (p[1] - s->x[3 * i + 1]) * (p[1] - s->x[3 * i + 1]) +
-                (p[2] - s->x[3 * i + 2]) * (p[2] - s->x[3 * i + 2])) / (double)s->n_nodes;
+    const double* out = job->to + 3 * i;
+    memcpy(p, job->from + 3 * i, sizeof p);
+    project_point(s, s->node_component[i], p, job->mn + 3 * i, job->to + 3 * i);
+    sum += sqrt((p[0] - out[0]) * (p[0] - out[0]) + (p[1] - out[1]) * (p[1] - out[1]) + (p[2] - out[2]) * (p[2] - out[2])) /
+           (double)s->n_nodes;
   }
   job->moved[part] = sum;
+}
+
+/* Bisections of a node's step under the corner barrier: the step is cut to within 2^-10 of the
+ * farthest fraction that keeps the barrier's corners valid. */
+enum { kBisections = 10 };
+
+/* Under the corner barrier: node i moves from where it is towards target, all the way when that
+ * keeps every corner the barrier covers valid, else by bisection as far as it does (possibly not
+ * at all). Returns the fraction of the step taken. */
+static double guarded_step(AvmFitState* s, int32_t i, const double* target) {
+  double* xi = s->x + 3 * i;
+  double start[3], d[3];
+  memcpy(start, xi, sizeof start);
+  avm_sub3(target, start, d);
+  memcpy(xi, target, sizeof start);
+  if (avm_fit_guard_move_ok(s, s->x, i)) return 1.0;
+  double lo = 0.0, hi = 1.0;
+  for (int h = 0; h < kBisections; ++h) {
+    const double f = 0.5 * (lo + hi);
+    for (int k = 0; k < 3; ++k) xi[k] = start[k] + f * d[k];
+    if (avm_fit_guard_move_ok(s, s->x, i))
+      lo = f;
+    else
+      hi = f;
+  }
+  if (lo == 0.0)
+    memcpy(xi, start, sizeof start);
+  else
+    for (int k = 0; k < 3; ++k) xi[k] = start[k] + lo * d[k];
+  return lo;
 }
 
 /* Stage 5: rounds of a tangential relaxation that restores the stage-4 layout
@@ -408,7 +479,13 @@ static void project_range(void* user, int part, size_t begin, size_t end) {
  * non-polyline node onto S_c along its mesh normal (project_point: nodes move only across
  * the surface, so their tangential order, which the closest point on a rough surface does
  * not keep, is kept), then the local repair of inverted quads (repair_inverted). Every
- * operation that ends the stage leaves the nodes on their surfaces. */
+ * operation that ends the stage leaves the nodes on their surfaces.
+ * With the corner barrier (params->corner_barrier) the stage keeps every corner that was valid when
+ * it started valid: each round's targets (relaxed, then projected) are computed for all nodes from
+ * the same positions, and each node then moves towards its target, in node order, only as far as
+ * the barrier allows (guarded_step); every repair candidate is taken only when it keeps them valid
+ * too. A node that this leaves off its surface is marked in s->unreached (stage 6 moves it onto
+ * the surface as far as validity allows, and the fit's report lists what stays off). */
 AvmStatus avm_fit_stage_projection(AvmFitState* s) {
   const size_t n = s->n_nodes;
   const double lambda = s->params->projection_relaxation;
@@ -418,9 +495,20 @@ AvmStatus avm_fit_stage_projection(AvmFitState* s) {
   double* ref_normal = (double*)malloc(3 * s->n_quads * sizeof(double) + 1);
   uint8_t* mark = (uint8_t*)malloc(n + 1);
   int32_t *nq_off = NULL, *nq = NULL;
+  double *relaxed = NULL, *target = NULL; /* under the corner barrier: relaxed points and their projections */
   AvmStatus st = !step || !mn || !ref_normal || !mark ? avm_fail(s->ctx, AVM_ERR_NO_MEMORY, "fit: out of memory")
                                                      : avm_fit_node_quads(s, &nq_off, &nq);
+  if (st == AVM_OK) st = avm_fit_guard_begin(s, AVM_FIT_STAGE_PROJECTION);
+  if (st == AVM_OK && s->guard.enforced) {
+    relaxed = (double*)malloc(3 * n * sizeof(double) + 1);
+    target = (double*)malloc(3 * n * sizeof(double) + 1);
+    if (!relaxed || !target) st = avm_fail(s->ctx, AVM_ERR_NO_MEMORY, "fit: out of memory");
+  }
   if (st != AVM_OK) goto done;
+  if (avm_fit_report_corners(s, AVM_FIT_STAGE_PROJECTION, avm_fit_stage_start(AVM_FIT_STAGE_PROJECTION))) {
+    st = avm_fail(s->ctx, AVM_ERR_CANCELLED, "fit: cancelled in stage 5");
+    goto done;
+  }
   reference_normals(s, ref_normal, step);
   s->stage_iteration = 0;
   const int rounds = s->params->projection_rounds;
@@ -438,14 +526,22 @@ AvmStatus avm_fit_stage_projection(AvmFitState* s) {
         double dn = (delta[0] * nn[0] + delta[1] * nn[1] + delta[2] * nn[2]);
         for (int d = 0; d < 3; ++d) step[3 * i + d] = lambda * (delta[d] - dn * nn[d]) / (double)(e > b ? e - b : 1);
       }
+      double* moved = relaxed ? relaxed : s->x;
+      if (relaxed) memcpy(relaxed, s->x, 3 * n * sizeof(double));
       for (size_t i = 0; i < n; ++i)
         if (s->role[i] == AVM_NODE_INTERIOR)
-          for (int d = 0; d < 3; ++d) s->x[3 * i + d] += step[3 * i + d];
+          for (int d = 0; d < 3; ++d) moved[3 * i + d] += step[3 * i + d];
+    } else if (relaxed) {
+      memcpy(relaxed, s->x, 3 * n * sizeof(double));
     }
-    ProjectJob job = {s, mn, {0, 0}};
+    ProjectJob job = {s, mn, relaxed ? relaxed : s->x, relaxed ? target : s->x, {0, 0}};
     avm_parallel_halves(s->params->num_threads, n, project_range, &job);
+    if (relaxed) /* the barrier: each node as far towards its target as its corners allow */
+      for (size_t i = 0; i < n; ++i)
+        if (s->role[i] != AVM_NODE_POLYLINE) guarded_step(s, (int32_t)i, target + 3 * i);
     const double mean = job.moved[0] + job.moved[1];
     if (r == rounds) {
+      if (relaxed) reach_surfaces(s, ref_normal, nq_off, nq, mn);
       repair_inverted(s, ref_normal, nq_off, nq, mn, mark);
       repair_angles(s, ref_normal, nq_off, nq, mn, mark);
       /* corners tangled against the node normal (what a solid offset cannot survive) */
@@ -457,6 +553,7 @@ AvmStatus avm_fit_stage_projection(AvmFitState* s) {
       repair_passes(s, REPAIR_TANGLES, ref_normal, nq_off, nq, mn, mark);
       free(s->dirs);
       s->dirs = NULL;
+      if (relaxed) reach_surfaces(s, ref_normal, nq_off, nq, mn); /* the repairs may have made room */
       /* what stage 5 could not make valid, for stage 6 and the report */
       free(s->unresolved);
       s->unresolved = (uint8_t*)calloc(s->n_quads + 1, 1);
@@ -467,6 +564,20 @@ AvmStatus avm_fit_stage_projection(AvmFitState* s) {
       s->unresolved_count = 0;
       for (size_t q = 0; q < s->n_quads; ++q)
         if (!quad_valid(s->x, s->quads + 4 * q, ref_normal + 3 * q)) s->unresolved[q] = 1, ++s->unresolved_count;
+      /* nodes the barrier kept off their surface (none without it: every move is onto the surface) */
+      free(s->unreached);
+      s->unreached = (uint8_t*)calloc(n + 1, 1);
+      if (!s->unreached) {
+        st = avm_fail(s->ctx, AVM_ERR_NO_MEMORY, "fit: out of memory for the report of stage 5");
+        goto done;
+      }
+      s->unreached_count = 0;
+      for (size_t i = 0; i < n && s->guard.enforced; ++i)
+        if (s->role[i] != AVM_NODE_POLYLINE && avm_bvh_closest(s->bvh[s->node_component[i]], s->x + 3 * i, NULL, NULL) > 1e-9)
+          s->unreached[i] = 1, ++s->unreached_count;
+      avm_fit_guard_end(s, AVM_FIT_STAGE_PROJECTION);
+      s->corner_stats[AVM_FIT_STAGE_PROJECTION].unreached = (int64_t)s->unreached_count;
+      s->report_stats = s->corner_stats + AVM_FIT_STAGE_PROJECTION;
     }
     if (avm_fit_report(s, AVM_FIT_STAGE_PROJECTION, -1, NULL, mean,
                        avm_fit_stage_start(AVM_FIT_STAGE_PROJECTION) + avm_fit_stage_share(AVM_FIT_STAGE_PROJECTION) * (r + 1) / (double)(rounds + 1))) {
@@ -475,6 +586,10 @@ AvmStatus avm_fit_stage_projection(AvmFitState* s) {
     }
   }
 done:
+  s->report_stats = NULL;
+  s->guard.enforced = 0;
+  free(relaxed);
+  free(target);
   free(step);
   free(mn);
   free(ref_normal);

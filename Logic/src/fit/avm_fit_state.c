@@ -43,8 +43,27 @@ int avm_fit_report(AvmFitState* s, int stage, int component, const AvmFitTerms* 
   p.mean_distance = mean_distance;
   p.node_count = s->n_nodes;
   p.points = s->x;
+  p.invalid_corners = p.corners_lost = p.steps_tried = p.steps_rejected = p.unreached_nodes = p.nodes_pulled_back = -1;
+  if (s->report_stats) { /* a report that opens or closes a stage with the corner barrier's counts */
+    const AvmFitCornerStats* c = s->report_stats;
+    p.invalid_corners = c->invalid_end >= 0 ? c->invalid_end : c->invalid_start;
+    p.corners_lost = c->lost;
+    p.steps_tried = c->steps;
+    p.steps_rejected = c->rejected_steps;
+    p.unreached_nodes = c->unreached;
+    p.nodes_pulled_back = c->pulled;
+    s->report_stats = NULL;
+  }
   if (s->progress(s->user, &p) != 0) s->cancelled = 1;
   return s->cancelled;
+}
+
+int avm_fit_report_corners(AvmFitState* s, int stage, double fraction) {
+  if (stage < 1 || stage > AVM_FIT_STAGE_COUNT) return s->cancelled;
+  s->report_stats = s->corner_stats + stage;
+  const int cancelled = avm_fit_report(s, stage, -1, NULL, -1.0, fraction);
+  s->report_stats = NULL;
+  return cancelled;
 }
 
 double avm_fit_update_closest(AvmFitState* s, int c) {
@@ -70,6 +89,8 @@ double avm_fit_update_closest(AvmFitState* s, int c) {
 
 void avm_fit_state_free(AvmFitState* s) {
   free(s->unresolved);
+  free(s->unreached);
+  avm_fit_guard_free(&s->guard);
   free(s->angle_from_shape);
   free(s->x);
   free(s->x_ref);
@@ -147,6 +168,10 @@ AvmStatus avm_fit_state_init(AvmFitState* s, AvmContext* ctx, const AvmQuadMesh*
   s->role = (uint8_t*)calloc(n, 1);
   if (!s->x || !s->x_ref || !s->shape_ref || !s->y || !s->umbrella_ref || !s->closest || !s->normal || !s->node_component || !s->quad_component || !s->role)
     return avm_fail(ctx, AVM_ERR_NO_MEMORY, "fit: out of memory for %zu nodes", n);
+  for (int k = 0; k <= AVM_FIT_STAGE_COUNT; ++k) {
+    AvmFitCornerStats* c = s->corner_stats + k;
+    c->invalid_start = c->invalid_end = c->lost = c->rejected_steps = c->steps = c->unreached = c->pulled = -1;
+  }
   memcpy(s->x, s->x0, 3 * n * sizeof(double));
   memcpy(s->shape_ref, s->x0, 3 * n * sizeof(double));
   for (size_t i = 0; i < n; ++i) s->node_component[i] = -1;
