@@ -222,7 +222,11 @@ typedef struct AvmFitParams {
                                      valid (the fold definition; "corner barrier" above): no Ceres iterate
                                      of stage 3 or 4 and no node move of stage 5 makes one invalid. Corners
                                      invalid when a stage starts are not covered, only counted (progress
-                                     reports) */
+                                     reports). Off by default: on 20 noise-free stress fits it lost no
+                                     valid corner (8674 without it) and left 87 % fewer folded quads, but
+                                     15 -> 56 inverted, interior nodes off their surface in 16 of 20 fits
+                                     (up to 1.24 mm), median Hausdorff 0.656 -> 0.781 mm
+                                     (results/fit_stress.md) */
   /* stage 5 */
   int32_t projection_rounds;      /* 8: relaxation + projection rounds */
   double projection_relaxation;   /* 0.5: step of the tangential umbrella move, 0..1 */
