@@ -94,6 +94,9 @@ avm_add_c_test(test_fit_cli)
 # The fit and its quality report on 24 cases of two valve families (fit_stress_cases.h); 60-90 s.
 avm_add_c_test(test_fit_stress PRIVATE_API)
 set_tests_properties(test_fit_stress PROPERTIES TIMEOUT 600 LABELS cohort)
+# The corner barrier of stages 3-5 on 24 stress cases of both families (about 100 s of CPU).
+avm_add_c_test(test_fit_barrier PRIVATE_API)
+set_tests_properties(test_fit_barrier PROPERTIES TIMEOUT 600 LABELS cohort)
 add_dependencies(test_fit_cli avm)
 # Stage 2 by placement through the targets' charts on 24 cases of two families; about 30 s.
 avm_add_c_test(test_fit_place PRIVATE_API)
