@@ -6,19 +6,10 @@
  * valid corners lost over stages 3-5 and over stages 3-6 measured here independently
  * (fsc_corner_validity on the positions of stage 3's opening report, stage 5's closing report and
  * the fitted mesh), and the bars of fsc_measure (Hausdorff when the noise is 0).
- * Usage: bench_fit_barrier OUT.jsonl [cases_per_family] [triangles] [noise_mm] [first] [corner_barrier] */
-#define _POSIX_C_SOURCE 200809L
-#include <stdio.h>
-#include <stdlib.h>
-#include <time.h>
-
+ * Usage: bench_fit_barrier OUT.jsonl [cases_per_family] [triangles] [noise_mm] [first] [corner_barrier]
+ * [name=value ...] (fit_bench_common.h: e.g. place_template=1 for the barrier with the placement). */
+#include "fit_bench_common.h"
 #include "fit_stress_cases.h"
-
-static double now(void) {
-  struct timespec t;
-  clock_gettime(CLOCK_MONOTONIC, &t);
-  return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
-}
 
 typedef struct StageLog {
   long long invalid_start, invalid_end, lost, steps, rejected, unreached, pulled;
@@ -38,10 +29,10 @@ static int on_progress(void* user, const AvmFitProgress* p) {
   StageLog* s = r->st + p->stage;
   double** keep = NULL;
   if (p->corners_lost < 0) { /* opening report */
-    s->invalid_start = p->invalid_corners, s->t_open = now();
+    s->invalid_start = p->invalid_corners, s->t_open = fbc_now();
     if (p->stage == AVM_FIT_STAGE_BOUNDARY) keep = &r->x3;
   } else {
-    s->invalid_end = p->invalid_corners, s->lost = p->corners_lost, s->t_close = now();
+    s->invalid_end = p->invalid_corners, s->lost = p->corners_lost, s->t_close = fbc_now();
     s->steps = p->steps_tried, s->rejected = p->steps_rejected, s->unreached = p->unreached_nodes;
     s->pulled = p->nodes_pulled_back;
     if (p->stage == AVM_FIT_STAGE_PROJECTION) keep = &r->x5;
@@ -69,7 +60,7 @@ static size_t lost_between(const AvmQuadMesh* m, const double* a, const double* 
 
 int main(int argc, char** argv) {
   if (argc < 2) {
-    fprintf(stderr, "usage: bench_fit_barrier OUT.jsonl [cases_per_family] [triangles] [noise_mm] [first] [corner_barrier]\n");
+    fprintf(stderr, "usage: bench_fit_barrier OUT.jsonl [cases_per_family] [triangles] [noise_mm] [first] [corner_barrier] [name=value ...]\n");
     return 2;
   }
   const int count = argc > 2 ? atoi(argv[2]) : 10, triangles = argc > 3 ? atoi(argv[3]) : 20000;
@@ -77,7 +68,8 @@ int main(int argc, char** argv) {
   const int first = argc > 5 ? atoi(argv[5]) : 0;
   AvmFitParams params;
   avm_fit_params_default(&params);
-  if (argc > 6) params.corner_barrier = atoi(argv[6]);
+  static const char* const kPositional[] = {"corner_barrier"};
+  if (!fbc_params(argc, argv, 6, kPositional, 1, &params)) return 2;
   FILE* out = fopen(argv[1], "w");
   if (!out) {
     fprintf(stderr, "bench_fit_barrier: cannot write %s\n", argv[1]);
@@ -97,9 +89,9 @@ int main(int argc, char** argv) {
       Run run;
       memset(&run, 0, sizeof run);
       AvmQuadMesh* fit = NULL;
-      const double t0 = now();
+      const double t0 = fbc_now();
       AvmStatus st = avm_fit_run(ctx, templ, t, &params, on_progress, &run, &fit);
-      const double seconds = now() - t0;
+      const double seconds = fbc_now() - t0;
       if (st != AVM_OK) {
         fprintf(out, "{\"family\":%d,\"case\":%d,\"barrier\":%d,\"status\":\"%s\",\"message\":\"%s\"}\n", family, i,
                 params.corner_barrier, avm_status_name(st), avm_context_message(ctx));

@@ -1,4 +1,5 @@
-/* Benchmark helper (header-only) shared by bench_fit_stress.c and bench_fit_where.c: the wall
+/* Benchmark helper (header-only) shared by bench_fit_stress.c, bench_fit_where.c, bench_fit_barrier.c
+ * and bench_fe_stress_fits.c: the wall
  * clock and the fit parameters a run overrides. Arguments after the common ones are either
  * positional (the benchmark's own list of parameter names, in order) or name=value for any
  * parameter of fbc_param_names (for A/B runs: `bench_fit_stress out.jsonl 10 20000 0.1 0
@@ -27,6 +28,7 @@ static inline int32_t* fbc_param(AvmFitParams* p, const char* name) {
   FBC_FIELD(adapt_wall_rows)
   FBC_FIELD(adapt_leaflet_rows)
   FBC_FIELD(place_template)
+  FBC_FIELD(corner_barrier)
   FBC_FIELD(quality_sweeps)
   FBC_FIELD(quality_boundary)
   FBC_FIELD(quality_untangle)
