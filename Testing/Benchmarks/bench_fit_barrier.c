@@ -9,7 +9,6 @@
  * Usage: bench_fit_barrier OUT.jsonl [cases_per_family] [triangles] [noise_mm] [first] [corner_barrier]
  * [name=value ...] (fit_bench_common.h: e.g. place_template=1 for the barrier with the placement). */
 #include "fit_bench_common.h"
-#include "fit_stress_cases.h"
 
 typedef struct StageLog {
   long long invalid_start, invalid_end, lost, steps, rejected, unreached, pulled;
@@ -58,73 +57,56 @@ static size_t lost_between(const AvmQuadMesh* m, const double* a, const double* 
   return lost;
 }
 
-int main(int argc, char** argv) {
-  if (argc < 2) {
-    fprintf(stderr, "usage: bench_fit_barrier OUT.jsonl [cases_per_family] [triangles] [noise_mm] [first] [corner_barrier] [name=value ...]\n");
-    return 2;
-  }
-  const int count = argc > 2 ? atoi(argv[2]) : 10, triangles = argc > 3 ? atoi(argv[3]) : 20000;
-  const double noise = argc > 4 ? atof(argv[4]) : 0.0;
-  const int first = argc > 5 ? atoi(argv[5]) : 0;
-  AvmFitParams params;
-  avm_fit_params_default(&params);
-  static const char* const kPositional[] = {"corner_barrier"};
-  if (!fbc_params(argc, argv, 6, kPositional, 1, &params)) return 2;
-  FILE* out = fopen(argv[1], "w");
-  if (!out) {
-    fprintf(stderr, "bench_fit_barrier: cannot write %s\n", argv[1]);
-    return 1;
-  }
-  AvmContext* ctx = avm_context_create();
-  AvmQuadMesh* templ = NULL;
-  if (avm_template_generate(ctx, NULL, NULL, &templ) != AVM_OK) {
-    fprintf(stderr, "bench_fit_barrier: %s\n", avm_context_message(ctx));
-    return 1;
-  }
-  for (int i = first; i < first + count; ++i)
-    for (int family = 1; family <= 2; ++family) {
-      FscInfo info;
-      AvmFitTargets* t = fsc_make(ctx, family, i, triangles, noise, NULL, &info);
-      if (!t) continue;
-      Run run;
-      memset(&run, 0, sizeof run);
-      AvmQuadMesh* fit = NULL;
-      const double t0 = fbc_now();
-      AvmStatus st = avm_fit_run(ctx, templ, t, &params, on_progress, &run, &fit);
-      const double seconds = fbc_now() - t0;
-      if (st != AVM_OK) {
-        fprintf(out, "{\"family\":%d,\"case\":%d,\"barrier\":%d,\"status\":\"%s\",\"message\":\"%s\"}\n", family, i,
-                params.corner_barrier, avm_status_name(st), avm_context_message(ctx));
-      } else {
-        FscBars b = fsc_measure(ctx, fit, t, noise == 0);
-        const long long lost35 = run.x3 && run.x5 ? (long long)lost_between(fit, run.x3, run.x5) : -1;
-        const long long lost36 = run.x3 ? (long long)lost_between(fit, run.x3, avm_quadmesh_points(fit)) : -1;
-        fprintf(out,
-                "{\"family\":%d,\"case\":%d,\"barrier\":%d,\"mesher\":%d,\"hinge_to_rim_mm\":%.3f,\"noise_mm\":%.3g,"
-                "\"fit_seconds\":%.3f,\"lost_3_5\":%lld,\"lost_3_6\":%lld,\"inverted\":%zu,\"folded\":%zu,"
-                "\"angle_share\":%.5f,\"aspect_median\":[%.4f,%.4f,%.4f,%.4f],\"aspect_worst\":%.4f,"
-                "\"hausdorff_mm\":%.4f,\"surface_max_mm\":%.3g,\"curve_max_mm\":%.3g,\"landmark_max_mm\":%.4f,\"stages\":{",
-                family, i, params.corner_barrier, info.mesher, info.hinge_to_rim_mm, noise, seconds, lost35, lost36,
-                b.inverted, b.folded, b.angle_share, b.aspect_median[0], b.aspect_median[1], b.aspect_median[2],
-                b.aspect_median[3], b.aspect_worst, noise == 0 ? b.hausdorff : -1.0, b.surface_max, b.curve_max,
-                b.landmark_max);
-        for (int s = AVM_FIT_STAGE_BOUNDARY; s <= AVM_FIT_STAGE_PROJECTION; ++s) {
-          const StageLog* l = run.st + s;
-          fprintf(out,
-                  "%s\"%d\":{\"invalid_start\":%lld,\"invalid_end\":%lld,\"lost\":%lld,\"steps\":%lld,\"rejected\":%lld,"
-                  "\"unreached\":%lld,\"pulled\":%lld,\"seconds\":%.3f}",
-                  s > AVM_FIT_STAGE_BOUNDARY ? "," : "", s, l->invalid_start, l->invalid_end, l->lost, l->steps,
-                  l->rejected, l->unreached, l->pulled, l->t_close - l->t_open);
-        }
-        fprintf(out, "}}\n");
-      }
-      fflush(out);
-      free(run.x3), free(run.x5);
-      avm_quadmesh_destroy(fit);
-      avm_fit_targets_destroy(t);
+/* One case: the fit with the progress log, one JSON line. */
+static void run_case(const FbcCase* cs) {
+  AvmContext* ctx = cs->ctx;
+  const AvmFitTargets* t = cs->targets;
+  const int family = cs->family, i = cs->index;
+  const double noise = cs->noise_mm;
+  FILE* out = cs->out;
+  if (!t) return;
+  Run run;
+  memset(&run, 0, sizeof run);
+  AvmQuadMesh* fit = NULL;
+  const double t0 = fbc_now();
+  AvmStatus st = avm_fit_run(ctx, cs->templ, t, cs->params, on_progress, &run, &fit);
+  const double seconds = fbc_now() - t0;
+  if (st != AVM_OK) {
+    fprintf(out, "{\"family\":%d,\"case\":%d,\"barrier\":%d,\"status\":\"%s\",\"message\":\"%s\"}\n", family, i,
+            cs->params->corner_barrier, avm_status_name(st), avm_context_message(ctx));
+  } else {
+    FscBars b = fsc_measure(ctx, fit, t, noise == 0);
+    const long long lost35 = run.x3 && run.x5 ? (long long)lost_between(fit, run.x3, run.x5) : -1;
+    const long long lost36 = run.x3 ? (long long)lost_between(fit, run.x3, avm_quadmesh_points(fit)) : -1;
+    fprintf(out,
+            "{\"family\":%d,\"case\":%d,\"barrier\":%d,\"mesher\":%d,\"hinge_to_rim_mm\":%.3f,\"noise_mm\":%.3g,"
+            "\"fit_seconds\":%.3f,\"lost_3_5\":%lld,\"lost_3_6\":%lld,\"inverted\":%zu,\"folded\":%zu,"
+            "\"angle_share\":%.5f,\"aspect_median\":[%.4f,%.4f,%.4f,%.4f],\"aspect_worst\":%.4f,"
+            "\"hausdorff_mm\":%.4f,\"surface_max_mm\":%.3g,\"curve_max_mm\":%.3g,\"landmark_max_mm\":%.4f,\"stages\":{",
+            family, i, cs->params->corner_barrier, cs->info.mesher, cs->info.hinge_to_rim_mm, noise, seconds, lost35, lost36,
+            b.inverted, b.folded, b.angle_share, b.aspect_median[0], b.aspect_median[1], b.aspect_median[2],
+            b.aspect_median[3], b.aspect_worst, noise == 0 ? b.hausdorff : -1.0, b.surface_max, b.curve_max,
+            b.landmark_max);
+    for (int s = AVM_FIT_STAGE_BOUNDARY; s <= AVM_FIT_STAGE_PROJECTION; ++s) {
+      const StageLog* l = run.st + s;
+      fprintf(out,
+              "%s\"%d\":{\"invalid_start\":%lld,\"invalid_end\":%lld,\"lost\":%lld,\"steps\":%lld,\"rejected\":%lld,"
+              "\"unreached\":%lld,\"pulled\":%lld,\"seconds\":%.3f}",
+              s > AVM_FIT_STAGE_BOUNDARY ? "," : "", s, l->invalid_start, l->invalid_end, l->lost, l->steps,
+              l->rejected, l->unreached, l->pulled, l->t_close - l->t_open);
     }
-  fclose(out);
-  avm_quadmesh_destroy(templ);
-  avm_context_destroy(ctx);
-  return 0;
+    fprintf(out, "}}\n");
+  }
+  fflush(out);
+  free(run.x3), free(run.x5);
+  avm_quadmesh_destroy(fit);
+}
+
+int main(int argc, char** argv) {
+  static const char* const kPositional[] = {"corner_barrier"};
+  static const FbcSpec kSpec = {"bench_fit_barrier",
+                                "usage: bench_fit_barrier OUT.jsonl [cases_per_family] [triangles] [noise_mm] [first] "
+                                "[corner_barrier] [name=value ...]",
+                                10, 0.0, kPositional, 1, 0};
+  return fbc_main(argc, argv, &kSpec, run_case, NULL);
 }
