@@ -1,6 +1,7 @@
-"""Pieces the end-to-end checks share (check_surfaces.py, check_train_manifest.py): a command that must
-exit with a given code, and the checks' ending (every failure listed, exit code 1; otherwise "all checks
-passed", 0)."""
+"""Pieces the end-to-end checks share: a command that must exit with a given code (check_surfaces.py,
+check_train_manifest.py), and the one list of failed checks every check script ends with (those two, the
+FE checks through fe_solvers, the inference checks through infer_check_common): each failure printed as
+it is found, then the count and exit code 1, or "all checks passed" and 0."""
 import subprocess
 import sys
 
@@ -16,11 +17,27 @@ def run(cmd, expect=0, **kw):
     return r
 
 
-def finish(failures):
-    """The exit code of a check that collected failures (strings): each printed as "FAIL: ...", then 1;
-    "all checks passed" and 0 when there are none."""
-    if failures:
-        print("\n".join("FAIL: " + f for f in failures))
-        return 1
-    print("all checks passed")
-    return 0
+class Failures(list):
+    """The failed checks of one check script."""
+
+    def fail(self, what):
+        """Records what and prints it as "FAIL: what"."""
+        self.append(what)
+        print("FAIL:", what, flush=True)
+
+    def check(self, cond, what, known=False):
+        """Records and prints what unless cond; known=True prints it as a known failure and records nothing."""
+        if not cond:
+            if known:
+                print("KNOWN FAILURE:", what.splitlines()[0])
+            else:
+                self.fail(what)
+        return cond
+
+    def exit_code(self):
+        """Prints how many checks failed (or that all passed) and returns the script's exit code."""
+        if self:
+            print(f"{len(self)} check(s) failed")
+            return 1
+        print("all checks passed")
+        return 0

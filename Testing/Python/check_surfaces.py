@@ -29,7 +29,7 @@ from scipy.spatial import cKDTree
 from vtk.util.numpy_support import vtk_to_numpy
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from check_common import finish, run  # noqa: E402
+from check_common import Failures, run  # noqa: E402
 
 MEAN_VOXELS = 0.5          # extracted -> generating, mean
 MAX_VOXELS = 2.0           # extracted -> generating, max (the wall's across a coronary ostium, bridged, included)
@@ -127,10 +127,9 @@ def write_seg_nrrd(labels_path, out_path):
         f.write(data)
 
 
-def check_case(avm, case, seg, out, voxel, label):
+def check_case(failures, avm, case, seg, out, voxel, label):
     run([avm, "surfaces", "--labels", seg, "--out", out, "--cut-curves", case, "--quiet", "--report", out + "/report.json"])
     report = json.load(open(out + "/report.json"))
-    worst = []
     for s in STRUCTURES:
         got = read_surface(f"{out}/{s}.vtp")
         ref = read_surface(f"{case}/{s}.vtp")
@@ -141,14 +140,13 @@ def check_case(avm, case, seg, out, voxel, label):
               f"generating->extracted mean {back.mean():.3f} max {back.max():.3f} mm; loops {loops}")
         limit = MAX_VOXELS * voxel
         if d.mean() > MEAN_VOXELS * voxel or d.max() > limit:
-            worst.append(f"{s}: extracted->generating mean {d.mean():.3f} max {d.max():.3f} mm (voxel {voxel:.3f})")
+            failures.fail(f"{s}: extracted->generating mean {d.mean():.3f} max {d.max():.3f} mm (voxel {voxel:.3f})")
         if back.max() > COVER_VOXELS * voxel:
-            worst.append(f"{s}: the generating surface is up to {back.max():.3f} mm from the extracted one")
+            failures.fail(f"{s}: the generating surface is up to {back.max():.3f} mm from the extracted one")
         if s != "wall" and loops != 1:
-            worst.append(f"{s}: {loops} boundary loops (one open sheet expected)")
+            failures.fail(f"{s}: {loops} boundary loops (one open sheet expected)")
     if report["structures"]["wall"]["boundary_loops"] != 2:
-        worst.append("the wall is not an open tube with two rims")
-    return worst
+        failures.fail("the wall is not an open tube with two rims")
 
 
 def quality(mesh):
@@ -177,9 +175,8 @@ def check_fit(avm, case, out):
     return e, quality(f"{out}/fit.vtp"), quality(f"{out}/fit_generating.vtp")
 
 
-def check_refusals(avm, case, seg, tmp):
+def check_refusals(failures, avm, case, seg, tmp):
     """Bad segmentations: exit 1, a message naming the file and the structure, nothing written."""
-    failures = []
     out = f"{tmp}/refused"
     bad_nrrd = f"{tmp}/noroot.seg.nrrd"
     text = open(seg, "rb").read()
@@ -194,15 +191,14 @@ def check_refusals(avm, case, seg, tmp):
     for args, words in cases:
         r = run([avm, "surfaces", *args, "--out", out, "--quiet"], expect=1)
         if not all(w in r.stderr for w in words):
-            failures.append(f"refusal of {args}: message {r.stderr.strip()!r} lacks {words}")
+            failures.fail(f"refusal of {args}: message {r.stderr.strip()!r} lacks {words}")
         if os.path.exists(out) and os.listdir(out):
-            failures.append(f"refusal of {args} left files in {out}: {os.listdir(out)}")
-    return failures
+            failures.fail(f"refusal of {args} left files in {out}: {os.listdir(out)}")
 
 
 def main():
     avm = sys.argv[1]
-    failures = []
+    failures = Failures()
     with tempfile.TemporaryDirectory() as tmp:
         for seed in (3, 11):
             cohort = f"{tmp}/synth{seed}"
@@ -210,27 +206,27 @@ def main():
             case = f"{cohort}/case_0000"
             truth = json.load(open(f"{case}/truth.json"))
             voxel = max(truth["ct"]["spacing_mm"])
-            failures += check_case(avm, case, f"{case}/labels.nii.gz", f"{tmp}/out{seed}", voxel, f"seed {seed} label map")
+            check_case(failures, avm, case, f"{case}/labels.nii.gz", f"{tmp}/out{seed}", voxel, f"seed {seed} label map")
             if seed == 3:
                 seg = f"{tmp}/case{seed}.seg.nrrd"
                 write_seg_nrrd(f"{case}/labels.nii.gz", seg)
-                failures += check_case(avm, case, seg, f"{tmp}/seg{seed}", voxel, f"seed {seed} .seg.nrrd")
-                failures += check_refusals(avm, case, seg, tmp)
+                check_case(failures, avm, case, seg, f"{tmp}/seg{seed}", voxel, f"seed {seed} .seg.nrrd")
+                check_refusals(failures, avm, case, seg, tmp)
                 for a, b in ((f"{tmp}/out{seed}", f"{tmp}/seg{seed}"),):
                     for s in STRUCTURES:
                         pa, pb = read_surface(f"{a}/{s}.vtp")[0], read_surface(f"{b}/{s}.vtp")[0]
                         if len(pa) != len(pb) or numpy.abs(pa - pb).max() > 1e-6:
-                            failures.append(f"{s}: the .seg.nrrd and the label map of the same labels differ")
+                            failures.fail(f"{s}: the .seg.nrrd and the label map of the same labels differ")
             if seed == 3:
                 e, (inv, aspect), (inv_ref, aspect_ref) = check_fit(avm, case, f"{tmp}/out{seed}")
                 hd = {r: round(e["regions"][r]["hausdorff"], 3) for r in STRUCTURES + ["whole"]}
                 print(f"seed {seed} avm fit on the extracted surfaces: Hausdorff to the generating ones {hd}; "
                       f"inverted {inv}, median aspect {aspect:.3f} (fit on the generating surfaces: {inv_ref}, {aspect_ref:.3f})")
                 if hd["whole"] > FIT_HAUSDORFF_MM:
-                    failures.append(f"fit on the extracted surfaces: Hausdorff {hd['whole']:.3f} mm to the generating ones")
+                    failures.fail(f"fit on the extracted surfaces: Hausdorff {hd['whole']:.3f} mm to the generating ones")
                 if inv > inv_ref + FIT_EXTRA_INVERTED or aspect > FIT_ASPECT_RATIO * aspect_ref:
-                    failures.append(f"fit on the extracted surfaces: {inv} inverted quads, median aspect {aspect:.3f}")
-    return finish(failures)
+                    failures.fail(f"fit on the extracted surfaces: {inv} inverted quads, median aspect {aspect:.3f}")
+    return failures.exit_code()
 
 
 if __name__ == "__main__":

@@ -16,7 +16,7 @@ import csv, json, os, sys, tempfile
 HERE = os.path.dirname(os.path.abspath(__file__))
 TRAIN = os.path.join(HERE, "..", "..", "Resources", "Training")
 sys.path.insert(0, HERE)
-from check_common import finish, run  # noqa: E402
+from check_common import Failures, run  # noqa: E402
 
 
 def train(avm, manifest, work, out, expect=0):
@@ -29,7 +29,7 @@ def train(avm, manifest, work, out, expect=0):
 
 def main():
     avm = sys.argv[1]
-    failures = []
+    failures = Failures()
     with tempfile.TemporaryDirectory() as tmp:
         run([avm, "synth", "--count", "4", "--seed", "5", "--triangles", "20000", "--out", f"{tmp}/syn"])
         for i in range(3):
@@ -53,9 +53,9 @@ def main():
             r = train(avm, manifest(name, body), f"{tmp}/work_{name}", f"{tmp}/model_{name}", expect=1)
             msg = [l for l in r.stderr.splitlines() if "error" in l]
             if len(msg) != 1 or not all(w in msg[0] for w in words):
-                failures.append(f"bad manifest {name}: {r.stderr.strip()[-400:]!r} is not one message naming {words}")
+                failures.fail(f"bad manifest {name}: {r.stderr.strip()[-400:]!r} is not one message naming {words}")
             if os.path.exists(f"{tmp}/model_{name}/avm_unetdisp.onnx"):
-                failures.append(f"bad manifest {name}: a model was written")
+                failures.fail(f"bad manifest {name}: a model was written")
 
         good = manifest("cohort", rows)
         r = train(avm, good, f"{tmp}/work", f"{tmp}/model")
@@ -63,17 +63,17 @@ def main():
         splits = [row["split"] for row in csv.DictReader(open(good))]
         print("splits written back:", splits)
         if sorted(set(splits)) != ["test", "train", "val"]:
-            failures.append(f"splits written back {splits}: expected train, val and test")
+            failures.fail(f"splits written back {splits}: expected train, val and test")
         side = json.load(open(f"{tmp}/model/avm_unetdisp.json"))
         td = side.get("training_data", {})
         for key in ("manifest_sha256", "cases", "spacing_mm", "field_of_view_mm", "crop_percentiles", "augmentation", "families"):
             if key not in td:
-                failures.append(f"sidecar training_data lacks {key}")
+                failures.fail(f"sidecar training_data lacks {key}")
         if td.get("cases", {}).get("train") != splits.count("train"):
-            failures.append(f"sidecar counts {td.get('cases')} but the manifest has {splits.count('train')} train cases")
+            failures.fail(f"sidecar counts {td.get('cases')} but the manifest has {splits.count('train')} train cases")
         card = open(f"{tmp}/model/avm_unetdisp_card.md").read()
         if "## Training data" not in card or td.get("manifest_sha256", "?") not in card:
-            failures.append("the model card does not record the training data")
+            failures.fail("the model card does not record the training data")
         # the model predicts, and the CT of a training case is inside its training data
         train_ct = {"A0": "case_0000", "A1": "case_0001", "A2": "case_0002", "B3": "case_0003"}[
             next(row["case_id"] for row in csv.DictReader(open(good)) if row["split"] == "train")]
@@ -82,16 +82,16 @@ def main():
         timing = json.loads(r.stdout.strip().splitlines()[-1])
         print("avm infer --model:", json.dumps(timing["training_domain"]))
         if not timing["training_domain"]["known"] or not os.path.isfile(f"{tmp}/pred.vtp"):
-            failures.append("avm infer did not read the trained model's training data or predict")
+            failures.fail("avm infer did not read the trained model's training data or predict")
         if any("spacing" in w or "field of view" in w for w in timing["training_domain"]["warnings"]):
-            failures.append("a training case's CT is reported outside the training data's spacing or field of view")
+            failures.fail("a training case's CT is reported outside the training data's spacing or field of view")
         # a CT of another spacing is warned about, and still predicted
         side["training_data"]["spacing_mm"] = {"min": [0.3, 0.3, 0.3], "max": [0.4, 0.4, 0.4]}
         json.dump(side, open(f"{tmp}/model/avm_unetdisp.json", "w"))
         r = run([avm, "infer", "--ct", f"{tmp}/syn/{train_ct}/ct.nii.gz", "--model", f"{tmp}/model/avm_unetdisp.onnx",
                  "--out", f"{tmp}/pred2.vtp", "--timings"])
         if "warning" not in r.stderr or "spacing" not in r.stderr or not os.path.isfile(f"{tmp}/pred2.vtp"):
-            failures.append(f"no spacing warning for a CT outside the training spacing: {r.stderr!r}")
+            failures.fail(f"no spacing warning for a CT outside the training spacing: {r.stderr!r}")
 
         # UNet-GCN (quad setting) from the same manifest: train_unetgcn.py fills WORK again from the manifest
         # (the splits now in it are kept), trains a few steps beside the UNet-Disp model (whose localiser its
@@ -101,14 +101,14 @@ def main():
                  "--steps", "2", "--max-minutes", "0"])
         print("\n".join(l for l in r.stdout.splitlines() if "manifest" in l or "setting" in l or "done" in l))
         if [row["split"] for row in csv.DictReader(open(good))] != splits:
-            failures.append("train_unetgcn.py --manifest changed the splits already written back")
+            failures.fail("train_unetgcn.py --manifest changed the splits already written back")
         gside = json.load(open(f"{tmp}/model/avm_unetgcn_quad.json"))
         gtd = gside.get("training_data", {})
         if gtd.get("manifest_sha256") != td.get("manifest_sha256") or gtd.get("cases") != td.get("cases"):
-            failures.append(f"UNet-GCN sidecar training_data {gtd.get('cases')} does not record the manifest's cases")
+            failures.fail(f"UNet-GCN sidecar training_data {gtd.get('cases')} does not record the manifest's cases")
         gcard = open(f"{tmp}/model/avm_unetgcn_quad_card.md").read()
         if "## Training data" not in gcard or gtd.get("manifest_sha256", "?") not in gcard:
-            failures.append("the UNet-GCN model card does not record the training data")
+            failures.fail("the UNet-GCN model card does not record the training data")
         r = run([avm, "infer", "--ct", f"{tmp}/syn/{train_ct}/ct.nii.gz", "--model", f"{tmp}/model/avm_unetgcn_quad.onnx",
                  "--out", f"{tmp}/pred_gcn.vtk", "--timings"])
         timing = json.loads(r.stdout.strip().splitlines()[-1])
@@ -118,9 +118,9 @@ def main():
         import avm_net_common as C
         pred = C.read_vtk_points(f"{tmp}/pred_gcn.vtk")
         if not timing["training_domain"]["known"] or len(pred) != gside["node_count"] or not np.all(np.isfinite(pred)):
-            failures.append(f"avm infer with the manifest-trained UNet-GCN: {len(pred)} nodes, sidecar "
+            failures.fail(f"avm infer with the manifest-trained UNet-GCN: {len(pred)} nodes, sidecar "
                             f"{gside.get('node_count')}, training data known {timing['training_domain']['known']}")
-    return finish(failures)
+    return failures.exit_code()
 
 
 if __name__ == "__main__":

@@ -16,9 +16,9 @@ accepts a mesh. A deliberately inverted hex in such a copy is refused (tried on 
   coarse_template(avm, path) -> the CompletedProcess of `avm template` writing the coarse template
 
 The FE checks' start and finish (check_fe_*, check_feb_*):
-  Failures()                       a list of failed checks: .check(cond, what[, known]) records and
-                                   prints a failure (known=True only prints it), returns cond;
-                                   .exit_code() prints the summary and returns 1 or 0
+  Failures()                       check_common's list of failed checks: .check(cond, what[, known])
+                                   records and prints a failure (known=True only prints it), returns
+                                   cond; .exit_code() prints the summary and returns 1 or 0
   febio_or_skip(argv_index)        febio4 (as executable()), or None after printing the SKIP line
   SKIP                             the exit code ctest reports as skipped (77)
   ccx_present(failures)            True when CalculiX's ccx is on PATH, else records that failure
@@ -30,33 +30,13 @@ import subprocess
 import sys
 import tempfile
 
+from check_common import Failures  # noqa: F401  (the FE checks use it as fe_solvers.Failures)
+
 
 COARSE_TEMPLATE = ["--wall-columns", "48", "--wall-rows-below", "6", "--wall-rows-above", "6",
                    "--leaflet-u", "23", "--leaflet-v", "7"]
 NORMAL_TERMINATION = "N O R M A L   T E R M I N A T I O N"
 SKIP = 77
-
-
-class Failures(list):
-    """The failed checks of one check script."""
-
-    def check(self, cond, what, known=False):
-        """Records and prints what unless cond; known=True prints it as a known failure and records nothing."""
-        if not cond:
-            if known:
-                print("KNOWN FAILURE:", what.splitlines()[0])
-            else:
-                self.append(what)
-                print("FAIL:", what)
-        return cond
-
-    def exit_code(self):
-        """Prints how many checks failed (or that all passed) and returns the script's exit code."""
-        if self:
-            print(f"{len(self)} check(s) failed")
-            return 1
-        print("all checks passed")
-        return 0
 
 
 def febio_or_skip(argv_index):

@@ -6,6 +6,8 @@ import sys
 
 import numpy as np
 
+from check_common import Failures
+
 HERE = os.path.dirname(os.path.abspath(__file__))
 TRAINING = os.path.join(HERE, "..", "..", "Resources", "Training")
 if TRAINING not in sys.path:
@@ -17,12 +19,13 @@ class Checks:
 
     def __init__(self, avm):
         self.avm = avm
-        self.failed = []
+        self.failed = Failures()
 
     def check(self, cond, what):
-        print(("ok   " if cond else "FAIL ") + what, flush=True)
-        if not cond:
-            self.failed.append(what)
+        if cond:
+            print("ok   " + what, flush=True)
+        else:
+            self.failed.fail(what)
 
     def run(self, *args):
         return subprocess.run([self.avm, *args], capture_output=True, text=True)
@@ -38,10 +41,9 @@ class Checks:
         self.check(ok, "%s refused (exit %d): %s" % (what, r.returncode, msg[:260]))
 
     def finish(self):
-        if self.failed:
-            print("%d check(s) failed" % len(self.failed))
+        """Ends the check: the summary (check_common.Failures), and exit 1 if any check failed."""
+        if self.failed.exit_code():
             sys.exit(1)
-        print("all checks passed")
 
 
 def write_oblique_ct(d, rng):
