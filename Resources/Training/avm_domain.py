@@ -8,8 +8,11 @@ C pipeline's trilinear point samples), so with every randomisation off a draw eq
 Per draw (numpy Generator, seeded by the caller):
   pose          centre jitter and a rotation (as train_unetdisp.augmented_sample), plus a random
                 smooth deformation of the scene: three sinusoidal displacement fields of wavelength
-                40-90 mm and amplitude up to 1.5 mm each; the ground-truth nodes move with it
-                (inverse by fixed-point iteration).
+                40-90 mm and amplitude up to 1.5 mm each (--dr-wave-mm, --dr-deform-mm), and with
+                --dr-scale S an anisotropic stretch of the scene about the crop centre (factors
+                uniform in 1 +- S along three random orthogonal axes), so that one family's roots and
+                leaflets are seen in other proportions; the ground-truth nodes move with it (inverse
+                by fixed-point iteration).
   tissues       per-label HU shifts with soft (3-voxel box-filtered) label weights: blood to 200-600
                 HU with a linear gradient up to 2 HU/mm, wall -60..+80, leaflets following the blood
                 by 0.4-1.0 of its shift plus -100..+40, myocardium -40..+60, background -80..+60 HU.
@@ -52,21 +55,30 @@ def _rotation(rng, max_deg):
 
 
 class Deformation:
-    """Smooth displacement x -> x + sum_k A_k sin(w_k . (x - c) + phi_k) (mm)."""
+    """Smooth displacement x -> x + (S - I)(x - c) + sum_k A_k sin(w_k . (x - c) + phi_k) (mm).
 
-    def __init__(self, rng, centre, on=True):
+    S is a symmetric stretch (eigenvalues uniform in 1 +- scale, random orthogonal axes; identity when
+    scale is 0). The draws of the sinusoids come first so that scale 0 reproduces the earlier draws."""
+
+    def __init__(self, rng, centre, on=True, amp_mm=1.5, wave_mm=(40.0, 90.0), scale=0.0):
         self.c = np.asarray(centre, dtype=np.float64)
         self.terms = []
+        self.lin = None
         if on:
             for _ in range(3):
-                w = rng.normal(size=3); w *= 2 * np.pi / rng.uniform(40, 90) / np.linalg.norm(w)
-                a = rng.normal(size=3); a *= rng.uniform(0, 1.5) / np.linalg.norm(a)
+                w = rng.normal(size=3); w *= 2 * np.pi / rng.uniform(*wave_mm) / np.linalg.norm(w)
+                a = rng.normal(size=3); a *= rng.uniform(0, amp_mm) / np.linalg.norm(a)
                 self.terms.append((w, a, rng.uniform(0, 2 * np.pi)))
+            if scale > 0:
+                q, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+                self.lin = q @ np.diag(rng.uniform(-scale, scale, size=3)) @ q.T
 
     def __call__(self, x):
         out = np.zeros_like(x)
         for w, a, phi in self.terms:
             out += np.sin((x - self.c) @ w + phi)[..., None] * a
+        if self.lin is not None:
+            out += (x - self.c) @ self.lin.T
         return out
 
 
@@ -94,7 +106,8 @@ def randomised_sample(d, rng, a, identity=False):
         t = rng.uniform(-a.aug_jitter_mm, a.aug_jitter_mm, size=3)
         R = _rotation(rng, a.aug_rot_deg)
     c = d["centre"] + t
-    deform = Deformation(rng, c, on=not identity)
+    deform = Deformation(rng, c, on=not identity, amp_mm=getattr(a, "dr_deform_mm", 1.5),
+                         wave_mm=tuple(getattr(a, "dr_wave_mm", (40.0, 90.0))), scale=getattr(a, "dr_scale", 0.0))
     g = (np.arange(n_f) - (n_f - 1) / 2.0) * h_f
     K, J, I = np.meshgrid(g, g, g, indexing="ij")
     local = np.stack([I, J, K], -1)                       # [k][j][i] fine points, crop axes, mm
@@ -127,7 +140,7 @@ def randomised_sample(d, rng, a, identity=False):
     # nodes: the point y of the scene shows at X with X + deform(X) = y
     y = d["nodes"][0].astype(np.float64) * C.HALF + d["centre"]
     p = y.copy()
-    for _ in range(5):
+    for _ in range(12):  # a contraction: the stretch (<= scale) plus the sinusoids' slope
         p = y - deform(p)
     u = ((p - c) @ R) / C.HALF
     return x.contiguous(), torch.from_numpy(u.astype(np.float32))

@@ -184,7 +184,8 @@ def augmentation_of(a):
     if getattr(a, "frame", False):
         aug["crop_frame"] = "valve (avm_frame.py); rotation_deg is the jitter within it"
     if getattr(a, "domain_rand", False):
-        aug["domain_randomisation"] = dict(module="avm_domain.py", probability=a.domain_rand_prob)
+        aug["domain_randomisation"] = dict(module="avm_domain.py", probability=a.domain_rand_prob,
+                                           deform_mm=a.dr_deform_mm, wave_mm=list(a.dr_wave_mm), scale=a.dr_scale)
     return aug
 
 
@@ -218,6 +219,12 @@ def main():
                     "tissue HU, calcium and streaks, neighbours, blur, slice profile, noise, smooth deformation)")
     ap.add_argument("--domain-rand-prob", type=float, default=1.0, help="with --domain-rand: the share of draws "
                     "that are randomised (the others are the plain augmented crops)")
+    ap.add_argument("--dr-deform-mm", type=float, default=1.5, help="with --domain-rand: largest amplitude of each of "
+                    "the three sinusoidal scene deformations (mm)")
+    ap.add_argument("--dr-wave-mm", type=lambda t: [float(v) for v in t.split(",")], default=[40.0, 90.0],
+                    help="with --domain-rand: their wavelength range LO,HI (mm)")
+    ap.add_argument("--dr-scale", type=float, default=0.0, help="with --domain-rand: anisotropic stretch of the scene "
+                    "about the crop centre, factors in 1 +- this along random orthogonal axes (0: off)")
     ap.add_argument("--frame", action="store_true", help="crops in the valve's frame (avm_frame.py: the crown row's "
                     "axis and rotation from the ground truth; --aug-rot-deg is then the rotation jitter within that frame, "
                     "for the first pass's frame error at inference)")
@@ -476,8 +483,10 @@ def write_card(a, data, hist, loc_hist, loc_val, loc_test, vd, vl, td, tl, d0, m
                  "200-600 HU with a gradient up to 2 HU/mm, wall, leaflet, myocardium and background shifts, 0-3 "
                  "calcium deposits of 500-2000 HU with streaks and a beam-hardening halo, 0-2 neighbouring "
                  "ellipsoids of -100..600 HU, blur 0.3-1.5 mm with a slice profile of 0.3-1.25 mm, noise to 10-60 "
-                 "HU, a smooth deformation of the scene up to about 1.5 mm per term (the nodes move with it); "
-                 "share of randomised draws %g (the others are the plain augmented crops).\n" % a.domain_rand_prob)
+                 "HU, a smooth deformation of the scene up to %g mm per term at wavelengths %g-%g mm and a stretch "
+                 "of its proportions by up to +-%g (the nodes move with it); share of randomised draws %g (the "
+                 "others are the plain augmented crops).\n" % (a.dr_deform_mm, a.dr_wave_mm[0], a.dr_wave_mm[1],
+                                                                a.dr_scale, a.domain_rand_prob))
     L.append("## Training\n")
     L.append("Seed %d, Adam, one-cycle lr max %g, batch %d, UNet base %d, %d levels, loss = paper eq. 1 "
              "(node MSE in mm^2 + mean-curvature term over quad-edge neighbours, weight 1:1). "
