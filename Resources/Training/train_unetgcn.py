@@ -57,6 +57,32 @@ def load(work, tri_dir, need_tri, limit):
     return data
 
 
+def appearance_randomised(x, rng):
+    """Crops [B, 32, 32, 32] (normalised) with a randomised look, per crop: contrast about the crop's median
+    scaled by 0.7-1.3 and offset by -100..+100 HU, a Gaussian blur of 0-0.8 voxels (0-1.5 mm), white noise of
+    0-40 HU; in HU (the normalisation's inverse), then normalised and clamped again. Only the appearance
+    changes, so quad and tri targets stay valid."""
+    import torch.nn.functional as F
+    span = C.HU_MAX - C.HU_MIN
+    out = []
+    for c in x:
+        hu = (c + 1.0) / 2.0 * span + C.HU_MIN
+        med = float(hu.median())
+        hu = med + rng.uniform(0.7, 1.3) * (hu - med) + rng.uniform(-100.0, 100.0)
+        sig = rng.uniform(0.0, 0.8)
+        if sig > 0.2:
+            r = int(np.ceil(2.5 * sig)); t = np.arange(-r, r + 1)
+            k = torch.from_numpy(np.exp(-0.5 * (t / sig) ** 2).astype(np.float32)); k /= k.sum()
+            v = hu[None, None]
+            v = F.conv3d(F.pad(v, (r, r, 0, 0, 0, 0), mode="replicate"), k.view(1, 1, 1, 1, -1))
+            v = F.conv3d(F.pad(v, (0, 0, r, r, 0, 0), mode="replicate"), k.view(1, 1, 1, -1, 1))
+            v = F.conv3d(F.pad(v, (0, 0, 0, 0, r, r), mode="replicate"), k.view(1, 1, -1, 1, 1))
+            hu = v[0, 0]
+        hu = hu + torch.from_numpy(rng.normal(0.0, rng.uniform(0.0, 40.0), hu.shape).astype(np.float32))
+        out.append(torch.clamp((hu - C.HU_MIN) / span, 0.0, 1.0) * 2.0 - 1.0)
+    return torch.stack(out)
+
+
 def template_components(quads):
     import vtk
     from vtk.util.numpy_support import vtk_to_numpy
@@ -116,6 +142,9 @@ def main():
     ap.add_argument("--card-only", action="store_true", help="rewrite the model card in --out from the exported "
                     "weights and history of a finished run (metrics recomputed; no training)")
     ap.add_argument("--limit", type=int, default=0, help="development: at most this many cases per split")
+    ap.add_argument("--appearance-rand", action="store_true", help="randomise each training crop's look (contrast, "
+                    "offset, blur, noise: appearance_randomised; the geometry and targets are unchanged), the same "
+                    "draws for every setting (seeded)")
     ap.add_argument("--init-from", default="", help="fine-tune: start the network from this avm_unetgcn_<s>_weights.pt "
                     "(same architecture) instead of the seeded initialisation; its _history.json beside it is quoted "
                     "in the card. Give it a copy: --out's files of the same setting are overwritten")
@@ -164,8 +193,13 @@ def main():
         from scipy.spatial import cKDTree
         trees = [[cKDTree(d["tri_pts"][k].astype(np.float64)) for k in range(4)] for d in data["train"]]
 
+    arng = np.random.default_rng(a.seed + 7919)  # appearance draws: the same sequence for every setting
+
     def batch_loss(idx):
-        x = torch.from_numpy(xs[idx])[:, None]
+        x = torch.from_numpy(xs[idx])
+        if a.appearance_rand:
+            x = appearance_randomised(x, arng)
+        x = x[:, None]
         outs = net(x, tmpl)
         total, parts = 0.0, np.zeros(4)
         if not tri:
@@ -358,6 +392,10 @@ def write_card(a, data, hist, planned, stopped, best_ep, vd, vc, td, tc, d0, min
          "jittered +-4 mm, the first at the true centre; prepare_data.py).\n"
          % (a.work, len(data["train"]), len(data["val"]), len(data["test"]),
             sum(len(d["crops"]) for d in data["train"]))]
+    if getattr(a, "appearance_rand", False):
+        L.append("Appearance randomisation (--appearance-rand, train_unetgcn.appearance_randomised), every training "
+                 "crop, seeded alike for every setting: contrast about the crop's median x 0.7-1.3, offset -100..+100 "
+                 "HU, Gaussian blur 0-1.5 mm, white noise 0-40 HU; geometry and targets unchanged.\n")
     if s == "quad":
         L.append("Targets: the `avm fit` quad meshes (template nodes, node correspondence).\n")
     else:
