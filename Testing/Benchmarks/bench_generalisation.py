@@ -23,7 +23,8 @@ from the ground truth's bounding-box centre. Variants:
   chest      the same, a whole chest: 350 x 350 x 250 mm, 512 x 512 x 300 voxels
   truecentre the CT as stored with the crop centred on the ground truth's centre (--centre): the
              shape network alone, without the localiser's error
-The chest's draws are seeded by case, so every model sees the same CTs. Raw rows go to --raw (JSON).
+The chest's draws are seeded by case, so every model sees the same CTs. Raw rows go to --raw (JSON);
+--report-only rewrites --out from them without running anything.
 """
 import argparse, json, os, platform, sys, tempfile, time
 import numpy as np
@@ -95,8 +96,8 @@ def make_variant(name, vol, m, centre, axis, rng, path):
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--avm", required=True)
-    ap.add_argument("--family", action="append", required=True, help="N=WORK")
-    ap.add_argument("--model", action="append", required=True,
+    ap.add_argument("--family", action="append", default=[], help="N=WORK")
+    ap.add_argument("--model", action="append", default=[],
                     help="NAME=path.onnx or NAME=path.onnx@AVM (that model run by another avm binary)")
     ap.add_argument("--cases", type=int, default=8)
     ap.add_argument("--variants", default="stored,LPI,PIR,oblique15,fov80,fov180,chest")
@@ -107,7 +108,13 @@ def main():
     ap.add_argument("--keep-raw", action="store_true", help="add to --raw's rows (skipping runs already in it); "
                     "the report covers them all")
     ap.add_argument("--notes", default="", help="a Markdown file appended under Notes")
+    ap.add_argument("--report-only", action="store_true", help="rewrite --out from --raw's rows (no run; --family and "
+                    "--model are then optional)")
     a = ap.parse_args()
+    if not a.report_only and (not a.family or not a.model):
+        ap.error("--family and --model are required (unless --report-only)")
+    if a.report_only:
+        a.family, a.model, a.keep_raw = [], [], True
     fams = [f.split("=", 1) for f in a.family]
     models = [mm.split("=", 1) for mm in a.model]
     variants = a.variants.split(",")
