@@ -1,6 +1,7 @@
 /* Private: the library's one closest-point-on-a-triangle kernel (and on a segment), used by
  * the BVH's queries (avm_bvh.c), the CT phantom's leaflet occupancy (synth/avm_synth_ct.c) and the
- * fit's polylines (fit/avm_fit_polyline.c, avm_fit_drawn.c, avm_fit_targets.c). */
+ * fit's polylines (fit/avm_fit_polyline.c, avm_fit_drawn.c, avm_fit_targets.c, avm_fit_quality.c; stage 6's
+ * curves through avm_fit_polyline.c). */
 #ifndef AVM_CLOSEST_POINT_H
 #define AVM_CLOSEST_POINT_H
 

@@ -166,17 +166,17 @@ static int move_on_surface(AvmBarrier* b, int32_t i, int free_move) {
 
 /* Boundary node i along its curve c (1-D, arc length u): the measure's central difference in u
  * gives the direction, then a line search of points on the curve itself. */
-static int move_along_curve(AvmBarrier* b, int32_t i, const AvmSlideCurve* c, int free_move) {
+static int move_along_curve(AvmBarrier* b, int32_t i, const AvmFitCurve* c, int free_move) {
   AvmFitState* s = b->s;
   Trial t;
   if (!trial_begin(b, i, free_move, &t)) return 0;
   double* xi = s->x + 3 * i;
   const double len = mean_edge(s, i, t.keep);
   if (!(len > 0)) return 0;
-  const double u0 = avm_fit_slide_param(c, t.keep), fd = 1e-4 * len;
+  const double u0 = avm_fit_curve_param_of_point(c, t.keep), fd = 1e-4 * len;
   double m[2];
   for (int side = 0; side < 2; ++side) {
-    avm_fit_slide_point(c, u0 + (side ? fd : -fd), xi);
+    avm_fit_curve_eval(c, u0 + (side ? fd : -fd), xi);
     update_tn(b, i);
     avm_barrier_evaluate(b, t.ring, t.n, t.delta, &t.h1);
     m[side] = t.h1.measure;
@@ -186,7 +186,7 @@ static int move_along_curve(AvmBarrier* b, int32_t i, const AvmSlideCurve* c, in
   const double dir = m[1] < m[0] ? 1.0 : -1.0;
   double step = kFirstStep * len;
   for (int k = 0; k <= kHalvings; ++k, step *= 0.5) {
-    avm_fit_slide_point(c, u0 + dir * step, xi);
+    avm_fit_curve_eval(c, u0 + dir * step, xi);
     update_tn(b, i);
     if (trial_accept(b, &t, 0, 0, free_move)) return 1;
   }

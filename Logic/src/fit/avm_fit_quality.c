@@ -10,6 +10,7 @@
 #include "avm/avm_quality.h"
 #include "avm/avm_template.h"
 #include "avm_bvh.h"
+#include "avm_closest_point.h"
 #include "avm_internal.h"
 #include "avm_quad_metrics.h"
 #include "avm_vec3.h"
@@ -223,14 +224,8 @@ static double polyline_distance(const AvmPolyline* pl, const double p[3]) {
   const size_t segs = avm_polyline_is_closed(pl) ? n : n - 1;
   double best = n ? avm_dist3(p, v) : INFINITY;
   for (size_t k = 0; k < segs; ++k) {
-    const double *a = v + 3 * k, *b = v + 3 * ((k + 1) % n);
-    double ab[3], ap[3];
-    avm_sub3(b, a, ab);
-    avm_sub3(p, a, ap);
-    const double l2 = avm_dot3(ab, ab);
-    double t = l2 > 0 ? avm_dot3(ap, ab) / l2 : 0;
-    t = t < 0 ? 0 : t > 1 ? 1 : t;
-    double c[3] = {a[0] + t * ab[0], a[1] + t * ab[1], a[2] + t * ab[2]};
+    double c[3];
+    avm_closest_point_on_segment(p, v + 3 * k, v + 3 * ((k + 1) % n), c);
     const double d = avm_dist3(p, c);
     if (d < best) best = d;
   }

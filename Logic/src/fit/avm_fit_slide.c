@@ -10,26 +10,14 @@
 #include "avm_internal.h"
 #include "avm_vec3.h"
 
-static int curve_make(AvmSlideCurve* c, const AvmPolyline* pl, int closed) {
+/* Curve c from polyline pl (NULL or fewer than 2 points: an empty curve, no sliding nodes; a curve
+ * without length is emptied too). Returns 0 when out of memory. */
+static int curve_make(AvmFitCurve* c, const AvmPolyline* pl, int closed) {
   memset(c, 0, sizeof *c);
   const size_t n = pl ? avm_polyline_point_count(pl) : 0;
   if (n < 2) return 1;
-  const double* xyz = avm_polyline_points(pl);
-  c->p = (double*)malloc(3 * (n + 1) * sizeof(double));
-  c->cum = (double*)malloc((n + 1) * sizeof(double));
-  if (!c->p || !c->cum) return 0;
-  size_t m = 0;
-  for (size_t i = 0; i < n; ++i) {
-    if (m > 0 && avm_dist3(c->p + 3 * (m - 1), xyz + 3 * i) < 1e-9) continue;
-    memcpy(c->p + 3 * m++, xyz + 3 * i, 3 * sizeof(double));
-  }
-  if (closed && m > 1 && avm_dist3(c->p, c->p + 3 * (m - 1)) < 1e-9) --m;
-  if (closed && m > 1) memcpy(c->p + 3 * m++, c->p, 3 * sizeof(double));
-  c->n = m, c->closed = closed;
-  c->cum[0] = 0;
-  for (size_t i = 1; i < m; ++i) c->cum[i] = c->cum[i - 1] + avm_dist3(c->p + 3 * (i - 1), c->p + 3 * i);
-  c->length = c->cum[m - 1];
-  if (!(c->length > 0)) c->n = 0;
+  if (!avm_fit_curve_from_points(c, n, avm_polyline_points(pl), closed)) return 0;
+  if (c->n < 2 || !(c->length > 0)) c->n = 0;
   return 1;
 }
 
@@ -37,7 +25,7 @@ static int curve_make(AvmSlideCurve* c, const AvmPolyline* pl, int closed) {
  * (direction, and a loop's first point): running from near node a towards node b of its template
  * node set (a, b at positions pa, pb); a loop starts at its point nearest to pa. The points are the
  * same, so the arc lengths come out bit for bit the same whichever way the curve was given. */
-static void curve_canonical(AvmSlideCurve* c, const double pa[3], const double pb[3]) {
+static void curve_canonical(AvmFitCurve* c, const double pa[3], const double pb[3]) {
   if (c->n < 3) return;
   const size_t m = c->closed ? c->n - 1 : c->n; /* distinct points */
   size_t start = 0;
@@ -66,13 +54,11 @@ static void curve_canonical(AvmSlideCurve* c, const double pa[3], const double p
   if (c->closed) memcpy(q + 3 * m, q, 3 * sizeof(double));
   free(c->p);
   c->p = q;
-  c->cum[0] = 0;
-  for (size_t i = 1; i < c->n; ++i) c->cum[i] = c->cum[i - 1] + avm_dist3(c->p + 3 * (i - 1), c->p + 3 * i);
-  c->length = c->cum[c->n - 1];
+  avm_fit_curve_measure(c);
 }
 
 void avm_fit_slide_free(AvmFitSlide* sl) {
-  for (int k = 0; k < AVM_FIT_CURVE_COUNT; ++k) free(sl->curve[k].p), free(sl->curve[k].cum);
+  for (int k = 0; k < AVM_FIT_CURVE_COUNT; ++k) avm_fit_curve_free(&sl->curve[k]);
   free(sl->node_curve);
   memset(sl, 0, sizeof *sl);
 }
@@ -123,46 +109,4 @@ AvmStatus avm_fit_slide_init(AvmFitSlide* sl, AvmContext* ctx, size_t n_nodes, c
   }
   free(sets);
   return AVM_OK;
-}
-
-double avm_fit_slide_param(const AvmSlideCurve* c, const double q[3]) {
-  double best = INFINITY, best_u = 0;
-  for (size_t i = 0; i + 1 < c->n; ++i) {
-    const double *a = c->p + 3 * i, *b = c->p + 3 * (i + 1);
-    double ab[3], aq[3];
-    avm_sub3(b, a, ab);
-    avm_sub3(q, a, aq);
-    const double l2 = avm_dot3(ab, ab);
-    double f = l2 > 0 ? avm_dot3(ab, aq) / l2 : 0;
-    f = f < 0 ? 0 : f > 1 ? 1 : f;
-    const double pt[3] = {a[0] + f * ab[0], a[1] + f * ab[1], a[2] + f * ab[2]};
-    const double d = avm_dist3(pt, q);
-    if (d < best) best = d, best_u = c->cum[i] + f * (c->cum[i + 1] - c->cum[i]);
-  }
-  return best_u;
-}
-
-void avm_fit_slide_point(const AvmSlideCurve* c, double u, double out[3]) {
-  if (c->closed) {
-    u = fmod(u, c->length);
-    if (u < 0) u += c->length;
-  }
-  if (u <= 0) {
-    memcpy(out, c->p, 3 * sizeof(double));
-    return;
-  }
-  if (u >= c->length) {
-    memcpy(out, c->p + 3 * (c->n - 1), 3 * sizeof(double));
-    return;
-  }
-  size_t lo = 0, hi = c->n - 1;
-  while (hi - lo > 1) {
-    const size_t mid = (lo + hi) / 2;
-    if (c->cum[mid] <= u)
-      lo = mid;
-    else
-      hi = mid;
-  }
-  const double seg = c->cum[hi] - c->cum[lo], f = seg > 0 ? (u - c->cum[lo]) / seg : 0;
-  for (int d = 0; d < 3; ++d) out[d] = c->p[3 * lo + d] + f * (c->p[3 * hi + d] - c->p[3 * lo + d]);
 }

@@ -9,18 +9,11 @@
 extern "C" {
 #endif
 
-/* A target curve as given (the raw polyline, duplicates dropped; a loop repeats its first point at
- * the end), with cumulative arc length. */
-typedef struct AvmSlideCurve {
-  size_t n;
-  double* p;   /* 3n */
-  double* cum; /* n */
-  int closed;
-  double length;
-} AvmSlideCurve;
-
+/* The target curves as given (the raw polylines, duplicates dropped; a loop repeats its first point
+ * at the end; avm_fit_internal.h's AvmFitCurve, evaluated by avm_fit_curve_eval and
+ * avm_fit_curve_param_of_point), and which node slides along which. */
 typedef struct AvmFitSlide {
-  AvmSlideCurve curve[AVM_FIT_CURVE_COUNT];
+  AvmFitCurve curve[AVM_FIT_CURVE_COUNT];
   int8_t* node_curve; /* per node: the curve it slides along (AVM_FIT_CURVE_*), or -1: it does not */
 } AvmFitSlide;
 
@@ -34,12 +27,6 @@ typedef struct AvmFitSlide {
 AvmStatus avm_fit_slide_init(AvmFitSlide* sl, AvmContext* ctx, size_t n_nodes, const double* x,
                              const AvmQuadMesh* templ, const AvmFitTargets* t);
 void avm_fit_slide_free(AvmFitSlide* sl);
-
-/* Arc length of the point of curve c nearest to p. */
-double avm_fit_slide_param(const AvmSlideCurve* c, const double p[3]);
-
-/* The point of curve c at arc length u (wrapped on a loop, clamped to the ends otherwise). */
-void avm_fit_slide_point(const AvmSlideCurve* c, double u, double out[3]);
 
 #ifdef __cplusplus
 }
