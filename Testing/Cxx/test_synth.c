@@ -343,11 +343,28 @@ static const char* const kCaseFiles[] = {
     "leaflet1_attachment.mrk.json", "leaflet1_free_edge.mrk.json", "leaflet2_attachment.mrk.json",
     "leaflet2_free_edge.mrk.json", "wall_inflow.mrk.json", "wall_outflow.mrk.json", "landmarks.mrk.json", "truth.json", NULL};
 
+/* The regular files directly in dir (0 when it cannot be opened). */
+static int count_regular_files(const char* dir) {
+  DIR* d = opendir(dir);
+  int m = 0;
+  if (!d) return 0;
+  struct dirent* e;
+  while ((e = readdir(d)))
+    if (e->d_name[0] != '.') {
+      char p[4096];
+      struct stat sb;
+      path_join(p, sizeof p, dir, e->d_name);
+      if (stat(p, &sb) == 0 && S_ISREG(sb.st_mode)) ++m;
+    }
+  closedir(d);
+  return m;
+}
+
 /* Every regular file of dir a has a byte-identical twin in b, and the counts match. */
 static int compare_dirs(const char* a, const char* b, int* files) {
   DIR* d = opendir(a);
   if (!d) return 0;
-  int ok = 1, n = 0, m = 0;
+  int ok = 1, n = 0;
   struct dirent* e;
   while ((e = readdir(d))) {
     if (e->d_name[0] == '.') continue;
@@ -369,30 +386,7 @@ static int compare_dirs(const char* a, const char* b, int* files) {
     }
   }
   closedir(d);
-  d = opendir(b);
-  if (d) {
-    while ((e = readdir(d)))
-      if (e->d_name[0] != '.') {
-        char pb[4096];
-        struct stat sb;
-        path_join(pb, sizeof pb, b, e->d_name);
-        if (stat(pb, &sb) == 0 && S_ISREG(sb.st_mode)) ++m;
-      }
-    closedir(d);
-  }
-  DIR* da = opendir(a);
-  int ma = 0;
-  if (da) {
-    while ((e = readdir(da)))
-      if (e->d_name[0] != '.') {
-        char pa[4096];
-        struct stat sb;
-        path_join(pa, sizeof pa, a, e->d_name);
-        if (stat(pa, &sb) == 0 && S_ISREG(sb.st_mode)) ++ma;
-      }
-    closedir(da);
-  }
-  if (ma != m) ok = 0;
+  if (count_regular_files(a) != count_regular_files(b)) ok = 0;
   if (files) *files = n;
   return ok;
 }

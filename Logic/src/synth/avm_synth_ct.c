@@ -25,15 +25,13 @@
 #include "avm_internal.h"
 #include "avm_vec3.h"
 
-#define WALL_TABLE_PHI 512
-#define WALL_TABLE_Z 256
-
 /* ================================================================== the scene */
 
 typedef struct Scene {
   const AvmSynthCase* cs;
   double z0, z1, ra, stj, wall, myo;
-  double table[WALL_TABLE_Z][WALL_TABLE_PHI]; /* r_wall(phi, z) between the rims */
+  double table_r[AVM_SYNTH_TABLE_Z * AVM_SYNTH_TABLE_PHI]; /* r_wall(phi, z) between the rims */
+  AvmSynthWallTable table;                                 /* over table_r, z in [z0, z1] */
   double r_max;                               /* beyond this radius everything is fat */
   /* voxel index -> LPS: lps = origin + M ijk; voxel index -> valve: A ijk + b */
   double M[9], A[9], b[3];
@@ -55,11 +53,13 @@ static void scene_coronaries(Scene* sc) {
 static void scene_tables(Scene* sc) {
   const AvmValveShape* s = &sc->cs->shape;
   double r_top = 0;
-  for (int j = 0; j < WALL_TABLE_Z; ++j) {
-    double z = sc->z0 + (sc->z1 - sc->z0) * j / (WALL_TABLE_Z - 1);
-    for (int i = 0; i < WALL_TABLE_PHI; ++i) {
-      sc->table[j][i] = avm_valve_wall_radius(s, 2 * AVM_SYNTH_PI * i / WALL_TABLE_PHI, z);
-      r_top = fmax(r_top, sc->table[j][i]);
+  sc->table.z0 = sc->z0, sc->table.z1 = sc->z1, sc->table.r = sc->table_r;
+  for (int j = 0; j < AVM_SYNTH_TABLE_Z; ++j) {
+    double z = sc->z0 + (sc->z1 - sc->z0) * j / (AVM_SYNTH_TABLE_Z - 1);
+    for (int i = 0; i < AVM_SYNTH_TABLE_PHI; ++i) {
+      double* r = sc->table_r + j * AVM_SYNTH_TABLE_PHI + i;
+      *r = avm_valve_wall_radius(s, 2 * AVM_SYNTH_PI * i / AVM_SYNTH_TABLE_PHI, z);
+      r_top = fmax(r_top, *r);
     }
   }
   double lumen_max = fmax(r_top, fmax(sc->stj, sc->ra + 12.0));
@@ -103,20 +103,11 @@ static Scene* scene_create(const AvmSynthCase* cs) {
   return sc;
 }
 
-/* Lumen radius at (phi, z); bilinear in the wall table between the rims. */
+/* Lumen radius at (phi, z); bilinear in the wall table between the rims (family 2's lookup). */
 static double lumen_radius(const Scene* sc, double phi, double z) {
   if (z < sc->z0) return sc->ra + fmin(12.0, 0.5 * (sc->z0 - z));
   if (z > sc->z1) return sc->stj;
-  double fz = (z - sc->z0) / (sc->z1 - sc->z0) * (WALL_TABLE_Z - 1);
-  int j = (int)fz;
-  if (j >= WALL_TABLE_Z - 1) j = WALL_TABLE_Z - 2;
-  double b = fz - j;
-  double fp = (phi < 0 ? phi + 2 * AVM_SYNTH_PI : phi) / (2 * AVM_SYNTH_PI) * WALL_TABLE_PHI;
-  int i = (int)fp;
-  double a = fp - i;
-  i %= WALL_TABLE_PHI;
-  int i1 = (i + 1) % WALL_TABLE_PHI;
-  return (1 - b) * ((1 - a) * sc->table[j][i] + a * sc->table[j][i1]) + b * ((1 - a) * sc->table[j + 1][i] + a * sc->table[j + 1][i1]);
+  return avm_synth_wall_table_radius(&sc->table, phi, z);
 }
 
 /* Tissue class and HU of a valve-frame point. */

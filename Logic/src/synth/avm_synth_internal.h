@@ -161,7 +161,9 @@ int avm_synth_grid_box(const AvmSynthGrid* g, const double lo[3], const double h
 void avm_synth_grid_to_valve(const AvmSynthCase* cs, const AvmSynthGrid* g, double A[9], double b[3]);
 
 enum { AVM_SYNTH_TABLE_PHI = 512, AVM_SYNTH_TABLE_Z = 256 };
-/* The wall radius tabulated over phi in [0, 2 pi) and z in [z0, z1] (clamped outside). */
+/* The wall radius tabulated over phi in [0, 2 pi) and z in [z0, z1] (clamped outside), row z by
+ * row z. avm_synth_wall_table_create fills one from family 2's geometry; family 1's CT fills its
+ * own from the shape-1 wall (avm_synth_ct.c); both read it through avm_synth_wall_table_radius. */
 typedef struct AvmSynthWallTable {
   double z0, z1;
   double* r;
