@@ -67,7 +67,10 @@ AVM_API AvmStatus avm_context_status(const AvmContext* ctx);
 AVM_API void avm_context_clear(AvmContext* ctx);
 
 /* Record a failure: sets status and a printf-style message; returns status for
- * "return avm_fail(...)" chains. Library code and bridges use it; callers may too. */
+ * "return avm_fail(...)" chains. Library code and bridges use it; callers may too. With a NULL
+ * context nothing is recorded and status is still returned (the context functions above accept
+ * NULL too); the library itself never passes NULL to silence a failure: a call whose failure is
+ * expected and handled runs on a scratch context of its own (avm_context_create). */
 AVM_API AvmStatus avm_fail(AvmContext* ctx, AvmStatus status, const char* fmt, ...)
 #if defined(__GNUC__)
     __attribute__((format(printf, 3, 4)))
