@@ -5,6 +5,7 @@
 #include <string.h>
 
 #include "avm/avm_fe.h"
+#include "avm/avm_fit.h"
 #include "avm/avm_io.h"
 #include "avm/avm_quality.h"
 #include "avm_cli.h"
@@ -73,6 +74,27 @@ static const char* format_of(const char* format, const char* out) {
   return dot ? dot + 1 : "";
 }
 
+/* After a refused solid: which of the fit's FE-surface guarantees the mesh misses (avm_fit_quality,
+ * the check `avm fit` reports), so that the refusal points at the fit, or that it meets them. */
+static void print_fit_verdict(const AvmQuadMesh* mesh, const char* mesh_path) {
+  AvmContext* qctx = avm_context_create();
+  AvmFitQuality* q = (AvmFitQuality*)calloc(1, sizeof *q);
+  char text[2048];
+  if (qctx && q && avm_fit_quality(qctx, mesh, q) == AVM_OK) {
+    if (q->meets) {
+      fprintf(stderr, "avm export: %s meets the fit's FE-surface guarantees (no inverted or folded quad, corner "
+                      "angles, aspect); the solid offset could not keep its contract there (see above)\n", mesh_path);
+    } else {
+      avm_fit_quality_describe(q, text, sizeof text);
+      fprintf(stderr, "avm export: the fit's FE-surface check of %s (what `avm fit` reports on stderr and in the last "
+                      "line of its --log): %s\n",
+              mesh_path, text);
+    }
+  }
+  free(q);
+  avm_context_destroy(qctx);
+}
+
 static void print_quality(AvmContext* ctx, const AvmFeMesh* fe) {
   size_t n = avm_fe_element_count(fe);
   double* sj = (double*)malloc(n * sizeof(double));
@@ -95,6 +117,11 @@ static void print_offset_report(const AvmFeMesh* fe) {
     printf("warning: the input surface is tangled: %zu quad corners fold against the node normals, %zu cells folded "
            "however thin before untangling -- point array SurfaceShift\n",
            r->tangled_corners, r->tangled_columns);
+  if (r->doubled_back_corners)
+    printf("warning: the surface doubles back at the scale of the thickness at %zu quad corners (the worst in surface "
+           "cell %d, corner sine %.2f about the surface's normal averaged over one thickness): neighbouring quads "
+           "overlap at that scale, a fold the fit's corner test does not see; the thickness gives way there\n",
+           r->doubled_back_corners, (int)r->doubled_back_cell, r->doubled_back_sine);
   size_t thinned = 0;
   for (int c = 0; c < AVM_COMPONENT_COUNT; ++c) thinned += r->nodes_thinned[c];
   if (thinned) {
@@ -183,6 +210,7 @@ int avm_cmd_export(int argc, char** argv) {
   }
   if (st != AVM_OK) {
     rc = avm_cli_report("export", ctx);
+    if (mesh && !fe) print_fit_verdict(mesh, mesh_path);
   } else {
     printf("wrote %s: %s mesh, %zu nodes, %zu %s elements, %zu node sets", out, o.solid ? "solid" : "shell",
            avm_fe_node_count(fe), avm_fe_element_count(fe), o.solid ? "hex8" : "quad4", avm_fe_node_set_count(fe));

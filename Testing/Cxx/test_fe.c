@@ -294,7 +294,7 @@ static void test_crumpled_leaflets(void) {
   double* x0 = (double*)malloc(3 * n * sizeof(double));
   double* x = (double*)malloc(3 * n * sizeof(double));
   memcpy(x0, avm_quadmesh_points(mesh), 3 * n * sizeof(double));
-  int exported = 0, refused = 0, seeds = 8;
+  int exported = 0, refused = 0, seeds = 8, shell_plain = 0;
   for (int seed = 1; seed <= seeds; ++seed) {
     unsigned long long lcg = (unsigned long long)seed * 2654435761ull + 1;
     memcpy(x, x0, 3 * n * sizeof(double));
@@ -327,8 +327,18 @@ static void test_crumpled_leaflets(void) {
       printf("  crumpled seed %d refused: %.160s...\n", seed, avm_context_message(ctx));
     }
     avm_fe_mesh_destroy(fe);
+    /* The shell keeps the input's nodes exactly, tangled or not (its offset holds every node). */
+    AvmFeMesh* shell = NULL;
+    AVM_CHECK_STATUS(avm_fe_mesh_build(ctx, mesh, NULL, &shell), AVM_OK);
+    if (shell) {
+      AVM_CHECK_MSG(memcmp(avm_fe_nodes(shell), x, 3 * n * sizeof(double)) == 0, "crumpled seed %d: shell nodes moved", seed);
+      AVM_CHECK(avm_fe_solid_report(shell)->nodes_moved == 0);
+      if (st != AVM_OK) shell_plain += !avm_fe_shell_expansion(shell);
+    }
+    avm_fe_mesh_destroy(shell);
   }
-  printf("crumpled leaflet corners: %d of %d seeds exported, %d refused naming the cell\n", exported, seeds, refused);
+  printf("crumpled leaflet corners: %d of %d seeds exported, %d refused naming the cell; shells kept every node "
+         "(%d without normals)\n", exported, seeds, refused, shell_plain);
   AVM_CHECK_MSG(refused >= 1, "no seed was refused: the test no longer exercises the refusal");
   free(x);
   free(x0);

@@ -65,8 +65,8 @@
  *   CalculiX joins the sides by a knot as it would without *NORMAL (one normal averaged
  *   across the crease made its leaflets 25 % stiffer than FEBio's); the offset's directions
  *   at the nodes of the elements where the expansion is not valid; its nodes are the
- *   fitted nodes (the offset moves none on a valid fit, at most AVM_FE_MAX_SURFACE_MOVE on a
- *   tangled one). The .inp gives them as *NORMAL and *NODAL THICKNESS (with NODAL THICKNESS
+ *   input's, always (the shells' offset holds every node: no untangling move, so on a tangled
+ *   surface it fails and the shell is the plain surface, below). The .inp gives them as *NORMAL and *NODAL THICKNESS (with NODAL THICKNESS
  *   on *SHELL SECTION); SurfaceShift/OffsetThickness and THINNED as for solids. The .feb keeps
  *   the nominal thickness per ShellDomain. If that offset fails (a tangled surface), the shell
  *   is the plain input surface without normals (avm_fe_shell_expansion 0): the files say so
@@ -236,6 +236,12 @@ typedef struct AvmFeSolidReport {
   size_t nodes_moved;          /* surface nodes step 2 moved (0 on a valid fit) */
   double max_move;             /* mm, the largest move of a surface node (<= AVM_FE_MAX_SURFACE_MOVE) */
   size_t directions_limited;   /* nodes whose direction stops short of the smooth normal (step 3) */
+  size_t doubled_back_corners; /* corners whose sine about their node's smooth normal (step 3: the
+                                  surface seen at the scale of the thickness) is <= 0: the surface
+                                  doubles back there at a scale below the thickness, a fold the
+                                  fit's corner test (against each node's own quads) does not see */
+  int32_t doubled_back_cell;   /* the surface cell of the worst such corner (when any) */
+  double doubled_back_sine;    /* its sine (<= 0) */
   int thinning_passes;         /* passes of step 4's thinning (0: nominal thickness everywhere) */
   int search_rounds;           /* rounds of step 4's direction search (0: thinning was enough) */
   size_t nodes_thinned[AVM_COMPONENT_COUNT];         /* nodes with thickness below nominal */

@@ -45,6 +45,21 @@ static int smooth_normal(const AvmFeOffset* s, size_t i, double radius, const do
   return avm_fe_unit3(n);
 }
 
+/* Counts node i's corners whose sine about its smooth normal n is not positive: seen at the scale
+ * of the thickness (the scale the solid's far face sees) the surface doubles back there, so no
+ * direction field smooth at that scale grows a valid column from that corner, and the thickness
+ * must give way. The worst corner's cell is kept for the messages. */
+static void doubled_back(const AvmFeOffset* s, size_t i, const double n[3], AvmFeSolidReport* rep) {
+  for (int32_t a = s->inc_start[i]; a < s->inc_start[i + 1]; ++a) {
+    const double m = avm_quad_corner_sine(s->x, s->q + 4 * (s->inc[a] >> 2), s->inc[a] & 3, n);
+    if (m > 0.0) continue;
+    if (rep->doubled_back_corners++ == 0 || m < rep->doubled_back_sine) {
+      rep->doubled_back_sine = m;
+      rep->doubled_back_cell = s->inc[a] >> 2;
+    }
+  }
+}
+
 /* Direction between the safe direction d0 (weight 1 - alpha) and the smooth normal ns. */
 static int blend(const double* d0, const double* ns, double alpha, double out[3]) {
   for (int d = 0; d < 3; ++d) out[d] = (1.0 - alpha) * d0[d] + alpha * ns[d];
@@ -122,18 +137,19 @@ AvmStatus avm_fe_blend_directions(AvmContext* ctx, AvmFeOffset* s, AvmFeSolidRep
       memcpy(ns + 3 * i, d0 + 3 * i, 3 * sizeof(double));
       continue;
     }
+    doubled_back(s, i, ns + 3 * i, rep);
     const double need = fmin(AVM_FE_BLEND_FLOOR, 0.5 * avm_fe_node_margin(s, i, d0 + 3 * i));
     if (need > 0.0) alpha[i] = largest_alpha(s, i, d0 + 3 * i, ns + 3 * i, need, 1.0);
   }
   /* Columns: the thin limit at every solver point (the four directions together can twist a
-   * column whose corners are each fine) at least min(AVM_FE_JACOBIAN_TARGET, half of what the
+   * column whose corners are each fine) at least min(AVM_FE_BLEND_FLOOR, half of what the
    * safe directions gave); where not, the column's nodes halve their weights, and the weights are graded again. */
   for (int round = 0; round <= AVM_FE_BLEND_ROUNDS; ++round) {
     grade_weights(s, alpha);
     for (size_t i = 0; i < nv; ++i) blend(d0 + 3 * i, ns + 3 * i, alpha[i], s->dir + 3 * i);
     size_t failing = 0;
     for (size_t c = 0; c < nq; ++c) {
-      const double need = fmin(AVM_FE_JACOBIAN_TARGET, 0.5 * thin0[c]);
+      const double need = fmin(AVM_FE_BLEND_FLOOR, 0.5 * thin0[c]);
       if (avm_fe_column_jacobian(s, c, AVM_FE_THIN_LIMIT_SCALE) >= need) continue;
       ++failing;
       /* After the last round a failing column's nodes take their safe directions outright. */
@@ -179,7 +195,7 @@ void avm_fe_search_directions(AvmFeOffset* s, const unsigned char* mark) {
             const double* t = c < 2 ? t1 : t2;
             const double sign = (c & 1) ? -1.0 : 1.0;
             for (int j = 0; j < 3; ++j) d[j] = keep[j] + sign * kStep[k] * t[j];
-            if (avm_fe_unit3(d) && avm_fe_node_margin(s, i, d) >= 0.5 * AVM_FE_BLEND_FLOOR) {
+            if (avm_fe_unit3(d) && avm_fe_node_margin(s, i, d) >= AVM_FE_SEARCH_FLOOR) {
               const double now = around(s, i);
               if (now > best + 1e-9) {
                 best = now;

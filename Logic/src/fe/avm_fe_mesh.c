@@ -196,10 +196,15 @@ static void build_topology(AvmFeMesh* fe, const AvmQuadMesh* mesh) {
     }
 }
 
-/* Node roles for the solid offset: 1 node set members, 2 landmarks (never moved). */
-static unsigned char* fixed_nodes(const AvmQuadMesh* mesh, size_t nv) {
+/* Node roles for the solid offset: 1 node set members, 2 landmarks (never moved); keep_surface:
+ * every node 2 (the shells' offset, which must not move a fitted node). */
+static unsigned char* fixed_nodes(const AvmQuadMesh* mesh, size_t nv, int keep_surface) {
   unsigned char* fixed = (unsigned char*)calloc(nv ? nv : 1, 1);
   if (!fixed) return NULL;
+  if (keep_surface) {
+    memset(fixed, 2, nv);
+    return fixed;
+  }
   for (size_t s = 0; s < avm_quadmesh_node_set_count(mesh); ++s) {
     size_t count = 0;
     const int32_t* ids = NULL;
@@ -249,12 +254,15 @@ static AvmStatus check_solid(AvmContext* ctx, AvmFeMesh* fe) {
   return AVM_OK;
 }
 
+static AvmStatus build(AvmContext* ctx, const AvmQuadMesh* mesh, const AvmFeOptions* options, int keep_surface,
+                       AvmFeMesh** out);
+
 /* Shells: the geometry CalculiX expands them into (S4 -> one C3D8I through the thickness,
- * along the node normals) is a one-layer solid; so the shell takes its nodes, normals and
- * nodal thickness from the one-layer solid offset of the same surface (avm_fe.h), whose hexes
- * all have a positive scaled Jacobian. On a clean surface that offset moves no node and thins
- * nothing. When it fails the shell stays the plain input surface (shell_expansion 0, report
- * zero). Only running out of memory is an error. */
+ * along the node normals) is a one-layer solid; so the shell takes its normals and nodal
+ * thickness from the one-layer solid offset of the same surface (avm_fe.h), whose hexes all
+ * have a positive scaled Jacobian, built with every node held (no untangling move): the shell's
+ * nodes are the input's, always. When that offset fails (a tangled surface) the shell stays the
+ * plain input surface (shell_expansion 0, report zero). Only running out of memory is an error. */
 static AvmStatus shell_expansion(AvmFeMesh* fe, const AvmQuadMesh* mesh, const AvmFeOptions* o) {
   AvmFeOptions so = *o;
   so.solid = 1;
@@ -262,7 +270,7 @@ static AvmStatus shell_expansion(AvmFeMesh* fe, const AvmQuadMesh* mesh, const A
   AvmContext* quiet = avm_context_create();
   if (!quiet) return AVM_ERR_NO_MEMORY;
   AvmFeMesh* solid = NULL;
-  AvmStatus st = avm_fe_mesh_build(quiet, mesh, &so, &solid);
+  AvmStatus st = build(quiet, mesh, &so, 1, &solid);
   avm_context_destroy(quiet);
   if (st == AVM_ERR_NO_MEMORY) return st;
   if (st != AVM_OK || !solid) {
@@ -277,7 +285,6 @@ static AvmStatus shell_expansion(AvmFeMesh* fe, const AvmQuadMesh* mesh, const A
     avm_fe_mesh_destroy(solid);
     return AVM_ERR_NO_MEMORY;
   }
-  memcpy(fe->xyz, solid->surface_xyz, 3 * nv * sizeof(double));
   memcpy(fe->node_thickness, solid->node_thickness, nv * sizeof(double));
   memcpy(fe->node_shift, solid->node_shift, nv * sizeof(double));
   memcpy(fe->node_dir, solid->node_dir, 3 * nv * sizeof(double));
@@ -296,6 +303,11 @@ AvmStatus avm_fe_resolve_options(AvmContext* ctx, const AvmFeOptions* options, A
 }
 
 AvmStatus avm_fe_mesh_build(AvmContext* ctx, const AvmQuadMesh* mesh, const AvmFeOptions* options, AvmFeMesh** out) {
+  return build(ctx, mesh, options, 0, out);
+}
+
+static AvmStatus build(AvmContext* ctx, const AvmQuadMesh* mesh, const AvmFeOptions* options, int keep_surface,
+                       AvmFeMesh** out) {
   if (!out) return avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT, "fe: NULL output");
   *out = NULL;
   if (!mesh) return avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT, "fe: NULL mesh");
@@ -323,7 +335,7 @@ AvmStatus avm_fe_mesh_build(AvmContext* ctx, const AvmQuadMesh* mesh, const AvmF
     fe->node_thickness = (double*)malloc(fe->surface_nodes * sizeof(double));
     fe->node_shift = (double*)calloc(fe->surface_nodes ? fe->surface_nodes : 1, sizeof(double));
     fe->node_dir = (double*)malloc(3 * fe->surface_nodes * sizeof(double) + 1);
-    fixed = fixed_nodes(mesh, fe->surface_nodes);
+    fixed = fixed_nodes(mesh, fe->surface_nodes, keep_surface);
   }
   if (!fe->xyz || !fe->conn || !fe->component || !fe->node_component ||
       (fe->solid && (!fe->surface_xyz || !fe->node_thickness || !fe->node_shift || !fe->node_dir || !fixed)))

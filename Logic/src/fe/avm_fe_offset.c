@@ -223,13 +223,26 @@ AvmStatus avm_fe_solid_offset(AvmContext* ctx, AvmFeMesh* fe, const AvmQuadMesh*
       avm_fe_search_directions(&s, mark);
       c = thickness_step(&s, rep, target, scratch);
     }
-    if (c < s.nq)
+    if (c < s.nq) {
+      char why[400];
+      if (rep->doubled_back_corners) {
+        char worst[96];
+        snprintf(why, sizeof why,
+                 "the surface doubles back at the scale of the thickness at %zu quad corners (the worst in %s, corner "
+                 "sine %.2f about the surface's normal averaged over one thickness): neighbouring quads overlap at that "
+                 "scale although each corner passes the fit's fold test against its own node's normal; refit",
+                 rep->doubled_back_corners, describe_cell(mesh, (size_t)rep->doubled_back_cell, worst, sizeof worst),
+                 rep->doubled_back_sine);
+      } else {
+        snprintf(why, sizeof why, "the surface curves more tightly there than the thickness allows; export it thinner "
+                                  "(--thickness) or refit");
+      }
       st = avm_fail(ctx, AVM_ERR_NUMERIC,
                     "fe: surface cell %zu (%s) gives a hexahedron with a scaled Jacobian of %.3g even at %.0f%% of the "
-                    "nominal thickness (the surface curves more tightly there than the thickness allows); export it "
-                    "thinner (--thickness) or refit",
+                    "nominal thickness: %s",
                     c, describe_cell(mesh, c, where, sizeof where), avm_fe_column_jacobian(&s, c, 1.0),
-                    100.0 * AVM_FE_MIN_THICKNESS_FRACTION);
+                    100.0 * AVM_FE_MIN_THICKNESS_FRACTION, why);
+    }
   }
   if (st == AVM_OK) finish(&s, fe, scratch);
   free(s.inc_start);

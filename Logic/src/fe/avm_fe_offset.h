@@ -31,11 +31,18 @@
  * in the thin limit halves its nodes' blend weights (the last round sets them to 0). */
 #define AVM_FE_BLEND_STEPS 20
 #define AVM_FE_BLEND_ROUNDS 8
-/* A node blends towards its smooth normal only as far as every corner keeps a sine of at least
- * this about the blend (or half its cone centre's, if lower): a thin-limit corner Jacobian of 0.1,
- * the thickness step's target; a wrinkle narrower than the thickness needs directions tilted far
- * from its local normals, so this floor is lower than AVM_FE_DIRECTION_FLOOR. */
-#define AVM_FE_BLEND_FLOOR 0.1
+/* A node blends towards its smooth normal as far as every corner keeps a sine of at least this
+ * about the blend (or half its cone centre's, if lower), and a column halves its nodes' weights
+ * only where its thin limit falls below it (or half its safe value): ten times the level a column
+ * is accepted at (AVM_FE_JACOBIAN_ACCEPT). What lets a solid keep its thickness is a direction
+ * field that is smooth at the scale of the thickness (the columns' far faces then stay apart);
+ * a thin-limit quality margin bought by following wrinkles narrower than the thickness costs the
+ * thickness instead. On the fold-free stress fits (results/fe.md), any value from 0.002 to 0.02
+ * gave the same thinning; 0.1 (the thickness step's target, used before) thinned 35-98 nodes
+ * below 50 % on fits where the smooth field thins none. */
+#define AVM_FE_BLEND_FLOOR 0.01
+/* The direction search keeps every corner's sine about a searched direction at least this. */
+#define AVM_FE_SEARCH_FLOOR 0.05
 
 /* Blend weights are graded: they change by at most 1 over this many nominal thicknesses along
  * the surface (see avm_fe_blend.c). */
@@ -125,14 +132,16 @@ size_t avm_fe_untangle(AvmFeOffset* s, unsigned char* mark);
  * towards its smooth normal (the surface's vector areas within AVM_FE_NORMAL_RADIUS thicknesses,
  * compact kernel) as its corners stay above min(AVM_FE_BLEND_FLOOR, half the safe margin);
  * the weights are graded (AVM_FE_BLEND_GRADE), and a column whose thin limit then falls below
- * min(AVM_FE_JACOBIAN_TARGET, half its safe value) halves its nodes' weights (AVM_FE_BLEND_ROUNDS). Counts the nodes short of their smooth normal in the report. */
+ * min(AVM_FE_BLEND_FLOOR, half its safe value) halves its nodes' weights (AVM_FE_BLEND_ROUNDS). Counts the nodes
+ * short of their smooth normal in the report, and the corners whose sine about their node's smooth
+ * normal is not positive (the surface doubles back at the scale of the thickness there). */
 AvmStatus avm_fe_blend_directions(AvmContext* ctx, AvmFeOffset* s, AvmFeSolidReport* rep);
 
 /* Step 4's fallback where a column stays below its target at the thickness floor: each node with
  * mark[i] tilts its direction by decreasing steps (tan 0.35 .. 0.02) about two tangent axes
  * while that raises the smallest solver-point Jacobian of its columns at their applied thickness
  * (a direct search, Hooke and Jeeves' pattern search on one node at a time), keeping every
- * corner's sine >= AVM_FE_BLEND_FLOOR / 2; AVM_FE_SEARCH_SWEEPS sweeps. */
+ * corner's sine >= AVM_FE_SEARCH_FLOOR; AVM_FE_SEARCH_SWEEPS sweeps. */
 void avm_fe_search_directions(AvmFeOffset* s, const unsigned char* mark);
 
 #endif
