@@ -6,14 +6,14 @@ add_test(NAME check_fe_export COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DI
 # a FEBio build lent to CI beside the checkout, when there is one). Tests that need it report
 # themselves skipped.
 set(AVM_FEBIO_EXECUTABLE "" CACHE FILEPATH "FEBio 4 solver (febio4); empty: looked up on PATH at test time")
-# The solid export on fitted valves of both families (synth + fit + export, 2 cases each, two at a
-# time; about 5 s of CPU per case): the contract's bars judged with numpy, FEBio's initialisation of
-# every written solid; skipped (77) while no fit of the cohort is owed a solid (fold-free, corner
-# angles in range), or without FEBio. With 12 cases each (the issue's 24; 90 s of CPU) 4 of today's
-# fits are owed a solid and one of them misses the 0.5 % bar (results/fe.md), so the count stays 2
-# until the fits and the offset pass it.
-add_test(NAME check_fe_solid_fits COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/Python/check_fe_solid_fits.py $<TARGET_FILE:avm> 2
-  "${AVM_FEBIO_EXECUTABLE}")
+# The FE export on fitted valves of both stress families (bench_fe_stress_fits fits cases 0-1 of
+# each, noise-free and with 0.1 mm noise, with the default fit parameters; about 5 s of CPU per fit):
+# shells keep the fitted nodes (.vtu, .inp, .feb) with normals on their shells' side; fold-free fits
+# get solids meeting the contract's bars (judged with numpy), each initialised by FEBio. Skipped (77)
+# while no fit is fold-free (the defaults' fits fold; with place_template=1 corner_barrier=1 they
+# mostly do not: results/fe.md), or without FEBio.
+add_test(NAME check_fe_solid_fits COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/Python/check_fe_solid_fits.py $<TARGET_FILE:avm>
+  $<TARGET_FILE:bench_fe_stress_fits> 2 "${AVM_FEBIO_EXECUTABLE}")
 set_tests_properties(check_fe_solid_fits PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600)
 # FEBio .feb against the FEBio 4 reader's rules and the .inp of the same mesh; FEBio solves them when found.
 add_test(NAME check_feb_spec COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/Python/check_feb_spec.py $<TARGET_FILE:avm>

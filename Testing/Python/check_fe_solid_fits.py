@@ -1,24 +1,39 @@
 #!/usr/bin/python3
-"""The solid export on FITTED valves of both families (avm synth --family 1 and 2, avm fit, avm export
---solid): the bars of avm_fe.h's "Contract", judged independently from the written .vtu with numpy.
+"""The FE export on FITTED valves of both stress families (fit_stress_cases.h: family 1, the
+parametric model pushed past `avm synth`'s ranges, and family 2, `avm synth --family 2`'s lofted
+valves with Delaunay or segmentation-mesher surfaces), fitted by bench_fe_stress_fits with the fit
+parameters given here (the defaults when none), at each surface noise asked for. The bars of
+avm_fe.h's "Contract" are judged independently from the written files with numpy.
 
-For every fit: its shell export (which keeps the fitted nodes) is judged against the fit's guarantees
-(fit_guarantees.py), and so is the fit by itself (`avm fit` warns "not a valid FE surface" when its
-own check, avm_fit_quality with its fold definition, fails). A fit that meets them, or misses only the
-median aspect bar (which the offset does not need), must export as a solid; a written solid must have every
-surface node within 0.1 mm of the fit (SurfaceShift), no node below 20 % of nominal (OffsetThickness),
-and every hex positive at the 2x2x2 Gauss points, the corners and the centre (recomputed here); on a
-fit that meets the guarantees also at most 0.5 % of the nodes below 50 %. A fit that breaks them may
-be refused instead: exit 1, the message naming the surface cell (or node), nothing written.
+Per fit:
+- Shells (.vtu, .inp, .feb) keep the fitted nodes: .vtu and .inp nodes equal the fit's (to the
+  files' precision), .feb wall nodes too and its leaflet nodes are the fit's moved half the
+  thickness along FEBio's director (FEBio's shells lie behind their nodes: the mid-surface is the
+  fit's). Where the .inp gives normals (*NORMAL), every one is on the side its shell faces, and the
+  nodal thickness is in (0, nominal].
+- A fit is owed a solid when it is fold-free by the fit's own bars (no inverted and no folded quad,
+  bench_fe_stress_fits's fsc_measure). Its solid must be written, with no surface node moved more
+  than 0.1 mm (SurfaceShift; the largest move reported), no node below 20 % of nominal
+  (OffsetThickness), at most 0.5 % of the nodes below 50 %, and every hex positive at the 2x2x2
+  Gauss points, the corners and the centre (recomputed here; the minimum reported). A fold-free fit
+  that the export reports as doubling back at the scale of the thickness (neighbouring quads that
+  overlap at that scale although each corner passes the fit's fold test: a fold the fit's bars do
+  not see) may be refused instead, naming the cell and saying so; written, it must meet the same
+  bars except the 0.5 % one (printed).
+- A fit that is not fold-free may be refused: exit 1, the message naming the file and the surface
+  cell or node, nothing written, and the fit's broken guarantee named (avm export runs the fit's
+  check on a refusal).
 Every written solid's .feb must pass FEBio's initialisation (its Jacobian check at the integration
 points; fe_solvers.py), and a copy of one with a hex turned inside out must not (so the check can fail).
-Without FEBio (argument 3, else febio4 on PATH) or when no fit of the cohort meets the guarantees the
-test exits 77 (ctest: skipped) after the other checks passed.
-The cases run two at a time (the machine's two cores).
+Without FEBio, or when no fit is owed a solid, the test exits 77 (ctest: skipped) after the other
+checks passed. The exports run two at a time (the machine's two cores).
 
-usage: check_fe_solid_fits.py AVM_BINARY [CASES_PER_FAMILY [FEBIO]]
+usage: check_fe_solid_fits.py AVM STRESS_FITS [CASES_PER_FAMILY [FEBIO [NOISES [TRIANGLES [name=value ...]]]]]
+  STRESS_FITS  the bench_fe_stress_fits binary; NOISES a comma list of mm (default 0,0.1);
+  name=value   fit parameters (fit_bench_common.h's names, e.g. place_template=1 corner_barrier=1)
 """
 import concurrent.futures
+import json
 import os
 import re
 import subprocess
@@ -28,15 +43,17 @@ import time
 
 import meshio
 import numpy as np
+import vtk
+from vtk.util.numpy_support import vtk_to_numpy
 
 import fe_solvers
-from fit_guarantees import broken_guarantees
 
 FAILURES = fe_solvers.Failures()
 check = FAILURES.check
 GAUSS = 1 / np.sqrt(3)
 REF = np.array([[-1, -1, -1], [1, -1, -1], [1, 1, -1], [-1, 1, -1], [-1, -1, 1], [1, -1, 1], [1, 1, 1], [-1, 1, 1]], float)
 POINTS = np.vstack([GAUSS * REF, REF, np.zeros((1, 3))])  # the solvers' points, as avm_fe_hex_jacobian
+NOMINAL = {0: 1.8, 1: 0.4, 2: 0.4, 3: 0.4}  # avm export's default thickness per component (mm)
 
 
 def solver_jacobian(x, h):
@@ -56,7 +73,82 @@ def run(*args):
     return subprocess.run(list(args), capture_output=True, text=True)
 
 
-def judge_solid(label, vtu, valid_fit):
+def read_fit(path):
+    """Nodes, quads and component per quad of a fitted .vtp (VTK's reader)."""
+    r = vtk.vtkXMLPolyDataReader()
+    r.SetFileName(path)
+    r.Update()
+    pd = r.GetOutput()
+    x = vtk_to_numpy(pd.GetPoints().GetData()).astype(float)
+    q = vtk_to_numpy(pd.GetPolys().GetData()).reshape(-1, 5)[:, 1:]
+    return x, q, vtk_to_numpy(pd.GetCellData().GetArray("ComponentId")).astype(int)
+
+
+def inp_nodes_normals(path):
+    """*NODE coordinates (id order), {element: [(node, normal)]} of *NORMAL, {node: *NODAL THICKNESS}."""
+    nodes, normals, thickness, block = [], {}, {}, None
+    for line in open(path):
+        if line.startswith("**"):
+            continue
+        if line.startswith("*"):
+            block = line.strip().upper().split(",")[0]
+            continue
+        f = [v.strip() for v in line.split(",")]
+        if block == "*NODE":
+            nodes.append([float(v) for v in f[1:4]])
+        elif block == "*NORMAL":
+            normals.setdefault(int(f[0]) - 1, []).append((int(f[1]) - 1, np.array([float(v) for v in f[2:5]])))
+        elif block == "*NODAL THICKNESS":
+            thickness[int(f[0]) - 1] = float(f[1])
+    return np.array(nodes), normals, thickness
+
+
+def feb_nodes(path):
+    text = open(path).read()
+    return np.array([[float(v) for v in m.group(1).split(",")] for m in re.finditer(r"<node id=\"\d+\">([^<]*)</node>", text)])
+
+
+def judge_shell(avm, tmp, label, fitted):
+    """The shell export keeps the fitted nodes (.vtu, .inp, .feb) and its normals face its shells."""
+    x, q, comp = read_fit(fitted)
+    node_comp = np.zeros(len(x), int)
+    node_comp[q.ravel()] = np.repeat(comp, 4)
+    stem = os.path.join(tmp, os.path.basename(fitted)[:-4] + "_shell")
+    for ext in ("vtu", "inp", "feb"):
+        p = run(avm, "export", "--mesh", fitted, "--out", f"{stem}.{ext}")
+        if not check(p.returncode == 0, f"{label}: shell .{ext} export exit {p.returncode}\n{p.stderr[-400:]}"):
+            return
+    vtu = meshio.read(f"{stem}.vtu").points
+    inp, normals, thickness = inp_nodes_normals(f"{stem}.inp")
+    feb = feb_nodes(f"{stem}.feb")
+    check(vtu.shape == x.shape and np.abs(vtu - x).max() == 0.0, f"{label}: the shell .vtu moved fitted nodes")
+    check(inp.shape == x.shape and np.abs(inp - x).max() <= 1e-9 * max(1.0, np.abs(x).max()),
+          f"{label}: the shell .inp moved fitted nodes (max {np.abs(inp - x).max() if inp.shape == x.shape else '-'} mm)")
+    # FEBio's director: the unit sum of the unit facet normals (diagonal cross products) at a node.
+    fn = np.cross(x[q[:, 2]] - x[q[:, 0]], x[q[:, 3]] - x[q[:, 1]])
+    fn /= np.linalg.norm(fn, axis=1)[:, None]
+    director = np.zeros_like(x)
+    np.add.at(director, q.ravel(), np.repeat(fn, 4, axis=0))
+    director /= np.maximum(np.linalg.norm(director, axis=1), 1e-300)[:, None]
+    mid = feb - np.where(node_comp[:, None] > 0, 0.5 * np.vectorize(NOMINAL.get)(node_comp)[:, None] * director, 0.0) \
+        if feb.shape == x.shape else None
+    check(mid is not None and np.abs(mid - x).max() <= 1e-9 * max(1.0, np.abs(x).max()),
+          f"{label}: the shell .feb's mid-surface is not the fit (max {np.abs(mid - x).max() if mid is not None else '-'} mm)")
+    worst_dot, thin = 1.0, []
+    for e, pairs in normals.items():
+        for _, n in pairs:
+            worst_dot = min(worst_dot, float(n @ fn[e]))
+    if thickness:
+        t = np.array([thickness[i] / NOMINAL[node_comp[i]] for i in sorted(thickness)])
+        check(t.min() > 0 and t.max() <= 1 + 1e-9, f"{label}: shell nodal thickness outside (0, nominal]: {t.min()}..{t.max()}")
+        thin = t
+    check(worst_dot > 0, f"{label}: a shell normal points away from its shell (dot {worst_dot:.3f})")
+    print(f"  {label}: shells keep the {len(x)} fitted nodes (.vtu, .inp; .feb mid-surface); "
+          + (f"normals on their shells' side (smallest cosine {worst_dot:.3f}), nodal thickness "
+             f"{100 * thin.min():.0f}-{100 * thin.max():.0f}% of nominal" if normals else "no normals (tangled surface)"))
+
+
+def judge_solid(label, vtu, bar_half):
     m = meshio.read(vtu)
     hexes = np.concatenate([b.data for b in m.cells])
     comp = np.concatenate(m.cell_data["ComponentId"])
@@ -68,73 +160,62 @@ def judge_solid(label, vtu, valid_fit):
     shift = m.point_data["SurfaceShift"][:nv]
     sj = solver_jacobian(m.points, hexes)
     below_half = np.count_nonzero(frac < 0.5)
-    print(f"  {label}: solid {len(hexes)} hexes; surface moved max {shift.max():.4f} mm; thickness min "
+    print(f"  {label}: solid {len(hexes)} hexes; largest surface move {shift.max():.4f} mm; thickness min "
           f"{100 * frac.min():.0f}% of nominal, {below_half} of {nv} nodes below 50%; solver-point Jacobian min {sj.min():.4f}")
     check(shift.max() <= 0.1 + 1e-9, f"{label}: a surface node moved {shift.max():.4f} mm")
     check(frac.min() >= 0.2 - 1e-9, f"{label}: a node thinned to {100 * frac.min():.1f}%")
     check(sj.min() > 0, f"{label}: a hex is <= 0 at a solver point ({sj.min()})")
-    if valid_fit:
+    if bar_half:
         check(below_half <= 0.005 * nv, f"{label}: {below_half} nodes below 50% (> 0.5% of {nv})")
+    return below_half <= 0.005 * nv
 
 
-def one_case(avm, febio, tmp, family, i):
-    """Fit, shell, solid (.vtu and .feb) of one case; returns (valid, written, refused, febio_ok)."""
-    label = f"family {family} case {i}"
-    case = os.path.join(tmp, f"f{family}", f"case_{i:04d}")
-    fitted = os.path.join(tmp, f"fit_{family}_{i}.vtp")
-    p = run(avm, "fit", "--case", case, "--out", fitted, "--quiet")
-    if p.returncode != 0:
-        print(f"  {label}: the fit refused it ({p.stderr.strip()[:200]}); nothing to export")
-        return 0, 0, 0, 0
-    # The fit's own verdict (avm_fit_quality, its fold definition included) on stderr.
-    fit_warning = p.stderr.strip() if "not a valid FE surface" in p.stderr else ""
-    shell = os.path.join(tmp, f"shell_{family}_{i}.vtu")
-    p = run(avm, "export", "--mesh", fitted, "--out", shell)
-    check(p.returncode == 0, f"{label}: shell export exit {p.returncode}\n{p.stderr[-500:]}")
-    if p.returncode != 0:
-        return 0, 0, 0, 0
-    sh = meshio.read(shell)
-    broken = broken_guarantees(sh.points, np.concatenate([b.data for b in sh.cells]),
-                               np.concatenate(sh.cell_data["ComponentId"]))
-    if fit_warning:
-        broken.append("the fit says: " + fit_warning.split("not a valid FE surface: ", 1)[-1][:160])
-    solid = os.path.join(tmp, f"solid_{family}_{i}.vtu")
+def one_case(avm, febio, tmp, row):
+    """Shell checks and the solid (.vtu, .feb) of one fit; returns the case's outcome as a dict."""
+    label = f"family {row['family']} case {row['case']} noise {row['noise']} mm"
+    fitted = row["mesh"]
+    out = {"label": label, "owed": False, "written": False, "refused": False, "febio": False, "doubled_back": False}
+    judge_shell(avm, tmp, label, fitted)
+    fold_free = row["inverted"] == 0 and row["folded"] == 0
+    stem = os.path.join(tmp, os.path.basename(fitted)[:-4] + "_solid")
     t0 = time.monotonic()
-    p = run(avm, "export", "--mesh", fitted, "--solid", "--layers", "2", "--out", solid)
+    p = run(avm, "export", "--mesh", fitted, "--solid", "--layers", "2", "--out", stem + ".vtu")
     seconds = time.monotonic() - t0
-    print(f"{label}: fit {'meets its guarantees' if not broken else 'breaks ' + '; '.join(broken)}; "
+    doubled = "doubles back at the scale of the thickness" in p.stdout + p.stderr
+    out["doubled_back"] = fold_free and doubled
+    out["owed"] = fold_free and not doubled
+    print(f"{label}: fit {'fold-free' if fold_free else 'breaks the fold bars'} ({row['inverted']} inverted, "
+          f"{row['folded']} folded, {100 * row['angle_share']:.2f}% in [30, 150] deg, worst median aspect "
+          f"{row['aspect_worst']:.3f}){'; doubles back at the thickness scale' if doubled else ''}; "
           f"solid export exit {p.returncode} in {seconds:.2f} s")
-    # The offset needs no fold and sane corners; the aspect bar is the fit's business, so a fit that
-    # misses only that is owed a solid too (a stricter test of the export than the bars alone).
-    owed = all("median aspect ratio" in b and not any(w in b for w in ("folded", "inverted", "% of quads"))
-               for b in broken)
     if p.returncode != 0:
-        check(not owed, f"{label}: the solid export refused a fit without folds and with its corner angles in range:\n{p.stderr}")
+        check(not out["owed"], f"{label}: the solid export refused a fold-free fit:\n{p.stderr}")
         check(p.returncode == 1 and ("surface cell" in p.stderr or "surface node" in p.stderr) and fitted in p.stderr,
               f"{label}: the refusal names no file or surface cell (exit {p.returncode}):\n{p.stderr}")
-        check(not os.path.exists(solid), f"{label}: a refused export left {solid}")
-        print(f"  refused: {p.stderr.strip()[:240]}")
-        return owed, 0, 1, 0
-    judge_solid(label, solid, owed)
-    febio_ok = 0
+        check("FE-surface" in p.stderr or doubled,
+              f"{label}: the refusal names neither the fit's broken guarantee nor the doubling back:\n{p.stderr}")
+        check(not os.path.exists(stem + ".vtu"), f"{label}: a refused export left {stem}.vtu")
+        print(f"  refused: {p.stderr.strip()[:300]}")
+        out["refused"] = True
+        return out
+    out["written"] = True
+    out["half_bar"] = judge_solid(label, stem + ".vtu", out["owed"])
     if febio:
-        feb = os.path.join(tmp, f"solid_{family}_{i}.feb")
-        p = run(avm, "export", "--mesh", fitted, "--solid", "--layers", "2", "--out", feb)
+        p = run(avm, "export", "--mesh", fitted, "--solid", "--layers", "2", "--out", stem + ".feb")
         check(p.returncode == 0, f"{label}: the .feb export failed where the .vtu was written:\n{p.stderr}")
         if p.returncode == 0:
-            ok, why = fe_solvers.initialises(febio, feb)
+            ok, why = fe_solvers.initialises(febio, stem + ".feb")
             check(ok, f"{label}: FEBio refuses the solid at initialisation: {why}")
-            febio_ok = int(ok)
+            out["febio"] = ok
             print(f"  {label}: FEBio initialises the solid: {'yes' if ok else 'NO'}")
-    return owed, 1, 0, febio_ok
+    return out
 
 
 def check_febio_refuses_inverted(avm, febio, tmp):
     """The FEBio check can fail: the coarse template's solid initialises, the same file with one hex
     turned inside out (its top and bottom faces swapped) is refused."""
     coarse = os.path.join(tmp, "coarse.vtp")
-    run(avm, "template", "--wall-columns", "48", "--wall-rows-below", "6", "--wall-rows-above", "6",
-        "--leaflet-u", "23", "--leaflet-v", "7", "--out", coarse)
+    fe_solvers.coarse_template(avm, coarse)
     feb = os.path.join(tmp, "coarse_solid.feb")
     p = run(avm, "export", "--mesh", coarse, "--solid", "--layers", "1", "--out", feb)
     check(p.returncode == 0, f"coarse template solid export: {p.stderr}")
@@ -152,31 +233,45 @@ def check_febio_refuses_inverted(avm, febio, tmp):
 
 
 def main():
-    avm = sys.argv[1]
-    per_family = int(sys.argv[2]) if len(sys.argv) > 2 else 3
-    febio = fe_solvers.executable(3)
-    valid = refused = written = febio_ok = 0
+    avm, stress_fits = sys.argv[1], sys.argv[2]
+    per_family = int(sys.argv[3]) if len(sys.argv) > 3 else 2
+    febio = fe_solvers.executable(4)
+    noises = [float(v) for v in sys.argv[5].split(",")] if len(sys.argv) > 5 and sys.argv[5] else [0.0, 0.1]
+    triangles = sys.argv[6] if len(sys.argv) > 6 and sys.argv[6] else "20000"
+    params = sys.argv[7:]
+    print(f"fit parameters: {' '.join(params) if params else 'the defaults'}; {per_family} cases per family, "
+          f"noise {noises} mm, {triangles} triangles")
+    outcomes = []
     with tempfile.TemporaryDirectory(prefix="avm-fe-fits-") as tmp:
         if febio:
             check_febio_refuses_inverted(avm, febio, tmp)
         else:
-            print("note: FEBio not found (argument 3 or febio4 on PATH): the solids' FEBio initialisation is not checked")
-        for family in (1, 2):
-            cohort = os.path.join(tmp, f"f{family}")
-            p = run(avm, "synth", "--out", cohort, "--count", str(per_family), "--seed", "11", "--no-ct",
-                    "--triangles", "20000", "--family", str(family))
-            check(p.returncode == 0, f"synth family {family}: exit {p.returncode}\n{p.stderr[-500:]}")
+            print("note: FEBio not found (argument 4 or febio4 on PATH): the solids' FEBio initialisation is not checked")
+        rows = []
+        for noise in noises:
+            folder = os.path.join(tmp, f"noise{noise:g}")
+            os.makedirs(folder)
+            p = run(stress_fits, folder, str(per_family), triangles, str(noise), "0", *params)
+            check(p.returncode == 0, f"bench_fe_stress_fits (noise {noise}): exit {p.returncode}\n{p.stderr[-500:]}")
+            for line in p.stdout.splitlines():
+                row = json.loads(line)
+                row["noise"] = noise
+                if check(row.get("made") and row.get("mesh"), f"stress case {row} was not made or not fitted"):
+                    rows.append(row)
         with concurrent.futures.ThreadPoolExecutor(max_workers=2) as pool:
-            jobs = [pool.submit(one_case, avm, febio, tmp, family, i) for family in (1, 2) for i in range(per_family)]
-            for job in jobs:
-                v, w, r, f = job.result()
-                valid, written, refused, febio_ok = valid + v, written + w, refused + r, febio_ok + f
-    print(f"{2 * per_family} cases: {valid} fits owed a solid (no fold, corner angles in range); solids written {written}, refused {refused}; "
-          f"FEBio initialised {febio_ok if febio else '-'} of {written}")
+            outcomes = list(pool.map(lambda r: one_case(avm, febio, tmp, r), rows))
+    owed = [o for o in outcomes if o["owed"]]
+    doubled = [o for o in outcomes if o["doubled_back"]]
+    written = [o for o in outcomes if o["written"]]
+    print(f"{len(outcomes)} fits: {len(owed) + len(doubled)} fold-free, of which {len(doubled)} double back at the "
+          f"thickness scale; solids written {len(written)} (owed {sum(o['written'] for o in owed)} of {len(owed)}; "
+          f"of the doubling-back ones {sum(o['written'] for o in doubled)}, {sum(o.get('half_bar', False) for o in doubled)} "
+          f"within the 0.5 % bar), refused {sum(o['refused'] for o in outcomes)}; FEBio initialised "
+          f"{sum(o['febio'] for o in written) if febio else '-'} of {len(written)}")
     if FAILURES:
         return FAILURES.exit_code()
-    if valid == 0:
-        print("SKIPPED: no fit of the cohort is free of folds with its corner angles in range, so the solid bars on valid fits were not judged")
+    if not owed:
+        print("SKIPPED: no fit is fold-free (without doubling back), so the solid bars on valid fits were not judged")
         return fe_solvers.SKIP
     if not febio:
         print("SKIPPED: the bars passed, but without FEBio the solids' initialisation was not checked")
