@@ -64,6 +64,10 @@ target_include_directories(bench_fe_stress_fits PRIVATE ${CMAKE_CURRENT_SOURCE_D
 target_compile_options(bench_fe_stress_fits PRIVATE ${AVM_WARNINGS})
 target_link_libraries(bench_fe_stress_fits PRIVATE avm_logic_objects m)
 set_target_properties(bench_fe_stress_fits PROPERTIES LINKER_LANGUAGE CXX)
+# bench_fe_export: the FE export step by step (read, the offset's steps, checks, each writer, shells).
+add_executable(bench_fe_export Benchmarks/bench_fe_export.c)
+target_compile_options(bench_fe_export PRIVATE ${AVM_WARNINGS})
+target_link_libraries(bench_fe_export PRIVATE avm_logic m)
 add_executable(bench_synth Benchmarks/bench_synth.c)
 target_compile_options(bench_synth PRIVATE ${AVM_WARNINGS})
 target_link_libraries(bench_synth PRIVATE avm_logic PkgConfig::CJSON m)

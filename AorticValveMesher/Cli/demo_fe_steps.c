@@ -3,6 +3,7 @@
 #include <stdlib.h>
 
 #include "avm/avm_fe.h"
+#include "avm/avm_fit.h"
 #include "avm/avm_measure.h"
 #include "avm/avm_quality.h"
 #include "avm_cli.h"
@@ -23,6 +24,29 @@ static void report_offset(const AvmFeMesh* fe, FILE* summary) {
                 100.0 * r->min_thickness_fraction[c]);
     fprintf(summary, "\n");
   }
+}
+
+/* Why the solid was not written, for a person: the export's reason, then the fit's own verdict on
+ * the mesh (avm_fit_quality: the same check `avm fit` reports), and what was written instead. */
+static void report_no_solid(AvmContext* ctx, const AvmQuadMesh* mesh, const char* out_dir, FILE* summary) {
+  fprintf(summary, "FE solid: not written (%s/valve_solid.inp, .feb, .vtu do not exist): %s\n", out_dir,
+          avm_context_message(ctx));
+  AvmFitQuality* q = (AvmFitQuality*)calloc(1, sizeof *q);
+  AvmContext* qctx = avm_context_create();
+  char text[1024];
+  if (q && qctx && avm_fit_quality(qctx, mesh, q) == AVM_OK) {
+    if (q->meets) {
+      fprintf(summary, "  the fit meets its FE-surface guarantees; the solid offset could not keep its contract there\n");
+    } else {
+      avm_fit_quality_describe(q, text, sizeof text);
+      fprintf(summary, "  the fit's own check (as `avm fit` reports it): %s\n", text);
+    }
+  }
+  fprintf(summary, "  written instead: the shell meshes above (%s/valve_shell.inp, .feb, .vtu), which keep the fitted "
+                   "nodes; refit (or repair the surface) for a solid\n", out_dir);
+  fprintf(stderr, "avm demo: warning: no solid FE mesh written (the shells are): %s\n", avm_context_message(ctx));
+  free(q);
+  avm_context_destroy(qctx);
 }
 
 static int export_one(AvmContext* ctx, const AvmQuadMesh* mesh, int solid, const char* out_dir, FILE* summary) {
@@ -46,6 +70,9 @@ static int export_one(AvmContext* ctx, const AvmQuadMesh* mesh, int solid, const
     fprintf(summary, "FE %s: %s, %s, %s (%zu nodes, %zu %s; scaled Jacobian min %.3f p01 %.3f median %.3f)\n",
             solid ? "solid" : "shell", inp, feb, vtu, avm_fe_node_count(fe), n, solid ? "C3D8R" : "S4", s.min, s.p01, s.median);
     if (solid) report_offset(fe, summary);
+    if (!solid && !avm_fe_shell_expansion(fe))
+      fprintf(summary, "  warning: the fitted surface is tangled (no valid one-layer offset of it exists), so the shells "
+                       "have no normals or nodal thickness and overlap where it folds; CalculiX may refuse their expansion\n");
   }
   free(sj);
   avm_fe_mesh_destroy(fe);
@@ -54,12 +81,11 @@ static int export_one(AvmContext* ctx, const AvmQuadMesh* mesh, int solid, const
 
 int avm_demo_fe_and_measure(AvmContext* ctx, const struct AvmQuadMesh* mesh, const char* out_dir, FILE* summary) {
   if (export_one(ctx, mesh, 0, out_dir, summary) != 0) return -1;
-  /* The solid export untangles and thins locally (reported above); should it still refuse
-   * (it never writes inverted hexes), the demo says so and goes on, since the shell export
-   * and the measurements still hold. */
+  /* The solid export refuses a surface it cannot grow valid hexahedra from within its contract
+   * (avm_fe.h); the demo then says what it wrote, what not and why, and goes on, since the shell
+   * export and the measurements still hold. */
   if (export_one(ctx, mesh, 1, out_dir, summary) != 0) {
-    fprintf(summary, "FE solid: not written: %s\n", avm_context_message(ctx));
-    fprintf(stderr, "avm demo: warning: solid FE export refused: %s\n", avm_context_message(ctx));
+    report_no_solid(ctx, mesh, out_dir, summary);
     avm_context_clear(ctx);
   }
   AvmValveMeasures m;

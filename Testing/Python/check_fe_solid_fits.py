@@ -29,7 +29,9 @@ Without FEBio, or when no fit is owed a solid, the test exits 77 (ctest: skipped
 checks passed. The exports run two at a time (the machine's two cores).
 
 usage: check_fe_solid_fits.py AVM STRESS_FITS [CASES_PER_FAMILY [FEBIO [NOISES [TRIANGLES [name=value ...]]]]]
-  STRESS_FITS  the bench_fe_stress_fits binary; NOISES a comma list of mm (default 0,0.1);
+  STRESS_FITS  the bench_fe_stress_fits binary, or @LINES=NOISE[,@LINES=NOISE...]: the JSON lines a
+               bench_fe_stress_fits run printed (its fits already written; NOISES and the
+               parameters are then ignored); NOISES a comma list of mm (default 0,0.1);
   name=value   fit parameters (fit_bench_common.h's names, e.g. place_template=1 corner_barrier=1)
 """
 import concurrent.futures
@@ -248,7 +250,14 @@ def main():
         else:
             print("note: FEBio not found (argument 4 or febio4 on PATH): the solids' FEBio initialisation is not checked")
         rows = []
-        for noise in noises:
+        for item in stress_fits.split(",") if stress_fits.startswith("@") else []:
+            lines, noise = item[1:].rsplit("=", 1)
+            for line in open(lines):
+                row = json.loads(line)
+                row["noise"] = float(noise)
+                if check(row.get("made") and row.get("mesh"), f"stress case {row} was not made or not fitted"):
+                    rows.append(row)
+        for noise in noises if not stress_fits.startswith("@") else []:
             folder = os.path.join(tmp, f"noise{noise:g}")
             os.makedirs(folder)
             p = run(stress_fits, folder, str(per_family), triangles, str(noise), "0", *params)

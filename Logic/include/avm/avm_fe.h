@@ -41,9 +41,16 @@
  *      smooth normal (the vector areas of its component within one nominal thickness, compact
  *      kernel: the scale the solid's far face sees, so a crease narrower than the thickness
  *      does not cross the columns on its concave side), as far as its corners keep a sine of
- *      min(0.1, half the safe one); the blend weights change by at most 1 per thickness along
- *      the surface, and a column whose thin limit drops below min(0.1, half the safe one)
- *      halves its nodes' weights. On a smooth surface every node takes its smooth normal.
+ *      min(0.01, half the safe one); the blend weights change by at most 1 per thickness along
+ *      the surface, and a column whose thin limit drops below min(0.01, half the safe one)
+ *      halves its nodes' weights. On a smooth surface every node takes its smooth normal; on a
+ *      surface wrinkled below the thickness the directions stay smooth at the thickness scale
+ *      (what keeps the columns' far faces apart) at the cost of the thin-limit quality. Corners
+ *      whose sine about their node's smooth normal is not positive are counted
+ *      (doubled_back_corners): there the surface doubles back at the scale of the thickness
+ *      (neighbouring quads overlap at that scale though each corner passes the fit's fold test
+ *      against its own node's normal), no direction field smooth at that scale exists, and the
+ *      thickness gives way (step 4) or the export fails saying so.
  *   4. Thickness: a column whose hexes fall below a scaled Jacobian of 0.1 (or half its thin
  *      limit, if lower) gets the largest thickness factor that meets it (bisection), applied to
  *      its nodes as a minimum over their columns, graded (a node at most 2 mm per mm thicker
@@ -251,6 +258,10 @@ typedef struct AvmFeSolidReport {
   double min_scaled_jacobian;  /* Verdict hex scaled Jacobian (corners and centre), smallest */
   double min_solver_jacobian;  /* scaled Jacobian at the Gauss points, corners and centre
                                   (avm_fe_hex_jacobian), smallest over the mesh */
+  /* CPU seconds of the calling thread in the steps (independent of the machine's load): 1 directions, 2 untangling, 3 final
+   * directions, 4 thickness (thinning and the direction search), and the final checks (solver
+   * points and Verdict's scaled Jacobian through vtkMeshQuality). */
+  double seconds_directions, seconds_untangle, seconds_blend, seconds_thickness, seconds_checks;
 } AvmFeSolidReport;
 
 /* The solid offset's report (NULL for NULL; for shells the one-layer offset's, zeros when

@@ -47,6 +47,8 @@ struct AvmFeMesh {
  * described in avm_fe.h. Fails with AVM_ERR_NUMERIC naming the node or cell when a normal
  * vanishes or a column cannot be made valid. */
 AvmStatus avm_fe_solid_offset(AvmContext* ctx, AvmFeMesh* fe, const AvmQuadMesh* mesh, const unsigned char* fixed);
+/* CPU seconds of the calling thread (the offset's step timings in AvmFeSolidReport). */
+double avm_fe_clock(void);
 
 /* The solvers' check of a solid mesh: every hex positive at the Gauss points, corners and
  * centre (avm_fe_hex_jacobian); sets fe->report.min_solver_jacobian; fails naming the first

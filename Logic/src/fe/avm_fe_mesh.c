@@ -344,7 +344,9 @@ static AvmStatus build(AvmContext* ctx, const AvmQuadMesh* mesh, const AvmFeOpti
     node_components(mesh, fe->node_component);
     build_topology(fe, mesh);
     if (fe->solid) st = avm_fe_solid_offset(ctx, fe, mesh, fixed);
+    const double clock = avm_fe_clock();
     if (fe->solid && st == AVM_OK) st = check_solid(ctx, fe);
+    fe->report.seconds_checks = avm_fe_clock() - clock;
   }
   free(fixed);
   if (st == AVM_OK && !fe->solid && shell_expansion(fe, mesh, &o) != AVM_OK)

@@ -1,12 +1,21 @@
-/* The solid offset's driver and its thickness step (step 3); the algorithm and its contract
+/* The solid offset's driver and its thickness step (step 4); the algorithm and its contract
  * are in avm_fe.h, the settings in avm_fe_offset.h. */
+#define _POSIX_C_SOURCE 200809L /* clock_gettime */
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
+#include <time.h>
+
 #include "avm_fe_offset.h"
 #include "avm_vec3.h"
+
+double avm_fe_clock(void) {
+  struct timespec t;
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
+}
 
 /* Position of layer-l node of surface node i for thickness t (wall: lumen face on the surface,
  * growing along dir; leaflets: centred on their mid-surface). */
@@ -183,8 +192,11 @@ AvmStatus avm_fe_solid_offset(AvmContext* ctx, AvmFeMesh* fe, const AvmQuadMesh*
   AvmStatus st = (!scratch || !target || !mark) ? avm_fail(ctx, AVM_ERR_NO_MEMORY, "fe: out of memory for the offset")
                                                  : build_incidence(ctx, &s);
   char where[96];
+  double clock = avm_fe_clock();
   /* 1. Safe directions. */
   if (st == AVM_OK) st = avm_fe_offset_directions(ctx, &s, rep, scratch, mark);
+  rep->seconds_directions = avm_fe_clock() - clock;
+  clock = avm_fe_clock();
   /* 2. Bounded untangling where the surface folds however thin the solid. */
   if (st == AVM_OK) {
     rep->tangled_columns = avm_fe_mark_thin_failures(&s, AVM_FE_JACOBIAN_ACCEPT, NULL);
@@ -201,8 +213,12 @@ AvmStatus avm_fe_solid_offset(AvmContext* ctx, AvmFeMesh* fe, const AvmQuadMesh*
                     avm_fe_column_jacobian(&s, c, AVM_FE_THIN_LIMIT_SCALE), AVM_FE_MAX_SURFACE_MOVE);
     }
   }
+  rep->seconds_untangle = avm_fe_clock() - clock;
+  clock = avm_fe_clock();
   /* 3. Directions blended towards the smooth normals as far as every column stays valid. */
   if (st == AVM_OK) st = avm_fe_blend_directions(ctx, &s, rep);
+  rep->seconds_blend = avm_fe_clock() - clock;
+  clock = avm_fe_clock();
   /* 4. Thickness limited by the local curvature, graded. */
   if (st == AVM_OK) {
     size_t c = thickness_step(&s, rep, target, scratch);
@@ -244,6 +260,7 @@ AvmStatus avm_fe_solid_offset(AvmContext* ctx, AvmFeMesh* fe, const AvmQuadMesh*
                     100.0 * AVM_FE_MIN_THICKNESS_FRACTION, why);
     }
   }
+  rep->seconds_thickness = avm_fe_clock() - clock;
   if (st == AVM_OK) finish(&s, fe, scratch);
   free(s.inc_start);
   free(s.inc);
