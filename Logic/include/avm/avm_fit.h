@@ -191,7 +191,9 @@ typedef struct AvmFitParams {
   int32_t place_template;         /* 0: stage 2 as above (boundary on its partners, interior displacement
                                      smoothed); 1: the nodes are placed through a chart of each target
                                      surface instead (a Tutte embedding with mean-value weights, wall on a
-                                     flat cylinder, leaflets on a disc) where the template's grid is valid
+                                     flat cylinder, leaflets on a square whose sides are the attachment
+                                     line, the free edge and the two commissural sides, each by arc
+                                     length) where the template's grid is valid
                                      by construction, and mapped onto the surface by barycentric
                                      interpolation; corners the map's distortion leaves invalid fall back
                                      node by node to the old layout, a surface that cannot be charted

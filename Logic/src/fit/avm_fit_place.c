@@ -2,12 +2,15 @@
  * in a chart of each target surface, where it is valid by construction, and mapped onto the
  * surface through the chart (a bijection, avm_fit_place_chart.c).
  *
- * Leaflet: the chart is the unit disc, the target's boundary loop on the circle by arc length,
- * the attachment line on the lower arc and the free edge on the upper one (the commissures at
- * the ends, the short sides centred on them). Each grid column is the straight chord from its
- * attachment node to its free-edge node (the chart points of their partners); rows take the
- * template's own fractions along each column. Partners in order along the two arcs give chords
- * that do not cross, and then every cell between two chords is convex.
+ * Leaflet: the chart is the unit square, the target's boundary loop on its four sides by arc
+ * length between the partners of the grid's four corner nodes: the attachment line at the bottom,
+ * the end side on the right, the free edge at the top, the start side on the left (each side bowed
+ * out slightly, so that the boundary is strictly convex and Floater's theorem holds). Each grid
+ * column is the straight chord from its attachment node's point to its free-edge node's point on
+ * the chart; rows take the template's own fractions along each column. Chords whose ends follow
+ * each other along the two sides do not cross, and then every cell between two chords is convex.
+ * The chords' ends are tried four ways (place_leaflet says which) and the one with the fewest
+ * invalid corners is kept.
  *
  * Wall: avm_fit_place_wall.c (the flat cylinder, and a second chart per band).
  *
@@ -116,8 +119,36 @@ int avm_place_locate(const AvmFitState* s, const AvmPlaceChart* ch, int c, const
 
 /* ------------------------------------------------------------------ leaflets */
 
-static int place_leaflet(AvmFitState* s, const AvmComponentGrid* g, int c, double* xnew, AvmFitPlaceReport* rep,
-                         char* why, size_t wn) {
+/* Boundary point of the leaflet's chart at arc length a from the attachment line's start along the
+ * target's boundary loop (length L): the attachment line [0, d1] on the bottom side of the unit
+ * square, the end side [d1, d2] on the right, the free edge [d2, d3] on the top (backwards) and the
+ * start side [d3, L] on the left, each by arc length. Each side bows outwards by kBow at its middle,
+ * so that the boundary polygon is strictly convex (Floater's theorem then holds with no triangle
+ * of three boundary vertices on one straight side collapsing). */
+static const double kBow = 0.02;
+/* Share of the partners' own arc-length fractions in a column's ends on the chart. */
+static const double kCurveShare = 0.1;
+static void rectangle_point(double a, double d1, double d2, double d3, double L, double uv[2]) {
+  const double ends[5] = {0, d1, d2, d3, L};
+  int side = 0;
+  while (side < 3 && a > ends[side + 1]) ++side;
+  const double len = ends[side + 1] - ends[side];
+  double t = len > 0 ? (a - ends[side]) / len : 0.5;
+  t = t < 0 ? 0 : t > 1 ? 1 : t;
+  const double out = kBow * 4 * t * (1 - t);
+  switch (side) {
+    case 0: uv[0] = t, uv[1] = -out; break;
+    case 1: uv[0] = 1 + out, uv[1] = t; break;
+    case 2: uv[0] = 1 - t, uv[1] = 1 + out; break;
+    default: uv[0] = -out, uv[1] = 1 - t; break;
+  }
+}
+
+static size_t invalid_corners(const AvmFitState* s, const double* x, const int32_t* nq_off, const int32_t* nq,
+                              const int32_t* list, size_t count);
+
+static int place_leaflet(AvmFitState* s, const AvmComponentGrid* g, int c, const int32_t* nq_off, const int32_t* nq,
+                         double* xnew, AvmFitPlaceReport* rep, char* why, size_t wn) {
   AvmPlaceChart ch;
   const int32_t nu = g->nu, nv = g->nv, first = g->first_node;
   int ok = avm_place_chart_of_target(&ch, s, c, why, wn);
@@ -134,7 +165,7 @@ static int place_leaflet(AvmFitState* s, const AvmComponentGrid* g, int c, doubl
   }
   if (ok && !avm_place_chart_fill_holes(&ch, outer, -1)) ok = 0, snprintf(why, wn, "out of memory");
   if (ok && !(cum = avm_place_loop_lengths(&ch, outer))) ok = 0, snprintf(why, wn, "out of memory");
-  double L = 0;
+  double L = 0, d_side[4] = {0, 0, 0, 0}, pa0_keep = 0;
   int dir = 1;
   if (ok) {
     const int32_t m = ch.loop_offset[outer + 1] - ch.loop_offset[outer];
@@ -148,40 +179,89 @@ static int place_leaflet(AvmFitState* s, const AvmComponentGrid* g, int c, doubl
       if (attempt == 1) ok = 0, snprintf(why, wn, "the attachment line and free edge do not follow each other round the target's boundary");
     }
     if (ok) {
-      /* side 0 (free-edge start to attachment start) centred on angle pi */
-      const double mid = pa0 - 0.5 * fmod(dir * (pa0 - pf0) + 2 * L, L) * dir;
       fixed = (uint8_t*)calloc((size_t)ch.n_surface_vertices + 1, 1);
       ch.uv = (double*)calloc(2 * (size_t)ch.nv + 1, sizeof(double));
-      if (ok && (!fixed || !ch.uv)) ok = 0, snprintf(why, wn, "out of memory");
+      if (!fixed || !ch.uv) ok = 0, snprintf(why, wn, "out of memory");
+      /* the four sides between the corner partners, in order from the attachment line's start */
+      const double d1 = fmod(dir * (pa1 - pa0) + 2 * L, L), d2 = fmod(dir * (pf1 - pa0) + 2 * L, L),
+                   d3 = fmod(dir * (pf0 - pa0) + 2 * L, L);
+      d_side[1] = d1, d_side[2] = d2, d_side[3] = d3, pa0_keep = pa0;
       for (int32_t j = 0; ok && j < m; ++j) {
         const int32_t v = ch.loop[ch.loop_offset[outer] + j];
-        const double a = AVM_PI + 2 * AVM_PI * fmod(dir * (cum[j] - mid) + 2 * L, L) / L;
-        ch.uv[2 * v] = cos(a), ch.uv[2 * v + 1] = sin(a), fixed[v] = 1;
+        rectangle_point(fmod(dir * (cum[j] - pa0) + 2 * L, L), d1, d2, d3, L, ch.uv + 2 * v);
+        fixed[v] = 1;
       }
     }
   }
   if (ok) ok = avm_place_chart_solve(s->ctx, &ch, fixed, why, wn);
   if (ok && ch.flipped) ok = 0, snprintf(why, wn, "%d triangles turned over in the chart", ch.flipped);
 
-  for (int32_t i = 0; ok && i < nu; ++i) {
-    double l[2], u[2];
-    if (!avm_place_locate(s, &ch, c, s->y + 3 * ids[i], l) || !avm_place_locate(s, &ch, c, s->y + 3 * ids[nu + i], u)) {
-      ok = 0, snprintf(why, wn, "the partners of column %d are off the chart", i);
-      break;
-    }
-    avm_place_template_fractions(s, g, i, 0, nv - 1, f);
-    for (int32_t j = 0; j < nv; ++j) {
-      const int32_t id = first + j * nu + i;
-      if (s->role[id] == AVM_NODE_POLYLINE) continue;
-      const double p[2] = {l[0] + f[j] * (u[0] - l[0]), l[1] + f[j] * (u[1] - l[1])};
-      if (avm_place_chart_point(&ch, p[0], p[1], xnew + 3 * id) < 0) {
-        ok = 0, snprintf(why, wn, "node %d falls outside the chart", id);
+  /* column i: the chord from its attachment partner's point (bottom side of the chart) to its
+   * free-edge partner's point (top side). Where those points are, four ways: (0) the chart point of
+   * the partner's closest point on the target, right where the surface reaches past its curve;
+   * (1) on the chart's side at the partner's arc-length fraction along its row, so that the
+   * columns follow each other in order and no two meet where the curve runs past the surface's end
+   * (closest points there pile up); (2) on the chart's side where the partner's nearest point on
+   * the boundary loop is, kept increasing along the row; (3) (0) kept increasing along the row.
+   * (2) and (3) are blended with (1) by kCurveShare so that no two columns meet. The way with the
+   * fewest invalid corners (fold definition) is kept. */
+  enum { kWays = 4 };
+  double* ends = ok ? (double*)malloc(2 * kWays * 2 * (size_t)nu * sizeof(double)) : NULL; /* way, row, node, uv */
+  double* best = ok ? (double*)malloc(3 * s->comp_node_count[c] * sizeof(double) + 1) : NULL;
+  if (ok && (!ends || !best)) ok = 0, snprintf(why, wn, "out of memory");
+  for (int r = 0; ok && r < 2; ++r) {
+    const double lo = r ? d_side[2] : 0, hi = r ? d_side[3] : d_side[1];
+    double total = 0, acc = 0, loop_max = 0, near_max = 0;
+    for (int32_t i = 1; i < nu; ++i) total += avm_dist3(s->y + 3 * ids[r * nu + i], s->y + 3 * ids[r * nu + i - 1]);
+    for (int32_t i = 0; ok && i < nu; ++i) {
+      double* e[kWays];
+      for (int w = 0; w < kWays; ++w) e[w] = ends + 2 * ((size_t)(w * 2 + r) * nu + i);
+      if (!avm_place_locate(s, &ch, c, s->y + 3 * ids[r * nu + i], e[0])) {
+        ok = 0, snprintf(why, wn, "the partner of node %d is off the chart", ids[r * nu + i]);
         break;
       }
+      if (i) acc += avm_dist3(s->y + 3 * ids[r * nu + i], s->y + 3 * ids[r * nu + i - 1]);
+      const double fc = total > 0 ? acc / total : (double)i / (nu - 1);
+      double a = fmod(dir * (avm_place_loop_param(&ch, outer, cum, s->y + 3 * ids[r * nu + i]) - pa0_keep) + 2 * L, L);
+      if (a > 0.5 * (d_side[3] + L)) a -= L; /* just before the attachment line's start */
+      double t = hi > lo ? (a - lo) / (hi - lo) : 0;
+      t = t < 0 ? 0 : t > 1 ? 1 : t;
+      if (r) t = 1 - t; /* the top side runs backwards */
+      loop_max = i ? fmax(loop_max, t) : t;
+      near_max = i ? fmax(near_max, e[0][0]) : e[0][0];
+      const double tl = (1 - kCurveShare) * loop_max + kCurveShare * fc;
+      e[1][0] = fc, e[1][1] = r ? 1 + kBow * 4 * fc * (1 - fc) : -kBow * 4 * fc * (1 - fc);
+      e[2][0] = tl, e[2][1] = r ? 1 + kBow * 4 * tl * (1 - tl) : -kBow * 4 * tl * (1 - tl);
+      e[3][0] = (1 - kCurveShare) * near_max + kCurveShare * fc, e[3][1] = (1 - kCurveShare) * e[0][1] + kCurveShare * e[1][1];
     }
   }
+  size_t best_bad = (size_t)-1;
+  for (int way = 0; ok && way < kWays; ++way) {
+    for (int32_t i = 0; ok && i < nu; ++i) {
+      const double *l = ends + 2 * ((size_t)(way * 2) * nu + i), *u = ends + 2 * ((size_t)(way * 2 + 1) * nu + i);
+      avm_place_template_fractions(s, g, i, 0, nv - 1, f);
+      for (int32_t j = 0; j < nv; ++j) {
+        const int32_t id = first + j * nu + i;
+        if (s->role[id] == AVM_NODE_POLYLINE) continue;
+        const double p[2] = {l[0] + f[j] * (u[0] - l[0]), l[1] + f[j] * (u[1] - l[1])};
+        if (avm_place_chart_point(&ch, p[0], p[1], xnew + 3 * id) < 0) {
+          ok = 0, snprintf(why, wn, "node %d falls outside the chart", id);
+          break;
+        }
+      }
+    }
+    if (!ok) break;
+    const size_t bad = invalid_corners(s, xnew, nq_off, nq, s->comp_quads[c], s->comp_quad_count[c]);
+    if (bad < best_bad) {
+      best_bad = bad;
+      for (size_t k = 0; k < s->comp_node_count[c]; ++k) memcpy(best + 3 * k, xnew + 3 * s->comp_nodes[c][k], 3 * sizeof(double));
+    }
+  }
+  if (ok)
+    for (size_t k = 0; k < s->comp_node_count[c]; ++k) memcpy(xnew + 3 * s->comp_nodes[c][k], best + 3 * k, 3 * sizeof(double));
+  free(best);
   if (rep) rep->holes_filled[c] = ch.holes_filled, rep->island_triangles[c] = ch.island_triangles;
-  free(ids), free(cum), free(f), free(fixed);
+  free(ids), free(cum), free(f), free(fixed), free(ends);
   avm_place_chart_free(&ch);
   return ok;
 }
@@ -246,7 +326,7 @@ AvmStatus avm_fit_place(AvmFitState* s, const AvmQuadMesh* templ, const double* 
       if (!ok) snprintf(why, wn, "the template's wall has no attachment row");
       if (ok) ok = avm_place_wall(s, g, crown, xnew, rep, why, wn);
     } else if (ok) {
-      ok = place_leaflet(s, g, c, xnew, rep, why, wn);
+      ok = place_leaflet(s, g, c, nq_off, nq, xnew, rep, why, wn);
     }
     const int32_t* list = s->comp_quads[c];
     const size_t count = s->comp_quad_count[c];

@@ -4,10 +4,10 @@
  * A chart is a target surface's triangle mesh embedded in the plane by Tutte's barycentric
  * method with mean-value weights (M. S. Floater, "Mean value coordinates", CAGD 20, 2003; the
  * weights of both directions of an edge summed, so the system is symmetric positive definite).
- * A disc (a leaflet) has its boundary loop fixed on the unit circle: by Tutte's theorem in
- * Floater's form ("Parametrization and smooth approximation of surface triangulations", CAGD 14,
- * 1997) every triangle keeps its orientation and none overlaps another, so the chart is a
- * bijection. A tube (the wall) is embedded on the flat cylinder u mod 1, v in [0, 1], its inflow
+ * A disc (a leaflet) has its boundary loop fixed on a convex polygon (the leaflet's: the unit
+ * square with its sides bowed out slightly, avm_fit_place.c): by Tutte's theorem in Floater's form
+ * ("Parametrization and smooth approximation of surface triangulations", CAGD 14, 1997) every
+ * triangle keeps its orientation and none overlaps another, so the chart is a bijection. A tube (the wall) is embedded on the flat cylinder u mod 1, v in [0, 1], its inflow
  * loop on v = 0 and its outflow loop on v = 1, u the harmonic one-form with period 1 round the
  * tube (S. J. Gortler, C. Gotsman, D. Thurston, "Discrete one-forms on meshes and applications
  * to 3D mesh parameterization", CAGD 23, 2006, who prove this embedding bijective too).
