@@ -9,8 +9,9 @@ Per fit:
 - Shells (.vtu, .inp, .feb) keep the fitted nodes: .vtu and .inp nodes equal the fit's (to the
   files' precision), .feb wall nodes too and its leaflet nodes are the fit's moved half the
   thickness along FEBio's director (FEBio's shells lie behind their nodes: the mid-surface is the
-  fit's). Where the .inp gives normals (*NORMAL), every one is on the side its shell faces, and the
-  nodal thickness is in (0, nominal].
+  fit's). Where the .inp gives normals (*NORMAL), every one is on the side its shell's corner faces
+  (the corner's edge cross product along it positive: CalculiX's expansion there is not folded),
+  and the nodal thickness is in (0, nominal].
 - A fit is owed a solid when it is fold-free by the fit's own bars (no inverted and no folded quad,
   bench_fe_stress_fits's fsc_measure). Its solid must be written, with no surface node moved more
   than 0.1 mm (SurfaceShift; the largest move reported), no node below 20 % of nominal
@@ -115,7 +116,7 @@ def judge_shell(avm, tmp, label, fitted):
     x, q, comp = read_fit(fitted)
     node_comp = np.zeros(len(x), int)
     node_comp[q.ravel()] = np.repeat(comp, 4)
-    stem = os.path.join(tmp, os.path.basename(fitted)[:-4] + "_shell")
+    stem = os.path.join(tmp, f"{label.replace(' ', '_')}_shell")
     for ext in ("vtu", "inp", "feb"):
         p = run(avm, "export", "--mesh", fitted, "--out", f"{stem}.{ext}")
         if not check(p.returncode == 0, f"{label}: shell .{ext} export exit {p.returncode}\n{p.stderr[-400:]}"):
@@ -136,17 +137,24 @@ def judge_shell(avm, tmp, label, fitted):
         if feb.shape == x.shape else None
     check(mid is not None and np.abs(mid - x).max() <= 1e-9 * max(1.0, np.abs(x).max()),
           f"{label}: the shell .feb's mid-surface is not the fit (max {np.abs(mid - x).max() if mid is not None else '-'} mm)")
-    worst_dot, thin = 1.0, []
+    # Every *NORMAL on its shell's side at its corner: the corner's edge cross product along it is
+    # positive (the thin limit of CalculiX's expansion there; on a warped quad the facet normal can
+    # differ from the corner's, so the facet normal's cosine is only printed).
+    worst_dot, worst_corner, thin = 1.0, 1.0, []
     for e, pairs in normals.items():
-        for _, n in pairs:
+        for v, n in pairs:
+            k = list(q[e]).index(v)
+            a, b = x[q[e][(k + 1) % 4]] - x[v], x[q[e][(k + 3) % 4]] - x[v]
+            worst_corner = min(worst_corner, float(np.cross(a, b) @ n / (np.linalg.norm(a) * np.linalg.norm(b))))
             worst_dot = min(worst_dot, float(n @ fn[e]))
     if thickness:
         t = np.array([thickness[i] / NOMINAL[node_comp[i]] for i in sorted(thickness)])
         check(t.min() > 0 and t.max() <= 1 + 1e-9, f"{label}: shell nodal thickness outside (0, nominal]: {t.min()}..{t.max()}")
         thin = t
-    check(worst_dot > 0, f"{label}: a shell normal points away from its shell (dot {worst_dot:.3f})")
+    check(worst_corner > 0, f"{label}: a shell normal points away from its shell's corner (sine {worst_corner:.3f})")
     print(f"  {label}: shells keep the {len(x)} fitted nodes (.vtu, .inp; .feb mid-surface); "
-          + (f"normals on their shells' side (smallest cosine {worst_dot:.3f}), nodal thickness "
+          + (f"normals on their shells' side (smallest corner sine {worst_corner:.3f}; smallest cosine to the "
+             f"facet normal {worst_dot:.3f}), nodal thickness "
              f"{100 * thin.min():.0f}-{100 * thin.max():.0f}% of nominal" if normals else "no normals (tangled surface)"))
 
 
@@ -179,7 +187,7 @@ def one_case(avm, febio, tmp, row):
     out = {"label": label, "owed": False, "written": False, "refused": False, "febio": False, "doubled_back": False}
     judge_shell(avm, tmp, label, fitted)
     fold_free = row["inverted"] == 0 and row["folded"] == 0
-    stem = os.path.join(tmp, os.path.basename(fitted)[:-4] + "_solid")
+    stem = os.path.join(tmp, f"{label.replace(' ', '_')}_solid")
     t0 = time.monotonic()
     p = run(avm, "export", "--mesh", fitted, "--solid", "--layers", "2", "--out", stem + ".vtu")
     seconds = time.monotonic() - t0

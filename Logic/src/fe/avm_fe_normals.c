@@ -170,6 +170,59 @@ void avm_fe_repair_directions(AvmFeOffset* s, double floor, unsigned char* mark)
     if (avm_fe_column_jacobian(s, c, AVM_FE_THIN_LIMIT_SCALE) < floor) untwist_column(s, s->q + 4 * c, floor);
 }
 
+/* Columns around node i become unknown (state 0) after its direction changed. */
+static void invalidate(const AvmFeOffset* s, size_t i, unsigned char* state) {
+  for (int32_t a = s->inc_start[i]; a < s->inc_start[i + 1]; ++a) state[s->inc[a] >> 2] = 0;
+}
+
+/* Column c below floor in the thin limit, from its cached state (1 valid, 2 below) or evaluated
+ * when unknown (0). */
+static int column_below(const AvmFeOffset* s, size_t c, double floor, unsigned char* state) {
+  if (!state[c]) state[c] = avm_fe_column_jacobian(s, c, AVM_FE_THIN_LIMIT_SCALE) < floor ? 2 : 1;
+  return state[c] == 2;
+}
+
+/* Step 1's repair rounds (AVM_FE_REPAIR_ROUNDS of avm_fe_mark_thin_failures then
+ * avm_fe_repair_directions at AVM_FE_DIRECTION_FLOOR), with every column's thin-limit verdict
+ * cached and recomputed only after one of its nodes' directions changed: the same moves in the
+ * same order, so the same directions, at the cost of the columns near the failing ones instead
+ * of every column twice a round. Stops early when a round changes nothing (a fixed point).
+ * Returns 0 when out of memory. */
+static int repair_rounds(AvmFeOffset* s, unsigned char* mark) {
+  unsigned char* state = (unsigned char*)calloc(s->nq + 1, 1);
+  if (!state) return 0;
+  const double floor = AVM_FE_DIRECTION_FLOOR;
+  for (int round = 0; round < AVM_FE_REPAIR_ROUNDS; ++round) {
+    memset(mark, 0, s->nv);
+    size_t below = 0;
+    for (size_t c = 0; c < s->nq; ++c)
+      if (column_below(s, c, floor, state)) {
+        ++below;
+        for (int k = 0; k < 4; ++k) mark[s->q[4 * c + k]] = 1;
+      }
+    if (below == 0) break;
+    int changed = 0;
+    for (size_t i = 0; i < s->nv; ++i) {
+      if (!mark[i] || !(avm_fe_node_margin(s, i, s->dir + 3 * i) < floor)) continue;
+      const double keep[3] = {s->dir[3 * i], s->dir[3 * i + 1], s->dir[3 * i + 2]};
+      turn_direction(s, i, floor + AVM_FE_TURN_MARGIN);
+      if (memcmp(keep, s->dir + 3 * i, sizeof keep) != 0) invalidate(s, i, state), changed = 1;
+    }
+    for (size_t c = 0; c < s->nq; ++c) {
+      if (!column_below(s, c, floor, state)) continue;
+      const int32_t* v = s->q + 4 * c;
+      double keep[12];
+      for (int k = 0; k < 4; ++k) memcpy(keep + 3 * k, s->dir + 3 * v[k], 3 * sizeof(double));
+      untwist_column(s, v, floor);
+      for (int k = 0; k < 4; ++k)
+        if (memcmp(keep + 3 * k, s->dir + 3 * v[k], 3 * sizeof(double)) != 0) invalidate(s, (size_t)v[k], state), changed = 1;
+    }
+    if (!changed) break;
+  }
+  free(state);
+  return 1;
+}
+
 AvmStatus avm_fe_offset_directions(AvmContext* ctx, AvmFeOffset* s, AvmFeSolidReport* rep, double* scratch,
                                    unsigned char* mark) {
   area_normals(s, s->dir);
@@ -192,10 +245,8 @@ AvmStatus avm_fe_offset_directions(AvmContext* ctx, AvmFeOffset* s, AvmFeSolidRe
     if (best_direction(s, i, best) > 0.0) memcpy(s->dir + 3 * i, best, sizeof best);
   }
   memcpy(scratch, s->dir, 3 * s->nv * sizeof(double));
-  for (int round = 0; round < AVM_FE_REPAIR_ROUNDS; ++round) {
-    if (avm_fe_mark_thin_failures(s, AVM_FE_DIRECTION_FLOOR, mark) == 0) break;
-    avm_fe_repair_directions(s, AVM_FE_DIRECTION_FLOOR, mark);
-  }
+  if (!repair_rounds(s, mark))
+    return avm_fail(ctx, AVM_ERR_NO_MEMORY, "fe: out of memory for the offset directions");
   for (size_t i = 0; i < s->nv; ++i)
     rep->directions_turned += memcmp(scratch + 3 * i, s->dir + 3 * i, 3 * sizeof(double)) != 0;
   return AVM_OK;

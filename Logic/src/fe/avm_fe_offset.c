@@ -82,15 +82,20 @@ static void grade(const AvmFeOffset* s, double* t) {
  * radius), applied to its four nodes as a minimum over their columns; repeated because a node
  * is shared by up to four columns. Returns the first column that stays below
  * AVM_FE_JACOBIAN_ACCEPT at the floor, or nq when every column is valid. */
-static size_t thickness_step(AvmFeOffset* s, AvmFeSolidReport* rep, double* target, double* want) {
-  for (size_t c = 0; c < s->nq; ++c)
+static size_t thickness_step(AvmFeOffset* s, AvmFeSolidReport* rep, double* target, double* want, unsigned char* meets) {
+  for (size_t c = 0; c < s->nq; ++c) {
     target[c] = fmin(AVM_FE_JACOBIAN_TARGET, 0.5 * avm_fe_column_jacobian(s, c, AVM_FE_THIN_LIMIT_SCALE));
+    meets[c] = 0; /* unknown; 1 once a column is seen to meet its target, until one of its nodes thins */
+  }
   int pass = 0;
   for (; pass < AVM_FE_THINNING_PASSES; ++pass) {
     memcpy(want, s->t, s->nv * sizeof(double));
     size_t below = 0;
     for (size_t c = 0; c < s->nq; ++c) {
-      if (avm_fe_column_jacobian(s, c, 1.0) >= target[c]) continue;
+      if (meets[c] || avm_fe_column_jacobian(s, c, 1.0) >= target[c]) {
+        meets[c] = 1;
+        continue;
+      }
       ++below;
       /* The column's factor relative to its current thickness: at least the floor of its
        * thinnest node's nominal. */
@@ -118,6 +123,8 @@ static size_t thickness_step(AvmFeOffset* s, AvmFeSolidReport* rep, double* targ
     for (size_t i = 0; i < s->nv; ++i) {
       const double floor_t = AVM_FE_MIN_THICKNESS_FRACTION * s->nominal[s->node_comp[i]];
       const double t = fmax(want[i], floor_t);
+      if (t != s->t[i])
+        for (int32_t a = s->inc_start[i]; a < s->inc_start[i + 1]; ++a) meets[s->inc[a] >> 2] = 0;
       changed |= t < s->t[i];
       s->t[i] = t;
     }
@@ -189,7 +196,8 @@ AvmStatus avm_fe_solid_offset(AvmContext* ctx, AvmFeMesh* fe, const AvmQuadMesh*
   double* scratch = (double*)malloc(3 * s.nv * sizeof(double) + 1);
   double* target = (double*)malloc(s.nq * sizeof(double) + 1);
   unsigned char* mark = (unsigned char*)malloc(2 * s.nv + 1);
-  AvmStatus st = (!scratch || !target || !mark) ? avm_fail(ctx, AVM_ERR_NO_MEMORY, "fe: out of memory for the offset")
+  unsigned char* meets = (unsigned char*)malloc(s.nq + 1);
+  AvmStatus st = (!scratch || !target || !mark || !meets) ? avm_fail(ctx, AVM_ERR_NO_MEMORY, "fe: out of memory for the offset")
                                                  : build_incidence(ctx, &s);
   char where[96];
   double clock = avm_fe_clock();
@@ -221,7 +229,7 @@ AvmStatus avm_fe_solid_offset(AvmContext* ctx, AvmFeMesh* fe, const AvmQuadMesh*
   clock = avm_fe_clock();
   /* 4. Thickness limited by the local curvature, graded. */
   if (st == AVM_OK) {
-    size_t c = thickness_step(&s, rep, target, scratch);
+    size_t c = thickness_step(&s, rep, target, scratch, meets);
     /* 4b. Where the floor is not enough: a direct search on the directions around the failing
      * columns (and a ring), then thinning again. */
     for (int round = 0; c < s.nq && round < AVM_FE_SEARCH_ROUNDS; ++round) {
@@ -237,7 +245,7 @@ AvmStatus avm_fe_solid_offset(AvmContext* ctx, AvmFeMesh* fe, const AvmQuadMesh*
           for (int j = 0; j < 4; ++j) mark[v[j]] = 1;
       }
       avm_fe_search_directions(&s, mark);
-      c = thickness_step(&s, rep, target, scratch);
+      c = thickness_step(&s, rep, target, scratch, meets);
     }
     if (c < s.nq) {
       char why[400];
@@ -267,5 +275,6 @@ AvmStatus avm_fe_solid_offset(AvmContext* ctx, AvmFeMesh* fe, const AvmQuadMesh*
   free(scratch);
   free(target);
   free(mark);
+  free(meets);
   return st;
 }
