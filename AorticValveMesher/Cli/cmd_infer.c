@@ -37,9 +37,10 @@ static void print_help(void) {
          "                    localiser finds the valve in any field of view)\n"
          "  --template FILE   quad template (default Resources/Templates/avm_template_default.vtp)\n"
          "  --centre X,Y,Z    crop centre in LPS mm instead of the localiser's\n"
-         "  --save-crop FILE  also write the network input (float32 raw, [k][j][i], with a\n"
-         "                    one-line FILE.json giving the centre, size and the crop's frame R\n"
-         "                    (row-major; the identity but for a frame model))\n"
+         "  --save-crop FILE  also write the network input of the last pass (float32 raw, [k][j][i],\n"
+         "                    with a one-line FILE.json giving its centre, the localised centre\n"
+         "                    before any re-centring, its size and frame R (row-major; the identity\n"
+         "                    but for a frame model))\n"
          "  --refine          then pull the mesh onto the CT (avm_refine.h): wall nodes along their\n"
          "                    normals to the blood-to-wall edge, leaflet nodes to the darker sheet in\n"
          "                    the blood, the displacement kept smooth over the template's grid and the\n"
@@ -189,8 +190,8 @@ int avm_cmd_infer(int argc, char** argv) {
   if (st == AVM_OK) st = avm_quadmesh_write(ctx, mesh, out);
   double t_write = avm_cli_now();
   if (st == AVM_OK && save_crop) { /* the network input, for cross-checks against PyTorch */
-    double c[3], R[9];
-    st = avm_infer_valve_frame(ctx, model, ct, centre_opt ? centre : NULL, c, R);
+    double c[3], R[9], localised[3];
+    st = avm_infer_last_crop(ctx, model, c, R, localised);
     int32_t s = avm_infer_crop_size(model);
     size_t n = (size_t)s * s * s;
     float* buf = st == AVM_OK ? malloc(n * sizeof(float)) : NULL;
@@ -202,9 +203,10 @@ int avm_cmd_infer(int argc, char** argv) {
       FILE* f = fopen(save_crop, "wb");
       FILE* g = fopen(meta, "w");
       if (!f || !g || fwrite(buf, sizeof(float), n, f) != n ||
-          fprintf(g, "{\"centre_lps_mm\": [%.17g, %.17g, %.17g], \"crop_size\": %d, \"frame_rows\": [%.17g, %.17g, "
-                  "%.17g, %.17g, %.17g, %.17g, %.17g, %.17g, %.17g]}\n", c[0], c[1], c[2], (int)s, R[0], R[1], R[2], R[3],
-                  R[4], R[5], R[6], R[7], R[8]) < 0)
+          fprintf(g, "{\"centre_lps_mm\": [%.17g, %.17g, %.17g], \"localised_centre_lps_mm\": [%.17g, %.17g, %.17g], "
+                  "\"recentre_passes\": %d, \"crop_size\": %d, \"frame_rows\": [%.17g, %.17g, %.17g, %.17g, %.17g, "
+                  "%.17g, %.17g, %.17g, %.17g]}\n", c[0], c[1], c[2], localised[0], localised[1], localised[2],
+                  (int)avm_infer_recentre_passes(model), (int)s, R[0], R[1], R[2], R[3], R[4], R[5], R[6], R[7], R[8]) < 0)
         st = avm_fail(ctx, AVM_ERR_IO, "%s: cannot write the crop", save_crop);
       if (f && fclose(f) != 0) st = avm_fail(ctx, AVM_ERR_IO, "%s: cannot write the crop", save_crop);
       if (g && fclose(g) != 0) st = avm_fail(ctx, AVM_ERR_IO, "%s: cannot write the crop", meta);

@@ -160,6 +160,30 @@ def main():
             diff = np.linalg.norm(C.read_vtk_points(out) - ref, axis=1).max()
             check(diff < 1e-3, "frame model nodes C vs PyTorch (mapped back through R): max diff %.2e mm" % diff)
 
+        # re-centring (sidecar recentre_passes): the localised crop's nodes, then the crop again around their
+        # bounding-box centre and the nodes again, each pass mirrored in PyTorch
+        write_model(d, "rc", unet, loc, nodes, recentre_passes=2)
+        r = run("infer", "--ct", ct, "--model", os.path.join(d, "rc.onnx"), "--template", templ, "--out", out,
+                "--save-crop", crop_raw)
+        check(r.returncode == 0, "avm infer runs a re-centring model: " + r.stderr.strip()[-300:])
+        if r.returncode == 0:
+            j = json.load(open(crop_raw + ".json"))
+            c_py = centre  # the fixture's localiser on the same CT: the plain model's localised centre above
+            with torch.no_grad():
+                for _ in range(3):  # the localised pass and two re-centred ones
+                    t = torch.from_numpy(nodes)[None]
+                    crop_t = torch.from_numpy(C.crop(vol, m, c_py).astype(np.float32))[None, None]
+                    ref = C.crop_norm_to_lps((t + N.sample_nodes(unet(crop_t), t))[0].double().numpy(), c_py)
+                    last_c, c_py = c_py, 0.5 * (ref.min(0) + ref.max(0))
+            diff = np.linalg.norm(C.read_vtk_points(out) - ref, axis=1).max()
+            check(np.abs(np.array(j["localised_centre_lps_mm"]) - centre).max() < 1e-9
+                  and np.abs(np.array(j["centre_lps_mm"]) - last_c).max() < 1e-3 and j["recentre_passes"] == 2,
+                  "re-centring: --save-crop's localised centre is the localiser's, its crop centre the second "
+                  "re-centred one (%.2e mm from PyTorch's; moved %.2f mm from the localised one)"
+                  % (np.abs(np.array(j["centre_lps_mm"]) - last_c).max(), np.linalg.norm(last_c - centre)))
+            check(diff < 1e-3 and np.linalg.norm(last_c - centre) > 0.01,
+                  "re-centred nodes C vs PyTorch (3 passes): max diff %.2e mm" % diff)
+
         # refusals
         def refused(model_path, needle, what):
             CHECKS.refused(ct, templ, model_path, [needle], what, d)
@@ -192,6 +216,11 @@ def main():
         meta["crop_frame"] = dict(kind="valve", first_pass="missing.onnx")
         json.dump(meta, open(os.path.join(d, "nested.json"), "w"))
         refused(os.path.join(d, "nested.onnx"), "missing", "a crop_frame whose first pass is missing")
+        for bad, what in ((5, "recentre_passes outside 0..4"), (1.5, "a recentre_passes that is not whole")):
+            write_model(d, "rcbad", unet, loc, nodes, recentre_passes=bad)
+            refused(os.path.join(d, "rcbad.onnx"), "recentre_passes", "a model with " + what)
+        write_model(d, "rcframe", unet2, loc, nodes, crop_frame=dict(kind="valve", first_pass="fp.onnx"), recentre_passes=1)
+        refused(os.path.join(d, "rcframe.onnx"), "recentre_passes", "re-centring on a frame model")
         os.remove(os.path.join(d, "junk.json"))
         refused(os.path.join(d, "junk.onnx"), "sidecar", "a model without its sidecar")
     finally:

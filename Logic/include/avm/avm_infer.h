@@ -110,6 +110,15 @@ AVM_API void avm_infer_set_threads(int n);
  * mapping; UNet-GCN: the graph blocks and the mapping to LPS). 0 and 0 before the first call;
  * either pointer may be NULL. */
 AVM_API void avm_infer_last_step_times(const AvmInferModel* model, double* cnn_s, double* rest_s);
+/* Re-centring (sidecar "recentre_passes" P, 0..4, default 0; not with "crop_frame"): after the
+ * localised crop's prediction the crop is taken again P times around the predicted nodes'
+ * bounding-box centre (the centre of the training crops) and predicted again, so the result does
+ * not depend on where the localiser put the first crop. A centre given to avm_infer_run is kept. */
+AVM_API int32_t avm_infer_recentre_passes(const AvmInferModel* model);
+/* The last avm_infer_run's network input: the crop's centre and frame R (row-major, identity for a
+ * plain model) of its last pass, and the centre before any re-centring (localised or given). */
+AVM_API AvmStatus avm_infer_last_crop(AvmContext* ctx, const AvmInferModel* model, double centre[3], double R[9],
+                                      double localised[3]);
 /* The whole pipeline: centre (localiser unless centre_or_null is given), crop, network, nodes;
  * *out is a new mesh with the template's quads, components, node sets and landmarks. times may
  * be NULL. */

@@ -44,6 +44,8 @@ struct AvmInferModel {
   AvmInferDomain domain;           /* the last run's CT against it */
   AvmInferModel* first;            /* a frame model's first pass (sidecar crop_frame), else NULL */
   int32_t frame_passes;            /* crop_frame "passes": the frame model's runs, each in its last frame */
+  int32_t recentre_passes;         /* sidecar "recentre_passes": crops re-centred on the predicted valve */
+  double last_centre[3], last_R[9], last_localised[3]; /* avm_infer_last_crop */
 };
 
 const AvmInferDomain* avm_infer_last_domain(const AvmInferModel* m) { return m ? &m->domain : NULL; }
@@ -252,6 +254,16 @@ static AvmStatus model_load(AvmContext* ctx, const char* onnx_path, const AvmQua
   if (st == AVM_OK && m->arch == ARCH_UNETDISP) st = check_net(ctx, m->unet, onnx_path, m->crop, 3, m->crop);
   if (st == AVM_OK && m->arch == ARCH_UNETGCN) st = check_feature_net(ctx, m, onnx_path);
   if (st == AVM_OK && frame) st = load_first_pass(ctx, m, side, dir, frame, templ, is_first_pass);
+  if (st == AVM_OK && cJSON_GetObjectItemCaseSensitive(j, "recentre_passes")) {
+    double passes = 0;
+    st = avm_sidecar_number(ctx, side, j, "recentre_passes", 0, 4, &passes);
+    m->recentre_passes = (int32_t)passes;
+    if (st == AVM_OK && m->recentre_passes != passes)
+      st = avm_fail(ctx, AVM_ERR_FORMAT, "%s: \"recentre_passes\" is not a whole number", side);
+    if (st == AVM_OK && m->recentre_passes > 0 && frame)
+      st = avm_fail(ctx, AVM_ERR_FORMAT, "%s: \"recentre_passes\" and \"crop_frame\" together (a frame model's crop "
+                    "is centred by its first pass)", side);
+  }
   if (st == AVM_OK && loc) {
     const AvmIntensity in = {m->hu_min, m->hu_max, m->hu_outside};
     st = avm_localiser_load(ctx, side, dir, loc, &in, &m->loc);
@@ -416,6 +428,17 @@ AvmStatus avm_infer_nodes_from_crop_frame(AvmContext* ctx, AvmInferModel* m, con
   return AVM_OK;
 }
 
+int32_t avm_infer_recentre_passes(const AvmInferModel* m) { return m ? m->recentre_passes : 0; }
+
+AvmStatus avm_infer_last_crop(AvmContext* ctx, const AvmInferModel* m, double centre[3], double R[9],
+                              double localised[3]) {
+  if (!m || !centre || !R || !localised) return avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT, "infer: NULL argument");
+  memcpy(centre, m->last_centre, sizeof m->last_centre);
+  memcpy(R, m->last_R, sizeof m->last_R);
+  memcpy(localised, m->last_localised, sizeof m->last_localised);
+  return AVM_OK;
+}
+
 AvmStatus avm_infer_run(AvmContext* ctx, AvmInferModel* m, const AvmVolume* ct, const double* centre_or_null,
                         AvmQuadMesh** out, AvmInferTimes* times) {
   if (!m || !ct || !out) return avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT, "infer: NULL argument");
@@ -444,6 +467,15 @@ AvmStatus avm_infer_run(AvmContext* ctx, AvmInferModel* m, const AvmVolume* ct, 
   if (st == AVM_OK && !xyz) st = avm_fail(ctx, AVM_ERR_NO_MEMORY, "infer: out of memory");
   double t2 = now_s();
   if (st == AVM_OK) st = avm_infer_nodes_from_crop_frame(ctx, m, m->crop_buf, c, R, xyz);
+  memcpy(m->last_localised, c, sizeof c);
+  /* Re-centring: the crop again around the predicted nodes' bounding-box centre, the centre the network's training
+   * crops had (up to their jitter), so the result stops depending on where the localiser put the first crop. Only
+   * a localised centre is moved: a given one is the caller's. */
+  for (int32_t pass = 0; st == AVM_OK && !centre_or_null && pass < m->recentre_passes; ++pass) {
+    avm_infer_bbox_centre(xyz, m->n_nodes, c);
+    st = avm_infer_crop_frame(ctx, m, ct, c, R, m->crop_buf);
+    if (st == AVM_OK) st = avm_infer_nodes_from_crop_frame(ctx, m, m->crop_buf, c, R, xyz);
+  }
   for (int32_t pass = 1; st == AVM_OK && pass < m->frame_passes; ++pass) { /* the frame again, from its own nodes */
     double bbox_centre[3];
     st = avm_infer_frame_from_nodes(ctx, m->templ, xyz, bbox_centre, R);
@@ -451,6 +483,10 @@ AvmStatus avm_infer_run(AvmContext* ctx, AvmInferModel* m, const AvmVolume* ct, 
     if (st == AVM_OK) st = avm_infer_nodes_from_crop_frame(ctx, m, m->crop_buf, c, R, xyz);
   }
   t.unet = now_s() - t2 + t_first.unet;
+  if (st == AVM_OK) {
+    memcpy(m->last_centre, c, sizeof c);
+    memcpy(m->last_R, R, sizeof R);
+  }
   AvmQuadMesh* mesh = NULL;
   if (st == AVM_OK && !(mesh = avm_quadmesh_clone(ctx, m->templ))) st = avm_context_status(ctx);
   if (st == AVM_OK) st = avm_quadmesh_set_points(ctx, mesh, xyz);

@@ -51,6 +51,16 @@ static void row_centroid(const double* xyz, int32_t first, int32_t nu, int32_t r
   avm_scale3(out, 1.0 / nu, out);
 }
 
+void avm_infer_bbox_centre(const double* xyz, size_t n, double c[3]) {
+  double lo[3] = {INFINITY, INFINITY, INFINITY}, hi[3] = {-INFINITY, -INFINITY, -INFINITY};
+  for (size_t i = 0; i < n; ++i)
+    for (int a = 0; a < 3; ++a) {
+      lo[a] = fmin(lo[a], xyz[3 * i + a]);
+      hi[a] = fmax(hi[a], xyz[3 * i + a]);
+    }
+  for (int a = 0; a < 3; ++a) c[a] = 0.5 * (lo[a] + hi[a]);
+}
+
 AvmStatus avm_infer_frame_from_nodes(AvmContext* ctx, const AvmQuadMesh* templ, const double* xyz, double centre[3],
                                      double R[9]) {
   if (!templ || !xyz || !centre || !R) return avm_fail(ctx, AVM_ERR_INVALID_ARGUMENT, "valve frame: NULL argument");
@@ -63,13 +73,7 @@ AvmStatus avm_infer_frame_from_nodes(AvmContext* ctx, const AvmQuadMesh* templ, 
                     "wall grid (a frame model needs it there)");
   const int32_t nu = wall->nu, crown = (c20 - wall->first_node) / nu;
   size_t n = avm_quadmesh_point_count(templ);
-  double lo[3] = {INFINITY, INFINITY, INFINITY}, hi[3] = {-INFINITY, -INFINITY, -INFINITY};
-  for (size_t i = 0; i < n; ++i)
-    for (int a = 0; a < 3; ++a) {
-      lo[a] = fmin(lo[a], xyz[3 * i + a]);
-      hi[a] = fmax(hi[a], xyz[3 * i + a]);
-    }
-  for (int a = 0; a < 3; ++a) centre[a] = 0.5 * (lo[a] + hi[a]);
+  avm_infer_bbox_centre(xyz, n, centre);
 
   double g[3], in[3], out[3], cov[3][3] = {{0}};
   row_centroid(xyz, wall->first_node, nu, crown, g);

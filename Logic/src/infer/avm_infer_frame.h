@@ -15,6 +15,10 @@
 AvmStatus avm_infer_frame_from_nodes(AvmContext* ctx, const AvmQuadMesh* templ, const double* xyz, double centre[3],
                                      double R[9]);
 
+/* The bounding-box centre of n nodes xyz (N x 3 LPS mm): the centre the networks' training crops are
+ * taken around (before their jitter), so also the re-centred crop's centre. */
+void avm_infer_bbox_centre(const double* xyz, size_t n, double c[3]);
+
 /* A frame model's first pass (the model whose localiser and nodes place its crop), so that the
  * choice by field of view (avm_infer_choose.c) can replace it; NULL for a plain model. */
 typedef struct AvmInferModel AvmInferModel;
