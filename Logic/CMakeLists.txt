@@ -15,7 +15,7 @@ set(AVM_LOGIC_C_SOURCES
   src/synth/avm_synth_ct.c src/synth/avm_synth_truth.c src/synth/avm_synth_truth2.c src/synth/avm_synth.c
   src/fit/avm_fit.c src/fit/avm_fit_params.c src/fit/avm_fit_targets.c src/fit/avm_fit_canonical.c src/fit/avm_fit_polyline.c
   src/fit/avm_fit_drawn.c src/fit/avm_fit_anchors.c src/fit/avm_fit_partners.c
-  src/fit/avm_fit_lines.c src/fit/avm_fit_state.c src/fit/avm_fit_adapt.c src/fit/avm_fit_quality.c src/fit/avm_fit_projection.c src/fit/avm_fit_barrier.c src/fit/avm_fit_barrier_accept.c src/fit/avm_fit_barrier_move.c src/fit/avm_fit_untangle.c src/fit/avm_fit_slide.c
+  src/fit/avm_fit_lines.c src/fit/avm_fit_state.c src/fit/avm_fit_adapt.c src/fit/avm_fit_quality.c src/fit/avm_fit_reach.c src/fit/avm_fit_projection.c src/fit/avm_fit_barrier.c src/fit/avm_fit_barrier_accept.c src/fit/avm_fit_barrier_move.c src/fit/avm_fit_untangle.c src/fit/avm_fit_slide.c
   src/fit/avm_fit_place.c src/fit/avm_fit_place_wall.c src/fit/avm_fit_place_chart.c
   src/fit/avm_fit_guard.c
   src/evaluate/avm_evaluate.c src/evaluate/avm_evaluate_quality.c src/evaluate/avm_evaluate_json.c

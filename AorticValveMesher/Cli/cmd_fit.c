@@ -27,8 +27,9 @@ static void print_help(void) {
       "                    landmarks.mrk.json (optional)\n"
       "  --template FILE   quad template (default Resources/Templates/avm_template_default.vtp)\n"
       "  --out FILE        fitted mesh (.vtp/.vtk/.vtu), arrays kept\n"
-      "  --log FILE        JSON lines: stage, iteration, cost terms, elapsed seconds; last, the\n"
-      "                    fitted mesh's quality against the FE-surface guarantees\n"
+      "  --log FILE        JSON lines: stage, iteration, cost terms, elapsed seconds (and the\n"
+      "                    corner counts where a stage opens and closes); last, the fitted\n"
+      "                    mesh's quality against the FE-surface guarantees\n"
       "  --wall F --leaflet0 F --leaflet1 F --leaflet2 F   surfaces instead of (or over) the case's\n"
       "  --curves-dir D    folder of the eight curve files instead of the case's\n"
       "  --landmarks F     landmarks file instead of the case's\n"
@@ -39,7 +40,8 @@ static void print_help(void) {
       "ratio <= 1.5 per component, interior nodes within 0.01 mm of their surface, boundary\n"
       "nodes within 0.025 mm of their curve); when it does not meet them the mesh is written and a\n"
       "warning on stderr (and the log's last line, \"meets\": false) says which quads fail,\n"
-      "where and why. Exit codes: 0 written, 1 failed (nothing written), 2 bad command line.\n");
+      "where and why, and which of them this valve's proportions or curves put out of the\n"
+      "template's reach. Exit codes: 0 written, 1 failed (nothing written), 2 bad command line.\n");
 }
 
 typedef struct FitRun {
@@ -47,6 +49,7 @@ typedef struct FitRun {
   AvmProgressBar bar;
   int show_bar; /* 1 progress bar, -1 Slicer <filter-progress>, 0 none */
   double started, last_bar;
+  long long quality_open, quality_close, quality_unreached; /* stage 6's corner counts (-1: not reported) */
 } FitRun;
 
 static int on_progress(void* user, const AvmFitProgress* p) {
@@ -58,11 +61,24 @@ static int on_progress(void* user, const AvmFitProgress* p) {
             "\"fraction\":%.4f,\"cost_total\":%.9g,\"cost_chamfer\":%.9g,\"cost_smoothness\":%.9g,"
             "\"cost_flatness\":%.9g,\"cost_aspect\":%.9g,\"cost_angle\":%.9g,\"cost_grading\":%.9g,"
             "\"cost_boundary\":%.9g,"
-            "\"mean_distance\":%.9g,\"elapsed\":%.4f}\n",
+            "\"mean_distance\":%.9g,\"elapsed\":%.4f",
             p->stage, p->stage_name, p->iteration, p->stage_iteration, p->component, p->fraction, p->cost_total,
             p->cost_chamfer, p->cost_smoothness, p->cost_flatness, p->cost_aspect, p->cost_angle, p->cost_grading,
             p->cost_boundary,
             p->mean_distance, now - r->started);
+  if (r->log && p->invalid_corners >= 0) /* a stage's opening or closing report: its corner counts */
+    fprintf(r->log,
+            ",\"invalid_corners\":%lld,\"corners_lost\":%lld,\"steps_tried\":%lld,\"steps_rejected\":%lld,"
+            "\"unreached_nodes\":%lld,\"nodes_pulled_back\":%lld",
+            (long long)p->invalid_corners, (long long)p->corners_lost, (long long)p->steps_tried,
+            (long long)p->steps_rejected, (long long)p->unreached_nodes, (long long)p->nodes_pulled_back);
+  if (r->log) fputs("}\n", r->log);
+  if (p->stage == AVM_FIT_STAGE_QUALITY && p->invalid_corners >= 0) {
+    if (p->corners_lost < 0)
+      r->quality_open = p->invalid_corners;
+    else
+      r->quality_close = p->invalid_corners, r->quality_unreached = p->unreached_nodes;
+  }
   if (r->show_bar < 0 && now - r->last_bar > 0.5) { /* inside 3D Slicer: its progress protocol */
     avm_cli_slicer_progress(p->fraction);
     r->last_bar = now;
@@ -159,6 +175,7 @@ int avm_cmd_fit(int argc, char** argv) {
   AvmQuadMesh* fitted = NULL;
   FitRun run;
   memset(&run, 0, sizeof run);
+  run.quality_open = run.quality_close = run.quality_unreached = -1;
   char log_temp[4200] = "";
   int code = AVM_EXIT_FAILURE;
   AvmStatus st;
@@ -194,6 +211,9 @@ int avm_cmd_fit(int argc, char** argv) {
   memset(&quality, 0, sizeof quality);
   quality.meets = 1;
   if (st == AVM_OK) st = avm_fit_quality_targets(ctx, fitted, targets, &quality);
+  AvmFitReach reach; /* what the valve allows the template, for the bars it fails */
+  memset(&reach, 0, sizeof reach);
+  if (st == AVM_OK && !quality.meets) st = avm_fit_reach(ctx, fitted, targets, &reach);
   if (st == AVM_OK && run.log) {
     fprintf(run.log,
             "{\"quality\":{\"meets\":%s,\"quads\":%zu,\"inverted\":%zu,\"scaled_jacobian_min\":%.6g,\"folded\":%zu,"
@@ -211,7 +231,11 @@ int avm_cmd_fit(int argc, char** argv) {
               k ? "," : "", avm_fit_issue_name(is->reason), is->quad, is->node, is->component, is->row, is->column,
               is->position[0], is->position[1], is->position[2], is->value);
     }
-    fprintf(run.log, "]}}\n");
+    fprintf(run.log,
+            "],\"aspect_layout\":[%.6g,%.6g,%.6g,%.6g],\"boundary_surface_max_mm\":[%.6g,%.6g,%.6g,%.6g]}}\n",
+            reach.aspect_layout[0], reach.aspect_layout[1], reach.aspect_layout[2], reach.aspect_layout[3],
+            reach.boundary_surface_max[0], reach.boundary_surface_max[1], reach.boundary_surface_max[2],
+            reach.boundary_surface_max[3]);
   }
   if (st == AVM_OK) st = avm_quadmesh_write(ctx, fitted, out);
   if (run.log) {
@@ -228,8 +252,15 @@ int avm_cmd_fit(int argc, char** argv) {
     printf("fitted %zu nodes in %.2f s -> %s\n", avm_quadmesh_point_count(fitted), avm_cli_now() - run.started, out);
     code = AVM_EXIT_OK;
     if (!quality.meets) { /* written (for inspection), and said to be unfit for FE, with where */
-      char text[4096];
+      char text[4096], why[2048];
       avm_fit_quality_describe(&quality, text, sizeof text);
+      if (avm_fit_reach_describe(&quality, &reach, why, sizeof why) > 0)
+        snprintf(text + strlen(text), sizeof text - strlen(text), " Why:%s", why);
+      if (run.quality_open >= 0 && run.quality_close > 0) /* the invalid corners: where they come from */
+        snprintf(text + strlen(text), sizeof text - strlen(text),
+                 " The quality stage began with %lld invalid corners (left by the stages before it) and ended with "
+                 "%lld, making no valid corner invalid: the rest it could not untangle without doing so.",
+                 run.quality_open, run.quality_close);
       /* Under Slicer on stdout: Slicer shows it in the module's log, while any stderr output
        * marks the whole run "completed with errors" although the mesh was written. */
       fprintf(avm_cli_slicer_mode() ? stdout : stderr, "avm fit: warning: %s: %s\n", out, text);

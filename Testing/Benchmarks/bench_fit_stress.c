@@ -12,7 +12,9 @@ static int note_stage5(void* user, const AvmFitProgress* p) {
   return 0;
 }
 
-/* One case: the fit, its wall clock and stage 6's, and the bars, as one JSON line. */
+/* One case: the fit, its wall clock and stage 6's, the bars (with the noise-free Hausdorff distance
+ * split by where it arises, fsc_measure) and what the valve allows the template (avm_fit_reach: the
+ * median aspect of the evenly spaced layout), as one JSON line. */
 static void run_case(const FbcCase* cs) {
   AvmContext* ctx = cs->ctx;
   const AvmFitTargets* t = cs->targets;
@@ -31,16 +33,25 @@ static void run_case(const FbcCase* cs) {
   AvmStatus st = avm_fit_run(ctx, cs->templ, t, cs->params, note_stage5, &t5, &fit);
   const double seconds = fbc_now() - t0, quality_seconds = fbc_now() - t5;
   FscBars b = fsc_measure(ctx, st == AVM_OK ? fit : NULL, t, noise == 0);
+  AvmFitReach r; /* what the valve's proportions and curves allow the template */
+  memset(&r, 0, sizeof r);
+  if (st == AVM_OK) avm_fit_reach(ctx, fit, t, &r);
   fprintf(out,
           "{\"family\":%d,\"case\":%d,\"made\":true,\"mesher\":%d,\"hinge_to_rim_mm\":%.3f,\"opening\":%.3f,"
           "\"crown\":%.3f,\"triangles\":%zu,\"noise_mm\":%.3g,\"status\":\"%s\",\"message\":\"%s\",\"fit_seconds\":%.3f,\"quality_seconds\":%.3f,"
           "\"inverted\":%zu,\"sj_min\":%.4f,\"folded\":%zu,\"fold_min\":%.4f,\"angle_share\":%.5f,"
           "\"aspect_median\":[%.4f,%.4f,%.4f,%.4f],\"aspect_worst\":%.4f,\"curve_max_mm\":%.3g,"
-          "\"surface_max_mm\":%.3g,\"landmark_max_mm\":%.4f,\"hausdorff_mm\":%.4f,\"passes\":%s}\n",
+          "\"surface_max_mm\":%.3g,\"landmark_max_mm\":%.4f,\"hausdorff_mm\":%.4f,\"hausdorff_covered_mm\":%.4f,"
+          "\"boundary_surface_mm\":%.4f,\"target_inside_mm\":%.4f,\"target_beyond_mm\":%.4f,"
+          "\"aspect_layout\":[%.4f,%.4f,%.4f,%.4f],\"aspect_proportions\":[%.4f,%.4f,%.4f,%.4f],\"passes\":%s}\n",
           family, i, cs->info.mesher, cs->info.hinge_to_rim_mm, cs->info.opening, cs->info.crown, tris, noise, avm_status_name(st),
           st == AVM_OK ? "" : avm_context_message(ctx), seconds, quality_seconds, b.inverted, b.sj_min, b.folded, b.fold_min,
           b.angle_share, b.aspect_median[0], b.aspect_median[1], b.aspect_median[2], b.aspect_median[3],
           b.aspect_worst, b.curve_max, b.surface_max, b.landmark_max, noise == 0 ? b.hausdorff : -1.0,
+          noise == 0 ? b.hausdorff_covered : -1.0, b.boundary_surface, noise == 0 ? b.target_inside : -1.0,
+          noise == 0 ? b.target_beyond : -1.0, r.aspect_layout[0], r.aspect_layout[1], r.aspect_layout[2],
+          r.aspect_layout[3], r.aspect_proportions[0], r.aspect_proportions[1], r.aspect_proportions[2],
+          r.aspect_proportions[3],
           b.passes ? "true" : "false");
   fflush(out);
   avm_quadmesh_destroy(fit);

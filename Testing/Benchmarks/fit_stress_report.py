@@ -65,6 +65,52 @@ def main():
         share = [d["quality_seconds"] / d["fit_seconds"] for d in ok if "quality_seconds" in d and d["fit_seconds"] > 0]
         print(f"Of which stage 6 (from the last stage-5 report to the end): median {statistics.median(q):.2f} s, "
               f"max {max(q):.2f} s, median share of the fit {100 * statistics.median(share):.0f} %.")
+    # the aspect bar against what the valve's proportions allow the template (avm_fit_reach)
+    lay = [d for d in ok if "aspect_proportions" in d]
+    if lay:
+        fail = [d for d in lay if d["aspect_worst"] > 1.5]
+        def failing(d, key):
+            return any(a > 1.5 and m > 1.5 for a, m in zip(d[key], d["aspect_median"]))
+        unreach = [d for d in fail if failing(d, "aspect_proportions")]
+        shear = [d for d in fail if not failing(d, "aspect_proportions") and failing(d, "aspect_layout")]
+        print()
+        print(f"Aspect bar (avm_fit_reach): {len(fail)} of {len(lay)} fits fail it. In {len(unreach)} of them a "
+              f"failing component's rows evenly spaced at the valve's proportions, as rectangles, already give a "
+              f"median above 1.5 (out of the template's reach); in {len(shear)} the proportions allow it but the "
+              f"fitted columns with evenly spaced rows do not (the columns' shear); in "
+              f"{len(fail) - len(unreach) - len(shear)} both allow it (the fit's shortfall). Fits whose every "
+              f"component's proportions allow 1.5: {sum(all(a <= 1.5 for a in d['aspect_proportions']) for d in lay)}"
+              f" of {len(lay)}.")
+    bs = [d for d in ok if "boundary_surface_mm" in d]
+    if bs:
+        off = [d for d in bs if d["surface_max_mm"] > 0.01]
+        on = [d["boundary_surface_mm"] for d in bs if d["surface_max_mm"] <= 0.01]
+        text = (f"Surface bar: {len(off)} of {len(bs)} fits have an interior node more than 0.01 mm off its surface")
+        if off:
+            text += (f"; their annotated curves lie up to {max(d['boundary_surface_mm'] for d in off):.3f} mm from the "
+                     f"surfaces (median {statistics.median([d['boundary_surface_mm'] for d in off]):.3f})")
+        if on:
+            text += (f"; in the fits that meet it the curves lie up to {max(on):.3f} mm from the surfaces (median "
+                     f"{statistics.median(on):.3f})")
+        print(text + ".")
+    hd = [d for d in ok if d.get("hausdorff_mm", -1) >= 0 and "hausdorff_covered_mm" in d]
+    if hd:
+        print()
+        print("| noise-free Hausdorff, mm | " + " | ".join(f"family {f}" for f in fams) + " |")
+        print("|---|" + "---|" * len(fams))
+        for key, label in [("hausdorff_mm", "two-sided, nodes and target vertices (largest)"),
+                           ("hausdorff_covered_mm", "over the part the template covers: interior nodes and target "
+                                                    "vertices inside the fitted patch (largest)"),
+                           ("boundary_surface_mm", "boundary nodes on their curves to the surface (largest)"),
+                           ("target_beyond_mm", "target vertices beyond the fitted patch's boundary (largest)")]:
+            print(f"| {label} | " + " | ".join(
+                f"{max(d[key] for d in hd if d['family'] == f):.3f}" for f in fams) + " |")
+        print(f"| fits with the two-sided distance <= 0.5 | " + " | ".join(
+            f"{sum(d['hausdorff_mm'] <= 0.5 for d in hd if d['family'] == f)}/{sum(d['family'] == f for d in hd)}"
+            for f in fams) + " |")
+        print(f"| fits with the covered distance <= 0.5 | " + " | ".join(
+            f"{sum(d['hausdorff_covered_mm'] <= 0.5 for d in hd if d['family'] == f)}/{sum(d['family'] == f for d in hd)}"
+            for f in fams) + " |")
     # where the failures sit: by hinge-to-rim height
     print()
     print("| hinge to inflow rim | fits | no fold | angles >= 99 % |")

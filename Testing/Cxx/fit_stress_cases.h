@@ -135,6 +135,16 @@ typedef struct FscBars {
   double surface_max;      /* interior node to its surface, mm */
   double landmark_max;     /* landmark node to the annotated landmark, mm */
   double hausdorff;        /* two-sided, nodes and target vertices, mm */
+  /* The two-sided distance split by where it arises (with_hausdorff): */
+  double boundary_surface; /* boundary node to its component's surface, mm: the annotated curve's own
+                              distance from the surface there (polyline chords between clicks) */
+  double target_inside;    /* target vertex to the fitted surface where its nearest fitted point is
+                              inside the fitted patch, mm */
+  double target_beyond;    /* target vertex to the fitted surface where its nearest fitted point is on
+                              the patch's boundary: target beyond the curves or the leaflets' commissure
+                              gaps, which the template does not cover, mm */
+  double hausdorff_covered; /* the surface_max and target_inside, the larger: the fit against the
+                               part of the target it covers, mm */
   int passes;              /* every bar met */
 } FscBars;
 
@@ -193,6 +203,53 @@ static inline size_t fsc_corner_validity(const AvmQuadMesh* m, const double* x, 
   }
   free(dirs);
   return bad;
+}
+
+static int fsc_edge_cmp(const void* a, const void* b) {
+  const int64_t x = *(const int64_t*)a, y = *(const int64_t*)b;
+  return x < y ? -1 : x > y;
+}
+
+/* The boundary edges of component c of m (edges of one quad only) as node pairs into edges (2 per
+ * edge, malloc'ed); returns their count. */
+static inline size_t fsc_boundary_edges(const AvmQuadMesh* m, int c, int32_t** edges) {
+  const size_t nq = avm_quadmesh_quad_count(m), n = avm_quadmesh_point_count(m);
+  const int32_t* q = avm_quadmesh_quads(m);
+  const int32_t* comp = avm_quadmesh_components(m);
+  int64_t* key = (int64_t*)malloc(4 * nq * sizeof(int64_t) + 8);
+  size_t k = 0, out = 0;
+  for (size_t e = 0; e < nq; ++e)
+    if (comp[e] == c)
+      for (int j = 0; j < 4; ++j) {
+        const int64_t a = q[4 * e + j], b = q[4 * e + (j + 1) % 4];
+        key[k++] = (a < b ? a : b) * (int64_t)n + (a < b ? b : a);
+      }
+  qsort(key, k, sizeof *key, fsc_edge_cmp);
+  *edges = (int32_t*)malloc(2 * k * sizeof(int32_t) + 8);
+  for (size_t i = 0; i < k;) {
+    size_t j = i;
+    while (j < k && key[j] == key[i]) ++j;
+    if (j - i == 1) (*edges)[2 * out] = (int32_t)(key[i] / (int64_t)n), (*edges)[2 * out + 1] = (int32_t)(key[i] % (int64_t)n), ++out;
+    i = j;
+  }
+  free(key);
+  return out;
+}
+
+/* Distance from p to the nearest of count segments (node pairs of edges at positions x). */
+static inline double fsc_edges_distance(const double* x, const int32_t* edges, size_t count, const double p[3]) {
+  double best = INFINITY;
+  for (size_t e = 0; e < count; ++e) {
+    const double *a = x + 3 * edges[2 * e], *b = x + 3 * edges[2 * e + 1];
+    double ab[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]}, ap[3] = {p[0] - a[0], p[1] - a[1], p[2] - a[2]};
+    const double l2 = ab[0] * ab[0] + ab[1] * ab[1] + ab[2] * ab[2];
+    double f = l2 > 0 ? (ap[0] * ab[0] + ap[1] * ab[1] + ap[2] * ab[2]) / l2 : 0;
+    f = f < 0 ? 0 : f > 1 ? 1 : f;
+    const double d[3] = {ap[0] - f * ab[0], ap[1] - f * ab[1], ap[2] - f * ab[2]};
+    const double dd = sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+    if (dd < best) best = dd;
+  }
+  return best;
 }
 
 /* Measure fit m (NULL when the fit failed) of targets t against the bars. hausdorff only when
@@ -274,6 +331,7 @@ static inline FscBars fsc_measure(AvmContext* ctx, const AvmQuadMesh* m, const A
       if (node_comp[i] != c) continue;
       double d = avm_bvh_closest(bvh, x + 3 * i, NULL, NULL);
       if (!on_curve[i] && d > b.surface_max) b.surface_max = d;
+      if (on_curve[i] && d > b.boundary_surface) b.boundary_surface = d;
       if (d > b.hausdorff) b.hausdorff = d;
     }
     avm_bvh_destroy(bvh);
@@ -290,13 +348,21 @@ static inline FscBars fsc_measure(AvmContext* ctx, const AvmQuadMesh* m, const A
         nt += 2;
       }
     AvmBvh* fb = avm_bvh_build(ctx, x, n, tri, nt);
+    int32_t* edges = NULL;
+    const size_t n_edges = fsc_boundary_edges(m, c, &edges);
     for (size_t i = 0; i < s->n_points; ++i) {
       double d = avm_bvh_closest(fb, s->points + 3 * i, NULL, NULL);
       if (d > b.hausdorff) b.hausdorff = d;
+      /* beyond the patch when the nearest fitted point is on its boundary (to rounding) */
+      const int beyond = fsc_edges_distance(x, edges, n_edges, s->points + 3 * i) <= d + 1e-9;
+      double* side = beyond ? &b.target_beyond : &b.target_inside;
+      if (d > *side) *side = d;
     }
+    free(edges);
     avm_bvh_destroy(fb);
     free(tri);
   }
+  b.hausdorff_covered = b.surface_max > b.target_inside ? b.surface_max : b.target_inside;
   for (int k = 0; t->landmarks && k < AVM_VALVE_LANDMARK_COUNT; ++k) {
     double want[3];
     int32_t node = avm_quadmesh_find_landmark(m, avm_valve_landmark_label(k));

@@ -6,11 +6,14 @@
  * that really fail, and its placement part (avm_fit_quality_targets: interior nodes to their
  * surface, boundary nodes to the nearer of their curves) must equal the measurement. Asserted per
  * case: the fit succeeds; the quality stage's guarantee (every corner valid when stage 6 starts is
- * valid at the end, so invalid corners never grow),
+ * valid at the end, so invalid corners never grow) and its opening and closing reports against that
+ * measurement; what the valve allows the template (avm_fit_reach: the boundary nodes' distance from
+ * their surfaces as measured here, and an account of every failing aspect and surface bar that says
+ * whether the valve puts it out of reach, checked against the numbers it rests on);
  * and every bar that held on all 24 cases when last measured (results/fit_stress.md): boundary
  * nodes within AVM_FIT_CURVE_TOLERANCE of their curves, interior nodes within
  * AVM_FIT_SURFACE_TOLERANCE of their surfaces. The other FE-surface bars (no inverted quad: 18 of
- * 24; no fold: 0; angle share: 5; median aspect: 5, with quality_boundary on) do not hold on every
+ * 24; no fold: 0; angle share: 6; median aspect: 5, on the defaults of this commit) do not hold on every
  * case yet (issue 17): which hold is printed per case, with the counts at the end; results/fit_stress.md has
  * the counts per bar over the benchmark. About 90 s of CPU on this machine (24 fits of 12k-triangle
  * targets; more than the usual 60 s because it needs 24 cases of two families). */
@@ -83,14 +86,55 @@ static void check_report(const AvmFitQuality* q, const FscBars* b, const AvmQuad
   if (!q->meets) AVM_CHECK_CONTAINS(text, "not a valid FE surface");
 }
 
-/* The last positions stage 5 reported (after its repairs): what the quality stage starts from. */
+/* What the valve allows the template (avm_fit_reach) against the measurement: the boundary nodes'
+ * distance from their surfaces as fsc_measure finds it, a layout median of at least 1 (a square's), and
+ * an account that names every failing aspect bar as reachable or not by that layout and every component
+ * with interior nodes off its surface. */
+static void check_reach(AvmContext* ctx, const AvmQuadMesh* fit, const AvmFitTargets* t, const AvmFitQuality* q,
+                        const FscBars* b, int family, int index) {
+  AvmFitReach r;
+  AVM_CHECK_STATUS(avm_fit_reach(ctx, fit, t, &r), AVM_OK);
+  double bmax = 0;
+  for (int c = 0; c < AVM_COMPONENT_COUNT; ++c) {
+    /* Verdict's aspect ratio is 1 for a square and larger for any other quad: both medians are >= 1 */
+    AVM_CHECK_MSG(r.aspect_layout[c] >= 1.0 && isfinite(r.aspect_layout[c]) && r.aspect_proportions[c] >= 1.0 &&
+                      isfinite(r.aspect_proportions[c]) && r.row_height[c] > 0 && r.column_width[c] > 0,
+                  "family %d case %d: component %d layout aspect %.4f, as rectangles %.4f, rows %.4f columns %.4f mm",
+                  family, index, c, r.aspect_layout[c], r.aspect_proportions[c], r.row_height[c], r.column_width[c]);
+    if (r.boundary_surface_max[c] > bmax) bmax = r.boundary_surface_max[c];
+  }
+  AVM_CHECK_MSG(fabs(bmax - b->boundary_surface) < 1e-9, "family %d case %d: boundary nodes %.6f mm from their surfaces, "
+                "measured %.6f", family, index, bmax, b->boundary_surface);
+  char why[2048];
+  const int len = avm_fit_reach_describe(q, &r, why, sizeof why);
+  AVM_CHECK(q->meets ? len == 0 : len >= 0);
+  static const char* const names[AVM_COMPONENT_COUNT] = {"wall median", "leaflet0 median", "leaflet1 median",
+                                                         "leaflet2 median"};
+  for (int c = 0; c < AVM_COMPONENT_COUNT; ++c)
+    if (q->aspect_median[c] > AVM_FIT_ASPECT_MEDIAN) {
+      AVM_CHECK_CONTAINS(why, names[c]);
+      if (r.aspect_proportions[c] > AVM_FIT_ASPECT_MEDIAN) AVM_CHECK_CONTAINS(why, "not reachable");
+    }
+  if (q->off_surface) AVM_CHECK_CONTAINS(why, "interior nodes off the surface");
+  if (len > 0) printf("family %d case %3d: why:%s\n", family, index, why);
+}
+
+/* The last positions stage 5 reported (after its repairs): what the quality stage starts from; and
+ * the counts of stage 6's opening and closing reports. */
 typedef struct Stage5 {
   double* x;
   size_t n;
+  long long q_open_invalid, q_close_invalid, q_lost, q_unreached; /* -1 until reported */
 } Stage5;
 
 static int keep_stage5(void* user, const AvmFitProgress* p) {
   Stage5* s = (Stage5*)user;
+  if (p->stage == AVM_FIT_STAGE_QUALITY && p->invalid_corners >= 0) {
+    if (p->corners_lost < 0)
+      s->q_open_invalid = p->invalid_corners;
+    else
+      s->q_close_invalid = p->invalid_corners, s->q_lost = p->corners_lost, s->q_unreached = p->unreached_nodes;
+  }
   if (p->stage != AVM_FIT_STAGE_PROJECTION) return 0;
   if (!s->x) s->x = (double*)malloc(3 * p->node_count * sizeof(double)), s->n = p->node_count;
   if (s->x && s->n == p->node_count) memcpy(s->x, p->points, 3 * p->node_count * sizeof(double));
@@ -113,6 +157,17 @@ static void check_guarantee(const AvmQuadMesh* fit, const Stage5* s5, int family
   AVM_CHECK_MSG(lost == 0, "family %d case %d: the quality stage made %zu valid corners invalid", family, index, lost);
   AVM_CHECK_MSG(bad_after <= bad_before, "family %d case %d: invalid corners %zu -> %zu", family, index, bad_before,
                 bad_after);
+  /* its reports say the same: none lost, and the invalid corners as measured (margins 1e-9 apart) */
+  const size_t open_lo = fsc_corner_validity(fit, s5->x, FSC_FOLD_MARGIN - 1e-9, before);
+  const size_t close_hi = fsc_corner_validity(fit, avm_quadmesh_points(fit), FSC_FOLD_MARGIN + 1e-9, after);
+  AVM_CHECK_MSG(s5->q_lost == 0, "family %d case %d: stage 6 reports %lld corners lost", family, index, s5->q_lost);
+  AVM_CHECK_MSG(s5->q_open_invalid >= (long long)open_lo && s5->q_open_invalid <= (long long)bad_before,
+                "family %d case %d: stage 6 opens with %lld invalid corners, measured %zu-%zu", family, index,
+                s5->q_open_invalid, open_lo, bad_before);
+  AVM_CHECK_MSG(s5->q_close_invalid >= (long long)bad_after && s5->q_close_invalid <= (long long)close_hi,
+                "family %d case %d: stage 6 closes with %lld invalid corners, measured %zu-%zu", family, index,
+                s5->q_close_invalid, bad_after, close_hi);
+  AVM_CHECK_MSG(s5->q_unreached >= 0, "family %d case %d: stage 6 reported no closing counts", family, index);
   printf("family %d case %3d: invalid corners %zu before the quality stage, %zu after\n", family, index, bad_before,
          bad_after);
   free(before), free(after);
@@ -130,7 +185,7 @@ int main(void) {
       AVM_CHECK_MSG(t != NULL, "family %d case %d not made: %s", family, i, avm_context_message(ctx));
       if (!t) continue;
       AvmQuadMesh* fit = NULL;
-      Stage5 s5 = {NULL, 0};
+      Stage5 s5 = {NULL, 0, -1, -1, -1, -1};
       AVM_CHECK_STATUS(avm_fit_run(ctx, templ, t, NULL, keep_stage5, &s5, &fit), AVM_OK);
       if (fit) {
         check_guarantee(fit, &s5, family, 100 + i);
@@ -145,6 +200,7 @@ int main(void) {
                       qt.surface_max, qt.curve_max, b.surface_max, b.curve_max);
         AVM_CHECK(qt.meets == (q.meets && b.surface_max <= AVM_FIT_SURFACE_TOLERANCE &&
                                b.curve_max <= AVM_FIT_CURVE_TOLERANCE));
+        check_reach(ctx, fit, t, &qt, &b, family, 100 + i);
         /* boundary nodes stay on their curves by construction (the quality stage moves them along the
          * curves as given): the curve bar holds on every case */
         AVM_CHECK_MSG(b.curve_max <= AVM_FIT_CURVE_TOLERANCE, "family %d case %d: a boundary node %.4f mm off its curve",

@@ -88,7 +88,14 @@
  *                is accepted only when the measure drops, every valid corner of the neighbourhood
  *                stays valid, no corner turns over against its quad's normal and, where corners
  *                are invalid, the smallest margin does not drop: the count of invalid corners
- *                never grows, and a mesh that enters the stage valid leaves it valid. With
+ *                never grows, and a mesh that enters the stage valid leaves it valid. Where the
+ *                line search finds no step, a node off S_c (stage 5's corner barrier may leave some)
+ *                takes the best of the points of S_c sampled on rings around its closest point that
+ *                pass the same test, else the largest passing step towards it; a node on S_c whose
+ *                neighbourhood has an invalid corner takes the sampled point that raises the
+ *                neighbourhood's smallest margin most (a max-min untangling). The stage's opening
+ *                and closing reports count the invalid corners, those made invalid (0) and the
+ *                nodes still off S_c. With
  *                quality_boundary, boundary nodes slide along their target curves as given (1-D
  *                arc-length parameter: a node that moves lies on its curve) and leaflet side-column
  *                nodes move on their leaflet, by the same rule; landmarks, the end nodes of open
@@ -339,13 +346,14 @@ typedef struct AvmFitProgress {
   size_t node_count;
   const double* points;        /* 3*node_count current positions; valid only during the call */
   /* Corner validity (the fold definition, AVM_FIT_FOLD_MARGIN) in the reports that open and close
-   * stages 3, 4 and 5 (component -1); -1 in every other report. */
+   * stages 3, 4, 5 and 6 (component -1); -1 in every other report. */
   int64_t invalid_corners;     /* corners invalid at this point */
   int64_t corners_lost;        /* closing reports: corners valid when the stage opened and invalid now
                                   (0 by construction with corner_barrier) */
   int64_t steps_tried;         /* closing reports of stages 3 and 4: Ceres steps tried */
   int64_t steps_rejected;      /* ... and rejected (by the corner barrier or the trust region) */
-  int64_t unreached_nodes;     /* closing report of stage 5: nodes its barrier left off their surface */
+  int64_t unreached_nodes;     /* closing report of stage 5: nodes its barrier left off their surface;
+                                  of stage 6: nodes that move on their surface and are still off it */
   int64_t nodes_pulled_back;   /* closing reports of stages 3 and 4 with corner_barrier: node moves the
                                   barrier pulled back, summed over the Ceres iterations */
 } AvmFitProgress;
@@ -461,6 +469,42 @@ AVM_API AvmStatus avm_fit_quality_targets(AvmContext* ctx, const AvmQuadMesh* fi
 /* A one-paragraph account of q for a person: what fails, by how much, and the worst quads
  * with their component, grid cell, node and position. Returns snprintf's length. */
 AVM_API int avm_fit_quality_describe(const AvmFitQuality* q, char* buffer, size_t capacity);
+
+/* What the valve's proportions and its annotated curves allow the template (fixed row and column
+ * counts, node ids shared across patients), per component (AVM_COMPONENT_*), from a fitted mesh and
+ * its targets (avm_fit_reach): where a bar fails and its cause lies here, the fit could not have met it. */
+typedef struct AvmFitReach {
+  double aspect_layout[AVM_COMPONENT_COUNT]; /* median aspect ratio (Verdict's definition) of the
+                                                component's grid with its rows evenly spaced by arc
+                                                length along each fitted column between the fitted
+                                                boundary rows (the rims and the crown; the attachment
+                                                line and the free edge): the columns as fitted, so their
+                                                shear counts (not a bound: the fit's own rows, spaced
+                                                unevenly, may do better) */
+  double aspect_proportions[AVM_COMPONENT_COUNT]; /* the same cells as rectangles (their row height, the
+                                                column widths of the boundary rows interpolated), without
+                                                shear: the median the valve's proportions allow; above
+                                                AVM_FIT_ASPECT_MEDIAN, the bar is out of the template's
+                                                reach on this valve */
+  double row_height[AVM_COMPONENT_COUNT];    /* those rectangles' height, median over the quads (mm) */
+  double column_width[AVM_COMPONENT_COUNT];  /* their width, median over the quads (mm) */
+  double boundary_surface_max[AVM_COMPONENT_COUNT]; /* largest distance of a boundary node (on its
+                                                annotated curve) from the component's surface (mm):
+                                                where the curves as drawn leave the surface (straight
+                                                chords between clicks, or a surface that stops short of
+                                                them), the interior nodes beside them cannot all be on
+                                                the surface without folding corners */
+} AvmFitReach;
+
+/* Fills out for fitted (the template's grids and node sets, fitted to targets). Fails on a mesh
+ * or targets that do not match, or out of memory. */
+AVM_API AvmStatus avm_fit_reach(AvmContext* ctx, const AvmQuadMesh* fitted, const AvmFitTargets* targets,
+                                AvmFitReach* out);
+
+/* For each bar q fails, whether r says the valve could not meet it with this template and why
+ * ("not reachable": the proportions or the curves; "the fit's shortfall" otherwise), one clause per
+ * component; nothing when q meets every bar. Returns snprintf's length. */
+AVM_API int avm_fit_reach_describe(const AvmFitQuality* q, const AvmFitReach* r, char* buffer, size_t capacity);
 
 #ifdef __cplusplus
 }

@@ -124,6 +124,20 @@ AvmStatus avm_fit_stage_quality(AvmFitState* s, const AvmQuadMesh* templ, const 
     for (size_t v = 0; v < n; ++v)
       for (int d = 0; d < 3; ++d) b.tn[3 * v + d] *= b.tn_sign[s->node_component[v]];
   }
+  /* the corners valid when the stage opens (bits per node, avm_barrier_node_corners), for its reports */
+  uint16_t* valid0 = (uint16_t*)malloc((n + 1) * sizeof(uint16_t));
+  AvmFitCornerStats* cs = s->corner_stats + AVM_FIT_STAGE_QUALITY;
+  cs->invalid_start = 0, cs->invalid_end = cs->lost = -1;
+  for (size_t v = 0; valid0 && v < n; ++v) {
+    AvmBarrierNodeCorners nc;
+    avm_barrier_node_corners(&b, (int32_t)v, &nc);
+    valid0[v] = nc.valid, cs->invalid_start += nc.invalid;
+  }
+  if (avm_fit_report_corners(s, AVM_FIT_STAGE_QUALITY, avm_fit_stage_start(AVM_FIT_STAGE_QUALITY))) {
+    free(nq_off), free(nq), free(b.active), free(now), free(b.tn), free(valid0);
+    avm_fit_slide_free(&b.slide);
+    return avm_fail(s->ctx, AVM_ERR_CANCELLED, "fit: cancelled in the quality stage");
+  }
   SweepJob job = {&b, now, 1, {0, 0}, {0, 0}};
   memset(b.active, 1, n);
   avm_parallel_halves(s->params->num_threads, 2, sweep_part, &job);
@@ -136,7 +150,23 @@ AvmStatus avm_fit_stage_quality(AvmFitState* s, const AvmQuadMesh* templ, const 
     st = avm_barrier_untangle(&b);
     if (st == AVM_OK) st = run_sweeps(&job, 0.5, 1.0);
   }
-  free(nq_off), free(nq), free(b.active), free(now), free(b.tn);
+  if (st == AVM_OK) { /* the closing report: corners invalid and lost, nodes still off their surface */
+    cs->invalid_end = cs->lost = cs->unreached = 0;
+    for (size_t v = 0; v < n; ++v) {
+      AvmBarrierNodeCorners nc;
+      avm_barrier_node_corners(&b, (int32_t)v, &nc);
+      cs->invalid_end += nc.invalid;
+      for (int a = 0; valid0 && a < AVM_BARRIER_MAX_VALENCE; ++a) /* a corner is valid when both its bits are */
+        cs->lost += ((valid0[v] >> (2 * a)) & 3) == 3 && ((nc.valid >> (2 * a)) & 3) != 3;
+      if (avm_barrier_how_moves(&b, v) == AVM_BARRIER_ON_SURFACE &&
+          avm_bvh_closest(s->bvh[s->node_component[v]], s->x + 3 * v, NULL, NULL) > 1e-9)
+        ++cs->unreached;
+    }
+    if (!valid0) cs->lost = -1;
+    if (avm_fit_report_corners(s, AVM_FIT_STAGE_QUALITY, 1.0))
+      st = avm_fail(s->ctx, AVM_ERR_CANCELLED, "fit: cancelled in the quality stage");
+  }
+  free(nq_off), free(nq), free(b.active), free(now), free(b.tn), free(valid0);
   avm_fit_slide_free(&b.slide);
   return st;
 }

@@ -106,6 +106,69 @@ static double mean_edge(const AvmFitState* s, int32_t i, const double p[3]) {
   return len;
 }
 
+/* The sampled search of a node on its surface where the line search found nothing: points of the
+ * surface around centre (kRings rings of kDirections points in the target's tangent plane there, at
+ * kRingRadius[r] of the node's mean edge, each put back on the surface by its closest point), judged
+ * by the acceptance test against the trial's start. reach (a node off its surface): any point that
+ * passes goes, the one with the largest smallest margin (then the lowest measure); otherwise
+ * (untangling: the neighbourhood has an invalid corner) only a point that raises the smallest margin,
+ * the largest rise: Knupp's and Escobar's untangling as a max-min of the corners' signed areas in the
+ * tangent plane, under the same guarantee. Returns 1 when the node moved (and leaves it there). */
+enum { kDirections = 8, kRings = 4 };
+static const double kRingRadius[kRings] = {0.0625, 0.125, 0.25, 0.5};
+
+static int sampled_move(AvmBarrier* b, int32_t i, Trial* t, const double centre[3], int reach, int free_move) {
+  AvmFitState* s = b->s;
+  const int c = s->node_component[i];
+  double* xi = s->x + 3 * i;
+  double nrm[3], t1[3], t2[3];
+  if (!avm_barrier_target_normal(s, c, centre, nrm)) return 0;
+  tangent_frame(nrm, t1, t2);
+  const double len = mean_edge(s, i, t->keep);
+  if (!(len > 0)) return 0;
+  double best[3], best_tn[3] = {0, 0, 0}, best_worst = reach ? -INFINITY : t->h0.worst, best_measure = INFINITY;
+  int found = 0;
+  for (int r = reach ? -1 : 0; r < kRings; ++r)
+    for (int k = 0; k < (r < 0 ? 1 : kDirections); ++k) {
+      double p[3];
+      const double a = (k + 0.5 * (r & 1)) * (2.0 * AVM_PI / kDirections), rad = r < 0 ? 0.0 : kRingRadius[r] * len;
+      for (int d = 0; d < 3; ++d) p[d] = centre[d] + rad * (cos(a) * t1[d] + sin(a) * t2[d]);
+      avm_bvh_closest(s->bvh[c], p, xi, NULL);
+      update_tn(b, i);
+      if (!avm_barrier_evaluate(b, t->ring, t->n, t->delta, &t->h1)) continue;
+      if (!avm_barrier_keeps_valid(&t->h0, &t->h1, reach, free_move)) continue;
+      const int better = t->h1.worst > best_worst + 1e-12 ||
+                         (reach && t->h1.worst >= best_worst - 1e-12 && t->h1.measure < best_measure);
+      if (!better) continue;
+      found = 1, best_worst = t->h1.worst, best_measure = t->h1.measure;
+      memcpy(best, xi, sizeof best);
+      if (b->tn) memcpy(best_tn, b->tn + 3 * i, sizeof best_tn);
+    }
+  if (!found) {
+    trial_restore(b, i, t);
+    return 0;
+  }
+  memcpy(xi, best, sizeof best);
+  if (b->tn) memcpy(b->tn + 3 * i, best_tn, sizeof best_tn);
+  for (int r = 0; r < t->n; ++r) b->active[t->ring[r]] = 1;
+  return 1;
+}
+
+/* A node off its surface that no surface point may take yet: the largest step towards its closest
+ * point cp (halved from the whole way) that passes the acceptance test, so that it gets nearer and its
+ * neighbours, moving in later sweeps, may make room for the rest. Returns 1 when it moved. */
+static int step_towards(AvmBarrier* b, int32_t i, Trial* t, const double cp[3], int free_move) {
+  double* xi = b->s->x + 3 * i;
+  double f = 0.5;
+  for (int k = 0; k < kHalvings; ++k, f *= 0.5) {
+    for (int d = 0; d < 3; ++d) xi[d] = t->keep[d] + f * (cp[d] - t->keep[d]);
+    update_tn(b, i);
+    if (trial_accept(b, t, 1, 0, free_move)) return 1;
+  }
+  trial_restore(b, i, t);
+  return 0;
+}
+
 /* Node i on its surface: onto it when it is off it, then a line search along the measure's
  * descent direction in the target's tangent plane, each trial point put back on the surface
  * (closest point). */
@@ -117,9 +180,11 @@ static int move_on_surface(AvmBarrier* b, int32_t i, int free_move) {
   double* xi = s->x + 3 * i;
   int moved = 0;
   double cp[3];
-  /* A node off its surface (stage 5 ends every interior node on it; the leaflets' side-column nodes,
-   * placed by interpolation, need not be) goes onto it at the first point of its surface that keeps
-   * validity, whatever the measure: the closest point, else a line search point below. */
+  /* A node off its surface (stage 5 leaves nodes off it where its corner barrier stopped them; the
+   * leaflets' side-column nodes, placed by interpolation, need not be on it) goes onto it at a point of
+   * its surface that passes the acceptance test, whatever the measure: the closest point, else a line
+   * search point below, else the best of the sampled points around the closest one (sampled_move);
+   * failing all, it steps as far towards the closest point as the test allows (step_towards). */
   int off = avm_bvh_closest(s->bvh[c], xi, cp, NULL) > 1e-9;
   if (off) {
     memcpy(xi, cp, sizeof cp);
@@ -149,18 +214,24 @@ static int move_on_surface(AvmBarrier* b, int32_t i, int free_move) {
   }
   trial_restore(b, i, &t);
   const double gl = sqrt(g[0] * g[0] + g[1] * g[1]);
-  if (!(gl > 0) || !isfinite(gl)) return moved;
-  double dir[3];
-  for (int d = 0; d < 3; ++d) dir[d] = -(g[0] * t1[d] + g[1] * t2[d]) / gl;
-  double step = kFirstStep * len;
-  for (int k = 0; k <= kHalvings; ++k, step *= 0.5) {
-    double p[3];
-    for (int d = 0; d < 3; ++d) p[d] = t.keep[d] + step * dir[d];
-    avm_bvh_closest(s->bvh[c], p, xi, NULL);
-    update_tn(b, i);
-    if (trial_accept(b, &t, off, off, free_move)) return 1;
+  if (gl > 0 && isfinite(gl)) {
+    double dir[3];
+    for (int d = 0; d < 3; ++d) dir[d] = -(g[0] * t1[d] + g[1] * t2[d]) / gl;
+    double step = kFirstStep * len;
+    for (int k = 0; k <= kHalvings; ++k, step *= 0.5) {
+      double p[3];
+      for (int d = 0; d < 3; ++d) p[d] = t.keep[d] + step * dir[d];
+      avm_bvh_closest(s->bvh[c], p, xi, NULL);
+      update_tn(b, i);
+      if (trial_accept(b, &t, off, off, free_move)) return 1;
+    }
+    trial_restore(b, i, &t);
   }
-  trial_restore(b, i, &t);
+  /* still off: another point of the surface around the closest one, else a step nearer; on it, with an
+   * invalid corner in the neighbourhood that the descent could not help: the max-min search of its
+   * smallest margin */
+  if (off) return sampled_move(b, i, &t, cp, 1, free_move) || step_towards(b, i, &t, cp, free_move);
+  if (!free_move && t.h0.invalid > 0 && sampled_move(b, i, &t, t.keep, 0, 0)) return 1;
   return moved;
 }
 
