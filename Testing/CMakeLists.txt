@@ -87,6 +87,10 @@ add_test(NAME check_infer_vs_torch COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOUR
 # avm infer's nodes within 0.05 mm of the LPS-stored CT's; oblique storage: exact on a linear CT, bounded on a real one.
 add_test(NAME check_infer_orientations COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/Python/check_infer_orientations.py
          $<TARGET_FILE:avm> ${AVM_RESOURCES_DIR}/Models/avm_unetdisp.onnx)
+# The same with the model trained on both families, whose any-field-of-view localisers move the crop on the oblique
+# copy: its sidecar's re-centring (recentre_passes) must hold the oblique bound too.
+add_test(NAME check_infer_orientations_mixed COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/Python/check_infer_orientations.py
+         $<TARGET_FILE:avm> ${AVM_RESOURCES_DIR}/Models/avm_unetdisp_mixed.onnx)
 # avm infer without --model on a 180 mm CT: the any-field-of-view localiser is chosen (by the default model's
 # sidecar training_data), says so, and the centre is within 2 mm (about 10 s of CPU, 45 s wall at load 8).
 add_test(NAME check_infer_fov COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/Python/check_infer_fov.py $<TARGET_FILE:avm>)
