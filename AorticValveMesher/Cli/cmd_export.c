@@ -74,21 +74,24 @@ static const char* format_of(const char* format, const char* out) {
   return dot ? dot + 1 : "";
 }
 
-/* After a refused solid: which of the fit's FE-surface guarantees the mesh misses (avm_fit_quality,
- * the check `avm fit` reports), so that the refusal points at the fit, or that it meets them. */
-static void print_fit_verdict(const AvmQuadMesh* mesh, const char* mesh_path) {
+/* After a refused FE build: which of the fit's FE-surface guarantees the mesh misses (avm_fit_quality,
+ * the check `avm fit` reports), or that it meets them, into text (one line), so that the refusal
+ * points at the fit. */
+static void fit_verdict(const AvmQuadMesh* mesh, char* text, size_t size) {
   AvmContext* qctx = avm_context_create();
   AvmFitQuality* q = (AvmFitQuality*)calloc(1, sizeof *q);
-  char text[2048];
+  text[0] = 0;
   if (qctx && q && avm_fit_quality(qctx, mesh, q) == AVM_OK) {
     if (q->meets) {
-      fprintf(stderr, "avm export: %s meets the fit's FE-surface guarantees (no inverted or folded quad, corner "
-                      "angles, aspect); the solid offset could not keep its contract there (see above)\n", mesh_path);
+      snprintf(text, size, "; the mesh meets the fit's FE-surface guarantees (no inverted or folded quad, corner angles, "
+                           "aspect)");
     } else {
-      avm_fit_quality_describe(q, text, sizeof text);
-      fprintf(stderr, "avm export: the fit's FE-surface check of %s (what `avm fit` reports on stderr and in the last "
-                      "line of its --log): %s\n",
-              mesh_path, text);
+      char what[700];
+      avm_fit_quality_describe(q, what, sizeof what);
+      for (char* c = what; *c; ++c)
+        if (*c == '\n') *c = ' ';
+      snprintf(text, size, "; the fit's FE-surface check of this mesh (what `avm fit` reports on stderr and in the last "
+                           "line of its --log): %s", what);
     }
   }
   free(q);
@@ -194,9 +197,11 @@ int avm_cmd_export(int argc, char** argv) {
   int rc = AVM_EXIT_OK;
   AvmStatus st = avm_quadmesh_read(ctx, mesh_path, &mesh);
   if (st == AVM_OK && avm_fe_mesh_build(ctx, mesh, &o, &fe) != AVM_OK) {
-    /* Name the input file: the builder's message names the missing set or the fold. */
-    char message[1200];
-    snprintf(message, sizeof message, "%s: %s", mesh_path, avm_context_message(ctx));
+    /* Name the input file: the builder's message names the missing set or the fold; a surface the
+     * offset cannot grow valid hexahedra from also gets the fit's verdict on it. */
+    char message[2048], verdict[1024] = "";
+    if (avm_context_status(ctx) == AVM_ERR_NUMERIC) fit_verdict(mesh, verdict, sizeof verdict);
+    snprintf(message, sizeof message, "%s: %s%s", mesh_path, avm_context_message(ctx), verdict);
     avm_fail(ctx, avm_context_status(ctx), "%s", message);
     st = avm_context_status(ctx);
   }
@@ -210,7 +215,6 @@ int avm_cmd_export(int argc, char** argv) {
   }
   if (st != AVM_OK) {
     rc = avm_cli_report("export", ctx);
-    if (mesh && !fe) print_fit_verdict(mesh, mesh_path);
   } else {
     printf("wrote %s: %s mesh, %zu nodes, %zu %s elements, %zu node sets", out, o.solid ? "solid" : "shell",
            avm_fe_node_count(fe), avm_fe_element_count(fe), o.solid ? "hex8" : "quad4", avm_fe_node_set_count(fe));
