@@ -68,7 +68,9 @@
  *                2 put them), stage 4 needs no fold safeguard. In stage 5 each node moves towards
  *                its relaxed-and-projected target only as far as the barrier allows (bisection of
  *                the step), every repair candidate must keep the corners valid too, and a node left
- *                off its surface then takes the best candidate point on the surface that keeps
+ *                off its surface tries again in passes (the rest of its projection; a half step in
+ *                its tangent plane towards its neighbours' mean, then its projection, kept when it
+ *                ends nearer the surface), then takes the best candidate point on the surface that keeps
  *                them (or stays off it: stage 6 moves it onto the surface as far as validity allows
  *                and the fit's report lists the nodes left off). Not guaranteed: that every node
  *                reaches its surface, nor anything about corners that were invalid when the stage
@@ -370,7 +372,15 @@ typedef struct AvmFitPlaceReport {
   size_t invalid_corners_old[AVM_COMPONENT_COUNT]; /* the same for the old stage 2's layout */
   size_t fallback_nodes[AVM_COMPONENT_COUNT];   /* nodes put back to the old layout */
   double seconds;                               /* time of the placement */
+  int32_t flat_columns;                         /* wall columns whose band between the inflow rim and the
+                                                   crown, or the crown and the outflow rim, has no height
+                                                   (end nodes' partners within AVM_FIT_FLAT_BAND_MM): their
+                                                   band's quads cannot be valid, whatever stage 2 does */
+  char flat_where[200];                         /* the first of them: band, column, rows, LPS, why; "" when none */
 } AvmFitPlaceReport;
+
+/* Height (mm) below which a wall band's column counts as having none (AvmFitPlaceReport.flat_columns). */
+#define AVM_FIT_FLAT_BAND_MM 1e-3
 
 /* Progress callback: return 0 to continue, non-zero to cancel the fit. */
 typedef int (*AvmFitProgressFn)(void* user, const AvmFitProgress* progress);

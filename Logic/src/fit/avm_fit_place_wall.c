@@ -42,19 +42,34 @@ static double curve_at(const double* cu, const double* cv, int32_t n, double u) 
 
 /* Unwrap a sequence of chart u values (steps in (-1/2, 1/2)) and orient it. A node whose u does
  * not exceed its predecessor's (a crown partner stacked above the one before it near a
- * commissure) is moved just past it, at most kMaxStackTurn turns; 0 when that does not make the
- * sequence strictly increasing once round. */
-static const double kMaxStackTurn = 0.01;
-static int unwrap_sequence(double* u, int32_t n, double sign) {
+ * commissure) is moved just past it, at most kMaxStackTurn turns. Where that is not enough, or
+ * the row's ends overlap (its two scallops' partners cross at the commissure where it starts), and
+ * arc (the nodes' arc-length fractions round their closed row, or NULL) is given, the row is made
+ * increasing instead by its running maximum blended with its arc-length fractions (kArcShare of
+ * them, more where the ends overlap), so that nothing goes back round the chart. 0 when the
+ * sequence is still not strictly increasing once round. */
+static const double kMaxStackTurn = 0.01, kArcShare = 0.1;
+static int unwrap_sequence(double* u, int32_t n, double sign, const double* arc) {
   for (int32_t i = 0; i < n; ++i) u[i] *= sign;
   for (int32_t i = 1; i < n; ++i) u[i] -= floor(u[i] - u[i - 1] + 0.5);
-  const double step = 1e-4 / n;
-  for (int32_t i = 1; i < n; ++i)
+  const double step = 1e-4 / n, u0 = u[0];
+  int ok = 1;
+  for (int32_t i = 1; i < n && ok; ++i) /* stacked nodes just past their predecessors */
     if (!(u[i] > u[i - 1])) {
-      if (u[i - 1] + step - u[i] > kMaxStackTurn) return 0;
-      u[i] = u[i - 1] + step;
+      ok = u[i - 1] + step - u[i] <= kMaxStackTurn;
+      if (ok) u[i] = u[i - 1] + step;
     }
-  return u[n - 1] < u[0] + 1;
+  ok = ok && u[n - 1] < u0 + 1;
+  if (ok || !arc) return ok;
+  /* the running maximum (of the values as they are now: each at least the located one, and no
+   * stacked node moved more than kMaxStackTurn), blended with the arc-length fractions: kArcShare,
+   * more where the row's ends overlap */
+  for (int32_t i = 1; i < n; ++i) u[i] = fmax(u[i - 1], u[i]);
+  const double span = u[n - 1] - u0, a_end = arc[n - 1];
+  double w = kArcShare;
+  if (span >= 1 && span > a_end) w = fmax(w, fmin(1.0, (span - 1) / (span - a_end) + 0.05));
+  for (int32_t i = 1; i < n; ++i) u[i] = (1 - w) * u[i] + w * (u0 + arc[i]);
+  return u[n - 1] < u0 + 1;
 }
 
 /* Fine band mesh: kFine vertices per template cell side. */
@@ -165,6 +180,20 @@ int avm_place_wall(AvmFitState* s, const AvmComponentGrid* g, int32_t crown, dou
   if (ok) {
     for (int32_t i = 0; i < nu; ++i)
       ids[i] = first + i, ids[nu + i] = first + crown * nu + i, ids[2 * nu + i] = first + (nv - 1) * nu + i;
+  }
+  if (ok && rep) /* columns of no height: reported, whatever the placement makes of them */
+    for (int band = 0; band < 2; ++band)
+      for (int32_t i = 0; i < nu; ++i) {
+        const int32_t lo = ids[band * nu + i], hi = ids[(band + 1) * nu + i];
+        const double h = avm_dist3(s->y + 3 * lo, s->y + 3 * hi), *at = s->y + 3 * (band ? lo : hi); /* the crown node */
+        if (!(h < AVM_FIT_FLAT_BAND_MM)) continue;
+        if (!rep->flat_columns++)
+          snprintf(rep->flat_where, sizeof rep->flat_where,
+                   "wall column %d, rows %d-%d, at LPS (%.2f, %.2f, %.2f): the crown meets the %s rim there (%.4f mm "
+                   "apart), so the band's quads have no height",
+                   i, band ? crown + 1 : 1, band ? nv - 2 : crown - 1, at[0], at[1], at[2], band ? "outflow" : "inflow", h);
+      }
+  if (ok) {
     loop_in = avm_place_nearest_loop(&ch, s->y, ids, nu, -1, NULL);
     loop_out = loop_in >= 0 ? avm_place_nearest_loop(&ch, s->y, ids + 2 * nu, nu, loop_in, NULL) : -1;
     if (loop_out < 0) ok = 0, snprintf(why, wn, "the target has %d boundary loops, not an open tube's two", ch.n_loops);
@@ -241,9 +270,18 @@ int avm_place_wall(AvmFitState* s, const AvmComponentGrid* g, int32_t crown, dou
     for (int32_t i = 0; i < nu; ++i) turn += su[(i + 1) % nu] - su[i] - floor(su[(i + 1) % nu] - su[i] + 0.5);
     sign = turn < 0 ? -1 : 1;
     static const char* const names[3] = {"inflow rim", "crown", "outflow rim"};
-    for (int r = 0; ok && r < 3; ++r)
-      if (!unwrap_sequence(su + r * nu, nu, sign))
+    double* arc = (double*)malloc((size_t)nu * sizeof(double));
+    if (!arc) ok = 0, snprintf(why, wn, "out of memory");
+    for (int r = 0; ok && r < 3; ++r) {
+      double pts_total = 0;
+      arc[0] = 0;
+      for (int32_t i = 1; i < nu; ++i) arc[i] = arc[i - 1] + avm_dist3(s->y + 3 * ids[r * nu + i], s->y + 3 * ids[r * nu + i - 1]);
+      pts_total = arc[nu - 1] + avm_dist3(s->y + 3 * ids[r * nu], s->y + 3 * ids[r * nu + nu - 1]);
+      for (int32_t i = 0; i < nu; ++i) arc[i] = pts_total > 0 ? arc[i] / pts_total : (double)i / nu;
+      if (!unwrap_sequence(su + r * nu, nu, sign, arc))
         ok = 0, snprintf(why, wn, "the %s nodes' partners do not follow each other round the chart", names[r]);
+    }
+    free(arc);
     for (int r = 1; ok && r < 3; ++r) { /* each curve's column i within half a turn of the one below */
       const double shift = floor(su[(r - 1) * nu] - su[r * nu] + 0.5);
       for (int32_t i = 0; i < nu; ++i) su[r * nu + i] += shift;

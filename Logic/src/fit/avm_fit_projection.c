@@ -2,7 +2,9 @@
  * its target surface along its mesh normal, after rounds of tangential relaxation, and the
  * local repairs that follow it (inverted quads, small angles, corners tangled against the node
  * directions). Every repair move is to a point on the target surface, so every non-polyline node
- * ends on it; the quads left inverted are marked for stage 6 (s->unresolved). */
+ * ends on it; the quads left inverted are marked for stage 6 (s->unresolved). Over 600 lines: the
+ * corner barrier's surface reach (settle_off_surface, reach_surfaces) shares the repairs' candidate
+ * search and projection, which a split would have to export. */
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -186,10 +188,10 @@ static int search_node_to(AvmFitState* s, RepairGoal goal, int32_t i, const doub
   int ax = fabs(nn[0]) < fabs(nn[1]) ? (fabs(nn[0]) < fabs(nn[2]) ? 0 : 2) : (fabs(nn[1]) < fabs(nn[2]) ? 1 : 2);
   double ea[3] = {0, 0, 0};
   ea[ax] = 1;
-  t1[0] = nn[1] * ea[2] - nn[2] * ea[1], t1[1] = nn[2] * ea[0] - nn[0] * ea[2], t1[2] = nn[0] * ea[1] - nn[1] * ea[0];
-  double l1 = sqrt(t1[0] * t1[0] + t1[1] * t1[1] + t1[2] * t1[2]);
+  avm_cross3(nn, ea, t1);
+  double l1 = avm_norm3(t1);
   for (int d = 0; d < 3; ++d) t1[d] = l1 > 0 ? t1[d] / l1 : 0;
-  t2[0] = nn[1] * t1[2] - nn[2] * t1[1], t2[1] = nn[2] * t1[0] - nn[0] * t1[2], t2[2] = nn[0] * t1[1] - nn[1] * t1[0];
+  avm_cross3(nn, t1, t2);
   const int n_radii = wide ? 8 : 3, n_dirs = wide ? 16 : 8;
   for (int rr = 0; rr < n_radii && h > 0 && l1 > 0; ++rr)
     for (int dir = 0; dir < n_dirs; ++dir) {
@@ -211,6 +213,58 @@ static int search_node(AvmFitState* s, RepairGoal goal, int32_t i, const double*
   return search_node_to(s, goal, i, mn, ref_normal, nq_off, nq, wide, 0);
 }
 
+static double guarded_step(AvmFitState* s, int32_t i, const double* target);
+
+/* Passes of settle_off_surface: each handles what the one before left off. */
+enum { kSettlePasses = 6 };
+
+/* Under the corner barrier, before the search of reach_surfaces: the nodes left off their surface
+ * try again, pass by pass, since neighbours that moved since may have made room. Each goes the rest
+ * of the way along its projection as far as the barrier allows (guarded_step); one still off then
+ * takes a guarded step in its tangent plane towards its neighbours' mean (the node off the surface
+ * is most often one whose corners a curved surface would bend: centred among its neighbours, they
+ * bend less) and is projected again from there, and keeps that only when it ends nearer its surface.
+ * Stops after a pass in which no node got nearer. */
+static void settle_off_surface(AvmFitState* s, double* mn) {
+  for (int pass = 0; pass < kSettlePasses; ++pass) {
+    size_t nearer = 0;
+    avm_fit_mesh_normals(s, s->x, mn);
+    for (size_t k = 0; k < s->n_nodes; ++k) {
+      const int32_t i = (int32_t)k;
+      if (s->role[i] == AVM_NODE_POLYLINE) continue;
+      const int c = s->node_component[i];
+      double* xi = s->x + 3 * i;
+      const double d0 = avm_bvh_closest(s->bvh[c], xi, NULL, NULL);
+      if (!(d0 > 1e-9)) continue;
+      double target[3], keep[3];
+      project_point(s, c, xi, mn + 3 * i, target);
+      if (guarded_step(s, i, target) >= 1.0) {
+        ++nearer;
+        continue;
+      }
+      memcpy(keep, xi, sizeof keep);
+      const double d1 = avm_bvh_closest(s->bvh[c], xi, NULL, NULL);
+      const int32_t b = s->nbr_offset[i], e = s->nbr_offset[i + 1];
+      if (e > b) {
+        double mean[3] = {0, 0, 0}, t[3];
+        for (int32_t j = b; j < e; ++j)
+          for (int d = 0; d < 3; ++d) mean[d] += s->x[3 * s->nbr[j] + d] / (double)(e - b);
+        avm_sub3(mean, xi, t);
+        const double tn = avm_dot3(t, mn + 3 * i);
+        for (int d = 0; d < 3; ++d) target[d] = xi[d] + 0.5 * (t[d] - tn * mn[3 * i + d]);
+        if (guarded_step(s, i, target) > 0.0) {
+          project_point(s, c, xi, mn + 3 * i, target);
+          guarded_step(s, i, target);
+        }
+      }
+      if (!(avm_bvh_closest(s->bvh[c], xi, NULL, NULL) < d1 - 1e-6))
+        memcpy(xi, keep, sizeof keep); /* the barrier held there, and nothing else moved since */
+      nearer += avm_bvh_closest(s->bvh[c], xi, NULL, NULL) < d0 - 1e-6;
+    }
+    if (!nearer) break;
+  }
+}
+
 /* Under the corner barrier: every movable node off its surface (its projection was cut short) goes
  * to the candidate point on its surface (search_node's wide set and its own projections) that
  * keeps the barrier's corners valid with the best repair quality, better than its current one or
@@ -219,6 +273,7 @@ static int search_node(AvmFitState* s, RepairGoal goal, int32_t i, const double*
 static size_t reach_surfaces(AvmFitState* s, const double* ref_normal, const int32_t* nq_off, const int32_t* nq,
                              double* mn) {
   size_t off = 0;
+  settle_off_surface(s, mn);
   avm_fit_mesh_normals(s, s->x, mn);
   for (size_t i = 0; i < s->n_nodes; ++i) {
     if (s->role[i] == AVM_NODE_POLYLINE) continue;
