@@ -6,7 +6,8 @@
  * on the stage-2 mesh (fsc_corner_validity); the placement never leaves more invalid corners in a
  * component than the old stage 2 (its fallback contract); a component not placed says why. Over
  * all cases: the wall is placed in at least 10 of 24 (12 when this was written) and its invalid corners after stage 2 are at
- * most half the old stage 2's. It fails when the placement misreports, makes a component worse
+ * most half the old stage 2's; the leaflets (their square chart) are placed in at least 48 of 72 (59 when this was
+ * written); a wall column of no height is reported with where it is, or none is. It fails when the placement misreports, makes a component worse
  * than the old stage 2, or stops working on the wall. Every corner valid after stage 2 is not yet
  * asserted (the placement does not reach it on these cases: results/fit_stress.md). About 30 s on
  * this machine (24 fits to stage 2 of 12k-triangle targets, cases made in memory). Then a leaflet
@@ -36,7 +37,7 @@ static AvmStatus fit_stage2(AvmContext* ctx, const AvmQuadMesh* templ, const Avm
   return st == AVM_ERR_CANCELLED && *out ? AVM_OK : st;
 }
 
-static void check_case(AvmContext* ctx, const AvmQuadMesh* templ, int family, int index, size_t totals[3]) {
+static void check_case(AvmContext* ctx, const AvmQuadMesh* templ, int family, int index, size_t totals[6]) {
   FscInfo info;
   AvmFitTargets* t = fsc_make(ctx, family, index, kTriangles, 0.1, NULL, &info);
   AVM_CHECK_MSG(t != NULL, "family %d case %d: %s", family, index, avm_context_message(ctx));
@@ -63,6 +64,11 @@ static void check_case(AvmContext* ctx, const AvmQuadMesh* templ, int family, in
   }
   AVM_CHECK_MSG(reported == invalid, "family %d case %d: report %zu invalid corners, counted %zu", family, index,
                 reported, invalid);
+  AVM_CHECK_MSG((rep.flat_columns == 0) == (rep.flat_where[0] == '\0'),
+                "family %d case %d: %d wall columns of no height reported, where: '%s'", family, index, rep.flat_columns,
+                rep.flat_where);
+  for (int c = AVM_COMPONENT_LEAFLET0; c < AVM_COMPONENT_COUNT; ++c)
+    if (rep.placed[c]) ++totals[3], totals[4] += rep.invalid_corners[c], totals[5] += rep.invalid_corners_old[c];
   totals[0] += (size_t)rep.placed[AVM_COMPONENT_WALL];
   if (rep.placed[AVM_COMPONENT_WALL])
     totals[1] += rep.invalid_corners[AVM_COMPONENT_WALL], totals[2] += rep.invalid_corners_old[AVM_COMPONENT_WALL];
@@ -149,7 +155,7 @@ int main(void) {
   AvmContext* ctx = avm_context_create();
   AvmQuadMesh* templ = NULL;
   AVM_CHECK(avm_template_generate(ctx, NULL, NULL, &templ) == AVM_OK);
-  size_t totals[3] = {0, 0, 0}; /* wall placed; its invalid corners placed, old */
+  size_t totals[6] = {0, 0, 0, 0, 0, 0}; /* wall placed; its invalid corners placed, old; the same for leaflets */
   for (int family = 1; family <= 2; ++family)
     for (int i = 0; i < kCasesPerFamily; ++i) check_case(ctx, templ, family, i, totals);
   printf("wall placed in %zu of %d cases; there %zu invalid corners after stage 2, %zu with the old stage 2\n", totals[0],
@@ -157,6 +163,9 @@ int main(void) {
   AVM_CHECK_MSG(totals[0] >= 10, "the wall placed in %zu of %d cases only", totals[0], 2 * kCasesPerFamily);
   AVM_CHECK_MSG(2 * totals[1] <= totals[2], "placed walls: %zu invalid corners after stage 2, old stage 2 %zu", totals[1],
                 totals[2]);
+  printf("leaflets placed: %zu of %d; there %zu invalid corners after stage 2, %zu with the old stage 2\n", totals[3],
+         6 * kCasesPerFamily, totals[4], totals[5]);
+  AVM_CHECK_MSG(totals[3] >= 48, "leaflets placed in %zu of %d only", totals[3], 6 * kCasesPerFamily);
   check_refusals(ctx, templ);
   avm_quadmesh_destroy(templ);
   avm_context_destroy(ctx);
