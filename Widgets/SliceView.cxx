@@ -86,6 +86,10 @@ void SliceView::setImage(vtkImageData* image, vtkMatrix4x4* indexToWorld) {
     if (std::fabs(frame_->GetElement(axis_, a)) > std::fabs(frame_->GetElement(axis_, ia_))) ia_ = a;
   imageActor_->SetInputData(image);
   imageActor_->SetUserMatrix(frame_);
+  showMiddleSlice();
+}
+
+void SliceView::showMiddleSlice() {
   slider_->blockSignals(true);
   slider_->setRange(0, dims_[ia_] - 1);
   slider_->setValue(dims_[ia_] / 2);
@@ -103,12 +107,7 @@ void SliceView::setBounds(const double bounds[6]) {
     spacing_[a] = 0.5;
     dims_[a] = std::max(1, static_cast<int>(std::ceil((bounds[2 * a + 1] - bounds[2 * a]) / 0.5)) + 1);
   }
-  slider_->blockSignals(true);
-  slider_->setRange(0, dims_[ia_] - 1);
-  slider_->setValue(dims_[ia_] / 2);
-  slider_->blockSignals(false);
-  cameraSet_ = false;
-  updatePlane(true);
+  showMiddleSlice();
 }
 
 void SliceView::setWindowLevel(double window, double level) {

@@ -75,6 +75,8 @@ class SliceView : public QWidget {
  private:
   static void onClick(vtkObject* caller, unsigned long event, void* self, void* data);
   void updatePlane(bool resetCamera);
+  // A new volume or bounds: the slider spans its slices and stands on the middle one, the camera is reset.
+  void showMiddleSlice();
 
   Axis axis_;
   int ia_ = 0;  // the voxel axis whose planes this view shows (nearest to the patient axis axis_)

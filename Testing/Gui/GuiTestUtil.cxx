@@ -189,6 +189,7 @@ QPoint worldToWidget(avm::MainWindow* w, const Point3& p) {
   return QPoint(static_cast<int>(std::lround(d[0] / dpr)), static_cast<int>(std::lround((h - 1 - d[1]) / dpr)));
 }
 
+// The 3D camera distance mm from p along n, looking at p (view up: +z, or +x when n is near z).
 static void aim(avm::MainWindow* w, const Point3& p, const Point3& n, double distance) {
   vtkCamera* cam = w->renderer3d()->GetActiveCamera();
   cam->SetFocalPoint(p[0], p[1], p[2]);
@@ -258,13 +259,7 @@ static void dumpNanBounds(vtkRenderer* r) {
 }
 
 QPoint clickWorldPoint(avm::MainWindow* w, const Point3& p, const Point3& n, double distance, Qt::MouseButton button) {
-  vtkCamera* cam = w->renderer3d()->GetActiveCamera();
-  cam->SetFocalPoint(p[0], p[1], p[2]);
-  cam->SetPosition(p[0] + distance * n[0], p[1] + distance * n[1], p[2] + distance * n[2]);
-  const double up[3] = {std::fabs(n[2]) > 0.9 ? 1.0 : 0.0, 0.0, std::fabs(n[2]) > 0.9 ? 0.0 : 1.0};
-  cam->SetViewUp(up);
-  cam->OrthogonalizeViewUp();
-  w->renderer3d()->ResetCameraClippingRange();
+  aim(w, p, n, distance);
   if (std::getenv("AVM_GUI_DEBUG")) dumpNanBounds(w->renderer3d());
   w->view3d()->renderWindow()->Render();
   const QPoint at = worldToWidget(w, p);
