@@ -37,7 +37,7 @@ set(AVM_LOGIC_CXX_SOURCES
   src/evaluate/avm_quality_vtk.cxx
   src/synth/avm_synth_delaunay.cxx src/synth/avm_synth_segmesh_vtk.cxx
   src/fe/avm_fe_vtk.cxx
-  src/fit/avm_fit_ceres.cxx src/fit/avm_fit_place_solve.cxx
+  src/fit/avm_fit_ceres.cxx src/fit/avm_fit_ceres_affine.cxx src/fit/avm_fit_ceres_terms.cxx src/fit/avm_fit_place_solve.cxx
   src/infer/avm_infer_dnn.cxx src/infer/avm_refine_ceres.cxx
   src/surfaces/avm_surfaces_vtk.cxx
 )

@@ -4,7 +4,7 @@
 Same objective as avm_fit (chamfer to each component's own target + umbrella smoothness,
 flatness, aspect ratio and corner angles relative to the template, the grading term along the
 leaflet columns in stage 3, boundary pull), with avm_fit's weights and per-quad scaling
-(avm_fit_ceres.cxx), nearest-neighbour chamfer against the target vertices
+(avm_fit_ceres_costs.h), nearest-neighbour chamfer against the target vertices
 (torch.cdist, as PyTorch3D-style code does), Adam for every optimisation stage, final
 projection onto the nearest target vertex (the paper's wording). Boundary targets are
 given (the C benchmark passes its own boundary node positions), which favours the peer.
@@ -110,7 +110,7 @@ def main():
         nrm = nrm / (nrm.norm(dim=1, keepdim=True) + 1e-12)
         return (0.5 * ((a - b + c - d) * nrm).sum(1)) ** 2
 
-    # Template references of the aspect, angle and grading terms (avm_fit_ceres.cxx).
+    # Template references of the aspect, angle and grading terms (avm_fit_ceres_costs.h).
     def corners(X, nrm):
         out_c, out_s = [], []
         for k in range(4):

@@ -1,5 +1,5 @@
 /* Template fitting, Algorithm 1 (avm_fit.h): the driver. Sets up the state
- * (avm_fit_state.c), runs stage 1 (affine, through the Ceres bridge avm_fit_ceres.cxx),
+ * (avm_fit_state.c), runs stage 1 (affine, through the Ceres bridge avm_fit_ceres_affine.cxx),
  * stage 2 (smoothing, here), stages 3 and 4 (Ceres) with stage 4's fold safeguard (here), and
  * stage 5 (projection and repairs, avm_fit_projection.c). */
 #include <math.h>

@@ -1,5 +1,5 @@
 /* Private: the working state of one template fit, shared by the stage sources
- * (avm_fit*.c) and the Ceres bridge (avm_fit_ceres.cxx). Not installed. Calls go one way:
+ * (avm_fit*.c) and the Ceres bridge (avm_fit_ceres*.cxx). Not installed. Calls go one way:
  * the driver (avm_fit.c) -> stages (Ceres bridge, avm_fit_projection.c) -> the state
  * (avm_fit_state.c). */
 #ifndef AVM_FIT_INTERNAL_H
